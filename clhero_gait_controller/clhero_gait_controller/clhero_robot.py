@@ -1,0 +1,425 @@
+"""The Clhero_robot library: what a gait pattern node is written with.
+
+One ClheroRobot per pattern node. It owns the node, registers the pattern with the gait pattern
+interface (retrying until it answers, so start order does not matter), receives its orders,
+keeps the latest leg state, builds and sends leg commands, and runs the FSM engine (fsm.py)
+in its own thread. A minimal pattern::
+
+    robot = ClheroRobot("my_pattern", args=[ArgSpec("speed", "float", 1.0, 0.0, 6.0, unit="rad/s")])
+
+    def state_1(robot):
+        robot.set_leg_position(ALL_LEGS, math.pi / 2, velocity=robot.arg("speed"))
+        robot.send_commands()
+        for _ in robot.state_loop(rate_hz=100):
+            if robot.legs_at(math.pi / 2, tolerance=math.radians(2)):
+                robot.transition(1)
+
+    robot.attach_state(1, state_1, initial=True)
+    robot.run()
+
+Pause holds the legs (velocity 0) and freezes the FSM; commands sent while paused are kept and
+sent with the held ones at continue. Stop forces state 0 and drops pending commands (the command
+interface halts the legs).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable, Iterator, Optional, Sequence
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.time import Time
+
+from clhero_msgs.msg import GaitManagerStatus, LegState, PatternCommand, PatternState
+from clhero_msgs.srv import LegCommandRequest, RegisterGaitPattern
+
+from . import ros_common as rc
+from .angles import all_near, wrap_to_2pi
+from .fsm import IDLE_STATE, PatternStatus, StateFunction, StateMachine
+from .leg_commands import DEFAULT_ACCELERATION, DEFAULT_VELOCITY, LegCommandSet
+from .pattern_args import ArgError, ArgSet, ArgSpec
+from .response_codes import CommandAnswer, Order, RegisterAnswer
+from .robot_geometry import ALL_LEGS, NUMBER_OF_LEGS, as_leg_list, leg_index
+
+
+class LegStateUnavailable(RuntimeError):
+    """No leg state has arrived from the command interface within the wait."""
+
+
+@dataclass(frozen=True)
+class LegStateSnapshot:
+    """The latest leg state (arrays indexed leg - 1)."""
+
+    positions: tuple[float, ...]
+    velocities: tuple[float, ...]
+    efforts: tuple[float, ...]
+    currents: tuple[float, ...]
+    stamp_s: float
+    received_monotonic_s: float
+
+    @property
+    def age_s(self) -> float:
+        return time.monotonic() - self.received_monotonic_s
+
+
+class ClheroRobot:
+    """One gait pattern: node, registration, orders, leg state, commands and FSM."""
+
+    def __init__(self, pattern_name: str, args: Sequence[ArgSpec] = (), node_name: Optional[str] = None,
+                 context: Optional[rclpy.context.Context] = None, **node_kwargs: Any) -> None:
+        self.pattern_name = pattern_name
+        self.node = Node(node_name or pattern_name, context=context, **node_kwargs)
+        self._args = ArgSet.from_specs(args)
+        self._args_lock = threading.Lock()
+        self._state_timeout = rc.declare_parameter(
+            self.node, "leg_state_timeout_s", 2.0, "How long leg-state getters wait for a first state [s]",
+            0.0, 600.0)
+        self._command_timeout = rc.declare_parameter(
+            self.node, "command_timeout_s", 1.0, "How long send_commands waits for the command interface [s]",
+            0.01, 60.0)
+        heartbeat_rate = rc.declare_parameter(
+            self.node, "heartbeat_rate_hz", 10.0, "Rate of the pattern_state heartbeat [Hz]", 1.0, 1000.0)
+        self._retry_period = rc.declare_parameter(
+            self.node, "registration_retry_period_s", 0.5, "Pause between registration attempts [s]", 0.01, 60.0)
+
+        self._engine = StateMachine(sleep=self._sleep, on_change=self._publish_pattern_state,
+                                    on_error=self._on_state_error)
+        self._buffered = False
+        self._buffer = LegCommandSet()
+        self._sent = LegCommandSet()  # what the legs were last told by this pattern (for continue)
+        self._command_lock = threading.RLock()
+        self._state_condition = threading.Condition()
+        self._state: Optional[LegStateSnapshot] = None
+        self._registered = threading.Event()
+        self._stopping = threading.Event()
+        self._spin_thread_id: Optional[int] = None
+        self._threads: list[threading.Thread] = []
+
+        self._command_client = self.node.create_client(LegCommandRequest, rc.LEG_COMMAND_REQUEST)
+        self._register_client = self.node.create_client(RegisterGaitPattern, rc.REGISTER_GAIT_PATTERN)
+        self._state_pub = self.node.create_publisher(PatternState, rc.PATTERN_STATE, rc.ORDER_QOS)
+        self._order_sub = self.node.create_subscription(PatternCommand, rc.PATTERN_COMMAND, self._on_order,
+                                                        rc.ORDER_QOS)
+        self.node.create_subscription(LegState, rc.LEGS_STATE_COM, self._on_leg_state, rc.STATE_QOS)
+        self.node.create_subscription(GaitManagerStatus, rc.GAIT_MANAGER_STATUS, self._on_manager_status,
+                                      rc.LATCHED_QOS)
+        self.node.create_timer(1.0 / heartbeat_rate, self._publish_pattern_state,
+                               clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    # ================================================================= FSM API
+    def attach_state(self, state_id: int, function: StateFunction, initial: bool = False) -> None:
+        """Add a state function (taking this robot); exactly one state is the initial one."""
+        self._engine.attach_state(state_id, function, initial)
+
+    def transition(self, state_id: int) -> bool:
+        """Go to another state; refused (False) while paused or stopped, or for an unknown id."""
+        return self._engine.transition(state_id)
+
+    def active_state(self) -> int:
+        return self._engine.active_state()
+
+    def status(self) -> PatternStatus:
+        return self._engine.status
+
+    def is_paused(self) -> bool:
+        return self._engine.is_paused()
+
+    def state_loop(self, rate_hz: float = 100.0) -> Iterator[int]:
+        """Iterate at rate_hz (node clock: sim time in simulation) while the calling state is active."""
+        return self._engine.state_loop(1.0 / rate_hz)
+
+    # ================================================================= args
+    def arg(self, name: str) -> Any:
+        """Current value of a declared argument."""
+        with self._args_lock:
+            return self._args.values[name]
+
+    def get_args(self) -> dict[str, Any]:
+        with self._args_lock:
+            return dict(self._args.values)
+
+    # ================================================================= leg state
+    def leg_state(self, timeout: Optional[float] = None) -> LegStateSnapshot:
+        """The latest leg state; waits for the first one, raises LegStateUnavailable if none comes."""
+        wait = self._state_timeout if timeout is None else timeout
+        with self._state_condition:
+            if self._state is None:
+                self._state_condition.wait_for(lambda: self._state is not None, wait)
+            if self._state is None:
+                raise LegStateUnavailable(f"{self.pattern_name}: no {rc.LEGS_STATE_COM} received within {wait:g} s")
+            return self._state
+
+    def leg_positions(self) -> tuple[float, ...]:
+        """Leg angles [rad] in [0, 2*pi), index = leg - 1."""
+        return self.leg_state().positions
+
+    def leg_velocities(self) -> tuple[float, ...]:
+        """Leg velocities [rad/s], index = leg - 1."""
+        return self.leg_state().velocities
+
+    def leg_efforts(self) -> tuple[float, ...]:
+        """Leg torques [N m], index = leg - 1."""
+        return self.leg_state().efforts
+
+    def legs_at(self, target: float | Sequence[float], tolerance: float,
+                legs: int | Iterable[int] = ALL_LEGS) -> bool:
+        """True when every listed leg is within tolerance of its target (wrap-aware)."""
+        leg_list = as_leg_list(legs)
+        positions = self.leg_positions()
+        targets = [target] * len(leg_list) if isinstance(target, (int, float)) else list(target)
+        return all_near([positions[leg_index(leg)] for leg in leg_list], targets, tolerance)
+
+    # ================================================================= commands
+    def buffer_commands(self, enabled: bool) -> None:
+        """True: set_* calls accumulate until send_commands; False (default): each is sent at once."""
+        self._buffered = bool(enabled)
+
+    def clear_commands(self) -> None:
+        """Drop the commands not yet sent."""
+        with self._command_lock:
+            self._buffer = LegCommandSet()
+
+    def set_leg_position(self, legs: int | Iterable[int], position: float, velocity: float = DEFAULT_VELOCITY,
+                         acceleration: float = DEFAULT_ACCELERATION, deceleration: Optional[float] = None,
+                         new_acel_profile: bool = True) -> bool:
+        """Send legs to `position` [rad]; the sign of `velocity` [rad/s] is the turning sense."""
+        return self._set(legs, True, wrap_to_2pi(position), velocity, acceleration, deceleration, new_acel_profile)
+
+    def set_leg_velocity(self, legs: int | Iterable[int], velocity: float,
+                         acceleration: float = DEFAULT_ACCELERATION, deceleration: Optional[float] = None,
+                         new_acel_profile: bool = True) -> bool:
+        """Turn legs at `velocity` [rad/s] (positive = walking-forward sense)."""
+        return self._set(legs, False, 0.0, velocity, acceleration, deceleration, new_acel_profile)
+
+    def send_commands(self) -> bool:
+        """Send the buffered commands; True when the command interface accepted them.
+
+        A refused request stays in the buffer (the original dropped it). While paused the
+        commands are kept and go out with the held ones at continue (returns True).
+        """
+        if self._spin_thread_id == threading.get_ident():
+            raise RuntimeError("send_commands blocks: call it from a state function, not from a ROS callback")
+        with self._command_lock:
+            if self._buffer.is_empty:
+                return False
+            if self._engine.status == PatternStatus.PAUSED:
+                self._sent.merge(self._buffer)
+                self._buffer = LegCommandSet()
+                return True
+            command = self._buffer.copy()
+        response = rc.call_blocking(self._command_client, rc.command_set_to_request(command, self.pattern_name),
+                                    self._command_timeout)
+        if response is None:
+            self.node.get_logger().warning(f"{rc.LEG_COMMAND_REQUEST}: no answer within {self._command_timeout:g} s",
+                                           throttle_duration_sec=2.0)
+            return False
+        if response.ans != CommandAnswer.ACCEPTED:
+            self.node.get_logger().warning(f"command refused ({response.ans}): {response.message}",
+                                           throttle_duration_sec=2.0)
+            return False
+        with self._command_lock:
+            self._sent.merge(command)
+            if self._buffer == command:
+                self._buffer = LegCommandSet()
+            else:  # commands added meanwhile stay pending
+                for index in range(NUMBER_OF_LEGS):
+                    if command.new_command[index]:
+                        self._buffer.new_command[index] = False
+        return True
+
+    def _set(self, legs: int | Iterable[int], position_command: bool, position: float, velocity: float,
+             acceleration: float, deceleration: Optional[float], new_acel_profile: bool) -> bool:
+        values = (position, velocity, acceleration, acceleration if deceleration is None else deceleration)
+        if not all(math.isfinite(value) for value in values):
+            raise ValueError(f"leg command values must be finite, got {values}")
+        with self._command_lock:
+            for leg in as_leg_list(legs):
+                self._buffer.set_leg(leg_index(leg), position_command=position_command, pos=position,
+                                     vel=velocity, acel=values[2], decel=values[3],
+                                     new_acel_profile=new_acel_profile)
+        return True if self._buffered else self.send_commands()
+
+    def _send_async(self, command: LegCommandSet) -> None:
+        """Fire-and-forget request, for order callbacks (which must not block the executor)."""
+        if command.is_empty or not self._command_client.service_is_ready():
+            return
+        future = self._command_client.call_async(rc.command_set_to_request(command, self.pattern_name))
+
+        def report(done_future) -> None:
+            result = done_future.result()
+            if result is not None and result.ans != CommandAnswer.ACCEPTED:
+                self.node.get_logger().warning(f"hold/resume command refused: {result.message}")
+
+        future.add_done_callback(report)
+
+    # ================================================================= running
+    def start(self) -> None:
+        """Start the FSM and registration threads without spinning (see run_patterns)."""
+        if self._engine.initial_state is None:
+            raise RuntimeError(f"{self.pattern_name}: attach an initial state before running")
+        if self._threads:
+            return
+        for target, name in ((self._engine.run, "fsm"), (self._registration_loop, "registration")):
+            arguments = (self,) if target == self._engine.run else ()
+            thread = threading.Thread(target=target, args=arguments, name=f"{self.pattern_name}_{name}", daemon=True)
+            thread.start()
+            self._threads.append(thread)
+
+    def run(self) -> None:
+        """Register, run the FSM and spin until shutdown (blocks, like the thesis' run())."""
+        run_patterns([self])
+
+    def shutdown(self) -> None:
+        self._stopping.set()
+        self._engine.shutdown()
+        for thread in self._threads:
+            thread.join(timeout=2.0)
+        self._threads.clear()
+
+    @property
+    def registered(self) -> bool:
+        return self._registered.is_set()
+
+    # ================================================================= callbacks
+    def _registration_loop(self) -> None:
+        request = RegisterGaitPattern.Request(
+            pattern_name=self.pattern_name, node_name=self.node.get_fully_qualified_name(),
+            state_ids=list(self._engine.state_ids),
+            args=[rc.spec_to_declaration(spec) for spec in self._args.specs.values()])
+        logger = self.node.get_logger()
+        while not self._stopping.is_set() and self.node.context.ok():
+            if self._registered.is_set():
+                self._stopping.wait(self._retry_period)
+                continue
+            if not self._register_client.wait_for_service(timeout_sec=self._retry_period):
+                continue
+            deadline = time.monotonic() + 5.0  # let the order topic match before registering
+            while self._order_sub.get_publisher_count() == 0 and time.monotonic() < deadline:
+                self._stopping.wait(0.02)
+            response = rc.call_blocking(self._register_client, request, timeout=max(1.0, self._retry_period))
+            if response is None:
+                continue
+            if response.ans == RegisterAnswer.SUCCESS:
+                self._registered.set()
+                logger.info(f"registered as {self.pattern_name}")
+            elif response.ans == RegisterAnswer.DUPLICATE_NAME:
+                logger.warning(f"registration refused, retrying: {response.message}", throttle_duration_sec=5.0)
+                self._stopping.wait(self._retry_period)
+            else:
+                logger.error(f"registration refused for good ({response.ans}): {response.message}")
+                return
+
+    def _on_manager_status(self, message: GaitManagerStatus) -> None:
+        if self._registered.is_set() and self.pattern_name not in message.registered_patterns:
+            self.node.get_logger().warning("the gait pattern interface does not list this pattern: re-registering")
+            self._registered.clear()
+
+    def _on_order(self, message: PatternCommand) -> None:
+        if message.pattern_name != self.pattern_name:
+            return
+        self._spin_thread_id = threading.get_ident()
+        order, logger = message.order, self.node.get_logger()
+        if order in (Order.START, Order.UPDATE_ARGS) and message.args.strip():
+            try:
+                with self._args_lock:
+                    self._args.update(message.args)
+            except ArgError as error:
+                logger.error(f"{order}: arguments refused ({error.message}); keeping the previous ones")
+        if order == Order.START:
+            with self._command_lock:
+                self._buffer, self._sent = LegCommandSet(), LegCommandSet()
+            self._engine.start()
+        elif order == Order.STOP:
+            self._engine.stop()
+            with self._command_lock:
+                self._buffer, self._sent = LegCommandSet(), LegCommandSet()
+        elif order == Order.PAUSE:
+            if self._engine.pause():
+                self._send_async(LegCommandSet.halt())
+        elif order == Order.CONTINUE:
+            if self._engine.resume():
+                with self._command_lock:
+                    resume = self._sent.copy()
+                self._send_async(resume)
+        elif order == Order.FORCE_STATE:
+            try:
+                state_id = int(message.args.strip())
+            except ValueError:
+                logger.error(f"force_state: {message.args!r} is not a state id")
+                return
+            if not self._engine.force_state(state_id):
+                logger.error(f"force_state {state_id} refused")
+        elif order != Order.UPDATE_ARGS:
+            logger.error(f"unknown order {order!r}")
+
+    def _on_leg_state(self, message: LegState) -> None:
+        self._spin_thread_id = threading.get_ident()
+        if not (len(message.pos) == len(message.vel) == len(message.torq) == NUMBER_OF_LEGS):
+            return
+        snapshot = LegStateSnapshot(tuple(message.pos), tuple(message.vel), tuple(message.torq),
+                                    tuple(message.current), Time.from_msg(message.header.stamp).nanoseconds * 1e-9,
+                                    time.monotonic())
+        with self._state_condition:
+            self._state = snapshot
+            self._state_condition.notify_all()
+
+    def _publish_pattern_state(self) -> None:
+        if not self.node.context.ok():
+            return
+        message = PatternState(pattern_name=self.pattern_name, status=int(self._engine.status),
+                               active_state=self._engine.active_state())
+        message.header.stamp = self.node.get_clock().now().to_msg()
+        try:
+            self._state_pub.publish(message)
+        except Exception:  # the node is being destroyed
+            pass
+
+    def _on_state_error(self, state_id: int, error: Exception) -> None:
+        self.node.get_logger().error(f"state {state_id} raised {type(error).__name__}: {error}; pattern stopped "
+                                     "(state 0)")
+
+    def _sleep(self, engine: StateMachine, seconds: float) -> None:
+        """Loop pacing on the node clock (sim time when use_sim_time), woken early by orders."""
+        clock = self.node.get_clock()
+        if clock.clock_type != ClockType.ROS_TIME or not clock.ros_time_is_active:
+            engine.wait_wall(seconds)
+            return
+        target = clock.now().nanoseconds + int(seconds * 1e9)
+        state = engine.active_state()
+        while clock.now().nanoseconds < target and engine.active_state() == state and not engine.is_shut_down:
+            engine.wait_wall(min(seconds, 0.001))
+
+
+def run_patterns(robots: Sequence[ClheroRobot], keep_running: Callable[[], bool] = lambda: True) -> None:
+    """Run several patterns in one process and one executor (each stays a separate node)."""
+    for robot in robots:
+        robot.start()
+    try:
+        rc.spin_nodes([robot.node for robot in robots], keep_running)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for robot in robots:
+            robot.shutdown()
+
+
+def pattern_main(build: Callable[[], ClheroRobot], args: Optional[list[str]] = None) -> None:
+    """The main() of a pattern executable: init, build the robot, run it, shut down."""
+    rclpy.init(args=args)
+    robot = None
+    try:
+        robot = build()
+        robot.run()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if robot is not None:
+            robot.node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()

@@ -1,0 +1,105 @@
+"""The command interface's core: which pattern may command the legs, and what they are told.
+
+Plain Python, used by the command_interface node from a single thread. It latches a per-leg
+command table, accepts requests only from the active pattern, refuses invalid requests whole,
+and halts every leg (velocity 0) on a change of pattern, on an emergency stop and when the active
+pattern stops talking for longer than `pattern_timeout`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+from .leg_commands import CommandLimits, LegCommandSet, normalised, validate_command
+from .response_codes import CommandAnswer
+
+
+@dataclass
+class Published:
+    """A command table to publish on legs_command and the pattern it comes from ('' = a halt)."""
+
+    table: LegCommandSet
+    source_pattern: str
+
+
+class CommandGate:
+    """Arbitration, validation and safety halts of leg commands."""
+
+    def __init__(self, limits: CommandLimits, pattern_timeout: float,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.limits = limits
+        self.pattern_timeout = pattern_timeout
+        self._clock = clock
+        self.active_pattern = ""
+        self.emergency_stop = False
+        self._table = LegCommandSet.halt()
+        self._source = ""
+        self._last_heard = clock()
+        self._silence_halted = False
+
+    # ----------------------------------------------------------------- inputs
+    def set_active(self, name: str) -> Published:
+        """A new active pattern (or none): halt every leg before it may command them."""
+        self.active_pattern = name
+        self._last_heard = self._clock()
+        self._silence_halted = False
+        return self._halt()
+
+    def heard_from(self, pattern_name: str) -> None:
+        """A heartbeat of a pattern; keeps the active one from being declared silent."""
+        if pattern_name and pattern_name == self.active_pattern:
+            self._last_heard = self._clock()
+            self._silence_halted = False
+
+    def request(self, pattern_name: str, command: LegCommandSet) -> tuple[CommandAnswer, str, Optional[Published]]:
+        """Handle a leg_command_request; return the answer and what to publish (if accepted)."""
+        if self.emergency_stop:
+            return CommandAnswer.EMERGENCY_STOP, "emergency stop engaged: every command is refused", None
+        if not self.active_pattern or pattern_name != self.active_pattern:
+            active = self.active_pattern or "none"
+            return (CommandAnswer.NOT_ACTIVE_PATTERN,
+                    f"{pattern_name!r} is not the active pattern (active: {active})", None)
+        problem = validate_command(command, self.limits)
+        if problem:
+            return CommandAnswer.INVALID_COMMAND, problem, None
+        self.heard_from(pattern_name)
+        if self._source != pattern_name:
+            self._table = LegCommandSet.halt()
+        self._table.merge(normalised(command))
+        self._source = pattern_name
+        return CommandAnswer.ACCEPTED, "accepted", Published(self._table.copy(), pattern_name)
+
+    def engage_emergency_stop(self) -> Published:
+        self.emergency_stop = True
+        return self._halt()
+
+    def release_emergency_stop(self) -> None:
+        """Commands are accepted again; the legs stay halted until the active pattern commands."""
+        self.emergency_stop = False
+        self._last_heard = self._clock()
+
+    # ----------------------------------------------------------------- periodic
+    def check_silence(self) -> Optional[Published]:
+        """Halt once when the active pattern has been silent longer than the timeout."""
+        if not self.active_pattern or self._silence_halted:
+            return None
+        if self._clock() - self._last_heard <= self.pattern_timeout:
+            return None
+        self._silence_halted = True
+        return self._halt()
+
+    @property
+    def silence_halted(self) -> bool:
+        return self._silence_halted
+
+    def repeat(self) -> Published:
+        """The latched table for a periodic re-send: new_acel_profile only rides the first message."""
+        self._table.new_acel_profile = [False] * len(self._table.new_acel_profile)
+        return Published(self._table.copy(), self._source)
+
+    def _halt(self) -> Published:
+        self._table = LegCommandSet.halt()
+        self._source = ""
+        return Published(self._table.copy(), "")

@@ -1,0 +1,158 @@
+"""Command Interface node: the one gate between the gait patterns and the actuator interface.
+
+Serves `change_gait_pattern` (from the gait pattern interface) and `leg_command_request` (from
+the patterns), publishes `legs_command` on every accepted request and re-sends it at
+`command_resend_rate_hz`, relays `legs_state` to the patterns as `legs_state_com` (at most
+`state_relay_rate_hz`, by the state's own stamps so that it scales with sim time), and halts every
+leg when the pattern changes, on `emergency_stop` and when the active pattern is silent for
+`pattern_timeout_s` (steady clock, so paused sim time cannot disable it).
+
+Single-threaded by design: one executor thread runs every callback, so the command table needs no
+lock. Emergency stop: service `emergency_stop` (std_srvs/SetBool, true = engage, false = release);
+its state is latched on `emergency_stop_active` (std_msgs/Bool).
+"""
+
+from __future__ import annotations
+
+from typing import Optional
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.time import Time
+from std_msgs.msg import Bool
+from std_srvs.srv import SetBool
+
+from clhero_msgs.msg import LegCommand, LegState, PatternState
+from clhero_msgs.srv import ChangeGaitPattern, LegCommandRequest
+
+from . import ros_common as rc
+from .command_gate import CommandGate, Published
+from .leg_commands import CommandLimits
+from .gait_manager import PATTERN_NAME_PATTERN
+from .robot_geometry import NUMBER_OF_LEGS
+from .response_codes import ChangeAnswer
+
+#: Relay a state when at least this fraction of the relay period has passed since the last one.
+RELAY_PERIOD_TOLERANCE = 0.9
+
+
+class CommandInterfaceNode(Node):
+    """Thin ROS shell around CommandGate."""
+
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__("command_interface", **node_kwargs)
+        relay_rate = rc.declare_parameter(self, "state_relay_rate_hz", 200.0,
+                                          "Highest rate at which legs_state is relayed as legs_state_com [Hz]",
+                                          1.0, 5000.0)
+        resend_rate = rc.declare_parameter(self, "command_resend_rate_hz", 20.0,
+                                           "Rate at which the latched legs_command is re-sent [Hz]; 0 = never",
+                                           0.0, 1000.0)
+        timeout = rc.declare_parameter(self, "pattern_timeout_s", 0.5,
+                                       "Legs halt when the active pattern is silent this long [s]", 0.05, 10.0)
+        watchdog_rate = rc.declare_parameter(self, "watchdog_rate_hz", 50.0,
+                                             "Rate of the silent-pattern check [Hz]", 1.0, 1000.0)
+        limits = CommandLimits(
+            max_velocity=rc.declare_parameter(self, "max_leg_velocity", 38.0,
+                                              "Largest |velocity| accepted [rad/s]", 0.0, 1000.0),
+            max_acceleration=rc.declare_parameter(self, "max_leg_acceleration", 5000.0,
+                                                  "Largest acceleration/deceleration accepted [rad/s^2]",
+                                                  0.0, 1.0e6),
+        )
+        self._gate = CommandGate(limits, timeout)
+        self._relay_period = 1.0 / relay_rate
+        self._last_relayed_stamp: Optional[float] = None
+        self._bad_state_count = 0
+
+        self._command_pub = self.create_publisher(LegCommand, rc.LEGS_COMMAND, rc.COMMAND_QOS)
+        self._state_pub = self.create_publisher(LegState, rc.LEGS_STATE_COM, rc.STATE_QOS)
+        self._estop_pub = self.create_publisher(Bool, rc.EMERGENCY_STOP_ACTIVE, rc.LATCHED_QOS)
+        self.create_subscription(LegState, rc.LEGS_STATE, self._on_legs_state, rc.STATE_QOS)
+        self.create_subscription(PatternState, rc.PATTERN_STATE, self._on_pattern_state, rc.ORDER_QOS)
+        self.create_service(ChangeGaitPattern, rc.CHANGE_GAIT_PATTERN, self._on_change_gait_pattern)
+        self.create_service(LegCommandRequest, rc.LEG_COMMAND_REQUEST, self._on_leg_command_request)
+        self.create_service(SetBool, rc.EMERGENCY_STOP, self._on_emergency_stop)
+        if resend_rate > 0.0:
+            self.create_timer(1.0 / resend_rate, self._resend)
+        self.create_timer(1.0 / watchdog_rate, self._check_silence, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._estop_pub.publish(Bool(data=False))
+        self._publish(self._gate.set_active(""))
+        self.get_logger().info(f"command interface up: relay <= {relay_rate:g} Hz, re-send {resend_rate:g} Hz, "
+                               f"pattern timeout {timeout:g} s")
+
+    # ----------------------------------------------------------------- services
+    def _on_change_gait_pattern(self, request: ChangeGaitPattern.Request,
+                                response: ChangeGaitPattern.Response) -> ChangeGaitPattern.Response:
+        name = request.name
+        if name and not PATTERN_NAME_PATTERN.match(name):
+            response.ans = ChangeAnswer.INVALID_NAME
+            response.message = f"invalid pattern name {name!r}"
+            return response
+        self._publish(self._gate.set_active(name))
+        response.ans = ChangeAnswer.SUCCESS
+        response.message = f"active pattern: {name or 'none'}; legs halted"
+        return response
+
+    def _on_leg_command_request(self, request: LegCommandRequest.Request,
+                                response: LegCommandRequest.Response) -> LegCommandRequest.Response:
+        code, message, published = self._gate.request(request.gait_pattern_name,
+                                                       rc.request_to_command_set(request))
+        if published is not None:
+            self._publish(published)
+        response.ans = int(code)
+        response.message = message
+        return response
+
+    def _on_emergency_stop(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        if request.data:
+            self._publish(self._gate.engage_emergency_stop())
+            self.get_logger().warning("EMERGENCY STOP engaged: legs halted, commands refused")
+            response.message = "emergency stop engaged: legs halted, every command refused until released"
+        else:
+            self._gate.release_emergency_stop()
+            self.get_logger().info("emergency stop released")
+            response.message = "emergency stop released; legs stay halted until the active pattern commands"
+        self._estop_pub.publish(Bool(data=self._gate.emergency_stop))
+        response.success = True
+        return response
+
+    # ----------------------------------------------------------------- topics and timers
+    def _on_pattern_state(self, message: PatternState) -> None:
+        self._gate.heard_from(message.pattern_name)
+
+    def _on_legs_state(self, message: LegState) -> None:
+        if not (len(message.pos) == len(message.vel) == len(message.torq) == NUMBER_OF_LEGS):
+            self._bad_state_count += 1
+            self.get_logger().warning(f"dropping a legs_state with array sizes {len(message.pos)}/"
+                                      f"{len(message.vel)}/{len(message.torq)} (6 expected)",
+                                      throttle_duration_sec=5.0)
+            return
+        stamp = Time.from_msg(message.header.stamp).nanoseconds * 1e-9
+        if stamp == 0.0:
+            stamp = self.get_clock().now().nanoseconds * 1e-9
+        last = self._last_relayed_stamp
+        if last is not None and 0.0 <= stamp - last < RELAY_PERIOD_TOLERANCE * self._relay_period:
+            return
+        self._last_relayed_stamp = stamp
+        self._state_pub.publish(message)
+
+    def _resend(self) -> None:
+        self._publish(self._gate.repeat())
+
+    def _check_silence(self) -> None:
+        published = self._gate.check_silence()
+        if published is not None:
+            self.get_logger().warning(f"active pattern {self._gate.active_pattern} silent for more than "
+                                      f"{self._gate.pattern_timeout:g} s: legs halted")
+            self._publish(published)
+
+    def _publish(self, published: Published) -> None:
+        self._command_pub.publish(rc.command_set_to_message(published.table, published.source_pattern,
+                                                            self.get_clock().now().to_msg()))
+
+
+def main(args: Optional[list[str]] = None) -> None:
+    rc.run_node_main(CommandInterfaceNode, args)
+
+
+if __name__ == "__main__":
+    main()

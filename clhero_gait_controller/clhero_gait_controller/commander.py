@@ -1,0 +1,137 @@
+"""GaitCommander: a Python API for driving the gait controller, in the spirit of nav2_simple_commander.
+
+    commander = GaitCommander()
+    commander.wait_for_patterns(["check_mode"])
+    print(commander.start("check_mode", "velocity: 2.0").message)
+    commander.pause("check_mode"); commander.resume("check_mode"); commander.stop("check_mode")
+
+It owns a node spun by its own executor thread, so its calls block the caller only.
+Used by the demo, the tests and the teleoperation front ends.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+from typing import Callable, Iterable, Optional
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from std_srvs.srv import SetBool
+
+from clhero_msgs.msg import GaitManagerStatus
+from clhero_msgs.srv import GaitPatternControl
+
+from . import ros_common as rc
+from .response_codes import Order
+
+#: ans of an order that got no answer at all (not a GaitPatternControl code).
+NO_ANSWER = -1
+
+
+@dataclass(frozen=True)
+class OrderResult:
+    code: int
+    message: str
+
+    @property
+    def ok(self) -> bool:
+        return self.code == GaitPatternControl.Response.SUCCESS
+
+
+class GaitCommander:
+    """Orders, status and emergency stop of a running gait controller."""
+
+    def __init__(self, node_name: str = "gait_commander", namespace: str = "",
+                 context: Optional[rclpy.context.Context] = None) -> None:
+        self.node = rclpy.create_node(node_name, namespace=namespace, context=context,
+                                      start_parameter_services=False)
+        self._control = self.node.create_client(GaitPatternControl, rc.GAIT_PATTERN_CONTROL)
+        self._estop = self.node.create_client(SetBool, rc.EMERGENCY_STOP)
+        self._status_condition = threading.Condition()
+        self._status: Optional[GaitManagerStatus] = None
+        self.node.create_subscription(GaitManagerStatus, rc.GAIT_MANAGER_STATUS, self._on_status, rc.LATCHED_QOS)
+        self._running = True
+        self._executor = rc.make_executor(self.node.context)
+        self._executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, name=f"{node_name}_spin", daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            while self._running and self.node.context.ok():
+                self._executor.spin_once(timeout_sec=rc.SPIN_TIMEOUT_S)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+
+    def _on_status(self, message: GaitManagerStatus) -> None:
+        with self._status_condition:
+            self._status = message
+            self._status_condition.notify_all()
+
+    # ----------------------------------------------------------------- orders
+    def order(self, pattern_name: str, order: str, args: str = "", timeout: float = 5.0) -> OrderResult:
+        """Send one gait_pattern_control order and return its answer."""
+        if not self._control.wait_for_service(timeout_sec=timeout):
+            return OrderResult(NO_ANSWER, f"{rc.GAIT_PATTERN_CONTROL} is not available")
+        request = GaitPatternControl.Request(pattern_name=pattern_name, order=order, args=args)
+        response = rc.call_blocking(self._control, request, timeout)
+        if response is None:
+            return OrderResult(NO_ANSWER, f"no answer from {rc.GAIT_PATTERN_CONTROL} within {timeout:g} s")
+        return OrderResult(response.ans, response.message)
+
+    def start(self, pattern_name: str, args: str = "") -> OrderResult:
+        return self.order(pattern_name, Order.START, args)
+
+    def stop(self, pattern_name: str) -> OrderResult:
+        return self.order(pattern_name, Order.STOP)
+
+    def pause(self, pattern_name: str) -> OrderResult:
+        return self.order(pattern_name, Order.PAUSE)
+
+    def resume(self, pattern_name: str) -> OrderResult:
+        return self.order(pattern_name, Order.CONTINUE)
+
+    def update_args(self, pattern_name: str, args: str) -> OrderResult:
+        return self.order(pattern_name, Order.UPDATE_ARGS, args)
+
+    def force_state(self, pattern_name: str, state_id: int | str) -> OrderResult:
+        return self.order(pattern_name, Order.FORCE_STATE, str(state_id))
+
+    def set_emergency_stop(self, engaged: bool, timeout: float = 5.0) -> tuple[bool, str]:
+        """Engage (True) or release (False) the command interface's emergency stop."""
+        if not self._estop.wait_for_service(timeout_sec=timeout):
+            return False, f"{rc.EMERGENCY_STOP} is not available"
+        response = rc.call_blocking(self._estop, SetBool.Request(data=engaged), timeout)
+        if response is None:
+            return False, f"no answer from {rc.EMERGENCY_STOP}"
+        return response.success, response.message
+
+    # ----------------------------------------------------------------- status
+    def status(self) -> Optional[GaitManagerStatus]:
+        with self._status_condition:
+            return self._status
+
+    def wait_for_status(self, predicate: Callable[[GaitManagerStatus], bool],
+                        timeout: float) -> Optional[GaitManagerStatus]:
+        """Wait until the latest status satisfies predicate; None on timeout."""
+        deadline = time.monotonic() + timeout
+        with self._status_condition:
+            while self._status is None or not predicate(self._status):
+                remaining = deadline - time.monotonic()
+                if remaining <= 0.0:
+                    return None
+                self._status_condition.wait(remaining)
+            return self._status
+
+    def wait_for_patterns(self, pattern_names: Iterable[str], timeout: float = 30.0) -> bool:
+        """Wait until every named pattern is registered."""
+        wanted = set(pattern_names)
+        return self.wait_for_status(lambda s: wanted <= set(s.registered_patterns), timeout) is not None
+
+    def close(self) -> None:
+        self._running = False
+        self._thread.join(timeout=2.0)
+        self._executor.remove_node(self.node)
+        self.node.destroy_node()

@@ -1,0 +1,249 @@
+"""The Gait Pattern Interface's core: the registry of gait patterns and the one active pattern.
+
+Plain Python. The node shell gives it two actions: `set_active_at_command_interface(name)`
+(the change_gait_pattern call; returns (ok, message)) and `send_order(name, order, args)` (the
+pattern_command broadcast). Fixes of the original: stop clears the active pattern and halts the
+legs; start stops the previous pattern before activating the new one; update_args and force_state
+are validated; duplicate and empty names are refused; vanished patterns are unregistered.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Iterable, Optional
+
+from .fsm import IDLE_STATE, PatternStatus
+from .pattern_args import ArgError, ArgSet, ArgSpec
+from .response_codes import ControlAnswer, Order, RegisterAnswer
+
+PATTERN_NAME_PATTERN = re.compile(r"^[A-Za-z0-9_]{1,64}$")
+
+
+@dataclass
+class RegisteredPattern:
+    """A registered pattern as the manager knows it."""
+
+    name: str
+    node_name: str
+    state_ids: tuple[int, ...]
+    args: ArgSet
+    reported_status: PatternStatus = PatternStatus.STOPPED
+    reported_state: int = -1
+    last_heard: float = 0.0
+
+
+@dataclass
+class Answer:
+    code: ControlAnswer | RegisterAnswer
+    message: str
+
+    @property
+    def ok(self) -> bool:
+        return self.code == 0
+
+
+@dataclass
+class ManagerSnapshot:
+    """What the status topic shows."""
+
+    patterns: list[RegisteredPattern]
+    active_pattern: str
+    active_state: int
+    paused: bool
+    last_transition_time: float
+    last_event: str
+
+
+@dataclass
+class GaitManager:
+    """Registry and arbitration of the gait patterns (one active at a time)."""
+
+    set_active_at_command_interface: Callable[[str], tuple[bool, str]]
+    send_order: Callable[[str, str, str], None]
+    clock: Callable[[], float] = time.time
+    patterns: dict[str, RegisteredPattern] = field(default_factory=dict)
+    active_pattern: str = ""
+    paused: bool = False
+    last_transition_time: float = 0.0
+    last_event: str = "started"
+
+    # ----------------------------------------------------------------- registry
+    def register(self, name: str, node_name: str, state_ids: Iterable[int],
+                 arg_specs: Iterable[ArgSpec]) -> Answer:
+        """Register a pattern; the same node registering again refreshes its declaration."""
+        if not PATTERN_NAME_PATTERN.match(name or ""):
+            return Answer(RegisterAnswer.INVALID_NAME,
+                          f"pattern name {name!r} must be 1-64 characters of [A-Za-z0-9_]")
+        existing = self.patterns.get(name)
+        if existing is not None and existing.node_name != node_name:
+            return Answer(RegisterAnswer.DUPLICATE_NAME,
+                          f"{name!r} is already registered by {existing.node_name}")
+        ids = tuple(sorted(set(int(state_id) for state_id in state_ids)))
+        if any(state_id <= IDLE_STATE for state_id in ids):
+            return Answer(RegisterAnswer.INVALID_DECLARATION, "state ids must be positive (0 is the idle state)")
+        try:
+            arg_set = ArgSet.from_specs(arg_specs)
+        except ValueError as error:
+            return Answer(RegisterAnswer.INVALID_DECLARATION, str(error))
+        if existing is not None:
+            arg_set.apply({key: value for key, value in existing.args.values.items() if key in arg_set.specs})
+        self.patterns[name] = RegisteredPattern(name, node_name, ids, arg_set, last_heard=self.clock())
+        verb = "re-registered" if existing else "registered"
+        self._event(f"{name} {verb} by {node_name}")
+        return Answer(RegisterAnswer.SUCCESS, f"{name} {verb}")
+
+    def unregister(self, name: str, reason: str) -> None:
+        """Remove a pattern; if it was active, halt the legs."""
+        if name not in self.patterns:
+            return
+        del self.patterns[name]
+        if name == self.active_pattern:
+            self._clear_active()
+            ok, _ = self.set_active_at_command_interface("")
+            halted = "legs halted" if ok else "the command interface did not confirm the halt"
+            self._event(f"active pattern {name} unregistered ({reason}); {halted}")
+        else:
+            self._event(f"{name} unregistered ({reason})")
+
+    def prune(self, live_node_names: set[str], liveness_timeout: float) -> list[str]:
+        """Unregister patterns whose node left the graph and stopped its heartbeat."""
+        now = self.clock()
+        gone = [p.name for p in self.patterns.values()
+                if p.node_name not in live_node_names and now - p.last_heard > liveness_timeout]
+        for name in gone:
+            node_name = self.patterns[name].node_name
+            self.unregister(name, f"node {node_name} disappeared")
+        return gone
+
+    def pattern_reported(self, name: str, status: PatternStatus, state: int) -> bool:
+        """A heartbeat from a pattern; return True when the status shown changed."""
+        pattern = self.patterns.get(name)
+        if pattern is None:
+            return False
+        pattern.last_heard = self.clock()
+        changed = (pattern.reported_status, pattern.reported_state) != (status, state)
+        pattern.reported_status, pattern.reported_state = status, state
+        if changed and name == self.active_pattern:
+            self.last_transition_time = self.clock()
+            return True
+        return False
+
+    # ----------------------------------------------------------------- orders
+    def handle(self, pattern_name: str, order: str, args: str) -> Answer:
+        """One gait_pattern_control request. A refused order changes nothing."""
+        if order not in Order.ALL:
+            return Answer(ControlAnswer.UNKNOWN_ORDER,
+                          f"unknown order {order!r}; orders: {', '.join(Order.ALL)}")
+        pattern = self.patterns.get(pattern_name)
+        if pattern is None:
+            return Answer(ControlAnswer.NOT_REGISTERED,
+                          f"no pattern {pattern_name!r} is registered"
+                          f" (registered: {', '.join(self.patterns) or 'none'})")
+        if order == Order.START:
+            return self._start(pattern, args)
+        if order == Order.UPDATE_ARGS:
+            return self._update_args(pattern, args)
+        if pattern_name != self.active_pattern:
+            return Answer(ControlAnswer.NOT_ACTIVE_PATTERN,
+                          f"{pattern_name} is not the active pattern (active: {self.active_pattern or 'none'})")
+        if order == Order.STOP:
+            return self._stop(pattern)
+        if order == Order.PAUSE:
+            if self.paused:
+                return Answer(ControlAnswer.INVALID_IN_CURRENT_STATE, f"{pattern_name} is already paused")
+            self.send_order(pattern_name, Order.PAUSE, "")
+            self.paused = True
+            self._event(f"{pattern_name} paused")
+            return Answer(ControlAnswer.SUCCESS, f"{pattern_name} paused")
+        if order == Order.CONTINUE:
+            if not self.paused:
+                return Answer(ControlAnswer.INVALID_IN_CURRENT_STATE,
+                              f"{pattern_name} is not paused (continue is only valid after pause)")
+            self.send_order(pattern_name, Order.CONTINUE, "")
+            self.paused = False
+            self._event(f"{pattern_name} continued")
+            return Answer(ControlAnswer.SUCCESS, f"{pattern_name} continued")
+        return self._force_state(pattern, args)
+
+    def _start(self, pattern: RegisteredPattern, args: str) -> Answer:
+        try:
+            values = pattern.args.validate(args)
+        except ArgError as error:
+            return Answer(error.code, error.message)
+        previous = self.active_pattern
+        if previous:
+            self.send_order(previous, Order.STOP, "")
+            self._clear_active()
+        ok, message = self.set_active_at_command_interface(pattern.name)
+        if not ok:
+            if previous:
+                self._event(f"{previous} stopped; {pattern.name} not started: {message}")
+            return Answer(ControlAnswer.COMMAND_INTERFACE_UNAVAILABLE,
+                          f"the command interface did not accept {pattern.name}: {message}")
+        pattern.args.apply(values)
+        self.active_pattern = pattern.name
+        self.paused = False
+        pattern.reported_state = -1
+        self.send_order(pattern.name, Order.START, pattern.args.format(values) if values else "")
+        stopped = f" ({previous} stopped first)" if previous else ""
+        self._event(f"{pattern.name} started{stopped}")
+        return Answer(ControlAnswer.SUCCESS, f"{pattern.name} started{stopped}")
+
+    def _stop(self, pattern: RegisteredPattern) -> Answer:
+        self.send_order(pattern.name, Order.STOP, "")
+        self._clear_active()
+        ok, message = self.set_active_at_command_interface("")
+        if not ok:
+            self._event(f"{pattern.name} stopped; halt not confirmed: {message}")
+            return Answer(ControlAnswer.COMMAND_INTERFACE_UNAVAILABLE,
+                          f"{pattern.name} stopped, but the command interface did not confirm the halt: {message}")
+        self._event(f"{pattern.name} stopped; legs halted")
+        return Answer(ControlAnswer.SUCCESS, f"{pattern.name} stopped; legs halted")
+
+    def _update_args(self, pattern: RegisteredPattern, args: str) -> Answer:
+        try:
+            values = pattern.args.validate(args)
+        except ArgError as error:
+            return Answer(error.code, error.message)
+        if not values:
+            return Answer(ControlAnswer.INVALID_ARGS_SYNTAX, "update_args needs at least one 'name: value'")
+        pattern.args.apply(values)
+        text = pattern.args.format(values)
+        self.send_order(pattern.name, Order.UPDATE_ARGS, text)
+        self._event(f"{pattern.name} args updated: {text}")
+        return Answer(ControlAnswer.SUCCESS, f"{pattern.name} args updated: {text}")
+
+    def _force_state(self, pattern: RegisteredPattern, args: str) -> Answer:
+        text = args.strip()
+        try:
+            state_id = int(text)
+        except ValueError:
+            return Answer(ControlAnswer.UNKNOWN_STATE, f"force_state needs a state id in args, got {args!r}")
+        if state_id != IDLE_STATE and state_id not in pattern.state_ids:
+            known = ", ".join(str(i) for i in (IDLE_STATE, *pattern.state_ids))
+            return Answer(ControlAnswer.UNKNOWN_STATE, f"{pattern.name} has no state {state_id} (states: {known})")
+        self.send_order(pattern.name, Order.FORCE_STATE, str(state_id))
+        self._event(f"{pattern.name} forced to state {state_id}")
+        return Answer(ControlAnswer.SUCCESS, f"{pattern.name} forced to state {state_id}")
+
+    # ----------------------------------------------------------------- status
+    def snapshot(self) -> ManagerSnapshot:
+        active = self.patterns.get(self.active_pattern)
+        return ManagerSnapshot(
+            patterns=list(self.patterns.values()),
+            active_pattern=self.active_pattern,
+            active_state=active.reported_state if active else -1,
+            paused=self.paused,
+            last_transition_time=self.last_transition_time,
+            last_event=self.last_event,
+        )
+
+    def _clear_active(self) -> None:
+        self.active_pattern = ""
+        self.paused = False
+
+    def _event(self, text: str) -> None:
+        self.last_event = text
+        self.last_transition_time = self.clock()

@@ -1,0 +1,141 @@
+"""Gait Pattern Interface node: registers gait patterns and arbitrates the active one.
+
+Services `register_gait_pattern` and `gait_pattern_control` (start, stop, pause, continue,
+update_args, force_state); broadcasts orders on `pattern_command`; tells the command interface
+the active pattern through `change_gait_pattern`; publishes `gait_manager_status` latched on
+every change; unregisters patterns whose node left the graph (halting the legs if it was active).
+
+The order callbacks wait (at most command_interface_timeout_s) for the command interface's answer,
+so this node must not share an executor with the command interface: give it its own process or
+its own executor thread (the EventsExecutor runs no coroutine callbacks).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Optional
+
+from builtin_interfaces.msg import Time as TimeMsg
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+
+from clhero_msgs.msg import GaitManagerStatus, PatternCommand, PatternInfo, PatternState
+from clhero_msgs.srv import ChangeGaitPattern, GaitPatternControl, RegisterGaitPattern
+
+from . import ros_common as rc
+from .fsm import PatternStatus
+from .gait_manager import GaitManager
+from .response_codes import ChangeAnswer, RegisterAnswer
+
+
+def _time_msg(seconds: float) -> TimeMsg:
+    whole = int(seconds)
+    return TimeMsg(sec=whole, nanosec=int((seconds - whole) * 1e9))
+
+
+class GaitPatternInterfaceNode(Node):
+    """Thin ROS shell around GaitManager."""
+
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__("gait_pattern_interface", **node_kwargs)
+        self._ci_timeout = rc.declare_parameter(
+            self, "command_interface_timeout_s", 1.0,
+            "How long to wait for the command interface to confirm a change of pattern [s]", 0.01, 30.0)
+        check_period = rc.declare_parameter(
+            self, "liveness_check_period_s", 0.5, "Period of the check for vanished pattern nodes [s]", 0.05, 60.0)
+        self._liveness_timeout = rc.declare_parameter(
+            self, "pattern_liveness_timeout_s", 2.0,
+            "A pattern whose node is not in the graph and silent this long is unregistered [s]", 0.1, 600.0)
+
+        self._order_pub = self.create_publisher(PatternCommand, rc.PATTERN_COMMAND, rc.ORDER_QOS)
+        self._status_pub = self.create_publisher(GaitManagerStatus, rc.GAIT_MANAGER_STATUS, rc.LATCHED_QOS)
+        self._ci = rc.ServiceCaller(self, ChangeGaitPattern, rc.CHANGE_GAIT_PATTERN)
+        self._manager = GaitManager(self._set_active_at_command_interface, self._send_order)
+        self.create_subscription(PatternState, rc.PATTERN_STATE, self._on_pattern_state, rc.ORDER_QOS)
+        self.create_service(RegisterGaitPattern, rc.REGISTER_GAIT_PATTERN, self._on_register)
+        self.create_service(GaitPatternControl, rc.GAIT_PATTERN_CONTROL, self._on_control)
+        self.create_timer(check_period, self._check_liveness, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._publish_status()
+        self.get_logger().info("gait pattern interface up")
+
+    # ----------------------------------------------------------------- actions given to the core
+    def _set_active_at_command_interface(self, name: str) -> tuple[bool, str]:
+        response = self._ci.call(ChangeGaitPattern.Request(name=name), self._ci_timeout)
+        if response is None:
+            return False, f"no answer from {rc.CHANGE_GAIT_PATTERN} within {self._ci_timeout:g} s"
+        return response.ans == ChangeAnswer.SUCCESS, response.message
+
+    def _send_order(self, pattern_name: str, order: str, args: str) -> None:
+        message = PatternCommand(pattern_name=pattern_name, order=order, args=args)
+        message.header.stamp = self.get_clock().now().to_msg()
+        self._order_pub.publish(message)
+
+    # ----------------------------------------------------------------- services
+    def _on_register(self, request: RegisterGaitPattern.Request,
+                     response: RegisterGaitPattern.Response) -> RegisterGaitPattern.Response:
+        try:
+            specs = [rc.declaration_to_spec(declaration) for declaration in request.args]
+        except ValueError as error:
+            response.ans, response.message = RegisterAnswer.INVALID_DECLARATION, str(error)
+            return response
+        answer = self._manager.register(request.pattern_name, request.node_name, request.state_ids, specs)
+        response.ans, response.message = int(answer.code), answer.message
+        (self.get_logger().info if answer.ok else self.get_logger().warning)(f"register: {answer.message}")
+        if answer.ok:
+            self._publish_status()
+        return response
+
+    def _on_control(self, request: GaitPatternControl.Request,
+                    response: GaitPatternControl.Response) -> GaitPatternControl.Response:
+        answer = self._manager.handle(request.pattern_name, request.order, request.args)
+        response.ans, response.message = int(answer.code), answer.message
+        self.get_logger().info(f"{request.order} {request.pattern_name!r} -> {int(answer.code)}: {answer.message}")
+        if answer.ok or answer.code == GaitPatternControl.Response.COMMAND_INTERFACE_UNAVAILABLE:
+            self._publish_status()
+        return response
+
+    # ----------------------------------------------------------------- monitoring
+    def _on_pattern_state(self, message: PatternState) -> None:
+        try:
+            status = PatternStatus(message.status)
+        except ValueError:
+            return
+        if self._manager.pattern_reported(message.pattern_name, status, message.active_state):
+            self._publish_status()
+
+    def _check_liveness(self) -> None:
+        if not self._manager.patterns:
+            return
+        gone = self._manager.prune(rc.fully_qualified_names(self), self._liveness_timeout)
+        if gone:
+            self.get_logger().warning(self._manager.last_event)
+            self._publish_status()
+
+    def _publish_status(self) -> None:
+        snapshot = self._manager.snapshot()
+        status = GaitManagerStatus(
+            registered_patterns=[pattern.name for pattern in snapshot.patterns],
+            patterns=[PatternInfo(pattern_name=p.name, node_name=p.node_name, state_ids=list(p.state_ids),
+                                  args=[rc.spec_to_declaration(spec) for spec in p.args.specs.values()],
+                                  current_args=p.args.format())
+                      for p in snapshot.patterns],
+            active_pattern=snapshot.active_pattern,
+            active_state=snapshot.active_state,
+            paused=snapshot.paused,
+            last_transition_time=_time_msg(snapshot.last_transition_time),
+            last_event=snapshot.last_event,
+        )
+        status.header.stamp = _time_msg(time.time())
+        self._status_pub.publish(status)
+
+    def destroy_node(self) -> None:
+        self._ci.destroy()
+        super().destroy_node()
+
+
+def main(args: Optional[list[str]] = None) -> None:
+    rc.run_node_main(GaitPatternInterfaceNode, args)
+
+
+if __name__ == "__main__":
+    main()

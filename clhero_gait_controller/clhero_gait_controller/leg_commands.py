@@ -1,0 +1,119 @@
+"""Leg commands as plain data: the per-leg command table, its validation and its halting form.
+
+Shared by the Clhero_robot library (which builds requests) and the command interface (which
+validates and latches them). Units: rad, rad/s, rad/s^2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Sequence
+
+from .angles import TWO_PI, wrap_to_2pi
+from .robot_geometry import NUMBER_OF_LEGS
+
+#: Library defaults of the thesis: profile speed 2*pi rad/s, acceleration = deceleration 1200 rad/s^2.
+DEFAULT_VELOCITY = 2.0 * math.pi
+DEFAULT_ACCELERATION = 1200.0
+
+
+def _zeros() -> list[float]:
+    return [0.0] * NUMBER_OF_LEGS
+
+
+def _falses() -> list[bool]:
+    return [False] * NUMBER_OF_LEGS
+
+
+@dataclass
+class LegCommandSet:
+    """Six per-leg commands; `new_command` marks the legs a request really commands."""
+
+    pos: list[float] = field(default_factory=_zeros)
+    vel: list[float] = field(default_factory=_zeros)
+    acel: list[float] = field(default_factory=_zeros)
+    decel: list[float] = field(default_factory=_zeros)
+    new_acel_profile: list[bool] = field(default_factory=_falses)
+    position_command: list[bool] = field(default_factory=_falses)
+    new_command: list[bool] = field(default_factory=_falses)
+
+    FIELDS = ("pos", "vel", "acel", "decel", "new_acel_profile", "position_command", "new_command")
+
+    @classmethod
+    def halt(cls) -> "LegCommandSet":
+        """Velocity 0 on every leg: the one meaning of halting in the suite."""
+        return cls(new_command=[True] * NUMBER_OF_LEGS)
+
+    def copy(self) -> "LegCommandSet":
+        return replace(self, **{name: list(getattr(self, name)) for name in self.FIELDS})
+
+    @property
+    def is_empty(self) -> bool:
+        return not any(self.new_command)
+
+    def set_leg(self, index: int, *, position_command: bool, pos: float, vel: float,
+                acel: float, decel: float, new_acel_profile: bool) -> None:
+        """Write the command of the leg at array index `index` and flag it."""
+        self.position_command[index] = position_command
+        self.pos[index] = pos
+        self.vel[index] = vel
+        self.new_acel_profile[index] = new_acel_profile
+        self.acel[index] = acel if new_acel_profile else 0.0
+        self.decel[index] = decel if new_acel_profile else 0.0
+        self.new_command[index] = True
+
+    def merge(self, update: "LegCommandSet") -> None:
+        """Overwrite the legs flagged in `update` (sparse, per-leg commands)."""
+        for index in range(NUMBER_OF_LEGS):
+            if update.new_command[index]:
+                for name in self.FIELDS:
+                    getattr(self, name)[index] = getattr(update, name)[index]
+
+
+@dataclass(frozen=True)
+class CommandLimits:
+    """What the command interface accepts (ROS parameters of the command interface)."""
+
+    max_velocity: float = 38.0
+    max_acceleration: float = 5000.0
+
+
+def validate_command(command: LegCommandSet, limits: CommandLimits) -> str:
+    """Return '' when the request may be accepted, else why not (the request is refused whole)."""
+    for name in LegCommandSet.FIELDS:
+        values: Sequence = getattr(command, name)
+        if len(values) != NUMBER_OF_LEGS:
+            return f"{name} has {len(values)} elements, {NUMBER_OF_LEGS} expected"
+    for name in ("pos", "vel", "acel", "decel"):
+        for index, value in enumerate(getattr(command, name)):
+            if not math.isfinite(value):
+                return f"{name}[{index}] (leg {index + 1}) is not finite: {value}"
+    if command.is_empty:
+        return "no leg is flagged in new_command"
+    for index in range(NUMBER_OF_LEGS):
+        if not command.new_command[index]:
+            continue
+        leg = index + 1
+        velocity = command.vel[index]
+        if abs(velocity) > limits.max_velocity:
+            return f"leg {leg}: |vel| {abs(velocity):.3f} rad/s exceeds the limit {limits.max_velocity} rad/s"
+        if command.position_command[index]:
+            if velocity == 0.0:
+                return f"leg {leg}: a position command needs a nonzero velocity (its sign is the turning sense)"
+            if abs(command.pos[index]) > TWO_PI:
+                return f"leg {leg}: pos {command.pos[index]:.3f} rad is outside [-2*pi, 2*pi]"
+        if command.new_acel_profile[index]:
+            for name in ("acel", "decel"):
+                value = getattr(command, name)[index]
+                if not 0.0 < value <= limits.max_acceleration:
+                    return (f"leg {leg}: {name} {value:.3f} rad/s^2 is outside "
+                            f"(0, {limits.max_acceleration}] rad/s^2")
+    return ""
+
+
+def normalised(command: LegCommandSet) -> LegCommandSet:
+    """A copy with position targets wrapped to [0, 2*pi)."""
+    result = command.copy()
+    result.pos = [wrap_to_2pi(value) for value in result.pos]
+    return result

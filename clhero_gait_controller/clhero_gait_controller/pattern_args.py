@@ -1,0 +1,190 @@
+"""Gait pattern arguments: the thesis' "name: value, name: value" syntax, declared and validated.
+
+A pattern declares each argument once (type, default, range, unit). The gait pattern interface
+validates every update_args against those declarations before anything changes, and the pattern
+applies only validated values. Keys not named in an update keep their value (the original
+reset them to defaults in some patterns and kept them in others).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Any, Iterable, Mapping
+
+from .response_codes import ControlAnswer
+
+ARG_NAME_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+ARG_TYPES = ("float", "int", "bool", "choice", "string")
+_TRUE_WORDS = ("true", "1", "yes", "on")
+_FALSE_WORDS = ("false", "0", "no", "off")
+#: Longest args text accepted (a guard against garbage, not a design limit).
+MAX_ARGS_TEXT_LENGTH = 4096
+
+
+class ArgError(ValueError):
+    """An args text or value was refused; code is the GaitPatternControl answer to give."""
+
+    def __init__(self, code: ControlAnswer, message: str) -> None:
+        super().__init__(message)
+        self.code = code
+        self.message = message
+
+
+@dataclass(frozen=True)
+class ArgSpec:
+    """Declaration of one pattern argument."""
+
+    name: str
+    type: str
+    default: Any
+    minimum: float = -math.inf
+    maximum: float = math.inf
+    choices: tuple[str, ...] = ()
+    unit: str = ""
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        if not ARG_NAME_PATTERN.match(self.name):
+            raise ValueError(f"argument name {self.name!r} must match {ARG_NAME_PATTERN.pattern}")
+        if self.type not in ARG_TYPES:
+            raise ValueError(f"argument {self.name}: type must be one of {ARG_TYPES}, got {self.type!r}")
+        if self.type == "choice" and not self.choices:
+            raise ValueError(f"argument {self.name}: a choice argument needs choices")
+        if self.minimum > self.maximum:
+            raise ValueError(f"argument {self.name}: minimum {self.minimum} > maximum {self.maximum}")
+        try:
+            self.parse(self.format(self.default))
+        except ArgError as error:
+            raise ValueError(f"argument {self.name}: default {self.default!r} is invalid: {error}") from None
+
+    @classmethod
+    def from_text(cls, name: str, type: str, default_text: str, **limits: Any) -> "ArgSpec":
+        """Build a declaration whose default is given in the args syntax (as in ArgDeclaration)."""
+        probe = object.__new__(cls)
+        for key, value in dict(name=name, type=type, default=None, **limits).items():
+            object.__setattr__(probe, key, value)
+        for key in ("minimum", "maximum", "choices", "unit", "description"):
+            if key not in limits:
+                object.__setattr__(probe, key, getattr(cls, key))
+        if type not in ARG_TYPES:
+            raise ValueError(f"argument {name}: type must be one of {ARG_TYPES}, got {type!r}")
+        try:
+            default = probe.parse(default_text)
+        except ArgError as error:
+            raise ValueError(f"argument {name}: default {default_text!r} is invalid: {error}") from None
+        return cls(name, type, default, **limits)
+
+    def parse(self, text: str) -> Any:
+        """Read a value of this argument from text; raise ArgError if unreadable or out of range."""
+        text = text.strip()
+        if self.type in ("float", "int"):
+            try:
+                value: Any = float(text) if self.type == "float" else int(text)
+            except ValueError:
+                raise ArgError(ControlAnswer.INVALID_ARG_VALUE,
+                               f"{self.name}: {text!r} is not a valid {self.type}") from None
+            if not math.isfinite(value):
+                raise ArgError(ControlAnswer.INVALID_ARG_VALUE, f"{self.name}: {text!r} is not finite")
+            if not self.minimum <= value <= self.maximum:
+                raise ArgError(ControlAnswer.ARG_OUT_OF_RANGE,
+                               f"{self.name}: {value} is outside [{self.minimum}, {self.maximum}] {self.unit}".rstrip())
+            return value
+        if self.type == "bool":
+            lowered = text.lower()
+            if lowered in _TRUE_WORDS:
+                return True
+            if lowered in _FALSE_WORDS:
+                return False
+            raise ArgError(ControlAnswer.INVALID_ARG_VALUE, f"{self.name}: {text!r} is not a boolean")
+        if self.type == "choice":
+            if text not in self.choices:
+                raise ArgError(ControlAnswer.ARG_OUT_OF_RANGE,
+                               f"{self.name}: {text!r} is not one of {', '.join(self.choices)}")
+            return text
+        if not text:
+            raise ArgError(ControlAnswer.INVALID_ARG_VALUE, f"{self.name}: empty string")
+        return text
+
+    def format(self, value: Any) -> str:
+        """Write a value in the args syntax (round-trips through parse)."""
+        if self.type == "bool":
+            return "true" if value else "false"
+        if self.type == "float":
+            return repr(float(value))
+        return str(value)
+
+
+def split_args_text(text: str) -> dict[str, str]:
+    """Split "name: value, name: value" into {name: value text}; raise ArgError on bad syntax.
+
+    Whitespace around names and values is ignored; an empty text means no arguments. Values
+    cannot contain commas or colons.
+    """
+    if not isinstance(text, str):
+        raise ArgError(ControlAnswer.INVALID_ARGS_SYNTAX, "args must be text")
+    if len(text) > MAX_ARGS_TEXT_LENGTH:
+        raise ArgError(ControlAnswer.INVALID_ARGS_SYNTAX, f"args longer than {MAX_ARGS_TEXT_LENGTH} characters")
+    if not text.strip():
+        return {}
+    pairs: dict[str, str] = {}
+    for piece in text.split(","):
+        if ":" not in piece:
+            raise ArgError(ControlAnswer.INVALID_ARGS_SYNTAX,
+                           f"{piece.strip()!r} is not 'name: value' (syntax: name1: value1, name2: value2)")
+        name, value = (part.strip() for part in piece.split(":", 1))
+        if not ARG_NAME_PATTERN.match(name):
+            raise ArgError(ControlAnswer.INVALID_ARGS_SYNTAX, f"{name!r} is not a valid argument name")
+        if not value or ":" in value:
+            raise ArgError(ControlAnswer.INVALID_ARGS_SYNTAX, f"argument {name} has no single value")
+        if name in pairs:
+            raise ArgError(ControlAnswer.INVALID_ARGS_SYNTAX, f"argument {name} given twice")
+        pairs[name] = value
+    return pairs
+
+
+@dataclass
+class ArgSet:
+    """The declared arguments of one pattern and their current values."""
+
+    specs: dict[str, ArgSpec]
+    values: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def from_specs(cls, specs: Iterable[ArgSpec]) -> "ArgSet":
+        spec_map: dict[str, ArgSpec] = {}
+        for spec in specs:
+            if spec.name in spec_map:
+                raise ValueError(f"argument {spec.name} declared twice")
+            spec_map[spec.name] = spec
+        return cls(spec_map, {name: spec.default for name, spec in spec_map.items()})
+
+    def validate(self, text: str) -> dict[str, Any]:
+        """Parse and check an update; return the typed values; change nothing."""
+        parsed: dict[str, Any] = {}
+        for name, value_text in split_args_text(text).items():
+            spec = self.specs.get(name)
+            if spec is None:
+                known = ", ".join(self.specs) or "none"
+                raise ArgError(ControlAnswer.UNKNOWN_ARG, f"unknown argument {name!r} (declared: {known})")
+            parsed[name] = spec.parse(value_text)
+        return parsed
+
+    def apply(self, values: Mapping[str, Any]) -> None:
+        """Store already validated values."""
+        for name in values:
+            if name not in self.specs:
+                raise KeyError(name)
+        self.values.update(values)
+
+    def update(self, text: str) -> dict[str, Any]:
+        """Validate then apply an update; return the values it set."""
+        values = self.validate(text)
+        self.apply(values)
+        return values
+
+    def format(self, values: Mapping[str, Any] | None = None) -> str:
+        """The given values (default: all current values) in the args syntax."""
+        shown = self.values if values is None else values
+        return ", ".join(f"{name}: {self.specs[name].format(value)}" for name, value in shown.items())

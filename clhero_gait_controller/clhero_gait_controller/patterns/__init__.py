@@ -1,0 +1,1 @@
+"""Gait pattern nodes, each written with the Clhero_robot library."""

@@ -1,0 +1,202 @@
+"""What every clhero node shell shares: names, QoS, parameters, executors, message conversions.
+
+Only translation lives here; behaviour lives in the ROS-free core modules.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from typing import Any, Callable, Optional, Sequence
+
+import rclpy
+from rclpy.client import Client
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+from clhero_msgs.msg import ArgDeclaration, LegCommand
+from clhero_msgs.srv import LegCommandRequest
+
+from .leg_commands import LegCommandSet
+from .pattern_args import ArgSpec
+
+# Topic and service names (relative, so that a namespace applies to the whole chain).
+LEGS_COMMAND = "legs_command"
+LEGS_STATE = "legs_state"
+LEGS_STATE_COM = "legs_state_com"
+PATTERN_COMMAND = "pattern_command"
+PATTERN_STATE = "pattern_state"
+GAIT_MANAGER_STATUS = "gait_manager_status"
+EMERGENCY_STOP_ACTIVE = "emergency_stop_active"
+REGISTER_GAIT_PATTERN = "register_gait_pattern"
+GAIT_PATTERN_CONTROL = "gait_pattern_control"
+CHANGE_GAIT_PATTERN = "change_gait_pattern"
+LEG_COMMAND_REQUEST = "leg_command_request"
+EMERGENCY_STOP = "emergency_stop"
+
+#: Leg commands and orders: reliable, a short queue (never replay a backlog of stale commands).
+COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+#: Leg state streams: reliable (lost nothing up to 2-5 kHz here), the newest sample matters.
+STATE_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+#: Status topics: latched, a late subscriber gets the last value.
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+#: Orders to patterns: reliable and deep enough for bursts of orders.
+ORDER_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+
+#: How long an executor waits per spin_once (the EventsExecutor must spin with a finite timeout).
+SPIN_TIMEOUT_S = 0.1
+
+
+def declare_parameter(node: Node, name: str, default: Any, description: str,
+                      minimum: Optional[float] = None, maximum: Optional[float] = None,
+                      read_only: bool = False) -> Any:
+    """Declare a parameter with a descriptor (and a range for numbers); return its value."""
+    descriptor = ParameterDescriptor(description=description, read_only=read_only)
+    if minimum is not None and maximum is not None:
+        if isinstance(default, bool):
+            pass
+        elif isinstance(default, int):
+            descriptor.integer_range = [IntegerRange(from_value=int(minimum), to_value=int(maximum), step=0)]
+        elif isinstance(default, float):
+            descriptor.floating_point_range = [FloatingPointRange(from_value=float(minimum),
+                                                                  to_value=float(maximum), step=0.0)]
+    return node.declare_parameter(name, default, descriptor).value
+
+
+def make_executor(context: Optional[rclpy.context.Context] = None):
+    """One executor per process: the EventsExecutor where this rclpy has it (see rclpy-performance.md)."""
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:  # pragma: no cover - older rclpy
+        return SingleThreadedExecutor(context=context)
+    return EventsExecutor(context=context)
+
+
+def spin_nodes(nodes: Sequence[Node], keep_running: Callable[[], bool] = lambda: True,
+               executor: Any = None) -> None:
+    """Spin nodes in one executor until shutdown (Ctrl-C, SIGTERM) or keep_running() is False."""
+    context = nodes[0].context
+    executor = executor or make_executor(context)
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        while context.ok() and keep_running():
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for node in nodes:
+            executor.remove_node(node)
+
+
+def run_node_main(node_factory: Callable[[], Node], args: Optional[list[str]] = None) -> None:
+    """The main() of a single-node executable."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = node_factory()
+        spin_nodes([node])
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+def call_blocking(client: Client, request: Any, timeout: float) -> Optional[Any]:
+    """Call a service from a thread that is not spinning the client's node; None on timeout.
+
+    The response is delivered by the executor spinning the node in another thread; waiting on
+    an Event (not spin_until_future_complete) keeps round trips at about half a millisecond.
+    """
+    done = threading.Event()
+    future = client.call_async(request)
+    future.add_done_callback(lambda _: done.set())
+    if not done.wait(timeout):
+        client.remove_pending_request(future)
+        return None
+    return future.result()
+
+
+class ServiceCaller:
+    """Blocking service calls usable from inside a callback of another node.
+
+    A node's callback cannot wait for a response its own executor must deliver, so the client
+    lives on a private node spun by a private executor thread.
+    """
+
+    def __init__(self, owner: Node, service_type: Any, service_name: str) -> None:
+        self._node = rclpy.create_node(f"{owner.get_name()}_caller", namespace=owner.get_namespace(),
+                                       context=owner.context, start_parameter_services=False)
+        self._client = self._node.create_client(service_type, service_name)
+        self._executor = SingleThreadedExecutor(context=owner.context)
+        self._executor.add_node(self._node)
+        self._running = True
+        self._thread = threading.Thread(target=self._spin, name=f"{service_name}_caller", daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            while self._running and self._node.context.ok():
+                self._executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+
+    def ready(self) -> bool:
+        return self._client.service_is_ready()
+
+    def call(self, request: Any, timeout: float) -> Optional[Any]:
+        if not self._client.service_is_ready() and not self._client.wait_for_service(timeout_sec=timeout):
+            return None
+        return call_blocking(self._client, request, timeout)
+
+    def destroy(self) -> None:
+        self._running = False
+        self._thread.join(timeout=1.0)
+        self._executor.remove_node(self._node)
+        self._node.destroy_node()
+
+
+# --------------------------------------------------------------------- conversions
+def spec_to_declaration(spec: ArgSpec) -> ArgDeclaration:
+    return ArgDeclaration(name=spec.name, type=spec.type, default_value=spec.format(spec.default),
+                          min_value=float(spec.minimum), max_value=float(spec.maximum),
+                          choices=list(spec.choices), unit=spec.unit, description=spec.description)
+
+
+def declaration_to_spec(declaration: ArgDeclaration) -> ArgSpec:
+    """Rebuild an ArgSpec; raises ValueError for an inconsistent declaration."""
+    minimum = -math.inf if math.isnan(declaration.min_value) else declaration.min_value
+    maximum = math.inf if math.isnan(declaration.max_value) else declaration.max_value
+    return ArgSpec.from_text(declaration.name, declaration.type, declaration.default_value,
+                             minimum=minimum, maximum=maximum, choices=tuple(declaration.choices),
+                             unit=declaration.unit, description=declaration.description)
+
+
+def command_set_to_request(command: LegCommandSet, pattern_name: str) -> LegCommandRequest.Request:
+    request = LegCommandRequest.Request(gait_pattern_name=pattern_name)
+    for name in LegCommandSet.FIELDS:
+        setattr(request, name, list(getattr(command, name)))
+    return request
+
+
+def request_to_command_set(request: LegCommandRequest.Request) -> LegCommandSet:
+    return LegCommandSet(**{name: [v for v in getattr(request, name)] for name in LegCommandSet.FIELDS})
+
+
+def command_set_to_message(command: LegCommandSet, source_pattern: str, stamp: Any) -> LegCommand:
+    message = LegCommand(source_pattern=source_pattern)
+    message.header.stamp = stamp
+    for name in LegCommandSet.FIELDS[:-1]:
+        setattr(message, name, list(getattr(command, name)))
+    return message
+
+
+def fully_qualified_names(node: Node) -> set[str]:
+    """Fully qualified names of the nodes in the graph."""
+    return {(namespace.rstrip("/") + "/" + name) for name, namespace in node.get_node_names_and_namespaces()}

@@ -1,0 +1,23 @@
+# Defaults of the gait controller nodes (load with --ros-args --params-file).
+gait_pattern_interface:
+  ros__parameters:
+    command_interface_timeout_s: 1.0   # wait for change_gait_pattern [s]
+    liveness_check_period_s: 0.5       # check for vanished pattern nodes [s]
+    pattern_liveness_timeout_s: 2.0    # unregister a pattern gone from the graph and silent this long [s]
+
+command_interface:
+  ros__parameters:
+    state_relay_rate_hz: 200.0         # highest legs_state_com rate [Hz]
+    command_resend_rate_hz: 20.0       # re-send of the latched legs_command [Hz]; 0 = never
+    pattern_timeout_s: 0.5             # halt when the active pattern is silent this long [s]
+    watchdog_rate_hz: 50.0             # silent-pattern check [Hz]
+    max_leg_velocity: 38.0             # [rad/s] (motor limit at the leg)
+    max_leg_acceleration: 5000.0       # [rad/s^2]
+
+# Every pattern node (Clhero_robot library) accepts these.
+/**:
+  ros__parameters:
+    leg_state_timeout_s: 2.0           # leg-state getters wait this long for a first state [s]
+    command_timeout_s: 1.0             # send_commands waits this long for an answer [s]
+    heartbeat_rate_hz: 10.0            # pattern_state heartbeat [Hz]
+    registration_retry_period_s: 0.5   # pause between registration attempts [s]

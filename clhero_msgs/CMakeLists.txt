@@ -1,0 +1,26 @@
+cmake_minimum_required(VERSION 3.8)
+project(clhero_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(builtin_interfaces REQUIRED)
+find_package(std_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/ArgDeclaration.msg"
+  "msg/GaitManagerStatus.msg"
+  "msg/LegCommand.msg"
+  "msg/LegState.msg"
+  "msg/OffsetSetting.msg"
+  "msg/PatternCommand.msg"
+  "msg/PatternInfo.msg"
+  "msg/PatternState.msg"
+  "srv/ChangeGaitPattern.srv"
+  "srv/GaitPatternControl.srv"
+  "srv/LegCommandRequest.srv"
+  "srv/RegisterGaitPattern.srv"
+  DEPENDENCIES builtin_interfaces std_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

@@ -1,0 +1,1 @@
+"""clhero_odom: leg odometry (filled by a later issue)."""
