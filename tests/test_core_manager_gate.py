@@ -1,0 +1,201 @@
+import math
+
+import pytest
+
+from clhero_gait_controller.command_gate import CommandGate
+from clhero_gait_controller.gait_manager import GaitManager
+from clhero_gait_controller.leg_commands import CommandLimits, LegCommandSet
+from clhero_gait_controller.pattern_args import ArgSpec
+from clhero_gait_controller.response_codes import CommandAnswer, ControlAnswer, RegisterAnswer
+
+ARGS = [ArgSpec("velocity", "float", 1.0, minimum=0.1, maximum=6.0, unit="rad/s")]
+
+
+class FakeChain:
+    def __init__(self):
+        self.log: list[tuple] = []
+        self.ci_ok = True
+
+    def set_active(self, name):
+        self.log.append(("ci", name))
+        return self.ci_ok, "ok" if self.ci_ok else "down"
+
+    def send(self, name, order, args):
+        self.log.append((order, name, args))
+
+
+@pytest.fixture
+def manager():
+    chain = FakeChain()
+    manager = GaitManager(chain.set_active, chain.send, clock=lambda: 100.0)
+    for name in ("walk", "turn"):
+        assert manager.register(name, f"/{name}_node", [1, 2], ARGS).ok
+    manager.chain = chain
+    return manager
+
+
+def test_registration_rules(manager):
+    assert manager.register("walk", "/other", [1], ARGS).code == RegisterAnswer.DUPLICATE_NAME
+    assert manager.register("walk", "/walk_node", [1, 2, 3], ARGS).ok  # same node refreshes
+    assert manager.patterns["walk"].state_ids == (1, 2, 3)
+    for bad in ("", "has space", "x" * 65, "semi;colon"):
+        assert manager.register(bad, "/n", [1], ARGS).code == RegisterAnswer.INVALID_NAME
+    assert manager.register("bad_states", "/n", [0, 1], ARGS).code == RegisterAnswer.INVALID_DECLARATION
+    assert manager.register("bad_args", "/n", [1], ARGS * 2).code == RegisterAnswer.INVALID_DECLARATION
+
+
+def test_start_stops_the_previous_pattern_before_activating_the_new_one(manager):
+    log = manager.chain.log
+    assert manager.handle("walk", "start", "").ok
+    log.clear()
+    assert manager.handle("turn", "start", "velocity: 2").ok
+    assert log == [("stop", "walk", ""), ("ci", "turn"), ("start", "turn", "velocity: 2.0")]
+    assert manager.active_pattern == "turn"
+    assert manager.patterns["turn"].args.values["velocity"] == 2.0
+
+
+def test_stop_clears_the_active_pattern_and_halts(manager):
+    manager.handle("walk", "start", "")
+    manager.chain.log.clear()
+    answer = manager.handle("walk", "stop", "")
+    assert answer.ok and manager.active_pattern == ""
+    assert manager.chain.log == [("stop", "walk", ""), ("ci", "")]
+    assert manager.handle("walk", "stop", "").code == ControlAnswer.NOT_ACTIVE_PATTERN
+
+
+@pytest.mark.parametrize("pattern, order, args, code", [
+    ("walk", "dance", "", ControlAnswer.UNKNOWN_ORDER),
+    ("", "start", "", ControlAnswer.NOT_REGISTERED),
+    ("ghost", "start", "", ControlAnswer.NOT_REGISTERED),
+    ("ghost", "update_args", "velocity: 1", ControlAnswer.NOT_REGISTERED),
+    ("turn", "pause", "", ControlAnswer.NOT_ACTIVE_PATTERN),
+    ("turn", "force_state", "1", ControlAnswer.NOT_ACTIVE_PATTERN),
+    ("walk", "continue", "", ControlAnswer.INVALID_IN_CURRENT_STATE),
+    ("walk", "update_args", "velocity: 60", ControlAnswer.ARG_OUT_OF_RANGE),
+    ("walk", "update_args", "velocity: nan", ControlAnswer.INVALID_ARG_VALUE),
+    ("walk", "update_args", "speed: 1", ControlAnswer.UNKNOWN_ARG),
+    ("walk", "update_args", "velocity", ControlAnswer.INVALID_ARGS_SYNTAX),
+    ("walk", "update_args", "", ControlAnswer.INVALID_ARGS_SYNTAX),
+    ("walk", "force_state", "9", ControlAnswer.UNKNOWN_STATE),
+    ("walk", "force_state", "one", ControlAnswer.UNKNOWN_STATE),
+    ("turn", "start", "velocity: -1", ControlAnswer.ARG_OUT_OF_RANGE),
+])
+def test_refused_orders_change_nothing(manager, pattern, order, args, code):
+    manager.handle("walk", "start", "")
+    manager.chain.log.clear()
+    before = (manager.active_pattern, manager.paused, {n: dict(p.args.values) for n, p in manager.patterns.items()})
+    answer = manager.handle(pattern, order, args)
+    assert answer.code == code and answer.message
+    assert manager.chain.log == []
+    assert before == (manager.active_pattern, manager.paused,
+                      {n: dict(p.args.values) for n, p in manager.patterns.items()})
+
+
+def test_pause_continue_force_state_update_args(manager):
+    manager.handle("walk", "start", "")
+    assert manager.handle("walk", "pause", "").ok and manager.paused
+    assert manager.handle("walk", "pause", "").code == ControlAnswer.INVALID_IN_CURRENT_STATE
+    assert manager.handle("walk", "continue", "").ok and not manager.paused
+    assert manager.handle("walk", "force_state", " 2 ").ok
+    assert manager.handle("walk", "force_state", "0").ok
+    assert manager.handle("turn", "update_args", "velocity: 3").ok  # inactive patterns take args too
+    assert ("update_args", "turn", "velocity: 3.0") in manager.chain.log
+
+
+def test_command_interface_down_leaves_no_active_pattern(manager):
+    manager.handle("walk", "start", "")
+    manager.chain.ci_ok = False
+    answer = manager.handle("turn", "start", "")
+    assert answer.code == ControlAnswer.COMMAND_INTERFACE_UNAVAILABLE
+    assert manager.active_pattern == ""
+
+
+def test_vanished_active_pattern_is_unregistered_and_legs_halted():
+    chain = FakeChain()
+    now = [0.0]
+    manager = GaitManager(chain.set_active, chain.send, clock=lambda: now[0])
+    manager.register("walk", "/walk_node", [1], ARGS)
+    manager.handle("walk", "start", "")
+    now[0] = 1.0
+    assert manager.prune({"/walk_node"}, liveness_timeout=0.5) == []
+    assert manager.prune(set(), liveness_timeout=5.0) == []  # heartbeat recent enough
+    now[0] = 10.0
+    assert manager.prune(set(), liveness_timeout=5.0) == ["walk"]
+    assert manager.active_pattern == "" and chain.log[-1] == ("ci", "")
+    assert "disappeared" in manager.last_event and "halted" in manager.last_event
+
+
+# ---------------------------------------------------------------- command gate
+def velocity_command(legs, velocity):
+    command = LegCommandSet()
+    for leg in legs:
+        command.set_leg(leg - 1, position_command=False, pos=0.0, vel=velocity, acel=100.0, decel=100.0,
+                        new_acel_profile=True)
+    return command
+
+
+def test_gate_accepts_only_the_active_pattern_and_halts_on_change():
+    gate = CommandGate(CommandLimits(), pattern_timeout=0.5)
+    assert gate.request("walk", velocity_command([1], 1.0))[0] == CommandAnswer.NOT_ACTIVE_PATTERN
+    gate.set_active("walk")
+    code, _, published = gate.request("walk", velocity_command([1, 2], 1.5))
+    assert code == CommandAnswer.ACCEPTED and published.source_pattern == "walk"
+    assert published.table.vel[:3] == [1.5, 1.5, 0.0]
+    assert gate.request("turn", velocity_command([1], 1.0))[0] == CommandAnswer.NOT_ACTIVE_PATTERN
+    halt = gate.set_active("turn")
+    assert halt.source_pattern == "" and halt.table.vel == [0.0] * 6 and not any(halt.table.position_command)
+
+
+@pytest.mark.parametrize("mutate", [
+    lambda c: c.vel.__setitem__(0, math.nan),
+    lambda c: c.pos.__setitem__(3, math.inf),
+    lambda c: c.vel.__setitem__(0, 1e9),
+    lambda c: c.acel.__setitem__(0, -5.0),
+    lambda c: c.decel.__setitem__(0, 1e12),
+    lambda c: c.new_command.__setitem__(0, False),
+    lambda c: c.vel.pop(),
+    lambda c: (c.position_command.__setitem__(0, True), c.vel.__setitem__(0, 0.0)),
+    lambda c: (c.position_command.__setitem__(0, True), c.pos.__setitem__(0, 100.0)),
+])
+def test_gate_refuses_invalid_requests_whole(mutate):
+    gate = CommandGate(CommandLimits(), pattern_timeout=0.5)
+    gate.set_active("walk")
+    gate.request("walk", velocity_command([2], 0.7))
+    command = velocity_command([1], 1.0)
+    mutate(command)
+    code, message, published = gate.request("walk", command)
+    assert code == CommandAnswer.INVALID_COMMAND and message and published is None
+    assert gate.repeat().table.vel == [0.0, 0.7, 0.0, 0.0, 0.0, 0.0]
+
+
+def test_gate_emergency_stop_and_silence_watchdog():
+    now = [0.0]
+    gate = CommandGate(CommandLimits(), pattern_timeout=0.5, clock=lambda: now[0])
+    gate.set_active("walk")
+    gate.request("walk", velocity_command([1, 2, 3], 2.0))
+    halt = gate.engage_emergency_stop()
+    assert halt.table.vel == [0.0] * 6
+    assert gate.request("walk", velocity_command([1], 1.0))[0] == CommandAnswer.EMERGENCY_STOP
+    gate.release_emergency_stop()
+    assert gate.request("walk", velocity_command([1], 1.0))[0] == CommandAnswer.ACCEPTED
+    now[0] = 0.4
+    assert gate.check_silence() is None
+    now[0] = 1.0
+    silence = gate.check_silence()
+    assert silence is not None and silence.table.vel == [0.0] * 6
+    assert gate.check_silence() is None  # halts once
+    gate.heard_from("walk")
+    assert not gate.silence_halted
+
+
+def test_repeat_sends_the_profile_flag_once_and_wraps_positions():
+    gate = CommandGate(CommandLimits(), pattern_timeout=0.5)
+    gate.set_active("walk")
+    command = LegCommandSet()
+    command.set_leg(0, position_command=True, pos=-math.pi / 2, vel=1.0, acel=10.0, decel=10.0,
+                    new_acel_profile=True)
+    _, _, published = gate.request("walk", command)
+    assert published.table.new_acel_profile[0] is True
+    assert published.table.pos[0] == pytest.approx(3 * math.pi / 2)
+    assert gate.repeat().table.new_acel_profile[0] is False
+    assert gate.repeat().table.pos[0] == pytest.approx(3 * math.pi / 2)
