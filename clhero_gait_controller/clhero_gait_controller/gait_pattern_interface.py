@@ -80,9 +80,11 @@ class GaitPatternInterfaceNode(Node):
             return response
         answer = self._manager.register(request.pattern_name, request.node_name, request.state_ids, specs)
         response.ans, response.message = int(answer.code), answer.message
-        (self.get_logger().info if answer.ok else self.get_logger().warning)(f"register: {answer.message}")
         if answer.ok:
+            self.get_logger().info(f"register: {answer.message}")
             self._publish_status()
+        else:
+            self.get_logger().warning(f"register refused: {answer.message}")
         return response
 
     def _on_control(self, request: GaitPatternControl.Request,

@@ -84,7 +84,12 @@ def spin_nodes(nodes: Sequence[Node], keep_running: Callable[[], bool] = lambda:
         executor.add_node(node)
     try:
         while context.ok() and keep_running():
-            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+            try:
+                executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+            except (KeyboardInterrupt, ExternalShutdownException):
+                raise
+            except Exception as error:  # a faulty callback must not take the node down
+                nodes[0].get_logger().error(f"callback raised {type(error).__name__}: {error}")
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

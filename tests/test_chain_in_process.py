@@ -1,0 +1,234 @@
+"""The gait controller chain with real rclpy nodes (in-process executors, real DDS)."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+
+from chain_helpers import Chain, wait_until
+from clhero_gait_controller.clhero_robot import ClheroRobot
+from clhero_gait_controller.fsm import PatternStatus
+from clhero_gait_controller.pattern_args import ArgSpec
+from clhero_gait_controller.patterns import check_mode
+from clhero_gait_controller.robot_geometry import ALL_LEGS
+from clhero_msgs.msg import ArgDeclaration, LegState
+from clhero_msgs.srv import GaitPatternControl, LegCommandRequest, RegisterGaitPattern
+from clhero_gait_controller import ros_common as rc
+
+Answer = GaitPatternControl.Response
+
+
+def make_check_mode(context) -> ClheroRobot:
+    robot = ClheroRobot(check_mode.PATTERN_NAME, args=check_mode.ARGS, context=context)
+    robot.attach_state(1, check_mode.state_1, initial=True)
+    robot.attach_state(2, check_mode.state_2)
+    robot.buffer_commands(True)
+    return robot
+
+
+def make_spinner(context, name: str, velocity: float) -> ClheroRobot:
+    """A pattern that turns every leg at a velocity that identifies it."""
+    robot = ClheroRobot(name, args=[ArgSpec("gain", "float", 1.0, 0.0, 2.0)], context=context)
+
+    def state_1(r: ClheroRobot) -> None:
+        for _ in r.state_loop(rate_hz=50.0):
+            r.set_leg_velocity(ALL_LEGS, velocity)
+
+    robot.attach_state(1, state_1, initial=True)
+    return robot
+
+
+@pytest.fixture
+def chain(ros_context):
+    chain = Chain(ros_context)
+    yield chain
+    chain.close()
+
+
+def positions(chain: Chain) -> list[float]:
+    state = chain.recorder.last_state()
+    return list(state.pos) if state else []
+
+
+def test_registration_works_whatever_starts_first(ros_context):
+    chain = Chain(ros_context, with_manager=False)
+    try:
+        robot = make_check_mode(ros_context)
+        chain.add_patterns(robot)
+        time.sleep(1.0)  # the pattern retries while the manager is absent
+        assert not robot.registered
+        chain.start_manager()
+        assert chain.commander.wait_for_patterns(["check_mode"], timeout=15.0)
+        info = chain.commander.status().patterns[0]
+        assert info.node_name == "/check_mode" and list(info.state_ids) == [1, 2]
+        assert info.args[0].name == "velocity" and info.args[0].unit == "rad/s"
+    finally:
+        chain.close()
+
+
+def test_check_mode_cycle_with_pause_continue_and_stop(chain, ros_context):
+    chain.add_patterns(make_check_mode(ros_context))
+    commander = chain.commander
+    assert commander.wait_for_patterns(["check_mode"], 15.0)
+    assert commander.start("check_mode", "velocity: 4.0").ok
+    # state 1: every leg forward to 90 deg, then state 2
+    assert commander.wait_for_status(lambda s: s.active_state == 2, 10.0)
+    assert all(abs(p - math.pi / 2) < math.radians(30) for p in positions(chain))
+    result = commander.pause("check_mode")
+    assert result.ok, result.message
+    assert commander.wait_for_status(lambda s: s.paused, 5.0)
+    time.sleep(0.3)
+    frozen = positions(chain)
+    time.sleep(0.5)
+    assert positions(chain) == pytest.approx(frozen, abs=1e-6)  # pause holds the legs
+    assert chain.recorder.last_state().vel == pytest.approx([0.0] * 6)
+    assert commander.status().active_state == 2
+    assert commander.resume("check_mode").ok
+    # state 2 goes backwards to 270 deg: the legs move below 90 deg
+    assert wait_until(lambda: all(math.radians(100) < p < math.radians(280) or p < math.radians(80)
+                                  for p in positions(chain)) and positions(chain) != frozen, 5.0)
+    assert commander.wait_for_status(lambda s: s.active_state == 1, 10.0)
+    assert commander.stop("check_mode").ok
+    status = commander.wait_for_status(lambda s: s.active_pattern == "", 5.0)
+    assert status is not None and "halted" in status.last_event
+    time.sleep(0.3)
+    assert chain.recorder.last_state().vel == pytest.approx([0.0] * 6)
+    assert chain.recorder.commands[-1][1].vel.tolist() == [0.0] * 6
+
+
+def test_every_order_answers_its_codes(chain, ros_context):
+    chain.add_patterns(make_check_mode(ros_context), make_spinner(ros_context, "spinner", 1.0))
+    c = chain.commander
+    assert c.wait_for_patterns(["check_mode", "spinner"], 15.0)
+    assert c.order("check_mode", "jump").code == Answer.UNKNOWN_ORDER
+    assert c.order("check_mode", "").code == Answer.UNKNOWN_ORDER
+    assert c.start("nobody").code == Answer.NOT_REGISTERED
+    assert c.start("").code == Answer.NOT_REGISTERED
+    assert c.pause("check_mode").code == Answer.NOT_ACTIVE_PATTERN
+    assert c.start("check_mode", "velocity: x").code == Answer.INVALID_ARG_VALUE
+    assert c.start("check_mode").ok
+    assert c.resume("check_mode").code == Answer.INVALID_IN_CURRENT_STATE
+    assert c.stop("spinner").code == Answer.NOT_ACTIVE_PATTERN
+    assert c.force_state("check_mode", 5).code == Answer.UNKNOWN_STATE
+    assert c.force_state("check_mode", "x").code == Answer.UNKNOWN_STATE
+    assert c.update_args("check_mode", "velocity: 1e400").code == Answer.INVALID_ARG_VALUE
+    assert c.update_args("check_mode", "velocity: 50").code == Answer.ARG_OUT_OF_RANGE
+    assert c.update_args("check_mode", "colour: red").code == Answer.UNKNOWN_ARG
+    assert c.update_args("check_mode", ",,,").code == Answer.INVALID_ARGS_SYNTAX
+    assert c.update_args("check_mode", "\x00\xff" * 100).code == Answer.INVALID_ARGS_SYNTAX
+    assert c.update_args("check_mode", "velocity: 2.5").ok
+    status = c.wait_for_status(lambda s: "velocity: 2.5" in s.patterns[0].current_args, 5.0)
+    assert status is not None
+    # force_state (debug) really moves the FSM
+    assert c.wait_for_status(lambda s: s.active_state in (1, 2), 5.0)
+    assert c.force_state("check_mode", 2).ok
+    assert c.wait_for_status(lambda s: s.active_state == 2, 5.0)
+    assert c.pause("check_mode").ok
+    assert c.pause("check_mode").code == Answer.INVALID_IN_CURRENT_STATE
+    # start of another pattern stops the previous one first
+    assert c.start("spinner").ok
+    status = c.wait_for_status(lambda s: s.active_pattern == "spinner" and s.active_state == 1, 5.0)
+    assert status is not None and not status.paused
+    robots = {robot.pattern_name: robot for runner in chain.runners for robot in runner.robots}
+    assert wait_until(lambda: robots["check_mode"].status() == PatternStatus.STOPPED, 5.0)
+    assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [1.0] * 6, 5.0)
+    assert c.stop("spinner").ok
+    assert c.stop("spinner").code == Answer.NOT_ACTIVE_PATTERN
+
+
+def test_emergency_stop_halts_and_refuses_until_released(chain, ros_context):
+    chain.add_patterns(make_spinner(ros_context, "spinner", 2.0))
+    c = chain.commander
+    assert c.wait_for_patterns(["spinner"], 15.0)
+    assert c.start("spinner").ok
+    assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [2.0] * 6, 5.0)
+    ok, message = c.set_emergency_stop(True)
+    assert ok and "engaged" in message
+    engaged_at = time.monotonic()
+    time.sleep(0.5)
+    assert chain.recorder.last_state().vel.tolist() == [0.0] * 6
+    assert all(m.vel.tolist() == [0.0] * 6 for m in chain.recorder.commands_since(engaged_at + 0.05))
+    client = chain.commander.node.create_client(LegCommandRequest, rc.LEG_COMMAND_REQUEST)
+    assert client.wait_for_service(timeout_sec=5.0)
+    request = LegCommandRequest.Request(gait_pattern_name="spinner", new_command=[True] * 6, vel=[1.0] * 6)
+    assert rc.call_blocking(client, request, 5.0).ans == LegCommandRequest.Response.EMERGENCY_STOP
+    assert c.set_emergency_stop(False)[0]
+    assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [2.0] * 6, 5.0)
+
+
+def test_malformed_inputs_get_codes_and_nothing_dies(chain, ros_context):
+    chain.add_patterns(make_spinner(ros_context, "spinner", 1.0))
+    c = chain.commander
+    assert c.wait_for_patterns(["spinner"], 15.0)
+    node = c.node
+    register = node.create_client(RegisterGaitPattern, rc.REGISTER_GAIT_PATTERN)
+    command = node.create_client(LegCommandRequest, rc.LEG_COMMAND_REQUEST)
+    assert register.wait_for_service(timeout_sec=5.0) and command.wait_for_service(timeout_sec=5.0)
+
+    def reg(**fields):
+        return rc.call_blocking(register, RegisterGaitPattern.Request(**fields), 5.0).ans
+
+    R = RegisterGaitPattern.Response
+    assert reg(pattern_name="", node_name="/x") == R.INVALID_NAME
+    assert reg(pattern_name="a b", node_name="/x") == R.INVALID_NAME
+    assert reg(pattern_name="spinner", node_name="/impostor") == R.DUPLICATE_NAME
+    assert reg(pattern_name="p", node_name="/x", state_ids=[-3]) == R.INVALID_DECLARATION
+    assert reg(pattern_name="p", node_name="/x",
+               args=[ArgDeclaration(name="v", type="float", default_value="nan", min_value=0.0, max_value=1.0)]) \
+        == R.INVALID_DECLARATION
+    assert reg(pattern_name="p", node_name="/x",
+               args=[ArgDeclaration(name="v", type="quaternion", default_value="1")]) == R.INVALID_DECLARATION
+
+    assert c.start("spinner").ok
+    assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [1.0] * 6, 5.0)
+    C = LegCommandRequest.Response
+    for fields in ({"vel": [math.nan] * 6}, {"vel": [math.inf] + [0.0] * 5}, {"vel": [1e30] * 6},
+                   {"pos": [1e300] * 6, "position_command": [True] * 6, "vel": [1.0] * 6},
+                   {"acel": [-1.0] * 6, "new_acel_profile": [True] * 6, "vel": [1.0] * 6},
+                   {"new_command": [False] * 6, "vel": [1.0] * 6}):
+        request = LegCommandRequest.Request(gait_pattern_name="spinner", **{"new_command": [True] * 6, **fields})
+        response = rc.call_blocking(command, request, 5.0)
+        assert response.ans == C.INVALID_COMMAND and response.message
+    rogue = LegCommandRequest.Request(gait_pattern_name="rogue", new_command=[True] * 6, vel=[5.0] * 6)
+    assert rc.call_blocking(command, rogue, 5.0).ans == C.NOT_ACTIVE_PATTERN
+    # a legs_state with wrong array sizes is dropped, not relayed
+    bad_state = node.create_publisher(LegState, rc.LEGS_STATE, rc.STATE_QOS)
+    for _ in range(20):
+        bad_state.publish(LegState(pos=[1.0] * 3, vel=[0.0] * 6, torq=[]))
+        time.sleep(0.01)
+    # everything still answers and the legs still do what the active pattern says
+    assert all(m.vel.tolist() in ([1.0] * 6, [0.0] * 6) for _, m in chain.recorder.commands)
+    assert c.update_args("spinner", "gain: 2").ok
+    assert chain.recorder.last_state().vel.tolist() == [1.0] * 6
+    # wrong array sizes: the Python types do not check them; the request must still be answered
+    # and the command interface keeps serving
+    for size in (0, 5, 7):
+        wrong = LegCommandRequest.Request(gait_pattern_name="spinner", new_command=[True] * 6, vel=[3.0] * size)
+        try:
+            response = rc.call_blocking(command, wrong, 5.0)
+        except Exception as error:  # refused by the client-side serialisation
+            assert str(error)
+            continue
+        assert response is not None, f"size {size}: no answer"
+        assert response.ans in (C.ACCEPTED, C.INVALID_COMMAND)
+    assert rc.call_blocking(command, LegCommandRequest.Request(gait_pattern_name="spinner", new_command=[True] * 6,
+                                                               vel=[1.0] * 6), 5.0).ans == C.ACCEPTED
+    assert c.stop("spinner").ok
+
+
+def test_a_silent_active_pattern_gets_the_legs_halted(chain, ros_context):
+    robot = make_spinner(ros_context, "spinner", 1.5)
+    runner = chain.add_patterns(robot)
+    c = chain.commander
+    assert c.wait_for_patterns(["spinner"], 15.0)
+    assert c.start("spinner").ok
+    assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [1.5] * 6, 5.0)
+    runner.stop()  # the pattern node goes away: no heartbeat, no command
+    silent_since = time.monotonic()
+    assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [0.0] * 6, 5.0)
+    halted_after = time.monotonic() - silent_since
+    assert halted_after < 0.5 + 1.0  # 0.5 s timeout, generous margin for a loaded 2-core machine
+    status = c.wait_for_status(lambda s: "spinner" not in s.registered_patterns, 15.0)
+    assert status is not None and status.active_pattern == "" and "disappeared" in status.last_event
