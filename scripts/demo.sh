@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The main job: set up (once) and run the gait controller demo.
-set -euo pipefail
+set -eo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 # shellcheck disable=SC1091
 source "$root/scripts/setup_env.sh"

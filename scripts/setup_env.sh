@@ -91,4 +91,10 @@ clhero_setup() {
 }
 
 mkdir -p "$clhero_root/log"
+# ROS setup files read unset variables: source them with nounset off, then restore the caller's flags.
+case $- in *u*) clhero_nounset=1; set +u ;; *) clhero_nounset=0 ;; esac
 clhero_setup
+clhero_status=$?
+[ "$clhero_nounset" = 1 ] && set -u
+unset clhero_nounset
+(exit $clhero_status)

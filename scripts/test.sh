@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Set up (once) and run the whole test suite. Extra arguments go to pytest (e.g. -m "not slow").
-set -euo pipefail
+set -eo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 # shellcheck disable=SC1091
 source "$root/scripts/setup_env.sh"

@@ -199,3 +199,22 @@ def test_repeat_sends_the_profile_flag_once_and_wraps_positions():
     assert published.table.pos[0] == pytest.approx(3 * math.pi / 2)
     assert gate.repeat().table.new_acel_profile[0] is False
     assert gate.repeat().table.pos[0] == pytest.approx(3 * math.pi / 2)
+
+
+def test_relay_limiter_keeps_the_average_rate_despite_jitter():
+    from clhero_gait_controller.command_gate import RelayRateLimiter
+
+    limiter = RelayRateLimiter(500.0)
+    rng = __import__("random").Random(1)
+    relayed = 0
+    for index in range(10000):  # 1 kHz input with +-0.3 ms jitter, 10 s
+        now = index * 1_000_000 + rng.randint(-300_000, 300_000)
+        if limiter.due(now):
+            limiter.relayed(now)
+            relayed += 1
+    assert 4950 <= relayed <= 5000  # 500 Hz, never above
+    slow = RelayRateLimiter(500.0)
+    assert sum(1 for i in range(100) if slow.due(i * 10_000_000) and (slow.relayed(i * 10_000_000) or True)) == 100
+    back = RelayRateLimiter(500.0)
+    back.relayed(10_000_000_000)
+    assert back.due(1_000)  # clock went backwards (sim reset): relay at once

@@ -68,11 +68,50 @@ class LegStateSnapshot:
         return time.monotonic() - self.received_monotonic_s
 
 
+class LegStateCache:
+    """The latest legs_state_com, from one subscription on `node`.
+
+    Each ClheroRobot makes its own; patterns that share a process can share one (pass
+    `leg_state_cache=first_robot.leg_state_cache`), which saves a 200-500 Hz deserialisation per
+    extra pattern. The message is converted to a snapshot only when a getter asks for it.
+    """
+
+    def __init__(self, node: Node) -> None:
+        self._condition = threading.Condition()
+        self._message: Optional[LegState] = None
+        self._received = 0.0
+        self._snapshot: Optional[LegStateSnapshot] = None
+        node.create_subscription(LegState, rc.LEGS_STATE_COM, self._on_leg_state, rc.STATE_QOS)
+
+    def _on_leg_state(self, message: LegState) -> None:
+        if not (len(message.pos) == len(message.vel) == len(message.torq) == NUMBER_OF_LEGS):
+            return
+        with self._condition:
+            self._message, self._received, self._snapshot = message, time.monotonic(), None
+            self._condition.notify_all()
+
+    def latest(self, timeout: float) -> Optional[LegStateSnapshot]:
+        """The latest state, waiting up to timeout for the first one; None if none came."""
+        with self._condition:
+            if self._message is None:
+                self._condition.wait_for(lambda: self._message is not None, timeout)
+            if self._message is None:
+                return None
+            if self._snapshot is None:
+                message = self._message
+                self._snapshot = LegStateSnapshot(
+                    tuple(message.pos.tolist()), tuple(message.vel.tolist()), tuple(message.torq.tolist()),
+                    tuple(message.current.tolist()), Time.from_msg(message.header.stamp).nanoseconds * 1e-9,
+                    self._received)
+            return self._snapshot
+
+
 class ClheroRobot:
     """One gait pattern: node, registration, orders, leg state, commands and FSM."""
 
     def __init__(self, pattern_name: str, args: Sequence[ArgSpec] = (), node_name: Optional[str] = None,
-                 context: Optional[rclpy.context.Context] = None, **node_kwargs: Any) -> None:
+                 context: Optional[rclpy.context.Context] = None,
+                 leg_state_cache: Optional[LegStateCache] = None, **node_kwargs: Any) -> None:
         self.pattern_name = pattern_name
         self.node = Node(node_name or pattern_name, context=context, **node_kwargs)
         self._args = ArgSet.from_specs(args)
@@ -94,8 +133,6 @@ class ClheroRobot:
         self._buffer = LegCommandSet()
         self._sent = LegCommandSet()  # what the legs were last told by this pattern (for continue)
         self._command_lock = threading.RLock()
-        self._state_condition = threading.Condition()
-        self._state: Optional[LegStateSnapshot] = None
         self._registered = threading.Event()
         self._stopping = threading.Event()
         self._spin_thread_id: Optional[int] = None
@@ -106,7 +143,7 @@ class ClheroRobot:
         self._state_pub = self.node.create_publisher(PatternState, rc.PATTERN_STATE, rc.ORDER_QOS)
         self._order_sub = self.node.create_subscription(PatternCommand, rc.PATTERN_COMMAND, self._on_order,
                                                         rc.ORDER_QOS)
-        self.node.create_subscription(LegState, rc.LEGS_STATE_COM, self._on_leg_state, rc.STATE_QOS)
+        self.leg_state_cache = leg_state_cache or LegStateCache(self.node)
         self.node.create_subscription(GaitManagerStatus, rc.GAIT_MANAGER_STATUS, self._on_manager_status,
                                       rc.LATCHED_QOS)
         self.node.create_timer(1.0 / heartbeat_rate, self._publish_pattern_state,
@@ -148,12 +185,10 @@ class ClheroRobot:
     def leg_state(self, timeout: Optional[float] = None) -> LegStateSnapshot:
         """The latest leg state; waits for the first one, raises LegStateUnavailable if none comes."""
         wait = self._state_timeout if timeout is None else timeout
-        with self._state_condition:
-            if self._state is None:
-                self._state_condition.wait_for(lambda: self._state is not None, wait)
-            if self._state is None:
-                raise LegStateUnavailable(f"{self.pattern_name}: no {rc.LEGS_STATE_COM} received within {wait:g} s")
-            return self._state
+        snapshot = self.leg_state_cache.latest(wait)
+        if snapshot is None:
+            raise LegStateUnavailable(f"{self.pattern_name}: no {rc.LEGS_STATE_COM} received within {wait:g} s")
+        return snapshot
 
     def leg_positions(self) -> tuple[float, ...]:
         """Leg angles [rad] in [0, 2*pi), index = leg - 1."""
@@ -357,17 +392,6 @@ class ClheroRobot:
                 logger.error(f"force_state {state_id} refused")
         elif order != Order.UPDATE_ARGS:
             logger.error(f"unknown order {order!r}")
-
-    def _on_leg_state(self, message: LegState) -> None:
-        self._spin_thread_id = threading.get_ident()
-        if not (len(message.pos) == len(message.vel) == len(message.torq) == NUMBER_OF_LEGS):
-            return
-        snapshot = LegStateSnapshot(tuple(message.pos), tuple(message.vel), tuple(message.torq),
-                                    tuple(message.current), Time.from_msg(message.header.stamp).nanoseconds * 1e-9,
-                                    time.monotonic())
-        with self._state_condition:
-            self._state = snapshot
-            self._state_condition.notify_all()
 
     def _publish_pattern_state(self) -> None:
         if not self.node.context.ok():

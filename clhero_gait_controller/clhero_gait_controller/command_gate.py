@@ -103,3 +103,30 @@ class CommandGate:
         self._table = LegCommandSet.halt()
         self._source = ""
         return Published(self._table.copy(), "")
+
+
+class RelayRateLimiter:
+    """Thins a stream to at most `rate_hz` on fixed time slots (times in ns, any clock).
+
+    Fixed slots keep the average at the limit despite arrival jitter (a "time since the last one"
+    rule loses rate to jitter); a message arriving up to `early_fraction` of a period before its
+    slot counts; a long gap, or a clock that went backwards (sim reset), restarts the slots.
+    """
+
+    def __init__(self, rate_hz: float, early_fraction: float = 0.1) -> None:
+        if rate_hz <= 0.0:
+            raise ValueError("the relay rate must be positive")
+        self.period_ns = int(1e9 / rate_hz)
+        self._early_ns = int(early_fraction * self.period_ns)
+        self._last_ns: Optional[int] = None
+        self._next_ns = 0
+
+    def due(self, now_ns: int) -> bool:
+        if self._last_ns is None or now_ns < self._last_ns:
+            return True
+        return now_ns >= self._next_ns - self._early_ns
+
+    def relayed(self, now_ns: int) -> None:
+        on_schedule = self._last_ns is not None and self._last_ns <= now_ns < self._next_ns + self.period_ns
+        self._next_ns = (self._next_ns if on_schedule else now_ns) + self.period_ns
+        self._last_ns = now_ns

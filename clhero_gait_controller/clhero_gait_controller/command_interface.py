@@ -3,7 +3,8 @@
 Serves `change_gait_pattern` (from the gait pattern interface) and `leg_command_request` (from
 the patterns), publishes `legs_command` on every accepted request and re-sends it at
 `command_resend_rate_hz`, relays `legs_state` to the patterns as `legs_state_com` (at most
-`state_relay_rate_hz`, by the state's own stamps so that it scales with sim time), and halts every
+`state_relay_rate_hz` on the node clock, so that it scales with sim time; dropped states are never
+deserialised and relayed ones are forwarded as received bytes), and halts every
 leg when the pattern changes, on `emergency_stop` and when the active pattern is silent for
 `pattern_timeout_s` (steady clock, so paused sim time cannot disable it).
 
@@ -18,7 +19,7 @@ from typing import Optional
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.time import Time
+from rclpy.serialization import deserialize_message
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
@@ -26,14 +27,11 @@ from clhero_msgs.msg import LegCommand, LegState, PatternState
 from clhero_msgs.srv import ChangeGaitPattern, LegCommandRequest
 
 from . import ros_common as rc
-from .command_gate import CommandGate, Published
+from .command_gate import CommandGate, Published, RelayRateLimiter
 from .leg_commands import CommandLimits
 from .gait_manager import PATTERN_NAME_PATTERN
 from .robot_geometry import NUMBER_OF_LEGS
 from .response_codes import ChangeAnswer
-
-#: Relay a state when at least this fraction of the relay period has passed since the last one.
-RELAY_PERIOD_TOLERANCE = 0.9
 
 
 class CommandInterfaceNode(Node):
@@ -59,14 +57,13 @@ class CommandInterfaceNode(Node):
                                                   0.0, 1.0e6),
         )
         self._gate = CommandGate(limits, timeout)
-        self._relay_period = 1.0 / relay_rate
-        self._last_relayed_stamp: Optional[float] = None
+        self._relay_limiter = RelayRateLimiter(relay_rate)
         self._bad_state_count = 0
 
         self._command_pub = self.create_publisher(LegCommand, rc.LEGS_COMMAND, rc.COMMAND_QOS)
         self._state_pub = self.create_publisher(LegState, rc.LEGS_STATE_COM, rc.STATE_QOS)
         self._estop_pub = self.create_publisher(Bool, rc.EMERGENCY_STOP_ACTIVE, rc.LATCHED_QOS)
-        self.create_subscription(LegState, rc.LEGS_STATE, self._on_legs_state, rc.STATE_QOS)
+        self.create_subscription(LegState, rc.LEGS_STATE, self._on_legs_state, rc.STATE_QOS, raw=True)
         self.create_subscription(PatternState, rc.PATTERN_STATE, self._on_pattern_state, rc.ORDER_QOS)
         self.create_service(ChangeGaitPattern, rc.CHANGE_GAIT_PATTERN, self._on_change_gait_pattern)
         self.create_service(LegCommandRequest, rc.LEG_COMMAND_REQUEST, self._on_leg_command_request)
@@ -119,21 +116,19 @@ class CommandInterfaceNode(Node):
     def _on_pattern_state(self, message: PatternState) -> None:
         self._gate.heard_from(message.pattern_name)
 
-    def _on_legs_state(self, message: LegState) -> None:
+    def _on_legs_state(self, raw: bytes) -> None:
+        now_ns = self.get_clock().now().nanoseconds
+        if not self._relay_limiter.due(now_ns):
+            return
+        message = deserialize_message(raw, LegState)
         if not (len(message.pos) == len(message.vel) == len(message.torq) == NUMBER_OF_LEGS):
             self._bad_state_count += 1
             self.get_logger().warning(f"dropping a legs_state with array sizes {len(message.pos)}/"
                                       f"{len(message.vel)}/{len(message.torq)} (6 expected)",
                                       throttle_duration_sec=5.0)
             return
-        stamp = Time.from_msg(message.header.stamp).nanoseconds * 1e-9
-        if stamp == 0.0:
-            stamp = self.get_clock().now().nanoseconds * 1e-9
-        last = self._last_relayed_stamp
-        if last is not None and 0.0 <= stamp - last < RELAY_PERIOD_TOLERANCE * self._relay_period:
-            return
-        self._last_relayed_stamp = stamp
-        self._state_pub.publish(message)
+        self._relay_limiter.relayed(now_ns)
+        self._state_pub.publish(raw)
 
     def _resend(self) -> None:
         self._publish(self._gate.repeat())

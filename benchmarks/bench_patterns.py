@@ -1,0 +1,86 @@
+"""Six benchmark patterns in one process (one executor), plus a probe of legs_command.
+
+The active pattern sends a velocity command to every leg at --command-rate-hz; each command's
+velocity carries a key, and the probe (a subscriber of legs_command in this process) computes
+the latency from just before send_commands() to the command's arrival. legs_state_com arrivals
+are counted at every pattern. Results go to a JSON file on shutdown (SIGINT).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import threading
+import time
+
+import rclpy
+from rclpy.utilities import remove_ros_args
+
+from clhero_gait_controller import ros_common as rc
+from clhero_gait_controller.clhero_robot import ClheroRobot, run_patterns
+from clhero_gait_controller.robot_geometry import ALL_LEGS
+from clhero_msgs.msg import LegCommand, LegState
+
+KEYS = 1000
+BASE_VELOCITY = 1.0
+KEY_STEP = 1.0e-4
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--output", required=True)
+    parser.add_argument("--patterns", type=int, default=6)
+    parser.add_argument("--command-rate-hz", type=float, default=100.0)
+    options = parser.parse_args(remove_ros_args()[1:])
+    rclpy.init()
+    sent: dict[int, float] = {}
+    latencies: list[float] = []
+    state_arrivals: list[float] = []
+    lock = threading.Lock()
+    sequence = [0]
+
+    def state_1(robot: ClheroRobot) -> None:
+        for _ in robot.state_loop(rate_hz=options.command_rate_hz):
+            key = sequence[0] % KEYS
+            sequence[0] += 1
+            robot.set_leg_velocity(ALL_LEGS, BASE_VELOCITY + key * KEY_STEP)
+            with lock:
+                sent[key] = time.monotonic()
+            robot.send_commands()
+
+    robots = []
+    for index in range(1, options.patterns + 1):
+        robot = ClheroRobot(f"bench_{index}", leg_state_cache=robots[0].leg_state_cache if robots else None)
+        robot.attach_state(1, state_1, initial=True)
+        robot.buffer_commands(True)
+        robots.append(robot)
+
+    def on_command(message: LegCommand) -> None:
+        now = time.monotonic()
+        if not message.source_pattern:
+            return
+        key = round((message.vel[0] - BASE_VELOCITY) / KEY_STEP)
+        with lock:
+            start = sent.pop(key, None)
+            if start is not None:
+                latencies.append(now - start)
+
+    def on_state(_message: LegState) -> None:
+        state_arrivals.append(time.monotonic())
+
+    robots[0].node.create_subscription(LegCommand, rc.LEGS_COMMAND, on_command, rc.COMMAND_QOS)
+    robots[0].node.create_subscription(LegState, rc.LEGS_STATE_COM, on_state, rc.STATE_QOS)
+    try:
+        run_patterns(robots)
+    finally:
+        with open(options.output, "w") as handle:
+            json.dump({"latencies_s": latencies, "state_arrivals_s": state_arrivals,
+                       "commands_sent": sequence[0]}, handle)
+        for robot in robots:
+            robot.node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,125 @@
+"""Benchmark of the gait controller chain in separate processes (not a test: it prints figures).
+
+Processes: gait_pattern_interface, command_interface (state relay at --relay-rate-hz), the ideal
+actuator interface streaming legs_state at --state-rate-hz, and six patterns in one process.
+Measures the latency from a pattern's send_commands to the command's arrival on legs_command
+(p50/p99/max), the legs_state_com rate the patterns see, and the CPU of each process, idle (six
+patterns registered, none active) and with one pattern commanding at --command-rate-hz.
+Targets: p99 <= 2 ms, 500 Hz state relay sustained, the chain under 50 % of one core.
+
+    ./scripts/bench.sh            # or: python benchmarks/gait_controller_chain.py
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import statistics
+import sys
+import tempfile
+import time
+
+import rclpy
+
+from clhero_gait_controller.commander import GaitCommander
+from clhero_gait_controller.processes import NodeProcess
+
+
+def percentile(values: list[float], fraction: float) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(round(fraction * (len(ordered) - 1))))]
+
+
+def cpu_percent(processes: list[NodeProcess], seconds: float) -> dict[str, float]:
+    before = {p.name: p.cpu_seconds() for p in processes}
+    time.sleep(seconds)
+    return {p.name: 100.0 * (p.cpu_seconds() - before[p.name]) / seconds for p in processes}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--duration-s", type=float, default=10.0)
+    parser.add_argument("--relay-rate-hz", type=float, default=500.0)
+    parser.add_argument("--state-rate-hz", type=float, default=1000.0)
+    parser.add_argument("--command-rate-hz", type=float, default=100.0)
+    parser.add_argument("--output-dir", default="output")
+    options = parser.parse_args()
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    output_dir = pathlib.Path(options.output_dir)
+    output_dir.mkdir(parents=True, exist_ok=True)
+    work = pathlib.Path(tempfile.mkdtemp(prefix="clhero_bench_"))
+    results_path = work / "patterns.json"
+
+    processes = [
+        NodeProcess("clhero_gait_controller", "gait_pattern_interface", log_path=work / "gpi.log"),
+        NodeProcess("clhero_gait_controller", "command_interface",
+                    ["-p", f"state_relay_rate_hz:={options.relay_rate_hz}"], log_path=work / "ci.log"),
+        NodeProcess("clhero_sim_control", "ideal_actuator_interface",
+                    ["-p", f"state_rate_hz:={options.state_rate_hz}"], log_path=work / "actuator.log"),
+        NodeProcess.from_command("six_patterns", [sys.executable, str(pathlib.Path(__file__).with_name(
+            "bench_patterns.py")), "--output", str(results_path), "--command-rate-hz",
+            str(options.command_rate_hz)], log_path=work / "patterns.log"),
+    ]
+    rclpy.init()
+    commander = GaitCommander("bench_commander")
+    try:
+        names = [f"bench_{i}" for i in range(1, 7)]
+        if not commander.wait_for_patterns(names, timeout=60.0):
+            print("the six patterns did not register within 60 s", file=sys.stderr)
+            return 1
+        time.sleep(1.0)
+        idle_cpu = cpu_percent(processes, 5.0)
+        answer = commander.start("bench_1")
+        if not answer.ok:
+            print(f"start refused: {answer.message}", file=sys.stderr)
+            return 1
+        time.sleep(1.0)  # warm-up
+        window_start = time.monotonic()
+        active_cpu = cpu_percent(processes, options.duration_s)
+        window_end = time.monotonic()
+        commander.stop("bench_1")
+    finally:
+        commander.close()
+        for process in reversed(processes):
+            process.stop()
+        rclpy.shutdown()
+
+    data = json.loads(results_path.read_text())
+    latencies_ms = [1000.0 * value for value in data["latencies_s"]]
+    arrivals = [t for t in data["state_arrivals_s"] if window_start <= t <= window_end]
+    state_rate = len(arrivals) / (window_end - window_start)
+    chain = ("gait_pattern_interface", "command_interface", "six_patterns")
+    report = {
+        "commands_sent": data["commands_sent"],
+        "latency_samples": len(latencies_ms),
+        "latency_ms": {"p50": statistics.median(latencies_ms), "p99": percentile(latencies_ms, 0.99),
+                       "max": max(latencies_ms)},
+        "legs_state_com_rate_hz": state_rate,
+        "cpu_percent_idle": idle_cpu,
+        "cpu_percent_active": active_cpu,
+        "chain_cpu_percent_active": sum(active_cpu[name] for name in chain),
+        "settings": vars(options),
+    }
+    print(f"send_commands -> legs_command latency over {len(latencies_ms)} commands: "
+          f"p50 {report['latency_ms']['p50']:.2f} ms, p99 {report['latency_ms']['p99']:.2f} ms, "
+          f"max {report['latency_ms']['max']:.2f} ms   (target p99 <= 2 ms)")
+    print(f"legs_state_com rate seen by the patterns: {state_rate:.1f} Hz "
+          f"(relay limit {options.relay_rate_hz:g} Hz, actuator at {options.state_rate_hz:g} Hz; target 500 Hz)")
+    print("CPU per process [% of one core]    idle    active")
+    for name in idle_cpu:
+        print(f"  {name:<30} {idle_cpu[name]:6.1f}  {active_cpu[name]:6.1f}")
+    print(f"chain (manager + command interface + six patterns), active: "
+          f"{report['chain_cpu_percent_active']:.1f} % of one core   (target < 50 %)")
+    report_path = output_dir / "gait_controller_benchmark.json"
+    tmp = report_path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(report, indent=2))
+    tmp.replace(report_path)
+    print(f"report written to {report_path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,65 @@
+"""The chain as separate processes, started where `ros2 run` finds the executables."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+
+from chain_helpers import Recorder, Spinner, wait_until
+from clhero_gait_controller.commander import GaitCommander
+from clhero_gait_controller.processes import NodeProcess
+
+pytestmark = pytest.mark.slow
+
+
+def test_start_order_does_not_matter_and_a_killed_active_pattern_halts_the_legs(ros_context, tmp_path):
+    processes: list[NodeProcess] = []
+    commander = GaitCommander("process_test_commander", context=ros_context)
+    recorder_node = __import__("rclpy").create_node("process_test_recorder", context=ros_context)
+    recorder = Recorder()
+    recorder.attach(recorder_node)
+    spinner = Spinner([recorder_node])
+    try:
+        # the pattern first, the manager last
+        pattern = NodeProcess("clhero_gait_controller", "check_mode", log_path=tmp_path / "check_mode.log")
+        processes.append(pattern)
+        processes.append(NodeProcess("clhero_sim_control", "ideal_actuator_interface",
+                                     log_path=tmp_path / "actuator.log"))
+        processes.append(NodeProcess("clhero_gait_controller", "command_interface", log_path=tmp_path / "ci.log"))
+        time.sleep(1.0)
+        processes.append(NodeProcess("clhero_gait_controller", "gait_pattern_interface",
+                                     log_path=tmp_path / "gpi.log"))
+        assert commander.wait_for_patterns(["check_mode"], timeout=30.0)
+        assert commander.start("check_mode", "velocity: 3.0").ok
+        assert commander.wait_for_status(lambda s: s.active_state == 2, 20.0)
+        assert wait_until(lambda: recorder.last_state() is not None and
+                          any(abs(v) > 1.0 for v in recorder.last_state().vel), 10.0)
+        pattern.kill()  # a crash: no goodbye, no stop order
+        killed_at = time.monotonic()
+        assert wait_until(lambda: recorder.last_state().vel.tolist() == [0.0] * 6, 10.0)
+        halt = next((stamp for stamp, message in list(recorder.commands)
+                     if stamp >= killed_at and message.source_pattern == ""), None)
+        assert halt is not None, "no halt on legs_command"
+        assert halt - killed_at < 0.5 + 1.0  # pattern_timeout_s 0.5 plus margin for a loaded machine
+        status = commander.wait_for_status(lambda s: "check_mode" not in s.registered_patterns, 20.0)
+        assert status is not None and status.active_pattern == ""
+        assert "disappeared" in status.last_event and "halted" in status.last_event
+        frozen = list(recorder.last_state().pos)
+        time.sleep(0.5)
+        assert list(recorder.last_state().pos) == pytest.approx(frozen, abs=math.radians(0.01))
+        # a restarted pattern registers again and works
+        processes.append(NodeProcess("clhero_gait_controller", "check_mode", log_path=tmp_path / "check_mode2.log"))
+        assert commander.wait_for_patterns(["check_mode"], timeout=30.0)
+        assert commander.start("check_mode").ok
+        assert commander.wait_for_status(lambda s: s.active_state in (1, 2) and s.active_pattern == "check_mode",
+                                         20.0)
+        assert commander.stop("check_mode").ok
+        assert all(process.alive() for process in processes[1:])
+    finally:
+        for process in reversed(processes):
+            process.stop()
+        spinner.stop()
+        recorder_node.destroy_node()
+        commander.close()
