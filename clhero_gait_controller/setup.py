@@ -25,7 +25,6 @@ setup(
             "gait_pattern_interface = clhero_gait_controller.gait_pattern_interface:main",
             "command_interface = clhero_gait_controller.command_interface:main",
             "check_mode = clhero_gait_controller.patterns.check_mode:main",
-            "gait_controller_demo = clhero_gait_controller.demo:main",
         ],
     },
 )

@@ -19,5 +19,8 @@ setup(
     maintainer_email="clhero@clhero-robot.org",
     description="Simulated actuator interfaces of the CLHeRo (ideal kinematic legs; MuJoCo).",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["ideal_actuator_interface = clhero_sim_control.ideal_actuator_interface:main"]},
+    entry_points={"console_scripts": [
+        "ideal_actuator_interface = clhero_sim_control.ideal_actuator_interface:main",
+        "gait_controller_demo = clhero_sim_control.gait_controller_demo:main",
+    ]},
 )

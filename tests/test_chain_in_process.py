@@ -232,3 +232,37 @@ def test_a_silent_active_pattern_gets_the_legs_halted(chain, ros_context):
     assert halted_after < 0.5 + 1.0  # 0.5 s timeout, generous margin for a loaded 2-core machine
     status = c.wait_for_status(lambda s: "spinner" not in s.registered_patterns, 15.0)
     assert status is not None and status.active_pattern == "" and "disappeared" in status.last_event
+
+
+def test_library_reports_missing_state_and_keeps_refused_commands(ros_context):
+    from clhero_gait_controller.clhero_robot import LegStateUnavailable
+    from chain_helpers import Spinner
+
+    robot = make_spinner(ros_context, "lonely", 1.0)
+    spinner = Spinner([robot.node])
+    chain = None
+    try:
+        with pytest.raises(LegStateUnavailable):
+            robot.leg_state(timeout=0.2)
+        robot.buffer_commands(True)
+        robot.set_leg_velocity([1, 2], 0.5)
+        robot.set_leg_position(3, -math.pi / 2, velocity=-1.0)
+        with pytest.raises(ValueError):
+            robot.set_leg_velocity(7, 1.0)
+        with pytest.raises(ValueError):
+            robot.set_leg_velocity(1, math.nan)
+        pending = robot.pending_commands()
+        assert pending.new_command == [True, True, True, False, False, False]
+        assert pending.pos[2] == pytest.approx(3 * math.pi / 2)  # wrapped to [0, 2*pi)
+        chain = Chain(ros_context)  # a command interface with no active pattern
+        assert wait_until(lambda: robot._command_client.service_is_ready(), 10.0)
+        assert robot.send_commands() is False  # refused: not the active pattern
+        assert robot.pending_commands().new_command == pending.new_command  # kept, not dropped
+        robot.clear_commands()
+        assert robot.pending_commands().is_empty and robot.send_commands() is False
+        assert len(robot.leg_positions()) == 6  # the ideal legs now stream a state
+    finally:
+        spinner.stop()
+        robot.node.destroy_node()
+        if chain is not None:
+            chain.close()

@@ -41,7 +41,7 @@ from clhero_msgs.srv import LegCommandRequest, RegisterGaitPattern
 
 from . import ros_common as rc
 from .angles import all_near, wrap_to_2pi
-from .fsm import IDLE_STATE, PatternStatus, StateFunction, StateMachine
+from .fsm import PatternStatus, StateFunction, StateMachine
 from .leg_commands import DEFAULT_ACCELERATION, DEFAULT_VELOCITY, LegCommandSet
 from .pattern_args import ArgError, ArgSet, ArgSpec
 from .response_codes import CommandAnswer, Order, RegisterAnswer
@@ -214,6 +214,11 @@ class ClheroRobot:
     def buffer_commands(self, enabled: bool) -> None:
         """True: set_* calls accumulate until send_commands; False (default): each is sent at once."""
         self._buffered = bool(enabled)
+
+    def pending_commands(self) -> LegCommandSet:
+        """A copy of the commands not yet sent (new_command marks the legs they command)."""
+        with self._command_lock:
+            return self._buffer.copy()
 
     def clear_commands(self) -> None:
         """Drop the commands not yet sent."""

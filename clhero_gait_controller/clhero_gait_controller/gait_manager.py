@@ -12,7 +12,7 @@ from __future__ import annotations
 import re
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Iterable, Optional
+from typing import Callable, Iterable
 
 from .fsm import IDLE_STATE, PatternStatus
 from .pattern_args import ArgError, ArgSet, ArgSpec

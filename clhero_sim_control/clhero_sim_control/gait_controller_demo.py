@@ -8,6 +8,7 @@ orders and prints the registry, every answer, the FSM states and the leg angles.
 from __future__ import annotations
 
 import math
+import sys
 import threading
 import time
 from typing import Optional
@@ -16,11 +17,13 @@ import rclpy
 
 from clhero_msgs.msg import LegState
 
-from . import ros_common as rc
-from .command_interface import CommandInterfaceNode
-from .commander import GaitCommander, OrderResult
-from .gait_pattern_interface import GaitPatternInterfaceNode
-from .patterns import check_mode
+from clhero_gait_controller import ros_common as rc
+from clhero_gait_controller.command_interface import CommandInterfaceNode
+from clhero_gait_controller.commander import GaitCommander, OrderResult
+from clhero_gait_controller.gait_pattern_interface import GaitPatternInterfaceNode
+from clhero_gait_controller.patterns import check_mode
+
+from .ideal_actuator_interface import IdealActuatorInterfaceNode
 
 
 class LegWatcher:
@@ -42,10 +45,11 @@ class LegWatcher:
 
 
 def main(args: Optional[list[str]] = None) -> None:
-    from clhero_sim_control.ideal_actuator_interface import IdealActuatorInterfaceNode
-
     started = time.monotonic()
-    rclpy.init(args=args)
+    arguments = list(sys.argv if args is None else args)
+    if "--ros-args" not in arguments:  # keep the report readable: node logs at WARN and above
+        arguments += ["--ros-args", "--log-level", "warn"]
+    rclpy.init(args=arguments)
     robot = check_mode.build()
     manager = GaitPatternInterfaceNode()
     chain = [CommandInterfaceNode(), IdealActuatorInterfaceNode(), robot.node]
@@ -76,7 +80,8 @@ def main(args: Optional[list[str]] = None) -> None:
         status = commander.status()
         print("Registered gait patterns:")
         for info in status.patterns:
-            declared = ", ".join(f"{a.name} ({a.type}, default {a.default_value} {a.unit})" for a in info.args)
+            declared = ", ".join(f"{a.name} ({a.type}, default {float(a.default_value):.4g} {a.unit}, "
+                                 f"range [{a.min_value:g}, {a.max_value:g}])" for a in info.args)
             print(f"  {info.pattern_name:<12} node {info.node_name}, states {list(info.state_ids)}, args: {declared}")
         print("Scripted orders:")
         show("start check_mode", commander.start("check_mode"))
@@ -88,6 +93,11 @@ def main(args: Optional[list[str]] = None) -> None:
         wait_state(1)
         show("update_args check_mode 'velocity: 6.0'", commander.update_args("check_mode", "velocity: 6.0"))
         wait_state(2)
+        time.sleep(0.2)
+        print(f"    ... state 2 at the new velocity: {watcher.describe()}")
+        show("force_state check_mode 1 (debug order)", commander.force_state("check_mode", 1))
+        wait_state(1)
+        show("force_state check_mode 7 (refused: no state 7)", commander.force_state("check_mode", 7))
         show("update_args check_mode 'velocity: 100' (refused)", commander.update_args("check_mode", "velocity: 100"))
         show("pause stand_up (refused: not registered)", commander.pause("stand_up"))
         show("dance check_mode (refused: unknown order)", commander.order("check_mode", "dance"))

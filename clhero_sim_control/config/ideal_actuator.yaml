@@ -1,0 +1,4 @@
+ideal_actuator_interface:
+  ros__parameters:
+    state_rate_hz: 200.0                                # legs_state rate and integration step [Hz]
+    initial_positions: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # leg angles at start-up [rad]
