@@ -38,11 +38,14 @@ def test_start_order_does_not_matter_and_a_killed_active_pattern_halts_the_legs(
                           any(abs(v) > 1.0 for v in recorder.last_state().vel), 10.0)
         pattern.kill()  # a crash: no goodbye, no stop order
         killed_at = time.monotonic()
-        assert wait_until(lambda: recorder.last_state().vel.tolist() == [0.0] * 6, 10.0)
-        halt = next((stamp for stamp, message in list(recorder.commands)
-                     if stamp >= killed_at and message.source_pattern == ""), None)
-        assert halt is not None, "no halt on legs_command"
-        assert halt - killed_at < 0.5 + 1.0  # pattern_timeout_s 0.5 plus margin for a loaded machine
+
+        def halt_time():
+            return next((stamp for stamp, message in list(recorder.commands)
+                         if stamp >= killed_at and message.source_pattern == ""), None)
+
+        assert wait_until(lambda: halt_time() is not None, 10.0), "no halt on legs_command"
+        assert halt_time() - killed_at < 0.5 + 1.0  # pattern_timeout_s 0.5 plus margin for a loaded machine
+        assert wait_until(lambda: recorder.last_state().vel.tolist() == [0.0] * 6, 5.0)
         status = commander.wait_for_status(lambda s: "check_mode" not in s.registered_patterns, 20.0)
         assert status is not None and status.active_pattern == ""
         assert "disappeared" in status.last_event and "halted" in status.last_event

@@ -41,6 +41,9 @@ class GaitPatternInterfaceNode(Node):
         self._ci_timeout = rc.declare_parameter(
             self, "command_interface_timeout_s", 1.0,
             "How long to wait for the command interface to confirm a change of pattern [s]", 0.01, 30.0)
+        self._ci_discovery_timeout = rc.declare_parameter(
+            self, "command_interface_discovery_timeout_s", 5.0,
+            "How long an order waits for the command interface to be discovered (start-up) [s]", 0.0, 60.0)
         check_period = rc.declare_parameter(
             self, "liveness_check_period_s", 0.5, "Period of the check for vanished pattern nodes [s]", 0.05, 60.0)
         self._liveness_timeout = rc.declare_parameter(
@@ -60,9 +63,9 @@ class GaitPatternInterfaceNode(Node):
 
     # ----------------------------------------------------------------- actions given to the core
     def _set_active_at_command_interface(self, name: str) -> tuple[bool, str]:
-        response = self._ci.call(ChangeGaitPattern.Request(name=name), self._ci_timeout)
+        response = self._ci.call(ChangeGaitPattern.Request(name=name), self._ci_timeout, self._ci_discovery_timeout)
         if response is None:
-            return False, f"no answer from {rc.CHANGE_GAIT_PATTERN} within {self._ci_timeout:g} s"
+            return False, f"no answer from {rc.CHANGE_GAIT_PATTERN} (is the command interface running?)"
         return response.ans == ChangeAnswer.SUCCESS, response.message
 
     def _send_order(self, pattern_name: str, order: str, args: str) -> None:

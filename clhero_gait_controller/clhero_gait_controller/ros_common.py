@@ -155,8 +155,11 @@ class ServiceCaller:
     def ready(self) -> bool:
         return self._client.service_is_ready()
 
-    def call(self, request: Any, timeout: float) -> Optional[Any]:
-        if not self._client.service_is_ready() and not self._client.wait_for_service(timeout_sec=timeout):
+    def call(self, request: Any, timeout: float, discovery_timeout: float = 0.0) -> Optional[Any]:
+        """The response, or None when the service was not found within discovery_timeout (or
+        timeout, if longer) or did not answer within timeout."""
+        if not self._client.service_is_ready() and \
+                not self._client.wait_for_service(timeout_sec=max(timeout, discovery_timeout)):
             return None
         return call_blocking(self._client, request, timeout)
 

@@ -1,7 +1,8 @@
 # Defaults of the gait controller nodes (load with --ros-args --params-file).
 gait_pattern_interface:
   ros__parameters:
-    command_interface_timeout_s: 1.0   # wait for change_gait_pattern [s]
+    command_interface_timeout_s: 1.0   # wait for change_gait_pattern to answer [s]
+    command_interface_discovery_timeout_s: 5.0  # wait for it to be discovered (start-up) [s]
     liveness_check_period_s: 0.5       # check for vanished pattern nodes [s]
     pattern_liveness_timeout_s: 2.0    # unregister a pattern gone from the graph and silent this long [s]
 
