@@ -218,3 +218,12 @@ def test_relay_limiter_keeps_the_average_rate_despite_jitter():
     back = RelayRateLimiter(500.0)
     back.relayed(10_000_000_000)
     assert back.due(1_000)  # clock went backwards (sim reset): relay at once
+
+
+def test_discard_sent_keeps_commands_set_meanwhile():
+    buffer = velocity_command([1, 2, 3], 1.0)
+    sent = buffer.copy()
+    buffer.set_leg(1, position_command=False, pos=0.0, vel=2.0, acel=100.0, decel=100.0, new_acel_profile=True)
+    buffer.discard_sent(sent)
+    assert buffer.new_command == [False, True, False, False, False, False]
+    assert buffer.vel[1] == 2.0

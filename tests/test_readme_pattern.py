@@ -32,7 +32,7 @@ def test_readme_pattern_is_short_and_alternates_its_states():
         assert commander.wait_for_patterns(["tripod_swing"], 15.0)
         assert commander.start("tripod_swing", "velocity: 3.0").ok
         for state in (2, 1, 2):  # the two states alternate as the legs arrive
-            assert commander.wait_for_status(lambda s: s.active_state == state, 10.0), state
+            assert commander.wait_for_status(lambda s, wanted=state: s.active_state == wanted, 10.0), state
         assert commander.update_args("tripod_swing", "swing_angle: 2.0").code == 8  # out of range
         assert commander.stop("tripod_swing").ok
     finally:

@@ -146,7 +146,7 @@ class ClheroRobot:
         self.leg_state_cache = leg_state_cache or LegStateCache(self.node)
         self.node.create_subscription(GaitManagerStatus, rc.GAIT_MANAGER_STATUS, self._on_manager_status,
                                       rc.LATCHED_QOS)
-        self.node.create_timer(1.0 / heartbeat_rate, self._publish_pattern_state,
+        self.node.create_timer(1.0 / heartbeat_rate, self._on_heartbeat_timer,
                                clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # ================================================================= FSM API
@@ -253,8 +253,10 @@ class ClheroRobot:
                 self._buffer = LegCommandSet()
                 return True
             command = self._buffer.copy()
-        response = rc.call_blocking(self._command_client, rc.command_set_to_request(command, self.pattern_name),
-                                    self._command_timeout)
+            # Dispatched under the lock: a pause's hold command is always sent after it, never before.
+            future, done = rc.call_async_with_event(self._command_client,
+                                                    rc.command_set_to_request(command, self.pattern_name))
+        response = rc.wait_for_response(self._command_client, future, done, self._command_timeout)
         if response is None:
             self.node.get_logger().warning(f"{rc.LEG_COMMAND_REQUEST}: no answer within {self._command_timeout:g} s",
                                            throttle_duration_sec=2.0)
@@ -265,12 +267,7 @@ class ClheroRobot:
             return False
         with self._command_lock:
             self._sent.merge(command)
-            if self._buffer == command:
-                self._buffer = LegCommandSet()
-            else:  # commands added meanwhile stay pending
-                for index in range(NUMBER_OF_LEGS):
-                    if command.new_command[index]:
-                        self._buffer.new_command[index] = False
+            self._buffer.discard_sent(command)  # commands set meanwhile stay pending
         return True
 
     def _set(self, legs: int | Iterable[int], position_command: bool, position: float, velocity: float,
@@ -380,13 +377,13 @@ class ClheroRobot:
             with self._command_lock:
                 self._buffer, self._sent = LegCommandSet(), LegCommandSet()
         elif order == Order.PAUSE:
-            if self._engine.pause():
-                self._send_async(LegCommandSet.halt())
+            with self._command_lock:
+                if self._engine.pause():
+                    self._send_async(LegCommandSet.halt())
         elif order == Order.CONTINUE:
-            if self._engine.resume():
-                with self._command_lock:
-                    resume = self._sent.copy()
-                self._send_async(resume)
+            with self._command_lock:
+                if self._engine.resume():
+                    self._send_async(self._sent.copy())
         elif order == Order.FORCE_STATE:
             try:
                 state_id = int(message.args.strip())
@@ -397,6 +394,10 @@ class ClheroRobot:
                 logger.error(f"force_state {state_id} refused")
         elif order != Order.UPDATE_ARGS:
             logger.error(f"unknown order {order!r}")
+
+    def _on_heartbeat_timer(self) -> None:
+        self._spin_thread_id = threading.get_ident()
+        self._publish_pattern_state()
 
     def _publish_pattern_state(self) -> None:
         if not self.node.context.ok():

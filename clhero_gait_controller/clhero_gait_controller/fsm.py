@@ -109,23 +109,11 @@ class StateMachine:
 
     def pause(self) -> bool:
         """Freeze the FSM in its current state; only while active."""
-        with self._condition:
-            if self._status != PatternStatus.ACTIVE:
-                return False
-            self._status = PatternStatus.PAUSED
-            self._condition.notify_all()
-        self._changed()
-        return True
+        return self._switch_status(PatternStatus.ACTIVE, PatternStatus.PAUSED)
 
     def resume(self) -> bool:
         """Continue the paused state; only while paused."""
-        with self._condition:
-            if self._status != PatternStatus.PAUSED:
-                return False
-            self._status = PatternStatus.ACTIVE
-            self._condition.notify_all()
-        self._changed()
-        return True
+        return self._switch_status(PatternStatus.PAUSED, PatternStatus.ACTIVE)
 
     def transition(self, state_id: int) -> bool:
         """Move to another state (or re-enter this one); refused unless active and id known."""
@@ -229,6 +217,15 @@ class StateMachine:
             finished = current
 
     # ----------------------------------------------------------------- internals
+    def _switch_status(self, expected: PatternStatus, new: PatternStatus) -> bool:
+        with self._condition:
+            if self._status != expected:
+                return False
+            self._status = new
+            self._condition.notify_all()
+        self._changed()
+        return True
+
     def _enter(self, state_id: int) -> None:
         self._active_state = state_id
         self._entry += 1

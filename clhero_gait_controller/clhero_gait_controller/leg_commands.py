@@ -63,6 +63,13 @@ class LegCommandSet:
         self.decel[index] = decel if new_acel_profile else 0.0
         self.new_command[index] = True
 
+    def discard_sent(self, sent: "LegCommandSet") -> None:
+        """Unflag the legs whose command equals the one in `sent` (a newer command stays)."""
+        for index in range(NUMBER_OF_LEGS):
+            if sent.new_command[index] and all(getattr(self, name)[index] == getattr(sent, name)[index]
+                                               for name in self.FIELDS):
+                self.new_command[index] = False
+
     def merge(self, update: "LegCommandSet") -> None:
         """Overwrite the legs flagged in `update` (sparse, per-leg commands)."""
         for index in range(NUMBER_OF_LEGS):

@@ -113,19 +113,30 @@ def run_node_main(node_factory: Callable[[], Node], args: Optional[list[str]] = 
             rclpy.shutdown()
 
 
+def call_async_with_event(client: Client, request: Any) -> tuple[Any, threading.Event]:
+    """Send a request; the Event is set when the response has arrived."""
+    done = threading.Event()
+    future = client.call_async(request)
+    future.add_done_callback(lambda _: done.set())
+    return future, done
+
+
+def wait_for_response(client: Client, future: Any, done: threading.Event, timeout: float) -> Optional[Any]:
+    """The response of call_async_with_event, or None (and the request forgotten) on timeout."""
+    if not done.wait(timeout):
+        client.remove_pending_request(future)
+        return None
+    return future.result()
+
+
 def call_blocking(client: Client, request: Any, timeout: float) -> Optional[Any]:
     """Call a service from a thread that is not spinning the client's node; None on timeout.
 
     The response is delivered by the executor spinning the node in another thread; waiting on
     an Event (not spin_until_future_complete) keeps round trips at about half a millisecond.
     """
-    done = threading.Event()
-    future = client.call_async(request)
-    future.add_done_callback(lambda _: done.set())
-    if not done.wait(timeout):
-        client.remove_pending_request(future)
-        return None
-    return future.result()
+    future, done = call_async_with_event(client, request)
+    return wait_for_response(client, future, done, timeout)
 
 
 class ServiceCaller:
