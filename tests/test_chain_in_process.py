@@ -225,11 +225,13 @@ def test_a_silent_active_pattern_gets_the_legs_halted(chain, ros_context):
     assert c.wait_for_patterns(["spinner"], 15.0)
     assert c.start("spinner").ok
     assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [1.5] * 6, 5.0)
-    runner.stop()  # the pattern node goes away: no heartbeat, no command
     silent_since = time.monotonic()
+    silent_wall = time.time()
+    runner.stop()  # the pattern node goes away: no heartbeat, no command
     assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [0.0] * 6, 5.0)
-    halted_after = time.monotonic() - silent_since
-    assert halted_after < 0.5 + 1.0  # 0.5 s timeout, generous margin for a loaded 2-core machine
+    halt = next(m for stamp, m in list(chain.recorder.commands) if stamp >= silent_since and not m.source_pattern)
+    halted_after = halt.header.stamp.sec + halt.header.stamp.nanosec * 1e-9 - silent_wall
+    assert 0.3 < halted_after < 0.5 + 1.0, halted_after  # 0.5 s timeout, margin for a loaded 2-core machine
     status = c.wait_for_status(lambda s: "spinner" not in s.registered_patterns, 15.0)
     assert status is not None and status.active_pattern == "" and "disappeared" in status.last_event
 
@@ -266,3 +268,16 @@ def test_library_reports_missing_state_and_keeps_refused_commands(ros_context):
         robot.node.destroy_node()
         if chain is not None:
             chain.close()
+
+
+def test_patterns_register_again_with_a_restarted_manager(chain, ros_context):
+    chain.add_patterns(make_spinner(ros_context, "spinner", 1.0))
+    c = chain.commander
+    assert c.wait_for_patterns(["spinner"], 15.0)
+    chain.manager_spinner.stop()
+    chain.manager.destroy_node()
+    chain.start_manager()  # a fresh, empty registry
+    assert c.wait_for_status(lambda s: s.registered_patterns == [] or "spinner" in s.registered_patterns, 10.0)
+    assert c.wait_for_patterns(["spinner"], 15.0)
+    assert c.start("spinner").ok
+    assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [1.0] * 6, 5.0)

@@ -36,15 +36,20 @@ def test_start_order_does_not_matter_and_a_killed_active_pattern_halts_the_legs(
         assert commander.wait_for_status(lambda s: s.active_state == 2, 20.0)
         assert wait_until(lambda: recorder.last_state() is not None and
                           any(abs(v) > 1.0 for v in recorder.last_state().vel), 10.0)
-        pattern.kill()  # a crash: no goodbye, no stop order
         killed_at = time.monotonic()
+        killed_wall = time.time()
+        pattern.kill()  # a crash: no goodbye, no stop order
 
-        def halt_time():
-            return next((stamp for stamp, message in list(recorder.commands)
+        def halt():
+            return next((message for stamp, message in list(recorder.commands)
                          if stamp >= killed_at and message.source_pattern == ""), None)
 
-        assert wait_until(lambda: halt_time() is not None, 10.0), "no halt on legs_command"
-        assert halt_time() - killed_at < 0.5 + 1.0  # pattern_timeout_s 0.5 plus margin for a loaded machine
+        assert wait_until(lambda: halt() is not None, 10.0), "no halt on legs_command"
+        # judged by the command interface's own stamp (system time), not by when this busy test
+        # process got to read it: pattern_timeout_s 0.5 plus margin for a loaded machine
+        halted_after = halt().header.stamp.sec + halt().header.stamp.nanosec * 1e-9 - killed_wall
+        print(f"halted {halted_after:.3f} s after the kill")
+        assert 0.3 < halted_after < 0.5 + 1.0, halted_after
         assert wait_until(lambda: recorder.last_state().vel.tolist() == [0.0] * 6, 5.0)
         status = commander.wait_for_status(lambda s: "check_mode" not in s.registered_patterns, 20.0)
         assert status is not None and status.active_pattern == ""
