@@ -48,6 +48,13 @@ from .response_codes import CommandAnswer, Order, RegisterAnswer
 from .robot_geometry import ALL_LEGS, NUMBER_OF_LEGS, as_leg_list, leg_index
 
 
+#: Before registering, wait this long for the order topic to match (so that no start is missed).
+ORDER_TOPIC_MATCH_TIMEOUT_S = 5.0
+ORDER_TOPIC_POLL_S = 0.01
+#: Polling step of sim-time loop pacing [s of wall time].
+SIM_TIME_POLL_S = 0.001
+
+
 class LegStateUnavailable(RuntimeError):
     """No leg state has arrived from the command interface within the wait."""
 
@@ -316,7 +323,7 @@ class ClheroRobot:
         self._stopping.set()
         self._engine.shutdown()
         for thread in self._threads:
-            thread.join(timeout=2.0)
+            thread.join(timeout=rc.THREAD_JOIN_TIMEOUT_S)
         self._threads.clear()
 
     @property
@@ -336,9 +343,9 @@ class ClheroRobot:
                 continue
             if not self._register_client.wait_for_service(timeout_sec=self._retry_period):
                 continue
-            deadline = time.monotonic() + 5.0  # let the order topic match before registering
+            deadline = time.monotonic() + ORDER_TOPIC_MATCH_TIMEOUT_S
             while self._order_sub.get_publisher_count() == 0 and time.monotonic() < deadline:
-                self._stopping.wait(0.02)
+                self._stopping.wait(ORDER_TOPIC_POLL_S)
             response = rc.call_blocking(self._register_client, request, timeout=max(1.0, self._retry_period))
             if response is None:
                 continue
@@ -423,7 +430,7 @@ class ClheroRobot:
         target = clock.now().nanoseconds + int(seconds * 1e9)
         state = engine.active_state()
         while clock.now().nanoseconds < target and engine.active_state() == state and not engine.is_shut_down:
-            engine.wait_wall(min(seconds, 0.001))
+            engine.wait_wall(min(seconds, SIM_TIME_POLL_S))
 
 
 def run_patterns(robots: Sequence[ClheroRobot], keep_running: Callable[[], bool] = lambda: True) -> None:

@@ -28,6 +28,9 @@ from .response_codes import Order
 
 #: ans of an order that got no answer at all (not a GaitPatternControl code).
 NO_ANSWER = -1
+#: Default wait for a service to be found and to answer [s] (start orders may wait for the
+#: gait pattern interface to discover the command interface at start-up).
+DEFAULT_TIMEOUT_S = 7.0
 
 
 @dataclass(frozen=True)
@@ -71,7 +74,7 @@ class GaitCommander:
             self._status_condition.notify_all()
 
     # ----------------------------------------------------------------- orders
-    def order(self, pattern_name: str, order: str, args: str = "", timeout: float = 5.0) -> OrderResult:
+    def order(self, pattern_name: str, order: str, args: str = "", timeout: float = DEFAULT_TIMEOUT_S) -> OrderResult:
         """Send one gait_pattern_control order and return its answer."""
         if not self._control.wait_for_service(timeout_sec=timeout):
             return OrderResult(NO_ANSWER, f"{rc.GAIT_PATTERN_CONTROL} is not available")
@@ -99,7 +102,7 @@ class GaitCommander:
     def force_state(self, pattern_name: str, state_id: int | str) -> OrderResult:
         return self.order(pattern_name, Order.FORCE_STATE, str(state_id))
 
-    def set_emergency_stop(self, engaged: bool, timeout: float = 5.0) -> tuple[bool, str]:
+    def set_emergency_stop(self, engaged: bool, timeout: float = DEFAULT_TIMEOUT_S) -> tuple[bool, str]:
         """Engage (True) or release (False) the command interface's emergency stop."""
         if not self._estop.wait_for_service(timeout_sec=timeout):
             return False, f"{rc.EMERGENCY_STOP} is not available"
@@ -132,6 +135,6 @@ class GaitCommander:
 
     def close(self) -> None:
         self._running = False
-        self._thread.join(timeout=2.0)
+        self._thread.join(timeout=rc.THREAD_JOIN_TIMEOUT_S)
         self._executor.remove_node(self.node)
         self.node.destroy_node()

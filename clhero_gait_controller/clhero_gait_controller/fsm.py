@@ -16,6 +16,8 @@ from enum import IntEnum
 from typing import Any, Callable, Iterator, Optional
 
 IDLE_STATE = 0
+#: How often a waiting thread re-checks shutdown (orders wake it at once anyway).
+WAKE_CHECK_PERIOD_S = 0.1
 
 StateFunction = Callable[[Any], None]
 
@@ -160,7 +162,7 @@ class StateMachine:
         while True:
             with self._condition:
                 while self._status == PatternStatus.PAUSED and self._is_current(running):
-                    self._condition.wait(0.1)
+                    self._condition.wait(WAKE_CHECK_PERIOD_S)
                 if not self._is_current(running):
                     return
             yield iteration
@@ -195,7 +197,7 @@ class StateMachine:
                     return
                 current = (self._active_state, self._entry)
                 if current == finished:
-                    self._condition.wait(0.1)
+                    self._condition.wait(WAKE_CHECK_PERIOD_S)
                     continue
                 self._running = current
                 if self._active_state != IDLE_STATE:

@@ -48,6 +48,8 @@ ORDER_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history
 
 #: How long an executor waits per spin_once (the EventsExecutor must spin with a finite timeout).
 SPIN_TIMEOUT_S = 0.1
+#: How long a shutdown waits for a spinning thread to end [s].
+THREAD_JOIN_TIMEOUT_S = 2.0
 
 
 def declare_parameter(node: Node, name: str, default: Any, description: str,
@@ -176,7 +178,7 @@ class ServiceCaller:
 
     def destroy(self) -> None:
         self._running = False
-        self._thread.join(timeout=1.0)
+        self._thread.join(timeout=THREAD_JOIN_TIMEOUT_S)
         self._executor.remove_node(self._node)
         self._node.destroy_node()
 
