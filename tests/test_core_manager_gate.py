@@ -102,6 +102,14 @@ def test_pause_continue_force_state_update_args(manager):
     assert ("update_args", "turn", "velocity: 3.0") in manager.chain.log
 
 
+def test_a_restarted_active_pattern_is_no_longer_active(manager):
+    manager.handle("walk", "start", "")
+    manager.chain.log.clear()
+    assert manager.register("walk", "/walk_node", [1, 2], ARGS).ok  # the same node name, restarted
+    assert manager.active_pattern == "" and manager.chain.log == [("ci", "")]
+    assert "restarted" in manager.last_event and "halted" in manager.last_event
+
+
 def test_command_interface_down_leaves_no_active_pattern(manager):
     manager.handle("walk", "start", "")
     manager.chain.ci_ok = False
@@ -186,6 +194,9 @@ def test_gate_emergency_stop_and_silence_watchdog():
     assert gate.check_silence() is None  # halts once
     gate.heard_from("walk")
     assert not gate.silence_halted
+    now[0] = 2.0
+    gate.heard_from("walk", running=False)  # a restarted process reusing the name: still silent
+    assert gate.check_silence() is not None
 
 
 def test_repeat_sends_the_profile_flag_once_and_wraps_positions():

@@ -47,9 +47,13 @@ class CommandGate:
         self._silence_halted = False
         return self._halt()
 
-    def heard_from(self, pattern_name: str) -> None:
-        """A heartbeat of a pattern; keeps the active one from being declared silent."""
-        if pattern_name and pattern_name == self.active_pattern:
+    def heard_from(self, pattern_name: str, running: bool = True) -> None:
+        """A heartbeat of a pattern; keeps the active one from being declared silent.
+
+        Only a running (active or paused) pattern counts: a restarted process that reuses the
+        name reports stopped, and must not keep the dead one's last command alive.
+        """
+        if running and pattern_name and pattern_name == self.active_pattern:
             self._last_heard = self._clock()
             self._silence_halted = False
 
@@ -65,9 +69,7 @@ class CommandGate:
         if problem:
             return CommandAnswer.INVALID_COMMAND, problem, None
         self.heard_from(pattern_name)
-        if self._source != pattern_name:
-            self._table = LegCommandSet.halt()
-        self._table.merge(normalised(command))
+        self._table.merge(normalised(command))  # onto the halt table every change of pattern starts from
         self._source = pattern_name
         return CommandAnswer.ACCEPTED, "accepted", Published(self._table.copy(), pattern_name)
 

@@ -58,7 +58,6 @@ class CommandInterfaceNode(Node):
         )
         self._gate = CommandGate(limits, timeout)
         self._relay_limiter = RelayRateLimiter(relay_rate)
-        self._bad_state_count = 0
 
         self._command_pub = self.create_publisher(LegCommand, rc.LEGS_COMMAND, rc.COMMAND_QOS)
         self._state_pub = self.create_publisher(LegState, rc.LEGS_STATE_COM, rc.STATE_QOS)
@@ -114,7 +113,7 @@ class CommandInterfaceNode(Node):
 
     # ----------------------------------------------------------------- topics and timers
     def _on_pattern_state(self, message: PatternState) -> None:
-        self._gate.heard_from(message.pattern_name)
+        self._gate.heard_from(message.pattern_name, running=message.status != PatternState.STATUS_STOPPED)
 
     def _on_legs_state(self, raw: bytes) -> None:
         now_ns = self.get_clock().now().nanoseconds
@@ -122,7 +121,6 @@ class CommandInterfaceNode(Node):
             return
         message = deserialize_message(raw, LegState)
         if not (len(message.pos) == len(message.vel) == len(message.torq) == NUMBER_OF_LEGS):
-            self._bad_state_count += 1
             self.get_logger().warning(f"dropping a legs_state with array sizes {len(message.pos)}/"
                                       f"{len(message.vel)}/{len(message.torq)} (6 expected)",
                                       throttle_duration_sec=5.0)

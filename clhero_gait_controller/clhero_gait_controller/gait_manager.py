@@ -91,7 +91,14 @@ class GaitManager:
             arg_set.apply({key: value for key, value in existing.args.values.items() if key in arg_set.specs})
         self.patterns[name] = RegisteredPattern(name, node_name, ids, arg_set, last_heard=self.clock())
         verb = "re-registered" if existing else "registered"
-        self._event(f"{name} {verb} by {node_name}")
+        if existing is not None and name == self.active_pattern:
+            # A pattern registers again only after a restart: its FSM is idle, whatever ran is gone.
+            self._clear_active()
+            ok, _ = self.set_active_at_command_interface("")
+            self._event(f"active pattern {name} re-registered (restarted); "
+                        f"{'legs halted' if ok else 'the command interface did not confirm the halt'}")
+        else:
+            self._event(f"{name} {verb} by {node_name}")
         return Answer(RegisterAnswer.SUCCESS, f"{name} {verb}")
 
     def unregister(self, name: str, reason: str) -> None:
