@@ -51,6 +51,8 @@ from .robot_geometry import ALL_LEGS, NUMBER_OF_LEGS, as_leg_list, leg_index
 #: Before registering, wait this long for the order topic to match (so that no start is missed).
 ORDER_TOPIC_MATCH_TIMEOUT_S = 5.0
 ORDER_TOPIC_POLL_S = 0.01
+#: How long one registration attempt waits for the answer [s].
+REGISTRATION_ANSWER_TIMEOUT_S = 1.0
 #: Polling step of sim-time loop pacing [s of wall time].
 SIM_TIME_POLL_S = 0.001
 
@@ -346,7 +348,8 @@ class ClheroRobot:
             deadline = time.monotonic() + ORDER_TOPIC_MATCH_TIMEOUT_S
             while self._order_sub.get_publisher_count() == 0 and time.monotonic() < deadline:
                 self._stopping.wait(ORDER_TOPIC_POLL_S)
-            response = rc.call_blocking(self._register_client, request, timeout=max(1.0, self._retry_period))
+            response = rc.call_blocking(self._register_client, request,
+                                        timeout=max(REGISTRATION_ANSWER_TIMEOUT_S, self._retry_period))
             if response is None:
                 continue
             if response.ans == RegisterAnswer.SUCCESS:
@@ -376,12 +379,12 @@ class ClheroRobot:
             except ArgError as error:
                 logger.error(f"{order}: arguments refused ({error.message}); keeping the previous ones")
         if order == Order.START:
-            with self._command_lock:
+            with self._command_lock:  # a fresh run drops what the last one left
+                self._engine.start()
                 self._buffer, self._sent = LegCommandSet(), LegCommandSet()
-            self._engine.start()
         elif order == Order.STOP:
-            self._engine.stop()
             with self._command_lock:
+                self._engine.stop()
                 self._buffer, self._sent = LegCommandSet(), LegCommandSet()
         elif order == Order.PAUSE:
             with self._command_lock:

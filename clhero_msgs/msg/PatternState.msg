@@ -6,7 +6,7 @@ uint8 STATUS_STOPPED = 0
 uint8 STATUS_ACTIVE = 1
 uint8 STATUS_PAUSED = 2
 
-# stamp: steady (wall) time of the heartbeat.
+# stamp: node clock (sim time in simulation) when the heartbeat was sent.
 std_msgs/Header header
 string pattern_name
 # One of the STATUS_* constants.
