@@ -18,6 +18,7 @@ from typing import Optional
 from builtin_interfaces.msg import Time as TimeMsg
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.time import Time
 
 from clhero_msgs.msg import GaitManagerStatus, PatternCommand, PatternInfo, PatternState
 from clhero_msgs.srv import ChangeGaitPattern, GaitPatternControl, RegisterGaitPattern
@@ -29,8 +30,7 @@ from .response_codes import ChangeAnswer, RegisterAnswer
 
 
 def _time_msg(seconds: float) -> TimeMsg:
-    whole = int(seconds)
-    return TimeMsg(sec=whole, nanosec=int((seconds - whole) * 1e9))
+    return Time(nanoseconds=int(seconds * 1e9)).to_msg()
 
 
 class GaitPatternInterfaceNode(Node):
