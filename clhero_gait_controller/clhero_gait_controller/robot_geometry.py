@@ -14,7 +14,9 @@ Odd legs are on the left (+y), even legs on the right. Tripods: {1, 4, 5} and {2
 Leg angle convention (every message, every module): the angle of a leg about its hip axis
 (the robot's +y axis), in [0, 2*pi) rad. 0 = the C-leg perpendicular to the ground, the robot
 standing tallest; positive = the walking-forward sense (the leg's ground contact moves backwards,
-so the robot moves towards +x). A forward-turning leg passes 0 -> pi/2 -> pi -> 3*pi/2 -> 2*pi.
+so the robot moves towards +x): a right-hand rotation about +y, which is clockwise when seen from
+the robot's right side with the robot walking to the right (the thesis' "clockwise"). A
+forward-turning leg passes 0 -> pi/2 -> pi -> 3*pi/2 -> 2*pi.
 
 Legs are numbered 1..6 in the API; message arrays use index = leg - 1.
 """
