@@ -54,12 +54,12 @@ def main() -> int:
     results_path = work / "patterns.json"
 
     processes = [
-        NodeProcess("clhero_gait_controller", "gait_pattern_interface", log_path=work / "gpi.log"),
-        NodeProcess("clhero_gait_controller", "command_interface",
+        NodeProcess.executable("clhero_gait_controller", "gait_pattern_interface", log_path=work / "gpi.log"),
+        NodeProcess.executable("clhero_gait_controller", "command_interface",
                     ["-p", f"state_relay_rate_hz:={options.relay_rate_hz}"], log_path=work / "ci.log"),
-        NodeProcess("clhero_sim_control", "ideal_actuator_interface",
+        NodeProcess.executable("clhero_sim_control", "ideal_actuator_interface",
                     ["-p", f"state_rate_hz:={options.state_rate_hz}"], log_path=work / "actuator.log"),
-        NodeProcess.from_command("six_patterns", [sys.executable, str(pathlib.Path(__file__).with_name(
+        NodeProcess("six_patterns", [sys.executable, str(pathlib.Path(__file__).with_name(
             "bench_patterns.py")), "--output", str(results_path), "--command-rate-hz",
             str(options.command_rate_hz)], log_path=work / "patterns.log"),
     ]

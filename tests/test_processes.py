@@ -23,13 +23,14 @@ def test_start_order_does_not_matter_and_a_killed_active_pattern_halts_the_legs(
     spinner = Spinner([recorder_node])
     try:
         # the pattern first, the manager last
-        pattern = NodeProcess("clhero_gait_controller", "check_mode", log_path=tmp_path / "check_mode.log")
+        pattern = NodeProcess.executable("clhero_gait_controller", "check_mode", log_path=tmp_path / "check_mode.log")
         processes.append(pattern)
-        processes.append(NodeProcess("clhero_sim_control", "ideal_actuator_interface",
+        processes.append(NodeProcess.executable("clhero_sim_control", "ideal_actuator_interface",
                                      log_path=tmp_path / "actuator.log"))
-        processes.append(NodeProcess("clhero_gait_controller", "command_interface", log_path=tmp_path / "ci.log"))
+        processes.append(NodeProcess.executable("clhero_gait_controller", "command_interface",
+                                                log_path=tmp_path / "ci.log"))
         time.sleep(1.0)
-        processes.append(NodeProcess("clhero_gait_controller", "gait_pattern_interface",
+        processes.append(NodeProcess.executable("clhero_gait_controller", "gait_pattern_interface",
                                      log_path=tmp_path / "gpi.log"))
         assert commander.wait_for_patterns(["check_mode"], timeout=30.0)
         assert commander.start("check_mode", "velocity: 3.0").ok
@@ -58,7 +59,8 @@ def test_start_order_does_not_matter_and_a_killed_active_pattern_halts_the_legs(
         time.sleep(0.5)
         assert list(recorder.last_state().pos) == pytest.approx(frozen, abs=math.radians(0.01))
         # a restarted pattern registers again and works
-        processes.append(NodeProcess("clhero_gait_controller", "check_mode", log_path=tmp_path / "check_mode2.log"))
+        processes.append(NodeProcess.executable("clhero_gait_controller", "check_mode",
+                                                log_path=tmp_path / "check_mode2.log"))
         assert commander.wait_for_patterns(["check_mode"], timeout=30.0)
         assert commander.start("check_mode").ok
         assert commander.wait_for_status(lambda s: s.active_state in (1, 2) and s.active_pattern == "check_mode",

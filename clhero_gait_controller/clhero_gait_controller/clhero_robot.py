@@ -45,7 +45,7 @@ from .fsm import PatternStatus, StateFunction, StateMachine
 from .leg_commands import DEFAULT_ACCELERATION, DEFAULT_VELOCITY, LegCommandSet
 from .pattern_args import ArgError, ArgSet, ArgSpec
 from .response_codes import CommandAnswer, Order, RegisterAnswer
-from .robot_geometry import ALL_LEGS, NUMBER_OF_LEGS, as_leg_list, leg_index
+from .robot_geometry import ALL_LEGS, as_leg_list, leg_index
 
 
 #: Before registering, wait this long for the order topic to match (so that no start is missed).
@@ -93,7 +93,7 @@ class LegStateCache:
         node.create_subscription(LegState, rc.LEGS_STATE_COM, self._on_leg_state, rc.STATE_QOS)
 
     def _on_leg_state(self, message: LegState) -> None:
-        if not (len(message.pos) == len(message.vel) == len(message.torq) == NUMBER_OF_LEGS):
+        if not rc.has_six_legs(message):
             return
         with self._condition:
             self._message, self._received, self._snapshot = message, time.monotonic(), None

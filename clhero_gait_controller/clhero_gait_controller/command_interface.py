@@ -30,7 +30,6 @@ from . import ros_common as rc
 from .command_gate import CommandGate, Published, RelayRateLimiter
 from .leg_commands import CommandLimits
 from .gait_manager import PATTERN_NAME_PATTERN
-from .robot_geometry import NUMBER_OF_LEGS
 from .response_codes import ChangeAnswer
 
 
@@ -120,7 +119,7 @@ class CommandInterfaceNode(Node):
         if not self._relay_limiter.due(now_ns):
             return
         message = deserialize_message(raw, LegState)
-        if not (len(message.pos) == len(message.vel) == len(message.torq) == NUMBER_OF_LEGS):
+        if not rc.has_six_legs(message):
             self.get_logger().warning(f"dropping a legs_state with array sizes {len(message.pos)}/"
                                       f"{len(message.vel)}/{len(message.torq)} (6 expected)",
                                       throttle_duration_sec=5.0)

@@ -93,10 +93,8 @@ class GaitManager:
         verb = "re-registered" if existing else "registered"
         if existing is not None and name == self.active_pattern:
             # A pattern registers again only after a restart: its FSM is idle, whatever ran is gone.
-            self._clear_active()
-            ok, _ = self.set_active_at_command_interface("")
-            self._event(f"active pattern {name} re-registered (restarted); "
-                        f"{'legs halted' if ok else 'the command interface did not confirm the halt'}")
+            _, halted = self._deactivate()
+            self._event(f"active pattern {name} re-registered (restarted); {halted}")
         else:
             self._event(f"{name} {verb} by {node_name}")
         return Answer(RegisterAnswer.SUCCESS, f"{name} {verb}")
@@ -107,9 +105,7 @@ class GaitManager:
             return
         del self.patterns[name]
         if name == self.active_pattern:
-            self._clear_active()
-            ok, _ = self.set_active_at_command_interface("")
-            halted = "legs halted" if ok else "the command interface did not confirm the halt"
+            _, halted = self._deactivate()
             self._event(f"active pattern {name} unregistered ({reason}); {halted}")
         else:
             self._event(f"{name} unregistered ({reason})")
@@ -200,14 +196,11 @@ class GaitManager:
 
     def _stop(self, pattern: RegisteredPattern) -> Answer:
         self.send_order(pattern.name, Order.STOP, "")
-        self._clear_active()
-        ok, message = self.set_active_at_command_interface("")
+        ok, halted = self._deactivate()
+        self._event(f"{pattern.name} stopped; {halted}")
         if not ok:
-            self._event(f"{pattern.name} stopped; halt not confirmed: {message}")
-            return Answer(ControlAnswer.COMMAND_INTERFACE_UNAVAILABLE,
-                          f"{pattern.name} stopped, but the command interface did not confirm the halt: {message}")
-        self._event(f"{pattern.name} stopped; legs halted")
-        return Answer(ControlAnswer.SUCCESS, f"{pattern.name} stopped; legs halted")
+            return Answer(ControlAnswer.COMMAND_INTERFACE_UNAVAILABLE, f"{pattern.name} stopped, but {halted}")
+        return Answer(ControlAnswer.SUCCESS, f"{pattern.name} stopped; {halted}")
 
     def _update_args(self, pattern: RegisteredPattern, args: str) -> Answer:
         try:
@@ -246,6 +239,12 @@ class GaitManager:
             last_transition_time=self.last_transition_time,
             last_event=self.last_event,
         )
+
+    def _deactivate(self) -> tuple[bool, str]:
+        """No pattern is active any more: the command interface halts the legs. Returns (ok, what happened)."""
+        self._clear_active()
+        ok, message = self.set_active_at_command_interface("")
+        return ok, "legs halted" if ok else f"the command interface did not confirm the halt: {message}"
 
     def _clear_active(self) -> None:
         self.active_pattern = ""

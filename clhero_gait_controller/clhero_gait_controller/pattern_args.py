@@ -32,6 +32,39 @@ class ArgError(ValueError):
         self.message = message
 
 
+def parse_value(name: str, type: str, text: str, minimum: float = -math.inf, maximum: float = math.inf,
+                choices: tuple[str, ...] = (), unit: str = "") -> Any:
+    """Read a value of argument `name` of the given type; raise ArgError if unreadable or out of range."""
+    text = text.strip()
+    if type in ("float", "int"):
+        try:
+            value: Any = float(text) if type == "float" else int(text)
+        except ValueError:
+            raise ArgError(ControlAnswer.INVALID_ARG_VALUE,
+                           f"{name}: {text!r} is not a valid {type}") from None
+        if not math.isfinite(value):
+            raise ArgError(ControlAnswer.INVALID_ARG_VALUE, f"{name}: {text!r} is not finite")
+        if not minimum <= value <= maximum:
+            raise ArgError(ControlAnswer.ARG_OUT_OF_RANGE,
+                           f"{name}: {value} is outside [{minimum}, {maximum}] {unit}".rstrip())
+        return value
+    if type == "bool":
+        lowered = text.lower()
+        if lowered in _TRUE_WORDS:
+            return True
+        if lowered in _FALSE_WORDS:
+            return False
+        raise ArgError(ControlAnswer.INVALID_ARG_VALUE, f"{name}: {text!r} is not a boolean")
+    if type == "choice":
+        if text not in choices:
+            raise ArgError(ControlAnswer.ARG_OUT_OF_RANGE,
+                           f"{name}: {text!r} is not one of {', '.join(choices)}")
+        return text
+    if not text:
+        raise ArgError(ControlAnswer.INVALID_ARG_VALUE, f"{name}: empty string")
+    return text
+
+
 @dataclass(frozen=True)
 class ArgSpec:
     """Declaration of one pattern argument."""
@@ -62,50 +95,18 @@ class ArgSpec:
     @classmethod
     def from_text(cls, name: str, type: str, default_text: str, **limits: Any) -> "ArgSpec":
         """Build a declaration whose default is given in the args syntax (as in ArgDeclaration)."""
-        probe = object.__new__(cls)
-        for key, value in dict(name=name, type=type, default=None, **limits).items():
-            object.__setattr__(probe, key, value)
-        for key in ("minimum", "maximum", "choices", "unit", "description"):
-            if key not in limits:
-                object.__setattr__(probe, key, getattr(cls, key))
         if type not in ARG_TYPES:
             raise ValueError(f"argument {name}: type must be one of {ARG_TYPES}, got {type!r}")
+        bounds = {key: limits[key] for key in ("minimum", "maximum", "choices", "unit") if key in limits}
         try:
-            default = probe.parse(default_text)
+            default = parse_value(name, type, default_text, **bounds)
         except ArgError as error:
             raise ValueError(f"argument {name}: default {default_text!r} is invalid: {error}") from None
         return cls(name, type, default, **limits)
 
     def parse(self, text: str) -> Any:
         """Read a value of this argument from text; raise ArgError if unreadable or out of range."""
-        text = text.strip()
-        if self.type in ("float", "int"):
-            try:
-                value: Any = float(text) if self.type == "float" else int(text)
-            except ValueError:
-                raise ArgError(ControlAnswer.INVALID_ARG_VALUE,
-                               f"{self.name}: {text!r} is not a valid {self.type}") from None
-            if not math.isfinite(value):
-                raise ArgError(ControlAnswer.INVALID_ARG_VALUE, f"{self.name}: {text!r} is not finite")
-            if not self.minimum <= value <= self.maximum:
-                raise ArgError(ControlAnswer.ARG_OUT_OF_RANGE,
-                               f"{self.name}: {value} is outside [{self.minimum}, {self.maximum}] {self.unit}".rstrip())
-            return value
-        if self.type == "bool":
-            lowered = text.lower()
-            if lowered in _TRUE_WORDS:
-                return True
-            if lowered in _FALSE_WORDS:
-                return False
-            raise ArgError(ControlAnswer.INVALID_ARG_VALUE, f"{self.name}: {text!r} is not a boolean")
-        if self.type == "choice":
-            if text not in self.choices:
-                raise ArgError(ControlAnswer.ARG_OUT_OF_RANGE,
-                               f"{self.name}: {text!r} is not one of {', '.join(self.choices)}")
-            return text
-        if not text:
-            raise ArgError(ControlAnswer.INVALID_ARG_VALUE, f"{self.name}: empty string")
-        return text
+        return parse_value(self.name, self.type, text, self.minimum, self.maximum, self.choices, self.unit)
 
     def format(self, value: Any) -> str:
         """Write a value in the args syntax (round-trips through parse)."""

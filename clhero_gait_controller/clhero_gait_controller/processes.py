@@ -9,7 +9,6 @@ import os
 import pathlib
 import signal
 import subprocess
-import time
 from typing import Optional, Sequence
 
 from ament_index_python.packages import get_package_prefix
@@ -24,26 +23,22 @@ def executable_path(package: str, executable: str) -> pathlib.Path:
 
 
 class NodeProcess:
-    """One executable in a process of its own; stopped with SIGINT, then SIGKILL."""
+    """One command in a process of its own; stopped with SIGINT, then SIGKILL."""
 
-    def __init__(self, package: str, executable: str, ros_args: Sequence[str] = (),
-                 log_path: Optional[pathlib.Path] = None) -> None:
+    def __init__(self, name: str, command: Sequence[str], log_path: Optional[pathlib.Path] = None) -> None:
+        self.name = name
+        self._log = open(log_path, "wb") if log_path else subprocess.DEVNULL
+        self.process = subprocess.Popen(list(command), stdout=self._log, stderr=subprocess.STDOUT,
+                                        env=os.environ.copy())
+
+    @classmethod
+    def executable(cls, package: str, executable: str, ros_args: Sequence[str] = (),
+                   log_path: Optional[pathlib.Path] = None) -> "NodeProcess":
+        """The executable `ros2 run <package> <executable> --ros-args <ros_args>` would start."""
         command = [str(executable_path(package, executable))]
         if ros_args:
             command += ["--ros-args", *ros_args]
-        self._launch(executable, command, log_path)
-
-    @classmethod
-    def from_command(cls, name: str, command: Sequence[str], log_path: Optional[pathlib.Path] = None) -> "NodeProcess":
-        """Any command (e.g. a Python script) supervised the same way."""
-        process = cls.__new__(cls)
-        process._launch(name, list(command), log_path)
-        return process
-
-    def _launch(self, name: str, command: list[str], log_path: Optional[pathlib.Path]) -> None:
-        self.name = name
-        self._log = open(log_path, "wb") if log_path else subprocess.DEVNULL
-        self.process = subprocess.Popen(command, stdout=self._log, stderr=subprocess.STDOUT, env=os.environ.copy())
+        return cls(executable, command, log_path)
 
     @property
     def pid(self) -> int:
@@ -73,12 +68,3 @@ class NodeProcess:
         fields = pathlib.Path(f"/proc/{self.pid}/stat").read_text().rsplit(")", 1)[1].split()
         ticks = os.sysconf("SC_CLK_TCK")
         return (int(fields[11]) + int(fields[12])) / ticks
-
-
-def wait_for(predicate, timeout: float, period: float = 0.02) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(period)
-    return bool(predicate())

@@ -16,11 +16,12 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
-from clhero_msgs.msg import ArgDeclaration, LegCommand
+from clhero_msgs.msg import ArgDeclaration, LegCommand, LegState
 from clhero_msgs.srv import LegCommandRequest
 
 from .leg_commands import LegCommandSet
 from .pattern_args import ArgSpec
+from .robot_geometry import NUMBER_OF_LEGS
 
 # Topic and service names (relative, so that a namespace applies to the whole chain).
 LEGS_COMMAND = "legs_command"
@@ -216,6 +217,11 @@ def command_set_to_message(command: LegCommandSet, source_pattern: str, stamp: A
     for name in LegCommandSet.FIELDS[:-1]:
         setattr(message, name, list(getattr(command, name)))
     return message
+
+
+def has_six_legs(message: LegState) -> bool:
+    """A LegState whose pos, vel and torq arrays all have one value per leg."""
+    return len(message.pos) == len(message.vel) == len(message.torq) == NUMBER_OF_LEGS
 
 
 def fully_qualified_names(node: Node) -> set[str]:
