@@ -56,18 +56,7 @@ class Recorder:
             return [message for stamp, message in self.commands if stamp >= t0]
 
 
-class Spinner:
-    """Spins a group of nodes in one executor thread."""
-
-    def __init__(self, nodes: list) -> None:
-        self.running = threading.Event()
-        self.running.set()
-        self.thread = threading.Thread(target=rc.spin_nodes, args=(nodes, self.running.is_set), daemon=True)
-        self.thread.start()
-
-    def stop(self) -> None:
-        self.running.clear()
-        self.thread.join(timeout=3.0)
+Spinner = rc.SpinThread
 
 
 class PatternRunner:

@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from typing import Callable, Iterable, Optional
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from std_srvs.srv import SetBool
 
 from clhero_msgs.msg import GaitManagerStatus
@@ -55,18 +54,7 @@ class GaitCommander:
         self._status_condition = threading.Condition()
         self._status: Optional[GaitManagerStatus] = None
         self.node.create_subscription(GaitManagerStatus, rc.GAIT_MANAGER_STATUS, self._on_status, rc.LATCHED_QOS)
-        self._running = True
-        self._executor = rc.make_executor(self.node.context)
-        self._executor.add_node(self.node)
-        self._thread = threading.Thread(target=self._spin, name=f"{node_name}_spin", daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        try:
-            while self._running and self.node.context.ok():
-                self._executor.spin_once(timeout_sec=rc.SPIN_TIMEOUT_S)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
+        self._spinner = rc.SpinThread([self.node], name=f"{node_name}_spin")
 
     def _on_status(self, message: GaitManagerStatus) -> None:
         with self._status_condition:
@@ -134,7 +122,5 @@ class GaitCommander:
         return self.wait_for_status(lambda s: wanted <= set(s.registered_patterns), timeout) is not None
 
     def close(self) -> None:
-        self._running = False
-        self._thread.join(timeout=rc.THREAD_JOIN_TIMEOUT_S)
-        self._executor.remove_node(self.node)
+        self._spinner.stop()
         self.node.destroy_node()

@@ -100,6 +100,21 @@ def spin_nodes(nodes: Sequence[Node], keep_running: Callable[[], bool] = lambda:
             executor.remove_node(node)
 
 
+class SpinThread:
+    """Spins nodes (spin_nodes) in a thread of their own until stop()."""
+
+    def __init__(self, nodes: Sequence[Node], executor: Any = None, name: str = "spin") -> None:
+        self._running = threading.Event()
+        self._running.set()
+        self._thread = threading.Thread(target=spin_nodes, args=(list(nodes), self._running.is_set, executor),
+                                        name=name, daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._running.clear()
+        self._thread.join(timeout=THREAD_JOIN_TIMEOUT_S)
+
+
 def run_node_main(node_factory: Callable[[], Node], args: Optional[list[str]] = None) -> None:
     """The main() of a single-node executable."""
     rclpy.init(args=args)
@@ -153,18 +168,8 @@ class ServiceCaller:
         self._node = rclpy.create_node(f"{owner.get_name()}_caller", namespace=owner.get_namespace(),
                                        context=owner.context, start_parameter_services=False)
         self._client = self._node.create_client(service_type, service_name)
-        self._executor = SingleThreadedExecutor(context=owner.context)
-        self._executor.add_node(self._node)
-        self._running = True
-        self._thread = threading.Thread(target=self._spin, name=f"{service_name}_caller", daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        try:
-            while self._running and self._node.context.ok():
-                self._executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
+        self._spinner = SpinThread([self._node], SingleThreadedExecutor(context=owner.context),
+                                   name=f"{service_name}_caller")
 
     def ready(self) -> bool:
         return self._client.service_is_ready()
@@ -178,9 +183,7 @@ class ServiceCaller:
         return call_blocking(self._client, request, timeout)
 
     def destroy(self) -> None:
-        self._running = False
-        self._thread.join(timeout=THREAD_JOIN_TIMEOUT_S)
-        self._executor.remove_node(self._node)
+        self._spinner.stop()
         self._node.destroy_node()
 
 

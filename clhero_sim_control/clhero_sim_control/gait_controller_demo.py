@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import sys
-import threading
 import time
 from typing import Optional
 
@@ -56,14 +55,9 @@ def main(args: Optional[list[str]] = None) -> None:
     nodes = [manager, *chain]
     watcher = LegWatcher(chain[1])
     robot.start()
-    running = threading.Event()
-    running.set()
     # The gait pattern interface waits for the command interface inside its service callback:
     # it gets an executor (thread) of its own.
-    spinners = [threading.Thread(target=rc.spin_nodes, args=(group, running.is_set), daemon=True)
-                for group in ([manager], chain)]
-    for spinner in spinners:
-        spinner.start()
+    spinners = [rc.SpinThread(group) for group in ([manager], chain)]
     commander = GaitCommander("demo_commander")
 
     def show(label: str, result: OrderResult) -> None:
@@ -109,9 +103,8 @@ def main(args: Optional[list[str]] = None) -> None:
         print(f"Done in {time.monotonic() - started:.1f} s.")
     finally:
         commander.close()
-        running.clear()
         for spinner in spinners:
-            spinner.join(timeout=2.0)
+            spinner.stop()
         robot.shutdown()
         for node in nodes:
             node.destroy_node()
