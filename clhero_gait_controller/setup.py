@@ -25,6 +25,12 @@ setup(
             "gait_pattern_interface = clhero_gait_controller.gait_pattern_interface:main",
             "command_interface = clhero_gait_controller.command_interface:main",
             "check_mode = clhero_gait_controller.patterns.check_mode:main",
+            "stand_up = clhero_gait_controller.patterns.stand_up:main",
+            "lay_down = clhero_gait_controller.patterns.lay_down:main",
+            "alternating_tripod = clhero_gait_controller.patterns.alternating_tripod:main",
+            "turn = clhero_gait_controller.patterns.turn:main",
+            "gait_patterns = clhero_gait_controller.pattern_host:main",
+            "clhero_bringup = clhero_gait_controller.bringup:console_main",
         ],
     },
 )

@@ -7,6 +7,7 @@ find_package(builtin_interfaces REQUIRED)
 find_package(std_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/ArgConstraint.msg"
   "msg/ArgDeclaration.msg"
   "msg/GaitManagerStatus.msg"
   "msg/LegCommand.msg"
@@ -15,10 +16,13 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/PatternCommand.msg"
   "msg/PatternInfo.msg"
   "msg/PatternState.msg"
+  "msg/SimulationStatus.msg"
   "srv/ChangeGaitPattern.srv"
   "srv/GaitPatternControl.srv"
   "srv/LegCommandRequest.srv"
   "srv/RegisterGaitPattern.srv"
+  "srv/SetRobotPose.srv"
+  "srv/StepSimulation.srv"
   DEPENDENCIES builtin_interfaces std_msgs
 )
 

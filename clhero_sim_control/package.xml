@@ -3,13 +3,19 @@
 <package format="3">
   <name>clhero_sim_control</name>
   <version>0.1.0</version>
-  <description>Simulated actuator interfaces of the CLHeRo (ideal kinematic legs; MuJoCo).</description>
+  <description>Simulated actuator interfaces of the CLHeRo (MuJoCo physics; ideal kinematic legs).</description>
   <maintainer email="clhero@clhero-robot.org">clhero developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>clhero_msgs</exec_depend>
   <exec_depend>clhero_gait_controller</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <!-- pip: mujoco, numpy, matplotlib, pillow (requirements-common.txt); no rosdep keys for mujoco -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -21,6 +21,8 @@ setup(
     license="Apache-2.0",
     entry_points={"console_scripts": [
         "ideal_actuator_interface = clhero_sim_control.ideal_actuator_interface:main",
+        "sim_control_interface = clhero_sim_control.sim_control_interface:main",
+        "walk_report = clhero_sim_control.walk_report:main",
         "gait_controller_demo = clhero_sim_control.gait_controller_demo:main",
     ]},
 )

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Iterator, Optional, Sequence
 
 import rclpy
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.time import Time
@@ -43,7 +43,7 @@ from . import ros_common as rc
 from .angles import all_near, wrap_to_2pi
 from .fsm import PatternStatus, StateFunction, StateMachine
 from .leg_commands import DEFAULT_ACCELERATION, DEFAULT_VELOCITY, LegCommandSet
-from .pattern_args import ArgError, ArgSet, ArgSpec
+from .pattern_args import ArgConstraint, ArgError, ArgSet, ArgSpec
 from .response_codes import CommandAnswer, Order, RegisterAnswer
 from .robot_geometry import ALL_LEGS, as_leg_list, leg_index
 
@@ -118,12 +118,13 @@ class LegStateCache:
 class ClheroRobot:
     """One gait pattern: node, registration, orders, leg state, commands and FSM."""
 
-    def __init__(self, pattern_name: str, args: Sequence[ArgSpec] = (), node_name: Optional[str] = None,
+    def __init__(self, pattern_name: str, args: Sequence[ArgSpec] = (), constraints: Sequence[ArgConstraint] = (),
+                 node_name: Optional[str] = None,
                  context: Optional[rclpy.context.Context] = None,
                  leg_state_cache: Optional[LegStateCache] = None, **node_kwargs: Any) -> None:
         self.pattern_name = pattern_name
         self.node = Node(node_name or pattern_name, context=context, **node_kwargs)
-        self._args = ArgSet.from_specs(args)
+        self._args = ArgSet.from_specs(args, constraints)
         self._args_lock = threading.Lock()
         self._state_timeout = rc.declare_parameter(
             self.node, "leg_state_timeout_s", 2.0, "How long leg-state getters wait for a first state [s]",
@@ -156,7 +157,7 @@ class ClheroRobot:
         self.node.create_subscription(GaitManagerStatus, rc.GAIT_MANAGER_STATUS, self._on_manager_status,
                                       rc.LATCHED_QOS)
         self.node.create_timer(1.0 / heartbeat_rate, self._on_heartbeat_timer,
-                               clock=Clock(clock_type=ClockType.STEADY_TIME))
+                               clock=rc.steady_clock())
 
     # ================================================================= FSM API
     def attach_state(self, state_id: int, function: StateFunction, initial: bool = False) -> None:
@@ -337,7 +338,8 @@ class ClheroRobot:
         request = RegisterGaitPattern.Request(
             pattern_name=self.pattern_name, node_name=self.node.get_fully_qualified_name(),
             state_ids=list(self._engine.state_ids),
-            args=[rc.spec_to_declaration(spec) for spec in self._args.specs.values()])
+            args=[rc.spec_to_declaration(spec) for spec in self._args.specs.values()],
+            constraints=[rc.constraint_to_message(constraint) for constraint in self._args.constraints])
         logger = self.node.get_logger()
         while not self._stopping.is_set() and self.node.context.ok():
             if self._registered.is_set():
@@ -451,7 +453,7 @@ def run_patterns(robots: Sequence[ClheroRobot], keep_running: Callable[[], bool]
 
 def pattern_main(build: Callable[[], ClheroRobot], args: Optional[list[str]] = None) -> None:
     """The main() of a pattern executable: init, build the robot, run it, shut down."""
-    rclpy.init(args=args)
+    rc.init_for_executable(args)
     robot = None
     try:
         robot = build()

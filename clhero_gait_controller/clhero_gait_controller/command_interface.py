@@ -17,7 +17,6 @@ from __future__ import annotations
 
 from typing import Optional
 
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import Bool
@@ -68,7 +67,7 @@ class CommandInterfaceNode(Node):
         self.create_service(SetBool, rc.EMERGENCY_STOP, self._on_emergency_stop)
         if resend_rate > 0.0:
             self.create_timer(1.0 / resend_rate, self._resend)
-        self.create_timer(1.0 / watchdog_rate, self._check_silence, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(1.0 / watchdog_rate, self._check_silence, clock=rc.steady_clock())
         self._estop_pub.publish(Bool(data=False))
         self._publish(self._gate.set_active(""))
         self.get_logger().info(f"command interface up: relay <= {relay_rate:g} Hz, re-send {resend_rate:g} Hz, "

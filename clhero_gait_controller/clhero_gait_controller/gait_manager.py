@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Iterable
 
 from .fsm import IDLE_STATE, PatternStatus
-from .pattern_args import ArgError, ArgSet, ArgSpec
+from .pattern_args import ArgConstraint, ArgError, ArgSet, ArgSpec
 from .response_codes import ControlAnswer, Order, RegisterAnswer
 
 PATTERN_NAME_PATTERN = re.compile(r"^[A-Za-z0-9_]{1,64}$")
@@ -71,7 +71,7 @@ class GaitManager:
 
     # ----------------------------------------------------------------- registry
     def register(self, name: str, node_name: str, state_ids: Iterable[int],
-                 arg_specs: Iterable[ArgSpec]) -> Answer:
+                 arg_specs: Iterable[ArgSpec], constraints: Iterable[ArgConstraint] = ()) -> Answer:
         """Register a pattern; the same node registering again refreshes its declaration."""
         if not PATTERN_NAME_PATTERN.match(name or ""):
             return Answer(RegisterAnswer.INVALID_NAME,
@@ -84,7 +84,7 @@ class GaitManager:
         if any(state_id <= IDLE_STATE for state_id in ids):
             return Answer(RegisterAnswer.INVALID_DECLARATION, "state ids must be positive (0 is the idle state)")
         try:
-            arg_set = ArgSet.from_specs(arg_specs)
+            arg_set = ArgSet.from_specs(arg_specs, constraints)
         except ValueError as error:
             return Answer(RegisterAnswer.INVALID_DECLARATION, str(error))
         if existing is not None:

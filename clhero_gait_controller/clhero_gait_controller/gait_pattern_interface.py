@@ -16,7 +16,6 @@ import time
 from typing import Optional
 
 from builtin_interfaces.msg import Time as TimeMsg
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.time import Time
 
@@ -57,7 +56,7 @@ class GaitPatternInterfaceNode(Node):
         self.create_subscription(PatternState, rc.PATTERN_STATE, self._on_pattern_state, rc.ORDER_QOS)
         self.create_service(RegisterGaitPattern, rc.REGISTER_GAIT_PATTERN, self._on_register)
         self.create_service(GaitPatternControl, rc.GAIT_PATTERN_CONTROL, self._on_control)
-        self.create_timer(check_period, self._check_liveness, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(check_period, self._check_liveness, clock=rc.steady_clock())
         self._publish_status()
         self.get_logger().info("gait pattern interface up")
 
@@ -78,10 +77,12 @@ class GaitPatternInterfaceNode(Node):
                      response: RegisterGaitPattern.Response) -> RegisterGaitPattern.Response:
         try:
             specs = [rc.declaration_to_spec(declaration) for declaration in request.args]
+            constraints = [rc.message_to_constraint(message) for message in request.constraints]
         except ValueError as error:
             response.ans, response.message = RegisterAnswer.INVALID_DECLARATION, str(error)
             return response
-        answer = self._manager.register(request.pattern_name, request.node_name, request.state_ids, specs)
+        answer = self._manager.register(request.pattern_name, request.node_name, request.state_ids, specs,
+                                        constraints)
         response.ans, response.message = int(answer.code), answer.message
         if answer.ok:
             self.get_logger().info(f"register: {answer.message}")
@@ -122,6 +123,7 @@ class GaitPatternInterfaceNode(Node):
             registered_patterns=[pattern.name for pattern in snapshot.patterns],
             patterns=[PatternInfo(pattern_name=p.name, node_name=p.node_name, state_ids=list(p.state_ids),
                                   args=[rc.spec_to_declaration(spec) for spec in p.args.specs.values()],
+                                  constraints=[rc.constraint_to_message(c) for c in p.args.constraints],
                                   current_args=p.args.format())
                       for p in snapshot.patterns],
             active_pattern=snapshot.active_pattern,

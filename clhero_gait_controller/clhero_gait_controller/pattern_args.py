@@ -8,10 +8,12 @@ reset them to defaults in some patterns and kept them in others).
 
 from __future__ import annotations
 
+import ast
 import math
+import operator
 import re
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Mapping
+from typing import Any, Callable, Iterable, Mapping
 
 from .response_codes import ControlAnswer
 
@@ -117,6 +119,97 @@ class ArgSpec:
         return str(value)
 
 
+_BINARY_OPERATORS: dict[type, Callable[[float, float], float]] = {
+    ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv,
+    ast.Pow: operator.pow}
+_FUNCTIONS: dict[str, Callable[..., float]] = {"min": min, "max": max, "abs": abs}
+_CONSTANTS = {"pi": math.pi}
+#: Longest constraint expression accepted.
+MAX_EXPRESSION_LENGTH = 256
+
+
+@dataclass(frozen=True)
+class ArgConstraint:
+    """A limit on a quantity derived from the arguments, e.g. a tripod's aerial leg speed.
+
+    The expression is arithmetic over argument names (numbers, + - * / **, parentheses, pi,
+    min, max, abs); it is parsed when declared and evaluated on every start and update_args,
+    so that the gait pattern interface refuses (CONSTRAINT_VIOLATED) what a pattern could not do.
+    """
+
+    name: str
+    expression: str
+    minimum: float = -math.inf
+    maximum: float = math.inf
+    unit: str = ""
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        if not ARG_NAME_PATTERN.match(self.name):
+            raise ValueError(f"constraint name {self.name!r} must match {ARG_NAME_PATTERN.pattern}")
+        if len(self.expression) > MAX_EXPRESSION_LENGTH:
+            raise ValueError(f"constraint {self.name}: expression longer than {MAX_EXPRESSION_LENGTH} characters")
+        if self.minimum > self.maximum:
+            raise ValueError(f"constraint {self.name}: minimum {self.minimum} > maximum {self.maximum}")
+        try:
+            tree = ast.parse(self.expression, mode="eval")
+        except SyntaxError as error:
+            raise ValueError(f"constraint {self.name}: {self.expression!r} is not an expression ({error.msg})") from None
+        self._check(tree.body)
+
+    def _check(self, node: ast.AST) -> None:
+        if isinstance(node, ast.BinOp) and type(node.op) in _BINARY_OPERATORS:
+            self._check(node.left)
+            self._check(node.right)
+        elif isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+            self._check(node.operand)
+        elif isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in _FUNCTIONS \
+                and not node.keywords and node.args:
+            for argument in node.args:
+                self._check(argument)
+        elif isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) \
+                and not isinstance(node.value, bool):
+            pass
+        elif isinstance(node, ast.Name):
+            if not ARG_NAME_PATTERN.match(node.id):
+                raise ValueError(f"constraint {self.name}: bad name {node.id!r}")
+        else:
+            raise ValueError(f"constraint {self.name}: {ast.dump(node)[:60]} is not allowed in an expression")
+
+    @property
+    def names(self) -> set[str]:
+        """The argument names the expression reads."""
+        tree = ast.parse(self.expression, mode="eval")
+        return {node.id for node in ast.walk(tree) if isinstance(node, ast.Name)} - set(_CONSTANTS) - set(_FUNCTIONS)
+
+    def evaluate(self, values: Mapping[str, Any]) -> float:
+        def value_of(node: ast.AST) -> float:
+            if isinstance(node, ast.BinOp):
+                return _BINARY_OPERATORS[type(node.op)](value_of(node.left), value_of(node.right))
+            if isinstance(node, ast.UnaryOp):
+                operand = value_of(node.operand)
+                return -operand if isinstance(node.op, ast.USub) else operand
+            if isinstance(node, ast.Call):
+                return _FUNCTIONS[node.func.id](*(value_of(argument) for argument in node.args))
+            if isinstance(node, ast.Constant):
+                return float(node.value)
+            return float(_CONSTANTS[node.id] if node.id in _CONSTANTS else values[node.id])
+
+        try:
+            return float(value_of(ast.parse(self.expression, mode="eval").body))
+        except (ZeroDivisionError, OverflowError, ValueError, TypeError):
+            return math.nan
+
+    def check(self, values: Mapping[str, Any]) -> None:
+        """Raise ArgError(CONSTRAINT_VIOLATED) when the derived quantity is outside its limits."""
+        value = self.evaluate(values)
+        if not (math.isfinite(value) and self.minimum <= value <= self.maximum):
+            raise ArgError(ControlAnswer.CONSTRAINT_VIOLATED,
+                           f"{self.name} = {self.expression} = {value:.4g} {self.unit} would be outside "
+                           f"[{self.minimum:g}, {self.maximum:g}] {self.unit}".replace("  ", " ").rstrip()
+                           + (f" ({self.description})" if self.description else ""))
+
+
 def split_args_text(text: str) -> dict[str, str]:
     """Split "name: value, name: value" into {name: value text}; raise ArgError on bad syntax.
 
@@ -151,18 +244,28 @@ class ArgSet:
 
     specs: dict[str, ArgSpec]
     values: dict[str, Any] = field(default_factory=dict)
+    constraints: tuple[ArgConstraint, ...] = ()
 
     @classmethod
-    def from_specs(cls, specs: Iterable[ArgSpec]) -> "ArgSet":
+    def from_specs(cls, specs: Iterable[ArgSpec], constraints: Iterable[ArgConstraint] = ()) -> "ArgSet":
         spec_map: dict[str, ArgSpec] = {}
         for spec in specs:
             if spec.name in spec_map:
                 raise ValueError(f"argument {spec.name} declared twice")
             spec_map[spec.name] = spec
-        return cls(spec_map, {name: spec.default for name, spec in spec_map.items()})
+        arg_set = cls(spec_map, {name: spec.default for name, spec in spec_map.items()}, tuple(constraints))
+        for constraint in arg_set.constraints:
+            unknown = constraint.names - set(spec_map)
+            if unknown:
+                raise ValueError(f"constraint {constraint.name} reads undeclared arguments {sorted(unknown)}")
+            try:
+                constraint.check(arg_set.values)
+            except ArgError as error:
+                raise ValueError(f"the default arguments violate a constraint: {error.message}") from None
+        return arg_set
 
     def validate(self, text: str) -> dict[str, Any]:
-        """Parse and check an update; return the typed values; change nothing."""
+        """Parse and check an update (each value, then the constraints on the result); change nothing."""
         parsed: dict[str, Any] = {}
         for name, value_text in split_args_text(text).items():
             spec = self.specs.get(name)
@@ -170,6 +273,9 @@ class ArgSet:
                 known = ", ".join(self.specs) or "none"
                 raise ArgError(ControlAnswer.UNKNOWN_ARG, f"unknown argument {name!r} (declared: {known})")
             parsed[name] = spec.parse(value_text)
+        merged = {**self.values, **parsed}
+        for constraint in self.constraints:
+            constraint.check(merged)
         return parsed
 
     def apply(self, values: Mapping[str, Any]) -> None:

@@ -1,6 +1,6 @@
 """Starting clhero executables as processes, exactly where `ros2 run <pkg> <exe>` finds them.
 
-Used by the multi-process tests and the benchmarks (and the seed of the bring-up command).
+Used by the bring-up command, the multi-process tests and the benchmarks.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import os
 import pathlib
 import signal
 import subprocess
-from typing import Optional, Sequence
+from typing import Mapping, Optional, Sequence
 
 from ament_index_python.packages import get_package_prefix
 
@@ -23,13 +23,21 @@ def executable_path(package: str, executable: str) -> pathlib.Path:
 
 
 class NodeProcess:
-    """One command in a process of its own; stopped with SIGINT, then SIGKILL."""
+    """One command in a process of its own; stopped with SIGINT, then SIGKILL.
 
-    def __init__(self, name: str, command: Sequence[str], log_path: Optional[pathlib.Path] = None) -> None:
+    Output goes to log_path, or is discarded, or (inherit_output) shares this process' terminal.
+    new_session puts the child in a session of its own, so that a terminal's Ctrl-C reaches only
+    the parent, which forwards it once (the bring-up does).
+    """
+
+    def __init__(self, name: str, command: Sequence[str], log_path: Optional[pathlib.Path] = None,
+                 inherit_output: bool = False, environment: Optional[Mapping[str, str]] = None,
+                 new_session: bool = False) -> None:
         self.name = name
-        self._log = open(log_path, "wb") if log_path else subprocess.DEVNULL
+        self.log_path = log_path
+        self._log = open(log_path, "wb") if log_path else (None if inherit_output else subprocess.DEVNULL)
         self.process = subprocess.Popen(list(command), stdout=self._log, stderr=subprocess.STDOUT,
-                                        env=os.environ.copy())
+                                        env={**os.environ, **(environment or {})}, start_new_session=new_session)
 
     @classmethod
     def executable(cls, package: str, executable: str, ros_args: Sequence[str] = (),
@@ -60,8 +68,17 @@ class NodeProcess:
             except subprocess.TimeoutExpired:
                 self.process.kill()
                 self.process.wait(timeout=timeout)
-        if self._log is not subprocess.DEVNULL:
+        if self._log not in (None, subprocess.DEVNULL):
             self._log.close()
+
+    def interrupt(self) -> None:
+        """SIGINT (a clean shutdown request), if still running."""
+        if self.alive():
+            self.process.send_signal(signal.SIGINT)
+
+    @property
+    def returncode(self) -> Optional[int]:
+        return self.process.poll()
 
     def cpu_seconds(self) -> float:
         """User + system CPU time used so far (Linux /proc)."""

@@ -21,6 +21,7 @@ class ControlAnswer(IntEnum):
     ARG_OUT_OF_RANGE = 8
     UNKNOWN_STATE = 9
     INVALID_IN_CURRENT_STATE = 10
+    CONSTRAINT_VIOLATED = 11
 
 
 class CommandAnswer(IntEnum):

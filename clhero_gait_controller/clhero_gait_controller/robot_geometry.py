@@ -19,11 +19,27 @@ the robot's right side with the robot walking to the right (the thesis' "clockwi
 forward-turning leg passes 0 -> pi/2 -> pi -> 3*pi/2 -> 2*pi.
 
 Legs are numbered 1..6 in the API; message arrays use index = leg - 1.
+
+The C-leg, seen from the robot's right side (x forward to the right, z up), at leg angle 0::
+
+          .-~~~-.            The hip (motor axis, o) sits on the C's outer circle, whose
+        o'       `.          centre (+) is one outer radius below it. The arc runs around the
+       /  hip      \         centre from 20 deg behind the hip, through the front, past the
+                    |        bottom to 30 deg beyond it (230 deg, as in the original leg
+            +       |        mesh), so the convex side faces forward. A positive leg angle turns
+                    |        the C so that its bottom moves backwards (walking forward); the
+       \          /         leg rolls on its arc from -30 deg to its take-off angle, and
+        `-.____.-'           touches on its tip (the lower arc end) before -30 deg.
+          tip
+
+Arc angles (`arc_start_rad`, `arc_end_rad`) are measured around the C's centre from the hip,
+positive through the front. The geometry maths on this shape is in leg_geometry.py.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Iterable, Sequence
 
 NUMBER_OF_LEGS = 6
@@ -50,6 +66,55 @@ HIP_POSITIONS_M: dict[int, tuple[float, float]] = {
 FORWARD_SENSE = +1.0
 
 FULL_TURN_RAD = 2.0 * math.pi
+
+#: Motor limits at the leg (Maxon MCD EPOS 60 W, 2.6 A continuous / 9 A peak, Kt 0.0263 N m/A,
+#: gear 529:16, 12000 rpm): original-implementation.md 7.3.
+GEAR_RATIO = 529.0 / 16.0
+MAX_LEG_VELOCITY = 12000.0 * 2.0 * math.pi / 60.0 / GEAR_RATIO  # 38.0 rad/s
+CONTINUOUS_LEG_TORQUE_NM = 2.6 * 0.0263 * GEAR_RATIO  # 2.26 N m
+PEAK_LEG_TORQUE_NM = 9.0 * 0.0263 * GEAR_RATIO  # 7.83 N m
+
+#: The thesis' contact limits for the 160 mm leg (eq. 8.16): a leg can touch the ground only for
+#: angles in [0, THESIS_MAX_TAKE_OFF] or [THESIS_MIN_LANDING, 2*pi).
+THESIS_MAX_TAKE_OFF_RAD = math.radians(103.7287)
+THESIS_MIN_LANDING_RAD = math.radians(241.954)
+
+
+@dataclass(frozen=True)
+class CLegShape:
+    """One C-leg variant: an arc of the outer circle through the hip (see the sketch above)."""
+
+    name: str
+    outer_radius_m: float
+    width_m: float
+    wall_thickness_m: float
+    arc_start_rad: float
+    arc_end_rad: float
+    mass_kg: float
+
+    @property
+    def diameter_m(self) -> float:
+        return 2.0 * self.outer_radius_m
+
+
+#: The leg variants of the original descriptions (clegs_leg_80 and clegs_leg_100 meshes).
+LEG_SHAPES: dict[str, CLegShape] = {
+    "c160": CLegShape("c160", outer_radius_m=0.080, width_m=0.050, wall_thickness_m=0.0024,
+                      arc_start_rad=math.radians(-20.0), arc_end_rad=math.radians(210.0), mass_kg=0.062),
+    "c200": CLegShape("c200", outer_radius_m=0.100, width_m=0.050, wall_thickness_m=0.003,
+                      arc_start_rad=math.radians(-20.0), arc_end_rad=math.radians(210.0), mass_kg=0.096),
+}
+DEFAULT_LEG_SHAPE = "c160"
+
+#: Height of the hip axes above the chassis bottom. Chosen so that the 160 mm leg's arc touches
+#: the floor at exactly the thesis' maximum take-off angle when the chassis rests on the floor:
+#: R (1 + cos 103.7287 deg) = 61.0 mm (the homing reference of the offset mode).
+HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M = 0.0610
+
+#: Chassis box (original mesh footprint 600 x 400 mm; the legs sit outside it, |y| >= 208 mm).
+CHASSIS_LENGTH_M = 0.60
+CHASSIS_WIDTH_M = 0.40
+CHASSIS_HEIGHT_M = 0.10
 
 
 def leg_index(leg: int) -> int:

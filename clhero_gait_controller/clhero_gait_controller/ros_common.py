@@ -6,21 +6,25 @@ Only translation lives here; behaviour lives in the ROS-free core modules.
 from __future__ import annotations
 
 import math
+import signal
 import threading
 from typing import Any, Callable, Optional, Sequence
 
 import rclpy
 from rclpy.client import Client
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
-from clhero_msgs.msg import ArgDeclaration, LegCommand, LegState
+from clhero_msgs.msg import ArgConstraint as ArgConstraintMessage, ArgDeclaration, LegCommand, LegState
 from clhero_msgs.srv import LegCommandRequest
 
 from .leg_commands import LegCommandSet
-from .pattern_args import ArgSpec
+from .pattern_args import ArgConstraint, ArgSpec
 from .robot_geometry import NUMBER_OF_LEGS
 
 # Topic and service names (relative, so that a namespace applies to the whole chain).
@@ -66,7 +70,20 @@ def declare_parameter(node: Node, name: str, default: Any, description: str,
         elif isinstance(default, float):
             descriptor.floating_point_range = [FloatingPointRange(from_value=float(minimum),
                                                                   to_value=float(maximum), step=0.0)]
-    return node.declare_parameter(name, default, descriptor).value
+    try:
+        return node.declare_parameter(name, default, descriptor).value
+    except InvalidParameterTypeException:
+        # `-p name:=2` for a float parameter arrives as an integer: accept it as the float it means.
+        override = node.get_parameter_overrides().get(name) if hasattr(node, "get_parameter_overrides") \
+            else getattr(node, "_parameter_overrides", {}).get(name)
+        if not (isinstance(default, float) and override is not None and override.type_ == Parameter.Type.INTEGER):
+            raise
+        return node.declare_parameter(name, float(override.value), descriptor, ignore_override=True).value
+
+
+def steady_clock() -> Clock:
+    """A monotonic wall clock for timers that must run whatever the node clock does (watchdogs)."""
+    return Clock(clock_type=ClockType.STEADY_TIME)
 
 
 def make_executor(context: Optional[rclpy.context.Context] = None):
@@ -115,9 +132,20 @@ class SpinThread:
         self._thread.join(timeout=THREAD_JOIN_TIMEOUT_S)
 
 
+def init_for_executable(args: Optional[list[str]] = None) -> None:
+    """rclpy.init for a node executable, with Ctrl-C / SIGTERM ending it cleanly.
+
+    rclpy's own handler shuts the context down (the spin loops end) and then chains to Python's
+    handler; the default one would raise KeyboardInterrupt wherever the main thread is, which
+    inside a C++ callback (a service response being taken) aborts the process. Ours does nothing.
+    """
+    signal.signal(signal.SIGINT, lambda *_: None)
+    rclpy.init(args=args)
+
+
 def run_node_main(node_factory: Callable[[], Node], args: Optional[list[str]] = None) -> None:
     """The main() of a single-node executable."""
-    rclpy.init(args=args)
+    init_for_executable(args)
     node = None
     try:
         node = node_factory()
@@ -201,6 +229,19 @@ def declaration_to_spec(declaration: ArgDeclaration) -> ArgSpec:
     return ArgSpec.from_text(declaration.name, declaration.type, declaration.default_value,
                              minimum=minimum, maximum=maximum, choices=tuple(declaration.choices),
                              unit=declaration.unit, description=declaration.description)
+
+
+def constraint_to_message(constraint: ArgConstraint) -> ArgConstraintMessage:
+    return ArgConstraintMessage(name=constraint.name, expression=constraint.expression,
+                                min_value=float(constraint.minimum), max_value=float(constraint.maximum),
+                                unit=constraint.unit, description=constraint.description)
+
+
+def message_to_constraint(message: ArgConstraintMessage) -> ArgConstraint:
+    """Rebuild an ArgConstraint; raises ValueError for a bad expression or limits."""
+    minimum = -math.inf if math.isnan(message.min_value) else message.min_value
+    maximum = math.inf if math.isnan(message.max_value) else message.max_value
+    return ArgConstraint(message.name, message.expression, minimum, maximum, message.unit, message.description)
 
 
 def command_set_to_request(command: LegCommandSet, pattern_name: str) -> LegCommandRequest.Request:

@@ -7,5 +7,7 @@ string node_name
 int32[] state_ids
 # The arguments the pattern accepts.
 ArgDeclaration[] args
+# Limits on quantities derived from the arguments.
+ArgConstraint[] constraints
 # Current argument values as "name: value, ..." text.
 string current_args

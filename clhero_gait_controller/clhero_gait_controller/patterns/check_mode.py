@@ -41,8 +41,8 @@ def state_2(robot: ClheroRobot) -> None:
     go_to(robot, BACKWARD_TARGET, -robot.arg("velocity"), next_state=1)
 
 
-def build() -> ClheroRobot:
-    robot = ClheroRobot(PATTERN_NAME, args=ARGS)
+def build(**robot_kwargs) -> ClheroRobot:
+    robot = ClheroRobot(PATTERN_NAME, args=ARGS, **robot_kwargs)
     robot.attach_state(1, state_1, initial=True)
     robot.attach_state(2, state_2)
     robot.buffer_commands(True)

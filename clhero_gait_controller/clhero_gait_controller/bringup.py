@@ -1,0 +1,276 @@
+"""clhero_bringup: start the whole stack from a YAML profile, forward Ctrl-C, report dying children.
+
+    clhero_bringup                 # the `sim` profile: MuJoCo, manager, command interface, patterns
+    clhero_bringup hardware        # the `hardware` profile: the EPOS/CAN interface instead of MuJoCo
+    clhero_bringup sim --set sim_control_interface.real_time_factor=0 --log-dir log/bringup
+    clhero_bringup --profile my_robot.yaml
+
+A profile (config/bringup_<name>.yaml of this package) lists the processes to start::
+
+    use_sim_time: true                       # default for every process
+    processes:
+      - name: sim_control_interface          # label (log file name, reports)
+        package: clhero_sim_control
+        executable: sim_control_interface
+        parameter_files: [clhero_sim_control/config/sim_control.yaml]   # <package>/<path in its share>
+        parameters: {real_time_factor: 1.0}  # -p name:=value (override the files)
+        arguments: []                        # before --ros-args
+        required: true                       # its death stops the bring-up (default true)
+
+Every process runs in a session of its own: Ctrl-C (or SIGTERM) reaches the bring-up, which sends
+each child one SIGINT, waits for them, then kills what is left. A required child that dies stops
+the others and the bring-up exits with status 1, saying which one died, how, and where its log is.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Optional, Sequence
+
+import yaml
+
+from .processes import NodeProcess, executable_path
+
+#: How long the bring-up waits for the children to end after SIGINT before killing them [s].
+SHUTDOWN_TIMEOUT_S = 8.0
+#: How often it checks that its children are alive [s].
+POLL_PERIOD_S = 0.2
+PROFILE_KEYS = {"description", "use_sim_time", "environment", "processes"}
+PROCESS_KEYS = {"name", "package", "executable", "parameter_files", "parameters", "arguments", "required",
+                "use_sim_time"}
+
+
+class ProfileError(ValueError):
+    """A profile that cannot be used (message says where)."""
+
+
+@dataclass(frozen=True)
+class ProcessSpec:
+    name: str
+    package: str
+    executable: str
+    parameter_files: tuple[str, ...] = ()
+    parameters: Mapping[str, Any] = field(default_factory=dict)
+    arguments: tuple[str, ...] = ()
+    required: bool = True
+    use_sim_time: Optional[bool] = None
+
+
+@dataclass(frozen=True)
+class Profile:
+    name: str
+    processes: tuple[ProcessSpec, ...]
+    use_sim_time: bool = False
+    environment: Mapping[str, str] = field(default_factory=dict)
+    description: str = ""
+
+    @classmethod
+    def from_mapping(cls, name: str, data: Any) -> "Profile":
+        """Validate a loaded YAML document; raises ProfileError naming the bad entry."""
+        if not isinstance(data, dict):
+            raise ProfileError(f"profile {name}: the document must be a mapping")
+        unknown = set(data) - PROFILE_KEYS
+        if unknown:
+            raise ProfileError(f"profile {name}: unknown keys {sorted(unknown)} (known: {sorted(PROFILE_KEYS)})")
+        entries = data.get("processes")
+        if not isinstance(entries, list) or not entries:
+            raise ProfileError(f"profile {name}: 'processes' must be a non-empty list")
+        processes, names = [], set()
+        for index, entry in enumerate(entries):
+            where = f"profile {name}, processes[{index}]"
+            if not isinstance(entry, dict):
+                raise ProfileError(f"{where}: must be a mapping")
+            unknown = set(entry) - PROCESS_KEYS
+            if unknown:
+                raise ProfileError(f"{where}: unknown keys {sorted(unknown)} (known: {sorted(PROCESS_KEYS)})")
+            missing = [key for key in ("name", "package", "executable") if not isinstance(entry.get(key), str)]
+            if missing:
+                raise ProfileError(f"{where}: {', '.join(missing)} must be given as text")
+            if entry["name"] in names:
+                raise ProfileError(f"{where}: name {entry['name']!r} used twice")
+            names.add(entry["name"])
+            parameters = entry.get("parameters") or {}
+            if not isinstance(parameters, dict):
+                raise ProfileError(f"{where}: parameters must be a mapping")
+            processes.append(ProcessSpec(
+                entry["name"], entry["package"], entry["executable"],
+                tuple(str(path) for path in entry.get("parameter_files") or ()), dict(parameters),
+                tuple(str(argument) for argument in entry.get("arguments") or ()), bool(entry.get("required", True)),
+                entry.get("use_sim_time")))
+        environment = {str(key): str(value) for key, value in (data.get("environment") or {}).items()}
+        return cls(name, tuple(processes), bool(data.get("use_sim_time", False)), environment,
+                   str(data.get("description", "")))
+
+    def with_overrides(self, overrides: Sequence[str]) -> "Profile":
+        """Apply `process.parameter=value` overrides (values in YAML syntax)."""
+        by_name = {process.name: process for process in self.processes}
+        for override in overrides:
+            target, separator, value_text = override.partition("=")
+            process_name, dot, parameter = target.partition(".")
+            if not separator or not dot or not parameter:
+                raise ProfileError(f"override {override!r} is not process.parameter=value")
+            if process_name not in by_name:
+                raise ProfileError(f"override {override!r}: no process {process_name!r} in profile {self.name} "
+                                   f"(processes: {', '.join(by_name)})")
+            process = by_name[process_name]
+            by_name[process_name] = ProcessSpec(**{**process.__dict__, "parameters": {
+                **process.parameters, parameter: yaml.safe_load(value_text)}})
+        return Profile(self.name, tuple(by_name[p.name] for p in self.processes), self.use_sim_time,
+                       self.environment, self.description)
+
+
+def _parameter_text(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return yaml.safe_dump(value, default_flow_style=True).strip().removesuffix("...").strip()
+
+
+def share_file(reference: str) -> Path:
+    """`<package>/<path>` -> the file in that package's share folder."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+    package, _, relative = reference.partition("/")
+    try:
+        path = Path(get_package_share_directory(package)) / relative
+    except PackageNotFoundError:
+        raise ProfileError(f"parameter file {reference}: package {package} is not installed") from None
+    if not path.is_file():
+        raise ProfileError(f"parameter file {reference}: {path} does not exist")
+    return path
+
+
+def process_command(spec: ProcessSpec, profile: Profile) -> list[str]:
+    """The command line `ros2 run` would use for one profile entry."""
+    try:
+        command = [str(executable_path(spec.package, spec.executable)), *spec.arguments]
+    except (FileNotFoundError, LookupError) as error:
+        raise ProfileError(f"{spec.name}: {error}") from None
+    ros_args = []
+    for reference in spec.parameter_files:
+        ros_args += ["--params-file", str(share_file(reference))]
+    use_sim_time = profile.use_sim_time if spec.use_sim_time is None else spec.use_sim_time
+    parameters = {"use_sim_time": use_sim_time, **spec.parameters}
+    for name, value in parameters.items():
+        ros_args += ["-p", f"{name}:={_parameter_text(value)}"]
+    return command + ["--ros-args", *ros_args]
+
+
+def load_profile(name_or_path: str) -> Profile:
+    """A profile by name (this package's config/bringup_<name>.yaml) or by file path."""
+    path = Path(name_or_path)
+    if not path.suffix:
+        path = share_file(f"clhero_gait_controller/config/bringup_{name_or_path}.yaml")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as error:
+        raise ProfileError(f"cannot read profile {path}: {error}") from None
+    return Profile.from_mapping(path.stem.removeprefix("bringup_"), data)
+
+
+class Bringup:
+    """The running stack of one profile."""
+
+    def __init__(self, profile: Profile, log_dir: Optional[Path] = None) -> None:
+        self.profile = profile
+        self.log_dir = log_dir
+        self.processes: dict[str, NodeProcess] = {}
+        self.started_monotonic = 0.0
+        # Commands are resolved before anything starts: a missing package or file starts nothing.
+        self._commands = {spec.name: process_command(spec, profile) for spec in profile.processes}
+
+    def start(self) -> None:
+        self.started_monotonic = time.monotonic()
+        if self.log_dir is not None:
+            self.log_dir.mkdir(parents=True, exist_ok=True)
+        for spec in self.profile.processes:
+            log_path = self.log_dir / f"{spec.name}.log" if self.log_dir is not None else None
+            self.processes[spec.name] = NodeProcess(spec.name, self._commands[spec.name], log_path,
+                                                    inherit_output=log_path is None,
+                                                    environment=self.profile.environment, new_session=True)
+
+    def dead(self) -> list[tuple[ProcessSpec, int]]:
+        """Children that have exited, with their exit status."""
+        return [(spec, self.processes[spec.name].returncode) for spec in self.profile.processes
+                if spec.name in self.processes and not self.processes[spec.name].alive()]
+
+    def stop(self, timeout: float = SHUTDOWN_TIMEOUT_S) -> None:
+        """One SIGINT to every child, in reverse start order; kill whatever outlives the timeout."""
+        for process in reversed(list(self.processes.values())):
+            process.interrupt()
+        deadline = time.monotonic() + timeout
+        for process in reversed(list(self.processes.values())):
+            process.stop(timeout=max(0.1, deadline - time.monotonic()))
+
+    def describe_death(self, spec: ProcessSpec, returncode: int) -> str:
+        how = f"signal {signal.Signals(-returncode).name}" if returncode < 0 else f"exit status {returncode}"
+        log = self.processes[spec.name].log_path
+        return f"{spec.name} ({spec.package} {spec.executable}) ended with {how}" + (f"; log: {log}" if log else "")
+
+
+def launch_description(profile_name: str):
+    """A ros2 launch description with the same processes as a profile (for full ROS installs).
+
+    The launch files (launch/sim.launch.py, launch/hardware.launch.py) call this, so they start
+    exactly what `clhero_bringup <profile>` starts. Needs the launch packages (apt installs).
+    """
+    from launch import LaunchDescription
+    from launch_ros.actions import Node
+
+    profile = load_profile(profile_name)
+    nodes = []
+    for spec in profile.processes:
+        use_sim_time = profile.use_sim_time if spec.use_sim_time is None else spec.use_sim_time
+        parameters = [str(share_file(reference)) for reference in spec.parameter_files]
+        parameters.append({"use_sim_time": use_sim_time, **spec.parameters})
+        nodes.append(Node(package=spec.package, executable=spec.executable, arguments=list(spec.arguments),
+                          parameters=parameters, output="screen", name=None if spec.arguments else spec.name,
+                          additional_env=dict(profile.environment)))
+    return LaunchDescription(nodes)
+
+
+def main(args: Optional[list[str]] = None) -> int:
+    parser = argparse.ArgumentParser(prog="clhero_bringup", description=__doc__.split("\n")[0])
+    parser.add_argument("profile", nargs="?", default="sim", help="profile name (sim, hardware) or YAML file")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="PROCESS.PARAM=VALUE",
+                        help="override a parameter of one process (repeatable)")
+    parser.add_argument("--log-dir", type=Path, help="write each process' output to <dir>/<name>.log")
+    options = parser.parse_args(sys.argv[1:] if args is None else args)
+    try:
+        bringup = Bringup(load_profile(options.profile).with_overrides(options.overrides), options.log_dir)
+    except ProfileError as error:
+        print(f"clhero_bringup: {error}", file=sys.stderr)
+        return 2
+    stop_requested = threading.Event()
+    for signal_number in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signal_number, lambda *_: stop_requested.set())
+    bringup.start()
+    names = ", ".join(bringup.processes)
+    print(f"clhero_bringup: profile {bringup.profile.name} started: {names} (Ctrl-C stops)", flush=True)
+    status = 0
+    reported: set[str] = set()
+    while not stop_requested.wait(POLL_PERIOD_S):
+        for spec, returncode in bringup.dead():
+            if spec.name in reported:
+                continue
+            reported.add(spec.name)
+            print(f"clhero_bringup: {bringup.describe_death(spec, returncode)}", file=sys.stderr, flush=True)
+            if spec.required:
+                status = 1
+                stop_requested.set()
+    print("clhero_bringup: stopping", flush=True)
+    bringup.stop()
+    return status
+
+
+def console_main() -> None:
+    sys.exit(main())
+
+
+if __name__ == "__main__":
+    console_main()

@@ -1,0 +1,108 @@
+"""Gait maths of the thesis' patterns (ch. 7): tripod phases, derived speeds, stand-up moves.
+
+Plain functions on plain numbers; the pattern nodes (patterns/) only sequence them.
+
+A tripod gait sweeps each leg through the ground phase, from the landing angle 2*pi - g/2
+through 0 to the take-off angle g/2 (g = ground_angle), at the ground velocity, and through the
+rest of the turn (the aerial phase, 2*pi - g) at the aerial velocity, chosen so that both phases
+take the same time: w_air = w_ground (2*pi - g) / g. A leg turning backwards (turning in place)
+runs the same phases mirrored: it lands at g/2 and takes off at 2*pi - g/2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+from .angles import TWO_PI, is_near, signed_difference
+from .robot_geometry import LEFT_LEGS, LEG_IDS, MAX_LEG_VELOCITY, THESIS_MAX_TAKE_OFF_RAD
+
+#: Widest ground sweep: both contact ends at the maximum take-off angle (the original's limit).
+MAX_GROUND_ANGLE = 2.0 * THESIS_MAX_TAKE_OFF_RAD
+#: The aerial velocity as an ArgConstraint expression over the tripod args.
+AIR_VELOCITY_EXPRESSION = "ground_velocity * (2 * pi - ground_angle) / ground_angle"
+#: Stand-up: legs at or beyond this angle turn forward to 0 (the thesis' sense), legs short of it
+#: turn back (the shorter way) at STAND_UP_BACKWARD_FACTOR of the speed (original tripod pattern).
+STAND_UP_REVERSE_BELOW_RAD = math.radians(160.0)
+STAND_UP_BACKWARD_FACTOR = 0.8
+
+
+@dataclass(frozen=True)
+class TripodPhases:
+    """Angles and speeds of a tripod gait with ground sweep `ground_angle` [rad]."""
+
+    ground_angle: float
+    ground_velocity: float
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.ground_angle < TWO_PI:
+            raise ValueError(f"ground_angle must be in (0, 2*pi), got {self.ground_angle}")
+        if not self.ground_velocity > 0.0:
+            raise ValueError(f"ground_velocity must be positive, got {self.ground_velocity}")
+
+    @property
+    def air_angle(self) -> float:
+        return TWO_PI - self.ground_angle
+
+    @property
+    def air_velocity(self) -> float:
+        """Aerial speed that makes both phases last the same time [rad/s]."""
+        return self.ground_velocity * self.air_angle / self.ground_angle
+
+    @property
+    def take_off_angle(self) -> float:
+        return 0.5 * self.ground_angle
+
+    @property
+    def landing_angle(self) -> float:
+        return TWO_PI - 0.5 * self.ground_angle
+
+    @property
+    def half_period(self) -> float:
+        """Duration of one phase (a half-cycle) [s]."""
+        return self.ground_angle / self.ground_velocity
+
+    def phase_command(self, on_ground: bool, sense: float) -> tuple[float, float]:
+        """(target angle, signed velocity) of a leg entering the ground or aerial phase.
+
+        sense +1 = turning forward (walking forward), -1 = turning backwards.
+        """
+        forward = sense > 0.0
+        if on_ground:
+            return (self.take_off_angle if forward else self.landing_angle), sense * self.ground_velocity
+        return (self.landing_angle if forward else self.take_off_angle), sense * self.air_velocity
+
+
+def turning_senses(direction: str) -> dict[int, float]:
+    """Leg turning sense for turning in place: the inner side's legs run backwards.
+
+    A left (counter-clockwise seen from above) turn runs the left legs backwards and the right
+    legs forwards; a right turn the opposite.
+    """
+    if direction not in ("left", "right"):
+        raise ValueError(f"direction must be 'left' or 'right', got {direction!r}")
+    reversed_side = LEFT_LEGS if direction == "left" else tuple(leg for leg in LEG_IDS if leg not in LEFT_LEGS)
+    return {leg: (-1.0 if leg in reversed_side else 1.0) for leg in LEG_IDS}
+
+
+def stand_up_moves(positions: Sequence[float], velocity: float, tolerance: float) -> dict[int, float]:
+    """{leg: signed velocity} taking every leg to 0 to stand (positions indexed leg - 1).
+
+    Legs already within tolerance of 0 get a short move the nearer way, so that every leg is
+    commanded (a leg keeps its previous command otherwise).
+    """
+    moves = {}
+    for leg, position in zip(LEG_IDS, positions):
+        if is_near(position, 0.0, tolerance):
+            moves[leg] = STAND_UP_BACKWARD_FACTOR * abs(velocity) * (-1.0 if signed_difference(position, 0.0) > 0.0
+                                                                      else 1.0)
+            continue
+        forward = position % TWO_PI >= STAND_UP_REVERSE_BELOW_RAD
+        moves[leg] = abs(velocity) if forward else -STAND_UP_BACKWARD_FACTOR * abs(velocity)
+    return moves
+
+
+def max_ground_velocity(ground_angle: float, max_air_velocity: float = MAX_LEG_VELOCITY) -> float:
+    """The fastest ground velocity whose aerial velocity stays within max_air_velocity [rad/s]."""
+    return max_air_velocity * ground_angle / (TWO_PI - ground_angle)

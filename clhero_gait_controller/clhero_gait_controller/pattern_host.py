@@ -1,0 +1,60 @@
+"""gait_patterns: several gait pattern nodes in one process and one executor.
+
+Each pattern stays a separate node (and stays runnable alone with `ros2 run clhero_gait_controller
+<pattern>`); sharing a process saves about 60 MB and a few seconds of discovery per pattern, and
+one legs_state_com subscription serves them all. Usage::
+
+    ros2 run clhero_gait_controller gait_patterns --patterns stand_up,alternating_tripod --ros-args ...
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Optional
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+
+from . import ros_common as rc
+from .clhero_robot import ClheroRobot, run_patterns
+from .patterns import PATTERNS
+
+
+def parse_pattern_names(text: str) -> list[str]:
+    """Comma-separated pattern names; raises ValueError naming the unknown ones."""
+    names = [name.strip() for name in text.split(",") if name.strip()]
+    unknown = [name for name in names if name not in PATTERNS]
+    if unknown or not names:
+        raise ValueError(f"unknown or no patterns {unknown or text!r}; known: {', '.join(PATTERNS)}")
+    return names
+
+
+def main(args: Optional[list[str]] = None) -> None:
+    arguments = list(sys.argv if args is None else args)
+    non_ros = rclpy.utilities.remove_ros_args(arguments)
+    parser = argparse.ArgumentParser(prog="gait_patterns", description=__doc__.split("\n")[0])
+    parser.add_argument("--patterns", default=",".join(PATTERNS), help="comma-separated names (default: all)")
+    options = parser.parse_args(non_ros[1:])
+    try:
+        names = parse_pattern_names(options.patterns)
+    except ValueError as error:
+        parser.error(str(error))
+    rc.init_for_executable(arguments)
+    robots: list[ClheroRobot] = []
+    try:
+        for name in names:
+            cache = robots[0].leg_state_cache if robots else None
+            robots.append(PATTERNS[name].build(leg_state_cache=cache))
+        run_patterns(robots)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for robot in robots:
+            robot.node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,38 @@
+"""Building blocks the gait patterns share: the in-position tolerance and "move, then wait".
+
+A pattern state usually commands some legs to targets and waits until they are there; these
+helpers do that on the Clhero_robot API (buffered commands, re-sent until accepted).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Mapping, Optional
+
+from .. import ros_common as rc
+from ..clhero_robot import ClheroRobot
+
+#: Loop rate of the pattern states [Hz] (the original ran its states at 100 Hz).
+STATE_RATE_HZ = 100.0
+
+
+def declare_in_position_tolerance(robot: ClheroRobot, default_deg: float) -> float:
+    """The `in_position_tolerance` parameter [rad]: how close a leg must be to its target."""
+    return rc.declare_parameter(robot.node, "in_position_tolerance", math.radians(default_deg),
+                                "A leg this close to its target counts as arrived [rad]", 1e-4, 1.0)
+
+
+def move_and_wait(robot: ClheroRobot, moves: Mapping[int, tuple[float, float]], tolerance: float,
+                  next_state: Optional[int]) -> None:
+    """Send each leg of moves {leg: (target [rad], signed velocity [rad/s])}; loop while the state
+    is active; once every moved leg is within tolerance, go to next_state (None: stay and hold)."""
+    for leg, (target, velocity) in moves.items():
+        robot.set_leg_position(leg, target, velocity=velocity)
+    sent = robot.send_commands() if moves else True
+    legs = list(moves)
+    targets = [target for target, _ in moves.values()]
+    for _ in robot.state_loop(rate_hz=STATE_RATE_HZ):
+        if not sent:  # refused or unanswered: try again
+            sent = robot.send_commands()
+        elif next_state is not None and (not legs or robot.legs_at(targets, tolerance, legs=legs)):
+            robot.transition(next_state)

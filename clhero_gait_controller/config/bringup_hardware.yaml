@@ -1,0 +1,22 @@
+# clhero_bringup profile "hardware": the real robot (Maxon EPOS2 drives on CAN).
+# Mirrored by launch/hardware.launch.py. Same gait controller chain as "sim", on wall time.
+description: EPOS/CAN hardware interface, gait pattern interface, command interface, all gait patterns
+use_sim_time: false
+processes:
+  - name: hw_control_interface
+    package: clhero_hw_control
+    executable: hw_control_interface
+  - name: gait_pattern_interface
+    package: clhero_gait_controller
+    executable: gait_pattern_interface
+    parameter_files: [clhero_gait_controller/config/gait_controller.yaml]
+  - name: command_interface
+    package: clhero_gait_controller
+    executable: command_interface
+    parameter_files: [clhero_gait_controller/config/gait_controller.yaml]
+  - name: gait_patterns
+    package: clhero_gait_controller
+    executable: gait_patterns
+    arguments: [--patterns, "stand_up,lay_down,alternating_tripod,turn,check_mode"]
+    parameter_files: [clhero_gait_controller/config/gait_controller.yaml,
+                      clhero_gait_controller/config/patterns.yaml]

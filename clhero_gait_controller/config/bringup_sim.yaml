@@ -1,0 +1,24 @@
+# clhero_bringup profile "sim": the CLHeRo in MuJoCo behind the full gait controller chain.
+# Mirrored by launch/sim.launch.py (ros2 launch clhero_gait_controller sim.launch.py).
+description: MuJoCo simulation, gait pattern interface, command interface, all gait patterns
+use_sim_time: true
+processes:
+  - name: sim_control_interface
+    package: clhero_sim_control
+    executable: sim_control_interface
+    parameter_files: [clhero_sim_control/config/sim_control.yaml]
+    use_sim_time: false          # it is the clock
+  - name: gait_pattern_interface
+    package: clhero_gait_controller
+    executable: gait_pattern_interface
+    parameter_files: [clhero_gait_controller/config/gait_controller.yaml]
+  - name: command_interface
+    package: clhero_gait_controller
+    executable: command_interface
+    parameter_files: [clhero_gait_controller/config/gait_controller.yaml]
+  - name: gait_patterns          # every pattern node in one process (each still its own node)
+    package: clhero_gait_controller
+    executable: gait_patterns
+    arguments: [--patterns, "stand_up,lay_down,alternating_tripod,turn,check_mode"]
+    parameter_files: [clhero_gait_controller/config/gait_controller.yaml,
+                      clhero_gait_controller/config/patterns.yaml]

@@ -1,0 +1,13 @@
+# Parameters of the gait pattern nodes (the library's own are in gait_controller.yaml).
+stand_up:
+  ros__parameters:
+    in_position_tolerance: 0.0349      # 2 deg: a leg this close to 0 has stood up [rad]
+lay_down:
+  ros__parameters:
+    in_position_tolerance: 0.0349      # 2 deg [rad]
+alternating_tripod:
+  ros__parameters:
+    in_position_tolerance: 0.0873      # 5 deg: switch phases once every leg is this close [rad]
+turn:
+  ros__parameters:
+    in_position_tolerance: 0.0873      # 5 deg [rad]

@@ -1,0 +1,16 @@
+# Published by sim_control_interface (about 10 Hz wall time): how the simulation is running.
+
+# stamp: simulation time.
+std_msgs/Header header
+float64 sim_time
+# Real-time factor measured over the last status period, and the one asked for (0 = as fast as possible).
+float64 real_time_factor
+float64 target_real_time_factor
+bool paused
+uint64 physics_steps
+# Header stamp of the last LegCommand that changed a drive's command (re-sends are not counted),
+# and when it was applied, on this host's CLOCK_MONOTONIC [s] (for latency measurements).
+builtin_interfaces/Time last_command_stamp
+float64 last_command_applied_monotonic_s
+# legs_state messages published so far.
+uint64 legs_state_count

@@ -1,0 +1,420 @@
+"""sim_control_interface node: the CLHeRo in MuJoCo behind `legs_command` / `legs_state`.
+
+The actuator interface of the simulation (thesis 6.9, in place of Gazebo). A thread of its own
+steps the physics (simulation.py) at `real_time_factor` (0 = as fast as possible) and publishes:
+
+| topic                 | type                        | rate (sim time)          |
+|-----------------------|-----------------------------|--------------------------|
+| /clock                | rosgraph_msgs/Clock         | clock_rate_hz            |
+| legs_state            | clhero_msgs/LegState        | legs_state_rate_hz       |
+| joint_states          | sensor_msgs/JointState      | joint_state_rate_hz      |
+| ground_truth/odom     | nav_msgs/Odometry           | ground_truth_rate_hz     |
+| imu                   | sensor_msgs/Imu             | imu_rate_hz              |
+| ~/status              | clhero_msgs/SimulationStatus| status_rate_hz (wall)    |
+
+Services (under the node's name): ~/pause (std_srvs/SetBool), ~/step (StepSimulation, while
+paused), ~/reset (std_srvs/Trigger), ~/set_pose (SetRobotPose). Optional: a live viewer
+(`viewer`), offscreen PNG frames every `render_period_s` of sim time into `render_folder`, and an
+animated GIF of them (`render_video_file`) written when the node shuts down.
+"""
+
+from __future__ import annotations
+
+import math
+import queue
+import threading
+import time
+from pathlib import Path
+from typing import Any, Callable, Optional
+
+import numpy as np
+from builtin_interfaces.msg import Time as TimeMessage
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+from std_srvs.srv import SetBool, Trigger
+
+from clhero_gait_controller import ros_common as rc
+from clhero_gait_controller.robot_geometry import LEG_IDS, LEG_SHAPES, NUMBER_OF_LEGS
+from clhero_msgs.msg import LegCommand, LegState, SimulationStatus
+from clhero_msgs.srv import SetRobotPose, StepSimulation
+
+from .actuator_control import DriveParameters
+from .rendering import FrameRecorder
+from .robot_model import RobotModelParameters
+from .simulation import INITIAL_POSES, RobotSimulation
+
+GROUND_TRUTH_TOPIC = "ground_truth/odom"
+JOINT_STATES_TOPIC = "joint_states"
+IMU_TOPIC = "imu"
+#: Most steps one ~/step call may ask for (10 s at 1 ms).
+MAX_STEPS_PER_CALL = 10000
+#: When the simulation falls this far behind its real-time schedule it stops trying to catch up [s].
+MAX_SCHEDULE_LAG_S = 0.1
+#: How long a service waits for the simulation thread [s].
+REQUEST_TIMEOUT_S = 30.0
+#: How often a paused simulation looks for requests [s].
+PAUSED_POLL_S = 0.05
+#: Live viewer refresh period [s of wall time].
+VIEWER_SYNC_PERIOD_S = 1.0 / 60.0
+
+
+def _stamp(seconds: float) -> TimeMessage:
+    whole = math.floor(seconds)
+    return TimeMessage(sec=int(whole), nanosec=min(999999999, int(round((seconds - whole) * 1e9))))
+
+
+class _Schedule:
+    """Sim-time period of one output: due() is True once per period."""
+
+    def __init__(self, rate_hz: float) -> None:
+        self.period = 1.0 / rate_hz if rate_hz > 0.0 else math.inf
+        self.next = 0.0
+
+    def due(self, sim_time: float) -> bool:
+        if sim_time + 1e-9 < self.next:
+            return False
+        self.next = max(self.next + self.period, sim_time) if math.isfinite(self.period) else math.inf
+        return True
+
+    def restart(self) -> None:
+        self.next = 0.0
+
+
+class SimControlInterfaceNode(Node):
+    """Owns the MuJoCo simulation; translates leg commands, publishes state, serves the sim services."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__("sim_control_interface", **node_kwargs)
+        declare = lambda *a, **k: rc.declare_parameter(self, *a, **k)  # noqa: E731
+        leg_shape = declare("leg_shape", "c160", f"C-leg variant: {', '.join(sorted(LEG_SHAPES))}", read_only=True)
+        timestep = declare("timestep", 0.001, "Physics step [s]", 1e-4, 0.01, read_only=True)
+        control_period = declare("control_period", 0.002,
+                                 "Period of the drives' profile/torque law [s] (a multiple of the step)",
+                                 1e-4, 0.02, read_only=True)
+        self._rtf = declare("real_time_factor", 1.0, "Simulation speed vs wall time; 0 = as fast as possible",
+                            0.0, 1000.0)
+        rates = {name: declare(f"{name}_rate_hz", default, f"Rate of {name} [Hz of sim time]; 0 = off", 0.0, 2000.0)
+                 for name, default in (("legs_state", 200.0), ("joint_state", 50.0), ("ground_truth", 50.0),
+                                       ("imu", 100.0), ("clock", 100.0))}
+        status_rate = declare("status_rate_hz", 10.0, "Rate of ~/status [Hz of wall time]", 0.1, 100.0)
+        initial_pose = declare("initial_pose", "lying", f"Pose at start and reset: {', '.join(INITIAL_POSES)}",
+                               read_only=True)
+        self._frame_id = declare("ground_truth_frame", "world", "Frame of the ground-truth pose", read_only=True)
+        self._base_frame = declare("base_frame", "base_link", "Frame of the chassis", read_only=True)
+        start_paused = declare("start_paused", False, "Start with the simulation paused")
+        self._viewer_enabled = declare("viewer", False, "Open MuJoCo's live viewer (needs a display)",
+                                       read_only=True)
+        render_folder = declare("render_folder", "", "Write PNG frames here ('' = off)", read_only=True)
+        render_period = declare("render_period_s", 0.5, "Sim time between rendered frames [s]", 0.01, 60.0)
+        render_size = (declare("render_width", 640, "Frame width [px]", 16, 4096, read_only=True),
+                       declare("render_height", 360, "Frame height [px]", 16, 4096, read_only=True))
+        self._video_file = declare("render_video_file", "", "Animated GIF of the frames, written at shutdown",
+                                   read_only=True)
+        drive = DriveParameters(
+            position_gain=declare("position_gain", 100.0, "Drive position gain [N m/rad]", 0.0, 10000.0),
+            velocity_gain=declare("velocity_gain", 2.0, "Drive velocity gain [N m s/rad]", 0.0, 1000.0),
+            hold_integral_gain=declare("hold_integral_gain", 200.0, "Integral gain while holding [N m/(rad s)]",
+                                       0.0, 100000.0),
+            hold_integral_limit=declare("hold_integral_limit", 4.0, "Integral torque limit [N m]", 0.0, 100.0),
+            max_following_error=declare("max_following_error", 0.5, "Largest reference lead [rad]", 0.01, 10.0),
+            default_acceleration=declare("default_acceleration", 1200.0,
+                                         "Profile acceleration when a command gives none [rad/s^2]", 1.0, 1e5))
+        model = RobotModelParameters(
+            leg_shape=leg_shape, timestep=timestep,
+            leg_stiffness_n_per_m=declare("leg_stiffness", 8166.0, "Leg compliance stiffness [N/m]", 1.0, 1e7,
+                                          read_only=True),
+            leg_damping_ns_per_m=declare("leg_damping", 100.0, "Leg compliance damping [N s/m]", 0.0, 1e5,
+                                         read_only=True),
+            floor_friction=declare("floor_friction", 0.9, "Floor friction coefficient", 0.0, 5.0, read_only=True),
+            leg_contact_rows=declare("leg_contact_rows", 1, "Collision capsule rows per leg (1 or 2)", 1, 2,
+                                     read_only=True))
+        self.simulation = RobotSimulation(model, drive, initial_pose)
+        self._control_steps = max(1, int(round(control_period / timestep)))
+
+        # Everything that changes the simulation runs on its thread: services queue requests.
+        self._requests: queue.Queue = queue.Queue()
+        self._latest_command: Optional[LegCommand] = None  # swapped atomically (one reference)
+        self._applied_command: Optional[tuple] = None
+        self._last_command_stamp = TimeMessage()
+        self._last_command_monotonic = 0.0
+        self._paused = bool(start_paused)
+        self._steps_requested = 0
+        self._running = True
+        self._legs_state_count = 0
+        self._rtf_window = (time.monotonic(), 0.0)
+        self._measured_rtf = 0.0
+        self._schedules = {name: _Schedule(rate) for name, rate in rates.items()}
+        self._recorder = FrameRecorder(Path(render_folder), render_period, render_size) if render_folder else None
+        self._joint_names = [f"leg_{leg}" for leg in LEG_IDS] + [f"leg_{leg}_compliance" for leg in LEG_IDS]
+
+        self._clock_pub = self.create_publisher(Clock, "/clock", 10)
+        self._state_pub = self.create_publisher(LegState, rc.LEGS_STATE, rc.STATE_QOS)
+        self._joint_pub = self.create_publisher(JointState, JOINT_STATES_TOPIC, 10)
+        self._truth_pub = self.create_publisher(Odometry, GROUND_TRUTH_TOPIC, 10)
+        self._imu_pub = self.create_publisher(Imu, IMU_TOPIC, 10)
+        self._status_pub = self.create_publisher(SimulationStatus, "~/status", 10)
+        self.create_subscription(LegCommand, rc.LEGS_COMMAND, self._on_command, rc.COMMAND_QOS)
+        self.create_service(SetBool, "~/pause", self._on_pause)
+        self.create_service(StepSimulation, "~/step", self._on_step)
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_service(SetRobotPose, "~/set_pose", self._on_set_pose)
+        self.create_timer(1.0 / status_rate, self._publish_status, clock=rc.steady_clock())
+        self.add_on_set_parameters_callback(self._on_parameters)
+        self._thread = threading.Thread(target=self._run, name="mujoco", daemon=True)
+        self._thread.start()
+
+    # ================================================================= ROS callbacks
+    def _on_command(self, message: LegCommand) -> None:
+        self._latest_command = message  # fixed-size arrays: always six legs
+
+    def _submit(self, request: Callable[[], str]) -> tuple[bool, str]:
+        """Run request() on the simulation thread; (True, its text) or (False, the error)."""
+        done, outcome = threading.Event(), {}
+
+        def run() -> None:
+            try:
+                outcome["text"] = request()
+            except ValueError as error:
+                outcome["error"] = str(error)
+            done.set()
+
+        self._requests.put(run)
+        if not done.wait(REQUEST_TIMEOUT_S):
+            return False, f"the simulation thread did not answer within {REQUEST_TIMEOUT_S:g} s"
+        return ("error" not in outcome), outcome.get("text", outcome.get("error", ""))
+
+    def _on_pause(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        def pause() -> str:
+            self._paused, self._steps_requested = bool(request.data), 0
+            return f"{'paused' if self._paused else 'running'} at t = {self.simulation.time:.3f} s"
+
+        response.success, response.message = self._submit(pause)
+        return response
+
+    def _on_step(self, request: StepSimulation.Request,
+                 response: StepSimulation.Response) -> StepSimulation.Response:
+        def step() -> str:
+            if not self._paused:
+                raise ValueError("pause the simulation first")
+            if not 0 < request.steps <= MAX_STEPS_PER_CALL:
+                raise ValueError(f"steps must be in 1..{MAX_STEPS_PER_CALL}")
+            for _ in range(request.steps):
+                self._apply_latest_command()
+                self.simulation.step(1)
+                self._publish_outputs()
+            return f"stepped {request.steps}"
+
+        ok, response.message = self._submit(step)
+        response.ans = StepSimulation.Response.SUCCESS if ok else StepSimulation.Response.REFUSED
+        response.sim_time = self.simulation.time
+        return response
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        def reset() -> str:
+            self.simulation.reset()
+            self._applied_command, self._latest_command = None, None
+            for schedule in self._schedules.values():
+                schedule.restart()
+            self._anchor_schedule()
+            return f"reset to the {self.simulation.initial_pose} pose at t = 0"
+
+        response.success, response.message = self._submit(reset)
+        return response
+
+    def _on_set_pose(self, request: SetRobotPose.Request,
+                     response: SetRobotPose.Response) -> SetRobotPose.Response:
+        legs = list(request.leg_positions) or None
+        z = None if math.isnan(request.z) else request.z
+
+        def set_pose() -> str:
+            self.simulation.set_pose(request.x, request.y, request.yaw, legs, z)
+            self._applied_command = None
+            return "pose set"
+
+        ok, response.message = self._submit(set_pose)
+        response.ans = SetRobotPose.Response.SUCCESS if ok else SetRobotPose.Response.INVALID_POSE
+        return response
+
+    def _on_parameters(self, parameters: list) -> Any:
+        from rcl_interfaces.msg import SetParametersResult
+
+        for parameter in parameters:
+            if parameter.name == "real_time_factor":
+                self._rtf = float(parameter.value)
+                self._anchor_schedule()
+        return SetParametersResult(successful=True)
+
+    # ================================================================= simulation thread
+    def _anchor_schedule(self) -> None:
+        self._anchor = (time.monotonic(), self.simulation.time)
+
+    def _run(self) -> None:
+        viewer = self._open_viewer()
+        last_viewer_sync = 0.0
+        self._anchor_schedule()
+        self._publish_outputs()
+        try:
+            while self._running:
+                self._serve_requests(wait=self._paused)
+                if self._paused:
+                    self._anchor_schedule()
+                else:
+                    self._apply_latest_command()
+                    self.simulation.step(self._control_steps)
+                    self._publish_outputs()
+                if viewer is not None and time.monotonic() - last_viewer_sync > VIEWER_SYNC_PERIOD_S:
+                    if viewer.is_running():
+                        viewer.sync()
+                        last_viewer_sync = time.monotonic()
+                    else:
+                        viewer = None
+                self._pace()
+        except Exception as error:  # keep the node answering; report what stopped the physics
+            self.get_logger().error(f"simulation thread stopped: {type(error).__name__}: {error}")
+        finally:
+            if viewer is not None:
+                viewer.close()
+            self._serve_requests(wait=False)
+
+    def _serve_requests(self, wait: bool) -> None:
+        try:
+            request = self._requests.get(timeout=PAUSED_POLL_S) if wait else self._requests.get_nowait()
+        except queue.Empty:
+            return
+        request()
+        while True:
+            try:
+                self._requests.get_nowait()()
+            except queue.Empty:
+                return
+
+    def _pace(self) -> None:
+        if self._rtf <= 0.0 or self._paused:
+            return
+        wall_start, sim_start = self._anchor
+        ahead = wall_start + (self.simulation.time - sim_start) / self._rtf - time.monotonic()
+        if ahead > 0.0:
+            time.sleep(ahead)
+        elif ahead < -MAX_SCHEDULE_LAG_S:
+            self._anchor_schedule()  # too slow for the asked factor: run as fast as possible from here
+
+    def _apply_latest_command(self) -> None:
+        message = self._latest_command
+        if message is None:
+            return
+        self._latest_command = None
+        arrays = tuple(tuple(getattr(message, name)) for name in
+                       ("pos", "vel", "acel", "decel", "new_acel_profile", "position_command"))
+        if arrays == self._applied_command:
+            return  # a re-send of the latched command
+        self.simulation.command(*arrays)
+        self._applied_command = arrays
+        self._last_command_stamp = message.header.stamp
+        self._last_command_monotonic = time.monotonic()
+
+    def _publish_outputs(self) -> None:
+        sim_time = self.simulation.time
+        schedules = self._schedules
+        if schedules["clock"].due(sim_time):
+            self._clock_pub.publish(Clock(clock=_stamp(sim_time)))
+        if schedules["legs_state"].due(sim_time):
+            self._publish_legs_state(sim_time)
+        if schedules["joint_state"].due(sim_time):
+            self._publish_joint_state(sim_time)
+        if schedules["ground_truth"].due(sim_time):
+            self._publish_ground_truth(sim_time)
+        if schedules["imu"].due(sim_time):
+            self._publish_imu(sim_time)
+        if self._recorder is not None:
+            self._recorder.maybe_record(self.simulation)
+
+    def _publish_legs_state(self, sim_time: float) -> None:
+        simulation = self.simulation
+        message = LegState(pos=simulation.leg_positions().tolist(), vel=simulation.leg_velocities().tolist(),
+                           torq=simulation.leg_efforts().tolist(), current=[])
+        message.header.stamp = _stamp(sim_time)
+        self._state_pub.publish(message)
+        self._legs_state_count += 1
+
+    def _publish_joint_state(self, sim_time: float) -> None:
+        simulation = self.simulation
+        message = JointState(name=self._joint_names,
+                             position=simulation.leg_joint_angles().tolist() + simulation.leg_compressions().tolist(),
+                             velocity=simulation.leg_velocities().tolist() + [0.0] * NUMBER_OF_LEGS,
+                             effort=simulation.leg_efforts().tolist() + [0.0] * NUMBER_OF_LEGS)
+        message.header.stamp = _stamp(sim_time)
+        self._joint_pub.publish(message)
+
+    def _publish_ground_truth(self, sim_time: float) -> None:
+        base = self.simulation.base_state()
+        message = Odometry()
+        message.header.stamp, message.header.frame_id = _stamp(sim_time), self._frame_id
+        message.child_frame_id = self._base_frame
+        pose = message.pose.pose
+        pose.position.x, pose.position.y, pose.position.z = base.position
+        w, x, y, z = base.orientation
+        pose.orientation.w, pose.orientation.x, pose.orientation.y, pose.orientation.z = w, x, y, z
+        twist = message.twist.twist
+        twist.linear.x, twist.linear.y, twist.linear.z = base.linear_velocity
+        twist.angular.x, twist.angular.y, twist.angular.z = base.angular_velocity
+        self._truth_pub.publish(message)
+
+    def _publish_imu(self, sim_time: float) -> None:
+        reading = self.simulation.imu()
+        message = Imu()
+        message.header.stamp, message.header.frame_id = _stamp(sim_time), self._base_frame
+        w, x, y, z = reading.orientation
+        message.orientation.w, message.orientation.x, message.orientation.y, message.orientation.z = w, x, y, z
+        message.angular_velocity.x, message.angular_velocity.y, message.angular_velocity.z = reading.angular_velocity
+        acceleration = message.linear_acceleration
+        acceleration.x, acceleration.y, acceleration.z = reading.linear_acceleration
+        self._imu_pub.publish(message)
+
+    def _publish_status(self) -> None:
+        now = time.monotonic()
+        sim_time = self.simulation.time
+        wall_start, sim_start = self._rtf_window
+        if now > wall_start:
+            self._measured_rtf = max(0.0, (sim_time - sim_start) / (now - wall_start))
+        self._rtf_window = (now, sim_time)
+        message = SimulationStatus(sim_time=sim_time, real_time_factor=self._measured_rtf,
+                                   target_real_time_factor=float(self._rtf), paused=self._paused,
+                                   physics_steps=int(round(sim_time / self.simulation.timestep)),
+                                   last_command_stamp=self._last_command_stamp,
+                                   last_command_applied_monotonic_s=self._last_command_monotonic,
+                                   legs_state_count=self._legs_state_count)
+        message.header.stamp = _stamp(sim_time)
+        self._status_pub.publish(message)
+
+    def _open_viewer(self):
+        if not self._viewer_enabled:
+            return None
+        try:
+            import mujoco.viewer
+
+            return mujoco.viewer.launch_passive(self.simulation.model, self.simulation.data)
+        except Exception as error:  # no display, no GL: run headless
+            self.get_logger().error(f"viewer unavailable ({type(error).__name__}: {error}); running headless")
+            return None
+
+    # ================================================================= shutdown
+    def destroy_node(self) -> None:
+        self._running = False
+        self._thread.join(timeout=rc.THREAD_JOIN_TIMEOUT_S)
+        if self._recorder is not None:
+            self._recorder.close()
+            if self._video_file:
+                written = self._recorder.write_gif(Path(self._video_file))
+                if written:
+                    self.get_logger().info(f"wrote {written}")
+        super().destroy_node()
+
+
+def main(args: Optional[list[str]] = None) -> None:
+    rc.run_node_main(SimControlInterfaceNode, args)
+
+
+if __name__ == "__main__":
+    main()

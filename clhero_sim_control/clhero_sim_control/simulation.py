@@ -1,0 +1,168 @@
+"""The robot in MuJoCo with its simulated drives: the sim interface's core, without ROS.
+
+`RobotSimulation` owns the compiled model (robot_model.py) and the drives (actuator_control.py);
+`command` takes LegCommand arrays, `step` advances physics (the drives' control law runs every
+physics step), and the getters return what the ROS shell publishes: leg angles wrapped to
+[0, 2*pi), velocities and motor torques, the chassis' ground-truth pose and twist, and the IMU.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Optional, Sequence
+
+import mujoco
+import numpy as np
+
+from clhero_gait_controller.leg_geometry import lowest_point_depth
+from clhero_gait_controller.robot_geometry import HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, LEG_IDS, NUMBER_OF_LEGS
+
+from .actuator_control import DriveParameters, LegDrives
+from .robot_model import RobotModelParameters, load_model
+
+#: Start-up poses: lying = chassis on the floor with the legs up (the thesis' stand-by position,
+#: pi); standing = legs at 0 on the floor.
+INITIAL_POSES = {"lying": math.pi, "standing": 0.0}
+#: A pose set without a height is dropped from this far above its resting height [m].
+POSE_DROP_HEIGHT_M = 0.002
+
+
+@dataclass(frozen=True)
+class BaseState:
+    """Chassis ground truth: world position [m], orientation (w, x, y, z), twist in the base frame."""
+
+    position: tuple[float, float, float]
+    orientation: tuple[float, float, float, float]
+    linear_velocity: tuple[float, float, float]
+    angular_velocity: tuple[float, float, float]
+
+    @property
+    def yaw(self) -> float:
+        w, x, y, z = self.orientation
+        return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+@dataclass(frozen=True)
+class ImuReading:
+    linear_acceleration: tuple[float, float, float]  # specific force in the IMU frame [m/s^2]
+    angular_velocity: tuple[float, float, float]  # [rad/s]
+    orientation: tuple[float, float, float, float]  # (w, x, y, z)
+
+
+class RobotSimulation:
+    """The CLHeRo in MuJoCo, driven by six simulated drives."""
+
+    def __init__(self, model_parameters: RobotModelParameters = RobotModelParameters(),
+                 drive_parameters: DriveParameters = DriveParameters(), initial_pose: str = "lying") -> None:
+        if initial_pose not in INITIAL_POSES:
+            raise ValueError(f"initial_pose must be one of {sorted(INITIAL_POSES)}, got {initial_pose!r}")
+        # The PD of the drives is applied by MuJoCo's actuators: one set of gains for both.
+        self.model_parameters = replace(model_parameters, motor_position_gain=drive_parameters.position_gain,
+                                        motor_velocity_gain=drive_parameters.velocity_gain,
+                                        motor_peak_torque_nm=drive_parameters.peak_torque)
+        self.model = load_model(self.model_parameters)
+        self.data = mujoco.MjData(self.model)
+        self.drives = LegDrives(drive_parameters)
+        self.initial_pose = initial_pose
+        joint = self.model.joint
+        self._hip_qpos = np.array([joint(f"leg_{leg}").qposadr[0] for leg in LEG_IDS])
+        self._hip_dof = np.array([joint(f"leg_{leg}").dofadr[0] for leg in LEG_IDS])
+        self._compliance_qpos = np.array([joint(f"leg_{leg}_compliance").qposadr[0] for leg in LEG_IDS])
+        self._actuators = np.array([self.model.actuator(f"leg_{leg}_motor").id for leg in LEG_IDS])
+        self._sensor = {name: (self.model.sensor(name).adr[0], self.model.sensor(name).dim[0])
+                        for name in ("imu_accelerometer", "imu_gyro", "imu_orientation")}
+        self.reset()
+
+    @property
+    def timestep(self) -> float:
+        return float(self.model.opt.timestep)
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    # ----------------------------------------------------------------- world
+    def reset(self) -> None:
+        """Back to the initial pose at t = 0, drives holding."""
+        mujoco.mj_resetData(self.model, self.data)
+        self.set_pose(0.0, 0.0, 0.0, [INITIAL_POSES[self.initial_pose]] * NUMBER_OF_LEGS)
+        self.data.time = 0.0
+
+    def set_pose(self, x: float, y: float, yaw: float, leg_angles: Optional[Sequence[float]] = None,
+                 z: Optional[float] = None) -> None:
+        """Place the robot upright at (x, y) facing yaw, at rest; legs keep their angles unless given.
+
+        Without z the robot is dropped from just above the height at which its lowest leg (or the
+        chassis) rests on the floor.
+        """
+        values = [x, y, yaw] + ([] if leg_angles is None else list(leg_angles)) + ([] if z is None else [z])
+        if not all(math.isfinite(value) for value in values):
+            raise ValueError("pose values must be finite")
+        if leg_angles is not None and len(leg_angles) != NUMBER_OF_LEGS:
+            raise ValueError(f"leg_angles needs {NUMBER_OF_LEGS} values, got {len(leg_angles)}")
+        angles = self.leg_positions() if leg_angles is None else np.mod(np.asarray(leg_angles, dtype=float),
+                                                                         2.0 * math.pi)
+        if z is None:
+            shape = self.model_parameters.shape
+            resting = max([HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M] + [lowest_point_depth(shape, a) for a in angles])
+            z = resting + POSE_DROP_HEIGHT_M
+        qpos, qvel = self.data.qpos, self.data.qvel
+        qpos[0:3] = (x, y, z)
+        qpos[3:7] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
+        qpos[self._hip_qpos] = angles
+        qpos[self._compliance_qpos] = 0.0
+        qvel[:] = 0.0
+        self.data.qacc_warmstart[:] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+        self.drives.reset(angles)
+
+    # ----------------------------------------------------------------- drives
+    def command(self, pos: Sequence[float], vel: Sequence[float], acel: Sequence[float], decel: Sequence[float],
+                new_acel_profile: Sequence[bool], position_command: Sequence[bool]) -> None:
+        self.drives.command(pos, vel, acel, decel, new_acel_profile, position_command)
+
+    def step(self, count: int = 1) -> None:
+        """Advance count physics steps, running the drives' control law before each."""
+        data, dt = self.data, self.timestep
+        for _ in range(count):
+            data.ctrl[self._actuators] = self.drives.update(dt, data.qpos[self._hip_qpos].tolist(),
+                                                            data.qvel[self._hip_dof].tolist())
+            mujoco.mj_step(self.model, data)
+
+    # ----------------------------------------------------------------- state
+    def leg_positions(self) -> np.ndarray:
+        """Leg angles wrapped to [0, 2*pi) [rad], index = leg - 1."""
+        return np.mod(self.data.qpos[self._hip_qpos], 2.0 * math.pi)
+
+    def leg_joint_angles(self) -> np.ndarray:
+        """Leg angles as integrated (unwrapped) [rad]."""
+        return self.data.qpos[self._hip_qpos].copy()
+
+    def leg_velocities(self) -> np.ndarray:
+        return self.data.qvel[self._hip_dof].copy()
+
+    def leg_efforts(self) -> np.ndarray:
+        """Motor torques applied in the last step [N m] (what a drive's current measures)."""
+        return self.data.actuator_force[self._actuators].copy()
+
+    def leg_compressions(self) -> np.ndarray:
+        """Compression of each leg's compliance [m] (positive = shortened)."""
+        return self.data.qpos[self._compliance_qpos].copy()
+
+    def base_state(self) -> BaseState:
+        qpos, qvel = self.data.qpos, self.data.qvel
+        rotation = np.empty(9)
+        mujoco.mju_quat2Mat(rotation, qpos[3:7])
+        linear_in_base = rotation.reshape(3, 3).T @ qvel[0:3]
+        return BaseState(tuple(qpos[0:3]), tuple(qpos[3:7]), tuple(linear_in_base), tuple(qvel[3:6]))
+
+    def imu(self) -> ImuReading:
+        values = {name: tuple(self.data.sensordata[adr:adr + dim]) for name, (adr, dim) in self._sensor.items()}
+        return ImuReading(values["imu_accelerometer"], values["imu_gyro"], values["imu_orientation"])
+
+    def chassis_on_floor(self) -> bool:
+        """True when the chassis box touches the floor."""
+        chassis, floor = self.model.geom("chassis").id, self.model.geom("floor").id
+        return any({int(contact.geom1), int(contact.geom2)} == {chassis, floor}
+                   for contact in self.data.contact[:self.data.ncon])

@@ -1,0 +1,275 @@
+"""walk_report: the main job. The CLHeRo walks in MuJoCo through the full ROS 2 chain, with a report.
+
+Brings the `sim` profile up headless (separate processes: MuJoCo, gait pattern interface,
+command interface, the patterns), then: stand_up; alternating_tripod for 10 tripod cycles;
+turn left by 90 deg; lay_down. Prints distance and speed against the cycloid prediction (thesis
+eq. 9.13), lateral drift, yaw, sim and wall time, and writes to the output folder: report.json,
+walk_plot.png (trajectory, leg angles and height over time), snapshot.png and walk.gif (rendered
+by the simulation).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shutil
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Optional
+
+import rclpy
+
+from clhero_gait_controller.leg_geometry import cycloid_average_speed, cycloid_half_step, geometric_half_step
+from clhero_gait_controller.robot_geometry import LEG_SHAPES
+
+from .sim_session import PoseSample, SimulatedRobot
+
+CYCLES = 10
+TURN_ANGLE_RAD = math.radians(90.0)
+GROUND_ANGLE = 1.047
+GROUND_VELOCITY = 1.0
+STAND_TOLERANCE_RAD = math.radians(3.0)
+#: Generous wall-time limits of each phase [s] (the whole job takes well under 2 minutes).
+PHASE_TIMEOUT_S = 90.0
+
+
+@dataclass
+class WalkMetrics:
+    cycles: int
+    half_steps: int
+    distance_m: float
+    distance_per_half_step_m: float
+    predicted_half_step_cycloid_m: float
+    predicted_half_step_geometric_m: float
+    half_step_vs_cycloid: float
+    average_speed_m_per_s: float
+    predicted_speed_cycloid_m_per_s: float
+    speed_vs_cycloid: float
+    lateral_drift_m: float
+    lateral_drift_vs_distance: float
+    world_lateral_drift_m: float
+    yaw_change_deg: float
+    walk_sim_time_s: float
+
+
+def unwrap_yaw_change(poses: list[PoseSample]) -> float:
+    """Total yaw change [rad] along a sequence of samples (unwrapped)."""
+    total = 0.0
+    for before, after in zip(poses, poses[1:]):
+        total += (after.yaw - before.yaw + math.pi) % (2.0 * math.pi) - math.pi
+    return total
+
+
+def walk_metrics(start: PoseSample, end: PoseSample, poses: list[PoseSample], cycles: int, leg_radius: float,
+                 leg_shape_name: str) -> WalkMetrics:
+    """Distance along the heading at the start of the walk, drift across it, and the predictions."""
+    dx, dy = end.x - start.x, end.y - start.y
+    along = dx * math.cos(start.yaw) + dy * math.sin(start.yaw)
+    across = -dx * math.sin(start.yaw) + dy * math.cos(start.yaw)
+    half_steps = 2 * cycles
+    duration = end.time - start.time
+    predicted_step = cycloid_half_step(leg_radius, GROUND_ANGLE)
+    predicted_speed = cycloid_average_speed(leg_radius, GROUND_VELOCITY, 0.5 * GROUND_ANGLE,
+                                            2.0 * math.pi - 0.5 * GROUND_ANGLE)
+    speed = along / duration if duration > 0 else math.nan
+    walked = [pose for pose in poses if start.time <= pose.time <= end.time]
+    return WalkMetrics(
+        cycles, half_steps, along, along / half_steps, predicted_step,
+        geometric_half_step(LEG_SHAPES[leg_shape_name], GROUND_ANGLE), along / half_steps / predicted_step,
+        speed, predicted_speed, speed / predicted_speed, across, abs(across) / along if along else math.nan,
+        dy, math.degrees(unwrap_yaw_change(walked)), duration)
+
+
+def write_json(path: Path, data: dict) -> None:
+    temporary = path.with_name(path.name + ".tmp")
+    temporary.write_text(json.dumps(data, indent=2))
+    os.replace(temporary, path)
+
+
+def plot(path: Path, poses: list[PoseSample], legs: list, phases: list[tuple[str, float, float]]) -> None:
+    """Trajectory, leg angles and hip height over time (matplotlib, headless)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, (trajectory, angles, height) = plt.subplots(3, 1, figsize=(10, 11),
+                                                        gridspec_kw={"height_ratios": [1.3, 1, 0.6]})
+    colours = {"stand_up": "tab:gray", "alternating_tripod": "tab:blue", "turn": "tab:orange",
+               "lay_down": "tab:green"}
+    for name, start, end in phases:
+        segment = [pose for pose in poses if start <= pose.time <= end]
+        if segment:
+            trajectory.plot([p.x for p in segment], [p.y for p in segment], color=colours.get(name, "k"), label=name)
+        for axis in (angles, height):
+            axis.axvspan(start, end, color=colours.get(name, "k"), alpha=0.08)
+    trajectory.set_xlabel("x [m]")
+    trajectory.set_ylabel("y [m]")
+    trajectory.set_aspect("equal", adjustable="datalim")
+    trajectory.grid(True, alpha=0.3)
+    trajectory.legend(loc="best")
+    trajectory.set_title("CLHeRo in MuJoCo: chassis ground truth (world frame)")
+    times = [sample.time for sample in legs]
+    for index in range(6):
+        angles.plot(times, [math.degrees(sample.positions[index]) for sample in legs], ".", markersize=1,
+                    label=f"leg {index + 1}")
+    angles.set_ylabel("leg angle [deg], [0, 360)")
+    angles.set_ylim(0, 360)
+    angles.legend(loc="upper right", ncol=6, fontsize=8, markerscale=8)
+    angles.grid(True, alpha=0.3)
+    height.plot([p.time for p in poses], [1000.0 * p.z for p in poses], color="k", linewidth=0.8)
+    height.set_ylabel("hip height [mm]")
+    height.set_xlabel("sim time [s]")
+    height.grid(True, alpha=0.3)
+    figure.tight_layout()
+    temporary = path.with_name(path.name + ".tmp.png")
+    figure.savefig(temporary, dpi=110)
+    plt.close(figure)
+    os.replace(temporary, path)
+
+
+def run(output: Path, real_time_factor: float, leg_shape: str) -> int:
+    wall_start = time.monotonic()
+    output.mkdir(parents=True, exist_ok=True)
+    frames = output / "frames"
+    shutil.rmtree(frames, ignore_errors=True)
+    overrides = [f"sim_control_interface.leg_shape={leg_shape}",
+                 f"sim_control_interface.render_folder={frames}", "sim_control_interface.render_period_s=0.5",
+                 "sim_control_interface.render_width=480", "sim_control_interface.render_height=270",
+                 f"sim_control_interface.render_video_file={output / 'walk.gif'}"]
+    rclpy.init(args=["walk_report", "--ros-args", "--log-level", "warn"])
+    phases: list[tuple[str, float, float]] = []
+    report: dict = {}
+    try:
+        with SimulatedRobot(real_time_factor=real_time_factor, overrides=overrides, log_dir=output / "logs") as robot:
+            print(f"Stack up in {robot.ready_after_s:.1f} s (MuJoCo, gait pattern interface, command interface, "
+                  f"patterns: {', '.join(robot.patterns)}); real-time factor {real_time_factor:g}")
+            orders = robot.orders
+
+            def phase(name: str, args: str = "") -> float:
+                result = orders.start(name, args)
+                if not result.ok:
+                    raise RuntimeError(f"start {name} refused: {result.message}")
+                begin = robot.sim_time()
+                print(f"  {name:<19} started at t = {begin:6.2f} s {('(' + args + ')') if args else ''}")
+                return begin
+
+            def require(condition: bool, what: str) -> None:
+                if not condition:
+                    raise RuntimeError(f"{what} not reached within {PHASE_TIMEOUT_S:g} s")
+
+            begin = phase("stand_up")
+            require(robot.wait_until(lambda: robot.legs_near(0.0, STAND_TOLERANCE_RAD) and robot.legs_still(0.05),
+                                     PHASE_TIMEOUT_S), "standing")
+            phases.append(("stand_up", begin, robot.sim_time()))
+
+            begin = phase("alternating_tripod", f"ground_angle: {GROUND_ANGLE}, ground_velocity: {GROUND_VELOCITY}")
+            entries = robot.wait_for_state_entries("alternating_tripod", 3, CYCLES + 1, since=begin,
+                                                   timeout=PHASE_TIMEOUT_S)
+            require(len(entries) >= CYCLES + 1, f"{CYCLES} tripod cycles")
+            orders.stop("alternating_tripod")
+            start_pose, end_pose = robot.pose_at(entries[0].time), robot.pose_at(entries[CYCLES].time)
+            phases.append(("alternating_tripod", begin, robot.sim_time()))
+
+            begin = phase("turn", "direction: left")
+            turn_start = robot.pose_at(begin)
+
+            def turned() -> float:
+                poses = [pose for pose in list(robot.observer.poses) if pose.time >= begin]
+                return unwrap_yaw_change(poses)
+
+            require(robot.wait_until(lambda: turned() >= TURN_ANGLE_RAD, PHASE_TIMEOUT_S), "a 90 deg left turn")
+            orders.stop("turn")
+            robot.wait_sim_time(0.3)
+            turn_end = robot.latest_pose()
+            phases.append(("turn", begin, robot.sim_time()))
+
+            begin = phase("lay_down")
+            require(robot.wait_until(lambda: robot.legs_near(math.pi, math.radians(3.0)) and robot.legs_still(0.05),
+                                     PHASE_TIMEOUT_S), "laying down")
+            robot.wait_sim_time(0.5)
+            phases.append(("lay_down", begin, robot.sim_time()))
+            final = robot.latest_pose()
+            poses, legs, _ = robot.observer.snapshot()
+            status = robot.observer.status
+
+        metrics = walk_metrics(start_pose, end_pose, poses, CYCLES, LEG_SHAPES[leg_shape].outer_radius_m, leg_shape)
+        turn_poses = [pose for pose in poses if turn_start.time <= pose.time <= turn_end.time]
+        wall = time.monotonic() - wall_start
+        report = {
+            "leg_shape": leg_shape, "real_time_factor": real_time_factor, "walk": asdict(metrics),
+            "turn": {"direction": "left", "yaw_turned_deg": math.degrees(unwrap_yaw_change(turn_poses)),
+                     "centre_moved_m": math.hypot(turn_end.x - turn_start.x, turn_end.y - turn_start.y)},
+            "final": {"hip_height_m": final.z, "x_m": final.x, "y_m": final.y},
+            "sim_time_s": final.time, "wall_time_s": wall,
+            "measured_real_time_factor": status.real_time_factor if status else None,
+        }
+        plot(output / "walk_plot.png", poses, legs, phases)
+        write_json(output / "report.json", report)
+    finally:
+        if rclpy.ok():
+            rclpy.shutdown()
+    snapshot = pick_snapshot(frames, output, phases)
+    print_report(report, output, snapshot)
+    return 0
+
+
+def pick_snapshot(frames: Path, output: Path, phases: list[tuple[str, float, float]]) -> Optional[Path]:
+    """Copy a mid-walk frame to output/snapshot.png (frames are 0.5 s of sim time apart)."""
+    files = sorted(frames.glob("frame_*.png")) if frames.is_dir() else []
+    if not files:
+        return None
+    walk = next(((start, end) for name, start, end in phases if name == "alternating_tripod"), None)
+    index = int(0.5 * (walk[0] + walk[1]) / 0.5) if walk else len(files) // 2
+    snapshot = output / "snapshot.png"
+    shutil.copyfile(files[min(index, len(files) - 1)], snapshot)
+    return snapshot
+
+
+def print_report(report: dict, output: Path, snapshot: Optional[Path]) -> None:
+    walk, turn = report["walk"], report["turn"]
+    print(f"\nWalk report ({report['leg_shape']} legs, ground angle {GROUND_ANGLE} rad, ground velocity "
+          f"{GROUND_VELOCITY} rad/s)")
+    print(f"  tripod cycles          {walk['cycles']} ({walk['half_steps']} half-steps) in "
+          f"{walk['walk_sim_time_s']:.2f} s of sim time")
+    print(f"  distance walked        {walk['distance_m']:.3f} m along the start heading")
+    print(f"  per half-step          {walk['distance_per_half_step_m'] * 1000:.1f} mm; cycloid prediction (eq. 9.13) "
+          f"{walk['predicted_half_step_cycloid_m'] * 1000:.1f} mm -> {100 * walk['half_step_vs_cycloid']:.1f} %")
+    print(f"  average speed          {walk['average_speed_m_per_s']:.3f} m/s; eq. 9.13 "
+          f"{walk['predicted_speed_cycloid_m_per_s']:.3f} m/s -> {100 * walk['speed_vs_cycloid']:.1f} %")
+    print(f"  lateral drift          {walk['lateral_drift_m'] * 1000:+.1f} mm across the start heading "
+          f"({100 * walk['lateral_drift_vs_distance']:.2f} % of the distance); world y "
+          f"{walk['world_lateral_drift_m'] * 1000:+.1f} mm")
+    print(f"  yaw while walking      {walk['yaw_change_deg']:+.2f} deg")
+    print(f"  turn left              {turn['yaw_turned_deg']:+.1f} deg (centre moved "
+          f"{turn['centre_moved_m'] * 1000:.0f} mm)")
+    print(f"  after lay_down         hip {report['final']['hip_height_m'] * 1000:.1f} mm above the floor "
+          f"(chassis resting)")
+    rtf = report.get("measured_real_time_factor")
+    print(f"  time                   {report['sim_time_s']:.1f} s sim, {report['wall_time_s']:.1f} s wall "
+          f"(including start-up; simulation at {rtf:.1f}x real time)" if rtf else "")
+    print(f"\nWritten to {output}/: report.json, walk_plot.png"
+          + (", snapshot.png, walk.gif, frames/" if snapshot else " (no rendering: no EGL/OSMesa; see README)")
+          + ", logs/")
+
+
+def main(argv: Optional[list[str]] = None) -> None:
+    parser = argparse.ArgumentParser(prog="walk_report", description=__doc__.split("\n")[0])
+    parser.add_argument("--output", type=Path, default=Path("output") / "walk_report", help="output folder")
+    parser.add_argument("--real-time-factor", type=float, default=2.0,
+                        help="simulation speed (default 2; 0 = as fast as the machine allows)")
+    parser.add_argument("--leg-shape", choices=sorted(LEG_SHAPES), default="c160")
+    options = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        sys.exit(run(options.output.resolve(), options.real_time_factor, options.leg_shape))
+    except (RuntimeError, TimeoutError) as error:
+        print(f"walk_report failed: {error} (logs in {options.output}/logs)", file=sys.stderr)
+        sys.exit(1)
+
+
+if __name__ == "__main__":
+    main()

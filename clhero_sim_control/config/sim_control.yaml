@@ -1,0 +1,33 @@
+# Defaults of sim_control_interface (the MuJoCo actuator interface).
+sim_control_interface:
+  ros__parameters:
+    leg_shape: c160                    # c160 (fiberglass, 160 mm) or c200 (200 mm)
+    timestep: 0.001                    # physics step [s]
+    control_period: 0.002              # drives' profile/torque law [s]; the PD acts every step
+    real_time_factor: 1.0              # 0 = as fast as possible
+    legs_state_rate_hz: 200.0          # [Hz of sim time]
+    joint_state_rate_hz: 50.0
+    ground_truth_rate_hz: 50.0
+    imu_rate_hz: 100.0
+    clock_rate_hz: 100.0               # /clock granularity of every node on sim time
+    status_rate_hz: 10.0               # ~/status [Hz of wall time]
+    initial_pose: lying                # lying (legs up, chassis on the floor) or standing
+    ground_truth_frame: world
+    base_frame: base_link
+    start_paused: false
+    viewer: false                      # MuJoCo's live viewer (needs a display)
+    render_folder: ""                  # PNG frames here ('' = off)
+    render_period_s: 0.5               # [s of sim time]
+    render_width: 640
+    render_height: 360
+    render_video_file: ""              # animated GIF of the frames, written at shutdown
+    position_gain: 100.0               # drive PD [N m/rad]
+    velocity_gain: 2.0                 # [N m s/rad]
+    hold_integral_gain: 200.0          # while holding [N m/(rad s)]
+    hold_integral_limit: 4.0           # [N m]
+    max_following_error: 0.5           # [rad]
+    default_acceleration: 1200.0       # profile when a command gives none [rad/s^2]
+    leg_stiffness: 8166.0              # leg compliance [N/m]
+    leg_damping: 100.0                 # [N s/m]
+    floor_friction: 0.9
+    leg_contact_rows: 1                # collision capsule rows per leg (1 or 2)
