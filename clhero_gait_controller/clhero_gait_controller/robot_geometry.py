@@ -1,4 +1,4 @@
-"""The CLHeRo's geometry and conventions, defined once for the whole suite.
+r"""The CLHeRo's geometry and conventions, defined once for the whole suite.
 
 Layout A of the original robot description (original-implementation.md 10.1), seen from above,
 x forward, y left::

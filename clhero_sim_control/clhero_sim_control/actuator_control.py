@@ -153,7 +153,9 @@ class Drive:
             return
         if self.position_mode:
             remaining = self.goal - self.reference
-            braking_speed = math.sqrt(2.0 * self.deceleration * abs(remaining))
+            # The discrete form of v = sqrt(2 a d): braking by a * dt per period still stops on the goal.
+            braking_step = self.deceleration * dt
+            braking_speed = braking_step * (math.sqrt(0.25 + 2.0 * abs(remaining) / (braking_step * dt)) - 0.5)
             desired = math.copysign(min(abs(self.commanded_velocity), braking_speed), remaining)
         else:
             remaining, desired = 0.0, self.commanded_velocity

@@ -1,0 +1,61 @@
+"""Bring-up profiles: validation, the command lines they produce, overrides, refusals."""
+
+from __future__ import annotations
+
+import pytest
+
+from clhero_gait_controller.bringup import Bringup, Profile, ProfileError, load_profile, main, process_command
+
+
+def test_the_sim_profile_starts_the_whole_chain_on_sim_time():
+    profile = load_profile("sim")
+    names = [process.name for process in profile.processes]
+    assert names == ["sim_control_interface", "gait_pattern_interface", "command_interface", "gait_patterns"]
+    commands = {spec.name: process_command(spec, profile) for spec in profile.processes}
+    assert "use_sim_time:=false" in commands["sim_control_interface"]  # it is the clock
+    assert "use_sim_time:=true" in commands["command_interface"]
+    assert any(part.endswith("sim_control.yaml") for part in commands["sim_control_interface"])
+    patterns = commands["gait_patterns"]
+    assert patterns[1:3] == ["--patterns", "stand_up,lay_down,alternating_tripod,turn,check_mode"]
+    assert patterns.index("--ros-args") > 2
+
+
+def test_overrides_apply_to_one_process_with_yaml_values():
+    profile = load_profile("sim").with_overrides(["sim_control_interface.real_time_factor=0",
+                                                  "sim_control_interface.render_folder=/tmp/x"])
+    spec = profile.processes[0]
+    assert spec.parameters == {"real_time_factor": 0, "render_folder": "/tmp/x"}
+    command = process_command(spec, profile)
+    assert "real_time_factor:=0" in command and "render_folder:=/tmp/x" in command
+    with pytest.raises(ProfileError, match="no process"):
+        profile.with_overrides(["nobody.x=1"])
+    with pytest.raises(ProfileError, match="process.parameter=value"):
+        profile.with_overrides(["real_time_factor=1"])
+
+
+@pytest.mark.parametrize("document, message", [
+    ([], "must be a mapping"),
+    ({"processes": []}, "non-empty list"),
+    ({"processes": [{"name": "a", "package": "p"}]}, "executable"),
+    ({"processes": [{"name": "a", "package": "p", "executable": "e", "colour": 1}]}, "unknown keys"),
+    ({"processes": [{"name": "a", "package": "p", "executable": "e"}] * 2}, "used twice"),
+    ({"processes": [{"name": "a", "package": "p", "executable": "e", "parameters": [1]}]}, "mapping"),
+    ({"nodes": []}, "unknown keys"),
+])
+def test_bad_profiles_are_refused_with_where(document, message):
+    with pytest.raises(ProfileError, match=message):
+        Profile.from_mapping("bad", document)
+
+
+def test_a_profile_naming_a_missing_executable_starts_nothing(tmp_path, capsys):
+    # the hardware interface is a later issue: its profile is refused before anything starts
+    with pytest.raises(ProfileError, match="clhero_hw_control has no executable hw_control_interface"):
+        Bringup(load_profile("hardware"))
+    assert main(["hardware"]) == 2
+    assert "hw_control_interface" in capsys.readouterr().err
+    bad = tmp_path / "mine.yaml"
+    bad.write_text("processes:\n  - {name: a, package: clhero_gait_controller, executable: command_interface,"
+                   " parameter_files: [clhero_gait_controller/config/missing.yaml]}\n")
+    with pytest.raises(ProfileError, match="missing.yaml"):
+        Bringup(load_profile(str(bad)))
+    assert main([str(tmp_path / "absent.yaml")]) == 2
