@@ -5,10 +5,12 @@ Used by the bring-up command, the multi-process tests and the benchmarks.
 
 from __future__ import annotations
 
+import ctypes
 import os
 import pathlib
 import signal
 import subprocess
+import sys
 from typing import Mapping, Optional, Sequence
 
 from ament_index_python.packages import get_package_prefix
@@ -22,12 +24,22 @@ def executable_path(package: str, executable: str) -> pathlib.Path:
     return path
 
 
+_PR_SET_PDEATHSIG = 1
+
+
+def _terminate_with_parent() -> None:
+    """In the child, before exec: ask Linux for SIGTERM when the parent dies (no-op elsewhere)."""
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
 class NodeProcess:
     """One command in a process of its own; stopped with SIGINT, then SIGKILL.
 
     Output goes to log_path, or is discarded, or (inherit_output) shares this process' terminal.
     new_session puts the child in a session of its own, so that a terminal's Ctrl-C reaches only
-    the parent, which forwards it once (the bring-up does).
+    the parent, which forwards it once (the bring-up does). On Linux every child also gets SIGTERM
+    when its parent dies, however it dies: no orphaned node keeps running on the domain.
     """
 
     def __init__(self, name: str, command: Sequence[str], log_path: Optional[pathlib.Path] = None,
@@ -37,7 +49,8 @@ class NodeProcess:
         self.log_path = log_path
         self._log = open(log_path, "wb") if log_path else (None if inherit_output else subprocess.DEVNULL)
         self.process = subprocess.Popen(list(command), stdout=self._log, stderr=subprocess.STDOUT,
-                                        env={**os.environ, **(environment or {})}, start_new_session=new_session)
+                                        env={**os.environ, **(environment or {})}, start_new_session=new_session,
+                                        preexec_fn=_terminate_with_parent)
 
     @classmethod
     def executable(cls, package: str, executable: str, ros_args: Sequence[str] = (),

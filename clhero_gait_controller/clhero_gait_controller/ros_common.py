@@ -5,6 +5,7 @@ Only translation lives here; behaviour lives in the ROS-free core modules.
 
 from __future__ import annotations
 
+import faulthandler
 import math
 import signal
 import threading
@@ -138,8 +139,10 @@ def init_for_executable(args: Optional[list[str]] = None) -> None:
     rclpy's own handler shuts the context down (the spin loops end) and then chains to Python's
     handler; the default one would raise KeyboardInterrupt wherever the main thread is, which
     inside a C++ callback (a service response being taken) aborts the process. Ours does nothing.
+    SIGUSR1 dumps the stack of every thread to stderr (diagnosing a stalled node).
     """
     signal.signal(signal.SIGINT, lambda *_: None)
+    faulthandler.register(signal.SIGUSR1, all_threads=True)  # `kill -USR1 <pid>`: every thread's stack
     rclpy.init(args=args)
 
 

@@ -13,7 +13,8 @@ steps the physics (simulation.py) at `real_time_factor` (0 = as fast as possible
 | ~/status              | clhero_msgs/SimulationStatus| status_rate_hz (wall)    |
 
 Services (under the node's name): ~/pause (std_srvs/SetBool), ~/step (StepSimulation, while
-paused), ~/reset (std_srvs/Trigger), ~/set_pose (SetRobotPose). Optional: a live viewer
+paused), ~/reset (std_srvs/Trigger: the robot back to its initial pose at the origin; sim time
+runs on, so that no node sees time go backwards), ~/set_pose (SetRobotPose). Optional: a live viewer
 (`viewer`), offscreen PNG frames every `render_period_s` of sim time into `render_folder`, and an
 animated GIF of them (`render_video_file`) written when the node shuts down.
 """
@@ -77,9 +78,6 @@ class _Schedule:
             return False
         self.next = max(self.next + self.period, sim_time) if math.isfinite(self.period) else math.inf
         return True
-
-    def restart(self) -> None:
-        self.next = 0.0
 
 
 class SimControlInterfaceNode(Node):
@@ -213,12 +211,8 @@ class SimControlInterfaceNode(Node):
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         def reset() -> str:
-            self.simulation.reset()
-            self._applied_command, self._latest_command = None, None
-            for schedule in self._schedules.values():
-                schedule.restart()
-            self._anchor_schedule()
-            return f"reset to the {self.simulation.initial_pose} pose at t = 0"
+            self.simulation.reset_world()  # re-sends of the latched command stay ignored: only new ones act
+            return f"robot reset to the {self.simulation.initial_pose} pose at the origin (time runs on)"
 
         response.success, response.message = self._submit(reset)
         return response
@@ -230,7 +224,6 @@ class SimControlInterfaceNode(Node):
 
         def set_pose() -> str:
             self.simulation.set_pose(request.x, request.y, request.yaw, legs, z)
-            self._applied_command = None
             return "pose set"
 
         ok, response.message = self._submit(set_pose)

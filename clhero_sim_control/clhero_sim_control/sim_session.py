@@ -30,7 +30,7 @@ from clhero_gait_controller import ros_common as rc
 from clhero_gait_controller.angles import all_near
 from clhero_gait_controller.bringup import Bringup, load_profile
 from clhero_gait_controller.commander import GaitCommander
-from clhero_msgs.msg import LegState, PatternState, SimulationStatus
+from clhero_msgs.msg import LegCommand, LegState, PatternState, SimulationStatus
 from clhero_msgs.srv import SetRobotPose, StepSimulation
 
 from .sim_control_interface import GROUND_TRUTH_TOPIC
@@ -61,6 +61,14 @@ class LegSample:
 
 
 @dataclass(frozen=True)
+class CommandSample:
+    time: float  # the command interface's stamp (sim time)
+    source_pattern: str  # "" for the command interface's own halts (stop, e-stop, silent pattern)
+    velocities: tuple[float, ...]
+    position_command: tuple[bool, ...]
+
+
+@dataclass(frozen=True)
 class StateEntry:
     time: float  # sim time of the pattern's state change
     pattern: str
@@ -85,11 +93,13 @@ class SimObserver:
         self.poses: list[PoseSample] = []
         self.legs: list[LegSample] = []
         self.state_entries: list[StateEntry] = []
+        self.commands: list[CommandSample] = []
         self.status: Optional[SimulationStatus] = None
         self._last_state: dict[str, int] = {}
         node = self.node
         node.create_subscription(Odometry, GROUND_TRUTH_TOPIC, self._on_pose, 50)
         node.create_subscription(LegState, rc.LEGS_STATE, self._on_legs, rc.STATE_QOS)
+        node.create_subscription(LegCommand, rc.LEGS_COMMAND, self._on_command, rc.COMMAND_QOS)
         node.create_subscription(PatternState, rc.PATTERN_STATE, self._on_pattern_state, rc.ORDER_QOS)
         node.create_subscription(SimulationStatus, f"/{SIM_NODE}/status", self._on_status, 10)
         self._pause = node.create_client(SetBool, f"/{SIM_NODE}/pause")
@@ -109,6 +119,12 @@ class SimObserver:
         sample = LegSample(stamp, tuple(message.pos), tuple(message.vel), tuple(message.torq))
         with self._lock:
             self.legs.append(sample)
+
+    def _on_command(self, message: LegCommand) -> None:
+        stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+        sample = CommandSample(stamp, message.source_pattern, tuple(message.vel), tuple(message.position_command))
+        with self._lock:
+            self.commands.append(sample)
 
     def _on_pattern_state(self, message: PatternState) -> None:
         key = message.pattern_name
@@ -131,6 +147,7 @@ class SimObserver:
             self.poses.clear()
             self.legs.clear()
             self.state_entries.clear()
+            self.commands.clear()
 
     # ----------------------------------------------------------------- simulation services
     def _call(self, client, request) -> object:
@@ -142,18 +159,19 @@ class SimObserver:
         return response
 
     def pause(self, paused: bool) -> SetBool.Response:
-        return self._call(self._pause, SetBool.Request(data=paused))
+        return self._call(self._pause, SetBool.Request(data=bool(paused)))
 
     def step(self, steps: int) -> StepSimulation.Response:
-        return self._call(self._step, StepSimulation.Request(steps=steps))
+        return self._call(self._step, StepSimulation.Request(steps=int(steps)))
 
     def reset(self) -> Trigger.Response:
         return self._call(self._reset, Trigger.Request())
 
     def set_pose(self, x: float, y: float, yaw: float, leg_positions: Sequence[float] = (),
                  z: float = math.nan) -> SetRobotPose.Response:
-        return self._call(self._set_pose, SetRobotPose.Request(x=x, y=y, yaw=yaw, leg_positions=list(leg_positions),
-                                                               z=z))
+        request = SetRobotPose.Request(x=float(x), y=float(y), yaw=float(yaw), z=float(z),
+                                       leg_positions=[float(angle) for angle in leg_positions])
+        return self._call(self._set_pose, request)
 
 
 class SimulatedRobot:

@@ -89,6 +89,14 @@ class RobotSimulation:
         self.set_pose(0.0, 0.0, 0.0, [INITIAL_POSES[self.initial_pose]] * NUMBER_OF_LEGS)
         self.data.time = 0.0
 
+    def reset_world(self) -> None:
+        """The robot back to the initial pose at the origin, drives holding; time runs on.
+
+        (Time going backwards would confuse every node on sim time, so the services reset the
+        world, not the clock.)
+        """
+        self.set_pose(0.0, 0.0, 0.0, [INITIAL_POSES[self.initial_pose]] * NUMBER_OF_LEGS)
+
     def set_pose(self, x: float, y: float, yaw: float, leg_angles: Optional[Sequence[float]] = None,
                  z: Optional[float] = None) -> None:
         """Place the robot upright at (x, y) facing yaw, at rest; legs keep their angles unless given.

@@ -1,0 +1,205 @@
+"""The full ROS 2 chain on MuJoCo (bring-up profile `sim`, separate processes, sim time, faster
+than real time): the walking patterns, orders, emergency stop and the simulation's services."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import rclpy
+
+from clhero_gait_controller.leg_geometry import geometric_half_step
+from clhero_gait_controller.response_codes import ControlAnswer
+from clhero_gait_controller.robot_geometry import HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, LEG_SHAPES
+from clhero_sim_control.sim_session import SimulatedRobot
+from clhero_sim_control.walk_report import unwrap_yaw_change
+
+pytestmark = pytest.mark.slow
+
+#: Faster than real time, slow enough that a loaded 2-core machine keeps the loop closed.
+REAL_TIME_FACTOR = 3.0
+TIMEOUT_S = 60.0
+C160 = LEG_SHAPES["c160"]
+
+
+@pytest.fixture(scope="module")
+def robot(tmp_path_factory):
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    simulated = SimulatedRobot(real_time_factor=REAL_TIME_FACTOR, context=context,
+                               log_dir=tmp_path_factory.mktemp("sim_logs"))
+    simulated.start()
+    yield simulated
+    simulated.close()
+    rclpy.shutdown(context=context)
+
+
+def fresh_start(robot: SimulatedRobot) -> float:
+    """Nothing active, e-stop released, the robot lying at the origin; returns the sim time."""
+    status = robot.orders.status()
+    if status is not None and status.active_pattern:
+        assert robot.orders.stop(status.active_pattern).ok
+    robot.orders.set_emergency_stop(False)
+    assert robot.observer.set_pose(0.0, 0.0, 0.0, [math.pi] * 6).ans == 0
+    robot.wait_sim_time(0.3)
+    return robot.sim_time()
+
+
+def stand(robot: SimulatedRobot) -> None:
+    assert robot.orders.start("stand_up").ok
+    assert robot.wait_until(lambda: robot.legs_near(0.0, math.radians(3.0)) and robot.legs_still(0.05), TIMEOUT_S)
+
+
+def cycles(robot: SimulatedRobot, pattern: str, count: int, since: float) -> list:
+    """Sim times of count + 1 successive entries into state 3 (count whole cycles)."""
+    entries = robot.wait_for_state_entries(pattern, 3, count + 1, since=since, timeout=TIMEOUT_S)
+    assert len(entries) >= count + 1, f"{pattern}: only {len(entries)} entries into state 3"
+    return entries[:count + 1]
+
+
+def advance(robot: SimulatedRobot, start_time: float, end_time: float) -> tuple[float, float]:
+    """(distance along the start heading, drift across it) between two sim times."""
+    start, end = robot.pose_at(start_time), robot.pose_at(end_time)
+    dx, dy = end.x - start.x, end.y - start.y
+    return (dx * math.cos(start.yaw) + dy * math.sin(start.yaw), -dx * math.sin(start.yaw) + dy * math.cos(start.yaw))
+
+
+def test_stand_up_ends_with_every_leg_within_3_deg_of_0(robot):
+    fresh_start(robot)
+    stand(robot)
+    assert robot.latest_pose().z > 0.15  # standing tallest: about twice the leg radius
+
+
+def test_the_tripod_gait_walks_10_cycles_as_predicted_and_straight(robot):
+    since = fresh_start(robot)
+    assert robot.orders.start("alternating_tripod", "ground_angle: 1.047, ground_velocity: 1.0").ok
+    entries = cycles(robot, "alternating_tripod", 10, since)
+    distance, drift = advance(robot, entries[0].time, entries[-1].time)
+    half_step = distance / 20
+    predicted = geometric_half_step(C160, 1.047)
+    assert half_step == pytest.approx(predicted, rel=0.05)
+    assert abs(drift) < 0.03 * distance
+
+
+def test_update_args_ground_angle_shortens_the_step_at_the_next_phase(robot):
+    since = fresh_start(robot)
+    assert robot.orders.start("alternating_tripod", "ground_angle: 1.047").ok
+    before = cycles(robot, "alternating_tripod", 3, since)
+    long_step = advance(robot, before[0].time, before[-1].time)[0] / 6
+    assert robot.orders.update_args("alternating_tripod", "ground_angle: 0.7").ok
+    changed_at = robot.sim_time()
+    after = cycles(robot, "alternating_tripod", 4, changed_at)[1:]  # skip the cycle in which it changed
+    short_step = advance(robot, after[0].time, after[-1].time)[0] / 6
+    expected_ratio = geometric_half_step(C160, 0.7) / geometric_half_step(C160, 1.047)
+    assert short_step < long_step
+    assert short_step / long_step == pytest.approx(expected_ratio, rel=0.1)
+
+
+def test_pause_freezes_the_robot_and_continue_resumes(robot):
+    since = fresh_start(robot)
+    assert robot.orders.start("alternating_tripod").ok
+    cycles(robot, "alternating_tripod", 1, since)
+    assert robot.orders.pause("alternating_tripod").ok
+    robot.wait_sim_time(0.3)  # the halt takes effect
+    frozen = robot.latest_pose()
+    state = robot.orders.status().active_state
+    robot.wait_sim_time(1.5)
+    moved = math.hypot(robot.latest_pose().x - frozen.x, robot.latest_pose().y - frozen.y)
+    assert moved < 0.002
+    assert robot.legs_still(0.05) and robot.orders.status().active_state == state
+    assert robot.orders.resume("alternating_tripod").ok
+    robot.wait_sim_time(2.0)
+    assert robot.latest_pose().x - frozen.x > 0.1
+
+
+def test_stop_halts_all_legs(robot):
+    since = fresh_start(robot)
+    assert robot.orders.start("alternating_tripod").ok
+    cycles(robot, "alternating_tripod", 1, since)
+    assert robot.orders.stop("alternating_tripod").ok
+    stopped_at = robot.sim_time()
+    robot.wait_sim_time(0.5)
+    late = [sample for sample in list(robot.observer.legs) if sample.time > stopped_at + 0.3]
+    fastest = max((abs(v), sample.time - stopped_at) for sample in late for v in sample.velocities)
+    assert fastest[0] < 0.05, f"a leg still turns at {fastest[0]:.3f} rad/s {fastest[1]:.2f} s after the stop"
+    assert robot.orders.status().active_pattern == ""
+
+
+def test_the_emergency_stop_halts_a_walking_robot_within_0_2_s_of_sim_time(robot):
+    since = fresh_start(robot)
+    assert robot.orders.start("alternating_tripod").ok
+    cycles(robot, "alternating_tripod", 1, since)
+    requested_at = robot.sim_time()
+    ok, message = robot.orders.set_emergency_stop(True)
+    assert ok, message
+    try:
+        robot.wait_sim_time(0.6)
+        halts = [c for c in list(robot.observer.commands) if c.time >= requested_at - 0.05 and c.source_pattern == ""
+                 and not any(c.position_command) and not any(c.velocities)]
+        assert halts, "the command interface sent no halt"
+        window = [s for s in list(robot.observer.legs) if requested_at + 0.2 <= s.time <= requested_at + 0.5]
+        assert window and all(abs(v) < 0.1 for sample in window for v in sample.velocities)
+        # while engaged, the walking pattern cannot move the legs
+        robot.wait_sim_time(0.5)
+        assert robot.legs_still(0.05)
+    finally:
+        robot.orders.set_emergency_stop(False)
+
+
+@pytest.mark.parametrize("direction, sign", [("left", +1.0), ("right", -1.0)])
+def test_turn_changes_yaw_in_the_commanded_sense(robot, direction, sign):
+    since = fresh_start(robot)
+    assert robot.orders.start("turn", f"direction: {direction}").ok
+    entries = cycles(robot, "turn", 2, since)
+    poses = [pose for pose in list(robot.observer.poses) if entries[0].time <= pose.time <= entries[-1].time]
+    yaw = unwrap_yaw_change(poses)
+    assert sign * yaw > math.radians(30.0)  # the prototype turned about 50 deg per cycle
+    start, end = poses[0], poses[-1]
+    assert math.hypot(end.x - start.x, end.y - start.y) < 0.15  # in place
+
+
+def test_lay_down_ends_with_the_chassis_on_the_floor(robot):
+    fresh_start(robot)
+    stand(robot)
+    assert robot.orders.start("lay_down").ok
+    assert robot.wait_until(lambda: robot.legs_near(math.pi, math.radians(3.0)) and robot.legs_still(0.05),
+                            TIMEOUT_S)
+    robot.wait_sim_time(0.3)
+    assert robot.latest_pose().z == pytest.approx(HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, abs=0.003)
+
+
+def test_an_aerial_speed_beyond_the_motor_is_refused_and_changes_nothing(robot):
+    fresh_start(robot)
+
+    def listed():
+        return next(info for info in robot.orders.status().patterns if info.pattern_name == "alternating_tripod")
+
+    before = listed().current_args
+    answer = robot.orders.start("alternating_tripod", "ground_angle: 0.2, ground_velocity: 2.0")
+    assert answer.code == ControlAnswer.CONSTRAINT_VIOLATED and "air_velocity" in answer.message
+    assert robot.orders.status().active_pattern == ""
+    assert [c.name for c in listed().constraints] == ["air_velocity"]
+    assert listed().current_args == before
+
+
+def test_simulation_services_pause_step_set_pose_reset(robot):
+    fresh_start(robot)
+    observer = robot.observer
+    assert observer.pause(True).success
+    try:
+        robot.wait_until(lambda: observer.status is not None and observer.status.paused, 5.0)
+        frozen = observer.status.sim_time
+        robot.wait_until(lambda: False, 0.5)
+        assert observer.status.sim_time == pytest.approx(frozen)
+        stepped = observer.step(250)
+        assert stepped.ans == 0 and stepped.sim_time == pytest.approx(frozen + 0.25, abs=1e-6)
+        assert observer.set_pose(0.5, 0.0, 0.0, [0.0] * 6, z=math.nan).ans == 0
+        assert observer.set_pose(0.5, 0.0, 0.0, [0.0] * 5).ans == 1  # five legs: refused
+    finally:
+        assert observer.pause(False).success
+    assert observer.step(10).ans == 1  # running: stepping is refused
+    robot.wait_sim_time(0.5)
+    assert robot.latest_pose().x == pytest.approx(0.5, abs=0.02) and robot.latest_pose().z > 0.15
+    assert observer.reset().success
+    robot.wait_sim_time(0.5)
+    assert abs(robot.latest_pose().x) < 0.02 and robot.latest_pose().z < 0.07
