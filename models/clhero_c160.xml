@@ -42,38 +42,24 @@
       <geom name="leg_1_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_1">
         <joint name="leg_1_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_1_c0" class="leg" fromto="-0.026439 0 -0.00735938 -0.00757697 0 -0.0030697" size="0.003" mass="0.003875"/>
-        <geom name="leg_1_c1" class="leg" fromto="-0.00757697 0 -0.0030697 0.0117595 0 -0.00359715" size="0.003" mass="0.003875"/>
-        <geom name="leg_1_c2" class="leg" fromto="0.0117595 0 -0.00359715 0.0303597 0 -0.00890871" size="0.003" mass="0.003875"/>
-        <geom name="leg_1_c3" class="leg" fromto="0.0303597 0 -0.00890871 0.0470588 0 -0.0186718" size="0.003" mass="0.003875"/>
-        <geom name="leg_1_c4" class="leg" fromto="0.0470588 0 -0.0186718 0.0608113 0 -0.032275" size="0.003" mass="0.003875"/>
-        <geom name="leg_1_c5" class="leg" fromto="0.0608113 0 -0.032275 0.0707559 0 -0.0488667" size="0.003" mass="0.003875"/>
-        <geom name="leg_1_c6" class="leg" fromto="0.0707559 0 -0.0488667 0.07627 0 -0.0674078" size="0.003" mass="0.003875"/>
-        <geom name="leg_1_c7" class="leg" fromto="0.07627 0 -0.0674078 0.0770084 0 -0.0867374" size="0.003" mass="0.003875"/>
-        <geom name="leg_1_c8" class="leg" fromto="0.0770084 0 -0.0867374 0.0729247 0 -0.105645" size="0.003" mass="0.003875"/>
-        <geom name="leg_1_c9" class="leg" fromto="0.0729247 0 -0.105645 0.0642747 0 -0.122947" size="0.003" mass="0.003875"/>
-        <geom name="leg_1_c10" class="leg" fromto="0.0642747 0 -0.122947 0.0516 0 -0.13756" size="0.003" mass="0.003875"/>
-        <geom name="leg_1_c11" class="leg" fromto="0.0516 0 -0.13756 0.0356943 0 -0.148568" size="0.003" mass="0.003875"/>
-        <geom name="leg_1_c12" class="leg" fromto="0.0356943 0 -0.148568 0.0175536 0 -0.155283" size="0.003" mass="0.003875"/>
-        <geom name="leg_1_c13" class="leg" fromto="0.0175536 0 -0.155283 -0.00168635 0 -0.157284" size="0.003" mass="0.003875"/>
-        <geom name="leg_1_c14" class="leg" fromto="-0.00168635 0 -0.157284 -0.0208207 0 -0.154446" size="0.003" mass="0.003875"/>
-        <geom name="leg_1_c15" class="leg" fromto="-0.0208207 0 -0.154446 -0.0386513 0 -0.146946" size="0.003" mass="0.003875"/>
-        <geom name="leg_1_plate0" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="-0.017008 0 -0.00521454" euler="0 -0.22362 0" material="leg"/>
-        <geom name="leg_1_plate1" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.00209127 0 -0.00333343" euler="0 0.0272708 0" material="leg"/>
-        <geom name="leg_1_plate2" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0210596 0 -0.00625293" euler="0 0.278162 0" material="leg"/>
-        <geom name="leg_1_plate3" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0387092 0 -0.0137902" euler="0 0.529053 0" material="leg"/>
-        <geom name="leg_1_plate4" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.053935 0 -0.0254734" euler="0 0.779944 0" material="leg"/>
-        <geom name="leg_1_plate5" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0657836 0 -0.0405708" euler="0 1.03084 0" material="leg"/>
-        <geom name="leg_1_plate6" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.073513 0 -0.0581372" euler="0 1.28173 0" material="leg"/>
-        <geom name="leg_1_plate7" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0766392 0 -0.0770726" euler="0 1.53262 0" material="leg"/>
-        <geom name="leg_1_plate8" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0749665 0 -0.0961912" euler="0 1.78351 0" material="leg"/>
-        <geom name="leg_1_plate9" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0685997 0 -0.114296" euler="0 2.0344 0" material="leg"/>
-        <geom name="leg_1_plate10" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0579374 0 -0.130253" euler="0 2.28529 0" material="leg"/>
-        <geom name="leg_1_plate11" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0436472 0 -0.143064" euler="0 2.53618 0" material="leg"/>
-        <geom name="leg_1_plate12" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.026624 0 -0.151926" euler="0 2.78707 0" material="leg"/>
-        <geom name="leg_1_plate13" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.00793361 0 -0.156284" euler="0 3.03796 0" material="leg"/>
-        <geom name="leg_1_plate14" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="-0.0112535 0 -0.155865" euler="0 -2.99433 0" material="leg"/>
-        <geom name="leg_1_plate15" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="-0.029736 0 -0.150696" euler="0 -2.74344 0" material="leg"/>
+        <geom name="leg_1_c0" class="leg" fromto="-0.0265193 0 -0.00713878 -0.00112769 0 -0.00247091" size="0.003" mass="0.00516667"/>
+        <geom name="leg_1_c1" class="leg" fromto="-0.00112769 0 -0.00247091 0.0243889 0 -0.0063983" size="0.003" mass="0.00516667"/>
+        <geom name="leg_1_c2" class="leg" fromto="0.0243889 0 -0.0063983 0.0472017 0 -0.0184855" size="0.003" mass="0.00516667"/>
+        <geom name="leg_1_c3" class="leg" fromto="0.0472017 0 -0.0184855 0.0647815 0 -0.0373926" size="0.003" mass="0.00516667"/>
+        <geom name="leg_1_c4" class="leg" fromto="0.0647815 0 -0.0373926 0.0751792 0 -0.0610233" size="0.003" mass="0.00516667"/>
+        <geom name="leg_1_c5" class="leg" fromto="0.0751792 0 -0.0610233 0.0772422 0 -0.0867578" size="0.003" mass="0.00516667"/>
+        <geom name="leg_1_c6" class="leg" fromto="0.0772422 0 -0.0867578 0.0707418 0 -0.111743" size="0.003" mass="0.00516667"/>
+        <geom name="leg_1_c7" class="leg" fromto="0.0707418 0 -0.111743 0.0563986 0 -0.133209" size="0.003" mass="0.00516667"/>
+        <geom name="leg_1_c8" class="leg" fromto="0.0563986 0 -0.133209 0.0358027 0 -0.148776" size="0.003" mass="0.00516667"/>
+        <geom name="leg_1_c9" class="leg" fromto="0.0358027 0 -0.148776 0.0112376 0 -0.156719" size="0.003" mass="0.00516667"/>
+        <geom name="leg_1_c10" class="leg" fromto="0.0112376 0 -0.156719 -0.0145733 0 -0.156155" size="0.003" mass="0.00516667"/>
+        <geom name="leg_1_c11" class="leg" fromto="-0.0145733 0 -0.156155 -0.0387686 0 -0.147149" size="0.003" mass="0.00516667"/>
+        <geom name="leg_1_plate0" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="-0.00106518 0 -0.00676854" euler="0 -0.0145444 0" material="leg"/>
+        <geom name="leg_1_plate1" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0445852 0 -0.0218954" euler="0 0.654498 0" material="leg"/>
+        <geom name="leg_1_plate2" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0710118 0 -0.0620752" euler="0 1.32354 0" material="leg"/>
+        <geom name="leg_1_plate3" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0668204 0 -0.109984" euler="0 1.99258 0" material="leg"/>
+        <geom name="leg_1_plate4" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0338181 0 -0.144964" euler="0 2.66163 0" material="leg"/>
+        <geom name="leg_1_plate5" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="-0.0137655 0 -0.151934" euler="0 -2.95252 0" material="leg"/>
       </body>
     </body>
     <body name="leg_2_hub" pos="-0.235 -0.233 0">
@@ -81,38 +67,24 @@
       <geom name="leg_2_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_2">
         <joint name="leg_2_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_2_c0" class="leg" fromto="-0.026439 0 -0.00735938 -0.00757697 0 -0.0030697" size="0.003" mass="0.003875"/>
-        <geom name="leg_2_c1" class="leg" fromto="-0.00757697 0 -0.0030697 0.0117595 0 -0.00359715" size="0.003" mass="0.003875"/>
-        <geom name="leg_2_c2" class="leg" fromto="0.0117595 0 -0.00359715 0.0303597 0 -0.00890871" size="0.003" mass="0.003875"/>
-        <geom name="leg_2_c3" class="leg" fromto="0.0303597 0 -0.00890871 0.0470588 0 -0.0186718" size="0.003" mass="0.003875"/>
-        <geom name="leg_2_c4" class="leg" fromto="0.0470588 0 -0.0186718 0.0608113 0 -0.032275" size="0.003" mass="0.003875"/>
-        <geom name="leg_2_c5" class="leg" fromto="0.0608113 0 -0.032275 0.0707559 0 -0.0488667" size="0.003" mass="0.003875"/>
-        <geom name="leg_2_c6" class="leg" fromto="0.0707559 0 -0.0488667 0.07627 0 -0.0674078" size="0.003" mass="0.003875"/>
-        <geom name="leg_2_c7" class="leg" fromto="0.07627 0 -0.0674078 0.0770084 0 -0.0867374" size="0.003" mass="0.003875"/>
-        <geom name="leg_2_c8" class="leg" fromto="0.0770084 0 -0.0867374 0.0729247 0 -0.105645" size="0.003" mass="0.003875"/>
-        <geom name="leg_2_c9" class="leg" fromto="0.0729247 0 -0.105645 0.0642747 0 -0.122947" size="0.003" mass="0.003875"/>
-        <geom name="leg_2_c10" class="leg" fromto="0.0642747 0 -0.122947 0.0516 0 -0.13756" size="0.003" mass="0.003875"/>
-        <geom name="leg_2_c11" class="leg" fromto="0.0516 0 -0.13756 0.0356943 0 -0.148568" size="0.003" mass="0.003875"/>
-        <geom name="leg_2_c12" class="leg" fromto="0.0356943 0 -0.148568 0.0175536 0 -0.155283" size="0.003" mass="0.003875"/>
-        <geom name="leg_2_c13" class="leg" fromto="0.0175536 0 -0.155283 -0.00168635 0 -0.157284" size="0.003" mass="0.003875"/>
-        <geom name="leg_2_c14" class="leg" fromto="-0.00168635 0 -0.157284 -0.0208207 0 -0.154446" size="0.003" mass="0.003875"/>
-        <geom name="leg_2_c15" class="leg" fromto="-0.0208207 0 -0.154446 -0.0386513 0 -0.146946" size="0.003" mass="0.003875"/>
-        <geom name="leg_2_plate0" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="-0.017008 0 -0.00521454" euler="0 -0.22362 0" material="leg"/>
-        <geom name="leg_2_plate1" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.00209127 0 -0.00333343" euler="0 0.0272708 0" material="leg"/>
-        <geom name="leg_2_plate2" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0210596 0 -0.00625293" euler="0 0.278162 0" material="leg"/>
-        <geom name="leg_2_plate3" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0387092 0 -0.0137902" euler="0 0.529053 0" material="leg"/>
-        <geom name="leg_2_plate4" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.053935 0 -0.0254734" euler="0 0.779944 0" material="leg"/>
-        <geom name="leg_2_plate5" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0657836 0 -0.0405708" euler="0 1.03084 0" material="leg"/>
-        <geom name="leg_2_plate6" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.073513 0 -0.0581372" euler="0 1.28173 0" material="leg"/>
-        <geom name="leg_2_plate7" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0766392 0 -0.0770726" euler="0 1.53262 0" material="leg"/>
-        <geom name="leg_2_plate8" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0749665 0 -0.0961912" euler="0 1.78351 0" material="leg"/>
-        <geom name="leg_2_plate9" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0685997 0 -0.114296" euler="0 2.0344 0" material="leg"/>
-        <geom name="leg_2_plate10" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0579374 0 -0.130253" euler="0 2.28529 0" material="leg"/>
-        <geom name="leg_2_plate11" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0436472 0 -0.143064" euler="0 2.53618 0" material="leg"/>
-        <geom name="leg_2_plate12" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.026624 0 -0.151926" euler="0 2.78707 0" material="leg"/>
-        <geom name="leg_2_plate13" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.00793361 0 -0.156284" euler="0 3.03796 0" material="leg"/>
-        <geom name="leg_2_plate14" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="-0.0112535 0 -0.155865" euler="0 -2.99433 0" material="leg"/>
-        <geom name="leg_2_plate15" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="-0.029736 0 -0.150696" euler="0 -2.74344 0" material="leg"/>
+        <geom name="leg_2_c0" class="leg" fromto="-0.0265193 0 -0.00713878 -0.00112769 0 -0.00247091" size="0.003" mass="0.00516667"/>
+        <geom name="leg_2_c1" class="leg" fromto="-0.00112769 0 -0.00247091 0.0243889 0 -0.0063983" size="0.003" mass="0.00516667"/>
+        <geom name="leg_2_c2" class="leg" fromto="0.0243889 0 -0.0063983 0.0472017 0 -0.0184855" size="0.003" mass="0.00516667"/>
+        <geom name="leg_2_c3" class="leg" fromto="0.0472017 0 -0.0184855 0.0647815 0 -0.0373926" size="0.003" mass="0.00516667"/>
+        <geom name="leg_2_c4" class="leg" fromto="0.0647815 0 -0.0373926 0.0751792 0 -0.0610233" size="0.003" mass="0.00516667"/>
+        <geom name="leg_2_c5" class="leg" fromto="0.0751792 0 -0.0610233 0.0772422 0 -0.0867578" size="0.003" mass="0.00516667"/>
+        <geom name="leg_2_c6" class="leg" fromto="0.0772422 0 -0.0867578 0.0707418 0 -0.111743" size="0.003" mass="0.00516667"/>
+        <geom name="leg_2_c7" class="leg" fromto="0.0707418 0 -0.111743 0.0563986 0 -0.133209" size="0.003" mass="0.00516667"/>
+        <geom name="leg_2_c8" class="leg" fromto="0.0563986 0 -0.133209 0.0358027 0 -0.148776" size="0.003" mass="0.00516667"/>
+        <geom name="leg_2_c9" class="leg" fromto="0.0358027 0 -0.148776 0.0112376 0 -0.156719" size="0.003" mass="0.00516667"/>
+        <geom name="leg_2_c10" class="leg" fromto="0.0112376 0 -0.156719 -0.0145733 0 -0.156155" size="0.003" mass="0.00516667"/>
+        <geom name="leg_2_c11" class="leg" fromto="-0.0145733 0 -0.156155 -0.0387686 0 -0.147149" size="0.003" mass="0.00516667"/>
+        <geom name="leg_2_plate0" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="-0.00106518 0 -0.00676854" euler="0 -0.0145444 0" material="leg"/>
+        <geom name="leg_2_plate1" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0445852 0 -0.0218954" euler="0 0.654498 0" material="leg"/>
+        <geom name="leg_2_plate2" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0710118 0 -0.0620752" euler="0 1.32354 0" material="leg"/>
+        <geom name="leg_2_plate3" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0668204 0 -0.109984" euler="0 1.99258 0" material="leg"/>
+        <geom name="leg_2_plate4" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0338181 0 -0.144964" euler="0 2.66163 0" material="leg"/>
+        <geom name="leg_2_plate5" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="-0.0137655 0 -0.151934" euler="0 -2.95252 0" material="leg"/>
       </body>
     </body>
     <body name="leg_3_hub" pos="0 0.289 0">
@@ -120,38 +92,24 @@
       <geom name="leg_3_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_3">
         <joint name="leg_3_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_3_c0" class="leg" fromto="-0.026439 0 -0.00735938 -0.00757697 0 -0.0030697" size="0.003" mass="0.003875"/>
-        <geom name="leg_3_c1" class="leg" fromto="-0.00757697 0 -0.0030697 0.0117595 0 -0.00359715" size="0.003" mass="0.003875"/>
-        <geom name="leg_3_c2" class="leg" fromto="0.0117595 0 -0.00359715 0.0303597 0 -0.00890871" size="0.003" mass="0.003875"/>
-        <geom name="leg_3_c3" class="leg" fromto="0.0303597 0 -0.00890871 0.0470588 0 -0.0186718" size="0.003" mass="0.003875"/>
-        <geom name="leg_3_c4" class="leg" fromto="0.0470588 0 -0.0186718 0.0608113 0 -0.032275" size="0.003" mass="0.003875"/>
-        <geom name="leg_3_c5" class="leg" fromto="0.0608113 0 -0.032275 0.0707559 0 -0.0488667" size="0.003" mass="0.003875"/>
-        <geom name="leg_3_c6" class="leg" fromto="0.0707559 0 -0.0488667 0.07627 0 -0.0674078" size="0.003" mass="0.003875"/>
-        <geom name="leg_3_c7" class="leg" fromto="0.07627 0 -0.0674078 0.0770084 0 -0.0867374" size="0.003" mass="0.003875"/>
-        <geom name="leg_3_c8" class="leg" fromto="0.0770084 0 -0.0867374 0.0729247 0 -0.105645" size="0.003" mass="0.003875"/>
-        <geom name="leg_3_c9" class="leg" fromto="0.0729247 0 -0.105645 0.0642747 0 -0.122947" size="0.003" mass="0.003875"/>
-        <geom name="leg_3_c10" class="leg" fromto="0.0642747 0 -0.122947 0.0516 0 -0.13756" size="0.003" mass="0.003875"/>
-        <geom name="leg_3_c11" class="leg" fromto="0.0516 0 -0.13756 0.0356943 0 -0.148568" size="0.003" mass="0.003875"/>
-        <geom name="leg_3_c12" class="leg" fromto="0.0356943 0 -0.148568 0.0175536 0 -0.155283" size="0.003" mass="0.003875"/>
-        <geom name="leg_3_c13" class="leg" fromto="0.0175536 0 -0.155283 -0.00168635 0 -0.157284" size="0.003" mass="0.003875"/>
-        <geom name="leg_3_c14" class="leg" fromto="-0.00168635 0 -0.157284 -0.0208207 0 -0.154446" size="0.003" mass="0.003875"/>
-        <geom name="leg_3_c15" class="leg" fromto="-0.0208207 0 -0.154446 -0.0386513 0 -0.146946" size="0.003" mass="0.003875"/>
-        <geom name="leg_3_plate0" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="-0.017008 0 -0.00521454" euler="0 -0.22362 0" material="leg"/>
-        <geom name="leg_3_plate1" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.00209127 0 -0.00333343" euler="0 0.0272708 0" material="leg"/>
-        <geom name="leg_3_plate2" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0210596 0 -0.00625293" euler="0 0.278162 0" material="leg"/>
-        <geom name="leg_3_plate3" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0387092 0 -0.0137902" euler="0 0.529053 0" material="leg"/>
-        <geom name="leg_3_plate4" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.053935 0 -0.0254734" euler="0 0.779944 0" material="leg"/>
-        <geom name="leg_3_plate5" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0657836 0 -0.0405708" euler="0 1.03084 0" material="leg"/>
-        <geom name="leg_3_plate6" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.073513 0 -0.0581372" euler="0 1.28173 0" material="leg"/>
-        <geom name="leg_3_plate7" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0766392 0 -0.0770726" euler="0 1.53262 0" material="leg"/>
-        <geom name="leg_3_plate8" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0749665 0 -0.0961912" euler="0 1.78351 0" material="leg"/>
-        <geom name="leg_3_plate9" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0685997 0 -0.114296" euler="0 2.0344 0" material="leg"/>
-        <geom name="leg_3_plate10" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0579374 0 -0.130253" euler="0 2.28529 0" material="leg"/>
-        <geom name="leg_3_plate11" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0436472 0 -0.143064" euler="0 2.53618 0" material="leg"/>
-        <geom name="leg_3_plate12" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.026624 0 -0.151926" euler="0 2.78707 0" material="leg"/>
-        <geom name="leg_3_plate13" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.00793361 0 -0.156284" euler="0 3.03796 0" material="leg"/>
-        <geom name="leg_3_plate14" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="-0.0112535 0 -0.155865" euler="0 -2.99433 0" material="leg"/>
-        <geom name="leg_3_plate15" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="-0.029736 0 -0.150696" euler="0 -2.74344 0" material="leg"/>
+        <geom name="leg_3_c0" class="leg" fromto="-0.0265193 0 -0.00713878 -0.00112769 0 -0.00247091" size="0.003" mass="0.00516667"/>
+        <geom name="leg_3_c1" class="leg" fromto="-0.00112769 0 -0.00247091 0.0243889 0 -0.0063983" size="0.003" mass="0.00516667"/>
+        <geom name="leg_3_c2" class="leg" fromto="0.0243889 0 -0.0063983 0.0472017 0 -0.0184855" size="0.003" mass="0.00516667"/>
+        <geom name="leg_3_c3" class="leg" fromto="0.0472017 0 -0.0184855 0.0647815 0 -0.0373926" size="0.003" mass="0.00516667"/>
+        <geom name="leg_3_c4" class="leg" fromto="0.0647815 0 -0.0373926 0.0751792 0 -0.0610233" size="0.003" mass="0.00516667"/>
+        <geom name="leg_3_c5" class="leg" fromto="0.0751792 0 -0.0610233 0.0772422 0 -0.0867578" size="0.003" mass="0.00516667"/>
+        <geom name="leg_3_c6" class="leg" fromto="0.0772422 0 -0.0867578 0.0707418 0 -0.111743" size="0.003" mass="0.00516667"/>
+        <geom name="leg_3_c7" class="leg" fromto="0.0707418 0 -0.111743 0.0563986 0 -0.133209" size="0.003" mass="0.00516667"/>
+        <geom name="leg_3_c8" class="leg" fromto="0.0563986 0 -0.133209 0.0358027 0 -0.148776" size="0.003" mass="0.00516667"/>
+        <geom name="leg_3_c9" class="leg" fromto="0.0358027 0 -0.148776 0.0112376 0 -0.156719" size="0.003" mass="0.00516667"/>
+        <geom name="leg_3_c10" class="leg" fromto="0.0112376 0 -0.156719 -0.0145733 0 -0.156155" size="0.003" mass="0.00516667"/>
+        <geom name="leg_3_c11" class="leg" fromto="-0.0145733 0 -0.156155 -0.0387686 0 -0.147149" size="0.003" mass="0.00516667"/>
+        <geom name="leg_3_plate0" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="-0.00106518 0 -0.00676854" euler="0 -0.0145444 0" material="leg"/>
+        <geom name="leg_3_plate1" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0445852 0 -0.0218954" euler="0 0.654498 0" material="leg"/>
+        <geom name="leg_3_plate2" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0710118 0 -0.0620752" euler="0 1.32354 0" material="leg"/>
+        <geom name="leg_3_plate3" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0668204 0 -0.109984" euler="0 1.99258 0" material="leg"/>
+        <geom name="leg_3_plate4" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0338181 0 -0.144964" euler="0 2.66163 0" material="leg"/>
+        <geom name="leg_3_plate5" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="-0.0137655 0 -0.151934" euler="0 -2.95252 0" material="leg"/>
       </body>
     </body>
     <body name="leg_4_hub" pos="0 -0.289 0">
@@ -159,38 +117,24 @@
       <geom name="leg_4_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_4">
         <joint name="leg_4_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_4_c0" class="leg" fromto="-0.026439 0 -0.00735938 -0.00757697 0 -0.0030697" size="0.003" mass="0.003875"/>
-        <geom name="leg_4_c1" class="leg" fromto="-0.00757697 0 -0.0030697 0.0117595 0 -0.00359715" size="0.003" mass="0.003875"/>
-        <geom name="leg_4_c2" class="leg" fromto="0.0117595 0 -0.00359715 0.0303597 0 -0.00890871" size="0.003" mass="0.003875"/>
-        <geom name="leg_4_c3" class="leg" fromto="0.0303597 0 -0.00890871 0.0470588 0 -0.0186718" size="0.003" mass="0.003875"/>
-        <geom name="leg_4_c4" class="leg" fromto="0.0470588 0 -0.0186718 0.0608113 0 -0.032275" size="0.003" mass="0.003875"/>
-        <geom name="leg_4_c5" class="leg" fromto="0.0608113 0 -0.032275 0.0707559 0 -0.0488667" size="0.003" mass="0.003875"/>
-        <geom name="leg_4_c6" class="leg" fromto="0.0707559 0 -0.0488667 0.07627 0 -0.0674078" size="0.003" mass="0.003875"/>
-        <geom name="leg_4_c7" class="leg" fromto="0.07627 0 -0.0674078 0.0770084 0 -0.0867374" size="0.003" mass="0.003875"/>
-        <geom name="leg_4_c8" class="leg" fromto="0.0770084 0 -0.0867374 0.0729247 0 -0.105645" size="0.003" mass="0.003875"/>
-        <geom name="leg_4_c9" class="leg" fromto="0.0729247 0 -0.105645 0.0642747 0 -0.122947" size="0.003" mass="0.003875"/>
-        <geom name="leg_4_c10" class="leg" fromto="0.0642747 0 -0.122947 0.0516 0 -0.13756" size="0.003" mass="0.003875"/>
-        <geom name="leg_4_c11" class="leg" fromto="0.0516 0 -0.13756 0.0356943 0 -0.148568" size="0.003" mass="0.003875"/>
-        <geom name="leg_4_c12" class="leg" fromto="0.0356943 0 -0.148568 0.0175536 0 -0.155283" size="0.003" mass="0.003875"/>
-        <geom name="leg_4_c13" class="leg" fromto="0.0175536 0 -0.155283 -0.00168635 0 -0.157284" size="0.003" mass="0.003875"/>
-        <geom name="leg_4_c14" class="leg" fromto="-0.00168635 0 -0.157284 -0.0208207 0 -0.154446" size="0.003" mass="0.003875"/>
-        <geom name="leg_4_c15" class="leg" fromto="-0.0208207 0 -0.154446 -0.0386513 0 -0.146946" size="0.003" mass="0.003875"/>
-        <geom name="leg_4_plate0" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="-0.017008 0 -0.00521454" euler="0 -0.22362 0" material="leg"/>
-        <geom name="leg_4_plate1" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.00209127 0 -0.00333343" euler="0 0.0272708 0" material="leg"/>
-        <geom name="leg_4_plate2" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0210596 0 -0.00625293" euler="0 0.278162 0" material="leg"/>
-        <geom name="leg_4_plate3" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0387092 0 -0.0137902" euler="0 0.529053 0" material="leg"/>
-        <geom name="leg_4_plate4" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.053935 0 -0.0254734" euler="0 0.779944 0" material="leg"/>
-        <geom name="leg_4_plate5" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0657836 0 -0.0405708" euler="0 1.03084 0" material="leg"/>
-        <geom name="leg_4_plate6" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.073513 0 -0.0581372" euler="0 1.28173 0" material="leg"/>
-        <geom name="leg_4_plate7" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0766392 0 -0.0770726" euler="0 1.53262 0" material="leg"/>
-        <geom name="leg_4_plate8" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0749665 0 -0.0961912" euler="0 1.78351 0" material="leg"/>
-        <geom name="leg_4_plate9" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0685997 0 -0.114296" euler="0 2.0344 0" material="leg"/>
-        <geom name="leg_4_plate10" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0579374 0 -0.130253" euler="0 2.28529 0" material="leg"/>
-        <geom name="leg_4_plate11" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0436472 0 -0.143064" euler="0 2.53618 0" material="leg"/>
-        <geom name="leg_4_plate12" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.026624 0 -0.151926" euler="0 2.78707 0" material="leg"/>
-        <geom name="leg_4_plate13" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.00793361 0 -0.156284" euler="0 3.03796 0" material="leg"/>
-        <geom name="leg_4_plate14" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="-0.0112535 0 -0.155865" euler="0 -2.99433 0" material="leg"/>
-        <geom name="leg_4_plate15" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="-0.029736 0 -0.150696" euler="0 -2.74344 0" material="leg"/>
+        <geom name="leg_4_c0" class="leg" fromto="-0.0265193 0 -0.00713878 -0.00112769 0 -0.00247091" size="0.003" mass="0.00516667"/>
+        <geom name="leg_4_c1" class="leg" fromto="-0.00112769 0 -0.00247091 0.0243889 0 -0.0063983" size="0.003" mass="0.00516667"/>
+        <geom name="leg_4_c2" class="leg" fromto="0.0243889 0 -0.0063983 0.0472017 0 -0.0184855" size="0.003" mass="0.00516667"/>
+        <geom name="leg_4_c3" class="leg" fromto="0.0472017 0 -0.0184855 0.0647815 0 -0.0373926" size="0.003" mass="0.00516667"/>
+        <geom name="leg_4_c4" class="leg" fromto="0.0647815 0 -0.0373926 0.0751792 0 -0.0610233" size="0.003" mass="0.00516667"/>
+        <geom name="leg_4_c5" class="leg" fromto="0.0751792 0 -0.0610233 0.0772422 0 -0.0867578" size="0.003" mass="0.00516667"/>
+        <geom name="leg_4_c6" class="leg" fromto="0.0772422 0 -0.0867578 0.0707418 0 -0.111743" size="0.003" mass="0.00516667"/>
+        <geom name="leg_4_c7" class="leg" fromto="0.0707418 0 -0.111743 0.0563986 0 -0.133209" size="0.003" mass="0.00516667"/>
+        <geom name="leg_4_c8" class="leg" fromto="0.0563986 0 -0.133209 0.0358027 0 -0.148776" size="0.003" mass="0.00516667"/>
+        <geom name="leg_4_c9" class="leg" fromto="0.0358027 0 -0.148776 0.0112376 0 -0.156719" size="0.003" mass="0.00516667"/>
+        <geom name="leg_4_c10" class="leg" fromto="0.0112376 0 -0.156719 -0.0145733 0 -0.156155" size="0.003" mass="0.00516667"/>
+        <geom name="leg_4_c11" class="leg" fromto="-0.0145733 0 -0.156155 -0.0387686 0 -0.147149" size="0.003" mass="0.00516667"/>
+        <geom name="leg_4_plate0" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="-0.00106518 0 -0.00676854" euler="0 -0.0145444 0" material="leg"/>
+        <geom name="leg_4_plate1" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0445852 0 -0.0218954" euler="0 0.654498 0" material="leg"/>
+        <geom name="leg_4_plate2" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0710118 0 -0.0620752" euler="0 1.32354 0" material="leg"/>
+        <geom name="leg_4_plate3" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0668204 0 -0.109984" euler="0 1.99258 0" material="leg"/>
+        <geom name="leg_4_plate4" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0338181 0 -0.144964" euler="0 2.66163 0" material="leg"/>
+        <geom name="leg_4_plate5" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="-0.0137655 0 -0.151934" euler="0 -2.95252 0" material="leg"/>
       </body>
     </body>
     <body name="leg_5_hub" pos="0.235 0.233 0">
@@ -198,38 +142,24 @@
       <geom name="leg_5_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_5">
         <joint name="leg_5_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_5_c0" class="leg" fromto="-0.026439 0 -0.00735938 -0.00757697 0 -0.0030697" size="0.003" mass="0.003875"/>
-        <geom name="leg_5_c1" class="leg" fromto="-0.00757697 0 -0.0030697 0.0117595 0 -0.00359715" size="0.003" mass="0.003875"/>
-        <geom name="leg_5_c2" class="leg" fromto="0.0117595 0 -0.00359715 0.0303597 0 -0.00890871" size="0.003" mass="0.003875"/>
-        <geom name="leg_5_c3" class="leg" fromto="0.0303597 0 -0.00890871 0.0470588 0 -0.0186718" size="0.003" mass="0.003875"/>
-        <geom name="leg_5_c4" class="leg" fromto="0.0470588 0 -0.0186718 0.0608113 0 -0.032275" size="0.003" mass="0.003875"/>
-        <geom name="leg_5_c5" class="leg" fromto="0.0608113 0 -0.032275 0.0707559 0 -0.0488667" size="0.003" mass="0.003875"/>
-        <geom name="leg_5_c6" class="leg" fromto="0.0707559 0 -0.0488667 0.07627 0 -0.0674078" size="0.003" mass="0.003875"/>
-        <geom name="leg_5_c7" class="leg" fromto="0.07627 0 -0.0674078 0.0770084 0 -0.0867374" size="0.003" mass="0.003875"/>
-        <geom name="leg_5_c8" class="leg" fromto="0.0770084 0 -0.0867374 0.0729247 0 -0.105645" size="0.003" mass="0.003875"/>
-        <geom name="leg_5_c9" class="leg" fromto="0.0729247 0 -0.105645 0.0642747 0 -0.122947" size="0.003" mass="0.003875"/>
-        <geom name="leg_5_c10" class="leg" fromto="0.0642747 0 -0.122947 0.0516 0 -0.13756" size="0.003" mass="0.003875"/>
-        <geom name="leg_5_c11" class="leg" fromto="0.0516 0 -0.13756 0.0356943 0 -0.148568" size="0.003" mass="0.003875"/>
-        <geom name="leg_5_c12" class="leg" fromto="0.0356943 0 -0.148568 0.0175536 0 -0.155283" size="0.003" mass="0.003875"/>
-        <geom name="leg_5_c13" class="leg" fromto="0.0175536 0 -0.155283 -0.00168635 0 -0.157284" size="0.003" mass="0.003875"/>
-        <geom name="leg_5_c14" class="leg" fromto="-0.00168635 0 -0.157284 -0.0208207 0 -0.154446" size="0.003" mass="0.003875"/>
-        <geom name="leg_5_c15" class="leg" fromto="-0.0208207 0 -0.154446 -0.0386513 0 -0.146946" size="0.003" mass="0.003875"/>
-        <geom name="leg_5_plate0" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="-0.017008 0 -0.00521454" euler="0 -0.22362 0" material="leg"/>
-        <geom name="leg_5_plate1" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.00209127 0 -0.00333343" euler="0 0.0272708 0" material="leg"/>
-        <geom name="leg_5_plate2" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0210596 0 -0.00625293" euler="0 0.278162 0" material="leg"/>
-        <geom name="leg_5_plate3" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0387092 0 -0.0137902" euler="0 0.529053 0" material="leg"/>
-        <geom name="leg_5_plate4" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.053935 0 -0.0254734" euler="0 0.779944 0" material="leg"/>
-        <geom name="leg_5_plate5" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0657836 0 -0.0405708" euler="0 1.03084 0" material="leg"/>
-        <geom name="leg_5_plate6" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.073513 0 -0.0581372" euler="0 1.28173 0" material="leg"/>
-        <geom name="leg_5_plate7" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0766392 0 -0.0770726" euler="0 1.53262 0" material="leg"/>
-        <geom name="leg_5_plate8" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0749665 0 -0.0961912" euler="0 1.78351 0" material="leg"/>
-        <geom name="leg_5_plate9" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0685997 0 -0.114296" euler="0 2.0344 0" material="leg"/>
-        <geom name="leg_5_plate10" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0579374 0 -0.130253" euler="0 2.28529 0" material="leg"/>
-        <geom name="leg_5_plate11" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0436472 0 -0.143064" euler="0 2.53618 0" material="leg"/>
-        <geom name="leg_5_plate12" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.026624 0 -0.151926" euler="0 2.78707 0" material="leg"/>
-        <geom name="leg_5_plate13" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.00793361 0 -0.156284" euler="0 3.03796 0" material="leg"/>
-        <geom name="leg_5_plate14" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="-0.0112535 0 -0.155865" euler="0 -2.99433 0" material="leg"/>
-        <geom name="leg_5_plate15" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="-0.029736 0 -0.150696" euler="0 -2.74344 0" material="leg"/>
+        <geom name="leg_5_c0" class="leg" fromto="-0.0265193 0 -0.00713878 -0.00112769 0 -0.00247091" size="0.003" mass="0.00516667"/>
+        <geom name="leg_5_c1" class="leg" fromto="-0.00112769 0 -0.00247091 0.0243889 0 -0.0063983" size="0.003" mass="0.00516667"/>
+        <geom name="leg_5_c2" class="leg" fromto="0.0243889 0 -0.0063983 0.0472017 0 -0.0184855" size="0.003" mass="0.00516667"/>
+        <geom name="leg_5_c3" class="leg" fromto="0.0472017 0 -0.0184855 0.0647815 0 -0.0373926" size="0.003" mass="0.00516667"/>
+        <geom name="leg_5_c4" class="leg" fromto="0.0647815 0 -0.0373926 0.0751792 0 -0.0610233" size="0.003" mass="0.00516667"/>
+        <geom name="leg_5_c5" class="leg" fromto="0.0751792 0 -0.0610233 0.0772422 0 -0.0867578" size="0.003" mass="0.00516667"/>
+        <geom name="leg_5_c6" class="leg" fromto="0.0772422 0 -0.0867578 0.0707418 0 -0.111743" size="0.003" mass="0.00516667"/>
+        <geom name="leg_5_c7" class="leg" fromto="0.0707418 0 -0.111743 0.0563986 0 -0.133209" size="0.003" mass="0.00516667"/>
+        <geom name="leg_5_c8" class="leg" fromto="0.0563986 0 -0.133209 0.0358027 0 -0.148776" size="0.003" mass="0.00516667"/>
+        <geom name="leg_5_c9" class="leg" fromto="0.0358027 0 -0.148776 0.0112376 0 -0.156719" size="0.003" mass="0.00516667"/>
+        <geom name="leg_5_c10" class="leg" fromto="0.0112376 0 -0.156719 -0.0145733 0 -0.156155" size="0.003" mass="0.00516667"/>
+        <geom name="leg_5_c11" class="leg" fromto="-0.0145733 0 -0.156155 -0.0387686 0 -0.147149" size="0.003" mass="0.00516667"/>
+        <geom name="leg_5_plate0" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="-0.00106518 0 -0.00676854" euler="0 -0.0145444 0" material="leg"/>
+        <geom name="leg_5_plate1" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0445852 0 -0.0218954" euler="0 0.654498 0" material="leg"/>
+        <geom name="leg_5_plate2" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0710118 0 -0.0620752" euler="0 1.32354 0" material="leg"/>
+        <geom name="leg_5_plate3" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0668204 0 -0.109984" euler="0 1.99258 0" material="leg"/>
+        <geom name="leg_5_plate4" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0338181 0 -0.144964" euler="0 2.66163 0" material="leg"/>
+        <geom name="leg_5_plate5" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="-0.0137655 0 -0.151934" euler="0 -2.95252 0" material="leg"/>
       </body>
     </body>
     <body name="leg_6_hub" pos="0.235 -0.233 0">
@@ -237,38 +167,24 @@
       <geom name="leg_6_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_6">
         <joint name="leg_6_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_6_c0" class="leg" fromto="-0.026439 0 -0.00735938 -0.00757697 0 -0.0030697" size="0.003" mass="0.003875"/>
-        <geom name="leg_6_c1" class="leg" fromto="-0.00757697 0 -0.0030697 0.0117595 0 -0.00359715" size="0.003" mass="0.003875"/>
-        <geom name="leg_6_c2" class="leg" fromto="0.0117595 0 -0.00359715 0.0303597 0 -0.00890871" size="0.003" mass="0.003875"/>
-        <geom name="leg_6_c3" class="leg" fromto="0.0303597 0 -0.00890871 0.0470588 0 -0.0186718" size="0.003" mass="0.003875"/>
-        <geom name="leg_6_c4" class="leg" fromto="0.0470588 0 -0.0186718 0.0608113 0 -0.032275" size="0.003" mass="0.003875"/>
-        <geom name="leg_6_c5" class="leg" fromto="0.0608113 0 -0.032275 0.0707559 0 -0.0488667" size="0.003" mass="0.003875"/>
-        <geom name="leg_6_c6" class="leg" fromto="0.0707559 0 -0.0488667 0.07627 0 -0.0674078" size="0.003" mass="0.003875"/>
-        <geom name="leg_6_c7" class="leg" fromto="0.07627 0 -0.0674078 0.0770084 0 -0.0867374" size="0.003" mass="0.003875"/>
-        <geom name="leg_6_c8" class="leg" fromto="0.0770084 0 -0.0867374 0.0729247 0 -0.105645" size="0.003" mass="0.003875"/>
-        <geom name="leg_6_c9" class="leg" fromto="0.0729247 0 -0.105645 0.0642747 0 -0.122947" size="0.003" mass="0.003875"/>
-        <geom name="leg_6_c10" class="leg" fromto="0.0642747 0 -0.122947 0.0516 0 -0.13756" size="0.003" mass="0.003875"/>
-        <geom name="leg_6_c11" class="leg" fromto="0.0516 0 -0.13756 0.0356943 0 -0.148568" size="0.003" mass="0.003875"/>
-        <geom name="leg_6_c12" class="leg" fromto="0.0356943 0 -0.148568 0.0175536 0 -0.155283" size="0.003" mass="0.003875"/>
-        <geom name="leg_6_c13" class="leg" fromto="0.0175536 0 -0.155283 -0.00168635 0 -0.157284" size="0.003" mass="0.003875"/>
-        <geom name="leg_6_c14" class="leg" fromto="-0.00168635 0 -0.157284 -0.0208207 0 -0.154446" size="0.003" mass="0.003875"/>
-        <geom name="leg_6_c15" class="leg" fromto="-0.0208207 0 -0.154446 -0.0386513 0 -0.146946" size="0.003" mass="0.003875"/>
-        <geom name="leg_6_plate0" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="-0.017008 0 -0.00521454" euler="0 -0.22362 0" material="leg"/>
-        <geom name="leg_6_plate1" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.00209127 0 -0.00333343" euler="0 0.0272708 0" material="leg"/>
-        <geom name="leg_6_plate2" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0210596 0 -0.00625293" euler="0 0.278162 0" material="leg"/>
-        <geom name="leg_6_plate3" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0387092 0 -0.0137902" euler="0 0.529053 0" material="leg"/>
-        <geom name="leg_6_plate4" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.053935 0 -0.0254734" euler="0 0.779944 0" material="leg"/>
-        <geom name="leg_6_plate5" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0657836 0 -0.0405708" euler="0 1.03084 0" material="leg"/>
-        <geom name="leg_6_plate6" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.073513 0 -0.0581372" euler="0 1.28173 0" material="leg"/>
-        <geom name="leg_6_plate7" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0766392 0 -0.0770726" euler="0 1.53262 0" material="leg"/>
-        <geom name="leg_6_plate8" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0749665 0 -0.0961912" euler="0 1.78351 0" material="leg"/>
-        <geom name="leg_6_plate9" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0685997 0 -0.114296" euler="0 2.0344 0" material="leg"/>
-        <geom name="leg_6_plate10" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0579374 0 -0.130253" euler="0 2.28529 0" material="leg"/>
-        <geom name="leg_6_plate11" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.0436472 0 -0.143064" euler="0 2.53618 0" material="leg"/>
-        <geom name="leg_6_plate12" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.026624 0 -0.151926" euler="0 2.78707 0" material="leg"/>
-        <geom name="leg_6_plate13" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="0.00793361 0 -0.156284" euler="0 3.03796 0" material="leg"/>
-        <geom name="leg_6_plate14" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="-0.0112535 0 -0.155865" euler="0 -2.99433 0" material="leg"/>
-        <geom name="leg_6_plate15" class="visual" type="box" size="0.00967184 0.022 0.0018" pos="-0.029736 0 -0.150696" euler="0 -2.74344 0" material="leg"/>
+        <geom name="leg_6_c0" class="leg" fromto="-0.0265193 0 -0.00713878 -0.00112769 0 -0.00247091" size="0.003" mass="0.00516667"/>
+        <geom name="leg_6_c1" class="leg" fromto="-0.00112769 0 -0.00247091 0.0243889 0 -0.0063983" size="0.003" mass="0.00516667"/>
+        <geom name="leg_6_c2" class="leg" fromto="0.0243889 0 -0.0063983 0.0472017 0 -0.0184855" size="0.003" mass="0.00516667"/>
+        <geom name="leg_6_c3" class="leg" fromto="0.0472017 0 -0.0184855 0.0647815 0 -0.0373926" size="0.003" mass="0.00516667"/>
+        <geom name="leg_6_c4" class="leg" fromto="0.0647815 0 -0.0373926 0.0751792 0 -0.0610233" size="0.003" mass="0.00516667"/>
+        <geom name="leg_6_c5" class="leg" fromto="0.0751792 0 -0.0610233 0.0772422 0 -0.0867578" size="0.003" mass="0.00516667"/>
+        <geom name="leg_6_c6" class="leg" fromto="0.0772422 0 -0.0867578 0.0707418 0 -0.111743" size="0.003" mass="0.00516667"/>
+        <geom name="leg_6_c7" class="leg" fromto="0.0707418 0 -0.111743 0.0563986 0 -0.133209" size="0.003" mass="0.00516667"/>
+        <geom name="leg_6_c8" class="leg" fromto="0.0563986 0 -0.133209 0.0358027 0 -0.148776" size="0.003" mass="0.00516667"/>
+        <geom name="leg_6_c9" class="leg" fromto="0.0358027 0 -0.148776 0.0112376 0 -0.156719" size="0.003" mass="0.00516667"/>
+        <geom name="leg_6_c10" class="leg" fromto="0.0112376 0 -0.156719 -0.0145733 0 -0.156155" size="0.003" mass="0.00516667"/>
+        <geom name="leg_6_c11" class="leg" fromto="-0.0145733 0 -0.156155 -0.0387686 0 -0.147149" size="0.003" mass="0.00516667"/>
+        <geom name="leg_6_plate0" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="-0.00106518 0 -0.00676854" euler="0 -0.0145444 0" material="leg"/>
+        <geom name="leg_6_plate1" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0445852 0 -0.0218954" euler="0 0.654498 0" material="leg"/>
+        <geom name="leg_6_plate2" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0710118 0 -0.0620752" euler="0 1.32354 0" material="leg"/>
+        <geom name="leg_6_plate3" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0668204 0 -0.109984" euler="0 1.99258 0" material="leg"/>
+        <geom name="leg_6_plate4" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="0.0338181 0 -0.144964" euler="0 2.66163 0" material="leg"/>
+        <geom name="leg_6_plate5" class="visual" type="box" size="0.0254568 0.022 0.0018" pos="-0.0137655 0 -0.151934" euler="0 -2.95252 0" material="leg"/>
       </body>
     </body>
     </body>

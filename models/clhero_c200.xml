@@ -42,38 +42,24 @@
       <geom name="leg_1_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_1">
         <joint name="leg_1_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_1_c0" class="leg" fromto="-0.0333063 0 -0.00849169 -0.00954502 0 -0.0030878" size="0.003" mass="0.006"/>
-        <geom name="leg_1_c1" class="leg" fromto="-0.00954502 0 -0.0030878 0.0148139 0 -0.00375226" size="0.003" mass="0.006"/>
-        <geom name="leg_1_c2" class="leg" fromto="0.0148139 0 -0.00375226 0.0382453 0 -0.0104434" size="0.003" mass="0.006"/>
-        <geom name="leg_1_c3" class="leg" fromto="0.0382453 0 -0.0104434 0.0592819 0 -0.0227424" size="0.003" mass="0.006"/>
-        <geom name="leg_1_c4" class="leg" fromto="0.0592819 0 -0.0227424 0.0766064 0 -0.0398789" size="0.003" mass="0.006"/>
-        <geom name="leg_1_c5" class="leg" fromto="0.0766064 0 -0.0398789 0.089134 0 -0.0607801" size="0.003" mass="0.006"/>
-        <geom name="leg_1_c6" class="leg" fromto="0.089134 0 -0.0607801 0.0960804 0 -0.0841371" size="0.003" mass="0.006"/>
-        <geom name="leg_1_c7" class="leg" fromto="0.0960804 0 -0.0841371 0.0970105 0 -0.108487" size="0.003" mass="0.006"/>
-        <geom name="leg_1_c8" class="leg" fromto="0.0970105 0 -0.108487 0.0918662 0 -0.132306" size="0.003" mass="0.006"/>
-        <geom name="leg_1_c9" class="leg" fromto="0.0918662 0 -0.132306 0.0809694 0 -0.154102" size="0.003" mass="0.006"/>
-        <geom name="leg_1_c10" class="leg" fromto="0.0809694 0 -0.154102 0.0650026 0 -0.17251" size="0.003" mass="0.006"/>
-        <geom name="leg_1_c11" class="leg" fromto="0.0650026 0 -0.17251 0.0449656 0 -0.186378" size="0.003" mass="0.006"/>
-        <geom name="leg_1_c12" class="leg" fromto="0.0449656 0 -0.186378 0.0221129 0 -0.194837" size="0.003" mass="0.006"/>
-        <geom name="leg_1_c13" class="leg" fromto="0.0221129 0 -0.194837 -0.00212436 0 -0.197358" size="0.003" mass="0.006"/>
-        <geom name="leg_1_c14" class="leg" fromto="-0.00212436 0 -0.197358 -0.0262286 0 -0.193782" size="0.003" mass="0.006"/>
-        <geom name="leg_1_c15" class="leg" fromto="-0.0262286 0 -0.193782 -0.0486906 0 -0.184335" size="0.003" mass="0.006"/>
-        <geom name="leg_1_plate0" class="visual" type="box" size="0.012184 0.022 0.0018" pos="-0.0214257 0 -0.00578975" euler="0 -0.22362 0" material="leg"/>
-        <geom name="leg_1_plate1" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.00263446 0 -0.00342003" euler="0 0.0272708 0" material="leg"/>
-        <geom name="leg_1_plate2" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0265296 0 -0.00709785" euler="0 0.278162 0" material="leg"/>
-        <geom name="leg_1_plate3" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0487636 0 -0.0165929" euler="0 0.529053 0" material="leg"/>
-        <geom name="leg_1_plate4" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0679441 0 -0.0313106" euler="0 0.779944 0" material="leg"/>
-        <geom name="leg_1_plate5" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0828702 0 -0.0503295" euler="0 1.03084 0" material="leg"/>
-        <geom name="leg_1_plate6" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0926072 0 -0.0724586" euler="0 1.28173 0" material="leg"/>
-        <geom name="leg_1_plate7" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0965455 0 -0.0963122" euler="0 1.53262 0" material="leg"/>
-        <geom name="leg_1_plate8" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0944384 0 -0.120397" euler="0 1.78351 0" material="leg"/>
-        <geom name="leg_1_plate9" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0864178 0 -0.143204" euler="0 2.0344 0" material="leg"/>
-        <geom name="leg_1_plate10" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.072986 0 -0.163306" euler="0 2.28529 0" material="leg"/>
-        <geom name="leg_1_plate11" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0549841 0 -0.179444" euler="0 2.53618 0" material="leg"/>
-        <geom name="leg_1_plate12" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0335393 0 -0.190608" euler="0 2.78707 0" material="leg"/>
-        <geom name="leg_1_plate13" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.00999429 0 -0.196098" euler="0 3.03796 0" material="leg"/>
-        <geom name="leg_1_plate14" class="visual" type="box" size="0.012184 0.022 0.0018" pos="-0.0141765 0 -0.19557" euler="0 -2.99433 0" material="leg"/>
-        <geom name="leg_1_plate15" class="visual" type="box" size="0.012184 0.022 0.0018" pos="-0.0374596 0 -0.189058" euler="0 -2.74344 0" material="leg"/>
+        <geom name="leg_1_c0" class="leg" fromto="-0.0334074 0 -0.00821379 -0.0014206 0 -0.00233349" size="0.003" mass="0.008"/>
+        <geom name="leg_1_c1" class="leg" fromto="-0.0014206 0 -0.00233349 0.0307237 0 -0.00728098" size="0.003" mass="0.008"/>
+        <geom name="leg_1_c2" class="leg" fromto="0.0307237 0 -0.00728098 0.0594619 0 -0.0225078" size="0.003" mass="0.008"/>
+        <geom name="leg_1_c3" class="leg" fromto="0.0594619 0 -0.0225078 0.0816078 0 -0.0463257" size="0.003" mass="0.008"/>
+        <geom name="leg_1_c4" class="leg" fromto="0.0816078 0 -0.0463257 0.0947063 0 -0.0760942" size="0.003" mass="0.008"/>
+        <geom name="leg_1_c5" class="leg" fromto="0.0947063 0 -0.0760942 0.0973052 0 -0.108513" size="0.003" mass="0.008"/>
+        <geom name="leg_1_c6" class="leg" fromto="0.0973052 0 -0.108513 0.0891163 0 -0.139988" size="0.003" mass="0.008"/>
+        <geom name="leg_1_c7" class="leg" fromto="0.0891163 0 -0.139988 0.0710476 0 -0.16703" size="0.003" mass="0.008"/>
+        <geom name="leg_1_c8" class="leg" fromto="0.0710476 0 -0.16703 0.0451021 0 -0.18664" size="0.003" mass="0.008"/>
+        <geom name="leg_1_c9" class="leg" fromto="0.0451021 0 -0.18664 0.0141565 0 -0.196646" size="0.003" mass="0.008"/>
+        <geom name="leg_1_c10" class="leg" fromto="0.0141565 0 -0.196646 -0.0183586 0 -0.195936" size="0.003" mass="0.008"/>
+        <geom name="leg_1_c11" class="leg" fromto="-0.0183586 0 -0.195936 -0.0488384 0 -0.184591" size="0.003" mass="0.008"/>
+        <geom name="leg_1_plate0" class="visual" type="box" size="0.032069 0.022 0.0018" pos="-0.00134185 0 -0.00774738" euler="0 -0.0145444 0" material="leg"/>
+        <geom name="leg_1_plate1" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.0561658 0 -0.0268033" euler="0 0.654498 0" material="leg"/>
+        <geom name="leg_1_plate2" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.0894565 0 -0.0774194" euler="0 1.32354 0" material="leg"/>
+        <geom name="leg_1_plate3" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.0841764 0 -0.137772" euler="0 1.99258 0" material="leg"/>
+        <geom name="leg_1_plate4" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.042602 0 -0.181838" euler="0 2.66163 0" material="leg"/>
+        <geom name="leg_1_plate5" class="visual" type="box" size="0.032069 0.022 0.0018" pos="-0.017341 0 -0.190618" euler="0 -2.95252 0" material="leg"/>
       </body>
     </body>
     <body name="leg_2_hub" pos="-0.235 -0.233 0">
@@ -81,38 +67,24 @@
       <geom name="leg_2_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_2">
         <joint name="leg_2_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_2_c0" class="leg" fromto="-0.0333063 0 -0.00849169 -0.00954502 0 -0.0030878" size="0.003" mass="0.006"/>
-        <geom name="leg_2_c1" class="leg" fromto="-0.00954502 0 -0.0030878 0.0148139 0 -0.00375226" size="0.003" mass="0.006"/>
-        <geom name="leg_2_c2" class="leg" fromto="0.0148139 0 -0.00375226 0.0382453 0 -0.0104434" size="0.003" mass="0.006"/>
-        <geom name="leg_2_c3" class="leg" fromto="0.0382453 0 -0.0104434 0.0592819 0 -0.0227424" size="0.003" mass="0.006"/>
-        <geom name="leg_2_c4" class="leg" fromto="0.0592819 0 -0.0227424 0.0766064 0 -0.0398789" size="0.003" mass="0.006"/>
-        <geom name="leg_2_c5" class="leg" fromto="0.0766064 0 -0.0398789 0.089134 0 -0.0607801" size="0.003" mass="0.006"/>
-        <geom name="leg_2_c6" class="leg" fromto="0.089134 0 -0.0607801 0.0960804 0 -0.0841371" size="0.003" mass="0.006"/>
-        <geom name="leg_2_c7" class="leg" fromto="0.0960804 0 -0.0841371 0.0970105 0 -0.108487" size="0.003" mass="0.006"/>
-        <geom name="leg_2_c8" class="leg" fromto="0.0970105 0 -0.108487 0.0918662 0 -0.132306" size="0.003" mass="0.006"/>
-        <geom name="leg_2_c9" class="leg" fromto="0.0918662 0 -0.132306 0.0809694 0 -0.154102" size="0.003" mass="0.006"/>
-        <geom name="leg_2_c10" class="leg" fromto="0.0809694 0 -0.154102 0.0650026 0 -0.17251" size="0.003" mass="0.006"/>
-        <geom name="leg_2_c11" class="leg" fromto="0.0650026 0 -0.17251 0.0449656 0 -0.186378" size="0.003" mass="0.006"/>
-        <geom name="leg_2_c12" class="leg" fromto="0.0449656 0 -0.186378 0.0221129 0 -0.194837" size="0.003" mass="0.006"/>
-        <geom name="leg_2_c13" class="leg" fromto="0.0221129 0 -0.194837 -0.00212436 0 -0.197358" size="0.003" mass="0.006"/>
-        <geom name="leg_2_c14" class="leg" fromto="-0.00212436 0 -0.197358 -0.0262286 0 -0.193782" size="0.003" mass="0.006"/>
-        <geom name="leg_2_c15" class="leg" fromto="-0.0262286 0 -0.193782 -0.0486906 0 -0.184335" size="0.003" mass="0.006"/>
-        <geom name="leg_2_plate0" class="visual" type="box" size="0.012184 0.022 0.0018" pos="-0.0214257 0 -0.00578975" euler="0 -0.22362 0" material="leg"/>
-        <geom name="leg_2_plate1" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.00263446 0 -0.00342003" euler="0 0.0272708 0" material="leg"/>
-        <geom name="leg_2_plate2" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0265296 0 -0.00709785" euler="0 0.278162 0" material="leg"/>
-        <geom name="leg_2_plate3" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0487636 0 -0.0165929" euler="0 0.529053 0" material="leg"/>
-        <geom name="leg_2_plate4" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0679441 0 -0.0313106" euler="0 0.779944 0" material="leg"/>
-        <geom name="leg_2_plate5" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0828702 0 -0.0503295" euler="0 1.03084 0" material="leg"/>
-        <geom name="leg_2_plate6" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0926072 0 -0.0724586" euler="0 1.28173 0" material="leg"/>
-        <geom name="leg_2_plate7" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0965455 0 -0.0963122" euler="0 1.53262 0" material="leg"/>
-        <geom name="leg_2_plate8" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0944384 0 -0.120397" euler="0 1.78351 0" material="leg"/>
-        <geom name="leg_2_plate9" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0864178 0 -0.143204" euler="0 2.0344 0" material="leg"/>
-        <geom name="leg_2_plate10" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.072986 0 -0.163306" euler="0 2.28529 0" material="leg"/>
-        <geom name="leg_2_plate11" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0549841 0 -0.179444" euler="0 2.53618 0" material="leg"/>
-        <geom name="leg_2_plate12" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0335393 0 -0.190608" euler="0 2.78707 0" material="leg"/>
-        <geom name="leg_2_plate13" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.00999429 0 -0.196098" euler="0 3.03796 0" material="leg"/>
-        <geom name="leg_2_plate14" class="visual" type="box" size="0.012184 0.022 0.0018" pos="-0.0141765 0 -0.19557" euler="0 -2.99433 0" material="leg"/>
-        <geom name="leg_2_plate15" class="visual" type="box" size="0.012184 0.022 0.0018" pos="-0.0374596 0 -0.189058" euler="0 -2.74344 0" material="leg"/>
+        <geom name="leg_2_c0" class="leg" fromto="-0.0334074 0 -0.00821379 -0.0014206 0 -0.00233349" size="0.003" mass="0.008"/>
+        <geom name="leg_2_c1" class="leg" fromto="-0.0014206 0 -0.00233349 0.0307237 0 -0.00728098" size="0.003" mass="0.008"/>
+        <geom name="leg_2_c2" class="leg" fromto="0.0307237 0 -0.00728098 0.0594619 0 -0.0225078" size="0.003" mass="0.008"/>
+        <geom name="leg_2_c3" class="leg" fromto="0.0594619 0 -0.0225078 0.0816078 0 -0.0463257" size="0.003" mass="0.008"/>
+        <geom name="leg_2_c4" class="leg" fromto="0.0816078 0 -0.0463257 0.0947063 0 -0.0760942" size="0.003" mass="0.008"/>
+        <geom name="leg_2_c5" class="leg" fromto="0.0947063 0 -0.0760942 0.0973052 0 -0.108513" size="0.003" mass="0.008"/>
+        <geom name="leg_2_c6" class="leg" fromto="0.0973052 0 -0.108513 0.0891163 0 -0.139988" size="0.003" mass="0.008"/>
+        <geom name="leg_2_c7" class="leg" fromto="0.0891163 0 -0.139988 0.0710476 0 -0.16703" size="0.003" mass="0.008"/>
+        <geom name="leg_2_c8" class="leg" fromto="0.0710476 0 -0.16703 0.0451021 0 -0.18664" size="0.003" mass="0.008"/>
+        <geom name="leg_2_c9" class="leg" fromto="0.0451021 0 -0.18664 0.0141565 0 -0.196646" size="0.003" mass="0.008"/>
+        <geom name="leg_2_c10" class="leg" fromto="0.0141565 0 -0.196646 -0.0183586 0 -0.195936" size="0.003" mass="0.008"/>
+        <geom name="leg_2_c11" class="leg" fromto="-0.0183586 0 -0.195936 -0.0488384 0 -0.184591" size="0.003" mass="0.008"/>
+        <geom name="leg_2_plate0" class="visual" type="box" size="0.032069 0.022 0.0018" pos="-0.00134185 0 -0.00774738" euler="0 -0.0145444 0" material="leg"/>
+        <geom name="leg_2_plate1" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.0561658 0 -0.0268033" euler="0 0.654498 0" material="leg"/>
+        <geom name="leg_2_plate2" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.0894565 0 -0.0774194" euler="0 1.32354 0" material="leg"/>
+        <geom name="leg_2_plate3" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.0841764 0 -0.137772" euler="0 1.99258 0" material="leg"/>
+        <geom name="leg_2_plate4" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.042602 0 -0.181838" euler="0 2.66163 0" material="leg"/>
+        <geom name="leg_2_plate5" class="visual" type="box" size="0.032069 0.022 0.0018" pos="-0.017341 0 -0.190618" euler="0 -2.95252 0" material="leg"/>
       </body>
     </body>
     <body name="leg_3_hub" pos="0 0.289 0">
@@ -120,38 +92,24 @@
       <geom name="leg_3_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_3">
         <joint name="leg_3_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_3_c0" class="leg" fromto="-0.0333063 0 -0.00849169 -0.00954502 0 -0.0030878" size="0.003" mass="0.006"/>
-        <geom name="leg_3_c1" class="leg" fromto="-0.00954502 0 -0.0030878 0.0148139 0 -0.00375226" size="0.003" mass="0.006"/>
-        <geom name="leg_3_c2" class="leg" fromto="0.0148139 0 -0.00375226 0.0382453 0 -0.0104434" size="0.003" mass="0.006"/>
-        <geom name="leg_3_c3" class="leg" fromto="0.0382453 0 -0.0104434 0.0592819 0 -0.0227424" size="0.003" mass="0.006"/>
-        <geom name="leg_3_c4" class="leg" fromto="0.0592819 0 -0.0227424 0.0766064 0 -0.0398789" size="0.003" mass="0.006"/>
-        <geom name="leg_3_c5" class="leg" fromto="0.0766064 0 -0.0398789 0.089134 0 -0.0607801" size="0.003" mass="0.006"/>
-        <geom name="leg_3_c6" class="leg" fromto="0.089134 0 -0.0607801 0.0960804 0 -0.0841371" size="0.003" mass="0.006"/>
-        <geom name="leg_3_c7" class="leg" fromto="0.0960804 0 -0.0841371 0.0970105 0 -0.108487" size="0.003" mass="0.006"/>
-        <geom name="leg_3_c8" class="leg" fromto="0.0970105 0 -0.108487 0.0918662 0 -0.132306" size="0.003" mass="0.006"/>
-        <geom name="leg_3_c9" class="leg" fromto="0.0918662 0 -0.132306 0.0809694 0 -0.154102" size="0.003" mass="0.006"/>
-        <geom name="leg_3_c10" class="leg" fromto="0.0809694 0 -0.154102 0.0650026 0 -0.17251" size="0.003" mass="0.006"/>
-        <geom name="leg_3_c11" class="leg" fromto="0.0650026 0 -0.17251 0.0449656 0 -0.186378" size="0.003" mass="0.006"/>
-        <geom name="leg_3_c12" class="leg" fromto="0.0449656 0 -0.186378 0.0221129 0 -0.194837" size="0.003" mass="0.006"/>
-        <geom name="leg_3_c13" class="leg" fromto="0.0221129 0 -0.194837 -0.00212436 0 -0.197358" size="0.003" mass="0.006"/>
-        <geom name="leg_3_c14" class="leg" fromto="-0.00212436 0 -0.197358 -0.0262286 0 -0.193782" size="0.003" mass="0.006"/>
-        <geom name="leg_3_c15" class="leg" fromto="-0.0262286 0 -0.193782 -0.0486906 0 -0.184335" size="0.003" mass="0.006"/>
-        <geom name="leg_3_plate0" class="visual" type="box" size="0.012184 0.022 0.0018" pos="-0.0214257 0 -0.00578975" euler="0 -0.22362 0" material="leg"/>
-        <geom name="leg_3_plate1" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.00263446 0 -0.00342003" euler="0 0.0272708 0" material="leg"/>
-        <geom name="leg_3_plate2" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0265296 0 -0.00709785" euler="0 0.278162 0" material="leg"/>
-        <geom name="leg_3_plate3" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0487636 0 -0.0165929" euler="0 0.529053 0" material="leg"/>
-        <geom name="leg_3_plate4" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0679441 0 -0.0313106" euler="0 0.779944 0" material="leg"/>
-        <geom name="leg_3_plate5" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0828702 0 -0.0503295" euler="0 1.03084 0" material="leg"/>
-        <geom name="leg_3_plate6" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0926072 0 -0.0724586" euler="0 1.28173 0" material="leg"/>
-        <geom name="leg_3_plate7" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0965455 0 -0.0963122" euler="0 1.53262 0" material="leg"/>
-        <geom name="leg_3_plate8" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0944384 0 -0.120397" euler="0 1.78351 0" material="leg"/>
-        <geom name="leg_3_plate9" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0864178 0 -0.143204" euler="0 2.0344 0" material="leg"/>
-        <geom name="leg_3_plate10" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.072986 0 -0.163306" euler="0 2.28529 0" material="leg"/>
-        <geom name="leg_3_plate11" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0549841 0 -0.179444" euler="0 2.53618 0" material="leg"/>
-        <geom name="leg_3_plate12" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0335393 0 -0.190608" euler="0 2.78707 0" material="leg"/>
-        <geom name="leg_3_plate13" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.00999429 0 -0.196098" euler="0 3.03796 0" material="leg"/>
-        <geom name="leg_3_plate14" class="visual" type="box" size="0.012184 0.022 0.0018" pos="-0.0141765 0 -0.19557" euler="0 -2.99433 0" material="leg"/>
-        <geom name="leg_3_plate15" class="visual" type="box" size="0.012184 0.022 0.0018" pos="-0.0374596 0 -0.189058" euler="0 -2.74344 0" material="leg"/>
+        <geom name="leg_3_c0" class="leg" fromto="-0.0334074 0 -0.00821379 -0.0014206 0 -0.00233349" size="0.003" mass="0.008"/>
+        <geom name="leg_3_c1" class="leg" fromto="-0.0014206 0 -0.00233349 0.0307237 0 -0.00728098" size="0.003" mass="0.008"/>
+        <geom name="leg_3_c2" class="leg" fromto="0.0307237 0 -0.00728098 0.0594619 0 -0.0225078" size="0.003" mass="0.008"/>
+        <geom name="leg_3_c3" class="leg" fromto="0.0594619 0 -0.0225078 0.0816078 0 -0.0463257" size="0.003" mass="0.008"/>
+        <geom name="leg_3_c4" class="leg" fromto="0.0816078 0 -0.0463257 0.0947063 0 -0.0760942" size="0.003" mass="0.008"/>
+        <geom name="leg_3_c5" class="leg" fromto="0.0947063 0 -0.0760942 0.0973052 0 -0.108513" size="0.003" mass="0.008"/>
+        <geom name="leg_3_c6" class="leg" fromto="0.0973052 0 -0.108513 0.0891163 0 -0.139988" size="0.003" mass="0.008"/>
+        <geom name="leg_3_c7" class="leg" fromto="0.0891163 0 -0.139988 0.0710476 0 -0.16703" size="0.003" mass="0.008"/>
+        <geom name="leg_3_c8" class="leg" fromto="0.0710476 0 -0.16703 0.0451021 0 -0.18664" size="0.003" mass="0.008"/>
+        <geom name="leg_3_c9" class="leg" fromto="0.0451021 0 -0.18664 0.0141565 0 -0.196646" size="0.003" mass="0.008"/>
+        <geom name="leg_3_c10" class="leg" fromto="0.0141565 0 -0.196646 -0.0183586 0 -0.195936" size="0.003" mass="0.008"/>
+        <geom name="leg_3_c11" class="leg" fromto="-0.0183586 0 -0.195936 -0.0488384 0 -0.184591" size="0.003" mass="0.008"/>
+        <geom name="leg_3_plate0" class="visual" type="box" size="0.032069 0.022 0.0018" pos="-0.00134185 0 -0.00774738" euler="0 -0.0145444 0" material="leg"/>
+        <geom name="leg_3_plate1" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.0561658 0 -0.0268033" euler="0 0.654498 0" material="leg"/>
+        <geom name="leg_3_plate2" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.0894565 0 -0.0774194" euler="0 1.32354 0" material="leg"/>
+        <geom name="leg_3_plate3" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.0841764 0 -0.137772" euler="0 1.99258 0" material="leg"/>
+        <geom name="leg_3_plate4" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.042602 0 -0.181838" euler="0 2.66163 0" material="leg"/>
+        <geom name="leg_3_plate5" class="visual" type="box" size="0.032069 0.022 0.0018" pos="-0.017341 0 -0.190618" euler="0 -2.95252 0" material="leg"/>
       </body>
     </body>
     <body name="leg_4_hub" pos="0 -0.289 0">
@@ -159,38 +117,24 @@
       <geom name="leg_4_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_4">
         <joint name="leg_4_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_4_c0" class="leg" fromto="-0.0333063 0 -0.00849169 -0.00954502 0 -0.0030878" size="0.003" mass="0.006"/>
-        <geom name="leg_4_c1" class="leg" fromto="-0.00954502 0 -0.0030878 0.0148139 0 -0.00375226" size="0.003" mass="0.006"/>
-        <geom name="leg_4_c2" class="leg" fromto="0.0148139 0 -0.00375226 0.0382453 0 -0.0104434" size="0.003" mass="0.006"/>
-        <geom name="leg_4_c3" class="leg" fromto="0.0382453 0 -0.0104434 0.0592819 0 -0.0227424" size="0.003" mass="0.006"/>
-        <geom name="leg_4_c4" class="leg" fromto="0.0592819 0 -0.0227424 0.0766064 0 -0.0398789" size="0.003" mass="0.006"/>
-        <geom name="leg_4_c5" class="leg" fromto="0.0766064 0 -0.0398789 0.089134 0 -0.0607801" size="0.003" mass="0.006"/>
-        <geom name="leg_4_c6" class="leg" fromto="0.089134 0 -0.0607801 0.0960804 0 -0.0841371" size="0.003" mass="0.006"/>
-        <geom name="leg_4_c7" class="leg" fromto="0.0960804 0 -0.0841371 0.0970105 0 -0.108487" size="0.003" mass="0.006"/>
-        <geom name="leg_4_c8" class="leg" fromto="0.0970105 0 -0.108487 0.0918662 0 -0.132306" size="0.003" mass="0.006"/>
-        <geom name="leg_4_c9" class="leg" fromto="0.0918662 0 -0.132306 0.0809694 0 -0.154102" size="0.003" mass="0.006"/>
-        <geom name="leg_4_c10" class="leg" fromto="0.0809694 0 -0.154102 0.0650026 0 -0.17251" size="0.003" mass="0.006"/>
-        <geom name="leg_4_c11" class="leg" fromto="0.0650026 0 -0.17251 0.0449656 0 -0.186378" size="0.003" mass="0.006"/>
-        <geom name="leg_4_c12" class="leg" fromto="0.0449656 0 -0.186378 0.0221129 0 -0.194837" size="0.003" mass="0.006"/>
-        <geom name="leg_4_c13" class="leg" fromto="0.0221129 0 -0.194837 -0.00212436 0 -0.197358" size="0.003" mass="0.006"/>
-        <geom name="leg_4_c14" class="leg" fromto="-0.00212436 0 -0.197358 -0.0262286 0 -0.193782" size="0.003" mass="0.006"/>
-        <geom name="leg_4_c15" class="leg" fromto="-0.0262286 0 -0.193782 -0.0486906 0 -0.184335" size="0.003" mass="0.006"/>
-        <geom name="leg_4_plate0" class="visual" type="box" size="0.012184 0.022 0.0018" pos="-0.0214257 0 -0.00578975" euler="0 -0.22362 0" material="leg"/>
-        <geom name="leg_4_plate1" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.00263446 0 -0.00342003" euler="0 0.0272708 0" material="leg"/>
-        <geom name="leg_4_plate2" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0265296 0 -0.00709785" euler="0 0.278162 0" material="leg"/>
-        <geom name="leg_4_plate3" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0487636 0 -0.0165929" euler="0 0.529053 0" material="leg"/>
-        <geom name="leg_4_plate4" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0679441 0 -0.0313106" euler="0 0.779944 0" material="leg"/>
-        <geom name="leg_4_plate5" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0828702 0 -0.0503295" euler="0 1.03084 0" material="leg"/>
-        <geom name="leg_4_plate6" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0926072 0 -0.0724586" euler="0 1.28173 0" material="leg"/>
-        <geom name="leg_4_plate7" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0965455 0 -0.0963122" euler="0 1.53262 0" material="leg"/>
-        <geom name="leg_4_plate8" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0944384 0 -0.120397" euler="0 1.78351 0" material="leg"/>
-        <geom name="leg_4_plate9" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0864178 0 -0.143204" euler="0 2.0344 0" material="leg"/>
-        <geom name="leg_4_plate10" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.072986 0 -0.163306" euler="0 2.28529 0" material="leg"/>
-        <geom name="leg_4_plate11" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0549841 0 -0.179444" euler="0 2.53618 0" material="leg"/>
-        <geom name="leg_4_plate12" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0335393 0 -0.190608" euler="0 2.78707 0" material="leg"/>
-        <geom name="leg_4_plate13" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.00999429 0 -0.196098" euler="0 3.03796 0" material="leg"/>
-        <geom name="leg_4_plate14" class="visual" type="box" size="0.012184 0.022 0.0018" pos="-0.0141765 0 -0.19557" euler="0 -2.99433 0" material="leg"/>
-        <geom name="leg_4_plate15" class="visual" type="box" size="0.012184 0.022 0.0018" pos="-0.0374596 0 -0.189058" euler="0 -2.74344 0" material="leg"/>
+        <geom name="leg_4_c0" class="leg" fromto="-0.0334074 0 -0.00821379 -0.0014206 0 -0.00233349" size="0.003" mass="0.008"/>
+        <geom name="leg_4_c1" class="leg" fromto="-0.0014206 0 -0.00233349 0.0307237 0 -0.00728098" size="0.003" mass="0.008"/>
+        <geom name="leg_4_c2" class="leg" fromto="0.0307237 0 -0.00728098 0.0594619 0 -0.0225078" size="0.003" mass="0.008"/>
+        <geom name="leg_4_c3" class="leg" fromto="0.0594619 0 -0.0225078 0.0816078 0 -0.0463257" size="0.003" mass="0.008"/>
+        <geom name="leg_4_c4" class="leg" fromto="0.0816078 0 -0.0463257 0.0947063 0 -0.0760942" size="0.003" mass="0.008"/>
+        <geom name="leg_4_c5" class="leg" fromto="0.0947063 0 -0.0760942 0.0973052 0 -0.108513" size="0.003" mass="0.008"/>
+        <geom name="leg_4_c6" class="leg" fromto="0.0973052 0 -0.108513 0.0891163 0 -0.139988" size="0.003" mass="0.008"/>
+        <geom name="leg_4_c7" class="leg" fromto="0.0891163 0 -0.139988 0.0710476 0 -0.16703" size="0.003" mass="0.008"/>
+        <geom name="leg_4_c8" class="leg" fromto="0.0710476 0 -0.16703 0.0451021 0 -0.18664" size="0.003" mass="0.008"/>
+        <geom name="leg_4_c9" class="leg" fromto="0.0451021 0 -0.18664 0.0141565 0 -0.196646" size="0.003" mass="0.008"/>
+        <geom name="leg_4_c10" class="leg" fromto="0.0141565 0 -0.196646 -0.0183586 0 -0.195936" size="0.003" mass="0.008"/>
+        <geom name="leg_4_c11" class="leg" fromto="-0.0183586 0 -0.195936 -0.0488384 0 -0.184591" size="0.003" mass="0.008"/>
+        <geom name="leg_4_plate0" class="visual" type="box" size="0.032069 0.022 0.0018" pos="-0.00134185 0 -0.00774738" euler="0 -0.0145444 0" material="leg"/>
+        <geom name="leg_4_plate1" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.0561658 0 -0.0268033" euler="0 0.654498 0" material="leg"/>
+        <geom name="leg_4_plate2" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.0894565 0 -0.0774194" euler="0 1.32354 0" material="leg"/>
+        <geom name="leg_4_plate3" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.0841764 0 -0.137772" euler="0 1.99258 0" material="leg"/>
+        <geom name="leg_4_plate4" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.042602 0 -0.181838" euler="0 2.66163 0" material="leg"/>
+        <geom name="leg_4_plate5" class="visual" type="box" size="0.032069 0.022 0.0018" pos="-0.017341 0 -0.190618" euler="0 -2.95252 0" material="leg"/>
       </body>
     </body>
     <body name="leg_5_hub" pos="0.235 0.233 0">
@@ -198,38 +142,24 @@
       <geom name="leg_5_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_5">
         <joint name="leg_5_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_5_c0" class="leg" fromto="-0.0333063 0 -0.00849169 -0.00954502 0 -0.0030878" size="0.003" mass="0.006"/>
-        <geom name="leg_5_c1" class="leg" fromto="-0.00954502 0 -0.0030878 0.0148139 0 -0.00375226" size="0.003" mass="0.006"/>
-        <geom name="leg_5_c2" class="leg" fromto="0.0148139 0 -0.00375226 0.0382453 0 -0.0104434" size="0.003" mass="0.006"/>
-        <geom name="leg_5_c3" class="leg" fromto="0.0382453 0 -0.0104434 0.0592819 0 -0.0227424" size="0.003" mass="0.006"/>
-        <geom name="leg_5_c4" class="leg" fromto="0.0592819 0 -0.0227424 0.0766064 0 -0.0398789" size="0.003" mass="0.006"/>
-        <geom name="leg_5_c5" class="leg" fromto="0.0766064 0 -0.0398789 0.089134 0 -0.0607801" size="0.003" mass="0.006"/>
-        <geom name="leg_5_c6" class="leg" fromto="0.089134 0 -0.0607801 0.0960804 0 -0.0841371" size="0.003" mass="0.006"/>
-        <geom name="leg_5_c7" class="leg" fromto="0.0960804 0 -0.0841371 0.0970105 0 -0.108487" size="0.003" mass="0.006"/>
-        <geom name="leg_5_c8" class="leg" fromto="0.0970105 0 -0.108487 0.0918662 0 -0.132306" size="0.003" mass="0.006"/>
-        <geom name="leg_5_c9" class="leg" fromto="0.0918662 0 -0.132306 0.0809694 0 -0.154102" size="0.003" mass="0.006"/>
-        <geom name="leg_5_c10" class="leg" fromto="0.0809694 0 -0.154102 0.0650026 0 -0.17251" size="0.003" mass="0.006"/>
-        <geom name="leg_5_c11" class="leg" fromto="0.0650026 0 -0.17251 0.0449656 0 -0.186378" size="0.003" mass="0.006"/>
-        <geom name="leg_5_c12" class="leg" fromto="0.0449656 0 -0.186378 0.0221129 0 -0.194837" size="0.003" mass="0.006"/>
-        <geom name="leg_5_c13" class="leg" fromto="0.0221129 0 -0.194837 -0.00212436 0 -0.197358" size="0.003" mass="0.006"/>
-        <geom name="leg_5_c14" class="leg" fromto="-0.00212436 0 -0.197358 -0.0262286 0 -0.193782" size="0.003" mass="0.006"/>
-        <geom name="leg_5_c15" class="leg" fromto="-0.0262286 0 -0.193782 -0.0486906 0 -0.184335" size="0.003" mass="0.006"/>
-        <geom name="leg_5_plate0" class="visual" type="box" size="0.012184 0.022 0.0018" pos="-0.0214257 0 -0.00578975" euler="0 -0.22362 0" material="leg"/>
-        <geom name="leg_5_plate1" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.00263446 0 -0.00342003" euler="0 0.0272708 0" material="leg"/>
-        <geom name="leg_5_plate2" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0265296 0 -0.00709785" euler="0 0.278162 0" material="leg"/>
-        <geom name="leg_5_plate3" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0487636 0 -0.0165929" euler="0 0.529053 0" material="leg"/>
-        <geom name="leg_5_plate4" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0679441 0 -0.0313106" euler="0 0.779944 0" material="leg"/>
-        <geom name="leg_5_plate5" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0828702 0 -0.0503295" euler="0 1.03084 0" material="leg"/>
-        <geom name="leg_5_plate6" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0926072 0 -0.0724586" euler="0 1.28173 0" material="leg"/>
-        <geom name="leg_5_plate7" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0965455 0 -0.0963122" euler="0 1.53262 0" material="leg"/>
-        <geom name="leg_5_plate8" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0944384 0 -0.120397" euler="0 1.78351 0" material="leg"/>
-        <geom name="leg_5_plate9" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0864178 0 -0.143204" euler="0 2.0344 0" material="leg"/>
-        <geom name="leg_5_plate10" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.072986 0 -0.163306" euler="0 2.28529 0" material="leg"/>
-        <geom name="leg_5_plate11" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0549841 0 -0.179444" euler="0 2.53618 0" material="leg"/>
-        <geom name="leg_5_plate12" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0335393 0 -0.190608" euler="0 2.78707 0" material="leg"/>
-        <geom name="leg_5_plate13" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.00999429 0 -0.196098" euler="0 3.03796 0" material="leg"/>
-        <geom name="leg_5_plate14" class="visual" type="box" size="0.012184 0.022 0.0018" pos="-0.0141765 0 -0.19557" euler="0 -2.99433 0" material="leg"/>
-        <geom name="leg_5_plate15" class="visual" type="box" size="0.012184 0.022 0.0018" pos="-0.0374596 0 -0.189058" euler="0 -2.74344 0" material="leg"/>
+        <geom name="leg_5_c0" class="leg" fromto="-0.0334074 0 -0.00821379 -0.0014206 0 -0.00233349" size="0.003" mass="0.008"/>
+        <geom name="leg_5_c1" class="leg" fromto="-0.0014206 0 -0.00233349 0.0307237 0 -0.00728098" size="0.003" mass="0.008"/>
+        <geom name="leg_5_c2" class="leg" fromto="0.0307237 0 -0.00728098 0.0594619 0 -0.0225078" size="0.003" mass="0.008"/>
+        <geom name="leg_5_c3" class="leg" fromto="0.0594619 0 -0.0225078 0.0816078 0 -0.0463257" size="0.003" mass="0.008"/>
+        <geom name="leg_5_c4" class="leg" fromto="0.0816078 0 -0.0463257 0.0947063 0 -0.0760942" size="0.003" mass="0.008"/>
+        <geom name="leg_5_c5" class="leg" fromto="0.0947063 0 -0.0760942 0.0973052 0 -0.108513" size="0.003" mass="0.008"/>
+        <geom name="leg_5_c6" class="leg" fromto="0.0973052 0 -0.108513 0.0891163 0 -0.139988" size="0.003" mass="0.008"/>
+        <geom name="leg_5_c7" class="leg" fromto="0.0891163 0 -0.139988 0.0710476 0 -0.16703" size="0.003" mass="0.008"/>
+        <geom name="leg_5_c8" class="leg" fromto="0.0710476 0 -0.16703 0.0451021 0 -0.18664" size="0.003" mass="0.008"/>
+        <geom name="leg_5_c9" class="leg" fromto="0.0451021 0 -0.18664 0.0141565 0 -0.196646" size="0.003" mass="0.008"/>
+        <geom name="leg_5_c10" class="leg" fromto="0.0141565 0 -0.196646 -0.0183586 0 -0.195936" size="0.003" mass="0.008"/>
+        <geom name="leg_5_c11" class="leg" fromto="-0.0183586 0 -0.195936 -0.0488384 0 -0.184591" size="0.003" mass="0.008"/>
+        <geom name="leg_5_plate0" class="visual" type="box" size="0.032069 0.022 0.0018" pos="-0.00134185 0 -0.00774738" euler="0 -0.0145444 0" material="leg"/>
+        <geom name="leg_5_plate1" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.0561658 0 -0.0268033" euler="0 0.654498 0" material="leg"/>
+        <geom name="leg_5_plate2" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.0894565 0 -0.0774194" euler="0 1.32354 0" material="leg"/>
+        <geom name="leg_5_plate3" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.0841764 0 -0.137772" euler="0 1.99258 0" material="leg"/>
+        <geom name="leg_5_plate4" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.042602 0 -0.181838" euler="0 2.66163 0" material="leg"/>
+        <geom name="leg_5_plate5" class="visual" type="box" size="0.032069 0.022 0.0018" pos="-0.017341 0 -0.190618" euler="0 -2.95252 0" material="leg"/>
       </body>
     </body>
     <body name="leg_6_hub" pos="0.235 -0.233 0">
@@ -237,38 +167,24 @@
       <geom name="leg_6_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_6">
         <joint name="leg_6_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_6_c0" class="leg" fromto="-0.0333063 0 -0.00849169 -0.00954502 0 -0.0030878" size="0.003" mass="0.006"/>
-        <geom name="leg_6_c1" class="leg" fromto="-0.00954502 0 -0.0030878 0.0148139 0 -0.00375226" size="0.003" mass="0.006"/>
-        <geom name="leg_6_c2" class="leg" fromto="0.0148139 0 -0.00375226 0.0382453 0 -0.0104434" size="0.003" mass="0.006"/>
-        <geom name="leg_6_c3" class="leg" fromto="0.0382453 0 -0.0104434 0.0592819 0 -0.0227424" size="0.003" mass="0.006"/>
-        <geom name="leg_6_c4" class="leg" fromto="0.0592819 0 -0.0227424 0.0766064 0 -0.0398789" size="0.003" mass="0.006"/>
-        <geom name="leg_6_c5" class="leg" fromto="0.0766064 0 -0.0398789 0.089134 0 -0.0607801" size="0.003" mass="0.006"/>
-        <geom name="leg_6_c6" class="leg" fromto="0.089134 0 -0.0607801 0.0960804 0 -0.0841371" size="0.003" mass="0.006"/>
-        <geom name="leg_6_c7" class="leg" fromto="0.0960804 0 -0.0841371 0.0970105 0 -0.108487" size="0.003" mass="0.006"/>
-        <geom name="leg_6_c8" class="leg" fromto="0.0970105 0 -0.108487 0.0918662 0 -0.132306" size="0.003" mass="0.006"/>
-        <geom name="leg_6_c9" class="leg" fromto="0.0918662 0 -0.132306 0.0809694 0 -0.154102" size="0.003" mass="0.006"/>
-        <geom name="leg_6_c10" class="leg" fromto="0.0809694 0 -0.154102 0.0650026 0 -0.17251" size="0.003" mass="0.006"/>
-        <geom name="leg_6_c11" class="leg" fromto="0.0650026 0 -0.17251 0.0449656 0 -0.186378" size="0.003" mass="0.006"/>
-        <geom name="leg_6_c12" class="leg" fromto="0.0449656 0 -0.186378 0.0221129 0 -0.194837" size="0.003" mass="0.006"/>
-        <geom name="leg_6_c13" class="leg" fromto="0.0221129 0 -0.194837 -0.00212436 0 -0.197358" size="0.003" mass="0.006"/>
-        <geom name="leg_6_c14" class="leg" fromto="-0.00212436 0 -0.197358 -0.0262286 0 -0.193782" size="0.003" mass="0.006"/>
-        <geom name="leg_6_c15" class="leg" fromto="-0.0262286 0 -0.193782 -0.0486906 0 -0.184335" size="0.003" mass="0.006"/>
-        <geom name="leg_6_plate0" class="visual" type="box" size="0.012184 0.022 0.0018" pos="-0.0214257 0 -0.00578975" euler="0 -0.22362 0" material="leg"/>
-        <geom name="leg_6_plate1" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.00263446 0 -0.00342003" euler="0 0.0272708 0" material="leg"/>
-        <geom name="leg_6_plate2" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0265296 0 -0.00709785" euler="0 0.278162 0" material="leg"/>
-        <geom name="leg_6_plate3" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0487636 0 -0.0165929" euler="0 0.529053 0" material="leg"/>
-        <geom name="leg_6_plate4" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0679441 0 -0.0313106" euler="0 0.779944 0" material="leg"/>
-        <geom name="leg_6_plate5" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0828702 0 -0.0503295" euler="0 1.03084 0" material="leg"/>
-        <geom name="leg_6_plate6" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0926072 0 -0.0724586" euler="0 1.28173 0" material="leg"/>
-        <geom name="leg_6_plate7" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0965455 0 -0.0963122" euler="0 1.53262 0" material="leg"/>
-        <geom name="leg_6_plate8" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0944384 0 -0.120397" euler="0 1.78351 0" material="leg"/>
-        <geom name="leg_6_plate9" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0864178 0 -0.143204" euler="0 2.0344 0" material="leg"/>
-        <geom name="leg_6_plate10" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.072986 0 -0.163306" euler="0 2.28529 0" material="leg"/>
-        <geom name="leg_6_plate11" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0549841 0 -0.179444" euler="0 2.53618 0" material="leg"/>
-        <geom name="leg_6_plate12" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.0335393 0 -0.190608" euler="0 2.78707 0" material="leg"/>
-        <geom name="leg_6_plate13" class="visual" type="box" size="0.012184 0.022 0.0018" pos="0.00999429 0 -0.196098" euler="0 3.03796 0" material="leg"/>
-        <geom name="leg_6_plate14" class="visual" type="box" size="0.012184 0.022 0.0018" pos="-0.0141765 0 -0.19557" euler="0 -2.99433 0" material="leg"/>
-        <geom name="leg_6_plate15" class="visual" type="box" size="0.012184 0.022 0.0018" pos="-0.0374596 0 -0.189058" euler="0 -2.74344 0" material="leg"/>
+        <geom name="leg_6_c0" class="leg" fromto="-0.0334074 0 -0.00821379 -0.0014206 0 -0.00233349" size="0.003" mass="0.008"/>
+        <geom name="leg_6_c1" class="leg" fromto="-0.0014206 0 -0.00233349 0.0307237 0 -0.00728098" size="0.003" mass="0.008"/>
+        <geom name="leg_6_c2" class="leg" fromto="0.0307237 0 -0.00728098 0.0594619 0 -0.0225078" size="0.003" mass="0.008"/>
+        <geom name="leg_6_c3" class="leg" fromto="0.0594619 0 -0.0225078 0.0816078 0 -0.0463257" size="0.003" mass="0.008"/>
+        <geom name="leg_6_c4" class="leg" fromto="0.0816078 0 -0.0463257 0.0947063 0 -0.0760942" size="0.003" mass="0.008"/>
+        <geom name="leg_6_c5" class="leg" fromto="0.0947063 0 -0.0760942 0.0973052 0 -0.108513" size="0.003" mass="0.008"/>
+        <geom name="leg_6_c6" class="leg" fromto="0.0973052 0 -0.108513 0.0891163 0 -0.139988" size="0.003" mass="0.008"/>
+        <geom name="leg_6_c7" class="leg" fromto="0.0891163 0 -0.139988 0.0710476 0 -0.16703" size="0.003" mass="0.008"/>
+        <geom name="leg_6_c8" class="leg" fromto="0.0710476 0 -0.16703 0.0451021 0 -0.18664" size="0.003" mass="0.008"/>
+        <geom name="leg_6_c9" class="leg" fromto="0.0451021 0 -0.18664 0.0141565 0 -0.196646" size="0.003" mass="0.008"/>
+        <geom name="leg_6_c10" class="leg" fromto="0.0141565 0 -0.196646 -0.0183586 0 -0.195936" size="0.003" mass="0.008"/>
+        <geom name="leg_6_c11" class="leg" fromto="-0.0183586 0 -0.195936 -0.0488384 0 -0.184591" size="0.003" mass="0.008"/>
+        <geom name="leg_6_plate0" class="visual" type="box" size="0.032069 0.022 0.0018" pos="-0.00134185 0 -0.00774738" euler="0 -0.0145444 0" material="leg"/>
+        <geom name="leg_6_plate1" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.0561658 0 -0.0268033" euler="0 0.654498 0" material="leg"/>
+        <geom name="leg_6_plate2" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.0894565 0 -0.0774194" euler="0 1.32354 0" material="leg"/>
+        <geom name="leg_6_plate3" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.0841764 0 -0.137772" euler="0 1.99258 0" material="leg"/>
+        <geom name="leg_6_plate4" class="visual" type="box" size="0.032069 0.022 0.0018" pos="0.042602 0 -0.181838" euler="0 2.66163 0" material="leg"/>
+        <geom name="leg_6_plate5" class="visual" type="box" size="0.032069 0.022 0.0018" pos="-0.017341 0 -0.190618" euler="0 -2.95252 0" material="leg"/>
       </body>
     </body>
     </body>

@@ -1,3 +1,13 @@
 #!/usr/bin/env bash
-# Set up (once) and run the gait controller chain benchmark.
-exec "$(dirname "${BASH_SOURCE[0]}")/with_env.sh" python benchmarks/gait_controller_chain.py "$@"
+# Set up (once) and run a benchmark: "chain" (the gait controller chain on ideal legs) or "sim"
+# (the whole stack on MuJoCo); both when none is named. Extra options go to the script.
+set -euo pipefail
+here="$(dirname "${BASH_SOURCE[0]}")"
+which="${1:-all}"
+[[ $# -gt 0 ]] && shift
+case "$which" in
+  chain) exec "$here/with_env.sh" python benchmarks/gait_controller_chain.py "$@" ;;
+  sim) exec "$here/with_env.sh" python benchmarks/sim_stack.py "$@" ;;
+  all) "$here/with_env.sh" python benchmarks/gait_controller_chain.py && exec "$here/with_env.sh" python benchmarks/sim_stack.py ;;
+  *) echo "usage: $0 [chain|sim|all] [options]" >&2; exit 2 ;;
+esac

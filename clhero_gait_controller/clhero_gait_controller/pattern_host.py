@@ -15,6 +15,7 @@ from typing import Optional
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.parameter import Parameter
 
 from . import ros_common as rc
 from .clhero_robot import ClheroRobot, run_patterns
@@ -28,6 +29,21 @@ def parse_pattern_names(text: str) -> list[str]:
     if unknown or not names:
         raise ValueError(f"unknown or no patterns {unknown or text!r}; known: {', '.join(PATTERNS)}")
     return names
+
+
+def share_sim_time(robots: list[ClheroRobot]) -> None:
+    """Drive every pattern's clock from the first node's time source (if it is on sim time).
+
+    Each rclpy node on sim time handles every /clock message itself; at 100 Hz of sim time and 10x
+    real time that is 1000 callbacks a second per node. rclpy has no public accessor for a node's
+    TimeSource, hence the private attribute (guarded: without it each node keeps its own clock).
+    """
+    first = robots[0].node
+    time_source = getattr(first, "_time_source", None)
+    if time_source is None or not first.get_parameter("use_sim_time").value:
+        return
+    for robot in robots[1:]:
+        time_source.attach_clock(robot.node.get_clock())
 
 
 def main(args: Optional[list[str]] = None) -> None:
@@ -44,8 +60,14 @@ def main(args: Optional[list[str]] = None) -> None:
     robots: list[ClheroRobot] = []
     try:
         for name in names:
-            cache = robots[0].leg_state_cache if robots else None
-            robots.append(PATTERNS[name].build(leg_state_cache=cache))
+            if not robots:
+                robots.append(PATTERNS[name].build())
+                continue
+            # One legs_state_com subscription and one /clock subscription serve every pattern: the
+            # others run on wall time themselves and get the first node's sim time attached below.
+            robots.append(PATTERNS[name].build(leg_state_cache=robots[0].leg_state_cache,
+                                               parameter_overrides=[Parameter("use_sim_time", value=False)]))
+        share_sim_time(robots)
         run_patterns(robots)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

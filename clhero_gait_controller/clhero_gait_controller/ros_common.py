@@ -196,8 +196,10 @@ class ServiceCaller:
     """
 
     def __init__(self, owner: Node, service_type: Any, service_name: str) -> None:
+        # Wall time: the caller only waits for answers; on sim time it would handle every /clock.
         self._node = rclpy.create_node(f"{owner.get_name()}_caller", namespace=owner.get_namespace(),
-                                       context=owner.context, start_parameter_services=False)
+                                       context=owner.context, start_parameter_services=False,
+                                       parameter_overrides=[Parameter("use_sim_time", value=False)])
         self._client = self._node.create_client(service_type, service_name)
         self._spinner = SpinThread([self._node], SingleThreadedExecutor(context=owner.context),
                                    name=f"{service_name}_caller")

@@ -46,7 +46,9 @@ class RobotModelParameters:
     #: Collision capsules: thicker than the 2.4-3 mm wall, so that the 1 ms step never lets the
     #: floor through the leg (prototype notes 5.5); the outer surface stays at the leg radius.
     leg_capsule_radius_m: float = 0.003
-    leg_segments: int = 16
+    leg_segments: int = 12
+    #: Visual plates showing the leg's width (no collision, no mass): one per this many segments.
+    segments_per_plate: int = 2
     #: Rows of collision capsules across the leg width: 1 (centre line) halves the contacts and
     #: the step cost; 2 (at the leg's edges) resolves roll on a single leg.
     leg_contact_rows: int = 1
@@ -76,7 +78,7 @@ def leg_centreline(shape: CLegShape, capsule_radius: float, segments: int) -> li
     """Polygon (x, z) in the leg frame whose capsules' outer surface follows the leg's outer circle.
 
     The vertices sit half a chord sagitta outside the centre-line circle, so the polygon's
-    surface deviates from the true circle by at most +-sagitta/2 (0.3 mm for 16 segments).
+    surface deviates from the true circle by at most +-sagitta/2 (0.5 mm for 12 segments).
     """
     centreline = shape.outer_radius_m - capsule_radius
     step = (shape.arc_end_rad - shape.arc_start_rad) / segments
@@ -114,7 +116,8 @@ def _leg_body(leg: int, parameters: RobotModelParameters) -> str:
             lines.append(f'        <geom name="leg_{leg}_{row}{index}" class="leg" '
                          f'fromto="{_vector((start[0], offset, start[1], end[0], offset, end[1]))}" '
                          f'size="{radius:g}" mass="{capsule_mass:.6g}"/>')
-    for index, (start, end) in enumerate(zip(points, points[1:])):
+    plate_points = points[::parameters.segments_per_plate]
+    for index, (start, end) in enumerate(zip(plate_points, plate_points[1:])):
         centre = (0.5 * (start[0] + end[0]), 0.0, 0.5 * (start[1] + end[1]))
         length = math.hypot(end[0] - start[0], end[1] - start[1])
         angle = math.atan2(-(end[1] - start[1]), end[0] - start[0])

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import queue
+from array import array
 import threading
 import time
 from pathlib import Path
@@ -95,7 +96,7 @@ class SimControlInterfaceNode(Node):
                             0.0, 1000.0)
         rates = {name: declare(f"{name}_rate_hz", default, f"Rate of {name} [Hz of sim time]; 0 = off", 0.0, 2000.0)
                  for name, default in (("legs_state", 200.0), ("joint_state", 50.0), ("ground_truth", 50.0),
-                                       ("imu", 100.0), ("clock", 100.0))}
+                                       ("imu", 50.0), ("clock", 100.0))}
         status_rate = declare("status_rate_hz", 10.0, "Rate of ~/status [Hz of wall time]", 0.1, 100.0)
         initial_pose = declare("initial_pose", "lying", f"Pose at start and reset: {', '.join(INITIAL_POSES)}",
                                read_only=True)
@@ -128,8 +129,8 @@ class SimControlInterfaceNode(Node):
             floor_friction=declare("floor_friction", 0.9, "Floor friction coefficient", 0.0, 5.0, read_only=True),
             leg_contact_rows=declare("leg_contact_rows", 1, "Collision capsule rows per leg (1 or 2)", 1, 2,
                                      read_only=True))
-        self.simulation = RobotSimulation(model, drive, initial_pose)
-        self._control_steps = max(1, int(round(control_period / timestep)))
+        self.simulation = RobotSimulation(model, drive, initial_pose, control_period)
+        self._control_steps = self.simulation.control_steps
 
         # Everything that changes the simulation runs on its thread: services queue requests.
         self._requests: queue.Queue = queue.Queue()
@@ -145,7 +146,13 @@ class SimControlInterfaceNode(Node):
         self._measured_rtf = 0.0
         self._schedules = {name: _Schedule(rate) for name, rate in rates.items()}
         self._recorder = FrameRecorder(Path(render_folder), render_period, render_size) if render_folder else None
-        self._joint_names = [f"leg_{leg}" for leg in LEG_IDS] + [f"leg_{leg}_compliance" for leg in LEG_IDS]
+        self._legs_state_message = LegState()
+        self._joint_state_message = JointState(
+            name=[f"leg_{leg}" for leg in LEG_IDS] + [f"leg_{leg}_compliance" for leg in LEG_IDS])
+        self._odometry_message = Odometry(child_frame_id=self._base_frame)
+        self._odometry_message.header.frame_id = self._frame_id
+        self._imu_message = Imu()
+        self._imu_message.header.frame_id = self._base_frame
 
         self._clock_pub = self.create_publisher(Clock, "/clock", 10)
         self._state_pub = self.create_publisher(LegState, rc.LEGS_STATE, rc.STATE_QOS)
@@ -272,6 +279,8 @@ class SimControlInterfaceNode(Node):
             self._serve_requests(wait=False)
 
     def _serve_requests(self, wait: bool) -> None:
+        if not wait and self._requests.empty():
+            return
         try:
             request = self._requests.get(timeout=PAUSED_POLL_S) if wait else self._requests.get_nowait()
         except queue.Empty:
@@ -323,43 +332,40 @@ class SimControlInterfaceNode(Node):
         if self._recorder is not None:
             self._recorder.maybe_record(self.simulation)
 
+    # Messages are built once and refilled: constructing an Odometry costs more than publishing it.
     def _publish_legs_state(self, sim_time: float) -> None:
-        simulation = self.simulation
-        message = LegState(pos=simulation.leg_positions().tolist(), vel=simulation.leg_velocities().tolist(),
-                           torq=simulation.leg_efforts().tolist(), current=[])
+        simulation, message = self.simulation, self._legs_state_message
+        message.pos = array("d", simulation.leg_positions())
+        message.vel = array("d", simulation.leg_velocities())
+        message.torq = array("d", simulation.leg_efforts())
         message.header.stamp = _stamp(sim_time)
         self._state_pub.publish(message)
         self._legs_state_count += 1
 
     def _publish_joint_state(self, sim_time: float) -> None:
-        simulation = self.simulation
-        message = JointState(name=self._joint_names,
-                             position=simulation.leg_joint_angles().tolist() + simulation.leg_compressions().tolist(),
-                             velocity=simulation.leg_velocities().tolist() + [0.0] * NUMBER_OF_LEGS,
-                             effort=simulation.leg_efforts().tolist() + [0.0] * NUMBER_OF_LEGS)
+        simulation, message = self.simulation, self._joint_state_message
+        message.position = array("d", np.concatenate((simulation.leg_joint_angles(), simulation.leg_compressions())))
+        message.velocity = array("d", np.concatenate((simulation.leg_velocities(), simulation.leg_compression_rates())))
+        message.effort = array("d", np.concatenate((simulation.leg_efforts(), np.zeros(NUMBER_OF_LEGS))))
         message.header.stamp = _stamp(sim_time)
         self._joint_pub.publish(message)
 
     def _publish_ground_truth(self, sim_time: float) -> None:
-        base = self.simulation.base_state()
-        message = Odometry()
-        message.header.stamp, message.header.frame_id = _stamp(sim_time), self._frame_id
-        message.child_frame_id = self._base_frame
+        base, message = self.simulation.base_state(), self._odometry_message
+        message.header.stamp = _stamp(sim_time)
         pose = message.pose.pose
         pose.position.x, pose.position.y, pose.position.z = base.position
-        w, x, y, z = base.orientation
-        pose.orientation.w, pose.orientation.x, pose.orientation.y, pose.orientation.z = w, x, y, z
+        pose.orientation.w, pose.orientation.x, pose.orientation.y, pose.orientation.z = base.orientation
         twist = message.twist.twist
         twist.linear.x, twist.linear.y, twist.linear.z = base.linear_velocity
         twist.angular.x, twist.angular.y, twist.angular.z = base.angular_velocity
         self._truth_pub.publish(message)
 
     def _publish_imu(self, sim_time: float) -> None:
-        reading = self.simulation.imu()
-        message = Imu()
-        message.header.stamp, message.header.frame_id = _stamp(sim_time), self._base_frame
-        w, x, y, z = reading.orientation
-        message.orientation.w, message.orientation.x, message.orientation.y, message.orientation.z = w, x, y, z
+        reading, message = self.simulation.imu(), self._imu_message
+        message.header.stamp = _stamp(sim_time)
+        orientation = message.orientation
+        orientation.w, orientation.x, orientation.y, orientation.z = reading.orientation
         message.angular_velocity.x, message.angular_velocity.y, message.angular_velocity.z = reading.angular_velocity
         acceleration = message.linear_acceleration
         acceleration.x, acceleration.y, acceleration.z = reading.linear_acceleration

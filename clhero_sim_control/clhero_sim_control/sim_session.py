@@ -87,7 +87,8 @@ def pose_from_odometry(message: Odometry) -> PoseSample:
 class SimObserver:
     """One node recording what the simulated robot does, and calling the simulation's services."""
 
-    def __init__(self, context: Optional[rclpy.context.Context] = None, node_name: str = "sim_observer") -> None:
+    def __init__(self, context: Optional[rclpy.context.Context] = None, node_name: str = "sim_observer",
+                 record_legs: bool = True) -> None:
         self.node = rclpy.create_node(node_name, context=context)
         self._lock = threading.Lock()
         self.poses: list[PoseSample] = []
@@ -98,8 +99,9 @@ class SimObserver:
         self._last_state: dict[str, int] = {}
         node = self.node
         node.create_subscription(Odometry, GROUND_TRUTH_TOPIC, self._on_pose, 50)
-        node.create_subscription(LegState, rc.LEGS_STATE, self._on_legs, rc.STATE_QOS)
-        node.create_subscription(LegCommand, rc.LEGS_COMMAND, self._on_command, rc.COMMAND_QOS)
+        if record_legs:  # legs_state and legs_command (the busiest topics)
+            node.create_subscription(LegState, rc.LEGS_STATE, self._on_legs, rc.STATE_QOS)
+            node.create_subscription(LegCommand, rc.LEGS_COMMAND, self._on_command, rc.COMMAND_QOS)
         node.create_subscription(PatternState, rc.PATTERN_STATE, self._on_pattern_state, rc.ORDER_QOS)
         node.create_subscription(SimulationStatus, f"/{SIM_NODE}/status", self._on_status, 10)
         self._pause = node.create_client(SetBool, f"/{SIM_NODE}/pause")
@@ -179,11 +181,13 @@ class SimulatedRobot:
 
     def __init__(self, real_time_factor: float = 1.0, profile: str = "sim", overrides: Sequence[str] = (),
                  log_dir: Optional[Path] = None, context: Optional[rclpy.context.Context] = None,
-                 patterns: Sequence[str] = ("stand_up", "lay_down", "alternating_tripod", "turn")) -> None:
+                 patterns: Sequence[str] = ("stand_up", "lay_down", "alternating_tripod", "turn"),
+                 record_legs: bool = True) -> None:
         settings = [f"{SIM_NODE}.real_time_factor={real_time_factor}", *overrides]
         self.bringup = Bringup(load_profile(profile).with_overrides(settings), log_dir)
         self.context = context
         self.patterns = list(patterns)
+        self.record_legs = record_legs
         self.observer: Optional[SimObserver] = None
         self.orders: Optional[GaitCommander] = None
         self._spinner: Optional[rc.SpinThread] = None
@@ -199,7 +203,7 @@ class SimulatedRobot:
     def start(self, timeout: float = STARTUP_TIMEOUT_S) -> None:
         """Start the processes and wait until every pattern has registered."""
         self.bringup.start()
-        self.observer = SimObserver(self.context)
+        self.observer = SimObserver(self.context, record_legs=self.record_legs)
         self._spinner = rc.SpinThread([self.observer.node], name="sim_observer")
         self.orders = GaitCommander("sim_session_commander", context=self.context)
         if not self.orders.wait_for_patterns(self.patterns, timeout=timeout):

@@ -54,7 +54,8 @@ class RobotSimulation:
     """The CLHeRo in MuJoCo, driven by six simulated drives."""
 
     def __init__(self, model_parameters: RobotModelParameters = RobotModelParameters(),
-                 drive_parameters: DriveParameters = DriveParameters(), initial_pose: str = "lying") -> None:
+                 drive_parameters: DriveParameters = DriveParameters(), initial_pose: str = "lying",
+                 control_period: float = 0.002) -> None:
         if initial_pose not in INITIAL_POSES:
             raise ValueError(f"initial_pose must be one of {sorted(INITIAL_POSES)}, got {initial_pose!r}")
         # The PD of the drives is applied by MuJoCo's actuators: one set of gains for both.
@@ -65,10 +66,13 @@ class RobotSimulation:
         self.data = mujoco.MjData(self.model)
         self.drives = LegDrives(drive_parameters)
         self.initial_pose = initial_pose
+        #: Physics steps per run of the drives' law (the PD itself acts at every step, in MuJoCo).
+        self.control_steps = max(1, int(round(control_period / self.timestep)))
         joint = self.model.joint
         self._hip_qpos = np.array([joint(f"leg_{leg}").qposadr[0] for leg in LEG_IDS])
         self._hip_dof = np.array([joint(f"leg_{leg}").dofadr[0] for leg in LEG_IDS])
         self._compliance_qpos = np.array([joint(f"leg_{leg}_compliance").qposadr[0] for leg in LEG_IDS])
+        self._compliance_dof = np.array([joint(f"leg_{leg}_compliance").dofadr[0] for leg in LEG_IDS])
         self._actuators = np.array([self.model.actuator(f"leg_{leg}_motor").id for leg in LEG_IDS])
         self._sensor = {name: (self.model.sensor(name).adr[0], self.model.sensor(name).dim[0])
                         for name in ("imu_accelerometer", "imu_gyro", "imu_orientation")}
@@ -131,12 +135,14 @@ class RobotSimulation:
         self.drives.command(pos, vel, acel, decel, new_acel_profile, position_command)
 
     def step(self, count: int = 1) -> None:
-        """Advance count physics steps, running the drives' control law before each."""
-        data, dt = self.data, self.timestep
-        for _ in range(count):
-            data.ctrl[self._actuators] = self.drives.update(dt, data.qpos[self._hip_qpos].tolist(),
+        """Advance count physics steps, running the drives' law once per control period."""
+        data = self.data
+        while count > 0:
+            steps = min(count, self.control_steps)
+            data.ctrl[self._actuators] = self.drives.update(steps * self.timestep, data.qpos[self._hip_qpos].tolist(),
                                                             data.qvel[self._hip_dof].tolist())
-            mujoco.mj_step(self.model, data)
+            mujoco.mj_step(self.model, data, nstep=steps)
+            count -= steps
 
     # ----------------------------------------------------------------- state
     def leg_positions(self) -> np.ndarray:
@@ -157,6 +163,10 @@ class RobotSimulation:
     def leg_compressions(self) -> np.ndarray:
         """Compression of each leg's compliance [m] (positive = shortened)."""
         return self.data.qpos[self._compliance_qpos].copy()
+
+    def leg_compression_rates(self) -> np.ndarray:
+        """Compression velocity of each leg's compliance [m/s]."""
+        return self.data.qvel[self._compliance_dof].copy()
 
     def base_state(self) -> BaseState:
         qpos, qvel = self.data.qpos, self.data.qvel

@@ -8,7 +8,7 @@ sim_control_interface:
     legs_state_rate_hz: 200.0          # [Hz of sim time]
     joint_state_rate_hz: 50.0
     ground_truth_rate_hz: 50.0
-    imu_rate_hz: 100.0
+    imu_rate_hz: 50.0
     clock_rate_hz: 100.0               # /clock granularity of every node on sim time
     status_rate_hz: 10.0               # ~/status [Hz of wall time]
     initial_pose: lying                # lying (legs up, chassis on the floor) or standing

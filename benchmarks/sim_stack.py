@@ -1,0 +1,170 @@
+"""Benchmark of the whole simulated stack (not a test: it prints figures).
+
+The `sim` bring-up profile (MuJoCo at 1 ms physics, legs_state at 200 Hz, the gait pattern
+interface, the command interface, five patterns in one process) in separate processes:
+
+1. time from starting the bring-up to the robot walking (real time; alternating_tripod started
+   as soon as the patterns have registered; "walking" = the gait's first phase, state 3);
+2. with the tripod gait running as fast as the machine allows (real_time_factor 0): the
+   simulation's real-time factor, the legs_state_com rate a pattern sees (sim and wall), and the
+   CPU of every process;
+3. at real time, with a benchmark pattern (this process) commanding the lying robot's legs:
+   the latency from send_commands to the command acting in the MuJoCo drives (the simulation
+   stamps each command that changes a drive with CLOCK_MONOTONIC).
+
+Targets: at least 10x real time with the whole stack; walking within 10 s of the bring-up.
+Writes output/sim_benchmark.json.  ./scripts/bench.sh sim
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import statistics
+import sys
+import tempfile
+import threading
+import time
+
+import rclpy
+
+from clhero_gait_controller import ros_common as rc
+from clhero_gait_controller.clhero_robot import ClheroRobot
+from clhero_gait_controller.robot_geometry import ALL_LEGS
+from clhero_msgs.msg import LegState
+from clhero_sim_control.sim_session import SimulatedRobot
+
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
+from gait_controller_chain import percentile  # noqa: E402
+
+
+#: Commands sent before this long after the pattern started are not measured [s].
+WARM_UP_S = 3.0
+
+
+def time_to_walking(log_dir: pathlib.Path) -> dict:
+    started = time.monotonic()
+    with SimulatedRobot(real_time_factor=1.0, log_dir=log_dir / "walk") as robot:
+        registered = time.monotonic() - started
+        robot.orders.start("alternating_tripod")
+        robot.wait_for_state_entries("alternating_tripod", 3, 1, timeout=60.0)
+        walking = time.monotonic() - started
+    return {"patterns_registered_s": registered, "walking_s": walking}
+
+
+def throughput(log_dir: pathlib.Path, seconds: float, control_period: float) -> dict:
+    overrides = [f"sim_control_interface.control_period={control_period}"]
+    with SimulatedRobot(real_time_factor=0.0, log_dir=log_dir / "max", record_legs=False,
+                        overrides=overrides) as robot:
+        counter = {"count": 0}
+        robot.observer.node.create_subscription(
+            LegState, rc.LEGS_STATE_COM, lambda _: counter.__setitem__("count", counter["count"] + 1), rc.STATE_QOS)
+        robot.orders.start("alternating_tripod")
+        robot.wait_for_state_entries("alternating_tripod", 3, 1, timeout=60.0)
+        processes = robot.bringup.processes
+        cpu_before = {name: process.cpu_seconds() for name, process in processes.items()}
+        own_before = time.process_time()
+        sim_before, states_before, wall_before = robot.sim_time(), counter["count"], time.monotonic()
+        time.sleep(seconds)
+        wall = time.monotonic() - wall_before
+        sim = robot.sim_time() - sim_before
+        states = counter["count"] - states_before
+        cpu = {name: 100.0 * (process.cpu_seconds() - cpu_before[name]) / wall for name, process in processes.items()}
+        cpu["benchmark observer (this process)"] = 100.0 * (time.process_time() - own_before) / wall
+        cycles = len(robot.entries("alternating_tripod", 3))
+    return {"real_time_factor": sim / wall, "sim_seconds": sim, "wall_seconds": wall,
+            "legs_state_com_per_sim_second": states / sim if sim else 0.0,
+            "legs_state_com_per_wall_second": states / wall, "cpu_percent_of_one_core": cpu,
+            "tripod_cycles_walked": cycles}
+
+
+def command_latency(log_dir: pathlib.Path, samples: int) -> dict:
+    with SimulatedRobot(real_time_factor=1.0, log_dir=log_dir / "latency", record_legs=False) as robot:
+        bench = ClheroRobot("latency_bench", context=robot.context)
+        sent: list[float] = []
+        done = threading.Event()
+
+        def state_1(pattern: ClheroRobot) -> None:
+            for _ in pattern.state_loop(rate_hz=5.0):  # a new command every 0.2 s
+                if len(sent) == samples:
+                    done.set()
+                    continue
+                pattern.set_leg_velocity(ALL_LEGS, 0.5 if len(sent) % 2 else -0.5)
+                sent.append(time.monotonic())
+                pattern.send_commands()
+
+        bench.attach_state(1, state_1, initial=True)
+        bench.buffer_commands(True)
+        bench.start()
+        spinner = rc.SpinThread([bench.node], name="latency_bench")
+        try:
+            robot.patterns.append("latency_bench")
+            robot.orders.wait_for_patterns(["latency_bench"], timeout=30.0)
+            latencies: list[float] = []
+            robot.orders.start("latency_bench")
+            time.sleep(WARM_UP_S)  # the first seconds after start-up are slower: not the steady state
+            sent.clear()
+            seen = time.monotonic()
+            deadline = time.monotonic() + 30.0 + samples * 0.3
+            while (not done.is_set() or len(latencies) < len(sent)) and time.monotonic() < deadline:
+                status = robot.observer.status
+                if status is not None and status.last_command_applied_monotonic_s > seen:
+                    seen = status.last_command_applied_monotonic_s
+                    previous = [t for t in sent if t <= seen]
+                    if previous:
+                        latencies.append(1000.0 * (seen - previous[-1]))
+                time.sleep(0.01)
+            robot.orders.stop("latency_bench")
+        finally:
+            spinner.stop()
+            bench.shutdown()
+            bench.node.destroy_node()
+    return {"samples": len(latencies), "p50_ms": percentile(latencies, 0.5), "p99_ms": percentile(latencies, 0.99),
+            "max_ms": max(latencies), "mean_ms": statistics.fmean(latencies)}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--duration-s", type=float, default=15.0, help="throughput window [s of wall time]")
+    parser.add_argument("--latency-samples", type=int, default=30)
+    parser.add_argument("--control-period", type=float, default=0.002,
+                        help="the drives' law period in the throughput run [s] (0.005 = 200 Hz)")
+    parser.add_argument("--output-dir", default="output")
+    options = parser.parse_args()
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    output_dir = pathlib.Path(options.output_dir)
+    output_dir.mkdir(parents=True, exist_ok=True)
+    log_dir = pathlib.Path(tempfile.mkdtemp(prefix="clhero_sim_bench_"))
+    rclpy.init(args=["sim_benchmark", "--ros-args", "--log-level", "warn"])
+    try:
+        startup = time_to_walking(log_dir)
+        print(f"bring-up -> patterns registered {startup['patterns_registered_s']:.1f} s, "
+              f"-> walking {startup['walking_s']:.1f} s (target <= 10 s)")
+        result = throughput(log_dir, options.duration_s, options.control_period)
+        print(f"real-time factor, whole stack walking, 1 ms physics, drives every "
+              f"{1000 * options.control_period:g} ms, 200 Hz legs_state: "
+              f"{result['real_time_factor']:.1f}x (target >= 10x); {result['tripod_cycles_walked']} cycles")
+        print(f"legs_state_com seen by a pattern: {result['legs_state_com_per_sim_second']:.0f} per sim second, "
+              f"{result['legs_state_com_per_wall_second']:.0f} per wall second")
+        for name, percent in result["cpu_percent_of_one_core"].items():
+            print(f"  CPU {name:<36} {percent:5.1f} % of one core")
+        latency = command_latency(log_dir, options.latency_samples)
+        print(f"command latency send_commands -> MuJoCo drive ({latency['samples']} samples, real time): "
+              f"p50 {latency['p50_ms']:.2f} ms, p99 {latency['p99_ms']:.2f} ms, max {latency['max_ms']:.2f} ms")
+    finally:
+        rclpy.shutdown()
+    report = {"control_period_s": options.control_period, "startup": startup, "throughput": result, "command_latency": latency, "cores": os.cpu_count(),
+              "python": sys.version.split()[0], "logs": str(log_dir)}
+    path = output_dir / "sim_benchmark.json"
+    temporary = path.with_name(path.name + ".tmp")
+    temporary.write_text(json.dumps(report, indent=2))
+    os.replace(temporary, path)
+    print(f"written to {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
