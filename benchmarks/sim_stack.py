@@ -156,7 +156,8 @@ def main() -> int:
               f"p50 {latency['p50_ms']:.2f} ms, p99 {latency['p99_ms']:.2f} ms, max {latency['max_ms']:.2f} ms")
     finally:
         rclpy.shutdown()
-    report = {"control_period_s": options.control_period, "startup": startup, "throughput": result, "command_latency": latency, "cores": os.cpu_count(),
+    report = {"control_period_s": options.control_period, "startup": startup, "throughput": result,
+              "command_latency": latency, "cores": os.cpu_count(),
               "python": sys.version.split()[0], "logs": str(log_dir)}
     path = output_dir / "sim_benchmark.json"
     temporary = path.with_name(path.name + ".tmp")

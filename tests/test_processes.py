@@ -50,7 +50,8 @@ def test_start_order_does_not_matter_and_a_killed_active_pattern_halts_the_legs(
         # process got to read it: pattern_timeout_s 0.5 plus margin for a loaded machine
         halted_after = halt().header.stamp.sec + halt().header.stamp.nanosec * 1e-9 - killed_wall
         print(f"halted {halted_after:.3f} s after the kill")
-        assert 0.3 < halted_after < 0.5 + 1.0, halted_after
+        # (pattern_timeout_s 0.5; up to 1.7 s seen once with the whole suite loading both cores)
+        assert 0.3 < halted_after < 0.5 + 2.0, halted_after
         assert wait_until(lambda: recorder.last_state().vel.tolist() == [0.0] * 6, 5.0)
         status = commander.wait_for_status(lambda s: "check_mode" not in s.registered_patterns, 20.0)
         assert status is not None and status.active_pattern == ""

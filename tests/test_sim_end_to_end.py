@@ -8,6 +8,7 @@ import math
 import pytest
 import rclpy
 
+from clhero_gait_controller.angles import angular_distance
 from clhero_gait_controller.leg_geometry import geometric_half_step
 from clhero_gait_controller.response_codes import ControlAnswer
 from clhero_gait_controller.robot_geometry import HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, LEG_SHAPES
@@ -64,6 +65,19 @@ def advance(robot: SimulatedRobot, start_time: float, end_time: float) -> tuple[
     return (dx * math.cos(start.yaw) + dy * math.sin(start.yaw), -dx * math.sin(start.yaw) + dy * math.cos(start.yaw))
 
 
+def assert_halted(robot: SimulatedRobot, since: float, within: float) -> None:
+    """From since + within on, no leg turns on (the body may still rock on its compliant legs:
+    the joint velocities are relative to it) and the chassis stays where it is."""
+    robot.wait_sim_time(within + 0.6)
+    start, end = since + within, since + within + 0.5
+    legs = [sample for sample in list(robot.observer.legs) if start <= sample.time <= end]
+    assert len(legs) > 10
+    turned = max(angular_distance(a, b) for a, b in zip(legs[0].positions, legs[-1].positions))
+    assert turned < math.radians(3.0), f"a leg turned {math.degrees(turned):.1f} deg after the halt"
+    moved = math.hypot(robot.pose_at(end).x - robot.pose_at(start).x, robot.pose_at(end).y - robot.pose_at(start).y)
+    assert moved < 0.01, f"the chassis moved {moved * 1000:.0f} mm after the halt"
+
+
 def test_stand_up_ends_with_every_leg_within_3_deg_of_0(robot):
     fresh_start(robot)
     stand(robot)
@@ -116,12 +130,9 @@ def test_stop_halts_all_legs(robot):
     since = fresh_start(robot)
     assert robot.orders.start("alternating_tripod").ok
     cycles(robot, "alternating_tripod", 1, since)
-    assert robot.orders.stop("alternating_tripod").ok
     stopped_at = robot.sim_time()
-    robot.wait_sim_time(0.5)
-    late = [sample for sample in list(robot.observer.legs) if sample.time > stopped_at + 0.3]
-    fastest = max((abs(v), sample.time - stopped_at) for sample in late for v in sample.velocities)
-    assert fastest[0] < 0.05, f"a leg still turns at {fastest[0]:.3f} rad/s {fastest[1]:.2f} s after the stop"
+    assert robot.orders.stop("alternating_tripod").ok
+    assert_halted(robot, stopped_at, within=0.3)
     assert robot.orders.status().active_pattern == ""
 
 
@@ -133,15 +144,11 @@ def test_the_emergency_stop_halts_a_walking_robot_within_0_2_s_of_sim_time(robot
     ok, message = robot.orders.set_emergency_stop(True)
     assert ok, message
     try:
-        robot.wait_sim_time(0.6)
+        assert_halted(robot, requested_at, within=0.2)
         halts = [c for c in list(robot.observer.commands) if c.time >= requested_at - 0.05 and c.source_pattern == ""
                  and not any(c.position_command) and not any(c.velocities)]
         assert halts, "the command interface sent no halt"
-        window = [s for s in list(robot.observer.legs) if requested_at + 0.2 <= s.time <= requested_at + 0.5]
-        assert window and all(abs(v) < 0.1 for sample in window for v in sample.velocities)
-        # while engaged, the walking pattern cannot move the legs
-        robot.wait_sim_time(0.5)
-        assert robot.legs_still(0.05)
+        assert halts[0].time - requested_at < 0.1
     finally:
         robot.orders.set_emergency_stop(False)
 

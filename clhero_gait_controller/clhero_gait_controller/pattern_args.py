@@ -154,7 +154,8 @@ class ArgConstraint:
         try:
             tree = ast.parse(self.expression, mode="eval")
         except SyntaxError as error:
-            raise ValueError(f"constraint {self.name}: {self.expression!r} is not an expression ({error.msg})") from None
+            raise ValueError(f"constraint {self.name}: {self.expression!r} is not an expression "
+                             f"({error.msg})") from None
         self._check(tree.body)
 
     def _check(self, node: ast.AST) -> None:

@@ -9,9 +9,9 @@ args are read at every state entry, so update_args changes a running gait at the
 from __future__ import annotations
 
 from ..clhero_robot import ClheroRobot, pattern_main
-from ..gait_math import TripodPhases, stand_up_moves
+from ..gait_math import TripodPhases
 from ..robot_geometry import TRIPOD_1, TRIPOD_2
-from .common import declare_in_position_tolerance, move_and_wait
+from .common import declare_in_position_tolerance, move_and_wait, stand_up_state
 from .tripod_args import TRIPOD_ARGS, TRIPOD_CONSTRAINTS
 
 PATTERN_NAME = "alternating_tripod"
@@ -33,10 +33,6 @@ def build(**robot_kwargs) -> ClheroRobot:
     robot = ClheroRobot(PATTERN_NAME, args=TRIPOD_ARGS, constraints=TRIPOD_CONSTRAINTS, **robot_kwargs)
     tolerance = declare_in_position_tolerance(robot, default_deg=5.0)
 
-    def stand(robot: ClheroRobot) -> None:
-        moves = stand_up_moves(robot.leg_positions(), robot.arg("stand_up_velocity"), tolerance)
-        move_and_wait(robot, {leg: (0.0, velocity) for leg, velocity in moves.items()}, tolerance, next_state=2)
-
     def position_legs(robot: ClheroRobot) -> None:
         gait = phases(robot)
         moves = {leg: (gait.take_off_angle, +gait.ground_velocity) for leg in TRIPOD_1}
@@ -49,7 +45,7 @@ def build(**robot_kwargs) -> ClheroRobot:
     def tripod_2_aerial(robot: ClheroRobot) -> None:
         move_and_wait(robot, half_step(robot, on_ground=TRIPOD_1, aerial=TRIPOD_2), tolerance, next_state=3)
 
-    robot.attach_state(1, stand, initial=True)
+    robot.attach_state(1, stand_up_state(tolerance, "stand_up_velocity", next_state=2), initial=True)
     robot.attach_state(2, position_legs)
     robot.attach_state(3, tripod_1_aerial)
     robot.attach_state(4, tripod_2_aerial)

@@ -7,10 +7,11 @@ helpers do that on the Clhero_robot API (buffered commands, re-sent until accept
 from __future__ import annotations
 
 import math
-from typing import Mapping, Optional
+from typing import Callable, Mapping, Optional
 
 from .. import ros_common as rc
 from ..clhero_robot import ClheroRobot
+from ..gait_math import stand_up_moves
 
 #: Loop rate of the pattern states [Hz] (the original ran its states at 100 Hz).
 STATE_RATE_HZ = 100.0
@@ -36,3 +37,14 @@ def move_and_wait(robot: ClheroRobot, moves: Mapping[int, tuple[float, float]], 
             sent = robot.send_commands()
         elif next_state is not None and (not legs or robot.legs_at(targets, tolerance, legs=legs)):
             robot.transition(next_state)
+
+
+def stand_up_state(tolerance: float, velocity_arg: str,
+                   next_state: Optional[int]) -> Callable[[ClheroRobot], None]:
+    """A state taking every leg to 0 (standing) at the speed of arg velocity_arg, then next_state."""
+
+    def stand(robot: ClheroRobot) -> None:
+        moves = stand_up_moves(robot.leg_positions(), robot.arg(velocity_arg), tolerance)
+        move_and_wait(robot, {leg: (0.0, velocity) for leg, velocity in moves.items()}, tolerance, next_state)
+
+    return stand

@@ -7,9 +7,8 @@ chassis up. Legs short of 160 deg turn back to 0 the shorter way at 0.8 of the s
 from __future__ import annotations
 
 from ..clhero_robot import ClheroRobot, pattern_main
-from ..gait_math import stand_up_moves
 from ..pattern_args import ArgSpec
-from .common import declare_in_position_tolerance, move_and_wait
+from .common import declare_in_position_tolerance, stand_up_state
 
 PATTERN_NAME = "stand_up"
 
@@ -20,12 +19,7 @@ ARGS = [ArgSpec("velocity", "float", 2.0, minimum=0.1, maximum=12.0, unit="rad/s
 def build(**robot_kwargs) -> ClheroRobot:
     robot = ClheroRobot(PATTERN_NAME, args=ARGS, **robot_kwargs)
     tolerance = declare_in_position_tolerance(robot, default_deg=2.0)
-
-    def state_1(robot: ClheroRobot) -> None:
-        moves = stand_up_moves(robot.leg_positions(), robot.arg("velocity"), tolerance)
-        move_and_wait(robot, {leg: (0.0, velocity) for leg, velocity in moves.items()}, tolerance, next_state=None)
-
-    robot.attach_state(1, state_1, initial=True)
+    robot.attach_state(1, stand_up_state(tolerance, "velocity", next_state=None), initial=True)
     robot.buffer_commands(True)
     return robot
 

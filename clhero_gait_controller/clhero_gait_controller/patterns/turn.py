@@ -12,10 +12,10 @@ from __future__ import annotations
 import math
 
 from ..clhero_robot import ClheroRobot, pattern_main
-from ..gait_math import TripodPhases, stand_up_moves, turning_senses
+from ..gait_math import TripodPhases, turning_senses
 from ..pattern_args import ArgSpec
 from ..robot_geometry import TRIPOD_1, TRIPOD_2
-from .common import declare_in_position_tolerance, move_and_wait
+from .common import declare_in_position_tolerance, move_and_wait, stand_up_state
 from .tripod_args import TRIPOD_ARGS, TRIPOD_CONSTRAINTS
 
 PATTERN_NAME = "turn"
@@ -37,10 +37,6 @@ def build(**robot_kwargs) -> ClheroRobot:
     robot = ClheroRobot(PATTERN_NAME, args=ARGS, constraints=TRIPOD_CONSTRAINTS, **robot_kwargs)
     tolerance = declare_in_position_tolerance(robot, default_deg=5.0)
 
-    def stand(robot: ClheroRobot) -> None:
-        moves = stand_up_moves(robot.leg_positions(), robot.arg("stand_up_velocity"), tolerance)
-        move_and_wait(robot, {leg: (0.0, velocity) for leg, velocity in moves.items()}, tolerance, next_state=2)
-
     def position_legs(robot: ClheroRobot) -> None:
         speed = POSITIONING_SPEED_FACTOR * robot.arg("stand_up_velocity")
         # Tripod 1 stays where standing up left it (at 0, holding): only tripod 2 moves.
@@ -52,7 +48,7 @@ def build(**robot_kwargs) -> ClheroRobot:
     def tripod_1_aerial(robot: ClheroRobot) -> None:
         move_and_wait(robot, half_step(robot, on_ground=TRIPOD_2, aerial=TRIPOD_1), tolerance, next_state=3)
 
-    robot.attach_state(1, stand, initial=True)
+    robot.attach_state(1, stand_up_state(tolerance, "stand_up_velocity", next_state=2), initial=True)
     robot.attach_state(2, position_legs)
     robot.attach_state(3, tripod_2_aerial)
     robot.attach_state(4, tripod_1_aerial)
