@@ -195,7 +195,7 @@ def run(output: Path, real_time_factor: float, leg_shape: str) -> int:
             phases.append(("lay_down", begin, robot.sim_time()))
             final = robot.latest_pose()
             poses, legs, _ = robot.observer.snapshot()
-            status = robot.observer.status
+            ready_after = robot.ready_after_s
 
         metrics = walk_metrics(start_pose, end_pose, poses, CYCLES, LEG_SHAPES[leg_shape].outer_radius_m, leg_shape)
         turn_poses = [pose for pose in poses if turn_start.time <= pose.time <= turn_end.time]
@@ -206,7 +206,8 @@ def run(output: Path, real_time_factor: float, leg_shape: str) -> int:
                      "centre_moved_m": math.hypot(turn_end.x - turn_start.x, turn_end.y - turn_start.y)},
             "final": {"hip_height_m": final.z, "x_m": final.x, "y_m": final.y},
             "sim_time_s": final.time, "wall_time_s": wall,
-            "measured_real_time_factor": status.real_time_factor if status else None,
+            "stack_up_s": ready_after,
+            "measured_real_time_factor": final.time / max(1e-9, wall - ready_after),
         }
         plot(output / "walk_plot.png", poses, legs, phases)
         write_json(output / "report.json", report)
@@ -251,7 +252,8 @@ def print_report(report: dict, output: Path, snapshot: Optional[Path]) -> None:
           f"(chassis resting)")
     rtf = report.get("measured_real_time_factor")
     print(f"  time                   {report['sim_time_s']:.1f} s sim, {report['wall_time_s']:.1f} s wall "
-          f"(including start-up; simulation at {rtf:.1f}x real time)" if rtf else "")
+          f"(including {report['stack_up_s']:.1f} s of start-up; the simulation ran at {rtf:.1f}x real time, "
+          f"rendering included)")
     print(f"\nWritten to {output}/: report.json, walk_plot.png"
           + (", snapshot.png, walk.gif, frames/" if snapshot else " (no rendering: no EGL/OSMesa; see README)")
           + ", logs/")
