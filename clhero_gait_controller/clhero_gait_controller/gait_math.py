@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Mapping, Optional, Sequence
 
 from .angles import TWO_PI, is_near, signed_difference
 from .robot_geometry import LEFT_LEGS, LEG_IDS, MAX_LEG_VELOCITY, THESIS_MAX_TAKE_OFF_RAD
@@ -72,6 +72,14 @@ class TripodPhases:
         if on_ground:
             return (self.take_off_angle if forward else self.landing_angle), sense * self.ground_velocity
         return (self.landing_angle if forward else self.take_off_angle), sense * self.air_velocity
+
+
+    def half_step(self, on_ground: Sequence[int], aerial: Sequence[int],
+                  senses: Optional[Mapping[int, float]] = None) -> dict[int, tuple[float, float]]:
+        """{leg: (target, signed velocity)} of one phase; senses per leg (default: all forward)."""
+        moves = {leg: self.phase_command(True, senses[leg] if senses else 1.0) for leg in on_ground}
+        moves.update({leg: self.phase_command(False, senses[leg] if senses else 1.0) for leg in aerial})
+        return moves
 
 
 def turning_senses(direction: str) -> dict[int, float]:

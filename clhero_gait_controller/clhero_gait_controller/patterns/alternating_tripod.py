@@ -23,10 +23,7 @@ def phases(robot: ClheroRobot) -> TripodPhases:
 
 
 def half_step(robot: ClheroRobot, on_ground: tuple[int, ...], aerial: tuple[int, ...]) -> dict:
-    gait = phases(robot)
-    moves = {leg: gait.phase_command(on_ground=True, sense=+1.0) for leg in on_ground}
-    moves.update({leg: gait.phase_command(on_ground=False, sense=+1.0) for leg in aerial})
-    return moves
+    return phases(robot).half_step(on_ground, aerial)
 
 
 def build(**robot_kwargs) -> ClheroRobot:

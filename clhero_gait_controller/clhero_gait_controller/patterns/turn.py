@@ -27,10 +27,7 @@ POSITIONING_SPEED_FACTOR = 2.0
 
 def half_step(robot: ClheroRobot, on_ground: tuple[int, ...], aerial: tuple[int, ...]) -> dict:
     gait = TripodPhases(robot.arg("ground_angle"), robot.arg("ground_velocity"))
-    senses = turning_senses(robot.arg("direction"))
-    moves = {leg: gait.phase_command(on_ground=True, sense=senses[leg]) for leg in on_ground}
-    moves.update({leg: gait.phase_command(on_ground=False, sense=senses[leg]) for leg in aerial})
-    return moves
+    return gait.half_step(on_ground, aerial, turning_senses(robot.arg("direction")))
 
 
 def build(**robot_kwargs) -> ClheroRobot:
