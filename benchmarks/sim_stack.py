@@ -40,6 +40,8 @@ sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from gait_controller_chain import percentile  # noqa: E402
 
 
+#: Length of the legs_state_com counting window [s of wall time].
+RATE_WINDOW_S = 4.0
 #: Commands sent before this long after the pattern started are not measured [s].
 WARM_UP_S = 3.0
 
@@ -54,29 +56,34 @@ def time_to_walking(log_dir: pathlib.Path) -> dict:
     return {"patterns_registered_s": registered, "walking_s": walking}
 
 
-def throughput(log_dir: pathlib.Path, seconds: float, control_period: float) -> dict:
-    overrides = [f"sim_control_interface.control_period={control_period}"]
+def throughput(log_dir: pathlib.Path, seconds: float, control_period: float, extra: list[str]) -> dict:
+    overrides = [f"sim_control_interface.control_period={control_period}", *extra]
     with SimulatedRobot(real_time_factor=0.0, log_dir=log_dir / "max", record_legs=False,
                         overrides=overrides) as robot:
-        counter = {"count": 0}
-        robot.observer.node.create_subscription(
-            LegState, rc.LEGS_STATE_COM, lambda _: counter.__setitem__("count", counter["count"] + 1), rc.STATE_QOS)
         robot.orders.start("alternating_tripod")
         robot.wait_for_state_entries("alternating_tripod", 3, 1, timeout=60.0)
         processes = robot.bringup.processes
         cpu_before = {name: process.cpu_seconds() for name, process in processes.items()}
         own_before = time.process_time()
-        sim_before, states_before, wall_before = robot.sim_time(), counter["count"], time.monotonic()
+        sim_before, wall_before = robot.sim_time(), time.monotonic()
         time.sleep(seconds)
         wall = time.monotonic() - wall_before
         sim = robot.sim_time() - sim_before
-        states = counter["count"] - states_before
         cpu = {name: 100.0 * (process.cpu_seconds() - cpu_before[name]) / wall for name, process in processes.items()}
         cpu["benchmark observer (this process)"] = 100.0 * (time.process_time() - own_before) / wall
         cycles = len(robot.entries("alternating_tripod", 3))
+        # The relay rate in a window of its own: counting it here costs the stack CPU.
+        counter = {"count": 0}
+        robot.observer.node.create_subscription(
+            LegState, rc.LEGS_STATE_COM, lambda _: counter.__setitem__("count", counter["count"] + 1), rc.STATE_QOS)
+        time.sleep(1.0)
+        sim_start, count_start, wall_start = robot.sim_time(), counter["count"], time.monotonic()
+        time.sleep(RATE_WINDOW_S)
+        states = counter["count"] - count_start
+        state_sim, state_wall = robot.sim_time() - sim_start, time.monotonic() - wall_start
     return {"real_time_factor": sim / wall, "sim_seconds": sim, "wall_seconds": wall,
-            "legs_state_com_per_sim_second": states / sim if sim else 0.0,
-            "legs_state_com_per_wall_second": states / wall, "cpu_percent_of_one_core": cpu,
+            "legs_state_com_per_sim_second": states / state_sim if state_sim else 0.0,
+            "legs_state_com_per_wall_second": states / state_wall, "cpu_percent_of_one_core": cpu,
             "tripod_cycles_walked": cycles}
 
 
@@ -129,8 +136,10 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--duration-s", type=float, default=15.0, help="throughput window [s of wall time]")
     parser.add_argument("--latency-samples", type=int, default=30)
-    parser.add_argument("--control-period", type=float, default=0.002,
-                        help="the drives' law period in the throughput run [s] (0.005 = 200 Hz)")
+    parser.add_argument("--control-period", type=float, default=0.005,
+                        help="the drives' law period in the throughput run [s] (default 200 Hz)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="PROCESS.PARAM=VALUE",
+                        help="bring-up override for the throughput run (repeatable)")
     parser.add_argument("--output-dir", default="output")
     options = parser.parse_args()
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -143,7 +152,7 @@ def main() -> int:
         startup = time_to_walking(log_dir)
         print(f"bring-up -> patterns registered {startup['patterns_registered_s']:.1f} s, "
               f"-> walking {startup['walking_s']:.1f} s (target <= 10 s)")
-        result = throughput(log_dir, options.duration_s, options.control_period)
+        result = throughput(log_dir, options.duration_s, options.control_period, options.overrides)
         print(f"real-time factor, whole stack walking, 1 ms physics, drives every "
               f"{1000 * options.control_period:g} ms, 200 Hz legs_state: "
               f"{result['real_time_factor']:.1f}x (target >= 10x); {result['tripod_cycles_walked']} cycles")
@@ -156,8 +165,8 @@ def main() -> int:
               f"p50 {latency['p50_ms']:.2f} ms, p99 {latency['p99_ms']:.2f} ms, max {latency['max_ms']:.2f} ms")
     finally:
         rclpy.shutdown()
-    report = {"control_period_s": options.control_period, "startup": startup, "throughput": result,
-              "command_latency": latency, "cores": os.cpu_count(),
+    report = {"control_period_s": options.control_period, "overrides": options.overrides, "startup": startup,
+              "throughput": result, "command_latency": latency, "cores": os.cpu_count(),
               "python": sys.version.split()[0], "logs": str(log_dir)}
     path = output_dir / "sim_benchmark.json"
     temporary = path.with_name(path.name + ".tmp")

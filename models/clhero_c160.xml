@@ -42,10 +42,10 @@
       <geom name="leg_1_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_1">
         <joint name="leg_1_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_1_c0" class="leg" fromto="-0.0265193 0 -0.00713878 -0.00112769 0 -0.00247091" size="0.003" mass="0.00516667"/>
-        <geom name="leg_1_c1" class="leg" fromto="-0.00112769 0 -0.00247091 0.0243889 0 -0.0063983" size="0.003" mass="0.00516667"/>
-        <geom name="leg_1_c2" class="leg" fromto="0.0243889 0 -0.0063983 0.0472017 0 -0.0184855" size="0.003" mass="0.00516667"/>
-        <geom name="leg_1_c3" class="leg" fromto="0.0472017 0 -0.0184855 0.0647815 0 -0.0373926" size="0.003" mass="0.00516667"/>
+        <geom name="leg_1_c0" class="leg" fromto="-0.0265193 0 -0.00713878 -0.00112769 0 -0.00247091" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
+        <geom name="leg_1_c1" class="leg" fromto="-0.00112769 0 -0.00247091 0.0243889 0 -0.0063983" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
+        <geom name="leg_1_c2" class="leg" fromto="0.0243889 0 -0.0063983 0.0472017 0 -0.0184855" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
+        <geom name="leg_1_c3" class="leg" fromto="0.0472017 0 -0.0184855 0.0647815 0 -0.0373926" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
         <geom name="leg_1_c4" class="leg" fromto="0.0647815 0 -0.0373926 0.0751792 0 -0.0610233" size="0.003" mass="0.00516667"/>
         <geom name="leg_1_c5" class="leg" fromto="0.0751792 0 -0.0610233 0.0772422 0 -0.0867578" size="0.003" mass="0.00516667"/>
         <geom name="leg_1_c6" class="leg" fromto="0.0772422 0 -0.0867578 0.0707418 0 -0.111743" size="0.003" mass="0.00516667"/>
@@ -67,10 +67,10 @@
       <geom name="leg_2_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_2">
         <joint name="leg_2_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_2_c0" class="leg" fromto="-0.0265193 0 -0.00713878 -0.00112769 0 -0.00247091" size="0.003" mass="0.00516667"/>
-        <geom name="leg_2_c1" class="leg" fromto="-0.00112769 0 -0.00247091 0.0243889 0 -0.0063983" size="0.003" mass="0.00516667"/>
-        <geom name="leg_2_c2" class="leg" fromto="0.0243889 0 -0.0063983 0.0472017 0 -0.0184855" size="0.003" mass="0.00516667"/>
-        <geom name="leg_2_c3" class="leg" fromto="0.0472017 0 -0.0184855 0.0647815 0 -0.0373926" size="0.003" mass="0.00516667"/>
+        <geom name="leg_2_c0" class="leg" fromto="-0.0265193 0 -0.00713878 -0.00112769 0 -0.00247091" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
+        <geom name="leg_2_c1" class="leg" fromto="-0.00112769 0 -0.00247091 0.0243889 0 -0.0063983" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
+        <geom name="leg_2_c2" class="leg" fromto="0.0243889 0 -0.0063983 0.0472017 0 -0.0184855" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
+        <geom name="leg_2_c3" class="leg" fromto="0.0472017 0 -0.0184855 0.0647815 0 -0.0373926" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
         <geom name="leg_2_c4" class="leg" fromto="0.0647815 0 -0.0373926 0.0751792 0 -0.0610233" size="0.003" mass="0.00516667"/>
         <geom name="leg_2_c5" class="leg" fromto="0.0751792 0 -0.0610233 0.0772422 0 -0.0867578" size="0.003" mass="0.00516667"/>
         <geom name="leg_2_c6" class="leg" fromto="0.0772422 0 -0.0867578 0.0707418 0 -0.111743" size="0.003" mass="0.00516667"/>
@@ -92,10 +92,10 @@
       <geom name="leg_3_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_3">
         <joint name="leg_3_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_3_c0" class="leg" fromto="-0.0265193 0 -0.00713878 -0.00112769 0 -0.00247091" size="0.003" mass="0.00516667"/>
-        <geom name="leg_3_c1" class="leg" fromto="-0.00112769 0 -0.00247091 0.0243889 0 -0.0063983" size="0.003" mass="0.00516667"/>
-        <geom name="leg_3_c2" class="leg" fromto="0.0243889 0 -0.0063983 0.0472017 0 -0.0184855" size="0.003" mass="0.00516667"/>
-        <geom name="leg_3_c3" class="leg" fromto="0.0472017 0 -0.0184855 0.0647815 0 -0.0373926" size="0.003" mass="0.00516667"/>
+        <geom name="leg_3_c0" class="leg" fromto="-0.0265193 0 -0.00713878 -0.00112769 0 -0.00247091" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
+        <geom name="leg_3_c1" class="leg" fromto="-0.00112769 0 -0.00247091 0.0243889 0 -0.0063983" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
+        <geom name="leg_3_c2" class="leg" fromto="0.0243889 0 -0.0063983 0.0472017 0 -0.0184855" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
+        <geom name="leg_3_c3" class="leg" fromto="0.0472017 0 -0.0184855 0.0647815 0 -0.0373926" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
         <geom name="leg_3_c4" class="leg" fromto="0.0647815 0 -0.0373926 0.0751792 0 -0.0610233" size="0.003" mass="0.00516667"/>
         <geom name="leg_3_c5" class="leg" fromto="0.0751792 0 -0.0610233 0.0772422 0 -0.0867578" size="0.003" mass="0.00516667"/>
         <geom name="leg_3_c6" class="leg" fromto="0.0772422 0 -0.0867578 0.0707418 0 -0.111743" size="0.003" mass="0.00516667"/>
@@ -117,10 +117,10 @@
       <geom name="leg_4_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_4">
         <joint name="leg_4_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_4_c0" class="leg" fromto="-0.0265193 0 -0.00713878 -0.00112769 0 -0.00247091" size="0.003" mass="0.00516667"/>
-        <geom name="leg_4_c1" class="leg" fromto="-0.00112769 0 -0.00247091 0.0243889 0 -0.0063983" size="0.003" mass="0.00516667"/>
-        <geom name="leg_4_c2" class="leg" fromto="0.0243889 0 -0.0063983 0.0472017 0 -0.0184855" size="0.003" mass="0.00516667"/>
-        <geom name="leg_4_c3" class="leg" fromto="0.0472017 0 -0.0184855 0.0647815 0 -0.0373926" size="0.003" mass="0.00516667"/>
+        <geom name="leg_4_c0" class="leg" fromto="-0.0265193 0 -0.00713878 -0.00112769 0 -0.00247091" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
+        <geom name="leg_4_c1" class="leg" fromto="-0.00112769 0 -0.00247091 0.0243889 0 -0.0063983" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
+        <geom name="leg_4_c2" class="leg" fromto="0.0243889 0 -0.0063983 0.0472017 0 -0.0184855" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
+        <geom name="leg_4_c3" class="leg" fromto="0.0472017 0 -0.0184855 0.0647815 0 -0.0373926" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
         <geom name="leg_4_c4" class="leg" fromto="0.0647815 0 -0.0373926 0.0751792 0 -0.0610233" size="0.003" mass="0.00516667"/>
         <geom name="leg_4_c5" class="leg" fromto="0.0751792 0 -0.0610233 0.0772422 0 -0.0867578" size="0.003" mass="0.00516667"/>
         <geom name="leg_4_c6" class="leg" fromto="0.0772422 0 -0.0867578 0.0707418 0 -0.111743" size="0.003" mass="0.00516667"/>
@@ -142,10 +142,10 @@
       <geom name="leg_5_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_5">
         <joint name="leg_5_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_5_c0" class="leg" fromto="-0.0265193 0 -0.00713878 -0.00112769 0 -0.00247091" size="0.003" mass="0.00516667"/>
-        <geom name="leg_5_c1" class="leg" fromto="-0.00112769 0 -0.00247091 0.0243889 0 -0.0063983" size="0.003" mass="0.00516667"/>
-        <geom name="leg_5_c2" class="leg" fromto="0.0243889 0 -0.0063983 0.0472017 0 -0.0184855" size="0.003" mass="0.00516667"/>
-        <geom name="leg_5_c3" class="leg" fromto="0.0472017 0 -0.0184855 0.0647815 0 -0.0373926" size="0.003" mass="0.00516667"/>
+        <geom name="leg_5_c0" class="leg" fromto="-0.0265193 0 -0.00713878 -0.00112769 0 -0.00247091" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
+        <geom name="leg_5_c1" class="leg" fromto="-0.00112769 0 -0.00247091 0.0243889 0 -0.0063983" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
+        <geom name="leg_5_c2" class="leg" fromto="0.0243889 0 -0.0063983 0.0472017 0 -0.0184855" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
+        <geom name="leg_5_c3" class="leg" fromto="0.0472017 0 -0.0184855 0.0647815 0 -0.0373926" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
         <geom name="leg_5_c4" class="leg" fromto="0.0647815 0 -0.0373926 0.0751792 0 -0.0610233" size="0.003" mass="0.00516667"/>
         <geom name="leg_5_c5" class="leg" fromto="0.0751792 0 -0.0610233 0.0772422 0 -0.0867578" size="0.003" mass="0.00516667"/>
         <geom name="leg_5_c6" class="leg" fromto="0.0772422 0 -0.0867578 0.0707418 0 -0.111743" size="0.003" mass="0.00516667"/>
@@ -167,10 +167,10 @@
       <geom name="leg_6_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_6">
         <joint name="leg_6_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_6_c0" class="leg" fromto="-0.0265193 0 -0.00713878 -0.00112769 0 -0.00247091" size="0.003" mass="0.00516667"/>
-        <geom name="leg_6_c1" class="leg" fromto="-0.00112769 0 -0.00247091 0.0243889 0 -0.0063983" size="0.003" mass="0.00516667"/>
-        <geom name="leg_6_c2" class="leg" fromto="0.0243889 0 -0.0063983 0.0472017 0 -0.0184855" size="0.003" mass="0.00516667"/>
-        <geom name="leg_6_c3" class="leg" fromto="0.0472017 0 -0.0184855 0.0647815 0 -0.0373926" size="0.003" mass="0.00516667"/>
+        <geom name="leg_6_c0" class="leg" fromto="-0.0265193 0 -0.00713878 -0.00112769 0 -0.00247091" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
+        <geom name="leg_6_c1" class="leg" fromto="-0.00112769 0 -0.00247091 0.0243889 0 -0.0063983" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
+        <geom name="leg_6_c2" class="leg" fromto="0.0243889 0 -0.0063983 0.0472017 0 -0.0184855" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
+        <geom name="leg_6_c3" class="leg" fromto="0.0472017 0 -0.0184855 0.0647815 0 -0.0373926" size="0.003" mass="0.00516667" contype="0" conaffinity="0"/>
         <geom name="leg_6_c4" class="leg" fromto="0.0647815 0 -0.0373926 0.0751792 0 -0.0610233" size="0.003" mass="0.00516667"/>
         <geom name="leg_6_c5" class="leg" fromto="0.0751792 0 -0.0610233 0.0772422 0 -0.0867578" size="0.003" mass="0.00516667"/>
         <geom name="leg_6_c6" class="leg" fromto="0.0772422 0 -0.0867578 0.0707418 0 -0.111743" size="0.003" mass="0.00516667"/>

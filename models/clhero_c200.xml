@@ -42,10 +42,10 @@
       <geom name="leg_1_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_1">
         <joint name="leg_1_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_1_c0" class="leg" fromto="-0.0334074 0 -0.00821379 -0.0014206 0 -0.00233349" size="0.003" mass="0.008"/>
-        <geom name="leg_1_c1" class="leg" fromto="-0.0014206 0 -0.00233349 0.0307237 0 -0.00728098" size="0.003" mass="0.008"/>
-        <geom name="leg_1_c2" class="leg" fromto="0.0307237 0 -0.00728098 0.0594619 0 -0.0225078" size="0.003" mass="0.008"/>
-        <geom name="leg_1_c3" class="leg" fromto="0.0594619 0 -0.0225078 0.0816078 0 -0.0463257" size="0.003" mass="0.008"/>
+        <geom name="leg_1_c0" class="leg" fromto="-0.0334074 0 -0.00821379 -0.0014206 0 -0.00233349" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
+        <geom name="leg_1_c1" class="leg" fromto="-0.0014206 0 -0.00233349 0.0307237 0 -0.00728098" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
+        <geom name="leg_1_c2" class="leg" fromto="0.0307237 0 -0.00728098 0.0594619 0 -0.0225078" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
+        <geom name="leg_1_c3" class="leg" fromto="0.0594619 0 -0.0225078 0.0816078 0 -0.0463257" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
         <geom name="leg_1_c4" class="leg" fromto="0.0816078 0 -0.0463257 0.0947063 0 -0.0760942" size="0.003" mass="0.008"/>
         <geom name="leg_1_c5" class="leg" fromto="0.0947063 0 -0.0760942 0.0973052 0 -0.108513" size="0.003" mass="0.008"/>
         <geom name="leg_1_c6" class="leg" fromto="0.0973052 0 -0.108513 0.0891163 0 -0.139988" size="0.003" mass="0.008"/>
@@ -67,10 +67,10 @@
       <geom name="leg_2_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_2">
         <joint name="leg_2_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_2_c0" class="leg" fromto="-0.0334074 0 -0.00821379 -0.0014206 0 -0.00233349" size="0.003" mass="0.008"/>
-        <geom name="leg_2_c1" class="leg" fromto="-0.0014206 0 -0.00233349 0.0307237 0 -0.00728098" size="0.003" mass="0.008"/>
-        <geom name="leg_2_c2" class="leg" fromto="0.0307237 0 -0.00728098 0.0594619 0 -0.0225078" size="0.003" mass="0.008"/>
-        <geom name="leg_2_c3" class="leg" fromto="0.0594619 0 -0.0225078 0.0816078 0 -0.0463257" size="0.003" mass="0.008"/>
+        <geom name="leg_2_c0" class="leg" fromto="-0.0334074 0 -0.00821379 -0.0014206 0 -0.00233349" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
+        <geom name="leg_2_c1" class="leg" fromto="-0.0014206 0 -0.00233349 0.0307237 0 -0.00728098" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
+        <geom name="leg_2_c2" class="leg" fromto="0.0307237 0 -0.00728098 0.0594619 0 -0.0225078" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
+        <geom name="leg_2_c3" class="leg" fromto="0.0594619 0 -0.0225078 0.0816078 0 -0.0463257" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
         <geom name="leg_2_c4" class="leg" fromto="0.0816078 0 -0.0463257 0.0947063 0 -0.0760942" size="0.003" mass="0.008"/>
         <geom name="leg_2_c5" class="leg" fromto="0.0947063 0 -0.0760942 0.0973052 0 -0.108513" size="0.003" mass="0.008"/>
         <geom name="leg_2_c6" class="leg" fromto="0.0973052 0 -0.108513 0.0891163 0 -0.139988" size="0.003" mass="0.008"/>
@@ -92,10 +92,10 @@
       <geom name="leg_3_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_3">
         <joint name="leg_3_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_3_c0" class="leg" fromto="-0.0334074 0 -0.00821379 -0.0014206 0 -0.00233349" size="0.003" mass="0.008"/>
-        <geom name="leg_3_c1" class="leg" fromto="-0.0014206 0 -0.00233349 0.0307237 0 -0.00728098" size="0.003" mass="0.008"/>
-        <geom name="leg_3_c2" class="leg" fromto="0.0307237 0 -0.00728098 0.0594619 0 -0.0225078" size="0.003" mass="0.008"/>
-        <geom name="leg_3_c3" class="leg" fromto="0.0594619 0 -0.0225078 0.0816078 0 -0.0463257" size="0.003" mass="0.008"/>
+        <geom name="leg_3_c0" class="leg" fromto="-0.0334074 0 -0.00821379 -0.0014206 0 -0.00233349" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
+        <geom name="leg_3_c1" class="leg" fromto="-0.0014206 0 -0.00233349 0.0307237 0 -0.00728098" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
+        <geom name="leg_3_c2" class="leg" fromto="0.0307237 0 -0.00728098 0.0594619 0 -0.0225078" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
+        <geom name="leg_3_c3" class="leg" fromto="0.0594619 0 -0.0225078 0.0816078 0 -0.0463257" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
         <geom name="leg_3_c4" class="leg" fromto="0.0816078 0 -0.0463257 0.0947063 0 -0.0760942" size="0.003" mass="0.008"/>
         <geom name="leg_3_c5" class="leg" fromto="0.0947063 0 -0.0760942 0.0973052 0 -0.108513" size="0.003" mass="0.008"/>
         <geom name="leg_3_c6" class="leg" fromto="0.0973052 0 -0.108513 0.0891163 0 -0.139988" size="0.003" mass="0.008"/>
@@ -117,10 +117,10 @@
       <geom name="leg_4_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_4">
         <joint name="leg_4_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_4_c0" class="leg" fromto="-0.0334074 0 -0.00821379 -0.0014206 0 -0.00233349" size="0.003" mass="0.008"/>
-        <geom name="leg_4_c1" class="leg" fromto="-0.0014206 0 -0.00233349 0.0307237 0 -0.00728098" size="0.003" mass="0.008"/>
-        <geom name="leg_4_c2" class="leg" fromto="0.0307237 0 -0.00728098 0.0594619 0 -0.0225078" size="0.003" mass="0.008"/>
-        <geom name="leg_4_c3" class="leg" fromto="0.0594619 0 -0.0225078 0.0816078 0 -0.0463257" size="0.003" mass="0.008"/>
+        <geom name="leg_4_c0" class="leg" fromto="-0.0334074 0 -0.00821379 -0.0014206 0 -0.00233349" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
+        <geom name="leg_4_c1" class="leg" fromto="-0.0014206 0 -0.00233349 0.0307237 0 -0.00728098" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
+        <geom name="leg_4_c2" class="leg" fromto="0.0307237 0 -0.00728098 0.0594619 0 -0.0225078" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
+        <geom name="leg_4_c3" class="leg" fromto="0.0594619 0 -0.0225078 0.0816078 0 -0.0463257" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
         <geom name="leg_4_c4" class="leg" fromto="0.0816078 0 -0.0463257 0.0947063 0 -0.0760942" size="0.003" mass="0.008"/>
         <geom name="leg_4_c5" class="leg" fromto="0.0947063 0 -0.0760942 0.0973052 0 -0.108513" size="0.003" mass="0.008"/>
         <geom name="leg_4_c6" class="leg" fromto="0.0973052 0 -0.108513 0.0891163 0 -0.139988" size="0.003" mass="0.008"/>
@@ -142,10 +142,10 @@
       <geom name="leg_5_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_5">
         <joint name="leg_5_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_5_c0" class="leg" fromto="-0.0334074 0 -0.00821379 -0.0014206 0 -0.00233349" size="0.003" mass="0.008"/>
-        <geom name="leg_5_c1" class="leg" fromto="-0.0014206 0 -0.00233349 0.0307237 0 -0.00728098" size="0.003" mass="0.008"/>
-        <geom name="leg_5_c2" class="leg" fromto="0.0307237 0 -0.00728098 0.0594619 0 -0.0225078" size="0.003" mass="0.008"/>
-        <geom name="leg_5_c3" class="leg" fromto="0.0594619 0 -0.0225078 0.0816078 0 -0.0463257" size="0.003" mass="0.008"/>
+        <geom name="leg_5_c0" class="leg" fromto="-0.0334074 0 -0.00821379 -0.0014206 0 -0.00233349" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
+        <geom name="leg_5_c1" class="leg" fromto="-0.0014206 0 -0.00233349 0.0307237 0 -0.00728098" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
+        <geom name="leg_5_c2" class="leg" fromto="0.0307237 0 -0.00728098 0.0594619 0 -0.0225078" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
+        <geom name="leg_5_c3" class="leg" fromto="0.0594619 0 -0.0225078 0.0816078 0 -0.0463257" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
         <geom name="leg_5_c4" class="leg" fromto="0.0816078 0 -0.0463257 0.0947063 0 -0.0760942" size="0.003" mass="0.008"/>
         <geom name="leg_5_c5" class="leg" fromto="0.0947063 0 -0.0760942 0.0973052 0 -0.108513" size="0.003" mass="0.008"/>
         <geom name="leg_5_c6" class="leg" fromto="0.0973052 0 -0.108513 0.0891163 0 -0.139988" size="0.003" mass="0.008"/>
@@ -167,10 +167,10 @@
       <geom name="leg_6_hub" class="visual" type="cylinder" size="0.02 0.012" euler="1.5708 0 0" mass="0.005" material="hub"/>
       <body name="leg_6">
         <joint name="leg_6_compliance" type="slide" axis="0 0 1" stiffness="8166" damping="100" range="-0.02 0.04"/>
-        <geom name="leg_6_c0" class="leg" fromto="-0.0334074 0 -0.00821379 -0.0014206 0 -0.00233349" size="0.003" mass="0.008"/>
-        <geom name="leg_6_c1" class="leg" fromto="-0.0014206 0 -0.00233349 0.0307237 0 -0.00728098" size="0.003" mass="0.008"/>
-        <geom name="leg_6_c2" class="leg" fromto="0.0307237 0 -0.00728098 0.0594619 0 -0.0225078" size="0.003" mass="0.008"/>
-        <geom name="leg_6_c3" class="leg" fromto="0.0594619 0 -0.0225078 0.0816078 0 -0.0463257" size="0.003" mass="0.008"/>
+        <geom name="leg_6_c0" class="leg" fromto="-0.0334074 0 -0.00821379 -0.0014206 0 -0.00233349" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
+        <geom name="leg_6_c1" class="leg" fromto="-0.0014206 0 -0.00233349 0.0307237 0 -0.00728098" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
+        <geom name="leg_6_c2" class="leg" fromto="0.0307237 0 -0.00728098 0.0594619 0 -0.0225078" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
+        <geom name="leg_6_c3" class="leg" fromto="0.0594619 0 -0.0225078 0.0816078 0 -0.0463257" size="0.003" mass="0.008" contype="0" conaffinity="0"/>
         <geom name="leg_6_c4" class="leg" fromto="0.0816078 0 -0.0463257 0.0947063 0 -0.0760942" size="0.003" mass="0.008"/>
         <geom name="leg_6_c5" class="leg" fromto="0.0947063 0 -0.0760942 0.0973052 0 -0.108513" size="0.003" mass="0.008"/>
         <geom name="leg_6_c6" class="leg" fromto="0.0973052 0 -0.108513 0.0891163 0 -0.139988" size="0.003" mass="0.008"/>

@@ -3,8 +3,9 @@
 Serves `change_gait_pattern` (from the gait pattern interface) and `leg_command_request` (from
 the patterns), publishes `legs_command` on every accepted request and re-sends it at
 `command_resend_rate_hz`, relays `legs_state` to the patterns as `legs_state_com` (at most
-`state_relay_rate_hz` on the node clock, so that it scales with sim time; dropped states are never
-deserialised and relayed ones are forwarded as received bytes), and halts every
+`state_relay_rate_hz` on the states' own stamps, or the node clock for unstamped states, so that
+it scales with sim time whatever the /clock rate; dropped states are never deserialised and
+relayed ones are forwarded as received bytes), and halts every
 leg when the pattern changes, on `emergency_stop` and when the active pattern is silent for
 `pattern_timeout_s` (steady clock, so paused sim time cannot disable it).
 
@@ -114,7 +115,9 @@ class CommandInterfaceNode(Node):
         self._gate.heard_from(message.pattern_name, running=message.status != PatternState.STATUS_STOPPED)
 
     def _on_legs_state(self, raw: bytes) -> None:
-        now_ns = self.get_clock().now().nanoseconds
+        # Slots on the states' own stamps (the actuator's clock, exact whatever the /clock rate);
+        # the node clock for unstamped states.
+        now_ns = rc.header_stamp_ns(raw) or self.get_clock().now().nanoseconds
         if not self._relay_limiter.due(now_ns):
             return
         message = deserialize_message(raw, LegState)

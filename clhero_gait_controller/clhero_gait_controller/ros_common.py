@@ -8,6 +8,7 @@ from __future__ import annotations
 import faulthandler
 import math
 import signal
+import struct
 import threading
 from typing import Any, Callable, Optional, Sequence
 
@@ -266,6 +267,20 @@ def command_set_to_message(command: LegCommandSet, source_pattern: str, stamp: A
     for name in LegCommandSet.FIELDS[:-1]:
         setattr(message, name, list(getattr(command, name)))
     return message
+
+
+def header_stamp_ns(raw: bytes) -> Optional[int]:
+    """The header stamp [ns] of a serialised message whose first field is a std_msgs/Header.
+
+    Read straight from the CDR bytes (4 bytes of encapsulation, then stamp.sec int32 and
+    stamp.nanosec uint32), so a relay can thin a stream on the stamps without deserialising the
+    messages it drops. None for a zero stamp (unstamped) or bytes too short to hold one.
+    """
+    if len(raw) < 12 or raw[0] != 0 or raw[1] not in (0, 1):
+        return None
+    seconds, nanoseconds = struct.unpack_from("<iI" if raw[1] == 1 else ">iI", raw, 4)
+    stamp = seconds * 1_000_000_000 + nanoseconds
+    return stamp if stamp > 0 else None
 
 
 def has_six_legs(message: LegState) -> bool:

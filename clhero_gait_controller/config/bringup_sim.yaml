@@ -12,10 +12,13 @@ processes:
     package: clhero_gait_controller
     executable: gait_pattern_interface
     parameter_files: [clhero_gait_controller/config/gait_controller.yaml]
+    use_sim_time: false          # its timers are all steady; on sim time it would handle every /clock
   - name: command_interface
     package: clhero_gait_controller
     executable: command_interface
     parameter_files: [clhero_gait_controller/config/gait_controller.yaml]
+    parameters:
+      state_relay_rate_hz: 100.0   # the patterns' state loops run at 100 Hz (sim time): no need for more
   - name: gait_patterns          # every pattern node in one process (each still its own node)
     package: clhero_gait_controller
     executable: gait_patterns

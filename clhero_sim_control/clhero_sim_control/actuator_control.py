@@ -24,8 +24,9 @@ reference angle, and a PD (+ integral while holding) torque loop makes the leg f
 Non-positive accelerations or decelerations (e.g. the command interface's halt) mean the drive's
 default profile (`default_acceleration`).
 
-The PD part is evaluated by MuJoCo (a `general` actuator with gain kp and bias -kp q - kv qd, so
-that implicitfast integrates the damping implicitly: an explicit kv = 2 N m s/rad on a
+The profile runs once per control period (`control_period`, 5 ms = 200 Hz by default) and the
+PD part is evaluated by MuJoCo at every physics step (a `general` actuator with gain kp and bias
+-kp q - kv qd, so that implicitfast integrates the damping implicitly: an explicit kv = 2 N m s/rad on a
 1.6e-3 kg m^2 leg is at the edge of stability at 1 ms). `Drive.update` therefore returns the
 actuator input u with kp (u - q) - kv qd = the limited torque.
 """
@@ -136,7 +137,10 @@ class Drive:
             lead = max(-parameters.max_following_error,
                        min(parameters.max_following_error, self.reference - angle))
             self.reference, self.integral = angle + lead, 0.0
-        torque = (parameters.position_gain * (self.reference - angle)
+        # The PD input holds for the coming period, whose end the profile has just reached: aim
+        # at its middle, so that the held target neither leads nor lags the profile on average.
+        target = self.reference - 0.5 * dt * self.reference_velocity
+        torque = (parameters.position_gain * (target - angle)
                   + parameters.velocity_gain * (self.reference_velocity - velocity) + self.integral)
         if abs(velocity) >= parameters.max_velocity and torque * velocity > 0.0:
             torque = 0.0  # at the motor's top speed: no torque that would speed it up

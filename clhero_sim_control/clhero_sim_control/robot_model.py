@@ -49,6 +49,10 @@ class RobotModelParameters:
     leg_segments: int = 12
     #: Visual plates showing the leg's width (no collision, no mass): one per this many segments.
     segments_per_plate: int = 2
+    #: Only the chords from this arc angle to the tip collide: on a flat floor the leg touches at
+    #: arc angles 180 deg - (leg angle) for leg angles up to the take-off limit, i.e. from 76 deg
+    #: on; the part near the hip never reaches the floor (set the arc start, -20 deg, for terrain).
+    contact_arc_start_deg: float = 60.0
     #: Rows of collision capsules across the leg width: 1 (centre line) halves the contacts and
     #: the step cost; 2 (at the leg's edges) resolves roll on a single leg.
     leg_contact_rows: int = 1
@@ -111,11 +115,15 @@ def _leg_body(leg: int, parameters: RobotModelParameters) -> str:
         f'stiffness="{parameters.leg_stiffness_n_per_m:g}" damping="{parameters.leg_damping_ns_per_m:g}" '
         f'range="{low:g} {high:g}"/>',
     ]
+    step = (shape.arc_end_rad - shape.arc_start_rad) / parameters.leg_segments
+    first_colliding = math.radians(parameters.contact_arc_start_deg)
     for row, offset in ((("c", 0.0),) if rows == 1 else (("a", row_offset), ("b", -row_offset))):
         for index, (start, end) in enumerate(zip(points, points[1:])):
+            collides = shape.arc_start_rad + (index + 1) * step > first_colliding
+            contact = "" if collides else ' contype="0" conaffinity="0"'
             lines.append(f'        <geom name="leg_{leg}_{row}{index}" class="leg" '
                          f'fromto="{_vector((start[0], offset, start[1], end[0], offset, end[1]))}" '
-                         f'size="{radius:g}" mass="{capsule_mass:.6g}"/>')
+                         f'size="{radius:g}" mass="{capsule_mass:.6g}"{contact}/>')
     plate_points = points[::parameters.segments_per_plate]
     for index, (start, end) in enumerate(zip(plate_points, plate_points[1:])):
         centre = (0.5 * (start[0] + end[0]), 0.0, 0.5 * (start[1] + end[1]))

@@ -63,8 +63,10 @@ VIEWER_SYNC_PERIOD_S = 1.0 / 60.0
 
 
 def _stamp(seconds: float) -> TimeMessage:
-    whole = math.floor(seconds)
-    return TimeMessage(sec=int(whole), nanosec=min(999999999, int(round((seconds - whole) * 1e9))))
+    nanoseconds = int(round(seconds * 1e9))
+    stamp = TimeMessage()
+    stamp.sec, stamp.nanosec = divmod(nanoseconds, 1_000_000_000)
+    return stamp
 
 
 class _Schedule:
@@ -89,14 +91,14 @@ class SimControlInterfaceNode(Node):
         declare = lambda *a, **k: rc.declare_parameter(self, *a, **k)  # noqa: E731
         leg_shape = declare("leg_shape", "c160", f"C-leg variant: {', '.join(sorted(LEG_SHAPES))}", read_only=True)
         timestep = declare("timestep", 0.001, "Physics step [s]", 1e-4, 0.01, read_only=True)
-        control_period = declare("control_period", 0.002,
+        control_period = declare("control_period", 0.005,
                                  "Period of the drives' profile/torque law [s] (a multiple of the step)",
                                  1e-4, 0.02, read_only=True)
         self._rtf = declare("real_time_factor", 1.0, "Simulation speed vs wall time; 0 = as fast as possible",
                             0.0, 1000.0)
         rates = {name: declare(f"{name}_rate_hz", default, f"Rate of {name} [Hz of sim time]; 0 = off", 0.0, 2000.0)
                  for name, default in (("legs_state", 200.0), ("joint_state", 50.0), ("ground_truth", 50.0),
-                                       ("imu", 50.0), ("clock", 100.0))}
+                                       ("imu", 50.0), ("clock", 50.0))}
         status_rate = declare("status_rate_hz", 10.0, "Rate of ~/status [Hz of wall time]", 0.1, 100.0)
         initial_pose = declare("initial_pose", "lying", f"Pose at start and reset: {', '.join(INITIAL_POSES)}",
                                read_only=True)

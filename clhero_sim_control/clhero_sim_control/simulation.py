@@ -55,7 +55,7 @@ class RobotSimulation:
 
     def __init__(self, model_parameters: RobotModelParameters = RobotModelParameters(),
                  drive_parameters: DriveParameters = DriveParameters(), initial_pose: str = "lying",
-                 control_period: float = 0.002) -> None:
+                 control_period: float = 0.005) -> None:
         if initial_pose not in INITIAL_POSES:
             raise ValueError(f"initial_pose must be one of {sorted(INITIAL_POSES)}, got {initial_pose!r}")
         # The PD of the drives is applied by MuJoCo's actuators: one set of gains for both.

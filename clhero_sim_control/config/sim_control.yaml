@@ -3,13 +3,14 @@ sim_control_interface:
   ros__parameters:
     leg_shape: c160                    # c160 (fiberglass, 160 mm) or c200 (200 mm)
     timestep: 0.001                    # physics step [s]
-    control_period: 0.002              # drives' profile/torque law [s]; the PD acts every step
+    control_period: 0.005              # drives' profile/torque law [s] (200 Hz); the PD acts every step
     real_time_factor: 1.0              # 0 = as fast as possible
     legs_state_rate_hz: 200.0          # [Hz of sim time]
     joint_state_rate_hz: 50.0
     ground_truth_rate_hz: 50.0
     imu_rate_hz: 50.0
-    clock_rate_hz: 100.0               # /clock granularity of every node on sim time
+    clock_rate_hz: 50.0                # /clock granularity of sim-time timers (every tick costs each
+                                       # node ~0.15 ms; pattern loops also pace on leg-state stamps)
     status_rate_hz: 10.0               # ~/status [Hz of wall time]
     initial_pose: lying                # lying (legs up, chassis on the floor) or standing
     ground_truth_frame: world
