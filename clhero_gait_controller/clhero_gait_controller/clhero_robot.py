@@ -55,8 +55,6 @@ ORDER_TOPIC_POLL_S = 0.01
 REGISTRATION_ANSWER_TIMEOUT_S = 1.0
 #: Polling step of sim-time loop pacing [s of wall time].
 SIM_TIME_POLL_S = 0.001
-#: Leg-state stamps pace sim-time loops only when this close to the node clock [s].
-STAMP_CLOCK_AGREEMENT_S = 1.0
 
 
 class LegStateUnavailable(RuntimeError):
@@ -100,11 +98,6 @@ class LegStateCache:
         with self._condition:
             self._message, self._received, self._snapshot = message, time.monotonic(), None
             self._condition.notify_all()
-
-    def stamp_ns(self) -> int:
-        """Header stamp of the latest state [ns] (0 before the first one)."""
-        message = self._message
-        return 0 if message is None else message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
 
     def latest(self, timeout: float) -> Optional[LegStateSnapshot]:
         """The latest state, waiting up to timeout for the first one; None if none came."""
@@ -436,23 +429,15 @@ class ClheroRobot:
     def _sleep(self, engine: StateMachine, seconds: float) -> None:
         """Loop pacing on the node clock (sim time when use_sim_time), woken early by orders.
 
-        On sim time the leg states' stamps count too: they advance at the state rate (100-200 Hz
-        of sim time), finer than /clock may tick, so a 100 Hz loop stays a 100 Hz loop. Stamps
-        more than STAMP_CLOCK_AGREEMENT_S away from the node clock (another time base) are ignored.
+        On sim time the pacing cannot be finer than /clock ticks (the simulation's clock_rate_hz).
         """
         clock = self.node.get_clock()
         if clock.clock_type != ClockType.ROS_TIME or not clock.ros_time_is_active:
             engine.wait_wall(seconds)
             return
-        start = clock.now().nanoseconds
-        target = start + int(seconds * 1e9)
-        agreement = int(STAMP_CLOCK_AGREEMENT_S * 1e9)
+        target = clock.now().nanoseconds + int(seconds * 1e9)
         state = engine.active_state()
-        while engine.active_state() == state and not engine.is_shut_down:
-            now = clock.now().nanoseconds
-            stamp = self.leg_state_cache.stamp_ns()
-            if now >= target or (abs(stamp - now) < agreement and stamp >= target):
-                return
+        while clock.now().nanoseconds < target and engine.active_state() == state and not engine.is_shut_down:
             engine.wait_wall(min(seconds, SIM_TIME_POLL_S))
 
 

@@ -98,7 +98,7 @@ class SimControlInterfaceNode(Node):
                             0.0, 1000.0)
         rates = {name: declare(f"{name}_rate_hz", default, f"Rate of {name} [Hz of sim time]; 0 = off", 0.0, 2000.0)
                  for name, default in (("legs_state", 200.0), ("joint_state", 50.0), ("ground_truth", 50.0),
-                                       ("imu", 50.0), ("clock", 50.0))}
+                                       ("imu", 50.0), ("clock", 100.0))}
         status_rate = declare("status_rate_hz", 10.0, "Rate of ~/status [Hz of wall time]", 0.1, 100.0)
         initial_pose = declare("initial_pose", "lying", f"Pose at start and reset: {', '.join(INITIAL_POSES)}",
                                read_only=True)
