@@ -38,3 +38,16 @@ def test_ideal_legs_honour_the_turning_sense_and_ignore_repeats():
     legs.command([0.0] * 6, [2.0] * 6, [False] * 6)  # switch to velocity control
     legs.step(0.25)
     assert legs.positions[0] == pytest.approx(quarter + 0.5)
+
+
+def test_header_stamps_are_read_from_the_cdr_bytes():
+    from rclpy.serialization import serialize_message
+
+    from clhero_gait_controller.ros_common import header_stamp_ns
+    from clhero_msgs.msg import LegState
+
+    message = LegState(pos=[1.0] * 6, vel=[0.0] * 6, torq=[0.0] * 6)
+    message.header.stamp.sec, message.header.stamp.nanosec = 1234, 567890123
+    assert header_stamp_ns(serialize_message(message)) == 1234 * 10**9 + 567890123
+    assert header_stamp_ns(serialize_message(LegState())) is None  # unstamped
+    assert header_stamp_ns(b"\x00\x01\x00") is None
