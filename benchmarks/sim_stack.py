@@ -58,7 +58,7 @@ def time_to_walking(log_dir: pathlib.Path) -> dict:
 
 def throughput(log_dir: pathlib.Path, seconds: float, control_period: float, extra: list[str]) -> dict:
     overrides = [f"sim_control_interface.control_period={control_period}", *extra]
-    with SimulatedRobot(real_time_factor=0.0, log_dir=log_dir / "max", record_legs=False,
+    with SimulatedRobot(real_time_factor=0.0, log_dir=log_dir / "max", record_legs=False, record_poses=False,
                         overrides=overrides) as robot:
         robot.orders.start("alternating_tripod")
         robot.wait_for_state_entries("alternating_tripod", 3, 1, timeout=60.0)

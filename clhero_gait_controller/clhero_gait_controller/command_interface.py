@@ -2,7 +2,8 @@
 
 Serves `change_gait_pattern` (from the gait pattern interface) and `leg_command_request` (from
 the patterns), publishes `legs_command` on every accepted request and re-sends it at
-`command_resend_rate_hz`, relays `legs_state` to the patterns as `legs_state_com` (at most
+`command_resend_rate_hz` (steady clock: a keep-alive for the actuator, in wall time), relays
+`legs_state` to the patterns as `legs_state_com` (at most
 `state_relay_rate_hz` on the states' own stamps, or the node clock for unstamped states, so that
 it scales with sim time whatever the /clock rate; dropped states are never deserialised and
 relayed ones are forwarded as received bytes), and halts every
@@ -67,7 +68,7 @@ class CommandInterfaceNode(Node):
         self.create_service(LegCommandRequest, rc.LEG_COMMAND_REQUEST, self._on_leg_command_request)
         self.create_service(SetBool, rc.EMERGENCY_STOP, self._on_emergency_stop)
         if resend_rate > 0.0:
-            self.create_timer(1.0 / resend_rate, self._resend)
+            self.create_timer(1.0 / resend_rate, self._resend, clock=rc.steady_clock())
         self.create_timer(1.0 / watchdog_rate, self._check_silence, clock=rc.steady_clock())
         self._estop_pub.publish(Bool(data=False))
         self._publish(self._gate.set_active(""))

@@ -88,7 +88,7 @@ class SimObserver:
     """One node recording what the simulated robot does, and calling the simulation's services."""
 
     def __init__(self, context: Optional[rclpy.context.Context] = None, node_name: str = "sim_observer",
-                 record_legs: bool = True) -> None:
+                 record_legs: bool = True, record_poses: bool = True) -> None:
         self.node = rclpy.create_node(node_name, context=context)
         self._lock = threading.Lock()
         self.poses: list[PoseSample] = []
@@ -98,7 +98,8 @@ class SimObserver:
         self.status: Optional[SimulationStatus] = None
         self._last_state: dict[str, int] = {}
         node = self.node
-        node.create_subscription(Odometry, GROUND_TRUTH_TOPIC, self._on_pose, 50)
+        if record_poses:
+            node.create_subscription(Odometry, GROUND_TRUTH_TOPIC, self._on_pose, 50)
         if record_legs:  # legs_state and legs_command (the busiest topics)
             node.create_subscription(LegState, rc.LEGS_STATE, self._on_legs, rc.STATE_QOS)
             node.create_subscription(LegCommand, rc.LEGS_COMMAND, self._on_command, rc.COMMAND_QOS)
@@ -182,12 +183,12 @@ class SimulatedRobot:
     def __init__(self, real_time_factor: float = 1.0, profile: str = "sim", overrides: Sequence[str] = (),
                  log_dir: Optional[Path] = None, context: Optional[rclpy.context.Context] = None,
                  patterns: Sequence[str] = ("stand_up", "lay_down", "alternating_tripod", "turn"),
-                 record_legs: bool = True) -> None:
+                 record_legs: bool = True, record_poses: bool = True) -> None:
         settings = [f"{SIM_NODE}.real_time_factor={real_time_factor}", *overrides]
         self.bringup = Bringup(load_profile(profile).with_overrides(settings), log_dir)
         self.context = context
         self.patterns = list(patterns)
-        self.record_legs = record_legs
+        self.record_legs, self.record_poses = record_legs, record_poses
         self.observer: Optional[SimObserver] = None
         self.orders: Optional[GaitCommander] = None
         self._spinner: Optional[rc.SpinThread] = None
@@ -203,7 +204,7 @@ class SimulatedRobot:
     def start(self, timeout: float = STARTUP_TIMEOUT_S) -> None:
         """Start the processes and wait until every pattern has registered."""
         self.bringup.start()
-        self.observer = SimObserver(self.context, record_legs=self.record_legs)
+        self.observer = SimObserver(self.context, record_legs=self.record_legs, record_poses=self.record_poses)
         self._spinner = rc.SpinThread([self.observer.node], name="sim_observer")
         self.orders = GaitCommander("sim_session_commander", context=self.context)
         if not self.orders.wait_for_patterns(self.patterns, timeout=timeout):
@@ -246,8 +247,12 @@ class SimulatedRobot:
         return self.observer.legs[-1] if self.observer.legs else None
 
     def sim_time(self) -> float:
+        """The latest sim time seen (ground truth, else the simulation's status) [s]."""
         pose = self.latest_pose()
-        return pose.time if pose is not None else 0.0
+        if pose is not None:
+            return pose.time
+        status = self.observer.status
+        return status.sim_time if status is not None else 0.0
 
     def wait_sim_time(self, seconds: float, timeout: float = 120.0) -> bool:
         """Wait until the simulation has advanced by seconds."""

@@ -9,8 +9,8 @@ sim_control_interface:
     joint_state_rate_hz: 50.0
     ground_truth_rate_hz: 50.0
     imu_rate_hz: 50.0
-    clock_rate_hz: 100.0               # /clock: the granularity of every sim-time timer and loop (each
-                                       # tick costs each node on sim time ~0.15 ms of CPU)
+    clock_rate_hz: 100.0               # /clock: the granularity of every sim-time timer and loop (10 ms);
+                                       # each tick costs every node on sim time ~0.15 ms of CPU here
     status_rate_hz: 10.0               # ~/status [Hz of wall time]
     initial_pose: lying                # lying (legs up, chassis on the floor) or standing
     ground_truth_frame: world
