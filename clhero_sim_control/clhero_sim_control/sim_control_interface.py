@@ -325,11 +325,13 @@ class SimControlInterfaceNode(Node):
             self._clock_pub.publish(Clock(clock=_stamp(sim_time)))
         if schedules["legs_state"].due(sim_time):
             self._publish_legs_state(sim_time)
-        if schedules["joint_state"].due(sim_time):
+        # The optional streams are built only when someone listens (a message no one reads costs
+        # the physics thread as much as one that is read).
+        if schedules["joint_state"].due(sim_time) and self._joint_pub.get_subscription_count():
             self._publish_joint_state(sim_time)
-        if schedules["ground_truth"].due(sim_time):
+        if schedules["ground_truth"].due(sim_time) and self._truth_pub.get_subscription_count():
             self._publish_ground_truth(sim_time)
-        if schedules["imu"].due(sim_time):
+        if schedules["imu"].due(sim_time) and self._imu_pub.get_subscription_count():
             self._publish_imu(sim_time)
         if self._recorder is not None:
             self._recorder.maybe_record(self.simulation)
