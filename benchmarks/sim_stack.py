@@ -9,8 +9,9 @@ interface, the command interface, five patterns in one process) in separate proc
    simulation's real-time factor, the legs_state_com rate a pattern sees (sim and wall), and the
    CPU of every process;
 3. at real time, with a benchmark pattern (this process) commanding the lying robot's legs:
-   the latency from send_commands to the command acting in the MuJoCo drives (the simulation
-   stamps each command that changes a drive with CLOCK_MONOTONIC).
+   the latency from send_commands to the command reaching the simulation node and to it acting
+   in the MuJoCo drives (the simulation reports both, on CLOCK_MONOTONIC, for each command
+   that changes a drive).
 
 Targets: at least 10x real time with the whole stack; walking within 10 s of the bring-up.
 Writes output/sim_benchmark.json.  ./scripts/bench.sh sim
@@ -109,27 +110,36 @@ def command_latency(log_dir: pathlib.Path, samples: int) -> dict:
         try:
             robot.patterns.append("latency_bench")
             robot.orders.wait_for_patterns(["latency_bench"], timeout=30.0)
-            latencies: list[float] = []
             robot.orders.start("latency_bench")
-            time.sleep(WARM_UP_S)  # the first seconds after start-up are slower: not the steady state
+            time.sleep(WARM_UP_S)  # past the start-up
             sent.clear()
-            seen = time.monotonic()
+            applied: dict[float, float] = {}  # applied -> received (CLOCK_MONOTONIC), from the status
             deadline = time.monotonic() + 30.0 + samples * 0.3
-            while (not done.is_set() or len(latencies) < len(sent)) and time.monotonic() < deadline:
+            while not done.is_set() and time.monotonic() < deadline:
                 status = robot.observer.status
-                if status is not None and status.last_command_applied_monotonic_s > seen:
-                    seen = status.last_command_applied_monotonic_s
-                    previous = [t for t in sent if t <= seen]
-                    if previous:
-                        latencies.append(1000.0 * (seen - previous[-1]))
-                time.sleep(0.01)
+                if status is not None:
+                    applied[status.last_command_applied_monotonic_s] = status.last_command_received_monotonic_s
+                time.sleep(0.005)
+            time.sleep(0.3)
+            status = robot.observer.status
+            applied[status.last_command_applied_monotonic_s] = status.last_command_received_monotonic_s
             robot.orders.stop("latency_bench")
         finally:
             spinner.stop()
             bench.shutdown()
             bench.node.destroy_node()
-    return {"samples": len(latencies), "p50_ms": percentile(latencies, 0.5), "p99_ms": percentile(latencies, 0.99),
-            "max_ms": max(latencies), "mean_ms": statistics.fmean(latencies)}
+    to_node, to_drive = [], []
+    for send in sent:
+        first = min((time for time in applied if time >= send), default=None)
+        if first is not None and applied[first] >= send:
+            to_node.append(1000.0 * (applied[first] - send))
+            to_drive.append(1000.0 * (first - send))
+
+    def summary(values: list[float]) -> dict:
+        return {"samples": len(values), "p50_ms": percentile(values, 0.5), "p99_ms": percentile(values, 0.99),
+                "max_ms": max(values), "mean_ms": statistics.fmean(values)}
+
+    return {"to_simulation_node": summary(to_node), "to_drive": summary(to_drive)}
 
 
 def main() -> int:
@@ -161,8 +171,10 @@ def main() -> int:
         for name, percent in result["cpu_percent_of_one_core"].items():
             print(f"  CPU {name:<36} {percent:5.1f} % of one core")
         latency = command_latency(log_dir, options.latency_samples)
-        print(f"command latency send_commands -> MuJoCo drive ({latency['samples']} samples, real time): "
-              f"p50 {latency['p50_ms']:.2f} ms, p99 {latency['p99_ms']:.2f} ms, max {latency['max_ms']:.2f} ms")
+        for label, key in (("the simulation node", "to_simulation_node"), ("the MuJoCo drive", "to_drive")):
+            figures = latency[key]
+            print(f"command latency send_commands -> {label} ({figures['samples']} samples, real time): "
+                  f"p50 {figures['p50_ms']:.2f} ms, p99 {figures['p99_ms']:.2f} ms, max {figures['max_ms']:.2f} ms")
     finally:
         rclpy.shutdown()
     report = {"control_period_s": options.control_period, "overrides": options.overrides, "startup": startup,

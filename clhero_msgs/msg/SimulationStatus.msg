@@ -9,8 +9,10 @@ float64 target_real_time_factor
 bool paused
 uint64 physics_steps
 # Header stamp of the last LegCommand that changed a drive's command (re-sends are not counted),
-# and when it was applied, on this host's CLOCK_MONOTONIC [s] (for latency measurements).
+# when its message reached the node and when the physics applied it, on this host's CLOCK_MONOTONIC
+# [s] (for latency measurements).
 builtin_interfaces/Time last_command_stamp
+float64 last_command_received_monotonic_s
 float64 last_command_applied_monotonic_s
 # legs_state messages published so far.
 uint64 legs_state_count

@@ -136,10 +136,15 @@ class SimControlInterfaceNode(Node):
 
         # Everything that changes the simulation runs on its thread: services queue requests.
         self._requests: queue.Queue = queue.Queue()
-        self._latest_command: Optional[LegCommand] = None  # swapped atomically (one reference)
+        # (sequence number, message, arrival time), replaced whole by the executor thread (one reference
+        # assignment is atomic) and never cleared by the physics thread, which remembers the last
+        # sequence number it took: a command arriving while it takes one is never lost.
+        self._latest_command: Optional[tuple[int, LegCommand, float]] = None
+        self._taken_sequence = 0
         self._applied_command: Optional[tuple] = None
         self._last_command_stamp = TimeMessage()
         self._last_command_monotonic = 0.0
+        self._last_command_received = 0.0
         self._paused = bool(start_paused)
         self._steps_requested = 0
         self._running = True
@@ -174,7 +179,9 @@ class SimControlInterfaceNode(Node):
 
     # ================================================================= ROS callbacks
     def _on_command(self, message: LegCommand) -> None:
-        self._latest_command = message  # fixed-size arrays: always six legs
+        previous = self._latest_command
+        sequence = previous[0] + 1 if previous is not None else 1
+        self._latest_command = (sequence, message, time.monotonic())  # fixed-size arrays: always six legs
 
     def _submit(self, request: Callable[[], str]) -> tuple[bool, str]:
         """Run request() on the simulation thread; (True, its text) or (False, the error)."""
@@ -305,17 +312,21 @@ class SimControlInterfaceNode(Node):
             self._anchor_schedule()  # too slow for the asked factor: run as fast as possible from here
 
     def _apply_latest_command(self) -> None:
-        message = self._latest_command
-        if message is None:
+        latest = self._latest_command
+        if latest is None or latest[0] == self._taken_sequence:
             return
-        self._latest_command = None
+        self._taken_sequence, message, received = latest
         arrays = tuple(tuple(getattr(message, name)) for name in
                        ("pos", "vel", "acel", "decel", "new_acel_profile", "position_command"))
-        if arrays == self._applied_command:
+        # What the command asks for, without the one-shot new_acel_profile flag: the command
+        # interface's re-sends clear it, and a re-send changes nothing.
+        identity = arrays[:4] + arrays[5:]
+        if identity == self._applied_command:
             return  # a re-send of the latched command
         self.simulation.command(*arrays)
-        self._applied_command = arrays
+        self._applied_command = identity
         self._last_command_stamp = message.header.stamp
+        self._last_command_received = received
         self._last_command_monotonic = time.monotonic()
 
     def _publish_outputs(self) -> None:
@@ -386,6 +397,7 @@ class SimControlInterfaceNode(Node):
                                    target_real_time_factor=float(self._rtf), paused=self._paused,
                                    physics_steps=int(round(sim_time / self.simulation.timestep)),
                                    last_command_stamp=self._last_command_stamp,
+                                   last_command_received_monotonic_s=self._last_command_received,
                                    last_command_applied_monotonic_s=self._last_command_monotonic,
                                    legs_state_count=self._legs_state_count)
         message.header.stamp = _stamp(sim_time)
