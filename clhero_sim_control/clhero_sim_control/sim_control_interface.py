@@ -32,6 +32,7 @@ from typing import Any, Callable, Optional
 import numpy as np
 from builtin_interfaces.msg import Time as TimeMessage
 from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
@@ -246,9 +247,7 @@ class SimControlInterfaceNode(Node):
         response.ans = SetRobotPose.Response.SUCCESS if ok else SetRobotPose.Response.INVALID_POSE
         return response
 
-    def _on_parameters(self, parameters: list) -> Any:
-        from rcl_interfaces.msg import SetParametersResult
-
+    def _on_parameters(self, parameters: list) -> SetParametersResult:
         for parameter in parameters:
             if parameter.name == "real_time_factor":
                 self._rtf = float(parameter.value)
