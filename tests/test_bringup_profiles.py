@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from clhero_gait_controller.bringup import Bringup, Profile, ProfileError, load_profile, main, process_command
+from clhero_gait_controller.bringup import (
+    Bringup, Profile, ProfileError, load_profile, main, process_command, resolve_cpus)
 
 
 def test_the_sim_profile_starts_the_whole_chain_on_sim_time():
@@ -41,6 +42,8 @@ def test_overrides_apply_to_one_process_with_yaml_values():
     ({"processes": [{"name": "a", "package": "p", "executable": "e"}] * 2}, "used twice"),
     ({"processes": [{"name": "a", "package": "p", "executable": "e", "parameters": [1]}]}, "mapping"),
     ({"nodes": []}, "unknown keys"),
+    ({"processes": [{"name": "a", "package": "p", "executable": "e", "cpus": [-1]}]}, "cpus"),
+    ({"processes": [{"name": "a", "package": "p", "executable": "e", "cpus": "all"}]}, "cpus"),
 ])
 def test_bad_profiles_are_refused_with_where(document, message):
     with pytest.raises(ProfileError, match=message):
@@ -59,3 +62,16 @@ def test_a_profile_naming_a_missing_executable_starts_nothing(tmp_path, capsys):
     with pytest.raises(ProfileError, match="missing.yaml"):
         Bringup(load_profile(str(bad)))
     assert main([str(tmp_path / "absent.yaml")]) == 2
+
+
+def test_the_simulation_gets_a_cpu_of_its_own_where_there_are_two():
+    profile = load_profile("sim")
+    assert resolve_cpus(profile.processes, frozenset({0, 1})) == {
+        "sim_control_interface": frozenset({0}), "gait_pattern_interface": frozenset({1}),
+        "command_interface": frozenset({1}), "gait_patterns": frozenset({1})}
+    eight = resolve_cpus(profile.processes, frozenset(range(8)))
+    assert eight["sim_control_interface"] == {0} and eight["gait_patterns"] == frozenset(range(1, 8))
+    # one CPU, or a CPU set without CPU 0: nothing is pinned where pinning would starve a process
+    assert set(resolve_cpus(profile.processes, frozenset({0})).values()) == {None}
+    shifted = resolve_cpus(profile.processes, frozenset({2, 3}))
+    assert shifted["sim_control_interface"] is None and shifted["command_interface"] == {2, 3}

@@ -16,6 +16,7 @@ A profile (config/bringup_<name>.yaml of this package) lists the processes to st
         parameters: {real_time_factor: 1.0}  # -p name:=value (override the files)
         arguments: []                        # before --ros-args
         required: true                       # its death stops the bring-up (default true)
+        cpus: [0]                            # pin it to these CPUs; `rest` = the CPUs no one claims
 
 Every process runs in a session of its own: Ctrl-C (or SIGTERM) reaches the bring-up, which sends
 each child one SIGINT, waits for them, then kills what is left. A required child that dies stops
@@ -25,6 +26,7 @@ the others and the bring-up exits with status 1, saying which one died, how, and
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import threading
@@ -43,7 +45,9 @@ SHUTDOWN_TIMEOUT_S = 8.0
 POLL_PERIOD_S = 0.2
 PROFILE_KEYS = {"description", "use_sim_time", "environment", "processes"}
 PROCESS_KEYS = {"name", "package", "executable", "parameter_files", "parameters", "arguments", "required",
-                "use_sim_time"}
+                "use_sim_time", "cpus"}
+#: `cpus: rest` = every CPU this machine lets us use that no other process of the profile claims.
+REST_OF_THE_CPUS = "rest"
 
 
 class ProfileError(ValueError):
@@ -60,6 +64,23 @@ class ProcessSpec:
     arguments: tuple[str, ...] = ()
     required: bool = True
     use_sim_time: Optional[bool] = None
+    cpus: Optional[tuple[int, ...] | str] = None  # CPU ids, REST_OF_THE_CPUS, or None (no pinning)
+
+
+def resolve_cpus(processes: Sequence[ProcessSpec], available: frozenset[int]) -> dict[str, Optional[frozenset[int]]]:
+    """The CPU set of each process: its own ids (those this machine has), or for `rest` the CPUs
+    no one claimed. Pinning is dropped where it would leave a process without a CPU (one CPU)."""
+    claimed = frozenset(cpu for spec in processes if isinstance(spec.cpus, tuple) for cpu in spec.cpus) & available
+    rest = available - claimed
+    resolved: dict[str, Optional[frozenset[int]]] = {}
+    for spec in processes:
+        if spec.cpus is None or not rest:
+            resolved[spec.name] = None
+        elif spec.cpus == REST_OF_THE_CPUS:
+            resolved[spec.name] = rest
+        else:
+            resolved[spec.name] = (frozenset(spec.cpus) & available) or None
+    return resolved
 
 
 @dataclass(frozen=True)
@@ -98,11 +119,16 @@ class Profile:
             parameters = entry.get("parameters") or {}
             if not isinstance(parameters, dict):
                 raise ProfileError(f"{where}: parameters must be a mapping")
+            cpus = entry.get("cpus")
+            if cpus is not None and cpus != REST_OF_THE_CPUS and not (
+                    isinstance(cpus, list) and cpus and all(isinstance(c, int) and not isinstance(c, bool) and c >= 0
+                                                           for c in cpus)):
+                raise ProfileError(f"{where}: cpus must be a list of CPU ids (>= 0) or '{REST_OF_THE_CPUS}'")
             processes.append(ProcessSpec(
                 entry["name"], entry["package"], entry["executable"],
                 tuple(str(path) for path in entry.get("parameter_files") or ()), dict(parameters),
                 tuple(str(argument) for argument in entry.get("arguments") or ()), bool(entry.get("required", True)),
-                entry.get("use_sim_time")))
+                entry.get("use_sim_time"), tuple(cpus) if isinstance(cpus, list) else cpus))
         environment = {str(key): str(value) for key, value in (data.get("environment") or {}).items()}
         return cls(name, tuple(processes), bool(data.get("use_sim_time", False)), environment,
                    str(data.get("description", "")))
@@ -183,6 +209,7 @@ class Bringup:
         self.started_monotonic = 0.0
         # Commands are resolved before anything starts: a missing package or file starts nothing.
         self._commands = {spec.name: process_command(spec, profile) for spec in profile.processes}
+        self.cpus = resolve_cpus(profile.processes, frozenset(os.sched_getaffinity(0)))
 
     def start(self) -> None:
         self.started_monotonic = time.monotonic()
@@ -192,7 +219,8 @@ class Bringup:
             log_path = self.log_dir / f"{spec.name}.log" if self.log_dir is not None else None
             self.processes[spec.name] = NodeProcess(spec.name, self._commands[spec.name], log_path,
                                                     inherit_output=log_path is None,
-                                                    environment=self.profile.environment, new_session=True)
+                                                    environment=self.profile.environment, new_session=True,
+                                                    cpus=self.cpus[spec.name])
 
     def dead(self) -> list[tuple[ProcessSpec, int]]:
         """Children that have exited, with their exit status."""

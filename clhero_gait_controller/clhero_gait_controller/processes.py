@@ -11,7 +11,7 @@ import pathlib
 import signal
 import subprocess
 import sys
-from typing import Mapping, Optional, Sequence
+from typing import Callable, Mapping, Optional, Sequence
 
 from ament_index_python.packages import get_package_prefix
 
@@ -27,10 +27,16 @@ def executable_path(package: str, executable: str) -> pathlib.Path:
 _PR_SET_PDEATHSIG = 1
 
 
-def _terminate_with_parent() -> None:
-    """In the child, before exec: ask Linux for SIGTERM when the parent dies (no-op elsewhere)."""
-    if sys.platform.startswith("linux"):
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+def _child_setup(cpus: Optional[frozenset[int]]) -> Callable[[], None]:
+    """What the child does before exec: SIGTERM when the parent dies (Linux), and its CPU set."""
+
+    def setup() -> None:
+        if sys.platform.startswith("linux"):
+            ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+        if cpus:
+            os.sched_setaffinity(0, cpus)
+
+    return setup
 
 
 class NodeProcess:
@@ -39,18 +45,19 @@ class NodeProcess:
     Output goes to log_path, or is discarded, or (inherit_output) shares this process' terminal.
     new_session puts the child in a session of its own, so that a terminal's Ctrl-C reaches only
     the parent, which forwards it once (the bring-up does). On Linux every child also gets SIGTERM
-    when its parent dies, however it dies: no orphaned node keeps running on the domain.
+    when its parent dies, however it dies: no orphaned node keeps running on the domain. cpus
+    restricts it (every thread it will start) to those CPUs.
     """
 
     def __init__(self, name: str, command: Sequence[str], log_path: Optional[pathlib.Path] = None,
                  inherit_output: bool = False, environment: Optional[Mapping[str, str]] = None,
-                 new_session: bool = False) -> None:
+                 new_session: bool = False, cpus: Optional[frozenset[int]] = None) -> None:
         self.name = name
         self.log_path = log_path
         self._log = open(log_path, "wb") if log_path else (None if inherit_output else subprocess.DEVNULL)
         self.process = subprocess.Popen(list(command), stdout=self._log, stderr=subprocess.STDOUT,
                                         env={**os.environ, **(environment or {})}, start_new_session=new_session,
-                                        preexec_fn=_terminate_with_parent)
+                                        preexec_fn=_child_setup(cpus))
 
     @classmethod
     def executable(cls, package: str, executable: str, ros_args: Sequence[str] = (),

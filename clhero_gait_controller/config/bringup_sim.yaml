@@ -8,20 +8,24 @@ processes:
     executable: sim_control_interface
     parameter_files: [clhero_sim_control/config/sim_control.yaml]
     use_sim_time: false          # it is the clock
+    cpus: [0]                    # the physics thread gets a CPU of its own (no pinning on 1 CPU)
   - name: gait_pattern_interface
     package: clhero_gait_controller
     executable: gait_pattern_interface
     parameter_files: [clhero_gait_controller/config/gait_controller.yaml]
     use_sim_time: false          # its timers are all steady; on sim time it would handle every /clock
+    cpus: rest
   - name: command_interface
     package: clhero_gait_controller
     executable: command_interface
     parameter_files: [clhero_gait_controller/config/gait_controller.yaml]
     parameters:
       state_relay_rate_hz: 100.0   # the patterns' state loops run at 100 Hz (sim time): no need for more
+    cpus: rest
   - name: gait_patterns          # every pattern node in one process (each still its own node)
     package: clhero_gait_controller
     executable: gait_patterns
     arguments: [--patterns, "stand_up,lay_down,alternating_tripod,turn,check_mode"]
     parameter_files: [clhero_gait_controller/config/gait_controller.yaml,
                       clhero_gait_controller/config/patterns.yaml]
+    cpus: rest

@@ -63,11 +63,13 @@ PAUSED_POLL_S = 0.05
 VIEWER_SYNC_PERIOD_S = 1.0 / 60.0
 
 
-def _stamp(seconds: float) -> TimeMessage:
-    nanoseconds = int(round(seconds * 1e9))
-    stamp = TimeMessage()
-    stamp.sec, stamp.nanosec = divmod(nanoseconds, 1_000_000_000)
+def _set_stamp(stamp: TimeMessage, seconds: float) -> TimeMessage:
+    stamp.sec, stamp.nanosec = divmod(int(round(seconds * 1e9)), 1_000_000_000)
     return stamp
+
+
+def _stamp(seconds: float) -> TimeMessage:
+    return _set_stamp(TimeMessage(), seconds)
 
 
 class _Schedule:
@@ -99,7 +101,7 @@ class SimControlInterfaceNode(Node):
                             0.0, 1000.0)
         rates = {name: declare(f"{name}_rate_hz", default, f"Rate of {name} [Hz of sim time]; 0 = off", 0.0, 2000.0)
                  for name, default in (("legs_state", 200.0), ("joint_state", 50.0), ("ground_truth", 50.0),
-                                       ("imu", 50.0), ("clock", 100.0))}
+                                       ("imu", 50.0), ("clock", 50.0))}
         status_rate = declare("status_rate_hz", 10.0, "Rate of ~/status [Hz of wall time]", 0.1, 100.0)
         initial_pose = declare("initial_pose", "lying", f"Pose at start and reset: {', '.join(INITIAL_POSES)}",
                                read_only=True)
@@ -155,6 +157,7 @@ class SimControlInterfaceNode(Node):
         self._schedules = {name: _Schedule(rate) for name, rate in rates.items()}
         self._recorder = FrameRecorder(Path(render_folder), render_period, render_size) if render_folder else None
         self._legs_state_message = LegState()
+        self._clock_message = Clock()
         self._joint_state_message = JointState(
             name=[f"leg_{leg}" for leg in LEG_IDS] + [f"leg_{leg}_compliance" for leg in LEG_IDS])
         self._odometry_message = Odometry(child_frame_id=self._base_frame)
@@ -332,7 +335,8 @@ class SimControlInterfaceNode(Node):
         sim_time = self.simulation.time
         schedules = self._schedules
         if schedules["clock"].due(sim_time):
-            self._clock_pub.publish(Clock(clock=_stamp(sim_time)))
+            _set_stamp(self._clock_message.clock, sim_time)
+            self._clock_pub.publish(self._clock_message)
         if schedules["legs_state"].due(sim_time):
             self._publish_legs_state(sim_time)
         # The optional streams are built only when someone listens (a message no one reads costs
@@ -349,10 +353,10 @@ class SimControlInterfaceNode(Node):
     # Messages are built once and refilled: constructing an Odometry costs more than publishing it.
     def _publish_legs_state(self, sim_time: float) -> None:
         simulation, message = self.simulation, self._legs_state_message
-        message.pos = array("d", simulation.leg_positions())
-        message.vel = array("d", simulation.leg_velocities())
-        message.torq = array("d", simulation.leg_efforts())
-        message.header.stamp = _stamp(sim_time)
+        message.pos = array("d", simulation.leg_positions_list())
+        message.vel = array("d", simulation.leg_velocities_list())
+        message.torq = array("d", simulation.leg_efforts_list())
+        _set_stamp(message.header.stamp, sim_time)
         self._state_pub.publish(message)
         self._legs_state_count += 1
 

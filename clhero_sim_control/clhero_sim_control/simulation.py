@@ -24,6 +24,7 @@ from .robot_model import RobotModelParameters, load_model
 #: Start-up poses: lying = chassis on the floor with the legs up (the thesis' stand-by position,
 #: pi); standing = legs at 0 on the floor.
 INITIAL_POSES = {"lying": math.pi, "standing": 0.0}
+TWO_PI = 2.0 * math.pi
 #: A pose set without a height is dropped from this far above its resting height [m].
 POSE_DROP_HEIGHT_M = 0.002
 
@@ -148,6 +149,16 @@ class RobotSimulation:
     def leg_positions(self) -> np.ndarray:
         """Leg angles wrapped to [0, 2*pi) [rad], index = leg - 1."""
         return np.mod(self.data.qpos[self._hip_qpos], 2.0 * math.pi)
+
+    # Plain-list forms for the publishers (cheaper than numpy for six values).
+    def leg_positions_list(self) -> list[float]:
+        return [angle % TWO_PI for angle in self.data.qpos[self._hip_qpos].tolist()]
+
+    def leg_velocities_list(self) -> list[float]:
+        return self.data.qvel[self._hip_dof].tolist()
+
+    def leg_efforts_list(self) -> list[float]:
+        return self.data.actuator_force[self._actuators].tolist()
 
     def leg_joint_angles(self) -> np.ndarray:
         """Leg angles as integrated (unwrapped) [rad]."""

@@ -9,8 +9,9 @@ sim_control_interface:
     joint_state_rate_hz: 50.0
     ground_truth_rate_hz: 50.0
     imu_rate_hz: 50.0
-    clock_rate_hz: 100.0               # /clock: the granularity of every sim-time timer and loop (10 ms);
-                                       # each tick costs every node on sim time ~0.15 ms of CPU here
+    clock_rate_hz: 50.0                # /clock: the granularity of every sim-time timer and loop (20 ms);
+                                       # each tick costs every node on sim time ~0.15 ms of CPU here;
+                                       # 100 halves the granularity and costs ~20 % of the speed at 10x
     status_rate_hz: 10.0               # ~/status [Hz of wall time]
     initial_pose: lying                # lying (legs up, chassis on the floor) or standing
     ground_truth_frame: world
