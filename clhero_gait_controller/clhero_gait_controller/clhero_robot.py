@@ -127,7 +127,7 @@ class ClheroRobot:
         self._args = ArgSet.from_specs(args, constraints)
         self._args_lock = threading.Lock()
         self._state_timeout = rc.declare_parameter(
-            self.node, "leg_state_timeout_s", 2.0, "How long leg-state getters wait for a first state [s]",
+            self.node, "leg_state_timeout_s", 10.0, "How long leg-state getters wait for a first state [s]",
             0.0, 600.0)
         self._command_timeout = rc.declare_parameter(
             self.node, "command_timeout_s", 1.0, "How long send_commands waits for the command interface [s]",

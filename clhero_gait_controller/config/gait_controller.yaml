@@ -18,7 +18,8 @@ command_interface:
 # Every pattern node (Clhero_robot library) accepts these.
 /**:
   ros__parameters:
-    leg_state_timeout_s: 2.0           # leg-state getters wait this long for a first state [s]
+    leg_state_timeout_s: 10.0          # leg-state getters wait this long for a first state [s]
+                                       # (a stack starting on a busy machine needs seconds)
     command_timeout_s: 1.0             # send_commands waits this long for an answer [s]
     heartbeat_rate_hz: 10.0            # pattern_state heartbeat [Hz]
     registration_retry_period_s: 0.5   # pause between registration attempts [s]

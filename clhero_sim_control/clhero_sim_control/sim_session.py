@@ -95,6 +95,7 @@ class SimObserver:
         self.legs: list[LegSample] = []
         self.state_entries: list[StateEntry] = []
         self.commands: list[CommandSample] = []
+        self.relayed_states = 0  # legs_state_com messages seen (counted only until the first few)
         self.status: Optional[SimulationStatus] = None
         self._last_state: dict[str, int] = {}
         node = self.node
@@ -104,6 +105,8 @@ class SimObserver:
             node.create_subscription(LegState, rc.LEGS_STATE, self._on_legs, rc.STATE_QOS)
             node.create_subscription(LegCommand, rc.LEGS_COMMAND, self._on_command, rc.COMMAND_QOS)
         node.create_subscription(PatternState, rc.PATTERN_STATE, self._on_pattern_state, rc.ORDER_QOS)
+        self._relay_subscription = node.create_subscription(LegState, rc.LEGS_STATE_COM, self._on_relayed, 1,
+                                                            raw=True)
         node.create_subscription(SimulationStatus, f"/{SIM_NODE}/status", self._on_status, 10)
         self._pause = node.create_client(SetBool, f"/{SIM_NODE}/pause")
         self._step = node.create_client(StepSimulation, f"/{SIM_NODE}/step")
@@ -122,6 +125,12 @@ class SimObserver:
         sample = LegSample(stamp, tuple(message.pos), tuple(message.vel), tuple(message.torq))
         with self._lock:
             self.legs.append(sample)
+
+    def _on_relayed(self, _raw: bytes) -> None:
+        self.relayed_states += 1
+        if self.relayed_states >= 3 and self._relay_subscription is not None:  # readiness is all it is for
+            self.node.destroy_subscription(self._relay_subscription)
+            self._relay_subscription = None
 
     def _on_command(self, message: LegCommand) -> None:
         stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
@@ -212,6 +221,10 @@ class SimulatedRobot:
             self.close()
             raise RuntimeError(f"patterns {self.patterns} did not register within {timeout:g} s"
                                + (f" ({dead})" if dead else ""))
+        # Ready = registered, and the leg states flow through the command interface.
+        if not self.wait_until(lambda: self.observer.relayed_states > 0, timeout):
+            self.close()
+            raise RuntimeError(f"no {rc.LEGS_STATE_COM} within {timeout:g} s of the patterns registering")
         self.ready_after_s = time.monotonic() - self.bringup.started_monotonic
 
     def close(self) -> None:
