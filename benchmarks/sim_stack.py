@@ -92,6 +92,7 @@ def command_latency(log_dir: pathlib.Path, samples: int) -> dict:
     with SimulatedRobot(real_time_factor=1.0, log_dir=log_dir / "latency", record_legs=False) as robot:
         bench = ClheroRobot("latency_bench", context=robot.context)
         sent: list[float] = []
+        unanswered: list[float] = []
         done = threading.Event()
 
         def state_1(pattern: ClheroRobot) -> None:
@@ -99,9 +100,13 @@ def command_latency(log_dir: pathlib.Path, samples: int) -> dict:
                 if len(sent) == samples:
                     done.set()
                     continue
-                pattern.set_leg_velocity(ALL_LEGS, 0.5 if len(sent) % 2 else -0.5)
-                sent.append(time.monotonic())
-                pattern.send_commands()
+                pattern.set_leg_velocity(ALL_LEGS, 0.5 if (len(sent) + len(unanswered)) % 2 else -0.5)
+                started = time.monotonic()
+                if pattern.send_commands():
+                    sent.append(started)
+                else:  # refused or unanswered within command_timeout_s: counted, not timed
+                    unanswered.append(started)
+                    pattern.clear_commands()
 
         bench.attach_state(1, state_1, initial=True)
         bench.buffer_commands(True)
@@ -113,16 +118,12 @@ def command_latency(log_dir: pathlib.Path, samples: int) -> dict:
             robot.orders.start("latency_bench")
             time.sleep(WARM_UP_S)  # past the start-up
             sent.clear()
-            applied: dict[float, float] = {}  # applied -> received (CLOCK_MONOTONIC), from the status
+            unanswered.clear()
             deadline = time.monotonic() + 30.0 + samples * 0.3
             while not done.is_set() and time.monotonic() < deadline:
-                status = robot.observer.status
-                if status is not None:
-                    applied[status.last_command_applied_monotonic_s] = status.last_command_received_monotonic_s
-                time.sleep(0.005)
-            time.sleep(0.3)
-            status = robot.observer.status
-            applied[status.last_command_applied_monotonic_s] = status.last_command_received_monotonic_s
+                time.sleep(0.05)
+            time.sleep(0.3)  # the last command's status
+            applied = dict(robot.observer.applied_commands)  # applied -> received (CLOCK_MONOTONIC)
             robot.orders.stop("latency_bench")
         finally:
             spinner.stop()
@@ -136,10 +137,11 @@ def command_latency(log_dir: pathlib.Path, samples: int) -> dict:
             to_drive.append(1000.0 * (first - send))
 
     def summary(values: list[float]) -> dict:
-        return {"samples": len(values), "p50_ms": percentile(values, 0.5), "p99_ms": percentile(values, 0.99),
-                "max_ms": max(values), "mean_ms": statistics.fmean(values)}
+        return {"samples": len(values), "p50_ms": percentile(values, 0.5), "p90_ms": percentile(values, 0.9),
+                "p99_ms": percentile(values, 0.99), "max_ms": max(values), "mean_ms": statistics.fmean(values)}
 
-    return {"to_simulation_node": summary(to_node), "to_drive": summary(to_drive)}
+    return {"to_simulation_node": summary(to_node), "to_drive": summary(to_drive),
+            "requests_unanswered": len(unanswered)}
 
 
 def main() -> int:
@@ -171,10 +173,11 @@ def main() -> int:
         for name, percent in result["cpu_percent_of_one_core"].items():
             print(f"  CPU {name:<36} {percent:5.1f} % of one core")
         latency = command_latency(log_dir, options.latency_samples)
+        print(f"requests the command interface did not answer within 1 s: {latency['requests_unanswered']}")
         for label, key in (("the simulation node", "to_simulation_node"), ("the MuJoCo drive", "to_drive")):
             figures = latency[key]
             print(f"command latency send_commands -> {label} ({figures['samples']} samples, real time): "
-                  f"p50 {figures['p50_ms']:.2f} ms, p99 {figures['p99_ms']:.2f} ms, max {figures['max_ms']:.2f} ms")
+                  f"p50 {figures['p50_ms']:.2f} ms, p90 {figures['p90_ms']:.2f} ms, max {figures['max_ms']:.2f} ms")
     finally:
         rclpy.shutdown()
     report = {"control_period_s": options.control_period, "overrides": options.overrides, "startup": startup,
