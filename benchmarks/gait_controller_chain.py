@@ -23,6 +23,7 @@ import time
 
 import rclpy
 
+from clhero_gait_controller.atomic_files import write_json_atomically
 from clhero_gait_controller.commander import GaitCommander
 from clhero_gait_controller.processes import NodeProcess
 
@@ -38,6 +39,15 @@ def cpu_percent(processes: list[NodeProcess], seconds: float) -> dict[str, float
     return {p.name: 100.0 * (p.cpu_seconds() - before[p.name]) / seconds for p in processes}
 
 
+def prepare_run(output_dir: str) -> pathlib.Path:
+    """Localhost-only DDS on a domain of the run's own; the output folder, created."""
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    path = pathlib.Path(output_dir)
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--duration-s", type=float, default=10.0)
@@ -46,10 +56,7 @@ def main() -> int:
     parser.add_argument("--command-rate-hz", type=float, default=100.0)
     parser.add_argument("--output-dir", default="output")
     options = parser.parse_args()
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
-    output_dir = pathlib.Path(options.output_dir)
-    output_dir.mkdir(parents=True, exist_ok=True)
+    output_dir = prepare_run(options.output_dir)
     work = pathlib.Path(tempfile.mkdtemp(prefix="clhero_bench_"))
     results_path = work / "patterns.json"
 
@@ -114,9 +121,7 @@ def main() -> int:
     print(f"chain (manager + command interface + six patterns), active: "
           f"{report['chain_cpu_percent_active']:.1f} % of one core   (target < 50 %)")
     report_path = output_dir / "gait_controller_benchmark.json"
-    tmp = report_path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(report, indent=2))
-    tmp.replace(report_path)
+    write_json_atomically(report_path, report)
     print(f"report written to {report_path}")
     return 0
 

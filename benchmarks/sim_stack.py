@@ -20,7 +20,6 @@ Writes output/sim_benchmark.json.  ./scripts/bench.sh sim
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import pathlib
 import statistics
@@ -32,13 +31,14 @@ import time
 import rclpy
 
 from clhero_gait_controller import ros_common as rc
+from clhero_gait_controller.atomic_files import write_json_atomically
 from clhero_gait_controller.clhero_robot import ClheroRobot
 from clhero_gait_controller.robot_geometry import ALL_LEGS
 from clhero_msgs.msg import LegState
 from clhero_sim_control.sim_session import SimulatedRobot
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-from gait_controller_chain import percentile  # noqa: E402
+from gait_controller_chain import percentile, prepare_run  # noqa: E402
 
 
 #: Length of the legs_state_com counting window [s of wall time].
@@ -154,10 +154,7 @@ def main() -> int:
                         help="bring-up override for the throughput run (repeatable)")
     parser.add_argument("--output-dir", default="output")
     options = parser.parse_args()
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
-    output_dir = pathlib.Path(options.output_dir)
-    output_dir.mkdir(parents=True, exist_ok=True)
+    output_dir = prepare_run(options.output_dir)
     log_dir = pathlib.Path(tempfile.mkdtemp(prefix="clhero_sim_bench_"))
     rclpy.init(args=["sim_benchmark", "--ros-args", "--log-level", "warn"])
     try:
@@ -184,9 +181,7 @@ def main() -> int:
               "throughput": result, "command_latency": latency, "cores": os.cpu_count(),
               "python": sys.version.split()[0], "logs": str(log_dir)}
     path = output_dir / "sim_benchmark.json"
-    temporary = path.with_name(path.name + ".tmp")
-    temporary.write_text(json.dumps(report, indent=2))
-    os.replace(temporary, path)
+    write_json_atomically(path, report)
     print(f"written to {path}")
     return 0
 

@@ -454,17 +454,23 @@ def run_patterns(robots: Sequence[ClheroRobot], keep_running: Callable[[], bool]
             robot.shutdown()
 
 
-def pattern_main(build: Callable[[], ClheroRobot], args: Optional[list[str]] = None) -> None:
-    """The main() of a pattern executable: init, build the robot, run it, shut down."""
+def run_pattern_process(add_robots: Callable[[list[ClheroRobot]], None], args: Optional[list[str]] = None) -> None:
+    """The life of a pattern process: init, add_robots(robots) builds them into the list, run them
+    all in one executor, and on the way out (Ctrl-C, SIGTERM, error) destroy every node built."""
     rc.init_for_executable(args)
-    robot = None
+    robots: list[ClheroRobot] = []
     try:
-        robot = build()
-        robot.run()
+        add_robots(robots)
+        run_patterns(robots)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if robot is not None:
+        for robot in robots:
             robot.node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+
+
+def pattern_main(build: Callable[[], ClheroRobot], args: Optional[list[str]] = None) -> None:
+    """The main() of a pattern executable: init, build the robot, run it, shut down."""
+    run_pattern_process(lambda robots: robots.append(build()), args)

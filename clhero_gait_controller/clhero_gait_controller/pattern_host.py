@@ -14,11 +14,9 @@ import sys
 from typing import Optional
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 
-from . import ros_common as rc
-from .clhero_robot import ClheroRobot, run_patterns
+from .clhero_robot import ClheroRobot, run_pattern_process
 from .patterns import PATTERNS
 
 
@@ -56,9 +54,8 @@ def main(args: Optional[list[str]] = None) -> None:
         names = parse_pattern_names(options.patterns)
     except ValueError as error:
         parser.error(str(error))
-    rc.init_for_executable(arguments)
-    robots: list[ClheroRobot] = []
-    try:
+
+    def add_robots(robots: list[ClheroRobot]) -> None:
         for name in names:
             if not robots:
                 robots.append(PATTERNS[name].build())
@@ -68,14 +65,8 @@ def main(args: Optional[list[str]] = None) -> None:
             robots.append(PATTERNS[name].build(leg_state_cache=robots[0].leg_state_cache,
                                                parameter_overrides=[Parameter("use_sim_time", value=False)]))
         share_sim_time(robots)
-        run_patterns(robots)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        for robot in robots:
-            robot.node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+
+    run_pattern_process(add_robots, arguments)
 
 
 if __name__ == "__main__":

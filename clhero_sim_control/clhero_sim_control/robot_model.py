@@ -17,11 +17,11 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Optional, Sequence
 
+from clhero_gait_controller.atomic_files import write_text_atomically
 from clhero_gait_controller.robot_geometry import (
     CHASSIS_HEIGHT_M, CHASSIS_LENGTH_M, CHASSIS_WIDTH_M, DEFAULT_LEG_SHAPE, HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M,
     HIP_POSITIONS_M, LEG_IDS, LEG_SHAPES, PEAK_LEG_TORQUE_NM, CLegShape)
@@ -220,9 +220,7 @@ def write_models(folder: Path, parameters: Optional[RobotModelParameters] = None
     written = []
     for name in sorted(LEG_SHAPES):
         path = folder / model_file_name(name)
-        temporary = path.with_suffix(".xml.tmp")
-        temporary.write_text(build_mjcf(replace(parameters or RobotModelParameters(), leg_shape=name)))
-        os.replace(temporary, path)
+        write_text_atomically(path, build_mjcf(replace(parameters or RobotModelParameters(), leg_shape=name)))
         written.append(path)
     return written
 

@@ -135,7 +135,6 @@ class SimControlInterfaceNode(Node):
             leg_contact_rows=declare("leg_contact_rows", 1, "Collision capsule rows per leg (1 or 2)", 1, 2,
                                      read_only=True))
         self.simulation = RobotSimulation(model, drive, initial_pose, control_period)
-        self._control_steps = self.simulation.control_steps
 
         # Everything that changes the simulation runs on its thread: services queue requests.
         self._requests: queue.Queue = queue.Queue()
@@ -273,7 +272,7 @@ class SimControlInterfaceNode(Node):
                     self._anchor_schedule()
                 else:
                     self._apply_latest_command()
-                    self.simulation.step(self._control_steps)
+                    self.simulation.step(self.simulation.control_steps)
                     self._publish_outputs()
                 if viewer is not None and time.monotonic() - last_viewer_sync > VIEWER_SYNC_PERIOD_S:
                     if viewer.is_running():

@@ -11,7 +11,6 @@ by the simulation).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import shutil
@@ -23,6 +22,7 @@ from typing import Optional
 
 import rclpy
 
+from clhero_gait_controller.atomic_files import write_json_atomically
 from clhero_gait_controller.leg_geometry import cycloid_average_speed, cycloid_half_step, geometric_half_step
 from clhero_gait_controller.robot_geometry import LEG_SHAPES
 
@@ -82,12 +82,6 @@ def walk_metrics(start: PoseSample, end: PoseSample, poses: list[PoseSample], cy
         geometric_half_step(LEG_SHAPES[leg_shape_name], GROUND_ANGLE), along / half_steps / predicted_step,
         speed, predicted_speed, speed / predicted_speed, across, abs(across) / along if along else math.nan,
         dy, math.degrees(unwrap_yaw_change(walked)), duration)
-
-
-def write_json(path: Path, data: dict) -> None:
-    temporary = path.with_name(path.name + ".tmp")
-    temporary.write_text(json.dumps(data, indent=2))
-    os.replace(temporary, path)
 
 
 def plot(path: Path, poses: list[PoseSample], legs: list, phases: list[tuple[str, float, float]]) -> None:
@@ -210,7 +204,7 @@ def run(output: Path, real_time_factor: float, leg_shape: str) -> int:
             "measured_real_time_factor": final.time / max(1e-9, wall - ready_after),
         }
         plot(output / "walk_plot.png", poses, legs, phases)
-        write_json(output / "report.json", report)
+        write_json_atomically(output / "report.json", report)
     finally:
         if rclpy.ok():
             rclpy.shutdown()

@@ -8,10 +8,12 @@ args are read at every state entry, so update_args changes a running gait at the
 
 from __future__ import annotations
 
+from typing import Sequence
+
 from ..clhero_robot import ClheroRobot, pattern_main
 from ..gait_math import TripodPhases
 from ..robot_geometry import TRIPOD_1, TRIPOD_2
-from .common import declare_in_position_tolerance, move_and_wait, stand_up_state
+from .common import attach_tripod_gait, declare_in_position_tolerance, move_and_wait
 from .tripod_args import TRIPOD_ARGS, TRIPOD_CONSTRAINTS
 
 PATTERN_NAME = "alternating_tripod"
@@ -22,7 +24,7 @@ def phases(robot: ClheroRobot) -> TripodPhases:
     return TripodPhases(robot.arg("ground_angle"), robot.arg("ground_velocity"))
 
 
-def half_step(robot: ClheroRobot, on_ground: tuple[int, ...], aerial: tuple[int, ...]) -> dict:
+def half_step(robot: ClheroRobot, on_ground: Sequence[int], aerial: Sequence[int]) -> dict:
     return phases(robot).half_step(on_ground, aerial)
 
 
@@ -36,16 +38,7 @@ def build(**robot_kwargs) -> ClheroRobot:
         moves.update({leg: (gait.landing_angle, -2.0 * gait.ground_velocity) for leg in TRIPOD_2})
         move_and_wait(robot, moves, tolerance, next_state=3)
 
-    def tripod_1_aerial(robot: ClheroRobot) -> None:
-        move_and_wait(robot, half_step(robot, on_ground=TRIPOD_2, aerial=TRIPOD_1), tolerance, next_state=4)
-
-    def tripod_2_aerial(robot: ClheroRobot) -> None:
-        move_and_wait(robot, half_step(robot, on_ground=TRIPOD_1, aerial=TRIPOD_2), tolerance, next_state=3)
-
-    robot.attach_state(1, stand_up_state(tolerance, "stand_up_velocity", next_state=2), initial=True)
-    robot.attach_state(2, position_legs)
-    robot.attach_state(3, tripod_1_aerial)
-    robot.attach_state(4, tripod_2_aerial)
+    attach_tripod_gait(robot, tolerance, position_legs, half_step, first_aerial=TRIPOD_1)
     robot.buffer_commands(True)
     return robot
 

@@ -10,12 +10,13 @@ state entry.
 from __future__ import annotations
 
 import math
+from typing import Sequence
 
 from ..clhero_robot import ClheroRobot, pattern_main
 from ..gait_math import TripodPhases, turning_senses
 from ..pattern_args import ArgSpec
-from ..robot_geometry import TRIPOD_1, TRIPOD_2
-from .common import declare_in_position_tolerance, move_and_wait, stand_up_state
+from ..robot_geometry import TRIPOD_2
+from .common import attach_tripod_gait, declare_in_position_tolerance, move_and_wait
 from .tripod_args import TRIPOD_ARGS, TRIPOD_CONSTRAINTS
 
 PATTERN_NAME = "turn"
@@ -25,7 +26,7 @@ ARGS = [ArgSpec("direction", "choice", "left", choices=("left", "right"),
 POSITIONING_SPEED_FACTOR = 2.0
 
 
-def half_step(robot: ClheroRobot, on_ground: tuple[int, ...], aerial: tuple[int, ...]) -> dict:
+def half_step(robot: ClheroRobot, on_ground: Sequence[int], aerial: Sequence[int]) -> dict:
     gait = TripodPhases(robot.arg("ground_angle"), robot.arg("ground_velocity"))
     return gait.half_step(on_ground, aerial, turning_senses(robot.arg("direction")))
 
@@ -39,16 +40,7 @@ def build(**robot_kwargs) -> ClheroRobot:
         # Tripod 1 stays where standing up left it (at 0, holding): only tripod 2 moves.
         move_and_wait(robot, {leg: (math.pi, speed) for leg in TRIPOD_2}, tolerance, next_state=3)
 
-    def tripod_2_aerial(robot: ClheroRobot) -> None:
-        move_and_wait(robot, half_step(robot, on_ground=TRIPOD_1, aerial=TRIPOD_2), tolerance, next_state=4)
-
-    def tripod_1_aerial(robot: ClheroRobot) -> None:
-        move_and_wait(robot, half_step(robot, on_ground=TRIPOD_2, aerial=TRIPOD_1), tolerance, next_state=3)
-
-    robot.attach_state(1, stand_up_state(tolerance, "stand_up_velocity", next_state=2), initial=True)
-    robot.attach_state(2, position_legs)
-    robot.attach_state(3, tripod_2_aerial)
-    robot.attach_state(4, tripod_1_aerial)
+    attach_tripod_gait(robot, tolerance, position_legs, half_step, first_aerial=TRIPOD_2)
     robot.buffer_commands(True)
     return robot
 
