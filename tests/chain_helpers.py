@@ -14,8 +14,15 @@ from clhero_gait_controller.clhero_robot import ClheroRobot, run_patterns
 from clhero_gait_controller.command_interface import CommandInterfaceNode
 from clhero_gait_controller.commander import GaitCommander
 from clhero_gait_controller.gait_pattern_interface import GaitPatternInterfaceNode
+from clhero_gait_controller.leg_commands import LegCommandSet
 from clhero_msgs.msg import LegCommand, LegState
+from clhero_msgs.srv import LegCommandRequest
 from clhero_sim_control.ideal_actuator_interface import IdealActuatorInterfaceNode
+
+
+def leg_request(pattern_name: str, **fields) -> LegCommandRequest.Request:
+    """A six-leg leg_command_request commanding every leg (zeros where fields give nothing)."""
+    return rc.command_request(LegCommandSet(**{"new_command": [True] * 6, **fields}), pattern_name)
 
 
 def wait_until(predicate: Callable[[], bool], timeout: float, period: float = 0.01) -> bool:

@@ -6,6 +6,7 @@ import math
 
 import pytest
 
+from clhero_gait_controller.leg_commands import LegCommandSet
 from clhero_sim_control.actuator_control import Drive, DriveParameters, LegDrives
 
 INERTIA = 0.0016  # kg m^2: leg + reflected rotor
@@ -144,8 +145,18 @@ def test_no_torque_beyond_the_top_speed_and_bad_values_change_nothing():
     drive = Drive(DriveParameters(max_velocity=10.0))
     drive.command(0.0, 50.0, 1000.0, 1000.0, True, False)
     assert drive.commanded_velocity == 10.0  # clamped to the motor limit
-    drive.update(0.002, 0.0, 10.5)
-    assert drive.torque <= 0.0
+    for _ in range(20):  # the reference reaches the top speed
+        drive.update(0.002, 0.0, 0.0)
+    assert drive.reference_velocity == pytest.approx(10.0)
+    # The leg lags its reference by the whole following error: the PD alone asks for the peak
+    # torque forward (kp * 0.5 rad = 50 N m, no velocity error), which the leg gets below top speed...
+    drive.update(0.002, drive.reference - 1.0, 9.9)
+    assert drive.torque == pytest.approx(drive.parameters.peak_torque)
+    # ...and not at it: no torque that would speed the leg up beyond the motor's top speed.
+    drive.update(0.002, drive.reference - 1.0, 10.0)
+    assert drive.torque == 0.0
+    drive.update(0.002, drive.reference - 1.0, -10.0)  # at top speed backwards, torque that brakes is fine
+    assert drive.torque == pytest.approx(drive.parameters.peak_torque)
     drive.command(math.nan, 1.0, 1.0, 1.0, True, True)
     assert not drive.position_mode and drive.commanded_velocity == 10.0
     drive.command(1.0, 1.0, 0.0, -5.0, True, True)  # a halt gives no profile: the default applies
@@ -156,11 +167,18 @@ def test_no_torque_beyond_the_top_speed_and_bad_values_change_nothing():
         DriveParameters(continuous_torque=9.0, peak_torque=8.0)
 
 
-def test_leg_drives_map_the_six_arrays():
+def test_leg_drives_give_each_drive_its_own_legs_command():
     drives = LegDrives()
     drives.reset([0.0, 1.0, 2.0, 3.0, 4.0, 5.0])
-    drives.command([0.5] * 6, [1.0, -1.0, 1.0, -1.0, 1.0, -1.0], [100.0] * 6, [100.0] * 6, [True] * 6,
-                   [True, False, True, False, True, False])
+    command = LegCommandSet(pos=[0.5, 1.5, 2.5, 3.5, 4.5, 5.5], vel=[1.0, -2.0, 3.0, -4.0, 5.0, -6.0],
+                            acel=[100.0, 200.0, 300.0, 400.0, 500.0, 600.0],
+                            decel=[110.0, 210.0, 310.0, 410.0, 510.0, 610.0], new_acel_profile=[True] * 6,
+                            position_command=[True, False, True, False, True, False])
+    drives.command(command)
     assert [drive.position_mode for drive in drives.drives] == [True, False] * 3
+    assert [drive.commanded_velocity for drive in drives.drives] == command.vel
+    assert [drive.acceleration for drive in drives.drives] == command.acel
+    assert [drive.deceleration for drive in drives.drives] == command.decel
+    assert [drives.drives[index].target for index in (0, 2, 4)] == pytest.approx([0.5, 2.5, 4.5])
     controls = drives.update(0.002, [0.0, 1.0, 2.0, 3.0, 4.0, 5.0], [0.0] * 6)
     assert len(controls) == 6 and len(drives.torques) == 6

@@ -7,13 +7,14 @@ import time
 
 import pytest
 
-from chain_helpers import Chain, wait_until
+from chain_helpers import Chain, leg_request, wait_until
+from clhero_gait_controller.angles import signed_difference
 from clhero_gait_controller.clhero_robot import ClheroRobot
 from clhero_gait_controller.fsm import PatternStatus
 from clhero_gait_controller.pattern_args import ArgSpec
 from clhero_gait_controller.patterns import check_mode
 from clhero_gait_controller.robot_geometry import ALL_LEGS
-from clhero_msgs.msg import ArgDeclaration, LegState
+from clhero_msgs.msg import ArgDeclaration, LegState, PatternState
 from clhero_msgs.srv import GaitPatternControl, LegCommandRequest, RegisterGaitPattern
 from clhero_gait_controller import ros_common as rc
 
@@ -75,7 +76,10 @@ def test_check_mode_cycle_with_pause_continue_and_stop(chain, ros_context):
     assert commander.start("check_mode", "velocity: 4.0").ok
     # state 1: every leg forward to 90 deg, then state 2
     assert commander.wait_for_status(lambda s: s.active_state == 2, 10.0)
-    assert all(abs(p - math.pi / 2) < math.radians(30) for p in positions(chain))
+    # state 1 ends when every leg is within 2 deg of 90 deg; state 2 has just begun to turn them
+    # backwards (at most 50 ms at 4 rad/s by now)
+    assert all(-math.radians(2.0) - 4.0 * 0.05 <= signed_difference(p, math.pi / 2) <= math.radians(2.0)
+               for p in positions(chain))
     result = commander.pause("check_mode")
     assert result.ok, result.message
     assert commander.wait_for_status(lambda s: s.paused, 5.0)
@@ -86,9 +90,9 @@ def test_check_mode_cycle_with_pause_continue_and_stop(chain, ros_context):
     assert chain.recorder.last_state().vel == pytest.approx([0.0] * 6)
     assert commander.status().active_state == 2
     assert commander.resume("check_mode").ok
-    # state 2 goes backwards to 270 deg: the legs move below 90 deg
-    assert wait_until(lambda: all(math.radians(100) < p < math.radians(280) or p < math.radians(80)
-                                  for p in positions(chain)) and positions(chain) != frozen, 5.0)
+    # state 2 goes backwards to 270 deg: the legs pass below 80 deg, never above 100 deg on the way
+    assert wait_until(lambda: all(math.radians(10) < p < math.radians(80) for p in positions(chain)), 5.0)
+    assert all(v < 0.0 for v in chain.recorder.last_state().vel)  # turning backwards
     assert commander.wait_for_status(lambda s: s.active_state == 1, 10.0)
     assert commander.stop("check_mode").ok
     status = commander.wait_for_status(lambda s: s.active_pattern == "", 5.0)
@@ -152,7 +156,7 @@ def test_emergency_stop_halts_and_refuses_until_released(chain, ros_context):
     assert all(m.vel.tolist() == [0.0] * 6 for m in chain.recorder.commands_since(engaged_at + 0.05))
     client = chain.commander.node.create_client(LegCommandRequest, rc.LEG_COMMAND_REQUEST)
     assert client.wait_for_service(timeout_sec=5.0)
-    request = LegCommandRequest.Request(gait_pattern_name="spinner", new_command=[True] * 6, vel=[1.0] * 6)
+    request = leg_request("spinner", vel=[1.0] * 6)
     assert rc.call_blocking(client, request, 5.0).ans == LegCommandRequest.Response.EMERGENCY_STOP
     assert c.set_emergency_stop(False)[0]
     assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [2.0] * 6, 5.0)
@@ -188,33 +192,47 @@ def test_malformed_inputs_get_codes_and_nothing_dies(chain, ros_context):
                    {"pos": [1e300] * 6, "position_command": [True] * 6, "vel": [1.0] * 6},
                    {"acel": [-1.0] * 6, "new_acel_profile": [True] * 6, "vel": [1.0] * 6},
                    {"new_command": [False] * 6, "vel": [1.0] * 6}):
-        request = LegCommandRequest.Request(gait_pattern_name="spinner", **{"new_command": [True] * 6, **fields})
+        request = leg_request("spinner", **fields)
         response = rc.call_blocking(command, request, 5.0)
         assert response.ans == C.INVALID_COMMAND and response.message
-    rogue = LegCommandRequest.Request(gait_pattern_name="rogue", new_command=[True] * 6, vel=[5.0] * 6)
+    rogue = leg_request("rogue", vel=[5.0] * 6)
     assert rc.call_blocking(command, rogue, 5.0).ans == C.NOT_ACTIVE_PATTERN
-    # a legs_state with wrong array sizes is dropped, not relayed
+    # a legs_state with wrong array sizes is dropped: the patterns never receive it
+    relayed: list[LegState] = []
+    node.create_subscription(LegState, rc.LEGS_STATE_COM, relayed.append, rc.STATE_QOS)
+    assert wait_until(lambda: len(relayed) > 5, 5.0)  # the ideal legs' states do arrive
     bad_state = node.create_publisher(LegState, rc.LEGS_STATE, rc.STATE_QOS)
-    for _ in range(20):
-        bad_state.publish(LegState(pos=[1.0] * 3, vel=[0.0] * 6, torq=[]))
+    assert wait_until(lambda: bad_state.get_subscription_count() > 0, 5.0)
+    bad_states = [LegState(pos=[1.0] * 3, vel=[0.0] * 6, torq=[0.0] * 6), LegState(pos=[1.0] * 6, vel=[0.0] * 6),
+                  LegState(pos=[1.0] * 6, vel=[0.0] * 7, torq=[0.0] * 6),
+                  LegState(pos=[1.0] * 6, vel=[0.0] * 6, torq=[0.0] * 6, current=[0.5] * 2)]
+    for index in range(40):
+        bad = bad_states[index % len(bad_states)]
+        bad.header.stamp.sec = 2_000_000_000  # far after every real state: the relay would not thin it
+        bad_state.publish(bad)
         time.sleep(0.01)
+    time.sleep(0.3)
+    assert relayed and all(len(m.pos) == len(m.vel) == len(m.torq) == 6 and len(m.current) in (0, 6)
+                           for m in relayed)
+    assert all(m.header.stamp.sec != 2_000_000_000 for m in relayed)
     # everything still answers and the legs still do what the active pattern says
     assert all(m.vel.tolist() in ([1.0] * 6, [0.0] * 6) for _, m in chain.recorder.commands)
     assert c.update_args("spinner", "gain: 2").ok
     assert chain.recorder.last_state().vel.tolist() == [1.0] * 6
-    # wrong array sizes: the Python types do not check them; the request must still be answered
-    # and the command interface keeps serving
-    for size in (0, 5, 7):
-        wrong = LegCommandRequest.Request(gait_pattern_name="spinner", new_command=[True] * 6, vel=[3.0] * size)
-        try:
-            response = rc.call_blocking(command, wrong, 5.0)
-        except Exception as error:  # refused by the client-side serialisation
-            assert str(error)
-            continue
-        assert response is not None, f"size {size}: no answer"
-        assert response.ans in (C.ACCEPTED, C.INVALID_COMMAND)
-    assert rc.call_blocking(command, LegCommandRequest.Request(gait_pattern_name="spinner", new_command=[True] * 6,
-                                                               vel=[1.0] * 6), 5.0).ans == C.ACCEPTED
+    # arrays of any size but six are refused whole, and nothing of them reaches legs_command
+    before = len(chain.recorder.commands)
+    for size in (0, 1, 5, 7, 100):
+        for field in ("vel", "pos", "new_command", "position_command", "acel"):
+            value = [True] if field in ("new_command", "position_command") else [3.0]
+            request = leg_request("spinner", vel=[3.0] * 6)
+            setattr(request, field, value * size)
+            response = rc.call_blocking(command, request, 5.0)
+            assert response is not None, f"{field} of size {size}: no answer"
+            assert response.ans == C.INVALID_COMMAND, (field, size, response.message)
+            assert f"{field} has {size} elements" in response.message
+    time.sleep(0.3)
+    assert all(m.vel.tolist() != [3.0] * 6 and len(m.vel) == 6 for _, m in chain.recorder.commands[before:])
+    assert rc.call_blocking(command, leg_request("spinner", vel=[1.0] * 6), 5.0).ans == C.ACCEPTED
     assert c.stop("spinner").ok
 
 
@@ -225,13 +243,19 @@ def test_a_silent_active_pattern_gets_the_legs_halted(chain, ros_context):
     assert c.wait_for_patterns(["spinner"], 15.0)
     assert c.start("spinner").ok
     assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [1.5] * 6, 5.0)
+    heard: list[float] = []  # stamps of the spinner's heartbeats (wall clock, as the command interface's)
+    c.node.create_subscription(PatternState, rc.PATTERN_STATE,
+                               lambda m: heard.append(rc.stamp_seconds(m.header.stamp))
+                               if m.pattern_name == "spinner" else None, rc.ORDER_QOS)
+    assert wait_until(lambda: len(heard) >= 2, 5.0)
     silent_since = time.monotonic()
-    silent_wall = time.time()
     runner.stop()  # the pattern node goes away: no heartbeat, no command
     assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [0.0] * 6, 5.0)
     halt = next(m for stamp, m in list(chain.recorder.commands) if stamp >= silent_since and not m.source_pattern)
-    halted_after = halt.header.stamp.sec + halt.header.stamp.nanosec * 1e-9 - silent_wall
-    assert 0.3 < halted_after < 0.5 + 1.0, halted_after  # 0.5 s timeout, margin for a loaded 2-core machine
+    # The heartbeat (10 Hz) is the last thing heard; a command, if later, came from a state loop at
+    # 50 Hz, at most 20 ms after it.
+    halted_after = rc.stamp_seconds(halt.header.stamp) - max(heard)
+    assert 0.5 - 0.02 < halted_after < 0.5 + 0.1, halted_after  # 0.5 s timeout, checks at 50 Hz
     status = c.wait_for_status(lambda s: "spinner" not in s.registered_patterns, 15.0)
     assert status is not None and status.active_pattern == "" and "disappeared" in status.last_event
 
@@ -276,8 +300,11 @@ def test_patterns_register_again_with_a_restarted_manager(chain, ros_context):
     assert c.wait_for_patterns(["spinner"], 15.0)
     chain.manager_spinner.stop()
     chain.manager.destroy_node()
+    restarted_at = time.time()
     chain.start_manager()  # a fresh, empty registry
-    assert c.wait_for_status(lambda s: s.registered_patterns == [] or "spinner" in s.registered_patterns, 10.0)
-    assert c.wait_for_patterns(["spinner"], 15.0)
+    assert chain.manager._manager.patterns == {}
+    # Only the new manager publishes after restarted_at: the pattern registered with it again.
+    assert c.wait_for_status(lambda s: rc.stamp_seconds(s.header.stamp) > restarted_at
+                             and "spinner" in s.registered_patterns, 15.0)
     assert c.start("spinner").ok
     assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [1.0] * 6, 5.0)

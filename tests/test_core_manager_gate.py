@@ -44,12 +44,13 @@ def test_registration_rules(manager):
     assert manager.register("bad_args", "/n", [1], ARGS * 2).code == RegisterAnswer.INVALID_DECLARATION
 
 
-def test_start_stops_the_previous_pattern_before_activating_the_new_one(manager):
+def test_start_switches_the_command_interface_then_stops_the_previous_pattern_then_starts(manager):
     log = manager.chain.log
     assert manager.handle("walk", "start", "").ok
     log.clear()
     assert manager.handle("turn", "start", "velocity: 2").ok
-    assert log == [("stop", "walk", ""), ("ci", "turn"), ("start", "turn", "velocity: 2.0")]
+    # The command interface first (it halts the legs and gates walk out), then the FSMs.
+    assert log == [("ci", "turn"), ("stop", "walk", ""), ("start", "turn", "velocity: 2.0")]
     assert manager.active_pattern == "turn"
     assert manager.patterns["turn"].args.values["velocity"] == 2.0
 
@@ -110,12 +111,20 @@ def test_a_restarted_active_pattern_is_no_longer_active(manager):
     assert "restarted" in manager.last_event and "halted" in manager.last_event
 
 
-def test_command_interface_down_leaves_no_active_pattern(manager):
-    manager.handle("walk", "start", "")
+def test_a_start_refused_by_the_command_interface_changes_nothing(manager):
+    assert manager.handle("walk", "start", "velocity: 1.5").ok
+    manager.chain.log.clear()
     manager.chain.ci_ok = False
-    answer = manager.handle("turn", "start", "")
-    assert answer.code == ControlAnswer.COMMAND_INTERFACE_UNAVAILABLE
-    assert manager.active_pattern == ""
+    event_before = manager.last_event
+    answer = manager.handle("turn", "start", "velocity: 3")
+    assert answer.code == ControlAnswer.COMMAND_INTERFACE_UNAVAILABLE and "nothing changed" in answer.message
+    assert manager.chain.log == [("ci", "turn")]  # asked, refused: no stop of walk, no start of turn
+    assert manager.active_pattern == "walk" and not manager.paused
+    assert manager.patterns["turn"].args.values["velocity"] == 1.0  # args not applied
+    assert manager.patterns["walk"].args.values["velocity"] == 1.5
+    assert manager.last_event == event_before
+    manager.chain.ci_ok = True
+    assert manager.handle("walk", "pause", "").ok  # walk is still the active pattern
 
 
 def test_vanished_active_pattern_is_unregistered_and_legs_halted():
@@ -190,13 +199,56 @@ def test_gate_emergency_stop_and_silence_watchdog():
     assert gate.check_silence() is None
     now[0] = 1.0
     silence = gate.check_silence()
-    assert silence is not None and silence.table.vel == [0.0] * 6
+    assert silence is not None and silence.table.vel == [0.0] * 6 and silence.source_pattern == ""
     assert gate.check_silence() is None  # halts once
     gate.heard_from("walk")
     assert not gate.silence_halted
     now[0] = 2.0
     gate.heard_from("walk", running=False)  # a restarted process reusing the name: still silent
     assert gate.check_silence() is not None
+
+
+def test_silence_halt_comes_at_the_timeout_and_only_the_active_pattern_keeps_it_away():
+    now = [10.0]
+    gate = CommandGate(CommandLimits(), pattern_timeout=0.5, clock=lambda: now[0])
+    assert gate.check_silence() is None  # no active pattern: nothing to watch
+    gate.set_active("walk")
+    gate.request("walk", velocity_command([1], 2.0))  # heard at 10.0
+    for step in range(1, 60):  # another pattern's heartbeats every 10 ms do not count
+        now[0] = 10.0 + 0.01 * step
+        gate.heard_from("turn")
+        gate.heard_from("")
+        halted = gate.check_silence()
+        if now[0] <= 10.5 + 1e-9:
+            assert halted is None, now[0]
+        else:
+            assert halted is not None, now[0]  # the first check past the timeout halts
+            break
+    assert 10.5 < now[0] <= 10.52
+    assert gate.repeat().table.vel == [0.0] * 6  # the re-sent table is the halt
+    now[0] = 20.0
+    gate.heard_from("walk")  # the active pattern again: re-armed at 20.0
+    now[0] = 20.5
+    assert gate.check_silence() is None
+    now[0] = 20.501
+    assert gate.check_silence() is not None
+    gate.set_active("")  # no active pattern: disarmed
+    now[0] = 100.0
+    assert gate.check_silence() is None
+
+
+def test_silence_watchdog_trips_once_per_silence():
+    from clhero_gait_controller.silence_watchdog import SilenceWatchdog
+
+    watchdog = SilenceWatchdog(0.25)
+    assert not watchdog.expired(1e9)  # never fed: disarmed
+    watchdog.feed(1.0)
+    assert not watchdog.expired(1.25) and watchdog.expired(1.2501) and not watchdog.expired(5.0)
+    assert watchdog.tripped and watchdog.trips == 1
+    watchdog.feed(6.0)
+    assert not watchdog.tripped and watchdog.expired(6.3) and watchdog.trips == 2
+    with pytest.raises(ValueError):
+        SilenceWatchdog(0.0)
 
 
 def test_repeat_sends_the_profile_flag_once_and_wraps_positions():

@@ -6,7 +6,7 @@ from __future__ import annotations
 import random
 import threading
 
-from chain_helpers import Chain, wait_until
+from chain_helpers import Chain, Spinner, leg_request, wait_until
 from clhero_gait_controller import ros_common as rc
 from clhero_gait_controller.clhero_robot import ClheroRobot
 from clhero_gait_controller.commander import GaitCommander
@@ -73,14 +73,13 @@ def test_random_orders_never_let_two_patterns_drive_the_legs(ros_context):
             """Floods leg_command_request in the name of every pattern, active or not."""
             node = rc.rclpy.create_node("rogue", context=ros_context)
             client_ = node.create_client(LegCommandRequest, rc.LEG_COMMAND_REQUEST)
-            spinner = __import__("chain_helpers").Spinner([node])
+            spinner = Spinner([node])
             rng = random.Random(99)
             try:
                 client_.wait_for_service(timeout_sec=5.0)
                 while not stop_rogue.is_set():
                     name = rng.choice(list(ROGUE_SIGNATURES))
-                    request = LegCommandRequest.Request(gait_pattern_name=name, new_command=[True] * 6,
-                                                        vel=[ROGUE_SIGNATURES[name]] * 6)
+                    request = leg_request(name, vel=[ROGUE_SIGNATURES[name]] * 6)
                     rc.call_blocking(client_, request, 2.0)
             finally:
                 spinner.stop()

@@ -2,6 +2,7 @@ import math
 
 import pytest
 
+from clhero_gait_controller.leg_commands import LegCommandSet
 from clhero_gait_controller.response_codes import ChangeAnswer, CommandAnswer, ControlAnswer, Order, RegisterAnswer
 from clhero_msgs.msg import PatternCommand
 from clhero_msgs.srv import ChangeGaitPattern, GaitPatternControl, LegCommandRequest, RegisterGaitPattern
@@ -25,17 +26,17 @@ def test_orders_match_the_msg_constants():
 def test_ideal_legs_honour_the_turning_sense_and_ignore_repeats():
     legs = IdealLegs()
     quarter = math.pi / 2
-    legs.command([quarter] * 6, [-1.0] * 6, [True] * 6)  # backwards: 270 deg of travel
+    legs.command(LegCommandSet(pos=[quarter] * 6, vel=[-1.0] * 6, position_command=[True] * 6))  # backwards: 270 deg of travel
     for _ in range(100):
         legs.step(0.01)  # 1 rad travelled
     assert legs.positions[0] == pytest.approx(2 * math.pi - 1.0)
     for _ in range(500):
         legs.step(0.01)
     assert legs.positions[0] == pytest.approx(quarter) and legs.velocities[0] == 0.0
-    legs.command([quarter] * 6, [-1.0] * 6, [True] * 6)  # the same command again: stays
+    legs.command(LegCommandSet(pos=[quarter] * 6, vel=[-1.0] * 6, position_command=[True] * 6))  # the same command again: stays
     legs.step(0.5)
     assert legs.positions[0] == pytest.approx(quarter)
-    legs.command([0.0] * 6, [2.0] * 6, [False] * 6)  # switch to velocity control
+    legs.command(LegCommandSet(vel=[2.0] * 6))  # switch to velocity control
     legs.step(0.25)
     assert legs.positions[0] == pytest.approx(quarter + 0.5)
 

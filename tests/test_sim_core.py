@@ -7,8 +7,19 @@ import math
 import numpy as np
 import pytest
 
+from clhero_gait_controller.leg_commands import LegCommandSet
 from clhero_gait_controller.robot_geometry import HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M
-from clhero_sim_control.simulation import RobotSimulation
+from clhero_sim_control.simulation import RealTimePacer, RobotSimulation
+
+STAND_UP = LegCommandSet(pos=[0.0] * 6, vel=[2.0] * 6, acel=[1200.0] * 6, decel=[1200.0] * 6,
+                         new_acel_profile=[True] * 6, position_command=[True] * 6)
+
+
+def step_with_keep_alive(simulation: RobotSimulation, command: LegCommandSet, steps: int, period_steps: int = 50):
+    """Step while re-sending the command every period_steps (the command interface's 20 Hz keep-alive)."""
+    for _ in range(steps // period_steps):
+        simulation.take_command(command)
+        simulation.step(period_steps)
 
 
 def test_lying_start_then_standing_up_on_the_drives():
@@ -16,8 +27,8 @@ def test_lying_start_then_standing_up_on_the_drives():
     simulation.step(200)
     assert simulation.chassis_on_floor()
     assert simulation.base_state().position[2] == pytest.approx(HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, abs=0.002)
-    simulation.command([0.0] * 6, [2.0] * 6, [1200.0] * 6, [1200.0] * 6, [True] * 6, [True] * 6)
-    simulation.step(3000)
+    step_with_keep_alive(simulation, STAND_UP, 3000)
+    assert simulation.command_timeouts == 0
     assert np.all(np.abs((simulation.leg_positions() + math.pi) % (2 * math.pi) - math.pi) < math.radians(1.0))
     assert simulation.base_state().position[2] == pytest.approx(0.158, abs=0.004)  # 2 R minus the leg sag
     assert not simulation.chassis_on_floor()
@@ -40,3 +51,43 @@ def test_set_pose_and_reset():
     assert simulation.time == 0.0 and simulation.base_state().position[:2] == pytest.approx((0.0, 0.0))
     with pytest.raises(ValueError):
         RobotSimulation(initial_pose="flying")
+
+
+def spin_at(velocity: float) -> LegCommandSet:
+    return LegCommandSet(vel=[velocity] * 6)
+
+
+def test_command_watchdog_halts_the_legs_on_silence_and_obeys_the_next_command():
+    simulation = RobotSimulation(initial_pose="standing", command_timeout=0.25)
+    simulation.set_pose(0.0, 0.0, 0.0, z=30.0)  # falling freely for the whole test: the legs turn freely
+    assert simulation.take_command(spin_at(2.0))
+    assert not simulation.take_command(spin_at(2.0))  # a re-send changes nothing
+    simulation.step(200)
+    assert np.all(simulation.leg_velocities() > 1.5)
+    step_with_keep_alive(simulation, spin_at(2.0), 1000)  # a steady 20 Hz stream never trips it
+    assert simulation.command_timeouts == 0 and np.all(simulation.leg_velocities() > 1.5)
+    silent_from = simulation.command_watchdog.last_fed  # the last keep-alive
+    while simulation.command_timeouts == 0 and simulation.time < silent_from + 1.0:
+        simulation.step(1)
+    halted_after = simulation.time - silent_from
+    control_period = simulation.control_steps * simulation.timestep
+    assert 0.25 < halted_after <= 0.25 + control_period + 1e-9
+    simulation.step(500)  # the default deceleration stops the legs, and they stay stopped
+    assert simulation.command_timeouts == 1
+    assert np.all(np.abs(simulation.leg_velocities()) < 0.05)
+    assert simulation.take_command(spin_at(2.0))  # the same command after a timeout is obeyed again
+    simulation.step(200)
+    assert np.all(simulation.leg_velocities() > 1.5)
+
+
+def test_no_command_ever_trips_nothing_and_the_pacer_keeps_the_factor():
+    simulation = RobotSimulation(command_timeout=0.05)
+    simulation.step(500)
+    assert simulation.command_timeouts == 0
+    pacer = RealTimePacer(2.0, max_lag=0.1)
+    pacer.anchor(10.0, 0.0)
+    assert pacer.sleep_needed(10.0, 1.0) == pytest.approx(0.5)  # 1 s of sim time = 0.5 s at 2x
+    assert pacer.sleep_needed(10.6, 1.0) == 0.0  # behind, within the lag: catch up
+    assert pacer.sleep_needed(11.0, 1.0) == 0.0  # far behind: re-anchored at (11, 1)
+    assert pacer.sleep_needed(11.0, 1.2) == pytest.approx(0.1)
+    assert RealTimePacer(0.0).sleep_needed(0.0, 100.0) == 0.0

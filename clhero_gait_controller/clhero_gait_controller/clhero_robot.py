@@ -265,7 +265,7 @@ class ClheroRobot:
             command = self._buffer.copy()
             # Dispatched under the lock: a pause's hold command is always sent after it, never before.
             future, done = rc.call_async_with_event(self._command_client,
-                                                    rc.command_set_to_request(command, self.pattern_name))
+                                                    rc.command_request(command, self.pattern_name))
         response = rc.wait_for_response(self._command_client, future, done, self._command_timeout)
         if response is None:
             self.node.get_logger().warning(f"{rc.LEG_COMMAND_REQUEST}: no answer within {self._command_timeout:g} s",
@@ -296,7 +296,7 @@ class ClheroRobot:
         """Fire-and-forget request, for order callbacks (which must not block the executor)."""
         if command.is_empty or not self._command_client.service_is_ready():
             return
-        future = self._command_client.call_async(rc.command_set_to_request(command, self.pattern_name))
+        future = self._command_client.call_async(rc.command_request(command, self.pattern_name))
 
         def report(done_future) -> None:
             result = done_future.result()

@@ -14,6 +14,7 @@ from typing import Callable, Optional
 
 from .leg_commands import CommandLimits, LegCommandSet, normalised, validate_command
 from .response_codes import CommandAnswer
+from .silence_watchdog import SilenceWatchdog
 
 
 @dataclass
@@ -30,21 +31,25 @@ class CommandGate:
     def __init__(self, limits: CommandLimits, pattern_timeout: float,
                  clock: Callable[[], float] = time.monotonic) -> None:
         self.limits = limits
-        self.pattern_timeout = pattern_timeout
         self._clock = clock
         self.active_pattern = ""
         self.emergency_stop = False
         self._table = LegCommandSet.halt()
         self._source = ""
-        self._last_heard = clock()
-        self._silence_halted = False
+        self._silence = SilenceWatchdog(pattern_timeout)
+
+    @property
+    def pattern_timeout(self) -> float:
+        return self._silence.timeout
 
     # ----------------------------------------------------------------- inputs
     def set_active(self, name: str) -> Published:
         """A new active pattern (or none): halt every leg before it may command them."""
         self.active_pattern = name
-        self._last_heard = self._clock()
-        self._silence_halted = False
+        if name:
+            self._silence.feed(self._clock())
+        else:
+            self._silence.disarm()
         return self._halt()
 
     def heard_from(self, pattern_name: str, running: bool = True) -> None:
@@ -54,8 +59,7 @@ class CommandGate:
         name reports stopped, and must not keep the dead one's last command alive.
         """
         if running and pattern_name and pattern_name == self.active_pattern:
-            self._last_heard = self._clock()
-            self._silence_halted = False
+            self._silence.feed(self._clock())
 
     def request(self, pattern_name: str, command: LegCommandSet) -> tuple[CommandAnswer, str, Optional[Published]]:
         """Handle a leg_command_request; return the answer and what to publish (if accepted)."""
@@ -80,21 +84,24 @@ class CommandGate:
     def release_emergency_stop(self) -> None:
         """Commands are accepted again; the legs stay halted until the active pattern commands."""
         self.emergency_stop = False
-        self._last_heard = self._clock()
+        if self.active_pattern:
+            self._silence.feed(self._clock())
 
     # ----------------------------------------------------------------- periodic
     def check_silence(self) -> Optional[Published]:
         """Halt once when the active pattern has been silent longer than the timeout."""
-        if not self.active_pattern or self._silence_halted:
+        if not self.active_pattern or not self._silence.expired(self._clock()):
             return None
-        if self._clock() - self._last_heard <= self.pattern_timeout:
-            return None
-        self._silence_halted = True
         return self._halt()
 
     @property
     def silence_halted(self) -> bool:
-        return self._silence_halted
+        return self._silence.tripped
+
+    @property
+    def last_heard(self) -> float | None:
+        """When the active pattern was last heard (gate clock), None with no active pattern."""
+        return self._silence.last_fed
 
     def repeat(self) -> Published:
         """The latched table for a periodic re-send: new_acel_profile only rides the first message."""

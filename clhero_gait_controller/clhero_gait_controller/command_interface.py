@@ -2,7 +2,8 @@
 
 Serves `change_gait_pattern` (from the gait pattern interface) and `leg_command_request` (from
 the patterns), publishes `legs_command` on every accepted request and re-sends it at
-`command_resend_rate_hz` (steady clock: a keep-alive for the actuator, in wall time), relays
+`command_resend_rate_hz` (a keep-alive for the actuator's command watchdog, on the clock that
+watchdog uses: sim time in simulation, the steady clock otherwise), relays
 `legs_state` to the patterns as `legs_state_com` (at most
 `state_relay_rate_hz` on the states' own stamps, or the node clock for unstamped states, so that
 it scales with sim time whatever the /clock rate; dropped states are never deserialised and
@@ -29,7 +30,7 @@ from clhero_msgs.srv import ChangeGaitPattern, LegCommandRequest
 
 from . import ros_common as rc
 from .command_gate import CommandGate, Published, RelayRateLimiter
-from .leg_commands import CommandLimits
+from .leg_commands import CommandLimits, LegCommandSet
 from .gait_manager import PATTERN_NAME_PATTERN
 from .response_codes import ChangeAnswer
 
@@ -48,7 +49,8 @@ class CommandInterfaceNode(Node):
         timeout = rc.declare_parameter(self, "pattern_timeout_s", 0.5,
                                        "Legs halt when the active pattern is silent this long [s]", 0.05, 10.0)
         watchdog_rate = rc.declare_parameter(self, "watchdog_rate_hz", 50.0,
-                                             "Rate of the silent-pattern check [Hz]", 1.0, 1000.0)
+                                             "Rate of the silent-pattern check [Hz]; the halt comes at most "
+                                             "one period after pattern_timeout_s", 20.0, 1000.0)
         limits = CommandLimits(
             max_velocity=rc.declare_parameter(self, "max_leg_velocity", 38.0,
                                               "Largest |velocity| accepted [rad/s]", 0.0, 1000.0),
@@ -68,7 +70,7 @@ class CommandInterfaceNode(Node):
         self.create_service(LegCommandRequest, rc.LEG_COMMAND_REQUEST, self._on_leg_command_request)
         self.create_service(SetBool, rc.EMERGENCY_STOP, self._on_emergency_stop)
         if resend_rate > 0.0:
-            self.create_timer(1.0 / resend_rate, self._resend, clock=rc.steady_clock())
+            self.create_timer(1.0 / resend_rate, self._resend, clock=rc.actuator_clock(self))
         self.create_timer(1.0 / watchdog_rate, self._check_silence, clock=rc.steady_clock())
         self._estop_pub.publish(Bool(data=False))
         self._publish(self._gate.set_active(""))
@@ -91,7 +93,7 @@ class CommandInterfaceNode(Node):
     def _on_leg_command_request(self, request: LegCommandRequest.Request,
                                 response: LegCommandRequest.Response) -> LegCommandRequest.Response:
         code, message, published = self._gate.request(request.gait_pattern_name,
-                                                       rc.request_to_command_set(request))
+                                                       LegCommandSet.from_message(request))
         if published is not None:
             self._publish(published)
         response.ans = int(code)
@@ -141,7 +143,7 @@ class CommandInterfaceNode(Node):
             self._publish(published)
 
     def _publish(self, published: Published) -> None:
-        self._command_pub.publish(rc.command_set_to_message(published.table, published.source_pattern,
+        self._command_pub.publish(rc.command_message(published.table, published.source_pattern,
                                                             self.get_clock().now().to_msg()))
 
 

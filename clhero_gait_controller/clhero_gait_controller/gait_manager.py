@@ -3,7 +3,8 @@
 Plain Python. The node shell gives it two actions: `set_active_at_command_interface(name)`
 (the change_gait_pattern call; returns (ok, message)) and `send_order(name, order, args)` (the
 pattern_command broadcast). Fixes of the original: stop clears the active pattern and halts the
-legs; start stops the previous pattern before activating the new one; update_args and force_state
+legs; start is a transaction (the command interface switches first; a refusal changes nothing)
+and stops the previous pattern before the new one starts; update_args and force_state
 are validated; duplicate and empty names are refused; vanished patterns are unregistered.
 """
 
@@ -171,20 +172,21 @@ class GaitManager:
         return self._force_state(pattern, args)
 
     def _start(self, pattern: RegisteredPattern, args: str) -> Answer:
+        """Start as a transaction (like ros2_control's strict switch): the command interface is
+        switched first, which halts the legs and gates the previous pattern out; only once it has
+        confirmed is the previous FSM stopped, the args applied and the new FSM started. If it
+        refuses or does not answer, nothing has changed: the previous pattern stays active."""
         try:
             values = pattern.args.validate(args)
         except ArgError as error:
             return Answer(error.code, error.message)
+        ok, message = self.set_active_at_command_interface(pattern.name)
+        if not ok:
+            return Answer(ControlAnswer.COMMAND_INTERFACE_UNAVAILABLE,
+                          f"the command interface did not accept {pattern.name}: {message}; nothing changed")
         previous = self.active_pattern
         if previous:
             self.send_order(previous, Order.STOP, "")
-            self._clear_active()
-        ok, message = self.set_active_at_command_interface(pattern.name)
-        if not ok:
-            if previous:
-                self._event(f"{previous} stopped; {pattern.name} not started: {message}")
-            return Answer(ControlAnswer.COMMAND_INTERFACE_UNAVAILABLE,
-                          f"the command interface did not accept {pattern.name}: {message}")
         pattern.args.apply(values)
         self.active_pattern = pattern.name
         self.paused = False

@@ -1,14 +1,18 @@
 """Leg commands as plain data: the per-leg command table, its validation and its halting form.
 
-Shared by the Clhero_robot library (which builds requests) and the command interface (which
-validates and latches them). Units: rad, rad/s, rad/s^2.
+The one schema of a leg command in the suite: the Clhero_robot library builds requests with it,
+the command interface validates and latches them, and every actuator interface (MuJoCo, the
+ideal legs, the EPOS2 drives) reads `legs_command` through `LegCommandSet.from_message`. The
+message arrays are unbounded so that a receiver sees how many values a sender really sent
+(fixed-size arrays are padded with whatever memory held by the client-side conversion);
+`size_problem` says when they are not one per leg. Units: rad, rad/s, rad/s^2.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Sequence
+from typing import Any
 
 from .angles import TWO_PI, wrap_to_2pi
 from .robot_geometry import NUMBER_OF_LEGS
@@ -38,12 +42,63 @@ class LegCommandSet:
     position_command: list[bool] = field(default_factory=_falses)
     new_command: list[bool] = field(default_factory=_falses)
 
-    FIELDS = ("pos", "vel", "acel", "decel", "new_acel_profile", "position_command", "new_command")
+    #: The arrays of a LegCommand message (legs_command): what an actuator executes.
+    COMMAND_FIELDS = ("pos", "vel", "acel", "decel", "new_acel_profile", "position_command")
+    #: The arrays of a LegCommandRequest: the command plus which legs it really commands.
+    FIELDS = COMMAND_FIELDS + ("new_command",)
+    _BOOLEAN_FIELDS = ("new_acel_profile", "position_command", "new_command")
 
     @classmethod
-    def halt(cls) -> "LegCommandSet":
-        """Velocity 0 on every leg: the one meaning of halting in the suite."""
-        return cls(new_command=[True] * NUMBER_OF_LEGS)
+    def halt(cls, default_profile: bool = False) -> "LegCommandSet":
+        """Velocity 0 on every leg: the one meaning of halting in the suite.
+
+        The command interface's halt keeps each drive's last profile; an actuator's own halt
+        (its command watchdog) asks for the drive's default deceleration (`default_profile`:
+        new_acel_profile with acel = decel = 0, which every actuator reads as "its default").
+        """
+        return cls(new_command=[True] * NUMBER_OF_LEGS,
+                   new_acel_profile=[default_profile] * NUMBER_OF_LEGS)
+
+    @classmethod
+    def from_message(cls, message: Any) -> "LegCommandSet":
+        """The arrays of a LegCommand or LegCommandRequest (any object with those attributes).
+
+        Sizes are kept as sent (check `size_problem`); a message without `new_command`
+        (LegCommand) commands every leg.
+        """
+        values: dict[str, list] = {}
+        for name in cls.FIELDS:
+            array = getattr(message, name, None)
+            if array is None:
+                values[name] = [True] * NUMBER_OF_LEGS
+            elif name in cls._BOOLEAN_FIELDS:
+                values[name] = [bool(value) for value in array]
+            else:
+                values[name] = [float(value) for value in array]
+        return cls(**values)
+
+    def fill_message(self, message: Any) -> Any:
+        """Write the arrays into a LegCommand or LegCommandRequest (those it has); returns it."""
+        for name in self.FIELDS:
+            if hasattr(message, name):
+                setattr(message, name, list(getattr(self, name)))
+        return message
+
+    def size_problem(self) -> str:
+        """'' when every array has one value per leg, else which one does not."""
+        for name in self.FIELDS:
+            count = len(getattr(self, name))
+            if count != NUMBER_OF_LEGS:
+                return f"{name} has {count} elements, {NUMBER_OF_LEGS} expected"
+        return ""
+
+    def command_identity(self) -> tuple:
+        """What the command asks the drives to do, without the one-shot new_acel_profile flag.
+
+        The command interface re-sends its latched table with that flag cleared: equal
+        identities mean a re-send, which changes nothing at an actuator.
+        """
+        return tuple(tuple(getattr(self, name)) for name in self.FIELDS if name != "new_acel_profile")
 
     def copy(self) -> "LegCommandSet":
         return replace(self, **{name: list(getattr(self, name)) for name in self.FIELDS})
@@ -88,10 +143,9 @@ class CommandLimits:
 
 def validate_command(command: LegCommandSet, limits: CommandLimits) -> str:
     """Return '' when the request may be accepted, else why not (the request is refused whole)."""
-    for name in LegCommandSet.FIELDS:
-        values: Sequence = getattr(command, name)
-        if len(values) != NUMBER_OF_LEGS:
-            return f"{name} has {len(values)} elements, {NUMBER_OF_LEGS} expected"
+    problem = command.size_problem()
+    if problem:
+        return problem
     for name in ("pos", "vel", "acel", "decel"):
         for index, value in enumerate(getattr(command, name)):
             if not math.isfinite(value):

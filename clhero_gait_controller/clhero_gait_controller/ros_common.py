@@ -88,6 +88,17 @@ def steady_clock() -> Clock:
     return Clock(clock_type=ClockType.STEADY_TIME)
 
 
+def actuator_clock(node: Node) -> Clock:
+    """The clock an actuator interface judges command silence by: the node clock on sim time
+    (the simulation's own time, so a paused simulation trips nothing), else the steady clock.
+
+    The command interface's keep-alive ticks on the same clock, so that its re-sends are as
+    frequent for the actuator's watchdog at any real-time factor."""
+    if node.get_parameter("use_sim_time").value:
+        return node.get_clock()
+    return steady_clock()
+
+
 def make_executor(context: Optional[rclpy.context.Context] = None):
     """One executor per process: the EventsExecutor where this rclpy has it (see rclpy-performance.md)."""
     try:
@@ -250,23 +261,21 @@ def message_to_constraint(message: ArgConstraintMessage) -> ArgConstraint:
     return ArgConstraint(message.name, message.expression, minimum, maximum, message.unit, message.description)
 
 
-def command_set_to_request(command: LegCommandSet, pattern_name: str) -> LegCommandRequest.Request:
-    request = LegCommandRequest.Request(gait_pattern_name=pattern_name)
-    for name in LegCommandSet.FIELDS:
-        setattr(request, name, list(getattr(command, name)))
-    return request
+def command_request(command: LegCommandSet, pattern_name: str) -> LegCommandRequest.Request:
+    """A leg_command_request from a pattern's command table."""
+    return command.fill_message(LegCommandRequest.Request(gait_pattern_name=pattern_name))
 
 
-def request_to_command_set(request: LegCommandRequest.Request) -> LegCommandSet:
-    return LegCommandSet(**{name: [v for v in getattr(request, name)] for name in LegCommandSet.FIELDS})
-
-
-def command_set_to_message(command: LegCommandSet, source_pattern: str, stamp: Any) -> LegCommand:
-    message = LegCommand(source_pattern=source_pattern)
+def command_message(command: LegCommandSet, source_pattern: str, stamp: Any) -> LegCommand:
+    """The legs_command message of a command table."""
+    message = command.fill_message(LegCommand(source_pattern=source_pattern))
     message.header.stamp = stamp
-    for name in LegCommandSet.FIELDS[:-1]:
-        setattr(message, name, list(getattr(command, name)))
     return message
+
+
+def stamp_seconds(stamp: Any) -> float:
+    """A builtin_interfaces/Time as seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
 
 
 def header_stamp_ns(raw: bytes) -> Optional[int]:
@@ -284,8 +293,9 @@ def header_stamp_ns(raw: bytes) -> Optional[int]:
 
 
 def has_six_legs(message: LegState) -> bool:
-    """A LegState whose pos, vel and torq arrays all have one value per leg."""
-    return len(message.pos) == len(message.vel) == len(message.torq) == NUMBER_OF_LEGS
+    """A LegState whose pos, vel and torq arrays all have one value per leg (current: six or none)."""
+    return (len(message.pos) == len(message.vel) == len(message.torq) == NUMBER_OF_LEGS
+            and len(message.current) in (0, NUMBER_OF_LEGS))
 
 
 def fully_qualified_names(node: Node) -> set[str]:

@@ -16,3 +16,7 @@ float64 last_command_received_monotonic_s
 float64 last_command_applied_monotonic_s
 # legs_state messages published so far.
 uint64 legs_state_count
+# Commands that changed a drive's command so far (the one reported above is the latest of them).
+uint64 commands_applied
+# How often the command watchdog has halted every leg (no legs_command for command_timeout_s of sim time).
+uint32 command_timeouts

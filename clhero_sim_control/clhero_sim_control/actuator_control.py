@@ -37,10 +37,10 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
+from clhero_gait_controller.angles import TWO_PI, signed_difference
+from clhero_gait_controller.leg_commands import LegCommandSet
 from clhero_gait_controller.robot_geometry import (
     CONTINUOUS_LEG_TORQUE_NM, MAX_LEG_VELOCITY, NUMBER_OF_LEGS, PEAK_LEG_TORQUE_NM)
-
-TWO_PI = 2.0 * math.pi
 
 
 @dataclass(frozen=True)
@@ -103,13 +103,13 @@ class Drive:
 
     def _position_command(self, target: float, velocity: float) -> None:
         tolerance = self.parameters.same_target_tolerance
-        if (self.position_mode and abs(_signed(target - self.target)) <= tolerance
+        if (self.position_mode and abs(signed_difference(target, self.target)) <= tolerance
                 and math.copysign(1.0, velocity) == math.copysign(1.0, self.commanded_velocity)):
             self.commanded_velocity = velocity  # a re-sent command (or a new speed): keep the move
             return
         self.position_mode, self.target, self.commanded_velocity = True, target, velocity
         self.integral = 0.0
-        offset = _signed(target - self.reference % TWO_PI)
+        offset = signed_difference(target, self.reference % TWO_PI)
         if abs(offset) <= tolerance or velocity == 0.0:
             # Already there (settle on the target, no full turn), or a zero-speed move (stay).
             self.goal = self.reference + (offset if abs(offset) <= tolerance else 0.0)
@@ -175,7 +175,7 @@ class Drive:
 
 
 class LegDrives:
-    """The six drives: LegCommand arrays in, actuator inputs out (index = leg - 1).
+    """The six drives: leg commands in, actuator inputs out (index = leg - 1).
 
     Joint angles given to `update` and `reset` are unwrapped (as MuJoCo integrates them);
     commanded targets are in [0, 2*pi) as in every message.
@@ -189,11 +189,11 @@ class LegDrives:
         """Drives enabled at the legs' current angles, velocity 0 (holding where they are)."""
         self.drives = [Drive(self.parameters, float(angle)) for angle in joint_angles]
 
-    def command(self, pos: Sequence[float], vel: Sequence[float], acel: Sequence[float], decel: Sequence[float],
-                new_acel_profile: Sequence[bool], position_command: Sequence[bool]) -> None:
+    def command(self, command: LegCommandSet) -> None:
+        """Each drive takes its own leg's entries (index = leg - 1) of a six-leg command."""
         for index, drive in enumerate(self.drives):
-            drive.command(float(pos[index]), float(vel[index]), float(acel[index]), float(decel[index]),
-                          bool(new_acel_profile[index]), bool(position_command[index]))
+            drive.command(command.pos[index], command.vel[index], command.acel[index], command.decel[index],
+                          command.new_acel_profile[index], command.position_command[index])
 
     def update(self, dt: float, joint_angles: Sequence[float], joint_velocities: Sequence[float]) -> list[float]:
         return [drive.update(dt, angle, velocity)
@@ -203,7 +203,3 @@ class LegDrives:
     def torques(self) -> list[float]:
         return [drive.torque for drive in self.drives]
 
-
-def _signed(angle: float) -> float:
-    """Wrap to [-pi, pi)."""
-    return (angle + math.pi) % TWO_PI - math.pi

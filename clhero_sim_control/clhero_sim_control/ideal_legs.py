@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Optional, Sequence
 
 from clhero_gait_controller.angles import angular_distance, distance_in_sense, wrap_to_2pi
+from clhero_gait_controller.leg_commands import LegCommandSet
 from clhero_gait_controller.robot_geometry import NUMBER_OF_LEGS
 
 #: A position target this close to the current one is the same command (the original used 0.2 deg).
@@ -39,8 +40,9 @@ class IdealLegs:
         positions = initial_positions or [0.0] * NUMBER_OF_LEGS
         self.legs = [LegMotion(position=wrap_to_2pi(p)) for p in positions]
 
-    def command(self, pos: Sequence[float], vel: Sequence[float], position_command: Sequence[bool]) -> None:
-        for leg, target, velocity, is_position in zip(self.legs, pos, vel, position_command):
+    def command(self, command: LegCommandSet) -> None:
+        """Apply a six-leg command (accelerations are ignored: the legs have no dynamics)."""
+        for leg, target, velocity, is_position in zip(self.legs, command.pos, command.vel, command.position_command):
             if not (math.isfinite(target) and math.isfinite(velocity)):
                 continue
             if not is_position:

@@ -23,9 +23,10 @@ from __future__ import annotations
 
 import math
 import queue
-from array import array
 import threading
 import time
+from array import array
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Optional
 
@@ -39,6 +40,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import SetBool, Trigger
 
 from clhero_gait_controller import ros_common as rc
+from clhero_gait_controller.leg_commands import LegCommandSet
 from clhero_gait_controller.robot_geometry import LEG_IDS, LEG_SHAPES, NUMBER_OF_LEGS
 from clhero_msgs.msg import LegCommand, LegState, SimulationStatus
 from clhero_msgs.srv import SetRobotPose, StepSimulation
@@ -46,7 +48,8 @@ from clhero_msgs.srv import SetRobotPose, StepSimulation
 from .actuator_control import DriveParameters
 from .rendering import FrameRecorder
 from .robot_model import RobotModelParameters
-from .simulation import INITIAL_POSES, RobotSimulation
+from .simulation import (DEFAULT_COMMAND_TIMEOUT_S, INITIAL_POSES, OutputSchedule, RealTimePacer,
+                         RobotSimulation)
 
 GROUND_TRUTH_TOPIC = "ground_truth/odom"
 JOINT_STATES_TOPIC = "joint_states"
@@ -72,51 +75,46 @@ def _stamp(seconds: float) -> TimeMessage:
     return _set_stamp(TimeMessage(), seconds)
 
 
-class _Schedule:
-    """Sim-time period of one output: due() is True once per period."""
+@dataclass(frozen=True)
+class SimNodeSettings:
+    """The node's ROS parameters, read once (defaults in config/sim_control.yaml)."""
 
-    def __init__(self, rate_hz: float) -> None:
-        self.period = 1.0 / rate_hz if rate_hz > 0.0 else math.inf
-        self.next = 0.0
+    model: RobotModelParameters
+    drive: DriveParameters
+    control_period: float
+    command_timeout: float
+    real_time_factor: float
+    rates: dict
+    status_rate: float
+    initial_pose: str
+    frame_id: str
+    base_frame: str
+    start_paused: bool
+    viewer: bool
+    render_folder: str
+    render_period: float
+    render_size: tuple[int, int]
+    video_file: str
 
-    def due(self, sim_time: float) -> bool:
-        if sim_time + 1e-9 < self.next:
-            return False
-        self.next = max(self.next + self.period, sim_time) if math.isfinite(self.period) else math.inf
-        return True
 
+def declare_parameters(node: Node) -> SimNodeSettings:
+    """Declare every parameter with its descriptor and range; return the values as the core's dataclasses."""
+    def declare(*args: Any, **kwargs: Any) -> Any:
+        return rc.declare_parameter(node, *args, **kwargs)
 
-class SimControlInterfaceNode(Node):
-    """Owns the MuJoCo simulation; translates leg commands, publishes state, serves the sim services."""
-
-    def __init__(self, **node_kwargs: Any) -> None:
-        super().__init__("sim_control_interface", **node_kwargs)
-        declare = lambda *a, **k: rc.declare_parameter(self, *a, **k)  # noqa: E731
-        leg_shape = declare("leg_shape", "c160", f"C-leg variant: {', '.join(sorted(LEG_SHAPES))}", read_only=True)
-        timestep = declare("timestep", 0.001, "Physics step [s]", 1e-4, 0.01, read_only=True)
-        control_period = declare("control_period", 0.005,
-                                 "Period of the drives' profile/torque law [s] (a multiple of the step)",
-                                 1e-4, 0.02, read_only=True)
-        self._rtf = declare("real_time_factor", 1.0, "Simulation speed vs wall time; 0 = as fast as possible",
-                            0.0, 1000.0)
-        rates = {name: declare(f"{name}_rate_hz", default, f"Rate of {name} [Hz of sim time]; 0 = off", 0.0, 2000.0)
-                 for name, default in (("legs_state", 200.0), ("joint_state", 50.0), ("ground_truth", 50.0),
-                                       ("imu", 50.0), ("clock", 50.0))}
-        status_rate = declare("status_rate_hz", 10.0, "Rate of ~/status [Hz of wall time]", 0.1, 100.0)
-        initial_pose = declare("initial_pose", "lying", f"Pose at start and reset: {', '.join(INITIAL_POSES)}",
-                               read_only=True)
-        self._frame_id = declare("ground_truth_frame", "world", "Frame of the ground-truth pose", read_only=True)
-        self._base_frame = declare("base_frame", "base_link", "Frame of the chassis", read_only=True)
-        start_paused = declare("start_paused", False, "Start with the simulation paused")
-        self._viewer_enabled = declare("viewer", False, "Open MuJoCo's live viewer (needs a display)",
-                                       read_only=True)
-        render_folder = declare("render_folder", "", "Write PNG frames here ('' = off)", read_only=True)
-        render_period = declare("render_period_s", 0.5, "Sim time between rendered frames [s]", 0.01, 60.0)
-        render_size = (declare("render_width", 640, "Frame width [px]", 16, 4096, read_only=True),
-                       declare("render_height", 360, "Frame height [px]", 16, 4096, read_only=True))
-        self._video_file = declare("render_video_file", "", "Animated GIF of the frames, written at shutdown",
-                                   read_only=True)
-        drive = DriveParameters(
+    return SimNodeSettings(
+        model=RobotModelParameters(
+            leg_shape=declare("leg_shape", "c160", f"C-leg variant: {', '.join(sorted(LEG_SHAPES))}",
+                              read_only=True),
+            timestep=declare("timestep", 0.001, "Physics step [s]", 1e-4, 0.01, read_only=True),
+            leg_stiffness_n_per_m=declare("leg_stiffness", 8166.0, "Leg compliance stiffness [N/m]", 1.0, 1e7,
+                                          read_only=True),
+            leg_damping_ns_per_m=declare("leg_damping", 100.0, "Leg compliance damping [N s/m]", 0.0, 1e5,
+                                         read_only=True),
+            floor_friction=declare("floor_friction", 0.9, "Floor friction coefficient", 0.0, 5.0, read_only=True),
+            leg_contact_rows=declare("leg_contact_rows", 1, "Collision capsule rows per leg (1 or 2)", 1, 2,
+                                     read_only=True)),
+        drive=DriveParameters(
             position_gain=declare("position_gain", 100.0, "Drive position gain [N m/rad]", 0.0, 10000.0),
             velocity_gain=declare("velocity_gain", 2.0, "Drive velocity gain [N m s/rad]", 0.0, 1000.0),
             hold_integral_gain=declare("hold_integral_gain", 200.0, "Integral gain while holding [N m/(rad s)]",
@@ -124,37 +122,68 @@ class SimControlInterfaceNode(Node):
             hold_integral_limit=declare("hold_integral_limit", 4.0, "Integral torque limit [N m]", 0.0, 100.0),
             max_following_error=declare("max_following_error", 0.5, "Largest reference lead [rad]", 0.01, 10.0),
             default_acceleration=declare("default_acceleration", 1200.0,
-                                         "Profile acceleration when a command gives none [rad/s^2]", 1.0, 1e5))
-        model = RobotModelParameters(
-            leg_shape=leg_shape, timestep=timestep,
-            leg_stiffness_n_per_m=declare("leg_stiffness", 8166.0, "Leg compliance stiffness [N/m]", 1.0, 1e7,
-                                          read_only=True),
-            leg_damping_ns_per_m=declare("leg_damping", 100.0, "Leg compliance damping [N s/m]", 0.0, 1e5,
-                                         read_only=True),
-            floor_friction=declare("floor_friction", 0.9, "Floor friction coefficient", 0.0, 5.0, read_only=True),
-            leg_contact_rows=declare("leg_contact_rows", 1, "Collision capsule rows per leg (1 or 2)", 1, 2,
-                                     read_only=True))
-        self.simulation = RobotSimulation(model, drive, initial_pose, control_period)
+                                         "Profile acceleration when a command gives none [rad/s^2]", 1.0, 1e5)),
+        control_period=declare("control_period", 0.005,
+                               "Period of the drives' profile/torque law [s] (a multiple of the step)",
+                               1e-4, 0.02, read_only=True),
+        command_timeout=declare("command_timeout_s", DEFAULT_COMMAND_TIMEOUT_S,
+                                "Every leg halts when no legs_command arrived for this long [s of sim time]",
+                                0.01, 10.0, read_only=True),
+        real_time_factor=declare("real_time_factor", 1.0, "Simulation speed vs wall time; 0 = as fast as possible",
+                                 0.0, 1000.0),
+        rates={name: declare(f"{name}_rate_hz", default, f"Rate of {name} [Hz of sim time]; 0 = off", 0.0, 2000.0)
+               for name, default in (("legs_state", 200.0), ("joint_state", 50.0), ("ground_truth", 50.0),
+                                     ("imu", 50.0), ("clock", 50.0))},
+        status_rate=declare("status_rate_hz", 10.0, "Rate of ~/status [Hz of wall time]", 0.1, 100.0),
+        initial_pose=declare("initial_pose", "lying", f"Pose at start and reset: {', '.join(INITIAL_POSES)}",
+                             read_only=True),
+        frame_id=declare("ground_truth_frame", "world", "Frame of the ground-truth pose", read_only=True),
+        base_frame=declare("base_frame", "base_link", "Frame of the chassis", read_only=True),
+        start_paused=declare("start_paused", False, "Start with the simulation paused"),
+        viewer=declare("viewer", False, "Open MuJoCo's live viewer (needs a display)", read_only=True),
+        render_folder=declare("render_folder", "", "Write PNG frames here ('' = off)", read_only=True),
+        render_period=declare("render_period_s", 0.5, "Sim time between rendered frames [s]", 0.01, 60.0),
+        render_size=(declare("render_width", 640, "Frame width [px]", 16, 4096, read_only=True),
+                     declare("render_height", 360, "Frame height [px]", 16, 4096, read_only=True)),
+        video_file=declare("render_video_file", "", "Animated GIF of the frames, written at shutdown",
+                           read_only=True),
+    )
+
+
+class SimControlInterfaceNode(Node):
+    """Owns the MuJoCo simulation; translates leg commands, publishes state, serves the sim services."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__("sim_control_interface", **node_kwargs)
+        settings = declare_parameters(self)
+        self._rtf = settings.real_time_factor
+        self._frame_id, self._base_frame = settings.frame_id, settings.base_frame
+        self._viewer_enabled, self._video_file = settings.viewer, settings.video_file
+        self.simulation = RobotSimulation(settings.model, settings.drive, settings.initial_pose,
+                                          settings.control_period, settings.command_timeout)
+        self._pacer = RealTimePacer(settings.real_time_factor, MAX_SCHEDULE_LAG_S)
 
         # Everything that changes the simulation runs on its thread: services queue requests.
         self._requests: queue.Queue = queue.Queue()
         # (sequence number, message, arrival time), replaced whole by the executor thread (one reference
         # assignment is atomic) and never cleared by the physics thread, which remembers the last
         # sequence number it took: a command arriving while it takes one is never lost.
-        self._latest_command: Optional[tuple[int, LegCommand, float]] = None
+        self._latest_command: Optional[tuple[int, LegCommandSet, Any, float]] = None
         self._taken_sequence = 0
-        self._applied_command: Optional[tuple] = None
+        self._commands_applied = 0
+        self._reported_timeouts = 0
         self._last_command_stamp = TimeMessage()
         self._last_command_monotonic = 0.0
         self._last_command_received = 0.0
-        self._paused = bool(start_paused)
+        self._paused = bool(settings.start_paused)
         self._steps_requested = 0
         self._running = True
         self._legs_state_count = 0
         self._rtf_window = (time.monotonic(), 0.0)
         self._measured_rtf = 0.0
-        self._schedules = {name: _Schedule(rate) for name, rate in rates.items()}
-        self._recorder = FrameRecorder(Path(render_folder), render_period, render_size) if render_folder else None
+        self._schedules = {name: OutputSchedule(rate) for name, rate in settings.rates.items()}
+        self._recorder = (FrameRecorder(Path(settings.render_folder), settings.render_period, settings.render_size)
+                          if settings.render_folder else None)
         self._legs_state_message = LegState()
         self._clock_message = Clock()
         self._joint_state_message = JointState(
@@ -175,16 +204,22 @@ class SimControlInterfaceNode(Node):
         self.create_service(StepSimulation, "~/step", self._on_step)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetRobotPose, "~/set_pose", self._on_set_pose)
-        self.create_timer(1.0 / status_rate, self._publish_status, clock=rc.steady_clock())
+        self.create_timer(1.0 / settings.status_rate, self._publish_status, clock=rc.steady_clock())
         self.add_on_set_parameters_callback(self._on_parameters)
         self._thread = threading.Thread(target=self._run, name="mujoco", daemon=True)
         self._thread.start()
 
     # ================================================================= ROS callbacks
     def _on_command(self, message: LegCommand) -> None:
+        received = time.monotonic()
+        command = LegCommandSet.from_message(message)
+        problem = command.size_problem()
+        if problem:
+            self.get_logger().warning(f"dropping a {rc.LEGS_COMMAND}: {problem}", throttle_duration_sec=5.0)
+            return
         previous = self._latest_command
         sequence = previous[0] + 1 if previous is not None else 1
-        self._latest_command = (sequence, message, time.monotonic())  # fixed-size arrays: always six legs
+        self._latest_command = (sequence, command, message.header.stamp, received)
 
     def _submit(self, request: Callable[[], str]) -> tuple[bool, str]:
         """Run request() on the simulation thread; (True, its text) or (False, the error)."""
@@ -220,6 +255,7 @@ class SimControlInterfaceNode(Node):
             for _ in range(request.steps):
                 self._apply_latest_command()
                 self.simulation.step(1)
+                self._report_command_timeouts()
                 self._publish_outputs()
             return f"stepped {request.steps}"
 
@@ -253,12 +289,13 @@ class SimControlInterfaceNode(Node):
         for parameter in parameters:
             if parameter.name == "real_time_factor":
                 self._rtf = float(parameter.value)
+                self._pacer.real_time_factor = self._rtf
                 self._anchor_schedule()
         return SetParametersResult(successful=True)
 
     # ================================================================= simulation thread
     def _anchor_schedule(self) -> None:
-        self._anchor = (time.monotonic(), self.simulation.time)
+        self._pacer.anchor(time.monotonic(), self.simulation.time)
 
     def _run(self) -> None:
         viewer = self._open_viewer()
@@ -266,13 +303,14 @@ class SimControlInterfaceNode(Node):
         self._anchor_schedule()
         self._publish_outputs()
         try:
-            while self._running:
+            while self._running and self.context.ok():
                 self._serve_requests(wait=self._paused)
                 if self._paused:
                     self._anchor_schedule()
                 else:
                     self._apply_latest_command()
                     self.simulation.step(self.simulation.control_steps)
+                    self._report_command_timeouts()
                     self._publish_outputs()
                 if viewer is not None and time.monotonic() - last_viewer_sync > VIEWER_SYNC_PERIOD_S:
                     if viewer.is_running():
@@ -280,9 +318,11 @@ class SimControlInterfaceNode(Node):
                         last_viewer_sync = time.monotonic()
                     else:
                         viewer = None
-                self._pace()
+                if not self._paused:
+                    time.sleep(self._pacer.sleep_needed(time.monotonic(), self.simulation.time))
         except Exception as error:  # keep the node answering; report what stopped the physics
-            self.get_logger().error(f"simulation thread stopped: {type(error).__name__}: {error}")
+            if self._running and self.context.ok():  # not a normal shutdown (context gone mid-publish)
+                self.get_logger().error(f"simulation thread stopped: {type(error).__name__}: {error}")
         finally:
             if viewer is not None:
                 viewer.close()
@@ -302,33 +342,24 @@ class SimControlInterfaceNode(Node):
             except queue.Empty:
                 return
 
-    def _pace(self) -> None:
-        if self._rtf <= 0.0 or self._paused:
-            return
-        wall_start, sim_start = self._anchor
-        ahead = wall_start + (self.simulation.time - sim_start) / self._rtf - time.monotonic()
-        if ahead > 0.0:
-            time.sleep(ahead)
-        elif ahead < -MAX_SCHEDULE_LAG_S:
-            self._anchor_schedule()  # too slow for the asked factor: run as fast as possible from here
-
     def _apply_latest_command(self) -> None:
         latest = self._latest_command
         if latest is None or latest[0] == self._taken_sequence:
             return
-        self._taken_sequence, message, received = latest
-        arrays = tuple(tuple(getattr(message, name)) for name in
-                       ("pos", "vel", "acel", "decel", "new_acel_profile", "position_command"))
-        # What the command asks for, without the one-shot new_acel_profile flag: the command
-        # interface's re-sends clear it, and a re-send changes nothing.
-        identity = arrays[:4] + arrays[5:]
-        if identity == self._applied_command:
-            return  # a re-send of the latched command
-        self.simulation.command(*arrays)
-        self._applied_command = identity
-        self._last_command_stamp = message.header.stamp
-        self._last_command_received = received
-        self._last_command_monotonic = time.monotonic()
+        self._taken_sequence, command, stamp, received = latest
+        if self.simulation.take_command(command):  # not a re-send of the command being executed
+            self._commands_applied += 1
+            self._last_command_stamp = stamp
+            self._last_command_received = received
+            self._last_command_monotonic = time.monotonic()
+
+    def _report_command_timeouts(self) -> None:
+        timeouts = self.simulation.command_timeouts
+        if timeouts != self._reported_timeouts:
+            self._reported_timeouts = timeouts
+            self.get_logger().warning(
+                f"no {rc.LEGS_COMMAND} for {self.simulation.command_watchdog.timeout:g} s of sim time: every leg "
+                f"halted (command timeout {timeouts}); the next command is obeyed")
 
     def _publish_outputs(self) -> None:
         sim_time = self.simulation.time
@@ -401,6 +432,8 @@ class SimControlInterfaceNode(Node):
                                    last_command_stamp=self._last_command_stamp,
                                    last_command_received_monotonic_s=self._last_command_received,
                                    last_command_applied_monotonic_s=self._last_command_monotonic,
+                                   commands_applied=self._commands_applied,
+                                   command_timeouts=self.simulation.command_timeouts,
                                    legs_state_count=self._legs_state_count)
         message.header.stamp = _stamp(sim_time)
         self._status_pub.publish(message)

@@ -1,9 +1,14 @@
 """The robot in MuJoCo with its simulated drives: the sim interface's core, without ROS.
 
 `RobotSimulation` owns the compiled model (robot_model.py) and the drives (actuator_control.py);
-`command` takes LegCommand arrays, `step` advances physics (the drives' control law runs every
-physics step), and the getters return what the ROS shell publishes: leg angles wrapped to
-[0, 2*pi), velocities and motor torques, the chassis' ground-truth pose and twist, and the IMU.
+`take_command` takes a leg command (a re-send of the one being executed changes nothing), `step`
+advances physics (the drives' profile runs once per control period, their PD at every physics
+step) and halts every leg when no command has arrived for `command_timeout` of sim time (the
+actuator's command watchdog: a paused simulation does not trip it), and the getters return what
+the ROS shell publishes: leg angles wrapped to [0, 2*pi), velocities and motor torques, the
+chassis' ground-truth pose and twist, and the IMU. `OutputSchedule` and `RealTimePacer` are
+the shell's timing: which stream is due at a sim time, and how long to sleep to keep a
+real-time factor.
 """
 
 from __future__ import annotations
@@ -15,8 +20,11 @@ from typing import Optional, Sequence
 import mujoco
 import numpy as np
 
+from clhero_gait_controller.angles import TWO_PI
+from clhero_gait_controller.leg_commands import LegCommandSet
 from clhero_gait_controller.leg_geometry import lowest_point_depth
 from clhero_gait_controller.robot_geometry import HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, LEG_IDS, NUMBER_OF_LEGS
+from clhero_gait_controller.silence_watchdog import SilenceWatchdog
 
 from .actuator_control import DriveParameters, LegDrives
 from .robot_model import RobotModelParameters, load_model
@@ -24,7 +32,9 @@ from .robot_model import RobotModelParameters, load_model
 #: Start-up poses: lying = chassis on the floor with the legs up (the thesis' stand-by position,
 #: pi); standing = legs at 0 on the floor.
 INITIAL_POSES = {"lying": math.pi, "standing": 0.0}
-TWO_PI = 2.0 * math.pi
+#: Default of the command watchdog [s of sim time]: five missed keep-alives of the command
+#: interface's 20 Hz re-send.
+DEFAULT_COMMAND_TIMEOUT_S = 0.25
 #: A pose set without a height is dropped from this far above its resting height [m].
 POSE_DROP_HEIGHT_M = 0.002
 
@@ -40,8 +50,12 @@ class BaseState:
 
     @property
     def yaw(self) -> float:
-        w, x, y, z = self.orientation
-        return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        return yaw_from_quaternion(*self.orientation)
+
+
+def yaw_from_quaternion(w: float, x: float, y: float, z: float) -> float:
+    """Heading [rad] of an orientation quaternion (rotation about the world z axis)."""
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 @dataclass(frozen=True)
@@ -56,7 +70,7 @@ class RobotSimulation:
 
     def __init__(self, model_parameters: RobotModelParameters = RobotModelParameters(),
                  drive_parameters: DriveParameters = DriveParameters(), initial_pose: str = "lying",
-                 control_period: float = 0.005) -> None:
+                 control_period: float = 0.005, command_timeout: float = DEFAULT_COMMAND_TIMEOUT_S) -> None:
         if initial_pose not in INITIAL_POSES:
             raise ValueError(f"initial_pose must be one of {sorted(INITIAL_POSES)}, got {initial_pose!r}")
         # The PD of the drives is applied by MuJoCo's actuators: one set of gains for both.
@@ -66,6 +80,9 @@ class RobotSimulation:
         self.model = load_model(self.model_parameters)
         self.data = mujoco.MjData(self.model)
         self.drives = LegDrives(drive_parameters)
+        #: Halts every leg when no command arrives for command_timeout [s of sim time].
+        self.command_watchdog = SilenceWatchdog(command_timeout)
+        self._executing: Optional[tuple] = None  # command_identity of what the drives execute
         self.initial_pose = initial_pose
         #: Physics steps per run of the drives' law (the PD itself acts at every step, in MuJoCo).
         self.control_steps = max(1, int(round(control_period / self.timestep)))
@@ -114,8 +131,7 @@ class RobotSimulation:
             raise ValueError("pose values must be finite")
         if leg_angles is not None and len(leg_angles) != NUMBER_OF_LEGS:
             raise ValueError(f"leg_angles needs {NUMBER_OF_LEGS} values, got {len(leg_angles)}")
-        angles = self.leg_positions() if leg_angles is None else np.mod(np.asarray(leg_angles, dtype=float),
-                                                                         2.0 * math.pi)
+        angles = self.leg_positions() if leg_angles is None else np.mod(np.asarray(leg_angles, dtype=float), TWO_PI)
         if z is None:
             shape = self.model_parameters.shape
             resting = max([HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M] + [lowest_point_depth(shape, a) for a in angles])
@@ -131,14 +147,30 @@ class RobotSimulation:
         self.drives.reset(angles)
 
     # ----------------------------------------------------------------- drives
-    def command(self, pos: Sequence[float], vel: Sequence[float], acel: Sequence[float], decel: Sequence[float],
-                new_acel_profile: Sequence[bool], position_command: Sequence[bool]) -> None:
-        self.drives.command(pos, vel, acel, decel, new_acel_profile, position_command)
+    def take_command(self, command: LegCommandSet) -> bool:
+        """A leg command arrived (six legs, see LegCommandSet.size_problem): feed the watchdog and
+        apply it, unless it is a re-send of what the drives execute. True when it changed them."""
+        self.command_watchdog.feed(self.time)
+        identity = command.command_identity()
+        if identity == self._executing:
+            return False
+        self.drives.command(command)
+        self._executing = identity
+        return True
+
+    @property
+    def command_timeouts(self) -> int:
+        """How often the command watchdog has halted the legs."""
+        return self.command_watchdog.trips
 
     def step(self, count: int = 1) -> None:
-        """Advance count physics steps, running the drives' law once per control period."""
+        """Advance count physics steps, running the drives' law (and the command watchdog) once
+        per control period."""
         data = self.data
         while count > 0:
+            if self.command_watchdog.expired(self.time):
+                self.drives.command(LegCommandSet.halt(default_profile=True))
+                self._executing = None  # whatever comes next is obeyed, a re-send included
             steps = min(count, self.control_steps)
             data.ctrl[self._actuators] = self.drives.update(steps * self.timestep, data.qpos[self._hip_qpos].tolist(),
                                                             data.qvel[self._hip_dof].tolist())
@@ -148,7 +180,7 @@ class RobotSimulation:
     # ----------------------------------------------------------------- state
     def leg_positions(self) -> np.ndarray:
         """Leg angles wrapped to [0, 2*pi) [rad], index = leg - 1."""
-        return np.mod(self.data.qpos[self._hip_qpos], 2.0 * math.pi)
+        return np.mod(self.data.qpos[self._hip_qpos], TWO_PI)
 
     # Plain-list forms for the publishers (cheaper than numpy for six values).
     def leg_positions_list(self) -> list[float]:
@@ -195,3 +227,43 @@ class RobotSimulation:
         chassis, floor = self.model.geom("chassis").id, self.model.geom("floor").id
         return any({int(contact.geom1), int(contact.geom2)} == {chassis, floor}
                    for contact in self.data.contact[:self.data.ncon])
+
+
+class OutputSchedule:
+    """The sim-time period of one published stream: due() is True once per period."""
+
+    def __init__(self, rate_hz: float) -> None:
+        self.period = 1.0 / rate_hz if rate_hz > 0.0 else math.inf
+        self.next = 0.0
+
+    def due(self, sim_time: float) -> bool:
+        if sim_time + 1e-9 < self.next:
+            return False
+        self.next = max(self.next + self.period, sim_time) if math.isfinite(self.period) else math.inf
+        return True
+
+
+class RealTimePacer:
+    """Keeps sim time at `real_time_factor` x wall time from an anchor (0 = as fast as possible).
+
+    When the simulation falls more than `max_lag` [s of wall time] behind its schedule it stops
+    trying to catch up and re-anchors (a burst of catch-up steps would starve the rest of the stack).
+    """
+
+    def __init__(self, real_time_factor: float, max_lag: float = 0.1) -> None:
+        self.real_time_factor = real_time_factor
+        self.max_lag = max_lag
+        self._anchor = (0.0, 0.0)
+
+    def anchor(self, wall_time: float, sim_time: float) -> None:
+        self._anchor = (wall_time, sim_time)
+
+    def sleep_needed(self, wall_time: float, sim_time: float) -> float:
+        """How long to sleep before the next step [s] (0 when behind; re-anchors when far behind)."""
+        if self.real_time_factor <= 0.0:
+            return 0.0
+        wall_start, sim_start = self._anchor
+        ahead = wall_start + (sim_time - sim_start) / self.real_time_factor - wall_time
+        if ahead < -self.max_lag:
+            self.anchor(wall_time, sim_time)
+        return max(0.0, ahead)
