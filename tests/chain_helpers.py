@@ -86,11 +86,16 @@ class PatternRunner:
 class Chain:
     """Gait pattern interface + command interface + ideal legs + a recorder + a commander."""
 
-    def __init__(self, context, with_manager: bool = True, parameter_overrides: Optional[dict] = None) -> None:
+    def __init__(self, context, with_manager: bool = True, parameter_overrides: Optional[dict] = None,
+                 actuator_overrides: Optional[dict] = None) -> None:
         self.context = context
-        overrides = [rclpy.parameter.Parameter(k, value=v) for k, v in (parameter_overrides or {}).items()]
-        self.command_interface = CommandInterfaceNode(context=context, parameter_overrides=overrides)
-        self.actuator = IdealActuatorInterfaceNode(context=context)
+
+        def parameters(values: Optional[dict]) -> list:
+            return [rclpy.parameter.Parameter(k, value=v) for k, v in (values or {}).items()]
+
+        self.command_interface = CommandInterfaceNode(context=context,
+                                                      parameter_overrides=parameters(parameter_overrides))
+        self.actuator = IdealActuatorInterfaceNode(context=context, parameter_overrides=parameters(actuator_overrides))
         self.recorder = Recorder()
         self.recorder.attach(self.actuator)
         self.chain_spinner = Spinner([self.command_interface, self.actuator])

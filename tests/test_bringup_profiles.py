@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from clhero_gait_controller.bringup import (
-    Bringup, Profile, ProfileError, load_profile, main, process_command, resolve_cpus)
+    Bringup, Profile, ProfileError, load_profile, main, process_command, profile_names, resolve_cpus)
 
 
 def test_the_sim_profile_starts_the_whole_chain_on_sim_time():
@@ -51,7 +51,7 @@ def test_bad_profiles_are_refused_with_where(document, message):
 
 
 def test_a_profile_naming_a_missing_executable_starts_nothing(tmp_path, capsys):
-    # the hardware interface is a later issue: its profile is refused before anything starts
+    # clhero_hw_control has no hardware interface yet: its profile is refused before anything starts
     with pytest.raises(ProfileError, match="clhero_hw_control has no executable hw_control_interface"):
         Bringup(load_profile("hardware"))
     assert main(["hardware"]) == 2
@@ -62,6 +62,15 @@ def test_a_profile_naming_a_missing_executable_starts_nothing(tmp_path, capsys):
     with pytest.raises(ProfileError, match="missing.yaml"):
         Bringup(load_profile(str(bad)))
     assert main([str(tmp_path / "absent.yaml")]) == 2
+
+
+def test_an_unknown_profile_name_lists_the_profiles_there_are(capsys):
+    assert profile_names() == ["hardware", "sim"]
+    with pytest.raises(ProfileError, match=r"there is no profile named 'nosuch'; profiles: hardware, sim"):
+        load_profile("nosuch")
+    assert main(["nosuch"]) == 2
+    error = capsys.readouterr().err
+    assert "no profile named 'nosuch'" in error and "hardware, sim" in error and ".yaml does not exist" not in error
 
 
 def test_the_simulation_gets_a_cpu_of_its_own_where_there_are_two():

@@ -13,7 +13,7 @@ from clhero_gait_controller.leg_geometry import geometric_half_step
 from clhero_gait_controller.response_codes import ControlAnswer
 from clhero_gait_controller.robot_geometry import HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, LEG_SHAPES
 from clhero_sim_control.sim_session import SimulatedRobot
-from clhero_sim_control.walk_report import unwrap_yaw_change
+from clhero_sim_control.sim_session import unwrap_yaw_change
 
 pytestmark = pytest.mark.slow
 

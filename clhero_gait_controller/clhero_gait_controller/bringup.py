@@ -187,10 +187,20 @@ def process_command(spec: ProcessSpec, profile: Profile) -> list[str]:
     return command + ["--ros-args", *ros_args]
 
 
+def profile_names() -> list[str]:
+    """The profiles this package ships (config/bringup_<name>.yaml in its share folder)."""
+    config = share_file("clhero_gait_controller/package.xml").parent / "config"
+    return sorted(path.stem.removeprefix("bringup_") for path in config.glob("bringup_*.yaml"))
+
+
 def load_profile(name_or_path: str) -> Profile:
     """A profile by name (this package's config/bringup_<name>.yaml) or by file path."""
     path = Path(name_or_path)
     if not path.suffix:
+        names = profile_names()
+        if name_or_path not in names:
+            raise ProfileError(f"there is no profile named {name_or_path!r}; profiles: {', '.join(names) or 'none'}"
+                               " (or give the path of a YAML file)")
         path = share_file(f"clhero_gait_controller/config/bringup_{name_or_path}.yaml")
     try:
         data = yaml.safe_load(path.read_text())

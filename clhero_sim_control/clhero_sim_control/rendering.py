@@ -7,11 +7,12 @@ recorder reports why once and records nothing; the simulation runs on.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Optional
 
 import mujoco
+
+from clhero_gait_controller.atomic_files import replacing
 
 #: Tracking camera: distance [m], elevation and azimuth [deg] (front-left view).
 CAMERA_DISTANCE_M = 1.4
@@ -33,9 +34,8 @@ def save_png(pixels, path: Path) -> None:
     """Write an RGB array atomically (Pillow)."""
     from PIL import Image
 
-    temporary = path.with_name(path.name + ".tmp")
-    Image.fromarray(pixels).save(temporary, format="PNG")
-    os.replace(temporary, path)
+    with replacing(path) as temporary:
+        Image.fromarray(pixels).save(temporary, format="PNG")
 
 
 class FrameRecorder:
@@ -79,10 +79,9 @@ class FrameRecorder:
 
         images = [Image.open(frame).convert("P", palette=Image.Palette.ADAPTIVE) for frame in self.frames]
         path.parent.mkdir(parents=True, exist_ok=True)
-        temporary = path.with_name(path.name + ".tmp")
-        images[0].save(temporary, format="GIF", save_all=True, append_images=images[1:], duration=GIF_FRAME_MS,
-                       loop=0)
-        os.replace(temporary, path)
+        with replacing(path) as temporary:
+            images[0].save(temporary, format="GIF", save_all=True, append_images=images[1:],
+                           duration=GIF_FRAME_MS, loop=0)
         return path
 
     def close(self) -> None:

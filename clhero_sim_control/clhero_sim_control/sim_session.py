@@ -1,16 +1,18 @@
 """A Python API over the simulated robot: bring the stack up, give orders, watch what it does.
 
     with SimulatedRobot(real_time_factor=2.0) as robot:
-        robot.orders.start("stand_up")
-        robot.wait_until(lambda: robot.legs_near(0.0, math.radians(3)), timeout=30)
-        robot.orders.start("alternating_tripod")
-        robot.wait_for_state_entries("alternating_tripod", 3, count=11)
-        print(robot.latest_pose())
+        robot.stand_up()
+        walk = robot.walk(cycles=4, ground_angle=1.047)
+        print(f"{walk.distance_m:.2f} m in {walk.duration_s:.1f} s")
+        robot.turn("left", math.radians(90))
+        robot.lay_down()
 
 It starts a bring-up profile (default `sim`) as separate processes, and one observer node
 (recording ground truth, leg states, pattern states and the simulation's status, and calling the
-simulation's services) plus a GaitCommander in this process. The main job (walk_report), the
-end-to-end tests and the benchmark use it.
+simulation's services) plus a GaitCommander in this process (`robot.orders`, for any order the
+task verbs do not cover). It initialises rclpy in a context of its own when none is given (and
+shuts it down on close), and whatever start() had started is stopped again if it fails. The
+main job (walk_report), the end-to-end tests and the benchmark use it.
 """
 
 from __future__ import annotations
@@ -34,11 +36,21 @@ from clhero_msgs.msg import LegCommand, LegState, PatternState, SimulationStatus
 from clhero_msgs.srv import SetRobotPose, StepSimulation
 
 from .sim_control_interface import GROUND_TRUTH_TOPIC
+from .simulation import yaw_from_quaternion
 
 SIM_NODE = "sim_control_interface"
 #: How long start() waits for the patterns to register [s of wall time].
 STARTUP_TIMEOUT_S = 60.0
 SERVICE_TIMEOUT_S = 10.0
+#: Default wall-time limit of one task verb [s] (each takes seconds of sim time).
+TASK_TIMEOUT_S = 90.0
+#: Standing / lying = every leg within this of its target and slower than SETTLED_SPEED.
+SETTLED_TOLERANCE_RAD = math.radians(3.0)
+SETTLED_SPEED_RAD_PER_S = 0.05
+
+
+class TaskFailed(RuntimeError):
+    """A task verb (stand_up, walk, turn, lay_down) was refused or did not finish in time."""
 
 
 @dataclass(frozen=True)
@@ -75,13 +87,49 @@ class StateEntry:
     state: int
 
 
+@dataclass(frozen=True)
+class WalkResult:
+    """What one walk task did: ground truth at the first and last counted phase entries."""
+
+    cycles: int
+    begin_time: float  # sim time of the start order [s]
+    start: PoseSample  # at the first entry of the gait's first phase (state 3)
+    end: PoseSample  # `cycles` entries of state 3 later
+
+    @property
+    def duration_s(self) -> float:
+        return self.end.time - self.start.time
+
+    @property
+    def distance_m(self) -> float:
+        """Distance along the heading the walk started with [m]."""
+        dx, dy = self.end.x - self.start.x, self.end.y - self.start.y
+        return dx * math.cos(self.start.yaw) + dy * math.sin(self.start.yaw)
+
+
+@dataclass(frozen=True)
+class TurnResult:
+    direction: str
+    begin_time: float
+    start: PoseSample
+    end: PoseSample  # after the turn stopped and the robot settled
+    yaw_turned_rad: float  # unwrapped, positive = counter-clockwise (left)
+
+
+def unwrap_yaw_change(poses: Sequence[PoseSample]) -> float:
+    """Total yaw change [rad] along a sequence of samples (unwrapped)."""
+    total = 0.0
+    for before, after in zip(poses, poses[1:]):
+        total += (after.yaw - before.yaw + math.pi) % (2.0 * math.pi) - math.pi
+    return total
+
+
 def pose_from_odometry(message: Odometry) -> PoseSample:
-    stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
     position, q = message.pose.pose.position, message.pose.pose.orientation
     roll = math.atan2(2.0 * (q.w * q.x + q.y * q.z), 1.0 - 2.0 * (q.x * q.x + q.y * q.y))
     pitch = math.asin(max(-1.0, min(1.0, 2.0 * (q.w * q.y - q.z * q.x))))
-    yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-    return PoseSample(stamp, position.x, position.y, position.z, roll, pitch, yaw)
+    return PoseSample(rc.stamp_seconds(message.header.stamp), position.x, position.y, position.z, roll, pitch,
+                      yaw_from_quaternion(q.w, q.x, q.y, q.z))
 
 
 class SimObserver:
@@ -123,8 +171,8 @@ class SimObserver:
     def _on_legs(self, message: LegState) -> None:
         if not rc.has_six_legs(message):
             return
-        stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
-        sample = LegSample(stamp, tuple(message.pos), tuple(message.vel), tuple(message.torq))
+        sample = LegSample(rc.stamp_seconds(message.header.stamp), tuple(message.pos), tuple(message.vel),
+                           tuple(message.torq))
         with self._lock:
             self.legs.append(sample)
 
@@ -135,8 +183,8 @@ class SimObserver:
             self._relay_subscription = None
 
     def _on_command(self, message: LegCommand) -> None:
-        stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
-        sample = CommandSample(stamp, message.source_pattern, tuple(message.vel), tuple(message.position_command))
+        sample = CommandSample(rc.stamp_seconds(message.header.stamp), message.source_pattern, tuple(message.vel),
+                               tuple(message.position_command))
         with self._lock:
             self.commands.append(sample)
 
@@ -146,8 +194,7 @@ class SimObserver:
             if self._last_state.get(key) == message.active_state:
                 return  # a heartbeat
             self._last_state[key] = message.active_state
-            stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
-            self.state_entries.append(StateEntry(stamp, key, message.active_state))
+            self.state_entries.append(StateEntry(rc.stamp_seconds(message.header.stamp), key, message.active_state))
 
     def _on_status(self, message: SimulationStatus) -> None:
         self.status = message
@@ -207,6 +254,7 @@ class SimulatedRobot:
         self.observer: Optional[SimObserver] = None
         self.orders: Optional[GaitCommander] = None
         self._spinner: Optional[rc.SpinThread] = None
+        self._owned_context: Optional[rclpy.context.Context] = None
         self.ready_after_s: Optional[float] = None
 
     def __enter__(self) -> "SimulatedRobot":
@@ -217,23 +265,32 @@ class SimulatedRobot:
         self.close()
 
     def start(self, timeout: float = STARTUP_TIMEOUT_S) -> None:
-        """Start the processes and wait until every pattern has registered."""
-        self.bringup.start()
-        self.observer = SimObserver(self.context, record_legs=self.record_legs, record_poses=self.record_poses)
-        self._spinner = rc.SpinThread([self.observer.node], name="sim_observer")
-        self.orders = GaitCommander("sim_session_commander", context=self.context)
-        if not self.orders.wait_for_patterns(self.patterns, timeout=timeout):
-            dead = "; ".join(self.bringup.describe_death(spec, code) for spec, code in self.bringup.dead())
+        """Start the processes and wait until every pattern has registered and leg states flow.
+
+        On any failure everything started so far is stopped again before the error propagates."""
+        try:
+            if self.context is None and not rclpy.ok():
+                self.context = rclpy.context.Context()
+                rclpy.init(context=self.context)
+                self._owned_context = self.context
+            self.bringup.start()
+            self.observer = SimObserver(self.context, record_legs=self.record_legs, record_poses=self.record_poses)
+            self._spinner = rc.SpinThread([self.observer.node], name="sim_observer")
+            self.orders = GaitCommander("sim_session_commander", context=self.context)
+            if not self.orders.wait_for_patterns(self.patterns, timeout=timeout):
+                dead = "; ".join(self.bringup.describe_death(spec, code) for spec, code in self.bringup.dead())
+                raise RuntimeError(f"patterns {self.patterns} did not register within {timeout:g} s"
+                                   + (f" ({dead})" if dead else ""))
+            # Ready = registered, and the leg states flow through the command interface.
+            if not self.wait_until(lambda: self.observer.relayed_states > 0, timeout):
+                raise RuntimeError(f"no {rc.LEGS_STATE_COM} within {timeout:g} s of the patterns registering")
+        except BaseException:
             self.close()
-            raise RuntimeError(f"patterns {self.patterns} did not register within {timeout:g} s"
-                               + (f" ({dead})" if dead else ""))
-        # Ready = registered, and the leg states flow through the command interface.
-        if not self.wait_until(lambda: self.observer.relayed_states > 0, timeout):
-            self.close()
-            raise RuntimeError(f"no {rc.LEGS_STATE_COM} within {timeout:g} s of the patterns registering")
+            raise
         self.ready_after_s = time.monotonic() - self.bringup.started_monotonic
 
     def close(self) -> None:
+        """Stop the processes and this process' nodes (and rclpy, if start() initialised it)."""
         if self.orders is not None:
             self.orders.close()
             self.orders = None
@@ -244,6 +301,69 @@ class SimulatedRobot:
             self.observer.node.destroy_node()
             self.observer = None
         self.bringup.stop()
+        if self._owned_context is not None:
+            if self._owned_context.ok():
+                rclpy.shutdown(context=self._owned_context)
+            self.context = self._owned_context = None
+
+    # ----------------------------------------------------------------- tasks
+    def _start(self, pattern: str, args: str = "") -> float:
+        """Start a pattern; the sim time of the order. Raises TaskFailed when it is refused."""
+        result = self.orders.start(pattern, args)
+        if not result.ok:
+            raise TaskFailed(f"start {pattern} refused ({result.code}): {result.message}")
+        return self.sim_time()
+
+    def _settle_at(self, target: float, what: str, timeout: float) -> None:
+        if not self.wait_until(lambda: self.legs_near(target, SETTLED_TOLERANCE_RAD)
+                               and self.legs_still(SETTLED_SPEED_RAD_PER_S), timeout):
+            raise TaskFailed(f"{what} not reached within {timeout:g} s")
+
+    def stand_up(self, velocity: Optional[float] = None, timeout: float = TASK_TIMEOUT_S) -> float:
+        """Stand up (stand_up pattern) and wait until every leg is at 0 and still; the start's sim time."""
+        begin = self._start("stand_up", f"velocity: {velocity}" if velocity is not None else "")
+        self._settle_at(0.0, "standing", timeout)
+        return begin
+
+    def walk(self, cycles: int, ground_angle: Optional[float] = None, ground_velocity: Optional[float] = None,
+             timeout: float = TASK_TIMEOUT_S) -> WalkResult:
+        """Walk `cycles` tripod cycles with the alternating tripod, then stop (the legs halt).
+
+        Measured from the gait's first phase (state 3) to `cycles` entries of it later."""
+        args = ", ".join(f"{name}: {value}" for name, value in (("ground_angle", ground_angle),
+                                                                ("ground_velocity", ground_velocity))
+                         if value is not None)
+        begin = self._start("alternating_tripod", args)
+        entries = self.wait_for_state_entries("alternating_tripod", 3, cycles + 1, since=begin, timeout=timeout)
+        self.orders.stop("alternating_tripod")
+        if len(entries) < cycles + 1:
+            raise TaskFailed(f"{cycles} tripod cycles not walked within {timeout:g} s")
+        return WalkResult(cycles, begin, self.pose_at(entries[0].time), self.pose_at(entries[cycles].time))
+
+    def turn(self, direction: str, angle: float, timeout: float = TASK_TIMEOUT_S,
+             settle_s: float = 0.3) -> TurnResult:
+        """Turn in place (turn pattern) by at least `angle` [rad] in `direction` (left | right), then stop."""
+        begin = self._start("turn", f"direction: {direction}")
+        start = self.pose_at(begin)
+        sense = 1.0 if direction == "left" else -1.0
+
+        def turned() -> float:
+            return unwrap_yaw_change([pose for pose in list(self.observer.poses) if pose.time >= begin])
+
+        reached = self.wait_until(lambda: sense * turned() >= angle, timeout)
+        self.orders.stop("turn")
+        if not reached:
+            raise TaskFailed(f"a {math.degrees(angle):.0f} deg {direction} turn not reached within {timeout:g} s")
+        self.wait_sim_time(settle_s)
+        end = self.latest_pose()
+        return TurnResult(direction, begin, start, end, turned())
+
+    def lay_down(self, timeout: float = TASK_TIMEOUT_S, settle_s: float = 0.5) -> float:
+        """Lay down (lay_down pattern) and wait until the legs rest at pi, still; the start's sim time."""
+        begin = self._start("lay_down")
+        self._settle_at(math.pi, "laying down", timeout)
+        self.wait_sim_time(settle_s)
+        return begin
 
     # ----------------------------------------------------------------- watching
     def wait_until(self, predicate: Callable[[], bool], timeout: float, period: float = 0.02) -> bool:

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import shutil
 import sys
 import time
@@ -22,17 +21,16 @@ from typing import Optional
 
 import rclpy
 
-from clhero_gait_controller.atomic_files import write_json_atomically
+from clhero_gait_controller.atomic_files import replacing, write_json_atomically
 from clhero_gait_controller.leg_geometry import cycloid_average_speed, cycloid_half_step, geometric_half_step
 from clhero_gait_controller.robot_geometry import LEG_SHAPES
 
-from .sim_session import PoseSample, SimulatedRobot
+from .sim_session import PoseSample, SimulatedRobot, unwrap_yaw_change
 
 CYCLES = 10
 TURN_ANGLE_RAD = math.radians(90.0)
 GROUND_ANGLE = 1.047
 GROUND_VELOCITY = 1.0
-STAND_TOLERANCE_RAD = math.radians(3.0)
 #: Generous wall-time limits of each phase [s] (the whole job takes well under 2 minutes).
 PHASE_TIMEOUT_S = 90.0
 
@@ -54,14 +52,6 @@ class WalkMetrics:
     world_lateral_drift_m: float
     yaw_change_deg: float
     walk_sim_time_s: float
-
-
-def unwrap_yaw_change(poses: list[PoseSample]) -> float:
-    """Total yaw change [rad] along a sequence of samples (unwrapped)."""
-    total = 0.0
-    for before, after in zip(poses, poses[1:]):
-        total += (after.yaw - before.yaw + math.pi) % (2.0 * math.pi) - math.pi
-    return total
 
 
 def walk_metrics(start: PoseSample, end: PoseSample, poses: list[PoseSample], cycles: int, leg_radius: float,
@@ -120,10 +110,9 @@ def plot(path: Path, poses: list[PoseSample], legs: list, phases: list[tuple[str
     height.set_xlabel("sim time [s]")
     height.grid(True, alpha=0.3)
     figure.tight_layout()
-    temporary = path.with_name(path.name + ".tmp.png")
-    figure.savefig(temporary, dpi=110)
+    with replacing(path) as temporary:
+        figure.savefig(temporary, dpi=110)
     plt.close(figure)
-    os.replace(temporary, path)
 
 
 def run(output: Path, real_time_factor: float, leg_shape: str) -> int:
@@ -142,62 +131,33 @@ def run(output: Path, real_time_factor: float, leg_shape: str) -> int:
         with SimulatedRobot(real_time_factor=real_time_factor, overrides=overrides, log_dir=output / "logs") as robot:
             print(f"Stack up in {robot.ready_after_s:.1f} s (MuJoCo, gait pattern interface, command interface, "
                   f"patterns: {', '.join(robot.patterns)}); real-time factor {real_time_factor:g}")
-            orders = robot.orders
 
-            def phase(name: str, args: str = "") -> float:
-                result = orders.start(name, args)
-                if not result.ok:
-                    raise RuntimeError(f"start {name} refused: {result.message}")
-                begin = robot.sim_time()
+            def started(name: str, begin: float, args: str = "") -> None:
                 print(f"  {name:<19} started at t = {begin:6.2f} s {('(' + args + ')') if args else ''}")
-                return begin
 
-            def require(condition: bool, what: str) -> None:
-                if not condition:
-                    raise RuntimeError(f"{what} not reached within {PHASE_TIMEOUT_S:g} s")
-
-            begin = phase("stand_up")
-            require(robot.wait_until(lambda: robot.legs_near(0.0, STAND_TOLERANCE_RAD) and robot.legs_still(0.05),
-                                     PHASE_TIMEOUT_S), "standing")
+            begin = robot.stand_up()
+            started("stand_up", begin)
             phases.append(("stand_up", begin, robot.sim_time()))
-
-            begin = phase("alternating_tripod", f"ground_angle: {GROUND_ANGLE}, ground_velocity: {GROUND_VELOCITY}")
-            entries = robot.wait_for_state_entries("alternating_tripod", 3, CYCLES + 1, since=begin,
-                                                   timeout=PHASE_TIMEOUT_S)
-            require(len(entries) >= CYCLES + 1, f"{CYCLES} tripod cycles")
-            orders.stop("alternating_tripod")
-            start_pose, end_pose = robot.pose_at(entries[0].time), robot.pose_at(entries[CYCLES].time)
-            phases.append(("alternating_tripod", begin, robot.sim_time()))
-
-            begin = phase("turn", "direction: left")
-            turn_start = robot.pose_at(begin)
-
-            def turned() -> float:
-                poses = [pose for pose in list(robot.observer.poses) if pose.time >= begin]
-                return unwrap_yaw_change(poses)
-
-            require(robot.wait_until(lambda: turned() >= TURN_ANGLE_RAD, PHASE_TIMEOUT_S), "a 90 deg left turn")
-            orders.stop("turn")
-            robot.wait_sim_time(0.3)
-            turn_end = robot.latest_pose()
-            phases.append(("turn", begin, robot.sim_time()))
-
-            begin = phase("lay_down")
-            require(robot.wait_until(lambda: robot.legs_near(math.pi, math.radians(3.0)) and robot.legs_still(0.05),
-                                     PHASE_TIMEOUT_S), "laying down")
-            robot.wait_sim_time(0.5)
+            walk = robot.walk(CYCLES, GROUND_ANGLE, GROUND_VELOCITY, timeout=PHASE_TIMEOUT_S)
+            started("alternating_tripod", walk.begin_time,
+                    f"ground_angle: {GROUND_ANGLE}, ground_velocity: {GROUND_VELOCITY}")
+            phases.append(("alternating_tripod", walk.begin_time, robot.sim_time()))
+            turn = robot.turn("left", TURN_ANGLE_RAD, timeout=PHASE_TIMEOUT_S)
+            started("turn", turn.begin_time, "direction: left")
+            phases.append(("turn", turn.begin_time, robot.sim_time()))
+            begin = robot.lay_down(timeout=PHASE_TIMEOUT_S)
+            started("lay_down", begin)
             phases.append(("lay_down", begin, robot.sim_time()))
             final = robot.latest_pose()
             poses, legs, _ = robot.observer.snapshot()
             ready_after = robot.ready_after_s
 
-        metrics = walk_metrics(start_pose, end_pose, poses, CYCLES, LEG_SHAPES[leg_shape].outer_radius_m, leg_shape)
-        turn_poses = [pose for pose in poses if turn_start.time <= pose.time <= turn_end.time]
+        metrics = walk_metrics(walk.start, walk.end, poses, CYCLES, LEG_SHAPES[leg_shape].outer_radius_m, leg_shape)
         wall = time.monotonic() - wall_start
         report = {
             "leg_shape": leg_shape, "real_time_factor": real_time_factor, "walk": asdict(metrics),
-            "turn": {"direction": "left", "yaw_turned_deg": math.degrees(unwrap_yaw_change(turn_poses)),
-                     "centre_moved_m": math.hypot(turn_end.x - turn_start.x, turn_end.y - turn_start.y)},
+            "turn": {"direction": turn.direction, "yaw_turned_deg": math.degrees(turn.yaw_turned_rad),
+                     "centre_moved_m": math.hypot(turn.end.x - turn.start.x, turn.end.y - turn.start.y)},
             "final": {"hip_height_m": final.z, "x_m": final.x, "y_m": final.y},
             "sim_time_s": final.time, "wall_time_s": wall,
             "stack_up_s": ready_after,
@@ -262,7 +222,7 @@ def main(argv: Optional[list[str]] = None) -> None:
     options = parser.parse_args(sys.argv[1:] if argv is None else argv)
     try:
         sys.exit(run(options.output.resolve(), options.real_time_factor, options.leg_shape))
-    except (RuntimeError, TimeoutError) as error:
+    except (RuntimeError, TimeoutError) as error:  # TaskFailed included
         print(f"walk_report failed: {error} (logs in {options.output}/logs)", file=sys.stderr)
         sys.exit(1)
 
