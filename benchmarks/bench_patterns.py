@@ -17,7 +17,8 @@ import rclpy
 from rclpy.utilities import remove_ros_args
 
 from clhero_gait_controller import ros_common as rc
-from clhero_gait_controller.clhero_robot import ClheroRobot, run_patterns
+from clhero_gait_controller.clhero_robot import ClheroRobot
+from clhero_gait_controller.pattern_host import run_patterns
 from clhero_gait_controller.robot_geometry import ALL_LEGS
 from clhero_msgs.msg import LegCommand, LegState
 

@@ -27,6 +27,7 @@ import sys
 import tempfile
 import threading
 import time
+from typing import Optional
 
 import rclpy
 
@@ -43,8 +44,8 @@ from gait_controller_chain import percentile, prepare_run  # noqa: E402
 
 #: Length of the legs_state_com counting window [s of wall time].
 RATE_WINDOW_S = 4.0
-#: Commands sent before this long after the pattern started are not measured [s].
-WARM_UP_S = 3.0
+#: The first commands after the benchmark pattern starts, reported apart (first-request costs).
+WARM_UP_COMMANDS = 10
 
 
 def time_to_walking(log_dir: pathlib.Path) -> dict:
@@ -88,24 +89,55 @@ def throughput(log_dir: pathlib.Path, seconds: float, control_period: float, ext
             "tripod_cycles_walked": cycles}
 
 
-def command_latency(log_dir: pathlib.Path, samples: int) -> dict:
-    with SimulatedRobot(real_time_factor=1.0, log_dir=log_dir / "latency", record_legs=False) as robot:
+def summary(values: list[float]) -> dict:
+    if not values:
+        return {"samples": 0}
+    return {"samples": len(values), "p50_ms": percentile(values, 0.5), "p90_ms": percentile(values, 0.9),
+            "p99_ms": percentile(values, 0.99), "max_ms": max(values), "mean_ms": statistics.fmean(values)}
+
+
+def match_sends(sends: list[float], applied: dict[int, tuple[float, float]]) -> list[Optional[tuple[float, float]]]:
+    """For each send time, the (received, applied) times of its command, or None where no status showed it.
+
+    Every command sent changes the drives, so consecutive sends have consecutive counts of the
+    simulation's commands_applied: the first send is the count received first after it (and
+    before the second send); the others follow by count, so a status that missed a command leaves
+    a gap instead of pairing a send with its successor's times.
+    """
+    after_first = [count for count, (received, _) in applied.items()
+                   if received >= sends[0] and (len(sends) == 1 or received < sends[1])]
+    if not after_first:
+        return [None] * len(sends)
+    base = min(after_first)
+    return [applied.get(base + index) for index in range(len(sends))]
+
+
+def command_latency(log_dir: pathlib.Path, samples: int, rate_hz: float) -> dict:
+    """send_commands -> the simulation node and -> the drives, at real time, for every command sent.
+
+    The simulation's status runs at 100 Hz here so that it shows each command (sent at rate_hz)."""
+    overrides = ["sim_control_interface.status_rate_hz=100.0"]
+    with SimulatedRobot(real_time_factor=1.0, log_dir=log_dir / "latency", record_legs=False,
+                        overrides=overrides) as robot:
         bench = ClheroRobot("latency_bench", context=robot.context)
-        sent: list[float] = []
-        unanswered: list[float] = []
+        sends: list[float] = []  # monotonic times of the accepted requests, in order
+        round_trips: list[float] = []
+        refused: list[float] = []
         done = threading.Event()
 
         def state_1(pattern: ClheroRobot) -> None:
-            for _ in pattern.state_loop(rate_hz=5.0):  # a new command every 0.2 s
-                if len(sent) == samples:
+            for _ in pattern.state_loop(rate_hz=rate_hz):
+                if len(sends) >= samples + WARM_UP_COMMANDS:
                     done.set()
                     continue
-                pattern.set_leg_velocity(ALL_LEGS, 0.5 if (len(sent) + len(unanswered)) % 2 else -0.5)
+                # alternating senses: every command changes the drives (a re-send would not count)
+                pattern.set_leg_velocity(ALL_LEGS, 0.5 if len(sends) % 2 else -0.5)
                 started = time.monotonic()
                 if pattern.send_commands():
-                    sent.append(started)
+                    sends.append(started)
+                    round_trips.append(1000.0 * (time.monotonic() - started))
                 else:  # refused or unanswered within command_timeout_s: counted, not timed
-                    unanswered.append(started)
+                    refused.append(started)
                     pattern.clear_commands()
 
         bench.attach_state(1, state_1, initial=True)
@@ -116,65 +148,88 @@ def command_latency(log_dir: pathlib.Path, samples: int) -> dict:
             robot.patterns.append("latency_bench")
             robot.orders.wait_for_patterns(["latency_bench"], timeout=30.0)
             robot.orders.start("latency_bench")
-            time.sleep(WARM_UP_S)  # past the start-up
-            sent.clear()
-            unanswered.clear()
-            deadline = time.monotonic() + 30.0 + samples * 0.3
+            deadline = time.monotonic() + 30.0 + 3.0 * samples / rate_hz
             while not done.is_set() and time.monotonic() < deadline:
                 time.sleep(0.05)
             time.sleep(0.3)  # the last command's status
-            applied = dict(robot.observer.applied_commands)  # applied -> received (CLOCK_MONOTONIC)
+            applied = dict(robot.observer.applied_commands)
             robot.orders.stop("latency_bench")
         finally:
             spinner.stop()
             bench.shutdown()
             bench.node.destroy_node()
-    to_node, to_drive = [], []
-    for send in sent:
-        first = min((time for time in applied if time >= send), default=None)
-        if first is not None and applied[first] >= send:
-            to_node.append(1000.0 * (applied[first] - send))
-            to_drive.append(1000.0 * (first - send))
+    matched = match_sends(sends, applied) if sends else []
+    to_node = [None if m is None else 1000.0 * (m[0] - send) for send, m in zip(sends, matched)]
+    to_drive = [None if m is None else 1000.0 * (m[1] - send) for send, m in zip(sends, matched)]
+    measured = slice(WARM_UP_COMMANDS, None)
+    return {"rate_hz": rate_hz, "warm_up_commands": WARM_UP_COMMANDS,
+            "first_command": {"to_simulation_node_ms": to_node[0] if to_node else None,
+                              "to_drive_ms": to_drive[0] if to_drive else None,
+                              "round_trip_ms": round_trips[0] if round_trips else None},
+            "warm_up_to_simulation_node": summary([v for v in to_node[:WARM_UP_COMMANDS] if v is not None]),
+            "to_simulation_node": summary([v for v in to_node[measured] if v is not None]),
+            "to_drive": summary([v for v in to_drive[measured] if v is not None]),
+            "request_round_trip": summary(round_trips[measured]),
+            "not_shown_by_a_status": sum(1 for m in matched[measured] if m is None),
+            "requests_refused_or_unanswered": len(refused)}
 
-    def summary(values: list[float]) -> dict:
-        return {"samples": len(values), "p50_ms": percentile(values, 0.5), "p90_ms": percentile(values, 0.9),
-                "p99_ms": percentile(values, 0.99), "max_ms": max(values), "mean_ms": statistics.fmean(values)}
 
-    return {"to_simulation_node": summary(to_node), "to_drive": summary(to_drive),
-            "requests_unanswered": len(unanswered)}
+def print_throughput(result: dict, control_period: float) -> None:
+    print(f"real-time factor, whole stack walking, 1 ms physics, drives every "
+          f"{1000 * control_period:g} ms, 200 Hz legs_state: "
+          f"{result['real_time_factor']:.1f}x (target >= 10x); {result['tripod_cycles_walked']} cycles")
+    print(f"legs_state_com seen by a pattern: {result['legs_state_com_per_sim_second']:.0f} per sim second, "
+          f"{result['legs_state_com_per_wall_second']:.0f} per wall second")
+    for name, percent in result["cpu_percent_of_one_core"].items():
+        print(f"  CPU {name:<36} {percent:5.1f} % of one core")
+
+
+def print_latency(latency: dict) -> None:
+    first = latency["first_command"]
+    print(f"first command after the pattern started: -> simulation node {first['to_simulation_node_ms']:.2f} ms, "
+          f"request round trip {first['round_trip_ms']:.2f} ms; the first {latency['warm_up_commands']} commands: "
+          f"max {latency['warm_up_to_simulation_node'].get('max_ms', float('nan')):.2f} ms")
+    print(f"requests refused or unanswered: {latency['requests_refused_or_unanswered']}; commands no status showed: "
+          f"{latency['not_shown_by_a_status']}")
+    for label, key in (("the simulation node", "to_simulation_node"), ("the MuJoCo drive", "to_drive"),
+                       ("its answer (round trip)", "request_round_trip")):
+        figures = latency[key]
+        if not figures["samples"]:
+            print(f"command latency send_commands -> {label}: no samples")
+            continue
+        print(f"command latency send_commands -> {label} ({figures['samples']} samples, {latency['rate_hz']:g} Hz, "
+              f"real time): p50 {figures['p50_ms']:.2f} ms, p90 {figures['p90_ms']:.2f} ms, "
+              f"p99 {figures['p99_ms']:.2f} ms, max {figures['max_ms']:.2f} ms")
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--duration-s", type=float, default=15.0, help="throughput window [s of wall time]")
-    parser.add_argument("--latency-samples", type=int, default=30)
+    parser.add_argument("--latency-samples", type=int, default=300, help="commands timed after the warm-up")
+    parser.add_argument("--latency-rate", type=float, default=20.0, help="commands per second in the latency run")
     parser.add_argument("--control-period", type=float, default=0.005,
                         help="the drives' law period in the throughput run [s] (default 200 Hz)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="PROCESS.PARAM=VALUE",
                         help="bring-up override for the throughput run (repeatable)")
+    parser.add_argument("--parts", default="startup,throughput,latency",
+                        help="which measurements, comma-separated (default: all)")
     parser.add_argument("--output-dir", default="output")
     options = parser.parse_args()
     output_dir = prepare_run(options.output_dir)
     log_dir = pathlib.Path(tempfile.mkdtemp(prefix="clhero_sim_bench_"))
     rclpy.init(args=["sim_benchmark", "--ros-args", "--log-level", "warn"])
+    startup = result = latency = None
     try:
-        startup = time_to_walking(log_dir)
-        print(f"bring-up -> patterns registered {startup['patterns_registered_s']:.1f} s, "
-              f"-> walking {startup['walking_s']:.1f} s (target <= 10 s)")
-        result = throughput(log_dir, options.duration_s, options.control_period, options.overrides)
-        print(f"real-time factor, whole stack walking, 1 ms physics, drives every "
-              f"{1000 * options.control_period:g} ms, 200 Hz legs_state: "
-              f"{result['real_time_factor']:.1f}x (target >= 10x); {result['tripod_cycles_walked']} cycles")
-        print(f"legs_state_com seen by a pattern: {result['legs_state_com_per_sim_second']:.0f} per sim second, "
-              f"{result['legs_state_com_per_wall_second']:.0f} per wall second")
-        for name, percent in result["cpu_percent_of_one_core"].items():
-            print(f"  CPU {name:<36} {percent:5.1f} % of one core")
-        latency = command_latency(log_dir, options.latency_samples)
-        print(f"requests the command interface did not answer within 1 s: {latency['requests_unanswered']}")
-        for label, key in (("the simulation node", "to_simulation_node"), ("the MuJoCo drive", "to_drive")):
-            figures = latency[key]
-            print(f"command latency send_commands -> {label} ({figures['samples']} samples, real time): "
-                  f"p50 {figures['p50_ms']:.2f} ms, p90 {figures['p90_ms']:.2f} ms, max {figures['max_ms']:.2f} ms")
+        if "startup" in options.parts:
+            startup = time_to_walking(log_dir)
+            print(f"bring-up -> patterns registered {startup['patterns_registered_s']:.1f} s, "
+                  f"-> walking {startup['walking_s']:.1f} s (target <= 10 s)")
+        if "throughput" in options.parts:
+            result = throughput(log_dir, options.duration_s, options.control_period, options.overrides)
+            print_throughput(result, options.control_period)
+        if "latency" in options.parts:
+            latency = command_latency(log_dir, options.latency_samples, options.latency_rate)
+            print_latency(latency)
     finally:
         rclpy.shutdown()
     report = {"control_period_s": options.control_period, "overrides": options.overrides, "startup": startup,

@@ -10,7 +10,8 @@ from typing import Callable, Optional
 import rclpy
 
 from clhero_gait_controller import ros_common as rc
-from clhero_gait_controller.clhero_robot import ClheroRobot, run_patterns
+from clhero_gait_controller.clhero_robot import ClheroRobot
+from clhero_gait_controller.pattern_host import run_patterns
 from clhero_gait_controller.command_interface import CommandInterfaceNode
 from clhero_gait_controller.commander import GaitCommander
 from clhero_gait_controller.gait_pattern_interface import GaitPatternInterfaceNode

@@ -26,14 +26,15 @@ def test_orders_match_the_msg_constants():
 def test_ideal_legs_honour_the_turning_sense_and_ignore_repeats():
     legs = IdealLegs()
     quarter = math.pi / 2
-    legs.command(LegCommandSet(pos=[quarter] * 6, vel=[-1.0] * 6, position_command=[True] * 6))  # backwards: 270 deg of travel
+    backwards_to_quarter = LegCommandSet(pos=[quarter] * 6, vel=[-1.0] * 6, position_command=[True] * 6)
+    legs.command(backwards_to_quarter)  # backwards: 270 deg of travel
     for _ in range(100):
         legs.step(0.01)  # 1 rad travelled
     assert legs.positions[0] == pytest.approx(2 * math.pi - 1.0)
     for _ in range(500):
         legs.step(0.01)
     assert legs.positions[0] == pytest.approx(quarter) and legs.velocities[0] == 0.0
-    legs.command(LegCommandSet(pos=[quarter] * 6, vel=[-1.0] * 6, position_command=[True] * 6))  # the same command again: stays
+    legs.command(backwards_to_quarter)  # the same command again: stays
     legs.step(0.5)
     assert legs.positions[0] == pytest.approx(quarter)
     legs.command(LegCommandSet(vel=[2.0] * 6))  # switch to velocity control

@@ -26,93 +26,29 @@ from __future__ import annotations
 
 import math
 import threading
-import time
-from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Iterator, Optional, Sequence
 
 import rclpy
 from rclpy.clock import ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.time import Time
 
-from clhero_msgs.msg import GaitManagerStatus, LegState, PatternCommand, PatternState
+from clhero_msgs.msg import GaitManagerStatus, PatternCommand, PatternState
 from clhero_msgs.srv import LegCommandRequest, RegisterGaitPattern
 
 from . import ros_common as rc
 from .angles import all_near, wrap_to_2pi
 from .fsm import PatternStatus, StateFunction, StateMachine
 from .leg_commands import DEFAULT_ACCELERATION, DEFAULT_VELOCITY, LegCommandSet
+from .leg_state_cache import LegStateCache, LegStateSnapshot, LegStateUnavailable
 from .pattern_args import ArgConstraint, ArgError, ArgSet, ArgSpec
-from .response_codes import CommandAnswer, Order, RegisterAnswer
+from .pattern_registration import PatternRegistration
+from .response_codes import CommandAnswer, Order
 from .robot_geometry import ALL_LEGS, as_leg_list, leg_index
 
+__all__ = ["ClheroRobot", "LegStateCache", "LegStateSnapshot", "LegStateUnavailable"]
 
-#: Before registering, wait this long for the order topic to match (so that no start is missed).
-ORDER_TOPIC_MATCH_TIMEOUT_S = 5.0
-ORDER_TOPIC_POLL_S = 0.01
-#: How long one registration attempt waits for the answer [s].
-REGISTRATION_ANSWER_TIMEOUT_S = 1.0
 #: Polling step of sim-time loop pacing [s of wall time].
 SIM_TIME_POLL_S = 0.001
-
-
-class LegStateUnavailable(RuntimeError):
-    """No leg state has arrived from the command interface within the wait."""
-
-
-@dataclass(frozen=True)
-class LegStateSnapshot:
-    """The latest leg state (arrays indexed leg - 1)."""
-
-    positions: tuple[float, ...]
-    velocities: tuple[float, ...]
-    efforts: tuple[float, ...]
-    currents: tuple[float, ...]
-    stamp_s: float
-    received_monotonic_s: float
-
-    @property
-    def age_s(self) -> float:
-        return time.monotonic() - self.received_monotonic_s
-
-
-class LegStateCache:
-    """The latest legs_state_com, from one subscription on `node`.
-
-    Each ClheroRobot makes its own; patterns that share a process can share one (pass
-    `leg_state_cache=first_robot.leg_state_cache`), which saves a 200-500 Hz deserialisation per
-    extra pattern. The message is converted to a snapshot only when a getter asks for it.
-    """
-
-    def __init__(self, node: Node) -> None:
-        self._condition = threading.Condition()
-        self._message: Optional[LegState] = None
-        self._received = 0.0
-        self._snapshot: Optional[LegStateSnapshot] = None
-        node.create_subscription(LegState, rc.LEGS_STATE_COM, self._on_leg_state, rc.STATE_QOS)
-
-    def _on_leg_state(self, message: LegState) -> None:
-        if not rc.has_six_legs(message):
-            return
-        with self._condition:
-            self._message, self._received, self._snapshot = message, time.monotonic(), None
-            self._condition.notify_all()
-
-    def latest(self, timeout: float) -> Optional[LegStateSnapshot]:
-        """The latest state, waiting up to timeout for the first one; None if none came."""
-        with self._condition:
-            if self._message is None:
-                self._condition.wait_for(lambda: self._message is not None, timeout)
-            if self._message is None:
-                return None
-            if self._snapshot is None:
-                message = self._message
-                self._snapshot = LegStateSnapshot(
-                    tuple(message.pos.tolist()), tuple(message.vel.tolist()), tuple(message.torq.tolist()),
-                    tuple(message.current.tolist()), Time.from_msg(message.header.stamp).nanoseconds * 1e-9,
-                    self._received)
-            return self._snapshot
 
 
 class ClheroRobot:
@@ -143,17 +79,21 @@ class ClheroRobot:
         self._buffer = LegCommandSet()
         self._sent = LegCommandSet()  # what the legs were last told by this pattern (for continue)
         self._command_lock = threading.RLock()
-        self._registered = threading.Event()
         self._stopping = threading.Event()
         self._spin_thread_id: Optional[int] = None
         self._threads: list[threading.Thread] = []
+        self._order_handlers: dict[str, Callable[[str], None]] = {
+            Order.START: self._order_start, Order.STOP: self._order_stop, Order.PAUSE: self._order_pause,
+            Order.CONTINUE: self._order_continue, Order.FORCE_STATE: self._order_force_state,
+            Order.UPDATE_ARGS: self._order_update_args}
 
         self._command_client = self.node.create_client(LegCommandRequest, rc.LEG_COMMAND_REQUEST)
-        self._register_client = self.node.create_client(RegisterGaitPattern, rc.REGISTER_GAIT_PATTERN)
         self._state_pub = self.node.create_publisher(PatternState, rc.PATTERN_STATE, rc.ORDER_QOS)
         self._order_sub = self.node.create_subscription(PatternCommand, rc.PATTERN_COMMAND, self._on_order,
                                                         rc.ORDER_QOS)
         self.leg_state_cache = leg_state_cache or LegStateCache(self.node)
+        self._registration = PatternRegistration(self.node, pattern_name, self._registration_request, self._order_sub,
+                                                 self._retry_period, self._stopping)
         self.node.create_subscription(GaitManagerStatus, rc.GAIT_MANAGER_STATUS, self._on_manager_status,
                                       rc.LATCHED_QOS)
         self.node.create_timer(1.0 / heartbeat_rate, self._on_heartbeat_timer,
@@ -312,14 +252,15 @@ class ClheroRobot:
             raise RuntimeError(f"{self.pattern_name}: attach an initial state before running")
         if self._threads:
             return
-        for target, name in ((self._engine.run, "fsm"), (self._registration_loop, "registration")):
-            arguments = (self,) if target == self._engine.run else ()
-            thread = threading.Thread(target=target, args=arguments, name=f"{self.pattern_name}_{name}", daemon=True)
+        for target, name in ((lambda: self._engine.run(self), "fsm"), (self._registration.run, "registration")):
+            thread = threading.Thread(target=target, name=f"{self.pattern_name}_{name}", daemon=True)
             thread.start()
             self._threads.append(thread)
 
     def run(self) -> None:
         """Register, run the FSM and spin until shutdown (blocks, like the thesis' run())."""
+        from .pattern_host import run_patterns
+
         run_patterns([self])
 
     def shutdown(self) -> None:
@@ -331,81 +272,69 @@ class ClheroRobot:
 
     @property
     def registered(self) -> bool:
-        return self._registered.is_set()
+        return self._registration.registered.is_set()
 
-    # ================================================================= callbacks
-    def _registration_loop(self) -> None:
-        request = RegisterGaitPattern.Request(
+    def _registration_request(self) -> RegisterGaitPattern.Request:
+        return RegisterGaitPattern.Request(
             pattern_name=self.pattern_name, node_name=self.node.get_fully_qualified_name(),
             state_ids=list(self._engine.state_ids),
             args=[rc.spec_to_declaration(spec) for spec in self._args.specs.values()],
             constraints=[rc.constraint_to_message(constraint) for constraint in self._args.constraints])
-        logger = self.node.get_logger()
-        while not self._stopping.is_set() and self.node.context.ok():
-            if self._registered.is_set():
-                self._stopping.wait(self._retry_period)
-                continue
-            if not self._register_client.wait_for_service(timeout_sec=self._retry_period):
-                continue
-            deadline = time.monotonic() + ORDER_TOPIC_MATCH_TIMEOUT_S
-            while self._order_sub.get_publisher_count() == 0 and time.monotonic() < deadline:
-                self._stopping.wait(ORDER_TOPIC_POLL_S)
-            response = rc.call_blocking(self._register_client, request,
-                                        timeout=max(REGISTRATION_ANSWER_TIMEOUT_S, self._retry_period))
-            if response is None:
-                continue
-            if response.ans == RegisterAnswer.SUCCESS:
-                self._registered.set()
-                logger.info(f"registered as {self.pattern_name}")
-            elif response.ans == RegisterAnswer.DUPLICATE_NAME:
-                logger.warning(f"registration refused, retrying: {response.message}", throttle_duration_sec=5.0)
-                self._stopping.wait(self._retry_period)
-            else:
-                logger.error(f"registration refused for good ({response.ans}): {response.message}")
-                return
 
+    # ================================================================= callbacks
     def _on_manager_status(self, message: GaitManagerStatus) -> None:
-        if self._registered.is_set() and self.pattern_name not in message.registered_patterns:
-            self.node.get_logger().warning("the gait pattern interface does not list this pattern: re-registering")
-            self._registered.clear()
+        self._registration.check_listed(message.registered_patterns)
 
     def _on_order(self, message: PatternCommand) -> None:
         if message.pattern_name != self.pattern_name:
             return
         self._spin_thread_id = threading.get_ident()
-        order, logger = message.order, self.node.get_logger()
-        if order in (Order.START, Order.UPDATE_ARGS) and message.args.strip():
-            try:
-                with self._args_lock:
-                    self._args.update(message.args)
-            except ArgError as error:
-                logger.error(f"{order}: arguments refused ({error.message}); keeping the previous ones")
-        if order == Order.START:
-            with self._command_lock:  # a fresh run drops what the last one left
-                self._engine.start()
-                self._buffer, self._sent = LegCommandSet(), LegCommandSet()
-        elif order == Order.STOP:
-            with self._command_lock:
-                self._engine.stop()
-                self._buffer, self._sent = LegCommandSet(), LegCommandSet()
-        elif order == Order.PAUSE:
-            with self._command_lock:
-                if self._engine.pause():
-                    self._send_async(LegCommandSet.halt())
-        elif order == Order.CONTINUE:
-            with self._command_lock:
-                if self._engine.resume():
-                    self._send_async(self._sent.copy())
-        elif order == Order.FORCE_STATE:
-            try:
-                state_id = int(message.args.strip())
-            except ValueError:
-                logger.error(f"force_state: {message.args!r} is not a state id")
-                return
-            if not self._engine.force_state(state_id):
-                logger.error(f"force_state {state_id} refused")
-        elif order != Order.UPDATE_ARGS:
-            logger.error(f"unknown order {order!r}")
+        handler = self._order_handlers.get(message.order)
+        if handler is None:
+            self.node.get_logger().error(f"unknown order {message.order!r}")
+            return
+        if message.order in (Order.START, Order.UPDATE_ARGS) and message.args.strip():
+            self._apply_args(message.order, message.args)
+        handler(message.args)
+
+    def _apply_args(self, order: str, text: str) -> None:
+        try:
+            with self._args_lock:
+                self._args.update(text)
+        except ArgError as error:
+            self.node.get_logger().error(f"{order}: arguments refused ({error.message}); keeping the previous ones")
+
+    def _order_start(self, _args: str) -> None:
+        with self._command_lock:  # a fresh run drops what the last one left
+            self._engine.start()
+            self._buffer, self._sent = LegCommandSet(), LegCommandSet()
+
+    def _order_stop(self, _args: str) -> None:
+        with self._command_lock:
+            self._engine.stop()
+            self._buffer, self._sent = LegCommandSet(), LegCommandSet()
+
+    def _order_pause(self, _args: str) -> None:
+        with self._command_lock:
+            if self._engine.pause():
+                self._send_async(LegCommandSet.halt())
+
+    def _order_continue(self, _args: str) -> None:
+        with self._command_lock:
+            if self._engine.resume():
+                self._send_async(self._sent.copy())
+
+    def _order_force_state(self, args: str) -> None:
+        try:
+            state_id = int(args.strip())
+        except ValueError:
+            self.node.get_logger().error(f"force_state: {args!r} is not a state id")
+            return
+        if not self._engine.force_state(state_id):
+            self.node.get_logger().error(f"force_state {state_id} refused")
+
+    def _order_update_args(self, _args: str) -> None:
+        """The args were applied before the handler (they take effect at the next state entry)."""
 
     def _on_heartbeat_timer(self) -> None:
         self._spin_thread_id = threading.get_ident()
@@ -439,38 +368,3 @@ class ClheroRobot:
         state = engine.active_state()
         while clock.now().nanoseconds < target and engine.active_state() == state and not engine.is_shut_down:
             engine.wait_wall(min(seconds, SIM_TIME_POLL_S))
-
-
-def run_patterns(robots: Sequence[ClheroRobot], keep_running: Callable[[], bool] = lambda: True) -> None:
-    """Run several patterns in one process and one executor (each stays a separate node)."""
-    for robot in robots:
-        robot.start()
-    try:
-        rc.spin_nodes([robot.node for robot in robots], keep_running)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        for robot in robots:
-            robot.shutdown()
-
-
-def run_pattern_process(add_robots: Callable[[list[ClheroRobot]], None], args: Optional[list[str]] = None) -> None:
-    """The life of a pattern process: init, add_robots(robots) builds them into the list, run them
-    all in one executor, and on the way out (Ctrl-C, SIGTERM, error) destroy every node built."""
-    rc.init_for_executable(args)
-    robots: list[ClheroRobot] = []
-    try:
-        add_robots(robots)
-        run_patterns(robots)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        for robot in robots:
-            robot.node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-
-
-def pattern_main(build: Callable[[], ClheroRobot], args: Optional[list[str]] = None) -> None:
-    """The main() of a pattern executable: init, build the robot, run it, shut down."""
-    run_pattern_process(lambda robots: robots.append(build()), args)

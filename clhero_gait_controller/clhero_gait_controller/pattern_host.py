@@ -1,8 +1,10 @@
-"""gait_patterns: several gait pattern nodes in one process and one executor.
+"""Running gait patterns: run_patterns, the life of a pattern process, and the gait_patterns executable.
 
-Each pattern stays a separate node (and stays runnable alone with `ros2 run clhero_gait_controller
-<pattern>`); sharing a process saves about 60 MB and a few seconds of discovery per pattern, and
-one legs_state_com subscription serves them all. Usage::
+`pattern_main(build)` is the main() of a pattern executable; `run_patterns([...])` runs several
+patterns in one process and one executor, as gait_patterns runs the shipped ones. Each pattern
+stays a separate node (and runnable alone with `ros2 run clhero_gait_controller <pattern>`);
+sharing a process saves about 60 MB and a few seconds of discovery per pattern, and one
+legs_state_com subscription serves them all. Usage::
 
     ros2 run clhero_gait_controller gait_patterns --patterns stand_up,alternating_tripod --ros-args ...
 """
@@ -11,17 +13,55 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Optional
+from typing import Callable, Optional, Sequence
 
 import rclpy
+from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 
-from .clhero_robot import ClheroRobot, run_pattern_process
-from .patterns import PATTERNS
+from . import ros_common as rc
+from .clhero_robot import ClheroRobot
+
+
+def run_patterns(robots: Sequence[ClheroRobot], keep_running: Callable[[], bool] = lambda: True) -> None:
+    """Run several patterns in one process and one executor (each stays a separate node)."""
+    for robot in robots:
+        robot.start()
+    try:
+        rc.spin_nodes([robot.node for robot in robots], keep_running)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for robot in robots:
+            robot.shutdown()
+
+
+def run_pattern_process(add_robots: Callable[[list[ClheroRobot]], None], args: Optional[list[str]] = None) -> None:
+    """The life of a pattern process: init, add_robots(robots) builds them into the list, run them
+    all in one executor, and on the way out (Ctrl-C, SIGTERM, error) destroy every node built."""
+    rc.init_for_executable(args)
+    robots: list[ClheroRobot] = []
+    try:
+        add_robots(robots)
+        run_patterns(robots)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for robot in robots:
+            robot.node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+def pattern_main(build: Callable[[], ClheroRobot], args: Optional[list[str]] = None) -> None:
+    """The main() of a pattern executable: init, build the robot, run it, shut down."""
+    run_pattern_process(lambda robots: robots.append(build()), args)
 
 
 def parse_pattern_names(text: str) -> list[str]:
     """Comma-separated pattern names; raises ValueError naming the unknown ones."""
+    from .patterns import PATTERNS  # the patterns import this module for pattern_main
+
     names = [name.strip() for name in text.split(",") if name.strip()]
     unknown = [name for name in names if name not in PATTERNS]
     if unknown or not names:
@@ -48,6 +88,8 @@ def main(args: Optional[list[str]] = None) -> None:
     arguments = list(sys.argv if args is None else args)
     non_ros = rclpy.utilities.remove_ros_args(arguments)
     parser = argparse.ArgumentParser(prog="gait_patterns", description=__doc__.split("\n")[0])
+    from .patterns import PATTERNS
+
     parser.add_argument("--patterns", default=",".join(PATTERNS), help="comma-separated names (default: all)")
     options = parser.parse_args(non_ros[1:])
     try:

@@ -144,8 +144,9 @@ class SimObserver:
         self.state_entries: list[StateEntry] = []
         self.commands: list[CommandSample] = []
         self.relayed_states = 0  # legs_state_com messages seen (counted only until the first few)
-        #: (applied, received) CLOCK_MONOTONIC times of the commands that changed the drives.
-        self.applied_commands: list[tuple[float, float]] = []
+        #: Commands that changed the drives, by the simulation's count: (received, applied), CLOCK_MONOTONIC
+        #: [s]. The status shows the latest one only: a count seen in no status is missing here.
+        self.applied_commands: dict[int, tuple[float, float]] = {}
         self.status: Optional[SimulationStatus] = None
         self._last_state: dict[str, int] = {}
         node = self.node
@@ -198,10 +199,11 @@ class SimObserver:
 
     def _on_status(self, message: SimulationStatus) -> None:
         self.status = message
-        applied = (message.last_command_applied_monotonic_s, message.last_command_received_monotonic_s)
+        if message.commands_applied == 0:
+            return
         with self._lock:
-            if applied[0] > 0.0 and (not self.applied_commands or self.applied_commands[-1] != applied):
-                self.applied_commands.append(applied)
+            self.applied_commands[message.commands_applied] = (message.last_command_received_monotonic_s,
+                                                               message.last_command_applied_monotonic_s)
 
     def snapshot(self) -> tuple[list[PoseSample], list[LegSample], list[StateEntry]]:
         with self._lock:

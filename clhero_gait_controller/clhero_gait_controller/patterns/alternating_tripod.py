@@ -8,37 +8,27 @@ args are read at every state entry, so update_args changes a running gait at the
 
 from __future__ import annotations
 
-from typing import Sequence
-
-from ..clhero_robot import ClheroRobot, pattern_main
-from ..gait_math import TripodPhases
+from ..clhero_robot import ClheroRobot
+from ..pattern_host import pattern_main
 from ..robot_geometry import TRIPOD_1, TRIPOD_2
-from .common import attach_tripod_gait, declare_in_position_tolerance, move_and_wait
-from .tripod_args import TRIPOD_ARGS, TRIPOD_CONSTRAINTS
+from .common import move_and_wait
+from .tripod import TRIPOD_ARGS, TRIPOD_CONSTRAINTS, attach_tripod_gait, tripod_phases
 
 PATTERN_NAME = "alternating_tripod"
 ARGS = TRIPOD_ARGS
 
 
-def phases(robot: ClheroRobot) -> TripodPhases:
-    return TripodPhases(robot.arg("ground_angle"), robot.arg("ground_velocity"))
-
-
-def half_step(robot: ClheroRobot, on_ground: Sequence[int], aerial: Sequence[int]) -> dict:
-    return phases(robot).half_step(on_ground, aerial)
+def position_legs(robot: ClheroRobot, tolerance: float) -> None:
+    """State 2: tripod 1 forward to take-off, tripod 2 backwards (at twice the speed) to landing."""
+    gait = tripod_phases(robot)
+    moves = {leg: (gait.take_off_angle, +gait.ground_velocity) for leg in TRIPOD_1}
+    moves.update({leg: (gait.landing_angle, -2.0 * gait.ground_velocity) for leg in TRIPOD_2})
+    move_and_wait(robot, moves, tolerance, next_state=3)
 
 
 def build(**robot_kwargs) -> ClheroRobot:
     robot = ClheroRobot(PATTERN_NAME, args=TRIPOD_ARGS, constraints=TRIPOD_CONSTRAINTS, **robot_kwargs)
-    tolerance = declare_in_position_tolerance(robot, default_deg=5.0)
-
-    def position_legs(robot: ClheroRobot) -> None:
-        gait = phases(robot)
-        moves = {leg: (gait.take_off_angle, +gait.ground_velocity) for leg in TRIPOD_1}
-        moves.update({leg: (gait.landing_angle, -2.0 * gait.ground_velocity) for leg in TRIPOD_2})
-        move_and_wait(robot, moves, tolerance, next_state=3)
-
-    attach_tripod_gait(robot, tolerance, position_legs, half_step, first_aerial=TRIPOD_1)
+    attach_tripod_gait(robot, position_legs, first_aerial=TRIPOD_1)
     robot.buffer_commands(True)
     return robot
 

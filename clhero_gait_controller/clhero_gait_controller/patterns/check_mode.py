@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import math
 
-from ..clhero_robot import ClheroRobot, pattern_main
+from ..clhero_robot import ClheroRobot
+from ..pattern_host import pattern_main
 from ..pattern_args import ArgSpec
 from ..robot_geometry import ALL_LEGS
 

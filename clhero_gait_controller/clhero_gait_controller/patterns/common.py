@@ -7,15 +7,17 @@ helpers do that on the Clhero_robot API (buffered commands, re-sent until accept
 from __future__ import annotations
 
 import math
-from typing import Callable, Mapping, Optional, Sequence
+from typing import Callable, Mapping, Optional
 
 from .. import ros_common as rc
 from ..clhero_robot import ClheroRobot
 from ..gait_math import stand_up_moves
-from ..robot_geometry import TRIPOD_1, TRIPOD_2
 
 #: Loop rate of the pattern states [Hz] (the original ran its states at 100 Hz).
 STATE_RATE_HZ = 100.0
+#: How close a leg must be to its target for the patterns that stand or lie still (stand_up,
+#: lay_down) [deg]: the thesis' 2 deg. The tripod gaits use tripod.IN_POSITION_TOLERANCE_DEG.
+SETTLING_TOLERANCE_DEG = 2.0
 
 
 def declare_in_position_tolerance(robot: ClheroRobot, default_deg: float) -> float:
@@ -49,22 +51,3 @@ def stand_up_state(tolerance: float, velocity_arg: str,
         move_and_wait(robot, {leg: (0.0, velocity) for leg, velocity in moves.items()}, tolerance, next_state)
 
     return stand
-
-
-#: half_step(robot, on_ground, aerial) -> {leg: (target, signed velocity)} of one phase.
-HalfStep = Callable[[ClheroRobot, Sequence[int], Sequence[int]], Mapping[int, tuple[float, float]]]
-
-
-def attach_tripod_gait(robot: ClheroRobot, tolerance: float, position_legs: Callable[[ClheroRobot], None],
-                       half_step: HalfStep, first_aerial: Sequence[int]) -> None:
-    """The four states of the thesis' tripod gaits: 1 stand up, 2 position_legs, then 3 and 4
-    alternating, first_aerial swinging in state 3 while the other tripod is on the ground."""
-    second_aerial = TRIPOD_2 if tuple(first_aerial) == TRIPOD_1 else TRIPOD_1
-
-    def phase(aerial: Sequence[int], on_ground: Sequence[int], next_state: int) -> Callable[[ClheroRobot], None]:
-        return lambda robot: move_and_wait(robot, half_step(robot, on_ground, aerial), tolerance, next_state)
-
-    robot.attach_state(1, stand_up_state(tolerance, "stand_up_velocity", next_state=2), initial=True)
-    robot.attach_state(2, position_legs)
-    robot.attach_state(3, phase(first_aerial, second_aerial, next_state=4))
-    robot.attach_state(4, phase(second_aerial, first_aerial, next_state=3))

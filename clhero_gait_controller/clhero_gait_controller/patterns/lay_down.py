@@ -7,10 +7,11 @@ from __future__ import annotations
 
 import math
 
-from ..clhero_robot import ClheroRobot, pattern_main
+from ..clhero_robot import ClheroRobot
+from ..pattern_host import pattern_main
 from ..pattern_args import ArgSpec
 from ..robot_geometry import ALL_LEGS
-from .common import declare_in_position_tolerance, move_and_wait
+from .common import SETTLING_TOLERANCE_DEG, declare_in_position_tolerance, move_and_wait
 
 PATTERN_NAME = "lay_down"
 
@@ -24,7 +25,7 @@ ARGS = [
 
 def build(**robot_kwargs) -> ClheroRobot:
     robot = ClheroRobot(PATTERN_NAME, args=ARGS, **robot_kwargs)
-    tolerance = declare_in_position_tolerance(robot, default_deg=2.0)
+    tolerance = declare_in_position_tolerance(robot, SETTLING_TOLERANCE_DEG)
 
     def state_1(robot: ClheroRobot) -> None:
         rest, velocity = robot.arg("rest_angle"), -robot.arg("velocity")

@@ -6,9 +6,10 @@ chassis up. Legs short of 160 deg turn back to 0 the shorter way at 0.8 of the s
 
 from __future__ import annotations
 
-from ..clhero_robot import ClheroRobot, pattern_main
+from ..clhero_robot import ClheroRobot
+from ..pattern_host import pattern_main
 from ..pattern_args import ArgSpec
-from .common import declare_in_position_tolerance, stand_up_state
+from .common import SETTLING_TOLERANCE_DEG, declare_in_position_tolerance, stand_up_state
 
 PATTERN_NAME = "stand_up"
 
@@ -18,7 +19,7 @@ ARGS = [ArgSpec("velocity", "float", 2.0, minimum=0.1, maximum=12.0, unit="rad/s
 
 def build(**robot_kwargs) -> ClheroRobot:
     robot = ClheroRobot(PATTERN_NAME, args=ARGS, **robot_kwargs)
-    tolerance = declare_in_position_tolerance(robot, default_deg=2.0)
+    tolerance = declare_in_position_tolerance(robot, SETTLING_TOLERANCE_DEG)
     robot.attach_state(1, stand_up_state(tolerance, "velocity", next_state=None), initial=True)
     robot.buffer_commands(True)
     return robot

@@ -10,14 +10,13 @@ state entry.
 from __future__ import annotations
 
 import math
-from typing import Sequence
 
-from ..clhero_robot import ClheroRobot, pattern_main
-from ..gait_math import TripodPhases, turning_senses
+from ..clhero_robot import ClheroRobot
 from ..pattern_args import ArgSpec
+from ..pattern_host import pattern_main
 from ..robot_geometry import TRIPOD_2
-from .common import attach_tripod_gait, declare_in_position_tolerance, move_and_wait
-from .tripod_args import TRIPOD_ARGS, TRIPOD_CONSTRAINTS
+from .common import move_and_wait
+from .tripod import TRIPOD_ARGS, TRIPOD_CONSTRAINTS, attach_tripod_gait
 
 PATTERN_NAME = "turn"
 ARGS = [ArgSpec("direction", "choice", "left", choices=("left", "right"),
@@ -26,21 +25,15 @@ ARGS = [ArgSpec("direction", "choice", "left", choices=("left", "right"),
 POSITIONING_SPEED_FACTOR = 2.0
 
 
-def half_step(robot: ClheroRobot, on_ground: Sequence[int], aerial: Sequence[int]) -> dict:
-    gait = TripodPhases(robot.arg("ground_angle"), robot.arg("ground_velocity"))
-    return gait.half_step(on_ground, aerial, turning_senses(robot.arg("direction")))
+def position_legs(robot: ClheroRobot, tolerance: float) -> None:
+    """State 2: tripod 1 stays where standing up left it (at 0, holding); tripod 2 swings up to pi."""
+    speed = POSITIONING_SPEED_FACTOR * robot.arg("stand_up_velocity")
+    move_and_wait(robot, {leg: (math.pi, speed) for leg in TRIPOD_2}, tolerance, next_state=3)
 
 
 def build(**robot_kwargs) -> ClheroRobot:
     robot = ClheroRobot(PATTERN_NAME, args=ARGS, constraints=TRIPOD_CONSTRAINTS, **robot_kwargs)
-    tolerance = declare_in_position_tolerance(robot, default_deg=5.0)
-
-    def position_legs(robot: ClheroRobot) -> None:
-        speed = POSITIONING_SPEED_FACTOR * robot.arg("stand_up_velocity")
-        # Tripod 1 stays where standing up left it (at 0, holding): only tripod 2 moves.
-        move_and_wait(robot, {leg: (math.pi, speed) for leg in TRIPOD_2}, tolerance, next_state=3)
-
-    attach_tripod_gait(robot, tolerance, position_legs, half_step, first_aerial=TRIPOD_2)
+    attach_tripod_gait(robot, position_legs, first_aerial=TRIPOD_2, direction_arg="direction")
     robot.buffer_commands(True)
     return robot
 

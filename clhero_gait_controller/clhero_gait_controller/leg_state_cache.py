@@ -1,0 +1,73 @@
+"""The latest leg state as the patterns see it (legs_state_com), shared by the patterns of a process."""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+from typing import Optional
+
+from rclpy.node import Node
+from rclpy.time import Time
+
+from clhero_msgs.msg import LegState
+
+from . import ros_common as rc
+
+
+class LegStateUnavailable(RuntimeError):
+    """No leg state has arrived from the command interface within the wait."""
+
+
+@dataclass(frozen=True)
+class LegStateSnapshot:
+    """The latest leg state (arrays indexed leg - 1)."""
+
+    positions: tuple[float, ...]
+    velocities: tuple[float, ...]
+    efforts: tuple[float, ...]
+    currents: tuple[float, ...]
+    stamp_s: float
+    received_monotonic_s: float
+
+    @property
+    def age_s(self) -> float:
+        return time.monotonic() - self.received_monotonic_s
+
+
+class LegStateCache:
+    """The latest legs_state_com, from one subscription on `node`.
+
+    Each ClheroRobot makes its own; patterns that share a process can share one (pass
+    `leg_state_cache=first_robot.leg_state_cache`), which saves a 200-500 Hz deserialisation per
+    extra pattern. The message is converted to a snapshot only when a getter asks for it.
+    """
+
+    def __init__(self, node: Node) -> None:
+        self._condition = threading.Condition()
+        self._message: Optional[LegState] = None
+        self._received = 0.0
+        self._snapshot: Optional[LegStateSnapshot] = None
+        node.create_subscription(LegState, rc.LEGS_STATE_COM, self._on_leg_state, rc.STATE_QOS)
+
+    def _on_leg_state(self, message: LegState) -> None:
+        if not rc.has_six_legs(message):
+            return
+        with self._condition:
+            self._message, self._received, self._snapshot = message, time.monotonic(), None
+            self._condition.notify_all()
+
+    def latest(self, timeout: float) -> Optional[LegStateSnapshot]:
+        """The latest state, waiting up to timeout for the first one; None if none came."""
+        with self._condition:
+            if self._message is None:
+                self._condition.wait_for(lambda: self._message is not None, timeout)
+            if self._message is None:
+                return None
+            if self._snapshot is None:
+                message = self._message
+                self._snapshot = LegStateSnapshot(
+                    tuple(message.pos.tolist()), tuple(message.vel.tolist()), tuple(message.torq.tolist()),
+                    tuple(message.current.tolist()), Time.from_msg(message.header.stamp).nanoseconds * 1e-9,
+                    self._received)
+            return self._snapshot

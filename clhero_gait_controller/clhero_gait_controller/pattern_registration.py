@@ -1,0 +1,75 @@
+"""A pattern's registration with the gait pattern interface, retried until it is accepted.
+
+Start order does not matter: the registration waits for the service, and for the order topic to
+match (so that no start order is missed), and retries every `retry_period`; a manager that
+restarts (and no longer lists the pattern) gets the registration again.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Callable, Iterable
+
+from rclpy.node import Node
+
+from clhero_msgs.srv import RegisterGaitPattern
+
+from . import ros_common as rc
+from .response_codes import RegisterAnswer
+
+#: Before registering, wait this long for the order topic to match (so that no start is missed).
+ORDER_TOPIC_MATCH_TIMEOUT_S = 5.0
+ORDER_TOPIC_POLL_S = 0.01
+#: How long one registration attempt waits for the answer [s].
+REGISTRATION_ANSWER_TIMEOUT_S = 1.0
+
+
+class PatternRegistration:
+    """Registers the pattern from a thread of its own (run) until stopped.
+
+    The request is built when run() starts (`make_request`), once the pattern's states are attached.
+    """
+
+    def __init__(self, node: Node, pattern_name: str, make_request: Callable[[], RegisterGaitPattern.Request],
+                 order_subscription, retry_period: float, stopping: threading.Event) -> None:
+        self._node = node
+        self._pattern_name = pattern_name
+        self._make_request = make_request
+        self._order_subscription = order_subscription
+        self._retry_period = retry_period
+        self._stopping = stopping
+        self._client = node.create_client(RegisterGaitPattern, rc.REGISTER_GAIT_PATTERN)
+        self.registered = threading.Event()
+
+    def check_listed(self, registered_patterns: Iterable[str]) -> None:
+        """A manager status: if it does not list this pattern (a restarted manager), register again."""
+        if self.registered.is_set() and self._pattern_name not in registered_patterns:
+            self._node.get_logger().warning("the gait pattern interface does not list this pattern: re-registering")
+            self.registered.clear()
+
+    def run(self) -> None:
+        request = self._make_request()
+        logger = self._node.get_logger()
+        while not self._stopping.is_set() and self._node.context.ok():
+            if self.registered.is_set():
+                self._stopping.wait(self._retry_period)
+                continue
+            if not self._client.wait_for_service(timeout_sec=self._retry_period):
+                continue
+            deadline = time.monotonic() + ORDER_TOPIC_MATCH_TIMEOUT_S
+            while self._order_subscription.get_publisher_count() == 0 and time.monotonic() < deadline:
+                self._stopping.wait(ORDER_TOPIC_POLL_S)
+            response = rc.call_blocking(self._client, request,
+                                        timeout=max(REGISTRATION_ANSWER_TIMEOUT_S, self._retry_period))
+            if response is None:
+                continue
+            if response.ans == RegisterAnswer.SUCCESS:
+                self.registered.set()
+                logger.info(f"registered as {self._pattern_name}")
+            elif response.ans == RegisterAnswer.DUPLICATE_NAME:
+                logger.warning(f"registration refused, retrying: {response.message}", throttle_duration_sec=5.0)
+                self._stopping.wait(self._retry_period)
+            else:
+                logger.error(f"registration refused for good ({response.ans}): {response.message}")
+                return

@@ -1,0 +1,65 @@
+"""What the tripod gaits (alternating_tripod, turn) share: their args, the half-step of a phase, and
+the four states of the thesis' tripod gaits (7.4, 7.5).
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Optional, Sequence
+
+from ..clhero_robot import ClheroRobot
+from ..gait_math import AIR_VELOCITY_EXPRESSION, MAX_GROUND_ANGLE, TripodPhases, turning_senses
+from ..pattern_args import ArgConstraint, ArgSpec
+from ..robot_geometry import MAX_LEG_VELOCITY, TRIPOD_1, TRIPOD_2
+from .common import declare_in_position_tolerance, move_and_wait, stand_up_state
+
+#: How close every leg must be to its target before the next phase [deg] (a closed-loop gait
+#: that waits for exact arrival stalls on the stance legs' sag).
+IN_POSITION_TOLERANCE_DEG = 5.0
+
+TRIPOD_ARGS = [
+    ArgSpec("ground_angle", "float", 1.047, minimum=0.1, maximum=MAX_GROUND_ANGLE, unit="rad",
+            description="Ground sweep angle: each leg is on the ground from -g/2 to +g/2"),
+    ArgSpec("ground_velocity", "float", 1.0, minimum=0.01, maximum=MAX_LEG_VELOCITY, unit="rad/s",
+            description="Leg speed in the ground phase"),
+    ArgSpec("stand_up_velocity", "float", 2.0, minimum=0.1, maximum=12.0, unit="rad/s",
+            description="Leg speed while standing up before the gait"),
+]
+
+TRIPOD_CONSTRAINTS = [
+    ArgConstraint("air_velocity", AIR_VELOCITY_EXPRESSION, maximum=MAX_LEG_VELOCITY, unit="rad/s",
+                  description="the aerial leg speed must stay within the motor limit; lower ground_velocity "
+                              "or widen ground_angle"),
+]
+
+
+def tripod_phases(robot: ClheroRobot) -> TripodPhases:
+    """The phase geometry of the current args (re-read at every state entry)."""
+    return TripodPhases(robot.arg("ground_angle"), robot.arg("ground_velocity"))
+
+
+def half_step(robot: ClheroRobot, on_ground: Sequence[int], aerial: Sequence[int],
+              direction: Optional[str] = None) -> dict[int, tuple[float, float]]:
+    """{leg: (target, signed velocity)} of one phase: every leg forward, or turning in `direction`."""
+    senses = turning_senses(direction) if direction is not None else None
+    return tripod_phases(robot).half_step(on_ground, aerial, senses)
+
+
+def attach_tripod_gait(robot: ClheroRobot, position_legs: Callable[[ClheroRobot, float], None],
+                       first_aerial: Sequence[int], direction_arg: Optional[str] = None) -> None:
+    """The four states of the thesis' tripod gaits: 1 stand up, 2 position_legs(robot, tolerance),
+    then 3 and 4 alternating, first_aerial swinging in state 3 while the other tripod is on the
+    ground; with direction_arg, the phases turn in place in the direction that arg names."""
+    tolerance = declare_in_position_tolerance(robot, IN_POSITION_TOLERANCE_DEG)
+    second_aerial = TRIPOD_2 if tuple(first_aerial) == TRIPOD_1 else TRIPOD_1
+
+    def phase(aerial: Sequence[int], on_ground: Sequence[int], next_state: int) -> Callable[[ClheroRobot], None]:
+        def run(robot: ClheroRobot) -> None:
+            direction = robot.arg(direction_arg) if direction_arg else None
+            move_and_wait(robot, half_step(robot, on_ground, aerial, direction), tolerance, next_state)
+
+        return run
+
+    robot.attach_state(1, stand_up_state(tolerance, "stand_up_velocity", next_state=2), initial=True)
+    robot.attach_state(2, lambda robot: position_legs(robot, tolerance))
+    robot.attach_state(3, phase(first_aerial, second_aerial, next_state=4))
+    robot.attach_state(4, phase(second_aerial, first_aerial, next_state=3))
