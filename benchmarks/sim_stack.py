@@ -20,6 +20,7 @@ Writes output/sim_benchmark.json.  ./scripts/bench.sh sim
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import pathlib
 import statistics
@@ -36,7 +37,7 @@ from clhero_gait_controller.atomic_files import write_json_atomically
 from clhero_gait_controller.clhero_robot import ClheroRobot
 from clhero_gait_controller.robot_geometry import ALL_LEGS
 from clhero_msgs.msg import LegState
-from clhero_sim_control.sim_session import SimulatedRobot
+from clhero_sim_control.sim_session import PoseSample, SimulatedRobot
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from gait_controller_chain import percentile, prepare_run  # noqa: E402
@@ -44,27 +45,53 @@ from gait_controller_chain import percentile, prepare_run  # noqa: E402
 
 #: Length of the legs_state_com counting window [s of wall time].
 RATE_WINDOW_S = 4.0
+#: The command interface's relay rate where the profile does not set one (its config default) [Hz].
+DEFAULT_RELAY_RATE_HZ = 200.0
+#: Tripod cycles of the real-time reference walk (distance per half-step at 1x).
+REFERENCE_CYCLES = 4
 #: The first commands after the benchmark pattern starts, reported apart (first-request costs).
 WARM_UP_COMMANDS = 10
 
 
 def time_to_walking(log_dir: pathlib.Path) -> dict:
+    """Bring-up -> walking at real time; then the reference walk: distance per half-step at 1x."""
     started = time.monotonic()
     with SimulatedRobot(real_time_factor=1.0, log_dir=log_dir / "walk") as robot:
         registered = time.monotonic() - started
         robot.orders.start("alternating_tripod")
         robot.wait_for_state_entries("alternating_tripod", 3, 1, timeout=60.0)
         walking = time.monotonic() - started
-    return {"patterns_registered_s": registered, "walking_s": walking}
+        robot.orders.stop("alternating_tripod")
+        walk = robot.walk(REFERENCE_CYCLES)
+    return {"patterns_registered_s": registered, "walking_s": walking,
+            "distance_per_half_step_at_1x_m": walk.distance_m / (2 * REFERENCE_CYCLES)}
+
+
+def distance_per_half_step(robot: SimulatedRobot, start: PoseSample, end: PoseSample) -> float:
+    """Along-heading distance between two poses over the half-steps walked between them (fractional:
+    the elapsed sim time over the mean phase duration of the gait meanwhile)."""
+    phases = [entry.time for entry in robot.entries("alternating_tripod") if entry.state in (3, 4)
+              and start.time <= entry.time <= end.time]
+    if len(phases) < 3:
+        return math.nan
+    mean_phase = (phases[-1] - phases[0]) / (len(phases) - 1)
+    along = (end.x - start.x) * math.cos(start.yaw) + (end.y - start.y) * math.sin(start.yaw)
+    return along / ((end.time - start.time) / mean_phase)
 
 
 def throughput(log_dir: pathlib.Path, seconds: float, control_period: float, extra: list[str]) -> dict:
+    """The tripod gait as fast as the machine allows: real-time factor, CPU, and what it costs the
+    controller (leg states the patterns get per sim second, distance per half-step)."""
     overrides = [f"sim_control_interface.control_period={control_period}", *extra]
     with SimulatedRobot(real_time_factor=0.0, log_dir=log_dir / "max", record_legs=False, record_poses=False,
                         overrides=overrides) as robot:
+        command_interface = next(spec for spec in robot.bringup.profile.processes if spec.name == "command_interface")
+        relay_rate = command_interface.parameters.get("state_relay_rate_hz", DEFAULT_RELAY_RATE_HZ)
         robot.orders.start("alternating_tripod")
         robot.wait_for_state_entries("alternating_tripod", 3, 1, timeout=60.0)
         processes = robot.bringup.processes
+        first_pose = robot.observer.sample_pose()
+        waited_before = robot.observer.status.relay_wait_wall_s
         cpu_before = {name: process.cpu_seconds() for name, process in processes.items()}
         own_before = time.process_time()
         sim_before, wall_before = robot.sim_time(), time.monotonic()
@@ -73,7 +100,10 @@ def throughput(log_dir: pathlib.Path, seconds: float, control_period: float, ext
         sim = robot.sim_time() - sim_before
         cpu = {name: 100.0 * (process.cpu_seconds() - cpu_before[name]) / wall for name, process in processes.items()}
         cpu["benchmark observer (this process)"] = 100.0 * (time.process_time() - own_before) / wall
+        waited = robot.observer.status.relay_wait_wall_s - waited_before
+        last_pose = robot.observer.sample_pose()
         cycles = len(robot.entries("alternating_tripod", 3))
+        half_step = distance_per_half_step(robot, first_pose, last_pose)
         # The relay rate in a window of its own: counting it here costs the stack CPU.
         counter = {"count": 0}
         robot.observer.node.create_subscription(
@@ -84,9 +114,11 @@ def throughput(log_dir: pathlib.Path, seconds: float, control_period: float, ext
         states = counter["count"] - count_start
         state_sim, state_wall = robot.sim_time() - sim_start, time.monotonic() - wall_start
     return {"real_time_factor": sim / wall, "sim_seconds": sim, "wall_seconds": wall,
+            "relay_rate_hz": relay_rate,
             "legs_state_com_per_sim_second": states / state_sim if state_sim else 0.0,
             "legs_state_com_per_wall_second": states / state_wall, "cpu_percent_of_one_core": cpu,
-            "tripod_cycles_walked": cycles}
+            "held_back_for_the_relay_fraction": waited / wall,
+            "distance_per_half_step_m": half_step, "tripod_cycles_walked": cycles}
 
 
 def summary(values: list[float]) -> dict:
@@ -174,12 +206,20 @@ def command_latency(log_dir: pathlib.Path, samples: int, rate_hz: float) -> dict
             "requests_refused_or_unanswered": len(refused)}
 
 
-def print_throughput(result: dict, control_period: float) -> None:
+def print_throughput(result: dict, control_period: float, reference_half_step: Optional[float]) -> None:
     print(f"real-time factor, whole stack walking, 1 ms physics, drives every "
           f"{1000 * control_period:g} ms, 200 Hz legs_state: "
           f"{result['real_time_factor']:.1f}x (target >= 10x); {result['tripod_cycles_walked']} cycles")
-    print(f"legs_state_com seen by a pattern: {result['legs_state_com_per_sim_second']:.0f} per sim second, "
-          f"{result['legs_state_com_per_wall_second']:.0f} per wall second")
+    per_sim_second = result["legs_state_com_per_sim_second"]
+    kept_up = per_sim_second >= 0.97 * result["relay_rate_hz"]
+    print(f"legs_state_com seen by a pattern: {per_sim_second:.0f} per sim second (the relay's "
+          f"{result['relay_rate_hz']:g} Hz: {'kept up' if kept_up else 'NOT kept up'}), "
+          f"{result['legs_state_com_per_wall_second']:.0f} per wall second; held back for the relay "
+          f"{100 * result['held_back_for_the_relay_fraction']:.1f} % of the time")
+    half_step = result["distance_per_half_step_m"]
+    versus = f" ({100 * half_step / reference_half_step:.1f} % of the 1x walk's {1000 * reference_half_step:.1f} mm)" \
+        if reference_half_step else ""
+    print(f"distance per half-step at this speed: {1000 * half_step:.1f} mm{versus}")
     for name, percent in result["cpu_percent_of_one_core"].items():
         print(f"  CPU {name:<36} {percent:5.1f} % of one core")
 
@@ -223,10 +263,12 @@ def main() -> int:
         if "startup" in options.parts:
             startup = time_to_walking(log_dir)
             print(f"bring-up -> patterns registered {startup['patterns_registered_s']:.1f} s, "
-                  f"-> walking {startup['walking_s']:.1f} s (target <= 10 s)")
+                  f"-> walking {startup['walking_s']:.1f} s (target <= 10 s); distance per half-step at 1x "
+                  f"{1000 * startup['distance_per_half_step_at_1x_m']:.1f} mm")
         if "throughput" in options.parts:
             result = throughput(log_dir, options.duration_s, options.control_period, options.overrides)
-            print_throughput(result, options.control_period)
+            print_throughput(result, options.control_period,
+                             startup["distance_per_half_step_at_1x_m"] if startup else None)
         if "latency" in options.parts:
             latency = command_latency(log_dir, options.latency_samples, options.latency_rate)
             print_latency(latency)

@@ -3,7 +3,7 @@
 The PyPI wheels' `export_*__rosidl_generator_pyExport.cmake` files name the include directories of
 the machine that built them (/opt/python/cp311-cp311/...); CMake refuses non-existent include paths,
 so `rosidl_generate_interfaces` fails for our own interface package until they are rewritten
-(see shared/reference/ros2-wheels.md). Idempotent.
+(docs/design-notes.md §4). Idempotent.
 """
 
 import pathlib

@@ -49,6 +49,22 @@ def test_invalid_updates_are_refused_and_change_nothing(text, code):
     assert args.values == before
 
 
+@pytest.mark.parametrize("text, accepted", [
+    ("ground_angle: 0.1", True), ("ground_angle: 3.6", True),  # equal to the limits: inside
+    ("ground_angle: 0.0999999", False), ("ground_angle: 3.6000001", False),
+    ("steps: 1", True), ("steps: 100", True), ("steps: 0", False), ("steps: 101", False),
+])
+def test_range_limits_are_inclusive(text, accepted):
+    args = make_args()
+    if accepted:
+        name, value = text.split(": ")
+        assert args.update(text) == {name: type(args.values[name])(value)}
+        return
+    with pytest.raises(ArgError) as error:
+        args.update(text)
+    assert error.value.code == ControlAnswer.ARG_OUT_OF_RANGE and text.split(":")[0] in error.value.message
+
+
 def test_update_keeps_keys_not_named_and_round_trips():
     args = make_args()
     assert args.update("ground_angle: 0.8, direction: right") == {"ground_angle": 0.8, "direction": "right"}

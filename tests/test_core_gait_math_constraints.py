@@ -53,8 +53,9 @@ def test_stand_up_commands_every_leg_the_sensible_way():
 
 def test_air_velocity_constraint_refuses_what_the_motor_cannot_do():
     arg_set = ArgSet.from_specs(TRIPOD_ARGS, TRIPOD_CONSTRAINTS)
+    assert MAX_LEG_VELOCITY == pytest.approx(38.008, abs=1e-3)  # 12000 rpm through the 529:16 gear
     fastest = max_ground_velocity(0.5)
-    assert fastest * (2 * math.pi - 0.5) / 0.5 == pytest.approx(MAX_LEG_VELOCITY)
+    assert fastest == pytest.approx(3.2861, abs=1e-3)  # 38.008 rad/s * 0.5 / (2 pi - 0.5)
     assert arg_set.validate(f"ground_angle: 0.5, ground_velocity: {fastest * 0.99}")
     with pytest.raises(ArgError) as refused:
         arg_set.validate(f"ground_angle: 0.5, ground_velocity: {fastest * 1.01}")
@@ -64,7 +65,7 @@ def test_air_velocity_constraint_refuses_what_the_motor_cannot_do():
     with pytest.raises(ArgError):
         arg_set.validate("ground_angle: 0.15")
     assert arg_set.values["ground_angle"] == 1.047  # nothing changed
-    assert MAX_GROUND_ANGLE == pytest.approx(math.radians(2 * 103.7287))
+    assert MAX_GROUND_ANGLE == pytest.approx(3.6208, abs=1e-4)  # twice the thesis' 103.7287 deg take-off limit
 
 
 @pytest.mark.parametrize("expression", ["__import__('os')", "ground_angle.real", "open('x')", "[1, 2]",

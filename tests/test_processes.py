@@ -8,8 +8,10 @@ import time
 import pytest
 
 from chain_helpers import Recorder, Spinner, wait_until
+from clhero_gait_controller import ros_common as rc
 from clhero_gait_controller.commander import GaitCommander
 from clhero_gait_controller.processes import NodeProcess
+from clhero_msgs.msg import PatternState
 
 pytestmark = pytest.mark.slow
 
@@ -20,6 +22,10 @@ def test_start_order_does_not_matter_and_a_killed_active_pattern_halts_the_legs(
     recorder_node = __import__("rclpy").create_node("process_test_recorder", context=ros_context)
     recorder = Recorder()
     recorder.attach(recorder_node)
+    heartbeats: list[float] = []  # stamps of check_mode's pattern_state messages
+    recorder_node.create_subscription(PatternState, rc.PATTERN_STATE,
+                                      lambda m: heartbeats.append(rc.stamp_seconds(m.header.stamp))
+                                      if m.pattern_name == "check_mode" else None, rc.ORDER_QOS)
     spinner = Spinner([recorder_node])
     try:
         # the pattern first, the manager last
@@ -38,7 +44,6 @@ def test_start_order_does_not_matter_and_a_killed_active_pattern_halts_the_legs(
         assert wait_until(lambda: recorder.last_state() is not None and
                           any(abs(v) > 1.0 for v in recorder.last_state().vel), 10.0)
         killed_at = time.monotonic()
-        killed_wall = time.time()
         pattern.kill()  # a crash: no goodbye, no stop order
 
         def halt():
@@ -46,12 +51,15 @@ def test_start_order_does_not_matter_and_a_killed_active_pattern_halts_the_legs(
                          if stamp >= killed_at and message.source_pattern == ""), None)
 
         assert wait_until(lambda: halt() is not None, 10.0), "no halt on legs_command"
-        # judged by the command interface's own stamp (system time), not by when this busy test
-        # process got to read it: pattern_timeout_s 0.5 plus margin for a loaded machine
-        halted_after = halt().header.stamp.sec + halt().header.stamp.nanosec * 1e-9 - killed_wall
-        print(f"halted {halted_after:.3f} s after the kill")
-        # (pattern_timeout_s 0.5; up to 1.7 s seen once with the whole suite loading both cores)
-        assert 0.3 < halted_after < 0.5 + 2.0, halted_after
+        # Judged by stamps (system time, one machine): from the last thing the command interface
+        # heard of the pattern (a heartbeat, or a command it accepted) to its halt.
+        last_command = max(rc.stamp_seconds(message.header.stamp) for stamp, message in list(recorder.commands)
+                           if message.source_pattern == "check_mode")
+        halted_after = rc.stamp_seconds(halt().header.stamp) - max(max(heartbeats), last_command)
+        print(f"halted {halted_after:.3f} s after the pattern was last heard")
+        # pattern_timeout_s 0.5, checked at 50 Hz; the margin is for a timer of a process starved
+        # by the whole suite on two cores (the exact timing is proved with a fake clock elsewhere)
+        assert 0.5 - 0.02 < halted_after < 0.5 + 0.5, halted_after
         assert wait_until(lambda: recorder.last_state().vel.tolist() == [0.0] * 6, 5.0)
         status = commander.wait_for_status(lambda s: "check_mode" not in s.registered_patterns, 20.0)
         assert status is not None and status.active_pattern == ""

@@ -8,6 +8,7 @@ import re
 import rclpy
 
 from chain_helpers import Chain
+from clhero_gait_controller.response_codes import ControlAnswer
 
 README = pathlib.Path(__file__).resolve().parents[1] / "README.md"
 
@@ -33,7 +34,7 @@ def test_readme_pattern_is_short_and_alternates_its_states():
         assert commander.start("tripod_swing", "velocity: 3.0").ok
         for state in (2, 1, 2):  # the two states alternate as the legs arrive
             assert commander.wait_for_status(lambda s, wanted=state: s.active_state == wanted, 10.0), state
-        assert commander.update_args("tripod_swing", "swing_angle: 2.0").code == 8  # out of range
+        assert commander.update_args("tripod_swing", "swing_angle: 2.0").code == ControlAnswer.ARG_OUT_OF_RANGE
         assert commander.stop("tripod_swing").ok
     finally:
         chain.close()

@@ -91,3 +91,21 @@ def test_no_command_ever_trips_nothing_and_the_pacer_keeps_the_factor():
     assert pacer.sleep_needed(11.0, 1.0) == 0.0  # far behind: re-anchored at (11, 1)
     assert pacer.sleep_needed(11.0, 1.2) == pytest.approx(0.1)
     assert RealTimePacer(0.0).sleep_needed(0.0, 100.0) == 0.0
+
+
+def test_relay_throttle_holds_the_simulation_back_only_while_the_relay_lags():
+    from clhero_sim_control.simulation import RelayThrottle
+
+    throttle = RelayThrottle(max_lag=0.05, stale_after=0.5)
+    assert not throttle.must_wait(10.0, 1.0)  # no relay seen yet (no command interface): run free
+    throttle.relayed(9.96, wall_time=1.0)
+    assert not throttle.must_wait(10.0, 1.0)  # 40 ms behind: within the lag
+    assert not throttle.must_wait(10.01, 1.0)  # 50 ms: still within
+    assert throttle.must_wait(10.02, 1.0)  # 60 ms: wait
+    throttle.relayed(9.95, wall_time=1.1)  # an older stamp arriving late does not move the newest back
+    assert not throttle.must_wait(10.0, 1.1)
+    assert throttle.must_wait(10.02, 1.59)
+    assert not throttle.must_wait(10.02, 1.61)  # the relay went silent 0.5 s ago: nothing to wait for
+    off = RelayThrottle(max_lag=0.0)
+    off.relayed(0.0, 0.0)
+    assert not off.enabled and not off.must_wait(100.0, 0.0)

@@ -64,7 +64,7 @@ class CommandInterfaceNode(Node):
         self._command_pub = self.create_publisher(LegCommand, rc.LEGS_COMMAND, rc.COMMAND_QOS)
         self._state_pub = self.create_publisher(LegState, rc.LEGS_STATE_COM, rc.STATE_QOS)
         self._estop_pub = self.create_publisher(Bool, rc.EMERGENCY_STOP_ACTIVE, rc.LATCHED_QOS)
-        self.create_subscription(LegState, rc.LEGS_STATE, self._on_legs_state, rc.STATE_QOS, raw=True)
+        self.create_subscription(LegState, rc.LEGS_STATE, self._on_legs_state, rc.RELAY_INPUT_QOS, raw=True)
         self.create_subscription(PatternState, rc.PATTERN_STATE, self._on_pattern_state, rc.ORDER_QOS)
         self.create_service(ChangeGaitPattern, rc.CHANGE_GAIT_PATTERN, self._on_change_gait_pattern)
         self.create_service(LegCommandRequest, rc.LEG_COMMAND_REQUEST, self._on_leg_command_request)

@@ -169,11 +169,6 @@ class StateMachine:
             iteration += 1
             self._sleep(self, period)
 
-    def is_current(self, state_id: int) -> bool:
-        """True while `state_id` is the running entry of the active state (not paused-out)."""
-        with self._condition:
-            return self._running[0] == state_id and self._is_current(self._running)
-
     def wait_wall(self, seconds: float) -> None:
         """Wait on wall time, waking early when an order changes the FSM."""
         with self._condition:

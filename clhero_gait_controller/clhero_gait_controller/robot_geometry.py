@@ -1,6 +1,6 @@
 r"""The CLHeRo's geometry and conventions, defined once for the whole suite.
 
-Layout A of the original robot description (original-implementation.md 10.1), seen from above,
+Layout A of the original robot description (docs/design-notes.md §1), seen from above,
 x forward, y left::
 
              front (+x)
@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Iterable, Sequence
+from typing import Iterable
 
 NUMBER_OF_LEGS = 6
 LEG_IDS: tuple[int, ...] = (1, 2, 3, 4, 5, 6)
@@ -62,13 +62,8 @@ HIP_POSITIONS_M: dict[int, tuple[float, float]] = {
     6: (+0.235, -0.233),
 }
 
-#: Sense of rotation that walks the robot forward (the sign of a forward leg velocity).
-FORWARD_SENSE = +1.0
-
-FULL_TURN_RAD = 2.0 * math.pi
-
 #: Motor limits at the leg (Maxon MCD EPOS 60 W, 2.6 A continuous / 9 A peak, Kt 0.0263 N m/A,
-#: gear 529:16, 12000 rpm): original-implementation.md 7.3.
+#: gear 529:16, 12000 rpm): docs/design-notes.md §2.
 GEAR_RATIO = 529.0 / 16.0
 MAX_LEG_VELOCITY = 12000.0 * 2.0 * math.pi / 60.0 / GEAR_RATIO  # 38.0 rad/s
 CONTINUOUS_LEG_TORQUE_NM = 2.6 * 0.0263 * GEAR_RATIO  # 2.26 N m
@@ -91,10 +86,6 @@ class CLegShape:
     arc_start_rad: float
     arc_end_rad: float
     mass_kg: float
-
-    @property
-    def diameter_m(self) -> float:
-        return 2.0 * self.outer_radius_m
 
 
 #: The leg variants of the original descriptions (clegs_leg_80 and clegs_leg_100 meshes).
@@ -147,10 +138,3 @@ def tripod_of(leg: int) -> int:
     """1 or 2: the tripod the leg belongs to."""
     leg_index(leg)
     return 1 if leg in TRIPOD_1 else 2
-
-
-def per_leg(values: Sequence[float]) -> dict[int, float]:
-    """Map a six-element array (index = leg - 1) to {leg id: value}."""
-    if len(values) != NUMBER_OF_LEGS:
-        raise ValueError(f"expected {NUMBER_OF_LEGS} values, got {len(values)}")
-    return {leg: float(values[leg - 1]) for leg in LEG_IDS}

@@ -47,6 +47,10 @@ EMERGENCY_STOP = "emergency_stop"
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 #: Leg state streams: reliable (lost nothing up to 2-5 kHz here), the newest sample matters.
 STATE_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+#: The command interface's legs_state input: deep enough to hold 100 ms of 200 Hz states, so that a
+#: relay that falls behind for a moment (a simulation running ahead, held back only at 50 ms of
+#: lag) thins a backlog on its stamps instead of losing relay slots to a full queue.
+RELAY_INPUT_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 #: Status topics: latched, a late subscriber gets the last value.
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
@@ -100,7 +104,7 @@ def actuator_clock(node: Node) -> Clock:
 
 
 def make_executor(context: Optional[rclpy.context.Context] = None):
-    """One executor per process: the EventsExecutor where this rclpy has it (see rclpy-performance.md)."""
+    """One executor per process: the EventsExecutor where this rclpy has it (docs/design-notes.md §5)."""
     try:
         from rclpy.experimental import EventsExecutor
     except ImportError:  # pragma: no cover - older rclpy
@@ -215,9 +219,6 @@ class ServiceCaller:
         self._client = self._node.create_client(service_type, service_name)
         self._spinner = SpinThread([self._node], SingleThreadedExecutor(context=owner.context),
                                    name=f"{service_name}_caller")
-
-    def ready(self) -> bool:
-        return self._client.service_is_ready()
 
     def call(self, request: Any, timeout: float, discovery_timeout: float = 0.0) -> Optional[Any]:
         """The response, or None when the service was not found within discovery_timeout (or

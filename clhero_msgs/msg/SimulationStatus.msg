@@ -20,3 +20,6 @@ uint64 legs_state_count
 uint64 commands_applied
 # How often the command watchdog has halted every leg (no legs_command for command_timeout_s of sim time).
 uint32 command_timeouts
+# Wall time the simulation has waited for the command interface's relay (legs_state_com) to catch up
+# [s] (max_relay_lag_s): 0 when the stack keeps up with the asked real-time factor.
+float64 relay_wait_wall_s

@@ -12,7 +12,7 @@ reference angle, and a PD (+ integral while holding) torque loop makes the leg f
   This is the thesis' emulation (velocity phase, deceleration ramp, position hold near the target)
   with the profile on the reference rather than on the measured angle: the reference always
   arrives, so arrival does not depend on the load (the thesis' gains with a 2 deg rule deadlocked,
-  mujoco-prototype-notes.md 5.2);
+  docs/design-notes.md §3);
 * a target within `same_target_tolerance` of where the reference already is counts as reached
   (no full turn for a re-sent or already reached target); an identical command re-sent by the
   command interface changes nothing; mode switches keep the reference continuous;
@@ -47,7 +47,7 @@ from clhero_gait_controller.robot_geometry import (
 class DriveParameters:
     """Gains and limits of the simulated drives (SI units)."""
 
-    position_gain: float = 100.0  # N m / rad (the prototype's working value; the thesis' 20 sagged 3-4 deg)
+    position_gain: float = 100.0  # N m / rad (docs/design-notes.md §3: the thesis' 20 sagged 3-4 deg)
     velocity_gain: float = 2.0  # N m s / rad
     hold_integral_gain: float = 200.0  # N m / (rad s), active while a leg is settled (holding)
     hold_integral_limit: float = 4.0  # N m

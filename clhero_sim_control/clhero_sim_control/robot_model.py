@@ -38,13 +38,13 @@ class RobotModelParameters:
     chassis_inertia: tuple[float, float, float] = (0.179573933, 0.345391033, 0.504941769)
     #: Hub and motor flange turning with the leg (a small mass so that the hinge body has one).
     hub_mass_kg: float = 0.005
-    #: Leg compliance along its axis: the thesis' fiberglass leg stiffness; damping from the
-    #: MuJoCo prototype's recommendation (zeta about 0.4 with about 2 kg per stance leg).
+    #: Leg compliance along its axis: the thesis' fiberglass leg stiffness; the damping of
+    #: docs/design-notes.md §3 (zeta about 0.4 with about 2 kg per stance leg).
     leg_stiffness_n_per_m: float = 8166.0
     leg_damping_ns_per_m: float = 100.0
     leg_compliance_range_m: tuple[float, float] = (-0.02, 0.04)
     #: Collision capsules: thicker than the 2.4-3 mm wall, so that the 1 ms step never lets the
-    #: floor through the leg (prototype notes 5.5); the outer surface stays at the leg radius.
+    #: floor through the leg (docs/design-notes.md §3); the outer surface stays at the leg radius.
     leg_capsule_radius_m: float = 0.003
     leg_segments: int = 12
     #: Visual plates showing the leg's width (no collision, no mass): one per this many segments.

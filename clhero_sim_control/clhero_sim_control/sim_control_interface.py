@@ -48,7 +48,7 @@ from clhero_msgs.srv import SetRobotPose, StepSimulation
 from .actuator_control import DriveParameters
 from .rendering import FrameRecorder
 from .robot_model import RobotModelParameters
-from .simulation import (DEFAULT_COMMAND_TIMEOUT_S, INITIAL_POSES, OutputSchedule, RealTimePacer,
+from .simulation import (DEFAULT_COMMAND_TIMEOUT_S, INITIAL_POSES, OutputSchedule, RealTimePacer, RelayThrottle,
                          RobotSimulation)
 
 GROUND_TRUTH_TOPIC = "ground_truth/odom"
@@ -60,6 +60,8 @@ MAX_STEPS_PER_CALL = 10000
 MAX_SCHEDULE_LAG_S = 0.1
 #: How long a service waits for the simulation thread [s].
 REQUEST_TIMEOUT_S = 30.0
+#: How often a simulation held back for the relay looks again [s of wall time].
+THROTTLE_POLL_S = 0.0002
 #: How often a paused simulation looks for requests [s].
 PAUSED_POLL_S = 0.05
 #: Live viewer refresh period [s of wall time].
@@ -83,6 +85,7 @@ class SimNodeSettings:
     drive: DriveParameters
     control_period: float
     command_timeout: float
+    max_relay_lag: float
     real_time_factor: float
     rates: dict
     status_rate: float
@@ -129,6 +132,9 @@ def declare_parameters(node: Node) -> SimNodeSettings:
         command_timeout=declare("command_timeout_s", DEFAULT_COMMAND_TIMEOUT_S,
                                 "Every leg halts when no legs_command arrived for this long [s of sim time]",
                                 0.01, 10.0, read_only=True),
+        max_relay_lag=declare("max_relay_lag_s", 0.05,
+                              "The simulation waits when the newest legs_state_com is older than this [s of sim "
+                              "time] (the stack is not keeping up); 0 = never wait", 0.0, 10.0, read_only=True),
         real_time_factor=declare("real_time_factor", 1.0, "Simulation speed vs wall time; 0 = as fast as possible",
                                  0.0, 1000.0),
         rates={name: declare(f"{name}_rate_hz", default, f"Rate of {name} [Hz of sim time]; 0 = off", 0.0, 2000.0)
@@ -162,6 +168,7 @@ class SimControlInterfaceNode(Node):
         self.simulation = RobotSimulation(settings.model, settings.drive, settings.initial_pose,
                                           settings.control_period, settings.command_timeout)
         self._pacer = RealTimePacer(settings.real_time_factor, MAX_SCHEDULE_LAG_S)
+        self._throttle = RelayThrottle(settings.max_relay_lag)
 
         # Everything that changes the simulation runs on its thread: services queue requests.
         self._requests: queue.Queue = queue.Queue()
@@ -200,6 +207,8 @@ class SimControlInterfaceNode(Node):
         self._imu_pub = self.create_publisher(Imu, IMU_TOPIC, 10)
         self._status_pub = self.create_publisher(SimulationStatus, "~/status", 10)
         self.create_subscription(LegCommand, rc.LEGS_COMMAND, self._on_command, rc.COMMAND_QOS)
+        if self._throttle.enabled:  # raw: only the stamp is read, from the CDR bytes
+            self.create_subscription(LegState, rc.LEGS_STATE_COM, self._on_relayed_state, rc.STATE_QOS, raw=True)
         self.create_service(SetBool, "~/pause", self._on_pause)
         self.create_service(StepSimulation, "~/step", self._on_step)
         self.create_service(Trigger, "~/reset", self._on_reset)
@@ -220,6 +229,11 @@ class SimControlInterfaceNode(Node):
         previous = self._latest_command
         sequence = previous[0] + 1 if previous is not None else 1
         self._latest_command = (sequence, command, message.header.stamp, received)
+
+    def _on_relayed_state(self, raw: bytes) -> None:
+        stamp_ns = rc.header_stamp_ns(raw)
+        if stamp_ns is not None:
+            self._throttle.relayed(stamp_ns * 1e-9, time.monotonic())
 
     def _submit(self, request: Callable[[], str]) -> tuple[bool, str]:
         """Run request() on the simulation thread; (True, its text) or (False, the error)."""
@@ -308,6 +322,7 @@ class SimControlInterfaceNode(Node):
                 if self._paused:
                     self._anchor_schedule()
                 else:
+                    self._hold_back_for_the_relay()
                     self._apply_latest_command()
                     self.simulation.step(self.simulation.control_steps)
                     self._report_command_timeouts()
@@ -318,8 +333,10 @@ class SimControlInterfaceNode(Node):
                         last_viewer_sync = time.monotonic()
                     else:
                         viewer = None
-                if not self._paused:
-                    time.sleep(self._pacer.sleep_needed(time.monotonic(), self.simulation.time))
+                if not self._paused and self._rtf > 0.0:  # (a sleep(0) would hand the GIL away for nothing)
+                    ahead = self._pacer.sleep_needed(time.monotonic(), self.simulation.time)
+                    if ahead > 0.0:
+                        time.sleep(ahead)
         except Exception as error:  # keep the node answering; report what stopped the physics
             if self._running and self.context.ok():  # not a normal shutdown (context gone mid-publish)
                 self.get_logger().error(f"simulation thread stopped: {type(error).__name__}: {error}")
@@ -352,6 +369,16 @@ class SimControlInterfaceNode(Node):
             self._last_command_stamp = stamp
             self._last_command_received = received
             self._last_command_monotonic = time.monotonic()
+
+    def _hold_back_for_the_relay(self) -> None:
+        """Wait while the patterns' leg states lag too far behind (RelayThrottle)."""
+        started = time.monotonic()
+        if not self._throttle.must_wait(self.simulation.time, started):
+            return
+        while self._running and self._throttle.must_wait(self.simulation.time, time.monotonic()):
+            time.sleep(THROTTLE_POLL_S)
+        self._throttle.waited_s += time.monotonic() - started
+        self._anchor_schedule()  # a real-time schedule does not try to catch the wait up
 
     def _report_command_timeouts(self) -> None:
         timeouts = self.simulation.command_timeouts
@@ -434,6 +461,7 @@ class SimControlInterfaceNode(Node):
                                    last_command_applied_monotonic_s=self._last_command_monotonic,
                                    commands_applied=self._commands_applied,
                                    command_timeouts=self.simulation.command_timeouts,
+                                   relay_wait_wall_s=self._throttle.waited_s,
                                    legs_state_count=self._legs_state_count)
         message.header.stamp = _stamp(sim_time)
         self._status_pub.publish(message)

@@ -205,6 +205,25 @@ class SimObserver:
             self.applied_commands[message.commands_applied] = (message.last_command_received_monotonic_s,
                                                                message.last_command_applied_monotonic_s)
 
+    def sample_pose(self, timeout: float = SERVICE_TIMEOUT_S) -> PoseSample:
+        """The next ground-truth pose, from a subscription that lives only until it arrives (for
+        observers that must not cost the stack a 50 Hz stream)."""
+        arrived = threading.Event()
+        samples: list[PoseSample] = []
+
+        def take(message: Odometry) -> None:
+            if not samples:
+                samples.append(pose_from_odometry(message))
+                arrived.set()
+
+        subscription = self.node.create_subscription(Odometry, GROUND_TRUTH_TOPIC, take, 1)
+        try:
+            if not arrived.wait(timeout):
+                raise TimeoutError(f"no {GROUND_TRUTH_TOPIC} within {timeout:g} s")
+        finally:
+            self.node.destroy_subscription(subscription)
+        return samples[0]
+
     def snapshot(self) -> tuple[list[PoseSample], list[LegSample], list[StateEntry]]:
         with self._lock:
             return list(self.poses), list(self.legs), list(self.state_entries)

@@ -267,3 +267,36 @@ class RealTimePacer:
         if ahead < -self.max_lag:
             self.anchor(wall_time, sim_time)
         return max(0.0, ahead)
+
+
+class RelayThrottle:
+    """Holds the simulation back when the stack does not keep up with it (real_time_factor 0 or high).
+
+    The patterns see leg states through the command interface's relay (legs_state_com). When the
+    newest relayed state is more than `max_lag` [s of sim time] older than the simulation, the
+    simulation waits, so that the patterns keep getting every relay slot instead of a thinned,
+    late stream (running ahead of them would only buy speed with control quality). A relay that
+    has been silent for `stale_after` [s of wall time] (no command interface, or a dead one) holds
+    nothing back. max_lag 0 turns the throttle off.
+    """
+
+    def __init__(self, max_lag: float, stale_after: float = 0.5) -> None:
+        self.max_lag = max_lag
+        self.stale_after = stale_after
+        self._relayed_sim_time = -math.inf
+        self._relayed_wall_time = -math.inf
+        self.waited_s = 0.0  # wall time spent holding back, in total
+
+    @property
+    def enabled(self) -> bool:
+        return self.max_lag > 0.0
+
+    def relayed(self, sim_time: float, wall_time: float) -> None:
+        """A relayed state stamped sim_time arrived at wall_time."""
+        self._relayed_sim_time = max(self._relayed_sim_time, sim_time)
+        self._relayed_wall_time = wall_time
+
+    def must_wait(self, sim_time: float, wall_time: float) -> bool:
+        if not self.enabled or wall_time - self._relayed_wall_time > self.stale_after:
+            return False
+        return sim_time - self._relayed_sim_time > self.max_lag

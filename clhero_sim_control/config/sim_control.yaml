@@ -5,6 +5,8 @@ sim_control_interface:
     timestep: 0.001                    # physics step [s]
     control_period: 0.005              # drives' profile/torque law [s] (200 Hz); the PD acts every step
     real_time_factor: 1.0              # 0 = as fast as possible
+    max_relay_lag_s: 0.05              # wait when the patterns' newest leg state is older [s of sim time]
+                                       # (the stack cannot keep up); 0 = never wait
     command_timeout_s: 0.25            # legs halt after this long without legs_command [s of sim time]
                                        # (five missed 20 Hz keep-alives of the command interface)
     legs_state_rate_hz: 200.0          # [Hz of sim time]

@@ -1,0 +1,135 @@
+"""The actuator interfaces' command watchdog, node by node (real nodes, in-process, real DDS).
+
+One velocity command, then silence: every leg stops within command_timeout_s (+ one control
+period) and stays stopped; a steady 20 Hz stream never trips it; a paused simulation does not
+trip it; after a timeout a new command moves the legs again. The exact timing on sim time is
+proved on the simulation core (test_sim_core).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import rclpy
+from rclpy.parameter import Parameter
+
+from chain_helpers import Spinner, wait_until
+from clhero_gait_controller import ros_common as rc
+from clhero_gait_controller.leg_commands import LegCommandSet
+from clhero_msgs.msg import LegCommand, LegState, SimulationStatus
+from clhero_msgs.srv import SetRobotPose
+from clhero_sim_control.ideal_actuator_interface import IdealActuatorInterfaceNode
+from clhero_sim_control.sim_control_interface import SimControlInterfaceNode
+from std_srvs.srv import SetBool
+
+SPIN = LegCommandSet(vel=[2.0] * 6)
+
+
+class Driver:
+    """Publishes legs_command (once, or as a 20 Hz stream) and records legs_state and the status."""
+
+    def __init__(self, context) -> None:
+        self.node = rclpy.create_node("watchdog_driver", context=context)
+        self.publisher = self.node.create_publisher(LegCommand, rc.LEGS_COMMAND, rc.COMMAND_QOS)
+        self.states: list[LegState] = []
+        self.status: SimulationStatus | None = None
+        self.node.create_subscription(LegState, rc.LEGS_STATE, self.states.append, rc.STATE_QOS)
+        self.node.create_subscription(SimulationStatus, "/sim_control_interface/status",
+                                      lambda m: setattr(self, "status", m), 10)
+        self._streaming = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def send(self, command: LegCommandSet = SPIN) -> None:
+        self.publisher.publish(rc.command_message(command, "", self.node.get_clock().now().to_msg()))
+
+    def stream(self, rate_hz: float = 20.0) -> None:
+        self._streaming.set()
+
+        def run() -> None:
+            while self._streaming.is_set():
+                self.send()
+                time.sleep(1.0 / rate_hz)
+
+        self._thread = threading.Thread(target=run, daemon=True)
+        self._thread.start()
+
+    def silence(self) -> float:
+        self._streaming.clear()
+        if self._thread is not None:
+            self._thread.join()
+        return time.monotonic()
+
+    def velocities(self) -> list[float]:
+        return list(self.states[-1].vel) if self.states else []
+
+    def turning(self) -> bool:
+        return bool(self.states) and all(v > 1.5 for v in self.velocities())
+
+    def stopped(self) -> bool:
+        return bool(self.states) and all(abs(v) < 0.05 for v in self.velocities())
+
+
+def test_ideal_legs_halt_on_silence_and_obey_the_next_command(ros_context):
+    actuator = IdealActuatorInterfaceNode(context=ros_context,
+                                          parameter_overrides=[Parameter("command_timeout_s", value=0.25)])
+    driver = Driver(ros_context)
+    spinner = Spinner([actuator, driver.node])
+    try:
+        assert wait_until(lambda: driver.publisher.get_subscription_count() > 0 and driver.states, 5.0)
+        driver.stream()
+        assert wait_until(driver.turning, 5.0)
+        time.sleep(1.0)  # a steady 20 Hz stream never trips it
+        assert driver.turning() and actuator.command_timeouts == 0
+        silent_from = driver.silence()
+        assert wait_until(driver.stopped, 2.0)
+        stopped_after = time.monotonic() - silent_from
+        assert 0.2 < stopped_after < 0.25 + 0.3, stopped_after  # 0.25 s after the last command (+ scheduling)
+        time.sleep(0.5)
+        assert driver.stopped() and actuator.command_timeouts == 1  # stays stopped, tripped once
+        driver.send()  # the next command is obeyed as usual
+        assert wait_until(driver.turning, 2.0)
+    finally:
+        driver.silence()
+        spinner.stop()
+        actuator.destroy_node()
+        driver.node.destroy_node()
+
+
+def test_the_simulation_halts_on_silence_of_its_own_clock_and_not_while_paused(ros_context):
+    simulation = SimControlInterfaceNode(context=ros_context, parameter_overrides=[
+        Parameter("initial_pose", value="standing"), Parameter("command_timeout_s", value=0.25),
+        Parameter("status_rate_hz", value=50.0)])
+    driver = Driver(ros_context)
+    pause = driver.node.create_client(SetBool, "/sim_control_interface/pause")
+    set_pose = driver.node.create_client(SetRobotPose, "/sim_control_interface/set_pose")
+    spinner = Spinner([simulation, driver.node])
+    try:
+        assert pause.wait_for_service(timeout_sec=5.0) and set_pose.wait_for_service(timeout_sec=5.0)
+        # high above the floor, falling for the whole test: the legs turn freely
+        assert rc.call_blocking(set_pose, SetRobotPose.Request(z=50.0), 5.0).ans == SetRobotPose.Response.SUCCESS
+        assert wait_until(lambda: driver.publisher.get_subscription_count() > 0 and driver.states, 5.0)
+        driver.stream()
+        assert wait_until(driver.turning, 5.0)
+        time.sleep(0.5)
+        assert driver.turning() and driver.status.command_timeouts == 0
+        assert rc.call_blocking(pause, SetBool.Request(data=True), 5.0).success
+        driver.silence()
+        paused_sim_time = driver.status.sim_time
+        time.sleep(1.0)  # 1 s of wall time without commands, but no sim time passes: no trip
+        assert driver.status.paused and driver.status.sim_time == paused_sim_time
+        assert driver.status.command_timeouts == 0
+        assert rc.call_blocking(pause, SetBool.Request(data=False), 5.0).success
+        assert wait_until(lambda: driver.status.command_timeouts == 1, 5.0)
+        assert wait_until(driver.stopped, 2.0)
+        halted_at = driver.status.sim_time
+        assert halted_at - paused_sim_time < 0.25 + 0.005 + 0.1  # + one drive period + a status period
+        assert wait_until(lambda: driver.status.sim_time > halted_at + 0.5, 5.0)
+        assert driver.stopped() and driver.status.command_timeouts == 1  # stays stopped
+        driver.send()  # the same command as before the timeout: obeyed
+        assert wait_until(driver.turning, 3.0)
+    finally:
+        driver.silence()
+        spinner.stop()
+        simulation.destroy_node()
+        driver.node.destroy_node()
