@@ -250,12 +250,15 @@ def test_a_silent_active_pattern_gets_the_legs_halted(chain, ros_context):
     assert wait_until(lambda: len(heard) >= 2, 5.0)
     silent_since = time.monotonic()
     runner.stop()  # the pattern node goes away: no heartbeat, no command
+    silent_wall = time.time()  # nothing of the pattern's is sent after this
     assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [0.0] * 6, 5.0)
     halt = next(m for stamp, m in list(chain.recorder.commands) if stamp >= silent_since and not m.source_pattern)
-    # The heartbeat (10 Hz) is the last thing heard; a command, if later, came from a state loop at
-    # 50 Hz, at most 20 ms after it.
-    halted_after = rc.stamp_seconds(halt.header.stamp) - max(heard)
-    assert 0.5 - 0.02 < halted_after < 0.5 + 0.1, halted_after  # 0.5 s timeout, checks at 50 Hz
+    halt_stamp = rc.stamp_seconds(halt.header.stamp)
+    # 0.5 s after the last thing heard (a heartbeat, or one of its 50 Hz commands, which can come up
+    # to a heartbeat period later), checked at 50 Hz: no earlier than 0.5 s after the last
+    # heartbeat, no later than 0.5 s + one check (+ scheduling) after the pattern went away.
+    assert halt_stamp - max(heard) >= 0.5 - 0.001, halt_stamp - max(heard)
+    assert halt_stamp - silent_wall < 0.5 + 0.02 + 0.08, halt_stamp - silent_wall
     status = c.wait_for_status(lambda s: "spinner" not in s.registered_patterns, 15.0)
     assert status is not None and status.active_pattern == "" and "disappeared" in status.last_event
 

@@ -92,15 +92,20 @@ def test_refused_orders_change_nothing(manager, pattern, order, args, code):
                       {n: dict(p.args.values) for n, p in manager.patterns.items()})
 
 
-def test_pause_continue_force_state_update_args(manager):
+def test_pause_continue_force_state_update_args_send_what_they_say(manager):
     manager.handle("walk", "start", "")
+    log = manager.chain.log
+    log.clear()
     assert manager.handle("walk", "pause", "").ok and manager.paused
     assert manager.handle("walk", "pause", "").code == ControlAnswer.INVALID_IN_CURRENT_STATE
     assert manager.handle("walk", "continue", "").ok and not manager.paused
     assert manager.handle("walk", "force_state", " 2 ").ok
     assert manager.handle("walk", "force_state", "0").ok
     assert manager.handle("turn", "update_args", "velocity: 3").ok  # inactive patterns take args too
-    assert ("update_args", "turn", "velocity: 3.0") in manager.chain.log
+    assert log == [("pause", "walk", ""), ("continue", "walk", ""), ("force_state", "walk", "2"),
+                   ("force_state", "walk", "0"), ("update_args", "turn", "velocity: 3.0")]
+    assert manager.patterns["turn"].args.values["velocity"] == 3.0
+    assert manager.active_pattern == "walk"  # update_args of another pattern does not start it
 
 
 def test_a_restarted_active_pattern_is_no_longer_active(manager):

@@ -43,7 +43,7 @@ def test_start_order_does_not_matter_and_a_killed_active_pattern_halts_the_legs(
         assert commander.wait_for_status(lambda s: s.active_state == 2, 20.0)
         assert wait_until(lambda: recorder.last_state() is not None and
                           any(abs(v) > 1.0 for v in recorder.last_state().vel), 10.0)
-        killed_at = time.monotonic()
+        killed_at, killed_wall = time.monotonic(), time.time()
         pattern.kill()  # a crash: no goodbye, no stop order
 
         def halt():
@@ -51,15 +51,15 @@ def test_start_order_does_not_matter_and_a_killed_active_pattern_halts_the_legs(
                          if stamp >= killed_at and message.source_pattern == ""), None)
 
         assert wait_until(lambda: halt() is not None, 10.0), "no halt on legs_command"
-        # Judged by stamps (system time, one machine): from the last thing the command interface
-        # heard of the pattern (a heartbeat, or a command it accepted) to its halt.
-        last_command = max(rc.stamp_seconds(message.header.stamp) for stamp, message in list(recorder.commands)
-                           if message.source_pattern == "check_mode")
-        halted_after = rc.stamp_seconds(halt().header.stamp) - max(max(heartbeats), last_command)
-        print(f"halted {halted_after:.3f} s after the pattern was last heard")
-        # pattern_timeout_s 0.5, checked at 50 Hz; the margin is for a timer of a process starved
-        # by the whole suite on two cores (the exact timing is proved with a fake clock elsewhere)
-        assert 0.5 - 0.02 < halted_after < 0.5 + 0.5, halted_after
+        # Judged by stamps (system time, one machine): 0.5 s after the last thing the command
+        # interface heard of the pattern, so no earlier than 0.5 s after its last heartbeat, and
+        # no later than 0.5 s + one 50 Hz check after the kill; the margin is for the timer of a
+        # process starved by the whole suite on two cores (the exact timing is proved with a fake
+        # clock in test_core_manager_gate).
+        halt_stamp = rc.stamp_seconds(halt().header.stamp)
+        print(f"halted {halt_stamp - killed_wall:.3f} s after the kill")
+        assert halt_stamp - max(heartbeats) >= 0.5 - 0.001, halt_stamp - max(heartbeats)
+        assert halt_stamp - killed_wall < 0.5 + 0.02 + 0.5, halt_stamp - killed_wall
         assert wait_until(lambda: recorder.last_state().vel.tolist() == [0.0] * 6, 5.0)
         status = commander.wait_for_status(lambda s: "check_mode" not in s.registered_patterns, 20.0)
         assert status is not None and status.active_pattern == ""

@@ -183,7 +183,6 @@ class SimControlInterfaceNode(Node):
         self._last_command_monotonic = 0.0
         self._last_command_received = 0.0
         self._paused = bool(settings.start_paused)
-        self._steps_requested = 0
         self._running = True
         self._legs_state_count = 0
         self._rtf_window = (time.monotonic(), 0.0)
@@ -253,7 +252,7 @@ class SimControlInterfaceNode(Node):
 
     def _on_pause(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         def pause() -> str:
-            self._paused, self._steps_requested = bool(request.data), 0
+            self._paused = bool(request.data)
             return f"{'paused' if self._paused else 'running'} at t = {self.simulation.time:.3f} s"
 
         response.success, response.message = self._submit(pause)
