@@ -133,3 +133,19 @@ def test_the_simulation_halts_on_silence_of_its_own_clock_and_not_while_paused(r
         spinner.stop()
         simulation.destroy_node()
         driver.node.destroy_node()
+
+
+def test_the_keep_alive_ticks_on_the_clock_the_actuator_judges_silence_by(ros_context):
+    from rclpy.clock import ClockType
+
+    from clhero_gait_controller.command_interface import CommandInterfaceNode
+
+    for use_sim_time, clock_type in ((True, ClockType.ROS_TIME), (False, ClockType.STEADY_TIME)):
+        node = CommandInterfaceNode(context=ros_context, parameter_overrides=[
+            Parameter("use_sim_time", value=use_sim_time), Parameter("command_resend_rate_hz", value=20.0)])
+        try:
+            resend = [timer for timer in node.timers if abs(timer.timer_period_ns - 50_000_000) < 1000]
+            assert len(resend) == 1 and resend[0].clock.clock_type == clock_type
+            assert rc.actuator_clock(node).clock_type == clock_type
+        finally:
+            node.destroy_node()
