@@ -8,7 +8,6 @@ from dataclasses import dataclass
 from typing import Optional
 
 from rclpy.node import Node
-from rclpy.time import Time
 
 from clhero_msgs.msg import LegState
 
@@ -68,6 +67,6 @@ class LegStateCache:
                 message = self._message
                 self._snapshot = LegStateSnapshot(
                     tuple(message.pos.tolist()), tuple(message.vel.tolist()), tuple(message.torq.tolist()),
-                    tuple(message.current.tolist()), Time.from_msg(message.header.stamp).nanoseconds * 1e-9,
+                    tuple(message.current.tolist()), rc.stamp_seconds(message.header.stamp),
                     self._received)
             return self._snapshot

@@ -12,6 +12,11 @@ steps the physics (simulation.py) at `real_time_factor` (0 = as fast as possible
 | imu                   | sensor_msgs/Imu             | imu_rate_hz              |
 | ~/status              | clhero_msgs/SimulationStatus| status_rate_hz (wall)    |
 
+Like every actuator interface it halts every leg when `legs_command` has been silent for
+`command_timeout_s` (of sim time: a paused simulation does not trip it) and drops commands whose
+arrays do not hold six values. When the patterns' leg states (legs_state_com) lag more than
+`max_relay_lag_s` of sim time behind, the physics waits for them (simulation.RelayThrottle).
+
 Services (under the node's name): ~/pause (std_srvs/SetBool), ~/step (StepSimulation, while
 paused), ~/reset (std_srvs/Trigger: the robot back to its initial pose at the origin; sim time
 runs on, so that no node sees time go backwards), ~/set_pose (SetRobotPose). Optional: a live viewer

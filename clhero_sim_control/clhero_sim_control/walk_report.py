@@ -31,8 +31,6 @@ CYCLES = 10
 TURN_ANGLE_RAD = math.radians(90.0)
 GROUND_ANGLE = 1.047
 GROUND_VELOCITY = 1.0
-#: Generous wall-time limits of each phase [s] (the whole job takes well under 2 minutes).
-PHASE_TIMEOUT_S = 90.0
 
 
 @dataclass
@@ -132,22 +130,19 @@ def run(output: Path, real_time_factor: float, leg_shape: str) -> int:
             print(f"Stack up in {robot.ready_after_s:.1f} s (MuJoCo, gait pattern interface, command interface, "
                   f"patterns: {', '.join(robot.patterns)}); real-time factor {real_time_factor:g}")
 
-            def started(name: str, begin: float, args: str = "") -> None:
-                print(f"  {name:<19} started at t = {begin:6.2f} s {('(' + args + ')') if args else ''}")
+            def done(name: str, begin: float, args: str = "") -> None:
+                """One finished task: printed as it ends, recorded for the plot."""
+                end = robot.sim_time()
+                phases.append((name, begin, end))
+                print(f"  {name:<19} t = {begin:6.2f} -> {end:6.2f} s" + (f"  ({args})" if args else ""), flush=True)
 
-            begin = robot.stand_up()
-            started("stand_up", begin)
-            phases.append(("stand_up", begin, robot.sim_time()))
-            walk = robot.walk(CYCLES, GROUND_ANGLE, GROUND_VELOCITY, timeout=PHASE_TIMEOUT_S)
-            started("alternating_tripod", walk.begin_time,
-                    f"ground_angle: {GROUND_ANGLE}, ground_velocity: {GROUND_VELOCITY}")
-            phases.append(("alternating_tripod", walk.begin_time, robot.sim_time()))
-            turn = robot.turn("left", TURN_ANGLE_RAD, timeout=PHASE_TIMEOUT_S)
-            started("turn", turn.begin_time, "direction: left")
-            phases.append(("turn", turn.begin_time, robot.sim_time()))
-            begin = robot.lay_down(timeout=PHASE_TIMEOUT_S)
-            started("lay_down", begin)
-            phases.append(("lay_down", begin, robot.sim_time()))
+            done("stand_up", robot.stand_up())
+            walk = robot.walk(CYCLES, GROUND_ANGLE, GROUND_VELOCITY)
+            done("alternating_tripod", walk.begin_time,
+                 f"ground_angle: {GROUND_ANGLE}, ground_velocity: {GROUND_VELOCITY}")
+            turn = robot.turn("left", TURN_ANGLE_RAD)
+            done("turn", turn.begin_time, "direction: left")
+            done("lay_down", robot.lay_down())
             final = robot.latest_pose()
             poses, legs, _ = robot.observer.snapshot()
             ready_after = robot.ready_after_s
