@@ -40,7 +40,7 @@ def test_rolling_and_tip_contact_regions():
 
 
 def test_predictions_eq_9_13():
-    # the prototype's numbers: 0.1638 m per half-step, 0.156 m/s at 60 deg, 1 rad/s, R 80 mm
+    # eq. 9.13 worked by hand: 0.1638 m per half-step, 0.156 m/s at 60 deg, 1 rad/s, R 80 mm
     assert cycloid_half_step(0.080, math.radians(60)) == pytest.approx(0.1638, abs=2e-4)
     speed = cycloid_average_speed(0.080, 1.0, math.radians(30), math.radians(330))
     assert speed == pytest.approx(0.1564, abs=2e-4)

@@ -160,7 +160,7 @@ def test_turn_changes_yaw_in_the_commanded_sense(robot, direction, sign):
     entries = cycles(robot, "turn", 2, since)
     poses = [pose for pose in list(robot.observer.poses) if entries[0].time <= pose.time <= entries[-1].time]
     yaw = unwrap_yaw_change(poses)
-    assert sign * yaw > math.radians(30.0)  # the prototype turned about 50 deg per cycle
+    assert sign * yaw > math.radians(30.0)  # the walk report turns 90 deg in about two cycles
     start, end = poses[0], poses[-1]
     assert math.hypot(end.x - start.x, end.y - start.y) < 0.15  # in place
 

@@ -1,1 +1,1 @@
-"""clhero_hw_control: the EPOS2-over-CAN actuator interface (filled by a later issue)."""
+"""clhero_hw_control: the EPOS2-over-CAN actuator interface (not written yet)."""

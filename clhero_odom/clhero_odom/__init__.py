@@ -1,1 +1,1 @@
-"""clhero_odom: leg odometry (filled by a later issue)."""
+"""clhero_odom: leg odometry (not written yet)."""

@@ -1,1 +1,1 @@
-"""clhero_teleop: control terminal, joystick and cmd_vel interfaces (filled by a later issue)."""
+"""clhero_teleop: control terminal, joystick and cmd_vel interfaces (not written yet)."""
