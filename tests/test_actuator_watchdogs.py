@@ -33,15 +33,20 @@ class Driver:
         self.node = rclpy.create_node("watchdog_driver", context=context)
         self.publisher = self.node.create_publisher(LegCommand, rc.LEGS_COMMAND, rc.COMMAND_QOS)
         self.states: list[LegState] = []
-        self.status: SimulationStatus | None = None
+        self.statuses: list[SimulationStatus] = []
+        self.last_sent = 0.0  # monotonic time of the last command published
         self.node.create_subscription(LegState, rc.LEGS_STATE, self.states.append, rc.STATE_QOS)
-        self.node.create_subscription(SimulationStatus, "/sim_control_interface/status",
-                                      lambda m: setattr(self, "status", m), 10)
+        self.node.create_subscription(SimulationStatus, "/sim_control_interface/status", self.statuses.append, 50)
         self._streaming = threading.Event()
         self._thread: threading.Thread | None = None
 
+    @property
+    def status(self) -> SimulationStatus:
+        return self.statuses[-1]
+
     def send(self, command: LegCommandSet = SPIN) -> None:
         self.publisher.publish(rc.command_message(command, "", self.node.get_clock().now().to_msg()))
+        self.last_sent = time.monotonic()
 
     def stream(self, rate_hz: float = 20.0) -> None:
         self._streaming.set()
@@ -55,10 +60,11 @@ class Driver:
         self._thread.start()
 
     def silence(self) -> float:
+        """Stop the stream; the time of the last command sent."""
         self._streaming.clear()
         if self._thread is not None:
             self._thread.join()
-        return time.monotonic()
+        return self.last_sent
 
     def velocities(self) -> list[float]:
         return list(self.states[-1].vel) if self.states else []
@@ -84,7 +90,8 @@ def test_ideal_legs_halt_on_silence_and_obey_the_next_command(ros_context):
         silent_from = driver.silence()
         assert wait_until(driver.stopped, 2.0)
         stopped_after = time.monotonic() - silent_from
-        assert 0.2 < stopped_after < 0.25 + 0.3, stopped_after  # 0.25 s after the last command (+ scheduling)
+        # 0.25 s after the last command arrived, at the legs' next 5 ms tick (+ scheduling on a busy machine)
+        assert 0.25 - 0.005 < stopped_after < 0.25 + 0.3, stopped_after
         time.sleep(0.5)
         assert driver.stopped() and actuator.command_timeouts == 1  # stays stopped, tripped once
         driver.send()  # the next command is obeyed as usual
@@ -114,7 +121,9 @@ def test_the_simulation_halts_on_silence_of_its_own_clock_and_not_while_paused(r
         time.sleep(0.5)
         assert driver.turning() and driver.status.command_timeouts == 0
         assert rc.call_blocking(pause, SetBool.Request(data=True), 5.0).success
+        assert wait_until(lambda: driver.status.paused, 2.0)
         driver.silence()
+        driver.send()  # one command arrives while paused: taken at the paused sim time when it resumes
         paused_sim_time = driver.status.sim_time
         time.sleep(1.0)  # 1 s of wall time without commands, but no sim time passes: no trip
         assert driver.status.paused and driver.status.sim_time == paused_sim_time
@@ -122,8 +131,12 @@ def test_the_simulation_halts_on_silence_of_its_own_clock_and_not_while_paused(r
         assert rc.call_blocking(pause, SetBool.Request(data=False), 5.0).success
         assert wait_until(lambda: driver.status.command_timeouts == 1, 5.0)
         assert wait_until(driver.stopped, 2.0)
+        # The command sent while paused, taken as the simulation resumed, restarted the timeout at the
+        # paused sim time: the first status showing the timeout is 0.25 s of sim time or more after
+        # it (later by up to a status period, more when the test process starves the node's timer).
+        reported_at = next(status.sim_time for status in list(driver.statuses) if status.command_timeouts == 1)
+        assert 0.25 <= reported_at - paused_sim_time < 0.25 + 0.3, reported_at - paused_sim_time
         halted_at = driver.status.sim_time
-        assert halted_at - paused_sim_time < 0.25 + 0.005 + 0.1  # + one drive period + a status period
         assert wait_until(lambda: driver.status.sim_time > halted_at + 0.5, 5.0)
         assert driver.stopped() and driver.status.command_timeouts == 1  # stays stopped
         driver.send()  # the same command as before the timeout: obeyed
