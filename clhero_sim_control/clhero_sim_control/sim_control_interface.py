@@ -376,12 +376,14 @@ class SimControlInterfaceNode(Node):
 
     def _hold_back_for_the_relay(self) -> None:
         """Wait while the patterns' leg states lag too far behind (RelayThrottle)."""
-        started = time.monotonic()
-        if not self._throttle.must_wait(self.simulation.time, started):
+        before = time.monotonic()
+        if not self._throttle.must_wait(self.simulation.time, before):
             return
-        while self._running and self._throttle.must_wait(self.simulation.time, time.monotonic()):
+        while self._running and self._throttle.must_wait(self.simulation.time, before):
             time.sleep(THROTTLE_POLL_S)
-        self._throttle.waited_s += time.monotonic() - started
+            now = time.monotonic()
+            self._throttle.waited_s += now - before  # counted as it goes: the status shows a long wait
+            before = now
         self._anchor_schedule()  # a real-time schedule does not try to catch the wait up
 
     def _report_command_timeouts(self) -> None:

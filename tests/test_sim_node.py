@@ -1,0 +1,57 @@
+"""The simulation node's relay throttle (real node in-process, real DDS): it waits while the leg
+states relayed to the patterns lag more than max_relay_lag_s behind it, and runs free again when
+the relay catches up or falls silent."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import rclpy
+from rclpy.parameter import Parameter
+
+from chain_helpers import Spinner, wait_until
+from clhero_gait_controller import ros_common as rc
+from clhero_msgs.msg import LegState, SimulationStatus
+from clhero_sim_control.sim_control_interface import SimControlInterfaceNode
+
+
+def test_the_simulation_waits_for_a_lagging_relay(ros_context):
+    simulation = SimControlInterfaceNode(context=ros_context, parameter_overrides=[
+        Parameter("real_time_factor", value=0.0), Parameter("max_relay_lag_s", value=0.05),
+        Parameter("status_rate_hz", value=50.0)])
+    node = rclpy.create_node("fake_relay", context=ros_context)
+    relay = node.create_publisher(LegState, rc.LEGS_STATE_COM, rc.STATE_QOS)
+    statuses: list[SimulationStatus] = []
+    node.create_subscription(SimulationStatus, "/sim_control_interface/status", statuses.append, 50)
+    relaying = threading.Event()
+    relayed_stamp = [1.0]  # the relay is stuck at 1 s of sim time
+
+    def relay_loop() -> None:
+        while relaying.is_set():
+            message = LegState(pos=[0.0] * 6, vel=[0.0] * 6, torq=[0.0] * 6)
+            message.header.stamp.sec, message.header.stamp.nanosec = divmod(int(relayed_stamp[0] * 1e9), 10**9)
+            relay.publish(message)
+            time.sleep(0.02)
+
+    spinner = Spinner([simulation, node])
+    thread = threading.Thread(target=relay_loop, daemon=True)
+    try:
+        assert wait_until(lambda: relay.get_subscription_count() > 0 and statuses, 5.0)
+        relaying.set()
+        thread.start()
+        time.sleep(1.0)
+        held = statuses[-1]
+        assert held.sim_time < 1.0 + 0.05 + 0.01, held.sim_time  # waits at 50 ms ahead of the relay
+        assert held.relay_wait_wall_s > 0.5
+        relayed_stamp[0] = 3.0  # the relay catches up to 3 s: the simulation runs on to 3.05 s and waits
+        assert wait_until(lambda: 3.0 < statuses[-1].sim_time < 3.0 + 0.05 + 0.01, 5.0), statuses[-1].sim_time
+        relaying.clear()
+        thread.join()
+        # a relay silent for 0.5 s holds nothing back: as fast as possible again
+        assert wait_until(lambda: statuses[-1].sim_time > 10.0, 10.0), statuses[-1].sim_time
+    finally:
+        relaying.clear()
+        spinner.stop()
+        simulation.destroy_node()
+        node.destroy_node()
