@@ -98,10 +98,6 @@ class CommandGate:
     def silence_halted(self) -> bool:
         return self._silence.tripped
 
-    @property
-    def last_heard(self) -> float | None:
-        """When the active pattern was last heard (gate clock), None with no active pattern."""
-        return self._silence.last_fed
 
     def repeat(self) -> Published:
         """The latched table for a periodic re-send: new_acel_profile only rides the first message."""

@@ -9,9 +9,10 @@ gait_pattern_interface:
 command_interface:
   ros__parameters:
     state_relay_rate_hz: 200.0         # highest legs_state_com rate [Hz]
-    command_resend_rate_hz: 20.0       # re-send of the latched legs_command [Hz, steady clock]; 0 = never
+    command_resend_rate_hz: 20.0       # keep-alive re-send of the latched legs_command [Hz, on the actuator's
+                                       # clock: sim time in simulation, steady otherwise]; 0 = never
     pattern_timeout_s: 0.5             # halt when the active pattern is silent this long [s]
-    watchdog_rate_hz: 50.0             # silent-pattern check [Hz]
+    watchdog_rate_hz: 50.0             # silent-pattern check [Hz, 20-1000]: the halt comes at most one period late
     max_leg_velocity: 38.0             # [rad/s] (motor limit at the leg)
     max_leg_acceleration: 5000.0       # [rad/s^2]
 

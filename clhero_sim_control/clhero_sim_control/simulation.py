@@ -6,9 +6,9 @@ advances physics (the drives' profile runs once per control period, their PD at 
 step) and halts every leg when no command has arrived for `command_timeout` of sim time (the
 actuator's command watchdog: a paused simulation does not trip it), and the getters return what
 the ROS shell publishes: leg angles wrapped to [0, 2*pi), velocities and motor torques, the
-chassis' ground-truth pose and twist, and the IMU. `OutputSchedule` and `RealTimePacer` are
-the shell's timing: which stream is due at a sim time, and how long to sleep to keep a
-real-time factor.
+chassis' ground-truth pose and twist, and the IMU. `OutputSchedule`, `RealTimePacer` and
+`RelayThrottle` are the shell's timing: which stream is due at a sim time, how long to sleep to
+keep a real-time factor, and when to wait for the patterns' leg states to catch up.
 """
 
 from __future__ import annotations
