@@ -47,6 +47,9 @@ from gait_controller_chain import percentile, prepare_run  # noqa: E402
 RATE_WINDOW_S = 4.0
 #: The command interface's relay rate where the profile does not set one (its config default) [Hz].
 DEFAULT_RELAY_RATE_HZ = 200.0
+#: A stack whose patterns get at least this share of the relay's rate per sim second kept up with the
+#: simulation (the counting window's ends cost a state or two).
+KEPT_UP_FRACTION = 0.97
 #: Tripod cycles of the real-time reference walk (distance per half-step at 1x).
 REFERENCE_CYCLES = 4
 #: The first commands after the benchmark pattern starts, reported apart (first-request costs).
@@ -75,8 +78,7 @@ def distance_per_half_step(robot: SimulatedRobot, start: PoseSample, end: PoseSa
     if len(phases) < 3:
         return math.nan
     mean_phase = (phases[-1] - phases[0]) / (len(phases) - 1)
-    along = (end.x - start.x) * math.cos(start.yaw) + (end.y - start.y) * math.sin(start.yaw)
-    return along / ((end.time - start.time) / mean_phase)
+    return start.moved_to(end)[0] / ((end.time - start.time) / mean_phase)
 
 
 def throughput(log_dir: pathlib.Path, seconds: float, control_period: float, extra: list[str]) -> dict:
@@ -211,7 +213,7 @@ def print_throughput(result: dict, control_period: float, reference_half_step: O
           f"{1000 * control_period:g} ms, 200 Hz legs_state: "
           f"{result['real_time_factor']:.1f}x (target >= 10x); {result['tripod_cycles_walked']} cycles")
     per_sim_second = result["legs_state_com_per_sim_second"]
-    kept_up = per_sim_second >= 0.97 * result["relay_rate_hz"]
+    kept_up = per_sim_second >= KEPT_UP_FRACTION * result["relay_rate_hz"]
     print(f"legs_state_com seen by a pattern: {per_sim_second:.0f} per sim second (the relay's "
           f"{result['relay_rate_hz']:g} Hz: {'kept up' if kept_up else 'NOT kept up'}), "
           f"{result['legs_state_com_per_wall_second']:.0f} per wall second; held back for the relay "

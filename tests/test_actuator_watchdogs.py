@@ -1,4 +1,6 @@
-"""The actuator interfaces' command watchdog, node by node (real nodes, in-process, real DDS).
+"""The actuator interfaces' command intake and watchdog, node by node (real nodes, in-process, real DDS).
+
+A legs_command whose arrays do not hold six values is dropped.
 
 One velocity command, then silence: every leg stops within command_timeout_s (+ one control
 period) and stays stopped; a steady 20 Hz stream never trips it; a paused simulation does not
@@ -76,6 +78,16 @@ class Driver:
         return bool(self.states) and all(abs(v) < 0.05 for v in self.velocities())
 
 
+def send_malformed(driver: Driver) -> None:
+    """legs_command messages whose arrays do not hold six values, then time for them to act (but
+    not for a command watchdog to halt legs they had set turning)."""
+    for size in (0, 5, 7):
+        message = rc.command_message(SPIN, "", driver.node.get_clock().now().to_msg())
+        message.vel = [2.0] * size
+        driver.publisher.publish(message)
+    time.sleep(0.15)
+
+
 def test_ideal_legs_halt_on_silence_and_obey_the_next_command(ros_context):
     actuator = IdealActuatorInterfaceNode(context=ros_context,
                                           parameter_overrides=[Parameter("command_timeout_s", value=0.25)])
@@ -83,6 +95,8 @@ def test_ideal_legs_halt_on_silence_and_obey_the_next_command(ros_context):
     spinner = Spinner([actuator, driver.node])
     try:
         assert wait_until(lambda: driver.publisher.get_subscription_count() > 0 and driver.states, 5.0)
+        send_malformed(driver)
+        assert driver.stopped() and actuator.command_timeouts == 0  # dropped, not executed
         driver.stream()
         assert wait_until(driver.turning, 5.0)
         time.sleep(1.0)  # a steady 20 Hz stream never trips it
@@ -116,6 +130,8 @@ def test_the_simulation_halts_on_silence_of_its_own_clock_and_not_while_paused(r
         # high above the floor, falling for the whole test: the legs turn freely
         assert rc.call_blocking(set_pose, SetRobotPose.Request(z=50.0), 5.0).ans == SetRobotPose.Response.SUCCESS
         assert wait_until(lambda: driver.publisher.get_subscription_count() > 0 and driver.states, 5.0)
+        send_malformed(driver)
+        assert driver.stopped() and driver.status.commands_applied == 0  # dropped, not executed
         driver.stream()
         assert wait_until(driver.turning, 5.0)
         time.sleep(0.5)

@@ -60,9 +60,7 @@ def cycles(robot: SimulatedRobot, pattern: str, count: int, since: float) -> lis
 
 def advance(robot: SimulatedRobot, start_time: float, end_time: float) -> tuple[float, float]:
     """(distance along the start heading, drift across it) between two sim times."""
-    start, end = robot.pose_at(start_time), robot.pose_at(end_time)
-    dx, dy = end.x - start.x, end.y - start.y
-    return (dx * math.cos(start.yaw) + dy * math.sin(start.yaw), -dx * math.sin(start.yaw) + dy * math.cos(start.yaw))
+    return robot.pose_at(start_time).moved_to(robot.pose_at(end_time))
 
 
 def assert_halted(robot: SimulatedRobot, since: float, within: float) -> None:

@@ -42,10 +42,8 @@ class LegCommandSet:
     position_command: list[bool] = field(default_factory=_falses)
     new_command: list[bool] = field(default_factory=_falses)
 
-    #: The arrays of a LegCommand message (legs_command): what an actuator executes.
-    COMMAND_FIELDS = ("pos", "vel", "acel", "decel", "new_acel_profile", "position_command")
-    #: The arrays of a LegCommandRequest: the command plus which legs it really commands.
-    FIELDS = COMMAND_FIELDS + ("new_command",)
+    #: The arrays of a LegCommandRequest; a LegCommand (legs_command) has all but new_command.
+    FIELDS = ("pos", "vel", "acel", "decel", "new_acel_profile", "position_command", "new_command")
     _BOOLEAN_FIELDS = ("new_acel_profile", "position_command", "new_command")
 
     @classmethod

@@ -274,6 +274,17 @@ def command_message(command: LegCommandSet, source_pattern: str, stamp: Any) -> 
     return message
 
 
+def received_command(node: Node, message: LegCommand) -> Optional[LegCommandSet]:
+    """An actuator interface's reading of a legs_command: the six-leg command, or None (and a
+    throttled warning) when its arrays do not hold six values."""
+    command = LegCommandSet.from_message(message)
+    problem = command.size_problem()
+    if problem:
+        node.get_logger().warning(f"dropping a {LEGS_COMMAND}: {problem}", throttle_duration_sec=5.0)
+        return None
+    return command
+
+
 def stamp_seconds(stamp: Any) -> float:
     """A builtin_interfaces/Time as seconds."""
     return stamp.sec + stamp.nanosec * 1e-9

@@ -43,10 +43,8 @@ class IdealActuatorInterfaceNode(Node):
         return self._watchdog_clock.now().nanoseconds * 1e-9
 
     def _on_command(self, message: LegCommand) -> None:
-        command = LegCommandSet.from_message(message)
-        problem = command.size_problem()
-        if problem:
-            self.get_logger().warning(f"dropping a {rc.LEGS_COMMAND}: {problem}", throttle_duration_sec=5.0)
+        command = rc.received_command(self, message)
+        if command is None:
             return
         self._watchdog.feed(self._watchdog_now())
         self._legs.command(command)

@@ -167,7 +167,6 @@ class SimControlInterfaceNode(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("sim_control_interface", **node_kwargs)
         settings = declare_parameters(self)
-        self._rtf = settings.real_time_factor
         self._frame_id, self._base_frame = settings.frame_id, settings.base_frame
         self._viewer_enabled, self._video_file = settings.viewer, settings.video_file
         self.simulation = RobotSimulation(settings.model, settings.drive, settings.initial_pose,
@@ -225,10 +224,8 @@ class SimControlInterfaceNode(Node):
     # ================================================================= ROS callbacks
     def _on_command(self, message: LegCommand) -> None:
         received = time.monotonic()
-        command = LegCommandSet.from_message(message)
-        problem = command.size_problem()
-        if problem:
-            self.get_logger().warning(f"dropping a {rc.LEGS_COMMAND}: {problem}", throttle_duration_sec=5.0)
+        command = rc.received_command(self, message)
+        if command is None:
             return
         previous = self._latest_command
         sequence = previous[0] + 1 if previous is not None else 1
@@ -306,8 +303,7 @@ class SimControlInterfaceNode(Node):
     def _on_parameters(self, parameters: list) -> SetParametersResult:
         for parameter in parameters:
             if parameter.name == "real_time_factor":
-                self._rtf = float(parameter.value)
-                self._pacer.real_time_factor = self._rtf
+                self._pacer.real_time_factor = float(parameter.value)
                 self._anchor_schedule()
         return SetParametersResult(successful=True)
 
@@ -337,10 +333,9 @@ class SimControlInterfaceNode(Node):
                         last_viewer_sync = time.monotonic()
                     else:
                         viewer = None
-                if not self._paused and self._rtf > 0.0:  # (a sleep(0) would hand the GIL away for nothing)
-                    ahead = self._pacer.sleep_needed(time.monotonic(), self.simulation.time)
-                    if ahead > 0.0:
-                        time.sleep(ahead)
+                ahead = 0.0 if self._paused else self._pacer.sleep_needed(time.monotonic(), self.simulation.time)
+                if ahead > 0.0:  # never sleep(0): it would hand the GIL away at every step for nothing
+                    time.sleep(ahead)
         except Exception as error:  # keep the node answering; report what stopped the physics
             if self._running and self.context.ok():  # not a normal shutdown (context gone mid-publish)
                 self.get_logger().error(f"simulation thread stopped: {type(error).__name__}: {error}")
@@ -460,7 +455,7 @@ class SimControlInterfaceNode(Node):
             self._measured_rtf = max(0.0, (sim_time - sim_start) / (now - wall_start))
         self._rtf_window = (now, sim_time)
         message = SimulationStatus(sim_time=sim_time, real_time_factor=self._measured_rtf,
-                                   target_real_time_factor=float(self._rtf), paused=self._paused,
+                                   target_real_time_factor=float(self._pacer.real_time_factor), paused=self._paused,
                                    physics_steps=int(round(sim_time / self.simulation.timestep)),
                                    last_command_stamp=self._last_command_stamp,
                                    last_command_received_monotonic_s=self._last_command_received,

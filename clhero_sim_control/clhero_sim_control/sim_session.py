@@ -29,7 +29,7 @@ from nav_msgs.msg import Odometry
 from std_srvs.srv import SetBool, Trigger
 
 from clhero_gait_controller import ros_common as rc
-from clhero_gait_controller.angles import all_near
+from clhero_gait_controller.angles import all_near, signed_difference
 from clhero_gait_controller.bringup import Bringup, load_profile
 from clhero_gait_controller.commander import GaitCommander
 from clhero_msgs.msg import LegCommand, LegState, PatternState, SimulationStatus
@@ -62,6 +62,13 @@ class PoseSample:
     roll: float
     pitch: float
     yaw: float
+
+    def moved_to(self, later: "PoseSample") -> tuple[float, float]:
+        """(along, across) [m]: the displacement to a later pose, along this pose's heading and
+        across it (positive = to the left)."""
+        dx, dy = later.x - self.x, later.y - self.y
+        cos_yaw, sin_yaw = math.cos(self.yaw), math.sin(self.yaw)
+        return dx * cos_yaw + dy * sin_yaw, -dx * sin_yaw + dy * cos_yaw
 
 
 @dataclass(frozen=True)
@@ -103,8 +110,12 @@ class WalkResult:
     @property
     def distance_m(self) -> float:
         """Distance along the heading the walk started with [m]."""
-        dx, dy = self.end.x - self.start.x, self.end.y - self.start.y
-        return dx * math.cos(self.start.yaw) + dy * math.sin(self.start.yaw)
+        return self.start.moved_to(self.end)[0]
+
+    @property
+    def drift_m(self) -> float:
+        """Drift across the heading the walk started with [m] (positive = to the left)."""
+        return self.start.moved_to(self.end)[1]
 
 
 @dataclass(frozen=True)
@@ -118,10 +129,7 @@ class TurnResult:
 
 def unwrap_yaw_change(poses: Sequence[PoseSample]) -> float:
     """Total yaw change [rad] along a sequence of samples (unwrapped)."""
-    total = 0.0
-    for before, after in zip(poses, poses[1:]):
-        total += (after.yaw - before.yaw + math.pi) % (2.0 * math.pi) - math.pi
-    return total
+    return sum(signed_difference(after.yaw, before.yaw) for before, after in zip(poses, poses[1:]))
 
 
 def pose_from_odometry(message: Odometry) -> PoseSample:

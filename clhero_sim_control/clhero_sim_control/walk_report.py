@@ -25,7 +25,7 @@ from clhero_gait_controller.atomic_files import replacing, write_json_atomically
 from clhero_gait_controller.leg_geometry import cycloid_average_speed, cycloid_half_step, geometric_half_step
 from clhero_gait_controller.robot_geometry import LEG_SHAPES
 
-from .sim_session import PoseSample, SimulatedRobot, unwrap_yaw_change
+from .sim_session import PoseSample, SimulatedRobot, WalkResult, unwrap_yaw_change
 
 CYCLES = 10
 TURN_ANGLE_RAD = math.radians(90.0)
@@ -52,24 +52,21 @@ class WalkMetrics:
     walk_sim_time_s: float
 
 
-def walk_metrics(start: PoseSample, end: PoseSample, poses: list[PoseSample], cycles: int, leg_radius: float,
-                 leg_shape_name: str) -> WalkMetrics:
+def walk_metrics(walk: WalkResult, poses: list[PoseSample], leg_radius: float, leg_shape_name: str) -> WalkMetrics:
     """Distance along the heading at the start of the walk, drift across it, and the predictions."""
-    dx, dy = end.x - start.x, end.y - start.y
-    along = dx * math.cos(start.yaw) + dy * math.sin(start.yaw)
-    across = -dx * math.sin(start.yaw) + dy * math.cos(start.yaw)
-    half_steps = 2 * cycles
-    duration = end.time - start.time
+    along, across = walk.distance_m, walk.drift_m
+    half_steps = 2 * walk.cycles
+    duration = walk.duration_s
     predicted_step = cycloid_half_step(leg_radius, GROUND_ANGLE)
     predicted_speed = cycloid_average_speed(leg_radius, GROUND_VELOCITY, 0.5 * GROUND_ANGLE,
                                             2.0 * math.pi - 0.5 * GROUND_ANGLE)
     speed = along / duration if duration > 0 else math.nan
-    walked = [pose for pose in poses if start.time <= pose.time <= end.time]
+    walked = [pose for pose in poses if walk.start.time <= pose.time <= walk.end.time]
     return WalkMetrics(
-        cycles, half_steps, along, along / half_steps, predicted_step,
+        walk.cycles, half_steps, along, along / half_steps, predicted_step,
         geometric_half_step(LEG_SHAPES[leg_shape_name], GROUND_ANGLE), along / half_steps / predicted_step,
         speed, predicted_speed, speed / predicted_speed, across, abs(across) / along if along else math.nan,
-        dy, math.degrees(unwrap_yaw_change(walked)), duration)
+        walk.end.y - walk.start.y, math.degrees(unwrap_yaw_change(walked)), duration)
 
 
 def plot(path: Path, poses: list[PoseSample], legs: list, phases: list[tuple[str, float, float]]) -> None:
@@ -147,7 +144,7 @@ def run(output: Path, real_time_factor: float, leg_shape: str) -> int:
             poses, legs, _ = robot.observer.snapshot()
             ready_after = robot.ready_after_s
 
-        metrics = walk_metrics(walk.start, walk.end, poses, CYCLES, LEG_SHAPES[leg_shape].outer_radius_m, leg_shape)
+        metrics = walk_metrics(walk, poses, LEG_SHAPES[leg_shape].outer_radius_m, leg_shape)
         wall = time.monotonic() - wall_start
         report = {
             "leg_shape": leg_shape, "real_time_factor": real_time_factor, "walk": asdict(metrics),
