@@ -10,6 +10,12 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>clhero_msgs</exec_depend>
   <exec_depend>clhero_gait_controller</exec_depend>
+  <exec_depend>clhero_sim_control</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>python3-can</exec_depend>
+  <exec_depend>python3-canopen</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -19,5 +19,12 @@ setup(
     maintainer_email="clhero@clhero-robot.org",
     description="EPOS2-over-CAN actuator interface of the CLHeRo.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={
+        "console_scripts": [
+            "hw_control_interface = clhero_hw_control.hw_control_interface:main",
+            "epos2_emulator = clhero_hw_control.emulator_nodes:emulator_main",
+            "hil_simulation = clhero_hw_control.emulator_nodes:hil_main",
+            "can_hub = clhero_hw_control.can_hub:main",
+        ],
+    },
 )

@@ -9,6 +9,7 @@ find_package(std_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ArgConstraint.msg"
   "msg/ArgDeclaration.msg"
+  "msg/DriveError.msg"
   "msg/GaitManagerStatus.msg"
   "msg/LegCommand.msg"
   "msg/LegState.msg"
@@ -19,6 +20,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SimulationStatus.msg"
   "srv/ChangeGaitPattern.srv"
   "srv/GaitPatternControl.srv"
+  "srv/GetDriveErrors.srv"
+  "srv/InjectDriveFault.srv"
   "srv/LegCommandRequest.srv"
   "srv/RegisterGaitPattern.srv"
   "srv/SetRobotPose.srv"

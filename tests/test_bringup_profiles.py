@@ -51,11 +51,12 @@ def test_bad_profiles_are_refused_with_where(document, message):
 
 
 def test_a_profile_naming_a_missing_executable_starts_nothing(tmp_path, capsys):
-    # clhero_hw_control has no hardware interface yet: its profile is refused before anything starts
-    with pytest.raises(ProfileError, match="clhero_hw_control has no executable hw_control_interface"):
-        Bringup(load_profile("hardware"))
-    assert main(["hardware"]) == 2
-    assert "hw_control_interface" in capsys.readouterr().err
+    missing = tmp_path / "missing_executable.yaml"
+    missing.write_text("processes:\n  - {name: a, package: clhero_hw_control, executable: no_such_interface}\n")
+    with pytest.raises(ProfileError, match="clhero_hw_control has no executable no_such_interface"):
+        Bringup(load_profile(str(missing)))
+    assert main([str(missing)]) == 2
+    assert "no_such_interface" in capsys.readouterr().err
     bad = tmp_path / "mine.yaml"
     bad.write_text("processes:\n  - {name: a, package: clhero_gait_controller, executable: command_interface,"
                    " parameter_files: [clhero_gait_controller/config/missing.yaml]}\n")
@@ -65,12 +66,12 @@ def test_a_profile_naming_a_missing_executable_starts_nothing(tmp_path, capsys):
 
 
 def test_an_unknown_profile_name_lists_the_profiles_there_are(capsys):
-    assert profile_names() == ["hardware", "sim"]
-    with pytest.raises(ProfileError, match=r"there is no profile named 'nosuch'; profiles: hardware, sim"):
+    assert profile_names() == ["hardware", "hil", "sim"]
+    with pytest.raises(ProfileError, match=r"there is no profile named 'nosuch'; profiles: hardware, hil, sim"):
         load_profile("nosuch")
     assert main(["nosuch"]) == 2
     error = capsys.readouterr().err
-    assert "no profile named 'nosuch'" in error and "hardware, sim" in error and ".yaml does not exist" not in error
+    assert "no profile named 'nosuch'" in error and "hardware, hil, sim" in error and ".yaml does not exist" not in error
 
 
 def test_the_simulation_gets_a_cpu_of_its_own_where_there_are_two():

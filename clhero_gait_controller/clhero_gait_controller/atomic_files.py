@@ -23,9 +23,13 @@ def replacing(path: Path) -> Iterator[Path]:
 
 
 def write_text_atomically(path: Path, text: str) -> None:
-    """Write text to a temporary file beside path, then rename it over path."""
+    """Write text to a temporary file beside path, flush it to the disk, then rename it over
+    path: after a crash or a power cut the file holds the old text or the new, never a mix."""
     with replacing(path) as temporary:
-        temporary.write_text(text)
+        with open(temporary, "w") as stream:
+            stream.write(text)
+            stream.flush()
+            os.fsync(stream.fileno())
 
 
 def write_json_atomically(path: Path, data: Any) -> None:

@@ -98,6 +98,10 @@ class LegCommandSet:
         """
         return tuple(tuple(getattr(self, name)) for name in self.FIELDS if name != "new_acel_profile")
 
+    def leg_identity(self, index: int) -> tuple:
+        """What the command asks one leg's drive to do (command_identity, for the leg at `index`)."""
+        return tuple(getattr(self, name)[index] for name in self.FIELDS if name != "new_acel_profile")
+
     def copy(self) -> "LegCommandSet":
         return replace(self, **{name: list(getattr(self, name)) for name in self.FIELDS})
 

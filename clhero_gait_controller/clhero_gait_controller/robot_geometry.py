@@ -65,9 +65,16 @@ HIP_POSITIONS_M: dict[int, tuple[float, float]] = {
 #: Motor limits at the leg (Maxon MCD EPOS 60 W, 2.6 A continuous / 9 A peak, Kt 0.0263 N m/A,
 #: gear 529:16, 12000 rpm): docs/design-notes.md §2.
 GEAR_RATIO = 529.0 / 16.0
-MAX_LEG_VELOCITY = 12000.0 * 2.0 * math.pi / 60.0 / GEAR_RATIO  # 38.0 rad/s
-CONTINUOUS_LEG_TORQUE_NM = 2.6 * 0.0263 * GEAR_RATIO  # 2.26 N m
-PEAK_LEG_TORQUE_NM = 9.0 * 0.0263 * GEAR_RATIO  # 7.83 N m
+#: Motor torque constant [N m/A] and encoder resolution (1000 lines, quadrature: 4000 counts per
+#: motor turn), thesis 6.9.3.
+TORQUE_CONSTANT_NM_PER_A = 0.0263
+ENCODER_COUNTS_PER_MOTOR_TURN = 4000
+MAX_MOTOR_SPEED_RPM = 12000.0
+CONTINUOUS_MOTOR_CURRENT_A = 2.6
+PEAK_MOTOR_CURRENT_A = 9.0
+MAX_LEG_VELOCITY = MAX_MOTOR_SPEED_RPM * 2.0 * math.pi / 60.0 / GEAR_RATIO  # 38.0 rad/s
+CONTINUOUS_LEG_TORQUE_NM = CONTINUOUS_MOTOR_CURRENT_A * TORQUE_CONSTANT_NM_PER_A * GEAR_RATIO  # 2.26 N m
+PEAK_LEG_TORQUE_NM = PEAK_MOTOR_CURRENT_A * TORQUE_CONSTANT_NM_PER_A * GEAR_RATIO  # 7.83 N m
 
 #: The thesis' contact limits for the 160 mm leg (eq. 8.16): a leg can touch the ground only for
 #: angles in [0, THESIS_MAX_TAKE_OFF] or [THESIS_MIN_LANDING, 2*pi).

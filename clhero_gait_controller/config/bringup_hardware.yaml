@@ -6,6 +6,7 @@ processes:
   - name: hw_control_interface
     package: clhero_hw_control
     executable: hw_control_interface
+    parameter_files: [clhero_hw_control/config/hw_control.yaml]
   - name: gait_pattern_interface
     package: clhero_gait_controller
     executable: gait_pattern_interface
@@ -17,6 +18,6 @@ processes:
   - name: gait_patterns
     package: clhero_gait_controller
     executable: gait_patterns
-    arguments: [--patterns, "stand_up,lay_down,alternating_tripod,turn,check_mode"]
+    arguments: [--patterns, "stand_up,lay_down,alternating_tripod,turn,check_mode,offset_setting"]
     parameter_files: [clhero_gait_controller/config/gait_controller.yaml,
                       clhero_gait_controller/config/patterns.yaml]

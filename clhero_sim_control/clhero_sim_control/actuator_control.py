@@ -84,6 +84,10 @@ class Drive:
         self.integral = 0.0  # [N m]
         self.heat = 0.0  # filtered torque^2 [N^2 m^2]
         self.torque = 0.0  # last torque [N m]
+        self.angle = float(joint_angle)  # last measured angle [rad, unwrapped]
+        #: Power stage on. A disabled drive applies no torque (the leg turns freely) and, once
+        #: enabled, holds where the leg is.
+        self.enabled = True
 
     # ----------------------------------------------------------------- commands
     def command(self, pos: float, vel: float, acel: float, decel: float, new_acel_profile: bool,
@@ -92,14 +96,39 @@ class Drive:
         if not all(math.isfinite(value) for value in (pos, vel, acel, decel)):
             return
         if new_acel_profile:
-            default = self.parameters.default_acceleration
-            self.acceleration = acel if acel > 0.0 else default
-            self.deceleration = decel if decel > 0.0 else default
+            self.set_profile(acel, decel)
         velocity = max(-self.parameters.max_velocity, min(self.parameters.max_velocity, vel))
         if position_command:
             self._position_command(pos % TWO_PI, velocity)
         else:
             self.position_mode, self.commanded_velocity, self.holding = False, velocity, False
+
+    def set_profile(self, acceleration: float, deceleration: float) -> None:
+        """A new acceleration / deceleration [rad/s^2]; non-positive = the default profile."""
+        default = self.parameters.default_acceleration
+        self.acceleration = acceleration if acceleration > 0.0 else default
+        self.deceleration = deceleration if deceleration > 0.0 else default
+
+    def move_to(self, goal: float, speed: float) -> None:
+        """Profile position to an unwrapped goal [rad] at speed [rad/s]: the EPOS2's absolute
+        target, which may be more than a turn away (the leg commands' form is `command`)."""
+        if not (math.isfinite(goal) and math.isfinite(speed)):
+            return
+        speed = min(abs(speed), self.parameters.max_velocity)
+        self.position_mode, self.target, self.goal, self.integral = True, goal % TWO_PI, float(goal), 0.0
+        self.commanded_velocity = math.copysign(speed, goal - self.reference)
+        self.holding = goal == self.reference or speed == 0.0
+        if self.holding:
+            self.goal = self.reference
+            self.reference_velocity = 0.0
+
+    def enable(self, enabled: bool) -> None:
+        """Power stage on or off; switching it on holds the leg where it is."""
+        if enabled and not self.enabled:
+            self.reference, self.reference_velocity, self.integral = self.angle, 0.0, 0.0
+            self.position_mode, self.goal, self.target, self.holding = True, self.angle, self.angle % TWO_PI, True
+            self.commanded_velocity = 0.0
+        self.enabled = enabled
 
     def _position_command(self, target: float, velocity: float) -> None:
         tolerance = self.parameters.same_target_tolerance
@@ -123,6 +152,10 @@ class Drive:
     def update(self, dt: float, angle: float, velocity: float) -> float:
         """Advance the profile by dt; return the actuator input u (see the module docstring)."""
         parameters = self.parameters
+        self.angle = angle
+        if not self.enabled:  # no torque: u such that kp (u - q) - kv qd = 0
+            self.reference, self.reference_velocity, self.integral, self.torque = angle, velocity, 0.0, 0.0
+            return angle + parameters.velocity_gain * velocity / parameters.position_gain
         self._advance_profile(dt)
         # Settled: holding a reached target, or at velocity 0 with the reference stopped. A
         # settled leg keeps its reference and integrates the error; a moving one never leads

@@ -164,15 +164,18 @@ def declare_parameters(node: Node) -> SimNodeSettings:
 class SimControlInterfaceNode(Node):
     """Owns the MuJoCo simulation; translates leg commands, publishes state, serves the sim services."""
 
-    def __init__(self, **node_kwargs: Any) -> None:
+    def __init__(self, actuator_interface: bool = True, **node_kwargs: Any) -> None:
+        """actuator_interface False: the drives are commanded by another path (hardware in the
+        loop: emulated EPOS2 on CAN); no legs_command in, no legs_state out, no relay throttle."""
         super().__init__("sim_control_interface", **node_kwargs)
         settings = declare_parameters(self)
+        self._actuator_interface = actuator_interface
         self._frame_id, self._base_frame = settings.frame_id, settings.base_frame
         self._viewer_enabled, self._video_file = settings.viewer, settings.video_file
         self.simulation = RobotSimulation(settings.model, settings.drive, settings.initial_pose,
                                           settings.control_period, settings.command_timeout)
         self._pacer = RealTimePacer(settings.real_time_factor, MAX_SCHEDULE_LAG_S)
-        self._throttle = RelayThrottle(settings.max_relay_lag)
+        self._throttle = RelayThrottle(settings.max_relay_lag if actuator_interface else 0.0)
 
         # Everything that changes the simulation runs on its thread: services queue requests.
         self._requests: queue.Queue = queue.Queue()
@@ -204,12 +207,14 @@ class SimControlInterfaceNode(Node):
         self._imu_message.header.frame_id = self._base_frame
 
         self._clock_pub = self.create_publisher(Clock, "/clock", 10)
-        self._state_pub = self.create_publisher(LegState, rc.LEGS_STATE, rc.STATE_QOS)
+        if actuator_interface:
+            self._state_pub = self.create_publisher(LegState, rc.LEGS_STATE, rc.STATE_QOS)
         self._joint_pub = self.create_publisher(JointState, JOINT_STATES_TOPIC, 10)
         self._truth_pub = self.create_publisher(Odometry, GROUND_TRUTH_TOPIC, 10)
         self._imu_pub = self.create_publisher(Imu, IMU_TOPIC, 10)
         self._status_pub = self.create_publisher(SimulationStatus, "~/status", 10)
-        self.create_subscription(LegCommand, rc.LEGS_COMMAND, self._on_command, rc.COMMAND_QOS)
+        if actuator_interface:
+            self.create_subscription(LegCommand, rc.LEGS_COMMAND, self._on_command, rc.COMMAND_QOS)
         if self._throttle.enabled:  # raw: only the stamp is read, from the CDR bytes
             self.create_subscription(LegState, rc.LEGS_STATE_COM, self._on_relayed_state, rc.STATE_QOS, raw=True)
         self.create_service(SetBool, "~/pause", self._on_pause)
@@ -342,6 +347,8 @@ class SimControlInterfaceNode(Node):
         finally:
             if viewer is not None:
                 viewer.close()
+            if self._recorder is not None:
+                self._recorder.close()  # on this thread: the renderer's GL context belongs to it
             self._serve_requests(wait=False)
 
     def _serve_requests(self, wait: bool) -> None:
@@ -395,7 +402,7 @@ class SimControlInterfaceNode(Node):
         if schedules["clock"].due(sim_time):
             _set_stamp(self._clock_message.clock, sim_time)
             self._clock_pub.publish(self._clock_message)
-        if schedules["legs_state"].due(sim_time):
+        if schedules["legs_state"].due(sim_time) and self._actuator_interface:
             self._publish_legs_state(sim_time)
         # The optional streams are built only when someone listens (a message no one reads costs
         # the physics thread as much as one that is read).
@@ -483,7 +490,6 @@ class SimControlInterfaceNode(Node):
         self._running = False
         self._thread.join(timeout=rc.THREAD_JOIN_TIMEOUT_S)
         if self._recorder is not None:
-            self._recorder.close()
             if self._video_file:
                 written = self._recorder.write_gif(Path(self._video_file))
                 if written:

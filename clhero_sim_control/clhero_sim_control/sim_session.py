@@ -144,8 +144,13 @@ class SimObserver:
     """One node recording what the simulated robot does, and calling the simulation's services."""
 
     def __init__(self, context: Optional[rclpy.context.Context] = None, node_name: str = "sim_observer",
-                 record_legs: bool = True, record_poses: bool = True) -> None:
+                 record_legs: bool = True, record_poses: bool = True, wall_stamps: bool = False) -> None:
+        """wall_stamps: the stack stamps its messages with wall time (hardware in the loop), the
+        simulation with sim time; stamps are turned into sim time at reception, from the latest
+        ground truth (whose subscription is then always made)."""
         self.node = rclpy.create_node(node_name, context=context)
+        self._wall_stamps = wall_stamps
+        self._clock_pair = (0.0, 0.0)  # (wall time, sim time) of the latest ground truth
         self._lock = threading.Lock()
         self.poses: list[PoseSample] = []
         self.legs: list[LegSample] = []
@@ -158,8 +163,9 @@ class SimObserver:
         self.status: Optional[SimulationStatus] = None
         self._last_state: dict[str, int] = {}
         node = self.node
-        if record_poses:
+        if record_poses or wall_stamps:
             node.create_subscription(Odometry, GROUND_TRUTH_TOPIC, self._on_pose, 50)
+        self._record_poses = record_poses
         if record_legs:  # legs_state and legs_command (the busiest topics)
             node.create_subscription(LegState, rc.LEGS_STATE, self._on_legs, rc.STATE_QOS)
             node.create_subscription(LegCommand, rc.LEGS_COMMAND, self._on_command, rc.COMMAND_QOS)
@@ -174,13 +180,24 @@ class SimObserver:
 
     def _on_pose(self, message: Odometry) -> None:
         sample = pose_from_odometry(message)
-        with self._lock:
-            self.poses.append(sample)
+        self._clock_pair = (time.time(), sample.time)
+        if self._record_poses:
+            with self._lock:
+                self.poses.append(sample)
+
+    def sim_time_of(self, stamp) -> float:
+        """A message stamp as sim time [s] (module docstring; the simulation runs at ~1x when the
+        stack is on wall time)."""
+        seconds = rc.stamp_seconds(stamp)
+        if not self._wall_stamps:
+            return seconds
+        wall, sim = self._clock_pair
+        return sim + (seconds - wall)
 
     def _on_legs(self, message: LegState) -> None:
         if not rc.has_six_legs(message):
             return
-        sample = LegSample(rc.stamp_seconds(message.header.stamp), tuple(message.pos), tuple(message.vel),
+        sample = LegSample(self.sim_time_of(message.header.stamp), tuple(message.pos), tuple(message.vel),
                            tuple(message.torq))
         with self._lock:
             self.legs.append(sample)
@@ -192,7 +209,7 @@ class SimObserver:
             self._relay_subscription = None
 
     def _on_command(self, message: LegCommand) -> None:
-        sample = CommandSample(rc.stamp_seconds(message.header.stamp), message.source_pattern, tuple(message.vel),
+        sample = CommandSample(self.sim_time_of(message.header.stamp), message.source_pattern, tuple(message.vel),
                                tuple(message.position_command))
         with self._lock:
             self.commands.append(sample)
@@ -203,7 +220,7 @@ class SimObserver:
             if self._last_state.get(key) == message.active_state:
                 return  # a heartbeat
             self._last_state[key] = message.active_state
-            self.state_entries.append(StateEntry(rc.stamp_seconds(message.header.stamp), key, message.active_state))
+            self.state_entries.append(StateEntry(self.sim_time_of(message.header.stamp), key, message.active_state))
 
     def _on_status(self, message: SimulationStatus) -> None:
         self.status = message
@@ -303,7 +320,8 @@ class SimulatedRobot:
                 rclpy.init(context=self.context)
                 self._owned_context = self.context
             self.bringup.start()
-            self.observer = SimObserver(self.context, record_legs=self.record_legs, record_poses=self.record_poses)
+            self.observer = SimObserver(self.context, record_legs=self.record_legs, record_poses=self.record_poses,
+                                        wall_stamps=not self.bringup.profile.use_sim_time)
             self._spinner = rc.SpinThread([self.observer.node], name="sim_observer")
             self.orders = GaitCommander("sim_session_commander", context=self.context)
             if not self.orders.wait_for_patterns(self.patterns, timeout=timeout):

@@ -110,7 +110,12 @@ def plot(path: Path, poses: list[PoseSample], legs: list, phases: list[tuple[str
     plt.close(figure)
 
 
-def run(output: Path, real_time_factor: float, leg_shape: str) -> int:
+#: The profiles the report runs on: MuJoCo behind legs_command (sim), or behind emulated EPOS2
+#: drives on CAN with the hardware interface (hil: wall time, so 1x real time).
+PROFILE_STACKS = {"sim": "MuJoCo", "hil": "MuJoCo behind emulated EPOS2 on CAN, hw_control_interface"}
+
+
+def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "sim") -> int:
     wall_start = time.monotonic()
     output.mkdir(parents=True, exist_ok=True)
     frames = output / "frames"
@@ -123,9 +128,11 @@ def run(output: Path, real_time_factor: float, leg_shape: str) -> int:
     phases: list[tuple[str, float, float]] = []
     report: dict = {}
     try:
-        with SimulatedRobot(real_time_factor=real_time_factor, overrides=overrides, log_dir=output / "logs") as robot:
-            print(f"Stack up in {robot.ready_after_s:.1f} s (MuJoCo, gait pattern interface, command interface, "
-                  f"patterns: {', '.join(robot.patterns)}); real-time factor {real_time_factor:g}")
+        with SimulatedRobot(real_time_factor=real_time_factor, profile=profile, overrides=overrides,
+                            log_dir=output / "logs") as robot:
+            print(f"Stack up in {robot.ready_after_s:.1f} s ({PROFILE_STACKS[profile]}, gait pattern interface, "
+                  f"command interface, patterns: {', '.join(robot.patterns)}); profile {profile}, real-time factor "
+                  f"{real_time_factor:g}")
 
             def done(name: str, begin: float, args: str = "") -> None:
                 """One finished task: printed as it ends, recorded for the plot."""
@@ -147,7 +154,8 @@ def run(output: Path, real_time_factor: float, leg_shape: str) -> int:
         metrics = walk_metrics(walk, poses, LEG_SHAPES[leg_shape].outer_radius_m, leg_shape)
         wall = time.monotonic() - wall_start
         report = {
-            "leg_shape": leg_shape, "real_time_factor": real_time_factor, "walk": asdict(metrics),
+            "profile": profile, "leg_shape": leg_shape, "real_time_factor": real_time_factor,
+            "walk": asdict(metrics),
             "turn": {"direction": turn.direction, "yaw_turned_deg": math.degrees(turn.yaw_turned_rad),
                      "centre_moved_m": math.hypot(turn.end.x - turn.start.x, turn.end.y - turn.start.y)},
             "final": {"hip_height_m": final.z, "x_m": final.x, "y_m": final.y},
@@ -211,9 +219,13 @@ def main(argv: Optional[list[str]] = None) -> None:
     parser.add_argument("--real-time-factor", type=float, default=2.0,
                         help="simulation speed (default 2; 0 = as fast as the machine allows)")
     parser.add_argument("--leg-shape", choices=sorted(LEG_SHAPES), default="c160")
+    parser.add_argument("--profile", choices=sorted(PROFILE_STACKS), default="sim",
+                        help="sim (default) or hil: the hardware interface over CAN to emulated drives on MuJoCo "
+                             "(wall time: the real-time factor is 1)")
     options = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    rate = 1.0 if options.profile == "hil" else options.real_time_factor
     try:
-        sys.exit(run(options.output.resolve(), options.real_time_factor, options.leg_shape))
+        sys.exit(run(options.output.resolve(), rate, options.leg_shape, options.profile))
     except (RuntimeError, TimeoutError) as error:  # TaskFailed included
         print(f"walk_report failed: {error} (logs in {options.output}/logs)", file=sys.stderr)
         sys.exit(1)

@@ -1,0 +1,47 @@
+# clhero_bringup profile "hil": hardware in the loop. The real robot's path (hw_control_interface,
+# CANopen frames over a CAN bus) with the drives emulated and moved by MuJoCo: gait pattern ->
+# command interface -> hw_control_interface -> CAN hub -> emulated EPOS2 -> MuJoCo. On wall time,
+# as the real robot; the simulation runs at 1x real time and still publishes ground truth, IMU
+# and /clock. Mirrored by launch/hil.launch.py.
+description: CAN hub, MuJoCo behind emulated EPOS2 drives, EPOS/CAN hardware interface, gait pattern interface, command interface, all gait patterns
+use_sim_time: false
+processes:
+  - name: can_hub
+    package: clhero_hw_control
+    executable: can_hub
+  - name: sim_control_interface
+    package: clhero_hw_control
+    executable: hil_simulation
+    parameter_files: [clhero_sim_control/config/sim_control.yaml, clhero_hw_control/config/epos2_emulator.yaml]
+    parameters:
+      real_time_factor: 1.0
+    cpus: [0]
+  - name: hw_control_interface
+    package: clhero_hw_control
+    executable: hw_control_interface
+    parameter_files: [clhero_hw_control/config/hw_control.yaml]
+    parameters:
+      interface: socketcand
+      host: 127.0.0.1
+      port: 29536
+      channel: can0
+    cpus: rest
+  - name: gait_pattern_interface
+    package: clhero_gait_controller
+    executable: gait_pattern_interface
+    parameter_files: [clhero_gait_controller/config/gait_controller.yaml]
+    cpus: rest
+  - name: command_interface
+    package: clhero_gait_controller
+    executable: command_interface
+    parameter_files: [clhero_gait_controller/config/gait_controller.yaml]
+    parameters:
+      state_relay_rate_hz: 100.0
+    cpus: rest
+  - name: gait_patterns
+    package: clhero_gait_controller
+    executable: gait_patterns
+    arguments: [--patterns, "stand_up,lay_down,alternating_tripod,turn,check_mode,offset_setting"]
+    parameter_files: [clhero_gait_controller/config/gait_controller.yaml,
+                      clhero_gait_controller/config/patterns.yaml]
+    cpus: rest

@@ -1,0 +1,176 @@
+"""The emulated drives as ROS nodes: `epos2_emulator` (motor model) and `hil_simulation` (MuJoCo).
+
+epos2_emulator (node `epos2_emulator`): six emulated EPOS2 (epos2_emulator.Epos2Emulator) on a
+python-can bus, moved by the plain motor model: the hardware interface's test peer without
+MuJoCo.
+
+hil_simulation (node `sim_control_interface`): the MuJoCo simulation of sim_control_interface
+whose drives are commanded over CAN by the emulated EPOS2 instead of by `legs_command`
+(hardware in the loop): ground truth, IMU, joint states, /clock and the simulation services stay
+as in the `sim` profile; its legs_state is not published (hw_control_interface publishes it,
+from the CAN frames).
+
+Both inject faults by parameter at start (`silent_legs`, `weak_legs` + `weak_factor`,
+`lost_frame_share`) and by the service `~/inject_fault` (clhero_msgs/InjectDriveFault).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Optional
+
+from rclpy.node import Node
+
+from clhero_gait_controller import ros_common as rc
+from clhero_gait_controller.robot_geometry import LEG_IDS, NUMBER_OF_LEGS
+from clhero_msgs.srv import InjectDriveFault
+from clhero_sim_control.actuator_control import Drive
+from clhero_sim_control.sim_control_interface import SimControlInterfaceNode
+from clhero_sim_control.simulation import RobotSimulation
+
+from .drive_commands import DriveWiring
+from .epos2_emulator import EmulatorSettings, Epos2Emulator, MotorModel
+from .epos2_master import BusSettings, open_network
+
+#: Period of the motor model's integration and of the drives' timers [s].
+MOTOR_MODEL_PERIOD_S = 0.001
+#: Period of the drives' bus timers beside the simulation [s].
+BUS_TIMER_PERIOD_S = 0.005
+
+
+def declare_emulator_parameters(node: Node) -> tuple[BusSettings, DriveWiring, EmulatorSettings]:
+    def declare(*args: Any, **kwargs: Any) -> Any:
+        return rc.declare_parameter(node, *args, **kwargs)
+
+    bus = BusSettings(interface=declare("interface", "socketcand", "python-can interface of the emulated bus",
+                                        read_only=True),
+                      channel=declare("channel", "can0", "CAN channel", read_only=True),
+                      host=declare("host", "127.0.0.1", "socketcand hub address", read_only=True),
+                      port=declare("port", 29536, "socketcand hub port", 1, 65535, read_only=True))
+    wiring = DriveWiring(
+        tuple(declare("leg_nodes", [6, 5, 4, 3, 2, 1], "Node id of each leg's drive, index = leg - 1",
+                      read_only=True)),
+        tuple(declare("mirrored_nodes", [1, 3, 5], "Nodes whose motor is mounted mirrored", read_only=True)))
+    settings = EmulatorSettings(
+        enable_delay_s=declare("enable_delay_s", 0.01, "Switched on -> operation enabled delay [s]", 0.0, 1.0,
+                               read_only=True),
+        encoders_referenced=declare("encoders_referenced", True,
+                                    "Encoders count the true leg angle (else from 0 at power-up: home the legs)",
+                                    read_only=True),
+        seed=declare("seed", 1, "Random seed of lost frames", 0, 1 << 30, read_only=True))
+    return bus, wiring, settings
+
+
+def attach_fault_injection(node: Node, emulator: Epos2Emulator) -> None:
+    """Faults by parameter (at start) and by the ~/inject_fault service."""
+    silent = rc.declare_parameter(node, "silent_legs", [0], "Legs whose drive is off the bus (0 = none)",
+                                  read_only=True)
+    weak = rc.declare_parameter(node, "weak_legs", [0], "Legs whose motor is weak (0 = none)", read_only=True)
+    weak_factor = rc.declare_parameter(node, "weak_factor", 0.2, "Torque limit scale of a weak motor", 0.0, 1.0,
+                                       read_only=True)
+    lost = rc.declare_parameter(node, "lost_frame_share", 0.0, "Share of every drive's frames lost", 0.0, 1.0,
+                                read_only=True)
+    for leg in LEG_IDS:
+        drive = emulator.drive_of_leg(leg)
+        drive.set_silent(leg in silent)
+        drive.lost_frame_share = lost
+        if leg in weak:
+            drive.set_weak(weak_factor)
+
+    def inject(request: InjectDriveFault.Request, response: InjectDriveFault.Response) -> InjectDriveFault.Response:
+        response.ans = InjectDriveFault.Response.INVALID_REQUEST
+        if request.leg_id not in LEG_IDS:
+            response.message = f"leg_id must be 1..{NUMBER_OF_LEGS}, got {request.leg_id}"
+            return response
+        drive = emulator.drive_of_leg(request.leg_id)
+        kind, value = request.kind, request.value
+        if kind == InjectDriveFault.Request.FAULT:
+            if request.code == 0:
+                response.message = "a fault needs a nonzero EMCY code"
+                return response
+            drive.inject_fault(request.code)
+            text = f"fault 0x{request.code:04X}"
+        elif kind == InjectDriveFault.Request.SILENT:
+            drive.set_silent(value != 0.0)
+            text = "off the bus" if value else "back on the bus"
+        elif kind == InjectDriveFault.Request.WEAK and 0.0 <= value <= 1.0:
+            drive.set_weak(value)
+            text = f"torque limits x {value:g}"
+        elif kind == InjectDriveFault.Request.LOST_FRAMES and 0.0 <= value <= 1.0:
+            drive.lost_frame_share = value
+            text = f"{100 * value:g} % of its frames lost"
+        else:
+            response.message = f"kind {kind} with value {value} is not a fault this emulator knows (see the .srv)"
+            return response
+        response.ans = InjectDriveFault.Response.SUCCESS
+        response.message = f"leg {request.leg_id} (node {drive.node_id}): {text}"
+        node.get_logger().warning(f"injected: {response.message}")
+        return response
+
+    node.create_service(InjectDriveFault, "~/inject_fault", inject)
+
+
+class Epos2EmulatorNode(Node):
+    """Six emulated drives on the motor model."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__("epos2_emulator", **node_kwargs)
+        bus, wiring, settings = declare_emulator_parameters(self)
+        initial = rc.declare_parameter(self, "initial_positions", [0.0] * NUMBER_OF_LEGS,
+                                       "Leg angles at start-up [rad], index = leg - 1", read_only=True)
+        self.model = MotorModel(initial_angles=list(initial))
+        self.network = open_network(bus)
+        self.emulator = Epos2Emulator(self.network, self.model, wiring, settings)
+        attach_fault_injection(self, self.emulator)
+        self.emulator.start_ticker(MOTOR_MODEL_PERIOD_S, self.model.advance)
+        self.get_logger().info(f"{NUMBER_OF_LEGS} emulated EPOS2 on {bus.describe()} (motor model)")
+
+    def destroy_node(self) -> None:
+        self.emulator.stop()
+        self.network.disconnect()
+        super().destroy_node()
+
+
+class SimulationBackend:
+    """The MuJoCo simulation as the emulated drives' motion (index = leg - 1)."""
+
+    def __init__(self, simulation: RobotSimulation) -> None:
+        self.simulation = simulation
+
+    def drive(self, index: int) -> Drive:
+        return self.simulation.drives.drives[index]
+
+    def joint_state(self, index: int) -> tuple[float, float, float]:
+        simulation = self.simulation
+        return (float(simulation.leg_joint_angles()[index]), float(simulation.leg_velocities()[index]),
+                float(simulation.leg_efforts()[index]))
+
+
+class HilSimulationNode(SimControlInterfaceNode):
+    """The MuJoCo simulation with its drives behind emulated EPOS2 on a CAN bus."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__(actuator_interface=False, **node_kwargs)
+        bus, wiring, settings = declare_emulator_parameters(self)
+        self.network = open_network(bus)
+        self.emulator = Epos2Emulator(self.network, SimulationBackend(self.simulation), wiring, settings)
+        attach_fault_injection(self, self.emulator)
+        self.emulator.start_ticker(BUS_TIMER_PERIOD_S)
+        self.get_logger().info(f"{NUMBER_OF_LEGS} emulated EPOS2 on {bus.describe()} (MuJoCo)")
+
+    def _apply_latest_command(self) -> None:
+        emulator: Optional[Epos2Emulator] = getattr(self, "emulator", None)
+        if emulator is not None:  # the simulation thread runs before the constructor ends
+            emulator.tick()
+
+    def destroy_node(self) -> None:
+        super().destroy_node()
+        self.emulator.stop()
+        self.network.disconnect()
+
+
+def emulator_main(args: Optional[list[str]] = None) -> None:
+    rc.run_node_main(Epos2EmulatorNode, args)
+
+
+def hil_main(args: Optional[list[str]] = None) -> None:
+    rc.run_node_main(HilSimulationNode, args)

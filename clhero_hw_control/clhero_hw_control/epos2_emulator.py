@@ -1,0 +1,596 @@
+"""Six emulated EPOS2 drives on a python-can bus, speaking real CANopen frames (no ROS).
+
+What a drive does on the bus: NMT (boot-up, start/stop/pre-operational, reset node/communication),
+an SDO server over the object dictionary subset of epos2_objects (canopen's LocalNode), the CiA
+402 state machine with EPOS statuswords (cia402.DriveStateMachine), profile position and profile
+velocity modes (with the new-set-point handshake, change-immediately, relative targets, halt),
+RxPDOs applied on reception (controlword last) and TxPDOs on every n-th SYNC from the PDO
+configuration written to it, heartbeat producer (0x1017) and consumer (0x1016: the PC's silence
+faults the drive, which then quick-stops by itself), EMCY on faults, 0x1001/0x1003.
+
+The motion behind the drives is the suite's one drive law (clhero_sim_control.actuator_control.Drive,
+an EPOS-like profile generator with its torque loop), driven from a backend: `MotorModel` (six
+rotors, for tests without MuJoCo) or the MuJoCo simulation (hil_simulation). The drive law works
+in the leg's frame; the emulated drive converts at its boundary (counts, rpm, rpm/s, mA, the
+mirrored mounting, an encoder that counts from 0 at power-up unless `encoders_referenced`).
+
+Faults to inject: a drive fault with its EMCY code, a silent drive (off the bus), a weak motor
+(torque limits scaled down), lost frames (a share of its transmissions dropped).
+
+Threads: CAN callbacks (python-can's notifier) change registers and queue motion requests;
+`tick(now)`, called by whoever owns the motion's time (the MotorModel ticker or the simulation
+thread), applies them to the drive law and refreshes what the drive reports.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+import struct
+import threading
+import time
+from dataclasses import dataclass, replace
+from typing import Callable, Optional, Protocol, Sequence
+
+import canopen
+from canopen.sdo import SdoAbortedError
+
+from clhero_gait_controller.angles import TWO_PI
+from clhero_gait_controller.robot_geometry import NUMBER_OF_LEGS
+from clhero_sim_control.actuator_control import Drive, DriveParameters, LegDrives
+
+from . import cia402
+from . import epos2_objects as obj
+from .cia402 import DriveState
+from .drive_commands import DriveWiring
+from .epos2_units import (RAD_PER_COUNT, leg_torque_to_milliamperes, rad_per_s_to_rpm, rpm_per_s_to_rad_per_s2,
+                          rpm_to_rad_per_s, to_int32)
+
+#: Serial numbers of the original robot's drives (0x1018:4), by node id.
+ORIGINAL_SERIAL_NUMBERS = {1: 0x60002998, 2: 0x60003001, 3: 0x60003002, 4: 0x60003005, 5: 0x60003010,
+                           6: 0x60003013}
+NMT_OPERATIONAL, NMT_STOPPED, NMT_PRE_OPERATIONAL = 5, 4, 127
+SYNC_COB_ID = 0x80
+HEARTBEAT_COB_BASE = 0x700
+#: Below this leg speed a drive counts as stopped [rad/s] (the end of a quick stop or fault reaction).
+STOPPED_SPEED = 1e-3
+#: Statusword bit 12 in profile velocity mode (speed = 0) below this motor speed [rpm].
+SPEED_ZERO_RPM = 10
+
+
+class MotionBackend(Protocol):
+    """Where the six drives' motion comes from (index = leg - 1)."""
+
+    def drive(self, index: int) -> Drive: ...
+
+    def joint_state(self, index: int) -> tuple[float, float, float]:
+        """(unwrapped angle [rad], velocity [rad/s], torque [N m]) of a leg."""
+        ...
+
+
+class MotorModel:
+    """Six rotors moved by the drive law: inertia, viscous friction and an optional load torque.
+
+    Integrated with the drive's PD implicit (as MuJoCo does): stable at a 1 ms step.
+    """
+
+    def __init__(self, parameters: DriveParameters = DriveParameters(), initial_angles: Sequence[float] = (0.0,) * 6,
+                 inertia: float = 3e-3, friction: float = 0.01) -> None:
+        self.drives = LegDrives(parameters)
+        self.drives.reset(initial_angles)
+        self.angles = [float(angle) for angle in initial_angles]
+        self.velocities = [0.0] * NUMBER_OF_LEGS
+        self.load_torques = [0.0] * NUMBER_OF_LEGS  # external torque on each leg [N m]
+        self.inertia, self.friction = inertia, friction
+
+    def drive(self, index: int) -> Drive:
+        return self.drives.drives[index]
+
+    def joint_state(self, index: int) -> tuple[float, float, float]:
+        return self.angles[index], self.velocities[index], self.drives.drives[index].torque
+
+    def advance(self, dt: float) -> None:
+        for index, drive in enumerate(self.drives.drives):
+            angle, velocity = self.angles[index], self.velocities[index]
+            u = drive.update(dt, angle, velocity)
+            load = self.load_torques[index]
+            if drive.enabled:
+                kp, kv = drive.parameters.position_gain, drive.parameters.velocity_gain
+                velocity = ((self.inertia * velocity + dt * (kp * (u - angle) + load))
+                            / (self.inertia + dt * (kp * dt + kv + self.friction)))
+            else:
+                velocity = (self.inertia * velocity + dt * load) / (self.inertia + dt * self.friction)
+            self.velocities[index] = velocity
+            self.angles[index] = angle + dt * velocity
+
+
+@dataclass(frozen=True)
+class EmulatorSettings:
+    enable_delay_s: float = 0.01  # switched on -> operation enabled (the EPOS2's power-stage refresh)
+    current_filter_s: float = 0.01  # time constant of the averaged current (0x2027)
+    #: True: the encoders count the true leg angle (a robot homed before); False: from 0 at power-up.
+    encoders_referenced: bool = True
+    seed: int = 1  # random source of lost frames
+
+
+class EmulatedEpos2:
+    """One EPOS2 on the bus (module docstring)."""
+
+    def __init__(self, node_id: int, index: int, sense: int, backend: MotionBackend, network: canopen.Network,
+                 settings: EmulatorSettings, clock: Callable[[], float] = time.monotonic) -> None:
+        self.node_id, self.index, self.sense = node_id, index, sense
+        self.backend, self.network, self.settings, self.clock = backend, network, settings, clock
+        self.lock = threading.RLock()
+        self.node = canopen.LocalNode(node_id, obj.build_object_dictionary(
+            node_id, ORIGINAL_SERIAL_NUMBERS.get(node_id, 0x60000000 + node_id)))
+        # The heartbeat is produced by tick() (canopen's own producer cannot be silenced).
+        self.node._write_callbacks.remove(self.node.nmt.on_write)
+        self.node.add_read_callback(self._on_sdo_read)
+        self.node.add_write_callback(self._on_sdo_write)
+        network.add_node(self.node)
+        network.subscribe(0, self._on_nmt)
+        self._random = random.Random(settings.seed * 1000 + node_id)
+        self._motion: list[Callable[[Drive], None]] = []
+        self._rx_subscriptions: dict[int, Callable] = {}
+        self._consumer_subscriptions: dict[int, Callable] = {}
+        self._tx_pdos: list[tuple[int, int, str, tuple[tuple[int, int], ...]]] = []
+        self._sync_count = 0
+        angle, _, _ = backend.joint_state(index)
+        own_counts = self.sense * int(round(angle / RAD_PER_COUNT))
+        self.zero_counts = 0 if settings.encoders_referenced else -own_counts
+        self._reset_application()
+        # Faults to inject.
+        self.silent = False
+        self.lost_frame_share = 0.0
+        self._nominal_parameters = self._parameters = backend.drive(index).parameters
+        self._boot()
+
+    # ================================================================= state
+    def _reset_application(self) -> None:
+        self.controlword = 0
+        self.mode = 0
+        self.halted = False
+        self.set_point_acknowledged = False
+        self.goal_counts: Optional[int] = None  # profile position: the accepted target (unbounded)
+        self._buffered_goal: Optional[int] = None
+        self.error_register = 0
+        self.error_history: list[int] = []
+        self.counts = self.velocity_rpm = self.current_ma = self.demand_counts = 0
+        self.averaged_current_ma = 0.0
+        self.following_error = 0
+        self.target_reached = True
+        self._consumer_last_seen: Optional[float] = None
+        self._consumer_faulted = False
+        self._last_heartbeat_sent = -math.inf
+        self._last_tick: Optional[float] = None
+        self.machine = cia402.DriveStateMachine(self.settings.enable_delay_s)
+
+    def _boot(self) -> None:
+        """Boot-up message, then pre-operational (what the EPOS2 does at power-up and after a reset)."""
+        self.node.nmt._state = NMT_PRE_OPERATIONAL
+        self._rebuild_pdos()
+        self._send(HEARTBEAT_COB_BASE + self.node_id, b"\x00")
+
+    @property
+    def nmt_state(self) -> int:
+        return self.node.nmt._state
+
+    def _value(self, index: int, subindex: int = 0) -> int:
+        """The current value of an object (live drive values, else what was written, else the default)."""
+        live = self._live_value(index, subindex)
+        if live is not None:
+            return live
+        return obj.decode(index, subindex, self.node.get_data(index, subindex))
+
+    def _live_value(self, index: int, subindex: int) -> Optional[int]:
+        if index == obj.STATUSWORD:
+            return self.statusword()
+        if index == obj.POSITION_ACTUAL:
+            return to_int32(self.counts)
+        if index == obj.POSITION_DEMAND:
+            return to_int32(self.demand_counts)
+        if index == obj.VELOCITY_ACTUAL:
+            return self.velocity_rpm
+        if index == obj.CURRENT_ACTUAL:
+            return _clamp16(self.current_ma)
+        if index == obj.CURRENT_ACTUAL_AVERAGED:
+            return _clamp16(int(round(self.averaged_current_ma)))
+        if index == obj.FOLLOWING_ERROR_ACTUAL:
+            return _clamp16(self.following_error)
+        if index == obj.MODES_OF_OPERATION_DISPLAY:
+            return self.mode
+        if index == obj.ERROR_REGISTER:
+            return self.error_register
+        if index == obj.ERROR_HISTORY:
+            if subindex == 0:
+                return len(self.error_history)
+            return self.error_history[subindex - 1] if subindex <= len(self.error_history) else 0
+        return None
+
+    def statusword(self) -> int:
+        word = self.machine.statusword()
+        if self.nmt_state == NMT_OPERATIONAL:
+            word |= cia402.SW_REMOTE
+        if self.machine.state is DriveState.OPERATION_ENABLED:
+            if self.target_reached:
+                word |= cia402.SW_TARGET_REACHED
+            if self.mode == cia402.PROFILE_POSITION_MODE and self.set_point_acknowledged:
+                word |= cia402.SW_SET_POINT_ACKNOWLEDGE
+            if self.mode == cia402.PROFILE_VELOCITY_MODE and abs(self.velocity_rpm) < SPEED_ZERO_RPM:
+                word |= cia402.SW_SPEED_ZERO
+        return word
+
+    # ================================================================= SDO
+    def _on_sdo_read(self, index: int, subindex: int, od: object) -> Optional[int]:
+        with self.lock:
+            return self._live_value(index, subindex)
+
+    def _on_sdo_write(self, index: int, subindex: int, od: object, data: bytes) -> None:
+        with self.lock:
+            value = obj.decode(index, subindex, data) if (index, subindex) in obj.OBJECT_TYPES else 0
+            self._check_write(index, subindex, value)
+            self.node.data_store.setdefault(index, {})[subindex] = bytes(data)
+            self._apply_write(index, subindex, value)
+
+    def _check_write(self, index: int, subindex: int, value: int) -> None:
+        if 0x1600 <= index <= 0x1603 or 0x1A00 <= index <= 0x1A03:
+            communication = index - 0x200
+            if not self._value(communication, 1) & 0x80000000:
+                raise SdoAbortedError(0x08000022)  # mapping of a valid PDO: invalidate it first
+            if subindex >= 1:
+                mapped_index, mapped_sub, bits = obj.parse_mapping(value)
+                if (mapped_index, mapped_sub) not in obj.MAPPABLE or \
+                        obj.TYPE_BITS[obj.OBJECT_TYPES[(mapped_index, mapped_sub)]] != bits:
+                    raise SdoAbortedError(0x06040041)  # object cannot be mapped
+            elif value:
+                bits = sum(obj.parse_mapping(self._value(index, sub))[2] for sub in range(1, value + 1))
+                if value > 8 or bits > 64:
+                    raise SdoAbortedError(0x06040042)  # mapped objects exceed the PDO length
+        elif index == obj.ERROR_HISTORY and value != 0:
+            raise SdoAbortedError(0x06090030)
+        elif index == obj.MODES_OF_OPERATION and value not in cia402.MODE_NAMES:
+            raise SdoAbortedError(0x06090030)
+
+    def _apply_write(self, index: int, subindex: int, value: int) -> None:
+        """A value written by SDO or RPDO (stored already)."""
+        if index == obj.CONTROLWORD:
+            self._controlword(value)
+        elif index == obj.MODES_OF_OPERATION:
+            if value != self.mode:
+                self.mode = value
+                self.goal_counts = self._buffered_goal = None
+                if value == cia402.PROFILE_VELOCITY_MODE:
+                    self._apply_velocity()
+        elif index in (obj.TARGET_VELOCITY, obj.PROFILE_ACCELERATION, obj.PROFILE_DECELERATION):
+            if self.mode == cia402.PROFILE_VELOCITY_MODE:
+                self._apply_velocity()
+        elif index == obj.ERROR_HISTORY:
+            self.error_history.clear()
+        elif index == obj.CONSUMER_HEARTBEAT_TIME:
+            self._consumer_last_seen, self._consumer_faulted = None, False
+            self._subscribe_consumer()
+        elif 0x1400 <= index <= 0x1403 or 0x1800 <= index <= 0x1803 or 0x1600 <= index <= 0x1603 \
+                or 0x1A00 <= index <= 0x1A03:
+            self._rebuild_pdos()
+
+    # ================================================================= CiA 402
+    def _controlword(self, word: int) -> None:
+        previous_word, self.controlword = self.controlword, word
+        transition = self.machine.controlword(word, self.clock())
+        if transition.fault_reset:
+            self.error_register = 0
+            self._send(0x80 + self.node_id, obj.EmergencyMessage(0, 0, b"").to_frame())
+        if self.machine.state is DriveState.QUICK_STOP_ACTIVE and transition.previous is not DriveState.QUICK_STOP_ACTIVE:
+            self._queue_stop(self._value(obj.QUICK_STOP_DECELERATION))
+        if self.machine.state is not DriveState.OPERATION_ENABLED:
+            return
+        halt = bool(word & cia402.CW_HALT)
+        if halt != self.halted:
+            self.halted = halt
+            if halt:
+                self._queue_stop(self._value(obj.PROFILE_DECELERATION))
+            elif self.mode == cia402.PROFILE_VELOCITY_MODE:
+                self._apply_velocity()
+        if self.mode == cia402.PROFILE_POSITION_MODE:
+            rising = bool(word & cia402.CW_NEW_SET_POINT) and not previous_word & cia402.CW_NEW_SET_POINT
+            if rising:
+                self._accept_set_point(word)
+            elif not word & cia402.CW_NEW_SET_POINT:
+                self.set_point_acknowledged = False
+        elif self.mode == cia402.PROFILE_VELOCITY_MODE and transition.previous is not DriveState.OPERATION_ENABLED:
+            self._apply_velocity()
+
+    def _accept_set_point(self, word: int) -> None:
+        target = self._value(obj.TARGET_POSITION)
+        base = self.goal_counts if (word & cia402.CW_RELATIVE and self.goal_counts is not None) else self.demand_counts
+        if word & cia402.CW_RELATIVE:
+            goal = base + target
+        else:
+            goal = self.demand_counts + (target - to_int32(self.demand_counts) + (1 << 31)) % (1 << 32) - (1 << 31)
+        self.set_point_acknowledged = True
+        if not word & cia402.CW_CHANGE_SET_IMMEDIATELY and not self.target_reached:
+            self._buffered_goal = goal  # one-deep buffer: started when the current move ends
+            return
+        self._start_move(goal)
+
+    def _start_move(self, goal_counts: int) -> None:
+        self.goal_counts, self._buffered_goal, self.target_reached = goal_counts, None, False
+        speed = rpm_to_rad_per_s(min(self._value(obj.PROFILE_VELOCITY), self._value(obj.MAX_PROFILE_VELOCITY)))
+        acceleration, deceleration = self._profile()
+        goal_angle = self.sense * (goal_counts - self.zero_counts) * RAD_PER_COUNT
+
+        def move(drive: Drive) -> None:
+            drive.set_profile(acceleration, deceleration)
+            drive.move_to(goal_angle, speed)
+
+        self._motion.append(move)
+
+    def _apply_velocity(self) -> None:
+        if self.machine.state is not DriveState.OPERATION_ENABLED or self.halted:
+            return
+        limit = self._value(obj.MAX_PROFILE_VELOCITY)
+        rpm = max(-limit, min(limit, self._value(obj.TARGET_VELOCITY)))
+        velocity = self.sense * rpm_to_rad_per_s(rpm)
+        acceleration, deceleration = self._profile()
+        self.target_reached = False
+        self._motion.append(lambda drive: drive.command(0.0, velocity, acceleration, deceleration, True, False))
+
+    def _profile(self) -> tuple[float, float]:
+        return (rpm_per_s_to_rad_per_s2(self._value(obj.PROFILE_ACCELERATION)),
+                rpm_per_s_to_rad_per_s2(self._value(obj.PROFILE_DECELERATION)))
+
+    def _queue_stop(self, deceleration_rpm_per_s: int) -> None:
+        deceleration = rpm_per_s_to_rad_per_s2(deceleration_rpm_per_s)
+        self._motion.append(lambda drive: drive.command(0.0, 0.0, deceleration, deceleration, True, False))
+
+    def inject_fault(self, code: int) -> None:
+        """A drive fault: EMCY, error register, error history, fault reaction (quick stop), FAULT."""
+        with self.lock:
+            self.error_register |= obj.error_register_for(code)
+            self.error_history = ([code] + self.error_history)[:5]
+            self._send(0x80 + self.node_id, obj.EmergencyMessage(code, self.error_register, b"").to_frame())
+            was_powered = self.machine.power_on
+            self.machine.fault()
+            if was_powered:
+                self._queue_stop(self._value(obj.QUICK_STOP_DECELERATION))
+
+    # ================================================================= NMT, heartbeats
+    def _on_nmt(self, can_id: int, data: bytes, timestamp: float) -> None:
+        if self.silent or len(data) < 2 or data[1] not in (0, self.node_id):
+            return
+        command = data[0]
+        with self.lock:
+            if command == 0x81:  # reset node: application and communication back to the defaults
+                self.node.data_store.clear()
+                self._reset_application()
+                self._boot()
+            elif command == 0x82:  # reset communication
+                for index in [index for index in self.node.data_store if 0x1000 <= index < 0x2000]:
+                    del self.node.data_store[index]
+                self._consumer_last_seen, self._consumer_faulted = None, False
+                self._boot()
+
+    def _subscribe_consumer(self) -> None:
+        for cob, callback in self._consumer_subscriptions.items():
+            self.network.unsubscribe(cob, callback)
+        self._consumer_subscriptions = {}
+        producer, _ = self._consumer()
+        if producer:
+            self._consumer_subscriptions[HEARTBEAT_COB_BASE + producer] = self._on_consumed_heartbeat
+            self.network.subscribe(HEARTBEAT_COB_BASE + producer, self._on_consumed_heartbeat)
+
+    def _consumer(self) -> tuple[int, float]:
+        """(producer node id, timeout [s]) of the first active consumer entry (0, 0 when none)."""
+        for subindex in (1, 2):
+            value = self._value(obj.CONSUMER_HEARTBEAT_TIME, subindex)
+            producer, milliseconds = (value >> 16) & 0x7F, value & 0xFFFF
+            if producer and milliseconds:
+                return producer, milliseconds * 1e-3
+        return 0, 0.0
+
+    def _on_consumed_heartbeat(self, can_id: int, data: bytes, timestamp: float) -> None:
+        if not self.silent:
+            with self.lock:
+                self._consumer_last_seen = self.clock()
+                self._consumer_faulted = False
+
+    # ================================================================= PDOs
+    def _rebuild_pdos(self) -> None:
+        for cob, callback in self._rx_subscriptions.items():
+            self.network.unsubscribe(cob, callback)
+        self._rx_subscriptions, self._tx_pdos = {}, []
+        for number in range(4):
+            for communication in (0x1400 + number, 0x1800 + number):
+                cob = self._value(communication, 1)
+                count = self._value(communication + 0x200, 0)
+                if cob & 0x80000000 or not count:
+                    continue
+                entries = tuple(obj.parse_mapping(self._value(communication + 0x200, sub))[:2]
+                                for sub in range(1, count + 1))
+                layout = "<" + "".join(obj.STRUCT_CODES[obj.OBJECT_TYPES[entry]] for entry in entries)
+                cob &= 0x7FF
+                if communication < 0x1800:
+                    callback = self._rpdo_handler(layout, entries)
+                    self._rx_subscriptions[cob] = callback
+                    self.network.subscribe(cob, callback)
+                else:
+                    self._tx_pdos.append((cob, self._value(communication, 2), layout, entries))
+
+    def _rpdo_handler(self, layout: str, entries: tuple[tuple[int, int], ...]) -> Callable:
+        size = struct.calcsize(layout)
+
+        def on_rpdo(can_id: int, data: bytes, timestamp: float) -> None:
+            if self.silent or self.nmt_state != NMT_OPERATIONAL:
+                return
+            if len(data) < size:
+                self.inject_fault(0x8210)  # PDO length error
+                return
+            values = struct.unpack_from(layout, data)
+            with self.lock:
+                ordered = sorted(zip(entries, values), key=lambda item: item[0] == (obj.CONTROLWORD, 0))
+                for (index, subindex), value in ordered:
+                    self.node.data_store.setdefault(index, {})[subindex] = obj.encode(index, subindex, value)
+                    self._apply_write(index, subindex, value)
+
+        return on_rpdo
+
+    def on_sync(self) -> None:
+        if self.silent or self.nmt_state != NMT_OPERATIONAL:
+            return
+        self._sync_count += 1
+        frames = []
+        with self.lock:
+            for cob, transmission_type, layout, entries in self._tx_pdos:
+                if 1 <= transmission_type <= 240 and self._sync_count % transmission_type == 0:
+                    frames.append((cob, struct.pack(layout, *(self._value(*entry) for entry in entries))))
+        for cob, data in frames:
+            self._send(cob, data)
+
+    def _send(self, cob_id: int, data: bytes) -> None:
+        if self.silent or (self.lost_frame_share and self._random.random() < self.lost_frame_share):
+            return
+        self.network.send_message(cob_id, data)
+
+    # ================================================================= faults to inject
+    def set_silent(self, silent: bool) -> None:
+        """Off the bus (receives and sends nothing, SDO included) or back on it."""
+        if silent == self.silent:
+            return
+        self.silent = silent
+        if silent:
+            self.network.unsubscribe(self.node.sdo.rx_cobid, self.node.sdo.on_request)
+        else:
+            self.network.subscribe(self.node.sdo.rx_cobid, self.node.sdo.on_request)
+
+    # ================================================================= time
+    def set_weak(self, factor: float) -> None:
+        """Scale the motor's torque limits (1 = nominal): a weak or overloaded motor."""
+        nominal = self._nominal_parameters
+        self._parameters = replace(nominal, peak_torque=nominal.peak_torque * factor,
+                                   continuous_torque=nominal.continuous_torque * factor)
+
+    def tick(self, now: float) -> None:
+        """Apply queued motion to the drive law and refresh the reported values."""
+        drive = self.backend.drive(self.index)
+        with self.lock:
+            self.machine.tick(now)
+            motion, self._motion = self._motion, []
+        if self.machine.power_on:
+            drive.enable(True)
+        for request in motion:
+            request(drive)
+        if not self.machine.power_on:
+            drive.enable(False)
+        if drive.parameters is not self._parameters:
+            drive.parameters = self._parameters
+        angle, velocity, torque = self.backend.joint_state(self.index)
+        with self.lock:
+            self._refresh(now, drive, angle, velocity, torque)
+
+    def tick_bus(self, now: float) -> None:
+        """The drive's bus timers: its heartbeat, and its watch on the PC's heartbeat."""
+        with self.lock:
+            self._timers(now)
+
+    def _refresh(self, now: float, drive: Drive, angle: float, velocity: float, torque: float) -> None:
+        dt = 0.0 if self._last_tick is None else max(0.0, now - self._last_tick)
+        self._last_tick = now
+        self.counts = self.zero_counts + self.sense * int(round(angle / RAD_PER_COUNT))
+        self.demand_counts = self.zero_counts + self.sense * int(round(drive.reference / RAD_PER_COUNT))
+        self.velocity_rpm = self.sense * rad_per_s_to_rpm(velocity)
+        self.current_ma = self.sense * leg_torque_to_milliamperes(torque)
+        blend = 1.0 if self.settings.current_filter_s <= 0.0 else min(1.0, dt / self.settings.current_filter_s)
+        self.averaged_current_ma += (self.current_ma - self.averaged_current_ma) * blend
+        self.following_error = self.demand_counts - self.counts
+        state = self.machine.state
+        if state is DriveState.OPERATION_ENABLED:
+            if self.mode == cia402.PROFILE_POSITION_MODE:
+                self.target_reached = drive.position_mode and drive.holding
+                if self.target_reached and self._buffered_goal is not None:
+                    self._start_move(self._buffered_goal)
+                if abs(self.following_error) > self._value(obj.MAX_FOLLOWING_ERROR):
+                    self.inject_fault(0x8611)
+            else:
+                self.target_reached = drive.reference_velocity == drive.commanded_velocity
+        if state in (DriveState.QUICK_STOP_ACTIVE, DriveState.FAULT_REACTION_ACTIVE) and \
+                abs(drive.reference_velocity) < STOPPED_SPEED:
+            self.machine.stopped()  # the next tick switches the power stage off
+
+    def _timers(self, now: float) -> None:
+        period_ms = self._value(obj.PRODUCER_HEARTBEAT_TIME)
+        if period_ms and now - self._last_heartbeat_sent >= period_ms * 1e-3:
+            self._last_heartbeat_sent = now
+            self._send(HEARTBEAT_COB_BASE + self.node_id, bytes([self.nmt_state]))
+        producer, timeout = self._consumer()
+        if producer and self._consumer_last_seen is not None and not self._consumer_faulted \
+                and now - self._consumer_last_seen > timeout:
+            self._consumer_faulted = True
+            self.inject_fault(0x8130)  # the PC (or the bus) fell silent: stop by ourselves
+
+
+def _clamp16(value: int) -> int:
+    return max(-32768, min(32767, int(value)))
+
+
+class Epos2Emulator:
+    """The robot's six drives on one bus (the wiring says which node turns which leg)."""
+
+    def __init__(self, network: canopen.Network, backend: MotionBackend, wiring: DriveWiring = DriveWiring(),
+                 settings: EmulatorSettings = EmulatorSettings(), clock: Callable[[], float] = time.monotonic) -> None:
+        self.network, self.backend, self.wiring, self.clock = network, backend, wiring, clock
+        self.drives = {node: EmulatedEpos2(node, wiring.leg_of(node) - 1, wiring.sense(node), backend, network,
+                                           settings, clock)
+                       for node in sorted(wiring.leg_nodes)}
+        network.subscribe(SYNC_COB_ID, self._on_sync)
+        self._ticker: Optional[threading.Thread] = None
+        self._running = False
+
+    def _on_sync(self, can_id: int, data: bytes, timestamp: float) -> None:
+        for drive in self.drives.values():
+            drive.on_sync()
+
+    def drive_of_leg(self, leg: int) -> EmulatedEpos2:
+        return self.drives[self.wiring.node_of(leg)]
+
+    def tick(self, now: Optional[float] = None) -> None:
+        """The drives' motion: call it from the thread that moves the backend, after each step."""
+        now = self.clock() if now is None else now
+        for drive in self.drives.values():
+            drive.tick(now)
+
+    def start_ticker(self, period: float = 0.001, advance: Optional[Callable[[float], None]] = None) -> None:
+        """Run the drives' bus timers (heartbeats) every `period` on a thread of their own, and
+        with `advance` (a MotorModel's) also move the backend and tick the motion there. A
+        simulation that moves the backend itself calls tick() after its steps: its stalls (a
+        rendered frame) then never silence the drives' heartbeats."""
+        self._running = True
+
+        def run() -> None:
+            next_time = time.monotonic()
+            while self._running:
+                if advance is not None:
+                    advance(period)
+                    self.tick()
+                now = self.clock()
+                for drive in self.drives.values():
+                    drive.tick_bus(now)
+                next_time += period
+                delay = next_time - time.monotonic()
+                if delay > 0.0:
+                    time.sleep(delay)
+                elif delay < -0.1:
+                    next_time = time.monotonic()
+
+        self._ticker = threading.Thread(target=run, name="epos2-emulator", daemon=True)
+        self._ticker.start()
+
+    def stop(self) -> None:
+        self._running = False
+        if self._ticker is not None:
+            self._ticker.join(timeout=2.0)
+            self._ticker = None
+
+
+def leg_angle_of_counts(counts: int, sense: int) -> float:
+    """The wrapped leg angle an encoder count shows when referenced (for tests and logs)."""
+    return (sense * counts * RAD_PER_COUNT) % TWO_PI

@@ -1,0 +1,290 @@
+"""hw_control_interface node: the real robot's six EPOS2 drives behind `legs_command` / `legs_state`.
+
+The actuator interface of the hardware (thesis 6.9.3), the same contract as the simulation's:
+
+| in / out                  | type                              | what                                        |
+|---------------------------|-----------------------------------|---------------------------------------------|
+| legs_command (in)         | clhero_msgs/LegCommand            | six-leg commands; silent command_timeout_s -> halt |
+| offset_setting (in)       | clhero_msgs/OffsetSetting         | homing: a leg is at this angle now            |
+| emergency_stop_active (in)| std_msgs/Bool (latched)           | the command interface's e-stop: quick stop  |
+| legs_state (out)          | clhero_msgs/LegState              | at the cycle rate: rad, rad/s, N m at the leg, A |
+| /diagnostics (out)        | diagnostic_msgs/DiagnosticArray   | bus load, cycle rate, each drive            |
+| ~/get_drive_errors        | clhero_msgs/GetDriveErrors        | error register and history, decoded          |
+| ~/reset_faults            | std_srvs/Trigger                  | clear the faults, re-enable, hold            |
+
+The CANopen work is epos2_master's; this node translates. The bus is any python-can interface
+(`interface`, `channel`, `bitrate`, `host`/`port` for socketcand). A drive that does not answer
+at start-up ends the node with an error that names it: the node never pretends a robot is there.
+Offsets from homing are kept in `offsets_file` (offset_store) and reloaded at start-up.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from array import array
+from pathlib import Path
+from typing import Any, Optional
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from std_msgs.msg import Bool
+from std_srvs.srv import Trigger
+
+from clhero_gait_controller import ros_common as rc
+from clhero_gait_controller.robot_geometry import LEG_IDS
+from clhero_gait_controller.silence_watchdog import SilenceWatchdog
+from clhero_msgs.msg import DriveError, LegCommand, LegState, OffsetSetting
+from clhero_msgs.srv import GetDriveErrors
+
+from .cia402 import DriveState
+from .drive_commands import DriveWiring, LegReading, ProfileDefaults
+from .epos2_master import BusSettings, DriveNotFound, DriveStartError, Epos2Master, MasterSettings
+from .offset_store import OffsetFileError, default_offsets_path, load_offsets, save_offsets
+
+#: How often the command watchdog is checked [Hz].
+WATCHDOG_RATE_HZ = 50.0
+DIAGNOSTICS_TOPIC = "/diagnostics"
+OFFSET_SETTING_TOPIC = "offset_setting"
+
+
+def declare_settings(node: Node) -> tuple[BusSettings, MasterSettings, DriveWiring]:
+    def declare(*args: Any, **kwargs: Any) -> Any:
+        return rc.declare_parameter(node, *args, **kwargs)
+
+    bus = BusSettings(
+        interface=declare("interface", "socketcan", "python-can interface: socketcan, pcan, kvaser, slcan, "
+                          "socketcand, virtual, ...", read_only=True),
+        channel=declare("channel", "can0", "CAN channel (can0, PCAN_USBBUS1, /dev/ttyACM0, ...)", read_only=True),
+        bitrate=declare("bitrate", 1000000, "Bit rate [bit/s] (socketcan: set on the link instead)", 10000, 1000000,
+                        read_only=True),
+        host=declare("host", "127.0.0.1", "socketcand server address", read_only=True),
+        port=declare("port", 29536, "socketcand server port", 1, 65535, read_only=True))
+    wiring = DriveWiring(
+        tuple(declare("leg_nodes", [6, 5, 4, 3, 2, 1], "CANopen node id of each leg's drive, index = leg - 1",
+                      read_only=True)),
+        tuple(declare("mirrored_nodes", [1, 3, 5], "Nodes whose motor turns opposite to its leg", read_only=True)))
+    settings = MasterSettings(
+        cycle_rate_hz=declare("cycle_rate_hz", 200.0, "SYNC + PDO cycle rate (and legs_state rate) [Hz]", 1.0, 1000.0,
+                              read_only=True),
+        pc_node_id=declare("pc_node_id", 100, "Node id of the PC's heartbeat", 1, 127, read_only=True),
+        pc_heartbeat_period_s=declare("pc_heartbeat_period_s", 0.05, "Period of the PC's heartbeat [s]", 0.01, 1.0,
+                                      read_only=True),
+        drive_heartbeat_period_s=declare("drive_heartbeat_period_s", 0.1, "Period of the drives' heartbeats [s]",
+                                         0.01, 10.0, read_only=True),
+        drive_heartbeat_timeout_s=declare("drive_heartbeat_timeout_s", 0.25,
+                                          "A drive silent this long is lost and the robot halted [s]", 0.02, 30.0,
+                                          read_only=True),
+        pc_heartbeat_timeout_s=declare("pc_heartbeat_timeout_s", 0.25,
+                                       "The drives quick-stop by themselves when the PC is silent this long [s]",
+                                       0.02, 30.0, read_only=True),
+        sdo_timeout_s=declare("sdo_timeout_s", 0.3, "SDO response timeout [s]", 0.01, 5.0, read_only=True),
+        discovery_timeout_s=declare("discovery_timeout_s", 10.0, "Start-up: time for every drive to answer [s]",
+                                    0.1, 120.0, read_only=True),
+        enable_timeout_s=declare("enable_timeout_s", 2.0, "Start-up: time for every drive to enable [s]", 0.1, 30.0,
+                                 read_only=True),
+        max_following_error=declare("max_following_error", 0.35, "The drives fault beyond this following error "
+                                    "[rad at the leg]", 0.01, 10.0, read_only=True),
+        quick_stop_deceleration=declare("quick_stop_deceleration", 200.0, "Quick-stop ramp [rad/s^2 at the leg]",
+                                        1.0, 10000.0, read_only=True),
+        max_profile_velocity_rpm=declare("max_profile_velocity_rpm", 12000, "Motor speed limit 0x607F [rpm]",
+                                         1, 25000, read_only=True),
+        profile=ProfileDefaults(
+            acceleration=declare("default_acceleration", 1200.0,
+                                 "Profile acceleration when a command gives none [rad/s^2]", 1.0, 1e5, read_only=True)))
+    return bus, settings, wiring
+
+
+class HwControlInterfaceNode(Node):
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__("hw_control_interface", **node_kwargs)
+        bus, settings, self._wiring = declare_settings(self)
+        timeout = rc.declare_parameter(self, "command_timeout_s", 0.25,
+                                       "Every leg halts when no legs_command arrived for this long [s]",
+                                       0.01, 10.0, read_only=True)
+        offsets_file = rc.declare_parameter(self, "offsets_file", "",
+                                            f"Homing offsets file ('' = {default_offsets_path()})", read_only=True)
+        diagnostics_rate = rc.declare_parameter(self, "diagnostics_rate_hz", 1.0, "Rate of /diagnostics [Hz]",
+                                                0.1, 50.0)
+        self._offsets_path = Path(offsets_file).expanduser() if offsets_file else default_offsets_path()
+        try:
+            offsets = load_offsets(self._offsets_path, self._wiring)
+            self.get_logger().info(f"homing offsets from {self._offsets_path}" if self._offsets_path.exists()
+                                   else f"no homing offsets yet ({self._offsets_path}): run offset_setting")
+        except OffsetFileError as error:
+            self.get_logger().error(f"{error}; starting unhomed (the file is kept until the next homing)")
+            offsets = [0.0] * len(LEG_IDS)
+        self._state_message = LegState()
+        self._state_pub = self.create_publisher(LegState, rc.LEGS_STATE, rc.STATE_QOS)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+        self.master = Epos2Master(bus, settings, self._wiring, offsets, self._publish_state, self._log_event)
+        self.get_logger().info(f"starting {len(LEG_IDS)} EPOS2 drives on {bus.describe()}")
+        self.master.start()  # raises DriveNotFound / DriveStartError: main() reports and exits
+        self._watchdog = SilenceWatchdog(timeout)
+        self._watchdog_clock = rc.actuator_clock(self)
+        self._offsets_lock = threading.Lock()
+        self.create_subscription(LegCommand, rc.LEGS_COMMAND, self._on_command, rc.COMMAND_QOS)
+        self.create_subscription(OffsetSetting, OFFSET_SETTING_TOPIC, self._on_offset_setting, 10)
+        self.create_subscription(Bool, rc.EMERGENCY_STOP_ACTIVE, self._on_emergency_stop, rc.LATCHED_QOS)
+        self.create_service(GetDriveErrors, "~/get_drive_errors", self._on_get_drive_errors)
+        self.create_service(Trigger, "~/reset_faults", self._on_reset_faults)
+        self.create_timer(1.0 / WATCHDOG_RATE_HZ, self._check_watchdog, clock=self._watchdog_clock)
+        self.create_timer(1.0 / diagnostics_rate, self._publish_diagnostics, clock=rc.steady_clock())
+
+    # ================================================================= master -> ROS
+    def _publish_state(self, sync_monotonic: float, readings: list[LegReading]) -> None:
+        """A leg state sample of the cycle thread, stamped with the node clock at its SYNC."""
+        if not self.context.ok():  # shutting down: the cycle thread outlives the publisher by a cycle
+            return
+        message = self._state_message
+        message.pos = array("d", [reading.position for reading in readings])
+        message.vel = array("d", [reading.velocity for reading in readings])
+        message.torq = array("d", [reading.torque for reading in readings])
+        message.current = array("d", [reading.current for reading in readings])
+        now_ns = self.get_clock().now().nanoseconds
+        stamp_ns = now_ns - int((time.monotonic() - sync_monotonic) * 1e9)
+        message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        self._state_pub.publish(message)
+
+    def _log_event(self, severity: str, text: str) -> None:
+        # One call site per severity: rclpy refuses a call site whose severity changes.
+        logger = self.get_logger()
+        if severity == "info":
+            logger.info(text)
+        elif severity == "warning":
+            logger.warning(text)
+        else:
+            logger.error(text)
+
+    # ================================================================= ROS -> master
+    def _on_command(self, message: LegCommand) -> None:
+        command = rc.received_command(self, message)
+        if command is None:
+            return
+        self._watchdog.feed(self._watchdog_clock.now().nanoseconds * 1e-9)
+        if not self.master.command(command):
+            self.get_logger().warning(f"ignoring {rc.LEGS_COMMAND}: "
+                                      + (self.master.halt_reason or "the emergency stop is active"),
+                                      throttle_duration_sec=2.0)
+
+    def _check_watchdog(self) -> None:
+        if self._watchdog.expired(self._watchdog_clock.now().nanoseconds * 1e-9):
+            self.master.halt()
+            self.get_logger().warning(f"no {rc.LEGS_COMMAND} for {self._watchdog.timeout:g} s: every leg halted "
+                                      f"(command timeout {self._watchdog.trips}); the next command is obeyed")
+
+    def _on_offset_setting(self, message: OffsetSetting) -> None:
+        if len(message.leg_id) != len(message.actual_pos) or not message.leg_id:
+            self.get_logger().error(f"dropping an {OFFSET_SETTING_TOPIC}: {len(message.leg_id)} leg ids, "
+                                    f"{len(message.actual_pos)} angles")
+            return
+        bad = [leg for leg in message.leg_id if leg not in LEG_IDS]
+        if bad:
+            self.get_logger().error(f"dropping an {OFFSET_SETTING_TOPIC}: leg ids {bad} are not 1..6")
+            return
+        with self._offsets_lock:
+            for leg, angle in zip(message.leg_id, message.actual_pos):
+                offsets = self.master.declare_angle(int(leg), float(angle))
+            try:
+                save_offsets(self._offsets_path, offsets, self._wiring)
+            except OSError as error:
+                self.get_logger().error(f"homing offsets applied but not saved to {self._offsets_path}: {error}")
+                return
+        legs = ", ".join(f"{leg} at {angle:.4f} rad" for leg, angle in zip(message.leg_id, message.actual_pos))
+        self.get_logger().info(f"homing: leg {legs}; offsets saved to {self._offsets_path}")
+
+    def _on_emergency_stop(self, message: Bool) -> None:
+        if bool(message.data) != self.master.quick_stop_active:
+            self.master.set_quick_stop(bool(message.data))
+            self.get_logger().warning("emergency stop: quick stop of every drive" if message.data
+                                      else "emergency stop released: drives re-enabled, holding")
+
+    def _on_get_drive_errors(self, request: GetDriveErrors.Request,
+                             response: GetDriveErrors.Response) -> GetDriveErrors.Response:
+        errors = self.master.read_errors()
+        response.drives = [DriveError(leg_id=entry.leg, node_id=entry.node_id, error_register=entry.error_register,
+                                      error_register_texts=entry.register_texts, history=entry.history,
+                                      history_texts=entry.history_texts, problem=entry.problem)
+                           for entry in errors]
+        silent = [entry for entry in errors if entry.problem]
+        response.ans = GetDriveErrors.Response.SOME_DRIVES_SILENT if silent else GetDriveErrors.Response.SUCCESS
+        faulted = [f"leg {entry.leg}: " + ", ".join(entry.history_texts[:1] or entry.register_texts)
+                   for entry in errors if entry.error_register]
+        response.message = ("; ".join([f"leg {entry.leg} silent" for entry in silent] + faulted)
+                            or "no errors")
+        return response
+
+    def _on_reset_faults(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.master.reset_faults()
+        deadline = time.monotonic() + self.master.settings.enable_timeout_s
+        while time.monotonic() < deadline:
+            if all(link.state is DriveState.OPERATION_ENABLED for link in self.master.links):
+                response.success, response.message = True, "faults reset; every drive enabled and holding"
+                return response
+            time.sleep(0.01)
+        stuck = [f"{link.describe()}: {link.state.value}" for link in self.master.links
+                 if link.state is not DriveState.OPERATION_ENABLED]
+        response.success, response.message = False, "not enabled again: " + "; ".join(stuck)
+        return response
+
+    # ================================================================= diagnostics
+    def _publish_diagnostics(self) -> None:
+        master = self.master
+        statistics = master.take_statistics()
+        elapsed = max(1e-9, time.monotonic() - statistics.started)
+        bitrate = master.bus_settings.bitrate
+        bus = DiagnosticStatus(name="clhero/can_bus", hardware_id=master.bus_settings.describe())
+        rate = statistics.cycles / elapsed
+        complete = statistics.complete / statistics.cycles if statistics.cycles else 0.0
+        load = statistics.bits / elapsed / bitrate
+        bus.values = [KeyValue(key=key, value=value) for key, value in (
+            ("cycle rate [Hz]", f"{rate:.1f}"), ("target cycle rate [Hz]", f"{master.settings.cycle_rate_hz:g}"),
+            ("complete cycles [%]", f"{100.0 * complete:.1f}"), ("late cycles", str(statistics.late_cycles)),
+            ("frames sent per s", f"{statistics.frames_sent / elapsed:.0f}"),
+            ("frames received per s", f"{statistics.frames_received / elapsed:.0f}"),
+            ("bus load [%]", f"{100.0 * load:.1f}"), ("halted", master.halt_reason or "no"),
+            ("quick stop", "active" if master.quick_stop_active else "no"))]
+        slow = rate < 0.9 * master.settings.cycle_rate_hz or complete < 0.95
+        bus.level = DiagnosticStatus.ERROR if master.halt_reason else (
+            DiagnosticStatus.WARN if slow or master.quick_stop_active else DiagnosticStatus.OK)
+        bus.message = master.halt_reason or (f"{rate:.0f} Hz, {100 * complete:.0f} % complete cycles, "
+                                             f"{100 * load:.0f} % bus load")
+        statuses = [bus]
+        now = time.monotonic()
+        for link in master.links:
+            state = link.state
+            status = DiagnosticStatus(name=f"clhero/drive/leg_{link.leg}",
+                                      hardware_id=f"node {link.node_id} serial 0x{link.identity.serial_number:08X}")
+            emcy = link.emergencies[-1] if link.emergencies else None
+            age = "never" if link.heartbeat_seen is None else f"{now - link.heartbeat_seen:.3f}"
+            status.values = [KeyValue(key=key, value=value) for key, value in (
+                ("state", state.value), ("statusword", f"0x{link.statusword:04X}"),
+                ("heartbeat age [s]", age), ("following error [counts]", str(link.following_error)),
+                ("current [A]", f"{link.current_ma * 1e-3:.3f}"),
+                ("last EMCY", f"0x{emcy.code:04X} {emcy.text}" if emcy else "none"))]
+            faulted = state in (DriveState.FAULT, DriveState.FAULT_REACTION_ACTIVE) or link.lost
+            status.level = DiagnosticStatus.ERROR if faulted else (
+                DiagnosticStatus.OK if state is DriveState.OPERATION_ENABLED else DiagnosticStatus.WARN)
+            status.message = ("silent" if link.lost else state.value) + (f", {emcy.text}" if emcy and faulted else "")
+            statuses.append(status)
+        message = DiagnosticArray(status=statuses)
+        message.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics_pub.publish(message)
+
+    def destroy_node(self) -> None:
+        self.master.stop()
+        super().destroy_node()
+
+
+def main(args: Optional[list[str]] = None) -> None:
+    import sys
+
+    try:
+        rc.run_node_main(HwControlInterfaceNode, args)
+    except (DriveNotFound, DriveStartError, ValueError) as error:
+        print(f"hw_control_interface: {error}", file=sys.stderr, flush=True)
+        sys.exit(1)
+
+
+if __name__ == "__main__":
+    main()
