@@ -336,6 +336,7 @@ class Epos2Master:
 
     def _subscribe(self) -> None:
         for link in self.links:
+            link.heartbeat_seen = time.monotonic()  # watched from now: one that never comes is silence too
             self.network.subscribe(obj.STATE_PDO.cob_id(link.node_id), self._state_pdo_handler(link))
             self.network.subscribe(obj.MOTION_PDO.cob_id(link.node_id), self._motion_pdo_handler(link))
             self.network.subscribe(EMCY_COB_BASE + link.node_id, self._emcy_handler(link))
@@ -344,7 +345,7 @@ class Epos2Master:
     def _wait_enabled(self) -> None:
         deadline = time.monotonic() + self.settings.enable_timeout_s
         while time.monotonic() < deadline:
-            if all(link.state is DriveState.OPERATION_ENABLED and link.state_sync >= 0 for link in self.links):
+            if all(link.was_enabled for link in self.links):
                 for link in self.links:
                     link.reset_fault = False
                 self.on_event("info", f"{NUMBER_OF_LEGS} drives enabled on {self.bus_settings.describe()} "
@@ -514,6 +515,8 @@ class Epos2Master:
             self.on_state(self._sync_time, [link.reading() for link in self.links])
         self._watch(now)
         with self._lock:
+            for link in self.links:
+                self._note_enabling(link)
             command, self._pending_command = self._pending_command, None
             if command is not None:
                 self._plan(command)
@@ -566,14 +569,19 @@ class Epos2Master:
             else:
                 link.handshake.reset()
 
-    def _frames_of(self, link: DriveLink) -> list[tuple[int, bytes]]:
-        state = link.state
-        enabled = state is DriveState.OPERATION_ENABLED
-        if enabled and not link.was_enabled:  # (re-)enabled: hold until a new command comes
+    def _note_enabling(self, link: DriveLink) -> None:
+        """A drive that has just been (re-)enabled holds until a new command comes: no command
+        from before its fault or quick stop resumes by itself."""
+        enabled = link.state is DriveState.OPERATION_ENABLED
+        if enabled and not link.was_enabled:
             link.set_point = SetPoint(cia402.PROFILE_VELOCITY_MODE)
             link.handshake.reset()
             self._identities[link.leg - 1] = None
         link.was_enabled = enabled
+
+    def _frames_of(self, link: DriveLink) -> list[tuple[int, bytes]]:
+        state = link.state
+        enabled = link.was_enabled
         set_point = link.set_point
         position_mode = set_point.mode == cia402.PROFILE_POSITION_MODE
         bits = 0

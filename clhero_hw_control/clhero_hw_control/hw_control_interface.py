@@ -218,7 +218,7 @@ class HwControlInterfaceNode(Node):
         self.master.reset_faults()
         deadline = time.monotonic() + self.master.settings.enable_timeout_s
         while time.monotonic() < deadline:
-            if all(link.state is DriveState.OPERATION_ENABLED for link in self.master.links):
+            if all(link.was_enabled for link in self.master.links):
                 response.success, response.message = True, "faults reset; every drive enabled and holding"
                 return response
             time.sleep(0.01)
