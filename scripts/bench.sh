@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Set up (once) and run a benchmark: "chain" (the gait controller chain on ideal legs) or "sim"
-# (the whole stack on MuJoCo); both when none is named. Extra options go to the script.
+# Set up (once) and run a benchmark: "chain" (the gait controller chain on ideal legs), "sim"
+# (the whole stack on MuJoCo) or "hw" (the EPOS2 cycle through the CAN hub); chain and sim when
+# none is named. Extra options go to the script.
 set -euo pipefail
 here="$(dirname "${BASH_SOURCE[0]}")"
 which="${1:-all}"
@@ -8,6 +9,7 @@ which="${1:-all}"
 case "$which" in
   chain) exec "$here/with_env.sh" python benchmarks/gait_controller_chain.py "$@" ;;
   sim) exec "$here/with_env.sh" python benchmarks/sim_stack.py "$@" ;;
+  hw) exec "$here/with_env.sh" python benchmarks/hw_bus.py "$@" ;;
   all) "$here/with_env.sh" python benchmarks/gait_controller_chain.py && exec "$here/with_env.sh" python benchmarks/sim_stack.py ;;
-  *) echo "usage: $0 [chain|sim|all] [options]" >&2; exit 2 ;;
+  *) echo "usage: $0 [chain|sim|hw|all] [options]" >&2; exit 2 ;;
 esac

@@ -250,6 +250,8 @@ class EmulatedEpos2:
             raise SdoAbortedError(0x06090030)
         elif index == obj.MODES_OF_OPERATION and value not in cia402.MODE_NAMES:
             raise SdoAbortedError(0x06090030)
+        elif index == obj.QUICK_STOP_OPTION_CODE and value not in (2, 6):
+            raise SdoAbortedError(0x06090030)  # the options emulated: 2 (then disabled), 6 (then holding)
 
     def _apply_write(self, index: int, subindex: int, value: int) -> None:
         """A value written by SDO or RPDO (stored already)."""
@@ -266,6 +268,8 @@ class EmulatedEpos2:
                 self._apply_velocity()
         elif index == obj.ERROR_HISTORY:
             self.error_history.clear()
+        elif index == obj.QUICK_STOP_OPTION_CODE:
+            self.machine.quick_stop_option = value
         elif index == obj.CONSUMER_HEARTBEAT_TIME:
             self._consumer_last_seen, self._consumer_faulted = None, False
             self._subscribe_consumer()

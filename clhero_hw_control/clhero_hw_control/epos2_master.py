@@ -324,6 +324,7 @@ class Epos2Master:
                                rad_per_s2_to_rpm_per_s(settings.quick_stop_deceleration))
                 self._download(node_id, obj.MAX_PROFILE_VELOCITY, 0, settings.max_profile_velocity_rpm)
                 self._download(node_id, obj.MOTION_PROFILE_TYPE, 0, 0)
+                self._set_quick_stop_option(link)
                 self._download(node_id, obj.MODES_OF_OPERATION, 0, cia402.PROFILE_VELOCITY_MODE)
                 self._download(node_id, obj.TARGET_VELOCITY, 0, 0)
                 link.statusword = self._upload(node_id, obj.STATUSWORD)
@@ -333,6 +334,16 @@ class Epos2Master:
                 raise DriveStartError(f"configuring {self.wiring.describe(link.leg)} failed: {error}") from error
             acceleration = rad_per_s2_to_rpm_per_s(settings.profile.acceleration)
             link.profile = (1, acceleration, acceleration)
+
+    def _set_quick_stop_option(self, link: DriveLink) -> None:
+        """Quick stop option 6: stop on the quick-stop ramp and hold there (option 2, the default,
+        switches the power stage off once stopped and a standing robot would fall). A drive that
+        refuses it keeps its own option, which is reported."""
+        try:
+            self._download(link.node_id, obj.QUICK_STOP_OPTION_CODE, 0, 6)
+        except canopen.SdoAbortedError as error:
+            self.on_event("warning", f"{link.describe()}: quick stop option 6 refused ({error}); after an "
+                                     f"emergency stop its motor is unpowered")
 
     def _subscribe(self) -> None:
         for link in self.links:

@@ -185,19 +185,22 @@ class SimObserver:
             with self._lock:
                 self.poses.append(sample)
 
-    def sim_time_of(self, stamp) -> float:
-        """A message stamp as sim time [s] (module docstring; the simulation runs at ~1x when the
-        stack is on wall time)."""
+    def sim_time_of(self, stamp) -> Optional[float]:
+        """A message stamp as sim time [s] (the simulation runs at ~1x when the stack is on wall
+        time); None while no ground truth has come to relate the two clocks."""
         seconds = rc.stamp_seconds(stamp)
         if not self._wall_stamps:
             return seconds
         wall, sim = self._clock_pair
-        return sim + (seconds - wall)
+        return None if wall == 0.0 else sim + (seconds - wall)
 
     def _on_legs(self, message: LegState) -> None:
         if not rc.has_six_legs(message):
             return
-        sample = LegSample(self.sim_time_of(message.header.stamp), tuple(message.pos), tuple(message.vel),
+        when = self.sim_time_of(message.header.stamp)
+        if when is None:
+            return
+        sample = LegSample(when, tuple(message.pos), tuple(message.vel),
                            tuple(message.torq))
         with self._lock:
             self.legs.append(sample)
@@ -209,7 +212,10 @@ class SimObserver:
             self._relay_subscription = None
 
     def _on_command(self, message: LegCommand) -> None:
-        sample = CommandSample(self.sim_time_of(message.header.stamp), message.source_pattern, tuple(message.vel),
+        when = self.sim_time_of(message.header.stamp)
+        if when is None:
+            return
+        sample = CommandSample(when, message.source_pattern, tuple(message.vel),
                                tuple(message.position_command))
         with self._lock:
             self.commands.append(sample)
@@ -220,7 +226,8 @@ class SimObserver:
             if self._last_state.get(key) == message.active_state:
                 return  # a heartbeat
             self._last_state[key] = message.active_state
-            self.state_entries.append(StateEntry(self.sim_time_of(message.header.stamp), key, message.active_state))
+            when = self.sim_time_of(message.header.stamp)
+            self.state_entries.append(StateEntry(0.0 if when is None else when, key, message.active_state))
 
     def _on_status(self, message: SimulationStatus) -> None:
         self.status = message

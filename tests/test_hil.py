@@ -1,0 +1,112 @@
+"""Hardware in the loop, separate processes: gait patterns -> command interface -> hw_control_interface
+-> CAN hub (socketcand protocol on 127.0.0.1) -> emulated EPOS2 -> MuJoCo."""
+
+from __future__ import annotations
+
+import math
+import random
+import socket
+import threading
+import time
+
+import pytest
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool
+
+from clhero_gait_controller import ros_common as rc
+from clhero_gait_controller.angles import signed_difference
+from clhero_sim_control.sim_session import SimulatedRobot
+
+pytestmark = pytest.mark.slow
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def hil_overrides(port: int, extra=()) -> list[str]:
+    """The hil profile on a hub port of this test's own (tests may run beside a bring-up)."""
+    return [f"can_hub.port={port}", f"sim_control_interface.port={port}", f"hw_control_interface.port={port}",
+            *extra]
+
+
+def test_the_tripod_walks_on_hil_as_far_per_half_step_as_on_sim(tmp_path):
+    cycles = 10
+    with SimulatedRobot(real_time_factor=0.0, log_dir=tmp_path / "sim") as robot:
+        robot.stand_up()
+        reference = robot.walk(cycles)
+    port = free_port()
+    overrides = hil_overrides(port, [f"hw_control_interface.offsets_file={tmp_path / 'offsets.json'}"])
+    with SimulatedRobot(real_time_factor=1.0, profile="hil", overrides=overrides, log_dir=tmp_path / "hil") as robot:
+        robot.stand_up()
+        walked = robot.walk(cycles)
+        status = robot.observer.status
+    per_half_step = walked.distance_m / (2 * cycles)
+    reference_per_half_step = reference.distance_m / (2 * cycles)
+    assert per_half_step == pytest.approx(reference_per_half_step, rel=0.05)
+    assert status is not None and status.commands_applied == 0  # its legs_command input is not used on hil
+
+
+def test_the_emergency_stop_halts_a_walking_robot_within_0_2_s(tmp_path):
+    port = free_port()
+    overrides = hil_overrides(port, [f"hw_control_interface.offsets_file={tmp_path / 'offsets.json'}"])
+    with SimulatedRobot(real_time_factor=1.0, profile="hil", overrides=overrides, log_dir=tmp_path / "hil") as robot:
+        robot.stand_up()
+        robot.orders.start("alternating_tripod")
+        assert robot.wait_until(lambda: robot.entries("alternating_tripod", 3), timeout=30.0)
+        time.sleep(0.3)  # in a phase, legs turning
+        assert max(abs(v) for v in robot.latest_legs().velocities) > 0.5
+        estop = robot.observer.node.create_client(SetBool, "/emergency_stop")
+        pressed = time.time()
+        response = rc.call_blocking(estop, SetBool.Request(data=True), timeout=10.0)
+        assert response is not None and response.success
+        assert robot.wait_until(lambda: max(abs(v) for v in robot.latest_legs().velocities) < 0.1, timeout=5.0)
+        legs = [sample for sample in robot.observer.legs if sample.time >= robot.observer.sim_time_of(
+            _stamp(pressed)) and max(abs(v) for v in sample.velocities) < 0.1]
+        halted_after = legs[0].time - robot.observer.sim_time_of(_stamp(pressed))
+        assert halted_after < 0.2
+        rc.call_blocking(estop, SetBool.Request(data=False), timeout=10.0)
+
+
+def _stamp(seconds: float):
+    from builtin_interfaces.msg import Time
+
+    whole = int(seconds)
+    return Time(sec=whole, nanosec=int((seconds - whole) * 1e9))
+
+
+def test_the_offset_mode_homes_legs_started_at_random_angles(tmp_path):
+    port = free_port()
+    overrides = hil_overrides(port, ["sim_control_interface.encoders_referenced=false",
+                                     f"hw_control_interface.offsets_file={tmp_path / 'offsets.json'}"])
+    patterns = ("stand_up", "offset_setting")
+    with SimulatedRobot(real_time_factor=1.0, profile="hil", overrides=overrides, log_dir=tmp_path / "hil",
+                        patterns=patterns) as robot:
+        truth: dict = {}
+        lock = threading.Lock()
+
+        def on_joints(message: JointState) -> None:
+            with lock:
+                truth.update(zip(message.name, message.position))
+
+        robot.observer.node.create_subscription(JointState, "joint_states", on_joints, 10)
+        rng = random.Random(7)
+        start = [rng.uniform(math.radians(125.0), math.radians(235.0)) for _ in range(6)]
+        assert robot.observer.set_pose(0.0, 0.0, 0.0, start).ans == 0  # chassis on the floor, legs anywhere up
+        time.sleep(0.5)
+        before = robot.latest_legs().positions
+        assert max(abs(signed_difference(a, b)) for a, b in zip(before, start)) > 0.3  # unhomed: the legs read wrong
+        result = robot.orders.start("offset_setting", "fine_velocity: 0.1")
+        assert result.ok, result.message
+        assert robot.wait_until(lambda: robot.entries("offset_setting", 4), timeout=90.0)
+        assert robot.wait_until(lambda: robot.legs_near(math.pi, math.radians(3.0)) and robot.legs_still(0.05),
+                                timeout=30.0)
+        time.sleep(0.3)
+        reported = robot.latest_legs().positions
+        with lock:
+            actual = [truth[f"leg_{leg}"] for leg in range(1, 7)]
+        errors = [math.degrees(abs(signed_difference(r, a))) for r, a in zip(reported, actual)]
+        assert max(errors) < 2.0, errors
+        assert (tmp_path / "offsets.json").exists()
