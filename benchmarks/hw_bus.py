@@ -14,8 +14,6 @@ import time
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-import canopen  # noqa: E402
-
 from clhero_hw_control.can_hub import CanHub  # noqa: E402
 from clhero_hw_control.epos2_emulator import Epos2Emulator, MotorModel  # noqa: E402
 from clhero_hw_control.epos2_master import BusSettings, Epos2Master, MasterSettings, open_network  # noqa: E402

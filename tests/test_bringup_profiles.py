@@ -71,7 +71,8 @@ def test_an_unknown_profile_name_lists_the_profiles_there_are(capsys):
         load_profile("nosuch")
     assert main(["nosuch"]) == 2
     error = capsys.readouterr().err
-    assert "no profile named 'nosuch'" in error and "hardware, hil, sim" in error and ".yaml does not exist" not in error
+    assert "no profile named 'nosuch'" in error and "hardware, hil, sim" in error
+    assert ".yaml does not exist" not in error
 
 
 def test_the_simulation_gets_a_cpu_of_its_own_where_there_are_two():

@@ -10,6 +10,7 @@ import threading
 import time
 
 import pytest
+from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
@@ -64,17 +65,10 @@ def test_the_emergency_stop_halts_a_walking_robot_within_0_2_s(tmp_path):
         assert response is not None and response.success
         assert robot.wait_until(lambda: max(abs(v) for v in robot.latest_legs().velocities) < 0.1, timeout=5.0)
         legs = [sample for sample in robot.observer.legs if sample.time >= robot.observer.sim_time_of(
-            _stamp(pressed)) and max(abs(v) for v in sample.velocities) < 0.1]
-        halted_after = legs[0].time - robot.observer.sim_time_of(_stamp(pressed))
+            Time(seconds=pressed).to_msg()) and max(abs(v) for v in sample.velocities) < 0.1]
+        halted_after = legs[0].time - robot.observer.sim_time_of(Time(seconds=pressed).to_msg())
         assert halted_after < 0.2
         rc.call_blocking(estop, SetBool.Request(data=False), timeout=10.0)
-
-
-def _stamp(seconds: float):
-    from builtin_interfaces.msg import Time
-
-    whole = int(seconds)
-    return Time(sec=whole, nanosec=int((seconds - whole) * 1e9))
 
 
 def test_the_offset_mode_homes_legs_started_at_random_angles(tmp_path):

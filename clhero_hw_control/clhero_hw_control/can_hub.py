@@ -72,11 +72,6 @@ class CanHub:
         self._clients: dict[socket.socket, _Client] = {}
         self._running = False
         self._thread: Optional[threading.Thread] = None
-        self.frames_relayed = 0
-
-    @property
-    def client_count(self) -> int:
-        return len(self._clients)
 
     def start(self) -> "CanHub":
         self._running = True
@@ -160,7 +155,6 @@ class CanHub:
 
     def _relay(self, sender: _Client, can_id: int, data: bytes) -> None:
         text = frame_text(can_id, data, time.time())
-        self.frames_relayed += 1
         for client in list(self._clients.values()):
             if client is not sender and client.raw:
                 self._queue(client, text)

@@ -197,10 +197,6 @@ class DriveStateMachine:
         return self.state in (DriveState.OPERATION_ENABLED, DriveState.QUICK_STOP_ACTIVE,
                               DriveState.FAULT_REACTION_ACTIVE)
 
-    @property
-    def enabling(self) -> bool:
-        return self._enabling_since is not None
-
     def controlword(self, word: int, now: float) -> Transition:
         previous, state = self.state, self.state
         rising_fault_reset = bool(word & CW_FAULT_RESET) and not self._last_controlword & CW_FAULT_RESET

@@ -30,6 +30,7 @@ from clhero_sim_control.simulation import RobotSimulation
 from .drive_commands import DriveWiring
 from .epos2_emulator import EmulatorSettings, Epos2Emulator, MotorModel
 from .epos2_master import BusSettings, open_network
+from .hw_control_interface import declare_bus_and_wiring
 
 #: Period of the motor model's integration and of the drives' timers [s].
 MOTOR_MODEL_PERIOD_S = 0.001
@@ -41,15 +42,7 @@ def declare_emulator_parameters(node: Node) -> tuple[BusSettings, DriveWiring, E
     def declare(*args: Any, **kwargs: Any) -> Any:
         return rc.declare_parameter(node, *args, **kwargs)
 
-    bus = BusSettings(interface=declare("interface", "socketcand", "python-can interface of the emulated bus",
-                                        read_only=True),
-                      channel=declare("channel", "can0", "CAN channel", read_only=True),
-                      host=declare("host", "127.0.0.1", "socketcand hub address", read_only=True),
-                      port=declare("port", 29536, "socketcand hub port", 1, 65535, read_only=True))
-    wiring = DriveWiring(
-        tuple(declare("leg_nodes", [6, 5, 4, 3, 2, 1], "Node id of each leg's drive, index = leg - 1",
-                      read_only=True)),
-        tuple(declare("mirrored_nodes", [1, 3, 5], "Nodes whose motor is mounted mirrored", read_only=True)))
+    bus, wiring = declare_bus_and_wiring(node, "socketcand")
     settings = EmulatorSettings(
         enable_delay_s=declare("enable_delay_s", 0.01, "Switched on -> operation enabled delay [s]", 0.0, 1.0,
                                read_only=True),
@@ -140,9 +133,7 @@ class SimulationBackend:
         return self.simulation.drives.drives[index]
 
     def joint_state(self, index: int) -> tuple[float, float, float]:
-        simulation = self.simulation
-        return (float(simulation.leg_joint_angles()[index]), float(simulation.leg_velocities()[index]),
-                float(simulation.leg_efforts()[index]))
+        return self.simulation.leg_joint_state(index)
 
 
 class HilSimulationNode(SimControlInterfaceNode):

@@ -35,7 +35,6 @@ from typing import Callable, Optional, Protocol, Sequence
 import canopen
 from canopen.sdo import SdoAbortedError
 
-from clhero_gait_controller.angles import TWO_PI
 from clhero_gait_controller.robot_geometry import NUMBER_OF_LEGS
 from clhero_sim_control.actuator_control import Drive, DriveParameters, LegDrives
 
@@ -43,13 +42,13 @@ from . import cia402
 from . import epos2_objects as obj
 from .cia402 import DriveState
 from .drive_commands import DriveWiring
-from .epos2_units import (RAD_PER_COUNT, leg_torque_to_milliamperes, rad_per_s_to_rpm, rpm_per_s_to_rad_per_s2,
-                          rpm_to_rad_per_s, to_int32)
+from .epos2_units import (RAD_PER_COUNT, int32_difference, leg_torque_to_milliamperes, rad_per_s_to_rpm,
+                          rpm_per_s_to_rad_per_s2, rpm_to_rad_per_s, to_int32)
 
 #: Serial numbers of the original robot's drives (0x1018:4), by node id.
 ORIGINAL_SERIAL_NUMBERS = {1: 0x60002998, 2: 0x60003001, 3: 0x60003002, 4: 0x60003005, 5: 0x60003010,
                            6: 0x60003013}
-NMT_OPERATIONAL, NMT_STOPPED, NMT_PRE_OPERATIONAL = 5, 4, 127
+NMT_OPERATIONAL, NMT_PRE_OPERATIONAL = 5, 127
 SYNC_COB_ID = 0x80
 HEARTBEAT_COB_BASE = 0x700
 #: Below this leg speed a drive counts as stopped [rad/s] (the end of a quick stop or fault reaction).
@@ -284,7 +283,8 @@ class EmulatedEpos2:
         if transition.fault_reset:
             self.error_register = 0
             self._send(0x80 + self.node_id, obj.EmergencyMessage(0, 0, b"").to_frame())
-        if self.machine.state is DriveState.QUICK_STOP_ACTIVE and transition.previous is not DriveState.QUICK_STOP_ACTIVE:
+        quick_stop = DriveState.QUICK_STOP_ACTIVE
+        if self.machine.state is quick_stop and transition.previous is not quick_stop:
             self._queue_stop(self._value(obj.QUICK_STOP_DECELERATION))
         if self.machine.state is not DriveState.OPERATION_ENABLED:
             return
@@ -306,11 +306,10 @@ class EmulatedEpos2:
 
     def _accept_set_point(self, word: int) -> None:
         target = self._value(obj.TARGET_POSITION)
-        base = self.goal_counts if (word & cia402.CW_RELATIVE and self.goal_counts is not None) else self.demand_counts
-        if word & cia402.CW_RELATIVE:
-            goal = base + target
-        else:
-            goal = self.demand_counts + (target - to_int32(self.demand_counts) + (1 << 31)) % (1 << 32) - (1 << 31)
+        if word & cia402.CW_RELATIVE:  # relative to the previous target (where the drive is, if none)
+            goal = (self.demand_counts if self.goal_counts is None else self.goal_counts) + target
+        else:  # the absolute 32-bit target nearest to where the drive's counter is
+            goal = self.demand_counts + int32_difference(target, to_int32(self.demand_counts))
         self.set_point_acknowledged = True
         if not word & cia402.CW_CHANGE_SET_IMMEDIATELY and not self.target_reached:
             self._buffered_goal = goal  # one-deep buffer: started when the current move ends
@@ -593,8 +592,3 @@ class Epos2Emulator:
         if self._ticker is not None:
             self._ticker.join(timeout=2.0)
             self._ticker = None
-
-
-def leg_angle_of_counts(counts: int, sense: int) -> float:
-    """The wrapped leg angle an encoder count shows when referenced (for tests and logs)."""
-    return (sense * counts * RAD_PER_COUNT) % TWO_PI

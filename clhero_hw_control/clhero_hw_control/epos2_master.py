@@ -49,8 +49,10 @@ SYNC_COB_ID = 0x80
 HEARTBEAT_COB_BASE = 0x700
 EMCY_COB_BASE = 0x80
 NMT_STATE_NAMES = {0: "boot-up", 4: "stopped", 5: "operational", 127: "pre-operational"}
-#: Bits of one CAN 2.0A frame with `size` data bytes, worst-case stuffing, 3-bit interframe space.
+
+
 def frame_bits(size: int) -> int:
+    """Bits of one CAN 2.0A frame with `size` data bytes: worst-case stuffing, 3-bit interframe space."""
     return 8 * size + 47 + (34 + 8 * size - 1) // 4
 
 
@@ -82,6 +84,8 @@ class BusSettings:
     port: int = 0  # socketcand
 
     def bus_kwargs(self) -> dict:
+        if self.interface == "udp_multicast":  # refused: its datagrams leave the machine
+            raise ValueError("udp_multicast sends to the LAN: use socketcand on 127.0.0.1 or virtual")
         kwargs: dict = {"interface": self.interface, "channel": self.channel}
         if self.interface == "socketcand":
             kwargs.update(host=self.host or "127.0.0.1", port=self.port or 29536, tcp_tune=True)
@@ -89,8 +93,6 @@ class BusSettings:
             kwargs.update(receive_own_messages=False)
         elif self.interface != "socketcan":  # socketcan's bitrate is the link's (ip link set ... bitrate)
             kwargs.update(bitrate=self.bitrate)
-        if self.interface == "udp_multicast":
-            raise ValueError("udp_multicast sends to the LAN: use socketcand on 127.0.0.1 or virtual")
         return kwargs
 
     def describe(self) -> str:
@@ -172,17 +174,24 @@ class DriveLink:
 
     @property
     def state(self) -> DriveState:
-        return decode(self.statusword)
+        return cia402.decode_state(self.statusword)
+
+    def take_state(self, values: tuple, sync: int) -> None:
+        """TxPDO1 (statusword, position, averaged current) after SYNC number `sync`."""
+        self.statusword, raw, self.current_ma = values
+        self.counts = self.unwrapper.update(raw)
+        self.state_sync = sync
+
+    def take_motion(self, values: tuple, sync: int) -> None:
+        """TxPDO2 (velocity, mode display, following error) after SYNC number `sync`."""
+        self.velocity_rpm, self.mode_display, self.following_error = values
+        self.motion_sync = sync
 
     def describe(self) -> str:
         return f"leg {self.leg} (node {self.node_id})"
 
     def reading(self) -> LegReading:
         return leg_reading(self.frame, self.counts, self.velocity_rpm, self.current_ma)
-
-
-def decode(statusword: int) -> DriveState:
-    return cia402.decode_state(statusword)
 
 
 @dataclass
@@ -348,8 +357,10 @@ class Epos2Master:
     def _subscribe(self) -> None:
         for link in self.links:
             link.heartbeat_seen = time.monotonic()  # watched from now: one that never comes is silence too
-            self.network.subscribe(obj.STATE_PDO.cob_id(link.node_id), self._state_pdo_handler(link))
-            self.network.subscribe(obj.MOTION_PDO.cob_id(link.node_id), self._motion_pdo_handler(link))
+            self.network.subscribe(obj.STATE_PDO.cob_id(link.node_id),
+                                   self._pdo_handler(obj.STATE_PDO, link.take_state))
+            self.network.subscribe(obj.MOTION_PDO.cob_id(link.node_id),
+                                   self._pdo_handler(obj.MOTION_PDO, link.take_motion))
             self.network.subscribe(EMCY_COB_BASE + link.node_id, self._emcy_handler(link))
             self.network.subscribe(HEARTBEAT_COB_BASE + link.node_id, self._heartbeat_handler(link))
 
@@ -443,28 +454,13 @@ class Epos2Master:
         return results
 
     # ================================================================= frames in (notifier thread)
-    def _state_pdo_handler(self, link: DriveLink) -> Callable:
-        unpack = obj.STATE_PDO.unpack
+    def _pdo_handler(self, layout: obj.PdoLayout, take: Callable[[tuple, int], None]) -> Callable:
+        """A TxPDO subscription: unpack the frame, hand its values and the current SYNC to `take`."""
+        def on_pdo(can_id: int, data: bytes, timestamp: float) -> None:
+            if len(data) >= layout.size:
+                take(layout.unpack(data), self._sync)
 
-        def on_state(can_id: int, data: bytes, timestamp: float) -> None:
-            if len(data) < obj.STATE_PDO.size:
-                return
-            link.statusword, raw, link.current_ma = unpack(data)
-            link.counts = link.unwrapper.update(raw)
-            link.state_sync = self._sync
-
-        return on_state
-
-    def _motion_pdo_handler(self, link: DriveLink) -> Callable:
-        unpack = obj.MOTION_PDO.unpack
-
-        def on_motion(can_id: int, data: bytes, timestamp: float) -> None:
-            if len(data) < obj.MOTION_PDO.size:
-                return
-            link.velocity_rpm, link.mode_display, link.following_error = unpack(data)
-            link.motion_sync = self._sync
-
-        return on_motion
+        return on_pdo
 
     def _emcy_handler(self, link: DriveLink) -> Callable:
         def on_emcy(can_id: int, data: bytes, timestamp: float) -> None:
@@ -475,8 +471,9 @@ class Epos2Master:
                 self.on_event("info", f"{link.describe()}: error reset")
                 return
             link.emergencies.append(message)
+            classes = ", ".join(obj.describe_error_register(message.register))
             self.on_event("error", f"{link.describe()}: EMCY 0x{message.code:04X} {message.text} (error register "
-                                   f"0x{message.register:02X}: {', '.join(obj.describe_error_register(message.register))})")
+                                   f"0x{message.register:02X}: {classes})")
             self._halt_for(f"{link.describe()} reported 0x{message.code:04X} {message.text}")
 
         return on_emcy

@@ -18,15 +18,13 @@ from __future__ import annotations
 import math
 
 from clhero_gait_controller.robot_geometry import (ENCODER_COUNTS_PER_MOTOR_TURN, GEAR_RATIO,
-                                                   TORQUE_CONSTANT_NM_PER_A)
+                                                   LEG_TORQUE_PER_AMPERE)
 
 #: Encoder counts per leg revolution (132 250).
 COUNTS_PER_LEG_TURN = ENCODER_COUNTS_PER_MOTOR_TURN * GEAR_RATIO
 RAD_PER_COUNT = 2.0 * math.pi / COUNTS_PER_LEG_TURN
 #: Motor rpm per leg rad/s (315.72); the same factor turns rad/s^2 into rpm/s.
 RPM_PER_RAD_PER_S = 60.0 / (2.0 * math.pi) * GEAR_RATIO
-#: Leg torque per motor current [N m/A].
-LEG_TORQUE_PER_AMPERE = TORQUE_CONSTANT_NM_PER_A * GEAR_RATIO
 
 INT32_RANGE = 1 << 32
 INT32_MAX = (1 << 31) - 1
@@ -98,6 +96,3 @@ class PositionUnwrapper:
             self.counts += int32_difference(raw, self._last_raw)
         self._last_raw = raw
         return self.counts
-
-    def reset(self) -> None:
-        self._last_raw = None

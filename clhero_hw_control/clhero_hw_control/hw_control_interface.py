@@ -20,6 +20,7 @@ Offsets from homing are kept in `offsets_file` (offset_store) and reloaded at st
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
 from array import array
@@ -37,6 +38,7 @@ from clhero_gait_controller.silence_watchdog import SilenceWatchdog
 from clhero_msgs.msg import DriveError, LegCommand, LegState, OffsetSetting
 from clhero_msgs.srv import GetDriveErrors
 
+from .can_hub import DEFAULT_PORT
 from .cia402 import DriveState
 from .drive_commands import DriveWiring, LegReading, ProfileDefaults
 from .epos2_master import BusSettings, DriveNotFound, DriveStartError, Epos2Master, MasterSettings
@@ -45,25 +47,36 @@ from .offset_store import OffsetFileError, default_offsets_path, load_offsets, s
 #: How often the command watchdog is checked [Hz].
 WATCHDOG_RATE_HZ = 50.0
 DIAGNOSTICS_TOPIC = "/diagnostics"
-OFFSET_SETTING_TOPIC = "offset_setting"
+
+
+def declare_bus_and_wiring(node: Node, default_interface: str) -> tuple[BusSettings, DriveWiring]:
+    """The CAN bus and the leg -> drive wiring, as ROS parameters (the interface and the emulator alike)."""
+    def declare(*args: Any, **kwargs: Any) -> Any:
+        return rc.declare_parameter(node, *args, **kwargs)
+
+    defaults, wiring = BusSettings(), DriveWiring()
+    bus = BusSettings(
+        interface=declare("interface", default_interface, "python-can interface: socketcan, pcan, kvaser, slcan, "
+                          "socketcand, virtual, ...", read_only=True),
+        channel=declare("channel", defaults.channel, "CAN channel (can0, PCAN_USBBUS1, /dev/ttyACM0, ...)",
+                        read_only=True),
+        bitrate=declare("bitrate", defaults.bitrate, "Bit rate [bit/s] (socketcan: set on the link instead)", 10000,
+                        1000000, read_only=True),
+        host=declare("host", "127.0.0.1", "socketcand server address", read_only=True),
+        port=declare("port", DEFAULT_PORT, "socketcand server port", 1, 65535, read_only=True))
+    wiring = DriveWiring(
+        tuple(declare("leg_nodes", list(wiring.leg_nodes), "CANopen node id of each leg's drive, index = leg - 1",
+                      read_only=True)),
+        tuple(declare("mirrored_nodes", list(wiring.mirrored_nodes), "Nodes whose motor turns opposite to its leg",
+                      read_only=True)))
+    return bus, wiring
 
 
 def declare_settings(node: Node) -> tuple[BusSettings, MasterSettings, DriveWiring]:
     def declare(*args: Any, **kwargs: Any) -> Any:
         return rc.declare_parameter(node, *args, **kwargs)
 
-    bus = BusSettings(
-        interface=declare("interface", "socketcan", "python-can interface: socketcan, pcan, kvaser, slcan, "
-                          "socketcand, virtual, ...", read_only=True),
-        channel=declare("channel", "can0", "CAN channel (can0, PCAN_USBBUS1, /dev/ttyACM0, ...)", read_only=True),
-        bitrate=declare("bitrate", 1000000, "Bit rate [bit/s] (socketcan: set on the link instead)", 10000, 1000000,
-                        read_only=True),
-        host=declare("host", "127.0.0.1", "socketcand server address", read_only=True),
-        port=declare("port", 29536, "socketcand server port", 1, 65535, read_only=True))
-    wiring = DriveWiring(
-        tuple(declare("leg_nodes", [6, 5, 4, 3, 2, 1], "CANopen node id of each leg's drive, index = leg - 1",
-                      read_only=True)),
-        tuple(declare("mirrored_nodes", [1, 3, 5], "Nodes whose motor turns opposite to its leg", read_only=True)))
+    bus, wiring = declare_bus_and_wiring(node, BusSettings().interface)
     settings = MasterSettings(
         cycle_rate_hz=declare("cycle_rate_hz", 200.0, "SYNC + PDO cycle rate (and legs_state rate) [Hz]", 1.0, 1000.0,
                               read_only=True),
@@ -124,7 +137,7 @@ class HwControlInterfaceNode(Node):
         self._watchdog_clock = rc.actuator_clock(self)
         self._offsets_lock = threading.Lock()
         self.create_subscription(LegCommand, rc.LEGS_COMMAND, self._on_command, rc.COMMAND_QOS)
-        self.create_subscription(OffsetSetting, OFFSET_SETTING_TOPIC, self._on_offset_setting, 10)
+        self.create_subscription(OffsetSetting, rc.OFFSET_SETTING, self._on_offset_setting, 10)
         self.create_subscription(Bool, rc.EMERGENCY_STOP_ACTIVE, self._on_emergency_stop, rc.LATCHED_QOS)
         self.create_service(GetDriveErrors, "~/get_drive_errors", self._on_get_drive_errors)
         self.create_service(Trigger, "~/reset_faults", self._on_reset_faults)
@@ -175,12 +188,12 @@ class HwControlInterfaceNode(Node):
 
     def _on_offset_setting(self, message: OffsetSetting) -> None:
         if len(message.leg_id) != len(message.actual_pos) or not message.leg_id:
-            self.get_logger().error(f"dropping an {OFFSET_SETTING_TOPIC}: {len(message.leg_id)} leg ids, "
+            self.get_logger().error(f"dropping an {rc.OFFSET_SETTING}: {len(message.leg_id)} leg ids, "
                                     f"{len(message.actual_pos)} angles")
             return
         bad = [leg for leg in message.leg_id if leg not in LEG_IDS]
         if bad:
-            self.get_logger().error(f"dropping an {OFFSET_SETTING_TOPIC}: leg ids {bad} are not 1..6")
+            self.get_logger().error(f"dropping an {rc.OFFSET_SETTING}: leg ids {bad} are not 1..6")
             return
         with self._offsets_lock:
             for leg, angle in zip(message.leg_id, message.actual_pos):
@@ -277,8 +290,6 @@ class HwControlInterfaceNode(Node):
 
 
 def main(args: Optional[list[str]] = None) -> None:
-    import sys
-
     try:
         rc.run_node_main(HwControlInterfaceNode, args)
     except (DriveNotFound, DriveStartError, ValueError) as error:

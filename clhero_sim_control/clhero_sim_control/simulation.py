@@ -192,6 +192,12 @@ class RobotSimulation:
     def leg_efforts_list(self) -> list[float]:
         return self.data.actuator_force[self._actuators].tolist()
 
+    def leg_joint_state(self, index: int) -> tuple[float, float, float]:
+        """(unwrapped angle [rad], velocity [rad/s], motor torque [N m]) of the leg at index (= leg - 1)."""
+        data = self.data
+        return (float(data.qpos[self._hip_qpos[index]]), float(data.qvel[self._hip_dof[index]]),
+                float(data.actuator_force[self._actuators[index]]))
+
     def leg_joint_angles(self) -> np.ndarray:
         """Leg angles as integrated (unwrapped) [rad]."""
         return self.data.qpos[self._hip_qpos].copy()

@@ -24,14 +24,14 @@ from typing import Optional
 
 from clhero_msgs.msg import OffsetSetting
 
+from .. import ros_common as rc
 from ..clhero_robot import ClheroRobot
 from ..pattern_args import ArgSpec
 from ..pattern_host import pattern_main
-from ..robot_geometry import ALL_LEGS, GEAR_RATIO, THESIS_MAX_TAKE_OFF_RAD, TORQUE_CONSTANT_NM_PER_A
+from ..robot_geometry import ALL_LEGS, LEG_TORQUE_PER_AMPERE, THESIS_MAX_TAKE_OFF_RAD
 from .common import SETTLING_TOLERANCE_DEG, STATE_RATE_HZ, declare_in_position_tolerance, move_and_wait
 
 PATTERN_NAME = "offset_setting"
-OFFSET_SETTING_TOPIC = "offset_setting"
 COARSE, BACK_OFF, FINE, STAND_BY, FAILED = 1, 2, 3, 4, 5
 
 ARGS = [
@@ -62,15 +62,15 @@ def motor_currents(robot: ClheroRobot) -> tuple[float, ...]:
     state = robot.leg_state()
     if state.currents:
         return state.currents
-    return tuple(torque / (TORQUE_CONSTANT_NM_PER_A * GEAR_RATIO) for torque in state.efforts)
+    return tuple(torque / LEG_TORQUE_PER_AMPERE for torque in state.efforts)
 
 
 def build(**robot_kwargs) -> ClheroRobot:
     robot = ClheroRobot(PATTERN_NAME, args=ARGS, **robot_kwargs)
     tolerance = declare_in_position_tolerance(robot, SETTLING_TOLERANCE_DEG)
-    publisher = robot.node.create_publisher(OffsetSetting, OFFSET_SETTING_TOPIC, 10)
+    publisher = robot.node.create_publisher(OffsetSetting, rc.OFFSET_SETTING, 10)
 
-    def approach(velocity_arg: str, threshold_arg: str, next_state: int) -> None:
+    def approach(robot: ClheroRobot, velocity_arg: str, threshold_arg: str, next_state: int) -> None:
         velocity, threshold = -robot.arg(velocity_arg), robot.arg(threshold_arg)
         reference = robot.arg("reference_angle")
         robot.set_leg_velocity(ALL_LEGS, velocity)
@@ -109,12 +109,12 @@ def build(**robot_kwargs) -> ClheroRobot:
                       tolerance, next_state=None)
 
     def failed(robot: ClheroRobot) -> None:
-        for _ in robot.state_loop(rate_hz=STATE_RATE_HZ):
-            pass  # holding: the legs were halted when the approach gave up
+        move_and_wait(robot, {}, tolerance, next_state=None)  # hold: the legs were halted when it gave up
 
-    robot.attach_state(COARSE, lambda robot: approach("coarse_velocity", "coarse_threshold", BACK_OFF), initial=True)
+    robot.attach_state(COARSE, lambda robot: approach(robot, "coarse_velocity", "coarse_threshold", BACK_OFF),
+                       initial=True)
     robot.attach_state(BACK_OFF, back_off)
-    robot.attach_state(FINE, lambda robot: approach("fine_velocity", "fine_threshold", STAND_BY))
+    robot.attach_state(FINE, lambda robot: approach(robot, "fine_velocity", "fine_threshold", STAND_BY))
     robot.attach_state(STAND_BY, stand_by)
     robot.attach_state(FAILED, failed)
     robot.buffer_commands(True)
