@@ -10,13 +10,11 @@ import threading
 import time
 
 import pytest
-from rclpy.time import Time
 from sensor_msgs.msg import JointState
-from std_srvs.srv import SetBool
 
-from clhero_gait_controller import ros_common as rc
 from clhero_gait_controller.angles import signed_difference
 from clhero_sim_control.sim_session import SimulatedRobot
+from robot_checks import assert_halted
 
 pytestmark = pytest.mark.slow
 
@@ -59,16 +57,10 @@ def test_the_emergency_stop_halts_a_walking_robot_within_0_2_s(tmp_path):
         assert robot.wait_until(lambda: robot.entries("alternating_tripod", 3), timeout=30.0)
         time.sleep(0.3)  # in a phase, legs turning
         assert max(abs(v) for v in robot.latest_legs().velocities) > 0.5
-        estop = robot.observer.node.create_client(SetBool, "/emergency_stop")
-        pressed = time.time()
-        response = rc.call_blocking(estop, SetBool.Request(data=True), timeout=10.0)
-        assert response is not None and response.success
-        assert robot.wait_until(lambda: max(abs(v) for v in robot.latest_legs().velocities) < 0.1, timeout=5.0)
-        legs = [sample for sample in robot.observer.legs if sample.time >= robot.observer.sim_time_of(
-            Time(seconds=pressed).to_msg()) and max(abs(v) for v in sample.velocities) < 0.1]
-        halted_after = legs[0].time - robot.observer.sim_time_of(Time(seconds=pressed).to_msg())
-        assert halted_after < 0.2
-        rc.call_blocking(estop, SetBool.Request(data=False), timeout=10.0)
+        requested_at = robot.sim_time()
+        ok, message = robot.orders.set_emergency_stop(True)
+        assert ok, message
+        assert_halted(robot, requested_at, within=0.2)  # the sim profile's definition of halted
 
 
 def test_the_offset_mode_homes_legs_started_at_random_angles(tmp_path):

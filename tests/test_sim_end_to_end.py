@@ -8,12 +8,12 @@ import math
 import pytest
 import rclpy
 
-from clhero_gait_controller.angles import angular_distance
 from clhero_gait_controller.leg_geometry import geometric_half_step
 from clhero_gait_controller.response_codes import ControlAnswer
 from clhero_gait_controller.robot_geometry import HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, LEG_SHAPES
 from clhero_sim_control.sim_session import SimulatedRobot
 from clhero_sim_control.sim_session import unwrap_yaw_change
+from robot_checks import assert_halted
 
 pytestmark = pytest.mark.slow
 
@@ -61,19 +61,6 @@ def cycles(robot: SimulatedRobot, pattern: str, count: int, since: float) -> lis
 def advance(robot: SimulatedRobot, start_time: float, end_time: float) -> tuple[float, float]:
     """(distance along the start heading, drift across it) between two sim times."""
     return robot.pose_at(start_time).moved_to(robot.pose_at(end_time))
-
-
-def assert_halted(robot: SimulatedRobot, since: float, within: float) -> None:
-    """From since + within on, no leg turns on (the body may still rock on its compliant legs:
-    the joint velocities are relative to it) and the chassis stays where it is."""
-    robot.wait_sim_time(within + 0.6)
-    start, end = since + within, since + within + 0.5
-    legs = [sample for sample in list(robot.observer.legs) if start <= sample.time <= end]
-    assert len(legs) > 10
-    turned = max(angular_distance(a, b) for a, b in zip(legs[0].positions, legs[-1].positions))
-    assert turned < math.radians(3.0), f"a leg turned {math.degrees(turned):.1f} deg after the halt"
-    moved = math.hypot(robot.pose_at(end).x - robot.pose_at(start).x, robot.pose_at(end).y - robot.pose_at(start).y)
-    assert moved < 0.01, f"the chassis moved {moved * 1000:.0f} mm after the halt"
 
 
 def test_stand_up_ends_with_every_leg_within_3_deg_of_0(robot):

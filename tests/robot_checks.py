@@ -1,0 +1,21 @@
+"""Checks on a running SimulatedRobot that several end-to-end suites share (sim and hil profiles)."""
+
+from __future__ import annotations
+
+import math
+
+from clhero_gait_controller.angles import angular_distance
+from clhero_sim_control.sim_session import SimulatedRobot
+
+
+def assert_halted(robot: SimulatedRobot, since: float, within: float) -> None:
+    """From since + within on (sim time), no leg turns on (the body may still rock on its compliant
+    legs: the joint velocities are relative to it) and the chassis stays where it is."""
+    robot.wait_sim_time(within + 0.6)
+    start, end = since + within, since + within + 0.5
+    legs = [sample for sample in list(robot.observer.legs) if start <= sample.time <= end]
+    assert len(legs) > 10
+    turned = max(angular_distance(a, b) for a, b in zip(legs[0].positions, legs[-1].positions))
+    assert turned < math.radians(3.0), f"a leg turned {math.degrees(turned):.1f} deg after the halt"
+    moved = math.hypot(robot.pose_at(end).x - robot.pose_at(start).x, robot.pose_at(end).y - robot.pose_at(start).y)
+    assert moved < 0.01, f"the chassis moved {moved * 1000:.0f} mm after the halt"
