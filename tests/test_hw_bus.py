@@ -127,6 +127,7 @@ def test_a_re_sent_command_changes_nothing(rig):
         time.sleep(0.02)
     assert wait_for(lambda: all(abs(r.position - 2.0) < 0.01 for r in rig.latest()))
     assert all(angle > start for angle, start in zip(rig.model.angles, halfway))  # never restarted or reversed
+    assert [drive.set_points_accepted for drive in rig.emulator.drives.values()] == [1] * 6  # one set-point each
 
 
 def test_an_injected_fault_is_reported_halts_the_robot_and_is_reset_on_request(rig):

@@ -151,6 +151,7 @@ class EmulatedEpos2:
         self.halted = False
         self.set_point_acknowledged = False
         self.goal_counts: Optional[int] = None  # profile position: the accepted target (unbounded)
+        self.set_points_accepted = 0  # profile-position set-points taken (rising edges of bit 4)
         self._buffered_goal: Optional[int] = None
         self.error_register = 0
         self.error_history: list[int] = []
@@ -311,6 +312,7 @@ class EmulatedEpos2:
         else:  # the absolute 32-bit target nearest to where the drive's counter is
             goal = self.demand_counts + int32_difference(target, to_int32(self.demand_counts))
         self.set_point_acknowledged = True
+        self.set_points_accepted += 1
         if not word & cia402.CW_CHANGE_SET_IMMEDIATELY and not self.target_reached:
             self._buffered_goal = goal  # one-deep buffer: started when the current move ends
             return
