@@ -126,6 +126,7 @@ def test_emcy_frames_and_registers_are_decoded():
     message = obj.EmergencyMessage.from_frame(bytes([0x11, 0x86, 0x81, 0, 0, 0, 0, 0]))
     assert (message.code, message.register, message.text) == (0x8611, 0x81, "following error")
     assert obj.describe_error_register(0x81) == ["generic error", "motion error (maxon)"]
+    assert obj.describe_error_register(0x12) == ["current error", "communication error"]
     assert obj.describe_emcy(0x8130) == "CAN life guard / heartbeat error"
     assert obj.describe_emcy(0x3999) == "unknown voltage error 0x3999"
     assert obj.EmergencyMessage.from_frame(b"\x01") is None
@@ -191,8 +192,10 @@ def test_offsets_round_trip_and_refuse_another_wiring(tmp_path):
     assert load_offsets(path, wiring) == [0.0] * 6  # no file yet
     save_offsets(path, [0.1, 0.2, 0.3, 0.4, 0.5, 0.6], wiring)
     assert load_offsets(path, wiring) == [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]
-    with pytest.raises(OffsetFileError, match="not this wiring"):
-        load_offsets(path, DriveWiring((1, 2, 3, 4, 5, 6), ()))
+    with pytest.raises(OffsetFileError, match="not this wiring"):  # other nodes, same mirrored ones
+        load_offsets(path, DriveWiring((1, 2, 3, 4, 5, 6), (1, 3, 5)))
+    with pytest.raises(OffsetFileError, match="not this wiring"):  # same nodes, other mirrored ones
+        load_offsets(path, DriveWiring(DriveWiring().leg_nodes, (2, 4, 6)))
     path.write_text(json.dumps({"format": 1, "leg_nodes": [6, 5, 4, 3, 2, 1], "mirrored_nodes": [1, 3, 5],
                                 "offsets_rad": {"1": "nan"}}))
     with pytest.raises(OffsetFileError, match="leg 1"):
