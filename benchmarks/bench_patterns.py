@@ -22,9 +22,7 @@ from clhero_gait_controller.pattern_host import run_patterns
 from clhero_gait_controller.robot_geometry import ALL_LEGS
 from clhero_msgs.msg import LegCommand, LegState
 
-KEYS = 1000
 BASE_VELOCITY = 1.0
-KEY_STEP = 1.0e-4
 
 
 def main() -> None:
@@ -32,6 +30,8 @@ def main() -> None:
     parser.add_argument("--output", required=True)
     parser.add_argument("--patterns", type=int, default=6)
     parser.add_argument("--command-rate-hz", type=float, default=100.0)
+    parser.add_argument("--keys", type=int, default=1000, help="distinct velocities the commands cycle through")
+    parser.add_argument("--key-step", type=float, default=1.0e-4, help="velocity between two keys [rad/s]")
     options = parser.parse_args(remove_ros_args()[1:])
     rclpy.init()
     sent: dict[int, float] = {}
@@ -39,14 +39,16 @@ def main() -> None:
     state_arrivals: list[float] = []
     lock = threading.Lock()
     sequence = [0]
+    send_log: list[tuple[int, float]] = []  # (key, CLOCK_MONOTONIC before send_commands) of every command
 
     def state_1(robot: ClheroRobot) -> None:
         for _ in robot.state_loop(rate_hz=options.command_rate_hz):
-            key = sequence[0] % KEYS
+            key = sequence[0] % options.keys
             sequence[0] += 1
-            robot.set_leg_velocity(ALL_LEGS, BASE_VELOCITY + key * KEY_STEP)
+            robot.set_leg_velocity(ALL_LEGS, BASE_VELOCITY + key * options.key_step)
             with lock:
                 sent[key] = time.monotonic()
+                send_log.append((key, sent[key]))
             robot.send_commands()
 
     robots = []
@@ -60,7 +62,7 @@ def main() -> None:
         now = time.monotonic()
         if not message.source_pattern:
             return
-        key = round((message.vel[0] - BASE_VELOCITY) / KEY_STEP)
+        key = round((message.vel[0] - BASE_VELOCITY) / options.key_step)
         with lock:
             start = sent.pop(key, None)
             if start is not None:
@@ -76,7 +78,7 @@ def main() -> None:
     finally:
         with open(options.output, "w") as handle:
             json.dump({"latencies_s": latencies, "state_arrivals_s": state_arrivals,
-                       "commands_sent": sequence[0]}, handle)
+                       "commands_sent": sequence[0], "send_log": send_log}, handle)
         for robot in robots:
             robot.node.destroy_node()
         if rclpy.ok():

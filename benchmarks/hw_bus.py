@@ -1,24 +1,53 @@
-"""Benchmark of the EPOS2 path: the SYNC + PDO cycle through the CAN hub (socketcand protocol on
-127.0.0.1) to six emulated drives (motor model), at 100, 200 and 500 Hz.
+"""Benchmark of the EPOS2 path (not a test: it prints figures). Three parts:
 
-Prints, per rate: achieved cycle rate, share of complete cycles (all 12 TPDOs back before the
-next SYNC), frames per cycle, bus load against 1 Mbit/s (worst-case stuffing), and the CPU of this
-process (master, hub and emulator together: an upper bound for hw_control_interface alone).
+1. cycle: the SYNC + PDO cycle through the CAN hub (socketcand protocol on 127.0.0.1) to six
+   emulated drives (motor model), in this process, at 100, 200 and 500 Hz: achieved cycle rate,
+   share of complete cycles (all 12 TPDOs back before the next SYNC), frames per cycle, bus load
+   against 1 Mbit/s (worst-case stuffing), CPU of master + hub + emulator together.
+2. command: the real path in separate processes (gait pattern interface, command interface, a
+   pattern commanding at 20 Hz, hw_control_interface at 200 Hz, the hub, the emulator): latency
+   from the pattern's send_commands to the RxPDO1 frame on the bus that carries the new velocity
+   (a listener on the hub), and the CPU of each process.
+3. hil: the hil profile walking (4 tripod cycles): the simulation's measured real-time factor
+   (it runs on wall time, target 1) and the CPU of each process.
+
+    ./scripts/bench.sh hw [--parts cycle,command,hil]
 """
 
 from __future__ import annotations
 
+import argparse
+import json
 import os
+import pathlib
 import resource
+import socket
+import struct
+import sys
+import tempfile
+import threading
 import time
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
 
+import can  # noqa: E402
+import rclpy  # noqa: E402
+from gait_controller_chain import cpu_percent, percentile  # noqa: E402
+
+from clhero_gait_controller.bringup import share_file  # noqa: E402
+from clhero_gait_controller.commander import GaitCommander  # noqa: E402
+from clhero_gait_controller.processes import NodeProcess  # noqa: E402
+from clhero_hw_control import epos2_objects as obj  # noqa: E402
+from clhero_hw_control.epos2_units import RPM_PER_RAD_PER_S  # noqa: E402
 from clhero_hw_control.can_hub import CanHub  # noqa: E402
 from clhero_hw_control.epos2_emulator import Epos2Emulator, MotorModel  # noqa: E402
 from clhero_hw_control.epos2_master import BusSettings, Epos2Master, MasterSettings, open_network  # noqa: E402
 
 SECONDS_PER_RATE = 5.0
+COMMAND_RATE_HZ = 20.0
+KEYS, KEY_STEP = 300, 0.01  # the pattern's velocities: 1 + key * 0.01 rad/s (3 rpm apart at the motor)
 
 
 def cpu_seconds() -> float:
@@ -55,10 +84,151 @@ def measure(rate: float) -> str:
             f"{100.0 * load:4.1f} % of 1 Mbit/s, CPU (master + hub + emulator) {100.0 * cpu / wall:4.1f} % of a core")
 
 
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def measure_command_path(seconds: float) -> None:
+    work = pathlib.Path(tempfile.mkdtemp(prefix="clhero_hw_bench_"))
+    port = free_port()
+    on_hub = ["-p", f"port:={port}"]
+    processes = [
+        NodeProcess.executable("clhero_hw_control", "can_hub", on_hub, log_path=work / "hub.log"),
+        NodeProcess.executable("clhero_hw_control", "epos2_emulator",
+                               ["--params-file", str(share_file("clhero_hw_control/config/epos2_emulator.yaml")),
+                                *on_hub], log_path=work / "emulator.log"),
+        NodeProcess.executable("clhero_hw_control", "hw_control_interface",
+                               ["--params-file", str(share_file("clhero_hw_control/config/hw_control.yaml")),
+                                "-p", "interface:=socketcand", *on_hub, "-p", f"offsets_file:={work / 'offsets.json'}"],
+                               log_path=work / "hw.log"),
+        NodeProcess.executable("clhero_gait_controller", "gait_pattern_interface", log_path=work / "gpi.log"),
+        NodeProcess.executable("clhero_gait_controller", "command_interface", log_path=work / "ci.log"),
+        NodeProcess("pattern", [sys.executable, str(pathlib.Path(__file__).with_name("bench_patterns.py")),
+                                "--output", str(work / "pattern.json"), "--patterns", "1", "--command-rate-hz",
+                                str(COMMAND_RATE_HZ), "--keys", str(KEYS), "--key-step", str(KEY_STEP)],
+                    log_path=work / "pattern.log"),
+    ]
+    changes: list[tuple[float, int]] = []  # (CLOCK_MONOTONIC, rpm) of leg 1's target velocity on the bus
+    running = True
+
+    def listen() -> None:
+        bus = can.Bus(interface="socketcand", host="127.0.0.1", port=port, channel="can0", tcp_tune=True)
+        cob, last = obj.COMMAND_PDO.cob_id(6), None  # leg 1's drive, node 6 (not mirrored)
+        try:
+            while running:
+                message = bus.recv(0.1)
+                if message is not None and message.arbitration_id == cob:
+                    rpm = struct.unpack_from("<Hbi", bytes(message.data))[2]
+                    if rpm != last:
+                        changes.append((time.monotonic(), rpm))
+                        last = rpm
+        finally:
+            bus.shutdown()
+
+    rclpy.init()
+    commander = GaitCommander("hw_bench_commander")
+    listener = threading.Thread(target=listen, daemon=True)
+    try:
+        if not commander.wait_for_patterns(["bench_1"], timeout=60.0):
+            print(f"  the pattern did not register within 60 s (logs in {work})")
+            return
+        listener.start()
+        time.sleep(2.0)
+        idle = cpu_percent(processes, 3.0)
+        if not commander.start("bench_1").ok:
+            print("  the pattern's start was refused")
+            return
+        time.sleep(1.0)
+        active = cpu_percent(processes, seconds)
+        commander.stop("bench_1")
+    finally:
+        running = False
+        commander.close()
+        for process in reversed(processes):
+            process.stop()
+        rclpy.shutdown()
+        listener.join(timeout=2.0)
+    send_log = json.loads((work / "pattern.json").read_text())["send_log"]
+    latencies = []
+    position = 0
+    for key, sent in send_log:
+        while position < len(changes) and changes[position][0] < sent:
+            position += 1
+        for seen, rpm in changes[position:position + 5]:
+            if round((rpm / RPM_PER_RAD_PER_S - 1.0) / KEY_STEP) == key:
+                latencies.append(seen - sent)
+                break
+    latencies_ms = sorted(1000.0 * value for value in latencies)
+    if latencies_ms:
+        print(f"  send_commands -> RxPDO1 on the bus over {len(latencies_ms)} of {len(send_log)} commands: "
+              f"p50 {percentile(latencies_ms, 0.5):.1f} ms, p99 {percentile(latencies_ms, 0.99):.1f} ms, "
+              f"max {latencies_ms[-1]:.1f} ms")
+    else:
+        print(f"  no command seen on the bus (logs in {work})")
+    print("  CPU per process [% of one core]    idle    active (200 Hz cycle, 20 Hz commands)")
+    for name in idle:
+        print(f"    {name:<28} {idle[name]:6.1f}  {active[name]:6.1f}")
+
+
+def measure_hil(cycles: int = 4) -> None:
+    from clhero_sim_control.sim_session import SimulatedRobot
+
+    work = pathlib.Path(tempfile.mkdtemp(prefix="clhero_hil_bench_"))
+    port = free_port()
+    overrides = [f"can_hub.port={port}", f"sim_control_interface.port={port}", f"hw_control_interface.port={port}",
+                 f"hw_control_interface.offsets_file={work / 'offsets.json'}"]
+    factors: list[float] = []
+    with SimulatedRobot(real_time_factor=1.0, profile="hil", overrides=overrides, log_dir=work) as robot:
+        robot.stand_up()
+        sampling = True
+
+        def sample() -> None:
+            seen = None
+            while sampling:
+                status = robot.observer.status
+                if status is not None and status is not seen:
+                    factors.append(status.real_time_factor)
+                    seen = status
+                time.sleep(0.02)
+
+        sampler = threading.Thread(target=sample, daemon=True)
+        processes = list(robot.bringup.processes.values())
+        before = {process.name: process.cpu_seconds() for process in processes}
+        started = time.monotonic()
+        sampler.start()
+        walk = robot.walk(cycles)
+        sampling = False
+        sampler.join()
+        elapsed = time.monotonic() - started
+        cpu = {process.name: 100.0 * (process.cpu_seconds() - before[process.name]) / elapsed
+               for process in processes}
+    factors = factors[2:]  # the first windows straddle the stand-up
+    print(f"  {cycles} tripod cycles, {walk.distance_m:.3f} m in {walk.duration_s:.2f} s of sim time; the "
+          f"simulation's real-time factor over {len(factors)} status windows (0.1 s): mean "
+          f"{sum(factors) / len(factors):.3f}, min {min(factors):.3f} (target >= 0.98)")
+    print("  CPU per process while walking [% of one core]")
+    for name, value in cpu.items():
+        print(f"    {name:<28} {value:6.1f}")
+
+
 def main() -> None:
-    print(f"EPOS2 cycle through the CAN hub to six emulated drives, {SECONDS_PER_RATE:g} s per rate")
-    for rate in (100.0, 200.0, 500.0):
-        print(measure(rate), flush=True)
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--parts", default="cycle,command,hil", help="comma-separated: cycle, command, hil")
+    parser.add_argument("--duration-s", type=float, default=10.0, help="measuring window of the command part")
+    options = parser.parse_args()
+    parts = options.parts.split(",")
+    if "cycle" in parts:
+        print(f"1. EPOS2 cycle through the CAN hub to six emulated drives, {SECONDS_PER_RATE:g} s per rate")
+        for rate in (100.0, 200.0, 500.0):
+            print("  " + measure(rate), flush=True)
+    if "command" in parts:
+        print("2. The command path in separate processes", flush=True)
+        measure_command_path(options.duration_s)
+    if "hil" in parts:
+        print("3. The hil profile walking", flush=True)
+        measure_hil()
 
 
 if __name__ == "__main__":

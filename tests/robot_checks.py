@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import socket
 
 from clhero_gait_controller.angles import angular_distance
 from clhero_sim_control.sim_session import SimulatedRobot
@@ -19,3 +20,16 @@ def assert_halted(robot: SimulatedRobot, since: float, within: float) -> None:
     assert turned < math.radians(3.0), f"a leg turned {math.degrees(turned):.1f} deg after the halt"
     moved = math.hypot(robot.pose_at(end).x - robot.pose_at(start).x, robot.pose_at(end).y - robot.pose_at(start).y)
     assert moved < 0.01, f"the chassis moved {moved * 1000:.0f} mm after the halt"
+
+
+def free_port() -> int:
+    """A TCP port free on 127.0.0.1 now (a CAN hub of the test's own)."""
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def hil_overrides(port: int, extra=()) -> list[str]:
+    """The hil profile on a hub port of the test's own (tests may run beside a bring-up)."""
+    return [f"can_hub.port={port}", f"sim_control_interface.port={port}", f"hw_control_interface.port={port}",
+            *extra]

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import math
 import random
-import socket
 import threading
 import time
 
@@ -14,21 +13,9 @@ from sensor_msgs.msg import JointState
 
 from clhero_gait_controller.angles import signed_difference
 from clhero_sim_control.sim_session import SimulatedRobot
-from robot_checks import assert_halted
+from robot_checks import free_port, hil_overrides
 
 pytestmark = pytest.mark.slow
-
-
-def free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
-
-
-def hil_overrides(port: int, extra=()) -> list[str]:
-    """The hil profile on a hub port of this test's own (tests may run beside a bring-up)."""
-    return [f"can_hub.port={port}", f"sim_control_interface.port={port}", f"hw_control_interface.port={port}",
-            *extra]
 
 
 def test_the_tripod_walks_on_hil_as_far_per_half_step_as_on_sim(tmp_path):
@@ -46,21 +33,6 @@ def test_the_tripod_walks_on_hil_as_far_per_half_step_as_on_sim(tmp_path):
     reference_per_half_step = reference.distance_m / (2 * cycles)
     assert per_half_step == pytest.approx(reference_per_half_step, rel=0.05)
     assert status is not None and status.commands_applied == 0  # its legs_command input is not used on hil
-
-
-def test_the_emergency_stop_halts_a_walking_robot_within_0_2_s(tmp_path):
-    port = free_port()
-    overrides = hil_overrides(port, [f"hw_control_interface.offsets_file={tmp_path / 'offsets.json'}"])
-    with SimulatedRobot(real_time_factor=1.0, profile="hil", overrides=overrides, log_dir=tmp_path / "hil") as robot:
-        robot.stand_up()
-        robot.orders.start("alternating_tripod")
-        assert robot.wait_until(lambda: robot.entries("alternating_tripod", 3), timeout=30.0)
-        time.sleep(0.3)  # in a phase, legs turning
-        assert max(abs(v) for v in robot.latest_legs().velocities) > 0.5
-        requested_at = robot.sim_time()
-        ok, message = robot.orders.set_emergency_stop(True)
-        assert ok, message
-        assert_halted(robot, requested_at, within=0.2)  # the sim profile's definition of halted
 
 
 def test_the_offset_mode_homes_legs_started_at_random_angles(tmp_path):

@@ -1,5 +1,6 @@
-"""The full ROS 2 chain on MuJoCo (bring-up profile `sim`, separate processes, sim time, faster
-than real time): the walking patterns, orders, emergency stop and the simulation's services."""
+"""The full ROS 2 chain on MuJoCo in separate processes: the walking patterns, orders, emergency
+stop and the simulation's services, on the `sim` profile (sim time, faster than real time) and on
+the `hil` profile (the hardware interface over CAN to emulated EPOS2 drives, wall time)."""
 
 from __future__ import annotations
 
@@ -13,22 +14,28 @@ from clhero_gait_controller.response_codes import ControlAnswer
 from clhero_gait_controller.robot_geometry import HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, LEG_SHAPES
 from clhero_sim_control.sim_session import SimulatedRobot
 from clhero_sim_control.sim_session import unwrap_yaw_change
-from robot_checks import assert_halted
+from robot_checks import assert_halted, free_port, hil_overrides
 
 pytestmark = pytest.mark.slow
 
-#: Faster than real time, slow enough that a loaded 2-core machine keeps the loop closed.
-REAL_TIME_FACTOR = 3.0
+#: Faster than real time, slow enough that a loaded 2-core machine keeps the loop closed. The hil
+#: profile (hardware interface over CAN to emulated drives on MuJoCo) runs on wall time: 1x.
+REAL_TIME_FACTORS = {"sim": 3.0, "hil": 1.0}
 TIMEOUT_S = 60.0
 C160 = LEG_SHAPES["c160"]
 
 
-@pytest.fixture(scope="module")
-def robot(tmp_path_factory):
+@pytest.fixture(scope="module", params=sorted(REAL_TIME_FACTORS, reverse=True))
+def robot(request, tmp_path_factory):
+    """The whole stack on the sim profile, then on the hil profile: every test runs on both."""
+    profile = request.param
     context = rclpy.context.Context()
     rclpy.init(context=context)
-    simulated = SimulatedRobot(real_time_factor=REAL_TIME_FACTOR, context=context,
-                               log_dir=tmp_path_factory.mktemp("sim_logs"))
+    logs = tmp_path_factory.mktemp(f"{profile}_logs")
+    overrides = hil_overrides(free_port(), [f"hw_control_interface.offsets_file={logs / 'offsets.json'}"]) \
+        if profile == "hil" else []
+    simulated = SimulatedRobot(real_time_factor=REAL_TIME_FACTORS[profile], profile=profile, overrides=overrides,
+                               context=context, log_dir=logs)
     simulated.start()
     yield simulated
     simulated.close()

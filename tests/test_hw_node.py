@@ -1,0 +1,180 @@
+"""hw_control_interface as a ROS node (real DDS, in-process) against six emulated drives on a virtual bus:
+legs_command in, legs_state out, /diagnostics, the services, homing offsets, the e-stop, the watchdog."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import threading
+import time
+
+import canopen
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.parameter import Parameter
+from std_msgs.msg import Bool
+from std_srvs.srv import Trigger
+
+from clhero_gait_controller import ros_common as rc
+from clhero_gait_controller.leg_commands import LegCommandSet
+from clhero_hw_control.epos2_emulator import Epos2Emulator, MotorModel
+from clhero_hw_control.hw_control_interface import HwControlInterfaceNode
+from clhero_msgs.msg import LegCommand, LegState, OffsetSetting
+from clhero_msgs.srv import GetDriveErrors
+
+_channels = itertools.count()
+WAIT_S = 5.0
+
+
+class NodeRig:
+    """The node, its emulated drives (motor model) and a probe node, in one rclpy context."""
+
+    def __init__(self, context, tmp_path) -> None:
+        self.channel = f"hw_node_{next(_channels)}_{time.monotonic_ns()}"
+        self.network = canopen.Network()
+        self.network.connect(interface="virtual", channel=self.channel, receive_own_messages=False)
+        self.model = MotorModel(initial_angles=[1.0] * 6)
+        self.emulator = Epos2Emulator(self.network, self.model)
+        self.emulator.start_ticker(0.001, self.model.advance)
+        self.offsets_file = tmp_path / "offsets.json"
+        self.node = HwControlInterfaceNode(context=context, parameter_overrides=[
+            Parameter("interface", value="virtual"), Parameter("channel", value=self.channel),
+            Parameter("offsets_file", value=str(self.offsets_file)), Parameter("diagnostics_rate_hz", value=5.0)])
+        self.probe = rclpy.create_node("hw_probe", context=context)
+        self.lock = threading.Lock()
+        self.states: list[LegState] = []
+        self.diagnostics: list[DiagnosticArray] = []
+        self.probe.create_subscription(LegState, rc.LEGS_STATE, self._on_state, rc.STATE_QOS)
+        self.probe.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
+        self.commands = self.probe.create_publisher(LegCommand, rc.LEGS_COMMAND, rc.COMMAND_QOS)
+        self.offsets = self.probe.create_publisher(OffsetSetting, rc.OFFSET_SETTING, 10)
+        self.estop = self.probe.create_publisher(Bool, rc.EMERGENCY_STOP_ACTIVE, rc.LATCHED_QOS)
+        self.errors = self.probe.create_client(GetDriveErrors, "/hw_control_interface/get_drive_errors")
+        self.reset = self.probe.create_client(Trigger, "/hw_control_interface/reset_faults")
+        self.spinner = rc.SpinThread([self.node, self.probe], rc.make_executor(context))
+
+    def _on_state(self, message: LegState) -> None:
+        with self.lock:
+            self.states.append(message)
+
+    def _on_diagnostics(self, message: DiagnosticArray) -> None:
+        with self.lock:
+            self.diagnostics.append(message)
+
+    def latest(self) -> LegState:
+        with self.lock:
+            return self.states[-1]
+
+    def velocity(self, value: float) -> None:
+        command = LegCommandSet()
+        for index in range(6):
+            command.set_leg(index, position_command=False, pos=0.0, vel=value, acel=100.0, decel=100.0,
+                            new_acel_profile=True)
+        self.commands.publish(rc.command_message(command, "probe", self.probe.get_clock().now().to_msg()))
+
+    def status(self, name: str) -> DiagnosticStatus:
+        with self.lock:
+            return next(status for status in self.diagnostics[-1].status if status.name == name)
+
+    def close(self) -> None:
+        self.spinner.stop()
+        self.node.destroy_node()
+        self.probe.destroy_node()
+        self.emulator.stop()
+        self.network.disconnect()
+
+
+@pytest.fixture
+def rig(ros_context, tmp_path):
+    rig = NodeRig(ros_context, tmp_path)
+    yield rig
+    rig.close()
+
+
+def wait_for(predicate, timeout: float = WAIT_S) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            if predicate():
+                return True
+        except (IndexError, StopIteration):
+            pass
+        time.sleep(0.01)
+    return predicate()
+
+
+def test_legs_state_carries_si_values_and_the_current(rig):
+    assert wait_for(lambda: len(rig.states) > 20)
+    state = rig.latest()
+    assert list(state.pos) == pytest.approx([1.0] * 6, abs=1e-3) and len(state.current) == 6
+    rig.velocity(2.0)
+    assert wait_for(lambda: all(abs(v - 2.0) < 0.03 for v in rig.latest().vel))
+    assert rig.model.velocities == pytest.approx([2.0] * 6, abs=0.03)  # mirrored legs turn the right way too
+    stamps = [rc.stamp_seconds(message.header.stamp) for message in rig.states[-10:]]
+    assert all(later > earlier for earlier, later in zip(stamps, stamps[1:]))
+
+
+def test_silent_legs_command_halts_every_leg(rig):
+    rig.velocity(2.0)
+    assert wait_for(lambda: all(abs(v - 2.0) < 0.03 for v in rig.model.velocities))
+    silent_since = time.monotonic()  # no keep-alive: the watchdog must act
+    assert wait_for(lambda: all(abs(v) < 0.03 for v in rig.model.velocities))
+    assert time.monotonic() - silent_since > 0.2  # not before command_timeout_s (0.25 s)
+    assert rig.node._watchdog.trips == 1
+
+
+def test_diagnostics_report_the_cycle_and_each_drive_and_a_fault(rig):
+    assert wait_for(lambda: len(rig.diagnostics) >= 2)
+    bus = rig.status("clhero/can_bus")
+    values = {entry.key: entry.value for entry in bus.values}
+    assert bus.level == DiagnosticStatus.OK and float(values["cycle rate [Hz]"]) > 150.0
+    assert float(values["bus load [%]"]) > 10.0
+    assert all(rig.status(f"clhero/drive/leg_{leg}").level == DiagnosticStatus.OK for leg in range(1, 7))
+    rig.emulator.drive_of_leg(3).inject_fault(0x2310)
+    count = len(rig.diagnostics)
+    assert wait_for(lambda: len(rig.diagnostics) > count + 1)
+    drive = rig.status("clhero/drive/leg_3")
+    assert drive.level == DiagnosticStatus.ERROR and "over current" in drive.message
+    assert rig.status("clhero/can_bus").level == DiagnosticStatus.ERROR
+    assert rig.status("clhero/drive/leg_2").level == DiagnosticStatus.OK
+    response = rc.call_blocking(rig.errors, GetDriveErrors.Request(), timeout=10.0)
+    by_leg = {entry.leg_id: entry for entry in response.drives}
+    assert response.ans == GetDriveErrors.Response.SUCCESS and "leg 3: over current" in response.message
+    assert list(by_leg[3].history) == [0x2310] and by_leg[3].history_texts == ["over current"]
+    rig.velocity(1.0)
+    time.sleep(0.3)
+    assert all(abs(v) < 0.03 for v in rig.model.velocities)  # halted: commands ignored until the reset
+    reset = rc.call_blocking(rig.reset, Trigger.Request(), timeout=10.0)
+    assert reset.success, reset.message
+    rig.velocity(1.0)
+    assert wait_for(lambda: all(abs(v - 1.0) < 0.03 for v in rig.model.velocities))
+
+
+def test_homing_offsets_are_applied_saved_and_bad_ones_dropped(rig):
+    assert wait_for(lambda: len(rig.states) > 5)
+    rig.offsets.publish(OffsetSetting(leg_id=[2, 5], actual_pos=[0.4]))  # sizes differ: dropped
+    rig.offsets.publish(OffsetSetting(leg_id=[7], actual_pos=[0.4]))  # no leg 7: dropped
+    time.sleep(0.3)
+    assert not rig.offsets_file.exists()
+    rig.offsets.publish(OffsetSetting(leg_id=[2, 5], actual_pos=[0.4, 2.5]))
+    assert wait_for(lambda: rig.offsets_file.exists())
+    assert wait_for(lambda: abs(rig.latest().pos[1] - 0.4) < 1e-3 and abs(rig.latest().pos[4] - 2.5) < 1e-3)
+    assert [rig.latest().pos[index] for index in (0, 2, 3, 5)] == pytest.approx([1.0] * 4, abs=1e-3)  # untouched
+    saved = json.loads(rig.offsets_file.read_text())["offsets_rad"]
+    assert saved["2"] == pytest.approx((0.4 - 1.0) % (2 * math.pi), abs=1e-3) and saved["1"] == 0.0
+
+
+def test_the_emergency_stop_topic_quick_stops_and_its_release_holds(rig):
+    rig.velocity(3.0)
+    assert wait_for(lambda: all(abs(v - 3.0) < 0.03 for v in rig.model.velocities))
+    rig.estop.publish(Bool(data=True))
+    assert wait_for(lambda: all(abs(v) < 0.03 for v in rig.model.velocities))
+    rig.velocity(3.0)
+    time.sleep(0.2)
+    assert all(abs(v) < 0.03 for v in rig.model.velocities)  # commands are ignored while it is active
+    rig.estop.publish(Bool(data=False))
+    assert wait_for(lambda: all(link.was_enabled for link in rig.node.master.links))
+    rig.velocity(-1.0)
+    assert wait_for(lambda: all(abs(v + 1.0) < 0.03 for v in rig.model.velocities))
