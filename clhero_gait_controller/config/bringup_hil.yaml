@@ -25,6 +25,11 @@ processes:
       host: 127.0.0.1
       port: 29536
       channel: can0
+      # The emulated drives share this machine with the whole stack: on 2 loaded cores a process
+      # can stall for 0.3 s at start-up (seen in the end-to-end tests), which the robot's 0.25 s
+      # would report as a silent bus. The real robot's profile keeps 0.25 s.
+      drive_heartbeat_timeout_s: 1.0
+      pc_heartbeat_timeout_s: 1.0
     cpus: rest
   - name: gait_pattern_interface
     package: clhero_gait_controller

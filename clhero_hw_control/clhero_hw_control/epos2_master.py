@@ -500,11 +500,17 @@ class Epos2Master:
     # ================================================================= the cycle
     def _run(self) -> None:
         next_time = time.monotonic()
+        bus_failing = False
         while self._running:
             try:
                 self._cycle(next_time)
-            except (can.CanError, OSError) as error:  # a bus error: say it, keep cycling (the drives watch us)
-                self.on_event("error", f"CAN error in the cycle: {error}")
+                if bus_failing:
+                    bus_failing = False
+                    self.on_event("warning", "CAN bus back: the cycle runs again")
+            except (can.CanError, OSError) as error:  # a bus error: say it once, keep cycling (the drives watch us)
+                if not bus_failing:
+                    bus_failing = True
+                    self.on_event("error", f"CAN error in the cycle: {error} (said once until the bus is back)")
             next_time += self.cycle_period
             delay = next_time - time.monotonic()
             if delay > 0.0:
