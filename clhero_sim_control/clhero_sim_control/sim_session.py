@@ -391,7 +391,8 @@ class SimulatedRobot:
         entries = self.wait_for_state_entries("alternating_tripod", 3, cycles + 1, since=begin, timeout=timeout)
         self.orders.stop("alternating_tripod")
         if len(entries) < cycles + 1:
-            raise TaskFailed(f"{cycles} tripod cycles not walked within {timeout:g} s")
+            raise TaskFailed(f"{cycles} tripod cycles not walked within {timeout:g} s "
+                             f"({self.describe('alternating_tripod')})")
         return WalkResult(cycles, begin, self.pose_at(entries[0].time), self.pose_at(entries[cycles].time))
 
     def turn(self, direction: str, angle: float, timeout: float = TASK_TIMEOUT_S,
@@ -418,6 +419,16 @@ class SimulatedRobot:
         self._settle_at(math.pi, "laying down", timeout)
         self.wait_sim_time(settle_s)
         return begin
+
+    def describe(self, pattern: str) -> str:
+        """Where a pattern and the legs are (for a task's failure message)."""
+        states = self.entries(pattern)
+        legs = self.latest_legs()
+        where = f"{pattern} last entered state {states[-1].state} at t = {states[-1].time:.2f} s" if states \
+            else f"{pattern} entered no state"
+        if legs is not None:
+            where += "; legs at " + ", ".join(f"{math.degrees(angle):.1f}" for angle in legs.positions) + " deg"
+        return where + f"; sim time {self.sim_time():.2f} s"
 
     # ----------------------------------------------------------------- watching
     def wait_until(self, predicate: Callable[[], bool], timeout: float, period: float = 0.02) -> bool:
