@@ -9,6 +9,7 @@ from dataclasses import replace
 
 import canopen
 import pytest
+from chain_helpers import wait_until
 
 from clhero_gait_controller.angles import TWO_PI, signed_difference
 from clhero_gait_controller.leg_commands import LegCommandSet
@@ -23,13 +24,8 @@ _channels = itertools.count()
 WAIT_S = 5.0
 
 
-def wait_for(predicate, timeout: float = WAIT_S, period: float = 0.005) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(period)
-    return predicate()
+def wait_for(predicate, timeout: float = WAIT_S) -> bool:
+    return wait_until(predicate, timeout, period=0.005)
 
 
 class Rig:

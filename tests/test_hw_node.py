@@ -12,6 +12,7 @@ import time
 import canopen
 import pytest
 import rclpy
+from chain_helpers import wait_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.parameter import Parameter
 from std_msgs.msg import Bool
@@ -94,15 +95,14 @@ def rig(ros_context, tmp_path):
 
 
 def wait_for(predicate, timeout: float = WAIT_S) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
+    """wait_until, counting a predicate that finds no message yet as False."""
+    def guarded() -> bool:
         try:
-            if predicate():
-                return True
+            return bool(predicate())
         except (IndexError, StopIteration):
-            pass
-        time.sleep(0.01)
-    return predicate()
+            return False
+
+    return wait_until(guarded, timeout)
 
 
 def test_legs_state_carries_si_values_and_the_current(rig):
