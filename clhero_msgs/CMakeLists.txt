@@ -24,6 +24,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/InjectDriveFault.srv"
   "srv/LegCommandRequest.srv"
   "srv/RegisterGaitPattern.srv"
+  "srv/ResetOdometry.srv"
   "srv/SetRobotPose.srv"
   "srv/StepSimulation.srv"
   DEPENDENCIES builtin_interfaces std_msgs

@@ -10,6 +10,12 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>clhero_msgs</exec_depend>
   <exec_depend>clhero_gait_controller</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <!-- tf2_msgs (for /tf) is used where installed; the PyPI wheels lack it -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -19,5 +19,5 @@ setup(
     maintainer_email="clhero@clhero-robot.org",
     description="Leg odometry of the CLHeRo.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["legs_odometry = clhero_odom.legs_odometry:main"]},
 )

@@ -10,6 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>clhero_msgs</exec_depend>
   <exec_depend>clhero_gait_controller</exec_depend>
+  <exec_depend>clhero_odom</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>

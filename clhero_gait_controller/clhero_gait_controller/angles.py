@@ -52,3 +52,13 @@ def distance_in_sense(start: float, target: float, sense: float) -> float:
     if sense > 0.0:
         return wrap_to_2pi(target - start)
     return wrap_to_2pi(start - target)
+
+
+def yaw_from_quaternion(w: float, x: float, y: float, z: float) -> float:
+    """Heading [rad] of an orientation quaternion (rotation about the world z axis), signed."""
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def quaternion_from_yaw(yaw: float) -> tuple[float, float, float, float]:
+    """(w, x, y, z) of a rotation by yaw [rad] about the z axis."""
+    return math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)

@@ -41,6 +41,8 @@ from .processes import NodeProcess, executable_path
 
 #: How long the bring-up waits for the children to end after SIGINT before killing them [s].
 SHUTDOWN_TIMEOUT_S = 8.0
+#: How long a child gets to write its stacks to its log after SIGUSR1 [s].
+STACK_DUMP_WAIT_S = 0.5
 #: How often it checks that its children are alive [s].
 POLL_PERIOD_S = 0.2
 PROFILE_KEYS = {"description", "use_sim_time", "environment", "processes"}
@@ -244,6 +246,19 @@ class Bringup:
         deadline = time.monotonic() + timeout
         for process in reversed(list(self.processes.values())):
             process.stop(timeout=max(0.1, deadline - time.monotonic()))
+
+    def dump_stacks(self, name: str, lines: int = 60) -> str:
+        """Have a child write every thread's stack to its log (SIGUSR1, ros_common.init_for_executable)
+        and return the log's last lines: what a stalled node was doing."""
+        process = self.processes.get(name)
+        if process is None or not process.alive():
+            return f"{name} is not running"
+        os.kill(process.pid, signal.SIGUSR1)
+        time.sleep(STACK_DUMP_WAIT_S)
+        if process.log_path is None or not process.log_path.exists():
+            return f"{name}'s stacks went to its terminal"
+        tail = process.log_path.read_text(errors="replace").splitlines()[-lines:]
+        return f"{name}'s log ({process.log_path}) ends:\n" + "\n".join(tail)
 
     def describe_death(self, spec: ProcessSpec, returncode: int) -> str:
         how = f"signal {signal.Signals(-returncode).name}" if returncode < 0 else f"exit status {returncode}"

@@ -13,6 +13,7 @@ import threading
 from typing import Any, Callable, Optional, Sequence
 
 import rclpy
+from builtin_interfaces.msg import Time as TimeMessage
 from rclpy.client import Client
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -289,6 +290,12 @@ def received_command(node: Node, message: LegCommand) -> Optional[LegCommandSet]
 def stamp_seconds(stamp: Any) -> float:
     """A builtin_interfaces/Time as seconds."""
     return stamp.sec + stamp.nanosec * 1e-9
+
+
+def time_message(seconds: float) -> TimeMessage:
+    """Seconds as a builtin_interfaces/Time (the inverse of stamp_seconds, to the nanosecond)."""
+    nanoseconds = int(round(seconds * 1e9))
+    return TimeMessage(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
 def header_stamp_ns(raw: bytes) -> Optional[int]:

@@ -21,3 +21,7 @@ processes:
     arguments: [--patterns, "stand_up,lay_down,alternating_tripod,turn,check_mode,offset_setting"]
     parameter_files: [clhero_gait_controller/config/gait_controller.yaml,
                       clhero_gait_controller/config/patterns.yaml]
+  - name: legs_odometry
+    package: clhero_odom
+    executable: legs_odometry
+    parameter_files: [clhero_odom/config/clhero_odom.yaml]

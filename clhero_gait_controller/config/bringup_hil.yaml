@@ -50,3 +50,8 @@ processes:
     parameter_files: [clhero_gait_controller/config/gait_controller.yaml,
                       clhero_gait_controller/config/patterns.yaml]
     cpus: rest
+  - name: legs_odometry
+    package: clhero_odom
+    executable: legs_odometry
+    parameter_files: [clhero_odom/config/clhero_odom.yaml]
+    cpus: rest

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable, Optional, Sequence
 
@@ -32,16 +32,20 @@ from clhero_gait_controller import ros_common as rc
 from clhero_gait_controller.angles import all_near, signed_difference
 from clhero_gait_controller.bringup import Bringup, load_profile
 from clhero_gait_controller.commander import GaitCommander
+from clhero_odom.accuracy import TrajectoryError, trajectory_error
 from clhero_msgs.msg import LegCommand, LegState, PatternState, SimulationStatus
-from clhero_msgs.srv import SetRobotPose, StepSimulation
+from clhero_msgs.srv import ResetOdometry, SetRobotPose, StepSimulation
 
 from .sim_control_interface import GROUND_TRUTH_TOPIC
-from .simulation import yaw_from_quaternion
+from clhero_gait_controller.angles import yaw_from_quaternion
 
 SIM_NODE = "sim_control_interface"
+ODOMETRY_NODE = "legs_odometry"
 #: How long start() waits for the patterns to register [s of wall time].
 STARTUP_TIMEOUT_S = 60.0
 SERVICE_TIMEOUT_S = 10.0
+#: After an odometry reset, comparisons start this much later [s of sim time] (the reset is in).
+ODOMETRY_RESET_SETTLE_S = 0.1
 #: Default wall-time limit of one task verb [s] (each takes seconds of sim time).
 TASK_TIMEOUT_S = 90.0
 #: Standing / lying = every leg within this of its target and slower than SETTLED_SPEED.
@@ -144,8 +148,10 @@ class SimObserver:
     """One node recording what the simulated robot does, and calling the simulation's services."""
 
     def __init__(self, context: Optional[rclpy.context.Context] = None, node_name: str = "sim_observer",
-                 record_legs: bool = True, record_poses: bool = True, wall_stamps: bool = False) -> None:
-        """wall_stamps: the stack stamps its messages with wall time (hardware in the loop), the
+                 record_legs: bool = True, record_poses: bool = True, wall_stamps: bool = False,
+                 odometry_topics: Sequence[str] = ()) -> None:
+        """odometry_topics: nav_msgs/Odometry topics to record (legs_odom, ...). wall_stamps: the
+        stack stamps its messages with wall time (hardware in the loop), the
         simulation with sim time; stamps are turned into sim time at reception, from the latest
         ground truth (whose subscription is then always made)."""
         self.node = rclpy.create_node(node_name, context=context)
@@ -162,6 +168,8 @@ class SimObserver:
         self.applied_commands: dict[int, tuple[float, float]] = {}
         self.status: Optional[SimulationStatus] = None
         self._last_state: dict[str, int] = {}
+        #: Called when a simulation service does not answer; returns a description for the error.
+        self.on_unanswered: Callable[[], str] = lambda: ""
         node = self.node
         if record_poses or wall_stamps:
             node.create_subscription(Odometry, GROUND_TRUTH_TOPIC, self._on_pose, 50)
@@ -170,6 +178,11 @@ class SimObserver:
             node.create_subscription(LegState, rc.LEGS_STATE, self._on_legs, rc.STATE_QOS)
             node.create_subscription(LegCommand, rc.LEGS_COMMAND, self._on_command, rc.COMMAND_QOS)
         node.create_subscription(PatternState, rc.PATTERN_STATE, self._on_pattern_state, rc.ORDER_QOS)
+        #: Leg odometry estimates by topic (legs_odom and the compared methods' legs_odom/<method>).
+        self.odometry: dict[str, list[PoseSample]] = {topic: [] for topic in odometry_topics}
+        for topic in odometry_topics:
+            node.create_subscription(Odometry, topic,
+                                     lambda message, topic=topic: self._on_odometry(topic, message), 50)
         self._relay_subscription = node.create_subscription(LegState, rc.LEGS_STATE_COM, self._on_relayed, 1,
                                                             raw=True)
         node.create_subscription(SimulationStatus, f"/{SIM_NODE}/status", self._on_status, 10)
@@ -177,6 +190,7 @@ class SimObserver:
         self._step = node.create_client(StepSimulation, f"/{SIM_NODE}/step")
         self._reset = node.create_client(Trigger, f"/{SIM_NODE}/reset")
         self._set_pose = node.create_client(SetRobotPose, f"/{SIM_NODE}/set_pose")
+        self._reset_odometry = node.create_client(ResetOdometry, f"/{ODOMETRY_NODE}/reset")
 
     def _on_pose(self, message: Odometry) -> None:
         sample = pose_from_odometry(message)
@@ -184,6 +198,13 @@ class SimObserver:
         if self._record_poses:
             with self._lock:
                 self.poses.append(sample)
+
+    def _on_odometry(self, topic: str, message: Odometry) -> None:
+        sample = pose_from_odometry(message)
+        when = self.sim_time_of(message.header.stamp)
+        if when is not None:
+            with self._lock:
+                self.odometry[topic].append(replace(sample, time=when))
 
     def sim_time_of(self, stamp) -> Optional[float]:
         """A message stamp as sim time [s] (the simulation runs at ~1x when the stack is on wall
@@ -260,27 +281,43 @@ class SimObserver:
         with self._lock:
             return list(self.poses), list(self.legs), list(self.state_entries)
 
+    def odometry_samples(self, topic: str) -> list[PoseSample]:
+        with self._lock:
+            return list(self.odometry[topic])
+
     def clear(self) -> None:
         with self._lock:
             self.poses.clear()
             self.legs.clear()
             self.state_entries.clear()
             self.commands.clear()
+            for samples in self.odometry.values():
+                samples.clear()
 
     # ----------------------------------------------------------------- simulation services
-    def _call(self, client, request) -> object:
+    def _call(self, client, request, idempotent: bool = True) -> object:
+        """The response; an idempotent request is sent once more when the first is not answered
+        (a lost DDS response on a loaded machine), after `on_unanswered` has been told (which
+        returns what the simulation was doing, for the error should the second go unanswered too)."""
         if not client.wait_for_service(timeout_sec=SERVICE_TIMEOUT_S):
             raise TimeoutError(f"{client.srv_name} is not available")
         response = rc.call_blocking(client, request, SERVICE_TIMEOUT_S)
-        if response is None:
-            raise TimeoutError(f"{client.srv_name} did not answer")
-        return response
+        if response is not None:
+            return response
+        state = self.on_unanswered()
+        if idempotent:
+            self.node.get_logger().warning(f"{client.srv_name} did not answer within {SERVICE_TIMEOUT_S:g} s: "
+                                           "asking once more")
+            response = rc.call_blocking(client, request, SERVICE_TIMEOUT_S)
+            if response is not None:
+                return response
+        raise TimeoutError(f"{client.srv_name} did not answer" + (f"; {state}" if state else ""))
 
     def pause(self, paused: bool) -> SetBool.Response:
         return self._call(self._pause, SetBool.Request(data=bool(paused)))
 
     def step(self, steps: int) -> StepSimulation.Response:
-        return self._call(self._step, StepSimulation.Request(steps=int(steps)))
+        return self._call(self._step, StepSimulation.Request(steps=int(steps)), idempotent=False)
 
     def reset(self) -> Trigger.Response:
         return self._call(self._reset, Trigger.Request())
@@ -291,6 +328,10 @@ class SimObserver:
                                        leg_positions=[float(angle) for angle in leg_positions])
         return self._call(self._set_pose, request)
 
+    def reset_odometry(self, x: float = 0.0, y: float = 0.0, yaw: float = 0.0) -> ResetOdometry.Response:
+        """Put the leg odometry at a pose (the truth's, to compare the two from there)."""
+        return self._call(self._reset_odometry, ResetOdometry.Request(x=float(x), y=float(y), yaw=float(yaw)))
+
 
 class SimulatedRobot:
     """The bring-up profile running, observed and commanded from this process."""
@@ -298,12 +339,13 @@ class SimulatedRobot:
     def __init__(self, real_time_factor: float = 1.0, profile: str = "sim", overrides: Sequence[str] = (),
                  log_dir: Optional[Path] = None, context: Optional[rclpy.context.Context] = None,
                  patterns: Sequence[str] = ("stand_up", "lay_down", "alternating_tripod", "turn"),
-                 record_legs: bool = True, record_poses: bool = True) -> None:
+                 record_legs: bool = True, record_poses: bool = True, odometry_topics: Sequence[str] = ()) -> None:
         settings = [f"{SIM_NODE}.real_time_factor={real_time_factor}", *overrides]
         self.bringup = Bringup(load_profile(profile).with_overrides(settings), log_dir)
         self.context = context
         self.patterns = list(patterns)
         self.record_legs, self.record_poses = record_legs, record_poses
+        self.odometry_topics = list(odometry_topics)
         self.observer: Optional[SimObserver] = None
         self.orders: Optional[GaitCommander] = None
         self._spinner: Optional[rc.SpinThread] = None
@@ -328,7 +370,9 @@ class SimulatedRobot:
                 self._owned_context = self.context
             self.bringup.start()
             self.observer = SimObserver(self.context, record_legs=self.record_legs, record_poses=self.record_poses,
-                                        wall_stamps=not self.bringup.profile.use_sim_time)
+                                        wall_stamps=not self.bringup.profile.use_sim_time,
+                                        odometry_topics=self.odometry_topics)
+            self.observer.on_unanswered = lambda: self.bringup.dump_stacks(SIM_NODE)
             self._spinner = rc.SpinThread([self.observer.node], name="sim_observer")
             self.orders = GaitCommander("sim_session_commander", context=self.context)
             if not self.orders.wait_for_patterns(self.patterns, timeout=timeout):
@@ -480,6 +524,23 @@ class SimulatedRobot:
         """Wait until the pattern has entered state `count` times (since a sim time)."""
         self.wait_until(lambda: len(self.entries(pattern, state, since)) >= count, timeout)
         return self.entries(pattern, state, since)
+
+    def reset_odometry_to_truth(self) -> float:
+        """Put the leg odometry at the true pose; the sim time from which the two are compared."""
+        pose = self.latest_pose()
+        if pose is None:
+            raise RuntimeError("no ground truth received")
+        response = self.observer.reset_odometry(pose.x, pose.y, pose.yaw)
+        if response.ans != ResetOdometry.Response.SUCCESS:
+            raise TaskFailed(f"odometry reset refused: {response.message}")
+        self.wait_sim_time(ODOMETRY_RESET_SETTLE_S)
+        return self.sim_time()
+
+    def odometry_error(self, topic: str, begin: float, end: float) -> TrajectoryError:
+        """How far a recorded odometry topic was from the truth between two sim times."""
+        poses, _, _ = self.observer.snapshot()
+        estimate = [sample for sample in self.observer.odometry_samples(topic) if begin <= sample.time <= end]
+        return trajectory_error([pose for pose in poses if begin <= pose.time <= end], estimate)
 
     def pose_at(self, sim_time: float) -> PoseSample:
         """The ground-truth sample nearest to a sim time."""

@@ -20,7 +20,7 @@ from typing import Optional, Sequence
 import mujoco
 import numpy as np
 
-from clhero_gait_controller.angles import TWO_PI
+from clhero_gait_controller.angles import TWO_PI, yaw_from_quaternion
 from clhero_gait_controller.leg_commands import LegCommandSet
 from clhero_gait_controller.leg_geometry import lowest_point_depth
 from clhero_gait_controller.robot_geometry import HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, LEG_IDS, NUMBER_OF_LEGS
@@ -51,11 +51,6 @@ class BaseState:
     @property
     def yaw(self) -> float:
         return yaw_from_quaternion(*self.orientation)
-
-
-def yaw_from_quaternion(w: float, x: float, y: float, z: float) -> float:
-    """Heading [rad] of an orientation quaternion (rotation about the world z axis)."""
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,8 @@
 Brings the `sim` profile up headless (separate processes: MuJoCo, gait pattern interface,
 command interface, the patterns), then: stand_up; alternating_tripod for 10 tripod cycles;
 turn left by 90 deg; lay_down. Prints distance and speed against the cycloid prediction (thesis
-eq. 9.13), lateral drift, yaw, sim and wall time, and writes to the output folder: report.json,
+eq. 9.13), lateral drift, yaw, the leg odometry's final error (both methods, clhero_odom) against
+the ground truth, sim and wall time, and writes to the output folder: report.json,
 walk_plot.png (trajectory, leg angles and height over time), snapshot.png and walk.gif (rendered
 by the simulation).
 """
@@ -31,6 +32,8 @@ CYCLES = 10
 TURN_ANGLE_RAD = math.radians(90.0)
 GROUND_ANGLE = 1.047
 GROUND_VELOCITY = 1.0
+#: The leg odometry's estimates compared with the ground truth: method -> topic (clhero_odom).
+ODOMETRY_TOPICS = {"arc": "legs_odom", "thesis": "legs_odom/thesis"}
 
 
 @dataclass
@@ -69,7 +72,18 @@ def walk_metrics(walk: WalkResult, poses: list[PoseSample], leg_radius: float, l
         walk.end.y - walk.start.y, math.degrees(unwrap_yaw_change(walked)), duration)
 
 
-def plot(path: Path, poses: list[PoseSample], legs: list, phases: list[tuple[str, float, float]]) -> None:
+def odometry_summary(robot: SimulatedRobot, begin: float, end: float) -> dict:
+    """Each odometry method's error against the truth from `begin` (odometry reset there) to `end`."""
+    summary = {}
+    for method, topic in ODOMETRY_TOPICS.items():
+        error = robot.odometry_error(topic, begin, end)
+        summary[method] = {**asdict(error), "final_error_share_of_path": error.final_error_share_of_path,
+                           "yaw_error_rad": error.yaw_error_rad}
+    return summary
+
+
+def plot(path: Path, poses: list[PoseSample], legs: list, phases: list[tuple[str, float, float]],
+         odometry: Optional[dict[str, list[PoseSample]]] = None) -> None:
     """Trajectory, leg angles and hip height over time (matplotlib, headless)."""
     import matplotlib
 
@@ -86,12 +100,15 @@ def plot(path: Path, poses: list[PoseSample], legs: list, phases: list[tuple[str
             trajectory.plot([p.x for p in segment], [p.y for p in segment], color=colours.get(name, "k"), label=name)
         for axis in (angles, height):
             axis.axvspan(start, end, color=colours.get(name, "k"), alpha=0.08)
+    for (method, samples), style in zip((odometry or {}).items(), ("b--", "r:")):
+        trajectory.plot([p.x for p in samples], [p.y for p in samples], style, linewidth=1.0,
+                        label=f"leg odometry ({method})")
     trajectory.set_xlabel("x [m]")
     trajectory.set_ylabel("y [m]")
     trajectory.set_aspect("equal", adjustable="datalim")
     trajectory.grid(True, alpha=0.3)
     trajectory.legend(loc="best")
-    trajectory.set_title("CLHeRo in MuJoCo: chassis ground truth (world frame)")
+    trajectory.set_title("CLHeRo in MuJoCo: chassis ground truth and leg odometry (world frame)")
     times = [sample.time for sample in legs]
     for index in range(6):
         angles.plot(times, [math.degrees(sample.positions[index]) for sample in legs], ".", markersize=1,
@@ -129,7 +146,7 @@ def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "s
     report: dict = {}
     try:
         with SimulatedRobot(real_time_factor=real_time_factor, profile=profile, overrides=overrides,
-                            log_dir=output / "logs") as robot:
+                            log_dir=output / "logs", odometry_topics=list(ODOMETRY_TOPICS.values())) as robot:
             print(f"Stack up in {robot.ready_after_s:.1f} s ({PROFILE_STACKS[profile]}, gait pattern interface, "
                   f"command interface, patterns: {', '.join(robot.patterns)}); profile {profile}, real-time factor "
                   f"{real_time_factor:g}")
@@ -141,6 +158,7 @@ def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "s
                 print(f"  {name:<19} t = {begin:6.2f} -> {end:6.2f} s" + (f"  ({args})" if args else ""), flush=True)
 
             done("stand_up", robot.stand_up())
+            odometry_begin = robot.reset_odometry_to_truth()  # compared from here to the end
             walk = robot.walk(CYCLES, GROUND_ANGLE, GROUND_VELOCITY)
             done("alternating_tripod", walk.begin_time,
                  f"ground_angle: {GROUND_ANGLE}, ground_velocity: {GROUND_VELOCITY}")
@@ -150,6 +168,9 @@ def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "s
             final = robot.latest_pose()
             poses, legs, _ = robot.observer.snapshot()
             ready_after = robot.ready_after_s
+            odometry = odometry_summary(robot, odometry_begin, final.time)
+            estimates = {method: [sample for sample in robot.observer.odometry_samples(topic)
+                                  if sample.time >= odometry_begin] for method, topic in ODOMETRY_TOPICS.items()}
 
         metrics = walk_metrics(walk, poses, LEG_SHAPES[leg_shape].outer_radius_m, leg_shape)
         wall = time.monotonic() - wall_start
@@ -160,10 +181,10 @@ def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "s
                      "centre_moved_m": math.hypot(turn.end.x - turn.start.x, turn.end.y - turn.start.y)},
             "final": {"hip_height_m": final.z, "x_m": final.x, "y_m": final.y},
             "sim_time_s": final.time, "wall_time_s": wall,
-            "stack_up_s": ready_after,
+            "stack_up_s": ready_after, "odometry": odometry,
             "measured_real_time_factor": final.time / max(1e-9, wall - ready_after),
         }
-        plot(output / "walk_plot.png", poses, legs, phases)
+        plot(output / "walk_plot.png", poses, legs, phases, estimates)
         write_json_atomically(output / "report.json", report)
     finally:
         if rclpy.ok():
@@ -204,6 +225,10 @@ def print_report(report: dict, output: Path, snapshot: Optional[Path]) -> None:
           f"{turn['centre_moved_m'] * 1000:.0f} mm)")
     print(f"  after lay_down         hip {report['final']['hip_height_m'] * 1000:.1f} mm above the floor "
           f"(chassis resting)")
+    for method, error in report["odometry"].items():
+        print(f"  leg odometry ({method:<6}) final error {1000 * error['final_position_error_m']:5.0f} mm = "
+              f"{100 * error['final_error_share_of_path']:5.2f} % of the {error['path_length_m']:.2f} m path, yaw "
+              f"{math.degrees(error['yaw_error_rad']):+5.1f} deg (from standing to lying; ground truth: MuJoCo)")
     rtf = report.get("measured_real_time_factor")
     print(f"  time                   {report['sim_time_s']:.1f} s sim, {report['wall_time_s']:.1f} s wall "
           f"(including {report['stack_up_s']:.1f} s of start-up; the simulation ran at {rtf:.1f}x real time, "

@@ -1,0 +1,232 @@
+"""legs_odometry: the CLHeRo's pose from its leg states (thesis ch. 8), as nav_msgs/Odometry.
+
+| topic / service           | type                            | what                                     |
+|---------------------------|---------------------------------|------------------------------------------|
+| legs_state (in)           | clhero_msgs/LegState            | every state is integrated (stamps used)  |
+| imu (in, optional)        | sensor_msgs/Imu                 | imu_mode initial_heading or gyro         |
+| legs_odom (out)           | nav_msgs/Odometry               | `method`; frame odom, child base_link    |
+| legs_odom/<method> (out)  | nav_msgs/Odometry               | each of `compare_methods`, same states   |
+| /tf (out)                 | tf2_msgs/TFMessage              | odom -> base_link, where tf2_msgs exists |
+| /diagnostics (out)        | diagnostic_msgs/DiagnosticArray | states used, dropped (by reason)         |
+| ~/reset (service)         | clhero_msgs/ResetOdometry       | pose to zero or to a given pose          |
+
+REP 105: the pose in the odom frame, the twist in the child (base) frame. Stamps are the leg
+states' own, so the output is right under sim time too. The maths is plain Python
+(leg_odometry: the two velocity methods; dead_reckoning: checks, fusion, integration).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Optional
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import TransformStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import Imu
+
+from clhero_gait_controller import ros_common as rc
+from clhero_gait_controller.angles import quaternion_from_yaw, yaw_from_quaternion
+from clhero_gait_controller.leg_geometry import ContactWindow
+from clhero_gait_controller.robot_geometry import DEFAULT_LEG_SHAPE, LEG_SHAPES
+from clhero_msgs.msg import LegState
+from clhero_msgs.srv import ResetOdometry
+
+from .dead_reckoning import LegOdometry, OdometryEstimate, Pose2D, Uncertainty
+from .leg_odometry import ArcMethod, ThesisMethod, VelocityMethod
+
+try:  # not among the PyPI wheels: /tf is published only where a ROS install provides it
+    from tf2_msgs.msg import TFMessage
+except ImportError:  # pragma: no cover - depends on the installation
+    TFMessage = None
+
+LEGS_ODOM = "legs_odom"
+TF_TOPIC = "/tf"
+DIAGNOSTICS_TOPIC = "/diagnostics"
+METHODS = ("arc", "thesis")
+IMU_MODES = ("none", "initial_heading", "gyro")
+#: Variance reported for what leg odometry does not estimate (z, roll, pitch): unknown.
+UNKNOWN_VARIANCE = 1e6
+
+
+def odometry_message(estimate: OdometryEstimate, odom_frame: str, base_frame: str) -> Odometry:
+    """REP 105 Odometry: pose in odom_frame, twist in base_frame, diagonal covariances."""
+    message = Odometry()
+    message.header.stamp = rc.time_message(estimate.stamp_s)
+    message.header.frame_id = odom_frame
+    message.child_frame_id = base_frame
+    pose, velocity = estimate.pose, estimate.velocity
+    message.pose.pose.position.x, message.pose.pose.position.y = pose.x, pose.y
+    orientation = message.pose.pose.orientation
+    orientation.w, orientation.x, orientation.y, orientation.z = quaternion_from_yaw(pose.yaw)
+    message.twist.twist.linear.x, message.twist.twist.linear.y = velocity.vx, velocity.vy
+    message.twist.twist.angular.z = velocity.wz
+    message.pose.covariance = _diagonal(estimate.position_variance, estimate.position_variance, estimate.yaw_variance)
+    message.twist.covariance = _diagonal(estimate.linear_velocity_variance, estimate.linear_velocity_variance,
+                                         estimate.angular_velocity_variance)
+    return message
+
+
+def _diagonal(x: float, y: float, yaw: float) -> list[float]:
+    covariance = [0.0] * 36
+    for index, value in enumerate((x, y, UNKNOWN_VARIANCE, UNKNOWN_VARIANCE, UNKNOWN_VARIANCE, yaw)):
+        covariance[7 * index] = value
+    return covariance
+
+
+def transform_message(message: Odometry) -> TransformStamped:
+    """The odom -> base_link transform of an Odometry message."""
+    transform = TransformStamped()
+    transform.header = message.header
+    transform.child_frame_id = message.child_frame_id
+    position = message.pose.pose.position
+    transform.transform.translation.x, transform.transform.translation.y = position.x, position.y
+    transform.transform.rotation = message.pose.pose.orientation
+    return transform
+
+
+class LegsOdometryNode(Node):
+    """The ROS shell around dead_reckoning.LegOdometry (one per method)."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__("legs_odometry", **node_kwargs)
+        declare = lambda *args, **kwargs: rc.declare_parameter(self, *args, read_only=True, **kwargs)  # noqa: E731
+        method = declare("method", "arc", f"Velocity method of legs_odom: {' | '.join(METHODS)}")
+        compared = declare("compare_methods", "thesis", "Methods also published on legs_odom/<method>, "
+                                                         "comma-separated")
+        self.odom_frame = declare("odom_frame", "odom", "Frame of the pose")
+        self.base_frame = declare("base_frame", "base_link", "Child frame (of the twist)")
+        publish_tf = declare("publish_tf", True, "Publish odom -> base_link on /tf")
+        rate = declare("publish_rate_hz", 50.0, "Odometry messages per second of leg-state time", 1.0, 1000.0)
+        shape_name = declare("leg_shape", DEFAULT_LEG_SHAPE, f"C-leg: {' | '.join(sorted(LEG_SHAPES))}")
+        window = ContactWindow(
+            declare("max_take_off_angle", 1.81058, "Last angle of possible contact [rad] (eq. 8.17)", 0.0, math.pi),
+            declare("min_landing_angle", 4.85633, "First angle of possible contact [rad] (eq. 8.17)",
+                    math.pi, 2.0 * math.pi))
+        radius_factor = declare("thesis_effective_radius_factor", 0.9125, "Thesis method: R_eff / R", 0.1, 2.0)
+        stiffness = declare("leg_stiffness", 8166.0, "Arc method: radial leg stiffness [N/m]", 1.0, 1e7)
+        weight = declare("supported_weight", 60.26, "Arc method: the robot's weight [N]", 0.1, 1e4)
+        touch_down = declare("touch_down_time_constant", 0.05, "Arc method: landing legs take load this slowly [s]",
+                             0.0, 1.0)
+        sideways = declare("sideways_row_weight", 0.6, "Arc method: no-skid rows against rolling rows", 0.0, 1.0)
+        self.imu_mode = declare("imu_mode", "none", f"IMU use: {' | '.join(IMU_MODES)}")
+        imu_topic = declare("imu_topic", "imu", "sensor_msgs/Imu topic")
+        uncertainty = Uncertainty(
+            position_variance_per_m=declare("position_variance_per_m", 1e-4, "[m^2 per m travelled]", 0.0, 1.0),
+            yaw_variance_per_rad=declare("yaw_variance_per_rad", 1e-3, "[rad^2 per rad turned]", 0.0, 1.0),
+            yaw_variance_per_m=declare("yaw_variance_per_m", 1e-4, "[rad^2 per m travelled]", 0.0, 1.0),
+            residual_scale_m_per_s=declare("residual_scale", 0.02, "Leg disagreement doubling the growth [m/s]",
+                                           1e-6, 10.0),
+            linear_velocity_variance=declare("linear_velocity_variance", 1e-4, "[(m/s)^2]", 0.0, 10.0),
+            angular_velocity_variance=declare("angular_velocity_variance", 1e-3, "[(rad/s)^2]", 1e-9, 10.0))
+        odometry_settings = dict(
+            uncertainty=uncertainty,
+            max_time_step_s=declare("max_time_step", 0.1, "Longer gaps are bridged, not integrated [s]", 1e-3, 10.0),
+            gyro_variance=declare("gyro_variance", 1e-4, "Gyro yaw-rate variance [(rad/s)^2]", 1e-12, 10.0),
+            gyro_timeout_s=declare("imu_timeout", 0.1, "Gyro samples older than this are not fused [s]", 1e-3, 10.0))
+        diagnostics_period = declare("diagnostics_period", 1.0, "/diagnostics period [s of wall time]", 0.1, 60.0)
+        names = [method] + [name.strip() for name in compared.split(",") if name.strip() and name.strip() != method]
+        unknown = [name for name in names if name not in METHODS] + \
+            ([self.imu_mode] if self.imu_mode not in IMU_MODES else []) + \
+            ([shape_name] if shape_name not in LEG_SHAPES else [])
+        if unknown:
+            raise ValueError(f"unknown method, imu_mode or leg_shape: {', '.join(unknown)}")
+        shape = LEG_SHAPES[shape_name]
+
+        def velocity_method(name: str) -> VelocityMethod:
+            if name == "thesis":
+                return ThesisMethod(window, shape.outer_radius_m, radius_factor)
+            return ArcMethod(window, shape, stiffness, weight, touch_down, sideways)
+
+        self.odometries = {name: LegOdometry(velocity_method(name), **odometry_settings) for name in names}
+        self.method = method
+        self._odometry_publishers = {name: self.create_publisher(Odometry, LEGS_ODOM if name == method else
+                                                        f"{LEGS_ODOM}/{name}", 10) for name in names}
+        self._tf_publisher = self.create_publisher(TFMessage, TF_TOPIC, 10) \
+            if publish_tf and TFMessage is not None else None
+        if publish_tf and TFMessage is None:
+            self.get_logger().warning("tf2_msgs is not installed: odom -> base_link is not published on /tf "
+                                      f"(the pose is on {LEGS_ODOM})")
+        self._publish_period_s = 1.0 / rate
+        self._last_published_s = -math.inf
+        self.create_subscription(LegState, rc.LEGS_STATE, self._on_leg_state, rc.STATE_QOS)
+        self._imu_subscription = self.create_subscription(Imu, imu_topic, self._on_imu, 50) \
+            if self.imu_mode != "none" else None
+        self.create_service(ResetOdometry, "~/reset", self._on_reset)
+        self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+        self.create_timer(diagnostics_period, self._publish_diagnostics, clock=rc.steady_clock())
+        self.get_logger().info(f"leg odometry: {method} on {LEGS_ODOM}" +
+                               (f", compared with {', '.join(names[1:])}" if len(names) > 1 else "") +
+                               f"; imu {self.imu_mode}")
+
+    # ----------------------------------------------------------------- inputs
+    def _on_leg_state(self, message: LegState) -> None:
+        stamp = rc.stamp_seconds(message.header.stamp)
+        estimates = {name: odometry.update(stamp, message.pos, message.vel)
+                     for name, odometry in self.odometries.items()}
+        if estimates[self.method] is None or stamp - self._last_published_s < self._publish_period_s:
+            return
+        self._last_published_s = stamp
+        for name, estimate in estimates.items():
+            if estimate is None:
+                continue
+            odometry = odometry_message(estimate, self.odom_frame, self.base_frame)
+            self._odometry_publishers[name].publish(odometry)
+            if name == self.method and self._tf_publisher is not None:
+                self._tf_publisher.publish(TFMessage(transforms=[transform_message(odometry)]))
+
+    def _on_imu(self, message: Imu) -> None:
+        stamp = rc.stamp_seconds(message.header.stamp)
+        if self.imu_mode == "gyro":
+            for odometry in self.odometries.values():
+                odometry.gyro(stamp, message.angular_velocity.z)
+            return
+        q = message.orientation
+        yaw = yaw_from_quaternion(q.w, q.x, q.y, q.z)
+        if not math.isfinite(yaw) or (q.w, q.x, q.y, q.z) == (0.0, 0.0, 0.0, 0.0):
+            return  # no orientation in this message (REP 145: covariance[0] = -1); wait for one
+        for odometry in self.odometries.values():
+            odometry.set_heading(yaw)
+        self.get_logger().info(f"initial heading from {message.header.frame_id or 'the IMU'}: "
+                               f"{math.degrees(yaw):+.1f} deg")
+        self.destroy_subscription(self._imu_subscription)
+        self._imu_subscription = None
+
+    def _on_reset(self, request: ResetOdometry.Request, response: ResetOdometry.Response) -> ResetOdometry.Response:
+        values = (request.x, request.y, request.yaw)
+        if not all(math.isfinite(value) for value in values):
+            response.ans = ResetOdometry.Response.INVALID_POSE
+            response.message = f"x, y and yaw must be finite numbers, got {values}: nothing changed"
+            return response
+        for odometry in self.odometries.values():
+            odometry.reset(Pose2D(*values))
+        self._last_published_s = -math.inf
+        response.ans = ResetOdometry.Response.SUCCESS
+        response.message = (f"pose set to x {request.x:.3f} m, y {request.y:.3f} m, "
+                            f"yaw {math.degrees(request.yaw):.1f} deg")
+        return response
+
+    # ----------------------------------------------------------------- diagnostics
+    def _publish_diagnostics(self) -> None:
+        statuses = []
+        for name, odometry in self.odometries.items():
+            latest: Optional[OdometryEstimate] = odometry.latest
+            values = {"states_used": odometry.accepted, **{f"dropped_{reason}": count
+                                                           for reason, count in sorted(odometry.dropped.items())}}
+            if latest is not None:
+                values.update(distance_m=f"{latest.distance_m:.3f}", supported=latest.velocity.supported,
+                              leg_disagreement_m_per_s=f"{latest.velocity.residual_m_per_s:.4f}")
+            dropped = sum(count for reason, count in odometry.dropped.items() if reason != "gap_bridged")
+            level = DiagnosticStatus.WARN if dropped else DiagnosticStatus.OK
+            statuses.append(DiagnosticStatus(
+                level=level, name=f"clhero/legs_odometry/{name}", hardware_id="legs_state",
+                message=f"{dropped} leg states dropped" if dropped else "ok",
+                values=[KeyValue(key=key, value=str(value)) for key, value in values.items()]))
+        array = DiagnosticArray(status=statuses)
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics.publish(array)
+
+
+def main(args: Optional[list[str]] = None) -> None:
+    rc.run_node_main(LegsOdometryNode, args)

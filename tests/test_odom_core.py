@@ -1,0 +1,275 @@
+"""Leg odometry maths without ROS: contact selection, leg speeds, least squares, integration,
+bad input, the accuracy measures, and the node's defaults against the geometry module."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+import yaml
+
+from clhero_gait_controller.leg_geometry import ContactWindow, contact_window, lowest_point_depth
+from clhero_gait_controller.robot_geometry import HIP_POSITIONS_M, LEG_SHAPES, TRIPOD_1, TRIPOD_2
+from clhero_odom.accuracy import path_length, trajectory_error, unwrapped_yaw_change
+from clhero_odom.dead_reckoning import (DROP_NOT_FINITE, DROP_NOT_LATER, DROP_WRONG_SIZE, GAP_BRIDGED, LegOdometry,
+                                        Pose2D, fuse_yaw_rates)
+from clhero_odom.leg_odometry import (ArcMethod, BodyVelocity, ThesisMethod, rigid_body_rows, solve_twist,
+                                      stance_loads)
+
+C160 = LEG_SHAPES["c160"]
+WINDOW = contact_window(C160)
+CONFIG = yaml.safe_load((Path(__file__).resolve().parents[1] / "clhero_odom" / "config" /
+                         "clhero_odom.yaml").read_text())["legs_odometry"]["ros__parameters"]
+
+
+def tripod_angles(on_ground: float, in_air: float, ground=TRIPOD_1) -> list[float]:
+    return [on_ground if leg in ground else in_air for leg in range(1, 7)]
+
+
+# ----------------------------------------------------------------- thesis method
+def test_the_thesis_keeps_the_three_candidates_nearest_vertical():
+    method = ThesisMethod(WINDOW, 0.080)
+    # Candidates: legs 1 (0), 2 (1.7 rad), 3 (0.3), 5 (6.0); leg 2 scores lowest and is dropped.
+    assert method.contact_legs([0.0, 1.7, 0.3, math.pi, 6.0, math.pi]) == [0, 2, 4]
+    assert method.contact_legs([0.0, math.pi, 0.3, math.pi, math.pi, math.pi]) == []  # eq. 8.18
+
+
+def test_the_thesis_leg_speed_is_the_cycloid_on_the_effective_radius():
+    method = ThesisMethod(WINDOW, 0.080, 0.9125)
+    assert method.leg_speed(0.0, 1.0) == pytest.approx(2 * 0.073)
+    assert method.leg_speed(math.pi / 2, 2.0) == pytest.approx(2 * 0.073)
+    assert method.leg_speed(0.0, -1.0) == pytest.approx(-2 * 0.073)
+
+
+def test_fewer_than_three_legs_that_can_touch_means_at_rest():
+    for method in (ThesisMethod(WINDOW, 0.080), ArcMethod(WINDOW, C160)):
+        angles = [0.0, 0.0, math.pi, math.pi, math.pi, math.pi]
+        velocity = method.estimate(0.0, angles, [5.0] * 6)
+        assert (velocity.vx, velocity.vy, velocity.wz, velocity.supported) == (0.0, 0.0, 0.0, False)
+
+
+# ----------------------------------------------------------------- least squares
+def test_a_tripod_rolling_forward_gives_forward_speed_only():
+    rows = rigid_body_rows()
+    weights = [1.0 if leg in TRIPOD_1 else 0.0 for leg in range(1, 7)]
+    speeds = [0.15 if leg in TRIPOD_1 else 9.0 for leg in range(1, 7)]  # the aerial legs' speeds must not count
+    twist, residual = solve_twist(rows, speeds, weights)
+    assert twist == pytest.approx([0.15, 0.0, 0.0], abs=1e-12)
+    assert residual == pytest.approx(0.0, abs=1e-12)
+
+
+def test_the_middle_legs_turning_opposite_ways_give_the_yaw_rate_and_its_sense():
+    rows = rigid_body_rows()
+    yaw_rate = 0.5  # counter-clockwise: the left leg 3 (+y) runs backwards, the right leg 4 forwards
+    speeds = [0.0, 0.0, -HIP_POSITIONS_M[3][1] * yaw_rate, -HIP_POSITIONS_M[4][1] * yaw_rate, 0.0, 0.0]
+    twist, _ = solve_twist(rows, speeds, [0.0, 0.0, 1.0, 1.0, 0.0, 0.0])
+    assert twist == pytest.approx([0.0, 0.0, yaw_rate], abs=1e-12)
+    swapped, _ = solve_twist(rows, [speeds[0], speeds[1], speeds[3], speeds[2], 0.0, 0.0], [0, 0, 1, 1, 0, 0])
+    assert swapped[2] == pytest.approx(-yaw_rate)
+
+
+def test_lighter_sideways_rows_let_a_turn_skid():
+    """Turning in place on a tripod: the front and rear legs' no-skid rows pull the yaw rate down."""
+    rows = rigid_body_rows()
+    weights = [1.0 if leg in TRIPOD_1 else 0.0 for leg in range(1, 7)]
+    speeds = [-HIP_POSITIONS_M[leg][1] * 0.5 for leg in range(1, 7)]
+    rigid, _ = solve_twist(rows, speeds, weights, 1.0)
+    skidding, _ = solve_twist(rows, speeds, weights, 0.0)
+    assert skidding[2] == pytest.approx(0.5)
+    assert 0.0 < rigid[2] < skidding[2]
+
+
+# ----------------------------------------------------------------- arc method
+def test_stance_loads_share_the_weight_among_the_deepest_legs():
+    loads = stance_loads([0.16, 0.16, 0.16, None, 0.10, None], stiffness=1000.0, weight=30.0)
+    assert loads == pytest.approx([10.0, 10.0, 10.0, 0.0, 0.0, 0.0])
+    # A fourth leg 5 mm higher: the floor settles at 151.25 mm and it carries 3.75 N.
+    loads = stance_loads([0.16, 0.16, 0.16, 0.155, None, None], stiffness=1000.0, weight=30.0)
+    assert loads == pytest.approx([8.75, 8.75, 8.75, 3.75, 0.0, 0.0])
+    assert sum(loads) == pytest.approx(30.0)
+
+
+def test_the_arc_method_rolls_on_the_compressed_leg():
+    method = ArcMethod(WINDOW, C160, leg_stiffness_n_per_m=8000.0, supported_weight_n=60.0)
+    velocity = method.estimate(0.0, tripod_angles(0.0, math.pi), [1.0] * 6)
+    compression = 20.0 / 8000.0  # a third of the weight on each stance leg
+    assert velocity.vx == pytest.approx(2 * C160.outer_radius_m - compression)
+    assert (velocity.vy, velocity.wz) == pytest.approx((0.0, 0.0), abs=1e-12)
+    assert [round(share, 6) for share in velocity.contact_weights] == \
+        [round(1 / 3, 6) if leg in TRIPOD_1 else 0.0 for leg in range(1, 7)]
+
+
+def test_on_its_tip_the_leg_pivots_at_the_tip_depth_not_on_the_cycloid():
+    method = ArcMethod(WINDOW, C160, supported_weight_n=1e-9)
+    angle = math.radians(290.0)  # the model's leg touches on its tip there
+    assert method.leg_speed(angle, 1.0) == pytest.approx(lowest_point_depth(C160, angle))
+    assert abs(method.leg_speed(angle, 1.0) - C160.outer_radius_m * (1 + math.cos(angle))) > 0.005
+
+
+def test_a_landing_tripod_takes_the_load_with_the_touch_down_time_constant():
+    """The landing tripod arrives deeper and still turning fast: lagged, it hardly counts at first."""
+    lagged, instant = ArcMethod(WINDOW, C160), ArcMethod(WINDOW, C160, touch_down_time_constant_s=0.0)
+    before = tripod_angles(math.radians(16.0), math.radians(300.0))
+    after = tripod_angles(math.radians(16.0), math.radians(347.0))  # tripod 2 now 1 mm deeper
+    rates = [0.0 if leg in TRIPOD_1 else 2.0 for leg in range(1, 7)]
+    for method in (lagged, instant):
+        method.estimate(0.0, before, rates)
+    slow = lagged.estimate(0.01, after, rates)
+    fast = instant.estimate(0.01, after, rates)
+    assert fast.vx > 0.15  # the landing legs' 2 rad/s taken as the body's motion
+    assert 0.0 < slow.vx < 0.5 * fast.vx
+    lagged.reset()
+    assert lagged.estimate(0.02, after, rates).vx == pytest.approx(fast.vx)  # nothing to lag after a reset
+
+
+def test_standing_still_estimates_no_motion():
+    for method in (ThesisMethod(WINDOW, 0.080), ArcMethod(WINDOW, C160)):
+        velocity = method.estimate(0.0, [0.0] * 6, [0.0] * 6)
+        assert (velocity.vx, velocity.vy, velocity.wz) == pytest.approx((0.0, 0.0, 0.0), abs=1e-12)
+        assert velocity.supported
+
+
+# ----------------------------------------------------------------- dead reckoning
+class ConstantTwist:
+    """A velocity method that always answers the same twist."""
+
+    name = "constant"
+
+    def __init__(self, vx: float, wz: float, residual: float = 0.0) -> None:
+        self.velocity = BodyVelocity(vx, 0.0, wz, (1.0,) * 6, residual, True)
+
+    def estimate(self, stamp_s, positions, velocities) -> BodyVelocity:
+        return self.velocity
+
+    def reset(self) -> None:
+        pass
+
+
+def integrate(odometry: LegOdometry, duration: float, rate: float = 100.0, start: float = 0.0) -> None:
+    for step in range(int(round(duration * rate)) + 1):
+        odometry.update(start + step / rate, [0.0] * 6, [0.0] * 6)
+
+
+def test_integration_of_a_straight_line_and_of_a_circle():
+    straight = LegOdometry(ConstantTwist(0.2, 0.0))
+    integrate(straight, 2.0)
+    assert (straight.pose.x, straight.pose.y, straight.pose.yaw) == pytest.approx((0.4, 0.0, 0.0), abs=1e-9)
+    speed, yaw_rate, duration = 0.1, 0.5, 2.0
+    circle = LegOdometry(ConstantTwist(speed, yaw_rate))
+    integrate(circle, duration)
+    radius, turned = speed / yaw_rate, yaw_rate * duration
+    assert circle.pose.yaw == pytest.approx(turned, abs=1e-9)
+    assert circle.pose.x == pytest.approx(radius * math.sin(turned), abs=1e-5)  # trapezoid rule, 10 ms steps
+    assert circle.pose.y == pytest.approx(radius * (1 - math.cos(turned)), abs=1e-5)
+    assert circle.distance_m == pytest.approx(speed * duration, rel=1e-4)
+
+
+def test_a_reset_puts_the_pose_where_it_is_told_and_motion_follows_that_heading():
+    odometry = LegOdometry(ConstantTwist(0.1, 0.0))
+    integrate(odometry, 1.0)
+    odometry.reset(Pose2D(1.0, 2.0, math.pi / 2))
+    assert (odometry.pose, odometry.position_variance) == (Pose2D(1.0, 2.0, math.pi / 2), 0.0)
+    integrate(odometry, 1.0, start=5.0)
+    assert (odometry.pose.x, odometry.pose.y) == pytest.approx((1.0, 2.1), abs=1e-9)
+
+
+@pytest.mark.parametrize("positions, velocities, stamp, reason", [
+    ([0.0] * 5, [0.0] * 6, 2.0, DROP_WRONG_SIZE),
+    ([0.0] * 6, [0.0] * 7, 2.0, DROP_WRONG_SIZE),
+    ([0.0] * 5 + [math.nan], [0.0] * 6, 2.0, DROP_NOT_FINITE),
+    ([0.0] * 6, [math.inf] + [0.0] * 5, 2.0, DROP_NOT_FINITE),
+    ([0.0] * 6, [0.0] * 6, math.nan, DROP_NOT_FINITE),
+    ([0.0] * 6, [0.0] * 6, 1.0, DROP_NOT_LATER),  # a duplicate
+    ([0.0] * 6, [0.0] * 6, 0.5, DROP_NOT_LATER),  # time going backwards
+])
+def test_bad_leg_states_are_dropped_counted_and_move_nothing(positions, velocities, stamp, reason):
+    odometry = LegOdometry(ConstantTwist(0.1, 0.2))
+    integrate(odometry, 1.0)
+    before = (odometry.pose, odometry.position_variance, odometry.accepted)
+    assert odometry.update(stamp, positions, velocities) is None
+    assert odometry.dropped[reason] == 1 and sum(odometry.dropped.values()) == 1
+    assert (odometry.pose, odometry.position_variance, odometry.accepted) == before
+    integrate(odometry, 0.1, start=1.01)  # and it goes on from there
+    assert odometry.pose.x > before[0].x
+
+
+def test_a_gap_in_the_leg_states_is_bridged_not_integrated():
+    odometry = LegOdometry(ConstantTwist(0.1, 0.0), max_time_step_s=0.1)
+    integrate(odometry, 1.0)
+    x_before = odometry.pose.x
+    odometry.update(3.0, [0.0] * 6, [0.0] * 6)  # two seconds of silence
+    assert odometry.pose.x == x_before and odometry.dropped[GAP_BRIDGED] == 1
+    odometry.update(3.01, [0.0] * 6, [0.0] * 6)
+    assert odometry.pose.x == pytest.approx(x_before + 0.001)
+
+
+def test_the_uncertainty_grows_with_distance_and_faster_when_the_legs_disagree():
+    still, walking, slipping = (LegOdometry(ConstantTwist(0.0, 0.0)), LegOdometry(ConstantTwist(0.1, 0.0)),
+                                LegOdometry(ConstantTwist(0.1, 0.0, residual=0.05)))
+    for odometry in (still, walking, slipping):
+        integrate(odometry, 1.0)
+    assert still.position_variance == 0.0 and still.yaw_variance == 0.0
+    assert walking.position_variance == pytest.approx(walking.uncertainty.position_variance_per_m * 0.1)
+    assert slipping.position_variance > 2 * walking.position_variance
+    assert slipping.latest.linear_velocity_variance > walking.latest.linear_velocity_variance
+
+
+def test_a_fresh_gyro_is_fused_by_inverse_variance_and_a_stale_one_is_not():
+    assert fuse_yaw_rates(0.0, 1.0, 1.0, 1.0) == pytest.approx((0.5, 0.5))
+    assert fuse_yaw_rates(0.0, 1.0, 1.0, 1e-6)[0] == pytest.approx(1.0, abs=1e-5)
+    odometry = LegOdometry(ConstantTwist(0.0, 0.0), gyro_variance=1e-8, gyro_timeout_s=0.1)
+    odometry.update(0.0, [0.0] * 6, [0.0] * 6)
+    assert odometry.gyro(0.0, 0.5)
+    fused = odometry.update(0.05, [0.0] * 6, [0.0] * 6)
+    assert fused.gyro_used and fused.velocity.wz == pytest.approx(0.5, abs=1e-4)
+    stale = odometry.update(0.2, [0.0] * 6, [0.0] * 6)
+    assert not stale.gyro_used and stale.velocity.wz == 0.0
+    assert not odometry.gyro(0.3, math.nan) and odometry.dropped["gyro_not_finite"] == 1
+
+
+# ----------------------------------------------------------------- accuracy measures
+def sample(time: float, x: float, y: float, yaw: float = 0.0) -> SimpleNamespace:
+    return SimpleNamespace(time=time, x=x, y=y, yaw=yaw)
+
+
+def test_trajectory_error_on_a_hand_computed_case():
+    truth = [sample(t * 0.5, 0.1 * t, 0.0) for t in range(11)]  # 0.5 m in 5 s
+    estimate = [sample(t * 0.5, 0.11 * t, 0.0) for t in range(11)]  # 10 % long
+    error = trajectory_error(truth, estimate)
+    assert error.path_length_m == pytest.approx(1.0)
+    assert error.final_position_error_m == pytest.approx(0.1)
+    assert error.final_error_share_of_path == pytest.approx(0.1)
+    assert error.max_position_error_m == pytest.approx(0.1)
+    assert error.rms_position_error_m == pytest.approx(math.sqrt(sum((0.01 * t) ** 2 for t in range(11)) / 11))
+
+
+def test_yaw_changes_are_unwrapped_over_whole_turns():
+    turning = [sample(t * 0.1, 0.0, 0.0, math.remainder(0.3 * t, 2 * math.pi)) for t in range(50)]
+    assert unwrapped_yaw_change(turning) == pytest.approx(0.3 * 49)
+    assert path_length([sample(0.0, 0, 0), sample(0.1, 0.01, 0), sample(0.2, 0.0, 0), sample(0.6, 0.3, 0.4)]) \
+        == pytest.approx(0.5)  # the rocking between 0 and 0.5 s is not travel
+
+
+# ----------------------------------------------------------------- the node's defaults
+def test_the_contact_window_defaults_are_the_models_proven_limits():
+    assert CONFIG["max_take_off_angle"] == pytest.approx(WINDOW.max_take_off, abs=1e-5)
+    assert CONFIG["min_landing_angle"] == pytest.approx(WINDOW.min_landing, abs=1e-5)
+    assert math.degrees(WINDOW.max_take_off) == pytest.approx(103.7287, abs=0.02)  # thesis eq. 8.16
+
+
+def test_the_supported_weight_default_is_the_models_robot():
+    from clhero_sim_control.robot_model import RobotModelParameters
+
+    model = RobotModelParameters()
+    mass = model.chassis_mass_kg + 6 * C160.mass_kg
+    assert CONFIG["supported_weight"] == pytest.approx(mass * 9.81, rel=1e-3)
+    assert CONFIG["leg_stiffness"] == model.leg_stiffness_n_per_m
+
+
+def test_the_thesis_window_is_narrower_on_the_landing_side_and_both_are_windows():
+    thesis = ContactWindow(math.radians(103.7287), math.radians(241.954))
+    assert thesis.contains(math.radians(250.0)) and not WINDOW.contains(math.radians(250.0))
+    assert WINDOW.contains(math.radians(300.0)) and not WINDOW.contains(math.radians(180.0))
+    assert TRIPOD_2 == (2, 3, 6)
