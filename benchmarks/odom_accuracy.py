@@ -88,8 +88,9 @@ def print_run(result: dict) -> None:
         print(f"  {method:<7} path {error['path_length_m']:6.3f} m  final "
               f"{1000 * error['final_position_error_m']:6.1f} mm = {100 * error['final_error_share_of_path']:5.2f} %  "
               f"yaw {math.degrees(error['true_yaw_change_rad']):+7.1f} deg, error "
-              f"{math.degrees(error['yaw_error_rad']):+6.2f} deg{turn}  RMS {1000 * error['rms_position_error_m']:5.1f} mm"
-              f"  max {1000 * error['max_position_error_m']:5.1f} mm", flush=True)
+              f"{math.degrees(error['yaw_error_rad']):+6.2f} deg{turn}  RMS "
+              f"{1000 * error['rms_position_error_m']:5.1f} mm  max {1000 * error['max_position_error_m']:5.1f} mm",
+              flush=True)
 
 
 def verdicts(runs: list[dict]) -> list[str]:
