@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import pytest
 
 from clhero_gait_controller.bringup import (
@@ -11,7 +13,8 @@ from clhero_gait_controller.bringup import (
 def test_the_sim_profile_starts_the_whole_chain_on_sim_time():
     profile = load_profile("sim")
     names = [process.name for process in profile.processes]
-    assert names == ["sim_control_interface", "gait_pattern_interface", "command_interface", "gait_patterns"]
+    assert names == ["sim_control_interface", "gait_pattern_interface", "command_interface", "gait_patterns",
+                     "legs_odometry"]
     commands = {spec.name: process_command(spec, profile) for spec in profile.processes}
     assert "use_sim_time:=false" in commands["sim_control_interface"]  # it is the clock
     assert "use_sim_time:=true" in commands["command_interface"]
@@ -19,6 +22,30 @@ def test_the_sim_profile_starts_the_whole_chain_on_sim_time():
     patterns = commands["gait_patterns"]
     assert patterns[1:3] == ["--patterns", "stand_up,lay_down,alternating_tripod,turn,check_mode"]
     assert patterns.index("--ros-args") > 2
+    assert "use_sim_time:=false" in commands["legs_odometry"]  # its stamps are the leg states'
+    assert any(part.endswith("clhero_odom.yaml") for part in commands["legs_odometry"])
+
+
+def test_every_robot_profile_runs_the_leg_odometry():
+    for name in ("sim", "hil", "hardware"):
+        assert "legs_odometry" in [process.executable for process in load_profile(name).processes], name
+
+
+def test_a_stalled_childs_stacks_can_be_read_from_its_log(tmp_path):
+    one = tmp_path / "one.yaml"
+    one.write_text("processes:\n  - {name: odometry, package: clhero_odom, executable: legs_odometry}\n")
+    bringup = Bringup(load_profile(str(one)), tmp_path / "logs")
+    bringup.start()
+    log = tmp_path / "logs" / "odometry.log"
+    try:
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < deadline and not (log.exists() and "leg odometry:" in log.read_text()):
+            time.sleep(0.1)
+        text = bringup.dump_stacks("odometry")
+        assert "most recent call first" in text and "spin" in text  # the main thread, in the executor
+    finally:
+        bringup.stop()
+    assert bringup.dump_stacks("odometry") == "odometry is not running"
 
 
 def test_overrides_apply_to_one_process_with_yaml_values():
@@ -79,7 +106,7 @@ def test_the_simulation_gets_a_cpu_of_its_own_where_there_are_two():
     profile = load_profile("sim")
     assert resolve_cpus(profile.processes, frozenset({0, 1})) == {
         "sim_control_interface": frozenset({0}), "gait_pattern_interface": frozenset({1}),
-        "command_interface": frozenset({1}), "gait_patterns": frozenset({1})}
+        "command_interface": frozenset({1}), "gait_patterns": frozenset({1}), "legs_odometry": frozenset({1})}
     eight = resolve_cpus(profile.processes, frozenset(range(8)))
     assert eight["sim_control_interface"] == {0} and eight["gait_patterns"] == frozenset(range(1, 8))
     # one CPU, or a CPU set without CPU 0: nothing is pinned where pinning would starve a process

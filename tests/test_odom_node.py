@@ -175,3 +175,16 @@ def test_the_imu_sets_the_initial_heading_with_its_sign(harness):
     assert wait_until(lambda: published_after(robot, end - 0.02), 10.0)
     pose = robot.latest().pose.pose
     assert pose.position.y < -0.1 and abs(pose.position.x) < 1e-3  # walking towards -y: facing -90 deg
+
+
+def test_turning_states_give_the_yaw_rate_in_angular_z_with_its_sense(harness):
+    robot = harness()
+    stance = [0.0 if leg in TRIPOD_1 else math.pi for leg in range(1, 7)]
+    left_turn = [-1.0 if leg % 2 else 1.0 for leg in range(1, 7)]  # left (odd) legs back, right legs forward
+    for step in range(51):
+        robot.publish(step / RATE_HZ, stance, left_turn)
+    assert wait_until(lambda: published_after(robot, 0.48), 10.0)
+    twist = robot.latest().twist.twist
+    assert twist.angular.z > 0.3 and twist.angular.x == 0.0 and twist.angular.y == 0.0
+    q = robot.latest().pose.pose.orientation
+    assert yaw_from_quaternion(q.w, q.x, q.y, q.z) > 0.1  # counter-clockwise seen from above
