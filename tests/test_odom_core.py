@@ -273,3 +273,24 @@ def test_the_thesis_window_is_narrower_on_the_landing_side_and_both_are_windows(
     assert thesis.contains(math.radians(250.0)) and not WINDOW.contains(math.radians(250.0))
     assert WINDOW.contains(math.radians(300.0)) and not WINDOW.contains(math.radians(180.0))
     assert TRIPOD_2 == (2, 3, 6)
+
+
+class RampingYawRate:
+    """A velocity method whose yaw rate grows linearly with time: wz = rate_of_change * t."""
+
+    name = "ramp"
+
+    def __init__(self, rate_of_change: float) -> None:
+        self.rate_of_change = rate_of_change
+
+    def estimate(self, stamp_s, positions, velocities) -> BodyVelocity:
+        return BodyVelocity(0.0, 0.0, self.rate_of_change * stamp_s, (1.0,) * 6, 0.0, True)
+
+    def reset(self) -> None:
+        pass
+
+
+def test_the_yaw_is_integrated_with_the_trapezoid_rule():
+    odometry = LegOdometry(RampingYawRate(0.4))
+    integrate(odometry, 2.0, rate=20.0)  # 50 ms steps: a rectangle rule would be 20 mrad off
+    assert odometry.pose.yaw == pytest.approx(0.5 * 0.4 * 2.0 ** 2, abs=1e-9)
