@@ -43,6 +43,7 @@ def test_start_order_does_not_matter_and_a_killed_active_pattern_halts_the_legs(
         assert commander.wait_for_status(lambda s: s.active_state == 2, 20.0)
         assert wait_until(lambda: recorder.last_state() is not None and
                           any(abs(v) > 1.0 for v in recorder.last_state().vel), 10.0)
+        assert wait_until(lambda: len(heartbeats) >= 2, 10.0), "no pattern_state heard from check_mode"
         killed_at, killed_wall = time.monotonic(), time.time()
         pattern.kill()  # a crash: no goodbye, no stop order
 
