@@ -19,5 +19,10 @@ setup(
     maintainer_email="clhero@clhero-robot.org",
     description="Teleoperation of the CLHeRo: control terminal, joystick, cmd_vel.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={
+        "console_scripts": [
+            "clhero_vel_interface = clhero_teleop.vel_interface:main",
+            "vel_limits = clhero_teleop.vel_interface:limits_main",
+        ],
+    },
 )

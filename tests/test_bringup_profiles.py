@@ -14,7 +14,7 @@ def test_the_sim_profile_starts_the_whole_chain_on_sim_time():
     profile = load_profile("sim")
     names = [process.name for process in profile.processes]
     assert names == ["sim_control_interface", "gait_pattern_interface", "command_interface", "gait_patterns",
-                     "legs_odometry"]
+                     "legs_odometry", "clhero_vel_interface"]
     commands = {spec.name: process_command(spec, profile) for spec in profile.processes}
     assert "use_sim_time:=false" in commands["sim_control_interface"]  # it is the clock
     assert "use_sim_time:=true" in commands["command_interface"]
@@ -26,9 +26,10 @@ def test_the_sim_profile_starts_the_whole_chain_on_sim_time():
     assert any(part.endswith("clhero_odom.yaml") for part in commands["legs_odometry"])
 
 
-def test_every_robot_profile_runs_the_leg_odometry():
+def test_every_robot_profile_runs_the_leg_odometry_and_the_cmd_vel_interface():
     for name in ("sim", "hil", "hardware"):
-        assert "legs_odometry" in [process.executable for process in load_profile(name).processes], name
+        executables = [process.executable for process in load_profile(name).processes]
+        assert "legs_odometry" in executables and "clhero_vel_interface" in executables, name
 
 
 def test_a_stalled_childs_stacks_can_be_read_from_its_log(tmp_path):
@@ -106,7 +107,8 @@ def test_the_simulation_gets_a_cpu_of_its_own_where_there_are_two():
     profile = load_profile("sim")
     assert resolve_cpus(profile.processes, frozenset({0, 1})) == {
         "sim_control_interface": frozenset({0}), "gait_pattern_interface": frozenset({1}),
-        "command_interface": frozenset({1}), "gait_patterns": frozenset({1}), "legs_odometry": frozenset({1})}
+        "command_interface": frozenset({1}), "gait_patterns": frozenset({1}), "legs_odometry": frozenset({1}),
+        "clhero_vel_interface": frozenset({1})}
     eight = resolve_cpus(profile.processes, frozenset(range(8)))
     assert eight["sim_control_interface"] == {0} and eight["gait_patterns"] == frozenset(range(1, 8))
     # one CPU, or a CPU set without CPU 0: nothing is pinned where pinning would starve a process

@@ -126,10 +126,11 @@ def test_silent_legs_command_halts_every_leg(rig):
 
 
 def test_diagnostics_report_the_cycle_and_each_drive_and_a_fault(rig):
-    assert wait_for(lambda: len(rig.diagnostics) >= 2)
+    # The first report may cover the enabling (a slow cycle then is a WARN): wait for a steady one.
+    assert wait_for(lambda: len(rig.diagnostics) >= 2 and rig.status("clhero/can_bus").level == DiagnosticStatus.OK)
     bus = rig.status("clhero/can_bus")
     values = {entry.key: entry.value for entry in bus.values}
-    assert bus.level == DiagnosticStatus.OK and float(values["cycle rate [Hz]"]) > 150.0
+    assert float(values["cycle rate [Hz]"]) > 150.0
     assert float(values["bus load [%]"]) > 10.0
     assert all(rig.status(f"clhero/drive/leg_{leg}").level == DiagnosticStatus.OK for leg in range(1, 7))
     rig.emulator.drive_of_leg(3).inject_fault(0x2310)

@@ -18,7 +18,7 @@ def test_a_failed_start_stops_what_it_started(tmp_path):
         robot.start(timeout=8.0)
     processes = robot.bringup.processes
     assert set(processes) == {"sim_control_interface", "gait_pattern_interface", "command_interface",
-                              "gait_patterns", "legs_odometry"}
+                              "gait_patterns", "legs_odometry", "clhero_vel_interface"}
     assert not any(process.alive() for process in processes.values())
     assert robot.context is None and robot.observer is None and robot.orders is None
     assert not rclpy.ok()

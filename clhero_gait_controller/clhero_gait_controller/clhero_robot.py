@@ -127,6 +127,11 @@ class ClheroRobot:
         with self._args_lock:
             return self._args.values[name]
 
+    def has_arg(self, name: str) -> bool:
+        """True when the pattern declared an argument of that name (gait code shared by patterns)."""
+        with self._args_lock:
+            return name in self._args.values
+
     def get_args(self) -> dict[str, Any]:
         with self._args_lock:
             return dict(self._args.values)

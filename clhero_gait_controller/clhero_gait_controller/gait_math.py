@@ -7,6 +7,11 @@ through 0 to the take-off angle g/2 (g = ground_angle), at the ground velocity, 
 rest of the turn (the aerial phase, 2*pi - g) at the aerial velocity, chosen so that both phases
 take the same time: w_air = w_ground (2*pi - g) / g. A leg turning backwards (turning in place)
 runs the same phases mirrored: it lands at g/2 and takes off at 2*pi - g/2.
+
+Steering (walking on an arc): with `steering` s the left legs sweep g (1 - s) and the right legs
+g (1 + s) in the same phase time g / w_ground, so the right side walks (1 + s) / (1 - s) times as
+far as the left and the robot turns left for s > 0 (counter-clockwise seen from above). Each
+side's aerial speed covers its own aerial angle in that time: the narrow side's is the higher.
 """
 
 from __future__ import annotations
@@ -22,6 +27,11 @@ from .robot_geometry import LEFT_LEGS, LEG_IDS, MAX_LEG_VELOCITY, THESIS_MAX_TAK
 MAX_GROUND_ANGLE = 2.0 * THESIS_MAX_TAKE_OFF_RAD
 #: The aerial velocity as an ArgConstraint expression over the tripod args.
 AIR_VELOCITY_EXPRESSION = "ground_velocity * (2 * pi - ground_angle) / ground_angle"
+#: With steering: the narrow side's aerial velocity, and the wide side's sweep.
+STEERED_AIR_VELOCITY_EXPRESSION = "ground_velocity * (2 * pi - ground_angle * (1 - abs(steering))) / ground_angle"
+WIDE_SIDE_SWEEP_EXPRESSION = "ground_angle * (1 + abs(steering))"
+#: Largest |steering|: the narrow side keeps a fifth of the sweep.
+MAX_STEERING = 0.8
 #: Stand-up: legs at or beyond this angle turn forward to 0 (the thesis' sense), legs short of it
 #: turn back (the shorter way) at STAND_UP_BACKWARD_FACTOR of the speed (original tripod pattern).
 STAND_UP_REVERSE_BELOW_RAD = math.radians(160.0)
@@ -34,12 +44,25 @@ class TripodPhases:
 
     ground_angle: float
     ground_velocity: float
+    steering: float = 0.0
 
     def __post_init__(self) -> None:
         if not 0.0 < self.ground_angle < TWO_PI:
             raise ValueError(f"ground_angle must be in (0, 2*pi), got {self.ground_angle}")
         if not self.ground_velocity > 0.0:
             raise ValueError(f"ground_velocity must be positive, got {self.ground_velocity}")
+        if not abs(self.steering) <= MAX_STEERING:
+            raise ValueError(f"steering must be within +-{MAX_STEERING}, got {self.steering}")
+        if not 0.0 < self.ground_angle * (1.0 + abs(self.steering)) < TWO_PI:
+            raise ValueError(f"the wide side's sweep {self.ground_angle * (1.0 + abs(self.steering))} is not in "
+                             "(0, 2*pi)")
+
+    def side(self, leg: int) -> "TripodPhases":
+        """The phases of one leg's side: its own sweep and speeds, the same phase time."""
+        if self.steering == 0.0:
+            return self
+        scale = 1.0 - self.steering if leg in LEFT_LEGS else 1.0 + self.steering
+        return TripodPhases(self.ground_angle * scale, self.ground_velocity * scale)
 
     @property
     def air_angle(self) -> float:
@@ -74,12 +97,31 @@ class TripodPhases:
         return (self.landing_angle if forward else self.take_off_angle), sense * self.air_velocity
 
 
+    def take_off_for(self, leg: int, sense: float) -> float:
+        """Where the leg leaves the ground turning in `sense` (+1 forward, -1 backwards)."""
+        side = self.side(leg)
+        return side.take_off_angle if sense > 0.0 else side.landing_angle
+
+    def landing_for(self, leg: int, sense: float) -> float:
+        """Where the leg lands turning in `sense`."""
+        side = self.side(leg)
+        return side.landing_angle if sense > 0.0 else side.take_off_angle
+
     def half_step(self, on_ground: Sequence[int], aerial: Sequence[int],
                   senses: Optional[Mapping[int, float]] = None) -> dict[int, tuple[float, float]]:
-        """{leg: (target, signed velocity)} of one phase; senses per leg (default: all forward)."""
-        moves = {leg: self.phase_command(True, senses[leg] if senses else 1.0) for leg in on_ground}
-        moves.update({leg: self.phase_command(False, senses[leg] if senses else 1.0) for leg in aerial})
+        """{leg: (target, signed velocity)} of one phase; senses per leg (default: all forward);
+        each leg on its side's sweep."""
+        moves = {leg: self.side(leg).phase_command(True, senses[leg] if senses else 1.0) for leg in on_ground}
+        moves.update({leg: self.side(leg).phase_command(False, senses[leg] if senses else 1.0) for leg in aerial})
         return moves
+
+
+def walking_senses(direction: str) -> dict[int, float]:
+    """Every leg forward (direction forward) or every leg backwards (backward: the same phases
+    mirrored, the robot walks towards -x)."""
+    if direction not in ("forward", "backward"):
+        raise ValueError(f"direction must be 'forward' or 'backward', got {direction!r}")
+    return {leg: (1.0 if direction == "forward" else -1.0) for leg in LEG_IDS}
 
 
 def turning_senses(direction: str) -> dict[int, float]:

@@ -25,3 +25,7 @@ processes:
     package: clhero_odom
     executable: legs_odometry
     parameter_files: [clhero_odom/config/clhero_odom.yaml]
+  - name: clhero_vel_interface
+    package: clhero_teleop
+    executable: clhero_vel_interface
+    parameter_files: [clhero_teleop/config/vel_interface.yaml]

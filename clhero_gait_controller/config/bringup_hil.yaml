@@ -55,3 +55,8 @@ processes:
     executable: legs_odometry
     parameter_files: [clhero_odom/config/clhero_odom.yaml]
     cpus: rest
+  - name: clhero_vel_interface
+    package: clhero_teleop
+    executable: clhero_vel_interface
+    parameter_files: [clhero_teleop/config/vel_interface.yaml]
+    cpus: rest

@@ -35,3 +35,8 @@ processes:
     parameter_files: [clhero_odom/config/clhero_odom.yaml]
     use_sim_time: false          # its stamps are the leg states' own; on sim time it would handle every /clock
     cpus: rest
+  - name: clhero_vel_interface
+    package: clhero_teleop
+    executable: clhero_vel_interface
+    parameter_files: [clhero_teleop/config/vel_interface.yaml]
+    cpus: rest                   # on sim time: the cmd_vel timeout is of sim time

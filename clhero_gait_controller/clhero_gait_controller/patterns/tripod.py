@@ -7,7 +7,8 @@ from __future__ import annotations
 from typing import Callable, Optional, Sequence
 
 from ..clhero_robot import ClheroRobot
-from ..gait_math import AIR_VELOCITY_EXPRESSION, MAX_GROUND_ANGLE, TripodPhases, turning_senses
+from ..gait_math import (AIR_VELOCITY_EXPRESSION, MAX_GROUND_ANGLE, MAX_STEERING, STEERED_AIR_VELOCITY_EXPRESSION,
+                         WIDE_SIDE_SWEEP_EXPRESSION, TripodPhases, turning_senses, walking_senses)
 from ..pattern_args import ArgConstraint, ArgSpec
 from ..robot_geometry import MAX_LEG_VELOCITY, TRIPOD_1, TRIPOD_2
 from .common import declare_in_position_tolerance, move_and_wait, stand_up_state
@@ -32,16 +33,43 @@ TRIPOD_CONSTRAINTS = [
 ]
 
 
+#: The walking gait's own args (alternating_tripod): its sense and its steering on an arc.
+WALKING_ARGS = TRIPOD_ARGS + [
+    ArgSpec("direction", "choice", "forward", choices=("forward", "backward"),
+            description="Walk forward (+x) or backward (every leg's phases mirrored)"),
+    ArgSpec("steering", "float", 0.0, minimum=-MAX_STEERING, maximum=MAX_STEERING,
+            description="Walk on an arc: left legs sweep ground_angle (1 - steering), right legs "
+                        "ground_angle (1 + steering), in the same phase time; > 0 turns left"),
+]
+
+WALKING_CONSTRAINTS = [
+    ArgConstraint("air_velocity", STEERED_AIR_VELOCITY_EXPRESSION, maximum=MAX_LEG_VELOCITY, unit="rad/s",
+                  description="the narrow side's aerial leg speed must stay within the motor limit; lower "
+                              "ground_velocity or steering, or widen ground_angle"),
+    ArgConstraint("wide_side_sweep", WIDE_SIDE_SWEEP_EXPRESSION, maximum=MAX_GROUND_ANGLE, unit="rad",
+                  description="the wide side's sweep must stay within the contact window; lower ground_angle "
+                              "or steering"),
+]
+
+
 def tripod_phases(robot: ClheroRobot) -> TripodPhases:
     """The phase geometry of the current args (re-read at every state entry)."""
-    return TripodPhases(robot.arg("ground_angle"), robot.arg("ground_velocity"))
+    steering = robot.arg("steering") if robot.has_arg("steering") else 0.0
+    return TripodPhases(robot.arg("ground_angle"), robot.arg("ground_velocity"), steering)
+
+
+def leg_senses(robot: ClheroRobot, turn_arg: Optional[str]) -> Optional[dict[int, float]]:
+    """Each leg's turning sense: turning in place in the direction turn_arg names, else walking in
+    the `direction` arg's sense (forward where the pattern has none)."""
+    if turn_arg is not None:
+        return turning_senses(robot.arg(turn_arg))
+    return walking_senses(robot.arg("direction")) if robot.has_arg("direction") else None
 
 
 def half_step(robot: ClheroRobot, on_ground: Sequence[int], aerial: Sequence[int],
-              direction: Optional[str] = None) -> dict[int, tuple[float, float]]:
-    """{leg: (target, signed velocity)} of one phase: every leg forward, or turning in `direction`."""
-    senses = turning_senses(direction) if direction is not None else None
-    return tripod_phases(robot).half_step(on_ground, aerial, senses)
+              turn_arg: Optional[str] = None) -> dict[int, tuple[float, float]]:
+    """{leg: (target, signed velocity)} of one phase: walking, or turning in the direction turn_arg names."""
+    return tripod_phases(robot).half_step(on_ground, aerial, leg_senses(robot, turn_arg))
 
 
 def attach_tripod_gait(robot: ClheroRobot, position_legs: Callable[[ClheroRobot, float], None],
@@ -54,8 +82,7 @@ def attach_tripod_gait(robot: ClheroRobot, position_legs: Callable[[ClheroRobot,
 
     def phase(aerial: Sequence[int], on_ground: Sequence[int], next_state: int) -> Callable[[ClheroRobot], None]:
         def run(robot: ClheroRobot) -> None:
-            direction = robot.arg(direction_arg) if direction_arg else None
-            move_and_wait(robot, half_step(robot, on_ground, aerial, direction), tolerance, next_state)
+            move_and_wait(robot, half_step(robot, on_ground, aerial, direction_arg), tolerance, next_state)
 
         return run
 
