@@ -32,6 +32,7 @@ setup(
             "offset_setting = clhero_gait_controller.patterns.offset_setting:main",
             "gait_patterns = clhero_gait_controller.pattern_host:main",
             "clhero_bringup = clhero_gait_controller.bringup:console_main",
+            "control_terminal = clhero_gait_controller.control_terminal:main",
         ],
     },
 )

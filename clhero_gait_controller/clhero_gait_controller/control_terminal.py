@@ -1,0 +1,146 @@
+"""control_terminal: drive the gait controller from a terminal with single keys (thesis 9.1).
+
+    ros2 run clhero_gait_controller control_terminal
+
+The menu is terminal_menu.TerminalMenu; this module gives it a raw terminal (keys without
+Enter, no echo, Ctrl-C a key that quits; lines read with echo; the terminal restored on exit
+and on errors),
+a GaitCommander for the orders (every call with a timeout: the terminal never hangs on a
+service), the emergency stop's latched state, and a cmd_vel publisher that repeats the drive
+mode's velocity at 10 Hz (the cmd_vel interface stops the robot when it falls silent).
+"""
+
+from __future__ import annotations
+
+import os
+import select
+import sys
+import termios
+import threading
+from typing import Optional
+
+import rclpy
+from geometry_msgs.msg import Twist
+from std_msgs.msg import Bool
+
+from . import ros_common as rc
+from .commander import GaitCommander
+from .terminal_menu import TerminalMenu, key_from_sequence
+
+#: How often the drive mode's velocity is repeated on cmd_vel [s].
+CMD_VEL_PERIOD_S = 0.1
+#: How often the status line is looked at while no key comes [s].
+STATUS_REFRESH_S = 0.5
+#: How long the rest of an escape sequence may take to arrive [s].
+ESCAPE_SEQUENCE_WAIT_S = 0.05
+
+
+class RawTerminal:
+    """stdin without line buffering or echo while in use; the old settings restored on exit."""
+
+    def __init__(self, stream=sys.stdin) -> None:
+        self.fd = stream.fileno()
+        self._saved = termios.tcgetattr(self.fd)
+
+    def __enter__(self) -> "RawTerminal":
+        self._raw()
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        termios.tcsetattr(self.fd, termios.TCSADRAIN, self._saved)
+
+    def _raw(self) -> None:
+        attributes = termios.tcgetattr(self.fd)
+        # lflag: keys one by one, not echoed; Ctrl-C arrives as a key (the menu quits on it)
+        attributes[3] &= ~(termios.ICANON | termios.ECHO | termios.ISIG)
+        attributes[6][termios.VMIN], attributes[6][termios.VTIME] = 1, 0
+        termios.tcsetattr(self.fd, termios.TCSADRAIN, attributes)
+
+    def read_key(self) -> Optional[str]:
+        """The next key, or None when none came within STATUS_REFRESH_S (the menu redraws its status)."""
+        if not select.select([self.fd], [], [], STATUS_REFRESH_S)[0]:
+            return None
+        first = os.read(self.fd, 1).decode(errors="replace")
+        if first != "\x1b":
+            return first
+        sequence = [first]
+        while len(sequence) < 3 and select.select([self.fd], [], [], ESCAPE_SEQUENCE_WAIT_S)[0]:
+            sequence.append(os.read(self.fd, 1).decode(errors="replace"))
+        return key_from_sequence(sequence)
+
+    def read_line(self, prompt: str) -> Optional[str]:
+        """A line with echo and editing (the terminal's own), None on end of input."""
+        termios.tcsetattr(self.fd, termios.TCSADRAIN, self._saved)
+        try:
+            sys.stdout.write(prompt)
+            sys.stdout.flush()
+            line = sys.stdin.readline()
+            return None if line == "" else line.rstrip("\n")
+        finally:
+            self._raw()
+
+
+class TerminalNode:
+    """The terminal's ROS side: the orders, the e-stop state and the cmd_vel repeater."""
+
+    def __init__(self) -> None:
+        self.commander = GaitCommander("control_terminal")
+        self.node = rclpy.create_node("control_terminal_io", start_parameter_services=False)
+        self._lock = threading.Lock()
+        self._velocity: Optional[tuple[float, float]] = None
+        self.emergency_stop: Optional[bool] = None
+        self._cmd_vel = self.node.create_publisher(Twist, "cmd_vel", 10)
+        self.node.create_subscription(Bool, rc.EMERGENCY_STOP_ACTIVE, self._on_estop, rc.LATCHED_QOS)
+        self.node.create_timer(CMD_VEL_PERIOD_S, self._repeat_velocity, clock=rc.steady_clock())
+        self._spinner = rc.SpinThread([self.node], name="control_terminal_io")
+
+    def _on_estop(self, message: Bool) -> None:
+        self.emergency_stop = bool(message.data)
+
+    def publish_velocity(self, linear: float, angular: float) -> None:
+        """Repeat this velocity on cmd_vel until the next call; zero is sent once, then nothing."""
+        with self._lock:
+            self._velocity = (linear, angular)
+        self._repeat_velocity()
+
+    def _repeat_velocity(self) -> None:
+        with self._lock:
+            velocity = self._velocity
+            if velocity == (0.0, 0.0):
+                self._velocity = None
+        if velocity is None:
+            return
+        twist = Twist()
+        twist.linear.x, twist.angular.z = velocity
+        self._cmd_vel.publish(twist)
+
+    def close(self) -> None:
+        self._spinner.stop()
+        self.node.destroy_node()
+        self.commander.close()
+
+
+def main(args: Optional[list[str]] = None) -> None:
+    rc.init_for_executable(args)
+    if not sys.stdin.isatty():
+        print("control_terminal needs a terminal (stdin is not one)", file=sys.stderr)
+        sys.exit(2)
+    ros = TerminalNode()
+
+    def write(text: str) -> None:
+        end = "" if text.endswith(": ") or text.endswith("] ") else "\n"
+        sys.stdout.write(text + end)
+        sys.stdout.flush()
+
+    try:
+        with RawTerminal() as terminal:
+            menu = TerminalMenu(ros.commander, terminal.read_key, terminal.read_line, write, ros.publish_velocity,
+                                lambda: ros.emergency_stop)
+            menu.run()
+    except KeyboardInterrupt:
+        write("\nbye (Ctrl-C)")
+    finally:
+        ros.publish_velocity(0.0, 0.0)
+        ros.close()
+        if rclpy.ok():
+            rclpy.shutdown()

@@ -1,0 +1,119 @@
+"""control_terminal as a person uses it: in a real terminal (tmux), against the stack on MuJoCo,
+judged by the ground truth: start the walk, pause, continue, stop, drive with the keys, quit."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+
+from clhero_sim_control.sim_session import SimulatedRobot
+from robot_checks import assert_halted
+
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(shutil.which("tmux") is None, reason="needs tmux")]
+
+ROOT = Path(__file__).resolve().parents[1]
+TERMINAL = ROOT / "install" / "clhero_gait_controller" / "lib" / "clhero_gait_controller" / "control_terminal"
+TIMEOUT_S = 60.0
+
+
+class Tmux:
+    """One tmux server of the test's own, one pane running a command."""
+
+    def __init__(self, command: str) -> None:
+        self.socket = f"clhero_test_{os.getpid()}"
+        self._tmux("new-session", "-d", "-s", "terminal", "-x", "160", "-y", "50", command)
+        self._tmux("set-option", "-t", "terminal", "remain-on-exit", "on")
+
+    def _tmux(self, *args: str) -> str:
+        return subprocess.run(["tmux", "-L", self.socket, *args], check=True, capture_output=True,
+                              text=True, timeout=10).stdout
+
+    def keys(self, *keys: str) -> None:
+        for key in keys:
+            self._tmux("send-keys", "-t", "terminal", key)
+            time.sleep(0.15)
+
+    def screen(self) -> str:
+        return self._tmux("capture-pane", "-p", "-t", "terminal", "-S", "-200")
+
+    def wait_for(self, pattern: str, timeout: float = TIMEOUT_S) -> re.Match:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            found = re.search(pattern, self.screen())
+            if found:
+                return found
+            time.sleep(0.2)
+        raise AssertionError(f"{pattern!r} not on the screen:\n{self.screen()}")
+
+    def exit_status(self) -> str:
+        return self._tmux("display-message", "-p", "-t", "terminal", "#{pane_dead}:#{pane_dead_status}").strip()
+
+    def close(self) -> None:
+        subprocess.run(["tmux", "-L", self.socket, "kill-server"], capture_output=True, timeout=10)
+
+
+@pytest.fixture(scope="module")
+def stack(tmp_path_factory):
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    robot = SimulatedRobot(real_time_factor=2.0, context=context, log_dir=tmp_path_factory.mktemp("terminal_logs"))
+    robot.start()
+    environment = " ".join(f"{name}={os.environ[name]}" for name in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"))
+    tmux = Tmux(f"env {environment} {ROOT / 'scripts' / 'with_env.sh'} {TERMINAL}")
+    yield robot, tmux
+    tmux.close()
+    robot.close()
+    rclpy.shutdown(context=context)
+
+
+def walked_since(robot: SimulatedRobot, since: float) -> float:
+    return robot.pose_at(since).moved_to(robot.latest_pose())[0]
+
+
+def test_the_terminal_starts_pauses_continues_stops_drives_and_quits(stack):
+    robot, tmux = stack
+    tmux.wait_for(r"patterns registered\]\s+key:")
+    tmux.keys("1")
+    number = tmux.wait_for(r"\[(\d+)\] alternating_tripod").group(1)
+    tmux.keys(number, "Enter")
+    tmux.wait_for(r"Enter = current\)")
+    since = robot.sim_time()
+    tmux.keys("Enter")
+    tmux.wait_for(r"ok: ")
+    assert robot.wait_until(lambda: walked_since(robot, since) > 0.3, TIMEOUT_S), "the robot did not walk"
+
+    tmux.keys("3")
+    tmux.wait_for(r"pause alternating_tripod\? \[y/n\]")
+    tmux.keys("y")
+    tmux.wait_for(r"PAUSED")
+    assert_halted(robot, since=robot.sim_time(), within=0.2)
+
+    since = robot.sim_time()
+    tmux.keys("4", "y")
+    assert robot.wait_until(lambda: walked_since(robot, since) > 0.15, TIMEOUT_S), "it did not walk on"
+
+    tmux.keys("2", "y")
+    assert robot.orders.wait_for_status(lambda s: s.active_pattern == "", 20.0)
+    tmux.wait_for(r"\[active: none")
+
+    since = robot.sim_time()
+    tmux.keys("d", "w", "w", "w", "w")  # 0.1 m/s on cmd_vel
+    tmux.wait_for(r"linear.x \+0.100 m/s")
+    assert robot.wait_until(lambda: walked_since(robot, since) > 0.15, TIMEOUT_S), "drive mode did not walk"
+    tmux.keys("x")  # leave drive mode: cmd_vel zero, the cmd_vel interface stands the robot up
+    tmux.wait_for(r"left drive mode")
+    assert robot.orders.wait_for_status(lambda s: s.active_pattern == "stand_up", 20.0)
+
+    tmux.keys("q")
+    tmux.wait_for(r"bye")
+    deadline = time.monotonic() + 20.0
+    while tmux.exit_status() != "1:0" and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert tmux.exit_status() == "1:0"  # ended by itself, exit status 0
