@@ -179,8 +179,8 @@ class TerminalMenu:
         if info is None:
             return
         if info.args:
-            self.write("its arguments:\n" + "\n".join(describe_arg(arg, current_values(info.current_args).get(arg.name, ""))
-                                                      for arg in info.args))
+            values = current_values(info.current_args)
+            self.write("its arguments:\n" + "\n".join(describe_arg(arg, values.get(arg.name, "")) for arg in info.args))
         args = self.read_line("args as 'name: value, ...' (Enter = current): ")
         if args is None:
             self.write("cancelled")
