@@ -12,6 +12,9 @@
   <exec_depend>clhero_gait_controller</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <!-- joy_publisher reads /dev/input with python3-evdev where it is installed (optional) -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -23,6 +23,8 @@ setup(
         "console_scripts": [
             "clhero_vel_interface = clhero_teleop.vel_interface:main",
             "vel_limits = clhero_teleop.vel_interface:limits_main",
+            "clhero_teleop_joy = clhero_teleop.teleop_joy:main",
+            "joy_publisher = clhero_teleop.joy_publisher:main",
         ],
     },
 )

@@ -94,10 +94,16 @@ def test_forward_backward_turning_and_arcs_pick_their_gaits():
 
 
 def test_a_fast_command_widens_the_sweep_and_recomputes_the_ground_velocity():
-    fast = plan(SETTINGS, 0.3, 0.0)
-    assert fast.args["ground_angle"] > SETTINGS.ground_angle
-    assert air_velocity(fast.args["ground_angle"], fast.args["ground_velocity"]) <= SETTINGS.max_air_velocity
-    assert fast.expected_speed == pytest.approx(0.3) and fast.clamped is None
+    settings = MappingSettings(max_air_velocity=6.0)
+    fast = plan(settings, 0.18, 0.0)
+    assert fast.args["ground_angle"] > settings.ground_angle
+    assert air_velocity(fast.args["ground_angle"], fast.args["ground_velocity"]) <= settings.max_air_velocity
+    assert fast.expected_speed == pytest.approx(0.18) and fast.clamped is None
+    assert plan(settings, 0.12, 0.0).args["ground_angle"] == settings.ground_angle  # slow enough: as it was
+    narrow = MappingSettings(max_ground_velocity=1.0)
+    calibrated = plan(narrow, 0.15, 0.0)  # 1.02 rad/s at 60 deg: beyond the calibrated range, so widened
+    assert calibrated.args["ground_velocity"] <= narrow.max_ground_velocity
+    assert calibrated.args["ground_angle"] > narrow.ground_angle and calibrated.clamped is None
 
 
 def test_what_no_sweep_reaches_is_clamped_and_said():
@@ -111,6 +117,24 @@ def test_what_no_sweep_reaches_is_clamped_and_said():
     assert "too tight" in tight.clamped and tight.args["steering"] == pytest.approx(max_steering(SETTINGS))
     spin = plan(SETTINGS, 0.0, -10.0)
     assert spin.clamped and spin.expected_yaw_rate < 0.0
+
+
+def test_the_node_defaults_are_the_mapping_defaults():
+    from pathlib import Path
+
+    import yaml
+
+    config = yaml.safe_load((Path(__file__).resolve().parents[1] / "clhero_teleop" / "config" /
+                             "vel_interface.yaml").read_text())["clhero_vel_interface"]["ros__parameters"]
+    calibration = GaitCalibration()
+    assert (config["step_efficiency"], config["phase_wait_base_s"], config["phase_wait_per_velocity_s2"],
+            config["effective_track_m"], config["effective_arc_track_m"], config["arc_speed_loss"]) == \
+        (calibration.step_efficiency, calibration.wait_base_s, calibration.wait_per_velocity_s2,
+         calibration.effective_track_m, calibration.effective_arc_track_m, calibration.arc_speed_loss)
+    assert config["max_air_velocity"] == SETTINGS.max_air_velocity
+    assert config["max_ground_velocity"] == SETTINGS.max_ground_velocity
+    assert config["ground_angle"] == pytest.approx(SETTINGS.ground_angle, abs=1e-4)
+    assert config["max_ground_angle"] == pytest.approx(SETTINGS.max_ground_angle, abs=1e-4)
 
 
 def test_the_limits_table_names_every_leg_shape():

@@ -5,53 +5,17 @@ on silence, and ignores malformed commands."""
 from __future__ import annotations
 
 import math
-import threading
-import time
 
 import pytest
 import rclpy
-from geometry_msgs.msg import Twist
 
-from clhero_sim_control.sim_session import SimulatedRobot, unwrap_yaw_change
+from clhero_sim_control.sim_session import CmdVelStream, SimulatedRobot, unwrap_yaw_change
 from robot_checks import assert_halted
 
 pytestmark = pytest.mark.slow
 
 REAL_TIME_FACTOR = 1.5
-PUBLISH_PERIOD_S = 0.02  # 50 Hz of wall time: far inside the 0.5 s (sim time) silence timeout
 TIMEOUT_S = 120.0
-
-
-class CmdVelSource:
-    """A node in this process publishing one Twist at 50 Hz until told otherwise."""
-
-    def __init__(self, context) -> None:
-        self.node = rclpy.create_node("cmd_vel_test_source", context=context)
-        self.publisher = self.node.create_publisher(Twist, "cmd_vel", 10)
-        self._twist = None
-        self._running = True
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-
-    def drive(self, linear: float, angular: float) -> None:
-        twist = Twist()
-        twist.linear.x, twist.angular.z = float(linear), float(angular)
-        self._twist = twist
-
-    def silence(self) -> None:
-        self._twist = None
-
-    def _run(self) -> None:
-        while self._running:
-            twist = self._twist
-            if twist is not None:
-                self.publisher.publish(twist)
-            time.sleep(PUBLISH_PERIOD_S)
-
-    def close(self) -> None:
-        self._running = False
-        self._thread.join(timeout=2.0)
-        self.node.destroy_node()
 
 
 @pytest.fixture(scope="module")
@@ -62,14 +26,14 @@ def stack(tmp_path_factory):
                            log_dir=tmp_path_factory.mktemp("vel_logs"))
     robot.start()
     robot.stand_up()
-    source = CmdVelSource(context)
+    source = CmdVelStream(context)
     yield robot, source
     source.close()
     robot.close()
     rclpy.shutdown(context=context)
 
 
-def idle(robot: SimulatedRobot, source: CmdVelSource) -> None:
+def idle(robot: SimulatedRobot, source: CmdVelStream) -> None:
     """A zero twist: the interface stands the robot up and goes quiet."""
     source.drive(0.0, 0.0)
     assert robot.orders.wait_for_status(lambda s: s.active_pattern == "stand_up", 20.0)
@@ -77,21 +41,12 @@ def idle(robot: SimulatedRobot, source: CmdVelSource) -> None:
     source.silence()
 
 
-def measure(robot: SimulatedRobot, pattern: str, cycles: int, since: float):
-    """Ground truth at the 2nd and (2 + cycles)th entries into state 3 (whole cycles, settled)."""
-    entries = robot.wait_for_state_entries(pattern, 3, cycles + 2, since=since, timeout=TIMEOUT_S)
-    assert len(entries) >= cycles + 2, f"{pattern}: {robot.describe(pattern)}"
-    begin, end = robot.pose_at(entries[1].time), robot.pose_at(entries[cycles + 1].time)
-    poses = [pose for pose in list(robot.observer.poses) if begin.time <= pose.time <= end.time]
-    return begin, end, poses
-
-
 @pytest.mark.parametrize("speed, cycles", [(0.05, 1), (0.10, 2), (0.15, 2), (-0.10, 2)])
 def test_the_robot_walks_at_the_commanded_speed(stack, speed, cycles):
     robot, source = stack
     since = robot.sim_time()
     source.drive(speed, 0.0)
-    begin, end, _ = measure(robot, "alternating_tripod", cycles, since)
+    begin, end, _ = robot.whole_cycles("alternating_tripod", cycles, since)
     along, across = begin.moved_to(end)
     measured = along / (end.time - begin.time)
     idle(robot, source)
@@ -104,7 +59,7 @@ def test_the_robot_turns_at_the_commanded_rate(stack, yaw_rate):
     robot, source = stack
     since = robot.sim_time()
     source.drive(0.0, yaw_rate)
-    begin, end, poses = measure(robot, "turn", 1, since)
+    begin, end, poses = robot.whole_cycles("turn", 1, since)
     measured = unwrap_yaw_change(poses) / (end.time - begin.time)
     idle(robot, source)
     assert measured == pytest.approx(yaw_rate, rel=0.20), f"commanded {yaw_rate} rad/s, turned {measured:.4f}"
@@ -115,7 +70,7 @@ def test_an_arc_command_walks_the_commanded_curvature(stack):
     speed, yaw_rate = 0.10, 0.10  # a 1 m radius to the left
     since = robot.sim_time()
     source.drive(speed, yaw_rate)
-    begin, end, poses = measure(robot, "alternating_tripod", 2, since)
+    begin, end, poses = robot.whole_cycles("alternating_tripod", 2, since)
     idle(robot, source)
     path = sum(math.hypot(b.x - a.x, b.y - a.y) for a, b in zip(poses[::25], poses[25::25] + [poses[-1]]))
     curvature = unwrap_yaw_change(poses) / path

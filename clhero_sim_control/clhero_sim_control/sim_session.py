@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Callable, Optional, Sequence
 
 import rclpy
+from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from std_srvs.srv import SetBool, Trigger
 
@@ -142,6 +143,42 @@ def pose_from_odometry(message: Odometry) -> PoseSample:
     pitch = math.asin(max(-1.0, min(1.0, 2.0 * (q.w * q.y - q.z * q.x))))
     return PoseSample(rc.stamp_seconds(message.header.stamp), position.x, position.y, position.z, roll, pitch,
                       yaw_from_quaternion(q.w, q.x, q.y, q.z))
+
+
+class CmdVelStream:
+    """A node publishing one geometry_msgs/Twist on cmd_vel repeatedly (as a navigation stack
+    or a pad does) until told otherwise; for driving through the cmd_vel interface."""
+
+    def __init__(self, context: Optional[rclpy.context.Context] = None, period_s: float = 0.02) -> None:
+        self.node = rclpy.create_node("cmd_vel_stream", context=context, start_parameter_services=False)
+        self._publisher = self.node.create_publisher(Twist, "cmd_vel", 10)
+        self._period_s = period_s
+        self._twist: Optional[Twist] = None
+        self._running = True
+        self._thread = threading.Thread(target=self._run, name="cmd_vel_stream", daemon=True)
+        self._thread.start()
+
+    def drive(self, linear: float, angular: float) -> None:
+        """Publish linear.x [m/s] and angular.z [rad/s] from now on."""
+        twist = Twist()
+        twist.linear.x, twist.angular.z = float(linear), float(angular)
+        self._twist = twist
+
+    def silence(self) -> None:
+        """Publish nothing from now on."""
+        self._twist = None
+
+    def _run(self) -> None:
+        while self._running:
+            twist = self._twist
+            if twist is not None:
+                self._publisher.publish(twist)
+            time.sleep(self._period_s)
+
+    def close(self) -> None:
+        self._running = False
+        self._thread.join(timeout=rc.THREAD_JOIN_TIMEOUT_S)
+        self.node.destroy_node()
 
 
 class SimObserver:
@@ -541,6 +578,17 @@ class SimulatedRobot:
         poses, _, _ = self.observer.snapshot()
         estimate = [sample for sample in self.observer.odometry_samples(topic) if begin <= sample.time <= end]
         return trajectory_error([pose for pose in poses if begin <= pose.time <= end], estimate)
+
+    def whole_cycles(self, pattern: str, cycles: int, since: float,
+                     timeout: float = TASK_TIMEOUT_S) -> tuple[PoseSample, PoseSample, list[PoseSample]]:
+        """Ground truth over `cycles` whole gait cycles of a running pattern: from its 2nd entry into
+        state 3 after `since` (the first cycle, from standing, is left out) to `cycles` entries later;
+        (first pose, last pose, every pose between). Raises TaskFailed when they do not come."""
+        entries = self.wait_for_state_entries(pattern, 3, cycles + 2, since=since, timeout=timeout)
+        if len(entries) < cycles + 2:
+            raise TaskFailed(f"{cycles} {pattern} cycles not seen within {timeout:g} s ({self.describe(pattern)})")
+        begin, end = self.pose_at(entries[1].time), self.pose_at(entries[cycles + 1].time)
+        return begin, end, [pose for pose in list(self.observer.poses) if begin.time <= pose.time <= end.time]
 
     def pose_at(self, sim_time: float) -> PoseSample:
         """The ground-truth sample nearest to a sim time."""

@@ -72,6 +72,8 @@ class VelInterfaceNode(Node):
             ground_angle=declare("ground_angle", math.radians(60.0), "Sweep the gait starts from [rad]", 0.1, 3.6),
             max_ground_angle=declare("max_ground_angle", math.radians(100.0), "Widest sweep [rad]", 0.1, 3.6),
             max_air_velocity=declare("max_air_velocity", 12.0, "Fastest aerial leg speed [rad/s]", 0.1, 38.0),
+            max_ground_velocity=declare("max_ground_velocity", 1.6, "Fastest ground leg speed (the calibrated "
+                                        "range) [rad/s]", 0.1, 38.0),
             min_linear_speed=declare("min_linear_speed", 0.01, "Slower is zero [m/s]", 0.0, 1.0),
             min_angular_speed=declare("min_angular_speed", 0.01, "Slower is zero [rad/s]", 0.0, 1.0))
         self.commander = GaitCommander(f"{self.get_name()}_orders", namespace=self.get_namespace(),

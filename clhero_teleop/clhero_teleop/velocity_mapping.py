@@ -16,9 +16,9 @@ non-zero) the walking gait steers: the sides sweep g (1 -+ s) in the same phase 
 walk at v (1 -+ s) and the yaw rate is 2 v s / effective_arc_track; the mean speed drops by
 (1 - arc_speed_loss s^2) (the sides fight each other through the skidding legs).
 
-When the aerial speed would pass `max_air_velocity`, the sweep is widened in steps and w
-recomputed (the original widened it without recomputing w); what no sweep reaches is clamped to
-the fastest reachable speed, and the plan says so.
+When the aerial speed would pass `max_air_velocity`, or w the calibrated `max_ground_velocity`,
+the sweep is widened in steps and w recomputed (the original widened it without recomputing w);
+what no sweep reaches is clamped to the fastest reachable speed, and the plan says so.
 """
 
 from __future__ import annotations
@@ -59,6 +59,9 @@ class MappingSettings:
     max_ground_angle: float = math.radians(100.0)  # the widest sweep it widens to (the original's) [rad]
     ground_angle_step: float = math.radians(5.0)
     max_air_velocity: float = 12.0  # [rad/s]
+    #: The fastest ground velocity used: the calibration's range (beyond it the gait's waits grow
+    #: faster than the model; 0.25 m/s at 1.85 rad/s walked 16 % short) [rad/s].
+    max_ground_velocity: float = 1.6
     min_ground_velocity: float = 0.01  # the pattern args' floor [rad/s]
     min_linear_speed: float = 0.01  # below it the speed is zero [m/s]
     min_angular_speed: float = 0.01  # [rad/s]
@@ -114,7 +117,8 @@ def _feasible(settings: MappingSettings, speed: float, steering: float) -> Optio
     angle = settings.ground_angle
     while angle * (1.0 + abs(steering)) <= settings.max_ground_angle + 1e-9:
         velocity = ground_velocity_for(settings, speed, angle)
-        if velocity is not None and air_velocity(angle, velocity, steering) <= settings.max_air_velocity:
+        if velocity is not None and velocity <= settings.max_ground_velocity and \
+                air_velocity(angle, velocity, steering) <= settings.max_air_velocity:
             return angle, max(settings.min_ground_velocity, velocity)
         angle += settings.ground_angle_step
     return None

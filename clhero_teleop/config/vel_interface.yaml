@@ -8,6 +8,7 @@ clhero_vel_interface:
     ground_angle: 1.0472           # 60 deg: the sweep the gait starts from [rad]
     max_ground_angle: 1.7453       # 100 deg: the widest it widens to (the original's) [rad]
     max_air_velocity: 12.0         # [rad/s]
+    max_ground_velocity: 1.6       # [rad/s] the range the calibration below was measured over
     min_linear_speed: 0.01         # [m/s]
     min_angular_speed: 0.01        # [rad/s]
     # The gait's calibration, measured on the MuJoCo robot (c160 legs; docs/design-notes.md §10).

@@ -1,0 +1,138 @@
+"""cmd_vel tracking in MuJoCo through the full chain: commanded against measured velocity.
+
+The `sim` profile runs with its clhero_vel_interface; a cmd_vel stream (50 Hz) commands each
+case until the gait has walked whole cycles, and MuJoCo's ground truth over those cycles (the
+first, from standing, left out) gives the measured speed, yaw rate and curvature. Cases: forward
+speeds 0.03-0.20 m/s, backward 0.10, 0.30 (beyond reach: against the clamped speed the interface
+announces), yaw rates +-0.15..0.6 rad/s in place, arcs. Prints a table,
+writes vel_tracking.json and vel_tracking.png (commanded against measured). Targets: forward
+speed within 5 %, yaw rate within 10 %.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import pathlib
+import sys
+
+import rclpy
+
+from clhero_gait_controller.atomic_files import replacing, write_json_atomically
+from clhero_sim_control.sim_session import CmdVelStream, SimulatedRobot, unwrap_yaw_change
+from clhero_teleop.velocity_mapping import MappingSettings, plan
+
+SPEEDS = (0.03, 0.05, 0.10, 0.15, 0.20, -0.10, 0.30)  # 0.30 is beyond reach: clamped
+YAW_RATES = (0.15, 0.3, 0.6, -0.3)
+ARCS = ((0.10, 0.10), (0.10, -0.15), (0.15, 0.10))
+SPEED_TARGET, YAW_TARGET = 0.05, 0.10
+
+
+def measure(robot: SimulatedRobot, stream: CmdVelStream, linear: float, angular: float, cycles: int) -> dict:
+    since = robot.sim_time()
+    stream.drive(linear, angular)
+    pattern = "turn" if abs(linear) < 0.01 else "alternating_tripod"
+    begin, end, poses = robot.whole_cycles(pattern, cycles, since, timeout=180.0)
+    stream.drive(0.0, 0.0)
+    robot.orders.wait_for_status(lambda status: status.active_pattern == "stand_up", 20.0)
+    robot.wait_until(lambda: robot.legs_near(0.0, math.radians(5.0)), 60.0)
+    stream.silence()
+    duration = end.time - begin.time
+    along = begin.moved_to(end)[0]
+    yaw = unwrap_yaw_change(poses)
+    sampled = poses[::25] + [poses[-1]]
+    path = sum(math.hypot(b.x - a.x, b.y - a.y) for a, b in zip(sampled, sampled[1:]))
+    expected = plan(MappingSettings(), linear, angular)
+    return {"linear": linear, "angular": angular, "expected_speed": expected.expected_speed,
+            "expected_yaw_rate": expected.expected_yaw_rate, "clamped": expected.clamped,
+            "speed": along / duration, "yaw_rate": yaw / duration,
+            "curvature": yaw / path if path > 0.05 else math.nan, "duration_s": duration, "cycles": cycles}
+
+
+def print_row(kind: str, row: dict) -> None:
+    if kind == "forward":
+        error = row["speed"] / row["expected_speed"] - 1.0
+        clamped = f" (clamped to {row['expected_speed']:+.3f})" if row["clamped"] else ""
+        print(f"  speed  {row['linear']:+.3f} m/s{clamped} -> {row['speed']:+.4f} m/s  ({100 * error:+5.1f} %)",
+              flush=True)
+    elif kind == "turn":
+        error = row["yaw_rate"] / row["angular"] - 1.0
+        print(f"  yaw    {row['angular']:+.3f} rad/s -> {row['yaw_rate']:+.4f} rad/s  ({100 * error:+5.1f} %)",
+              flush=True)
+    else:
+        wanted = row["angular"] / row["linear"]
+        print(f"  arc    {row['linear']:+.2f} m/s, {row['angular']:+.2f} rad/s: speed {row['speed']:+.4f} m/s, "
+              f"yaw rate {row['yaw_rate']:+.4f} rad/s, curvature {row['curvature']:+.3f} 1/m (commanded "
+              f"{wanted:+.3f}, {100 * (row['curvature'] / wanted - 1):+5.1f} %)", flush=True)
+
+
+def plot(path: pathlib.Path, results: dict) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, (speeds, yaws) = plt.subplots(1, 2, figsize=(11, 5))
+    for axis, rows, commanded, measured, unit in ((speeds, results["forward"], "linear", "speed", "m/s"),
+                                                  (yaws, results["turn"], "angular", "yaw_rate", "rad/s")):
+        values = [row[commanded] for row in rows]
+        axis.plot(values, [row[measured] for row in rows], "o", label="measured (MuJoCo)")
+        span = [min(values + [0.0]), max(values)]
+        axis.plot(span, span, "k--", linewidth=0.8, label="commanded")
+        axis.set_xlabel(f"commanded [{unit}]")
+        axis.set_ylabel(f"measured [{unit}]")
+        axis.grid(True, alpha=0.3)
+        axis.legend()
+    speeds.set_title("forward / backward speed")
+    yaws.set_title("yaw rate, turning in place")
+    figure.tight_layout()
+    with replacing(path) as temporary:
+        figure.savefig(temporary, dpi=100)
+    plt.close(figure)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--real-time-factor", type=float, default=2.0)
+    parser.add_argument("--output-dir", default="output/vel_tracking")
+    options = parser.parse_args()
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    output = pathlib.Path(options.output_dir)
+    output.mkdir(parents=True, exist_ok=True)
+    rclpy.init(args=["vel_tracking", "--ros-args", "--log-level", "warn"])
+    results: dict = {"forward": [], "turn": [], "arc": []}
+    try:
+        with SimulatedRobot(real_time_factor=options.real_time_factor, log_dir=output / "logs") as robot:
+            stream = CmdVelStream(robot.context)
+            try:
+                robot.stand_up()
+                for speed in SPEEDS:
+                    results["forward"].append(measure(robot, stream, speed, 0.0, 1 if abs(speed) < 0.06 else 2))
+                    print_row("forward", results["forward"][-1])
+                for yaw_rate in YAW_RATES:
+                    results["turn"].append(measure(robot, stream, 0.0, yaw_rate, 1 if abs(yaw_rate) < 0.2 else 2))
+                    print_row("turn", results["turn"][-1])
+                for linear, angular in ARCS:
+                    results["arc"].append(measure(robot, stream, linear, angular, 2))
+                    print_row("arc", results["arc"][-1])
+            finally:
+                stream.close()
+    finally:
+        if rclpy.ok():
+            rclpy.shutdown()
+    speed_errors = [abs(row["speed"] / row["expected_speed"] - 1.0) for row in results["forward"]]
+    yaw_errors = [abs(row["yaw_rate"] / row["angular"] - 1.0) for row in results["turn"]]
+    print(f"\nforward speed: worst {100 * max(speed_errors):.1f} % (target <= {100 * SPEED_TARGET:.0f} %): "
+          f"{'met' if max(speed_errors) <= SPEED_TARGET else 'NOT met'}")
+    print(f"yaw rate:      worst {100 * max(yaw_errors):.1f} % (target <= {100 * YAW_TARGET:.0f} %): "
+          f"{'met' if max(yaw_errors) <= YAW_TARGET else 'NOT met'}")
+    write_json_atomically(output / "vel_tracking.json", results)
+    plot(output / "vel_tracking.png", results)
+    print(f"Written to {output}/: vel_tracking.json, vel_tracking.png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,122 @@
+"""The pad through the full chain on MuJoCo: Joy messages into clhero_teleop_joy (its own
+process) move the simulated robot: press walks, release pauses, press again continues, a pad
+that falls silent while held pauses, malformed Joy moves nothing; and joy_publisher without a
+pad library says what it needs."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import threading
+import time
+
+import pytest
+import rclpy
+from sensor_msgs.msg import Joy
+
+from clhero_gait_controller.processes import NodeProcess, executable_path
+from clhero_sim_control.sim_session import SimulatedRobot
+from robot_checks import assert_halted
+
+ENABLE, DPAD_VERTICAL = 6, 5
+TIMEOUT_S = 60.0
+
+
+class JoySource:
+    """Publishes one pad reading at 20 Hz until told otherwise (joy_node's autorepeat)."""
+
+    def __init__(self, context) -> None:
+        self.node = rclpy.create_node("joy_test_source", context=context)
+        self.publisher = self.node.create_publisher(Joy, "joy", 10)
+        self.message = None
+        self._running = True
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def hold(self, axes: dict | None = None, buttons=(), arrays=(6, 12)) -> None:
+        message = Joy()
+        message.axes = [float((axes or {}).get(index, 0.0)) for index in range(arrays[0])]
+        message.buttons = [1 if index in buttons else 0 for index in range(arrays[1])]
+        self.message = message
+
+    def silence(self) -> None:
+        self.message = None
+
+    def _run(self) -> None:
+        while self._running:
+            if self.message is not None:
+                self.publisher.publish(self.message)
+            time.sleep(0.05)
+
+    def close(self) -> None:
+        self._running = False
+        self._thread.join(timeout=2.0)
+        self.node.destroy_node()
+
+
+@pytest.fixture(scope="module")
+def stack(tmp_path_factory):
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    logs = tmp_path_factory.mktemp("teleop_logs")
+    robot = SimulatedRobot(real_time_factor=2.0, context=context, log_dir=logs)
+    robot.start()
+    teleop = NodeProcess.executable("clhero_teleop", "clhero_teleop_joy", log_path=logs / "teleop.log")
+    source = JoySource(context)
+    yield robot, source
+    source.close()
+    teleop.stop()
+    robot.close()
+    rclpy.shutdown(context=context)
+
+
+def walked_since(robot: SimulatedRobot, since: float) -> float:
+    return robot.pose_at(since).moved_to(robot.latest_pose())[0]
+
+
+@pytest.mark.slow
+def test_press_walks_release_pauses_press_continues_and_silence_pauses(stack):
+    robot, source = stack
+    since = robot.sim_time()
+    source.hold({DPAD_VERTICAL: 1.0}, [ENABLE])
+    assert robot.orders.wait_for_status(lambda s: s.active_pattern == "alternating_tripod", 20.0)
+    assert robot.wait_until(lambda: walked_since(robot, since) > 0.2, TIMEOUT_S), "pressing did not walk"
+
+    source.hold({}, [ENABLE])  # released
+    assert robot.orders.wait_for_status(lambda s: s.paused, 10.0)
+    assert_halted(robot, since=robot.sim_time(), within=0.2)
+
+    since = robot.sim_time()
+    source.hold({DPAD_VERTICAL: 1.0}, [ENABLE])
+    assert robot.orders.wait_for_status(lambda s: s.active_pattern == "alternating_tripod" and not s.paused, 10.0)
+    assert robot.wait_until(lambda: walked_since(robot, since) > 0.1, TIMEOUT_S), "pressing again did not walk on"
+
+    source.silence()  # the pad drops out with the button held
+    silent_from = time.monotonic()
+    assert robot.orders.wait_for_status(lambda s: s.paused, 10.0)
+    assert time.monotonic() - silent_from < 2.0  # 0.5 s timeout + a tick, with a loaded machine's margin
+    assert_halted(robot, since=robot.sim_time(), within=0.2)
+
+
+@pytest.mark.slow
+def test_malformed_joy_and_no_enable_button_move_nothing(stack):
+    robot, source = stack
+    robot.orders.stop(robot.orders.status().active_pattern or "alternating_tripod")
+    for axes, buttons, arrays in (({}, (), (0, 0)), ({DPAD_VERTICAL: math.nan}, [ENABLE], (6, 12)),
+                                  ({DPAD_VERTICAL: 1.0}, (), (6, 12)), ({DPAD_VERTICAL: 1.0}, [ENABLE], (6, 3))):
+        source.hold(axes, buttons, arrays)
+        time.sleep(0.5)
+    source.silence()
+    assert robot.orders.status().active_pattern == ""
+    assert_halted(robot, since=robot.sim_time() - 1.0, within=0.0)
+
+
+def test_joy_publisher_without_evdev_says_what_it_needs():
+    try:
+        import evdev  # noqa: F401
+        pytest.skip("evdev is installed here: the message is for machines without it")
+    except ImportError:
+        pass
+    result = subprocess.run([str(executable_path("clhero_teleop", "joy_publisher"))], capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 2 and "pip install evdev" in result.stderr and "joy_node" in result.stderr
