@@ -101,9 +101,8 @@ def test_a_fast_command_widens_the_sweep_and_recomputes_the_ground_velocity():
     assert fast.expected_speed == pytest.approx(0.18) and fast.clamped is None
     assert plan(settings, 0.12, 0.0).args["ground_angle"] == settings.ground_angle  # slow enough: as it was
     narrow = MappingSettings(max_ground_velocity=1.0)
-    calibrated = plan(narrow, 0.15, 0.0)  # 1.02 rad/s at 60 deg: beyond the calibrated range, so widened
-    assert calibrated.args["ground_velocity"] <= narrow.max_ground_velocity
-    assert calibrated.args["ground_angle"] > narrow.ground_angle and calibrated.clamped is None
+    beyond = plan(narrow, 0.15, 0.0)  # 1.02 rad/s at 60 deg, more at any wider sweep: clamped
+    assert beyond.args["ground_velocity"] <= narrow.max_ground_velocity and "beyond reach" in beyond.clamped
 
 
 def test_what_no_sweep_reaches_is_clamped_and_said():

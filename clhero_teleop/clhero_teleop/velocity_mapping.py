@@ -16,9 +16,11 @@ non-zero) the walking gait steers: the sides sweep g (1 -+ s) in the same phase 
 walk at v (1 -+ s) and the yaw rate is 2 v s / effective_arc_track; the mean speed drops by
 (1 - arc_speed_loss s^2) (the sides fight each other through the skidding legs).
 
-When the aerial speed would pass `max_air_velocity`, or w the calibrated `max_ground_velocity`,
-the sweep is widened in steps and w recomputed (the original widened it without recomputing w);
-what no sweep reaches is clamped to the fastest reachable speed, and the plan says so.
+When the aerial speed would pass `max_air_velocity`, the sweep is widened in steps and w
+recomputed (the original widened it without recomputing w). A wider sweep needs a slightly
+higher w for the same speed, so a command that needs w beyond the calibrated
+`max_ground_velocity` at the starting sweep is beyond reach: it is clamped to the fastest
+reachable speed, and the plan says so.
 """
 
 from __future__ import annotations
@@ -60,7 +62,7 @@ class MappingSettings:
     ground_angle_step: float = math.radians(5.0)
     max_air_velocity: float = 12.0  # [rad/s]
     #: The fastest ground velocity used: the calibration's range (beyond it the gait's waits grow
-    #: faster than the model; 0.25 m/s at 1.85 rad/s walked 16 % short) [rad/s].
+    #: faster than the model: 0.25 m/s asked for 1.85 rad/s and walked 16 % short) [rad/s].
     max_ground_velocity: float = 1.6
     min_ground_velocity: float = 0.01  # the pattern args' floor [rad/s]
     min_linear_speed: float = 0.01  # below it the speed is zero [m/s]
