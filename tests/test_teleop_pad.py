@@ -96,8 +96,23 @@ def test_the_sticks_give_a_velocity_beyond_the_dead_zone():
     assert teleop.stick_velocity(pad({1: 1.0}), 1.0) == (0.0, 0.0)  # silent
 
 
+def test_a_combination_outranks_the_single_buttons_it_contains():
+    mapping = PadMapping.from_mapping({"actions": {
+        "stand": {"pattern": "stand_up", "trigger": {"button": 4}},
+        "home": {"pattern": "offset_setting", "trigger": {"buttons": [4, 5]}}}})
+    teleop = PadTeleop(mapping)
+    assert teleop.update(PadReading([], [0, 0, 0, 0, 1, 1], 0.0), 0.0, "", False) == [Order(START, "offset_setting")]
+    assert PadTeleop(mapping).update(PadReading([], [0, 0, 0, 0, 1, 0], 0.0), 0.0, "", False) == \
+        [Order(START, "stand_up")]
+
+
+def test_a_negative_index_never_reads_the_end_of_an_array():
+    assert not PadReading([1.0], [1], 0.0).button(-1) and PadReading([1.0], [1], 0.0).axis(-1) == 0.0
+
+
 @pytest.mark.parametrize("data", [
     {"axis": 1, "button": 2}, {}, {"axis": 1, "sense": 0.5}, {"axis": 1, "threshold": 0.0}, {"key": 1},
+    {"button": -1}, {"buttons": [4, -5]}, {"axis": 1.5},
 ])
 def test_bad_triggers_are_refused(data):
     with pytest.raises(ValueError):

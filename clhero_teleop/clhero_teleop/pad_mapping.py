@@ -47,6 +47,9 @@ class Trigger:
         kinds = [trigger.button is not None, trigger.axis is not None, bool(trigger.buttons)]
         if sum(kinds) != 1:
             raise ValueError(f"a trigger needs exactly one of button, axis, buttons: {dict(data)}")
+        indices = [index for index in (trigger.button, trigger.axis, *trigger.buttons) if index is not None]
+        if any(not isinstance(index, int) or index < 0 for index in indices):
+            raise ValueError(f"pad indices are integers from 0: {dict(data)}")
         if trigger.axis is not None and not (0.0 < trigger.threshold <= 1.0 and trigger.sense in (-1.0, 1.0)):
             raise ValueError(f"axis trigger needs sense +-1 and a threshold in (0, 1]: {dict(data)}")
         return trigger
