@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import pathlib
 import sys
 import time
@@ -22,10 +21,13 @@ from dataclasses import asdict
 
 import rclpy
 
-from clhero_gait_controller.atomic_files import replacing, write_json_atomically
+from clhero_gait_controller.atomic_files import write_figure_atomically, write_json_atomically
 from clhero_gait_controller.leg_geometry import geometric_half_step
 from clhero_gait_controller.robot_geometry import LEG_SHAPES
 from clhero_sim_control.sim_session import SimulatedRobot
+
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
+from gait_controller_chain import prepare_run  # noqa: E402
 
 TOPICS = {"arc": "legs_odom", "thesis": "legs_odom/thesis"}
 GROUND_VELOCITY = 1.0
@@ -127,10 +129,7 @@ def plot(path: pathlib.Path, runs: list[dict]) -> None:
         axis.set_xlabel("x [m]")
         axis.set_ylabel("y [m]")
         axis.legend(loc="best", fontsize=8)
-    figure.tight_layout()
-    with replacing(path) as temporary:
-        figure.savefig(temporary, dpi=100)
-    plt.close(figure)
+    write_figure_atomically(figure, path)
 
 
 def main() -> int:
@@ -138,10 +137,7 @@ def main() -> int:
     parser.add_argument("--real-time-factor", type=float, default=3.0)
     parser.add_argument("--output-dir", default="output/odom_accuracy")
     options = parser.parse_args()
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
-    output = pathlib.Path(options.output_dir)
-    output.mkdir(parents=True, exist_ok=True)
+    output = prepare_run(options.output_dir)
     rclpy.init(args=["odom_accuracy", "--ros-args", "--log-level", "warn"])
     started = time.monotonic()
     try:

@@ -13,15 +13,17 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import pathlib
 import sys
 
 import rclpy
 
-from clhero_gait_controller.atomic_files import replacing, write_json_atomically
+from clhero_gait_controller.atomic_files import write_figure_atomically, write_json_atomically
 from clhero_sim_control.sim_session import CmdVelStream, SimulatedRobot, unwrap_yaw_change
 from clhero_teleop.velocity_mapping import MappingSettings, plan
+
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
+from gait_controller_chain import prepare_run  # noqa: E402
 
 SPEEDS = (0.03, 0.05, 0.10, 0.15, 0.20, -0.10, 0.30)  # 0.30 is beyond reach: clamped
 YAW_RATES = (0.15, 0.3, 0.6, -0.3)
@@ -86,10 +88,7 @@ def plot(path: pathlib.Path, results: dict) -> None:
         axis.legend()
     speeds.set_title("forward / backward speed")
     yaws.set_title("yaw rate, turning in place")
-    figure.tight_layout()
-    with replacing(path) as temporary:
-        figure.savefig(temporary, dpi=100)
-    plt.close(figure)
+    write_figure_atomically(figure, path)
 
 
 def main() -> int:
@@ -97,10 +96,7 @@ def main() -> int:
     parser.add_argument("--real-time-factor", type=float, default=2.0)
     parser.add_argument("--output-dir", default="output/vel_tracking")
     options = parser.parse_args()
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
-    output = pathlib.Path(options.output_dir)
-    output.mkdir(parents=True, exist_ok=True)
+    output = prepare_run(options.output_dir)
     rclpy.init(args=["vel_tracking", "--ros-args", "--log-level", "warn"])
     results: dict = {"forward": [], "turn": [], "arc": []}
     try:

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import socket
+
+import rclpy
 
 from clhero_gait_controller.angles import angular_distance
 from clhero_sim_control.sim_session import SimulatedRobot
@@ -33,3 +36,19 @@ def hil_overrides(port: int, extra=()) -> list[str]:
     """The hil profile on a hub port of the test's own (tests may run beside a bring-up)."""
     return [f"can_hub.port={port}", f"sim_control_interface.port={port}", f"hw_control_interface.port={port}",
             *extra]
+
+
+@contextlib.contextmanager
+def simulated_stack(log_dir, real_time_factor: float, stand: bool = False, **robot_kwargs):
+    """The sim profile up in a private rclpy context (standing, if asked); closed again afterwards."""
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    robot = SimulatedRobot(real_time_factor=real_time_factor, context=context, log_dir=log_dir, **robot_kwargs)
+    try:
+        robot.start()
+        if stand:
+            robot.stand_up()
+        yield robot
+    finally:
+        robot.close()
+        rclpy.shutdown(context=context)

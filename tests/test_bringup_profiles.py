@@ -94,12 +94,12 @@ def test_a_profile_naming_a_missing_executable_starts_nothing(tmp_path, capsys):
 
 
 def test_an_unknown_profile_name_lists_the_profiles_there_are(capsys):
-    assert profile_names() == ["hardware", "hil", "sim"]
-    with pytest.raises(ProfileError, match=r"there is no profile named 'nosuch'; profiles: hardware, hil, sim"):
+    assert profile_names() == ["hardware", "hil", "sim", "teleop"]
+    with pytest.raises(ProfileError, match=r"there is no profile named 'nosuch'; profiles: hardware, hil, sim, teleop"):
         load_profile("nosuch")
     assert main(["nosuch"]) == 2
     error = capsys.readouterr().err
-    assert "no profile named 'nosuch'" in error and "hardware, hil, sim" in error
+    assert "no profile named 'nosuch'" in error and "hardware, hil, sim, teleop" in error
     assert ".yaml does not exist" not in error
 
 

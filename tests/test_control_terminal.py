@@ -11,10 +11,9 @@ import time
 from pathlib import Path
 
 import pytest
-import rclpy
 
 from clhero_sim_control.sim_session import SimulatedRobot
-from robot_checks import assert_halted
+from robot_checks import assert_halted, simulated_stack
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(shutil.which("tmux") is None, reason="needs tmux")]
 
@@ -53,7 +52,8 @@ class Tmux:
         raise AssertionError(f"{pattern!r} not on the screen:\n{self.screen()}")
 
     def exit_status(self) -> str:
-        return self._tmux("display-message", "-p", "-t", "terminal", "#{pane_dead}:#{pane_dead_status}").strip()
+        return self._tmux("display-message", "-p", "-t", "terminal",
+                          "#{pane_dead}:#{pane_dead_status}:#{pane_dead_signal}").strip()
 
     def close(self) -> None:
         subprocess.run(["tmux", "-L", self.socket, "kill-server"], capture_output=True, timeout=10)
@@ -61,16 +61,12 @@ class Tmux:
 
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory):
-    context = rclpy.context.Context()
-    rclpy.init(context=context)
-    robot = SimulatedRobot(real_time_factor=2.0, context=context, log_dir=tmp_path_factory.mktemp("terminal_logs"))
-    robot.start()
-    environment = " ".join(f"{name}={os.environ[name]}" for name in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"))
-    tmux = Tmux(f"env {environment} {ROOT / 'scripts' / 'with_env.sh'} {TERMINAL}")
-    yield robot, tmux
-    tmux.close()
-    robot.close()
-    rclpy.shutdown(context=context)
+    with simulated_stack(tmp_path_factory.mktemp("terminal_logs"), 2.0) as robot:
+        environment = " ".join(f"{name}={os.environ[name]}"
+                               for name in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"))
+        tmux = Tmux(f"env {environment} {ROOT / 'scripts' / 'with_env.sh'} {TERMINAL}")
+        yield robot, tmux
+        tmux.close()
 
 
 def walked_since(robot: SimulatedRobot, since: float) -> float:
@@ -114,6 +110,6 @@ def test_the_terminal_starts_pauses_continues_stops_drives_and_quits(stack):
     tmux.keys("q")
     tmux.wait_for(r"bye")
     deadline = time.monotonic() + 20.0
-    while tmux.exit_status() != "1:0" and time.monotonic() < deadline:
+    while not tmux.exit_status().startswith("1:") and time.monotonic() < deadline:
         time.sleep(0.2)
-    assert tmux.exit_status() == "1:0"  # ended by itself, exit status 0
+    assert tmux.exit_status() == "1:0:", tmux.screen()  # ended by itself, exit status 0, no signal

@@ -6,10 +6,9 @@ from __future__ import annotations
 import math
 
 import pytest
-import rclpy
 
 from clhero_msgs.srv import ResetOdometry
-from clhero_sim_control.sim_session import SimulatedRobot
+from robot_checks import simulated_stack
 
 pytestmark = pytest.mark.slow
 
@@ -19,15 +18,9 @@ REAL_TIME_FACTOR = 3.0
 
 @pytest.fixture(scope="module")
 def robot(tmp_path_factory):
-    context = rclpy.context.Context()
-    rclpy.init(context=context)
-    simulated = SimulatedRobot(real_time_factor=REAL_TIME_FACTOR, context=context,
-                               log_dir=tmp_path_factory.mktemp("odom_logs"), odometry_topics=[LEGS_ODOM])
-    simulated.start()
-    simulated.stand_up()
-    yield simulated
-    simulated.close()
-    rclpy.shutdown(context=context)
+    with simulated_stack(tmp_path_factory.mktemp("odom_logs"), REAL_TIME_FACTOR, stand=True,
+                         odometry_topics=[LEGS_ODOM]) as simulated:
+        yield simulated
 
 
 def test_standing_still_the_estimate_stays_still(robot):

@@ -177,7 +177,7 @@ def test_an_aerial_speed_beyond_the_motor_is_refused_and_changes_nothing(robot):
     answer = robot.orders.start("alternating_tripod", "ground_angle: 0.2, ground_velocity: 2.0")
     assert answer.code == ControlAnswer.CONSTRAINT_VIOLATED and "air_velocity" in answer.message
     assert robot.orders.status().active_pattern == ""
-    assert [c.name for c in listed().constraints] == ["air_velocity"]
+    assert [c.name for c in listed().constraints] == ["air_velocity", "wide_side_sweep"]
     assert listed().current_args == before
 
 

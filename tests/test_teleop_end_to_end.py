@@ -16,7 +16,7 @@ from sensor_msgs.msg import Joy
 
 from clhero_gait_controller.processes import NodeProcess, executable_path
 from clhero_sim_control.sim_session import SimulatedRobot
-from robot_checks import assert_halted
+from robot_checks import assert_halted, simulated_stack
 
 ENABLE, DPAD_VERTICAL = 6, 5
 TIMEOUT_S = 60.0
@@ -56,18 +56,13 @@ class JoySource:
 
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory):
-    context = rclpy.context.Context()
-    rclpy.init(context=context)
     logs = tmp_path_factory.mktemp("teleop_logs")
-    robot = SimulatedRobot(real_time_factor=2.0, context=context, log_dir=logs)
-    robot.start()
-    teleop = NodeProcess.executable("clhero_teleop", "clhero_teleop_joy", log_path=logs / "teleop.log")
-    source = JoySource(context)
-    yield robot, source
-    source.close()
-    teleop.stop()
-    robot.close()
-    rclpy.shutdown(context=context)
+    with simulated_stack(logs, 2.0) as robot:
+        teleop = NodeProcess.executable("clhero_teleop", "clhero_teleop_joy", log_path=logs / "teleop.log")
+        source = JoySource(robot.context)
+        yield robot, source
+        source.close()
+        teleop.stop()
 
 
 def walked_since(robot: SimulatedRobot, since: float) -> float:

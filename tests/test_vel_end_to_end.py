@@ -7,10 +7,9 @@ from __future__ import annotations
 import math
 
 import pytest
-import rclpy
 
 from clhero_sim_control.sim_session import CmdVelStream, SimulatedRobot, unwrap_yaw_change
-from robot_checks import assert_halted
+from robot_checks import assert_halted, simulated_stack
 
 pytestmark = pytest.mark.slow
 
@@ -20,17 +19,10 @@ TIMEOUT_S = 120.0
 
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory):
-    context = rclpy.context.Context()
-    rclpy.init(context=context)
-    robot = SimulatedRobot(real_time_factor=REAL_TIME_FACTOR, context=context,
-                           log_dir=tmp_path_factory.mktemp("vel_logs"))
-    robot.start()
-    robot.stand_up()
-    source = CmdVelStream(context)
-    yield robot, source
-    source.close()
-    robot.close()
-    rclpy.shutdown(context=context)
+    with simulated_stack(tmp_path_factory.mktemp("vel_logs"), REAL_TIME_FACTOR, stand=True) as robot:
+        source = CmdVelStream(robot.context)
+        yield robot, source
+        source.close()
 
 
 def idle(robot: SimulatedRobot, source: CmdVelStream) -> None:

@@ -22,7 +22,7 @@ from typing import Optional
 
 import rclpy
 
-from clhero_gait_controller.atomic_files import replacing, write_json_atomically
+from clhero_gait_controller.atomic_files import write_figure_atomically, write_json_atomically
 from clhero_gait_controller.leg_geometry import cycloid_average_speed, cycloid_half_step, geometric_half_step
 from clhero_gait_controller.robot_geometry import LEG_SHAPES
 
@@ -121,10 +121,7 @@ def plot(path: Path, poses: list[PoseSample], legs: list, phases: list[tuple[str
     height.set_ylabel("hip height [mm]")
     height.set_xlabel("sim time [s]")
     height.grid(True, alpha=0.3)
-    figure.tight_layout()
-    with replacing(path) as temporary:
-        figure.savefig(temporary, dpi=110)
-    plt.close(figure)
+    write_figure_atomically(figure, path, dpi=110)
 
 
 #: The profiles the report runs on: MuJoCo behind legs_command (sim), or behind emulated EPOS2
