@@ -28,7 +28,6 @@ class Tmux:
     def __init__(self, command: str) -> None:
         self.socket = f"clhero_test_{os.getpid()}"
         self._tmux("new-session", "-d", "-s", "terminal", "-x", "160", "-y", "50", command)
-        self._tmux("set-option", "-t", "terminal", "remain-on-exit", "on")
 
     def _tmux(self, *args: str) -> str:
         return subprocess.run(["tmux", "-L", self.socket, *args], check=True, capture_output=True,
@@ -51,10 +50,6 @@ class Tmux:
             time.sleep(0.2)
         raise AssertionError(f"{pattern!r} not on the screen:\n{self.screen()}")
 
-    def exit_status(self) -> str:
-        return self._tmux("display-message", "-p", "-t", "terminal",
-                          "#{pane_dead}:#{pane_dead_status}:#{pane_dead_signal}").strip()
-
     def close(self) -> None:
         subprocess.run(["tmux", "-L", self.socket, "kill-server"], capture_output=True, timeout=10)
 
@@ -64,7 +59,9 @@ def stack(tmp_path_factory):
     with simulated_stack(tmp_path_factory.mktemp("terminal_logs"), 2.0) as robot:
         environment = " ".join(f"{name}={os.environ[name]}"
                                for name in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"))
-        tmux = Tmux(f"env {environment} {ROOT / 'scripts' / 'with_env.sh'} {TERMINAL}")
+        status_file = tmp_path_factory.mktemp("terminal_status") / "exit_status"
+        tmux = Tmux(f"env {environment} {ROOT / 'scripts' / 'with_env.sh'} {TERMINAL}; echo $? > {status_file}")
+        tmux.status_file = status_file
         yield robot, tmux
         tmux.close()
 
@@ -110,6 +107,6 @@ def test_the_terminal_starts_pauses_continues_stops_drives_and_quits(stack):
     tmux.keys("q")
     tmux.wait_for(r"bye")
     deadline = time.monotonic() + 20.0
-    while not tmux.exit_status().startswith("1:") and time.monotonic() < deadline:
+    while not tmux.status_file.exists() and time.monotonic() < deadline:
         time.sleep(0.2)
-    assert tmux.exit_status() == "1:0:", tmux.screen()  # ended by itself, exit status 0, no signal
+    assert tmux.status_file.read_text().strip() == "0", tmux.screen()  # it ended by itself, exit status 0
