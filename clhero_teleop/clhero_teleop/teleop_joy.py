@@ -79,8 +79,10 @@ class TeleopJoyNode(Node):
                     CONTINUE: lambda o: self.commander.resume(o.pattern),
                     PAUSE: lambda o: self.commander.pause(o.pattern)}[order.order]
             result = call(order)
-            log = self.get_logger().info if result.ok else self.get_logger().warning
-            log(f"{order.order} {order.pattern}: {result.message} ({result.code})")
+            if result.ok:  # two call sites: an rclpy call site keeps the severity of its first call
+                self.get_logger().info(f"{order.order} {order.pattern}: {result.message}")
+            else:
+                self.get_logger().warning(f"{order.order} {order.pattern} refused ({result.code}): {result.message}")
 
     def destroy_node(self) -> None:
         self.commander.close()
