@@ -73,6 +73,10 @@ def walked_since(robot: SimulatedRobot, since: float) -> float:
 def test_the_terminal_starts_pauses_continues_stops_drives_and_quits(stack):
     robot, tmux = stack
     tmux.wait_for(r"patterns registered\]\s+key:")
+    tmux.keys("6")  # a line cancelled with Ctrl-C: nothing sent, the menu goes on
+    tmux.wait_for(r"number \(Enter = cancel\):")
+    tmux.keys("C-c")
+    tmux.wait_for(r"\^C\s+cancelled")
     tmux.keys("1")
     number = tmux.wait_for(r"\[(\d+)\] alternating_tripod").group(1)
     tmux.keys(number, "Enter")

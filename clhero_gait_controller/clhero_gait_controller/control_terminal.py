@@ -3,11 +3,11 @@
     ros2 run clhero_gait_controller control_terminal
 
 The menu is terminal_menu.TerminalMenu; this module gives it a raw terminal (keys without
-Enter, no echo, Ctrl-C a key that quits; lines read with echo; the terminal restored on exit
-and on errors),
-a GaitCommander for the orders (every call with a timeout: the terminal never hangs on a
-service), the emergency stop's latched state, and a cmd_vel publisher that repeats the drive
-mode's velocity at 10 Hz (the cmd_vel interface stops the robot when it falls silent).
+Enter, no echo, Ctrl-C a key: it quits the menu and cancels a line; lines echoed as typed; the
+terminal restored on exit and on errors), a GaitCommander for the orders (every call with a
+timeout: the terminal never hangs on a service), the emergency stop's latched state, and a
+cmd_vel publisher that repeats the drive mode's velocity at 10 Hz (the cmd_vel interface stops
+the robot when it falls silent).
 """
 
 from __future__ import annotations
@@ -69,15 +69,33 @@ class RawTerminal:
         return key_from_sequence(sequence)
 
     def read_line(self, prompt: str) -> Optional[str]:
-        """A line with echo and editing (the terminal's own), None on end of input."""
-        termios.tcsetattr(self.fd, termios.TCSADRAIN, self._saved)
-        try:
-            sys.stdout.write(prompt)
-            sys.stdout.flush()
-            line = sys.stdin.readline()
-            return None if line == "" else line.rstrip("\n")
-        finally:
-            self._raw()
+        """A line, echoed as typed (backspace edits); None on Ctrl-C, or Ctrl-D on an empty line.
+        Read key by key in the raw mode: Ctrl-C never becomes a SIGINT (rclpy would shut down)."""
+        self._echo(prompt)
+        typed: list[str] = []
+        while True:
+            character = os.read(self.fd, 1).decode(errors="replace")
+            if character in ("\r", "\n"):
+                self._echo("\n")
+                return "".join(typed)
+            if character == "\x03" or (character == "\x04" and not typed):
+                self._echo("^C\n" if character == "\x03" else "\n")
+                return None
+            if character in ("\x7f", "\b"):
+                if typed:
+                    typed.pop()
+                    self._echo("\b \b")
+            elif character == "\x1b":  # an arrow key's sequence: not part of a line
+                while select.select([self.fd], [], [], ESCAPE_SEQUENCE_WAIT_S)[0]:
+                    os.read(self.fd, 1)
+            elif character.isprintable():
+                typed.append(character)
+                self._echo(character)
+
+    @staticmethod
+    def _echo(text: str) -> None:
+        sys.stdout.write(text)
+        sys.stdout.flush()
 
 
 class TerminalNode:
