@@ -127,6 +127,10 @@ def plot(path: Path, poses: list[PoseSample], legs: list, phases: list[tuple[str
 #: The profiles the report runs on: MuJoCo behind legs_command (sim), or behind emulated EPOS2
 #: drives on CAN with the hardware interface (hil: wall time, so 1x real time).
 PROFILE_STACKS = {"sim": "MuJoCo", "hil": "MuJoCo behind emulated EPOS2 on CAN, hw_control_interface"}
+#: Profiles on wall time are not rendered: a frame every 0.5 s slows the simulation to about half
+#: of real time, and the drives' speeds (per second of simulation) then disagree with the wall-time
+#: stamps of legs_state, which the leg odometry integrates.
+UNRENDERED_PROFILES = ("hil",)
 
 
 def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "sim") -> int:
@@ -134,10 +138,11 @@ def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "s
     output.mkdir(parents=True, exist_ok=True)
     frames = output / "frames"
     shutil.rmtree(frames, ignore_errors=True)
-    overrides = [f"sim_control_interface.leg_shape={leg_shape}",
-                 f"sim_control_interface.render_folder={frames}", "sim_control_interface.render_period_s=0.5",
-                 "sim_control_interface.render_width=480", "sim_control_interface.render_height=270",
-                 f"sim_control_interface.render_video_file={output / 'walk.gif'}"]
+    overrides = [f"sim_control_interface.leg_shape={leg_shape}"]
+    if profile not in UNRENDERED_PROFILES:
+        overrides += [f"sim_control_interface.render_folder={frames}", "sim_control_interface.render_period_s=0.5",
+                      "sim_control_interface.render_width=480", "sim_control_interface.render_height=270",
+                      f"sim_control_interface.render_video_file={output / 'walk.gif'}"]
     rclpy.init(args=["walk_report", "--ros-args", "--log-level", "warn"])
     phases: list[tuple[str, float, float]] = []
     report: dict = {}
@@ -187,7 +192,7 @@ def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "s
         if rclpy.ok():
             rclpy.shutdown()
     snapshot = pick_snapshot(frames, output, phases)
-    print_report(report, output, snapshot)
+    print_report(report, output, snapshot, rendered=profile not in UNRENDERED_PROFILES)
     return 0
 
 
@@ -203,7 +208,7 @@ def pick_snapshot(frames: Path, output: Path, phases: list[tuple[str, float, flo
     return snapshot
 
 
-def print_report(report: dict, output: Path, snapshot: Optional[Path]) -> None:
+def print_report(report: dict, output: Path, snapshot: Optional[Path], rendered: bool = True) -> None:
     walk, turn = report["walk"], report["turn"]
     print(f"\nWalk report ({report['leg_shape']} legs, ground angle {GROUND_ANGLE} rad, ground velocity "
           f"{GROUND_VELOCITY} rad/s)")
@@ -228,11 +233,12 @@ def print_report(report: dict, output: Path, snapshot: Optional[Path]) -> None:
               f"{math.degrees(error['yaw_error_rad']):+5.1f} deg (from standing to lying; ground truth: MuJoCo)")
     rtf = report.get("measured_real_time_factor")
     print(f"  time                   {report['sim_time_s']:.1f} s sim, {report['wall_time_s']:.1f} s wall "
-          f"(including {report['stack_up_s']:.1f} s of start-up; the simulation ran at {rtf:.1f}x real time, "
-          f"rendering included)")
-    print(f"\nWritten to {output}/: report.json, walk_plot.png"
-          + (", snapshot.png, walk.gif, frames/" if snapshot else " (no rendering: no EGL/OSMesa; see README)")
-          + ", logs/")
+          f"(including {report['stack_up_s']:.1f} s of start-up; the simulation ran at {rtf:.1f}x real time"
+          + (", rendering included)" if rendered else ")"))
+    pictures = ", snapshot.png, walk.gif, frames/" if snapshot else \
+        (" (no rendering: no EGL/OSMesa; see README)" if rendered else
+         " (not rendered on a wall-time profile: it would slow the simulation below real time)")
+    print(f"\nWritten to {output}/: report.json, walk_plot.png{pictures}, logs/")
 
 
 def main(argv: Optional[list[str]] = None) -> None:
