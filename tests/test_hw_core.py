@@ -219,3 +219,14 @@ def test_a_crash_mid_write_leaves_the_previous_offsets(tmp_path, monkeypatch):
     path.write_text('{"format": 1, "offsets')  # a file cut short (not by us): refused, never half-used
     with pytest.raises(OffsetFileError, match="unreadable"):
         load_offsets(path, wiring)
+
+
+def test_only_can_adapter_and_local_interfaces_are_accepted():
+    from clhero_hw_control.epos2_master import BusSettings
+
+    assert BusSettings("virtual", "bus0").bus_kwargs() == {"interface": "virtual", "channel": "bus0",
+                                                           "receive_own_messages": False}
+    assert BusSettings("socketcand", "can0").bus_kwargs()["host"] == "127.0.0.1"
+    assert BusSettings("pcan", "PCAN_USBBUS1").bus_kwargs()["bitrate"] == 1_000_000
+    with pytest.raises(ValueError, match="'ip_tunnel' is not one of socketcan"):
+        BusSettings("ip_tunnel", "239.0.0.1").bus_kwargs()

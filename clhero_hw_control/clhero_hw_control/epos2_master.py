@@ -73,9 +73,18 @@ class DriveStartError(RuntimeError):
     """The drives answered but could not be configured or enabled (the message says which, why)."""
 
 
+#: python-can interfaces that reach a CAN adapter, or stay in this machine (virtual; socketcand, on
+#: the loopback hub by default). Any other is refused before a bus is opened: some of python-can's
+#: interfaces carry frames as IP datagrams to the whole network.
+CAN_INTERFACES = ("socketcan", "socketcand", "virtual", "pcan", "kvaser", "slcan", "ixxat", "vector", "neovi",
+                  "nican", "nixnet", "iscan", "systec", "usb2can", "canalystii", "cantact", "gs_usb",
+                  "seeedstudio", "serial", "robotell", "etas")
+
+
 @dataclass(frozen=True)
 class BusSettings:
-    """Which CAN bus: any python-can interface (socketcan, pcan, kvaser, slcan, socketcand, virtual)."""
+    """Which CAN bus: a python-can interface of CAN_INTERFACES (socketcan, pcan, kvaser, slcan,
+    socketcand, virtual, ...)."""
 
     interface: str = "socketcan"
     channel: str = "can0"
@@ -84,8 +93,9 @@ class BusSettings:
     port: int = 0  # socketcand
 
     def bus_kwargs(self) -> dict:
-        if self.interface == "udp_multicast":  # refused: its datagrams leave the machine
-            raise ValueError("udp_multicast sends to the LAN: use socketcand on 127.0.0.1 or virtual")
+        if self.interface not in CAN_INTERFACES:  # refused first: nothing is opened
+            raise ValueError(f"CAN interface {self.interface!r} is not one of {', '.join(CAN_INTERFACES)} "
+                             "(for separate processes on this machine: socketcand on 127.0.0.1)")
         kwargs: dict = {"interface": self.interface, "channel": self.channel}
         if self.interface == "socketcand":
             kwargs.update(host=self.host or "127.0.0.1", port=self.port or 29536, tcp_tune=True)
