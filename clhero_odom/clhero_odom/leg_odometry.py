@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Optional, Protocol, Sequence
 
 import numpy as np
@@ -133,6 +134,11 @@ class ThesisMethod:
         """Eq. 8.27: R_eff (theta_dot - theta_dot cos(pi + theta))."""
         return self.effective_radius_factor * self.leg_radius_m * rate * (1.0 - math.cos(math.pi + angle))
 
+    @cached_property
+    def rows(self) -> np.ndarray:
+        """rigid_body_rows of the hips, built once (the method runs at the leg-state rate)."""
+        return rigid_body_rows(self.hip_positions)
+
     def reset(self) -> None:
         """Nothing to forget: the thesis' method has no memory."""
 
@@ -142,8 +148,13 @@ class ThesisMethod:
             return BodyVelocity.at_rest()
         weights = [1.0 if index in legs else 0.0 for index in range(NUMBER_OF_LEGS)]
         speeds = [self.leg_speed(angle, rate) for angle, rate in zip(positions, velocities)]
-        twist, rms = solve_twist(rigid_body_rows(self.hip_positions), speeds, weights)
+        twist, rms = solve_twist(self.rows, speeds, weights)
         return BodyVelocity(float(twist[0]), float(twist[1]), float(twist[2]), tuple(weights), rms, True)
+
+
+def hip_speed(rate: float, depth: float, compression_m: float) -> float:
+    """A leg's hip speed over its contact: theta_dot times the (compressed) hip height above it."""
+    return rate * (depth - compression_m)
 
 
 def stance_loads(depths: Sequence[Optional[float]], stiffness: float, weight: float) -> list[float]:
@@ -185,7 +196,7 @@ class ArcMethod:
     def __post_init__(self) -> None:
         self._shares: Optional[list[float]] = None
         self._last_stamp: Optional[float] = None
-        self._rows = rigid_body_rows(self.hip_positions)
+        self._rows = rigid_body_rows(self.hip_positions)  # built once: the method runs at the leg-state rate
 
     def reset(self) -> None:
         self._shares, self._last_stamp = None, None
@@ -207,7 +218,7 @@ class ArcMethod:
 
     def leg_speed(self, angle: float, rate: float, compression_m: float = 0.0) -> float:
         """The hip's forward speed over its contact point: its height above it times theta_dot."""
-        return rate * (lowest_point_depth(self.shape, angle) - compression_m)
+        return hip_speed(rate, lowest_point_depth(self.shape, angle), compression_m)
 
     def estimate(self, stamp_s: float, positions: Sequence[float], velocities: Sequence[float]) -> BodyVelocity:
         depths = self.depths(positions)
@@ -217,7 +228,7 @@ class ArcMethod:
         shares = self.load_shares(stamp_s, depths)
         if sum(1 for share in shares if share > 0.0) < 2:  # the lag has not let two legs take the load yet
             return BodyVelocity.at_rest()
-        speeds = [self.leg_speed(angle, rate, share * self.supported_weight_n / self.leg_stiffness_n_per_m)
-                  if share > 0.0 else 0.0 for angle, rate, share in zip(positions, velocities, shares)]
+        speeds = [hip_speed(rate, depth, share * self.supported_weight_n / self.leg_stiffness_n_per_m)
+                  if share > 0.0 else 0.0 for rate, depth, share in zip(velocities, depths, shares)]
         twist, rms = solve_twist(self._rows, speeds, shares, self.sideways_row_weight)
         return BodyVelocity(float(twist[0]), float(twist[1]), float(twist[2]), tuple(shares), rms, True)
