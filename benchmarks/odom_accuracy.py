@@ -17,7 +17,6 @@ import math
 import pathlib
 import sys
 import time
-from dataclasses import asdict
 
 import rclpy
 
@@ -56,9 +55,7 @@ def run_all(robot: SimulatedRobot) -> list[dict]:
         result = {"run": name, "kind": kind, "begin_s": begin, "end_s": end,
                   "truth": [(p.x, p.y) for p in poses if begin <= p.time <= end][::5]}
         for method, topic in TOPICS.items():
-            error = robot.odometry_error(topic, begin, end)
-            result[method] = {**asdict(error), "final_error_share_of_path": error.final_error_share_of_path,
-                              "yaw_error_rad": error.yaw_error_rad, "yaw_error_share": error.yaw_error_share,
+            result[method] = {**robot.odometry_error(topic, begin, end).as_dict(),
                               "xy": [(p.x, p.y) for p in robot.observer.odometry_samples(topic)
                                      if begin <= p.time <= end][::5]}
         runs.append(result)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import bisect
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Protocol, Sequence
 
 #: The truth's path length is summed over samples at least this far apart [s]: the body's
@@ -46,6 +46,11 @@ class TrajectoryError:
     def yaw_error_share(self) -> float:
         """Yaw error as a share of the true turn (for turns; NaN when the truth did not turn)."""
         return self.yaw_error_rad / abs(self.true_yaw_change_rad) if self.true_yaw_change_rad else math.nan
+
+    def as_dict(self) -> dict[str, float]:
+        """The measured fields and the derived ones (for the reports' JSON)."""
+        return {**asdict(self), "final_error_share_of_path": self.final_error_share_of_path,
+                "yaw_error_rad": self.yaw_error_rad, "yaw_error_share": self.yaw_error_share}
 
 
 def unwrapped_yaw_change(samples: Sequence[PlanarSample]) -> float:

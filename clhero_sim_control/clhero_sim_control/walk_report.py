@@ -74,12 +74,7 @@ def walk_metrics(walk: WalkResult, poses: list[PoseSample], leg_radius: float, l
 
 def odometry_summary(robot: SimulatedRobot, begin: float, end: float) -> dict:
     """Each odometry method's error against the truth from `begin` (odometry reset there) to `end`."""
-    summary = {}
-    for method, topic in ODOMETRY_TOPICS.items():
-        error = robot.odometry_error(topic, begin, end)
-        summary[method] = {**asdict(error), "final_error_share_of_path": error.final_error_share_of_path,
-                           "yaw_error_rad": error.yaw_error_rad}
-    return summary
+    return {method: robot.odometry_error(topic, begin, end).as_dict() for method, topic in ODOMETRY_TOPICS.items()}
 
 
 def plot(path: Path, poses: list[PoseSample], legs: list, phases: list[tuple[str, float, float]],
