@@ -297,9 +297,9 @@ def test_the_yaw_is_integrated_with_the_trapezoid_rule():
 
 
 def test_an_error_as_a_dict_carries_the_derived_figures():
-    truth = [sample(0.0, 0.0, 0.0, 0.0), sample(1.0, 1.0, 0.0, 2.0)]
-    estimate = [sample(0.0, 0.0, 0.0, 0.0), sample(1.0, 1.1, 0.0, 2.2)]
+    truth = [sample(0.0, 0.0, 0.0, 0.0), sample(1.0, 2.0, 0.0, 2.0)]
+    estimate = [sample(0.0, 0.0, 0.0, 0.0), sample(1.0, 2.2, 0.0, 2.2)]
     figures = trajectory_error(truth, estimate).as_dict()
     assert figures["final_error_share_of_path"] == pytest.approx(0.1)
     assert figures["yaw_error_rad"] == pytest.approx(0.2) and figures["yaw_error_share"] == pytest.approx(0.1)
-    assert figures["path_length_m"] == pytest.approx(1.0)
+    assert figures["path_length_m"] == pytest.approx(2.0) and figures["final_position_error_m"] == pytest.approx(0.2)
