@@ -48,6 +48,19 @@ def prepare_run(output_dir: str) -> pathlib.Path:
     return path
 
 
+def start_simulation_benchmark(description: str, name: str, real_time_factor: float,
+                               output_dir: str) -> tuple[argparse.Namespace, pathlib.Path]:
+    """A benchmark on the simulated stack: its options (--real-time-factor, --output-dir),
+    prepare_run, and rclpy initialised (warnings only); (options, output folder)."""
+    parser = argparse.ArgumentParser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--real-time-factor", type=float, default=real_time_factor)
+    parser.add_argument("--output-dir", default=output_dir)
+    options = parser.parse_args()
+    output = prepare_run(options.output_dir)
+    rclpy.init(args=[name, "--ros-args", "--log-level", "warn"])
+    return options, output
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--duration-s", type=float, default=10.0)

@@ -12,7 +12,6 @@ the truth and both estimates per run) to the output folder.
 
 from __future__ import annotations
 
-import argparse
 import math
 import pathlib
 import sys
@@ -26,7 +25,7 @@ from clhero_gait_controller.robot_geometry import LEG_SHAPES
 from clhero_sim_control.sim_session import SimulatedRobot
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-from gait_controller_chain import prepare_run  # noqa: E402
+from gait_controller_chain import start_simulation_benchmark  # noqa: E402
 
 TOPICS = {"arc": "legs_odom", "thesis": "legs_odom/thesis"}
 GROUND_VELOCITY = 1.0
@@ -130,12 +129,7 @@ def plot(path: pathlib.Path, runs: list[dict]) -> None:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--real-time-factor", type=float, default=3.0)
-    parser.add_argument("--output-dir", default="output/odom_accuracy")
-    options = parser.parse_args()
-    output = prepare_run(options.output_dir)
-    rclpy.init(args=["odom_accuracy", "--ros-args", "--log-level", "warn"])
+    options, output = start_simulation_benchmark(__doc__, "odom_accuracy", 3.0, "output/odom_accuracy")
     started = time.monotonic()
     try:
         with SimulatedRobot(real_time_factor=options.real_time_factor, log_dir=output / "logs",

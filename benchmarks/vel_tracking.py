@@ -11,7 +11,6 @@ speed within 5 %, yaw rate within 10 %.
 
 from __future__ import annotations
 
-import argparse
 import math
 import pathlib
 import sys
@@ -23,7 +22,7 @@ from clhero_sim_control.sim_session import CmdVelStream, SimulatedRobot, unwrap_
 from clhero_teleop.velocity_mapping import MappingSettings, plan
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-from gait_controller_chain import prepare_run  # noqa: E402
+from gait_controller_chain import start_simulation_benchmark  # noqa: E402
 
 SPEEDS = (0.03, 0.05, 0.10, 0.15, 0.20, -0.10, 0.30)  # 0.30 is beyond reach: clamped
 YAW_RATES = (0.15, 0.3, 0.6, -0.3)
@@ -92,12 +91,7 @@ def plot(path: pathlib.Path, results: dict) -> None:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--real-time-factor", type=float, default=2.0)
-    parser.add_argument("--output-dir", default="output/vel_tracking")
-    options = parser.parse_args()
-    output = prepare_run(options.output_dir)
-    rclpy.init(args=["vel_tracking", "--ros-args", "--log-level", "warn"])
+    options, output = start_simulation_benchmark(__doc__, "vel_tracking", 2.0, "output/vel_tracking")
     results: dict = {"forward": [], "turn": [], "arc": []}
     try:
         with SimulatedRobot(real_time_factor=options.real_time_factor, log_dir=output / "logs") as robot:

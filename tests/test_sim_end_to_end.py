@@ -7,14 +7,13 @@ from __future__ import annotations
 import math
 
 import pytest
-import rclpy
 
 from clhero_gait_controller.leg_geometry import geometric_half_step
 from clhero_gait_controller.response_codes import ControlAnswer
 from clhero_gait_controller.robot_geometry import HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, LEG_SHAPES
 from clhero_sim_control.sim_session import SimulatedRobot
 from clhero_sim_control.sim_session import unwrap_yaw_change
-from robot_checks import assert_halted, free_port, hil_overrides
+from robot_checks import assert_halted, free_port, hil_overrides, simulated_stack
 
 pytestmark = pytest.mark.slow
 
@@ -29,17 +28,11 @@ C160 = LEG_SHAPES["c160"]
 def robot(request, tmp_path_factory):
     """The whole stack on the sim profile, then on the hil profile: every test runs on both."""
     profile = request.param
-    context = rclpy.context.Context()
-    rclpy.init(context=context)
     logs = tmp_path_factory.mktemp(f"{profile}_logs")
     overrides = hil_overrides(free_port(), [f"hw_control_interface.offsets_file={logs / 'offsets.json'}"]) \
         if profile == "hil" else []
-    simulated = SimulatedRobot(real_time_factor=REAL_TIME_FACTORS[profile], profile=profile, overrides=overrides,
-                               context=context, log_dir=logs)
-    simulated.start()
-    yield simulated
-    simulated.close()
-    rclpy.shutdown(context=context)
+    with simulated_stack(logs, REAL_TIME_FACTORS[profile], profile=profile, overrides=overrides) as simulated:
+        yield simulated
 
 
 def fresh_start(robot: SimulatedRobot) -> float:

@@ -7,51 +7,25 @@ from __future__ import annotations
 
 import math
 import subprocess
-import threading
 import time
 
 import pytest
-import rclpy
 from sensor_msgs.msg import Joy
 
 from clhero_gait_controller.processes import NodeProcess, executable_path
-from clhero_sim_control.sim_session import SimulatedRobot
+from clhero_sim_control.sim_session import RepeatingPublisher, SimulatedRobot
 from robot_checks import assert_halted, simulated_stack
 
 ENABLE, DPAD_VERTICAL = 6, 5
 TIMEOUT_S = 60.0
 
 
-class JoySource:
-    """Publishes one pad reading at 20 Hz until told otherwise (joy_node's autorepeat)."""
-
-    def __init__(self, context) -> None:
-        self.node = rclpy.create_node("joy_test_source", context=context)
-        self.publisher = self.node.create_publisher(Joy, "joy", 10)
-        self.message = None
-        self._running = True
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-
-    def hold(self, axes: dict | None = None, buttons=(), arrays=(6, 12)) -> None:
-        message = Joy()
-        message.axes = [float((axes or {}).get(index, 0.0)) for index in range(arrays[0])]
-        message.buttons = [1 if index in buttons else 0 for index in range(arrays[1])]
-        self.message = message
-
-    def silence(self) -> None:
-        self.message = None
-
-    def _run(self) -> None:
-        while self._running:
-            if self.message is not None:
-                self.publisher.publish(self.message)
-            time.sleep(0.05)
-
-    def close(self) -> None:
-        self._running = False
-        self._thread.join(timeout=2.0)
-        self.node.destroy_node()
+def joy(axes: dict | None = None, buttons=(), arrays=(6, 12)) -> Joy:
+    """A pad reading with arrays of the given sizes."""
+    message = Joy()
+    message.axes = [float((axes or {}).get(index, 0.0)) for index in range(arrays[0])]
+    message.buttons = [1 if index in buttons else 0 for index in range(arrays[1])]
+    return message
 
 
 @pytest.fixture(scope="module")
@@ -59,7 +33,7 @@ def stack(tmp_path_factory):
     logs = tmp_path_factory.mktemp("teleop_logs")
     with simulated_stack(logs, 2.0) as robot:
         teleop = NodeProcess.executable("clhero_teleop", "clhero_teleop_joy", log_path=logs / "teleop.log")
-        source = JoySource(robot.context)
+        source = RepeatingPublisher(Joy, "joy", robot.context, period_s=0.05, node_name="joy_test_source")  # 20 Hz
         yield robot, source
         source.close()
         teleop.stop()
@@ -73,16 +47,16 @@ def walked_since(robot: SimulatedRobot, since: float) -> float:
 def test_press_walks_release_pauses_press_continues_and_silence_pauses(stack):
     robot, source = stack
     since = robot.sim_time()
-    source.hold({DPAD_VERTICAL: 1.0}, [ENABLE])
+    source.hold(joy({DPAD_VERTICAL: 1.0}, [ENABLE]))
     assert robot.orders.wait_for_status(lambda s: s.active_pattern == "alternating_tripod", 20.0)
     assert robot.wait_until(lambda: walked_since(robot, since) > 0.2, TIMEOUT_S), "pressing did not walk"
 
-    source.hold({}, [ENABLE])  # released
+    source.hold(joy({}, [ENABLE]))  # released
     assert robot.orders.wait_for_status(lambda s: s.paused, 10.0)
     assert_halted(robot, since=robot.sim_time(), within=0.2)
 
     since = robot.sim_time()
-    source.hold({DPAD_VERTICAL: 1.0}, [ENABLE])
+    source.hold(joy({DPAD_VERTICAL: 1.0}, [ENABLE]))
     assert robot.orders.wait_for_status(lambda s: s.active_pattern == "alternating_tripod" and not s.paused, 10.0)
     assert robot.wait_until(lambda: walked_since(robot, since) > 0.1, TIMEOUT_S), "pressing again did not walk on"
 
@@ -99,7 +73,7 @@ def test_malformed_joy_and_no_enable_button_move_nothing(stack):
     robot.orders.stop(robot.orders.status().active_pattern or "alternating_tripod")
     for axes, buttons, arrays in (({}, (), (0, 0)), ({DPAD_VERTICAL: math.nan}, [ENABLE], (6, 12)),
                                   ({DPAD_VERTICAL: 1.0}, (), (6, 12)), ({DPAD_VERTICAL: 1.0}, [ENABLE], (6, 3))):
-        source.hold(axes, buttons, arrays)
+        source.hold(joy(axes, buttons, arrays))
         time.sleep(0.5)
     source.silence()
     assert robot.orders.status().active_pattern == ""

@@ -145,40 +145,52 @@ def pose_from_odometry(message: Odometry) -> PoseSample:
                       yaw_from_quaternion(q.w, q.x, q.y, q.z))
 
 
-class CmdVelStream:
-    """A node publishing one geometry_msgs/Twist on cmd_vel repeatedly (as a navigation stack
-    or a pad does) until told otherwise; for driving through the cmd_vel interface."""
+class RepeatingPublisher:
+    """A node publishing one message again and again (as a navigation stack or a pad's driver
+    does) until told otherwise, on a thread of its own."""
 
-    def __init__(self, context: Optional[rclpy.context.Context] = None, period_s: float = 0.02) -> None:
-        self.node = rclpy.create_node("cmd_vel_stream", context=context, start_parameter_services=False)
-        self._publisher = self.node.create_publisher(Twist, "cmd_vel", 10)
+    def __init__(self, message_type: type, topic: str, context: Optional[rclpy.context.Context] = None,
+                 period_s: float = 0.02, node_name: str = "repeating_publisher") -> None:
+        self.node = rclpy.create_node(node_name, context=context, start_parameter_services=False)
+        self._publisher = self.node.create_publisher(message_type, topic, 10)
         self._period_s = period_s
-        self._twist: Optional[Twist] = None
+        self._message = None
         self._running = True
-        self._thread = threading.Thread(target=self._run, name="cmd_vel_stream", daemon=True)
+        self._thread = threading.Thread(target=self._run, name=node_name, daemon=True)
         self._thread.start()
 
-    def drive(self, linear: float, angular: float) -> None:
-        """Publish linear.x [m/s] and angular.z [rad/s] from now on."""
-        twist = Twist()
-        twist.linear.x, twist.angular.z = float(linear), float(angular)
-        self._twist = twist
+    def hold(self, message) -> None:
+        """Publish this message from now on."""
+        self._message = message
 
     def silence(self) -> None:
         """Publish nothing from now on."""
-        self._twist = None
+        self._message = None
 
     def _run(self) -> None:
         while self._running:
-            twist = self._twist
-            if twist is not None:
-                self._publisher.publish(twist)
+            message = self._message
+            if message is not None:
+                self._publisher.publish(message)
             time.sleep(self._period_s)
 
     def close(self) -> None:
         self._running = False
         self._thread.join(timeout=rc.THREAD_JOIN_TIMEOUT_S)
         self.node.destroy_node()
+
+
+class CmdVelStream(RepeatingPublisher):
+    """geometry_msgs/Twist on cmd_vel, repeated at 50 Hz: driving through the cmd_vel interface."""
+
+    def __init__(self, context: Optional[rclpy.context.Context] = None, period_s: float = 0.02) -> None:
+        super().__init__(Twist, "cmd_vel", context, period_s, node_name="cmd_vel_stream")
+
+    def drive(self, linear: float, angular: float) -> None:
+        """Publish linear.x [m/s] and angular.z [rad/s] from now on."""
+        twist = Twist()
+        twist.linear.x, twist.angular.z = float(linear), float(angular)
+        self.hold(twist)
 
 
 class SimObserver:

@@ -13,6 +13,7 @@ release = pause, nothing without the enable button, a silent pad counts as relea
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Any, Optional
 
@@ -55,14 +56,11 @@ class TeleopJoyNode(Node):
         self.get_logger().info(f"pad: {'sticks -> cmd_vel' if self.use_sticks else actions}; enable button "
                                f"{self.teleop.mapping.enable_button}")
 
-    def _now(self) -> float:
-        return rc.steady_clock().now().nanoseconds * 1e-9
-
     def _on_joy(self, message: Joy) -> None:
-        self._reading = PadReading(list(message.axes), list(message.buttons), self._now())
+        self._reading = PadReading(list(message.axes), list(message.buttons), time.monotonic())
 
     def _tick(self) -> None:
-        now = self._now()
+        now = time.monotonic()
         if self.use_sticks:
             linear, angular = self.teleop.stick_velocity(self._reading, now)
             moving = linear != 0.0 or angular != 0.0
