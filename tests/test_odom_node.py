@@ -23,7 +23,7 @@ from clhero_msgs.srv import ResetOdometry
 from clhero_odom.legs_odometry import LegsOdometryNode
 
 RATE_HZ = 100.0
-#: Between synthetic states: the state QoS keeps 5, a burst would overrun the node's queue.
+#: Between synthetic states, as a publisher at a rate paces them (the burst test sends none).
 PUBLISH_PAUSE_S = 0.003
 
 
@@ -54,12 +54,12 @@ class Harness:
         with self._lock:
             return self.received[topic][-1]
 
-    def publish(self, stamp: float, positions, velocities) -> None:
+    def publish(self, stamp: float, positions, velocities, pause_s: float = PUBLISH_PAUSE_S) -> None:
         message = LegState(pos=[float(p) for p in positions], vel=[float(v) for v in velocities],
                            torq=[0.0] * len(positions))
         message.header.stamp = rc.time_message(stamp)
         self.states.publish(message)
-        time.sleep(PUBLISH_PAUSE_S)
+        time.sleep(pause_s)
 
     def walk(self, start: float, duration: float, leg_rate: float = 1.0) -> float:
         """Tripod 1 standing at 0 rolling at leg_rate, tripod 2 up at pi: straight-ahead walking."""
@@ -188,3 +188,14 @@ def test_turning_states_give_the_yaw_rate_in_angular_z_with_its_sense(harness):
     assert twist.angular.z > 0.3 and twist.angular.x == 0.0 and twist.angular.y == 0.0
     q = robot.latest().pose.pose.orientation
     assert yaw_from_quaternion(q.w, q.x, q.y, q.z) > 0.1  # counter-clockwise seen from above
+
+
+def test_a_burst_of_states_is_integrated_whole(harness):
+    """A node held up for a moment must not lose states: each lost one is distance lost."""
+    robot = harness()
+    stance = [0.0 if leg in TRIPOD_1 else math.pi for leg in range(1, 7)]
+    for step in range(151):
+        robot.publish(step / RATE_HZ, stance, [1.0] * 6, pause_s=0.0)
+    odometry = robot.odometry_node.odometries["arc"]
+    assert wait_until(lambda: odometry.accepted == 151, 10.0), f"{odometry.accepted} of 151 states integrated"
+    assert odometry.dropped == {}  # no gap bridged either

@@ -6,6 +6,7 @@ Only translation lives here; behaviour lives in the ROS-free core modules.
 from __future__ import annotations
 
 import faulthandler
+import functools
 import math
 import signal
 import struct
@@ -87,6 +88,12 @@ def declare_parameter(node: Node, name: str, default: Any, description: str,
         if not (isinstance(default, float) and override is not None and override.type_ == Parameter.Type.INTEGER):
             raise
         return node.declare_parameter(name, float(override.value), descriptor, ignore_override=True).value
+
+
+def parameter_declarer(node: Node, read_only: bool = False) -> Callable[..., Any]:
+    """declare_parameter bound to a node (and to read_only unless a call says otherwise): the short
+    `declare(name, default, description, minimum, maximum)` of a node's parameter list."""
+    return functools.partial(declare_parameter, node, read_only=read_only)
 
 
 def steady_clock() -> Clock:

@@ -39,8 +39,7 @@ BUS_TIMER_PERIOD_S = 0.005
 
 
 def declare_emulator_parameters(node: Node) -> tuple[BusSettings, DriveWiring, EmulatorSettings]:
-    def declare(*args: Any, **kwargs: Any) -> Any:
-        return rc.declare_parameter(node, *args, **kwargs)
+    declare = rc.parameter_declarer(node)
 
     bus, wiring = declare_bus_and_wiring(node, "socketcand")
     settings = EmulatorSettings(

@@ -51,8 +51,7 @@ DIAGNOSTICS_TOPIC = "/diagnostics"
 
 def declare_bus_and_wiring(node: Node, default_interface: str) -> tuple[BusSettings, DriveWiring]:
     """The CAN bus and the leg -> drive wiring, as ROS parameters (the interface and the emulator alike)."""
-    def declare(*args: Any, **kwargs: Any) -> Any:
-        return rc.declare_parameter(node, *args, **kwargs)
+    declare = rc.parameter_declarer(node)
 
     defaults, wiring = BusSettings(), DriveWiring()
     bus = BusSettings(
@@ -73,8 +72,7 @@ def declare_bus_and_wiring(node: Node, default_interface: str) -> tuple[BusSetti
 
 
 def declare_settings(node: Node) -> tuple[BusSettings, MasterSettings, DriveWiring]:
-    def declare(*args: Any, **kwargs: Any) -> Any:
-        return rc.declare_parameter(node, *args, **kwargs)
+    declare = rc.parameter_declarer(node)
 
     bus, wiring = declare_bus_and_wiring(node, BusSettings().interface)
     settings = MasterSettings(

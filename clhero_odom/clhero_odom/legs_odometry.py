@@ -24,6 +24,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu
 
 from clhero_gait_controller import ros_common as rc
@@ -33,7 +34,7 @@ from clhero_gait_controller.robot_geometry import DEFAULT_LEG_SHAPE, LEG_SHAPES
 from clhero_msgs.msg import LegState
 from clhero_msgs.srv import ResetOdometry
 
-from .dead_reckoning import LegOdometry, OdometryEstimate, Pose2D, Uncertainty
+from .dead_reckoning import GAP_BRIDGED, LegOdometry, OdometryEstimate, Pose2D, Uncertainty
 from .leg_odometry import ArcMethod, ThesisMethod, VelocityMethod
 
 try:  # not among the PyPI wheels: /tf is published only where a ROS install provides it
@@ -46,6 +47,9 @@ TF_TOPIC = "/tf"
 DIAGNOSTICS_TOPIC = "/diagnostics"
 METHODS = ("arc", "thesis")
 IMU_MODES = ("none", "initial_heading", "gyro")
+#: Every leg state counts (a lost one is distance lost): a queue of 1 s of 200 Hz states, where the
+#: control loops' STATE_QOS keeps 5 and a node held up for 25 ms would lose states.
+LEG_STATE_QUEUE = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 #: Variance reported for what leg odometry does not estimate (z, roll, pitch): unknown.
 UNKNOWN_VARIANCE = 1e6
 
@@ -91,7 +95,7 @@ class LegsOdometryNode(Node):
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("legs_odometry", **node_kwargs)
-        declare = lambda *args, **kwargs: rc.declare_parameter(self, *args, read_only=True, **kwargs)  # noqa: E731
+        declare = rc.parameter_declarer(self, read_only=True)
         method = declare("method", "arc", f"Velocity method of legs_odom: {' | '.join(METHODS)}")
         compared = declare("compare_methods", "thesis", "Methods also published on legs_odom/<method>, "
                                                          "comma-separated")
@@ -150,7 +154,7 @@ class LegsOdometryNode(Node):
                                       f"(the pose is on {LEGS_ODOM})")
         self._publish_period_s = 1.0 / rate
         self._last_published_s = -math.inf
-        self.create_subscription(LegState, rc.LEGS_STATE, self._on_leg_state, rc.STATE_QOS)
+        self.create_subscription(LegState, rc.LEGS_STATE, self._on_leg_state, LEG_STATE_QUEUE)
         self._imu_subscription = self.create_subscription(Imu, imu_topic, self._on_imu, 50) \
             if self.imu_mode != "none" else None
         self.create_service(ResetOdometry, "~/reset", self._on_reset)
@@ -217,7 +221,7 @@ class LegsOdometryNode(Node):
             if latest is not None:
                 values.update(distance_m=f"{latest.distance_m:.3f}", supported=latest.velocity.supported,
                               leg_disagreement_m_per_s=f"{latest.velocity.residual_m_per_s:.4f}")
-            dropped = sum(count for reason, count in odometry.dropped.items() if reason != "gap_bridged")
+            dropped = sum(count for reason, count in odometry.dropped.items() if reason != GAP_BRIDGED)
             level = DiagnosticStatus.WARN if dropped else DiagnosticStatus.OK
             statuses.append(DiagnosticStatus(
                 level=level, name=f"clhero/legs_odometry/{name}", hardware_id="legs_state",

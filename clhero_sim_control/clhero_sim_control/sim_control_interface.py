@@ -107,8 +107,7 @@ class SimNodeSettings:
 
 def declare_parameters(node: Node) -> SimNodeSettings:
     """Declare every parameter with its descriptor and range; return the values as the core's dataclasses."""
-    def declare(*args: Any, **kwargs: Any) -> Any:
-        return rc.declare_parameter(node, *args, **kwargs)
+    declare = rc.parameter_declarer(node)
 
     return SimNodeSettings(
         model=RobotModelParameters(
