@@ -194,8 +194,11 @@ def test_a_burst_of_states_is_integrated_whole(harness):
     """A node held up for a moment must not lose states: each lost one is distance lost."""
     robot = harness()
     stance = [0.0 if leg in TRIPOD_1 else math.pi for leg in range(1, 7)]
+    robot.spinner.stop()  # the node held up: the states wait in its queue
     for step in range(151):
         robot.publish(step / RATE_HZ, stance, [1.0] * 6, pause_s=0.0)
+    time.sleep(0.5)  # all delivered to the node's reader before it spins again
+    robot.spinner = rc.SpinThread([robot.odometry_node, robot.peer], name="odom_test")
     odometry = robot.odometry_node.odometries["arc"]
     assert wait_until(lambda: odometry.accepted == 151, 10.0), f"{odometry.accepted} of 151 states integrated"
     assert odometry.dropped == {}  # no gap bridged either
