@@ -29,6 +29,7 @@ setup(
             "lay_down = clhero_gait_controller.patterns.lay_down:main",
             "alternating_tripod = clhero_gait_controller.patterns.alternating_tripod:main",
             "turn = clhero_gait_controller.patterns.turn:main",
+            "step_climb = clhero_gait_controller.patterns.step_climb:main",
             "offset_setting = clhero_gait_controller.patterns.offset_setting:main",
             "gait_patterns = clhero_gait_controller.pattern_host:main",
             "clhero_bringup = clhero_gait_controller.bringup:console_main",

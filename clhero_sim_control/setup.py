@@ -24,5 +24,6 @@ setup(
         "sim_control_interface = clhero_sim_control.sim_control_interface:main",
         "walk_report = clhero_sim_control.walk_report:main",
         "gait_controller_demo = clhero_sim_control.gait_controller_demo:main",
+        "gait_study = clhero_sim_control.gait_study_runner:console_main",
     ]},
 )

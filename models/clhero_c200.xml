@@ -16,6 +16,7 @@
     <material name="chassis" rgba="0.2 0.55 0.3 1"/>
     <material name="leg" rgba="0.85 0.75 0.35 1"/>
     <material name="hub" rgba="0.15 0.15 0.15 1"/>
+    <material name="terrain" rgba="0.55 0.45 0.35 1"/>
   </asset>
   <default>
     <geom contype="0" conaffinity="0" solref="0.02 1" friction="0.9 0.005 0.0001"/>

@@ -20,7 +20,7 @@ def test_the_sim_profile_starts_the_whole_chain_on_sim_time():
     assert "use_sim_time:=true" in commands["command_interface"]
     assert any(part.endswith("sim_control.yaml") for part in commands["sim_control_interface"])
     patterns = commands["gait_patterns"]
-    assert patterns[1:3] == ["--patterns", "stand_up,lay_down,alternating_tripod,turn,check_mode"]
+    assert patterns[1:3] == ["--patterns", "stand_up,lay_down,alternating_tripod,turn,step_climb,check_mode"]
     assert patterns.index("--ros-args") > 2
     assert "use_sim_time:=false" in commands["legs_odometry"]  # its stamps are the leg states'
     assert any(part.endswith("clhero_odom.yaml") for part in commands["legs_odometry"])

@@ -13,7 +13,7 @@ from clhero_gait_controller.leg_geometry import (
 from clhero_gait_controller.robot_geometry import (
     CHASSIS_WIDTH_M, HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, HIP_POSITIONS_M, LEG_SHAPES, THESIS_MAX_TAKE_OFF_RAD,
     THESIS_MIN_LANDING_RAD)
-from clhero_sim_control.robot_model import RobotModelParameters, build_mjcf, load_model, model_file_name
+from clhero_sim_control.robot_model import RobotModelParameters, build_mjcf, load_model, shipped_models
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 C160 = LEG_SHAPES["c160"]
@@ -104,12 +104,17 @@ def test_model_masses_inertia_and_compliance():
     assert model.body("leg_5_hub").pos[1] > 0 > model.body("leg_6_hub").pos[1]
 
 
-@pytest.mark.parametrize("leg_shape", sorted(LEG_SHAPES))
-def test_the_model_files_are_the_generator_output(leg_shape):
-    path = MODELS / model_file_name(leg_shape)
-    assert path.read_text() == build_mjcf(RobotModelParameters(leg_shape=leg_shape)), (
+@pytest.mark.parametrize("name", sorted(shipped_models()))
+def test_the_model_files_are_the_generator_output(name):
+    path = MODELS / name
+    assert path.read_text() == shipped_models()[name], (
         "models/ is stale: python -m clhero_sim_control.robot_model --write models")
     mujoco.MjModel.from_xml_path(str(path))
+
+
+def test_every_shipped_model_file_is_listed():
+    on_disk = {str(path.relative_to(MODELS)) for path in MODELS.rglob("*.xml")}
+    assert on_disk == set(shipped_models())
 
 
 def test_bad_model_parameters_are_refused():

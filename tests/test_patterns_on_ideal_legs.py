@@ -13,7 +13,7 @@ import math
 import pytest
 
 from chain_helpers import Chain, wait_until
-from clhero_gait_controller.patterns import alternating_tripod, check_mode, lay_down, stand_up, turn
+from clhero_gait_controller.patterns import alternating_tripod, check_mode, lay_down, stand_up, step_climb, turn
 
 PI = math.pi
 LYING = [PI] * 6
@@ -119,3 +119,20 @@ def test_turn_runs_the_inner_side_backwards(ros_context, direction):
     assert inner and tables[2] == phase(on_ground=tripod_1, aerial=tripod_2)  # 3: tripod 2 swings first
     assert tables[3] == phase(on_ground=tripod_2, aerial=tripod_1)
     assert tables[4] == tables[2]
+
+
+def test_step_climb_swings_one_side_pair_at_a_time_front_first(ros_context):
+    args = f"ground_angle: {G}, ground_velocity: {W_GROUND}, stand_up_velocity: {STAND_SPEED}"
+    tables = run_pattern(ros_context, step_climb, args, 6)
+    front, middle, rear = (5, 6), (3, 4), (1, 2)
+    w_air = 2.0 * W_GROUND * (2.0 * PI - G) / G  # the rest of the circle while the ground pairs sweep g/2
+    assert tables[0] == expect({front + middle + rear: (0.0, STAND_SPEED * FORWARD)})
+    # 2: front pair forward to its take-off angle, middle standing, rear pair back to its landing angle
+    assert tables[1] == expect({front: (TAKE_OFF, W_GROUND), middle: (0.0, W_GROUND), rear: (LANDING, -2 * W_GROUND)})
+    # 3: the front pair swings; the rear pair (landed) rolls to 0, the middle pair on to take-off
+    assert tables[2] == expect({front: (LANDING, w_air), rear: (0.0, W_GROUND), middle: (TAKE_OFF, W_GROUND)})
+    # 4: the middle pair swings; the front pair to 0, the rear pair on to take-off
+    assert tables[3] == expect({middle: (LANDING, w_air), front: (0.0, W_GROUND), rear: (TAKE_OFF, W_GROUND)})
+    # 5: the rear pair swings; the middle pair to 0, the front pair on to take-off; then 3 again
+    assert tables[4] == expect({rear: (LANDING, w_air), middle: (0.0, W_GROUND), front: (TAKE_OFF, W_GROUND)})
+    assert tables[5] == tables[2]

@@ -31,7 +31,7 @@ import signal
 import sys
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping, Optional, Sequence
 
@@ -50,6 +50,8 @@ PROCESS_KEYS = {"name", "package", "executable", "parameter_files", "parameters"
                 "use_sim_time", "cpus"}
 #: `cpus: rest` = every CPU this machine lets us use that no other process of the profile claims.
 REST_OF_THE_CPUS = "rest"
+#: The simulation's process in the profiles that have one (the target of --world).
+SIMULATION_PROCESS = "sim_control_interface"
 
 
 class ProfileError(ValueError):
@@ -134,6 +136,12 @@ class Profile:
         environment = {str(key): str(value) for key, value in (data.get("environment") or {}).items()}
         return cls(name, tuple(processes), bool(data.get("use_sim_time", False)), environment,
                    str(data.get("description", "")))
+
+    def without_pinning(self) -> "Profile":
+        """The profile with no process pinned to CPUs (for several stacks side by side, whose
+        pinned simulations would otherwise share one CPU)."""
+        return Profile(self.name, tuple(replace(process, cpus=None) for process in self.processes),
+                       self.use_sim_time, self.environment, self.description)
 
     def with_overrides(self, overrides: Sequence[str]) -> "Profile":
         """Apply `process.parameter=value` overrides (values in YAML syntax)."""
@@ -287,15 +295,39 @@ def launch_description(profile_name: str):
     return LaunchDescription(nodes)
 
 
+def world_problem(spec: str) -> str:
+    """What is wrong with a terrain spec ('' when nothing, or when the simulation package, which
+    checks it again at start, is not installed)."""
+    try:
+        from clhero_sim_control.terrain import parse_world
+    except ImportError:
+        return ""
+    try:
+        parse_world(spec)
+    except ValueError as error:
+        return str(error)
+    return ""
+
+
 def main(args: Optional[list[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog="clhero_bringup", description=__doc__.split("\n")[0])
     parser.add_argument("profile", nargs="?", default="sim", help="profile name (sim, hardware) or YAML file")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="PROCESS.PARAM=VALUE",
                         help="override a parameter of one process (repeatable)")
     parser.add_argument("--log-dir", type=Path, help="write each process' output to <dir>/<name>.log")
+    parser.add_argument("--world", metavar="SPEC",
+                        help="the simulation's terrain (sim_control_interface.world): flat, slope, step, stairs, "
+                             "uneven or obstacles, with parameters as kind:name=value,...")
     options = parser.parse_args(sys.argv[1:] if args is None else args)
+    overrides = list(options.overrides)
+    if options.world is not None:
+        problem = world_problem(options.world)
+        if problem:
+            print(f"clhero_bringup: --world: {problem}", file=sys.stderr)
+            return 2
+        overrides.append(f"{SIMULATION_PROCESS}.world={options.world}")
     try:
-        bringup = Bringup(load_profile(options.profile).with_overrides(options.overrides), options.log_dir)
+        bringup = Bringup(load_profile(options.profile).with_overrides(overrides), options.log_dir)
     except ProfileError as error:
         print(f"clhero_bringup: {error}", file=sys.stderr)
         return 2

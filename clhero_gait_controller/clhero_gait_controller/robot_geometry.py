@@ -49,6 +49,11 @@ ALL_LEGS: tuple[int, ...] = LEG_IDS
 TRIPOD_1: tuple[int, ...] = (1, 4, 5)
 TRIPOD_2: tuple[int, ...] = (2, 3, 6)
 
+#: Side pairs (left, right) from the front: the wave gait's units (patterns/step_climb.py).
+FRONT_PAIR: tuple[int, ...] = (5, 6)
+MIDDLE_PAIR: tuple[int, ...] = (3, 4)
+REAR_PAIR: tuple[int, ...] = (1, 2)
+
 LEFT_LEGS: tuple[int, ...] = (1, 3, 5)
 RIGHT_LEGS: tuple[int, ...] = (2, 4, 6)
 

@@ -46,7 +46,7 @@ processes:
   - name: gait_patterns
     package: clhero_gait_controller
     executable: gait_patterns
-    arguments: [--patterns, "stand_up,lay_down,alternating_tripod,turn,check_mode,offset_setting"]
+    arguments: [--patterns, "stand_up,lay_down,alternating_tripod,turn,step_climb,check_mode,offset_setting"]
     parameter_files: [clhero_gait_controller/config/gait_controller.yaml,
                       clhero_gait_controller/config/patterns.yaml]
     cpus: rest

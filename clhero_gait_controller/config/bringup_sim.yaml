@@ -25,7 +25,7 @@ processes:
   - name: gait_patterns          # every pattern node in one process (each still its own node)
     package: clhero_gait_controller
     executable: gait_patterns
-    arguments: [--patterns, "stand_up,lay_down,alternating_tripod,turn,check_mode"]
+    arguments: [--patterns, "stand_up,lay_down,alternating_tripod,turn,step_climb,check_mode"]
     parameter_files: [clhero_gait_controller/config/gait_controller.yaml,
                       clhero_gait_controller/config/patterns.yaml]
     cpus: rest

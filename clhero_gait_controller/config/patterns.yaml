@@ -11,6 +11,9 @@ alternating_tripod:
 turn:
   ros__parameters:
     in_position_tolerance: 0.0873      # 5 deg [rad]
+step_climb:
+  ros__parameters:
+    in_position_tolerance: 0.0873      # 5 deg [rad]
 offset_setting:
   ros__parameters:
     in_position_tolerance: 0.0349      # 2 deg (the original's) [rad]

@@ -1,9 +1,11 @@
 """The CLHeRo as an MJCF model, generated from the suite's geometry (models as data).
 
-`build_mjcf(RobotModelParameters(...))` returns the XML text; `load_model` compiles it. The files
-in the repository's models/ folder are this generator's output for both leg variants
-(`python -m clhero_sim_control.robot_model --write models`), kept up to date by a test, so a
-user can open them in MuJoCo's viewer (`python -m mujoco.viewer --mjcf=models/clhero_c160.xml`).
+`build_mjcf(RobotModelParameters(...), world)` returns the XML text (world: a terrain of
+terrain.py, flat floor by default); `load_model` compiles it. The files in the repository's
+models/ folder are this generator's output for both leg variants and, in models/worlds/, for
+each terrain world (`python -m clhero_sim_control.robot_model --write models`), kept up to date
+by a test, so a user can open them in MuJoCo's viewer
+(`python -m mujoco.viewer --mjcf=models/clhero_c160.xml`).
 
 Bodies: `base_link` (free joint `base`, the chassis box, the `imu` site) and per leg
 `leg_N_hub` (hinge `leg_N` about +y: the leg angle, unwrapped) carrying `leg_N` (slide joint
@@ -25,6 +27,8 @@ from clhero_gait_controller.atomic_files import write_text_atomically
 from clhero_gait_controller.robot_geometry import (
     CHASSIS_HEIGHT_M, CHASSIS_LENGTH_M, CHASSIS_WIDTH_M, DEFAULT_LEG_SHAPE, HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M,
     HIP_POSITIONS_M, LEG_IDS, LEG_SHAPES, PEAK_LEG_TORQUE_NM, CLegShape)
+
+from .terrain import WORLD_KINDS, FlatWorld, World
 
 
 @dataclass(frozen=True)
@@ -136,8 +140,10 @@ def _leg_body(leg: int, parameters: RobotModelParameters) -> str:
     return "\n".join(lines)
 
 
-def build_mjcf(parameters: RobotModelParameters = RobotModelParameters()) -> str:
-    """The MJCF text of the whole robot on a flat floor."""
+def build_mjcf(parameters: RobotModelParameters = RobotModelParameters(), world: World = FlatWorld()) -> str:
+    """The MJCF text of the whole robot on the floor, with a world's terrain (terrain.py) on it."""
+    if world.kind != FlatWorld.kind:  # an edge can meet any part of the C, not only what reaches flat floor
+        parameters = replace(parameters, contact_arc_start_deg=math.degrees(parameters.shape.arc_start_rad))
     shape = parameters.shape
     chassis_half = (0.5 * CHASSIS_LENGTH_M, 0.5 * CHASSIS_WIDTH_M, 0.5 * CHASSIS_HEIGHT_M)
     chassis_centre_z = 0.5 * CHASSIS_HEIGHT_M - HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M
@@ -145,6 +151,9 @@ def build_mjcf(parameters: RobotModelParameters = RobotModelParameters()) -> str
     solref = _vector(parameters.contact_solref)
     torque = parameters.motor_peak_torque_nm
     legs = "\n".join(_leg_body(leg, parameters) for leg in LEG_IDS)
+    terrain_assets = "".join(f"\n    {asset}" for asset in world.assets())
+    ground = ('<geom name="floor" type="plane" size="0 0 0.05" contype="0" conaffinity="3" condim="3" '
+              'material="floor"/>' + "".join(f"\n    {geom}" for geom in world.geoms()))
     kp, kv = parameters.motor_position_gain, parameters.motor_velocity_gain
     motors = "\n".join(f'    <general name="leg_{leg}_motor" joint="leg_{leg}" gainprm="{kp:g}" '
                        f'biasprm="0 {-kp:g} {-kv:g}" biastype="affine" forcerange="{-torque:.6g} {torque:.6g}"/>'
@@ -167,6 +176,7 @@ def build_mjcf(parameters: RobotModelParameters = RobotModelParameters()) -> str
     <material name="chassis" rgba="0.2 0.55 0.3 1"/>
     <material name="leg" rgba="0.85 0.75 0.35 1"/>
     <material name="hub" rgba="0.15 0.15 0.15 1"/>
+    <material name="terrain" rgba="0.55 0.45 0.35 1"/>{terrain_assets}
   </asset>
   <default>
     <geom contype="0" conaffinity="0" solref="{solref}" friction="{friction}"/>
@@ -179,7 +189,7 @@ def build_mjcf(parameters: RobotModelParameters = RobotModelParameters()) -> str
   </default>
   <worldbody>
     <light name="sun" pos="0 0 4" dir="0 0.3 -1" directional="true" castshadow="true"/>
-    <geom name="floor" type="plane" size="0 0 0.05" contype="0" conaffinity="3" condim="3" material="floor"/>
+    {ground}
     <body name="base_link" pos="0 0 {HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M:g}">
       <freejoint name="base"/>
       <inertial pos="0 0 0" mass="{parameters.chassis_mass_kg:g}" diaginertia="{_vector(parameters.chassis_inertia)}"/>
@@ -203,30 +213,46 @@ def build_mjcf(parameters: RobotModelParameters = RobotModelParameters()) -> str
 """
 
 
-def load_model(parameters: RobotModelParameters = RobotModelParameters()):
+def load_model(parameters: RobotModelParameters = RobotModelParameters(), world: World = FlatWorld()):
     """Compile the model (imports mujoco lazily: the generator itself needs no MuJoCo)."""
     import mujoco
 
-    return mujoco.MjModel.from_xml_string(build_mjcf(parameters))
+    return mujoco.MjModel.from_xml_string(build_mjcf(parameters, world))
 
 
 def model_file_name(leg_shape: str) -> str:
     return f"clhero_{leg_shape}.xml"
 
 
+def world_file_name(kind: str) -> str:
+    """The shipped file of a terrain world (the default leg, the world's default parameters)."""
+    return f"worlds/clhero_{DEFAULT_LEG_SHAPE}_{kind}.xml"
+
+
+def shipped_models(parameters: Optional[RobotModelParameters] = None) -> dict[str, str]:
+    """{file name under models/: MJCF text}: one per leg variant on flat ground, one per terrain world."""
+    parameters = parameters or RobotModelParameters()
+    files = {model_file_name(name): build_mjcf(replace(parameters, leg_shape=name)) for name in sorted(LEG_SHAPES)}
+    for kind, world_type in WORLD_KINDS.items():
+        if kind != FlatWorld.kind:
+            files[world_file_name(kind)] = build_mjcf(replace(parameters, leg_shape=DEFAULT_LEG_SHAPE), world_type())
+    return files
+
+
 def write_models(folder: Path, parameters: Optional[RobotModelParameters] = None) -> list[Path]:
-    """Write one model file per leg variant (atomically) into folder."""
-    folder.mkdir(parents=True, exist_ok=True)
+    """Write the shipped model files (atomically) into folder."""
     written = []
-    for name in sorted(LEG_SHAPES):
-        path = folder / model_file_name(name)
-        write_text_atomically(path, build_mjcf(replace(parameters or RobotModelParameters(), leg_shape=name)))
+    for name, text in shipped_models(parameters).items():
+        path = folder / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_text_atomically(path, text)
         written.append(path)
     return written
 
 
 def main(argv: Optional[list[str]] = None) -> None:
-    parser = argparse.ArgumentParser(description="Write the CLHeRo MJCF models (one per leg variant).")
+    parser = argparse.ArgumentParser(description="Write the CLHeRo MJCF models (one per leg variant and "
+                                                 "one per terrain world).")
     parser.add_argument("--write", type=Path, required=True, metavar="FOLDER", help="output folder (e.g. models)")
     for path in write_models(parser.parse_args(argv).write):
         print(path)

@@ -53,6 +53,7 @@ from clhero_msgs.srv import SetRobotPose, StepSimulation
 from .actuator_control import DriveParameters
 from .rendering import FrameRecorder
 from .robot_model import RobotModelParameters
+from .terrain import parse_world
 from .simulation import (DEFAULT_COMMAND_TIMEOUT_S, INITIAL_POSES, OutputSchedule, RealTimePacer, RelayThrottle,
                          RobotSimulation)
 
@@ -95,6 +96,7 @@ class SimNodeSettings:
     rates: dict
     status_rate: float
     initial_pose: str
+    world: str
     frame_id: str
     base_frame: str
     start_paused: bool
@@ -147,6 +149,8 @@ def declare_parameters(node: Node) -> SimNodeSettings:
         status_rate=declare("status_rate_hz", 10.0, "Rate of ~/status [Hz of wall time]", 0.1, 100.0),
         initial_pose=declare("initial_pose", "lying", f"Pose at start and reset: {', '.join(INITIAL_POSES)}",
                              read_only=True),
+        world=declare("world", "flat", "Terrain: flat, slope, step, stairs, uneven or obstacles, with parameters "
+                      "as kind:name=value,... (clhero_sim_control/terrain.py)", read_only=True),
         frame_id=declare("ground_truth_frame", "world", "Frame of the ground-truth pose", read_only=True),
         base_frame=declare("base_frame", "base_link", "Frame of the chassis", read_only=True),
         start_paused=declare("start_paused", False, "Start with the simulation paused"),
@@ -171,8 +175,13 @@ class SimControlInterfaceNode(Node):
         self._actuator_interface = actuator_interface
         self._frame_id, self._base_frame = settings.frame_id, settings.base_frame
         self._viewer_enabled, self._video_file = settings.viewer, settings.video_file
+        try:
+            world = parse_world(settings.world)
+        except ValueError as error:
+            self.get_logger().fatal(f"parameter world: {error}")
+            raise SystemExit(f"sim_control_interface: parameter world: {error}") from None
         self.simulation = RobotSimulation(settings.model, settings.drive, settings.initial_pose,
-                                          settings.control_period, settings.command_timeout)
+                                          settings.control_period, settings.command_timeout, world)
         self._pacer = RealTimePacer(settings.real_time_factor, MAX_SCHEDULE_LAG_S)
         self._throttle = RelayThrottle(settings.max_relay_lag if actuator_interface else 0.0)
 

@@ -132,6 +132,25 @@ class TurnResult:
     yaw_turned_rad: float  # unwrapped, positive = counter-clockwise (left)
 
 
+@dataclass(frozen=True)
+class CrossingResult:
+    """A pattern walking the robot towards a world x (over a terrain feature): how far it got."""
+
+    pattern: str
+    goal_x_m: float
+    reached: bool  # the chassis centre passed goal_x_m
+    fell: bool  # rolled or pitched past the limit on the way
+    start: PoseSample  # at the start order
+    end: PoseSample  # when it reached, fell or ran out of time
+    max_tilt_rad: float  # largest |roll| or |pitch| on the way
+
+    @property
+    def average_speed_m_per_s(self) -> float:
+        """Speed along x from the start order to the end [m/s] (stand-up and positioning included)."""
+        duration = self.end.time - self.start.time
+        return (self.end.x - self.start.x) / duration if duration > 0.0 else math.nan
+
+
 def unwrap_yaw_change(poses: Sequence[PoseSample]) -> float:
     """Total yaw change [rad] along a sequence of samples (unwrapped)."""
     return sum(signed_difference(after.yaw, before.yaw) for before, after in zip(poses, poses[1:]))
@@ -387,10 +406,13 @@ class SimulatedRobot:
 
     def __init__(self, real_time_factor: float = 1.0, profile: str = "sim", overrides: Sequence[str] = (),
                  log_dir: Optional[Path] = None, context: Optional[rclpy.context.Context] = None,
-                 patterns: Sequence[str] = ("stand_up", "lay_down", "alternating_tripod", "turn"),
-                 record_legs: bool = True, record_poses: bool = True, odometry_topics: Sequence[str] = ()) -> None:
+                 patterns: Sequence[str] = ("stand_up", "lay_down", "alternating_tripod", "turn", "step_climb"),
+                 record_legs: bool = True, record_poses: bool = True, odometry_topics: Sequence[str] = (),
+                 pin_cpus: bool = True) -> None:
+        """pin_cpus False: no process of the profile is pinned (several robots side by side)."""
         settings = [f"{SIM_NODE}.real_time_factor={real_time_factor}", *overrides]
-        self.bringup = Bringup(load_profile(profile).with_overrides(settings), log_dir)
+        chosen = load_profile(profile)
+        self.bringup = Bringup((chosen if pin_cpus else chosen.without_pinning()).with_overrides(settings), log_dir)
         self.context = context
         self.patterns = list(patterns)
         self.record_legs, self.record_poses = record_legs, record_poses
@@ -454,7 +476,7 @@ class SimulatedRobot:
             self.context = self._owned_context = None
 
     # ----------------------------------------------------------------- tasks
-    def _start(self, pattern: str, args: str = "") -> float:
+    def start_pattern(self, pattern: str, args: str = "") -> float:
         """Start a pattern; the sim time of the order. Raises TaskFailed when it is refused."""
         result = self.orders.start(pattern, args)
         if not result.ok:
@@ -468,7 +490,7 @@ class SimulatedRobot:
 
     def stand_up(self, velocity: Optional[float] = None, timeout: float = TASK_TIMEOUT_S) -> float:
         """Stand up (stand_up pattern) and wait until every leg is at 0 and still; the start's sim time."""
-        begin = self._start("stand_up", f"velocity: {velocity}" if velocity is not None else "")
+        begin = self.start_pattern("stand_up", f"velocity: {velocity}" if velocity is not None else "")
         self._settle_at(0.0, "standing", timeout)
         return begin
 
@@ -480,7 +502,7 @@ class SimulatedRobot:
         args = ", ".join(f"{name}: {value}" for name, value in (("ground_angle", ground_angle),
                                                                 ("ground_velocity", ground_velocity))
                          if value is not None)
-        begin = self._start("alternating_tripod", args)
+        begin = self.start_pattern("alternating_tripod", args)
         entries = self.wait_for_state_entries("alternating_tripod", 3, cycles + 1, since=begin, timeout=timeout)
         self.orders.stop("alternating_tripod")
         if len(entries) < cycles + 1:
@@ -491,7 +513,7 @@ class SimulatedRobot:
     def turn(self, direction: str, angle: float, timeout: float = TASK_TIMEOUT_S,
              settle_s: float = 0.3) -> TurnResult:
         """Turn in place (turn pattern) by at least `angle` [rad] in `direction` (left | right), then stop."""
-        begin = self._start("turn", f"direction: {direction}")
+        begin = self.start_pattern("turn", f"direction: {direction}")
         start = self.pose_at(begin)
         sense = 1.0 if direction == "left" else -1.0
 
@@ -508,10 +530,32 @@ class SimulatedRobot:
 
     def lay_down(self, timeout: float = TASK_TIMEOUT_S, settle_s: float = 0.5) -> float:
         """Lay down (lay_down pattern) and wait until the legs rest at pi, still; the start's sim time."""
-        begin = self._start("lay_down")
+        begin = self.start_pattern("lay_down")
         self._settle_at(math.pi, "laying down", timeout)
         self.wait_sim_time(settle_s)
         return begin
+
+    def cross(self, pattern: str, goal_x: float, args: str = "", sim_timeout_s: float = 60.0,
+              max_tilt_rad: float = math.radians(70.0), timeout: float = TASK_TIMEOUT_S) -> CrossingResult:
+        """Run a walking pattern until the chassis passes world x goal_x, tilts past max_tilt_rad
+        (fell), or sim_timeout_s of sim time pass; then stop it."""
+        begin = self.start_pattern(pattern, args)
+        start = self.pose_at(begin)
+        deadline = begin + sim_timeout_s
+
+        def poses_since() -> list[PoseSample]:
+            return [pose for pose in list(self.observer.poses) if pose.time >= begin]
+
+        def tilt(pose: PoseSample) -> float:
+            return max(abs(pose.roll), abs(pose.pitch))
+
+        self.wait_until(lambda: self.sim_time() >= deadline or self.latest_pose().x >= goal_x
+                        or tilt(self.latest_pose()) > max_tilt_rad, timeout)
+        self.orders.stop(pattern)
+        walked = poses_since() or [start]
+        end = walked[-1]
+        largest_tilt = max(tilt(pose) for pose in walked)
+        return CrossingResult(pattern, goal_x, end.x >= goal_x, largest_tilt > max_tilt_rad, start, end, largest_tilt)
 
     def describe(self, pattern: str) -> str:
         """Where a pattern and the legs are (for a task's failure message)."""

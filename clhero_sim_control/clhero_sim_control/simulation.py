@@ -23,11 +23,13 @@ import numpy as np
 from clhero_gait_controller.angles import TWO_PI, yaw_from_quaternion
 from clhero_gait_controller.leg_commands import LegCommandSet
 from clhero_gait_controller.leg_geometry import lowest_point_depth
-from clhero_gait_controller.robot_geometry import HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, LEG_IDS, NUMBER_OF_LEGS
+from clhero_gait_controller.robot_geometry import (CHASSIS_LENGTH_M, CHASSIS_WIDTH_M, HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M,
+                                                  HIP_POSITIONS_M, LEG_IDS, NUMBER_OF_LEGS)
 from clhero_gait_controller.silence_watchdog import SilenceWatchdog
 
 from .actuator_control import DriveParameters, LegDrives
 from .robot_model import RobotModelParameters, load_model
+from .terrain import FlatWorld, World
 
 #: Start-up poses: lying = chassis on the floor with the legs up (the thesis' stand-by position,
 #: pi); standing = legs at 0 on the floor.
@@ -65,14 +67,16 @@ class RobotSimulation:
 
     def __init__(self, model_parameters: RobotModelParameters = RobotModelParameters(),
                  drive_parameters: DriveParameters = DriveParameters(), initial_pose: str = "lying",
-                 control_period: float = 0.005, command_timeout: float = DEFAULT_COMMAND_TIMEOUT_S) -> None:
+                 control_period: float = 0.005, command_timeout: float = DEFAULT_COMMAND_TIMEOUT_S,
+                 world: World = FlatWorld()) -> None:
         if initial_pose not in INITIAL_POSES:
             raise ValueError(f"initial_pose must be one of {sorted(INITIAL_POSES)}, got {initial_pose!r}")
         # The PD of the drives is applied by MuJoCo's actuators: one set of gains for both.
         self.model_parameters = replace(model_parameters, motor_position_gain=drive_parameters.position_gain,
                                         motor_velocity_gain=drive_parameters.velocity_gain,
                                         motor_peak_torque_nm=drive_parameters.peak_torque)
-        self.model = load_model(self.model_parameters)
+        self.world = world
+        self.model = load_model(self.model_parameters, world)
         self.data = mujoco.MjData(self.model)
         self.drives = LegDrives(drive_parameters)
         #: Halts every leg when no command arrives for command_timeout [s of sim time].
@@ -119,7 +123,7 @@ class RobotSimulation:
         """Place the robot upright at (x, y) facing yaw, at rest; legs keep their angles unless given.
 
         Without z the robot is dropped from just above the height at which its lowest leg (or the
-        chassis) rests on the floor.
+        chassis) rests on the ground under it (the world's terrain included).
         """
         values = [x, y, yaw] + ([] if leg_angles is None else list(leg_angles)) + ([] if z is None else [z])
         if not all(math.isfinite(value) for value in values):
@@ -128,9 +132,7 @@ class RobotSimulation:
             raise ValueError(f"leg_angles needs {NUMBER_OF_LEGS} values, got {len(leg_angles)}")
         angles = self.leg_positions() if leg_angles is None else np.mod(np.asarray(leg_angles, dtype=float), TWO_PI)
         if z is None:
-            shape = self.model_parameters.shape
-            resting = max([HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M] + [lowest_point_depth(shape, a) for a in angles])
-            z = resting + POSE_DROP_HEIGHT_M
+            z = self.resting_height(x, y, yaw, angles) + POSE_DROP_HEIGHT_M
         qpos, qvel = self.data.qpos, self.data.qvel
         qpos[0:3] = (x, y, z)
         qpos[3:7] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
@@ -140,6 +142,23 @@ class RobotSimulation:
         self.data.qacc_warmstart[:] = 0.0
         mujoco.mj_forward(self.model, self.data)
         self.drives.reset(angles)
+
+    def resting_height(self, x: float, y: float, yaw: float, leg_angles: Sequence[float]) -> float:
+        """Height of the hips at which the robot at (x, y, yaw) with these leg angles rests on the
+        ground [m]: on its lowest leg over the ground under that hip, or on its chassis."""
+        cos_yaw, sin_yaw = math.cos(yaw), math.sin(yaw)
+
+        def ground_under(offset_x: float, offset_y: float) -> float:
+            return self.world.ground_height(x + offset_x * cos_yaw - offset_y * sin_yaw,
+                                            y + offset_x * sin_yaw + offset_y * cos_yaw)
+
+        shape = self.model_parameters.shape
+        on_legs = [ground_under(*HIP_POSITIONS_M[leg]) + lowest_point_depth(shape, angle)
+                   for leg, angle in zip(LEG_IDS, leg_angles)]
+        half_length, half_width = 0.5 * CHASSIS_LENGTH_M, 0.5 * CHASSIS_WIDTH_M
+        on_chassis = [ground_under(sx * half_length, sy * half_width) + HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M
+                      for sx in (-1.0, 0.0, 1.0) for sy in (-1.0, 0.0, 1.0)]
+        return max(on_legs + on_chassis)
 
     # ----------------------------------------------------------------- drives
     def take_command(self, command: LegCommandSet) -> bool:

@@ -6,7 +6,7 @@ turn left by 90 deg; lay_down. Prints distance and speed against the cycloid pre
 eq. 9.13), lateral drift, yaw, the leg odometry's final error (both methods, clhero_odom) against
 the ground truth, sim and wall time, and writes to the output folder: report.json,
 walk_plot.png (trajectory, leg angles and height over time), snapshot.png and walk.gif (rendered
-by the simulation).
+by the simulation). `--world` puts the walk on a terrain (terrain.py) instead of flat floor.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from clhero_gait_controller.leg_geometry import cycloid_average_speed, cycloid_h
 from clhero_gait_controller.robot_geometry import LEG_SHAPES
 
 from .sim_session import PoseSample, SimulatedRobot, WalkResult, unwrap_yaw_change
+from .terrain import FlatWorld, World, parse_world, world_spec
 
 CYCLES = 10
 TURN_ANGLE_RAD = math.radians(90.0)
@@ -78,12 +79,14 @@ def odometry_summary(robot: SimulatedRobot, begin: float, end: float) -> dict:
 
 
 def plot(path: Path, poses: list[PoseSample], legs: list, phases: list[tuple[str, float, float]],
-         odometry: Optional[dict[str, list[PoseSample]]] = None) -> None:
-    """Trajectory, leg angles and hip height over time (matplotlib, headless)."""
+         odometry: Optional[dict[str, list[PoseSample]]] = None, world: World = FlatWorld()) -> None:
+    """Trajectory, leg angles and hip height over time (matplotlib, headless); the terrain's
+    height map under the trajectory and the ground under the chassis with the hip height."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import numpy as np
 
     figure, (trajectory, angles, height) = plt.subplots(3, 1, figsize=(10, 11),
                                                         gridspec_kw={"height_ratios": [1.3, 1, 0.6]})
@@ -95,6 +98,14 @@ def plot(path: Path, poses: list[PoseSample], legs: list, phases: list[tuple[str
             trajectory.plot([p.x for p in segment], [p.y for p in segment], color=colours.get(name, "k"), label=name)
         for axis in (angles, height):
             axis.axvspan(start, end, color=colours.get(name, "k"), alpha=0.08)
+    if world.kind != FlatWorld.kind and poses:
+        xs = np.linspace(min(p.x for p in poses) - 0.5, max(p.x for p in poses) + 0.5, 160)
+        ys = np.linspace(min(p.y for p in poses) - 0.5, max(p.y for p in poses) + 0.5, 80)
+        heights = np.array([[world.ground_height(x, y) for x in xs] for y in ys])
+        terrain = trajectory.contourf(xs, ys, 1000.0 * heights, levels=12, cmap="copper", alpha=0.45)
+        figure.colorbar(terrain, ax=trajectory, label="ground height [mm]", shrink=0.8)
+        height.plot([p.time for p in poses], [1000.0 * world.ground_height(p.x, p.y) for p in poses],
+                    color="tab:brown", linewidth=0.8, label="ground under the chassis centre")
     for (method, samples), style in zip((odometry or {}).items(), ("b--", "r:")):
         trajectory.plot([p.x for p in samples], [p.y for p in samples], style, linewidth=1.0,
                         label=f"leg odometry ({method})")
@@ -112,8 +123,10 @@ def plot(path: Path, poses: list[PoseSample], legs: list, phases: list[tuple[str
     angles.set_ylim(0, 360)
     angles.legend(loc="upper right", ncol=6, fontsize=8, markerscale=8)
     angles.grid(True, alpha=0.3)
-    height.plot([p.time for p in poses], [1000.0 * p.z for p in poses], color="k", linewidth=0.8)
-    height.set_ylabel("hip height [mm]")
+    height.plot([p.time for p in poses], [1000.0 * p.z for p in poses], color="k", linewidth=0.8,
+                label="hip height")
+    height.set_ylabel("height [mm]")
+    height.legend(loc="best", fontsize=8)
     height.set_xlabel("sim time [s]")
     height.grid(True, alpha=0.3)
     write_figure_atomically(figure, path, dpi=110)
@@ -128,12 +141,13 @@ PROFILE_STACKS = {"sim": "MuJoCo", "hil": "MuJoCo behind emulated EPOS2 on CAN, 
 UNRENDERED_PROFILES = ("hil",)
 
 
-def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "sim") -> int:
+def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "sim", world_text: str = "flat") -> int:
+    world = parse_world(world_text)
     wall_start = time.monotonic()
     output.mkdir(parents=True, exist_ok=True)
     frames = output / "frames"
     shutil.rmtree(frames, ignore_errors=True)
-    overrides = [f"sim_control_interface.leg_shape={leg_shape}"]
+    overrides = [f"sim_control_interface.leg_shape={leg_shape}", f"sim_control_interface.world={world_text}"]
     if profile not in UNRENDERED_PROFILES:
         overrides += [f"sim_control_interface.render_folder={frames}", "sim_control_interface.render_period_s=0.5",
                       "sim_control_interface.render_width=480", "sim_control_interface.render_height=270",
@@ -172,7 +186,8 @@ def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "s
         metrics = walk_metrics(walk, poses, LEG_SHAPES[leg_shape].outer_radius_m, leg_shape)
         wall = time.monotonic() - wall_start
         report = {
-            "profile": profile, "leg_shape": leg_shape, "real_time_factor": real_time_factor,
+            "profile": profile, "leg_shape": leg_shape, "world": world_spec(world),
+            "real_time_factor": real_time_factor,
             "walk": asdict(metrics),
             "turn": {"direction": turn.direction, "yaw_turned_deg": math.degrees(turn.yaw_turned_rad),
                      "centre_moved_m": math.hypot(turn.end.x - turn.start.x, turn.end.y - turn.start.y)},
@@ -181,7 +196,7 @@ def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "s
             "stack_up_s": ready_after, "odometry": odometry,
             "measured_real_time_factor": final.time / max(1e-9, wall - ready_after),
         }
-        plot(output / "walk_plot.png", poses, legs, phases, estimates)
+        plot(output / "walk_plot.png", poses, legs, phases, estimates, world)
         write_json_atomically(output / "report.json", report)
     finally:
         if rclpy.ok():
@@ -205,8 +220,8 @@ def pick_snapshot(frames: Path, output: Path, phases: list[tuple[str, float, flo
 
 def print_report(report: dict, output: Path, snapshot: Optional[Path], rendered: bool = True) -> None:
     walk, turn = report["walk"], report["turn"]
-    print(f"\nWalk report ({report['leg_shape']} legs, ground angle {GROUND_ANGLE} rad, ground velocity "
-          f"{GROUND_VELOCITY} rad/s)")
+    print(f"\nWalk report ({report['leg_shape']} legs, world {report['world']}, ground angle {GROUND_ANGLE} rad, "
+          f"ground velocity {GROUND_VELOCITY} rad/s)")
     print(f"  tripod cycles          {walk['cycles']} ({walk['half_steps']} half-steps) in "
           f"{walk['walk_sim_time_s']:.2f} s of sim time")
     print(f"  distance walked        {walk['distance_m']:.3f} m along the start heading")
@@ -245,10 +260,17 @@ def main(argv: Optional[list[str]] = None) -> None:
     parser.add_argument("--profile", choices=sorted(PROFILE_STACKS), default="sim",
                         help="sim (default) or hil: the hardware interface over CAN to emulated drives on MuJoCo "
                              "(wall time: the real-time factor is 1)")
+    parser.add_argument("--world", default="flat", metavar="SPEC",
+                        help="terrain: flat (default), slope, step, stairs, uneven or obstacles, with parameters as "
+                             "kind:name=value,... (e.g. step:height_m=0.08)")
     options = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        parse_world(options.world)
+    except ValueError as error:
+        parser.error(f"--world: {error}")
     rate = 1.0 if options.profile == "hil" else options.real_time_factor
     try:
-        sys.exit(run(options.output.resolve(), rate, options.leg_shape, options.profile))
+        sys.exit(run(options.output.resolve(), rate, options.leg_shape, options.profile, options.world))
     except (RuntimeError, TimeoutError) as error:  # TaskFailed included
         print(f"walk_report failed: {error} (logs in {options.output}/logs)", file=sys.stderr)
         sys.exit(1)

@@ -18,6 +18,8 @@ sim_control_interface:
                                        # 100 halves the granularity and costs ~20 % of the speed at 10x
     status_rate_hz: 10.0               # ~/status [Hz of wall time]
     initial_pose: lying                # lying (legs up, chassis on the floor) or standing
+    world: flat                        # terrain: flat, slope, step, stairs, uneven, obstacles, with
+                                       # parameters as kind:name=value,... (terrain.py)
     ground_truth_frame: world
     base_frame: base_link
     start_paused: false

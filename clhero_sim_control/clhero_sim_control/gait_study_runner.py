@@ -1,0 +1,337 @@
+"""gait_study: the thesis' chapter-5 study of the alternating tripod, swept in MuJoCo.
+
+    gait_study --angles 30,45,60,75,90 --velocities 0.5,1,2,3 --output output/gait_study
+
+For every (ground sweep angle, ground velocity) of the grid the real alternating_tripod pattern
+walks the simulated robot on flat ground through the whole ROS 2 chain (the `sim` profile,
+headless, at twice real time), and gait_study.py measures its steps. Grid points run
+in parallel, one simulated stack per job (each in a ROS domain of its own, next to this
+process' ROS_DOMAIN_ID), and every result is written at once to gait_study.csv (atomically), so
+an interrupted sweep (Ctrl-C, a crash) resumes from what it wrote when run again with the same
+output folder (--fresh starts over). At the end it writes figures.png (distance per step, apex,
+Lambda and cost of transport against the sweep angle, a line per velocity: the thesis' Figs.
+5.19-5.21), stability_region.png (Fig. 5.23: walks / too slow / exceeds the motor / falls),
+summary.json and prints the thesis' trends with what the sweep shows.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import multiprocessing
+import os
+import queue
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Optional, Sequence
+
+from clhero_gait_controller.atomic_files import write_figure_atomically, write_json_atomically
+from clhero_gait_controller.response_codes import ControlAnswer
+from clhero_gait_controller.robot_geometry import LEG_SHAPES, NUMBER_OF_LEGS
+
+from .gait_study import (EXCEEDS_MOTOR, FALLS, OUTCOMES, TOO_SLOW, WALKS, Judgement, StudyTable, WalkMeasures,
+                         measure_walk, refused_run, thesis_trends)
+
+PATTERN = "alternating_tripod"
+#: The thesis' sweep angles and more (the contact window allows up to 207 deg), and ground
+#: velocities around its default 1 rad/s up to where the aerial speed passes the motor's.
+DEFAULT_ANGLES_DEG = (30.0, 45.0, 60.0, 75.0, 90.0, 120.0)
+DEFAULT_VELOCITIES = (0.5, 1.0, 2.0, 3.0, 5.0)
+#: Simulation speed of each stack: the phase switches wait for the patterns to see their legs in
+#: position, so a stack that cannot keep up lengthens the phases (speed) and blurs the steps'
+#: boundaries. Two stacks at 2x keep up on two cores; as fast as possible (0) they do not.
+DEFAULT_REAL_TIME_FACTOR = 2.0
+#: Counted gait cycles per run (after one cycle of warm-up from standing).
+DEFAULT_CYCLES = 3
+#: Ground truth at this rate for the apex and Lambda [Hz of sim time] (the sim profile's 50 Hz
+#: would put a sample every 20 ms, a few mm of the body's oscillation).
+GROUND_TRUTH_RATE_HZ = 200.0
+#: Settling after the robot is put back standing at the origin [s of sim time].
+SETTLE_S = 0.3
+#: A run ends without its cycles after this many times their nominal duration (plus the
+#: positioning allowance) [s of sim time].
+RUN_TIME_FACTOR = 3.0
+POSITIONING_ALLOWANCE_S = 5.0
+#: Wall-time limit of one run [s].
+RUN_WALL_TIMEOUT_S = 180.0
+#: Largest ROS domain id the workers use (ids above 232 are not valid on Linux).
+MAX_DOMAIN_ID = 230
+OUTCOME_COLOURS = {WALKS: "tab:green", TOO_SLOW: "tab:orange", EXCEEDS_MOTOR: "tab:red", FALLS: "black"}
+
+
+@dataclass(frozen=True)
+class StudySettings:
+    cycles: int
+    leg_shape: str
+    output: Path
+    real_time_factor: float = DEFAULT_REAL_TIME_FACTOR
+
+
+def worker_domain(base: int, index: int) -> int:
+    """The ROS domain of job `index`: next to this process' own, wrapped within [1, MAX_DOMAIN_ID]."""
+    return 1 + (base + index) % MAX_DOMAIN_ID
+
+
+def robot_mass_kg(leg_shape: str) -> float:
+    """The whole model's mass [kg] (chassis, hubs, legs), for the cost of transport."""
+    from .robot_model import RobotModelParameters, load_model
+
+    return float(load_model(RobotModelParameters(leg_shape=leg_shape)).body_mass.sum())
+
+
+def walk_one(robot, angle_deg: float, velocity: float, settings: StudySettings, mass_kg: float,
+             judgement: Judgement = Judgement()) -> WalkMeasures:
+    """One grid point: standing at the origin, the tripod started with these args, its phases
+    watched until `cycles` counted cycles (or a fall, or too long), then stopped and measured."""
+    radius = LEG_SHAPES[settings.leg_shape].outer_radius_m
+    angle = math.radians(angle_deg)
+    robot.observer.set_pose(0.0, 0.0, 0.0, [0.0] * NUMBER_OF_LEGS)
+    robot.wait_sim_time(SETTLE_S)
+    robot.observer.clear()
+    begin = robot.sim_time()
+    answer = robot.orders.start(PATTERN, f"ground_angle: {angle:.6f}, ground_velocity: {velocity:g}")
+    if not answer.ok:
+        outcome = EXCEEDS_MOTOR if answer.code == ControlAnswer.CONSTRAINT_VIOLATED else TOO_SLOW
+        return refused_run(angle_deg, velocity, radius, f"refused ({answer.code}): {answer.message}", outcome)
+    needed = 2 * (settings.cycles + 1) + 1  # phase entries: one warm-up cycle, the counted ones, the end
+    deadline = begin + POSITIONING_ALLOWANCE_S + RUN_TIME_FACTOR * (settings.cycles + 1) * 2.0 * angle / velocity
+
+    def phase_entries() -> list[float]:
+        return [entry.time for entry in robot.entries(PATTERN, since=begin) if entry.state in (3, 4)]
+
+    def tilted() -> bool:
+        pose = robot.latest_pose()
+        return pose is not None and max(abs(pose.roll), abs(pose.pitch)) > judgement.max_tilt_rad
+
+    robot.wait_until(lambda: len(phase_entries()) >= needed or robot.sim_time() >= deadline or tilted(),
+                     RUN_WALL_TIMEOUT_S)
+    robot.orders.stop(PATTERN)
+    poses, legs, _ = robot.observer.snapshot()
+    boundaries = phase_entries()[2:needed]
+    if len(boundaries) < 2:
+        fell = bool(poses) and max(max(abs(p.roll), abs(p.pitch)) for p in poses) > judgement.max_tilt_rad
+        return refused_run(angle_deg, velocity, radius, "fell before a whole step" if fell else
+                           f"{len(boundaries)} whole steps in {robot.sim_time() - begin:.0f} s",
+                           FALLS if fell else TOO_SLOW)
+    if len(boundaries) < 2 * settings.cycles + 1:  # stopped early: measure the steps walked, judged by tilt
+        poses = [pose for pose in poses if pose.time <= robot.sim_time()]
+    return measure_walk(angle_deg, velocity, poses, legs, boundaries, mass_kg, radius, judgement)
+
+
+def _worker(index: int, points: Sequence[tuple[float, float]], domain: int, settings: StudySettings,
+            results: multiprocessing.Queue) -> None:
+    """A job: one simulated stack in its own ROS domain walking its share of the grid."""
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    from .sim_session import SimulatedRobot
+
+    try:
+        mass = robot_mass_kg(settings.leg_shape)
+        overrides = ["sim_control_interface.initial_pose=standing",
+                     f"sim_control_interface.leg_shape={settings.leg_shape}",
+                     f"sim_control_interface.ground_truth_rate_hz={GROUND_TRUTH_RATE_HZ}"]
+        with SimulatedRobot(real_time_factor=settings.real_time_factor, overrides=overrides, patterns=("stand_up", PATTERN),
+                            log_dir=settings.output / "logs" / f"job_{index}", pin_cpus=False) as robot:
+            for angle_deg, velocity in points:
+                results.put(("result", asdict(walk_one(robot, angle_deg, velocity, settings, mass))))
+    except Exception as error:  # the stack died or would not start: say so, the sweep resumes later
+        results.put(("error", f"job {index}: {type(error).__name__}: {error}"))
+    results.put(("done", index))
+
+
+def describe(measures: WalkMeasures) -> str:
+    if math.isnan(measures.distance_per_step_m):
+        return f"{measures.outcome} ({measures.note})"
+    return (f"{measures.outcome:<17} step {1000 * measures.distance_per_step_m:5.1f} mm "
+            f"({100 * measures.distance_per_step_m / measures.predicted_step_m:5.1f} % of eq. 9.13), apex "
+            f"{1000 * measures.apex_m:5.1f} mm, Lambda {1000 * measures.lambda_m:4.1f} mm, "
+            f"{measures.average_speed_m_per_s:.3f} m/s, CoT {measures.cost_of_transport:.2f}, torque peak "
+            f"{measures.peak_torque_nm:.1f} / RMS {measures.rms_torque_nm:.2f} N m"
+            + (f" ({measures.note})" if measures.note else ""))
+
+
+def run_sweep(points: Sequence[tuple[float, float]], settings: StudySettings, jobs: int,
+              table: StudyTable) -> list[str]:
+    """Walk the grid points in `jobs` parallel stacks, adding each result to the table as it comes;
+    the errors of jobs that gave up."""
+    context = multiprocessing.get_context("spawn")  # rclpy and DDS do not survive a fork
+    results = context.Queue()
+    base = int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
+    shares = [list(points[index::jobs]) for index in range(jobs)]
+    workers = [context.Process(target=_worker, args=(index, share, worker_domain(base, index), settings, results),
+                               name=f"gait_study_job_{index}") for index, share in enumerate(shares) if share]
+    for worker in workers:
+        worker.start()
+    errors, running, done_count = [], len(workers), 0
+    started = time.monotonic()
+    try:
+        while running:
+            try:
+                kind, payload = results.get(timeout=1.0)
+            except queue.Empty:
+                if not any(worker.is_alive() for worker in workers):
+                    break
+                continue
+            if kind == "result":
+                measures = WalkMeasures(**payload)
+                table.add(measures)
+                done_count += 1
+                elapsed = time.monotonic() - started
+                left = (len(points) - done_count) * elapsed / done_count
+                print(f"[{done_count:>3}/{len(points)}] {measures.ground_angle_deg:5.1f} deg "
+                      f"{measures.ground_velocity_rad_per_s:4.2f} rad/s: {describe(measures)}  "
+                      f"({elapsed:.0f} s, about {left:.0f} s left)", flush=True)
+            elif kind == "error":
+                errors.append(payload)
+                print(f"gait_study: {payload}", file=sys.stderr, flush=True)
+            else:
+                running -= 1
+    finally:
+        for worker in workers:
+            worker.join(timeout=30.0)
+            if worker.is_alive():
+                worker.terminate()
+    return errors
+
+
+def plot_figures(path: Path, rows: Sequence[WalkMeasures]) -> None:
+    """Distance per step (with eq. 9.13), apex, Lambda and cost of transport against the sweep angle."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(2, 2, figsize=(12, 8.5))
+    panels = (("distance_per_step_m", "distance per step [mm]", 1000.0), ("apex_m", "apex per step [mm]", 1000.0),
+              ("lambda_m", "Lambda per step [mm]", 1000.0), ("cost_of_transport", "cost of transport", 1.0))
+    walking = [row for row in rows if row.outcome == WALKS]
+    velocities = sorted({row.ground_velocity_rad_per_s for row in walking})
+    for axis, (field, label, scale) in zip(axes.flat, panels):
+        for velocity in velocities:
+            series = sorted((row for row in walking if row.ground_velocity_rad_per_s == velocity),
+                            key=lambda row: row.ground_angle_deg)
+            axis.plot([row.ground_angle_deg for row in series], [scale * getattr(row, field) for row in series],
+                      "o-", label=f"{velocity:g} rad/s")
+        if field == "distance_per_step_m":
+            angles = sorted({row.ground_angle_deg for row in rows})
+            predictions = {row.ground_angle_deg: row.predicted_step_m for row in rows}
+            axis.plot(angles, [1000.0 * predictions[a] for a in angles], "k--", linewidth=1, label="eq. 9.13")
+        axis.set_xlabel("ground sweep angle [deg]")
+        axis.set_ylabel(label)
+        axis.grid(True, alpha=0.3)
+        axis.legend(fontsize=8)
+    figure.suptitle("Alternating tripod in MuJoCo on flat ground (the thesis' Figs. 5.19-5.21), walking runs only")
+    write_figure_atomically(figure, path, dpi=100)
+
+
+def plot_stability_region(path: Path, rows: Sequence[WalkMeasures]) -> None:
+    """Fig. 5.23: each grid point's outcome over sweep angle and ground velocity."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axis = plt.subplots(figsize=(9.5, 5.5))
+    for outcome in OUTCOMES:
+        chosen = [row for row in rows if row.outcome == outcome]
+        if chosen:
+            axis.scatter([row.ground_angle_deg for row in chosen], [row.ground_velocity_rad_per_s for row in chosen],
+                         s=160, marker="s", color=OUTCOME_COLOURS[outcome], label=outcome)
+    axis.set_xlabel("ground sweep angle [deg]")
+    axis.set_ylabel("ground velocity [rad/s]")
+    axis.grid(True, alpha=0.3)
+    axis.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)
+    axis.set_title("Stability region of the alternating tripod in MuJoCo (thesis Fig. 5.23)")
+    write_figure_atomically(figure, path, dpi=100)
+
+
+def summarise(rows: Sequence[WalkMeasures], output: Path) -> dict:
+    trends = thesis_trends(rows)
+    walking = [row for row in rows if row.outcome == WALKS]
+    shares = [row.distance_per_step_m / row.predicted_step_m for row in walking]
+    summary = {
+        "runs": len(rows),
+        "outcomes": {outcome: sum(1 for row in rows if row.outcome == outcome) for outcome in OUTCOMES},
+        "step_vs_eq_9_13": {"min": min(shares), "max": max(shares)} if shares else None,
+        "trends": [asdict(trend) for trend in trends],
+    }
+    write_json_atomically(output / "summary.json", summary)
+    return summary
+
+
+def parse_values(text: str, name: str) -> list[float]:
+    try:
+        values = [float(item) for item in text.split(",") if item.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{name} must be comma-separated numbers, got {text!r}") from None
+    if not values or not all(math.isfinite(value) and value > 0.0 for value in values):
+        raise argparse.ArgumentTypeError(f"{name} must be positive numbers, got {text!r}")
+    return values
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    parser = argparse.ArgumentParser(prog="gait_study", description=__doc__.split("\n")[0])
+    parser.add_argument("--angles", type=lambda text: parse_values(text, "--angles"), default=list(DEFAULT_ANGLES_DEG),
+                        help="ground sweep angles [deg], comma-separated (default 30,45,60,75,90,120)")
+    parser.add_argument("--velocities", type=lambda text: parse_values(text, "--velocities"),
+                        default=list(DEFAULT_VELOCITIES), help="ground velocities [rad/s] (default 0.5,1,2,3,5)")
+    parser.add_argument("--cycles", type=int, default=DEFAULT_CYCLES, help="counted gait cycles per run (default 3)")
+    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+                        help="simulated stacks in parallel (default: 2, or 1 on one CPU)")
+    parser.add_argument("--leg-shape", choices=sorted(LEG_SHAPES), default="c160")
+    parser.add_argument("--real-time-factor", type=float, default=DEFAULT_REAL_TIME_FACTOR,
+                        help="simulation speed of each stack (default 2; 0 = as fast as the machine allows, "
+                             "which lengthens the phases where the patterns cannot keep up)")
+    parser.add_argument("--output", type=Path, default=Path("output") / "gait_study", help="output folder")
+    parser.add_argument("--fresh", action="store_true", help="start over instead of resuming the folder's sweep")
+    options = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    if options.cycles < 1 or options.jobs < 1:
+        parser.error("--cycles and --jobs must be at least 1")
+    output = options.output.resolve()
+    table_path = output / "gait_study.csv"
+    if options.fresh and table_path.exists():
+        table_path.unlink()
+    try:
+        table = StudyTable(table_path).load()
+    except ValueError as error:
+        parser.error(str(error))
+    grid = [(angle, velocity) for angle in options.angles for velocity in options.velocities]
+    todo = table.missing(grid)
+    print(f"gait_study: {len(grid)} grid points ({len(options.angles)} sweep angles x {len(options.velocities)} "
+          f"velocities), {len(grid) - len(todo)} already in {table_path}, {len(todo)} to walk in "
+          f"{min(options.jobs, max(1, len(todo)))} parallel stacks", flush=True)
+    settings = StudySettings(options.cycles, options.leg_shape, output, options.real_time_factor)
+    errors = run_sweep(todo, settings, options.jobs, table) if todo else []
+    rows = [row for key, row in sorted(table.rows.items()) if key in {(round(a, 3), round(v, 4)) for a, v in grid}]
+    if rows:
+        plot_figures(output / "figures.png", rows)
+        plot_stability_region(output / "stability_region.png", rows)
+        summary = summarise(rows, output)
+        print("\nOutcomes: " + ", ".join(f"{count} {outcome}" for outcome, count in summary["outcomes"].items()))
+        if summary["step_vs_eq_9_13"]:
+            print(f"Distance per step against eq. 9.13 (walking runs): {100 * summary['step_vs_eq_9_13']['min']:.1f}"
+                  f"-{100 * summary['step_vs_eq_9_13']['max']:.1f} %")
+        print("The thesis' relations (chapter 5):")
+        for trend in summary["trends"]:
+            verdict = {True: "holds", False: "does NOT hold", None: "cannot tell"}[trend["holds"]]
+            print(f"  {trend['statement']}: {verdict} ({trend['evidence']})")
+        print(f"\nWritten to {output}/: gait_study.csv, figures.png, stability_region.png, summary.json, logs/")
+    missing = table.missing(grid)
+    if missing:
+        print(f"gait_study: {len(missing)} grid points not measured; run again to resume", file=sys.stderr)
+        return 1
+    return 1 if errors else 0
+
+
+def console_main() -> None:
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:
+        print("\ngait_study: interrupted; run it again with the same --output to resume", file=sys.stderr)
+        sys.exit(130)
+
+
+if __name__ == "__main__":
+    console_main()
