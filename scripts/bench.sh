@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Set up (once) and run a benchmark: "chain" (the gait controller chain on ideal legs), "sim"
 # (the whole stack on MuJoCo), "hw" (the EPOS2 cycle through the CAN hub) or "odom" (leg odometry
-# accuracy against MuJoCo's ground truth) or "vel" (cmd_vel tracking); chain and sim when
-# none is named. Extra options go to the script.
+# accuracy against MuJoCo's ground truth), "vel" (cmd_vel tracking) or "terrain" (the gaits on
+# slopes, steps, stairs, uneven ground and obstacles); chain and sim when none is named. Extra options go to the script.
 set -euo pipefail
 here="$(dirname "${BASH_SOURCE[0]}")"
 which="${1:-all}"
@@ -13,6 +13,7 @@ case "$which" in
   hw) exec "$here/with_env.sh" python benchmarks/hw_bus.py "$@" ;;
   odom) exec "$here/with_env.sh" python benchmarks/odom_accuracy.py "$@" ;;
   vel) exec "$here/with_env.sh" python benchmarks/vel_tracking.py "$@" ;;
+  terrain) exec "$here/with_env.sh" python benchmarks/terrain.py "$@" ;;
   all) "$here/with_env.sh" python benchmarks/gait_controller_chain.py && exec "$here/with_env.sh" python benchmarks/sim_stack.py ;;
-  *) echo "usage: $0 [chain|sim|hw|odom|vel|all] [options]" >&2; exit 2 ;;
+  *) echo "usage: $0 [chain|sim|hw|odom|vel|terrain|all] [options]" >&2; exit 2 ;;
 esac

@@ -115,3 +115,14 @@ def test_the_simulation_gets_a_cpu_of_its_own_where_there_are_two():
     assert set(resolve_cpus(profile.processes, frozenset({0})).values()) == {None}
     shifted = resolve_cpus(profile.processes, frozenset({2, 3}))
     assert shifted["sim_control_interface"] is None and shifted["command_interface"] == {2, 3}
+
+
+def test_world_puts_the_terrain_on_the_simulation_and_a_bad_one_starts_nothing(capsys):
+    profile = load_profile("sim").with_overrides(["sim_control_interface.world=step:height_m=0.1"])
+    command = process_command(profile.processes[0], profile)
+    assert "world:=step:height_m=0.1" in command
+    assert main(["sim", "--world", "slope:steepness=3"]) == 2
+    error = capsys.readouterr().err
+    assert "--world: world 'slope' has no parameter 'steepness'" in error
+    assert main(["hardware", "--world", "slope"]) == 2  # no simulation to put it on
+    assert "no process 'sim_control_interface' in profile hardware" in capsys.readouterr().err

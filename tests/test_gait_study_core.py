@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import pytest
 
-from clhero_sim_control.gait_study import (EXCEEDS_MOTOR, FALLS, TOO_SLOW, WALKS, Judgement, StudyTable,
+from clhero_sim_control.gait_study import (EXCEEDS_MOTOR, FALLS, TOO_SLOW, WALKS, StudyTable,
                                            judge, measure_walk, refused_run, thesis_trends)
 from clhero_sim_control.sim_session import LegSample, PoseSample
 

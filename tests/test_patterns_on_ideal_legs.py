@@ -122,17 +122,18 @@ def test_turn_runs_the_inner_side_backwards(ros_context, direction):
 
 
 def test_step_climb_swings_one_side_pair_at_a_time_front_first(ros_context):
-    args = f"ground_angle: {G}, ground_velocity: {W_GROUND}, stand_up_velocity: {STAND_SPEED}"
+    w_ground = 3.0  # the swing is twice as fast as the tripod's: 30 rad/s, within the motor's 38
+    args = f"ground_angle: {G}, ground_velocity: {w_ground}, stand_up_velocity: {STAND_SPEED}"
     tables = run_pattern(ros_context, step_climb, args, 6)
     front, middle, rear = (5, 6), (3, 4), (1, 2)
-    w_air = 2.0 * W_GROUND * (2.0 * PI - G) / G  # the rest of the circle while the ground pairs sweep g/2
+    w_air = 2.0 * w_ground * (2.0 * PI - G) / G  # the rest of the circle while the ground pairs sweep g/2
     assert tables[0] == expect({front + middle + rear: (0.0, STAND_SPEED * FORWARD)})
     # 2: front pair forward to its take-off angle, middle standing, rear pair back to its landing angle
-    assert tables[1] == expect({front: (TAKE_OFF, W_GROUND), middle: (0.0, W_GROUND), rear: (LANDING, -2 * W_GROUND)})
+    assert tables[1] == expect({front: (TAKE_OFF, w_ground), middle: (0.0, w_ground), rear: (LANDING, -2 * w_ground)})
     # 3: the front pair swings; the rear pair (landed) rolls to 0, the middle pair on to take-off
-    assert tables[2] == expect({front: (LANDING, w_air), rear: (0.0, W_GROUND), middle: (TAKE_OFF, W_GROUND)})
+    assert tables[2] == expect({front: (LANDING, w_air), rear: (0.0, w_ground), middle: (TAKE_OFF, w_ground)})
     # 4: the middle pair swings; the front pair to 0, the rear pair on to take-off
-    assert tables[3] == expect({middle: (LANDING, w_air), front: (0.0, W_GROUND), rear: (TAKE_OFF, W_GROUND)})
+    assert tables[3] == expect({middle: (LANDING, w_air), front: (0.0, w_ground), rear: (TAKE_OFF, w_ground)})
     # 5: the rear pair swings; the middle pair to 0, the front pair on to take-off; then 3 again
-    assert tables[4] == expect({rear: (LANDING, w_air), middle: (0.0, W_GROUND), front: (TAKE_OFF, W_GROUND)})
+    assert tables[4] == expect({rear: (LANDING, w_air), middle: (0.0, w_ground), front: (TAKE_OFF, w_ground)})
     assert tables[5] == tables[2]

@@ -1,12 +1,13 @@
-"""The simulation node's relay throttle (real node in-process, real DDS): it waits while the leg
+"""The simulation node (real node in-process, real DDS): its relay throttle (it waits while the leg
 states relayed to the patterns lag more than max_relay_lag_s behind it, and runs free again when
-the relay catches up or falls silent."""
+the relay catches up or falls silent), and its world parameter."""
 
 from __future__ import annotations
 
 import threading
 import time
 
+import pytest
 import rclpy
 from rclpy.parameter import Parameter
 
@@ -55,3 +56,18 @@ def test_the_simulation_waits_for_a_lagging_relay(ros_context):
         spinner.stop()
         simulation.destroy_node()
         node.destroy_node()
+
+
+def test_a_bad_world_stops_the_node_with_the_reason(ros_context):
+    with pytest.raises(SystemExit, match="parameter world: unknown world 'moon'"):
+        SimControlInterfaceNode(context=ros_context, parameter_overrides=[Parameter("world", value="moon")])
+
+
+def test_the_world_parameter_builds_the_terrain(ros_context):
+    simulation = SimControlInterfaceNode(context=ros_context, parameter_overrides=[
+        Parameter("world", value="step:height_m=0.07"), Parameter("start_paused", value=True)])
+    try:
+        assert simulation.simulation.world.height_m == 0.07
+        assert simulation.simulation.model.geom("step_0").size[2] == pytest.approx(0.035)
+    finally:
+        simulation.destroy_node()

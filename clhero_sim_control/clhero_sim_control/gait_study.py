@@ -155,10 +155,11 @@ def measure_walk(ground_angle_deg: float, ground_velocity: float, poses: Sequenc
     speed = along / duration if duration > 0.0 else math.nan
     per_metre = heading_change / along if along > 0.05 else math.inf
     straight = per_metre <= judgement.max_heading_change_deg_per_m
+    cost_of_transport = energy / (mass_kg * GRAVITY_M_PER_S2 * along) if along > 0.0 else math.nan
     measures = WalkMeasures(
         ground_angle_deg, ground_velocity, WALKS, len(distances), distance_per_step, predicted,
         sum(apexes) / len(apexes) if apexes else math.nan, sum(lambdas) / len(lambdas) if lambdas else math.nan,
-        speed, predicted * ground_velocity / angle, energy / (mass_kg * GRAVITY_M_PER_S2 * along) if along > 0.0 else math.nan, peak, rms, saturated,
+        speed, predicted * ground_velocity / angle, cost_of_transport, peak, rms, saturated,
         math.degrees(tilt), per_metre, across, straight, aerial)
     outcome, note = judge(measures, judgement)
     return replace(measures, outcome=outcome, note=note)

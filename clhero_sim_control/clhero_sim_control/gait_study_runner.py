@@ -6,7 +6,7 @@ For every (ground sweep angle, ground velocity) of the grid the real alternating
 walks the simulated robot on flat ground through the whole ROS 2 chain (the `sim` profile,
 headless, at twice real time), and gait_study.py measures its steps. Grid points run
 in parallel, one simulated stack per job (each in a ROS domain of its own, next to this
-process' ROS_DOMAIN_ID), and every result is written at once to gait_study.csv (atomically), so
+process' ROS_DOMAIN_ID; parallel_stacks.py), and every result is written at once to gait_study.csv (atomically), so
 an interrupted sweep (Ctrl-C, a crash) resumes from what it wrote when run again with the same
 output folder (--fresh starts over). At the end it writes figures.png (distance per step, apex,
 Lambda and cost of transport against the sweep angle, a line per velocity: the thesis' Figs.
@@ -20,7 +20,6 @@ import argparse
 import math
 import multiprocessing
 import os
-import queue
 import sys
 import time
 from dataclasses import asdict, dataclass
@@ -33,6 +32,7 @@ from clhero_gait_controller.robot_geometry import LEG_SHAPES, NUMBER_OF_LEGS
 
 from .gait_study import (EXCEEDS_MOTOR, FALLS, OUTCOMES, TOO_SLOW, WALKS, Judgement, StudyTable, WalkMeasures,
                          measure_walk, refused_run, thesis_trends)
+from .parallel_stacks import enter_job_domain, run_jobs, split
 
 PATTERN = "alternating_tripod"
 #: The thesis' sweep angles and more (the contact window allows up to 207 deg), and ground
@@ -56,8 +56,6 @@ RUN_TIME_FACTOR = 3.0
 POSITIONING_ALLOWANCE_S = 5.0
 #: Wall-time limit of one run [s].
 RUN_WALL_TIMEOUT_S = 180.0
-#: Largest ROS domain id the workers use (ids above 232 are not valid on Linux).
-MAX_DOMAIN_ID = 230
 OUTCOME_COLOURS = {WALKS: "tab:green", TOO_SLOW: "tab:orange", EXCEEDS_MOTOR: "tab:red", FALLS: "black"}
 
 
@@ -67,11 +65,6 @@ class StudySettings:
     leg_shape: str
     output: Path
     real_time_factor: float = DEFAULT_REAL_TIME_FACTOR
-
-
-def worker_domain(base: int, index: int) -> int:
-    """The ROS domain of job `index`: next to this process' own, wrapped within [1, MAX_DOMAIN_ID]."""
-    return 1 + (base + index) % MAX_DOMAIN_ID
 
 
 def robot_mass_kg(leg_shape: str) -> float:
@@ -120,11 +113,10 @@ def walk_one(robot, angle_deg: float, velocity: float, settings: StudySettings, 
     return measure_walk(angle_deg, velocity, poses, legs, boundaries, mass_kg, radius, judgement)
 
 
-def _worker(index: int, points: Sequence[tuple[float, float]], domain: int, settings: StudySettings,
-            results: multiprocessing.Queue) -> None:
-    """A job: one simulated stack in its own ROS domain walking its share of the grid."""
-    os.environ["ROS_DOMAIN_ID"] = str(domain)
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+def _job(index: int, points: Sequence[tuple[float, float]], domain: int, settings: StudySettings,
+         results: multiprocessing.Queue) -> None:
+    """A job (parallel_stacks.py): one simulated stack in its own ROS domain walking its share of the grid."""
+    enter_job_domain(domain)
     from .sim_session import SimulatedRobot
 
     try:
@@ -132,8 +124,9 @@ def _worker(index: int, points: Sequence[tuple[float, float]], domain: int, sett
         overrides = ["sim_control_interface.initial_pose=standing",
                      f"sim_control_interface.leg_shape={settings.leg_shape}",
                      f"sim_control_interface.ground_truth_rate_hz={GROUND_TRUTH_RATE_HZ}"]
-        with SimulatedRobot(real_time_factor=settings.real_time_factor, overrides=overrides, patterns=("stand_up", PATTERN),
-                            log_dir=settings.output / "logs" / f"job_{index}", pin_cpus=False) as robot:
+        with SimulatedRobot(real_time_factor=settings.real_time_factor, overrides=overrides,
+                            patterns=("stand_up", PATTERN), log_dir=settings.output / "logs" / f"job_{index}",
+                            pin_cpus=False) as robot:
             for angle_deg, velocity in points:
                 results.put(("result", asdict(walk_one(robot, angle_deg, velocity, settings, mass))))
     except Exception as error:  # the stack died or would not start: say so, the sweep resumes later
@@ -154,45 +147,24 @@ def describe(measures: WalkMeasures) -> str:
 
 def run_sweep(points: Sequence[tuple[float, float]], settings: StudySettings, jobs: int,
               table: StudyTable) -> list[str]:
-    """Walk the grid points in `jobs` parallel stacks, adding each result to the table as it comes;
-    the errors of jobs that gave up."""
-    context = multiprocessing.get_context("spawn")  # rclpy and DDS do not survive a fork
-    results = context.Queue()
-    base = int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
-    shares = [list(points[index::jobs]) for index in range(jobs)]
-    workers = [context.Process(target=_worker, args=(index, share, worker_domain(base, index), settings, results),
-                               name=f"gait_study_job_{index}") for index, share in enumerate(shares) if share]
-    for worker in workers:
-        worker.start()
-    errors, running, done_count = [], len(workers), 0
+    """Walk the grid points in `jobs` parallel stacks, adding each result to the table (and the
+    progress line) as it comes; the errors of jobs that gave up."""
     started = time.monotonic()
-    try:
-        while running:
-            try:
-                kind, payload = results.get(timeout=1.0)
-            except queue.Empty:
-                if not any(worker.is_alive() for worker in workers):
-                    break
-                continue
-            if kind == "result":
-                measures = WalkMeasures(**payload)
-                table.add(measures)
-                done_count += 1
-                elapsed = time.monotonic() - started
-                left = (len(points) - done_count) * elapsed / done_count
-                print(f"[{done_count:>3}/{len(points)}] {measures.ground_angle_deg:5.1f} deg "
-                      f"{measures.ground_velocity_rad_per_s:4.2f} rad/s: {describe(measures)}  "
-                      f"({elapsed:.0f} s, about {left:.0f} s left)", flush=True)
-            elif kind == "error":
-                errors.append(payload)
-                print(f"gait_study: {payload}", file=sys.stderr, flush=True)
-            else:
-                running -= 1
-    finally:
-        for worker in workers:
-            worker.join(timeout=30.0)
-            if worker.is_alive():
-                worker.terminate()
+    done = []
+
+    def take(payload: dict) -> None:
+        measures = WalkMeasures(**payload)
+        table.add(measures)
+        done.append(measures.key)
+        elapsed = time.monotonic() - started
+        left = (len(points) - len(done)) * elapsed / len(done)
+        print(f"[{len(done):>3}/{len(points)}] {measures.ground_angle_deg:5.1f} deg "
+              f"{measures.ground_velocity_rad_per_s:4.2f} rad/s: {describe(measures)}  "
+              f"({elapsed:.0f} s, about {left:.0f} s left)", flush=True)
+
+    errors = run_jobs(_job, split(points, jobs), (settings,), take)
+    for error in errors:
+        print(f"gait_study: {error}", file=sys.stderr, flush=True)
     return errors
 
 

@@ -52,6 +52,8 @@ TASK_TIMEOUT_S = 90.0
 #: Standing / lying = every leg within this of its target and slower than SETTLED_SPEED.
 SETTLED_TOLERANCE_RAD = math.radians(3.0)
 SETTLED_SPEED_RAD_PER_S = 0.05
+#: A crossing that moved less than this along x over its stall time is stuck [m].
+STALL_DISTANCE_M = 0.03
 
 
 class TaskFailed(RuntimeError):
@@ -536,9 +538,11 @@ class SimulatedRobot:
         return begin
 
     def cross(self, pattern: str, goal_x: float, args: str = "", sim_timeout_s: float = 60.0,
-              max_tilt_rad: float = math.radians(70.0), timeout: float = TASK_TIMEOUT_S) -> CrossingResult:
+              max_tilt_rad: float = math.radians(70.0), stall_s: float = math.inf,
+              timeout: float = TASK_TIMEOUT_S) -> CrossingResult:
         """Run a walking pattern until the chassis passes world x goal_x, tilts past max_tilt_rad
-        (fell), or sim_timeout_s of sim time pass; then stop it."""
+        (fell), has not moved STALL_DISTANCE_M along x for stall_s of sim time (stuck), or
+        sim_timeout_s of sim time pass; then stop it."""
         begin = self.start_pattern(pattern, args)
         start = self.pose_at(begin)
         deadline = begin + sim_timeout_s
@@ -549,8 +553,17 @@ class SimulatedRobot:
         def tilt(pose: PoseSample) -> float:
             return max(abs(pose.roll), abs(pose.pitch))
 
-        self.wait_until(lambda: self.sim_time() >= deadline or self.latest_pose().x >= goal_x
-                        or tilt(self.latest_pose()) > max_tilt_rad, timeout)
+        def stuck(now: PoseSample) -> bool:
+            if now.time - begin < stall_s:
+                return False
+            recent = [pose.x for pose in list(self.observer.poses) if pose.time >= now.time - stall_s]
+            return max(recent) - min(recent) < STALL_DISTANCE_M
+
+        def over() -> bool:
+            now = self.latest_pose()
+            return now.time >= deadline or now.x >= goal_x or tilt(now) > max_tilt_rad or stuck(now)
+
+        self.wait_until(over, timeout, period=0.1)
         self.orders.stop(pattern)
         walked = poses_since() or [start]
         end = walked[-1]

@@ -183,7 +183,7 @@ class UnevenWorld(FlatWorld):
     It begins start_m ahead and rises from 0 over its first ramp_m, so the robot walks onto it."""
 
     kind: ClassVar[str] = "uneven"
-    amplitude_m: float = 0.03
+    amplitude_m: float = 0.05
     seed: int = 1
     length_m: float = 3.0
     cell_m: float = 0.04
@@ -267,7 +267,7 @@ class ObstaclesWorld(FlatWorld):
 
     kind: ClassVar[str] = "obstacles"
     count: int = 14
-    max_height_m: float = 0.04
+    max_height_m: float = 0.06
     size_m: float = 0.12
     seed: int = 1
     length_m: float = 2.5

@@ -16,7 +16,9 @@
     <material name="chassis" rgba="0.2 0.55 0.3 1"/>
     <material name="leg" rgba="0.85 0.75 0.35 1"/>
     <material name="hub" rgba="0.15 0.15 0.15 1"/>
-    <material name="terrain" rgba="0.55 0.45 0.35 1"/>
+    <texture name="terrain" type="2d" builtin="checker" rgb1="0.66 0.53 0.38" rgb2="0.54 0.42 0.30" width="256"
+             height="256"/>
+    <material name="terrain" texture="terrain" texrepeat="8 8" texuniform="true"/>
   </asset>
   <default>
     <geom contype="0" conaffinity="0" solref="0.02 1" friction="0.9 0.005 0.0001"/>
@@ -30,20 +32,20 @@
   <worldbody>
     <light name="sun" pos="0 0 4" dir="0 0.3 -1" directional="true" castshadow="true"/>
     <geom name="floor" type="plane" size="0 0 0.05" contype="0" conaffinity="3" condim="3" material="floor"/>
-    <geom name="obstacle_0" type="box" size="0.0584595 0.0584595 0.011742" pos="1.87955 0.450464 0.011742" euler="0 0 0.452891" contype="0" conaffinity="3" condim="3" material="terrain"/>
-    <geom name="obstacle_1" type="box" size="0.0464878 0.0464878 0.00833071" pos="1.65832 0.327703 0.00833071" euler="0 0 1.28554" contype="0" conaffinity="3" condim="3" material="terrain"/>
-    <geom name="obstacle_2" type="box" size="0.0536529 0.0536529 0.0116383" pos="2.48378 0.0381433 0.0116383" euler="0 0 1.03588" contype="0" conaffinity="3" condim="3" material="terrain"/>
-    <geom name="obstacle_3" type="box" size="0.0361037 0.0361037 0.0111478" pos="1.73374 -0.365958 0.0111478" euler="0 0 1.26642" contype="0" conaffinity="3" condim="3" material="terrain"/>
-    <geom name="obstacle_4" type="box" size="0.0594221 0.0594221 0.0195399" pos="2.47591 -0.219591 0.0195399" euler="0 0 1.52427" contype="0" conaffinity="3" condim="3" material="terrain"/>
-    <geom name="obstacle_5" type="box" size="0.0348196 0.0348196 0.0196391" pos="2.41197 0.0412269 0.0196391" euler="0 0 0.869879" contype="0" conaffinity="3" condim="3" material="terrain"/>
-    <geom name="obstacle_6" type="box" size="0.0533005 0.0533005 0.015356" pos="1.89017 -0.384134 0.015356" euler="0 0 1.95875" contype="0" conaffinity="3" condim="3" material="terrain"/>
-    <geom name="obstacle_7" type="box" size="0.0437801 0.0437801 0.00874819" pos="2.89324 -0.460407 0.00874819" euler="0 0 1.66061" contype="0" conaffinity="3" condim="3" material="terrain"/>
-    <geom name="obstacle_8" type="box" size="0.0378029 0.0378029 0.0180786" pos="2.20332 0.352633 0.0180786" euler="0 0 1.86278" contype="0" conaffinity="3" condim="3" material="terrain"/>
-    <geom name="obstacle_9" type="box" size="0.0344377 0.0344377 0.0178355" pos="1.87374 0.0108889 0.0178355" euler="0 0 2.36571" contype="0" conaffinity="3" condim="3" material="terrain"/>
-    <geom name="obstacle_10" type="box" size="0.0540709 0.0540709 0.0102959" pos="2.30822 0.287097 0.0102959" euler="0 0 0.60198" contype="0" conaffinity="3" condim="3" material="terrain"/>
-    <geom name="obstacle_11" type="box" size="0.0562961 0.0562961 0.0136629" pos="0.803882 0.355227 0.0136629" euler="0 0 2.7058" contype="0" conaffinity="3" condim="3" material="terrain"/>
-    <geom name="obstacle_12" type="box" size="0.0515973 0.0515973 0.0180268" pos="1.28512 -0.492908 0.0180268" euler="0 0 2.02859" contype="0" conaffinity="3" condim="3" material="terrain"/>
-    <geom name="obstacle_13" type="box" size="0.0541516 0.0541516 0.0195641" pos="1.30469 -0.284782 0.0195641" euler="0 0 2.00852" contype="0" conaffinity="3" condim="3" material="terrain"/>
+    <geom name="obstacle_0" type="box" size="0.0584595 0.0584595 0.017613" pos="1.87955 0.450464 0.017613" euler="0 0 0.452891" contype="0" conaffinity="3" condim="3" material="terrain"/>
+    <geom name="obstacle_1" type="box" size="0.0464878 0.0464878 0.0124961" pos="1.65832 0.327703 0.0124961" euler="0 0 1.28554" contype="0" conaffinity="3" condim="3" material="terrain"/>
+    <geom name="obstacle_2" type="box" size="0.0536529 0.0536529 0.0174575" pos="2.48378 0.0381433 0.0174575" euler="0 0 1.03588" contype="0" conaffinity="3" condim="3" material="terrain"/>
+    <geom name="obstacle_3" type="box" size="0.0361037 0.0361037 0.0167216" pos="1.73374 -0.365958 0.0167216" euler="0 0 1.26642" contype="0" conaffinity="3" condim="3" material="terrain"/>
+    <geom name="obstacle_4" type="box" size="0.0594221 0.0594221 0.0293098" pos="2.47591 -0.219591 0.0293098" euler="0 0 1.52427" contype="0" conaffinity="3" condim="3" material="terrain"/>
+    <geom name="obstacle_5" type="box" size="0.0348196 0.0348196 0.0294587" pos="2.41197 0.0412269 0.0294587" euler="0 0 0.869879" contype="0" conaffinity="3" condim="3" material="terrain"/>
+    <geom name="obstacle_6" type="box" size="0.0533005 0.0533005 0.0230341" pos="1.89017 -0.384134 0.0230341" euler="0 0 1.95875" contype="0" conaffinity="3" condim="3" material="terrain"/>
+    <geom name="obstacle_7" type="box" size="0.0437801 0.0437801 0.0131223" pos="2.89324 -0.460407 0.0131223" euler="0 0 1.66061" contype="0" conaffinity="3" condim="3" material="terrain"/>
+    <geom name="obstacle_8" type="box" size="0.0378029 0.0378029 0.0271179" pos="2.20332 0.352633 0.0271179" euler="0 0 1.86278" contype="0" conaffinity="3" condim="3" material="terrain"/>
+    <geom name="obstacle_9" type="box" size="0.0344377 0.0344377 0.0267533" pos="1.87374 0.0108889 0.0267533" euler="0 0 2.36571" contype="0" conaffinity="3" condim="3" material="terrain"/>
+    <geom name="obstacle_10" type="box" size="0.0540709 0.0540709 0.0154438" pos="2.30822 0.287097 0.0154438" euler="0 0 0.60198" contype="0" conaffinity="3" condim="3" material="terrain"/>
+    <geom name="obstacle_11" type="box" size="0.0562961 0.0562961 0.0204944" pos="0.803882 0.355227 0.0204944" euler="0 0 2.7058" contype="0" conaffinity="3" condim="3" material="terrain"/>
+    <geom name="obstacle_12" type="box" size="0.0515973 0.0515973 0.0270402" pos="1.28512 -0.492908 0.0270402" euler="0 0 2.02859" contype="0" conaffinity="3" condim="3" material="terrain"/>
+    <geom name="obstacle_13" type="box" size="0.0541516 0.0541516 0.0293461" pos="1.30469 -0.284782 0.0293461" euler="0 0 2.00852" contype="0" conaffinity="3" condim="3" material="terrain"/>
     <body name="base_link" pos="0 0 0.061">
       <freejoint name="base"/>
       <inertial pos="0 0 0" mass="5.771" diaginertia="0.179574 0.345391 0.504942"/>

@@ -16,7 +16,9 @@
     <material name="chassis" rgba="0.2 0.55 0.3 1"/>
     <material name="leg" rgba="0.85 0.75 0.35 1"/>
     <material name="hub" rgba="0.15 0.15 0.15 1"/>
-    <material name="terrain" rgba="0.55 0.45 0.35 1"/>
+    <texture name="terrain" type="2d" builtin="checker" rgb1="0.66 0.53 0.38" rgb2="0.54 0.42 0.30" width="256"
+             height="256"/>
+    <material name="terrain" texture="terrain" texrepeat="8 8" texuniform="true"/>
   </asset>
   <default>
     <geom contype="0" conaffinity="0" solref="0.02 1" friction="0.9 0.005 0.0001"/>

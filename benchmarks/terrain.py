@@ -1,0 +1,214 @@
+"""The gaits on terrain in MuJoCo: slopes, steps, stairs, uneven ground, obstacles.
+
+Each case is one world (clhero_sim_control/terrain.py) and one walking pattern through the whole
+ROS 2 chain (the `sim` profile): stand up at the start, walk with the pattern's default args
+until the chassis passes the world's goal (past its feature), tilts past 70 deg (fell), stands
+still for 15 s (stuck) or runs out of time. Cases run in parallel stacks (parallel_stacks.py).
+Prints a table and the figures (the steepest slope and the highest step each pattern crossed,
+the walking speed, from 0.3 m on, on uneven ground, among obstacles and up the stairs against
+flat ground), writes terrain.json and one rendered picture per world
+(<world>.png, mid-feature) to the output folder; --pictures also copies the pictures there.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import pathlib
+import shutil
+import sys
+import time
+from dataclasses import asdict, dataclass
+from typing import Optional
+
+from clhero_gait_controller.atomic_files import write_json_atomically
+from clhero_sim_control.parallel_stacks import enter_job_domain, run_jobs, split
+from clhero_sim_control.terrain import parse_world
+
+TRIPOD, CLIMB = "alternating_tripod", "step_climb"
+SLOPES_DEG = (10.0, 15.0, 20.0, 25.0, 30.0)
+STEPS_M = (0.06, 0.08, 0.10, 0.12, 0.14, 0.16, 0.18, 0.20)
+#: Sim time a case may take to reach its goal [s] (the slowest crossing, step_climb among the
+#: obstacles, needs about 35 s), and how long it may stand still (less than 3 cm along x) [s].
+CASE_SIM_TIMEOUT_S = 90.0
+STALL_S = 15.0
+#: The walking speed is measured from this far along x (the stand-up and positioning left out) [m].
+SPEED_FROM_X_M = 0.3
+MAX_TILT_RAD = math.radians(70.0)
+#: Rendered frames of the pictured cases: one per this much sim time [s], at this size.
+RENDER_PERIOD_S = 1.0
+RENDER_SIZE = (480, 270)
+
+
+@dataclass(frozen=True)
+class TerrainCase:
+    group: str  # the world kind, or "flat"
+    world: str  # the world's spec
+    pattern: str
+    figure: float  # the slope angle [deg] or step height [m] (0 where none)
+    pictured: bool = False  # this case's run gives the world's picture
+
+    @property
+    def name(self) -> str:
+        return f"{self.world} / {self.pattern}"
+
+
+def cases() -> list[TerrainCase]:
+    listed = [TerrainCase("flat", "flat", TRIPOD, 0.0, pictured=True), TerrainCase("flat", "flat", CLIMB, 0.0)]
+    listed += [TerrainCase("slope", f"slope:angle_deg={angle:g}", TRIPOD, angle, pictured=angle == 20.0)
+               for angle in SLOPES_DEG]
+    # pattern outermost: the round-robin split then gives each job both patterns on every other height
+    listed += [TerrainCase("step", f"step:height_m={height:g}", pattern, height,
+                           pictured=pattern == CLIMB and height == 0.14)
+               for pattern in (TRIPOD, CLIMB) for height in STEPS_M]
+    for kind in ("stairs", "uneven", "obstacles"):
+        listed += [TerrainCase(kind, kind, TRIPOD, 0.0, pictured=True), TerrainCase(kind, kind, CLIMB, 0.0)]
+    return listed
+
+
+def _job(index: int, share: list[TerrainCase], domain: int, output: pathlib.Path, real_time_factor: float,
+         results) -> None:
+    """A job: one fresh stack per case (the world is fixed when the simulation starts)."""
+    enter_job_domain(domain)
+    import rclpy
+
+    from clhero_sim_control.sim_session import SimulatedRobot
+
+    rclpy.init(args=["terrain_benchmark", "--ros-args", "--log-level", "warn"])
+    try:
+        for case in share:
+            try:
+                results.put(("result", run_case(case, output, real_time_factor, SimulatedRobot)))
+            except Exception as error:  # a stack that would not start or stand: report it, go on
+                results.put(("error", f"{case.name}: {type(error).__name__}: {error}"))
+    finally:
+        rclpy.shutdown()
+    results.put(("done", index))
+
+
+def run_case(case: TerrainCase, output: pathlib.Path, real_time_factor: float, robot_type) -> dict:
+    world = parse_world(case.world)
+    frames = output / "frames" / f"{case.group}_{case.pattern}"
+    overrides = [f"sim_control_interface.world={case.world}"]
+    if case.pictured:
+        shutil.rmtree(frames, ignore_errors=True)
+        overrides += [f"sim_control_interface.render_folder={frames}",
+                      f"sim_control_interface.render_period_s={RENDER_PERIOD_S}",
+                      f"sim_control_interface.render_width={RENDER_SIZE[0]}",
+                      f"sim_control_interface.render_height={RENDER_SIZE[1]}"]
+    started = time.monotonic()
+    with robot_type(real_time_factor=real_time_factor, overrides=overrides, patterns=("stand_up", TRIPOD, CLIMB),
+                    log_dir=output / "logs" / f"{case.group}_{case.pattern}_{case.figure:g}",
+                    pin_cpus=False) as robot:
+        robot.stand_up()
+        crossing = robot.cross(case.pattern, world.goal_x_m, sim_timeout_s=CASE_SIM_TIMEOUT_S,
+                               max_tilt_rad=MAX_TILT_RAD, stall_s=STALL_S)
+        poses = [pose for pose in list(robot.observer.poses) if crossing.start.time <= pose.time <= crossing.end.time]
+        feature_time = feature_moment(poses, getattr(world, "start_m", 0.5))
+    result = {**asdict(case), "reached": crossing.reached, "fell": crossing.fell,
+              "goal_x_m": crossing.goal_x_m, "end_x_m": crossing.end.x, "end_z_m": crossing.end.z,
+              "max_tilt_deg": math.degrees(crossing.max_tilt_rad), "speed_m_per_s": walking_speed(poses),
+              "crossing_sim_s": crossing.end.time - crossing.start.time, "wall_s": time.monotonic() - started}
+    if case.pictured:
+        result["picture"] = pick_frame(frames, feature_time, output / f"{case.group}.png")
+    return result
+
+
+def feature_moment(poses, feature_start_x: float) -> float:
+    """Sim time when the chassis centre was nearest to just past the feature's start."""
+    return min(poses, key=lambda pose: abs(pose.x - (feature_start_x + 0.1))).time
+
+
+def walking_speed(poses) -> float:
+    """Speed along x from SPEED_FROM_X_M on to the end of the crossing [m/s] (0 if never there)."""
+    walking = [pose for pose in poses if pose.x >= SPEED_FROM_X_M]
+    if len(walking) < 2 or walking[-1].time <= walking[0].time:
+        return 0.0
+    return (walking[-1].x - walking[0].x) / (walking[-1].time - walking[0].time)
+
+
+def pick_frame(frames: pathlib.Path, sim_time: float, destination: pathlib.Path) -> Optional[str]:
+    files = sorted(frames.glob("frame_*.png")) if frames.is_dir() else []
+    if not files:
+        return None
+    shutil.copyfile(files[min(len(files) - 1, int(round(sim_time / RENDER_PERIOD_S)))], destination)
+    return str(destination)
+
+
+def verdict(result: dict) -> str:
+    return "crossed" if result["reached"] else ("fell" if result["fell"] else "stuck")
+
+
+def summary(results: list[dict]) -> dict:
+    def best(group: str, pattern: str) -> Optional[float]:
+        crossed = [r["figure"] for r in results if r["group"] == group and r["pattern"] == pattern and r["reached"]]
+        return max(crossed) if crossed else None
+
+    def speed(group: str, pattern: str) -> Optional[float]:
+        found = [r for r in results if r["group"] == group and r["pattern"] == pattern and r["reached"]]
+        return found[0]["speed_m_per_s"] if found else None
+
+    figures = {}
+    for pattern in (TRIPOD, CLIMB):
+        flat = speed("flat", pattern)
+        figures[pattern] = {
+            "steepest_slope_deg": best("slope", pattern), "highest_step_m": best("step", pattern),
+            "flat_speed_m_per_s": flat,
+            **{f"{kind}_vs_flat_speed": (speed(kind, pattern) / flat if flat and speed(kind, pattern) else None)
+               for kind in ("uneven", "obstacles", "stairs")},
+        }
+    return figures
+
+
+def print_results(results: list[dict], figures: dict) -> None:
+    print(f"\n{'world':<22} {'pattern':<19} {'result':<8} {'x reached':>9} {'max tilt':>8} {'speed':>10} "
+          f"{'sim time':>8}")
+    for result in sorted(results, key=lambda r: (r["group"], r["figure"], r["pattern"])):
+        print(f"{result['world']:<22} {result['pattern']:<19} {verdict(result):<8} {result['end_x_m']:7.2f} m "
+              f"{result['max_tilt_deg']:6.1f} d {result['speed_m_per_s']:6.3f} m/s {result['crossing_sim_s']:6.1f} s")
+    for pattern, values in figures.items():
+        slope, step, flat = values["steepest_slope_deg"], values["highest_step_m"], values["flat_speed_m_per_s"]
+        ratios = ", ".join(f"{kind} {100 * values[f'{kind}_vs_flat_speed']:.0f} %" if values[f"{kind}_vs_flat_speed"]
+                           else f"{kind} not crossed" for kind in ("uneven", "obstacles", "stairs"))
+        print(f"\n{pattern}: steepest slope climbed {f'{slope:g} deg' if slope else 'none'}, highest step "
+              f"{f'{100 * step:.0f} cm' if step else 'none'}; speed against flat ground "
+              f"({f'{flat:.3f} m/s' if flat else 'not crossed'}): {ratios}")
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--real-time-factor", type=float, default=2.0)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--output-dir", default="output")
+    parser.add_argument("--pictures", type=pathlib.Path, help="also copy the world pictures into this folder")
+    options = parser.parse_args()
+    output = pathlib.Path(options.output_dir).resolve() / "terrain"
+    output.mkdir(parents=True, exist_ok=True)
+    listed = cases()
+    results: list[dict] = []
+    started = time.monotonic()
+
+    def take(result: dict) -> None:
+        results.append(result)
+        print(f"[{len(results):>2}/{len(listed)}] {result['world']:<22} {result['pattern']:<19} {verdict(result):<8} "
+              f"({time.monotonic() - started:.0f} s)", flush=True)
+
+    errors = run_jobs(_job, split(listed, options.jobs), (output, options.real_time_factor), take)
+    for error in errors:
+        print(f"terrain benchmark: {error}", file=sys.stderr)
+    figures = summary(results)
+    write_json_atomically(output / "terrain.json", {"cases": results, "figures": figures, "errors": errors,
+                                                    "real_time_factor": options.real_time_factor})
+    print_results(results, figures)
+    pictures = sorted(pathlib.Path(result["picture"]) for result in results if result.get("picture"))
+    if options.pictures:
+        options.pictures.mkdir(parents=True, exist_ok=True)
+        for picture in pictures:
+            shutil.copyfile(picture, options.pictures / picture.name)
+    print(f"\nWritten to {output}/: terrain.json, " + ", ".join(picture.name for picture in pictures)
+          + f"; {time.monotonic() - started:.0f} s")
+    return 1 if errors or len(results) < len(listed) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,99 @@
+"""The gaits on terrain through the whole chain, and the gait study on a small grid, both in
+separate processes on MuJoCo."""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import subprocess
+import sys
+
+import pytest
+
+from clhero_gait_controller.leg_geometry import cycloid_half_step
+from clhero_sim_control.terrain import SlopeWorld, StepWorld, world_spec
+from robot_checks import simulated_stack
+
+pytestmark = pytest.mark.slow
+
+REAL_TIME_FACTOR = 2.0
+STANDING_HIP_HEIGHT_M = 0.15  # about: the hips over the ground a stance leg stands on
+SIM_TIMEOUT_S = 90.0
+
+
+def crossing(tmp_path, world, pattern: str):
+    with simulated_stack(tmp_path, REAL_TIME_FACTOR, stand=True, record_legs=False,
+                         overrides=[f"sim_control_interface.world={world_spec(world)}"]) as robot:
+        result = robot.cross(pattern, world.goal_x_m, sim_timeout_s=SIM_TIMEOUT_S)
+        robot.wait_sim_time(0.5)
+        return result, robot.latest_pose()
+
+
+def test_the_tripod_walks_up_a_15_deg_slope_onto_its_top(tmp_path):
+    world = SlopeWorld(angle_deg=15.0)
+    result, settled = crossing(tmp_path, world, "alternating_tripod")
+    assert result.reached and not result.fell, result
+    assert settled.z == pytest.approx(world.top_height_m + STANDING_HIP_HEIGHT_M, abs=0.03)
+    assert abs(math.degrees(settled.pitch)) < 10.0  # level again on the top
+    assert result.average_speed_m_per_s > 0.05
+
+
+def test_step_climb_climbs_a_10_cm_step_and_walks_on(tmp_path):
+    world = StepWorld(height_m=0.10)
+    result, settled = crossing(tmp_path, world, "step_climb")
+    assert result.reached and not result.fell, result
+    assert result.end.x >= world.start_m + 0.5  # the whole chassis on the step, and beyond
+    assert settled.z == pytest.approx(world.height_m + STANDING_HIP_HEIGHT_M, abs=0.03)
+    assert abs(math.degrees(settled.pitch)) < 10.0 and abs(math.degrees(settled.roll)) < 10.0
+
+
+def study(output, *extra: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "clhero_sim_control.gait_study_runner", "--angles", "45,60",
+                           "--velocities", "1,2", "--cycles", "2", "--output", str(output), *extra],
+                          capture_output=True, text=True, timeout=600, env=dict(os.environ))
+
+
+def rows(path) -> dict:
+    with path.open() as stream:
+        return {(float(row["ground_angle_deg"]), float(row["ground_velocity_rad_per_s"])): row
+                for row in csv.DictReader(stream)}
+
+
+def test_the_gait_study_reproduces_the_flat_ground_walk_and_resumes(tmp_path):
+    output = tmp_path / "study"
+    first = study(output)
+    assert first.returncode == 0, first.stdout + first.stderr
+    table = rows(output / "gait_study.csv")
+    assert set(table) == {(45.0, 1.0), (45.0, 2.0), (60.0, 1.0), (60.0, 2.0)}
+    assert all(row["outcome"] == "walks" for row in table.values()), table
+    baseline = table[(60.0, 1.0)]  # the main job's walk: 99-100 % of eq. 9.13 per half-step
+    assert float(baseline["distance_per_step_m"]) == pytest.approx(cycloid_half_step(0.08, math.radians(60.0)),
+                                                                   rel=0.03)
+    assert 0.150 < float(baseline["apex_m"]) < 0.162
+    assert 0.13 < float(baseline["average_speed_m_per_s"]) < 0.16  # 96-98 % of eq. 9.13's speed
+    for velocity in (1.0, 2.0):  # the thesis: Lambda and the step grow with the sweep angle
+        assert float(table[(60.0, velocity)]["lambda_m"]) > float(table[(45.0, velocity)]["lambda_m"]) + 0.002
+        assert float(table[(60.0, velocity)]["distance_per_step_m"]) > float(
+            table[(45.0, velocity)]["distance_per_step_m"]) + 0.02
+    assert float(table[(60.0, 2.0)]["average_speed_m_per_s"]) > 1.3 * float(baseline["average_speed_m_per_s"])
+    assert 0.5 < float(baseline["cost_of_transport"]) < 3.0
+    for picture in ("figures.png", "stability_region.png", "summary.json"):
+        assert (output / picture).stat().st_size > 0
+    assert "distance per step grows with the ground sweep angle: holds" in first.stdout
+
+    again = study(output)
+    assert again.returncode == 0, again.stderr
+    assert "4 already in" in again.stdout and "0 to walk" in again.stdout
+    assert rows(output / "gait_study.csv") == table  # nothing walked again, nothing lost
+
+    lines = (output / "gait_study.csv").read_text().splitlines()
+    kept = [line for line in lines if not line.startswith("45,2,")]
+    assert len(kept) == len(lines) - 1
+    (output / "gait_study.csv").write_text("\n".join(kept) + "\n")  # as if interrupted before that run
+    resumed = study(output)
+    assert resumed.returncode == 0, resumed.stderr
+    assert "3 already in" in resumed.stdout and "1 to walk" in resumed.stdout
+    after = rows(output / "gait_study.csv")
+    assert set(after) == set(table) and after[(60.0, 1.0)] == table[(60.0, 1.0)]
+    assert after[(45.0, 2.0)]["outcome"] == "walks"
