@@ -38,6 +38,9 @@ MAX_TILT_RAD = math.radians(70.0)
 #: Rendered frames of the pictured cases: one per this much sim time [s], at this size.
 RENDER_PERIOD_S = 1.0
 RENDER_SIZE = (480, 270)
+#: From the robot's left side, low and a little ahead, so that the terrain's heights show.
+RENDER_CAMERA = {"render_camera_distance": 1.7, "render_camera_elevation_deg": -18.0,
+                 "render_camera_azimuth_deg": -110.0}
 
 
 @dataclass(frozen=True)
@@ -95,7 +98,8 @@ def run_case(case: TerrainCase, output: pathlib.Path, real_time_factor: float, r
         overrides += [f"sim_control_interface.render_folder={frames}",
                       f"sim_control_interface.render_period_s={RENDER_PERIOD_S}",
                       f"sim_control_interface.render_width={RENDER_SIZE[0]}",
-                      f"sim_control_interface.render_height={RENDER_SIZE[1]}"]
+                      f"sim_control_interface.render_height={RENDER_SIZE[1]}",
+                      *(f"sim_control_interface.{name}={value}" for name, value in RENDER_CAMERA.items())]
     started = time.monotonic()
     with robot_type(real_time_factor=real_time_factor, overrides=overrides, patterns=("stand_up", TRIPOD, CLIMB),
                     log_dir=output / "logs" / f"{case.group}_{case.pattern}_{case.figure:g}",

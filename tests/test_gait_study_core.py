@@ -9,7 +9,7 @@ from dataclasses import replace
 import pytest
 
 from clhero_sim_control.gait_study import (EXCEEDS_MOTOR, FALLS, TOO_SLOW, WALKS, StudyTable,
-                                           judge, measure_walk, refused_run, thesis_trends)
+                                           judge, measure_walk, refused_run, table_5_11_comparison, thesis_trends)
 from clhero_sim_control.sim_session import LegSample, PoseSample
 
 RADIUS = 0.08
@@ -149,3 +149,14 @@ def test_the_thesis_trends_hold_on_a_grid_that_shows_them_and_fail_where_it_does
     assert verdicts["distance per step grows with the ground sweep angle"] is None
     walking_only = [replace(row, outcome=EXCEEDS_MOTOR) for row in rows]
     assert all(trend.holds is None for trend in thesis_trends(walking_only))
+
+
+def test_table_5_11_is_set_against_the_step_at_its_point():
+    poses, legs, boundaries = synthetic_walk()
+    walked = replace(measure_walk(ANGLE_DEG, VELOCITY, poses, legs, boundaries, MASS, RADIUS), ground_angle_deg=45.0,
+                     predicted_step_m=0.125, distance_per_step_m=0.130)
+    comparison = table_5_11_comparison([walked])
+    assert comparison["mujoco_step_vs_eq_9_13_pct"] == pytest.approx(4.0)
+    assert comparison["thesis"]["distance_per_step_pct"] == pytest.approx(13.34041)
+    assert table_5_11_comparison([replace(walked, ground_angle_deg=60.0)]) is None
+    assert table_5_11_comparison([replace(walked, outcome=FALLS)]) is None

@@ -256,6 +256,25 @@ def _increasing(values: Sequence[float]) -> bool:
     return all(later > earlier for earlier, later in zip(values, values[1:]))
 
 
+#: Thesis table 5.11 (ground sweep angle 45 deg, ground velocity 1 rad/s): how far its Adams
+#: simulation and the real robot differ per step [%] (the MSE of its chapter 5).
+THESIS_TABLE_5_11 = {"ground_angle_deg": 45.0, "ground_velocity_rad_per_s": 1.0, "distance_per_step_pct": 13.34041,
+                     "apex_pct": 2.28899, "lambda_pct": 0.69027}
+
+
+def table_5_11_comparison(rows: Iterable[WalkMeasures]) -> Optional[dict]:
+    """The thesis' table 5.11 next to what this study can set against it at the same point: how far
+    the MuJoCo step is from eq. 9.13's (the thesis' Adams-vs-robot gap is its only other
+    reference). None when the grid lacks the point or the robot did not walk there."""
+    key = grid_key(THESIS_TABLE_5_11["ground_angle_deg"], THESIS_TABLE_5_11["ground_velocity_rad_per_s"])
+    row = next((row for row in rows if row.key == key and row.outcome == WALKS), None)
+    if row is None:
+        return None
+    return {"thesis": dict(THESIS_TABLE_5_11),
+            "mujoco_step_vs_eq_9_13_pct": 100.0 * (row.distance_per_step_m / row.predicted_step_m - 1.0),
+            "distance_per_step_m": row.distance_per_step_m, "apex_m": row.apex_m, "lambda_m": row.lambda_m}
+
+
 def thesis_trends(rows: Iterable[WalkMeasures]) -> list[Trend]:
     """The chapter-5 relations, checked on the walking runs: distance per step and Lambda grow with
     alpha_GSA at each omega_G; distance per time grows with omega_G at each alpha_GSA; the apex is

@@ -31,7 +31,7 @@ from clhero_gait_controller.response_codes import ControlAnswer
 from clhero_gait_controller.robot_geometry import LEG_SHAPES, NUMBER_OF_LEGS
 
 from .gait_study import (EXCEEDS_MOTOR, FALLS, OUTCOMES, TOO_SLOW, WALKS, Judgement, StudyTable, WalkMeasures,
-                         measure_walk, refused_run, thesis_trends)
+                         measure_walk, refused_run, table_5_11_comparison, thesis_trends)
 from .parallel_stacks import enter_job_domain, run_jobs, split
 
 PATTERN = "alternating_tripod"
@@ -228,6 +228,7 @@ def summarise(rows: Sequence[WalkMeasures], output: Path) -> dict:
         "outcomes": {outcome: sum(1 for row in rows if row.outcome == outcome) for outcome in OUTCOMES},
         "step_vs_eq_9_13": {"min": min(shares), "max": max(shares)} if shares else None,
         "trends": [asdict(trend) for trend in trends],
+        "thesis_table_5_11": table_5_11_comparison(rows),
     }
     write_json_atomically(output / "summary.json", summary)
     return summary
@@ -285,6 +286,14 @@ def main(argv: Optional[list[str]] = None) -> int:
         if summary["step_vs_eq_9_13"]:
             print(f"Distance per step against eq. 9.13 (walking runs): {100 * summary['step_vs_eq_9_13']['min']:.1f}"
                   f"-{100 * summary['step_vs_eq_9_13']['max']:.1f} %")
+        table = summary["thesis_table_5_11"]
+        if table:
+            thesis = table["thesis"]
+            print(f"At 45 deg, 1 rad/s the step is {1000 * table['distance_per_step_m']:.1f} mm, "
+                  f"{table['mujoco_step_vs_eq_9_13_pct']:+.1f} % from eq. 9.13 (apex {1000 * table['apex_m']:.1f} mm, "
+                  f"Lambda {1000 * table['lambda_m']:.1f} mm); the thesis' Adams model and its robot differed there by "
+                  f"{thesis['distance_per_step_pct']:.1f} % in the step, {thesis['apex_pct']:.1f} % in the apex and "
+                  f"{thesis['lambda_pct']:.1f} % in Lambda (table 5.11)")
         print("The thesis' relations (chapter 5):")
         for trend in summary["trends"]:
             verdict = {True: "holds", False: "does NOT hold", None: "cannot tell"}[trend["holds"]]

@@ -7,6 +7,7 @@ recorder reports why once and records nothing; the simulation runs on.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
 
@@ -18,15 +19,25 @@ from clhero_gait_controller.atomic_files import replacing
 CAMERA_DISTANCE_M = 1.4
 CAMERA_ELEVATION_DEG = -22.0
 CAMERA_AZIMUTH_DEG = 140.0
+
+
+@dataclass(frozen=True)
+class CameraView:
+    """Where the tracking camera looks from: distance [m], elevation and azimuth [deg] (MuJoCo's
+    free-camera convention: azimuth 90 looks along +y, at the robot's right side)."""
+
+    distance_m: float = CAMERA_DISTANCE_M
+    elevation_deg: float = CAMERA_ELEVATION_DEG
+    azimuth_deg: float = CAMERA_AZIMUTH_DEG
 #: Frame duration of the GIF [ms].
 GIF_FRAME_MS = 100
 
 
-def tracking_camera(model: mujoco.MjModel) -> mujoco.MjvCamera:
+def tracking_camera(model: mujoco.MjModel, view: CameraView = CameraView()) -> mujoco.MjvCamera:
     camera = mujoco.MjvCamera()
     camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
     camera.trackbodyid = model.body("base_link").id
-    camera.distance, camera.elevation, camera.azimuth = CAMERA_DISTANCE_M, CAMERA_ELEVATION_DEG, CAMERA_AZIMUTH_DEG
+    camera.distance, camera.elevation, camera.azimuth = view.distance_m, view.elevation_deg, view.azimuth_deg
     return camera
 
 
@@ -44,8 +55,8 @@ class FrameRecorder:
     Must be used from one thread (the OpenGL context belongs to the thread that made it).
     """
 
-    def __init__(self, folder: Path, period_s: float, size: tuple[int, int]) -> None:
-        self.folder, self.period_s, self.size = folder, period_s, size
+    def __init__(self, folder: Path, period_s: float, size: tuple[int, int], view: CameraView = CameraView()) -> None:
+        self.folder, self.period_s, self.size, self.view = folder, period_s, size, view
         self.frames: list[Path] = []
         self.error: Optional[str] = None
         self._renderer: Optional[mujoco.Renderer] = None
@@ -61,7 +72,7 @@ class FrameRecorder:
                 self.folder.mkdir(parents=True, exist_ok=True)
                 width, height = self.size
                 self._renderer = mujoco.Renderer(simulation.model, height=height, width=width)
-                self._camera = tracking_camera(simulation.model)
+                self._camera = tracking_camera(simulation.model, self.view)
             self._renderer.update_scene(simulation.data, camera=self._camera)
             path = self.folder / f"frame_{len(self.frames):05d}.png"
             save_png(self._renderer.render(), path)

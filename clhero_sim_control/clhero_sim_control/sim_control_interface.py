@@ -51,7 +51,7 @@ from clhero_msgs.msg import LegCommand, LegState, SimulationStatus
 from clhero_msgs.srv import SetRobotPose, StepSimulation
 
 from .actuator_control import DriveParameters
-from .rendering import FrameRecorder
+from .rendering import CAMERA_AZIMUTH_DEG, CAMERA_DISTANCE_M, CAMERA_ELEVATION_DEG, CameraView, FrameRecorder
 from .robot_model import RobotModelParameters
 from .terrain import parse_world
 from .simulation import (DEFAULT_COMMAND_TIMEOUT_S, INITIAL_POSES, OutputSchedule, RealTimePacer, RelayThrottle,
@@ -104,6 +104,7 @@ class SimNodeSettings:
     render_folder: str
     render_period: float
     render_size: tuple[int, int]
+    render_view: CameraView
     video_file: str
 
 
@@ -157,6 +158,14 @@ def declare_parameters(node: Node) -> SimNodeSettings:
         viewer=declare("viewer", False, "Open MuJoCo's live viewer (needs a display)", read_only=True),
         render_folder=declare("render_folder", "", "Write PNG frames here ('' = off)", read_only=True),
         render_period=declare("render_period_s", 0.5, "Sim time between rendered frames [s]", 0.01, 60.0),
+        render_view=CameraView(
+            declare("render_camera_distance", CAMERA_DISTANCE_M, "Tracking camera distance [m]", 0.1, 50.0,
+                    read_only=True),
+            declare("render_camera_elevation_deg", CAMERA_ELEVATION_DEG, "Tracking camera elevation [deg]", -90.0,
+                    90.0, read_only=True),
+            declare("render_camera_azimuth_deg", CAMERA_AZIMUTH_DEG,
+                    "Tracking camera azimuth [deg] (90: looking along +y, at the right side)", -360.0, 360.0,
+                    read_only=True)),
         render_size=(declare("render_width", 640, "Frame width [px]", 16, 4096, read_only=True),
                      declare("render_height", 360, "Frame height [px]", 16, 4096, read_only=True)),
         video_file=declare("render_video_file", "", "Animated GIF of the frames, written at shutdown",
@@ -203,7 +212,8 @@ class SimControlInterfaceNode(Node):
         self._rtf_window = (time.monotonic(), 0.0)
         self._measured_rtf = 0.0
         self._schedules = {name: OutputSchedule(rate) for name, rate in settings.rates.items()}
-        self._recorder = (FrameRecorder(Path(settings.render_folder), settings.render_period, settings.render_size)
+        self._recorder = (FrameRecorder(Path(settings.render_folder), settings.render_period, settings.render_size,
+                                        settings.render_view)
                           if settings.render_folder else None)
         self._legs_state_message = LegState()
         self._clock_message = Clock()

@@ -28,6 +28,9 @@ sim_control_interface:
     render_period_s: 0.5               # [s of sim time]
     render_width: 640
     render_height: 360
+    render_camera_distance: 1.4        # tracking camera [m]
+    render_camera_elevation_deg: -22.0
+    render_camera_azimuth_deg: 140.0   # front-left; 90 looks along +y, at the right side
     render_video_file: ""              # animated GIF of the frames, written at shutdown
     position_gain: 100.0               # drive PD [N m/rad]
     velocity_gain: 2.0                 # [N m s/rad]

@@ -1,0 +1,42 @@
+"""The walk report's plot shows the terrain: its height map under the trajectory and the ground
+under the chassis next to the hip height (flat floor: neither)."""
+
+from __future__ import annotations
+
+import pytest
+
+from clhero_sim_control import walk_report
+from clhero_sim_control.sim_session import LegSample, PoseSample
+from clhero_sim_control.terrain import FlatWorld, StepWorld
+
+
+@pytest.fixture
+def drawn(monkeypatch, tmp_path):
+    """plot() on a short walk across x = 0..1.2 m; the figure it would write."""
+    figures = []
+    monkeypatch.setattr(walk_report, "write_figure_atomically", lambda figure, path, dpi: figures.append(figure))
+    poses = [PoseSample(0.1 * i, 0.1 * i, 0.0, 0.15, 0.0, 0.0, 0.0) for i in range(13)]
+    legs = [LegSample(0.1 * i, (0.0,) * 6, (0.0,) * 6, (0.0,) * 6) for i in range(13)]
+
+    def draw(world):
+        walk_report.plot(tmp_path / "plot.png", poses, legs, [("alternating_tripod", 0.0, 1.2)], world=world)
+        return figures.pop()
+
+    return draw
+
+
+def test_a_terrain_is_drawn_under_the_trajectory_and_under_the_chassis(drawn):
+    figure = drawn(StepWorld(height_m=0.1, start_m=0.6))
+    trajectory, _, height = figure.axes[:3]
+    assert trajectory.collections, "no height map under the trajectory"
+    ground = [line for line in height.get_lines() if line.get_label() == "ground under the chassis centre"]
+    assert len(ground) == 1
+    heights_mm = [float(value) for value in ground[0].get_ydata()]
+    assert heights_mm == pytest.approx([0.0] * 6 + [100.0] * 7)  # onto the step at x = 0.6 m
+
+
+def test_flat_floor_draws_no_terrain(drawn):
+    figure = drawn(FlatWorld())
+    trajectory, _, height = figure.axes[:3]
+    assert not trajectory.collections
+    assert [line.get_label() for line in height.get_lines()] == ["hip height"]
