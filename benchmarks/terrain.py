@@ -73,19 +73,16 @@ def _job(index: int, share: list[TerrainCase], domain: int, output: pathlib.Path
          results) -> None:
     """A job: one fresh stack per case (the world is fixed when the simulation starts)."""
     enter_job_domain(domain)
-    import rclpy
-
     from clhero_sim_control.sim_session import SimulatedRobot
 
-    rclpy.init(args=["terrain_benchmark", "--ros-args", "--log-level", "warn"])
     try:
         for case in share:
             try:
                 results.put(("result", run_case(case, output, real_time_factor, SimulatedRobot)))
             except Exception as error:  # a stack that would not start or stand: report it, go on
                 results.put(("error", f"{case.name}: {type(error).__name__}: {error}"))
-    finally:
-        rclpy.shutdown()
+    except KeyboardInterrupt:  # Ctrl-C reaches the jobs too: each stack is closed on the way out
+        return
     results.put(("done", index))
 
 
@@ -174,8 +171,10 @@ def print_results(results: list[dict], figures: dict) -> None:
         slope, step, flat = values["steepest_slope_deg"], values["highest_step_m"], values["flat_speed_m_per_s"]
         ratios = ", ".join(f"{kind} {100 * values[f'{kind}_vs_flat_speed']:.0f} %" if values[f"{kind}_vs_flat_speed"]
                            else f"{kind} not crossed" for kind in ("uneven", "obstacles", "stairs"))
-        print(f"\n{pattern}: steepest slope climbed {f'{slope:g} deg' if slope else 'none'}, highest step "
-              f"{f'{100 * step:.0f} cm' if step else 'none'}; speed against flat ground "
+        ran = {result["group"] for result in results if result["pattern"] == pattern}
+        slope_text = f"{slope:g} deg" if slope else ("none" if "slope" in ran else "not run")
+        step_text = f"{100 * step:.0f} cm" if step else ("none" if "step" in ran else "not run")
+        print(f"\n{pattern}: steepest slope climbed {slope_text}, highest step {step_text}; speed against flat ground "
               f"({f'{flat:.3f} m/s' if flat else 'not crossed'}): {ratios}")
 
 

@@ -7,7 +7,8 @@ import time
 import pytest
 
 from clhero_gait_controller.bringup import (
-    Bringup, Profile, ProfileError, load_profile, main, process_command, profile_names, resolve_cpus)
+    Bringup, Profile, ProfileError, command_line_overrides, load_profile, main, process_command, profile_names,
+    resolve_cpus)
 
 
 def test_the_sim_profile_starts_the_whole_chain_on_sim_time():
@@ -118,7 +119,10 @@ def test_the_simulation_gets_a_cpu_of_its_own_where_there_are_two():
 
 
 def test_world_puts_the_terrain_on_the_simulation_and_a_bad_one_starts_nothing(capsys):
-    profile = load_profile("sim").with_overrides(["sim_control_interface.world=step:height_m=0.1"])
+    overrides = command_line_overrides(["command_interface.pattern_timeout_s=1.0"], "step:height_m=0.1")
+    assert overrides == ["command_interface.pattern_timeout_s=1.0", "sim_control_interface.world=step:height_m=0.1"]
+    assert command_line_overrides(["a.b=1"], None) == ["a.b=1"]
+    profile = load_profile("sim").with_overrides(overrides)
     command = process_command(profile.processes[0], profile)
     assert "world:=step:height_m=0.1" in command
     assert main(["sim", "--world", "slope:steepness=3"]) == 2

@@ -6,8 +6,10 @@ from __future__ import annotations
 import csv
 import math
 import os
+import signal
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -48,10 +50,13 @@ def test_step_climb_climbs_a_10_cm_step_and_walks_on(tmp_path):
     assert abs(math.degrees(settled.pitch)) < 10.0 and abs(math.degrees(settled.roll)) < 10.0
 
 
-def study(output, *extra: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "clhero_sim_control.gait_study_runner", "--angles", "45,60",
-                           "--velocities", "1,2", "--cycles", "2", "--output", str(output), *extra],
-                          capture_output=True, text=True, timeout=600, env=dict(os.environ))
+STUDY = [sys.executable, "-m", "clhero_sim_control.gait_study_runner", "--angles", "45,60", "--velocities", "1,2",
+         "--cycles", "2"]
+
+
+def study(output) -> subprocess.CompletedProcess:
+    return subprocess.run([*STUDY, "--output", str(output)], capture_output=True, text=True, timeout=600,
+                          env=dict(os.environ))
 
 
 def rows(path) -> dict:
@@ -60,12 +65,35 @@ def rows(path) -> dict:
                 for row in csv.DictReader(stream)}
 
 
-def test_the_gait_study_reproduces_the_flat_ground_walk_and_resumes(tmp_path):
+def interrupted_study(output) -> tuple[int, str]:
+    """The study, interrupted with Ctrl-C (SIGINT to its process group) once it has written a row."""
+    process = subprocess.Popen([*STUDY, "--output", str(output)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                               text=True, env=dict(os.environ), start_new_session=True)
+    table = output / "gait_study.csv"
+    deadline = time.monotonic() + 300.0
+    while time.monotonic() < deadline and process.poll() is None:
+        if table.exists() and len(table.read_text().splitlines()) >= 2:
+            break
+        time.sleep(0.2)
+    os.killpg(process.pid, signal.SIGINT)
+    text, _ = process.communicate(timeout=120)
+    return process.returncode, text
+
+
+def test_the_gait_study_resumes_after_ctrl_c_and_reproduces_the_flat_ground_walk(tmp_path):
     output = tmp_path / "study"
-    first = study(output)
-    assert first.returncode == 0, first.stdout + first.stderr
+    code, text = interrupted_study(output)
+    assert code == 130, text[-3000:]
+    assert "run it again with the same --output to resume" in text
+    written = rows(output / "gait_study.csv")
+    assert 1 <= len(written) < 4, text[-3000:]  # what was done before Ctrl-C is on disk, whole
+
+    resumed = study(output)
+    assert resumed.returncode == 0, resumed.stdout + resumed.stderr
+    assert f"{len(written)} already in" in resumed.stdout and f"{4 - len(written)} to walk" in resumed.stdout
     table = rows(output / "gait_study.csv")
     assert set(table) == {(45.0, 1.0), (45.0, 2.0), (60.0, 1.0), (60.0, 2.0)}
+    assert all(table[key] == row for key, row in written.items())  # nothing walked twice
     assert all(row["outcome"] == "walks" for row in table.values()), table
     baseline = table[(60.0, 1.0)]  # the main job's walk: 99-100 % of eq. 9.13 per half-step
     assert float(baseline["distance_per_step_m"]) == pytest.approx(cycloid_half_step(0.08, math.radians(60.0)),
@@ -80,20 +108,9 @@ def test_the_gait_study_reproduces_the_flat_ground_walk_and_resumes(tmp_path):
     assert 0.5 < float(baseline["cost_of_transport"]) < 3.0
     for picture in ("figures.png", "stability_region.png", "summary.json"):
         assert (output / picture).stat().st_size > 0
-    assert "distance per step grows with the ground sweep angle: holds" in first.stdout
+    assert "distance per step grows with the ground sweep angle: holds" in resumed.stdout
 
     again = study(output)
     assert again.returncode == 0, again.stderr
     assert "4 already in" in again.stdout and "0 to walk" in again.stdout
-    assert rows(output / "gait_study.csv") == table  # nothing walked again, nothing lost
-
-    lines = (output / "gait_study.csv").read_text().splitlines()
-    kept = [line for line in lines if not line.startswith("45,2,")]
-    assert len(kept) == len(lines) - 1
-    (output / "gait_study.csv").write_text("\n".join(kept) + "\n")  # as if interrupted before that run
-    resumed = study(output)
-    assert resumed.returncode == 0, resumed.stderr
-    assert "3 already in" in resumed.stdout and "1 to walk" in resumed.stdout
-    after = rows(output / "gait_study.csv")
-    assert set(after) == set(table) and after[(60.0, 1.0)] == table[(60.0, 1.0)]
-    assert after[(45.0, 2.0)]["outcome"] == "walks"
+    assert rows(output / "gait_study.csv") == table

@@ -1,5 +1,6 @@
-"""The walk report's plot shows the terrain: its height map under the trajectory and the ground
-under the chassis next to the hip height (flat floor: neither)."""
+"""The walk report puts its world on the simulation, and its plot shows the terrain: the height
+map under the trajectory and the ground under the chassis next to the hip height (flat floor:
+neither)."""
 
 from __future__ import annotations
 
@@ -40,3 +41,18 @@ def test_flat_floor_draws_no_terrain(drawn):
     trajectory, _, height = figure.axes[:3]
     assert not trajectory.collections
     assert [line.get_label() for line in height.get_lines()] == ["hip height"]
+
+
+def test_the_report_sets_the_world_and_renders_where_asked(tmp_path):
+    rendered = walk_report.simulation_overrides("c200", "slope:angle_deg=20", tmp_path, rendered=True)
+    assert rendered[:2] == ["sim_control_interface.leg_shape=c200", "sim_control_interface.world=slope:angle_deg=20"]
+    assert f"sim_control_interface.render_folder={tmp_path / 'frames'}" in rendered
+    assert walk_report.simulation_overrides("c160", "flat", tmp_path, rendered=False) == [
+        "sim_control_interface.leg_shape=c160", "sim_control_interface.world=flat"]
+
+
+def test_a_bad_world_is_refused_before_anything_starts(capsys):
+    with pytest.raises(SystemExit) as refused:
+        walk_report.main(["--world", "step:height_m=2"])
+    assert refused.value.code == 2
+    assert "--world: height_m must be within [0.005, 0.5], got 2" in capsys.readouterr().err

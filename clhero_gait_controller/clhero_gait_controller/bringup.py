@@ -309,6 +309,16 @@ def world_problem(spec: str) -> str:
     return ""
 
 
+def command_line_overrides(overrides: Sequence[str], world: Optional[str]) -> list[str]:
+    """The --set overrides, with --world as the simulation's world parameter (checked first)."""
+    if world is None:
+        return list(overrides)
+    problem = world_problem(world)
+    if problem:
+        raise ProfileError(f"--world: {problem}")
+    return [*overrides, f"{SIMULATION_PROCESS}.world={world}"]
+
+
 def main(args: Optional[list[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog="clhero_bringup", description=__doc__.split("\n")[0])
     parser.add_argument("profile", nargs="?", default="sim", help="profile name (sim, hardware) or YAML file")
@@ -319,14 +329,8 @@ def main(args: Optional[list[str]] = None) -> int:
                         help="the simulation's terrain (sim_control_interface.world): flat, slope, step, stairs, "
                              "uneven or obstacles, with parameters as kind:name=value,...")
     options = parser.parse_args(sys.argv[1:] if args is None else args)
-    overrides = list(options.overrides)
-    if options.world is not None:
-        problem = world_problem(options.world)
-        if problem:
-            print(f"clhero_bringup: --world: {problem}", file=sys.stderr)
-            return 2
-        overrides.append(f"{SIMULATION_PROCESS}.world={options.world}")
     try:
+        overrides = command_line_overrides(options.overrides, options.world)
         bringup = Bringup(load_profile(options.profile).with_overrides(overrides), options.log_dir)
     except ProfileError as error:
         print(f"clhero_bringup: {error}", file=sys.stderr)

@@ -1,14 +1,14 @@
 """gait_study: the thesis' chapter-5 study of the alternating tripod, swept in MuJoCo.
 
-    gait_study --angles 30,45,60,75,90 --velocities 0.5,1,2,3 --output output/gait_study
+    gait_study --angles 30,45,60,75,90,120 --velocities 0.5,1,2,3,5 --output output/gait_study
 
 For every (ground sweep angle, ground velocity) of the grid the real alternating_tripod pattern
 walks the simulated robot on flat ground through the whole ROS 2 chain (the `sim` profile,
-headless, at twice real time), and gait_study.py measures its steps. Grid points run
-in parallel, one simulated stack per job (each in a ROS domain of its own, next to this
-process' ROS_DOMAIN_ID; parallel_stacks.py), and every result is written at once to gait_study.csv (atomically), so
-an interrupted sweep (Ctrl-C, a crash) resumes from what it wrote when run again with the same
-output folder (--fresh starts over). At the end it writes figures.png (distance per step, apex,
+headless, at twice real time), and gait_study.py measures its steps. Grid points run in
+parallel, one simulated stack per job (each in a ROS domain of its own, next to this process'
+ROS_DOMAIN_ID; parallel_stacks.py), and every result is written at once to gait_study.csv
+(atomically), so an interrupted sweep (Ctrl-C, a crash) resumes from what it wrote when run
+again with the same output folder (--fresh starts over). At the end it writes figures.png (distance per step, apex,
 Lambda and cost of transport against the sweep angle, a line per velocity: the thesis' Figs.
 5.19-5.21), stability_region.png (Fig. 5.23: walks / too slow / exceeds the motor / falls),
 summary.json and prints the thesis' trends with what the sweep shows.
@@ -35,6 +35,8 @@ from .gait_study import (EXCEEDS_MOTOR, FALLS, OUTCOMES, TOO_SLOW, WALKS, Judgem
 from .parallel_stacks import enter_job_domain, run_jobs, split
 
 PATTERN = "alternating_tripod"
+#: The tripod's phases (states 3 and 4): each entry is the boundary between two steps.
+PHASE_STATES = (3, 4)
 #: The thesis' sweep angles and more (the contact window allows up to 207 deg), and ground
 #: velocities around its default 1 rad/s up to where the aerial speed passes the motor's.
 DEFAULT_ANGLES_DEG = (30.0, 45.0, 60.0, 75.0, 90.0, 120.0)
@@ -92,7 +94,7 @@ def walk_one(robot, angle_deg: float, velocity: float, settings: StudySettings, 
     deadline = begin + POSITIONING_ALLOWANCE_S + RUN_TIME_FACTOR * (settings.cycles + 1) * 2.0 * angle / velocity
 
     def phase_entries() -> list[float]:
-        return [entry.time for entry in robot.entries(PATTERN, since=begin) if entry.state in (3, 4)]
+        return [entry.time for entry in robot.entries(PATTERN, since=begin) if entry.state in PHASE_STATES]
 
     def tilted() -> bool:
         pose = robot.latest_pose()
@@ -108,14 +110,12 @@ def walk_one(robot, angle_deg: float, velocity: float, settings: StudySettings, 
         return refused_run(angle_deg, velocity, radius, "fell before a whole step" if fell else
                            f"{len(boundaries)} whole steps in {robot.sim_time() - begin:.0f} s",
                            FALLS if fell else TOO_SLOW)
-    if len(boundaries) < 2 * settings.cycles + 1:  # stopped early: measure the steps walked, judged by tilt
-        poses = [pose for pose in poses if pose.time <= robot.sim_time()]
     return measure_walk(angle_deg, velocity, poses, legs, boundaries, mass_kg, radius, judgement)
 
 
 def _job(index: int, points: Sequence[tuple[float, float]], domain: int, settings: StudySettings,
          results: multiprocessing.Queue) -> None:
-    """A job (parallel_stacks.py): one simulated stack in its own ROS domain walking its share of the grid."""
+    """A job (parallel_stacks.py): one stack in its own ROS domain walking its share of the grid."""
     enter_job_domain(domain)
     from .sim_session import SimulatedRobot
 
@@ -129,6 +129,8 @@ def _job(index: int, points: Sequence[tuple[float, float]], domain: int, setting
                             pin_cpus=False) as robot:
             for angle_deg, velocity in points:
                 results.put(("result", asdict(walk_one(robot, angle_deg, velocity, settings, mass))))
+    except KeyboardInterrupt:  # Ctrl-C reaches the jobs too: the stack is closed, what was done is written
+        return
     except Exception as error:  # the stack died or would not start: say so, the sweep resumes later
         results.put(("error", f"job {index}: {type(error).__name__}: {error}"))
     results.put(("done", index))
@@ -273,8 +275,8 @@ def main(argv: Optional[list[str]] = None) -> int:
     grid = [(angle, velocity) for angle in options.angles for velocity in options.velocities]
     todo = table.missing(grid)
     print(f"gait_study: {len(grid)} grid points ({len(options.angles)} sweep angles x {len(options.velocities)} "
-          f"velocities), {len(grid) - len(todo)} already in {table_path}, {len(todo)} to walk in "
-          f"{min(options.jobs, max(1, len(todo)))} parallel stacks", flush=True)
+          f"velocities), {len(grid) - len(todo)} already in {table_path}, {len(todo)} to walk"
+          + (f" in {min(options.jobs, len(todo))} parallel stacks" if todo else ""), flush=True)
     settings = StudySettings(options.cycles, options.leg_shape, output, options.real_time_factor)
     errors = run_sweep(todo, settings, options.jobs, table) if todo else []
     rows = [row for key, row in sorted(table.rows.items()) if key in {(round(a, 3), round(v, 4)) for a, v in grid}]
@@ -286,14 +288,14 @@ def main(argv: Optional[list[str]] = None) -> int:
         if summary["step_vs_eq_9_13"]:
             print(f"Distance per step against eq. 9.13 (walking runs): {100 * summary['step_vs_eq_9_13']['min']:.1f}"
                   f"-{100 * summary['step_vs_eq_9_13']['max']:.1f} %")
-        table = summary["thesis_table_5_11"]
-        if table:
-            thesis = table["thesis"]
-            print(f"At 45 deg, 1 rad/s the step is {1000 * table['distance_per_step_m']:.1f} mm, "
-                  f"{table['mujoco_step_vs_eq_9_13_pct']:+.1f} % from eq. 9.13 (apex {1000 * table['apex_m']:.1f} mm, "
-                  f"Lambda {1000 * table['lambda_m']:.1f} mm); the thesis' Adams model and its robot differed there by "
-                  f"{thesis['distance_per_step_pct']:.1f} % in the step, {thesis['apex_pct']:.1f} % in the apex and "
-                  f"{thesis['lambda_pct']:.1f} % in Lambda (table 5.11)")
+        comparison = summary["thesis_table_5_11"]
+        if comparison:
+            thesis = comparison["thesis"]
+            print(f"At 45 deg, 1 rad/s the step is {1000 * comparison['distance_per_step_m']:.1f} mm, "
+                  f"{comparison['mujoco_step_vs_eq_9_13_pct']:+.1f} % from eq. 9.13 (apex "
+                  f"{1000 * comparison['apex_m']:.1f} mm, Lambda {1000 * comparison['lambda_m']:.1f} mm); the thesis' "
+                  f"Adams model and its robot differed there by {thesis['distance_per_step_pct']:.1f} % in the step, "
+                  f"{thesis['apex_pct']:.1f} % in the apex and {thesis['lambda_pct']:.1f} % in Lambda (table 5.11)")
         print("The thesis' relations (chapter 5):")
         for trend in summary["trends"]:
             verdict = {True: "holds", False: "does NOT hold", None: "cannot tell"}[trend["holds"]]

@@ -26,6 +26,9 @@ from typing import ClassVar, Union
 
 import numpy as np
 
+#: The nearest a feature may begin ahead of the robot's start [m]: past the standing robot's front
+#: leg tips (hips 0.235 m ahead, the C reaching 0.16 m further), so it starts on flat floor.
+MIN_FEATURE_START_M = 0.45
 #: Width of the terrain features across the walking direction [m] (the robot is 0.68 m wide).
 FEATURE_WIDTH_M = 2.0
 #: Length of the flat top after a slope or the last step [m].
@@ -56,8 +59,13 @@ class FlatWorld:
         """Height of the ground surface at (x, y) [m] (the floor is at 0)."""
         return 0.0
 
+    #: The parameters' ranges, inclusive (check() refuses a world outside them).
+    RANGES: ClassVar[dict[str, tuple[float, float]]] = {}
+
     def check(self) -> None:
         """Raise ValueError when a parameter is out of its range."""
+        for name, (low, high) in self.RANGES.items():
+            _in_range(name, getattr(self, name), low, high)
 
     @property
     def goal_x_m(self) -> float:
@@ -83,11 +91,12 @@ class SlopeWorld(FlatWorld):
     def top_start_m(self) -> float:
         return self.start_m + self.length_m * math.cos(math.radians(self.angle_deg))
 
-    def check(self) -> None:
-        _in_range("angle_deg", self.angle_deg, 0.5, 60.0)
-        _in_range("length_m", self.length_m, 0.1, 10.0)
-        _in_range("friction", self.friction, 0.05, 5.0)
-        _in_range("start_m", self.start_m, 0.45, 10.0)
+    RANGES: ClassVar[dict[str, tuple[float, float]]] = {
+        "angle_deg": (0.5, 60.0),
+        "length_m": (0.1, 10.0),
+        "friction": (0.05, 5.0),
+        "start_m": (MIN_FEATURE_START_M, 10.0),
+    }
 
     def geoms(self) -> list[str]:
         angle = math.radians(self.angle_deg)
@@ -129,11 +138,12 @@ class StepWorld(FlatWorld):
     count: int = 1
     start_m: float = 0.5
 
-    def check(self) -> None:
-        _in_range("height_m", self.height_m, 0.005, 0.5)
-        _in_range("depth_m", self.depth_m, 0.05, 10.0)
-        _in_range("count", self.count, 1, 20)
-        _in_range("start_m", self.start_m, 0.45, 10.0)
+    RANGES: ClassVar[dict[str, tuple[float, float]]] = {
+        "height_m": (0.005, 0.5),
+        "depth_m": (0.05, 10.0),
+        "count": (1, 20),
+        "start_m": (MIN_FEATURE_START_M, 10.0),
+    }
 
     def _treads(self) -> list[tuple[float, float, float]]:
         """(begin x, end x, top height) of each tread; the last is a landing PLATEAU_LENGTH_M deep."""
@@ -191,14 +201,18 @@ class UnevenWorld(FlatWorld):
     ramp_m: float = 0.3
     start_m: float = 0.5
 
+    RANGES: ClassVar[dict[str, tuple[float, float]]] = {
+        "amplitude_m": (0.001, 0.3),
+        "seed": (0, 2 ** 31 - 1),
+        "length_m": (0.5, 20.0),
+        "cell_m": (0.01, 0.5),
+        "smoothing_cells": (0, 20),
+        "start_m": (MIN_FEATURE_START_M, 10.0),
+    }
+
     def check(self) -> None:
-        _in_range("amplitude_m", self.amplitude_m, 0.001, 0.3)
-        _in_range("seed", self.seed, 0, 2 ** 31 - 1)
-        _in_range("length_m", self.length_m, 0.5, 20.0)
-        _in_range("cell_m", self.cell_m, 0.01, 0.5)
-        _in_range("smoothing_cells", self.smoothing_cells, 0, 20)
+        super().check()
         _in_range("ramp_m", self.ramp_m, 0.0, self.length_m / 2)
-        _in_range("start_m", self.start_m, 0.45, 10.0)
 
     @property
     def grid_shape(self) -> tuple[int, int]:
@@ -273,13 +287,14 @@ class ObstaclesWorld(FlatWorld):
     length_m: float = 2.5
     start_m: float = 0.6
 
-    def check(self) -> None:
-        _in_range("count", self.count, 0, 500)
-        _in_range("max_height_m", self.max_height_m, 0.002, 0.3)
-        _in_range("size_m", self.size_m, 0.01, 1.0)
-        _in_range("seed", self.seed, 0, 2 ** 31 - 1)
-        _in_range("length_m", self.length_m, 0.2, 20.0)
-        _in_range("start_m", self.start_m, 0.45, 10.0)
+    RANGES: ClassVar[dict[str, tuple[float, float]]] = {
+        "count": (0, 500),
+        "max_height_m": (0.002, 0.3),
+        "size_m": (0.01, 1.0),
+        "seed": (0, 2 ** 31 - 1),
+        "length_m": (0.2, 20.0),
+        "start_m": (MIN_FEATURE_START_M, 10.0),
+    }
 
     def boxes(self) -> list[tuple[float, float, float, float, float]]:
         """(x, y, yaw [rad], half size, height) of each box."""

@@ -141,17 +141,24 @@ PROFILE_STACKS = {"sim": "MuJoCo", "hil": "MuJoCo behind emulated EPOS2 on CAN, 
 UNRENDERED_PROFILES = ("hil",)
 
 
+def simulation_overrides(leg_shape: str, world_text: str, output: Path, rendered: bool) -> list[str]:
+    """The simulation's parameters for the report: legs, world and (if rendered) the frames."""
+    overrides = [f"sim_control_interface.leg_shape={leg_shape}", f"sim_control_interface.world={world_text}"]
+    if rendered:
+        overrides += [f"sim_control_interface.render_folder={output / 'frames'}",
+                      "sim_control_interface.render_period_s=0.5", "sim_control_interface.render_width=480",
+                      "sim_control_interface.render_height=270",
+                      f"sim_control_interface.render_video_file={output / 'walk.gif'}"]
+    return overrides
+
+
 def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "sim", world_text: str = "flat") -> int:
     world = parse_world(world_text)
     wall_start = time.monotonic()
     output.mkdir(parents=True, exist_ok=True)
     frames = output / "frames"
     shutil.rmtree(frames, ignore_errors=True)
-    overrides = [f"sim_control_interface.leg_shape={leg_shape}", f"sim_control_interface.world={world_text}"]
-    if profile not in UNRENDERED_PROFILES:
-        overrides += [f"sim_control_interface.render_folder={frames}", "sim_control_interface.render_period_s=0.5",
-                      "sim_control_interface.render_width=480", "sim_control_interface.render_height=270",
-                      f"sim_control_interface.render_video_file={output / 'walk.gif'}"]
+    overrides = simulation_overrides(leg_shape, world_text, output, rendered=profile not in UNRENDERED_PROFILES)
     rclpy.init(args=["walk_report", "--ros-args", "--log-level", "warn"])
     phases: list[tuple[str, float, float]] = []
     report: dict = {}
