@@ -111,7 +111,9 @@ def test_legs_state_carries_si_values_and_the_current(rig):
     assert list(state.pos) == pytest.approx([1.0] * 6, abs=1e-3) and len(state.current) == 6
     rig.velocity(2.0)
     assert wait_for(lambda: all(abs(v - 2.0) < 0.03 for v in rig.latest().vel))
-    assert rig.model.velocities == pytest.approx([2.0] * 6, abs=0.03)  # mirrored legs turn the right way too
+    # mirrored legs turn the right way too (the model's legs, sampled apart from legs_state, may be
+    # mid-transient on a loaded machine: wait for them as well)
+    assert wait_for(lambda: rig.model.velocities == pytest.approx([2.0] * 6, abs=0.03))
     stamps = [rc.stamp_seconds(message.header.stamp) for message in rig.states[-10:]]
     assert all(later > earlier for earlier, later in zip(stamps, stamps[1:]))
 
