@@ -53,8 +53,15 @@ def test_a_steady_walk_measures_its_step_apex_lambda_speed_and_energy():
 
 def test_steps_are_measured_between_the_boundaries_not_over_the_whole_record():
     poses, legs, boundaries = synthetic_walk(steps=6)
+    # after the counted steps the robot stops, tips over and its drives strain: none of it counts
+    end = poses[-1]
+    poses += [replace(end, time=end.time + 0.1 * index, pitch=math.radians(60.0)) for index in range(1, 20)]
+    legs += [LegSample(end.time + 0.1 * index, (0.0,) * 6, (0.0,) * 6, (7.0,) * 6) for index in range(1, 20)]
     measures = measure_walk(ANGLE_DEG, VELOCITY, poses, legs, boundaries[1:4], MASS, RADIUS)
     assert measures.steps == 2 and measures.distance_per_step_m == pytest.approx(0.16, rel=5e-3)
+    assert measures.outcome == WALKS and measures.max_tilt_deg == pytest.approx(0.0)
+    assert measures.average_speed_m_per_s == pytest.approx(0.16 / PHASE_S, rel=5e-3)
+    assert measures.peak_torque_nm == pytest.approx(2.0)
 
 
 def test_energy_counts_braking_work_too():
