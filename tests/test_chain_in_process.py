@@ -13,6 +13,7 @@ from clhero_gait_controller.clhero_robot import ClheroRobot
 from clhero_gait_controller.fsm import PatternStatus
 from clhero_gait_controller.pattern_args import ArgSpec
 from clhero_gait_controller.patterns import check_mode
+from clhero_gait_controller.patterns.common import move_and_wait
 from clhero_gait_controller.robot_geometry import ALL_LEGS
 from clhero_msgs.msg import ArgDeclaration, LegState, PatternState
 from clhero_msgs.srv import GaitPatternControl, LegCommandRequest, RegisterGaitPattern
@@ -311,3 +312,30 @@ def test_patterns_register_again_with_a_restarted_manager(chain, ros_context):
                              and "spinner" in s.registered_patterns, 15.0)
     assert c.start("spinner").ok
     assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [1.0] * 6, 5.0)
+
+
+def make_slow_mover(context, give_up_after_s: float) -> ClheroRobot:
+    """State 1 sends leg 1 half a turn at 0.05 rad/s (a minute's move) and waits for it, giving up
+    after give_up_after_s; state 2 holds."""
+    robot = ClheroRobot("slow_mover", args=[ArgSpec("gain", "float", 1.0, 0.0, 2.0)], context=context)
+    robot.attach_state(1, lambda r: move_and_wait(r, {1: (math.pi, 0.05)}, math.radians(2.0), next_state=2,
+                                                  give_up_after_s=give_up_after_s), initial=True)
+    robot.attach_state(2, lambda r: move_and_wait(r, {}, math.radians(2.0), next_state=None))
+    robot.buffer_commands(True)
+    return robot
+
+
+@pytest.mark.parametrize("give_up_after_s", [0.6, math.inf])
+def test_a_state_waiting_for_a_leg_gives_up_after_its_time(chain, ros_context, give_up_after_s):
+    robot = make_slow_mover(ros_context, give_up_after_s)
+    chain.add_patterns(robot)
+    assert chain.commander.wait_for_patterns(["slow_mover"], 15.0)
+    assert chain.commander.start("slow_mover").ok
+    started = time.monotonic()
+    if math.isfinite(give_up_after_s):  # the leg is nowhere near pi when the state ends
+        assert chain.commander.wait_for_status(lambda s: s.active_state == 2, 5.0)
+        assert give_up_after_s - 0.3 <= time.monotonic() - started <= give_up_after_s + 1.5
+        assert positions(chain)[0] < 0.2
+    else:
+        time.sleep(2.0)
+        assert chain.commander.status().active_state == 1
