@@ -51,6 +51,22 @@ def test_step_climb_climbs_a_10_cm_step_and_walks_on(tmp_path):
 
 
 #: Four points well inside the walking region (at 45 deg, 2 rad/s the swing is at the edge of keeping up).
+def test_step_climb_keeps_its_phases_going_against_a_wall(tmp_path):
+    """A 30 cm wall (above the hips) holds the swinging front legs: each phase ends after
+    phase_timeout_factor (2) times its nominal 0.4 s, so the gait never stalls on a held leg."""
+    world = StepWorld(height_m=0.3)
+    with simulated_stack(tmp_path, REAL_TIME_FACTOR, stand=True,
+                         overrides=[f"sim_control_interface.world={world_spec(world)}"]) as robot:
+        begin = robot.start_pattern("step_climb")
+        assert robot.wait_sim_time(20.0)
+        phases = [entry.time - begin for entry in robot.entries("step_climb", since=begin) if entry.state >= 3]
+        robot.orders.stop("step_climb")
+        assert robot.latest_pose().x < world.start_m  # it did not climb the wall
+    assert len(phases) >= 15, phases  # at most 0.8 s each, and some shorter
+    assert phases[-1] > 17.0, phases  # still cycling at the end
+    assert all(later - earlier <= 0.8 + 0.3 for earlier, later in zip(phases[4:], phases[5:])), phases
+
+
 STUDY = [sys.executable, "-m", "clhero_sim_control.gait_study_runner", "--angles", "45,60", "--velocities", "0.5,1",
          "--cycles", "2"]
 
