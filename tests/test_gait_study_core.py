@@ -167,3 +167,9 @@ def test_table_5_11_is_set_against_the_step_at_its_point():
     assert comparison["thesis"]["distance_per_step_pct"] == pytest.approx(13.34041)
     assert table_5_11_comparison([replace(walked, ground_angle_deg=60.0)]) is None
     assert table_5_11_comparison([replace(walked, outcome=FALLS)]) is None
+
+
+def test_a_walk_without_a_whole_step_on_record_is_too_slow_not_an_error():
+    poses, legs, boundaries = synthetic_walk()
+    assert measure_walk(ANGLE_DEG, VELOCITY, [], legs, boundaries, MASS, RADIUS).outcome == TOO_SLOW
+    assert measure_walk(ANGLE_DEG, VELOCITY, poses, legs, boundaries[:1], MASS, RADIUS).note == "no whole step recorded"

@@ -54,8 +54,10 @@ class Judgement:
     max_saturated_share: float = 0.05
     #: |torque| within this of the peak counts as saturated [N m].
     saturation_margin_nm: float = 0.05
-    #: Turning more than this per metre walked = not straight [deg/m].
+    #: Turning more than this per metre walked = not straight [deg/m]; a walk shorter than
+    #: min_distance_for_heading_m has no heading rate (not straight).
     max_heading_change_deg_per_m: float = 5.0
+    min_distance_for_heading_m: float = 0.05
 
 
 @dataclass(frozen=True)
@@ -123,9 +125,9 @@ def measure_walk(ground_angle_deg: float, ground_velocity: float, poses: Sequenc
     aerial = air_velocity(angle, ground_velocity)
     begin, end = boundaries[0], boundaries[-1]
     window = [pose for pose in poses if begin <= pose.time <= end]
-    tilt = max(max(abs(pose.roll), abs(pose.pitch)) for pose in (window or poses))
     if len(boundaries) < 2 or len(window) < 2:
         return refused_run(ground_angle_deg, ground_velocity, leg_radius_m, "no whole step recorded", TOO_SLOW)
+    tilt = max(max(abs(pose.roll), abs(pose.pitch)) for pose in window)
     distances, apexes, lambdas = [], [], []
     for step_begin, step_end in zip(boundaries, boundaries[1:]):
         inside = [pose for pose in window if step_begin <= pose.time <= step_end]
@@ -153,7 +155,7 @@ def measure_walk(ground_angle_deg: float, ground_velocity: float, poses: Sequenc
                  if torques else 0.0)
     distance_per_step = sum(distances) / len(distances) if distances else math.nan
     speed = along / duration if duration > 0.0 else math.nan
-    per_metre = heading_change / along if along > 0.05 else math.inf
+    per_metre = heading_change / along if along > judgement.min_distance_for_heading_m else math.inf
     straight = per_metre <= judgement.max_heading_change_deg_per_m
     cost_of_transport = energy / (mass_kg * GRAVITY_M_PER_S2 * along) if along > 0.0 else math.nan
     measures = WalkMeasures(

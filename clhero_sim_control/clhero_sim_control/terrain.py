@@ -35,6 +35,10 @@ FEATURE_WIDTH_M = 2.0
 PLATEAU_LENGTH_M = 1.5
 #: Thickness of the slope's box below its surface [m].
 SLOPE_THICKNESS_M = 0.05
+#: A walk is across a feature when the chassis centre is this far onto its top (or this far
+#: before the end of a rough field) [m]; on flat floor, at FLAT_GOAL_X_M.
+ACROSS_M = 0.5
+FLAT_GOAL_X_M = 1.5
 #: Attributes shared by every terrain geom: collides with legs (bit 1) and chassis (bit 2).
 TERRAIN_COLLISION = 'contype="0" conaffinity="3" condim="3"'
 
@@ -48,6 +52,8 @@ class FlatWorld:
     """The floor plane alone."""
 
     kind: ClassVar[str] = "flat"
+    #: The parameters' ranges, inclusive (check() refuses a world outside them).
+    RANGES: ClassVar[dict[str, tuple[float, float]]] = {}
 
     def geoms(self) -> list[str]:
         return []
@@ -59,9 +65,6 @@ class FlatWorld:
         """Height of the ground surface at (x, y) [m] (the floor is at 0)."""
         return 0.0
 
-    #: The parameters' ranges, inclusive (check() refuses a world outside them).
-    RANGES: ClassVar[dict[str, tuple[float, float]]] = {}
-
     def check(self) -> None:
         """Raise ValueError when a parameter is out of its range."""
         for name, (low, high) in self.RANGES.items():
@@ -70,7 +73,7 @@ class FlatWorld:
     @property
     def goal_x_m(self) -> float:
         """Where a walk across this world is done (past its feature) [m of world x]."""
-        return 1.5
+        return FLAT_GOAL_X_M
 
 
 @dataclass(frozen=True)
@@ -82,6 +85,12 @@ class SlopeWorld(FlatWorld):
     length_m: float = 1.2
     friction: float = 0.9
     start_m: float = 0.6
+    RANGES: ClassVar[dict[str, tuple[float, float]]] = {
+        "angle_deg": (0.5, 60.0),
+        "length_m": (0.1, 10.0),
+        "friction": (0.05, 5.0),
+        "start_m": (MIN_FEATURE_START_M, 10.0),
+    }
 
     @property
     def top_height_m(self) -> float:
@@ -90,13 +99,6 @@ class SlopeWorld(FlatWorld):
     @property
     def top_start_m(self) -> float:
         return self.start_m + self.length_m * math.cos(math.radians(self.angle_deg))
-
-    RANGES: ClassVar[dict[str, tuple[float, float]]] = {
-        "angle_deg": (0.5, 60.0),
-        "length_m": (0.1, 10.0),
-        "friction": (0.05, 5.0),
-        "start_m": (MIN_FEATURE_START_M, 10.0),
-    }
 
     def geoms(self) -> list[str]:
         angle = math.radians(self.angle_deg)
@@ -125,7 +127,7 @@ class SlopeWorld(FlatWorld):
 
     @property
     def goal_x_m(self) -> float:
-        return self.top_start_m + 0.5
+        return self.top_start_m + ACROSS_M
 
 
 @dataclass(frozen=True)
@@ -137,7 +139,6 @@ class StepWorld(FlatWorld):
     depth_m: float = PLATEAU_LENGTH_M
     count: int = 1
     start_m: float = 0.5
-
     RANGES: ClassVar[dict[str, tuple[float, float]]] = {
         "height_m": (0.005, 0.5),
         "depth_m": (0.05, 10.0),
@@ -173,7 +174,7 @@ class StepWorld(FlatWorld):
     @property
     def goal_x_m(self) -> float:
         begin, _, _ = self._treads()[-1]
-        return begin + 0.5
+        return begin + ACROSS_M
 
 
 @dataclass(frozen=True)
@@ -200,7 +201,6 @@ class UnevenWorld(FlatWorld):
     smoothing_cells: int = 3
     ramp_m: float = 0.3
     start_m: float = 0.5
-
     RANGES: ClassVar[dict[str, tuple[float, float]]] = {
         "amplitude_m": (0.001, 0.3),
         "seed": (0, 2 ** 31 - 1),
@@ -272,7 +272,7 @@ class UnevenWorld(FlatWorld):
 
     @property
     def goal_x_m(self) -> float:
-        return self.start_m + self.length_m - 0.5
+        return self.start_m + self.length_m - ACROSS_M
 
 
 @dataclass(frozen=True)
@@ -286,7 +286,6 @@ class ObstaclesWorld(FlatWorld):
     seed: int = 1
     length_m: float = 2.5
     start_m: float = 0.6
-
     RANGES: ClassVar[dict[str, tuple[float, float]]] = {
         "count": (0, 500),
         "max_height_m": (0.002, 0.3),

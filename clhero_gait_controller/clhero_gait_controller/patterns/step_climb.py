@@ -1,14 +1,16 @@
 """step_climb: a wave gait for climbing a step (beyond the thesis, which names stair climbing as
 future work, 12.2).
 
-The alternating tripod keeps three legs on the ground, two on one side: crossing an edge, the
-robot rolls onto the side with one leg and the front lifts unevenly. This gait moves the legs in
-side pairs (front 5-6, middle 3-4, rear 1-2) and swings one pair at a time, front first, so four
-legs push at every moment and the left and right legs of a pair meet the edge together. Each
-leg sweeps ground_angle on the ground over two phases (two thirds of a cycle, half the sweep in
-each) and the rest of the circle in the third, so the aerial speed is twice the tripod's for
-the same args (declared as a constraint). In MuJoCo it climbs higher steps than the alternating
-tripod (README, terrain benchmark); on flat ground it walks at two thirds of the tripod's speed.
+In front of a step higher than 10 cm the alternating tripod stands still: a swinging front leg
+is held by the riser and the closed-loop phase waits for it; and with three legs on the ground,
+two on one side, it rolls as it crosses an edge. This gait moves the legs in side pairs (front
+5-6, middle 3-4, rear 1-2) and swings one pair at a time, front first, so four legs push at
+every moment and the left and right legs of a pair meet the edge together; a phase that waits
+too long ends anyway. Each leg sweeps ground_angle on the ground over two phases (two thirds of
+a cycle, half the sweep in each) and the rest of the circle in the third, so the aerial speed is
+twice the tripod's for the same args (declared as a constraint). In MuJoCo it climbs 16 cm
+steps (README, terrain benchmark; docs/design-notes.md §11); on flat ground it is slower than
+the tripod (0.085 against 0.148 m/s) and rocks.
 
 States: 1 stand up; 2 legs positioning (front pair forward to its take-off angle, middle pair
 standing at 0, rear pair back to its landing angle); 3 front pair aerial; 4 middle pair aerial;
