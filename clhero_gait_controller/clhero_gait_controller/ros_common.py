@@ -135,6 +135,8 @@ def spin_nodes(nodes: Sequence[Node], keep_running: Callable[[], bool] = lambda:
             except (KeyboardInterrupt, ExternalShutdownException):
                 raise
             except Exception as error:  # a faulty callback must not take the node down
+                if not context.ok():
+                    break  # shutting down: a callback caught mid-publish by the shutdown is no fault
                 nodes[0].get_logger().error(f"callback raised {type(error).__name__}: {error}")
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
