@@ -173,3 +173,14 @@ def test_a_walk_without_a_whole_step_on_record_is_too_slow_not_an_error():
     poses, legs, boundaries = synthetic_walk()
     assert measure_walk(ANGLE_DEG, VELOCITY, [], legs, boundaries, MASS, RADIUS).outcome == TOO_SLOW
     assert measure_walk(ANGLE_DEG, VELOCITY, poses, legs, boundaries[:1], MASS, RADIUS).note == "no whole step recorded"
+
+
+def test_the_command_refuses_a_foreign_csv_even_to_start_afresh(tmp_path, capsys):
+    from clhero_sim_control import gait_study_runner
+
+    (tmp_path / "gait_study.csv").write_text("a,b\n1,2\n")
+    for extra in ([], ["--fresh"]):
+        with pytest.raises(SystemExit) as refused:
+            gait_study_runner.main(["--output", str(tmp_path), "--angles", "60", "--velocities", "1", *extra])
+        assert refused.value.code == 2 and "is not a gait study table" in capsys.readouterr().err
+    assert (tmp_path / "gait_study.csv").read_text() == "a,b\n1,2\n"

@@ -218,8 +218,8 @@ class StudyTable:
         with self.path.open(newline="") as stream:
             reader = csv.DictReader(stream)
             if tuple(reader.fieldnames or ()) != COLUMNS:
-                raise ValueError(f"{self.path} is not a gait study table (columns differ); move it away or "
-                                 "start afresh with --fresh")
+                raise ValueError(f"{self.path} is not a gait study table (its columns differ): move it away or "
+                                 "choose another output folder")
             for row in reader:
                 measures = WalkMeasures(**{name: _parse(name, row[name]) for name in COLUMNS})
                 self.rows[measures.key] = measures

@@ -266,12 +266,12 @@ def main(argv: Optional[list[str]] = None) -> int:
         parser.error("--cycles and --jobs must be at least 1")
     output = options.output.resolve()
     table_path = output / "gait_study.csv"
-    if options.fresh and table_path.exists():
-        table_path.unlink()
     try:
-        table = StudyTable(table_path).load()
+        table = StudyTable(table_path).load()  # a file that is not a study table is never overwritten
     except ValueError as error:
         parser.error(str(error))
+    if options.fresh:
+        table = StudyTable(table_path)
     grid = [(angle, velocity) for angle in options.angles for velocity in options.velocities]
     todo = table.missing(grid)
     print(f"gait_study: {len(grid)} grid points ({len(options.angles)} sweep angles x {len(options.velocities)} "
