@@ -47,7 +47,9 @@ def test_step_climb_climbs_a_10_cm_step_and_walks_on(tmp_path):
     assert result.reached and not result.fell, result
     assert result.end.x >= world.start_m + 0.5  # the whole chassis on the step, and beyond
     assert settled.z == pytest.approx(world.height_m + STANDING_HIP_HEIGHT_M, abs=0.03)
-    assert abs(math.degrees(settled.pitch)) < 10.0 and abs(math.degrees(settled.roll)) < 10.0
+    # on the top, upright; halted mid-wave the body keeps the wave's pitch (up to about 20 deg on
+    # level ground, docs/design-notes.md §11)
+    assert abs(math.degrees(settled.pitch)) < 25.0 and abs(math.degrees(settled.roll)) < 10.0
 
 
 #: Four points well inside the walking region (at 45 deg, 2 rad/s the swing is at the edge of keeping up).
