@@ -20,7 +20,9 @@ pytestmark = pytest.mark.slow
 
 def test_the_tripod_walks_on_hil_as_far_per_half_step_as_on_sim(tmp_path):
     cycles = 10
-    with SimulatedRobot(real_time_factor=0.0, log_dir=tmp_path / "sim") as robot:
+    # the reference at 2x: as fast as possible the patterns can fall behind on a loaded machine,
+    # and late phase switches lengthen the step (the swinging tripod pushes on)
+    with SimulatedRobot(real_time_factor=2.0, log_dir=tmp_path / "sim") as robot:
         robot.stand_up()
         reference = robot.walk(cycles)
     port = free_port()
