@@ -196,7 +196,11 @@ class ArcMethod:
     def __post_init__(self) -> None:
         self._shares: Optional[list[float]] = None
         self._last_stamp: Optional[float] = None
-        self._rows = rigid_body_rows(self.hip_positions)  # built once: the method runs at the leg-state rate
+
+    @cached_property
+    def rows(self) -> np.ndarray:
+        """rigid_body_rows of the hips, built once (the method runs at the leg-state rate)."""
+        return rigid_body_rows(self.hip_positions)
 
     def reset(self) -> None:
         self._shares, self._last_stamp = None, None
@@ -230,5 +234,5 @@ class ArcMethod:
             return BodyVelocity.at_rest()
         speeds = [hip_speed(rate, depth, share * self.supported_weight_n / self.leg_stiffness_n_per_m)
                   if share > 0.0 else 0.0 for rate, depth, share in zip(velocities, depths, shares)]
-        twist, rms = solve_twist(self._rows, speeds, shares, self.sideways_row_weight)
+        twist, rms = solve_twist(self.rows, speeds, shares, self.sideways_row_weight)
         return BodyVelocity(float(twist[0]), float(twist[1]), float(twist[2]), tuple(shares), rms, True)

@@ -127,7 +127,7 @@ def measure_walk(ground_angle_deg: float, ground_velocity: float, poses: Sequenc
     window = [pose for pose in poses if begin <= pose.time <= end]
     if len(boundaries) < 2 or len(window) < 2:
         return refused_run(ground_angle_deg, ground_velocity, leg_radius_m, "no whole step recorded", TOO_SLOW)
-    tilt = max(max(abs(pose.roll), abs(pose.pitch)) for pose in window)
+    tilt = max(pose.tilt for pose in window)
     distances, apexes, lambdas = [], [], []
     for step_begin, step_end in zip(boundaries, boundaries[1:]):
         inside = [pose for pose in window if step_begin <= pose.time <= step_end]

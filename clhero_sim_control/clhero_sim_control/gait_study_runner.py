@@ -31,7 +31,7 @@ from clhero_gait_controller.response_codes import ControlAnswer
 from clhero_gait_controller.robot_geometry import LEG_SHAPES, NUMBER_OF_LEGS
 
 from .gait_study import (EXCEEDS_MOTOR, FALLS, OUTCOMES, TOO_SLOW, WALKS, Judgement, StudyTable, WalkMeasures,
-                         measure_walk, refused_run, table_5_11_comparison, thesis_trends)
+                         grid_key, measure_walk, refused_run, table_5_11_comparison, thesis_trends)
 from .parallel_stacks import enter_job_domain, run_jobs, split
 
 PATTERN = "alternating_tripod"
@@ -98,7 +98,7 @@ def walk_one(robot, angle_deg: float, velocity: float, settings: StudySettings, 
 
     def tilted() -> bool:
         pose = robot.latest_pose()
-        return pose is not None and max(abs(pose.roll), abs(pose.pitch)) > judgement.max_tilt_rad
+        return pose is not None and pose.tilt > judgement.max_tilt_rad
 
     robot.wait_until(lambda: len(phase_entries()) >= needed or robot.sim_time() >= deadline or tilted(),
                      RUN_WALL_TIMEOUT_S)
@@ -106,7 +106,7 @@ def walk_one(robot, angle_deg: float, velocity: float, settings: StudySettings, 
     poses, legs, _ = robot.observer.snapshot()
     boundaries = phase_entries()[2:needed]
     if len(boundaries) < 2:
-        fell = bool(poses) and max(max(abs(p.roll), abs(p.pitch)) for p in poses) > judgement.max_tilt_rad
+        fell = bool(poses) and max(pose.tilt for pose in poses) > judgement.max_tilt_rad
         return refused_run(angle_deg, velocity, radius, "fell before a whole step" if fell else
                            f"{len(boundaries)} whole steps in {robot.sim_time() - begin:.0f} s",
                            FALLS if fell else TOO_SLOW)
@@ -279,7 +279,8 @@ def main(argv: Optional[list[str]] = None) -> int:
           + (f" in {min(options.jobs, len(todo))} parallel stacks" if todo else ""), flush=True)
     settings = StudySettings(options.cycles, options.leg_shape, output, options.real_time_factor)
     errors = run_sweep(todo, settings, options.jobs, table) if todo else []
-    rows = [row for key, row in sorted(table.rows.items()) if key in {(round(a, 3), round(v, 4)) for a, v in grid}]
+    in_grid = {grid_key(*point) for point in grid}
+    rows = [row for key, row in sorted(table.rows.items()) if key in in_grid]
     if rows:
         plot_figures(output / "figures.png", rows)
         plot_stability_region(output / "stability_region.png", rows)

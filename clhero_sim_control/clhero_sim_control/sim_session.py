@@ -77,6 +77,11 @@ class PoseSample:
         cos_yaw, sin_yaw = math.cos(self.yaw), math.sin(self.yaw)
         return dx * cos_yaw + dy * sin_yaw, -dx * sin_yaw + dy * cos_yaw
 
+    @property
+    def tilt(self) -> float:
+        """How far the chassis leans [rad]: the larger of |roll| and |pitch|."""
+        return max(abs(self.roll), abs(self.pitch))
+
 
 @dataclass(frozen=True)
 class LegSample:
@@ -550,9 +555,6 @@ class SimulatedRobot:
         def poses_since() -> list[PoseSample]:
             return [pose for pose in list(self.observer.poses) if pose.time >= begin]
 
-        def tilt(pose: PoseSample) -> float:
-            return max(abs(pose.roll), abs(pose.pitch))
-
         def stuck(now: PoseSample) -> bool:
             if now.time - begin < stall_s:
                 return False
@@ -561,13 +563,13 @@ class SimulatedRobot:
 
         def over() -> bool:
             now = self.latest_pose()
-            return now.time >= deadline or now.x >= goal_x or tilt(now) > max_tilt_rad or stuck(now)
+            return now.time >= deadline or now.x >= goal_x or now.tilt > max_tilt_rad or stuck(now)
 
         self.wait_until(over, timeout, period=0.1)
         self.orders.stop(pattern)
         walked = poses_since() or [start]
         end = walked[-1]
-        largest_tilt = max(tilt(pose) for pose in walked)
+        largest_tilt = max(pose.tilt for pose in walked)
         return CrossingResult(pattern, goal_x, end.x >= goal_x, largest_tilt > max_tilt_rad, start, end, largest_tilt)
 
     def describe(self, pattern: str) -> str:

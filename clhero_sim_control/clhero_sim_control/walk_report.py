@@ -158,7 +158,8 @@ def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "s
     output.mkdir(parents=True, exist_ok=True)
     frames = output / "frames"
     shutil.rmtree(frames, ignore_errors=True)
-    overrides = simulation_overrides(leg_shape, world_text, output, rendered=profile not in UNRENDERED_PROFILES)
+    rendered = profile not in UNRENDERED_PROFILES
+    overrides = simulation_overrides(leg_shape, world_text, output, rendered)
     rclpy.init(args=["walk_report", "--ros-args", "--log-level", "warn"])
     phases: list[tuple[str, float, float]] = []
     report: dict = {}
@@ -209,7 +210,7 @@ def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "s
         if rclpy.ok():
             rclpy.shutdown()
     snapshot = pick_snapshot(frames, output, phases)
-    print_report(report, output, snapshot, rendered=profile not in UNRENDERED_PROFILES)
+    print_report(report, output, snapshot, rendered)
     return 0
 
 

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from ..angles import TWO_PI
 from ..clhero_robot import ClheroRobot
-from ..gait_math import MAX_GROUND_ANGLE
+from ..gait_math import MAX_GROUND_ANGLE, TripodPhases
 from ..pattern_args import ArgConstraint, ArgSpec
 from ..pattern_host import pattern_main
 from ..robot_geometry import FRONT_PAIR, MAX_LEG_VELOCITY, MIDDLE_PAIR, REAR_PAIR
@@ -67,7 +67,8 @@ def phase_moves(swinging: int, ground_angle: float, ground_velocity: float) -> d
     """{leg: (target, velocity)} of the phase in which SWING_ORDER[swinging] swings: it goes from
     its take-off angle round to its landing angle; the pair that swung last goes from its landing
     angle to 0, the one before it from 0 to its take-off angle."""
-    take_off, landing = 0.5 * ground_angle, TWO_PI - 0.5 * ground_angle
+    window = TripodPhases(ground_angle, ground_velocity)  # the tripod's contact window
+    take_off, landing = window.take_off_angle, window.landing_angle
     just_landed = SWING_ORDER[(swinging - 1) % len(SWING_ORDER)]
     mid_stance = SWING_ORDER[(swinging - 2) % len(SWING_ORDER)]
     moves = {leg: (landing, air_velocity(ground_angle, ground_velocity)) for leg in SWING_ORDER[swinging]}
@@ -85,9 +86,10 @@ def positioning_moves(ground_angle: float, ground_velocity: float) -> dict[int, 
     """State 2 from standing: the first pair to swing forward to its take-off angle, the last back
     (at twice the speed) to its landing angle, the middle one at 0."""
     first, middle, last = SWING_ORDER
-    moves = {leg: (0.5 * ground_angle, ground_velocity) for leg in first}
+    window = TripodPhases(ground_angle, ground_velocity)
+    moves = {leg: (window.take_off_angle, ground_velocity) for leg in first}
     moves.update({leg: (0.0, ground_velocity) for leg in middle})
-    moves.update({leg: (TWO_PI - 0.5 * ground_angle, -2.0 * ground_velocity) for leg in last})
+    moves.update({leg: (window.landing_angle, -2.0 * ground_velocity) for leg in last})
     return moves
 
 
