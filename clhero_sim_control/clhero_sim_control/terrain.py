@@ -297,6 +297,11 @@ class ObstaclesWorld(FlatWorld):
 
     def boxes(self) -> list[tuple[float, float, float, float, float]]:
         """(x, y, yaw [rad], half size, height) of each box."""
+        return list(self._boxes)
+
+    @cached_property
+    def _boxes(self) -> tuple[tuple[float, float, float, float, float], ...]:
+        """Drawn once per world: ground_height asks for them at every point it is given."""
         generator = np.random.default_rng(self.seed)
         half_width = 0.5 * FEATURE_WIDTH_M * 0.5  # within the robot's lane and its neighbours
         boxes = []
@@ -307,7 +312,7 @@ class ObstaclesWorld(FlatWorld):
             half = 0.5 * self.size_m * generator.uniform(0.5, 1.0)
             height = self.max_height_m * generator.uniform(0.4, 1.0)
             boxes.append((x, y, yaw, half, height))
-        return boxes
+        return tuple(boxes)
 
     def geoms(self) -> list[str]:
         return [f'<geom name="obstacle_{index}" type="box" size="{_vector((half, half, 0.5 * height))}" '
@@ -316,7 +321,7 @@ class ObstaclesWorld(FlatWorld):
 
     def ground_height(self, x: float, y: float) -> float:
         height = 0.0
-        for box_x, box_y, yaw, half, box_height in self.boxes():
+        for box_x, box_y, yaw, half, box_height in self._boxes:
             dx, dy = x - box_x, y - box_y
             along, across = dx * math.cos(yaw) + dy * math.sin(yaw), -dx * math.sin(yaw) + dy * math.cos(yaw)
             if abs(along) <= half and abs(across) <= half:
