@@ -73,12 +73,10 @@ def _job(index: int, share: list[TerrainCase], domain: int, output: pathlib.Path
          results) -> None:
     """A job: one fresh stack per case (the world is fixed when the simulation starts)."""
     enter_job_domain(domain)
-    from clhero_sim_control.sim_session import SimulatedRobot
-
     try:
         for case in share:
             try:
-                results.put(("result", run_case(case, output, real_time_factor, SimulatedRobot)))
+                results.put(("result", run_case(case, output, real_time_factor)))
             except Exception as error:  # a stack that would not start or stand: report it, go on
                 results.put(("error", f"{case.name}: {type(error).__name__}: {error}"))
     except KeyboardInterrupt:  # Ctrl-C reaches the jobs too: each stack is closed on the way out
@@ -86,7 +84,10 @@ def _job(index: int, share: list[TerrainCase], domain: int, output: pathlib.Path
     results.put(("done", index))
 
 
-def run_case(case: TerrainCase, output: pathlib.Path, real_time_factor: float, robot_type) -> dict:
+def run_case(case: TerrainCase, output: pathlib.Path, real_time_factor: float) -> dict:
+    """One case on a fresh stack (in a job: its ROS domain is set before rclpy is imported)."""
+    from clhero_sim_control.sim_session import SimulatedRobot
+
     world = parse_world(case.world)
     frames = output / "frames" / f"{case.group}_{case.pattern}"
     overrides = [f"sim_control_interface.world={case.world}"]
@@ -98,7 +99,7 @@ def run_case(case: TerrainCase, output: pathlib.Path, real_time_factor: float, r
                       f"sim_control_interface.render_height={RENDER_SIZE[1]}",
                       *(f"sim_control_interface.{name}={value}" for name, value in RENDER_CAMERA.items())]
     started = time.monotonic()
-    with robot_type(real_time_factor=real_time_factor, overrides=overrides, patterns=("stand_up", TRIPOD, CLIMB),
+    with SimulatedRobot(real_time_factor=real_time_factor, overrides=overrides, patterns=("stand_up", TRIPOD, CLIMB),
                     log_dir=output / "logs" / f"{case.group}_{case.pattern}_{case.figure:g}",
                     pin_cpus=False) as robot:
         robot.stand_up()
