@@ -158,6 +158,17 @@ class CrossingResult:
         return (self.end.x - self.start.x) / duration if duration > 0.0 else math.nan
 
 
+def crossing_result(pattern: str, goal_x: float, max_tilt_rad: float, start: PoseSample,
+                    walked: Sequence[PoseSample]) -> CrossingResult:
+    """How a crossing ended: at the first pose past the goal (reached) or tilted past the limit
+    (fell), else at the last pose. Judged on the way, not at the last pose: a body that rocks
+    back a little after passing the goal (the halt comes later) has still reached it."""
+    walked = list(walked) or [start]
+    end = next((pose for pose in walked if pose.x >= goal_x or pose.tilt > max_tilt_rad), walked[-1])
+    largest_tilt = max(pose.tilt for pose in walked if pose.time <= end.time)
+    return CrossingResult(pattern, goal_x, end.x >= goal_x, largest_tilt > max_tilt_rad, start, end, largest_tilt)
+
+
 def unwrap_yaw_change(poses: Sequence[PoseSample]) -> float:
     """Total yaw change [rad] along a sequence of samples (unwrapped)."""
     return sum(signed_difference(after.yaw, before.yaw) for before, after in zip(poses, poses[1:]))
@@ -552,9 +563,6 @@ class SimulatedRobot:
         start = self.pose_at(begin)
         deadline = begin + sim_timeout_s
 
-        def poses_since() -> list[PoseSample]:
-            return [pose for pose in list(self.observer.poses) if pose.time >= begin]
-
         def stuck(now: PoseSample) -> bool:
             if now.time - begin < stall_s:
                 return False
@@ -567,10 +575,8 @@ class SimulatedRobot:
 
         self.wait_until(over, timeout, period=0.1)
         self.orders.stop(pattern)
-        walked = poses_since() or [start]
-        end = walked[-1]
-        largest_tilt = max(pose.tilt for pose in walked)
-        return CrossingResult(pattern, goal_x, end.x >= goal_x, largest_tilt > max_tilt_rad, start, end, largest_tilt)
+        return crossing_result(pattern, goal_x, max_tilt_rad, start,
+                               [pose for pose in list(self.observer.poses) if pose.time >= begin])
 
     def describe(self, pattern: str) -> str:
         """Where a pattern and the legs are (for a task's failure message)."""
