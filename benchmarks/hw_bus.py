@@ -1,9 +1,15 @@
-"""Benchmark of the EPOS2 path (not a test: it prints figures). Three parts:
+"""Benchmark of the EPOS path (not a test: it prints figures). Four parts:
 
-1. cycle: the SYNC + PDO cycle through the CAN hub (socketcand protocol on 127.0.0.1) to six
-   emulated drives (motor model), in this process, at 100, 200 and 500 Hz: achieved cycle rate,
-   share of complete cycles (all 12 TPDOs back before the next SYNC), frames per cycle, bus load
-   against 1 Mbit/s (worst-case stuffing), CPU of master + hub + emulator together.
+1. cycle: the SYNC + PDO cycle through an emulated CAN controller (emulated_can: a transmit queue
+   of 10 frames as a SocketCAN netdev has by default, and of 1000 as `txqueuelen 1000` gives;
+   CAN-id arbitration, 1 Mbit/s frame timing) and the CAN hub (socketcand protocol on 127.0.0.1)
+   to six emulated MCD EPOS drives (motor model), in this process, at 100, 200 and 500 Hz, with
+   every leg's profile changing 5 times a second (the heaviest cycles: 26 frames): achieved cycle
+   rate, share of complete cycles (all 12 TPDOs back before the next SYNC), frames per cycle,
+   bus load against 1 Mbit/s (worst-case stuffing), full-queue retries, frames deferred to the
+   next cycle, SYNCs not sent, CPU of master + hub + emulator together.
+4. pack: the hot path's cost per cycle of hand-packed PDO frames (struct) against canopen's PDO
+   maps (6 set-point frames encoded, 12 TPDOs decoded).
 2. command: the real path in separate processes (gait pattern interface, command interface, a
    pattern commanding at 20 Hz, hw_control_interface at 200 Hz, the hub, the emulator): latency
    from the pattern's send_commands to the RxPDO1 frame on the bus that carries the new velocity
@@ -11,7 +17,7 @@
 3. hil: the hil profile walking (4 tripod cycles): the simulation's measured real-time factor
    (it runs on wall time, target 1) and the CPU of each process.
 
-    ./scripts/bench.sh hw [--parts cycle,command,hil]
+    ./scripts/bench.sh hw [--parts cycle,command,hil,pack]
 """
 
 from __future__ import annotations
@@ -33,17 +39,22 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 
 import can  # noqa: E402
+import canopen  # noqa: E402
 import rclpy  # noqa: E402
 from gait_controller_chain import cpu_percent, percentile  # noqa: E402
 
 from clhero_gait_controller.bringup import share_file  # noqa: E402
 from clhero_gait_controller.commander import GaitCommander  # noqa: E402
 from clhero_gait_controller.processes import NodeProcess  # noqa: E402
-from clhero_hw_control import epos2_objects as obj  # noqa: E402
-from clhero_hw_control.epos2_units import RPM_PER_RAD_PER_S  # noqa: E402
+from clhero_gait_controller.leg_commands import LegCommandSet  # noqa: E402
+from clhero_hw_control import epos_objects as obj  # noqa: E402
+from clhero_hw_control.can_bus import BusSettings, open_network  # noqa: E402
 from clhero_hw_control.can_hub import CanHub  # noqa: E402
-from clhero_hw_control.epos2_emulator import Epos2Emulator, MotorModel  # noqa: E402
-from clhero_hw_control.epos2_master import BusSettings, Epos2Master, MasterSettings, open_network  # noqa: E402
+from clhero_hw_control.drive_profiles import MCD_EPOS_60W  # noqa: E402
+from clhero_hw_control.emulated_can import EmulatedController  # noqa: E402
+from clhero_hw_control.epos_emulator import EposEmulator, MotorModel  # noqa: E402
+from clhero_hw_control.epos_master import EposMaster, MasterSettings  # noqa: E402
+from clhero_hw_control.epos_units import RPM_PER_RAD_PER_S  # noqa: E402
 
 SECONDS_PER_RATE = 5.0
 COMMAND_RATE_HZ = 20.0
@@ -55,16 +66,35 @@ def cpu_seconds() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def measure(rate: float) -> str:
+def profile_changes(master: EposMaster, running: threading.Event, period_s: float = 0.2) -> None:
+    """Every leg gets a new velocity and a new profile every `period_s` (26 frames in those cycles)."""
+    step = 0
+    while running.is_set():
+        step += 1
+        command = LegCommandSet()
+        for index in range(6):
+            command.set_leg(index, position_command=False, pos=0.0, vel=1.0 + 0.1 * (step % 5),
+                            acel=50.0 + 10.0 * (step % 7), decel=50.0 + 10.0 * (step % 7), new_acel_profile=True)
+        master.command(command)
+        time.sleep(period_s)
+
+
+def measure(rate: float, queue_length: int) -> str:
     hub = CanHub(port=0).start()
     bus = BusSettings("socketcand", "can0", host="127.0.0.1", port=hub.port)
     network = open_network(bus)
     model = MotorModel(initial_angles=[0.0] * 6)
-    emulator = Epos2Emulator(network, model)
+    emulator = EposEmulator(network, model)
     emulator.start_ticker(0.001, model.advance)
-    master = Epos2Master(bus, MasterSettings(cycle_rate_hz=rate))
+    controller = EmulatedController(can.Bus(**bus.bus_kwargs()), tx_queue_length=queue_length)
+    master_network = open_network(bus, controller)
+    master = EposMaster(master_network, bus, MasterSettings(cycle_rate_hz=rate))
+    running = threading.Event()
+    changer = threading.Thread(target=profile_changes, args=(master, running), daemon=True)
     try:
         master.start()
+        running.set()
+        changer.start()
         time.sleep(0.5)
         master.take_statistics()
         cpu, wall = cpu_seconds(), time.monotonic()
@@ -72,16 +102,60 @@ def measure(rate: float) -> str:
         statistics = master.take_statistics()
         cpu, wall = cpu_seconds() - cpu, time.monotonic() - wall
     finally:
+        running.clear()
         master.stop()
+        master_network.disconnect()
         emulator.stop()
         network.disconnect()
         hub.stop()
-    cycles = max(1, statistics.cycles)
-    frames = (statistics.frames_sent + statistics.frames_received) / cycles
+    cycle, sending = statistics.cycle, statistics.sending
+    cycles = max(1, cycle.cycles)
+    frames = (sending.frames_sent + cycle.frames_received) / cycles
     load = statistics.bits / wall / 1e6
-    return (f"{rate:5.0f} Hz: achieved {statistics.cycles / wall:6.1f} Hz, complete cycles "
-            f"{100.0 * statistics.complete / cycles:5.1f} %, {frames:4.1f} frames/cycle, bus load "
-            f"{100.0 * load:4.1f} % of 1 Mbit/s, CPU (master + hub + emulator) {100.0 * cpu / wall:4.1f} % of a core")
+    return (f"{rate:5.0f} Hz, queue {queue_length:4d}: achieved {cycle.cycles / wall:6.1f} Hz, complete cycles "
+            f"{100.0 * cycle.complete / cycles:5.1f} %, {frames:4.1f} frames/cycle, bus load "
+            f"{100.0 * load:5.1f} %, full-queue retries {sending.full_queue_retries}, deferred "
+            f"{sending.frames_deferred}, SYNCs not sent {cycle.syncs_skipped}, lost {controller.frames_lost_at_bus_off}; "
+            f"CPU (master + hub + emulator) {100.0 * cpu / wall:4.1f} % of a core")
+
+
+def measure_packing(cycles: int = 20000) -> None:
+    """Hand-packed frames (struct) against canopen's PDO maps, for one cycle's 6 set-points and 12 TPDOs."""
+    dictionary = MCD_EPOS_60W.dictionary
+    command, state, motion = (layout.codec(dictionary) for layout in (obj.COMMAND_PDO, obj.STATE_PDO, obj.MOTION_PDO))
+    state_frame, motion_frame = state.pack((0x0637, 123456, 250)), motion.pack((1500, 3, -12))
+    started = time.perf_counter()
+    for step in range(cycles):
+        for node in range(6):
+            command.pack((3, step + node, 0x000F))
+        for node in range(6):
+            state.unpack(state_frame)
+            motion.unpack(motion_frame)
+    hand = (time.perf_counter() - started) / cycles
+    network = canopen.Network()  # not connected: the maps are only packed and unpacked
+    node = canopen.RemoteNode(6, dictionary.canopen_dictionary(6))
+    network.add_node(node)
+    maps = {}
+    for layout in (obj.COMMAND_PDO, obj.STATE_PDO, obj.MOTION_PDO):
+        pdo = (node.rpdo if layout.direction == "rx" else node.tpdo)[layout.number]
+        pdo.clear()
+        for index, subindex in layout.entries:
+            pdo.add_variable(index, subindex)
+        maps[layout] = pdo
+    rx, tx1, tx2 = maps[obj.COMMAND_PDO], maps[obj.STATE_PDO], maps[obj.MOTION_PDO]
+    started = time.perf_counter()
+    for step in range(cycles):
+        for _ in range(6):
+            rx[0x6060].raw, rx[0x60FF].raw, rx[0x6040].raw = 3, step, 0x000F
+            bytes(rx.data)
+        for _ in range(6):
+            tx1.on_message(0x186, state_frame, 0.0)
+            (tx1[0x6041].raw, tx1[0x6064].raw, tx1[0x2027].raw)
+            tx2.on_message(0x286, motion_frame, 0.0)
+            (tx2[0x606C].raw, tx2[0x6061].raw, tx2[0x20F4].raw)
+    maps_cost = (time.perf_counter() - started) / cycles
+    print(f"  per cycle: hand-packed {1e6 * hand:6.1f} us, canopen PDO maps {1e6 * maps_cost:6.1f} us "
+          f"({maps_cost / hand:.1f}x; at 200 Hz {100 * 200 * hand:.2f} % against {100 * 200 * maps_cost:.2f} % of a core)")
 
 
 def free_port() -> int:
@@ -96,8 +170,8 @@ def measure_command_path(seconds: float) -> None:
     on_hub = ["-p", f"port:={port}"]
     processes = [
         NodeProcess.executable("clhero_hw_control", "can_hub", on_hub, log_path=work / "hub.log"),
-        NodeProcess.executable("clhero_hw_control", "epos2_emulator",
-                               ["--params-file", str(share_file("clhero_hw_control/config/epos2_emulator.yaml")),
+        NodeProcess.executable("clhero_hw_control", "epos_emulator",
+                               ["--params-file", str(share_file("clhero_hw_control/config/epos_emulator.yaml")),
                                 *on_hub], log_path=work / "emulator.log"),
         NodeProcess.executable("clhero_hw_control", "hw_control_interface",
                                ["--params-file", str(share_file("clhero_hw_control/config/hw_control.yaml")),
@@ -120,7 +194,7 @@ def measure_command_path(seconds: float) -> None:
             while running:
                 message = bus.recv(0.1)
                 if message is not None and message.arbitration_id == cob:
-                    rpm = struct.unpack_from("<Hbi", bytes(message.data))[2]
+                    rpm = struct.unpack_from("<biH", bytes(message.data))[1]  # mode, target velocity, controlword
                     if rpm != last:
                         changes.append((time.monotonic(), rpm))
                         last = rpm
@@ -215,20 +289,25 @@ def measure_hil(cycles: int = 4) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--parts", default="cycle,command,hil", help="comma-separated: cycle, command, hil")
+    parser.add_argument("--parts", default="cycle,command,hil,pack", help="comma-separated: cycle, command, hil, pack")
     parser.add_argument("--duration-s", type=float, default=10.0, help="measuring window of the command part")
     options = parser.parse_args()
     parts = options.parts.split(",")
     if "cycle" in parts:
-        print(f"1. EPOS2 cycle through the CAN hub to six emulated drives, {SECONDS_PER_RATE:g} s per rate")
+        print(f"1. The cycle through an emulated controller and the CAN hub to six emulated MCD EPOS drives, "
+              f"{SECONDS_PER_RATE:g} s per rate, every profile changing 5 times a second")
         for rate in (100.0, 200.0, 500.0):
-            print("  " + measure(rate), flush=True)
+            for queue_length in (10, 1000):
+                print("  " + measure(rate, queue_length), flush=True)
     if "command" in parts:
         print("2. The command path in separate processes", flush=True)
         measure_command_path(options.duration_s)
     if "hil" in parts:
         print("3. The hil profile walking", flush=True)
         measure_hil()
+    if "pack" in parts:
+        print("4. The hot path: PDO frames packed by hand or by canopen's PDO maps", flush=True)
+        measure_packing()
 
 
 if __name__ == "__main__":

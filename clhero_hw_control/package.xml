@@ -3,7 +3,7 @@
 <package format="3">
   <name>clhero_hw_control</name>
   <version>0.1.0</version>
-  <description>EPOS2-over-CAN actuator interface of the CLHeRo.</description>
+  <description>The CLHeRo's EPOS drives (MCD EPOS 60 W, EPOS2) over CANopen: the hardware actuator interface, hw_check, the drive emulator and the CAN hub.</description>
   <maintainer email="clhero@clhero-robot.org">clhero developers</maintainer>
   <license>Apache-2.0</license>
 

@@ -8,6 +8,7 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
+    package_data={package_name: ["data/*.csv"]},  # the drives' object tables
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -17,12 +18,14 @@ setup(
     zip_safe=True,
     maintainer="clhero developers",
     maintainer_email="clhero@clhero-robot.org",
-    description="EPOS2-over-CAN actuator interface of the CLHeRo.",
+    description="The CLHeRo's EPOS drives over CANopen: the hardware actuator interface, hw_check, "
+                "the drive emulator and the CAN hub.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
             "hw_control_interface = clhero_hw_control.hw_control_interface:main",
-            "epos2_emulator = clhero_hw_control.emulator_nodes:emulator_main",
+            "epos_emulator = clhero_hw_control.emulator_nodes:emulator_main",
+            "hw_check = clhero_hw_control.hw_check:main",
             "hil_simulation = clhero_hw_control.emulator_nodes:hil_main",
             "can_hub = clhero_hw_control.can_hub:main",
         ],

@@ -1,5 +1,5 @@
 """Hardware in the loop, separate processes: gait patterns -> command interface -> hw_control_interface
--> CAN hub (socketcand protocol on 127.0.0.1) -> emulated EPOS2 -> MuJoCo."""
+-> CAN hub (socketcand protocol on 127.0.0.1) -> emulated MCD EPOS -> MuJoCo."""
 
 from __future__ import annotations
 
@@ -9,9 +9,13 @@ import threading
 import time
 
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 
+from clhero_gait_controller import ros_common as rc
 from clhero_gait_controller.angles import signed_difference
+from clhero_msgs.srv import InjectDriveFault
 from clhero_sim_control.sim_session import SimulatedRobot
 from robot_checks import free_port, hil_overrides
 
@@ -70,3 +74,41 @@ def test_the_offset_mode_homes_legs_started_at_random_angles(tmp_path):
         errors = [math.degrees(abs(signed_difference(r, a))) for r, a in zip(reported, actual)]
         assert max(errors) < 2.0, errors
         assert (tmp_path / "offsets.json").exists()
+
+
+def test_a_drive_rebooting_mid_walk_halts_the_robot_until_its_homing_is_accepted(tmp_path):
+    port = free_port()
+    overrides = hil_overrides(port, [f"hw_control_interface.offsets_file={tmp_path / 'offsets.json'}"])
+    with SimulatedRobot(real_time_factor=1.0, profile="hil", overrides=overrides, log_dir=tmp_path / "hil") as robot:
+        node = robot.observer.node
+        leg_3: dict = {}
+        lock = threading.Lock()
+
+        def on_diagnostics(message: DiagnosticArray) -> None:
+            with lock:
+                for status in message.status:
+                    if status.name == "clhero/drive/leg_3":
+                        leg_3["message"] = status.message
+
+        node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 10)
+        inject = node.create_client(InjectDriveFault, "/sim_control_interface/inject_fault")
+        accept = node.create_client(Trigger, "/hw_control_interface/accept_offsets")
+        robot.stand_up()
+        begin = robot.start_pattern("alternating_tripod")
+        assert robot.wait_for_state_entries("alternating_tripod", 3, 2, since=begin, timeout=60.0)
+        rebooted = rc.call_blocking(inject, InjectDriveFault.Request(leg_id=3, kind=InjectDriveFault.Request.REBOOT),
+                                    10.0)
+        assert rebooted is not None and rebooted.ans == InjectDriveFault.Response.SUCCESS, rebooted
+        assert robot.wait_until(lambda: "homing lost" in leg_3.get("message", ""), 15.0), leg_3
+        time.sleep(1.0)  # the halt, and the rebooted leg's drive enabled again
+        before = robot.latest_pose()
+        time.sleep(2.0)
+        after = robot.latest_pose()
+        along, across = before.moved_to(after)
+        assert math.hypot(along, across) < 0.03  # stopped, though the tripod goes on ordering its phases
+        accepted = rc.call_blocking(accept, Trigger.Request(), 10.0)
+        assert accepted is not None and accepted.success and "[3]" in accepted.message, accepted
+        assert robot.wait_until(lambda: "homing lost" not in leg_3.get("message", "homing lost"), 10.0)
+        resumed = robot.latest_pose()
+        assert robot.wait_until(lambda: resumed.moved_to(robot.latest_pose())[0] > 0.1, 30.0)  # it walks again
+        robot.orders.stop("alternating_tripod")

@@ -6,7 +6,9 @@ import itertools
 import math
 import time
 from dataclasses import replace
+from typing import Optional
 
+import can
 import canopen
 import pytest
 from chain_helpers import wait_until
@@ -14,10 +16,13 @@ from chain_helpers import wait_until
 from clhero_gait_controller.angles import TWO_PI, signed_difference
 from clhero_gait_controller.leg_commands import LegCommandSet
 from clhero_hw_control import cia402
-from clhero_hw_control import epos2_objects as obj
 from clhero_hw_control.cia402 import DriveState
-from clhero_hw_control.epos2_emulator import Epos2Emulator, MotorModel
-from clhero_hw_control.epos2_master import BusSettings, DriveNotFound, Epos2Master, MasterSettings
+from clhero_hw_control.can_bus import BusSettings, open_network
+from clhero_hw_control.drive_profiles import MCD_EPOS_60W
+from clhero_hw_control.drive_startup import DriveNotFound
+from clhero_hw_control.emulated_can import EmulatedController
+from clhero_hw_control.epos_emulator import EposEmulator, MotorModel
+from clhero_hw_control.epos_master import EposMaster, MasterSettings
 
 _channels = itertools.count()
 #: Wall-time limits of the waits: generous for a slow, loaded machine.
@@ -29,24 +34,34 @@ def wait_for(predicate, timeout: float = WAIT_S) -> bool:
 
 
 class Rig:
-    """Six emulated drives (motor model) and a master on one virtual bus."""
+    """Six emulated drives (motor model) and a master on one virtual bus; with `controller`, the
+    master sends through an emulated CAN controller (a finite queue, arbitration, error states)."""
 
-    def __init__(self, initial_angles=(0.5,) * 6, settings: MasterSettings = MasterSettings()) -> None:
+    def __init__(self, initial_angles=(0.5,) * 6, settings: MasterSettings = MasterSettings(),
+                 profile=MCD_EPOS_60W, controller: Optional[dict] = None, saved_offsets=None) -> None:
         self.channel = f"hw_bus_{next(_channels)}_{time.monotonic_ns()}"
         self.network = canopen.Network()
         self.network.connect(interface="virtual", channel=self.channel, receive_own_messages=False)
         self.model = MotorModel(initial_angles=list(initial_angles))
-        self.emulator = Epos2Emulator(self.network, self.model)
+        self.emulator = EposEmulator(self.network, self.model, profile=profile)
         self.emulator.start_ticker(0.001, self.model.advance)
-        self.settings = settings
+        self.settings, self.controller_options, self.saved_offsets = settings, controller, saved_offsets
+        self.controller: Optional[EmulatedController] = None
         self.events: list[tuple[str, str]] = []
         self.readings: list = []
+        self.master_network: Optional[canopen.Network] = None
         self.master = self.new_master()
 
-    def new_master(self) -> Epos2Master:
-        return Epos2Master(BusSettings("virtual", self.channel), self.settings,
-                           on_state=lambda stamp, readings: self.readings.append(readings),
-                           on_event=lambda severity, text: self.events.append((severity, text)))
+    def new_master(self) -> EposMaster:
+        bus = BusSettings("virtual", self.channel)
+        can_bus = None
+        if self.controller_options is not None:
+            inner = can.Bus(**bus.bus_kwargs())
+            can_bus = self.controller = EmulatedController(inner, **self.controller_options)
+        self.master_network = open_network(bus, can_bus)
+        return EposMaster(self.master_network, bus, self.settings, saved_offsets=self.saved_offsets,
+                          on_state=lambda stamp, readings: self.readings.append(readings),
+                          on_event=lambda severity, text: self.events.append((severity, text)))
 
     def latest(self):
         return self.readings[-1]
@@ -54,8 +69,12 @@ class Rig:
     def errors(self) -> list[str]:
         return [text for severity, text in self.events if severity == "error"]
 
-    def close(self) -> None:
+    def close_master(self) -> None:
         self.master.stop()
+        self.master_network.disconnect()
+
+    def close(self) -> None:
+        self.close_master()
         self.emulator.stop()
         self.network.disconnect()
 
@@ -78,7 +97,7 @@ def command(position: bool, pos: float, vel: float, legs=range(6), acceleration:
 def test_six_drives_enable_and_report_the_legs_in_the_suites_convention(rig):
     rig.master.start()
     assert all(link.state is DriveState.OPERATION_ENABLED for link in rig.master.links)
-    assert sum("EPOS2 vendor 0x000000FB" in text for _, text in rig.events) == 6  # each 0x1018 logged
+    assert sum("MCD EPOS 60W vendor 0x000000FB product 0x66100000" in text for _, text in rig.events) == 6
     assert wait_for(lambda: len(rig.readings) > 5)
     # referenced encoders: every leg (mirrored ones included) reads the model's angle
     assert [reading.position for reading in rig.latest()] == pytest.approx([0.5] * 6, abs=1e-3)
@@ -139,6 +158,8 @@ def test_an_injected_fault_is_reported_halts_the_robot_and_is_reset_on_request(r
     assert errors[3].history == [0x2310] and errors[3].history_texts == ["over current"]
     assert "current error" in errors[3].register_texts and errors[1].error_register == 0
     rig.master.reset_faults()
+    assert not rig.master.command(command(False, 0.0, 1.0))  # it would be lost to the re-enabling drive's hold
+    assert "leg 3 (node 4) is re-enabling after its fault reset" in rig.master.refusal
     assert wait_for(lambda: all(link.was_enabled for link in rig.master.links))
     assert rig.master.command(command(False, 0.0, 1.0))
     assert wait_for(lambda: all(abs(r.velocity - 1.0) < 0.05 for r in rig.latest()))
@@ -169,11 +190,15 @@ def test_when_the_pc_dies_the_drives_quick_stop_and_a_new_interface_reconnects(r
     assert wait_for(lambda: all(abs(velocity) < 0.05 for velocity in rig.model.velocities))
     assert all(drive.machine.state is DriveState.FAULT and drive.error_history[0] == 0x8130
                for drive in rig.emulator.drives.values())
-    rig.master.network.disconnect()
-    rig.master.network = None
-    rig.master = rig.new_master()  # the interface restarts
-    rig.master.start()  # clears the heartbeat faults and enables
-    rig.master.command(command(False, 0.0, -1.0))
+    rig.close_master()
+    rig.master = rig.new_master()  # the interface restarts: the faults are the operator's to clear
+    rig.master.start()
+    assert "leg 1 (node 6)" in rig.master.halt_reason and "in fault" in rig.master.halt_reason
+    assert all(link.state is DriveState.FAULT for link in rig.master.links)
+    assert not rig.master.command(command(False, 0.0, -1.0))
+    rig.master.reset_faults()
+    assert wait_for(lambda: all(link.was_enabled for link in rig.master.links))
+    assert rig.master.command(command(False, 0.0, -1.0))
     assert wait_for(lambda: all(abs(r.velocity + 1.0) < 0.05 for r in rig.latest()))
 
 
@@ -183,7 +208,7 @@ def test_a_drive_that_does_not_answer_is_named_and_nothing_pretends_it_is_there(
         rig.emulator.drive_of_leg(4).set_silent(True)
         with pytest.raises(DriveNotFound, match=r"1 of 6 drives did not answer.*leg 4 \(node 3, mirrored\)"):
             rig.master.start()
-        assert rig.master.network is None and not rig.readings
+        assert not rig.readings and not rig.master._running
     finally:
         rig.close()
 
@@ -215,9 +240,9 @@ def test_a_plain_canopen_client_drives_an_emulated_drive(rig):
     network = canopen.Network()
     network.connect(interface="virtual", channel=rig.channel, receive_own_messages=False)
     try:
-        node = network.add_node(canopen.RemoteNode(6, obj.build_object_dictionary(6)))  # leg 1's drive
-        assert node.sdo[0x1018][1].raw == obj.MAXON_VENDOR_ID
-        assert node.sdo[0x1008].raw == "EPOS2"
+        node = network.add_node(canopen.RemoteNode(6, MCD_EPOS_60W.dictionary.canopen_dictionary(6)))  # leg 1's
+        assert node.sdo[0x1018][1].raw == MCD_EPOS_60W.vendor_id
+        assert node.sdo[0x1008].raw == "MCD EPOS 60W"
 
         def state() -> DriveState:
             return cia402.decode_state(node.sdo[0x6041].raw)

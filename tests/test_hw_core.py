@@ -10,13 +10,15 @@ import pytest
 
 from clhero_gait_controller.angles import signed_difference
 from clhero_hw_control import cia402
-from clhero_hw_control import epos2_objects as obj
+from clhero_hw_control import epos_objects as obj
 from clhero_hw_control.cia402 import DriveState, DriveStateMachine, Goal, SetPointHandshake, controlword_towards
 from clhero_hw_control.drive_commands import DriveWiring, LegFrame, leg_frames, plan_set_point
-from clhero_hw_control.epos2_units import (COUNTS_PER_LEG_TURN, PositionUnwrapper, counts_to_rad,
+from clhero_hw_control.epos_units import (COUNTS_PER_LEG_TURN, PositionUnwrapper, counts_to_rad,
                                            int32_difference, leg_torque_to_milliamperes, milliamperes_to_leg_torque,
                                            rad_per_s2_to_rpm_per_s, rad_per_s_to_rpm, rad_to_counts,
                                            rpm_to_rad_per_s, to_int32)
+from clhero_hw_control.can_bus import BusSettings
+from clhero_hw_control.drive_profiles import MCD_EPOS_60W
 from clhero_hw_control.offset_store import OffsetFileError, load_offsets, save_offsets
 
 
@@ -94,32 +96,53 @@ def test_the_master_side_moves_each_state_towards_its_goal():
 
 def test_the_set_point_bit_is_raised_held_until_acknowledged_then_lowered():
     handshake = SetPointHandshake()
-    assert handshake.bits(0) == 0
+
+    def cycle(statusword: int, sent: bool = True) -> int:
+        bits = handshake.bits(statusword)
+        if sent:
+            handshake.sent(bits)
+        return bits
+
+    assert cycle(0) == 0
     handshake.request()
-    assert handshake.bits(0) & cia402.CW_NEW_SET_POINT  # raised
-    assert handshake.bits(0) & cia402.CW_NEW_SET_POINT  # held: no acknowledge yet
+    assert cycle(0) & cia402.CW_NEW_SET_POINT  # raised
+    assert cycle(0) & cia402.CW_NEW_SET_POINT  # held: no acknowledge yet
     handshake.request()  # a newer set-point while the bit is up
-    assert handshake.bits(cia402.SW_SET_POINT_ACKNOWLEDGE) == 0  # acknowledged: lowered
-    assert handshake.bits(cia402.SW_SET_POINT_ACKNOWLEDGE) == 0  # not raised before the drive drops its ack
-    assert handshake.bits(0) & cia402.CW_NEW_SET_POINT  # then raised again for the newer one
+    assert cycle(cia402.SW_SET_POINT_ACKNOWLEDGE) == 0  # acknowledged: lowered
+    assert cycle(cia402.SW_SET_POINT_ACKNOWLEDGE) == 0  # not raised before the drive drops its ack
+    assert cycle(0) & cia402.CW_NEW_SET_POINT  # then raised again for the newer one
+
+
+def test_a_set_point_frame_that_did_not_leave_changes_nothing():
+    handshake = SetPointHandshake()
+    handshake.request()
+    assert handshake.bits(0) & cia402.CW_NEW_SET_POINT  # asked, but the frame was refused: not sent
+    assert handshake.pending and not handshake.raised
+    handshake.sent(handshake.bits(0))  # the next cycle's frame leaves
+    assert handshake.raised and not handshake.pending
+    lowered = handshake.bits(cia402.SW_SET_POINT_ACKNOWLEDGE)
+    assert lowered == 0 and handshake.raised  # the lowered bit is not recorded until its frame leaves
+    handshake.sent(lowered)
+    assert not handshake.raised
 
 
 # ----------------------------------------------------------------- PDOs and errors
-def test_pdo_layouts_pack_and_configure_as_cia_301_says():
-    assert obj.STATE_PDO.size == 8 and obj.COMMAND_PDO.size == 7 and obj.MOTION_PDO.size == 7
-    data = obj.STATE_PDO.pack((0x0637, -123456, -1500))
-    assert obj.STATE_PDO.unpack(data) == (0x0637, -123456, -1500)
+def test_pdo_layouts_pack_with_the_drives_own_types():
+    dictionary = MCD_EPOS_60W.dictionary
+    state = obj.STATE_PDO.codec(dictionary)
+    assert state.size == 8 and obj.COMMAND_PDO.codec(dictionary).size == 7
+    assert obj.SET_POINT_PDO.codec(dictionary).size == 7 and obj.MOTION_PDO.codec(dictionary).size == 7
+    data = state.pack((0x0637, -123456, -1500))
+    assert state.unpack(data) == (0x0637, -123456, -1500)
     assert data[:2] == b"\x37\x06"  # little-endian statusword first
     assert obj.STATE_PDO.cob_id(3) == 0x183 and obj.SET_POINT_PDO.cob_id(6) == 0x306
-    writes = obj.STATE_PDO.configuration(3)
-    assert writes[0] == (0x1800, 1, (0x80000183).to_bytes(4, "little"))  # invalidated first
-    assert writes[1] == (0x1A00, 0, b"\x00")
-    assert writes[2] == (0x1A00, 1, (0x60410010).to_bytes(4, "little"))
-    assert writes[-2] == (0x1800, 2, b"\x01") and writes[-1] == (0x1800, 1, (0x183).to_bytes(4, "little"))
+    # the controlword is each set-point frame's last entry: a drive applying in mapping order acts on the new target
+    assert obj.COMMAND_PDO.entries[-1] == obj.SET_POINT_PDO.entries[-1] == (obj.CONTROLWORD, 0)
     with pytest.raises(ValueError, match="not PDO-mappable"):
-        obj.PdoLayout("tx", 3, ((obj.ERROR_REGISTER, 0),))
-    with pytest.raises(ValueError, match="more than 8 bytes"):
-        obj.PdoLayout("rx", 3, ((obj.TARGET_POSITION, 0), (obj.TARGET_VELOCITY, 0), (obj.CONTROLWORD, 0)))
+        obj.PdoLayout("tx", 3, ((obj.ERROR_REGISTER, 0),)).codec(dictionary)
+    with pytest.raises(ValueError, match="more than 8"):
+        obj.PdoLayout("rx", 3, ((obj.TARGET_POSITION, 0), (obj.TARGET_VELOCITY, 0), (obj.CONTROLWORD, 0))
+                      ).codec(dictionary)
 
 
 def test_emcy_frames_and_registers_are_decoded():
@@ -131,6 +154,7 @@ def test_emcy_frames_and_registers_are_decoded():
     assert obj.describe_emcy(0x3999) == "unknown voltage error 0x3999"
     assert obj.EmergencyMessage.from_frame(b"\x01") is None
     assert obj.error_register_for(0x2310) == 0x03
+    assert obj.error_register_for(0x8611) == 0x81 and obj.error_register_for(0x8130) == 0x11
 
 
 # ----------------------------------------------------------------- set-points
@@ -186,35 +210,53 @@ def test_wiring_is_checked():
 
 
 # ----------------------------------------------------------------- offsets on disk
+SERIALS = [0x60002998 + leg for leg in range(6)]
+
+
 def test_offsets_round_trip_and_refuse_another_wiring(tmp_path):
     path = tmp_path / "state" / "offsets.json"
     wiring = DriveWiring()
-    assert load_offsets(path, wiring) == [0.0] * 6  # no file yet
-    save_offsets(path, [0.1, 0.2, 0.3, 0.4, 0.5, 0.6], wiring)
-    assert load_offsets(path, wiring) == [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]
+    assert load_offsets(path, wiring) is None  # no file yet
+    save_offsets(path, [0.1, 0.2, 0.3, 0.4, 0.5, 0.6], SERIALS, wiring)
+    saved = load_offsets(path, wiring)
+    assert [saved.offset_for(leg, SERIALS[leg - 1])[0] for leg in range(1, 7)] == [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]
     with pytest.raises(OffsetFileError, match="not this wiring"):  # other nodes, same mirrored ones
         load_offsets(path, DriveWiring((1, 2, 3, 4, 5, 6), (1, 3, 5)))
     with pytest.raises(OffsetFileError, match="not this wiring"):  # same nodes, other mirrored ones
         load_offsets(path, DriveWiring(DriveWiring().leg_nodes, (2, 4, 6)))
-    path.write_text(json.dumps({"format": 1, "leg_nodes": [6, 5, 4, 3, 2, 1], "mirrored_nodes": [1, 3, 5],
-                                "offsets_rad": {"1": "nan"}}))
+    path.write_text(json.dumps({"format": 2, "leg_nodes": [6, 5, 4, 3, 2, 1], "mirrored_nodes": [1, 3, 5],
+                                "offsets_rad": {"1": "nan"}, "serial_numbers": {"1": 5}}))
     with pytest.raises(OffsetFileError, match="leg 1"):
         load_offsets(path, wiring)
+    path.write_text(json.dumps({"format": 1, "leg_nodes": [6, 5, 4, 3, 2, 1], "mirrored_nodes": [1, 3, 5],
+                                "offsets_rad": {"1": 0.5}}))
+    with pytest.raises(OffsetFileError, match="serial numbers"):  # the format before serial numbers
+        load_offsets(path, wiring)
+
+
+def test_an_offset_is_applied_only_to_the_drive_it_was_measured_with(tmp_path):
+    path = tmp_path / "offsets.json"
+    save_offsets(path, [0.1, None, 0.3, 0.4, 0.5, 0.6], SERIALS, DriveWiring())  # leg 2 not homed: left out
+    saved = load_offsets(path, DriveWiring())
+    assert saved.offset_for(1, SERIALS[0]) == (0.1, "")
+    offset, why = saved.offset_for(3, SERIALS[0])  # another drive on leg 3
+    assert offset is None and f"0x{SERIALS[2]:08X}" in why and f"0x{SERIALS[0]:08X}" in why
+    assert saved.offset_for(2, SERIALS[1]) == (None, "no saved offset")
 
 
 def test_a_crash_mid_write_leaves_the_previous_offsets(tmp_path, monkeypatch):
     path = tmp_path / "offsets.json"
     wiring = DriveWiring()
-    save_offsets(path, [0.1] * 6, wiring)
+    save_offsets(path, [0.1] * 6, SERIALS, wiring)
 
     def crash(*_args):
         raise OSError("power cut")
 
     monkeypatch.setattr(os, "replace", crash)  # the new file is written but never renamed over the old
     with pytest.raises(OSError):
-        save_offsets(path, [0.9] * 6, wiring)
+        save_offsets(path, [0.9] * 6, SERIALS, wiring)
     monkeypatch.undo()
-    assert load_offsets(path, wiring) == [0.1] * 6
+    assert load_offsets(path, wiring).offsets_rad == {leg: 0.1 for leg in range(1, 7)}
     assert [entry.name for entry in tmp_path.iterdir()] == ["offsets.json"]  # no half-written leftovers
     path.write_text('{"format": 1, "offsets')  # a file cut short (not by us): refused, never half-used
     with pytest.raises(OffsetFileError, match="unreadable"):
@@ -222,8 +264,6 @@ def test_a_crash_mid_write_leaves_the_previous_offsets(tmp_path, monkeypatch):
 
 
 def test_only_can_adapter_and_local_interfaces_are_accepted():
-    from clhero_hw_control.epos2_master import BusSettings
-
     assert BusSettings("virtual", "bus0").bus_kwargs() == {"interface": "virtual", "channel": "bus0",
                                                            "receive_own_messages": False}
     assert BusSettings("socketcand", "can0").bus_kwargs()["host"] == "127.0.0.1"

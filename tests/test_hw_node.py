@@ -20,7 +20,7 @@ from std_srvs.srv import Trigger
 
 from clhero_gait_controller import ros_common as rc
 from clhero_gait_controller.leg_commands import LegCommandSet
-from clhero_hw_control.epos2_emulator import Epos2Emulator, MotorModel
+from clhero_hw_control.epos_emulator import EposEmulator, MotorModel
 from clhero_hw_control.hw_control_interface import HwControlInterfaceNode
 from clhero_msgs.msg import LegCommand, LegState, OffsetSetting
 from clhero_msgs.srv import GetDriveErrors
@@ -32,17 +32,18 @@ WAIT_S = 5.0
 class NodeRig:
     """The node, its emulated drives (motor model) and a probe node, in one rclpy context."""
 
-    def __init__(self, context, tmp_path) -> None:
+    def __init__(self, context, tmp_path, parameters=()) -> None:
         self.channel = f"hw_node_{next(_channels)}_{time.monotonic_ns()}"
         self.network = canopen.Network()
         self.network.connect(interface="virtual", channel=self.channel, receive_own_messages=False)
         self.model = MotorModel(initial_angles=[1.0] * 6)
-        self.emulator = Epos2Emulator(self.network, self.model)
+        self.emulator = EposEmulator(self.network, self.model)
         self.emulator.start_ticker(0.001, self.model.advance)
         self.offsets_file = tmp_path / "offsets.json"
         self.node = HwControlInterfaceNode(context=context, parameter_overrides=[
             Parameter("interface", value="virtual"), Parameter("channel", value=self.channel),
-            Parameter("offsets_file", value=str(self.offsets_file)), Parameter("diagnostics_rate_hz", value=5.0)])
+            Parameter("offsets_file", value=str(self.offsets_file)), Parameter("diagnostics_rate_hz", value=5.0),
+            *parameters])
         self.probe = rclpy.create_node("hw_probe", context=context)
         self.lock = threading.Lock()
         self.states: list[LegState] = []
@@ -54,6 +55,7 @@ class NodeRig:
         self.estop = self.probe.create_publisher(Bool, rc.EMERGENCY_STOP_ACTIVE, rc.LATCHED_QOS)
         self.errors = self.probe.create_client(GetDriveErrors, "/hw_control_interface/get_drive_errors")
         self.reset = self.probe.create_client(Trigger, "/hw_control_interface/reset_faults")
+        self.accept = self.probe.create_client(Trigger, "/hw_control_interface/accept_offsets")
         self.spinner = rc.SpinThread([self.node, self.probe], rc.make_executor(context))
 
     def _on_state(self, message: LegState) -> None:
@@ -151,6 +153,7 @@ def test_diagnostics_report_the_cycle_and_each_drive_and_a_fault(rig):
     assert all(abs(v) < 0.03 for v in rig.model.velocities)  # halted: commands ignored until the reset
     reset = rc.call_blocking(rig.reset, Trigger.Request(), timeout=10.0)
     assert reset.success, reset.message
+    assert wait_for(lambda: all(link.was_enabled for link in rig.node.master.links))
     rig.velocity(1.0)
     assert wait_for(lambda: all(abs(v - 1.0) < 0.03 for v in rig.model.velocities))
 
@@ -165,8 +168,11 @@ def test_homing_offsets_are_applied_saved_and_bad_ones_dropped(rig):
     assert wait_for(lambda: rig.offsets_file.exists())
     assert wait_for(lambda: abs(rig.latest().pos[1] - 0.4) < 1e-3 and abs(rig.latest().pos[4] - 2.5) < 1e-3)
     assert [rig.latest().pos[index] for index in (0, 2, 3, 5)] == pytest.approx([1.0] * 4, abs=1e-3)  # untouched
-    saved = json.loads(rig.offsets_file.read_text())["offsets_rad"]
-    assert saved["2"] == pytest.approx((0.4 - 1.0) % (2 * math.pi), abs=1e-3) and saved["1"] == 0.0
+    saved = json.loads(rig.offsets_file.read_text())
+    assert saved["offsets_rad"]["2"] == pytest.approx((0.4 - 1.0) % (2 * math.pi), abs=1e-3)
+    assert set(saved["offsets_rad"]) == {"2", "5"}  # only the homed legs, each with its drive's serial number
+    assert saved["serial_numbers"]["2"] == rig.emulator.drive_of_leg(2).serial_number
+    assert list(rig.latest().homed) == [False, True, False, False, True, False]
 
 
 def test_the_emergency_stop_topic_quick_stops_and_its_release_holds(rig):
@@ -181,3 +187,52 @@ def test_the_emergency_stop_topic_quick_stops_and_its_release_holds(rig):
     assert wait_for(lambda: all(link.was_enabled for link in rig.node.master.links))
     rig.velocity(-1.0)
     assert wait_for(lambda: all(abs(v + 1.0) < 0.03 for v in rig.model.velocities))
+
+
+def test_reset_faults_answers_at_once_while_a_drive_stays_down(ros_context, tmp_path):
+    rig = NodeRig(ros_context, tmp_path, [Parameter("enable_timeout_s", value=10.0)])
+    try:
+        assert wait_for(lambda: len(rig.states) > 5)
+        rig.emulator.drive_of_leg(4).set_silent(True)  # it will not come back by a fault reset
+        assert wait_for(lambda: "fell silent" in rig.node.master.halt_reason)
+        asked = time.monotonic()
+        reset = rc.call_blocking(rig.reset, Trigger.Request(), timeout=10.0)
+        answered_after = time.monotonic() - asked
+        assert reset.success and "fault reset sent" in reset.message
+        assert answered_after < 3.0  # not the 10 s it would take to wait for the silent drive
+        rig.estop.publish(Bool(data=True))  # the executor serves the emergency stop meanwhile
+        assert wait_for(lambda: rig.node.master.quick_stop_active)
+    finally:
+        rig.close()
+
+
+def test_a_rebooted_drive_is_reported_unhomed_until_its_homing_is_accepted(rig):
+    assert wait_for(lambda: len(rig.states) > 5)
+    nothing = rc.call_blocking(rig.accept, Trigger.Request(), timeout=10.0)
+    assert not nothing.success and "no leg" in nothing.message
+    rig.emulator.drive_of_leg(3).reboot()
+    assert wait_for(lambda: rig.node.master.links[2].reboots == 1 and rig.node.master.halt_reason == "")
+    assert wait_for(lambda: list(rig.latest().homed) == [False] * 6 and rig.node.master.links[2].configured)
+    count = len(rig.diagnostics)
+    assert wait_for(lambda: len(rig.diagnostics) > count + 1)
+    drive = rig.status("clhero/drive/leg_3")
+    assert drive.level == DiagnosticStatus.WARN and "homing lost" in drive.message
+    assert {entry.key: entry.value for entry in drive.values}["reboots"] == "1"
+    accepted = rc.call_blocking(rig.accept, Trigger.Request(), timeout=10.0)
+    assert accepted.success and "[3]" in accepted.message
+    assert wait_for(lambda: rig.latest().homed[2] and abs(rig.latest().pos[2] - 1.0) < 1e-3)
+    assert json.loads(rig.offsets_file.read_text())["serial_numbers"]["3"] == rig.emulator.drive_of_leg(3).serial_number
+
+
+def test_no_can_support_is_one_line_not_a_traceback(tmp_path):
+    import subprocess
+    import sys
+
+    result = subprocess.run([sys.executable, "-m", "clhero_hw_control.hw_control_interface", "--ros-args",
+                             "-p", "interface:=socketcan", "-p", "channel:=clhero_none0",
+                             "-p", f"offsets_file:={tmp_path / 'offsets.json'}"],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 1
+    assert "Traceback" not in result.stderr
+    line = [text for text in result.stderr.splitlines() if text.startswith("hw_control_interface:")]
+    assert len(line) == 1 and "cannot open the CAN bus socketcan clhero_none0" in line[0]

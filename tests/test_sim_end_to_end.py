@@ -1,6 +1,6 @@
 """The full ROS 2 chain on MuJoCo in separate processes: the walking patterns, orders, emergency
 stop and the simulation's services, on the `sim` profile (sim time, faster than real time) and on
-the `hil` profile (the hardware interface over CAN to emulated EPOS2 drives, wall time)."""
+the `hil` profile (the hardware interface over CAN to emulated MCD EPOS drives, wall time)."""
 
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 
 The one schema of a leg command in the suite: the Clhero_robot library builds requests with it,
 the command interface validates and latches them, and every actuator interface (MuJoCo, the
-ideal legs, the EPOS2 drives) reads `legs_command` through `LegCommandSet.from_message`. The
+ideal legs, the EPOS drives) reads `legs_command` through `LegCommandSet.from_message`. The
 message arrays are unbounded so that a receiver sees how many values a sender really sent
 (fixed-size arrays are padded with whatever memory held by the client-side conversion);
 `size_problem` says when they are not one per leg. Units: rad, rad/s, rad/s^2.

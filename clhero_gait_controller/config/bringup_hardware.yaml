@@ -1,4 +1,4 @@
-# clhero_bringup profile "hardware": the real robot (Maxon EPOS2 drives on CAN).
+# clhero_bringup profile "hardware": the real robot (Maxon MCD EPOS 60 W drives on CAN).
 # Mirrored by launch/hardware.launch.py. Same gait controller chain as "sim", on wall time.
 description: EPOS/CAN hardware interface, gait pattern interface, command interface, all gait patterns
 use_sim_time: false

@@ -1,9 +1,9 @@
 # clhero_bringup profile "hil": hardware in the loop. The real robot's path (hw_control_interface,
 # CANopen frames over a CAN bus) with the drives emulated and moved by MuJoCo: gait pattern ->
-# command interface -> hw_control_interface -> CAN hub -> emulated EPOS2 -> MuJoCo. On wall time,
+# command interface -> hw_control_interface -> CAN hub -> emulated MCD EPOS drives -> MuJoCo. On wall time,
 # as the real robot; the simulation runs at 1x real time and still publishes ground truth, IMU
 # and /clock. Mirrored by launch/hil.launch.py.
-description: CAN hub, MuJoCo behind emulated EPOS2 drives, EPOS/CAN hardware interface, gait pattern interface, command interface, all gait patterns
+description: CAN hub, MuJoCo behind emulated MCD EPOS drives, EPOS/CAN hardware interface, gait pattern interface, command interface, all gait patterns
 use_sim_time: false
 processes:
   - name: can_hub
@@ -12,7 +12,7 @@ processes:
   - name: sim_control_interface
     package: clhero_hw_control
     executable: hil_simulation
-    parameter_files: [clhero_sim_control/config/sim_control.yaml, clhero_hw_control/config/epos2_emulator.yaml]
+    parameter_files: [clhero_sim_control/config/sim_control.yaml, clhero_hw_control/config/epos_emulator.yaml]
     parameters:
       real_time_factor: 1.0
     cpus: [0]

@@ -1,1 +1,1 @@
-"""clhero_hw_control: the EPOS2-over-CAN actuator interface (not written yet)."""
+"""clhero_hw_control: the CLHeRo's EPOS drives over CANopen (hardware actuator interface, hw_check, emulator)."""

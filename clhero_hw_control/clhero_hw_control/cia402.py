@@ -1,4 +1,4 @@
-"""The CiA 402 drive state machine as the EPOS2 implements it: both sides, no I/O.
+"""The CiA 402 drive state machine as the EPOS drives implement it: both sides, no I/O.
 
 Master side (hw_control_interface): `decode_state` reads a statusword, `controlword_towards`
 says which controlword moves a drive one transition closer to where the master wants it
@@ -7,8 +7,8 @@ bit 7, so a word with bit 7 clear comes first), and `SetPointHandshake` handles 
 position's edge-triggered new-set-point bit (controlword bit 4, acknowledged by statusword bit 12:
 the bit must fall again before the next set-point, or the drive ignores it).
 
-Drive side (epos2_emulator): `DriveStateMachine` takes controlwords and faults and gives the
-statusword the EPOS2 shows (docs/design-notes.md §8 lists the values).
+Drive side (epos_emulator): `DriveStateMachine` takes controlwords and faults and gives the
+statusword an EPOS shows (docs/design-notes.md §8 lists the values).
 """
 
 from __future__ import annotations
@@ -49,6 +49,8 @@ CW_CHANGE_SET_IMMEDIATELY = 0x0020
 CW_RELATIVE = 0x0040
 CW_FAULT_RESET = 0x0080
 CW_HALT = 0x0100
+#: A new set-point, taken at once (profile position: bits 4 and 5).
+NEW_SET_POINT_BITS = CW_NEW_SET_POINT | CW_CHANGE_SET_IMMEDIATELY
 
 # Statusword bits (0x6041).
 SW_READY_TO_SWITCH_ON = 0x0001
@@ -141,9 +143,11 @@ def controlword_towards(state: DriveState, goal: Goal, previous_controlword: int
 class SetPointHandshake:
     """Profile position's new-set-point bit, one drive (edge-triggered: docs/design-notes.md §8).
 
-    `request()` asks for a new set-point; `bits(statusword)` gives controlword bit 4 for this
-    cycle: raised for a pending set-point, held until the drive acknowledges (statusword bit 12),
-    then lowered, and raised again only for the next set-point once the acknowledge has fallen.
+    `request()` asks for a new set-point; `bits(statusword)` says what controlword bit 4 is to be
+    this cycle (raised for a pending set-point, held until the drive acknowledges with statusword
+    bit 12, then lowered; raised again only for the next set-point once the acknowledge has
+    fallen) without changing anything; `sent(bits)` records a frame that did leave: a frame that
+    could not be sent changes nothing, and the next cycle asks again.
     """
 
     def __init__(self) -> None:
@@ -156,11 +160,14 @@ class SetPointHandshake:
     def bits(self, statusword: int) -> int:
         acknowledged = bool(statusword & SW_SET_POINT_ACKNOWLEDGE)
         if self.raised:
-            if acknowledged:
-                self.raised = False  # taken: lower the bit (the drive then drops the acknowledge)
-        elif self.pending and not acknowledged:
+            return 0 if acknowledged else NEW_SET_POINT_BITS  # taken: lower the bit
+        return NEW_SET_POINT_BITS if self.pending and not acknowledged else 0
+
+    def sent(self, bits: int) -> None:
+        if bits & CW_NEW_SET_POINT:
             self.raised, self.pending = True, False
-        return (CW_NEW_SET_POINT | CW_CHANGE_SET_IMMEDIATELY) if self.raised else 0
+        else:
+            self.raised = False
 
     def reset(self) -> None:
         self.pending = self.raised = False
@@ -178,10 +185,11 @@ class Transition:
 class DriveStateMachine:
     """The drive's side of CiA 402, with EPOS statuswords.
 
-    `enable_delay` models the EPOS2's power-stage refresh and offset-current measurement
+    `enable_delay` models the EPOS's power-stage refresh and offset-current measurement
     between switched on and operation enabled (a few ms: the master must poll, not assume).
-    `quick_stop_option` 2: after a quick stop the drive ends in switch on disabled (power off);
-    6: it stays in quick stop active, holding, until enabled or disabled.
+    `quick_stop_option` 2: after a quick stop the drive ends in switch on disabled (power off;
+    the MCD EPOS's fixed reaction); 6: it stays in quick stop active, holding, until enabled or
+    disabled (the EPOS2 with 0x605A = 6).
     """
 
     def __init__(self, enable_delay: float = 0.01, quick_stop_option: int = 2) -> None:

@@ -1,4 +1,4 @@
-"""From leg commands to EPOS2 set-points and from drive readings to leg state (no I/O).
+"""From leg commands to EPOS set-points and from drive readings to leg state (no I/O).
 
 `DriveWiring` says which drive turns which leg and which motors are mounted mirrored (defaults
 of the original robot: node = 7 - leg, nodes 1, 3, 5 mirrored). `LegFrame` turns one drive's
@@ -24,7 +24,7 @@ from clhero_gait_controller.angles import TWO_PI, signed_difference
 from clhero_gait_controller.robot_geometry import LEG_IDS, NUMBER_OF_LEGS
 
 from . import cia402
-from .epos2_units import (RAD_PER_COUNT, milliamperes_to_leg_torque, rad_per_s2_to_rpm_per_s, rad_per_s_to_rpm,
+from .epos_units import (RAD_PER_COUNT, milliamperes_to_leg_torque, rad_per_s2_to_rpm_per_s, rad_per_s_to_rpm,
                           rpm_to_rad_per_s, to_int32)
 
 #: The original robot's wiring: leg i is driven by node 7 - i; nodes 1, 3, 5 (legs 6, 4, 2) are

@@ -1,17 +1,18 @@
-"""The emulated drives as ROS nodes: `epos2_emulator` (motor model) and `hil_simulation` (MuJoCo).
+"""The emulated drives as ROS nodes: `epos_emulator` (motor model) and `hil_simulation` (MuJoCo).
 
-epos2_emulator (node `epos2_emulator`): six emulated EPOS2 (epos2_emulator.Epos2Emulator) on a
-python-can bus, moved by the plain motor model: the hardware interface's test peer without
-MuJoCo.
+epos_emulator (node `epos_emulator`): six emulated EPOS drives (epos_emulator.EposEmulator; the
+robot's MCD EPOS 60 W, or the EPOS2 by `drive_type`) on a python-can bus, moved by the plain
+motor model: the hardware interface's test peer without MuJoCo.
 
 hil_simulation (node `sim_control_interface`): the MuJoCo simulation of sim_control_interface
-whose drives are commanded over CAN by the emulated EPOS2 instead of by `legs_command`
+whose drives are commanded over CAN by the emulated EPOS drives instead of by `legs_command`
 (hardware in the loop): ground truth, IMU, joint states, /clock and the simulation services stay
 as in the `sim` profile; its legs_state is not published (hw_control_interface publishes it,
 from the CAN frames).
 
 Both inject faults by parameter at start (`silent_legs`, `weak_legs` + `weak_factor`,
-`lost_frame_share`) and by the service `~/inject_fault` (clhero_msgs/InjectDriveFault).
+`lost_frame_share`) and by the service `~/inject_fault` (clhero_msgs/InjectDriveFault: a fault,
+a silent drive, a weak motor, lost frames, a reboot).
 """
 
 from __future__ import annotations
@@ -27,9 +28,10 @@ from clhero_sim_control.actuator_control import Drive
 from clhero_sim_control.sim_control_interface import SimControlInterfaceNode
 from clhero_sim_control.simulation import RobotSimulation
 
+from .can_bus import BusSettings, open_network
 from .drive_commands import DriveWiring
-from .epos2_emulator import EmulatorSettings, Epos2Emulator, MotorModel
-from .epos2_master import BusSettings, open_network
+from .drive_profiles import DriveProfile, profile_named
+from .epos_emulator import EmulatorSettings, EposEmulator, MotorModel
 from .hw_control_interface import declare_bus_and_wiring
 
 #: Period of the motor model's integration and of the drives' timers [s].
@@ -38,7 +40,7 @@ MOTOR_MODEL_PERIOD_S = 0.001
 BUS_TIMER_PERIOD_S = 0.005
 
 
-def declare_emulator_parameters(node: Node) -> tuple[BusSettings, DriveWiring, EmulatorSettings]:
+def declare_emulator_parameters(node: Node) -> tuple[BusSettings, DriveWiring, EmulatorSettings, DriveProfile]:
     declare = rc.parameter_declarer(node)
 
     bus, wiring = declare_bus_and_wiring(node, "socketcand")
@@ -49,10 +51,12 @@ def declare_emulator_parameters(node: Node) -> tuple[BusSettings, DriveWiring, E
                                     "Encoders count the true leg angle (else from 0 at power-up: home the legs)",
                                     read_only=True),
         seed=declare("seed", 1, "Random seed of lost frames", 0, 1 << 30, read_only=True))
-    return bus, wiring, settings
+    profile = profile_named(declare("drive_type", "mcd_epos_60w", "The emulated drives' type: mcd_epos_60w, epos2",
+                                    read_only=True))
+    return bus, wiring, settings, profile
 
 
-def attach_fault_injection(node: Node, emulator: Epos2Emulator) -> None:
+def attach_fault_injection(node: Node, emulator: EposEmulator) -> None:
     """Faults by parameter (at start) and by the ~/inject_fault service."""
     silent = rc.declare_parameter(node, "silent_legs", [0], "Legs whose drive is off the bus (0 = none)",
                                   read_only=True)
@@ -90,6 +94,9 @@ def attach_fault_injection(node: Node, emulator: Epos2Emulator) -> None:
         elif kind == InjectDriveFault.Request.LOST_FRAMES and 0.0 <= value <= 1.0:
             drive.lost_frame_share = value
             text = f"{100 * value:g} % of its frames lost"
+        elif kind == InjectDriveFault.Request.REBOOT:
+            drive.reboot()
+            text = "rebooted"
         else:
             response.message = f"kind {kind} with value {value} is not a fault this emulator knows (see the .srv)"
             return response
@@ -101,20 +108,20 @@ def attach_fault_injection(node: Node, emulator: Epos2Emulator) -> None:
     node.create_service(InjectDriveFault, "~/inject_fault", inject)
 
 
-class Epos2EmulatorNode(Node):
+class EposEmulatorNode(Node):
     """Six emulated drives on the motor model."""
 
     def __init__(self, **node_kwargs: Any) -> None:
-        super().__init__("epos2_emulator", **node_kwargs)
-        bus, wiring, settings = declare_emulator_parameters(self)
+        super().__init__("epos_emulator", **node_kwargs)
+        bus, wiring, settings, profile = declare_emulator_parameters(self)
         initial = rc.declare_parameter(self, "initial_positions", [0.0] * NUMBER_OF_LEGS,
                                        "Leg angles at start-up [rad], index = leg - 1", read_only=True)
         self.model = MotorModel(initial_angles=list(initial))
         self.network = open_network(bus)
-        self.emulator = Epos2Emulator(self.network, self.model, wiring, settings)
+        self.emulator = EposEmulator(self.network, self.model, wiring, settings, profile=profile)
         attach_fault_injection(self, self.emulator)
         self.emulator.start_ticker(MOTOR_MODEL_PERIOD_S, self.model.advance)
-        self.get_logger().info(f"{NUMBER_OF_LEGS} emulated EPOS2 on {bus.describe()} (motor model)")
+        self.get_logger().info(f"{NUMBER_OF_LEGS} emulated {profile.product_name} on {bus.describe()} (motor model)")
 
     def destroy_node(self) -> None:
         self.emulator.stop()
@@ -136,19 +143,20 @@ class SimulationBackend:
 
 
 class HilSimulationNode(SimControlInterfaceNode):
-    """The MuJoCo simulation with its drives behind emulated EPOS2 on a CAN bus."""
+    """The MuJoCo simulation with its drives behind emulated EPOS drives on a CAN bus."""
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__(actuator_interface=False, **node_kwargs)
-        bus, wiring, settings = declare_emulator_parameters(self)
+        bus, wiring, settings, profile = declare_emulator_parameters(self)
         self.network = open_network(bus)
-        self.emulator = Epos2Emulator(self.network, SimulationBackend(self.simulation), wiring, settings)
+        self.emulator = EposEmulator(self.network, SimulationBackend(self.simulation), wiring, settings,
+                                     profile=profile)
         attach_fault_injection(self, self.emulator)
         self.emulator.start_ticker(BUS_TIMER_PERIOD_S)
-        self.get_logger().info(f"{NUMBER_OF_LEGS} emulated EPOS2 on {bus.describe()} (MuJoCo)")
+        self.get_logger().info(f"{NUMBER_OF_LEGS} emulated {profile.product_name} on {bus.describe()} (MuJoCo)")
 
     def _apply_latest_command(self) -> None:
-        emulator: Optional[Epos2Emulator] = getattr(self, "emulator", None)
+        emulator: Optional[EposEmulator] = getattr(self, "emulator", None)
         if emulator is not None:  # the simulation thread runs before the constructor ends
             emulator.tick()
 
@@ -159,7 +167,7 @@ class HilSimulationNode(SimControlInterfaceNode):
 
 
 def emulator_main(args: Optional[list[str]] = None) -> None:
-    rc.run_node_main(Epos2EmulatorNode, args)
+    rc.run_node_main(EposEmulatorNode, args)
 
 
 def hil_main(args: Optional[list[str]] = None) -> None:

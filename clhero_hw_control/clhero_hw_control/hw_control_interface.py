@@ -1,4 +1,4 @@
-"""hw_control_interface node: the real robot's six EPOS2 drives behind `legs_command` / `legs_state`.
+"""hw_control_interface node: the real robot's six EPOS drives behind `legs_command` / `legs_state`.
 
 The actuator interface of the hardware (thesis 6.9.3), the same contract as the simulation's:
 
@@ -7,15 +7,19 @@ The actuator interface of the hardware (thesis 6.9.3), the same contract as the 
 | legs_command (in)         | clhero_msgs/LegCommand            | six-leg commands; silent command_timeout_s -> halt |
 | offset_setting (in)       | clhero_msgs/OffsetSetting         | homing: a leg is at this angle now            |
 | emergency_stop_active (in)| std_msgs/Bool (latched)           | the command interface's e-stop: quick stop  |
-| legs_state (out)          | clhero_msgs/LegState              | at the cycle rate: rad, rad/s, N m at the leg, A |
-| /diagnostics (out)        | diagnostic_msgs/DiagnosticArray   | bus load, cycle rate, each drive            |
+| legs_state (out)          | clhero_msgs/LegState              | at the cycle rate: rad, rad/s, N m at the leg, A, homed |
+| /diagnostics (out)        | diagnostic_msgs/DiagnosticArray   | the bus (load, state, errors), each drive    |
 | ~/get_drive_errors        | clhero_msgs/GetDriveErrors        | error register and history, decoded          |
-| ~/reset_faults            | std_srvs/Trigger                  | clear the faults, re-enable, hold            |
+| ~/reset_faults            | std_srvs/Trigger                  | clear the faults (answers at once), hold     |
+| ~/accept_offsets          | std_srvs/Trigger                  | rebooted drives' legs keep their angle       |
 
-The CANopen work is epos2_master's; this node translates. The bus is any python-can interface
-(`interface`, `channel`, `bitrate`, `host`/`port` for socketcand). A drive that does not answer
-at start-up ends the node with an error that names it: the node never pretends a robot is there.
-Offsets from homing are kept in `offsets_file` (offset_store) and reloaded at start-up.
+The CANopen work is epos_master's; this node translates. The bus is any python-can interface
+(`interface`, `channel`, `bitrate`, `host`/`port` for socketcand). A bus that cannot be opened, a
+drive that does not answer at start-up, one of a type this software does not know (`drive_type`)
+or whose settings differ from the robot's (drive_check) ends the node with one line that names
+it: the node never pretends a robot is there, and never enables a drive it has not checked.
+Offsets from homing are kept in `offsets_file` (offset_store, with each drive's serial number)
+and reloaded at start-up.
 """
 
 from __future__ import annotations
@@ -38,10 +42,14 @@ from clhero_gait_controller.silence_watchdog import SilenceWatchdog
 from clhero_msgs.msg import DriveError, LegCommand, LegState, OffsetSetting
 from clhero_msgs.srv import GetDriveErrors
 
+from .can_bus import BusSettings, BusState, CanBusUnavailable, open_network
 from .can_hub import DEFAULT_PORT
 from .cia402 import DriveState
 from .drive_commands import DriveWiring, LegReading, ProfileDefaults
-from .epos2_master import BusSettings, DriveNotFound, DriveStartError, Epos2Master, MasterSettings
+from .drive_cycle import Homing
+from .drive_profiles import DRIVE_TYPES, profile_named
+from .drive_startup import DriveNotFound, DriveStartError
+from .epos_master import EposMaster, MasterSettings
 from .offset_store import OffsetFileError, default_offsets_path, load_offsets, save_offsets
 
 #: How often the command watchdog is checked [Hz].
@@ -75,7 +83,14 @@ def declare_settings(node: Node) -> tuple[BusSettings, MasterSettings, DriveWiri
     declare = rc.parameter_declarer(node)
 
     bus, wiring = declare_bus_and_wiring(node, BusSettings().interface)
+    drive_type = declare("drive_type", "mcd_epos_60w", f"The drives' type: {', '.join(DRIVE_TYPES)} (auto: by "
+                         "their identity 0x1018)", read_only=True)
+    if drive_type != "auto":
+        profile_named(drive_type)  # a ValueError names the types there are
     settings = MasterSettings(
+        drive_type=drive_type,
+        reset_faults_at_start=declare("reset_faults_at_start", False, "Clear the drives' faults at start-up (else "
+                                      "they are the operator's to clear: ~/reset_faults)", read_only=True),
         cycle_rate_hz=declare("cycle_rate_hz", 200.0, "SYNC + PDO cycle rate (and legs_state rate) [Hz]", 1.0, 1000.0,
                               read_only=True),
         pc_node_id=declare("pc_node_id", 100, "Node id of the PC's heartbeat", 1, 127, read_only=True),
@@ -119,18 +134,24 @@ class HwControlInterfaceNode(Node):
                                                 0.1, 50.0)
         self._offsets_path = Path(offsets_file).expanduser() if offsets_file else default_offsets_path()
         try:
-            offsets = load_offsets(self._offsets_path, self._wiring)
-            self.get_logger().info(f"homing offsets from {self._offsets_path}" if self._offsets_path.exists()
+            saved = load_offsets(self._offsets_path, self._wiring)
+            self.get_logger().info(f"homing offsets from {self._offsets_path}" if saved is not None
                                    else f"no homing offsets yet ({self._offsets_path}): run offset_setting")
         except OffsetFileError as error:
             self.get_logger().error(f"{error}; starting unhomed (the file is kept until the next homing)")
-            offsets = [0.0] * len(LEG_IDS)
+            saved = None
         self._state_message = LegState()
         self._state_pub = self.create_publisher(LegState, rc.LEGS_STATE, rc.STATE_QOS)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
-        self.master = Epos2Master(bus, settings, self._wiring, offsets, self._publish_state, self._log_event)
-        self.get_logger().info(f"starting {len(LEG_IDS)} EPOS2 drives on {bus.describe()}")
-        self.master.start()  # raises DriveNotFound / DriveStartError: main() reports and exits
+        self.network = open_network(bus)  # raises CanBusUnavailable: main() reports and exits
+        self.master = EposMaster(self.network, bus, settings, self._wiring, saved, self._publish_state,
+                                 self._log_event)
+        self.get_logger().info(f"starting {len(LEG_IDS)} drives ({settings.drive_type}) on {bus.describe()}")
+        try:
+            self.master.start()  # raises DriveNotFound / DriveStartError: main() reports and exits
+        except Exception:
+            self.network.disconnect()
+            raise
         self._watchdog = SilenceWatchdog(timeout)
         self._watchdog_clock = rc.actuator_clock(self)
         self._offsets_lock = threading.Lock()
@@ -139,6 +160,7 @@ class HwControlInterfaceNode(Node):
         self.create_subscription(Bool, rc.EMERGENCY_STOP_ACTIVE, self._on_emergency_stop, rc.LATCHED_QOS)
         self.create_service(GetDriveErrors, "~/get_drive_errors", self._on_get_drive_errors)
         self.create_service(Trigger, "~/reset_faults", self._on_reset_faults)
+        self.create_service(Trigger, "~/accept_offsets", self._on_accept_offsets)
         self.create_timer(1.0 / WATCHDOG_RATE_HZ, self._check_watchdog, clock=self._watchdog_clock)
         self.create_timer(1.0 / diagnostics_rate, self._publish_diagnostics, clock=rc.steady_clock())
 
@@ -152,6 +174,7 @@ class HwControlInterfaceNode(Node):
         message.vel = array("d", [reading.velocity for reading in readings])
         message.torq = array("d", [reading.torque for reading in readings])
         message.current = array("d", [reading.current for reading in readings])
+        message.homed = [link.homing is Homing.HOMED for link in self.master.links]
         now_ns = self.get_clock().now().nanoseconds
         stamp_ns = now_ns - int((time.monotonic() - sync_monotonic) * 1e9)
         message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
@@ -174,9 +197,7 @@ class HwControlInterfaceNode(Node):
             return
         self._watchdog.feed(self._watchdog_clock.now().nanoseconds * 1e-9)
         if not self.master.command(command):
-            self.get_logger().warning(f"ignoring {rc.LEGS_COMMAND}: "
-                                      + (self.master.halt_reason or "the emergency stop is active"),
-                                      throttle_duration_sec=2.0)
+            self.get_logger().warning(f"ignoring {rc.LEGS_COMMAND}: {self.master.refusal}", throttle_duration_sec=2.0)
 
     def _check_watchdog(self) -> None:
         if self._watchdog.expired(self._watchdog_clock.now().nanoseconds * 1e-9):
@@ -195,14 +216,18 @@ class HwControlInterfaceNode(Node):
             return
         with self._offsets_lock:
             for leg, angle in zip(message.leg_id, message.actual_pos):
-                offsets = self.master.declare_angle(int(leg), float(angle))
-            try:
-                save_offsets(self._offsets_path, offsets, self._wiring)
-            except OSError as error:
-                self.get_logger().error(f"homing offsets applied but not saved to {self._offsets_path}: {error}")
-                return
+                self.master.declare_angle(int(leg), float(angle))
+            saved = self._save_offsets()
         legs = ", ".join(f"{leg} at {angle:.4f} rad" for leg, angle in zip(message.leg_id, message.actual_pos))
-        self.get_logger().info(f"homing: leg {legs}; offsets saved to {self._offsets_path}")
+        self.get_logger().info(f"homing: leg {legs}" + (f"; offsets saved to {self._offsets_path}" if saved else ""))
+
+    def _save_offsets(self) -> bool:
+        try:
+            save_offsets(self._offsets_path, self.master.offsets(), self.master.serial_numbers(), self._wiring)
+        except OSError as error:
+            self.get_logger().error(f"homing offsets applied but not saved to {self._offsets_path}: {error}")
+            return False
+        return True
 
     def _on_emergency_stop(self, message: Bool) -> None:
         if bool(message.data) != self.master.quick_stop_active:
@@ -226,40 +251,55 @@ class HwControlInterfaceNode(Node):
         return response
 
     def _on_reset_faults(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        self.master.reset_faults()
-        deadline = time.monotonic() + self.master.settings.enable_timeout_s
-        while time.monotonic() < deadline:
-            if all(link.was_enabled for link in self.master.links):
-                response.success, response.message = True, "faults reset; every drive enabled and holding"
-                return response
-            time.sleep(0.01)
-        stuck = [f"{link.describe()}: {link.state.value}" for link in self.master.links
-                 if link.state is not DriveState.OPERATION_ENABLED]
-        response.success, response.message = False, "not enabled again: " + "; ".join(stuck)
+        """Answers at once (the executor also serves the emergency stop); /diagnostics shows the drives enable."""
+        faulted = self.master.reset_faults()
+        response.success = True
+        response.message = (f"fault reset sent ({faulted} of {len(LEG_IDS)} drives in fault); the drives re-enable "
+                            "and hold: /diagnostics shows each drive's state")
+        return response
+
+    def _on_accept_offsets(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        with self._offsets_lock:
+            legs = self.master.accept_homing()
+            if legs:
+                self._save_offsets()
+        response.success = bool(legs)
+        response.message = (f"legs {legs} keep the angles they had before their drives rebooted (homed again)"
+                            if legs else "no leg whose drive rebooted is waiting (see /diagnostics)")
+        if legs:
+            self.get_logger().warning(response.message)
         return response
 
     # ================================================================= diagnostics
     def _publish_diagnostics(self) -> None:
         master = self.master
         statistics = master.take_statistics()
-        elapsed = max(1e-9, time.monotonic() - statistics.started)
-        bitrate = master.bus_settings.bitrate
+        cycle, sending, health = statistics.cycle, statistics.sending, master.supervisor.bus_health
+        elapsed = statistics.elapsed_s
         bus = DiagnosticStatus(name="clhero/can_bus", hardware_id=master.bus_settings.describe())
-        rate = statistics.cycles / elapsed
-        complete = statistics.complete / statistics.cycles if statistics.cycles else 0.0
-        load = statistics.bits / elapsed / bitrate
+        rate = cycle.cycles / elapsed
+        complete = cycle.complete / cycle.cycles if cycle.cycles else 0.0
+        load = statistics.bits / elapsed / master.bus_settings.bitrate
         bus.values = [KeyValue(key=key, value=value) for key, value in (
             ("cycle rate [Hz]", f"{rate:.1f}"), ("target cycle rate [Hz]", f"{master.settings.cycle_rate_hz:g}"),
-            ("complete cycles [%]", f"{100.0 * complete:.1f}"), ("late cycles", str(statistics.late_cycles)),
-            ("frames sent per s", f"{statistics.frames_sent / elapsed:.0f}"),
-            ("frames received per s", f"{statistics.frames_received / elapsed:.0f}"),
-            ("bus load [%]", f"{100.0 * load:.1f}"), ("halted", master.halt_reason or "no"),
-            ("quick stop", "active" if master.quick_stop_active else "no"))]
+            ("complete cycles [%]", f"{100.0 * complete:.1f}"), ("late cycles", str(cycle.late_cycles)),
+            ("frames sent per s", f"{sending.frames_sent / elapsed:.0f}"),
+            ("frames received per s", f"{cycle.frames_received / elapsed:.0f}"),
+            ("bus load [%]", f"{100.0 * load:.1f}"), ("bus state", health.state.value),
+            ("transmit error counter", str(health.tx_error_counter)),
+            ("receive error counter", str(health.rx_error_counter)),
+            ("error frames", str(health.error_frames)), ("bus-off count", str(health.bus_off_count)),
+            ("frames lost by the controller", str(health.lost_frames)),
+            ("full transmit queue retries", str(sending.full_queue_retries)),
+            ("frames deferred to the next cycle", str(sending.frames_deferred)),
+            ("SYNCs not sent", str(cycle.syncs_skipped)), ("last bus error", health.last_error or "none"),
+            ("halted", master.halt_reason or "no"), ("quick stop", "active" if master.quick_stop_active else "no"))]
         slow = rate < 0.9 * master.settings.cycle_rate_hz or complete < 0.95
+        troubled = health.state is not BusState.ERROR_ACTIVE or sending.frames_deferred or cycle.syncs_skipped
         bus.level = DiagnosticStatus.ERROR if master.halt_reason else (
-            DiagnosticStatus.WARN if slow or master.quick_stop_active else DiagnosticStatus.OK)
+            DiagnosticStatus.WARN if slow or troubled or master.quick_stop_active else DiagnosticStatus.OK)
         bus.message = master.halt_reason or (f"{rate:.0f} Hz, {100 * complete:.0f} % complete cycles, "
-                                             f"{100 * load:.0f} % bus load")
+                                             f"{100 * load:.0f} % bus load, {health.state.value}")
         statuses = [bus]
         now = time.monotonic()
         for link in master.links:
@@ -269,14 +309,19 @@ class HwControlInterfaceNode(Node):
             emcy = link.emergencies[-1] if link.emergencies else None
             age = "never" if link.heartbeat_seen is None else f"{now - link.heartbeat_seen:.3f}"
             status.values = [KeyValue(key=key, value=value) for key, value in (
-                ("state", state.value), ("statusword", f"0x{link.statusword:04X}"),
-                ("heartbeat age [s]", age), ("following error [counts]", str(link.following_error)),
+                ("drive", link.identity.name or "unknown"), ("state", state.value),
+                ("statusword", f"0x{link.statusword:04X}"), ("homing", link.homing.value),
+                ("reboots", str(link.reboots)), ("heartbeat age [s]", age),
+                ("following error [counts]", str(link.following_error)),
                 ("current [A]", f"{link.current_ma * 1e-3:.3f}"),
                 ("last EMCY", f"0x{emcy.code:04X} {emcy.text}" if emcy else "none"))]
             faulted = state in (DriveState.FAULT, DriveState.FAULT_REACTION_ACTIVE) or link.lost
-            status.level = DiagnosticStatus.ERROR if faulted else (
-                DiagnosticStatus.OK if state is DriveState.OPERATION_ENABLED else DiagnosticStatus.WARN)
-            status.message = ("silent" if link.lost else state.value) + (f", {emcy.text}" if emcy and faulted else "")
+            status.level = DiagnosticStatus.ERROR if faulted or not link.configured else (
+                DiagnosticStatus.WARN if state is not DriveState.OPERATION_ENABLED or link.homing.refuses_positions
+                else DiagnosticStatus.OK)
+            status.message = ("silent" if link.lost else state.value if link.configured else "rebooted: configuring") \
+                + (f", {emcy.text}" if emcy and faulted else "") \
+                + (f", {link.homing.value}" if link.homing.refuses_positions else "")
             statuses.append(status)
         message = DiagnosticArray(status=statuses)
         message.header.stamp = self.get_clock().now().to_msg()
@@ -284,13 +329,14 @@ class HwControlInterfaceNode(Node):
 
     def destroy_node(self) -> None:
         self.master.stop()
+        self.network.disconnect()
         super().destroy_node()
 
 
 def main(args: Optional[list[str]] = None) -> None:
     try:
         rc.run_node_main(HwControlInterfaceNode, args)
-    except (DriveNotFound, DriveStartError, ValueError) as error:
+    except (CanBusUnavailable, DriveNotFound, DriveStartError, ValueError) as error:
         print(f"hw_control_interface: {error}", file=sys.stderr, flush=True)
         sys.exit(1)
 

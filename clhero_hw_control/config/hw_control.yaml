@@ -1,6 +1,8 @@
-# Defaults of hw_control_interface (the EPOS2-over-CAN actuator interface, docs/design-notes.md §8).
+# Defaults of hw_control_interface (the EPOS drives over CANopen, docs/design-notes.md §8).
 hw_control_interface:
   ros__parameters:
+    drive_type: mcd_epos_60w           # the robot's drives (thesis §7); epos2; auto = by their identity 0x1018
+    reset_faults_at_start: false       # faults are the operator's to clear (~/reset_faults)
     interface: socketcan               # python-can interface: socketcan, pcan, kvaser, slcan, socketcand, virtual
     channel: can0                      # can0 / PCAN_USBBUS1 / /dev/ttyACM0@1000000 ...
     bitrate: 1000000                   # [bit/s]; socketcan takes it from `ip link set can0 type can bitrate ...`

@@ -1,4 +1,4 @@
-# One EPOS2 drive's error state, read by SDO (error register 0x1001, error history 0x1003).
+# One EPOS drive's error state, read by SDO (error register 0x1001, error history 0x1003).
 
 # Leg driven, 1..6, and the drive's CANopen node id.
 uint8 leg_id

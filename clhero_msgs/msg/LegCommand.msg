@@ -1,5 +1,5 @@
 # The unified command for all six legs, published by the command interface on `legs_command`
-# and executed by the actuator interface (MuJoCo or EPOS2). Index i is leg i + 1
+# and executed by the actuator interface (MuJoCo or the EPOS drives). Index i is leg i + 1
 # (leg layout: clhero_gait_controller.robot_geometry). Every array holds exactly six values; an
 # actuator interface drops a command of any other size (the arrays are unbounded so that it can
 # see the size that was sent). Angles follow the suite convention: 0 = leg perpendicular to the

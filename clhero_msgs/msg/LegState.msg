@@ -11,3 +11,6 @@ float64[] vel
 float64[] torq
 # [A] Raw motor current where the driver measures it (hardware); empty where it does not (simulation).
 float64[] current
+# Per leg: true when its angle is referenced (homed, thesis 7.5); false while it is not (never
+# homed, or its drive rebooted and its encoder restarted). Empty where every angle is true (simulation).
+bool[] homed

@@ -110,7 +110,7 @@ class Drive:
         self.deceleration = deceleration if deceleration > 0.0 else default
 
     def move_to(self, goal: float, speed: float) -> None:
-        """Profile position to an unwrapped goal [rad] at speed [rad/s]: the EPOS2's absolute
+        """Profile position to an unwrapped goal [rad] at speed [rad/s]: the EPOS's absolute
         target, which may be more than a turn away (the leg commands' form is `command`)."""
         if not (math.isfinite(goal) and math.isfinite(speed)):
             return

@@ -178,7 +178,7 @@ class SimControlInterfaceNode(Node):
 
     def __init__(self, actuator_interface: bool = True, **node_kwargs: Any) -> None:
         """actuator_interface False: the drives are commanded by another path (hardware in the
-        loop: emulated EPOS2 on CAN); no legs_command in, no legs_state out, no relay throttle."""
+        loop: emulated EPOS drives on CAN); no legs_command in, no legs_state out, no relay throttle."""
         super().__init__("sim_control_interface", **node_kwargs)
         settings = declare_parameters(self)
         self._actuator_interface = actuator_interface

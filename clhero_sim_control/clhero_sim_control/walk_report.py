@@ -132,9 +132,9 @@ def plot(path: Path, poses: list[PoseSample], legs: list, phases: list[tuple[str
     write_figure_atomically(figure, path, dpi=110)
 
 
-#: The profiles the report runs on: MuJoCo behind legs_command (sim), or behind emulated EPOS2
+#: The profiles the report runs on: MuJoCo behind legs_command (sim), or behind emulated EPOS drives
 #: drives on CAN with the hardware interface (hil: wall time, so 1x real time).
-PROFILE_STACKS = {"sim": "MuJoCo", "hil": "MuJoCo behind emulated EPOS2 on CAN, hw_control_interface"}
+PROFILE_STACKS = {"sim": "MuJoCo", "hil": "MuJoCo behind emulated MCD EPOS drives on CAN, hw_control_interface"}
 #: Profiles on wall time are not rendered: a frame every 0.5 s slows the simulation to about half
 #: of real time, and the drives' speeds (per second of simulation) then disagree with the wall-time
 #: stamps of legs_state, which the leg odometry integrates.

@@ -1,12 +1,21 @@
-"""Six emulated EPOS2 drives on a python-can bus, speaking real CANopen frames (no ROS).
+"""Six emulated EPOS drives (MCD EPOS 60 W or EPOS2) on a python-can bus, speaking real CANopen frames (no ROS).
+
+Each drive is built from its type's own object table (drive_dictionary, `data/`), not from the
+master's code: an SDO to an object the drive lacks is aborted with 0x06020000, a wrong size with
+0x06070010, a read-only object with 0x06010002, a value beyond the table's limits with
+0x06090031 / 0x06090032, as a real drive answers (canopen's LocalNode does the first three from
+the table; the limits, the PDO mapping rules and the values the emulation cannot take are
+checked here).
 
 What a drive does on the bus: NMT (boot-up, start/stop/pre-operational, reset node/communication),
-an SDO server over the object dictionary subset of epos2_objects (canopen's LocalNode), the CiA
-402 state machine with EPOS statuswords (cia402.DriveStateMachine), profile position and profile
-velocity modes (with the new-set-point handshake, change-immediately, relative targets, halt),
-RxPDOs applied on reception (controlword last) and TxPDOs on every n-th SYNC from the PDO
-configuration written to it, heartbeat producer (0x1017) and consumer (0x1016: the PC's silence
-faults the drive, which then quick-stops by itself), EMCY on faults, 0x1001/0x1003.
+the SDO server, the CiA 402 state machine with EPOS statuswords (cia402.DriveStateMachine; the
+quick stop ends as the drive type does: the MCD EPOS's fixed reaction unpowers after the ramp,
+the EPOS2 with 0x605A = 6 holds), profile position and profile velocity modes (with the
+new-set-point handshake, change-immediately, relative targets, halt), RxPDOs applied on reception
+(in mapping order, controlword last) and TxPDOs on every n-th SYNC from the PDO configuration
+written to it, heartbeat producer (0x1017) and consumer (0x1016: the PC's silence faults the
+drive, which then quick-stops by itself), EMCY on faults, 0x1001/0x1003, and a reboot (brown-out:
+boot-up frame, the default dictionary, an encoder counting from 0 again).
 
 The motion behind the drives is the suite's one drive law (clhero_sim_control.actuator_control.Drive,
 an EPOS-like profile generator with its torque loop), driven from a backend: `MotorModel` (six
@@ -15,7 +24,7 @@ in the leg's frame; the emulated drive converts at its boundary (counts, rpm, rp
 mirrored mounting, an encoder that counts from 0 at power-up unless `encoders_referenced`).
 
 Faults to inject: a drive fault with its EMCY code, a silent drive (off the bus), a weak motor
-(torque limits scaled down), lost frames (a share of its transmissions dropped).
+(torque limits scaled down), lost frames (a share of its transmissions dropped), a reboot.
 
 Threads: CAN callbacks (python-can's notifier) change registers and queue motion requests;
 `tick(now)`, called by whoever owns the motion's time (the MotorModel ticker or the simulation
@@ -39,15 +48,20 @@ from clhero_gait_controller.robot_geometry import NUMBER_OF_LEGS
 from clhero_sim_control.actuator_control import Drive, DriveParameters, LegDrives
 
 from . import cia402
-from . import epos2_objects as obj
+from . import epos_objects as obj
 from .cia402 import DriveState
 from .drive_commands import DriveWiring
-from .epos2_units import (RAD_PER_COUNT, int32_difference, leg_torque_to_milliamperes, rad_per_s_to_rpm,
+from .drive_profiles import MCD_EPOS_60W, DriveProfile
+from .epos_units import (RAD_PER_COUNT, int32_difference, leg_torque_to_milliamperes, rad_per_s_to_rpm,
                           rpm_per_s_to_rad_per_s2, rpm_to_rad_per_s, to_int32)
 
-#: Serial numbers of the original robot's drives (0x1018:4), by node id.
-ORIGINAL_SERIAL_NUMBERS = {1: 0x60002998, 2: 0x60003001, 3: 0x60003002, 4: 0x60003005, 5: 0x60003010,
-                           6: 0x60003013}
+#: Serial number of the robot's node 1 (0x1018:4, read back from it); the emulator numbers the
+#: others after it.
+NODE_1_SERIAL_NUMBER = 0x60002998
+
+
+def emulated_serial_number(node_id: int) -> int:
+    return NODE_1_SERIAL_NUMBER + node_id - 1
 NMT_OPERATIONAL, NMT_PRE_OPERATIONAL = 5, 127
 SYNC_COB_ID = 0x80
 HEARTBEAT_COB_BASE = 0x700
@@ -105,23 +119,26 @@ class MotorModel:
 
 @dataclass(frozen=True)
 class EmulatorSettings:
-    enable_delay_s: float = 0.01  # switched on -> operation enabled (the EPOS2's power-stage refresh)
+    enable_delay_s: float = 0.01  # switched on -> operation enabled (the EPOS's power-stage refresh)
     current_filter_s: float = 0.01  # time constant of the averaged current (0x2027)
     #: True: the encoders count the true leg angle (a robot homed before); False: from 0 at power-up.
     encoders_referenced: bool = True
     seed: int = 1  # random source of lost frames
 
 
-class EmulatedEpos2:
-    """One EPOS2 on the bus (module docstring)."""
+class EmulatedEpos:
+    """One EPOS drive on the bus (module docstring)."""
 
     def __init__(self, node_id: int, index: int, sense: int, backend: MotionBackend, network: canopen.Network,
-                 settings: EmulatorSettings, clock: Callable[[], float] = time.monotonic) -> None:
+                 settings: EmulatorSettings, clock: Callable[[], float] = time.monotonic,
+                 profile: DriveProfile = MCD_EPOS_60W, serial_number: Optional[int] = None) -> None:
         self.node_id, self.index, self.sense = node_id, index, sense
         self.backend, self.network, self.settings, self.clock = backend, network, settings, clock
+        self.profile, self.dictionary = profile, profile.dictionary
+        self.serial_number = emulated_serial_number(node_id) if serial_number is None else serial_number
         self.lock = threading.RLock()
-        self.node = canopen.LocalNode(node_id, obj.build_object_dictionary(
-            node_id, ORIGINAL_SERIAL_NUMBERS.get(node_id, 0x60000000 + node_id)))
+        self.node = canopen.LocalNode(node_id, self.dictionary.canopen_dictionary(
+            node_id, profile.identity_values(self.serial_number)))
         # The heartbeat is produced by tick() (canopen's own producer cannot be silenced).
         self.node._write_callbacks.remove(self.node.nmt.on_write)
         self.node.add_read_callback(self._on_sdo_read)
@@ -134,15 +151,19 @@ class EmulatedEpos2:
         self._consumer_subscriptions: dict[int, Callable] = {}
         self._tx_pdos: list[tuple[int, int, str, tuple[tuple[int, int], ...]]] = []
         self._sync_count = 0
-        angle, _, _ = backend.joint_state(index)
-        own_counts = self.sense * int(round(angle / RAD_PER_COUNT))
-        self.zero_counts = 0 if settings.encoders_referenced else -own_counts
+        self.zero_counts = 0 if settings.encoders_referenced else self._counts_from_zero_here()
+        self.reboots = 0
         self._reset_application()
         # Faults to inject.
         self.silent = False
         self.lost_frame_share = 0.0
         self._nominal_parameters = self._parameters = backend.drive(index).parameters
         self._boot()
+
+    def _counts_from_zero_here(self) -> int:
+        """The encoder offset that makes it count from 0 at the leg's angle now (an incremental encoder's power-up)."""
+        angle, _, _ = self.backend.joint_state(self.index)
+        return -self.sense * int(round(angle / RAD_PER_COUNT))
 
     # ================================================================= state
     def _reset_application(self) -> None:
@@ -163,10 +184,13 @@ class EmulatedEpos2:
         self._consumer_faulted = False
         self._last_heartbeat_sent = -math.inf
         self._last_tick: Optional[float] = None
-        self.machine = cia402.DriveStateMachine(self.settings.enable_delay_s)
+        # The MCD EPOS's quick stop is its fixed reaction (as option 2); the EPOS2's is set by 0x605A.
+        self.machine = cia402.DriveStateMachine(
+            self.settings.enable_delay_s,
+            self._value(obj.QUICK_STOP_OPTION_CODE) if self.dictionary.has(obj.QUICK_STOP_OPTION_CODE) else 2)
 
     def _boot(self) -> None:
-        """Boot-up message, then pre-operational (what the EPOS2 does at power-up and after a reset)."""
+        """Boot-up message, then pre-operational (what an EPOS does at power-up and after a reset)."""
         self.node.nmt._state = NMT_PRE_OPERATIONAL
         self._rebuild_pdos()
         self._send(HEARTBEAT_COB_BASE + self.node_id, b"\x00")
@@ -180,7 +204,7 @@ class EmulatedEpos2:
         live = self._live_value(index, subindex)
         if live is not None:
             return live
-        return obj.decode(index, subindex, self.node.get_data(index, subindex))
+        return self.dictionary.decode(index, subindex, self.node.get_data(index, subindex))
 
     def _live_value(self, index: int, subindex: int) -> Optional[int]:
         if index == obj.STATUSWORD:
@@ -226,25 +250,31 @@ class EmulatedEpos2:
             return self._live_value(index, subindex)
 
     def _on_sdo_write(self, index: int, subindex: int, od: object, data: bytes) -> None:
+        """Runs after the LocalNode found the object, its write access and its size in the table."""
         with self.lock:
-            value = obj.decode(index, subindex, data) if (index, subindex) in obj.OBJECT_TYPES else 0
+            entry = self.dictionary.object(index, subindex)
+            value = self.dictionary.decode(index, subindex, data) if entry.numeric else 0
             self._check_write(index, subindex, value)
             self.node.data_store.setdefault(index, {})[subindex] = bytes(data)
             self._apply_write(index, subindex, value)
 
     def _check_write(self, index: int, subindex: int, value: int) -> None:
+        entry = self.dictionary.object(index, subindex)
+        if entry.low_limit is not None and value < entry.low_limit:
+            raise SdoAbortedError(0x06090032)  # value of parameter written too low
+        if entry.high_limit is not None and value > entry.high_limit:
+            raise SdoAbortedError(0x06090031)  # value of parameter written too high
         if 0x1600 <= index <= 0x1603 or 0x1A00 <= index <= 0x1A03:
             communication = index - 0x200
-            if not self._value(communication, 1) & 0x80000000:
+            if not self._value(communication, 1) & obj.PDO_NOT_VALID:
                 raise SdoAbortedError(0x08000022)  # mapping of a valid PDO: invalidate it first
             if subindex >= 1:
                 mapped_index, mapped_sub, bits = obj.parse_mapping(value)
-                if (mapped_index, mapped_sub) not in obj.MAPPABLE or \
-                        obj.TYPE_BITS[obj.OBJECT_TYPES[(mapped_index, mapped_sub)]] != bits:
+                if value and not self._mappable(mapped_index, mapped_sub, bits, rx=index < 0x1A00):
                     raise SdoAbortedError(0x06040041)  # object cannot be mapped
             elif value:
                 bits = sum(obj.parse_mapping(self._value(index, sub))[2] for sub in range(1, value + 1))
-                if value > 8 or bits > 64:
+                if bits > 64:
                     raise SdoAbortedError(0x06040042)  # mapped objects exceed the PDO length
         elif index == obj.ERROR_HISTORY and value != 0:
             raise SdoAbortedError(0x06090030)
@@ -252,6 +282,14 @@ class EmulatedEpos2:
             raise SdoAbortedError(0x06090030)
         elif index == obj.QUICK_STOP_OPTION_CODE and value not in (2, 6):
             raise SdoAbortedError(0x06090030)  # the options emulated: 2 (then disabled), 6 (then holding)
+
+    def _mappable(self, index: int, subindex: int, bits: int, rx: bool) -> bool:
+        """An object this drive maps into a PDO of that direction, with its own size."""
+        if not self.dictionary.has(index, subindex):
+            return False
+        entry = self.dictionary.object(index, subindex)
+        writable = "w" in entry.access
+        return entry.mappable and entry.numeric and entry.bits == bits and (writable if rx else entry.access != "wo")
 
     def _apply_write(self, index: int, subindex: int, value: int) -> None:
         """A value written by SDO or RPDO (stored already)."""
@@ -366,19 +404,34 @@ class EmulatedEpos2:
         command = data[0]
         with self.lock:
             if command == 0x81:  # reset node: application and communication back to the defaults
-                self.node.data_store.clear()
-                self._reset_application()
-                self._boot()
+                self._reset_node()
             elif command == 0x82:  # reset communication
                 for index in [index for index in self.node.data_store if 0x1000 <= index < 0x2000]:
                     del self.node.data_store[index]
                 self._consumer_last_seen, self._consumer_faulted = None, False
                 self._boot()
 
-    def _subscribe_consumer(self) -> None:
+    def _reset_node(self) -> None:
+        self.node.data_store.clear()
+        self._unsubscribe_consumer()
+        self._reset_application()
+        self._boot()
+
+    def reboot(self) -> None:
+        """A power cycle (brown-out, a loose connector): the default dictionary, an encoder counting
+        from 0 where the leg is, the motor unpowered, a boot-up frame, then pre-operational."""
+        with self.lock:
+            self.reboots += 1
+            self.zero_counts = self._counts_from_zero_here()
+            self._reset_node()
+
+    def _unsubscribe_consumer(self) -> None:
         for cob, callback in self._consumer_subscriptions.items():
             self.network.unsubscribe(cob, callback)
         self._consumer_subscriptions = {}
+
+    def _subscribe_consumer(self) -> None:
+        self._unsubscribe_consumer()
         producer, _ = self._consumer()
         if producer:
             self._consumer_subscriptions[HEARTBEAT_COB_BASE + producer] = self._on_consumed_heartbeat
@@ -412,7 +465,7 @@ class EmulatedEpos2:
                     continue
                 entries = tuple(obj.parse_mapping(self._value(communication + 0x200, sub))[:2]
                                 for sub in range(1, count + 1))
-                layout = "<" + "".join(obj.STRUCT_CODES[obj.OBJECT_TYPES[entry]] for entry in entries)
+                layout = "<" + "".join(self.dictionary.struct_code(*entry) for entry in entries)
                 cob &= 0x7FF
                 if communication < 0x1800:
                     callback = self._rpdo_handler(layout, entries)
@@ -434,7 +487,8 @@ class EmulatedEpos2:
             with self.lock:
                 ordered = sorted(zip(entries, values), key=lambda item: item[0] == (obj.CONTROLWORD, 0))
                 for (index, subindex), value in ordered:
-                    self.node.data_store.setdefault(index, {})[subindex] = obj.encode(index, subindex, value)
+                    self.node.data_store.setdefault(index, {})[subindex] = self.dictionary.encode(index, subindex,
+                                                                                                   value)
                     self._apply_write(index, subindex, value)
 
         return on_rpdo
@@ -537,14 +591,15 @@ def _clamp16(value: int) -> int:
     return max(-32768, min(32767, int(value)))
 
 
-class Epos2Emulator:
+class EposEmulator:
     """The robot's six drives on one bus (the wiring says which node turns which leg)."""
 
     def __init__(self, network: canopen.Network, backend: MotionBackend, wiring: DriveWiring = DriveWiring(),
-                 settings: EmulatorSettings = EmulatorSettings(), clock: Callable[[], float] = time.monotonic) -> None:
+                 settings: EmulatorSettings = EmulatorSettings(), clock: Callable[[], float] = time.monotonic,
+                 profile: DriveProfile = MCD_EPOS_60W) -> None:
         self.network, self.backend, self.wiring, self.clock = network, backend, wiring, clock
-        self.drives = {node: EmulatedEpos2(node, wiring.leg_of(node) - 1, wiring.sense(node), backend, network,
-                                           settings, clock)
+        self.drives = {node: EmulatedEpos(node, wiring.leg_of(node) - 1, wiring.sense(node), backend, network,
+                                          settings, clock, profile)
                        for node in sorted(wiring.leg_nodes)}
         network.subscribe(SYNC_COB_ID, self._on_sync)
         self._ticker: Optional[threading.Thread] = None
@@ -554,7 +609,7 @@ class Epos2Emulator:
         for drive in self.drives.values():
             drive.on_sync()
 
-    def drive_of_leg(self, leg: int) -> EmulatedEpos2:
+    def drive_of_leg(self, leg: int) -> EmulatedEpos:
         return self.drives[self.wiring.node_of(leg)]
 
     def tick(self, now: Optional[float] = None) -> None:
@@ -586,7 +641,7 @@ class Epos2Emulator:
                 elif delay < -0.1:
                     next_time = time.monotonic()
 
-        self._ticker = threading.Thread(target=run, name="epos2-emulator", daemon=True)
+        self._ticker = threading.Thread(target=run, name="epos-emulator", daemon=True)
         self._ticker.start()
 
     def stop(self) -> None:

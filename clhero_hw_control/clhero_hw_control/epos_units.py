@@ -1,4 +1,4 @@
-"""EPOS2 units <-> SI units at the leg, in one place (thesis 6.9.3; docs/design-notes.md §8).
+"""EPOS drive units <-> SI units at the leg, in one place (thesis 6.9.3; docs/design-notes.md §8).
 
 The drives count in quadcounts (qc) of the motor encoder, rpm and rpm/s of the motor shaft, and
 mA of motor current. Every conversion goes through the gear ratio 529:16, accelerations included
