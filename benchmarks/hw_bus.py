@@ -1,13 +1,14 @@
 """Benchmark of the EPOS path (not a test: it prints figures). Four parts:
 
-1. cycle: the SYNC + PDO cycle through an emulated CAN controller (emulated_can: a transmit queue
-   of 10 frames as a SocketCAN netdev has by default, and of 1000 as `txqueuelen 1000` gives;
-   CAN-id arbitration, 1 Mbit/s frame timing) and the CAN hub (socketcand protocol on 127.0.0.1)
-   to six emulated MCD EPOS drives (motor model), in this process, at 100, 200 and 500 Hz, with
+1. cycle: the SYNC + PDO cycle of a master in this process through an emulated CAN controller
+   (emulated_can: a transmit queue of 10 frames as a SocketCAN netdev has by default, and of
+   1000 as `txqueuelen 1000` gives; CAN-id arbitration, 1 Mbit/s frame timing) and the CAN hub
+   (socketcand protocol on 127.0.0.1, a process of its own) to six emulated MCD EPOS drives
+   (motor model, a process of their own), at 100, 200 and 500 Hz, with
    every leg's profile changing 5 times a second (the heaviest cycles: 26 frames): achieved cycle
    rate, share of complete cycles (all 12 TPDOs back before the next SYNC), frames per cycle,
    bus load against 1 Mbit/s (worst-case stuffing), full-queue retries, frames deferred to the
-   next cycle, SYNCs not sent, CPU of master + hub + emulator together.
+   next cycle, SYNCs not sent, the CPU of the master's process and of the emulator's.
 4. pack: the hot path's cost per cycle of hand-packed PDO frames (struct) against canopen's PDO
    maps (6 set-point frames encoded, 12 TPDOs decoded).
 2. command: the real path in separate processes (gait pattern interface, command interface, a
@@ -48,11 +49,9 @@ from clhero_gait_controller.commander import GaitCommander  # noqa: E402
 from clhero_gait_controller.processes import NodeProcess  # noqa: E402
 from clhero_gait_controller.leg_commands import LegCommandSet  # noqa: E402
 from clhero_hw_control import epos_objects as obj  # noqa: E402
-from clhero_hw_control.can_bus import BusSettings, open_network  # noqa: E402
-from clhero_hw_control.can_hub import CanHub  # noqa: E402
+from clhero_hw_control.can_bus import BusSettings, open_network, quiet_socketcand_client  # noqa: E402
 from clhero_hw_control.drive_profiles import MCD_EPOS_60W  # noqa: E402
 from clhero_hw_control.emulated_can import EmulatedController  # noqa: E402
-from clhero_hw_control.epos_emulator import EposEmulator, MotorModel  # noqa: E402
 from clhero_hw_control.epos_master import EposMaster, MasterSettings  # noqa: E402
 from clhero_hw_control.epos_units import RPM_PER_RAD_PER_S  # noqa: E402
 
@@ -79,16 +78,22 @@ def profile_changes(master: EposMaster, running: threading.Event, period_s: floa
         time.sleep(period_s)
 
 
-def measure(rate: float, queue_length: int) -> str:
-    hub = CanHub(port=0).start()
-    bus = BusSettings("socketcand", "can0", host="127.0.0.1", port=hub.port)
-    network = open_network(bus)
-    model = MotorModel(initial_angles=[0.0] * 6)
-    emulator = EposEmulator(network, model)
-    emulator.start_ticker(0.001, model.advance)
+def peers(port: int, work: pathlib.Path) -> list[NodeProcess]:
+    """The CAN hub and six emulated MCD EPOS drives (motor model), each a process of its own."""
+    on_hub = ["-p", f"port:={port}"]
+    return [NodeProcess.executable("clhero_hw_control", "can_hub", on_hub, log_path=work / "hub.log"),
+            NodeProcess.executable("clhero_hw_control", "epos_emulator",
+                                   ["--params-file", str(share_file("clhero_hw_control/config/epos_emulator.yaml")),
+                                    *on_hub], log_path=work / "emulator.log")]
+
+
+def measure(rate: float, queue_length: int, port: int, emulator: NodeProcess) -> str:
+    """The master in this process, behind an emulated controller, to the drives behind the hub."""
+    bus = BusSettings("socketcand", "can0", host="127.0.0.1", port=port)
     controller = EmulatedController(can.Bus(**bus.bus_kwargs()), tx_queue_length=queue_length)
-    master_network = open_network(bus, controller)
-    master = EposMaster(master_network, bus, MasterSettings(cycle_rate_hz=rate))
+    network = open_network(bus, controller)
+    # each run starts where the last one's stop left the drives: faulted by their heartbeat watch
+    master = EposMaster(network, bus, MasterSettings(cycle_rate_hz=rate, reset_faults_at_start=True))
     running = threading.Event()
     changer = threading.Thread(target=profile_changes, args=(master, running), daemon=True)
     try:
@@ -97,17 +102,15 @@ def measure(rate: float, queue_length: int) -> str:
         changer.start()
         time.sleep(0.5)
         master.take_statistics()
-        cpu, wall = cpu_seconds(), time.monotonic()
+        cpu, emulator_cpu, wall = cpu_seconds(), emulator.cpu_seconds(), time.monotonic()
         time.sleep(SECONDS_PER_RATE)
         statistics = master.take_statistics()
-        cpu, wall = cpu_seconds() - cpu, time.monotonic() - wall
+        cpu, emulator_cpu = cpu_seconds() - cpu, emulator.cpu_seconds() - emulator_cpu
+        wall = time.monotonic() - wall
     finally:
         running.clear()
         master.stop()
-        master_network.disconnect()
-        emulator.stop()
         network.disconnect()
-        hub.stop()
     cycle, sending = statistics.cycle, statistics.sending
     cycles = max(1, cycle.cycles)
     frames = (sending.frames_sent + cycle.frames_received) / cycles
@@ -116,7 +119,22 @@ def measure(rate: float, queue_length: int) -> str:
             f"{100.0 * cycle.complete / cycles:5.1f} %, {frames:4.1f} frames/cycle, bus load "
             f"{100.0 * load:5.1f} %, full-queue retries {sending.full_queue_retries}, deferred "
             f"{sending.frames_deferred}, SYNCs not sent {cycle.syncs_skipped}, lost {controller.frames_lost_at_bus_off}; "
-            f"CPU (master + hub + emulator) {100.0 * cpu / wall:4.1f} % of a core")
+            f"CPU master + controller {100.0 * cpu / wall:4.1f} %, emulator {100.0 * emulator_cpu / wall:4.1f} % "
+            "of a core")
+
+
+def measure_cycles() -> None:
+    work = pathlib.Path(tempfile.mkdtemp(prefix="clhero_hw_cycle_"))
+    port = free_port()
+    processes = peers(port, work)
+    try:
+        time.sleep(3.0)  # the drives boot
+        for rate in (100.0, 200.0, 500.0):
+            for queue_length in (10, 1000):
+                print("  " + measure(rate, queue_length, port, processes[1]), flush=True)
+    finally:
+        for process in reversed(processes):
+            process.stop()
 
 
 def measure_packing(cycles: int = 20000) -> None:
@@ -169,10 +187,7 @@ def measure_command_path(seconds: float) -> None:
     port = free_port()
     on_hub = ["-p", f"port:={port}"]
     processes = [
-        NodeProcess.executable("clhero_hw_control", "can_hub", on_hub, log_path=work / "hub.log"),
-        NodeProcess.executable("clhero_hw_control", "epos_emulator",
-                               ["--params-file", str(share_file("clhero_hw_control/config/epos_emulator.yaml")),
-                                *on_hub], log_path=work / "emulator.log"),
+        *peers(port, work),
         NodeProcess.executable("clhero_hw_control", "hw_control_interface",
                                ["--params-file", str(share_file("clhero_hw_control/config/hw_control.yaml")),
                                 "-p", "interface:=socketcand", *on_hub, "-p", f"offsets_file:={work / 'offsets.json'}"],
@@ -188,6 +203,7 @@ def measure_command_path(seconds: float) -> None:
     running = True
 
     def listen() -> None:
+        quiet_socketcand_client()
         bus = can.Bus(interface="socketcand", host="127.0.0.1", port=port, channel="can0", tcp_tune=True)
         cob, last = obj.COMMAND_PDO.cob_id(6), None  # leg 1's drive, node 6 (not mirrored)
         try:
@@ -296,9 +312,7 @@ def main() -> None:
     if "cycle" in parts:
         print(f"1. The cycle through an emulated controller and the CAN hub to six emulated MCD EPOS drives, "
               f"{SECONDS_PER_RATE:g} s per rate, every profile changing 5 times a second")
-        for rate in (100.0, 200.0, 500.0):
-            for queue_length in (10, 1000):
-                print("  " + measure(rate, queue_length), flush=True)
+        measure_cycles()
     if "command" in parts:
         print("2. The command path in separate processes", flush=True)
         measure_command_path(options.duration_s)

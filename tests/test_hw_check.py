@@ -38,12 +38,6 @@ def run(channel: str, capsys, *extra: str) -> tuple[int, str]:
     return ended.value.code, capsys.readouterr().out
 
 
-def written(emulator: EposEmulator, node: int, index: int, subindex: int, value: int) -> None:
-    """A setting the drive holds (as EPOS Studio would have left it)."""
-    drive = emulator.drives[node]
-    drive._on_sdo_write(index, subindex, None, drive.dictionary.encode(index, subindex, value))
-
-
 def test_drives_as_the_robot_has_them_pass_and_nothing_is_written(drives, capsys, tmp_path):
     channel, emulator = drives
     offsets = tmp_path / "offsets.json"
@@ -65,7 +59,7 @@ def test_drives_as_the_robot_has_them_pass_and_nothing_is_written(drives, capsys
 
 def test_one_wrong_setting_is_named_and_fails_the_check(drives, capsys, tmp_path):
     channel, emulator = drives
-    written(emulator, 3, obj.ENCODER_PULSE_NUMBER, 1, 500)
+    emulator.drives[3].set_stored(obj.ENCODER_PULSE_NUMBER, 1, 500)  # as EPOS Studio left it
     code, out = run(channel, capsys, "--offsets-file", str(tmp_path / "none.json"))
     assert code == 1
     assert "1 mismatch with the robot's configuration:\n  node 3: encoder pulses 500, the robot has 1000" in out
@@ -76,7 +70,7 @@ def test_a_fault_a_silent_drive_and_a_heartbeat_are_reported(drives, capsys, tmp
     channel, emulator = drives
     emulator.drives[2].inject_fault(0x8611)
     emulator.drives[5].set_silent(True)
-    written(emulator, 4, obj.PRODUCER_HEARTBEAT_TIME, 0, 50)  # node 4 sends heartbeats
+    emulator.drives[4].set_stored(obj.PRODUCER_HEARTBEAT_TIME, 0, 50)  # node 4 sends heartbeats
     code, out = run(channel, capsys, "--offsets-file", str(tmp_path / "none.json"))
     assert code == 1
     assert "node 2: in fault (last error 0x8611 following error)" in out

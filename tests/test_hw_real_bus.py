@@ -70,7 +70,7 @@ def test_a_queue_of_ten_loses_nothing_when_all_six_profiles_change_in_one_cycle(
     for leg, acceleration in zip(range(1, 7), accelerations):
         drive = rig.emulator.drive_of_leg(leg)
         expected = rad_per_s2_to_rpm_per_s(acceleration)
-        assert drive._value(obj.PROFILE_ACCELERATION) == expected and drive._value(obj.PROFILE_DECELERATION) == expected
+        assert drive.value(obj.PROFILE_ACCELERATION) == expected and drive.value(obj.PROFILE_DECELERATION) == expected
     assert rig.master.links[0].sent_profile == rig.master.links[0].motion_profile
 
 
@@ -299,7 +299,7 @@ def _spin_then_quick_stop(rig: Rig, node_id: int) -> DriveState:
 def test_the_mcd_epos_quick_stop_unpowers_and_the_epos2_with_option_6_holds(make_rig):
     assert _spin_then_quick_stop(make_rig(profile=MCD_EPOS_60W), 6) is DriveState.SWITCH_ON_DISABLED
     epos2 = make_rig(profile=EPOS2)
-    epos2.emulator.drives[6]._on_sdo_write(obj.QUICK_STOP_OPTION_CODE, 0, None, (6).to_bytes(2, "little"))
+    epos2.emulator.drives[6].set_stored(obj.QUICK_STOP_OPTION_CODE, 0, 6)
     assert _spin_then_quick_stop(epos2, 6) is DriveState.QUICK_STOP_ACTIVE
 
 
@@ -317,7 +317,7 @@ def test_the_emergency_stop_holds_the_robot_standing_on_either_drive(make_rig, p
     assert all(drive.machine.state is held_state and drive.machine.power_on for drive in rig.emulator.drives.values())
     ramp = rad_per_s2_to_rpm_per_s(rig.settings.quick_stop_deceleration)
     if profile is MCD_EPOS_60W:  # its hold took the quick-stop ramp as its deceleration
-        assert all(drive._value(obj.PROFILE_DECELERATION) == ramp for drive in rig.emulator.drives.values())
+        assert all(drive.value(obj.PROFILE_DECELERATION) == ramp for drive in rig.emulator.drives.values())
     assert not rig.master.command(command(False, 0.0, 3.0))
     rig.master.set_quick_stop(False)
     assert wait_for(lambda: all(link.state is DriveState.OPERATION_ENABLED for link in rig.master.links))
@@ -331,7 +331,7 @@ def test_a_drive_of_the_wrong_type_or_setting_is_refused_before_anything_is_enab
         rig.master.start()
     rig = make_rig()
     drive = rig.emulator.drives[3]
-    drive._on_sdo_write(obj.ENCODER_PULSE_NUMBER, 1, None, (500).to_bytes(2, "little"))
+    drive.set_stored(obj.ENCODER_PULSE_NUMBER, 1, 500)
     with pytest.raises(DriveStartError, match="node 3: encoder pulses 500, the robot has 1000"):
         rig.master.start()
     assert all(drive.machine.state is DriveState.SWITCH_ON_DISABLED for drive in rig.emulator.drives.values())

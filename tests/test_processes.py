@@ -55,12 +55,12 @@ def test_start_order_does_not_matter_and_a_killed_active_pattern_halts_the_legs(
         # Judged by stamps (system time, one machine): 0.5 s after the last thing the command
         # interface heard of the pattern, so no earlier than 0.5 s after its last heartbeat, and
         # no later than 0.5 s + one 50 Hz check after the kill; the margin is for the timer of a
-        # process starved by the whole suite on two cores (the exact timing is proved with a fake
-        # clock in test_core_manager_gate).
+        # process starved by the whole suite on two cores (1.08 and 1.65 s seen in full runs, 0.50-0.52 s
+        # alone; the exact timing is proved with a fake clock in test_core_manager_gate).
         halt_stamp = rc.stamp_seconds(halt().header.stamp)
         print(f"halted {halt_stamp - killed_wall:.3f} s after the kill")
         assert halt_stamp - max(heartbeats) >= 0.5 - 0.001, halt_stamp - max(heartbeats)
-        assert halt_stamp - killed_wall < 0.5 + 0.02 + 0.5, halt_stamp - killed_wall
+        assert halt_stamp - killed_wall < 0.5 + 0.02 + 1.5, halt_stamp - killed_wall
         assert wait_until(lambda: recorder.last_state().vel.tolist() == [0.0] * 6, 5.0)
         status = commander.wait_for_status(lambda s: "check_mode" not in s.registered_patterns, 20.0)
         assert status is not None and status.active_pattern == ""

@@ -77,11 +77,16 @@ _OPEN_HINTS = {
 }
 
 
+def quiet_socketcand_client() -> None:
+    """python-can's socketcand client warns of every TCP read that ends mid-frame (normal on a
+    stream): its logger is turned down to errors."""
+    logging.getLogger("can.interfaces.socketcand.socketcand").setLevel(logging.ERROR)
+
+
 def open_network(bus: BusSettings, can_bus: Optional[can.BusABC] = None) -> canopen.Network:
     """A canopen network on the bus (or on `can_bus`, already open); CanBusUnavailable when it
-    cannot be opened. python-can's socketcand client warns of every TCP read that ends
-    mid-frame (normal on a stream): its logger is turned down to errors."""
-    logging.getLogger("can.interfaces.socketcand.socketcand").setLevel(logging.ERROR)
+    cannot be opened."""
+    quiet_socketcand_client()
     kwargs = bus.bus_kwargs()
     network = canopen.Network(can_bus)
     try:

@@ -187,7 +187,7 @@ class EmulatedEpos:
         # The MCD EPOS's quick stop is its fixed reaction (as option 2); the EPOS2's is set by 0x605A.
         self.machine = cia402.DriveStateMachine(
             self.settings.enable_delay_s,
-            self._value(obj.QUICK_STOP_OPTION_CODE) if self.dictionary.has(obj.QUICK_STOP_OPTION_CODE) else 2)
+            self.value(obj.QUICK_STOP_OPTION_CODE) if self.dictionary.has(obj.QUICK_STOP_OPTION_CODE) else 2)
 
     def _boot(self) -> None:
         """Boot-up message, then pre-operational (what an EPOS does at power-up and after a reset)."""
@@ -199,7 +199,7 @@ class EmulatedEpos:
     def nmt_state(self) -> int:
         return self.node.nmt._state
 
-    def _value(self, index: int, subindex: int = 0) -> int:
+    def value(self, index: int, subindex: int = 0) -> int:
         """The current value of an object (live drive values, else what was written, else the default)."""
         live = self._live_value(index, subindex)
         if live is not None:
@@ -258,6 +258,11 @@ class EmulatedEpos:
             self.node.data_store.setdefault(index, {})[subindex] = bytes(data)
             self._apply_write(index, subindex, value)
 
+    def set_stored(self, index: int, subindex: int, value: int) -> None:
+        """A value the drive holds in its memory, as a configuration tool (EPOS Studio) left it:
+        the same checks as an SDO write (the table's limits; raises SdoAbortedError)."""
+        self._on_sdo_write(index, subindex, None, self.dictionary.encode(index, subindex, value))
+
     def _check_write(self, index: int, subindex: int, value: int) -> None:
         entry = self.dictionary.object(index, subindex)
         if entry.low_limit is not None and value < entry.low_limit:
@@ -266,14 +271,14 @@ class EmulatedEpos:
             raise SdoAbortedError(0x06090031)  # value of parameter written too high
         if 0x1600 <= index <= 0x1603 or 0x1A00 <= index <= 0x1A03:
             communication = index - 0x200
-            if not self._value(communication, 1) & obj.PDO_NOT_VALID:
+            if not self.value(communication, 1) & obj.PDO_NOT_VALID:
                 raise SdoAbortedError(0x08000022)  # mapping of a valid PDO: invalidate it first
             if subindex >= 1:
                 mapped_index, mapped_sub, bits = obj.parse_mapping(value)
                 if value and not self._mappable(mapped_index, mapped_sub, bits, rx=index < 0x1A00):
                     raise SdoAbortedError(0x06040041)  # object cannot be mapped
             elif value:
-                bits = sum(obj.parse_mapping(self._value(index, sub))[2] for sub in range(1, value + 1))
+                bits = sum(obj.parse_mapping(self.value(index, sub))[2] for sub in range(1, value + 1))
                 if bits > 64:
                     raise SdoAbortedError(0x06040042)  # mapped objects exceed the PDO length
         elif index == obj.ERROR_HISTORY and value != 0:
@@ -324,14 +329,14 @@ class EmulatedEpos:
             self._send(0x80 + self.node_id, obj.EmergencyMessage(0, 0, b"").to_frame())
         quick_stop = DriveState.QUICK_STOP_ACTIVE
         if self.machine.state is quick_stop and transition.previous is not quick_stop:
-            self._queue_stop(self._value(obj.QUICK_STOP_DECELERATION))
+            self._queue_stop(self.value(obj.QUICK_STOP_DECELERATION))
         if self.machine.state is not DriveState.OPERATION_ENABLED:
             return
         halt = bool(word & cia402.CW_HALT)
         if halt != self.halted:
             self.halted = halt
             if halt:
-                self._queue_stop(self._value(obj.PROFILE_DECELERATION))
+                self._queue_stop(self.value(obj.PROFILE_DECELERATION))
             elif self.mode == cia402.PROFILE_VELOCITY_MODE:
                 self._apply_velocity()
         if self.mode == cia402.PROFILE_POSITION_MODE:
@@ -344,7 +349,7 @@ class EmulatedEpos:
             self._apply_velocity()
 
     def _accept_set_point(self, word: int) -> None:
-        target = self._value(obj.TARGET_POSITION)
+        target = self.value(obj.TARGET_POSITION)
         if word & cia402.CW_RELATIVE:  # relative to the previous target (where the drive is, if none)
             goal = (self.demand_counts if self.goal_counts is None else self.goal_counts) + target
         else:  # the absolute 32-bit target nearest to where the drive's counter is
@@ -358,7 +363,7 @@ class EmulatedEpos:
 
     def _start_move(self, goal_counts: int) -> None:
         self.goal_counts, self._buffered_goal, self.target_reached = goal_counts, None, False
-        speed = rpm_to_rad_per_s(min(self._value(obj.PROFILE_VELOCITY), self._value(obj.MAX_PROFILE_VELOCITY)))
+        speed = rpm_to_rad_per_s(min(self.value(obj.PROFILE_VELOCITY), self.value(obj.MAX_PROFILE_VELOCITY)))
         acceleration, deceleration = self._profile()
         goal_angle = self.sense * (goal_counts - self.zero_counts) * RAD_PER_COUNT
 
@@ -371,16 +376,16 @@ class EmulatedEpos:
     def _apply_velocity(self) -> None:
         if self.machine.state is not DriveState.OPERATION_ENABLED or self.halted:
             return
-        limit = self._value(obj.MAX_PROFILE_VELOCITY)
-        rpm = max(-limit, min(limit, self._value(obj.TARGET_VELOCITY)))
+        limit = self.value(obj.MAX_PROFILE_VELOCITY)
+        rpm = max(-limit, min(limit, self.value(obj.TARGET_VELOCITY)))
         velocity = self.sense * rpm_to_rad_per_s(rpm)
         acceleration, deceleration = self._profile()
         self.target_reached = False
         self._motion.append(lambda drive: drive.command(0.0, velocity, acceleration, deceleration, True, False))
 
     def _profile(self) -> tuple[float, float]:
-        return (rpm_per_s_to_rad_per_s2(self._value(obj.PROFILE_ACCELERATION)),
-                rpm_per_s_to_rad_per_s2(self._value(obj.PROFILE_DECELERATION)))
+        return (rpm_per_s_to_rad_per_s2(self.value(obj.PROFILE_ACCELERATION)),
+                rpm_per_s_to_rad_per_s2(self.value(obj.PROFILE_DECELERATION)))
 
     def _queue_stop(self, deceleration_rpm_per_s: int) -> None:
         deceleration = rpm_per_s_to_rad_per_s2(deceleration_rpm_per_s)
@@ -395,7 +400,7 @@ class EmulatedEpos:
             was_powered = self.machine.power_on
             self.machine.fault()
             if was_powered:
-                self._queue_stop(self._value(obj.QUICK_STOP_DECELERATION))
+                self._queue_stop(self.value(obj.QUICK_STOP_DECELERATION))
 
     # ================================================================= NMT, heartbeats
     def _on_nmt(self, can_id: int, data: bytes, timestamp: float) -> None:
@@ -440,7 +445,7 @@ class EmulatedEpos:
     def _consumer(self) -> tuple[int, float]:
         """(producer node id, timeout [s]) of the first active consumer entry (0, 0 when none)."""
         for subindex in (1, 2):
-            value = self._value(obj.CONSUMER_HEARTBEAT_TIME, subindex)
+            value = self.value(obj.CONSUMER_HEARTBEAT_TIME, subindex)
             producer, milliseconds = (value >> 16) & 0x7F, value & 0xFFFF
             if producer and milliseconds:
                 return producer, milliseconds * 1e-3
@@ -459,11 +464,11 @@ class EmulatedEpos:
         self._rx_subscriptions, self._tx_pdos = {}, []
         for number in range(4):
             for communication in (0x1400 + number, 0x1800 + number):
-                cob = self._value(communication, 1)
-                count = self._value(communication + 0x200, 0)
+                cob = self.value(communication, 1)
+                count = self.value(communication + 0x200, 0)
                 if cob & 0x80000000 or not count:
                     continue
-                entries = tuple(obj.parse_mapping(self._value(communication + 0x200, sub))[:2]
+                entries = tuple(obj.parse_mapping(self.value(communication + 0x200, sub))[:2]
                                 for sub in range(1, count + 1))
                 layout = "<" + "".join(self.dictionary.struct_code(*entry) for entry in entries)
                 cob &= 0x7FF
@@ -472,7 +477,7 @@ class EmulatedEpos:
                     self._rx_subscriptions[cob] = callback
                     self.network.subscribe(cob, callback)
                 else:
-                    self._tx_pdos.append((cob, self._value(communication, 2), layout, entries))
+                    self._tx_pdos.append((cob, self.value(communication, 2), layout, entries))
 
     def _rpdo_handler(self, layout: str, entries: tuple[tuple[int, int], ...]) -> Callable:
         size = struct.calcsize(layout)
@@ -501,7 +506,7 @@ class EmulatedEpos:
         with self.lock:
             for cob, transmission_type, layout, entries in self._tx_pdos:
                 if 1 <= transmission_type <= 240 and self._sync_count % transmission_type == 0:
-                    frames.append((cob, struct.pack(layout, *(self._value(*entry) for entry in entries))))
+                    frames.append((cob, struct.pack(layout, *(self.value(*entry) for entry in entries))))
         for cob, data in frames:
             self._send(cob, data)
 
@@ -567,7 +572,7 @@ class EmulatedEpos:
                 self.target_reached = drive.position_mode and drive.holding
                 if self.target_reached and self._buffered_goal is not None:
                     self._start_move(self._buffered_goal)
-                if abs(self.following_error) > self._value(obj.MAX_FOLLOWING_ERROR):
+                if abs(self.following_error) > self.value(obj.MAX_FOLLOWING_ERROR):
                     self.inject_fault(0x8611)
             else:
                 self.target_reached = drive.reference_velocity == drive.commanded_velocity
@@ -576,7 +581,7 @@ class EmulatedEpos:
             self.machine.stopped()  # the next tick switches the power stage off
 
     def _timers(self, now: float) -> None:
-        period_ms = self._value(obj.PRODUCER_HEARTBEAT_TIME)
+        period_ms = self.value(obj.PRODUCER_HEARTBEAT_TIME)
         if period_ms and now - self._last_heartbeat_sent >= period_ms * 1e-3:
             self._last_heartbeat_sent = now
             self._send(HEARTBEAT_COB_BASE + self.node_id, bytes([self.nmt_state]))

@@ -141,6 +141,7 @@ class HwControlInterfaceNode(Node):
             self.get_logger().error(f"{error}; starting unhomed (the file is kept until the next homing)")
             saved = None
         self._state_message = LegState()
+        self._homed: list[bool] = []
         self._state_pub = self.create_publisher(LegState, rc.LEGS_STATE, rc.STATE_QOS)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         self.network = open_network(bus)  # raises CanBusUnavailable: main() reports and exits
@@ -174,7 +175,9 @@ class HwControlInterfaceNode(Node):
         message.vel = array("d", [reading.velocity for reading in readings])
         message.torq = array("d", [reading.torque for reading in readings])
         message.current = array("d", [reading.current for reading in readings])
-        message.homed = [link.homing is Homing.HOMED for link in self.master.links]
+        homed = [link.homing is Homing.HOMED for link in self.master.links]
+        if homed != self._homed:  # set only when it changes: a message field's setter checks every element
+            message.homed = self._homed = homed
         now_ns = self.get_clock().now().nanoseconds
         stamp_ns = now_ns - int((time.monotonic() - sync_monotonic) * 1e9)
         message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
