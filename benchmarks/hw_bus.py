@@ -118,7 +118,8 @@ def measure(rate: float, queue_length: int, port: int, emulator: NodeProcess) ->
     return (f"{rate:5.0f} Hz, queue {queue_length:4d}: achieved {cycle.cycles / wall:6.1f} Hz, complete cycles "
             f"{100.0 * cycle.complete / cycles:5.1f} %, {frames:4.1f} frames/cycle, bus load "
             f"{100.0 * load:5.1f} %, full-queue retries {sending.full_queue_retries}, deferred "
-            f"{sending.frames_deferred}, SYNCs not sent {cycle.syncs_skipped}, lost {controller.frames_lost_at_bus_off}; "
+            f"{sending.frames_deferred}, SYNCs not sent {cycle.syncs_skipped}, "
+            f"lost {controller.frames_lost_at_bus_off}; "
             f"CPU master + controller {100.0 * cpu / wall:4.1f} %, emulator {100.0 * emulator_cpu / wall:4.1f} % "
             "of a core")
 
@@ -173,7 +174,8 @@ def measure_packing(cycles: int = 20000) -> None:
             (tx2[0x606C].raw, tx2[0x6061].raw, tx2[0x20F4].raw)
     maps_cost = (time.perf_counter() - started) / cycles
     print(f"  per cycle: hand-packed {1e6 * hand:6.1f} us, canopen PDO maps {1e6 * maps_cost:6.1f} us "
-          f"({maps_cost / hand:.1f}x; at 200 Hz {100 * 200 * hand:.2f} % against {100 * 200 * maps_cost:.2f} % of a core)")
+          f"({maps_cost / hand:.1f}x; at 200 Hz {100 * 200 * hand:.2f} % against {100 * 200 * maps_cost:.2f} % "
+          "of a core)")
 
 
 def free_port() -> int:

@@ -127,8 +127,9 @@ def test_socketcan_error_frames_give_the_bus_state_counters_and_lost_frames():
     assert health.take_error_frame(CAN_ERR_CRTL | CAN_ERR_CNT, bytes([0, CAN_ERR_CRTL_TX_WARNING, 0, 0, 0, 0, 97, 3])) \
         == (BusState.ERROR_ACTIVE, BusState.ERROR_WARNING)
     assert (health.tx_error_counter, health.rx_error_counter) == (97, 3)
-    assert health.take_error_frame(CAN_ERR_CRTL | CAN_ERR_CNT, bytes([0, CAN_ERR_CRTL_TX_PASSIVE, 0, 0, 0, 0, 128, 0])) \
-        == (BusState.ERROR_WARNING, BusState.ERROR_PASSIVE)
+    passive = bytes([0, CAN_ERR_CRTL_TX_PASSIVE, 0, 0, 0, 0, 128, 0])
+    assert health.take_error_frame(CAN_ERR_CRTL | CAN_ERR_CNT, passive) == (BusState.ERROR_WARNING,
+                                                                            BusState.ERROR_PASSIVE)
     assert health.take_error_frame(CAN_ERR_CRTL, bytes([0, CAN_ERR_CRTL_TX_PASSIVE])) is None  # no change
     assert health.take_error_frame(CAN_ERR_BUSOFF, b"") == (BusState.ERROR_PASSIVE, BusState.BUS_OFF)
     assert health.bus_off_count == 1

@@ -127,20 +127,24 @@ def test_frames_leaving_in_id_order_still_carry_each_set_point_right(make_rig):
 
 # ----------------------------------------------------------------- error states and bus-off
 def test_a_bus_off_halts_the_legs_and_the_bus_coming_back_recovers_them_holding(make_rig):
-    rig = make_rig(controller={"tx_queue_length": 1000, "restart_ms": 150})
+    rig = make_rig(controller={"tx_queue_length": 1000, "restart_ms": 200})
     rig.master.start()
     assert rig.master.command(command(False, 0.0, 2.0))
     assert wait_for(lambda: all(abs(velocity - 2.0) < 0.05 for velocity in rig.model.velocities))
     rig.controller.bus_off()
     assert wait_for(lambda: "CAN bus off" in rig.master.halt_reason, 2.0)
     assert not rig.master.command(command(False, 0.0, 3.0))  # deaf while off
+    samples = len(rig.readings)
+    time.sleep(0.05)
+    if rig.controller.is_bus_off:  # (a loaded machine may have slept past the restart)
+        assert len(rig.readings) - samples <= 1  # no SYNC, no state: nothing stale is published as new
     assert rig.master.supervisor.bus_health.state is BusState.BUS_OFF
     assert wait_for(lambda: rig.master.halt_reason == "", 3.0)  # the controller restarted by itself
     assert any("CAN bus back" in text for _, text in rig.events)
     assert wait_for(lambda: all(abs(velocity) < 0.05 for velocity in rig.model.velocities))  # halted, holding
     time.sleep(0.2)
     assert all(abs(velocity) < 0.05 for velocity in rig.model.velocities)  # nothing from before resumes
-    assert all(link.state is DriveState.OPERATION_ENABLED for link in rig.master.links)  # 150 ms: no drive faulted
+    assert all(link.state is DriveState.OPERATION_ENABLED for link in rig.master.links)  # 200 ms: no drive faulted
     health = rig.master.supervisor.bus_health
     assert (health.state, health.bus_off_count) == (BusState.ERROR_ACTIVE, 1)
     assert rig.master.command(command(False, 0.0, -1.0))

@@ -178,6 +178,7 @@ class DriveCycle:
         self.profile_defaults = profile_defaults
         self.sync_number = 0
         self.sync_time = 0.0
+        self._sync_sent = False  # the previous cycle's SYNC left: its state sample is due
         self.statistics = CycleStatistics()
         self._last_pc_heartbeat = -float("inf")
         #: The command identity each leg last planned (a re-sent command changes nothing).
@@ -262,7 +263,8 @@ class DriveCycle:
         nothing), then the set-points, then the profiles."""
         sync_deadline = now + SYNC_DEADLINE_SHARE * self.period_s
         data_deadline = now + DATA_DEADLINE_SHARE * self.period_s
-        if self.sender.send(SYNC_COB_ID, b"", sync_deadline):
+        self._sync_sent = self.sender.send(SYNC_COB_ID, b"", sync_deadline)
+        if self._sync_sent:
             self.sync_number += 1
             self.sync_time = time.monotonic()
         else:
@@ -279,8 +281,9 @@ class DriveCycle:
             group.on_sent()
 
     def count_cycle(self) -> bool:
-        """Counts the previous SYNC's cycle; True when a leg state sample is due (a SYNC was sent)."""
-        if self.sync_number <= 0:
+        """Counts the previous SYNC's cycle; True when a leg state sample is due (the previous
+        cycle's SYNC was sent: with none, as on a bus that is off, no stale state goes out as new)."""
+        if not self._sync_sent:
             return False
         statistics = self.statistics
         statistics.cycles += 1

@@ -177,7 +177,8 @@ class EposMaster:
                     if link.emergencies else "") + ")"
                  for link in self.links if not link.was_enabled and link not in faulted]
         if stuck:
-            raise DriveStartError(f"drives not enabled within {self.settings.enable_timeout_s:g} s: " + "; ".join(stuck))
+            raise DriveStartError(f"drives not enabled within {self.settings.enable_timeout_s:g} s: "
+                                  + "; ".join(stuck))
         for link in faulted:
             self.halts.set(f"fault:{link.leg}", f"{link.describe()} was in fault at start-up "
                                                  f"(statusword 0x{link.statusword:04X})")

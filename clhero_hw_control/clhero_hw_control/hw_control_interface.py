@@ -6,8 +6,8 @@ The actuator interface of the hardware (thesis 6.9.3), the same contract as the 
 |---------------------------|-----------------------------------|---------------------------------------------|
 | legs_command (in)         | clhero_msgs/LegCommand            | six-leg commands; silent command_timeout_s -> halt |
 | offset_setting (in)       | clhero_msgs/OffsetSetting         | homing: a leg is at this angle now            |
-| emergency_stop_active (in)| std_msgs/Bool (latched)           | the command interface's e-stop: quick stop  |
-| legs_state (out)          | clhero_msgs/LegState              | at the cycle rate: rad, rad/s, N m at the leg, A, homed |
+| emergency_stop_active (in)| std_msgs/Bool (latched)           | the command interface's e-stop: stop, hold  |
+| legs_state (out)          | clhero_msgs/LegState              | at the cycle rate: rad, rad/s, N m, A, homed |
 | /diagnostics (out)        | diagnostic_msgs/DiagnosticArray   | the bus (load, state, errors), each drive    |
 | ~/get_drive_errors        | clhero_msgs/GetDriveErrors        | error register and history, decoded          |
 | ~/reset_faults            | std_srvs/Trigger                  | clear the faults (answers at once), hold     |
@@ -235,8 +235,8 @@ class HwControlInterfaceNode(Node):
     def _on_emergency_stop(self, message: Bool) -> None:
         if bool(message.data) != self.master.quick_stop_active:
             self.master.set_quick_stop(bool(message.data))
-            self.get_logger().warning("emergency stop: quick stop of every drive" if message.data
-                                      else "emergency stop released: drives re-enabled, holding")
+            self.get_logger().warning("emergency stop: every drive stops on its quick-stop ramp and holds"
+                                      if message.data else "emergency stop released: drives enabled, holding")
 
     def _on_get_drive_errors(self, request: GetDriveErrors.Request,
                              response: GetDriveErrors.Response) -> GetDriveErrors.Response:
