@@ -95,7 +95,8 @@ def test_a_drive_rebooting_mid_walk_halts_the_robot_until_its_homing_is_accepted
         accept = node.create_client(Trigger, "/hw_control_interface/accept_offsets")
         robot.stand_up()
         begin = robot.start_pattern("alternating_tripod")
-        assert robot.wait_for_state_entries("alternating_tripod", 3, 2, since=begin, timeout=60.0)
+        assert robot.wait_for_state_entries("alternating_tripod", 3, 2, since=begin, timeout=60.0), \
+            (begin, robot.observer.state_entries[-8:], robot.describe("alternating_tripod"))
         rebooted = rc.call_blocking(inject, InjectDriveFault.Request(leg_id=3, kind=InjectDriveFault.Request.REBOOT),
                                     10.0)
         assert rebooted is not None and rebooted.ans == InjectDriveFault.Response.SUCCESS, rebooted

@@ -113,6 +113,19 @@ def test_the_set_point_bit_is_raised_held_until_acknowledged_then_lowered():
     assert cycle(0) & cia402.CW_NEW_SET_POINT  # then raised again for the newer one
 
 
+def test_a_set_point_requested_while_the_bit_is_held_high_waits_for_an_edge_of_its_own():
+    handshake = SetPointHandshake()
+    handshake.request()
+    handshake.sent(handshake.bits(0))  # raised for the first set-point
+    handshake.request()  # the next one, before the drive acknowledged the first
+    handshake.sent(handshake.bits(0))  # the bit is still held high: no edge carries the new one
+    assert handshake.pending
+    handshake.sent(handshake.bits(cia402.SW_SET_POINT_ACKNOWLEDGE))  # the first acknowledged: lowered
+    assert handshake.pending and not handshake.raised
+    handshake.sent(handshake.bits(0))  # the acknowledge fell: the edge of the second
+    assert handshake.raised and not handshake.pending
+
+
 def test_a_set_point_frame_that_did_not_leave_changes_nothing():
     handshake = SetPointHandshake()
     handshake.request()

@@ -9,6 +9,7 @@ import math
 import threading
 import time
 
+import can
 import canopen
 import pytest
 import rclpy
@@ -20,6 +21,9 @@ from std_srvs.srv import Trigger
 
 from clhero_gait_controller import ros_common as rc
 from clhero_gait_controller.leg_commands import LegCommandSet
+from clhero_hw_control.can_bus import CAN_ERR_CNT, CAN_ERR_CRTL, CAN_ERR_CRTL_TX_PASSIVE
+from clhero_hw_control.cia402 import DriveState
+from clhero_hw_control.drive_startup import DriveStartError
 from clhero_hw_control.epos_emulator import EposEmulator, MotorModel
 from clhero_hw_control.hw_control_interface import HwControlInterfaceNode
 from clhero_msgs.msg import LegCommand, LegState, OffsetSetting
@@ -157,6 +161,11 @@ def test_diagnostics_report_the_cycle_and_each_drive_and_a_fault(rig):
     rig.velocity(1.0)
     assert wait_for(lambda: all(abs(v - 1.0) < 0.03 for v in rig.model.velocities))
 
+    def set_point(leg: int) -> str:
+        return {entry.key: entry.value for entry in rig.status(f"clhero/drive/leg_{leg}").values}["set-point"]
+
+    assert wait_for(lambda: set_point(1) == "velocity 316 rpm" and set_point(2) == "velocity -316 rpm")  # 2: mirrored
+
 
 def test_homing_offsets_are_applied_saved_and_bad_ones_dropped(rig):
     assert wait_for(lambda: len(rig.states) > 5)
@@ -236,3 +245,39 @@ def test_no_can_support_is_one_line_not_a_traceback(tmp_path):
     assert "Traceback" not in result.stderr
     line = [text for text in result.stderr.splitlines() if text.startswith("hw_control_interface:")]
     assert len(line) == 1 and "cannot open the CAN bus socketcan clhero_none0" in line[0]
+
+
+def test_the_bus_state_from_socketcan_error_frames_reaches_diagnostics(rig):
+    assert wait_for(lambda: len(rig.diagnostics) >= 1)
+    reporter = can.Bus(interface="virtual", channel=rig.channel, receive_own_messages=False)
+    try:  # what a SocketCAN controller reports when its transmit error counter passes 127
+        reporter.send(can.Message(arbitration_id=CAN_ERR_CRTL | CAN_ERR_CNT, is_error_frame=True, is_extended_id=False,
+                                  data=bytes([0, CAN_ERR_CRTL_TX_PASSIVE, 0, 0, 0, 0, 136, 4])))
+    finally:
+        reporter.shutdown()
+    assert wait_for(lambda: {entry.key: entry.value for entry in rig.status("clhero/can_bus").values}["bus state"]
+                    == "error passive")
+    bus = rig.status("clhero/can_bus")
+    values = {entry.key: entry.value for entry in bus.values}
+    assert (values["transmit error counter"], values["receive error counter"], values["error frames"]) == \
+        ("136", "4", "1")
+    assert bus.level == DiagnosticStatus.WARN and "error passive" in bus.message
+
+
+def test_a_drive_set_up_for_another_motor_stops_the_node_before_anything_is_enabled(ros_context, tmp_path):
+    channel = f"hw_node_mismatch_{next(_channels)}_{time.monotonic_ns()}"
+    network = canopen.Network()
+    network.connect(interface="virtual", channel=channel, receive_own_messages=False)
+    model = MotorModel()
+    emulator = EposEmulator(network, model)
+    emulator.start_ticker(0.001, model.advance)
+    emulator.drives[2].set_stored(0x6410, 1, 2000)  # a continuous current limit of another motor
+    try:
+        with pytest.raises(DriveStartError, match="node 2: continuous current limit 2000 mA, the robot has 2600 mA"):
+            HwControlInterfaceNode(context=ros_context, parameter_overrides=[
+                Parameter("interface", value="virtual"), Parameter("channel", value=channel),
+                Parameter("offsets_file", value=str(tmp_path / "offsets.json"))])
+        assert all(drive.machine.state is DriveState.SWITCH_ON_DISABLED for drive in emulator.drives.values())
+    finally:
+        emulator.stop()
+        network.disconnect()

@@ -125,6 +125,20 @@ def test_frames_leaving_in_id_order_still_carry_each_set_point_right(make_rig):
     assert (0x301, 0x302) in pairs and (0x302, 0x303) in pairs and (0x306, 0x305) not in pairs
 
 
+def test_a_set_point_right_after_another_gets_an_edge_of_its_own(make_rig):
+    """As a gait's state that ends at once (legs already there) followed by the next one."""
+    rig = make_rig(initial_angles=(0.0,) * 6)
+    rig.master.start()
+    target = 0.0
+    for attempt, delay in enumerate((0.002, 0.004, 0.007, 0.011, 0.016)):
+        assert rig.master.command(command(True, target + 0.001, 1.0))  # already there: a tiny move
+        time.sleep(delay)
+        target += 0.4
+        assert rig.master.command(command(True, target, 1.0))
+        assert wait_for(lambda: all(abs(signed_difference(reading.position, target)) < 0.01
+                                    for reading in rig.latest())), (attempt, [r.position for r in rig.latest()])
+
+
 # ----------------------------------------------------------------- error states and bus-off
 def test_a_bus_off_halts_the_legs_and_the_bus_coming_back_recovers_them_holding(make_rig):
     rig = make_rig(controller={"tx_queue_length": 1000, "restart_ms": 200})

@@ -164,10 +164,11 @@ class SetPointHandshake:
         return NEW_SET_POINT_BITS if self.pending and not acknowledged else 0
 
     def sent(self, bits: int) -> None:
-        if bits & CW_NEW_SET_POINT:
-            self.raised, self.pending = True, False
-        else:
+        if not bits & CW_NEW_SET_POINT:
             self.raised = False
+        elif not self.raised:  # a rising edge: it carries the pending set-point
+            self.raised, self.pending = True, False
+        # (a bit held high is no new edge: a set-point requested meanwhile stays pending)
 
     def reset(self) -> None:
         self.pending = self.raised = False

@@ -141,6 +141,15 @@ class DriveLink:
     def reading(self) -> LegReading:
         return leg_reading(self.frame, self.counts, self.velocity_rpm, self.current_ma)
 
+    def describe_set_point(self) -> str:
+        """What the drive is being sent, in its units (for /diagnostics)."""
+        active = self.active
+        text = (f"position {active.target_position} counts at {active.profile_velocity_rpm} rpm"
+                if active.mode == cia402.PROFILE_POSITION_MODE else f"velocity {active.target_velocity_rpm} rpm")
+        if self.handshake.pending or self.handshake.raised:
+            text += ", new set-point " + ("raised" if self.handshake.raised else "waiting for the acknowledge to fall")
+        return text + (", a newer one waiting for its profile" if self.pending is not None else "")
+
     def hold(self) -> None:
         """Velocity 0 from now, nothing pending (a drive just (re-)enabled, a halt)."""
         self.active, self.pending = SetPoint(cia402.PROFILE_VELOCITY_MODE), None

@@ -317,7 +317,8 @@ class HwControlInterfaceNode(Node):
                 ("reboots", str(link.reboots)), ("heartbeat age [s]", age),
                 ("following error [counts]", str(link.following_error)),
                 ("current [A]", f"{link.current_ma * 1e-3:.3f}"),
-                ("last EMCY", f"0x{emcy.code:04X} {emcy.text}" if emcy else "none"))]
+                ("last EMCY", f"0x{emcy.code:04X} {emcy.text}" if emcy else "none"),
+                ("set-point", link.describe_set_point()))]
             faulted = state in (DriveState.FAULT, DriveState.FAULT_REACTION_ACTIVE) or link.lost
             status.level = DiagnosticStatus.ERROR if faulted or not link.configured else (
                 DiagnosticStatus.WARN if state is not DriveState.OPERATION_ENABLED or link.homing.refuses_positions
