@@ -231,6 +231,20 @@ def test_a_rebooted_leg_homed_again_reads_its_true_angle(make_rig):
     assert rig.master.offsets()[4] is not None and rig.master.offsets()[0] is None  # only homed legs are saved
 
 
+def test_a_reboot_after_the_counter_wrapped_starts_the_count_afresh(make_rig):
+    rig = make_rig(initial_angles=(0.0,) * 6)
+    drive = rig.emulator.drive_of_leg(1)  # node 6, not mirrored
+    drive.zero_counts = 2**31 - 5000  # the 32-bit counter just short of its wrap
+    rig.master.start()
+    assert rig.master.command(command(False, 0.0, 2.0))
+    link = rig.master.links[0]
+    assert wait_for(lambda: link.counts > 2**31 + 5000)  # through the wrap, unwrapped
+    assert rig.master.command(command(False, 0.0, 0.0))
+    drive.reboot()
+    assert wait_for(lambda: link.reboots == 1 and link.configured and rig.master.halt_reason == "")
+    assert wait_for(lambda: abs(link.counts) < 20000)  # from 0 again, not 2^32 away
+
+
 def test_offsets_of_another_drive_are_not_applied(make_rig):
     saved = SavedOffsets({1: 0.25, 2: 0.5}, {1: emulated_serial_number(6), 2: 0x12345678})  # leg 2: another drive
     rig = make_rig(saved_offsets=saved)
