@@ -59,7 +59,9 @@ def test_the_offset_mode_homes_legs_started_at_random_angles(tmp_path):
         rng = random.Random(7)
         start = [rng.uniform(math.radians(125.0), math.radians(235.0)) for _ in range(6)]
         assert robot.observer.set_pose(0.0, 0.0, 0.0, start).ans == 0  # chassis on the floor, legs anywhere up
-        time.sleep(0.5)
+        posed = robot.sim_time()
+        assert robot.wait_until(lambda: robot.latest_legs() is not None and robot.latest_legs().time > posed + 0.5,
+                                30.0), "no legs_state after the pose was set"
         before = robot.latest_legs().positions
         assert max(abs(signed_difference(a, b)) for a, b in zip(before, start)) > 0.3  # unhomed: the legs read wrong
         result = robot.orders.start("offset_setting", "fine_velocity: 0.1")
