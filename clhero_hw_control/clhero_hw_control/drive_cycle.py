@@ -37,9 +37,6 @@ from .drive_commands import LegFrame, LegReading, ProfileDefaults, SetPoint, leg
 from .drive_profiles import DriveProfile
 from .epos_units import PositionUnwrapper
 
-SYNC_COB_ID = 0x80
-HEARTBEAT_COB_BASE = 0x700
-NMT_OPERATIONAL = 5
 #: (profile velocity rpm, acceleration rpm/s, deceleration rpm/s) of a drive.
 MotionProfile = tuple[int, int, int]
 #: Shares of the cycle period by which the SYNC with the PC's heartbeat, and the data frames, must
@@ -272,14 +269,15 @@ class DriveCycle:
         nothing), then the set-points, then the profiles."""
         sync_deadline = now + SYNC_DEADLINE_SHARE * self.period_s
         data_deadline = now + DATA_DEADLINE_SHARE * self.period_s
-        self._sync_sent = self.sender.send(SYNC_COB_ID, b"", sync_deadline)
+        self._sync_sent = self.sender.send(obj.SYNC_COB_ID, b"", sync_deadline)
         if self._sync_sent:
             self.sync_number += 1
             self.sync_time = time.monotonic()
         else:
             self.statistics.syncs_skipped += 1
         if now - self._last_pc_heartbeat >= self.pc_heartbeat_period_s and \
-                self.sender.send(HEARTBEAT_COB_BASE + self.pc_node_id, bytes([NMT_OPERATIONAL]), sync_deadline):
+                self.sender.send(obj.HEARTBEAT_COB_BASE + self.pc_node_id, bytes([obj.NMT_OPERATIONAL]),
+                                 sync_deadline):
             self._last_pc_heartbeat = now
         for group in set_points + profiles:
             self._send_group(group, data_deadline)

@@ -62,9 +62,6 @@ NODE_1_SERIAL_NUMBER = 0x60002998
 
 def emulated_serial_number(node_id: int) -> int:
     return NODE_1_SERIAL_NUMBER + node_id - 1
-NMT_OPERATIONAL, NMT_PRE_OPERATIONAL = 5, 127
-SYNC_COB_ID = 0x80
-HEARTBEAT_COB_BASE = 0x700
 #: Below this leg speed a drive counts as stopped [rad/s] (the end of a quick stop or fault reaction).
 STOPPED_SPEED = 1e-3
 #: Statusword bit 12 in profile velocity mode (speed = 0) below this motor speed [rpm].
@@ -191,9 +188,9 @@ class EmulatedEpos:
 
     def _boot(self) -> None:
         """Boot-up message, then pre-operational (what an EPOS does at power-up and after a reset)."""
-        self.node.nmt._state = NMT_PRE_OPERATIONAL
+        self.node.nmt._state = obj.NMT_PRE_OPERATIONAL
         self._rebuild_pdos()
-        self._send(HEARTBEAT_COB_BASE + self.node_id, b"\x00")
+        self._send(obj.HEARTBEAT_COB_BASE + self.node_id, b"\x00")
 
     @property
     def nmt_state(self) -> int:
@@ -233,7 +230,7 @@ class EmulatedEpos:
 
     def statusword(self) -> int:
         word = self.machine.statusword()
-        if self.nmt_state == NMT_OPERATIONAL:
+        if self.nmt_state == obj.NMT_OPERATIONAL:
             word |= cia402.SW_REMOTE
         if self.machine.state is DriveState.OPERATION_ENABLED:
             if self.target_reached:
@@ -326,7 +323,7 @@ class EmulatedEpos:
         transition = self.machine.controlword(word, self.clock())
         if transition.fault_reset:
             self.error_register = 0
-            self._send(0x80 + self.node_id, obj.EmergencyMessage(0, 0, b"").to_frame())
+            self._send(obj.EMCY_COB_BASE + self.node_id, obj.EmergencyMessage(0, 0, b"").to_frame())
         quick_stop = DriveState.QUICK_STOP_ACTIVE
         if self.machine.state is quick_stop and transition.previous is not quick_stop:
             self._queue_stop(self.value(obj.QUICK_STOP_DECELERATION))
@@ -396,7 +393,8 @@ class EmulatedEpos:
         with self.lock:
             self.error_register |= obj.error_register_for(code)
             self.error_history = ([code] + self.error_history)[:5]
-            self._send(0x80 + self.node_id, obj.EmergencyMessage(code, self.error_register, b"").to_frame())
+            self._send(obj.EMCY_COB_BASE + self.node_id,
+                       obj.EmergencyMessage(code, self.error_register, b"").to_frame())
             was_powered = self.machine.power_on
             self.machine.fault()
             if was_powered:
@@ -439,8 +437,8 @@ class EmulatedEpos:
         self._unsubscribe_consumer()
         producer, _ = self._consumer()
         if producer:
-            self._consumer_subscriptions[HEARTBEAT_COB_BASE + producer] = self._on_consumed_heartbeat
-            self.network.subscribe(HEARTBEAT_COB_BASE + producer, self._on_consumed_heartbeat)
+            self._consumer_subscriptions[obj.HEARTBEAT_COB_BASE + producer] = self._on_consumed_heartbeat
+            self.network.subscribe(obj.HEARTBEAT_COB_BASE + producer, self._on_consumed_heartbeat)
 
     def _consumer(self) -> tuple[int, float]:
         """(producer node id, timeout [s]) of the first active consumer entry (0, 0 when none)."""
@@ -483,7 +481,7 @@ class EmulatedEpos:
         size = struct.calcsize(layout)
 
         def on_rpdo(can_id: int, data: bytes, timestamp: float) -> None:
-            if self.silent or self.nmt_state != NMT_OPERATIONAL:
+            if self.silent or self.nmt_state != obj.NMT_OPERATIONAL:
                 return
             if len(data) < size:
                 self.inject_fault(0x8210)  # PDO length error
@@ -499,7 +497,7 @@ class EmulatedEpos:
         return on_rpdo
 
     def on_sync(self) -> None:
-        if self.silent or self.nmt_state != NMT_OPERATIONAL:
+        if self.silent or self.nmt_state != obj.NMT_OPERATIONAL:
             return
         self._sync_count += 1
         frames = []
@@ -584,7 +582,7 @@ class EmulatedEpos:
         period_ms = self.value(obj.PRODUCER_HEARTBEAT_TIME)
         if period_ms and now - self._last_heartbeat_sent >= period_ms * 1e-3:
             self._last_heartbeat_sent = now
-            self._send(HEARTBEAT_COB_BASE + self.node_id, bytes([self.nmt_state]))
+            self._send(obj.HEARTBEAT_COB_BASE + self.node_id, bytes([self.nmt_state]))
         producer, timeout = self._consumer()
         if producer and self._consumer_last_seen is not None and not self._consumer_faulted \
                 and now - self._consumer_last_seen > timeout:
@@ -606,7 +604,7 @@ class EposEmulator:
         self.drives = {node: EmulatedEpos(node, wiring.leg_of(node) - 1, wiring.sense(node), backend, network,
                                           settings, clock, profile)
                        for node in sorted(wiring.leg_nodes)}
-        network.subscribe(SYNC_COB_ID, self._on_sync)
+        network.subscribe(obj.SYNC_COB_ID, self._on_sync)
         self._ticker: Optional[threading.Thread] = None
         self._running = False
 

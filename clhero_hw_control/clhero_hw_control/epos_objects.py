@@ -49,6 +49,13 @@ TARGET_VELOCITY = 0x60FF
 MOTOR_DATA = 0x6410  # 1 continuous, 2 output current limit [mA]
 SUPPORTED_DRIVE_MODES = 0x6502
 
+#: COB-IDs and NMT states of CiA 301.
+SYNC_COB_ID = 0x80
+EMCY_COB_BASE = 0x80
+HEARTBEAT_COB_BASE = 0x700
+NMT_BOOT_UP, NMT_STOPPED, NMT_OPERATIONAL, NMT_PRE_OPERATIONAL = 0, 4, 5, 127
+NMT_STATE_NAMES = {NMT_BOOT_UP: "boot-up", NMT_STOPPED: "stopped", NMT_OPERATIONAL: "operational",
+                   NMT_PRE_OPERATIONAL: "pre-operational"}
 RX_COB_BASES = (0x200, 0x300, 0x400, 0x500)
 TX_COB_BASES = (0x180, 0x280, 0x380, 0x480)
 #: COB-ID bits of a PDO's communication parameter (CiA 301).

@@ -31,7 +31,6 @@ from .drive_check import ROBOT_SETTINGS, DriveReport, check_report, describe_hea
 from .drive_commands import DriveWiring
 from .drive_profiles import DRIVE_TYPES
 from .offset_store import OffsetFileError, SavedOffsets, default_offsets_path, load_offsets
-from .supervision import NMT_STATE_NAMES
 
 #: How long hw_check listens for heartbeats before it reads (a drive sends one every 0x1017 ms) [s].
 DEFAULT_LISTEN_S = 0.5
@@ -70,7 +69,7 @@ def render(report: DriveReport, leg: Optional[int], nmt_state: Optional[int], of
     product = report.profile.product_name if report.profile else f"unknown product 0x{report.product_code:08X}"
     lines = [f"{head}: {product} '{report.device_name}', firmware {format_version(report.software_version)}, "
              f"serial 0x{report.serial_number:08X}"]
-    heard = "unknown (no heartbeat heard)" if nmt_state is None else NMT_STATE_NAMES.get(nmt_state, str(nmt_state))
+    heard = "unknown (no heartbeat heard)" if nmt_state is None else obj.NMT_STATE_NAMES.get(nmt_state, str(nmt_state))
     state = report.state.value if report.state else "?"
     status = "?" if report.statusword is None else f"0x{report.statusword:04X}"
     lines.append(f"    NMT {heard}, heartbeat {describe_heartbeat(report.heartbeat_period_ms)}; {state} "
@@ -89,18 +88,18 @@ def render(report: DriveReport, leg: Optional[int], nmt_state: Optional[int], of
 
 
 class HeartbeatListener:
-    """The NMT state each node last announced on 0x700 + id (heartbeat or boot-up)."""
+    """The NMT state each node last announced on its heartbeat COB-ID (heartbeat or boot-up)."""
 
     def __init__(self, network: canopen.Network, nodes: Sequence[int]) -> None:
         self.states: dict[int, int] = {}
         self._lock = threading.Lock()
         for node in nodes:
-            network.subscribe(0x700 + node, self._on_heartbeat)
+            network.subscribe(obj.HEARTBEAT_COB_BASE + node, self._on_heartbeat)
 
     def _on_heartbeat(self, can_id: int, data: bytes, timestamp: float) -> None:
         if data:
             with self._lock:
-                self.states[can_id - 0x700] = data[0] & 0x7F
+                self.states[can_id - obj.HEARTBEAT_COB_BASE] = data[0] & 0x7F
 
     def state(self, node: int) -> Optional[int]:
         with self._lock:

@@ -34,8 +34,6 @@ from .drive_startup import DriveStartError, DriveStartup
 from .epos_units import PositionUnwrapper
 from . import epos_objects as obj
 
-NMT_BOOT_UP = 0
-NMT_STATE_NAMES = {0: "boot-up", 4: "stopped", 5: "operational", 127: "pre-operational"}
 #: Pause between two tries to configure a rebooted drive that did not answer yet [s].
 RECONFIGURE_RETRY_S = 0.5
 
@@ -102,14 +100,14 @@ class Supervisor:
 
     def _heartbeat_handler(self, link: DriveLink) -> Callable[[int], None]:
         def on_heartbeat(state: int) -> None:
-            if state == NMT_BOOT_UP:
+            if state == obj.NMT_BOOT_UP:
                 self._on_boot_up(link)
                 return
             link.heartbeat_seen = time.monotonic()
             link.nmt_state = state
             if link.lost:
                 link.lost = False
-                self.on_event("warning", f"{link.describe()}: heartbeat back ({NMT_STATE_NAMES.get(state, state)})")
+                self.on_event("warning", f"{link.describe()}: heartbeat back ({obj.NMT_STATE_NAMES.get(state, state)})")
 
         return on_heartbeat
 
