@@ -20,12 +20,17 @@ from . import epos_objects as obj
 from .drive_profiles import DriveProfile, choose_profile
 
 
+def is_sdo_abort(error: Exception) -> bool:
+    """An SDO abort carries its code: the drive answered (something else is wrong)."""
+    return isinstance(getattr(error, "code", None), int)
+
+
 def describe_sdo_failure(error: Exception) -> str:
-    """A drive that aborted did answer (something else is wrong); one that timed out did not."""
-    code = getattr(error, "code", None)
-    if isinstance(code, int):
-        return f"answered with SDO abort 0x{code:08X} ({error})"
+    """A drive that aborted did answer; one that timed out did not."""
+    if is_sdo_abort(error):
+        return f"answered with SDO abort 0x{error.code:08X} ({error})"
     return f"did not answer ({error})"
+
 
 #: Velocity dimension index 0x608C of rpm (CiA 402 units table); notation index 0x608B = 0.
 RPM_DIMENSION_INDEX = 0xA4
@@ -81,9 +86,22 @@ class DriveReport:
     def state(self) -> Optional[cia402.DriveState]:
         return None if self.statusword is None else cia402.decode_state(self.statusword)
 
+    def describe_identity(self) -> str:
+        firmware = "" if self.software_version is None else f" firmware 0x{self.software_version:04X}"
+        return (f"{self.device_name or 'drive'} vendor 0x{self.vendor_id:08X} product 0x{self.product_code:08X} "
+                f"revision 0x{self.revision:08X}{firmware} serial 0x{self.serial_number:08X}")
+
 
 #: Reads one object of a node: (index, subindex) -> raw bytes; raises on no answer or an abort.
 SdoReader = Callable[[int, int], bytes]
+
+
+def read_error_state(read: Callable[[int, int], int]) -> tuple[int, list[int]]:
+    """(error register 0x1001, error history 0x1003 newest first: EMCY codes) through `read`
+    ((index, subindex) -> decoded value)."""
+    register = read(obj.ERROR_REGISTER, 0)
+    count = read(obj.ERROR_HISTORY, 0)
+    return register, [read(obj.ERROR_HISTORY, sub) & 0xFFFF for sub in range(1, min(count, 5) + 1)]
 
 
 def read_drive_report(node_id: int, upload: SdoReader, drive_type: str = "auto",
@@ -95,7 +113,7 @@ def read_drive_report(node_id: int, upload: SdoReader, drive_type: str = "auto",
             int.from_bytes(upload(obj.IDENTITY, sub)[:4], "little") for sub in (1, 2, 3, 4))
     except Exception as error:  # noqa: BLE001 - any failure to answer is reported, whatever its type
         report.problem = f"identity (0x1018): {describe_sdo_failure(error)}"
-        report.answered = isinstance(getattr(error, "code", None), int)
+        report.answered = is_sdo_abort(error)
         return report
     try:
         report.device_name = upload(obj.DEVICE_NAME, 0).decode("ascii", "replace").strip("\0 ")
@@ -105,18 +123,17 @@ def read_drive_report(node_id: int, upload: SdoReader, drive_type: str = "auto",
     if report.profile is None:
         return report
     dictionary = report.profile.dictionary
+
+    def read(index: int, subindex: int) -> int:
+        return dictionary.decode(index, subindex, upload(index, subindex))
+
     try:
-        report.software_version = dictionary.decode(obj.VERSION, 1, upload(obj.VERSION, 1))
-        report.statusword = dictionary.decode(obj.STATUSWORD, 0, upload(obj.STATUSWORD, 0))
-        report.error_register = dictionary.decode(obj.ERROR_REGISTER, 0, upload(obj.ERROR_REGISTER, 0))
-        count = dictionary.decode(obj.ERROR_HISTORY, 0, upload(obj.ERROR_HISTORY, 0))
-        report.errors = [dictionary.decode(obj.ERROR_HISTORY, sub, upload(obj.ERROR_HISTORY, sub)) & 0xFFFF
-                         for sub in range(1, min(count, 5) + 1)]
-        report.heartbeat_period_ms = dictionary.decode(obj.PRODUCER_HEARTBEAT_TIME, 0,
-                                                       upload(obj.PRODUCER_HEARTBEAT_TIME, 0))
+        report.software_version = read(obj.VERSION, 1)
+        report.statusword = read(obj.STATUSWORD, 0)
+        report.error_register, report.errors = read_error_state(read)
+        report.heartbeat_period_ms = read(obj.PRODUCER_HEARTBEAT_TIME, 0)
         for setting in settings:
-            report.settings[setting.name] = dictionary.decode(setting.index, setting.subindex,
-                                                              upload(setting.index, setting.subindex))
+            report.settings[setting.name] = read(setting.index, setting.subindex)
     except Exception as error:  # noqa: BLE001
         report.problem = f"reading its settings: {describe_sdo_failure(error)}"
     return report

@@ -33,6 +33,7 @@ from . import cia402
 from . import epos_objects as obj
 from .can_bus import FrameSender
 from .cia402 import DriveState, Goal, SetPointHandshake
+from .drive_check import DriveReport
 from .drive_commands import LegFrame, LegReading, ProfileDefaults, SetPoint, leg_reading, plan_set_point
 from .drive_profiles import DriveProfile
 from .epos_units import PositionUnwrapper
@@ -59,28 +60,14 @@ class Homing(enum.Enum):
         return self in (Homing.REBOOTED, Homing.OTHER_DRIVE)
 
 
-@dataclass
-class DriveIdentity:
-    vendor_id: int = 0
-    product_code: int = 0
-    revision: int = 0
-    serial_number: int = 0
-    name: str = ""
-    software_version: Optional[int] = None
-
-    def describe(self) -> str:
-        firmware = "" if self.software_version is None else f" firmware 0x{self.software_version:04X}"
-        return (f"{self.name or 'drive'} vendor 0x{self.vendor_id:08X} product 0x{self.product_code:08X} "
-                f"revision 0x{self.revision:08X}{firmware} serial 0x{self.serial_number:08X}")
-
-
 class DriveLink:
     """The master's view of one drive (fed by its TPDOs, heartbeat and EMCY) and what it was sent."""
 
     def __init__(self, leg: int, node_id: int, frame: LegFrame) -> None:
         self.leg, self.node_id, self.frame = leg, node_id, frame
         self.unwrapper = PositionUnwrapper()
-        self.identity = DriveIdentity()
+        #: What the drive said about itself at start-up (identity, settings: drive_check).
+        self.identity = DriveReport(node_id)
         self.profile: Optional[DriveProfile] = None
         self.codecs: dict[obj.PdoLayout, obj.PdoCodec] = {}
         self.statusword = 0

@@ -28,9 +28,9 @@ from canopen.objectdictionary import ObjectDictionary
 
 from . import cia402
 from . import epos_objects as obj
-from .drive_check import DriveReport, check_report, describe_sdo_failure, read_drive_report
+from .drive_check import DriveReport, check_report, describe_sdo_failure, read_drive_report, read_error_state
 from .drive_commands import DriveWiring
-from .drive_cycle import DriveIdentity, DriveLink
+from .drive_cycle import DriveLink
 from .epos_units import rad_per_s2_to_rpm_per_s, rad_to_counts
 
 
@@ -83,7 +83,6 @@ class DriveStartup:
         self.configuration, self.on_event, self.bus_description = configuration, on_event, bus_description
         self.sdo_lock = threading.Lock()
         self.nodes: dict[int, canopen.RemoteNode] = {}
-        self.reports: dict[int, DriveReport] = {}
 
     # ================================================================= 1-3: find, know, check
     def _add_node(self, node_id: int, dictionary: ObjectDictionary) -> canopen.RemoteNode:
@@ -109,7 +108,7 @@ class DriveStartup:
                     waiting[link.leg] = report.problem
                     continue
                 del waiting[link.leg]
-                self.reports[link.node_id] = report
+                link.identity = report
             if not waiting or time.monotonic() > deadline:
                 break
             time.sleep(0.2)
@@ -119,17 +118,14 @@ class DriveStartup:
                                 + "; ".join(f"{self.wiring.describe(leg)}: {why}" for leg, why in waiting.items())
                                 + " (check power, wiring, node ids, bitrate and the 120 ohm terminations)")
         problems = [problem for link in self.links
-                    for problem in check_report(self.reports[link.node_id], fault_is_a_mismatch=False)]
+                    for problem in check_report(link.identity, fault_is_a_mismatch=False)]
         if problems:
             raise DriveStartError("the drives differ from the robot's configuration, nothing was enabled: "
                                   + "; ".join(problems) + " (hw_check lists every drive)")
         for link in self.links:
-            report = self.reports[link.node_id]
-            link.identity = DriveIdentity(report.vendor_id, report.product_code, report.revision,
-                                          report.serial_number, report.device_name, report.software_version)
-            link.bind(report.profile)
-            self._add_node(link.node_id, report.profile.dictionary.canopen_dictionary(link.node_id))
-            self.on_event("info", f"{self.wiring.describe(link.leg)}: {link.identity.describe()}")
+            link.bind(link.identity.profile)
+            self._add_node(link.node_id, link.profile.dictionary.canopen_dictionary(link.node_id))
+            self.on_event("info", f"{self.wiring.describe(link.leg)}: {link.identity.describe_identity()}")
 
     def read_report(self, node_id: int) -> DriveReport:
         with self.sdo_lock:
@@ -210,12 +206,10 @@ class DriveStartup:
                 with self.sdo_lock:
                     sdo = self.nodes[link.node_id].sdo
 
-                    def read(index: int, subindex: int = 0) -> int:
+                    def read(index: int, subindex: int) -> int:
                         return dictionary.decode(index, subindex, sdo.upload(index, subindex))
 
-                    register = read(obj.ERROR_REGISTER)
-                    count = read(obj.ERROR_HISTORY)
-                    history = [read(obj.ERROR_HISTORY, sub) & 0xFFFF for sub in range(1, min(count, 5) + 1)]
+                    register, history = read_error_state(read)
                 results.append(DriveErrors(link.leg, link.node_id, register, obj.describe_error_register(register),
                                            history, [obj.describe_emcy(code) for code in history]))
             except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as error:

@@ -312,7 +312,7 @@ class HwControlInterfaceNode(Node):
             emcy = link.emergencies[-1] if link.emergencies else None
             age = "never" if link.heartbeat_seen is None else f"{now - link.heartbeat_seen:.3f}"
             status.values = [KeyValue(key=key, value=value) for key, value in (
-                ("drive", link.identity.name or "unknown"), ("state", state.value),
+                ("drive", link.identity.device_name or "unknown"), ("state", state.value),
                 ("statusword", f"0x{link.statusword:04X}"), ("homing", link.homing.value),
                 ("reboots", str(link.reboots)), ("heartbeat age [s]", age),
                 ("following error [counts]", str(link.following_error)),
