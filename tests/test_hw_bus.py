@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
 from dataclasses import replace
@@ -12,6 +11,7 @@ import can
 import canopen
 import pytest
 from chain_helpers import wait_until
+from emulated_drives import EmulatedDrives
 
 from clhero_gait_controller.angles import TWO_PI, signed_difference
 from clhero_gait_controller.leg_commands import LegCommandSet
@@ -21,10 +21,8 @@ from clhero_hw_control.can_bus import BusSettings, open_network
 from clhero_hw_control.drive_profiles import MCD_EPOS_60W
 from clhero_hw_control.drive_startup import DriveNotFound
 from clhero_hw_control.emulated_can import EmulatedController
-from clhero_hw_control.epos_emulator import EposEmulator, MotorModel
 from clhero_hw_control.epos_master import EposMaster, MasterSettings
 
-_channels = itertools.count()
 #: Wall-time limits of the waits: generous for a slow, loaded machine.
 WAIT_S = 5.0
 
@@ -39,12 +37,9 @@ class Rig:
 
     def __init__(self, initial_angles=(0.5,) * 6, settings: MasterSettings = MasterSettings(),
                  profile=MCD_EPOS_60W, controller: Optional[dict] = None, saved_offsets=None) -> None:
-        self.channel = f"hw_bus_{next(_channels)}_{time.monotonic_ns()}"
-        self.network = canopen.Network()
-        self.network.connect(interface="virtual", channel=self.channel, receive_own_messages=False)
-        self.model = MotorModel(initial_angles=list(initial_angles))
-        self.emulator = EposEmulator(self.network, self.model, profile=profile)
-        self.emulator.start_ticker(0.001, self.model.advance)
+        self.drives = EmulatedDrives("hw_bus", initial_angles, profile)
+        self.channel, self.network = self.drives.channel, self.drives.network
+        self.model, self.emulator = self.drives.model, self.drives.emulator
         self.settings, self.controller_options, self.saved_offsets = settings, controller, saved_offsets
         self.controller: Optional[EmulatedController] = None
         self.events: list[tuple[str, str]] = []
@@ -75,8 +70,7 @@ class Rig:
 
     def close(self) -> None:
         self.close_master()
-        self.emulator.stop()
-        self.network.disconnect()
+        self.drives.close()
 
 
 @pytest.fixture

@@ -2,33 +2,21 @@
 
 from __future__ import annotations
 
-import itertools
-import time
 
-import canopen
 import pytest
+from emulated_drives import EmulatedDrives
 
 from clhero_hw_control import epos_objects as obj
 from clhero_hw_control.cia402 import DriveState
 from clhero_hw_control.drive_commands import DriveWiring
-from clhero_hw_control.epos_emulator import EposEmulator, MotorModel
 from clhero_hw_control.hw_check import main, parse_nodes
 from clhero_hw_control.offset_store import save_offsets
 
-_channels = itertools.count()
-
-
 @pytest.fixture
 def drives():
-    channel = f"hw_check_{next(_channels)}_{time.monotonic_ns()}"
-    network = canopen.Network()
-    network.connect(interface="virtual", channel=channel, receive_own_messages=False)
-    model = MotorModel()
-    emulator = EposEmulator(network, model)
-    emulator.start_ticker(0.001, model.advance)
-    yield channel, emulator
-    emulator.stop()
-    network.disconnect()
+    emulated = EmulatedDrives("hw_check")
+    yield emulated.channel, emulated.emulator
+    emulated.close()
 
 
 def run(channel: str, capsys, *extra: str) -> tuple[int, str]:

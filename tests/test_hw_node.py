@@ -3,17 +3,16 @@ legs_command in, legs_state out, /diagnostics, the services, homing offsets, the
 
 from __future__ import annotations
 
-import itertools
 import json
 import math
 import threading
 import time
 
 import can
-import canopen
 import pytest
 import rclpy
 from chain_helpers import wait_until
+from emulated_drives import EmulatedDrives
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.parameter import Parameter
 from std_msgs.msg import Bool
@@ -24,12 +23,10 @@ from clhero_gait_controller.leg_commands import LegCommandSet
 from clhero_hw_control.can_bus import CAN_ERR_CNT, CAN_ERR_CRTL, CAN_ERR_CRTL_TX_PASSIVE
 from clhero_hw_control.cia402 import DriveState
 from clhero_hw_control.drive_startup import DriveStartError
-from clhero_hw_control.epos_emulator import EposEmulator, MotorModel
 from clhero_hw_control.hw_control_interface import HwControlInterfaceNode
 from clhero_msgs.msg import LegCommand, LegState, OffsetSetting
 from clhero_msgs.srv import GetDriveErrors
 
-_channels = itertools.count()
 WAIT_S = 5.0
 
 
@@ -37,12 +34,8 @@ class NodeRig:
     """The node, its emulated drives (motor model) and a probe node, in one rclpy context."""
 
     def __init__(self, context, tmp_path, parameters=()) -> None:
-        self.channel = f"hw_node_{next(_channels)}_{time.monotonic_ns()}"
-        self.network = canopen.Network()
-        self.network.connect(interface="virtual", channel=self.channel, receive_own_messages=False)
-        self.model = MotorModel(initial_angles=[1.0] * 6)
-        self.emulator = EposEmulator(self.network, self.model)
-        self.emulator.start_ticker(0.001, self.model.advance)
+        self.drives = EmulatedDrives("hw_node", initial_angles=[1.0] * 6)
+        self.channel, self.model, self.emulator = self.drives.channel, self.drives.model, self.drives.emulator
         self.offsets_file = tmp_path / "offsets.json"
         self.node = HwControlInterfaceNode(context=context, parameter_overrides=[
             Parameter("interface", value="virtual"), Parameter("channel", value=self.channel),
@@ -89,8 +82,7 @@ class NodeRig:
         self.spinner.stop()
         self.node.destroy_node()
         self.probe.destroy_node()
-        self.emulator.stop()
-        self.network.disconnect()
+        self.drives.close()
 
 
 @pytest.fixture
@@ -265,19 +257,14 @@ def test_the_bus_state_from_socketcan_error_frames_reaches_diagnostics(rig):
 
 
 def test_a_drive_set_up_for_another_motor_stops_the_node_before_anything_is_enabled(ros_context, tmp_path):
-    channel = f"hw_node_mismatch_{next(_channels)}_{time.monotonic_ns()}"
-    network = canopen.Network()
-    network.connect(interface="virtual", channel=channel, receive_own_messages=False)
-    model = MotorModel()
-    emulator = EposEmulator(network, model)
-    emulator.start_ticker(0.001, model.advance)
+    drives = EmulatedDrives("hw_node_mismatch")
+    emulator = drives.emulator
     emulator.drives[2].set_stored(0x6410, 1, 2000)  # a continuous current limit of another motor
     try:
         with pytest.raises(DriveStartError, match="node 2: continuous current limit 2000 mA, the robot has 2600 mA"):
             HwControlInterfaceNode(context=ros_context, parameter_overrides=[
-                Parameter("interface", value="virtual"), Parameter("channel", value=channel),
+                Parameter("interface", value="virtual"), Parameter("channel", value=drives.channel),
                 Parameter("offsets_file", value=str(tmp_path / "offsets.json"))])
         assert all(drive.machine.state is DriveState.SWITCH_ON_DISABLED for drive in emulator.drives.values())
     finally:
-        emulator.stop()
-        network.disconnect()
+        drives.close()

@@ -266,8 +266,7 @@ class EposMaster:
                 link.reset_fault, link.reset_requested = True, now
                 link.emergencies.clear()
             self.halts.clear("fault:", "silent:")
-            self._pending_command = LegCommandSet.halt(default_profile=True)
-            self.cycle.forget_commands()
+            self._on_halt()
         return faulted
 
     def declare_angle(self, leg: int, angle: float) -> None:
