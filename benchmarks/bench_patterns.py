@@ -16,10 +16,11 @@ import time
 import rclpy
 from rclpy.utilities import remove_ros_args
 
-from clhero_gait_controller import ros_common as rc
+from clhero_core.robot_geometry import ALL_LEGS
+from clhero_core.ros.qos import COMMAND_QOS, STATE_QOS
+from clhero_core.ros.topics import LEGS_COMMAND, LEGS_STATE_COM
 from clhero_gait_controller.clhero_robot import ClheroRobot
 from clhero_gait_controller.pattern_host import run_patterns
-from clhero_gait_controller.robot_geometry import ALL_LEGS
 from clhero_msgs.msg import LegCommand, LegState
 
 BASE_VELOCITY = 1.0
@@ -71,8 +72,8 @@ def main() -> None:
     def on_state(_message: LegState) -> None:
         state_arrivals.append(time.monotonic())
 
-    robots[0].node.create_subscription(LegCommand, rc.LEGS_COMMAND, on_command, rc.COMMAND_QOS)
-    robots[0].node.create_subscription(LegState, rc.LEGS_STATE_COM, on_state, rc.STATE_QOS)
+    robots[0].node.create_subscription(LegCommand, LEGS_COMMAND, on_command, COMMAND_QOS)
+    robots[0].node.create_subscription(LegState, LEGS_STATE_COM, on_state, STATE_QOS)
     try:
         run_patterns(robots)
     finally:

@@ -23,9 +23,9 @@ import time
 
 import rclpy
 
-from clhero_gait_controller.atomic_files import write_json_atomically
+from clhero_bringup.processes import NodeProcess
+from clhero_core.atomic_files import write_json_atomically
 from clhero_gait_controller.commander import GaitCommander
-from clhero_gait_controller.processes import NodeProcess
 
 
 def percentile(values: list[float], fraction: float) -> float:

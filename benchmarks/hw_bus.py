@@ -44,16 +44,16 @@ import canopen  # noqa: E402
 import rclpy  # noqa: E402
 from gait_controller_chain import cpu_percent, percentile  # noqa: E402
 
-from clhero_gait_controller.bringup import share_file  # noqa: E402
-from clhero_gait_controller.commander import GaitCommander  # noqa: E402
-from clhero_gait_controller.processes import NodeProcess  # noqa: E402
-from clhero_gait_controller.leg_commands import LegCommandSet  # noqa: E402
-from clhero_hw_control import epos_objects as obj  # noqa: E402
-from clhero_hw_control.can_bus import BusSettings, open_network, quiet_socketcand_client  # noqa: E402
-from clhero_hw_control.drive_profiles import MCD_EPOS_60W  # noqa: E402
-from clhero_hw_control.emulated_can import EmulatedController  # noqa: E402
-from clhero_hw_control.epos_master import EposMaster, MasterSettings  # noqa: E402
-from clhero_hw_control.epos_units import RPM_PER_RAD_PER_S  # noqa: E402
+from clhero_bringup.profiles import share_file
+from clhero_gait_controller.commander import GaitCommander
+from clhero_bringup.processes import NodeProcess
+from clhero_core.leg_commands import LegCommandSet
+from clhero_hw_control import epos_objects as obj
+from clhero_hw_control.can_bus import BusSettings, open_network, quiet_socketcand_client
+from clhero_hw_control.drive_profiles import MCD_EPOS_60W
+from clhero_hw_control.emulated_can import EmulatedController
+from clhero_hw_control.epos_master import EposMaster, MasterSettings
+from clhero_hw_control.epos_units import RPM_PER_RAD_PER_S
 
 SECONDS_PER_RATE = 5.0
 COMMAND_RATE_HZ = 20.0
@@ -265,7 +265,7 @@ def measure_command_path(seconds: float) -> None:
 
 
 def measure_hil(cycles: int = 4) -> None:
-    from clhero_sim_control.sim_session import SimulatedRobot
+    from clhero_harness.sim_session import SimulatedRobot
 
     work = pathlib.Path(tempfile.mkdtemp(prefix="clhero_hil_bench_"))
     port = free_port()

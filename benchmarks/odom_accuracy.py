@@ -19,10 +19,10 @@ import time
 
 import rclpy
 
-from clhero_gait_controller.atomic_files import write_figure_atomically, write_json_atomically
-from clhero_gait_controller.leg_geometry import geometric_half_step
-from clhero_gait_controller.robot_geometry import LEG_SHAPES
-from clhero_sim_control.sim_session import SimulatedRobot
+from clhero_core.atomic_files import write_figure_atomically, write_json_atomically
+from clhero_core.leg_geometry import geometric_half_step
+from clhero_core.robot_geometry import LEG_SHAPES
+from clhero_harness.sim_session import SimulatedRobot
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from gait_controller_chain import start_simulation_benchmark  # noqa: E402

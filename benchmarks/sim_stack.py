@@ -32,15 +32,17 @@ from typing import Optional
 
 import rclpy
 
-from clhero_gait_controller import ros_common as rc
-from clhero_gait_controller.atomic_files import write_json_atomically
+from clhero_core.atomic_files import write_json_atomically
+from clhero_core.robot_geometry import ALL_LEGS
 from clhero_gait_controller.clhero_robot import ClheroRobot
-from clhero_gait_controller.robot_geometry import ALL_LEGS
+from clhero_harness.sim_session import PoseSample, SimulatedRobot
 from clhero_msgs.msg import LegState
-from clhero_sim_control.sim_session import PoseSample, SimulatedRobot
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from gait_controller_chain import percentile, prepare_run  # noqa: E402
+from clhero_core.ros.qos import STATE_QOS
+from clhero_core.ros.spinning import SpinThread
+from clhero_core.ros.topics import LEGS_STATE_COM
 
 
 #: Length of the legs_state_com counting window [s of wall time].
@@ -109,7 +111,7 @@ def throughput(log_dir: pathlib.Path, seconds: float, control_period: float, ext
         # The relay rate in a window of its own: counting it here costs the stack CPU.
         counter = {"count": 0}
         robot.observer.node.create_subscription(
-            LegState, rc.LEGS_STATE_COM, lambda _: counter.__setitem__("count", counter["count"] + 1), rc.STATE_QOS)
+            LegState, LEGS_STATE_COM, lambda _: counter.__setitem__("count", counter["count"] + 1), STATE_QOS)
         time.sleep(1.0)
         sim_start, count_start, wall_start = robot.sim_time(), counter["count"], time.monotonic()
         time.sleep(RATE_WINDOW_S)
@@ -177,7 +179,7 @@ def command_latency(log_dir: pathlib.Path, samples: int, rate_hz: float) -> dict
         bench.attach_state(1, state_1, initial=True)
         bench.buffer_commands(True)
         bench.start()
-        spinner = rc.SpinThread([bench.node], name="latency_bench")
+        spinner = SpinThread([bench.node], name="latency_bench")
         try:
             robot.patterns.append("latency_bench")
             robot.orders.wait_for_patterns(["latency_bench"], timeout=30.0)

@@ -21,8 +21,8 @@ import time
 from dataclasses import asdict, dataclass
 from typing import Optional
 
-from clhero_gait_controller.atomic_files import write_json_atomically
-from clhero_sim_control.parallel_stacks import enter_job_domain, run_jobs, split
+from clhero_core.atomic_files import write_json_atomically
+from clhero_harness.parallel_stacks import enter_job_domain, run_jobs, split
 from clhero_sim_control.terrain import parse_world
 
 TRIPOD, CLIMB = "alternating_tripod", "step_climb"
@@ -86,7 +86,7 @@ def _job(index: int, share: list[TerrainCase], domain: int, output: pathlib.Path
 
 def run_case(case: TerrainCase, output: pathlib.Path, real_time_factor: float) -> dict:
     """One case on a fresh stack (in a job: its ROS domain is set before rclpy is imported)."""
-    from clhero_sim_control.sim_session import SimulatedRobot
+    from clhero_harness.sim_session import SimulatedRobot
 
     world = parse_world(case.world)
     frames = output / "frames" / f"{case.group}_{case.pattern}"

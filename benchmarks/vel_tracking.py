@@ -17,8 +17,8 @@ import sys
 
 import rclpy
 
-from clhero_gait_controller.atomic_files import write_figure_atomically, write_json_atomically
-from clhero_sim_control.sim_session import CmdVelStream, SimulatedRobot, unwrap_yaw_change
+from clhero_core.atomic_files import write_figure_atomically, write_json_atomically
+from clhero_harness.sim_session import CmdVelStream, SimulatedRobot, unwrap_yaw_change
 from clhero_teleop.velocity_mapping import MappingSettings, plan
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))

@@ -9,8 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>clhero_msgs</exec_depend>
-  <exec_depend>clhero_gait_controller</exec_depend>
-  <exec_depend>clhero_sim_control</exec_depend>
+  <exec_depend>clhero_core</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>

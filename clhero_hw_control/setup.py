@@ -24,9 +24,8 @@ setup(
     entry_points={
         "console_scripts": [
             "hw_control_interface = clhero_hw_control.hw_control_interface:main",
-            "epos_emulator = clhero_hw_control.emulator_nodes:emulator_main",
+            "epos_emulator = clhero_hw_control.emulator_node:main",
             "hw_check = clhero_hw_control.hw_check:main",
-            "hil_simulation = clhero_hw_control.emulator_nodes:hil_main",
             "can_hub = clhero_hw_control.can_hub:main",
         ],
     },

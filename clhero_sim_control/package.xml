@@ -3,14 +3,14 @@
 <package format="3">
   <name>clhero_sim_control</name>
   <version>0.1.0</version>
-  <description>Simulated actuator interfaces of the CLHeRo (MuJoCo physics; ideal kinematic legs).</description>
+  <description>The simulated CLHeRo: its MuJoCo model and terrain worlds, the simulated actuator interface, the ideal kinematic legs, and the hardware-in-the-loop simulation (the emulated EPOS drives in front of MuJoCo).</description>
   <maintainer email="clhero@clhero-robot.org">clhero developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>clhero_msgs</exec_depend>
-  <exec_depend>clhero_gait_controller</exec_depend>
-  <exec_depend>clhero_odom</exec_depend>
+  <exec_depend>clhero_core</exec_depend>
+  <exec_depend>clhero_hw_control</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>

@@ -17,13 +17,11 @@ setup(
     zip_safe=True,
     maintainer="clhero developers",
     maintainer_email="clhero@clhero-robot.org",
-    description="Simulated actuator interfaces of the CLHeRo (ideal kinematic legs; MuJoCo).",
+    description="The simulated CLHeRo: MuJoCo model, terrain, simulated and ideal actuator interfaces, hardware in the loop.",
     license="Apache-2.0",
     entry_points={"console_scripts": [
         "ideal_actuator_interface = clhero_sim_control.ideal_actuator_interface:main",
         "sim_control_interface = clhero_sim_control.sim_control_interface:main",
-        "walk_report = clhero_sim_control.walk_report:main",
-        "gait_controller_demo = clhero_sim_control.gait_controller_demo:main",
-        "gait_study = clhero_sim_control.gait_study_runner:console_main",
+        "hil_simulation = clhero_sim_control.hil_simulation:main",
     ]},
 )

@@ -3,12 +3,13 @@
 <package format="3">
   <name>clhero_teleop</name>
   <version>0.1.0</version>
-  <description>Teleoperation of the CLHeRo: control terminal, joystick, cmd_vel.</description>
+  <description>Teleoperation of the CLHeRo: a gamepad (teleop_joy, joy_publisher) and the cmd_vel interface for navigation (clhero_vel_interface).</description>
   <maintainer email="clhero@clhero-robot.org">clhero developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>clhero_msgs</exec_depend>
+  <exec_depend>clhero_core</exec_depend>
   <exec_depend>clhero_gait_controller</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

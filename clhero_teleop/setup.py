@@ -17,7 +17,7 @@ setup(
     zip_safe=True,
     maintainer="clhero developers",
     maintainer_email="clhero@clhero-robot.org",
-    description="Teleoperation of the CLHeRo: control terminal, joystick, cmd_vel.",
+    description="Teleoperation of the CLHeRo: a gamepad and the cmd_vel interface for navigation.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

@@ -9,13 +9,16 @@ from typing import Callable, Optional
 
 import rclpy
 
-from clhero_gait_controller import ros_common as rc
+from clhero_core.leg_commands import LegCommandSet
+from clhero_core.ros.messages import command_request
+from clhero_core.ros.qos import COMMAND_QOS, STATE_QOS
+from clhero_core.ros.spinning import SpinThread
+from clhero_core.ros.topics import LEGS_COMMAND, LEGS_STATE
 from clhero_gait_controller.clhero_robot import ClheroRobot
-from clhero_gait_controller.pattern_host import run_patterns
 from clhero_gait_controller.command_interface import CommandInterfaceNode
 from clhero_gait_controller.commander import GaitCommander
 from clhero_gait_controller.gait_pattern_interface import GaitPatternInterfaceNode
-from clhero_gait_controller.leg_commands import LegCommandSet
+from clhero_gait_controller.pattern_host import run_patterns
 from clhero_msgs.msg import LegCommand, LegState
 from clhero_msgs.srv import LegCommandRequest
 from clhero_sim_control.ideal_actuator_interface import IdealActuatorInterfaceNode
@@ -23,7 +26,7 @@ from clhero_sim_control.ideal_actuator_interface import IdealActuatorInterfaceNo
 
 def leg_request(pattern_name: str, **fields) -> LegCommandRequest.Request:
     """A six-leg leg_command_request commanding every leg (zeros where fields give nothing)."""
-    return rc.command_request(LegCommandSet(**{"new_command": [True] * 6, **fields}), pattern_name)
+    return command_request(LegCommandSet(**{"new_command": [True] * 6, **fields}), pattern_name)
 
 
 def wait_until(predicate: Callable[[], bool], timeout: float, period: float = 0.01) -> bool:
@@ -44,8 +47,8 @@ class Recorder:
     lock: threading.Lock = field(default_factory=threading.Lock)
 
     def attach(self, node: rclpy.node.Node) -> None:
-        node.create_subscription(LegCommand, rc.LEGS_COMMAND, self._on_command, rc.COMMAND_QOS)
-        node.create_subscription(LegState, rc.LEGS_STATE, self._on_state, rc.STATE_QOS)
+        node.create_subscription(LegCommand, LEGS_COMMAND, self._on_command, COMMAND_QOS)
+        node.create_subscription(LegState, LEGS_STATE, self._on_state, STATE_QOS)
 
     def _on_command(self, message: LegCommand) -> None:
         with self.lock:
@@ -64,7 +67,7 @@ class Recorder:
             return [message for stamp, message in self.commands if stamp >= t0]
 
 
-Spinner = rc.SpinThread
+Spinner = SpinThread
 
 
 class PatternRunner:

@@ -8,8 +8,8 @@ import socket
 
 import rclpy
 
-from clhero_gait_controller.angles import angular_distance
-from clhero_sim_control.sim_session import SimulatedRobot
+from clhero_core.angles import angular_distance
+from clhero_harness.sim_session import SimulatedRobot
 
 
 def assert_halted(robot: SimulatedRobot, since: float, within: float) -> None:

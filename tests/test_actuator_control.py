@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from clhero_gait_controller.leg_commands import LegCommandSet
-from clhero_sim_control.actuator_control import Drive, DriveParameters, LegDrives
+from clhero_core.drive_law import Drive, DriveParameters, LegDrives
+from clhero_core.leg_commands import LegCommandSet
 
 INERTIA = 0.0016  # kg m^2: leg + reflected rotor
 STEP = 0.001

@@ -14,16 +14,20 @@ import threading
 import time
 
 import rclpy
-from rclpy.parameter import Parameter
-
 from chain_helpers import Spinner, wait_until
-from clhero_gait_controller import ros_common as rc
-from clhero_gait_controller.leg_commands import LegCommandSet
+from rclpy.parameter import Parameter
+from std_srvs.srv import SetBool
+
+from clhero_core.leg_commands import LegCommandSet
+from clhero_core.ros.messages import command_message
+from clhero_core.ros.qos import COMMAND_QOS, STATE_QOS
+from clhero_core.ros.services import call_blocking
+from clhero_core.ros.spinning import actuator_clock
+from clhero_core.ros.topics import LEGS_COMMAND, LEGS_STATE
 from clhero_msgs.msg import LegCommand, LegState, SimulationStatus
 from clhero_msgs.srv import SetRobotPose
 from clhero_sim_control.ideal_actuator_interface import IdealActuatorInterfaceNode
 from clhero_sim_control.sim_control_interface import SimControlInterfaceNode
-from std_srvs.srv import SetBool
 
 SPIN = LegCommandSet(vel=[2.0] * 6)
 
@@ -33,11 +37,11 @@ class Driver:
 
     def __init__(self, context) -> None:
         self.node = rclpy.create_node("watchdog_driver", context=context)
-        self.publisher = self.node.create_publisher(LegCommand, rc.LEGS_COMMAND, rc.COMMAND_QOS)
+        self.publisher = self.node.create_publisher(LegCommand, LEGS_COMMAND, COMMAND_QOS)
         self.states: list[LegState] = []
         self.statuses: list[SimulationStatus] = []
         self.last_sent = 0.0  # monotonic time of the last command published
-        self.node.create_subscription(LegState, rc.LEGS_STATE, self.states.append, rc.STATE_QOS)
+        self.node.create_subscription(LegState, LEGS_STATE, self.states.append, STATE_QOS)
         self.node.create_subscription(SimulationStatus, "/sim_control_interface/status", self.statuses.append, 50)
         self._streaming = threading.Event()
         self._thread: threading.Thread | None = None
@@ -47,7 +51,7 @@ class Driver:
         return self.statuses[-1]
 
     def send(self, command: LegCommandSet = SPIN) -> None:
-        self.publisher.publish(rc.command_message(command, "", self.node.get_clock().now().to_msg()))
+        self.publisher.publish(command_message(command, "", self.node.get_clock().now().to_msg()))
         self.last_sent = time.monotonic()
 
     def stream(self, rate_hz: float = 20.0) -> None:
@@ -82,7 +86,7 @@ def send_malformed(driver: Driver) -> None:
     """legs_command messages whose arrays do not hold six values, then time for them to act (but
     not for a command watchdog to halt legs they had set turning)."""
     for size in (0, 5, 7):
-        message = rc.command_message(SPIN, "", driver.node.get_clock().now().to_msg())
+        message = command_message(SPIN, "", driver.node.get_clock().now().to_msg())
         message.vel = [2.0] * size
         driver.publisher.publish(message)
     time.sleep(0.15)
@@ -128,7 +132,7 @@ def test_the_simulation_halts_on_silence_of_its_own_clock_and_not_while_paused(r
     try:
         assert pause.wait_for_service(timeout_sec=5.0) and set_pose.wait_for_service(timeout_sec=5.0)
         # high above the floor, falling for the whole test: the legs turn freely
-        assert rc.call_blocking(set_pose, SetRobotPose.Request(z=50.0), 5.0).ans == SetRobotPose.Response.SUCCESS
+        assert call_blocking(set_pose, SetRobotPose.Request(z=50.0), 5.0).ans == SetRobotPose.Response.SUCCESS
         assert wait_until(lambda: driver.publisher.get_subscription_count() > 0 and driver.states, 5.0)
         send_malformed(driver)
         assert driver.stopped() and driver.status.commands_applied == 0  # dropped, not executed
@@ -136,7 +140,7 @@ def test_the_simulation_halts_on_silence_of_its_own_clock_and_not_while_paused(r
         assert wait_until(driver.turning, 5.0)
         time.sleep(0.5)
         assert driver.turning() and driver.status.command_timeouts == 0
-        assert rc.call_blocking(pause, SetBool.Request(data=True), 5.0).success
+        assert call_blocking(pause, SetBool.Request(data=True), 5.0).success
         assert wait_until(lambda: driver.status.paused, 2.0)
         driver.silence()
         driver.send()  # one command arrives while paused: taken at the paused sim time when it resumes
@@ -144,7 +148,7 @@ def test_the_simulation_halts_on_silence_of_its_own_clock_and_not_while_paused(r
         time.sleep(1.0)  # 1 s of wall time without commands, but no sim time passes: no trip
         assert driver.status.paused and driver.status.sim_time == paused_sim_time
         assert driver.status.command_timeouts == 0
-        assert rc.call_blocking(pause, SetBool.Request(data=False), 5.0).success
+        assert call_blocking(pause, SetBool.Request(data=False), 5.0).success
         assert wait_until(lambda: driver.status.command_timeouts == 1, 5.0)
         assert wait_until(driver.stopped, 2.0)
         # The command sent while paused, taken as the simulation resumed, restarted the timeout at the
@@ -175,6 +179,6 @@ def test_the_keep_alive_ticks_on_the_clock_the_actuator_judges_silence_by(ros_co
         try:
             resend = [timer for timer in node.timers if abs(timer.timer_period_ns - 50_000_000) < 1000]
             assert len(resend) == 1 and resend[0].clock.clock_type == clock_type
-            assert rc.actuator_clock(node).clock_type == clock_type
+            assert actuator_clock(node).clock_type == clock_type
         finally:
             node.destroy_node()

@@ -6,9 +6,8 @@ import time
 
 import pytest
 
-from clhero_gait_controller.bringup import (
-    Bringup, Profile, ProfileError, command_line_overrides, load_profile, main, process_command, profile_names,
-    resolve_cpus)
+from clhero_bringup.profiles import (Bringup, Profile, ProfileError, command_line_overrides, load_profile, main,
+    process_command, profile_names, resolve_cpus)
 
 
 def test_the_sim_profile_starts_the_whole_chain_on_sim_time():

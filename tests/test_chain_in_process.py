@@ -6,18 +6,22 @@ import math
 import time
 
 import pytest
-
 from chain_helpers import Chain, leg_request, wait_until
-from clhero_gait_controller.angles import signed_difference
+
+from clhero_core.angles import signed_difference
+from clhero_core.robot_geometry import ALL_LEGS
+from clhero_core.ros.messages import stamp_seconds
+from clhero_core.ros.qos import ORDER_QOS, STATE_QOS
+from clhero_core.ros.services import call_blocking
+from clhero_core.ros.topics import (LEGS_STATE, LEGS_STATE_COM, LEG_COMMAND_REQUEST, PATTERN_STATE,
+    REGISTER_GAIT_PATTERN)
 from clhero_gait_controller.clhero_robot import ClheroRobot
 from clhero_gait_controller.fsm import PatternStatus
 from clhero_gait_controller.pattern_args import ArgSpec
 from clhero_gait_controller.patterns import check_mode
 from clhero_gait_controller.patterns.common import move_and_wait
-from clhero_gait_controller.robot_geometry import ALL_LEGS
 from clhero_msgs.msg import ArgDeclaration, LegState, PatternState
 from clhero_msgs.srv import GaitPatternControl, LegCommandRequest, RegisterGaitPattern
-from clhero_gait_controller import ros_common as rc
 
 Answer = GaitPatternControl.Response
 
@@ -155,10 +159,10 @@ def test_emergency_stop_halts_and_refuses_until_released(chain, ros_context):
     time.sleep(0.5)
     assert chain.recorder.last_state().vel.tolist() == [0.0] * 6
     assert all(m.vel.tolist() == [0.0] * 6 for m in chain.recorder.commands_since(engaged_at + 0.05))
-    client = chain.commander.node.create_client(LegCommandRequest, rc.LEG_COMMAND_REQUEST)
+    client = chain.commander.node.create_client(LegCommandRequest, LEG_COMMAND_REQUEST)
     assert client.wait_for_service(timeout_sec=5.0)
     request = leg_request("spinner", vel=[1.0] * 6)
-    assert rc.call_blocking(client, request, 5.0).ans == LegCommandRequest.Response.EMERGENCY_STOP
+    assert call_blocking(client, request, 5.0).ans == LegCommandRequest.Response.EMERGENCY_STOP
     assert c.set_emergency_stop(False)[0]
     assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [2.0] * 6, 5.0)
 
@@ -168,12 +172,12 @@ def test_malformed_inputs_get_codes_and_nothing_dies(chain, ros_context):
     c = chain.commander
     assert c.wait_for_patterns(["spinner"], 15.0)
     node = c.node
-    register = node.create_client(RegisterGaitPattern, rc.REGISTER_GAIT_PATTERN)
-    command = node.create_client(LegCommandRequest, rc.LEG_COMMAND_REQUEST)
+    register = node.create_client(RegisterGaitPattern, REGISTER_GAIT_PATTERN)
+    command = node.create_client(LegCommandRequest, LEG_COMMAND_REQUEST)
     assert register.wait_for_service(timeout_sec=5.0) and command.wait_for_service(timeout_sec=5.0)
 
     def reg(**fields):
-        return rc.call_blocking(register, RegisterGaitPattern.Request(**fields), 5.0).ans
+        return call_blocking(register, RegisterGaitPattern.Request(**fields), 5.0).ans
 
     R = RegisterGaitPattern.Response
     assert reg(pattern_name="", node_name="/x") == R.INVALID_NAME
@@ -194,15 +198,15 @@ def test_malformed_inputs_get_codes_and_nothing_dies(chain, ros_context):
                    {"acel": [-1.0] * 6, "new_acel_profile": [True] * 6, "vel": [1.0] * 6},
                    {"new_command": [False] * 6, "vel": [1.0] * 6}):
         request = leg_request("spinner", **fields)
-        response = rc.call_blocking(command, request, 5.0)
+        response = call_blocking(command, request, 5.0)
         assert response.ans == C.INVALID_COMMAND and response.message
     rogue = leg_request("rogue", vel=[5.0] * 6)
-    assert rc.call_blocking(command, rogue, 5.0).ans == C.NOT_ACTIVE_PATTERN
+    assert call_blocking(command, rogue, 5.0).ans == C.NOT_ACTIVE_PATTERN
     # a legs_state with wrong array sizes is dropped: the patterns never receive it
     relayed: list[LegState] = []
-    node.create_subscription(LegState, rc.LEGS_STATE_COM, relayed.append, rc.STATE_QOS)
+    node.create_subscription(LegState, LEGS_STATE_COM, relayed.append, STATE_QOS)
     assert wait_until(lambda: len(relayed) > 5, 5.0)  # the ideal legs' states do arrive
-    bad_state = node.create_publisher(LegState, rc.LEGS_STATE, rc.STATE_QOS)
+    bad_state = node.create_publisher(LegState, LEGS_STATE, STATE_QOS)
     assert wait_until(lambda: bad_state.get_subscription_count() > 0, 5.0)
     bad_states = [LegState(pos=[1.0] * 3, vel=[0.0] * 6, torq=[0.0] * 6), LegState(pos=[1.0] * 6, vel=[0.0] * 6),
                   LegState(pos=[1.0] * 6, vel=[0.0] * 7, torq=[0.0] * 6),
@@ -227,13 +231,13 @@ def test_malformed_inputs_get_codes_and_nothing_dies(chain, ros_context):
             value = [True] if field in ("new_command", "position_command") else [3.0]
             request = leg_request("spinner", vel=[3.0] * 6)
             setattr(request, field, value * size)
-            response = rc.call_blocking(command, request, 5.0)
+            response = call_blocking(command, request, 5.0)
             assert response is not None, f"{field} of size {size}: no answer"
             assert response.ans == C.INVALID_COMMAND, (field, size, response.message)
             assert f"{field} has {size} elements" in response.message
     time.sleep(0.3)
     assert all(m.vel.tolist() != [3.0] * 6 and len(m.vel) == 6 for _, m in chain.recorder.commands[before:])
-    assert rc.call_blocking(command, leg_request("spinner", vel=[1.0] * 6), 5.0).ans == C.ACCEPTED
+    assert call_blocking(command, leg_request("spinner", vel=[1.0] * 6), 5.0).ans == C.ACCEPTED
     assert c.stop("spinner").ok
 
 
@@ -245,16 +249,16 @@ def test_a_silent_active_pattern_gets_the_legs_halted(chain, ros_context):
     assert c.start("spinner").ok
     assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [1.5] * 6, 5.0)
     heard: list[float] = []  # stamps of the spinner's heartbeats (wall clock, as the command interface's)
-    c.node.create_subscription(PatternState, rc.PATTERN_STATE,
-                               lambda m: heard.append(rc.stamp_seconds(m.header.stamp))
-                               if m.pattern_name == "spinner" else None, rc.ORDER_QOS)
+    c.node.create_subscription(PatternState, PATTERN_STATE,
+                               lambda m: heard.append(stamp_seconds(m.header.stamp))
+                               if m.pattern_name == "spinner" else None, ORDER_QOS)
     assert wait_until(lambda: len(heard) >= 2, 5.0)
     silent_since = time.monotonic()
     runner.stop()  # the pattern node goes away: no heartbeat, no command
     silent_wall = time.time()  # nothing of the pattern's is sent after this
     assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [0.0] * 6, 5.0)
     halt = next(m for stamp, m in list(chain.recorder.commands) if stamp >= silent_since and not m.source_pattern)
-    halt_stamp = rc.stamp_seconds(halt.header.stamp)
+    halt_stamp = stamp_seconds(halt.header.stamp)
     # 0.5 s after the last thing heard (a heartbeat, or one of its 50 Hz commands, which can come up
     # to a heartbeat period later), checked at 50 Hz: no earlier than 0.5 s after the last
     # heartbeat, no later than 0.5 s + one check (+ scheduling) after the pattern went away.
@@ -308,7 +312,7 @@ def test_patterns_register_again_with_a_restarted_manager(chain, ros_context):
     chain.start_manager()  # a fresh, empty registry
     assert chain.manager._manager.patterns == {}
     # Only the new manager publishes after restarted_at: the pattern registered with it again.
-    assert c.wait_for_status(lambda s: rc.stamp_seconds(s.header.stamp) > restarted_at
+    assert c.wait_for_status(lambda s: stamp_seconds(s.header.stamp) > restarted_at
                              and "spinner" in s.registered_patterns, 15.0)
     assert c.start("spinner").ok
     assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [1.0] * 6, 5.0)

@@ -11,9 +11,9 @@ import time
 from pathlib import Path
 
 import pytest
-
-from clhero_sim_control.sim_session import SimulatedRobot
 from robot_checks import assert_halted, simulated_stack
+
+from clhero_harness.sim_session import SimulatedRobot
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(shutil.which("tmux") is None, reason="needs tmux")]
 

@@ -2,9 +2,9 @@ import math
 
 import pytest
 
-from clhero_gait_controller import angles
-from clhero_gait_controller.robot_geometry import (HIP_POSITIONS_M, LEFT_LEGS, TRIPOD_1, TRIPOD_2, as_leg_list,
-                                                   leg_index, side_of, tripod_of)
+from clhero_core import angles
+from clhero_core.robot_geometry import (HIP_POSITIONS_M, LEFT_LEGS, TRIPOD_1, TRIPOD_2, as_leg_list, leg_index,
+    side_of, tripod_of)
 
 
 def test_wrap_to_2pi_range_and_edges():

@@ -6,13 +6,13 @@ import math
 
 import pytest
 
+from clhero_core.robot_geometry import LEFT_LEGS, MAX_LEG_VELOCITY, RIGHT_LEGS
 from clhero_gait_controller.gait_manager import GaitManager
-from clhero_gait_controller.gait_math import (
-    MAX_GROUND_ANGLE, TripodPhases, max_ground_velocity, stand_up_moves, turning_senses)
+from clhero_gait_controller.gait_math import (MAX_GROUND_ANGLE, TripodPhases, max_ground_velocity, stand_up_moves,
+    turning_senses)
 from clhero_gait_controller.pattern_args import ArgConstraint, ArgError, ArgSet
 from clhero_gait_controller.patterns.tripod import TRIPOD_ARGS, TRIPOD_CONSTRAINTS
 from clhero_gait_controller.response_codes import ControlAnswer, RegisterAnswer
-from clhero_gait_controller.robot_geometry import LEFT_LEGS, MAX_LEG_VELOCITY, RIGHT_LEGS
 
 
 def test_tripod_phases_follow_the_thesis():

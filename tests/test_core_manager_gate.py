@@ -2,9 +2,9 @@ import math
 
 import pytest
 
+from clhero_core.leg_commands import CommandLimits, LegCommandSet
 from clhero_gait_controller.command_gate import CommandGate
 from clhero_gait_controller.gait_manager import GaitManager
-from clhero_gait_controller.leg_commands import CommandLimits, LegCommandSet
 from clhero_gait_controller.pattern_args import ArgSpec
 from clhero_gait_controller.response_codes import CommandAnswer, ControlAnswer, RegisterAnswer
 
@@ -243,7 +243,7 @@ def test_silence_halt_comes_at_the_timeout_and_only_the_active_pattern_keeps_it_
 
 
 def test_silence_watchdog_trips_once_per_silence():
-    from clhero_gait_controller.silence_watchdog import SilenceWatchdog
+    from clhero_core.silence_watchdog import SilenceWatchdog
 
     watchdog = SilenceWatchdog(0.25)
     assert not watchdog.expired(1e9)  # never fed: disarmed

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from clhero_sim_control.sim_session import PoseSample, crossing_result
+from clhero_harness.sim_session import PoseSample, crossing_result
 
 LIMIT = math.radians(70.0)
 

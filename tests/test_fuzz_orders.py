@@ -6,12 +6,15 @@ from __future__ import annotations
 import random
 import threading
 
+import rclpy
 from chain_helpers import Chain, Spinner, leg_request, wait_until
-from clhero_gait_controller import ros_common as rc
+
+from clhero_core.robot_geometry import ALL_LEGS
+from clhero_core.ros.services import call_blocking
+from clhero_core.ros.topics import LEG_COMMAND_REQUEST
 from clhero_gait_controller.clhero_robot import ClheroRobot
 from clhero_gait_controller.commander import GaitCommander
 from clhero_gait_controller.pattern_args import ArgSpec
-from clhero_gait_controller.robot_geometry import ALL_LEGS
 from clhero_gait_controller.response_codes import ControlAnswer, Order
 from clhero_msgs.srv import LegCommandRequest
 
@@ -71,8 +74,8 @@ def test_random_orders_never_let_two_patterns_drive_the_legs(ros_context):
 
         def rogue() -> None:
             """Floods leg_command_request in the name of every pattern, active or not."""
-            node = rc.rclpy.create_node("rogue", context=ros_context)
-            client_ = node.create_client(LegCommandRequest, rc.LEG_COMMAND_REQUEST)
+            node = rclpy.create_node("rogue", context=ros_context)
+            client_ = node.create_client(LegCommandRequest, LEG_COMMAND_REQUEST)
             spinner = Spinner([node])
             rng = random.Random(99)
             try:
@@ -80,7 +83,7 @@ def test_random_orders_never_let_two_patterns_drive_the_legs(ros_context):
                 while not stop_rogue.is_set():
                     name = rng.choice(list(ROGUE_SIGNATURES))
                     request = leg_request(name, vel=[ROGUE_SIGNATURES[name]] * 6)
-                    rc.call_blocking(client_, request, 2.0)
+                    call_blocking(client_, request, 2.0)
             finally:
                 spinner.stop()
                 node.destroy_node()

@@ -8,9 +8,9 @@ from dataclasses import replace
 
 import pytest
 
-from clhero_sim_control.gait_study import (EXCEEDS_MOTOR, FALLS, TOO_SLOW, WALKS, StudyTable,
-                                           judge, measure_walk, refused_run, table_5_11_comparison, thesis_trends)
-from clhero_sim_control.sim_session import LegSample, PoseSample
+from clhero_harness.gait_study import (EXCEEDS_MOTOR, FALLS, TOO_SLOW, WALKS, StudyTable, judge, measure_walk,
+    refused_run, table_5_11_comparison, thesis_trends)
+from clhero_harness.sim_session import LegSample, PoseSample
 
 RADIUS = 0.08
 MASS = 6.2
@@ -176,7 +176,7 @@ def test_a_walk_without_a_whole_step_on_record_is_too_slow_not_an_error():
 
 
 def test_the_command_refuses_a_foreign_csv_even_to_start_afresh(tmp_path, capsys):
-    from clhero_sim_control import gait_study_runner
+    from clhero_harness import gait_study_runner
 
     (tmp_path / "gait_study.csv").write_text("a,b\n1,2\n")
     for extra in ([], ["--fresh"]):

@@ -10,14 +10,14 @@ import time
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
+from robot_checks import free_port, hil_overrides
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from clhero_gait_controller import ros_common as rc
-from clhero_gait_controller.angles import signed_difference
+from clhero_core.angles import signed_difference
+from clhero_core.ros.services import call_blocking
+from clhero_harness.sim_session import SimulatedRobot
 from clhero_msgs.srv import InjectDriveFault
-from clhero_sim_control.sim_session import SimulatedRobot
-from robot_checks import free_port, hil_overrides
 
 pytestmark = pytest.mark.slow
 
@@ -99,7 +99,7 @@ def test_a_drive_rebooting_mid_walk_halts_the_robot_until_its_homing_is_accepted
         begin = robot.start_pattern("alternating_tripod")
         assert robot.wait_for_state_entries("alternating_tripod", 3, 2, since=begin, timeout=60.0), \
             (begin, robot.observer.state_entries[-8:], robot.describe("alternating_tripod"))
-        rebooted = rc.call_blocking(inject, InjectDriveFault.Request(leg_id=3, kind=InjectDriveFault.Request.REBOOT),
+        rebooted = call_blocking(inject, InjectDriveFault.Request(leg_id=3, kind=InjectDriveFault.Request.REBOOT),
                                     10.0)
         assert rebooted is not None and rebooted.ans == InjectDriveFault.Response.SUCCESS, rebooted
         assert robot.wait_until(lambda: "homing lost" in leg_3.get("message", ""), 15.0), leg_3
@@ -109,7 +109,7 @@ def test_a_drive_rebooting_mid_walk_halts_the_robot_until_its_homing_is_accepted
         after = robot.latest_pose()
         along, across = before.moved_to(after)
         assert math.hypot(along, across) < 0.03  # stopped, though the tripod goes on ordering its phases
-        accepted = rc.call_blocking(accept, Trigger.Request(), 10.0)
+        accepted = call_blocking(accept, Trigger.Request(), 10.0)
         assert accepted is not None and accepted.success and "[3]" in accepted.message, accepted
         assert robot.wait_until(lambda: "homing lost" not in leg_3.get("message", "homing lost"), 10.0)
         resumed = robot.latest_pose()

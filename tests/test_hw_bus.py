@@ -13,11 +13,11 @@ import pytest
 from chain_helpers import wait_until
 from emulated_drives import EmulatedDrives
 
-from clhero_gait_controller.angles import TWO_PI, signed_difference
-from clhero_gait_controller.leg_commands import LegCommandSet
+from clhero_core.angles import TWO_PI, signed_difference
+from clhero_core.leg_commands import LegCommandSet
 from clhero_hw_control import cia402
-from clhero_hw_control.cia402 import DriveState
 from clhero_hw_control.can_bus import BusSettings, open_network
+from clhero_hw_control.cia402 import DriveState
 from clhero_hw_control.drive_profiles import MCD_EPOS_60W
 from clhero_hw_control.drive_startup import DriveNotFound
 from clhero_hw_control.emulated_can import EmulatedController

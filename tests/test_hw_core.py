@@ -8,17 +8,15 @@ import os
 
 import pytest
 
-from clhero_gait_controller.angles import signed_difference
-from clhero_hw_control import cia402
-from clhero_hw_control import epos_objects as obj
+from clhero_core.angles import signed_difference
+from clhero_hw_control import cia402, epos_objects as obj
+from clhero_hw_control.can_bus import BusSettings
 from clhero_hw_control.cia402 import DriveState, DriveStateMachine, Goal, SetPointHandshake, controlword_towards
 from clhero_hw_control.drive_commands import DriveWiring, LegFrame, leg_frames, plan_set_point
-from clhero_hw_control.epos_units import (COUNTS_PER_LEG_TURN, PositionUnwrapper, counts_to_rad,
-                                           int32_difference, leg_torque_to_milliamperes, milliamperes_to_leg_torque,
-                                           rad_per_s2_to_rpm_per_s, rad_per_s_to_rpm, rad_to_counts,
-                                           rpm_to_rad_per_s, to_int32)
-from clhero_hw_control.can_bus import BusSettings
 from clhero_hw_control.drive_profiles import MCD_EPOS_60W
+from clhero_hw_control.epos_units import (COUNTS_PER_LEG_TURN, PositionUnwrapper, counts_to_rad, int32_difference,
+    leg_torque_to_milliamperes, milliamperes_to_leg_torque, rad_per_s2_to_rpm_per_s, rad_per_s_to_rpm,
+    rad_to_counts, rpm_to_rad_per_s, to_int32)
 from clhero_hw_control.offset_store import OffsetFileError, load_offsets, save_offsets
 
 

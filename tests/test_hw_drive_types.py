@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from clhero_hw_control import cia402
-from clhero_hw_control import epos_objects as obj
+from clhero_hw_control import cia402, epos_objects as obj
 from clhero_hw_control.can_bus import (CAN_ERR_BUSOFF, CAN_ERR_CNT, CAN_ERR_CRTL, CAN_ERR_CRTL_ACTIVE,
-                                       CAN_ERR_CRTL_RX_OVERFLOW, CAN_ERR_CRTL_TX_PASSIVE, CAN_ERR_CRTL_TX_WARNING,
-                                       CAN_ERR_RESTARTED, BusHealth, BusState)
+    CAN_ERR_CRTL_RX_OVERFLOW, CAN_ERR_CRTL_TX_PASSIVE, CAN_ERR_CRTL_TX_WARNING, CAN_ERR_RESTARTED, BusHealth,
+    BusState)
 from clhero_hw_control.drive_check import ROBOT_SETTINGS, check_report, read_drive_report
 from clhero_hw_control.drive_dictionary import DriveDictionary
 from clhero_hw_control.drive_profiles import EPOS2, MCD_EPOS_60W, choose_profile, profile_for_identity

@@ -12,14 +12,18 @@ import can
 import pytest
 import rclpy
 from chain_helpers import wait_until
-from emulated_drives import EmulatedDrives
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from emulated_drives import EmulatedDrives
 from rclpy.parameter import Parameter
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
-from clhero_gait_controller import ros_common as rc
-from clhero_gait_controller.leg_commands import LegCommandSet
+from clhero_core.leg_commands import LegCommandSet
+from clhero_core.ros.messages import command_message, stamp_seconds
+from clhero_core.ros.qos import COMMAND_QOS, LATCHED_QOS, STATE_QOS
+from clhero_core.ros.services import call_blocking
+from clhero_core.ros.spinning import SpinThread, make_executor
+from clhero_core.ros.topics import EMERGENCY_STOP_ACTIVE, LEGS_COMMAND, LEGS_STATE, OFFSET_SETTING
 from clhero_hw_control.can_bus import CAN_ERR_CNT, CAN_ERR_CRTL, CAN_ERR_CRTL_TX_PASSIVE
 from clhero_hw_control.cia402 import DriveState
 from clhero_hw_control.drive_startup import DriveStartError
@@ -45,15 +49,15 @@ class NodeRig:
         self.lock = threading.Lock()
         self.states: list[LegState] = []
         self.diagnostics: list[DiagnosticArray] = []
-        self.probe.create_subscription(LegState, rc.LEGS_STATE, self._on_state, rc.STATE_QOS)
+        self.probe.create_subscription(LegState, LEGS_STATE, self._on_state, STATE_QOS)
         self.probe.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
-        self.commands = self.probe.create_publisher(LegCommand, rc.LEGS_COMMAND, rc.COMMAND_QOS)
-        self.offsets = self.probe.create_publisher(OffsetSetting, rc.OFFSET_SETTING, 10)
-        self.estop = self.probe.create_publisher(Bool, rc.EMERGENCY_STOP_ACTIVE, rc.LATCHED_QOS)
+        self.commands = self.probe.create_publisher(LegCommand, LEGS_COMMAND, COMMAND_QOS)
+        self.offsets = self.probe.create_publisher(OffsetSetting, OFFSET_SETTING, 10)
+        self.estop = self.probe.create_publisher(Bool, EMERGENCY_STOP_ACTIVE, LATCHED_QOS)
         self.errors = self.probe.create_client(GetDriveErrors, "/hw_control_interface/get_drive_errors")
         self.reset = self.probe.create_client(Trigger, "/hw_control_interface/reset_faults")
         self.accept = self.probe.create_client(Trigger, "/hw_control_interface/accept_offsets")
-        self.spinner = rc.SpinThread([self.node, self.probe], rc.make_executor(context))
+        self.spinner = SpinThread([self.node, self.probe], make_executor(context))
 
     def _on_state(self, message: LegState) -> None:
         with self.lock:
@@ -72,7 +76,7 @@ class NodeRig:
         for index in range(6):
             command.set_leg(index, position_command=False, pos=0.0, vel=value, acel=100.0, decel=100.0,
                             new_acel_profile=True)
-        self.commands.publish(rc.command_message(command, "probe", self.probe.get_clock().now().to_msg()))
+        self.commands.publish(command_message(command, "probe", self.probe.get_clock().now().to_msg()))
 
     def status(self, name: str) -> DiagnosticStatus:
         with self.lock:
@@ -112,7 +116,7 @@ def test_legs_state_carries_si_values_and_the_current(rig):
     # mirrored legs turn the right way too (the model's legs, sampled apart from legs_state, may be
     # mid-transient on a loaded machine: wait for them as well)
     assert wait_for(lambda: rig.model.velocities == pytest.approx([2.0] * 6, abs=0.03))
-    stamps = [rc.stamp_seconds(message.header.stamp) for message in rig.states[-10:]]
+    stamps = [stamp_seconds(message.header.stamp) for message in rig.states[-10:]]
     assert all(later > earlier for earlier, later in zip(stamps, stamps[1:]))
 
 
@@ -140,14 +144,14 @@ def test_diagnostics_report_the_cycle_and_each_drive_and_a_fault(rig):
     assert drive.level == DiagnosticStatus.ERROR and "over current" in drive.message
     assert rig.status("clhero/can_bus").level == DiagnosticStatus.ERROR
     assert rig.status("clhero/drive/leg_2").level == DiagnosticStatus.OK
-    response = rc.call_blocking(rig.errors, GetDriveErrors.Request(), timeout=10.0)
+    response = call_blocking(rig.errors, GetDriveErrors.Request(), timeout=10.0)
     by_leg = {entry.leg_id: entry for entry in response.drives}
     assert response.ans == GetDriveErrors.Response.SUCCESS and "leg 3: over current" in response.message
     assert list(by_leg[3].history) == [0x2310] and by_leg[3].history_texts == ["over current"]
     rig.velocity(1.0)
     time.sleep(0.3)
     assert all(abs(v) < 0.03 for v in rig.model.velocities)  # halted: commands ignored until the reset
-    reset = rc.call_blocking(rig.reset, Trigger.Request(), timeout=10.0)
+    reset = call_blocking(rig.reset, Trigger.Request(), timeout=10.0)
     assert reset.success, reset.message
     assert wait_for(lambda: all(link.was_enabled for link in rig.node.master.links))
     rig.velocity(1.0)
@@ -197,7 +201,7 @@ def test_reset_faults_answers_at_once_while_a_drive_stays_down(ros_context, tmp_
         rig.emulator.drive_of_leg(4).set_silent(True)  # it will not come back by a fault reset
         assert wait_for(lambda: "fell silent" in rig.node.master.halt_reason)
         asked = time.monotonic()
-        reset = rc.call_blocking(rig.reset, Trigger.Request(), timeout=10.0)
+        reset = call_blocking(rig.reset, Trigger.Request(), timeout=10.0)
         answered_after = time.monotonic() - asked
         assert reset.success and "fault reset sent" in reset.message
         assert answered_after < 3.0  # not the 10 s it would take to wait for the silent drive
@@ -209,7 +213,7 @@ def test_reset_faults_answers_at_once_while_a_drive_stays_down(ros_context, tmp_
 
 def test_a_rebooted_drive_is_reported_unhomed_until_its_homing_is_accepted(rig):
     assert wait_for(lambda: len(rig.states) > 5)
-    nothing = rc.call_blocking(rig.accept, Trigger.Request(), timeout=10.0)
+    nothing = call_blocking(rig.accept, Trigger.Request(), timeout=10.0)
     assert not nothing.success and "no leg" in nothing.message
     rig.emulator.drive_of_leg(3).reboot()
     assert wait_for(lambda: rig.node.master.links[2].reboots == 1 and rig.node.master.halt_reason == "")
@@ -219,7 +223,7 @@ def test_a_rebooted_drive_is_reported_unhomed_until_its_homing_is_accepted(rig):
     drive = rig.status("clhero/drive/leg_3")
     assert drive.level == DiagnosticStatus.WARN and "homing lost" in drive.message
     assert {entry.key: entry.value for entry in drive.values}["reboots"] == "1"
-    accepted = rc.call_blocking(rig.accept, Trigger.Request(), timeout=10.0)
+    accepted = call_blocking(rig.accept, Trigger.Request(), timeout=10.0)
     assert accepted.success and "[3]" in accepted.message
     assert wait_for(lambda: rig.latest().homed[2] and abs(rig.latest().pos[2] - 1.0) < 1e-3)
     assert json.loads(rig.offsets_file.read_text())["serial_numbers"]["3"] == rig.emulator.drive_of_leg(3).serial_number

@@ -13,10 +13,9 @@ import canopen
 import pytest
 from test_hw_bus import Rig, command, wait_for
 
-from clhero_gait_controller.angles import signed_difference
-from clhero_gait_controller.leg_commands import LegCommandSet
-from clhero_hw_control import cia402
-from clhero_hw_control import epos_objects as obj
+from clhero_core.angles import signed_difference
+from clhero_core.leg_commands import LegCommandSet
+from clhero_hw_control import cia402, epos_objects as obj
 from clhero_hw_control.can_bus import BusSettings, BusState, CanBusUnavailable, open_network
 from clhero_hw_control.cia402 import DriveState
 from clhero_hw_control.drive_cycle import Homing

@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from clhero_gait_controller.leg_commands import LegCommandSet
+from clhero_core.leg_commands import LegCommandSet
 from clhero_gait_controller.response_codes import ChangeAnswer, CommandAnswer, ControlAnswer, Order, RegisterAnswer
 from clhero_msgs.msg import PatternCommand
 from clhero_msgs.srv import ChangeGaitPattern, GaitPatternControl, LegCommandRequest, RegisterGaitPattern
@@ -45,7 +45,7 @@ def test_ideal_legs_honour_the_turning_sense_and_ignore_repeats():
 def test_header_stamps_are_read_from_the_cdr_bytes():
     from rclpy.serialization import serialize_message
 
-    from clhero_gait_controller.ros_common import header_stamp_ns
+    from clhero_core.ros.messages import header_stamp_ns
     from clhero_msgs.msg import LegState
 
     message = LegState(pos=[1.0] * 6, vel=[0.0] * 6, torq=[0.0] * 6)

@@ -8,11 +8,10 @@ from pathlib import Path
 import mujoco
 import pytest
 
-from clhero_gait_controller.leg_geometry import (
-    contact_window, cycloid_average_speed, cycloid_half_step, geometric_half_step, lowest_point_depth, rolls_on_arc)
-from clhero_gait_controller.robot_geometry import (
-    CHASSIS_WIDTH_M, HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, HIP_POSITIONS_M, LEG_SHAPES, THESIS_MAX_TAKE_OFF_RAD,
-    THESIS_MIN_LANDING_RAD)
+from clhero_core.leg_geometry import (contact_window, cycloid_average_speed, cycloid_half_step,
+    geometric_half_step, lowest_point_depth, rolls_on_arc)
+from clhero_core.robot_geometry import (CHASSIS_WIDTH_M, HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, HIP_POSITIONS_M,
+    LEG_SHAPES, THESIS_MAX_TAKE_OFF_RAD, THESIS_MIN_LANDING_RAD)
 from clhero_sim_control.robot_model import RobotModelParameters, build_mjcf, load_model, shipped_models
 
 MODELS = Path(__file__).resolve().parents[1] / "models"

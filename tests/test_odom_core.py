@@ -10,13 +10,12 @@ from types import SimpleNamespace
 import pytest
 import yaml
 
-from clhero_gait_controller.leg_geometry import ContactWindow, contact_window, lowest_point_depth
-from clhero_gait_controller.robot_geometry import HIP_POSITIONS_M, LEG_SHAPES, TRIPOD_1, TRIPOD_2
+from clhero_core.leg_geometry import ContactWindow, contact_window, lowest_point_depth
+from clhero_core.robot_geometry import HIP_POSITIONS_M, LEG_SHAPES, TRIPOD_1, TRIPOD_2
 from clhero_odom.accuracy import path_length, trajectory_error, unwrapped_yaw_change
-from clhero_odom.dead_reckoning import (DROP_NOT_FINITE, DROP_NOT_LATER, DROP_WRONG_SIZE, GAP_BRIDGED, LegOdometry,
-                                        Pose2D, fuse_yaw_rates)
-from clhero_odom.leg_odometry import (ArcMethod, BodyVelocity, ThesisMethod, rigid_body_rows, solve_twist,
-                                      stance_loads)
+from clhero_odom.dead_reckoning import (DROP_NOT_FINITE, DROP_NOT_LATER, DROP_WRONG_SIZE, GAP_BRIDGED,
+    LegOdometry, Pose2D, fuse_yaw_rates)
+from clhero_odom.leg_odometry import ArcMethod, BodyVelocity, ThesisMethod, rigid_body_rows, solve_twist, stance_loads
 
 C160 = LEG_SHAPES["c160"]
 WINDOW = contact_window(C160)

@@ -9,15 +9,19 @@ import time
 
 import pytest
 import rclpy
+from chain_helpers import wait_until
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu
 
-from chain_helpers import wait_until
-from clhero_gait_controller import ros_common as rc
-from clhero_gait_controller.angles import quaternion_from_yaw, yaw_from_quaternion
-from clhero_gait_controller.robot_geometry import TRIPOD_1
+from clhero_core.angles import quaternion_from_yaw, yaw_from_quaternion
+from clhero_core.robot_geometry import TRIPOD_1
+from clhero_core.ros.messages import stamp_seconds, time_message
+from clhero_core.ros.qos import STATE_QOS
+from clhero_core.ros.services import call_blocking
+from clhero_core.ros.spinning import SpinThread
+from clhero_core.ros.topics import LEGS_STATE
 from clhero_msgs.msg import LegState
 from clhero_msgs.srv import ResetOdometry
 from clhero_odom.legs_odometry import LegsOdometryNode
@@ -34,7 +38,7 @@ class Harness:
         overrides = [Parameter(name, value=value) for name, value in parameters.items()]
         self.odometry_node = LegsOdometryNode(context=context, parameter_overrides=overrides)
         self.peer = rclpy.create_node("odom_test_peer", context=context)
-        self.states = self.peer.create_publisher(LegState, rc.LEGS_STATE, rc.STATE_QOS)
+        self.states = self.peer.create_publisher(LegState, LEGS_STATE, STATE_QOS)
         self.imu = self.peer.create_publisher(Imu, "imu", 10)
         self.received: dict[str, list[Odometry]] = {"legs_odom": [], "legs_odom/thesis": []}
         self.diagnostics: list[DiagnosticArray] = []
@@ -43,7 +47,7 @@ class Harness:
             self.peer.create_subscription(Odometry, topic, lambda message, topic=topic: self._keep(topic, message), 50)
         self.peer.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, 10)
         self.reset_client = self.peer.create_client(ResetOdometry, "/legs_odometry/reset")
-        self.spinner = rc.SpinThread([self.odometry_node, self.peer], name="odom_test")
+        self.spinner = SpinThread([self.odometry_node, self.peer], name="odom_test")
         assert wait_until(lambda: self.states.get_subscription_count() > 0, 10.0)
 
     def _keep(self, topic: str, message: Odometry) -> None:
@@ -57,7 +61,7 @@ class Harness:
     def publish(self, stamp: float, positions, velocities, pause_s: float = PUBLISH_PAUSE_S) -> None:
         message = LegState(pos=[float(p) for p in positions], vel=[float(v) for v in velocities],
                            torq=[0.0] * len(positions))
-        message.header.stamp = rc.time_message(stamp)
+        message.header.stamp = time_message(stamp)
         self.states.publish(message)
         time.sleep(pause_s)
 
@@ -71,7 +75,7 @@ class Harness:
 
     def reset(self, x: float = 0.0, y: float = 0.0, yaw: float = 0.0) -> ResetOdometry.Response:
         assert self.reset_client.wait_for_service(timeout_sec=10.0)
-        response = rc.call_blocking(self.reset_client, ResetOdometry.Request(x=x, y=y, yaw=yaw), 10.0)
+        response = call_blocking(self.reset_client, ResetOdometry.Request(x=x, y=y, yaw=yaw), 10.0)
         assert response is not None
         return response
 
@@ -98,7 +102,7 @@ def harness(request):
 
 
 def published_after(harness: Harness, stamp: float, topic: str = "legs_odom") -> bool:
-    return bool(harness.received[topic]) and rc.stamp_seconds(harness.latest(topic).header.stamp) >= stamp - 1e-6
+    return bool(harness.received[topic]) and stamp_seconds(harness.latest(topic).header.stamp) >= stamp - 1e-6
 
 
 def test_walking_states_give_rep105_odometry_and_the_compared_method_too(harness):
@@ -198,7 +202,7 @@ def test_a_burst_of_states_is_integrated_whole(harness):
     for step in range(151):
         robot.publish(step / RATE_HZ, stance, [1.0] * 6, pause_s=0.0)
     time.sleep(0.5)  # all delivered to the node's reader before it spins again
-    robot.spinner = rc.SpinThread([robot.odometry_node, robot.peer], name="odom_test")
+    robot.spinner = SpinThread([robot.odometry_node, robot.peer], name="odom_test")
     odometry = robot.odometry_node.odometries["arc"]
     assert wait_until(lambda: odometry.accepted == 151, 10.0), f"{odometry.accepted} of 151 states integrated"
     assert odometry.dropped == {}  # no gap bridged either

@@ -6,11 +6,13 @@ import math
 import time
 
 import pytest
-
 from chain_helpers import Recorder, Spinner, wait_until
-from clhero_gait_controller import ros_common as rc
+
+from clhero_bringup.processes import NodeProcess
+from clhero_core.ros.messages import stamp_seconds
+from clhero_core.ros.qos import ORDER_QOS
+from clhero_core.ros.topics import PATTERN_STATE
 from clhero_gait_controller.commander import GaitCommander
-from clhero_gait_controller.processes import NodeProcess
 from clhero_msgs.msg import PatternState
 
 pytestmark = pytest.mark.slow
@@ -23,9 +25,9 @@ def test_start_order_does_not_matter_and_a_killed_active_pattern_halts_the_legs(
     recorder = Recorder()
     recorder.attach(recorder_node)
     heartbeats: list[float] = []  # stamps of check_mode's pattern_state messages
-    recorder_node.create_subscription(PatternState, rc.PATTERN_STATE,
-                                      lambda m: heartbeats.append(rc.stamp_seconds(m.header.stamp))
-                                      if m.pattern_name == "check_mode" else None, rc.ORDER_QOS)
+    recorder_node.create_subscription(PatternState, PATTERN_STATE,
+                                      lambda m: heartbeats.append(stamp_seconds(m.header.stamp))
+                                      if m.pattern_name == "check_mode" else None, ORDER_QOS)
     spinner = Spinner([recorder_node])
     try:
         # the pattern first, the manager last
@@ -57,7 +59,7 @@ def test_start_order_does_not_matter_and_a_killed_active_pattern_halts_the_legs(
         # no later than 0.5 s + one 50 Hz check after the kill; the margin is for the timer of a
         # process starved by the whole suite on two cores (1.08 and 1.65 s seen in full runs, 0.50-0.52 s
         # alone; the exact timing is proved with a fake clock in test_core_manager_gate).
-        halt_stamp = rc.stamp_seconds(halt().header.stamp)
+        halt_stamp = stamp_seconds(halt().header.stamp)
         print(f"halted {halt_stamp - killed_wall:.3f} s after the kill")
         assert halt_stamp - max(heartbeats) >= 0.5 - 0.001, halt_stamp - max(heartbeats)
         assert halt_stamp - killed_wall < 0.5 + 0.02 + 1.5, halt_stamp - killed_wall

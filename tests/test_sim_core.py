@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from clhero_gait_controller.leg_commands import LegCommandSet
-from clhero_gait_controller.robot_geometry import HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M
+from clhero_core.leg_commands import LegCommandSet
+from clhero_core.robot_geometry import HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M
 from clhero_sim_control.simulation import RealTimePacer, RobotSimulation
 
 STAND_UP = LegCommandSet(pos=[0.0] * 6, vel=[2.0] * 6, acel=[1200.0] * 6, decel=[1200.0] * 6,

@@ -7,13 +7,12 @@ from __future__ import annotations
 import math
 
 import pytest
-
-from clhero_gait_controller.leg_geometry import geometric_half_step
-from clhero_gait_controller.response_codes import ControlAnswer
-from clhero_gait_controller.robot_geometry import HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, LEG_SHAPES
-from clhero_sim_control.sim_session import SimulatedRobot
-from clhero_sim_control.sim_session import unwrap_yaw_change
 from robot_checks import assert_halted, free_port, hil_overrides, simulated_stack
+
+from clhero_core.leg_geometry import geometric_half_step
+from clhero_core.robot_geometry import HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, LEG_SHAPES
+from clhero_gait_controller.response_codes import ControlAnswer
+from clhero_harness.sim_session import SimulatedRobot, unwrap_yaw_change
 
 pytestmark = pytest.mark.slow
 

@@ -9,10 +9,11 @@ import time
 
 import pytest
 import rclpy
+from chain_helpers import Spinner, wait_until
 from rclpy.parameter import Parameter
 
-from chain_helpers import Spinner, wait_until
-from clhero_gait_controller import ros_common as rc
+from clhero_core.ros.qos import STATE_QOS
+from clhero_core.ros.topics import LEGS_STATE_COM
 from clhero_msgs.msg import LegState, SimulationStatus
 from clhero_sim_control.sim_control_interface import SimControlInterfaceNode
 
@@ -22,7 +23,7 @@ def test_the_simulation_waits_for_a_lagging_relay(ros_context):
         Parameter("real_time_factor", value=0.0), Parameter("max_relay_lag_s", value=0.05),
         Parameter("status_rate_hz", value=50.0)])
     node = rclpy.create_node("fake_relay", context=ros_context)
-    relay = node.create_publisher(LegState, rc.LEGS_STATE_COM, rc.STATE_QOS)
+    relay = node.create_publisher(LegState, LEGS_STATE_COM, STATE_QOS)
     statuses: list[SimulationStatus] = []
     node.create_subscription(SimulationStatus, "/sim_control_interface/status", statuses.append, 50)
     relaying = threading.Event()

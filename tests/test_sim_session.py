@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 import rclpy
 
-from clhero_sim_control.sim_session import SimulatedRobot
+from clhero_harness.sim_session import SimulatedRobot
 
 pytestmark = pytest.mark.slow
 

@@ -1,10 +1,11 @@
-"""ros_common.spin_nodes: a faulty callback is logged and the node spins on; a callback that
+"""clhero_core.ros.spinning.spin_nodes: a faulty callback is logged and the node spins on; a callback that
 fails because the process is shutting down (Ctrl-C invalidated the context mid-publish) ends the
 loop quietly, so a clean shutdown logs no error."""
 
 from __future__ import annotations
 
-from clhero_gait_controller import ros_common as rc
+from clhero_core.ros.spinning import spin_nodes
+
 
 
 class Context:
@@ -58,7 +59,7 @@ def test_a_faulty_callback_is_logged_and_the_loop_goes_on():
     context = Context()
     node = Node(context)
     executor = Executor(context, shut_down_first=False, spins=3)
-    rc.spin_nodes([node], executor=executor)
+    spin_nodes([node], executor=executor)
     assert executor.calls == 3
     assert node.logger.errors[:2] == ["callback raised RuntimeError: Failed to publish: publisher's context is "
                                       "invalid"] * 2
@@ -69,5 +70,5 @@ def test_a_callback_failing_because_of_the_shutdown_ends_the_loop_without_an_err
     context = Context()
     node = Node(context)
     executor = Executor(context, shut_down_first=True)
-    rc.spin_nodes([node], executor=executor)
+    spin_nodes([node], executor=executor)
     assert executor.calls == 1 and node.logger.errors == [] and executor.nodes == []

@@ -7,16 +7,15 @@ import math
 
 import pytest
 
+from clhero_core.leg_geometry import geometric_half_step
+from clhero_core.robot_geometry import LEFT_LEGS, LEG_SHAPES, RIGHT_LEGS, TRIPOD_1, TRIPOD_2
 from clhero_gait_controller.gait_math import MAX_STEERING, TripodPhases, walking_senses
-from clhero_gait_controller.leg_geometry import geometric_half_step
 from clhero_gait_controller.pattern_args import ArgError, ArgSet
 from clhero_gait_controller.patterns.tripod import WALKING_ARGS, WALKING_CONSTRAINTS
 from clhero_gait_controller.response_codes import ControlAnswer
-from clhero_gait_controller.robot_geometry import LEFT_LEGS, LEG_SHAPES, RIGHT_LEGS, TRIPOD_1, TRIPOD_2
 from clhero_teleop.vel_interface import args_changed
 from clhero_teleop.velocity_mapping import (IDLE_PATTERN, TURN_PATTERN, WALK_PATTERN, GaitCalibration,
-                                            MappingSettings, air_velocity, ground_velocity_for, limits_table,
-                                            max_steering, plan, side_speed)
+    MappingSettings, air_velocity, ground_velocity_for, limits_table, max_steering, plan, side_speed)
 
 SETTINGS = MappingSettings()
 

@@ -10,11 +10,11 @@ import subprocess
 import time
 
 import pytest
+from robot_checks import assert_halted, simulated_stack
 from sensor_msgs.msg import Joy
 
-from clhero_gait_controller.processes import NodeProcess, executable_path
-from clhero_sim_control.sim_session import RepeatingPublisher, SimulatedRobot
-from robot_checks import assert_halted, simulated_stack
+from clhero_bringup.processes import NodeProcess, executable_path
+from clhero_harness.sim_session import RepeatingPublisher, SimulatedRobot
 
 ENABLE, DPAD_VERTICAL = 6, 5
 TIMEOUT_S = 60.0

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from clhero_teleop.pad_mapping import (CONTINUE, PAUSE, START, Order, PadMapping, PadReading, PadTeleop, Trigger)
+from clhero_teleop.pad_mapping import CONTINUE, PAUSE, START, Order, PadMapping, PadReading, PadTeleop, Trigger
 
 RUMBLEPAD = yaml.safe_load((Path(__file__).resolve().parents[1] / "clhero_teleop" / "config" /
                             "pad_rumblepad2.yaml").read_text())

@@ -8,11 +8,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from clhero_gait_controller.robot_geometry import LEG_SHAPES
+from clhero_core.robot_geometry import LEG_SHAPES
 from clhero_sim_control.robot_model import RobotModelParameters, build_mjcf, load_model
 from clhero_sim_control.simulation import RobotSimulation
-from clhero_sim_control.terrain import (WORLD_KINDS, FlatWorld, ObstaclesWorld, SlopeWorld, StairsWorld, StepWorld,
-                                        UnevenWorld, parse_world, world_spec)
+from clhero_sim_control.terrain import (WORLD_KINDS, FlatWorld, ObstaclesWorld, SlopeWorld, StairsWorld,
+    StepWorld, UnevenWorld, parse_world, world_spec)
 
 RAY_START_Z = 2.0
 

@@ -12,10 +12,10 @@ import sys
 import time
 
 import pytest
-
-from clhero_gait_controller.leg_geometry import cycloid_half_step
-from clhero_sim_control.terrain import SlopeWorld, StepWorld, world_spec
 from robot_checks import simulated_stack
+
+from clhero_core.leg_geometry import cycloid_half_step
+from clhero_sim_control.terrain import SlopeWorld, StepWorld, world_spec
 
 pytestmark = pytest.mark.slow
 
@@ -69,7 +69,7 @@ def test_step_climb_keeps_its_phases_going_against_a_wall(tmp_path):
     assert all(later - earlier <= 0.8 + 0.3 for earlier, later in zip(phases[4:], phases[5:])), phases
 
 
-STUDY = [sys.executable, "-m", "clhero_sim_control.gait_study_runner", "--angles", "45,60", "--velocities", "0.5,1",
+STUDY = [sys.executable, "-m", "clhero_harness.gait_study_runner", "--angles", "45,60", "--velocities", "0.5,1",
          "--cycles", "2"]
 
 

@@ -7,9 +7,9 @@ from __future__ import annotations
 import math
 
 import pytest
-
-from clhero_sim_control.sim_session import CmdVelStream, SimulatedRobot, unwrap_yaw_change
 from robot_checks import assert_halted, simulated_stack
+
+from clhero_harness.sim_session import CmdVelStream, SimulatedRobot, unwrap_yaw_change
 
 pytestmark = pytest.mark.slow
 

@@ -8,12 +8,12 @@ import subprocess
 
 import pytest
 import rclpy
+from chain_helpers import wait_until
 from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.parameter import Parameter
 
-from chain_helpers import wait_until
-from clhero_gait_controller import ros_common as rc
-from clhero_gait_controller.processes import executable_path
+from clhero_bringup.processes import executable_path
+from clhero_core.ros.spinning import SpinThread
 from clhero_teleop.vel_interface import CMD_VEL, VelInterfaceNode
 
 
@@ -30,7 +30,7 @@ def test_the_message_type_follows_the_parameter_and_bad_values_are_dropped(conte
     node = VelInterfaceNode(context=context, parameter_overrides=[Parameter("stamped", value=stamped)])
     peer = rclpy.create_node("vel_test_peer", context=context)
     publisher = peer.create_publisher(message_type, CMD_VEL, 10)
-    spinner = rc.SpinThread([node, peer], name="vel_test")
+    spinner = SpinThread([node, peer], name="vel_test")
     try:
         assert wait_until(lambda: publisher.get_subscription_count() > 0, 10.0)
         message = message_type()

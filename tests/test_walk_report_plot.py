@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import pytest
 
-from clhero_sim_control import walk_report
-from clhero_sim_control.sim_session import LegSample, PoseSample
+from clhero_harness import walk_report
+from clhero_harness.sim_session import LegSample, PoseSample
 from clhero_sim_control.terrain import FlatWorld, StepWorld
 
 

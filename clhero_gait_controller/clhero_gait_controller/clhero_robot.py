@@ -30,20 +30,28 @@ from typing import Any, Callable, Iterable, Iterator, Optional, Sequence
 
 import rclpy
 from rclpy.clock import ClockType
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
+from clhero_core.angles import all_near, wrap_to_2pi
+from clhero_core.leg_commands import DEFAULT_ACCELERATION, DEFAULT_VELOCITY, LegCommandSet
+from clhero_core.robot_geometry import ALL_LEGS, as_leg_list, leg_index
+from clhero_core.ros.messages import command_request
+from clhero_core.ros.parameters import declare_parameter
+from clhero_core.ros.qos import LATCHED_QOS, ORDER_QOS
+from clhero_core.ros.services import call_async_with_event, wait_for_response
+from clhero_core.ros.spinning import THREAD_JOIN_TIMEOUT_S, spin_nodes, steady_clock
+from clhero_core.ros.topics import (GAIT_MANAGER_STATUS, LEGS_STATE_COM, LEG_COMMAND_REQUEST, PATTERN_COMMAND,
+    PATTERN_STATE)
 from clhero_msgs.msg import GaitManagerStatus, PatternCommand, PatternState
 from clhero_msgs.srv import LegCommandRequest, RegisterGaitPattern
 
-from . import ros_common as rc
-from .angles import all_near, wrap_to_2pi
 from .fsm import PatternStatus, StateFunction, StateMachine
-from .leg_commands import DEFAULT_ACCELERATION, DEFAULT_VELOCITY, LegCommandSet
 from .leg_state_cache import LegStateCache, LegStateSnapshot, LegStateUnavailable
+from .pattern_arg_messages import constraint_to_message, spec_to_declaration
 from .pattern_args import ArgConstraint, ArgError, ArgSet, ArgSpec
 from .pattern_registration import PatternRegistration
 from .response_codes import CommandAnswer, Order
-from .robot_geometry import ALL_LEGS, as_leg_list, leg_index
 
 __all__ = ["ClheroRobot", "LegStateCache", "LegStateSnapshot", "LegStateUnavailable"]
 
@@ -62,15 +70,15 @@ class ClheroRobot:
         self.node = Node(node_name or pattern_name, context=context, **node_kwargs)
         self._args = ArgSet.from_specs(args, constraints)
         self._args_lock = threading.Lock()
-        self._state_timeout = rc.declare_parameter(
+        self._state_timeout = declare_parameter(
             self.node, "leg_state_timeout_s", 10.0, "How long leg-state getters wait for a first state [s]",
             0.0, 600.0)
-        self._command_timeout = rc.declare_parameter(
+        self._command_timeout = declare_parameter(
             self.node, "command_timeout_s", 1.0, "How long send_commands waits for the command interface [s]",
             0.01, 60.0)
-        heartbeat_rate = rc.declare_parameter(
+        heartbeat_rate = declare_parameter(
             self.node, "heartbeat_rate_hz", 10.0, "Rate of the pattern_state heartbeat [Hz]", 1.0, 1000.0)
-        self._retry_period = rc.declare_parameter(
+        self._retry_period = declare_parameter(
             self.node, "registration_retry_period_s", 0.5, "Pause between registration attempts [s]", 0.01, 60.0)
 
         self._engine = StateMachine(sleep=self._sleep, on_change=self._publish_pattern_state,
@@ -87,17 +95,17 @@ class ClheroRobot:
             Order.CONTINUE: self._order_continue, Order.FORCE_STATE: self._order_force_state,
             Order.UPDATE_ARGS: self._order_update_args}
 
-        self._command_client = self.node.create_client(LegCommandRequest, rc.LEG_COMMAND_REQUEST)
-        self._state_pub = self.node.create_publisher(PatternState, rc.PATTERN_STATE, rc.ORDER_QOS)
-        self._order_sub = self.node.create_subscription(PatternCommand, rc.PATTERN_COMMAND, self._on_order,
-                                                        rc.ORDER_QOS)
+        self._command_client = self.node.create_client(LegCommandRequest, LEG_COMMAND_REQUEST)
+        self._state_pub = self.node.create_publisher(PatternState, PATTERN_STATE, ORDER_QOS)
+        self._order_sub = self.node.create_subscription(PatternCommand, PATTERN_COMMAND, self._on_order,
+                                                        ORDER_QOS)
         self.leg_state_cache = leg_state_cache or LegStateCache(self.node)
         self._registration = PatternRegistration(self.node, pattern_name, self._registration_request, self._order_sub,
                                                  self._retry_period, self._stopping)
-        self.node.create_subscription(GaitManagerStatus, rc.GAIT_MANAGER_STATUS, self._on_manager_status,
-                                      rc.LATCHED_QOS)
+        self.node.create_subscription(GaitManagerStatus, GAIT_MANAGER_STATUS, self._on_manager_status,
+                                      LATCHED_QOS)
         self.node.create_timer(1.0 / heartbeat_rate, self._on_heartbeat_timer,
-                               clock=rc.steady_clock())
+                               clock=steady_clock())
 
     # ================================================================= FSM API
     def attach_state(self, state_id: int, function: StateFunction, initial: bool = False) -> None:
@@ -142,7 +150,7 @@ class ClheroRobot:
         wait = self._state_timeout if timeout is None else timeout
         snapshot = self.leg_state_cache.latest(wait)
         if snapshot is None:
-            raise LegStateUnavailable(f"{self.pattern_name}: no {rc.LEGS_STATE_COM} received within {wait:g} s")
+            raise LegStateUnavailable(f"{self.pattern_name}: no {LEGS_STATE_COM} received within {wait:g} s")
         return snapshot
 
     def leg_positions(self) -> tuple[float, ...]:
@@ -209,11 +217,11 @@ class ClheroRobot:
                 return True
             command = self._buffer.copy()
             # Dispatched under the lock: a pause's hold command is always sent after it, never before.
-            future, done = rc.call_async_with_event(self._command_client,
-                                                    rc.command_request(command, self.pattern_name))
-        response = rc.wait_for_response(self._command_client, future, done, self._command_timeout)
+            future, done = call_async_with_event(self._command_client,
+                                                    command_request(command, self.pattern_name))
+        response = wait_for_response(self._command_client, future, done, self._command_timeout)
         if response is None:
-            self.node.get_logger().warning(f"{rc.LEG_COMMAND_REQUEST}: no answer within {self._command_timeout:g} s",
+            self.node.get_logger().warning(f"{LEG_COMMAND_REQUEST}: no answer within {self._command_timeout:g} s",
                                            throttle_duration_sec=2.0)
             return False
         if response.ans != CommandAnswer.ACCEPTED:
@@ -241,7 +249,7 @@ class ClheroRobot:
         """Fire-and-forget request, for order callbacks (which must not block the executor)."""
         if command.is_empty or not self._command_client.service_is_ready():
             return
-        future = self._command_client.call_async(rc.command_request(command, self.pattern_name))
+        future = self._command_client.call_async(command_request(command, self.pattern_name))
 
         def report(done_future) -> None:
             result = done_future.result()
@@ -264,15 +272,13 @@ class ClheroRobot:
 
     def run(self) -> None:
         """Register, run the FSM and spin until shutdown (blocks, like the thesis' run())."""
-        from .pattern_host import run_patterns
-
         run_patterns([self])
 
     def shutdown(self) -> None:
         self._stopping.set()
         self._engine.shutdown()
         for thread in self._threads:
-            thread.join(timeout=rc.THREAD_JOIN_TIMEOUT_S)
+            thread.join(timeout=THREAD_JOIN_TIMEOUT_S)
         self._threads.clear()
 
     @property
@@ -283,8 +289,8 @@ class ClheroRobot:
         return RegisterGaitPattern.Request(
             pattern_name=self.pattern_name, node_name=self.node.get_fully_qualified_name(),
             state_ids=list(self._engine.state_ids),
-            args=[rc.spec_to_declaration(spec) for spec in self._args.specs.values()],
-            constraints=[rc.constraint_to_message(constraint) for constraint in self._args.constraints])
+            args=[spec_to_declaration(spec) for spec in self._args.specs.values()],
+            constraints=[constraint_to_message(constraint) for constraint in self._args.constraints])
 
     # ================================================================= callbacks
     def _on_manager_status(self, message: GaitManagerStatus) -> None:
@@ -373,3 +379,16 @@ class ClheroRobot:
         state = engine.active_state()
         while clock.now().nanoseconds < target and engine.active_state() == state and not engine.is_shut_down:
             engine.wait_wall(min(seconds, SIM_TIME_POLL_S))
+
+
+def run_patterns(robots: Sequence[ClheroRobot], keep_running: Callable[[], bool] = lambda: True) -> None:
+    """Run several patterns in one process and one executor (each stays a separate node)."""
+    for robot in robots:
+        robot.start()
+    try:
+        spin_nodes([robot.node for robot in robots], keep_running)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for robot in robots:
+            robot.shutdown()

@@ -12,9 +12,10 @@ import time
 from dataclasses import dataclass
 from typing import Callable, Optional
 
-from .leg_commands import CommandLimits, LegCommandSet, normalised, validate_command
+from clhero_core.leg_commands import CommandLimits, LegCommandSet, normalised, validate_command
+from clhero_core.silence_watchdog import SilenceWatchdog
+
 from .response_codes import CommandAnswer
-from .silence_watchdog import SilenceWatchdog
 
 
 @dataclass

@@ -25,12 +25,17 @@ from rclpy.serialization import deserialize_message
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
+from clhero_core.leg_commands import CommandLimits, LegCommandSet
+from clhero_core.ros.messages import command_message, has_six_legs, header_stamp_ns
+from clhero_core.ros.parameters import declare_parameter
+from clhero_core.ros.qos import COMMAND_QOS, LATCHED_QOS, ORDER_QOS, RELAY_INPUT_QOS, STATE_QOS
+from clhero_core.ros.spinning import actuator_clock, run_node_main, steady_clock
+from clhero_core.ros.topics import (CHANGE_GAIT_PATTERN, EMERGENCY_STOP, EMERGENCY_STOP_ACTIVE, LEGS_COMMAND,
+    LEGS_STATE, LEGS_STATE_COM, LEG_COMMAND_REQUEST, PATTERN_STATE)
 from clhero_msgs.msg import LegCommand, LegState, PatternState
 from clhero_msgs.srv import ChangeGaitPattern, LegCommandRequest
 
-from . import ros_common as rc
 from .command_gate import CommandGate, Published, RelayRateLimiter
-from .leg_commands import CommandLimits, LegCommandSet
 from .gait_manager import PATTERN_NAME_PATTERN
 from .response_codes import ChangeAnswer
 
@@ -40,38 +45,38 @@ class CommandInterfaceNode(Node):
 
     def __init__(self, **node_kwargs) -> None:
         super().__init__("command_interface", **node_kwargs)
-        relay_rate = rc.declare_parameter(self, "state_relay_rate_hz", 200.0,
+        relay_rate = declare_parameter(self, "state_relay_rate_hz", 200.0,
                                           "Highest rate at which legs_state is relayed as legs_state_com [Hz]",
                                           1.0, 5000.0)
-        resend_rate = rc.declare_parameter(self, "command_resend_rate_hz", 20.0,
+        resend_rate = declare_parameter(self, "command_resend_rate_hz", 20.0,
                                            "Rate at which the latched legs_command is re-sent [Hz]; 0 = never",
                                            0.0, 1000.0)
-        timeout = rc.declare_parameter(self, "pattern_timeout_s", 0.5,
+        timeout = declare_parameter(self, "pattern_timeout_s", 0.5,
                                        "Legs halt when the active pattern is silent this long [s]", 0.05, 10.0)
-        watchdog_rate = rc.declare_parameter(self, "watchdog_rate_hz", 50.0,
+        watchdog_rate = declare_parameter(self, "watchdog_rate_hz", 50.0,
                                              "Rate of the silent-pattern check [Hz]; the halt comes at most "
                                              "one period after pattern_timeout_s", 20.0, 1000.0)
         limits = CommandLimits(
-            max_velocity=rc.declare_parameter(self, "max_leg_velocity", 38.0,
+            max_velocity=declare_parameter(self, "max_leg_velocity", 38.0,
                                               "Largest |velocity| accepted [rad/s]", 0.0, 1000.0),
-            max_acceleration=rc.declare_parameter(self, "max_leg_acceleration", 5000.0,
+            max_acceleration=declare_parameter(self, "max_leg_acceleration", 5000.0,
                                                   "Largest acceleration/deceleration accepted [rad/s^2]",
                                                   0.0, 1.0e6),
         )
         self._gate = CommandGate(limits, timeout)
         self._relay_limiter = RelayRateLimiter(relay_rate)
 
-        self._command_pub = self.create_publisher(LegCommand, rc.LEGS_COMMAND, rc.COMMAND_QOS)
-        self._state_pub = self.create_publisher(LegState, rc.LEGS_STATE_COM, rc.STATE_QOS)
-        self._estop_pub = self.create_publisher(Bool, rc.EMERGENCY_STOP_ACTIVE, rc.LATCHED_QOS)
-        self.create_subscription(LegState, rc.LEGS_STATE, self._on_legs_state, rc.RELAY_INPUT_QOS, raw=True)
-        self.create_subscription(PatternState, rc.PATTERN_STATE, self._on_pattern_state, rc.ORDER_QOS)
-        self.create_service(ChangeGaitPattern, rc.CHANGE_GAIT_PATTERN, self._on_change_gait_pattern)
-        self.create_service(LegCommandRequest, rc.LEG_COMMAND_REQUEST, self._on_leg_command_request)
-        self.create_service(SetBool, rc.EMERGENCY_STOP, self._on_emergency_stop)
+        self._command_pub = self.create_publisher(LegCommand, LEGS_COMMAND, COMMAND_QOS)
+        self._state_pub = self.create_publisher(LegState, LEGS_STATE_COM, STATE_QOS)
+        self._estop_pub = self.create_publisher(Bool, EMERGENCY_STOP_ACTIVE, LATCHED_QOS)
+        self.create_subscription(LegState, LEGS_STATE, self._on_legs_state, RELAY_INPUT_QOS, raw=True)
+        self.create_subscription(PatternState, PATTERN_STATE, self._on_pattern_state, ORDER_QOS)
+        self.create_service(ChangeGaitPattern, CHANGE_GAIT_PATTERN, self._on_change_gait_pattern)
+        self.create_service(LegCommandRequest, LEG_COMMAND_REQUEST, self._on_leg_command_request)
+        self.create_service(SetBool, EMERGENCY_STOP, self._on_emergency_stop)
         if resend_rate > 0.0:
-            self.create_timer(1.0 / resend_rate, self._resend, clock=rc.actuator_clock(self))
-        self.create_timer(1.0 / watchdog_rate, self._check_silence, clock=rc.steady_clock())
+            self.create_timer(1.0 / resend_rate, self._resend, clock=actuator_clock(self))
+        self.create_timer(1.0 / watchdog_rate, self._check_silence, clock=steady_clock())
         self._estop_pub.publish(Bool(data=False))
         self._publish(self._gate.set_active(""))
         self.get_logger().info(f"command interface up: relay <= {relay_rate:g} Hz, re-send {resend_rate:g} Hz, "
@@ -120,11 +125,11 @@ class CommandInterfaceNode(Node):
     def _on_legs_state(self, raw: bytes) -> None:
         # Slots on the states' own stamps (the actuator's clock, exact whatever the /clock rate);
         # the node clock for unstamped states.
-        now_ns = rc.header_stamp_ns(raw) or self.get_clock().now().nanoseconds
+        now_ns = header_stamp_ns(raw) or self.get_clock().now().nanoseconds
         if not self._relay_limiter.due(now_ns):
             return
         message = deserialize_message(raw, LegState)
-        if not rc.has_six_legs(message):
+        if not has_six_legs(message):
             self.get_logger().warning(f"dropping a legs_state with array sizes {len(message.pos)}/"
                                       f"{len(message.vel)}/{len(message.torq)} (6 expected)",
                                       throttle_duration_sec=5.0)
@@ -143,12 +148,12 @@ class CommandInterfaceNode(Node):
             self._publish(published)
 
     def _publish(self, published: Published) -> None:
-        self._command_pub.publish(rc.command_message(published.table, published.source_pattern,
+        self._command_pub.publish(command_message(published.table, published.source_pattern,
                                                             self.get_clock().now().to_msg()))
 
 
 def main(args: Optional[list[str]] = None) -> None:
-    rc.run_node_main(CommandInterfaceNode, args)
+    run_node_main(CommandInterfaceNode, args)
 
 
 if __name__ == "__main__":

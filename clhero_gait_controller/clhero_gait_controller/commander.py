@@ -19,10 +19,13 @@ from typing import Callable, Iterable, Optional
 import rclpy
 from std_srvs.srv import SetBool
 
+from clhero_core.ros.qos import LATCHED_QOS
+from clhero_core.ros.services import call_blocking
+from clhero_core.ros.spinning import SpinThread
+from clhero_core.ros.topics import EMERGENCY_STOP, GAIT_MANAGER_STATUS, GAIT_PATTERN_CONTROL
 from clhero_msgs.msg import GaitManagerStatus
 from clhero_msgs.srv import GaitPatternControl
 
-from . import ros_common as rc
 from .response_codes import Order
 
 #: ans of an order that got no answer at all (not a GaitPatternControl code).
@@ -49,12 +52,12 @@ class GaitCommander:
                  context: Optional[rclpy.context.Context] = None) -> None:
         self.node = rclpy.create_node(node_name, namespace=namespace, context=context,
                                       start_parameter_services=False)
-        self._control = self.node.create_client(GaitPatternControl, rc.GAIT_PATTERN_CONTROL)
-        self._estop = self.node.create_client(SetBool, rc.EMERGENCY_STOP)
+        self._control = self.node.create_client(GaitPatternControl, GAIT_PATTERN_CONTROL)
+        self._estop = self.node.create_client(SetBool, EMERGENCY_STOP)
         self._status_condition = threading.Condition()
         self._status: Optional[GaitManagerStatus] = None
-        self.node.create_subscription(GaitManagerStatus, rc.GAIT_MANAGER_STATUS, self._on_status, rc.LATCHED_QOS)
-        self._spinner = rc.SpinThread([self.node], name=f"{node_name}_spin")
+        self.node.create_subscription(GaitManagerStatus, GAIT_MANAGER_STATUS, self._on_status, LATCHED_QOS)
+        self._spinner = SpinThread([self.node], name=f"{node_name}_spin")
 
     def _on_status(self, message: GaitManagerStatus) -> None:
         with self._status_condition:
@@ -65,11 +68,11 @@ class GaitCommander:
     def order(self, pattern_name: str, order: str, args: str = "", timeout: float = DEFAULT_TIMEOUT_S) -> OrderResult:
         """Send one gait_pattern_control order and return its answer."""
         if not self._control.wait_for_service(timeout_sec=timeout):
-            return OrderResult(NO_ANSWER, f"{rc.GAIT_PATTERN_CONTROL} is not available")
+            return OrderResult(NO_ANSWER, f"{GAIT_PATTERN_CONTROL} is not available")
         request = GaitPatternControl.Request(pattern_name=pattern_name, order=order, args=args)
-        response = rc.call_blocking(self._control, request, timeout)
+        response = call_blocking(self._control, request, timeout)
         if response is None:
-            return OrderResult(NO_ANSWER, f"no answer from {rc.GAIT_PATTERN_CONTROL} within {timeout:g} s")
+            return OrderResult(NO_ANSWER, f"no answer from {GAIT_PATTERN_CONTROL} within {timeout:g} s")
         return OrderResult(response.ans, response.message)
 
     def start(self, pattern_name: str, args: str = "") -> OrderResult:
@@ -93,10 +96,10 @@ class GaitCommander:
     def set_emergency_stop(self, engaged: bool, timeout: float = DEFAULT_TIMEOUT_S) -> tuple[bool, str]:
         """Engage (True) or release (False) the command interface's emergency stop."""
         if not self._estop.wait_for_service(timeout_sec=timeout):
-            return False, f"{rc.EMERGENCY_STOP} is not available"
-        response = rc.call_blocking(self._estop, SetBool.Request(data=engaged), timeout)
+            return False, f"{EMERGENCY_STOP} is not available"
+        response = call_blocking(self._estop, SetBool.Request(data=engaged), timeout)
         if response is None:
-            return False, f"no answer from {rc.EMERGENCY_STOP}"
+            return False, f"no answer from {EMERGENCY_STOP}"
         return response.success, response.message
 
     # ----------------------------------------------------------------- status

@@ -23,7 +23,10 @@ import rclpy
 from geometry_msgs.msg import Twist
 from std_msgs.msg import Bool
 
-from . import ros_common as rc
+from clhero_core.ros.qos import LATCHED_QOS
+from clhero_core.ros.spinning import SpinThread, init_for_executable, steady_clock
+from clhero_core.ros.topics import EMERGENCY_STOP_ACTIVE
+
 from .commander import GaitCommander
 from .terminal_menu import TerminalMenu, key_from_sequence
 
@@ -108,9 +111,9 @@ class TerminalNode:
         self._velocity: Optional[tuple[float, float]] = None
         self.emergency_stop: Optional[bool] = None
         self._cmd_vel = self.node.create_publisher(Twist, "cmd_vel", 10)
-        self.node.create_subscription(Bool, rc.EMERGENCY_STOP_ACTIVE, self._on_estop, rc.LATCHED_QOS)
-        self.node.create_timer(CMD_VEL_PERIOD_S, self._repeat_velocity, clock=rc.steady_clock())
-        self._spinner = rc.SpinThread([self.node], name="control_terminal_io")
+        self.node.create_subscription(Bool, EMERGENCY_STOP_ACTIVE, self._on_estop, LATCHED_QOS)
+        self.node.create_timer(CMD_VEL_PERIOD_S, self._repeat_velocity, clock=steady_clock())
+        self._spinner = SpinThread([self.node], name="control_terminal_io")
 
     def _on_estop(self, message: Bool) -> None:
         self.emergency_stop = bool(message.data)
@@ -139,7 +142,7 @@ class TerminalNode:
 
 
 def main(args: Optional[list[str]] = None) -> None:
-    rc.init_for_executable(args)
+    init_for_executable(args)
     if not sys.stdin.isatty():
         print("control_terminal needs a terminal (stdin is not one)", file=sys.stderr)
         sys.exit(2)

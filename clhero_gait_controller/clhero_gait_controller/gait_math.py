@@ -20,8 +20,8 @@ import math
 from dataclasses import dataclass
 from typing import Mapping, Optional, Sequence
 
-from .angles import TWO_PI, is_near, signed_difference
-from .robot_geometry import LEFT_LEGS, LEG_IDS, MAX_LEG_VELOCITY, THESIS_MAX_TAKE_OFF_RAD
+from clhero_core.angles import TWO_PI, is_near, signed_difference
+from clhero_core.robot_geometry import LEFT_LEGS, LEG_IDS, MAX_LEG_VELOCITY, THESIS_MAX_TAKE_OFF_RAD
 
 #: Widest ground sweep: both contact ends at the maximum take-off angle (the original's limit).
 MAX_GROUND_ANGLE = 2.0 * THESIS_MAX_TAKE_OFF_RAD

@@ -19,12 +19,19 @@ from builtin_interfaces.msg import Time as TimeMsg
 from rclpy.node import Node
 from rclpy.time import Time
 
+from clhero_core.ros.parameters import declare_parameter
+from clhero_core.ros.qos import LATCHED_QOS, ORDER_QOS
+from clhero_core.ros.services import ServiceCaller, fully_qualified_names
+from clhero_core.ros.spinning import run_node_main, steady_clock
+from clhero_core.ros.topics import (CHANGE_GAIT_PATTERN, GAIT_MANAGER_STATUS, GAIT_PATTERN_CONTROL,
+    PATTERN_COMMAND, PATTERN_STATE, REGISTER_GAIT_PATTERN)
 from clhero_msgs.msg import GaitManagerStatus, PatternCommand, PatternInfo, PatternState
 from clhero_msgs.srv import ChangeGaitPattern, GaitPatternControl, RegisterGaitPattern
 
-from . import ros_common as rc
 from .fsm import PatternStatus
 from .gait_manager import GaitManager
+from .pattern_arg_messages import (constraint_to_message, declaration_to_spec, message_to_constraint,
+    spec_to_declaration)
 from .response_codes import ChangeAnswer, RegisterAnswer
 
 
@@ -37,26 +44,26 @@ class GaitPatternInterfaceNode(Node):
 
     def __init__(self, **node_kwargs) -> None:
         super().__init__("gait_pattern_interface", **node_kwargs)
-        self._ci_timeout = rc.declare_parameter(
+        self._ci_timeout = declare_parameter(
             self, "command_interface_timeout_s", 1.0,
             "How long to wait for the command interface to confirm a change of pattern [s]", 0.01, 30.0)
-        self._ci_discovery_timeout = rc.declare_parameter(
+        self._ci_discovery_timeout = declare_parameter(
             self, "command_interface_discovery_timeout_s", 5.0,
             "How long an order waits for the command interface to be discovered (start-up) [s]", 0.0, 60.0)
-        check_period = rc.declare_parameter(
+        check_period = declare_parameter(
             self, "liveness_check_period_s", 0.5, "Period of the check for vanished pattern nodes [s]", 0.05, 60.0)
-        self._liveness_timeout = rc.declare_parameter(
+        self._liveness_timeout = declare_parameter(
             self, "pattern_liveness_timeout_s", 2.0,
             "A pattern whose node is not in the graph and silent this long is unregistered [s]", 0.1, 600.0)
 
-        self._order_pub = self.create_publisher(PatternCommand, rc.PATTERN_COMMAND, rc.ORDER_QOS)
-        self._status_pub = self.create_publisher(GaitManagerStatus, rc.GAIT_MANAGER_STATUS, rc.LATCHED_QOS)
-        self._ci = rc.ServiceCaller(self, ChangeGaitPattern, rc.CHANGE_GAIT_PATTERN)
+        self._order_pub = self.create_publisher(PatternCommand, PATTERN_COMMAND, ORDER_QOS)
+        self._status_pub = self.create_publisher(GaitManagerStatus, GAIT_MANAGER_STATUS, LATCHED_QOS)
+        self._ci = ServiceCaller(self, ChangeGaitPattern, CHANGE_GAIT_PATTERN)
         self._manager = GaitManager(self._set_active_at_command_interface, self._send_order)
-        self.create_subscription(PatternState, rc.PATTERN_STATE, self._on_pattern_state, rc.ORDER_QOS)
-        self.create_service(RegisterGaitPattern, rc.REGISTER_GAIT_PATTERN, self._on_register)
-        self.create_service(GaitPatternControl, rc.GAIT_PATTERN_CONTROL, self._on_control)
-        self.create_timer(check_period, self._check_liveness, clock=rc.steady_clock())
+        self.create_subscription(PatternState, PATTERN_STATE, self._on_pattern_state, ORDER_QOS)
+        self.create_service(RegisterGaitPattern, REGISTER_GAIT_PATTERN, self._on_register)
+        self.create_service(GaitPatternControl, GAIT_PATTERN_CONTROL, self._on_control)
+        self.create_timer(check_period, self._check_liveness, clock=steady_clock())
         self._publish_status()
         self.get_logger().info("gait pattern interface up")
 
@@ -64,7 +71,7 @@ class GaitPatternInterfaceNode(Node):
     def _set_active_at_command_interface(self, name: str) -> tuple[bool, str]:
         response = self._ci.call(ChangeGaitPattern.Request(name=name), self._ci_timeout, self._ci_discovery_timeout)
         if response is None:
-            return False, f"no answer from {rc.CHANGE_GAIT_PATTERN} (is the command interface running?)"
+            return False, f"no answer from {CHANGE_GAIT_PATTERN} (is the command interface running?)"
         return response.ans == ChangeAnswer.SUCCESS, response.message
 
     def _send_order(self, pattern_name: str, order: str, args: str) -> None:
@@ -76,8 +83,8 @@ class GaitPatternInterfaceNode(Node):
     def _on_register(self, request: RegisterGaitPattern.Request,
                      response: RegisterGaitPattern.Response) -> RegisterGaitPattern.Response:
         try:
-            specs = [rc.declaration_to_spec(declaration) for declaration in request.args]
-            constraints = [rc.message_to_constraint(message) for message in request.constraints]
+            specs = [declaration_to_spec(declaration) for declaration in request.args]
+            constraints = [message_to_constraint(message) for message in request.constraints]
         except ValueError as error:
             response.ans, response.message = RegisterAnswer.INVALID_DECLARATION, str(error)
             return response
@@ -112,7 +119,7 @@ class GaitPatternInterfaceNode(Node):
     def _check_liveness(self) -> None:
         if not self._manager.patterns:
             return
-        gone = self._manager.prune(rc.fully_qualified_names(self), self._liveness_timeout)
+        gone = self._manager.prune(fully_qualified_names(self), self._liveness_timeout)
         if gone:
             self.get_logger().warning(self._manager.last_event)
             self._publish_status()
@@ -122,8 +129,8 @@ class GaitPatternInterfaceNode(Node):
         status = GaitManagerStatus(
             registered_patterns=[pattern.name for pattern in snapshot.patterns],
             patterns=[PatternInfo(pattern_name=p.name, node_name=p.node_name, state_ids=list(p.state_ids),
-                                  args=[rc.spec_to_declaration(spec) for spec in p.args.specs.values()],
-                                  constraints=[rc.constraint_to_message(c) for c in p.args.constraints],
+                                  args=[spec_to_declaration(spec) for spec in p.args.specs.values()],
+                                  constraints=[constraint_to_message(c) for c in p.args.constraints],
                                   current_args=p.args.format())
                       for p in snapshot.patterns],
             active_pattern=snapshot.active_pattern,
@@ -141,7 +148,7 @@ class GaitPatternInterfaceNode(Node):
 
 
 def main(args: Optional[list[str]] = None) -> None:
-    rc.run_node_main(GaitPatternInterfaceNode, args)
+    run_node_main(GaitPatternInterfaceNode, args)
 
 
 if __name__ == "__main__":

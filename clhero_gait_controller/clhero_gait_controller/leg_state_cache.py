@@ -9,9 +9,11 @@ from typing import Optional
 
 from rclpy.node import Node
 
+from clhero_core.ros.messages import has_six_legs, stamp_seconds
+from clhero_core.ros.qos import STATE_QOS
+from clhero_core.ros.topics import LEGS_STATE_COM
 from clhero_msgs.msg import LegState
 
-from . import ros_common as rc
 
 
 class LegStateUnavailable(RuntimeError):
@@ -47,10 +49,10 @@ class LegStateCache:
         self._message: Optional[LegState] = None
         self._received = 0.0
         self._snapshot: Optional[LegStateSnapshot] = None
-        node.create_subscription(LegState, rc.LEGS_STATE_COM, self._on_leg_state, rc.STATE_QOS)
+        node.create_subscription(LegState, LEGS_STATE_COM, self._on_leg_state, STATE_QOS)
 
     def _on_leg_state(self, message: LegState) -> None:
-        if not rc.has_six_legs(message):
+        if not has_six_legs(message):
             return
         with self._condition:
             self._message, self._received, self._snapshot = message, time.monotonic(), None
@@ -67,6 +69,6 @@ class LegStateCache:
                 message = self._message
                 self._snapshot = LegStateSnapshot(
                     tuple(message.pos.tolist()), tuple(message.vel.tolist()), tuple(message.torq.tolist()),
-                    tuple(message.current.tolist()), rc.stamp_seconds(message.header.stamp),
+                    tuple(message.current.tolist()), stamp_seconds(message.header.stamp),
                     self._received)
             return self._snapshot

@@ -13,33 +13,22 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Callable, Optional, Sequence
+from typing import Callable, Optional
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 
-from . import ros_common as rc
-from .clhero_robot import ClheroRobot
+from clhero_core.ros.spinning import init_for_executable
 
-
-def run_patterns(robots: Sequence[ClheroRobot], keep_running: Callable[[], bool] = lambda: True) -> None:
-    """Run several patterns in one process and one executor (each stays a separate node)."""
-    for robot in robots:
-        robot.start()
-    try:
-        rc.spin_nodes([robot.node for robot in robots], keep_running)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        for robot in robots:
-            robot.shutdown()
+from .clhero_robot import ClheroRobot, run_patterns
+from .patterns import PATTERNS
 
 
 def run_pattern_process(add_robots: Callable[[list[ClheroRobot]], None], args: Optional[list[str]] = None) -> None:
     """The life of a pattern process: init, add_robots(robots) builds them into the list, run them
     all in one executor, and on the way out (Ctrl-C, SIGTERM, error) destroy every node built."""
-    rc.init_for_executable(args)
+    init_for_executable(args)
     robots: list[ClheroRobot] = []
     try:
         add_robots(robots)
@@ -60,8 +49,6 @@ def pattern_main(build: Callable[[], ClheroRobot], args: Optional[list[str]] = N
 
 def parse_pattern_names(text: str) -> list[str]:
     """Comma-separated pattern names; raises ValueError naming the unknown ones."""
-    from .patterns import PATTERNS  # the patterns import this module for pattern_main
-
     names = [name.strip() for name in text.split(",") if name.strip()]
     unknown = [name for name in names if name not in PATTERNS]
     if unknown or not names:
@@ -88,8 +75,6 @@ def main(args: Optional[list[str]] = None) -> None:
     arguments = list(sys.argv if args is None else args)
     non_ros = rclpy.utilities.remove_ros_args(arguments)
     parser = argparse.ArgumentParser(prog="gait_patterns", description=__doc__.split("\n")[0])
-    from .patterns import PATTERNS
-
     parser.add_argument("--patterns", default=",".join(PATTERNS), help="comma-separated names (default: all)")
     options = parser.parse_args(non_ros[1:])
     try:
@@ -100,16 +85,31 @@ def main(args: Optional[list[str]] = None) -> None:
     def add_robots(robots: list[ClheroRobot]) -> None:
         for name in names:
             if not robots:
-                robots.append(PATTERNS[name].build())
+                robots.append(PATTERNS[name]())
                 continue
             # One legs_state_com subscription and one /clock subscription serve every pattern: the
             # others run on wall time themselves and get the first node's sim time attached below.
-            robots.append(PATTERNS[name].build(leg_state_cache=robots[0].leg_state_cache,
+            robots.append(PATTERNS[name](leg_state_cache=robots[0].leg_state_cache,
                                                parameter_overrides=[Parameter("use_sim_time", value=False)]))
         share_sim_time(robots)
 
     run_pattern_process(add_robots, arguments)
 
+
+def pattern_entry_point(name: str) -> Callable[[Optional[list[str]]], None]:
+    """The main() of the executable of one shipped pattern (`ros2 run clhero_gait_controller <name>`)."""
+    build = PATTERNS[name]
+    return lambda args=None: pattern_main(build, args)
+
+
+# The executables of the shipped patterns (setup.py's console_scripts name these).
+stand_up = pattern_entry_point("stand_up")
+lay_down = pattern_entry_point("lay_down")
+alternating_tripod = pattern_entry_point("alternating_tripod")
+turn = pattern_entry_point("turn")
+step_climb = pattern_entry_point("step_climb")
+check_mode = pattern_entry_point("check_mode")
+offset_setting = pattern_entry_point("offset_setting")
 
 if __name__ == "__main__":
     main()

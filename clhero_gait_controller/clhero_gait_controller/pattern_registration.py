@@ -13,9 +13,10 @@ from typing import Callable, Iterable
 
 from rclpy.node import Node
 
+from clhero_core.ros.services import call_blocking
+from clhero_core.ros.topics import REGISTER_GAIT_PATTERN
 from clhero_msgs.srv import RegisterGaitPattern
 
-from . import ros_common as rc
 from .response_codes import RegisterAnswer
 
 #: Before registering, wait this long for the order topic to match (so that no start is missed).
@@ -39,7 +40,7 @@ class PatternRegistration:
         self._order_subscription = order_subscription
         self._retry_period = retry_period
         self._stopping = stopping
-        self._client = node.create_client(RegisterGaitPattern, rc.REGISTER_GAIT_PATTERN)
+        self._client = node.create_client(RegisterGaitPattern, REGISTER_GAIT_PATTERN)
         self.registered = threading.Event()
 
     def check_listed(self, registered_patterns: Iterable[str]) -> None:
@@ -60,7 +61,7 @@ class PatternRegistration:
             deadline = time.monotonic() + ORDER_TOPIC_MATCH_TIMEOUT_S
             while self._order_subscription.get_publisher_count() == 0 and time.monotonic() < deadline:
                 self._stopping.wait(ORDER_TOPIC_POLL_S)
-            response = rc.call_blocking(self._client, request,
+            response = call_blocking(self._client, request,
                                         timeout=max(REGISTRATION_ANSWER_TIMEOUT_S, self._retry_period))
             if response is None:
                 continue

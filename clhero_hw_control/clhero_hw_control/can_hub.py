@@ -21,6 +21,9 @@ import threading
 import time
 from typing import Optional
 
+from clhero_core.ros.parameters import declare_parameter
+from clhero_core.ros.spinning import run_node_main
+
 DEFAULT_PORT = 29536
 DEFAULT_CHANNEL = "can0"
 #: A client whose unsent output grows past this is too slow to be a bus member: it is dropped [bytes].
@@ -190,16 +193,15 @@ class CanHub:
 
 def main(args: Optional[list[str]] = None) -> None:
     """The `can_hub` executable: the hub as a ROS node (parameters host, port, channel)."""
-    from clhero_gait_controller import ros_common as rc
     from rclpy.node import Node
 
     class CanHubNode(Node):
         def __init__(self) -> None:
             super().__init__("can_hub")
-            host = rc.declare_parameter(self, "host", "127.0.0.1", "Loopback address to listen on", read_only=True)
-            port = rc.declare_parameter(self, "port", DEFAULT_PORT, "TCP port (socketcand protocol)", 1, 65535,
+            host = declare_parameter(self, "host", "127.0.0.1", "Loopback address to listen on", read_only=True)
+            port = declare_parameter(self, "port", DEFAULT_PORT, "TCP port (socketcand protocol)", 1, 65535,
                                         read_only=True)
-            channel = rc.declare_parameter(self, "channel", DEFAULT_CHANNEL, "The bus' channel name",
+            channel = declare_parameter(self, "channel", DEFAULT_CHANNEL, "The bus' channel name",
                                            read_only=True)
             self.hub = CanHub(host, port, channel).start()
             self.get_logger().info(f"CAN hub on {host}:{self.hub.port}, channel {channel} (socketcand protocol)")
@@ -208,7 +210,7 @@ def main(args: Optional[list[str]] = None) -> None:
             self.hub.stop()
             super().destroy_node()
 
-    rc.run_node_main(CanHubNode, args)
+    run_node_main(CanHubNode, args)
 
 
 if __name__ == "__main__":

@@ -12,8 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable, Optional
 
-from clhero_gait_controller.robot_geometry import (CONTINUOUS_MOTOR_CURRENT_A, ENCODER_COUNTS_PER_MOTOR_TURN,
-                                                   PEAK_MOTOR_CURRENT_A)
+from clhero_core.robot_geometry import CONTINUOUS_MOTOR_CURRENT_A, ENCODER_COUNTS_PER_MOTOR_TURN, PEAK_MOTOR_CURRENT_A
 
 from . import cia402
 from . import epos_objects as obj

@@ -20,12 +20,12 @@ import math
 from dataclasses import dataclass
 from typing import Optional, Sequence
 
-from clhero_gait_controller.angles import TWO_PI, signed_difference
-from clhero_gait_controller.robot_geometry import LEG_IDS, NUMBER_OF_LEGS
+from clhero_core.angles import TWO_PI, signed_difference
+from clhero_core.robot_geometry import LEG_IDS, NUMBER_OF_LEGS
 
 from . import cia402
 from .epos_units import (RAD_PER_COUNT, milliamperes_to_leg_torque, rad_per_s2_to_rpm_per_s, rad_per_s_to_rpm,
-                          rpm_to_rad_per_s, to_int32)
+    rpm_to_rad_per_s, to_int32)
 
 #: The original robot's wiring: leg i is driven by node 7 - i; nodes 1, 3, 5 (legs 6, 4, 2) are
 #: mounted mirrored.

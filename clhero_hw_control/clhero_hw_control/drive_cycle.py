@@ -27,7 +27,7 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Callable, Optional
 
-from clhero_gait_controller.leg_commands import LegCommandSet
+from clhero_core.leg_commands import LegCommandSet
 
 from . import cia402
 from . import epos_objects as obj

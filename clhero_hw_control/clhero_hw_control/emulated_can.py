@@ -32,7 +32,7 @@ from typing import Optional
 import can
 
 from .can_bus import (CAN_ERR_BUSOFF, CAN_ERR_CNT, CAN_ERR_CRTL, CAN_ERR_CRTL_ACTIVE, CAN_ERR_CRTL_TX_PASSIVE,
-                      CAN_ERR_RESTARTED, frame_bits)
+    CAN_ERR_RESTARTED, frame_bits)
 
 DEFAULT_TX_QUEUE_LENGTH = 10  # a SocketCAN netdev's txqueuelen
 

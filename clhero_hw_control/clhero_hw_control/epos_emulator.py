@@ -17,7 +17,7 @@ written to it, heartbeat producer (0x1017) and consumer (0x1016: the PC's silenc
 drive, which then quick-stops by itself), EMCY on faults, 0x1001/0x1003, and a reboot (brown-out:
 boot-up frame, the default dictionary, an encoder counting from 0 again).
 
-The motion behind the drives is the suite's one drive law (clhero_sim_control.actuator_control.Drive,
+The motion behind the drives is the suite's one drive law (clhero_core.drive_law.Drive,
 an EPOS-like profile generator with its torque loop), driven from a backend: `MotorModel` (six
 rotors, for tests without MuJoCo) or the MuJoCo simulation (hil_simulation). The drive law works
 in the leg's frame; the emulated drive converts at its boundary (counts, rpm, rpm/s, mA, the
@@ -44,8 +44,8 @@ from typing import Callable, Optional, Protocol, Sequence
 import canopen
 from canopen.sdo import SdoAbortedError
 
-from clhero_gait_controller.robot_geometry import NUMBER_OF_LEGS
-from clhero_sim_control.actuator_control import Drive, DriveParameters, LegDrives
+from clhero_core.drive_law import Drive, DriveParameters, LegDrives
+from clhero_core.robot_geometry import NUMBER_OF_LEGS
 
 from . import cia402
 from . import epos_objects as obj
@@ -53,7 +53,7 @@ from .cia402 import DriveState
 from .drive_commands import DriveWiring
 from .drive_profiles import MCD_EPOS_60W, DriveProfile
 from .epos_units import (RAD_PER_COUNT, int32_difference, leg_torque_to_milliamperes, rad_per_s_to_rpm,
-                          rpm_per_s_to_rad_per_s2, rpm_to_rad_per_s, to_int32)
+    rpm_per_s_to_rad_per_s2, rpm_to_rad_per_s, to_int32)
 
 #: Serial number of the robot's node 1 (0x1018:4, read back from it); the emulator numbers the
 #: others after it.

@@ -25,8 +25,8 @@ from typing import Callable, Optional
 import can
 import canopen
 
-from clhero_gait_controller.leg_commands import LegCommandSet
-from clhero_gait_controller.robot_geometry import LEG_IDS, NUMBER_OF_LEGS
+from clhero_core.leg_commands import LegCommandSet
+from clhero_core.robot_geometry import LEG_IDS, NUMBER_OF_LEGS
 
 from . import cia402
 from . import epos_objects as obj

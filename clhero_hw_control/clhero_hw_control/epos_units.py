@@ -17,8 +17,7 @@ from __future__ import annotations
 
 import math
 
-from clhero_gait_controller.robot_geometry import (ENCODER_COUNTS_PER_MOTOR_TURN, GEAR_RATIO,
-                                                   LEG_TORQUE_PER_AMPERE)
+from clhero_core.robot_geometry import ENCODER_COUNTS_PER_MOTOR_TURN, GEAR_RATIO, LEG_TORQUE_PER_AMPERE
 
 #: Encoder counts per leg revolution (132 250).
 COUNTS_PER_LEG_TURN = ENCODER_COUNTS_PER_MOTOR_TURN * GEAR_RATIO

@@ -26,8 +26,8 @@ from canopen.objectdictionary import ObjectDictionary
 
 from . import epos_objects as obj
 from .can_bus import CAN_INTERFACES, DEFAULT_SOCKETCAND_PORT, BusSettings, CanBusUnavailable, open_network
-from .drive_check import ROBOT_SETTINGS, DriveReport, check_report, describe_heartbeat, format_version, \
-    read_drive_report
+from .drive_check import (ROBOT_SETTINGS, DriveReport, check_report, describe_heartbeat, format_version,
+    read_drive_report)
 from .drive_commands import DriveWiring
 from .drive_profiles import DRIVE_TYPES
 from .offset_store import OffsetFileError, SavedOffsets, default_offsets_path, load_offsets

@@ -36,9 +36,13 @@ from rclpy.node import Node
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
-from clhero_gait_controller import ros_common as rc
-from clhero_gait_controller.robot_geometry import LEG_IDS
-from clhero_gait_controller.silence_watchdog import SilenceWatchdog
+from clhero_core.robot_geometry import LEG_IDS
+from clhero_core.ros.messages import received_command
+from clhero_core.ros.parameters import declare_parameter, parameter_declarer
+from clhero_core.ros.qos import COMMAND_QOS, LATCHED_QOS, STATE_QOS
+from clhero_core.ros.spinning import actuator_clock, run_node_main, steady_clock
+from clhero_core.ros.topics import EMERGENCY_STOP_ACTIVE, LEGS_COMMAND, LEGS_STATE, OFFSET_SETTING
+from clhero_core.silence_watchdog import SilenceWatchdog
 from clhero_msgs.msg import DriveError, LegCommand, LegState, OffsetSetting
 from clhero_msgs.srv import GetDriveErrors
 
@@ -59,7 +63,7 @@ DIAGNOSTICS_TOPIC = "/diagnostics"
 
 def declare_bus_and_wiring(node: Node, default_interface: str) -> tuple[BusSettings, DriveWiring]:
     """The CAN bus and the leg -> drive wiring, as ROS parameters (the interface and the emulator alike)."""
-    declare = rc.parameter_declarer(node)
+    declare = parameter_declarer(node)
 
     defaults, wiring = BusSettings(), DriveWiring()
     bus = BusSettings(
@@ -80,7 +84,7 @@ def declare_bus_and_wiring(node: Node, default_interface: str) -> tuple[BusSetti
 
 
 def declare_settings(node: Node) -> tuple[BusSettings, MasterSettings, DriveWiring]:
-    declare = rc.parameter_declarer(node)
+    declare = parameter_declarer(node)
 
     bus, wiring = declare_bus_and_wiring(node, BusSettings().interface)
     drive_type = declare("drive_type", "mcd_epos_60w", f"The drives' type: {', '.join(DRIVE_TYPES)} (auto: by "
@@ -125,12 +129,12 @@ class HwControlInterfaceNode(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("hw_control_interface", **node_kwargs)
         bus, settings, self._wiring = declare_settings(self)
-        timeout = rc.declare_parameter(self, "command_timeout_s", 0.25,
+        timeout = declare_parameter(self, "command_timeout_s", 0.25,
                                        "Every leg halts when no legs_command arrived for this long [s]",
                                        0.01, 10.0, read_only=True)
-        offsets_file = rc.declare_parameter(self, "offsets_file", "",
+        offsets_file = declare_parameter(self, "offsets_file", "",
                                             f"Homing offsets file ('' = {default_offsets_path()})", read_only=True)
-        diagnostics_rate = rc.declare_parameter(self, "diagnostics_rate_hz", 1.0, "Rate of /diagnostics [Hz]",
+        diagnostics_rate = declare_parameter(self, "diagnostics_rate_hz", 1.0, "Rate of /diagnostics [Hz]",
                                                 0.1, 50.0)
         self._offsets_path = Path(offsets_file).expanduser() if offsets_file else default_offsets_path()
         try:
@@ -142,7 +146,7 @@ class HwControlInterfaceNode(Node):
             saved = None
         self._state_message = LegState()
         self._homed: list[bool] = []
-        self._state_pub = self.create_publisher(LegState, rc.LEGS_STATE, rc.STATE_QOS)
+        self._state_pub = self.create_publisher(LegState, LEGS_STATE, STATE_QOS)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         self.network = open_network(bus)  # raises CanBusUnavailable: main() reports and exits
         self.master = EposMaster(self.network, bus, settings, self._wiring, saved, self._publish_state,
@@ -154,16 +158,16 @@ class HwControlInterfaceNode(Node):
             self.network.disconnect()
             raise
         self._watchdog = SilenceWatchdog(timeout)
-        self._watchdog_clock = rc.actuator_clock(self)
+        self._watchdog_clock = actuator_clock(self)
         self._offsets_lock = threading.Lock()
-        self.create_subscription(LegCommand, rc.LEGS_COMMAND, self._on_command, rc.COMMAND_QOS)
-        self.create_subscription(OffsetSetting, rc.OFFSET_SETTING, self._on_offset_setting, 10)
-        self.create_subscription(Bool, rc.EMERGENCY_STOP_ACTIVE, self._on_emergency_stop, rc.LATCHED_QOS)
+        self.create_subscription(LegCommand, LEGS_COMMAND, self._on_command, COMMAND_QOS)
+        self.create_subscription(OffsetSetting, OFFSET_SETTING, self._on_offset_setting, 10)
+        self.create_subscription(Bool, EMERGENCY_STOP_ACTIVE, self._on_emergency_stop, LATCHED_QOS)
         self.create_service(GetDriveErrors, "~/get_drive_errors", self._on_get_drive_errors)
         self.create_service(Trigger, "~/reset_faults", self._on_reset_faults)
         self.create_service(Trigger, "~/accept_offsets", self._on_accept_offsets)
         self.create_timer(1.0 / WATCHDOG_RATE_HZ, self._check_watchdog, clock=self._watchdog_clock)
-        self.create_timer(1.0 / diagnostics_rate, self._publish_diagnostics, clock=rc.steady_clock())
+        self.create_timer(1.0 / diagnostics_rate, self._publish_diagnostics, clock=steady_clock())
 
     # ================================================================= master -> ROS
     def _publish_state(self, sync_monotonic: float, readings: list[LegReading]) -> None:
@@ -195,27 +199,27 @@ class HwControlInterfaceNode(Node):
 
     # ================================================================= ROS -> master
     def _on_command(self, message: LegCommand) -> None:
-        command = rc.received_command(self, message)
+        command = received_command(self, message)
         if command is None:
             return
         self._watchdog.feed(self._watchdog_clock.now().nanoseconds * 1e-9)
         if not self.master.command(command):
-            self.get_logger().warning(f"ignoring {rc.LEGS_COMMAND}: {self.master.refusal}", throttle_duration_sec=2.0)
+            self.get_logger().warning(f"ignoring {LEGS_COMMAND}: {self.master.refusal}", throttle_duration_sec=2.0)
 
     def _check_watchdog(self) -> None:
         if self._watchdog.expired(self._watchdog_clock.now().nanoseconds * 1e-9):
             self.master.halt()
-            self.get_logger().warning(f"no {rc.LEGS_COMMAND} for {self._watchdog.timeout:g} s: every leg halted "
+            self.get_logger().warning(f"no {LEGS_COMMAND} for {self._watchdog.timeout:g} s: every leg halted "
                                       f"(command timeout {self._watchdog.trips}); the next command is obeyed")
 
     def _on_offset_setting(self, message: OffsetSetting) -> None:
         if len(message.leg_id) != len(message.actual_pos) or not message.leg_id:
-            self.get_logger().error(f"dropping an {rc.OFFSET_SETTING}: {len(message.leg_id)} leg ids, "
+            self.get_logger().error(f"dropping an {OFFSET_SETTING}: {len(message.leg_id)} leg ids, "
                                     f"{len(message.actual_pos)} angles")
             return
         bad = [leg for leg in message.leg_id if leg not in LEG_IDS]
         if bad:
-            self.get_logger().error(f"dropping an {rc.OFFSET_SETTING}: leg ids {bad} are not 1..6")
+            self.get_logger().error(f"dropping an {OFFSET_SETTING}: leg ids {bad} are not 1..6")
             return
         with self._offsets_lock:
             for leg, angle in zip(message.leg_id, message.actual_pos):
@@ -339,7 +343,7 @@ class HwControlInterfaceNode(Node):
 
 def main(args: Optional[list[str]] = None) -> None:
     try:
-        rc.run_node_main(HwControlInterfaceNode, args)
+        run_node_main(HwControlInterfaceNode, args)
     except (CanBusUnavailable, DriveNotFound, DriveStartError, ValueError) as error:
         print(f"hw_control_interface: {error}", file=sys.stderr, flush=True)
         sys.exit(1)

@@ -23,8 +23,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional, Sequence
 
-from clhero_gait_controller.atomic_files import write_json_atomically
-from clhero_gait_controller.robot_geometry import LEG_IDS
+from clhero_core.atomic_files import write_json_atomically
+from clhero_core.robot_geometry import LEG_IDS
 
 from .drive_commands import DriveWiring
 

@@ -21,7 +21,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 from typing import Optional, Sequence
 
-from clhero_gait_controller.robot_geometry import NUMBER_OF_LEGS
+from clhero_core.robot_geometry import NUMBER_OF_LEGS
 
 from .leg_odometry import BodyVelocity, VelocityMethod
 

@@ -40,8 +40,8 @@ from typing import Optional, Protocol, Sequence
 
 import numpy as np
 
-from clhero_gait_controller.leg_geometry import ContactWindow, lowest_point_depth
-from clhero_gait_controller.robot_geometry import HIP_POSITIONS_M, LEG_IDS, NUMBER_OF_LEGS, CLegShape
+from clhero_core.leg_geometry import ContactWindow, lowest_point_depth
+from clhero_core.robot_geometry import HIP_POSITIONS_M, LEG_IDS, NUMBER_OF_LEGS, CLegShape
 
 #: The thesis needs a tripod on the ground to call the robot moving (eq. 8.18).
 MINIMUM_SUPPORTING_LEGS = 3

@@ -27,10 +27,13 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu
 
-from clhero_gait_controller import ros_common as rc
-from clhero_gait_controller.angles import quaternion_from_yaw, yaw_from_quaternion
-from clhero_gait_controller.leg_geometry import ContactWindow
-from clhero_gait_controller.robot_geometry import DEFAULT_LEG_SHAPE, LEG_SHAPES
+from clhero_core.angles import quaternion_from_yaw, yaw_from_quaternion
+from clhero_core.leg_geometry import ContactWindow
+from clhero_core.robot_geometry import DEFAULT_LEG_SHAPE, LEG_SHAPES
+from clhero_core.ros.messages import stamp_seconds, time_message
+from clhero_core.ros.parameters import parameter_declarer
+from clhero_core.ros.spinning import run_node_main, steady_clock
+from clhero_core.ros.topics import LEGS_STATE
 from clhero_msgs.msg import LegState
 from clhero_msgs.srv import ResetOdometry
 
@@ -57,7 +60,7 @@ UNKNOWN_VARIANCE = 1e6
 def odometry_message(estimate: OdometryEstimate, odom_frame: str, base_frame: str) -> Odometry:
     """REP 105 Odometry: pose in odom_frame, twist in base_frame, diagonal covariances."""
     message = Odometry()
-    message.header.stamp = rc.time_message(estimate.stamp_s)
+    message.header.stamp = time_message(estimate.stamp_s)
     message.header.frame_id = odom_frame
     message.child_frame_id = base_frame
     pose, velocity = estimate.pose, estimate.velocity
@@ -95,7 +98,7 @@ class LegsOdometryNode(Node):
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("legs_odometry", **node_kwargs)
-        declare = rc.parameter_declarer(self, read_only=True)
+        declare = parameter_declarer(self, read_only=True)
         method = declare("method", "arc", f"Velocity method of legs_odom: {' | '.join(METHODS)}")
         compared = declare("compare_methods", "thesis", "Methods also published on legs_odom/<method>, "
                                                          "comma-separated")
@@ -154,19 +157,19 @@ class LegsOdometryNode(Node):
                                       f"(the pose is on {LEGS_ODOM})")
         self._publish_period_s = 1.0 / rate
         self._last_published_s = -math.inf
-        self.create_subscription(LegState, rc.LEGS_STATE, self._on_leg_state, LEG_STATE_QUEUE)
+        self.create_subscription(LegState, LEGS_STATE, self._on_leg_state, LEG_STATE_QUEUE)
         self._imu_subscription = self.create_subscription(Imu, imu_topic, self._on_imu, 50) \
             if self.imu_mode != "none" else None
         self.create_service(ResetOdometry, "~/reset", self._on_reset)
         self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
-        self.create_timer(diagnostics_period, self._publish_diagnostics, clock=rc.steady_clock())
+        self.create_timer(diagnostics_period, self._publish_diagnostics, clock=steady_clock())
         self.get_logger().info(f"leg odometry: {method} on {LEGS_ODOM}" +
                                (f", compared with {', '.join(names[1:])}" if len(names) > 1 else "") +
                                f"; imu {self.imu_mode}")
 
     # ----------------------------------------------------------------- inputs
     def _on_leg_state(self, message: LegState) -> None:
-        stamp = rc.stamp_seconds(message.header.stamp)
+        stamp = stamp_seconds(message.header.stamp)
         estimates = {name: odometry.update(stamp, message.pos, message.vel)
                      for name, odometry in self.odometries.items()}
         if estimates[self.method] is None or stamp - self._last_published_s < self._publish_period_s:
@@ -181,7 +184,7 @@ class LegsOdometryNode(Node):
                 self._tf_publisher.publish(TFMessage(transforms=[transform_message(odometry)]))
 
     def _on_imu(self, message: Imu) -> None:
-        stamp = rc.stamp_seconds(message.header.stamp)
+        stamp = stamp_seconds(message.header.stamp)
         if self.imu_mode == "gyro":
             for odometry in self.odometries.values():
                 odometry.gyro(stamp, message.angular_velocity.z)
@@ -233,4 +236,4 @@ class LegsOdometryNode(Node):
 
 
 def main(args: Optional[list[str]] = None) -> None:
-    rc.run_node_main(LegsOdometryNode, args)
+    run_node_main(LegsOdometryNode, args)

@@ -12,10 +12,14 @@ from typing import Optional
 
 from rclpy.node import Node
 
-from clhero_gait_controller import ros_common as rc
-from clhero_gait_controller.leg_commands import LegCommandSet
-from clhero_gait_controller.robot_geometry import NUMBER_OF_LEGS
-from clhero_gait_controller.silence_watchdog import SilenceWatchdog
+from clhero_core.leg_commands import LegCommandSet
+from clhero_core.robot_geometry import NUMBER_OF_LEGS
+from clhero_core.ros.messages import received_command
+from clhero_core.ros.parameters import declare_parameter
+from clhero_core.ros.qos import COMMAND_QOS, STATE_QOS
+from clhero_core.ros.spinning import actuator_clock, run_node_main
+from clhero_core.ros.topics import LEGS_COMMAND, LEGS_STATE
+from clhero_core.silence_watchdog import SilenceWatchdog
 from clhero_msgs.msg import LegCommand, LegState
 
 from .ideal_legs import IdealLegs
@@ -24,26 +28,26 @@ from .ideal_legs import IdealLegs
 class IdealActuatorInterfaceNode(Node):
     def __init__(self, **node_kwargs) -> None:
         super().__init__("ideal_actuator_interface", **node_kwargs)
-        self._rate = rc.declare_parameter(self, "state_rate_hz", 200.0,
+        self._rate = declare_parameter(self, "state_rate_hz", 200.0,
                                           "Rate of legs_state (and of the integration) [Hz]", 1.0, 5000.0)
-        initial = rc.declare_parameter(self, "initial_positions", [0.0] * NUMBER_OF_LEGS,
+        initial = declare_parameter(self, "initial_positions", [0.0] * NUMBER_OF_LEGS,
                                        "Leg angles at start-up [rad], index = leg - 1")
-        timeout = rc.declare_parameter(self, "command_timeout_s", 0.25,
+        timeout = declare_parameter(self, "command_timeout_s", 0.25,
                                        "Every leg halts when no legs_command arrived for this long [s]",
                                        0.01, 10.0, read_only=True)
         self._legs = IdealLegs(list(initial))
         self._watchdog = SilenceWatchdog(timeout)
-        self._watchdog_clock = rc.actuator_clock(self)
+        self._watchdog_clock = actuator_clock(self)
         self._last_time: Optional[int] = None
-        self._state_pub = self.create_publisher(LegState, rc.LEGS_STATE, rc.STATE_QOS)
-        self.create_subscription(LegCommand, rc.LEGS_COMMAND, self._on_command, rc.COMMAND_QOS)
+        self._state_pub = self.create_publisher(LegState, LEGS_STATE, STATE_QOS)
+        self.create_subscription(LegCommand, LEGS_COMMAND, self._on_command, COMMAND_QOS)
         self.create_timer(1.0 / self._rate, self._tick)
 
     def _watchdog_now(self) -> float:
         return self._watchdog_clock.now().nanoseconds * 1e-9
 
     def _on_command(self, message: LegCommand) -> None:
-        command = rc.received_command(self, message)
+        command = received_command(self, message)
         if command is None:
             return
         self._watchdog.feed(self._watchdog_now())
@@ -52,7 +56,7 @@ class IdealActuatorInterfaceNode(Node):
     def _tick(self) -> None:
         if self._watchdog.expired(self._watchdog_now()):
             self._legs.command(LegCommandSet.halt(default_profile=True))
-            self.get_logger().warning(f"no {rc.LEGS_COMMAND} for {self._watchdog.timeout:g} s: every leg halted "
+            self.get_logger().warning(f"no {LEGS_COMMAND} for {self._watchdog.timeout:g} s: every leg halted "
                                       f"(command timeout {self._watchdog.trips}); the next command is obeyed")
         now = self.get_clock().now()
         if self._last_time is not None:
@@ -69,7 +73,7 @@ class IdealActuatorInterfaceNode(Node):
 
 
 def main(args: Optional[list[str]] = None) -> None:
-    rc.run_node_main(IdealActuatorInterfaceNode, args)
+    run_node_main(IdealActuatorInterfaceNode, args)
 
 
 if __name__ == "__main__":

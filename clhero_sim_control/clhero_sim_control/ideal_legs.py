@@ -13,9 +13,9 @@ import math
 from dataclasses import dataclass
 from typing import Optional, Sequence
 
-from clhero_gait_controller.angles import angular_distance, distance_in_sense, wrap_to_2pi
-from clhero_gait_controller.leg_commands import LegCommandSet
-from clhero_gait_controller.robot_geometry import NUMBER_OF_LEGS
+from clhero_core.angles import angular_distance, distance_in_sense, wrap_to_2pi
+from clhero_core.leg_commands import LegCommandSet
+from clhero_core.robot_geometry import NUMBER_OF_LEGS
 
 #: A position target this close to the current one is the same command (the original used 0.2 deg).
 SAME_TARGET_TOLERANCE = math.radians(0.2)

@@ -13,7 +13,7 @@ from typing import Optional
 
 import mujoco
 
-from clhero_gait_controller.atomic_files import replacing
+from clhero_core.atomic_files import replacing
 
 #: Tracking camera: distance [m], elevation and azimuth [deg] (front-left view).
 CAMERA_DISTANCE_M = 1.4

@@ -23,10 +23,9 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Optional, Sequence
 
-from clhero_gait_controller.atomic_files import write_text_atomically
-from clhero_gait_controller.robot_geometry import (
-    CHASSIS_HEIGHT_M, CHASSIS_LENGTH_M, CHASSIS_WIDTH_M, DEFAULT_LEG_SHAPE, HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M,
-    HIP_POSITIONS_M, LEG_IDS, LEG_SHAPES, PEAK_LEG_TORQUE_NM, CLegShape)
+from clhero_core.atomic_files import write_text_atomically
+from clhero_core.robot_geometry import (CHASSIS_HEIGHT_M, CHASSIS_LENGTH_M, CHASSIS_WIDTH_M, DEFAULT_LEG_SHAPE,
+    HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, HIP_POSITIONS_M, LEG_IDS, LEG_SHAPES, PEAK_LEG_TORQUE_NM, CLegShape)
 
 from .terrain import WORLD_KINDS, FlatWorld, World
 

@@ -44,18 +44,22 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import SetBool, Trigger
 
-from clhero_gait_controller import ros_common as rc
-from clhero_gait_controller.leg_commands import LegCommandSet
-from clhero_gait_controller.robot_geometry import LEG_IDS, LEG_SHAPES, NUMBER_OF_LEGS
+from clhero_core.drive_law import DriveParameters
+from clhero_core.leg_commands import LegCommandSet
+from clhero_core.robot_geometry import LEG_IDS, LEG_SHAPES, NUMBER_OF_LEGS
+from clhero_core.ros.messages import header_stamp_ns, received_command
+from clhero_core.ros.parameters import parameter_declarer
+from clhero_core.ros.qos import COMMAND_QOS, STATE_QOS
+from clhero_core.ros.spinning import THREAD_JOIN_TIMEOUT_S, run_node_main, steady_clock
+from clhero_core.ros.topics import LEGS_COMMAND, LEGS_STATE, LEGS_STATE_COM
 from clhero_msgs.msg import LegCommand, LegState, SimulationStatus
 from clhero_msgs.srv import SetRobotPose, StepSimulation
 
-from .actuator_control import DriveParameters
 from .rendering import CAMERA_AZIMUTH_DEG, CAMERA_DISTANCE_M, CAMERA_ELEVATION_DEG, CameraView, FrameRecorder
 from .robot_model import RobotModelParameters
-from .terrain import parse_world
 from .simulation import (DEFAULT_COMMAND_TIMEOUT_S, INITIAL_POSES, OutputSchedule, RealTimePacer, RelayThrottle,
-                         RobotSimulation)
+    RobotSimulation)
+from .terrain import parse_world
 
 GROUND_TRUTH_TOPIC = "ground_truth/odom"
 JOINT_STATES_TOPIC = "joint_states"
@@ -110,7 +114,7 @@ class SimNodeSettings:
 
 def declare_parameters(node: Node) -> SimNodeSettings:
     """Declare every parameter with its descriptor and range; return the values as the core's dataclasses."""
-    declare = rc.parameter_declarer(node)
+    declare = parameter_declarer(node)
 
     return SimNodeSettings(
         model=RobotModelParameters(
@@ -226,20 +230,20 @@ class SimControlInterfaceNode(Node):
 
         self._clock_pub = self.create_publisher(Clock, "/clock", 10)
         if actuator_interface:
-            self._state_pub = self.create_publisher(LegState, rc.LEGS_STATE, rc.STATE_QOS)
+            self._state_pub = self.create_publisher(LegState, LEGS_STATE, STATE_QOS)
         self._joint_pub = self.create_publisher(JointState, JOINT_STATES_TOPIC, 10)
         self._truth_pub = self.create_publisher(Odometry, GROUND_TRUTH_TOPIC, 10)
         self._imu_pub = self.create_publisher(Imu, IMU_TOPIC, 10)
         self._status_pub = self.create_publisher(SimulationStatus, "~/status", 10)
         if actuator_interface:
-            self.create_subscription(LegCommand, rc.LEGS_COMMAND, self._on_command, rc.COMMAND_QOS)
+            self.create_subscription(LegCommand, LEGS_COMMAND, self._on_command, COMMAND_QOS)
         if self._throttle.enabled:  # raw: only the stamp is read, from the CDR bytes
-            self.create_subscription(LegState, rc.LEGS_STATE_COM, self._on_relayed_state, rc.STATE_QOS, raw=True)
+            self.create_subscription(LegState, LEGS_STATE_COM, self._on_relayed_state, STATE_QOS, raw=True)
         self.create_service(SetBool, "~/pause", self._on_pause)
         self.create_service(StepSimulation, "~/step", self._on_step)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetRobotPose, "~/set_pose", self._on_set_pose)
-        self.create_timer(1.0 / settings.status_rate, self._publish_status, clock=rc.steady_clock())
+        self.create_timer(1.0 / settings.status_rate, self._publish_status, clock=steady_clock())
         self.add_on_set_parameters_callback(self._on_parameters)
         self._thread = threading.Thread(target=self._run, name="mujoco", daemon=True)
         self._thread.start()
@@ -247,7 +251,7 @@ class SimControlInterfaceNode(Node):
     # ================================================================= ROS callbacks
     def _on_command(self, message: LegCommand) -> None:
         received = time.monotonic()
-        command = rc.received_command(self, message)
+        command = received_command(self, message)
         if command is None:
             return
         previous = self._latest_command
@@ -255,7 +259,7 @@ class SimControlInterfaceNode(Node):
         self._latest_command = (sequence, command, message.header.stamp, received)
 
     def _on_relayed_state(self, raw: bytes) -> None:
-        stamp_ns = rc.header_stamp_ns(raw)
+        stamp_ns = header_stamp_ns(raw)
         if stamp_ns is not None:
             self._throttle.relayed(stamp_ns * 1e-9, time.monotonic())
 
@@ -411,7 +415,7 @@ class SimControlInterfaceNode(Node):
         if timeouts != self._reported_timeouts:
             self._reported_timeouts = timeouts
             self.get_logger().warning(
-                f"no {rc.LEGS_COMMAND} for {self.simulation.command_watchdog.timeout:g} s of sim time: every leg "
+                f"no {LEGS_COMMAND} for {self.simulation.command_watchdog.timeout:g} s of sim time: every leg "
                 f"halted (command timeout {timeouts}); the next command is obeyed")
 
     def _publish_outputs(self) -> None:
@@ -506,7 +510,7 @@ class SimControlInterfaceNode(Node):
     # ================================================================= shutdown
     def destroy_node(self) -> None:
         self._running = False
-        self._thread.join(timeout=rc.THREAD_JOIN_TIMEOUT_S)
+        self._thread.join(timeout=THREAD_JOIN_TIMEOUT_S)
         if self._recorder is not None:
             if self._video_file:
                 written = self._recorder.write_gif(Path(self._video_file))
@@ -516,7 +520,7 @@ class SimControlInterfaceNode(Node):
 
 
 def main(args: Optional[list[str]] = None) -> None:
-    rc.run_node_main(SimControlInterfaceNode, args)
+    run_node_main(SimControlInterfaceNode, args)
 
 
 if __name__ == "__main__":

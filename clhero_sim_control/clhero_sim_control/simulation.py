@@ -20,14 +20,14 @@ from typing import Optional, Sequence
 import mujoco
 import numpy as np
 
-from clhero_gait_controller.angles import TWO_PI, yaw_from_quaternion
-from clhero_gait_controller.leg_commands import LegCommandSet
-from clhero_gait_controller.leg_geometry import lowest_point_depth
-from clhero_gait_controller.robot_geometry import (CHASSIS_LENGTH_M, CHASSIS_WIDTH_M, HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M,
-                                                  HIP_POSITIONS_M, LEG_IDS, NUMBER_OF_LEGS)
-from clhero_gait_controller.silence_watchdog import SilenceWatchdog
+from clhero_core.angles import TWO_PI, yaw_from_quaternion
+from clhero_core.drive_law import DriveParameters, LegDrives
+from clhero_core.leg_commands import LegCommandSet
+from clhero_core.leg_geometry import lowest_point_depth
+from clhero_core.robot_geometry import (CHASSIS_LENGTH_M, CHASSIS_WIDTH_M, HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M,
+    HIP_POSITIONS_M, LEG_IDS, NUMBER_OF_LEGS)
+from clhero_core.silence_watchdog import SilenceWatchdog
 
-from .actuator_control import DriveParameters, LegDrives
 from .robot_model import RobotModelParameters, load_model
 from .terrain import FlatWorld, World
 

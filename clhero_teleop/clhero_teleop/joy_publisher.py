@@ -16,7 +16,9 @@ from typing import Any, Optional
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
-from clhero_gait_controller import ros_common as rc
+from clhero_core.ros.parameters import declare_parameter
+from clhero_core.ros.spinning import run_node_main, steady_clock
+
 
 NO_EVDEV = ("joy_publisher needs the evdev package to read /dev/input (pip install evdev); on a full ROS "
             "install use joy_node: ros2 run joy joy_node")
@@ -38,7 +40,7 @@ def find_gamepad(evdev: Any) -> Optional[Any]:
 class JoyPublisherNode(Node):
     def __init__(self, evdev: Any, device: Any, **node_kwargs: Any) -> None:
         super().__init__("joy_publisher", **node_kwargs)
-        rate = rc.declare_parameter(self, "autorepeat_rate_hz", 20.0, "Joy repeated this often [Hz]", 1.0, 200.0,
+        rate = declare_parameter(self, "autorepeat_rate_hz", 20.0, "Joy repeated this often [Hz]", 1.0, 200.0,
                                     read_only=True)
         self.evdev, self.device = evdev, device
         capabilities = device.capabilities(absinfo=True)
@@ -50,7 +52,7 @@ class JoyPublisherNode(Node):
         self._pressed = {code: 0 for code in self._button_codes}
         self._lock = threading.Lock()
         self._publisher = self.create_publisher(Joy, "joy", 10)
-        self.create_timer(1.0 / rate, self._publish, clock=rc.steady_clock())
+        self.create_timer(1.0 / rate, self._publish, clock=steady_clock())
         threading.Thread(target=self._read, daemon=True, name="joy_publisher_read").start()
         self.get_logger().info(f"{device.name} ({device.path}): {len(self._axis_codes)} axes, "
                                f"{len(self._button_codes)} buttons")
@@ -98,4 +100,4 @@ def main(args: Optional[list[str]] = None) -> None:
     if device is None:
         print(NO_PAD, file=sys.stderr)
         sys.exit(2)
-    rc.run_node_main(lambda: JoyPublisherNode(evdev, device), args)
+    run_node_main(lambda: JoyPublisherNode(evdev, device), args)

@@ -23,7 +23,8 @@ from geometry_msgs.msg import Twist
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
-from clhero_gait_controller import ros_common as rc
+from clhero_core.ros.parameters import parameter_declarer
+from clhero_core.ros.spinning import run_node_main, steady_clock
 from clhero_gait_controller.commander import GaitCommander
 
 from .pad_mapping import CONTINUE, PAUSE, START, PadMapping, PadReading, PadTeleop
@@ -39,7 +40,7 @@ def load_mapping(path: str) -> PadMapping:
 class TeleopJoyNode(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("clhero_teleop_joy", **node_kwargs)
-        declare = rc.parameter_declarer(self, read_only=True)
+        declare = parameter_declarer(self, read_only=True)
         mapping_file = declare("mapping_file", "", "Pad mapping YAML (empty: the RumblePad 2 one)")
         timeout = declare("joy_timeout_s", 0.5, "A pad silent this long counts as released [s]", 0.05, 10.0)
         rate = declare("rate_hz", 20.0, "How often the pad is looked at [Hz]", 1.0, 200.0)
@@ -51,7 +52,7 @@ class TeleopJoyNode(Node):
         self._stick_moving = False
         self.create_subscription(Joy, "joy", self._on_joy, 10)
         self._cmd_vel = self.create_publisher(Twist, "cmd_vel", 10) if self.use_sticks else None
-        self.create_timer(1.0 / rate, self._tick, clock=rc.steady_clock())
+        self.create_timer(1.0 / rate, self._tick, clock=steady_clock())
         actions = ", ".join(f"{action.name} -> {action.pattern}" for action in self.teleop.mapping.actions)
         self.get_logger().info(f"pad: {'sticks -> cmd_vel' if self.use_sticks else actions}; enable button "
                                f"{self.teleop.mapping.enable_button}")
@@ -88,4 +89,4 @@ class TeleopJoyNode(Node):
 
 
 def main(args: Optional[list[str]] = None) -> None:
-    rc.run_node_main(TeleopJoyNode, args)
+    run_node_main(TeleopJoyNode, args)

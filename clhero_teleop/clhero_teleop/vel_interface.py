@@ -23,9 +23,10 @@ from typing import Any, Optional
 from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.node import Node
 
-from clhero_gait_controller import ros_common as rc
+from clhero_core.robot_geometry import DEFAULT_LEG_SHAPE, LEG_SHAPES
+from clhero_core.ros.parameters import parameter_declarer
+from clhero_core.ros.spinning import run_node_main
 from clhero_gait_controller.commander import GaitCommander
-from clhero_gait_controller.robot_geometry import DEFAULT_LEG_SHAPE, LEG_SHAPES
 
 from .velocity_mapping import IDLE_PATTERN, GaitCalibration, GaitPlan, MappingSettings, plan
 
@@ -50,7 +51,7 @@ def args_changed(old: dict[str, Any], new: dict[str, Any]) -> bool:
 class VelInterfaceNode(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("clhero_vel_interface", **node_kwargs)
-        declare = rc.parameter_declarer(self, read_only=True)
+        declare = parameter_declarer(self, read_only=True)
         stamped = declare("stamped", False, "Subscribe geometry_msgs/TwistStamped instead of Twist")
         self.timeout_s = declare("command_timeout_s", 0.5, "Silence on cmd_vel that stops the walk [s]", 0.05, 10.0)
         rate = declare("control_rate_hz", 10.0, "How often commands are turned into orders [Hz]", 1.0, 100.0)
@@ -144,7 +145,7 @@ class VelInterfaceNode(Node):
 
 
 def main(args: Optional[list[str]] = None) -> None:
-    rc.run_node_main(VelInterfaceNode, args)
+    run_node_main(VelInterfaceNode, args)
 
 
 def limits_main(args: Optional[list[str]] = None) -> None:

@@ -29,9 +29,9 @@ import math
 from dataclasses import dataclass, field
 from typing import Optional
 
+from clhero_core.leg_geometry import geometric_half_step
+from clhero_core.robot_geometry import LEG_SHAPES, CLegShape
 from clhero_gait_controller.gait_math import MAX_STEERING
-from clhero_gait_controller.leg_geometry import geometric_half_step
-from clhero_gait_controller.robot_geometry import LEG_SHAPES, CLegShape
 
 WALK_PATTERN = "alternating_tripod"
 TURN_PATTERN = "turn"

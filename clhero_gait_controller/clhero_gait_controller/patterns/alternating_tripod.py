@@ -13,9 +13,9 @@ stand where the old sense put them); a change of steering at the next phase.
 
 from __future__ import annotations
 
+from clhero_core.robot_geometry import TRIPOD_1, TRIPOD_2
+
 from ..clhero_robot import ClheroRobot
-from ..pattern_host import pattern_main
-from ..robot_geometry import TRIPOD_1, TRIPOD_2
 from .common import move_and_wait
 from .tripod import WALKING_ARGS, WALKING_CONSTRAINTS, attach_tripod_gait, leg_senses, tripod_phases
 
@@ -38,11 +38,3 @@ def build(**robot_kwargs) -> ClheroRobot:
     attach_tripod_gait(robot, position_legs, first_aerial=TRIPOD_1)
     robot.buffer_commands(True)
     return robot
-
-
-def main(args: list[str] | None = None) -> None:
-    pattern_main(build, args)
-
-
-if __name__ == "__main__":
-    main()

@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import math
 
+from clhero_core.robot_geometry import ALL_LEGS
+
 from ..clhero_robot import ClheroRobot
-from ..pattern_host import pattern_main
 from ..pattern_args import ArgSpec
-from ..robot_geometry import ALL_LEGS
 
 PATTERN_NAME = "check_mode"
 FORWARD_TARGET = math.radians(90.0)
@@ -48,11 +48,3 @@ def build(**robot_kwargs) -> ClheroRobot:
     robot.attach_state(2, state_2)
     robot.buffer_commands(True)
     return robot
-
-
-def main(args: list[str] | None = None) -> None:
-    pattern_main(build, args)
-
-
-if __name__ == "__main__":
-    main()

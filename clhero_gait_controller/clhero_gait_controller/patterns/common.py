@@ -9,7 +9,8 @@ from __future__ import annotations
 import math
 from typing import Callable, Mapping, Optional
 
-from .. import ros_common as rc
+from clhero_core.ros.parameters import declare_parameter
+
 from ..clhero_robot import ClheroRobot
 from ..gait_math import stand_up_moves
 
@@ -22,7 +23,7 @@ SETTLING_TOLERANCE_DEG = 2.0
 
 def declare_in_position_tolerance(robot: ClheroRobot, default_deg: float) -> float:
     """The `in_position_tolerance` parameter [rad]: how close a leg must be to its target."""
-    return rc.declare_parameter(robot.node, "in_position_tolerance", math.radians(default_deg),
+    return declare_parameter(robot.node, "in_position_tolerance", math.radians(default_deg),
                                 "A leg this close to its target counts as arrived [rad]", 1e-4, 1.0)
 
 

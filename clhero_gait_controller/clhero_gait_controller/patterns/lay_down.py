@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import math
 
+from clhero_core.robot_geometry import ALL_LEGS
+
 from ..clhero_robot import ClheroRobot
-from ..pattern_host import pattern_main
 from ..pattern_args import ArgSpec
-from ..robot_geometry import ALL_LEGS
 from .common import SETTLING_TOLERANCE_DEG, declare_in_position_tolerance, move_and_wait
 
 PATTERN_NAME = "lay_down"
@@ -34,11 +34,3 @@ def build(**robot_kwargs) -> ClheroRobot:
     robot.attach_state(1, state_1, initial=True)
     robot.buffer_commands(True)
     return robot
-
-
-def main(args: list[str] | None = None) -> None:
-    pattern_main(build, args)
-
-
-if __name__ == "__main__":
-    main()

@@ -22,13 +22,12 @@ import math
 import time
 from typing import Optional
 
+from clhero_core.robot_geometry import ALL_LEGS, LEG_TORQUE_PER_AMPERE, THESIS_MAX_TAKE_OFF_RAD
+from clhero_core.ros.topics import OFFSET_SETTING
 from clhero_msgs.msg import OffsetSetting
 
-from .. import ros_common as rc
 from ..clhero_robot import ClheroRobot
 from ..pattern_args import ArgSpec
-from ..pattern_host import pattern_main
-from ..robot_geometry import ALL_LEGS, LEG_TORQUE_PER_AMPERE, THESIS_MAX_TAKE_OFF_RAD
 from .common import SETTLING_TOLERANCE_DEG, STATE_RATE_HZ, declare_in_position_tolerance, move_and_wait
 
 PATTERN_NAME = "offset_setting"
@@ -68,7 +67,7 @@ def motor_currents(robot: ClheroRobot) -> tuple[float, ...]:
 def build(**robot_kwargs) -> ClheroRobot:
     robot = ClheroRobot(PATTERN_NAME, args=ARGS, **robot_kwargs)
     tolerance = declare_in_position_tolerance(robot, SETTLING_TOLERANCE_DEG)
-    publisher = robot.node.create_publisher(OffsetSetting, rc.OFFSET_SETTING, 10)
+    publisher = robot.node.create_publisher(OffsetSetting, OFFSET_SETTING, 10)
 
     def approach(robot: ClheroRobot, velocity_arg: str, threshold_arg: str, next_state: int) -> None:
         velocity, threshold = -robot.arg(velocity_arg), robot.arg(threshold_arg)
@@ -119,11 +118,3 @@ def build(**robot_kwargs) -> ClheroRobot:
     robot.attach_state(FAILED, failed)
     robot.buffer_commands(True)
     return robot
-
-
-def main(args: list[str] | None = None) -> None:
-    pattern_main(build, args)
-
-
-if __name__ == "__main__":
-    main()

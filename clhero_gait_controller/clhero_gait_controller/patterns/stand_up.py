@@ -7,7 +7,6 @@ chassis up. Legs short of 160 deg turn back to 0 the shorter way at 0.8 of the s
 from __future__ import annotations
 
 from ..clhero_robot import ClheroRobot
-from ..pattern_host import pattern_main
 from ..pattern_args import ArgSpec
 from .common import SETTLING_TOLERANCE_DEG, declare_in_position_tolerance, stand_up_state
 
@@ -23,11 +22,3 @@ def build(**robot_kwargs) -> ClheroRobot:
     robot.attach_state(1, stand_up_state(tolerance, "velocity", next_state=None), initial=True)
     robot.buffer_commands(True)
     return robot
-
-
-def main(args: list[str] | None = None) -> None:
-    pattern_main(build, args)
-
-
-if __name__ == "__main__":
-    main()

@@ -22,12 +22,12 @@ The args are re-read at every state entry.
 
 from __future__ import annotations
 
-from ..angles import TWO_PI
+from clhero_core.angles import TWO_PI
+from clhero_core.robot_geometry import FRONT_PAIR, MAX_LEG_VELOCITY, MIDDLE_PAIR, REAR_PAIR
+
 from ..clhero_robot import ClheroRobot
 from ..gait_math import MAX_GROUND_ANGLE, TripodPhases
 from ..pattern_args import ArgConstraint, ArgSpec
-from ..pattern_host import pattern_main
-from ..robot_geometry import FRONT_PAIR, MAX_LEG_VELOCITY, MIDDLE_PAIR, REAR_PAIR
 from .common import declare_in_position_tolerance, move_and_wait, stand_up_state
 from .tripod import IN_POSITION_TOLERANCE_DEG
 
@@ -117,11 +117,3 @@ def build(**robot_kwargs) -> ClheroRobot:
         robot.attach_state(FIRST_PHASE_STATE + swinging, phase(swinging))
     robot.buffer_commands(True)
     return robot
-
-
-def main(args: list[str] | None = None) -> None:
-    pattern_main(build, args)
-
-
-if __name__ == "__main__":
-    main()

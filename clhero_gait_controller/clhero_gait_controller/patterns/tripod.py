@@ -6,11 +6,12 @@ from __future__ import annotations
 
 from typing import Callable, Optional, Sequence
 
+from clhero_core.robot_geometry import MAX_LEG_VELOCITY, TRIPOD_1, TRIPOD_2
+
 from ..clhero_robot import ClheroRobot
 from ..gait_math import (AIR_VELOCITY_EXPRESSION, MAX_GROUND_ANGLE, MAX_STEERING, STEERED_AIR_VELOCITY_EXPRESSION,
-                         WIDE_SIDE_SWEEP_EXPRESSION, TripodPhases, turning_senses, walking_senses)
+    WIDE_SIDE_SWEEP_EXPRESSION, TripodPhases, turning_senses, walking_senses)
 from ..pattern_args import ArgConstraint, ArgSpec
-from ..robot_geometry import MAX_LEG_VELOCITY, TRIPOD_1, TRIPOD_2
 from .common import declare_in_position_tolerance, move_and_wait, stand_up_state
 
 #: How close every leg must be to its target before the next phase [deg] (a closed-loop gait

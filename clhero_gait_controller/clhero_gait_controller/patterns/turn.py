@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import math
 
+from clhero_core.robot_geometry import TRIPOD_2
+
 from ..clhero_robot import ClheroRobot
 from ..pattern_args import ArgSpec
-from ..pattern_host import pattern_main
-from ..robot_geometry import TRIPOD_2
 from .common import move_and_wait
 from .tripod import TRIPOD_ARGS, TRIPOD_CONSTRAINTS, attach_tripod_gait
 
@@ -36,11 +36,3 @@ def build(**robot_kwargs) -> ClheroRobot:
     attach_tripod_gait(robot, position_legs, first_aerial=TRIPOD_2, direction_arg="direction")
     robot.buffer_commands(True)
     return robot
-
-
-def main(args: list[str] | None = None) -> None:
-    pattern_main(build, args)
-
-
-if __name__ == "__main__":
-    main()

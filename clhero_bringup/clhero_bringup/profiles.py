@@ -199,7 +199,7 @@ def process_command(spec: ProcessSpec, profile: Profile) -> list[str]:
 
 def profile_names() -> list[str]:
     """The profiles this package ships (config/bringup_<name>.yaml in its share folder)."""
-    config = share_file("clhero_gait_controller/package.xml").parent / "config"
+    config = share_file("clhero_bringup/package.xml").parent / "config"
     return sorted(path.stem.removeprefix("bringup_") for path in config.glob("bringup_*.yaml"))
 
 
@@ -211,7 +211,7 @@ def load_profile(name_or_path: str) -> Profile:
         if name_or_path not in names:
             raise ProfileError(f"there is no profile named {name_or_path!r}; profiles: {', '.join(names) or 'none'}"
                                " (or give the path of a YAML file)")
-        path = share_file(f"clhero_gait_controller/config/bringup_{name_or_path}.yaml")
+        path = share_file(f"clhero_bringup/config/bringup_{name_or_path}.yaml")
     try:
         data = yaml.safe_load(path.read_text())
     except (OSError, yaml.YAMLError) as error:
@@ -256,7 +256,7 @@ class Bringup:
             process.stop(timeout=max(0.1, deadline - time.monotonic()))
 
     def dump_stacks(self, name: str, lines: int = 60) -> str:
-        """Have a child write every thread's stack to its log (SIGUSR1, ros_common.init_for_executable)
+        """Have a child write every thread's stack to its log (SIGUSR1, clhero_core.ros.spinning.init_for_executable)
         and return the log's last lines: what a stalled node was doing."""
         process = self.processes.get(name)
         if process is None or not process.alive():

@@ -1,18 +1,11 @@
-"""The emulated drives as ROS nodes: `epos_emulator` (motor model) and `hil_simulation` (MuJoCo).
+"""The emulated drives as a ROS node, `epos_emulator`: six emulated EPOS drives
+(epos_emulator.EposEmulator; the robot's MCD EPOS 60 W, or the EPOS2 by `drive_type`) on a
+python-can bus, moved by the plain motor model: the hardware interface's test peer without MuJoCo.
 
-epos_emulator (node `epos_emulator`): six emulated EPOS drives (epos_emulator.EposEmulator; the
-robot's MCD EPOS 60 W, or the EPOS2 by `drive_type`) on a python-can bus, moved by the plain
-motor model: the hardware interface's test peer without MuJoCo.
-
-hil_simulation (node `sim_control_interface`): the MuJoCo simulation of sim_control_interface
-whose drives are commanded over CAN by the emulated EPOS drives instead of by `legs_command`
-(hardware in the loop): ground truth, IMU, joint states, /clock and the simulation services stay
-as in the `sim` profile; its legs_state is not published (hw_control_interface publishes it,
-from the CAN frames).
-
-Both inject faults by parameter at start (`silent_legs`, `weak_legs` + `weak_factor`,
+Faults are injected by parameter at start (`silent_legs`, `weak_legs` + `weak_factor`,
 `lost_frame_share`) and by the service `~/inject_fault` (clhero_msgs/InjectDriveFault: a fault,
-a silent drive, a weak motor, lost frames, a reboot).
+a silent drive, a weak motor, lost frames, a reboot). The hardware-in-the-loop simulation
+(clhero_sim_control.hil_simulation) puts the same drives in front of MuJoCo.
 """
 
 from __future__ import annotations
@@ -21,12 +14,10 @@ from typing import Any, Optional
 
 from rclpy.node import Node
 
-from clhero_gait_controller import ros_common as rc
-from clhero_gait_controller.robot_geometry import LEG_IDS, NUMBER_OF_LEGS
+from clhero_core.robot_geometry import LEG_IDS, NUMBER_OF_LEGS
+from clhero_core.ros.parameters import declare_parameter, parameter_declarer
+from clhero_core.ros.spinning import run_node_main
 from clhero_msgs.srv import InjectDriveFault
-from clhero_sim_control.actuator_control import Drive
-from clhero_sim_control.sim_control_interface import SimControlInterfaceNode
-from clhero_sim_control.simulation import RobotSimulation
 
 from .can_bus import BusSettings, open_network
 from .drive_commands import DriveWiring
@@ -36,12 +27,10 @@ from .hw_control_interface import declare_bus_and_wiring
 
 #: Period of the motor model's integration and of the drives' timers [s].
 MOTOR_MODEL_PERIOD_S = 0.001
-#: Period of the drives' bus timers beside the simulation [s].
-BUS_TIMER_PERIOD_S = 0.005
 
 
 def declare_emulator_parameters(node: Node) -> tuple[BusSettings, DriveWiring, EmulatorSettings, DriveProfile]:
-    declare = rc.parameter_declarer(node)
+    declare = parameter_declarer(node)
 
     bus, wiring = declare_bus_and_wiring(node, "socketcand")
     settings = EmulatorSettings(
@@ -58,12 +47,12 @@ def declare_emulator_parameters(node: Node) -> tuple[BusSettings, DriveWiring, E
 
 def attach_fault_injection(node: Node, emulator: EposEmulator) -> None:
     """Faults by parameter (at start) and by the ~/inject_fault service."""
-    silent = rc.declare_parameter(node, "silent_legs", [0], "Legs whose drive is off the bus (0 = none)",
+    silent = declare_parameter(node, "silent_legs", [0], "Legs whose drive is off the bus (0 = none)",
                                   read_only=True)
-    weak = rc.declare_parameter(node, "weak_legs", [0], "Legs whose motor is weak (0 = none)", read_only=True)
-    weak_factor = rc.declare_parameter(node, "weak_factor", 0.2, "Torque limit scale of a weak motor", 0.0, 1.0,
+    weak = declare_parameter(node, "weak_legs", [0], "Legs whose motor is weak (0 = none)", read_only=True)
+    weak_factor = declare_parameter(node, "weak_factor", 0.2, "Torque limit scale of a weak motor", 0.0, 1.0,
                                        read_only=True)
-    lost = rc.declare_parameter(node, "lost_frame_share", 0.0, "Share of every drive's frames lost", 0.0, 1.0,
+    lost = declare_parameter(node, "lost_frame_share", 0.0, "Share of every drive's frames lost", 0.0, 1.0,
                                 read_only=True)
     for leg in LEG_IDS:
         drive = emulator.drive_of_leg(leg)
@@ -114,7 +103,7 @@ class EposEmulatorNode(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("epos_emulator", **node_kwargs)
         bus, wiring, settings, profile = declare_emulator_parameters(self)
-        initial = rc.declare_parameter(self, "initial_positions", [0.0] * NUMBER_OF_LEGS,
+        initial = declare_parameter(self, "initial_positions", [0.0] * NUMBER_OF_LEGS,
                                        "Leg angles at start-up [rad], index = leg - 1", read_only=True)
         self.model = MotorModel(initial_angles=list(initial))
         self.network = open_network(bus)
@@ -129,46 +118,5 @@ class EposEmulatorNode(Node):
         super().destroy_node()
 
 
-class SimulationBackend:
-    """The MuJoCo simulation as the emulated drives' motion (index = leg - 1)."""
-
-    def __init__(self, simulation: RobotSimulation) -> None:
-        self.simulation = simulation
-
-    def drive(self, index: int) -> Drive:
-        return self.simulation.drives.drives[index]
-
-    def joint_state(self, index: int) -> tuple[float, float, float]:
-        return self.simulation.leg_joint_state(index)
-
-
-class HilSimulationNode(SimControlInterfaceNode):
-    """The MuJoCo simulation with its drives behind emulated EPOS drives on a CAN bus."""
-
-    def __init__(self, **node_kwargs: Any) -> None:
-        super().__init__(actuator_interface=False, **node_kwargs)
-        bus, wiring, settings, profile = declare_emulator_parameters(self)
-        self.network = open_network(bus)
-        self.emulator = EposEmulator(self.network, SimulationBackend(self.simulation), wiring, settings,
-                                     profile=profile)
-        attach_fault_injection(self, self.emulator)
-        self.emulator.start_ticker(BUS_TIMER_PERIOD_S)
-        self.get_logger().info(f"{NUMBER_OF_LEGS} emulated {profile.product_name} on {bus.describe()} (MuJoCo)")
-
-    def _apply_latest_command(self) -> None:
-        emulator: Optional[EposEmulator] = getattr(self, "emulator", None)
-        if emulator is not None:  # the simulation thread runs before the constructor ends
-            emulator.tick()
-
-    def destroy_node(self) -> None:
-        super().destroy_node()
-        self.emulator.stop()
-        self.network.disconnect()
-
-
-def emulator_main(args: Optional[list[str]] = None) -> None:
-    rc.run_node_main(EposEmulatorNode, args)
-
-
-def hil_main(args: Optional[list[str]] = None) -> None:
-    rc.run_node_main(HilSimulationNode, args)
+def main(args: Optional[list[str]] = None) -> None:
+    run_node_main(EposEmulatorNode, args)

@@ -10,7 +10,7 @@ processes:
     package: clhero_hw_control
     executable: can_hub
   - name: sim_control_interface
-    package: clhero_hw_control
+    package: clhero_sim_control
     executable: hil_simulation
     parameter_files: [clhero_sim_control/config/sim_control.yaml, clhero_hw_control/config/epos_emulator.yaml]
     parameters:

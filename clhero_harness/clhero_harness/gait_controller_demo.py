@@ -14,15 +14,15 @@ from typing import Optional
 
 import rclpy
 
-from clhero_msgs.msg import LegState
-
-from clhero_gait_controller import ros_common as rc
+from clhero_core.ros.qos import STATE_QOS
+from clhero_core.ros.spinning import SpinThread
+from clhero_core.ros.topics import LEGS_STATE
 from clhero_gait_controller.command_interface import CommandInterfaceNode
 from clhero_gait_controller.commander import GaitCommander, OrderResult
 from clhero_gait_controller.gait_pattern_interface import GaitPatternInterfaceNode
 from clhero_gait_controller.patterns import check_mode
-
-from .ideal_actuator_interface import IdealActuatorInterfaceNode
+from clhero_msgs.msg import LegState
+from clhero_sim_control.ideal_actuator_interface import IdealActuatorInterfaceNode
 
 
 class LegWatcher:
@@ -30,7 +30,7 @@ class LegWatcher:
 
     def __init__(self, node: rclpy.node.Node) -> None:
         self.latest: Optional[LegState] = None
-        node.create_subscription(LegState, rc.LEGS_STATE, self._on_state, rc.STATE_QOS)
+        node.create_subscription(LegState, LEGS_STATE, self._on_state, STATE_QOS)
 
     def _on_state(self, message: LegState) -> None:
         self.latest = message
@@ -57,7 +57,7 @@ def main(args: Optional[list[str]] = None) -> None:
     robot.start()
     # The gait pattern interface waits for the command interface inside its service callback:
     # it gets an executor (thread) of its own.
-    spinners = [rc.SpinThread(group) for group in ([manager], chain)]
+    spinners = [SpinThread(group) for group in ([manager], chain)]
     commander = GaitCommander("demo_commander")
 
     def show(label: str, result: OrderResult) -> None:

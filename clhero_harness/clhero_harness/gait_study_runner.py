@@ -26,12 +26,12 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Optional, Sequence
 
-from clhero_gait_controller.atomic_files import write_figure_atomically, write_json_atomically
+from clhero_core.atomic_files import write_figure_atomically, write_json_atomically
+from clhero_core.robot_geometry import LEG_SHAPES, NUMBER_OF_LEGS
 from clhero_gait_controller.response_codes import ControlAnswer
-from clhero_gait_controller.robot_geometry import LEG_SHAPES, NUMBER_OF_LEGS
 
 from .gait_study import (EXCEEDS_MOTOR, FALLS, OUTCOMES, TOO_SLOW, WALKS, Judgement, StudyTable, WalkMeasures,
-                         grid_key, measure_walk, refused_run, table_5_11_comparison, thesis_trends)
+    grid_key, measure_walk, refused_run, table_5_11_comparison, thesis_trends)
 from .parallel_stacks import enter_job_domain, run_jobs, split
 
 PATTERN = "alternating_tripod"
@@ -71,7 +71,7 @@ class StudySettings:
 
 def robot_mass_kg(leg_shape: str) -> float:
     """The whole model's mass [kg] (chassis, hubs, legs), for the cost of transport."""
-    from .robot_model import RobotModelParameters, load_model
+    from clhero_sim_control.robot_model import RobotModelParameters, load_model
 
     return float(load_model(RobotModelParameters(leg_shape=leg_shape)).body_mass.sum())
 

@@ -37,10 +37,9 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
-from clhero_gait_controller.angles import TWO_PI, signed_difference
-from clhero_gait_controller.leg_commands import LegCommandSet
-from clhero_gait_controller.robot_geometry import (
-    CONTINUOUS_LEG_TORQUE_NM, MAX_LEG_VELOCITY, NUMBER_OF_LEGS, PEAK_LEG_TORQUE_NM)
+from .angles import TWO_PI, signed_difference
+from .leg_commands import LegCommandSet
+from .robot_geometry import CONTINUOUS_LEG_TORQUE_NM, MAX_LEG_VELOCITY, NUMBER_OF_LEGS, PEAK_LEG_TORQUE_NM
 
 
 @dataclass(frozen=True)

@@ -29,16 +29,18 @@ from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from std_srvs.srv import SetBool, Trigger
 
-from clhero_gait_controller import ros_common as rc
-from clhero_gait_controller.angles import all_near, signed_difference
-from clhero_gait_controller.bringup import Bringup, load_profile
+from clhero_bringup.profiles import Bringup, load_profile
+from clhero_core.angles import all_near, signed_difference, yaw_from_quaternion
+from clhero_core.ros.messages import has_six_legs, stamp_seconds
+from clhero_core.ros.qos import COMMAND_QOS, ORDER_QOS, STATE_QOS
+from clhero_core.ros.services import call_blocking
+from clhero_core.ros.spinning import THREAD_JOIN_TIMEOUT_S, SpinThread
+from clhero_core.ros.topics import LEGS_COMMAND, LEGS_STATE, LEGS_STATE_COM, PATTERN_STATE
 from clhero_gait_controller.commander import GaitCommander
-from clhero_odom.accuracy import TrajectoryError, trajectory_error
 from clhero_msgs.msg import LegCommand, LegState, PatternState, SimulationStatus
 from clhero_msgs.srv import ResetOdometry, SetRobotPose, StepSimulation
-
-from .sim_control_interface import GROUND_TRUTH_TOPIC
-from clhero_gait_controller.angles import yaw_from_quaternion
+from clhero_odom.accuracy import TrajectoryError, trajectory_error
+from clhero_sim_control.sim_control_interface import GROUND_TRUTH_TOPIC
 
 SIM_NODE = "sim_control_interface"
 ODOMETRY_NODE = "legs_odometry"
@@ -178,7 +180,7 @@ def pose_from_odometry(message: Odometry) -> PoseSample:
     position, q = message.pose.pose.position, message.pose.pose.orientation
     roll = math.atan2(2.0 * (q.w * q.x + q.y * q.z), 1.0 - 2.0 * (q.x * q.x + q.y * q.y))
     pitch = math.asin(max(-1.0, min(1.0, 2.0 * (q.w * q.y - q.z * q.x))))
-    return PoseSample(rc.stamp_seconds(message.header.stamp), position.x, position.y, position.z, roll, pitch,
+    return PoseSample(stamp_seconds(message.header.stamp), position.x, position.y, position.z, roll, pitch,
                       yaw_from_quaternion(q.w, q.x, q.y, q.z))
 
 
@@ -213,7 +215,7 @@ class RepeatingPublisher:
 
     def close(self) -> None:
         self._running = False
-        self._thread.join(timeout=rc.THREAD_JOIN_TIMEOUT_S)
+        self._thread.join(timeout=THREAD_JOIN_TIMEOUT_S)
         self.node.destroy_node()
 
 
@@ -261,15 +263,15 @@ class SimObserver:
             node.create_subscription(Odometry, GROUND_TRUTH_TOPIC, self._on_pose, 50)
         self._record_poses = record_poses
         if record_legs:  # legs_state and legs_command (the busiest topics)
-            node.create_subscription(LegState, rc.LEGS_STATE, self._on_legs, rc.STATE_QOS)
-            node.create_subscription(LegCommand, rc.LEGS_COMMAND, self._on_command, rc.COMMAND_QOS)
-        node.create_subscription(PatternState, rc.PATTERN_STATE, self._on_pattern_state, rc.ORDER_QOS)
+            node.create_subscription(LegState, LEGS_STATE, self._on_legs, STATE_QOS)
+            node.create_subscription(LegCommand, LEGS_COMMAND, self._on_command, COMMAND_QOS)
+        node.create_subscription(PatternState, PATTERN_STATE, self._on_pattern_state, ORDER_QOS)
         #: Leg odometry estimates by topic (legs_odom and the compared methods' legs_odom/<method>).
         self.odometry: dict[str, list[PoseSample]] = {topic: [] for topic in odometry_topics}
         for topic in odometry_topics:
             node.create_subscription(Odometry, topic,
                                      lambda message, topic=topic: self._on_odometry(topic, message), 50)
-        self._relay_subscription = node.create_subscription(LegState, rc.LEGS_STATE_COM, self._on_relayed, 1,
+        self._relay_subscription = node.create_subscription(LegState, LEGS_STATE_COM, self._on_relayed, 1,
                                                             raw=True)
         node.create_subscription(SimulationStatus, f"/{SIM_NODE}/status", self._on_status, 10)
         self._pause = node.create_client(SetBool, f"/{SIM_NODE}/pause")
@@ -295,14 +297,14 @@ class SimObserver:
     def sim_time_of(self, stamp) -> Optional[float]:
         """A message stamp as sim time [s] (the simulation runs at ~1x when the stack is on wall
         time); None while no ground truth has come to relate the two clocks."""
-        seconds = rc.stamp_seconds(stamp)
+        seconds = stamp_seconds(stamp)
         if not self._wall_stamps:
             return seconds
         wall, sim = self._clock_pair
         return None if wall == 0.0 else sim + (seconds - wall)
 
     def _on_legs(self, message: LegState) -> None:
-        if not rc.has_six_legs(message):
+        if not has_six_legs(message):
             return
         when = self.sim_time_of(message.header.stamp)
         if when is None:
@@ -387,14 +389,14 @@ class SimObserver:
         returns what the simulation was doing, for the error should the second go unanswered too)."""
         if not client.wait_for_service(timeout_sec=SERVICE_TIMEOUT_S):
             raise TimeoutError(f"{client.srv_name} is not available")
-        response = rc.call_blocking(client, request, SERVICE_TIMEOUT_S)
+        response = call_blocking(client, request, SERVICE_TIMEOUT_S)
         if response is not None:
             return response
         state = self.on_unanswered()
         if idempotent:
             self.node.get_logger().warning(f"{client.srv_name} did not answer within {SERVICE_TIMEOUT_S:g} s: "
                                            "asking once more")
-            response = rc.call_blocking(client, request, SERVICE_TIMEOUT_S)
+            response = call_blocking(client, request, SERVICE_TIMEOUT_S)
             if response is not None:
                 return response
         raise TimeoutError(f"{client.srv_name} did not answer" + (f"; {state}" if state else ""))
@@ -437,7 +439,7 @@ class SimulatedRobot:
         self.odometry_topics = list(odometry_topics)
         self.observer: Optional[SimObserver] = None
         self.orders: Optional[GaitCommander] = None
-        self._spinner: Optional[rc.SpinThread] = None
+        self._spinner: Optional[SpinThread] = None
         self._owned_context: Optional[rclpy.context.Context] = None
         self.ready_after_s: Optional[float] = None
 
@@ -462,7 +464,7 @@ class SimulatedRobot:
                                         wall_stamps=not self.bringup.profile.use_sim_time,
                                         odometry_topics=self.odometry_topics)
             self.observer.on_unanswered = lambda: self.bringup.dump_stacks(SIM_NODE)
-            self._spinner = rc.SpinThread([self.observer.node], name="sim_observer")
+            self._spinner = SpinThread([self.observer.node], name="sim_observer")
             self.orders = GaitCommander("sim_session_commander", context=self.context)
             if not self.orders.wait_for_patterns(self.patterns, timeout=timeout):
                 dead = "; ".join(self.bringup.describe_death(spec, code) for spec, code in self.bringup.dead())
@@ -470,7 +472,7 @@ class SimulatedRobot:
                                    + (f" ({dead})" if dead else ""))
             # Ready = registered, and the leg states flow through the command interface.
             if not self.wait_until(lambda: self.observer.relayed_states > 0, timeout):
-                raise RuntimeError(f"no {rc.LEGS_STATE_COM} within {timeout:g} s of the patterns registering")
+                raise RuntimeError(f"no {LEGS_STATE_COM} within {timeout:g} s of the patterns registering")
         except BaseException:
             self.close()
             raise

@@ -22,10 +22,10 @@ from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Iterable, Optional, Sequence
 
-from clhero_gait_controller.atomic_files import write_text_atomically
+from clhero_core.atomic_files import write_text_atomically
+from clhero_core.leg_geometry import cycloid_half_step
+from clhero_core.robot_geometry import MAX_LEG_VELOCITY, PEAK_LEG_TORQUE_NM
 from clhero_gait_controller.gait_math import TripodPhases
-from clhero_gait_controller.leg_geometry import cycloid_half_step
-from clhero_gait_controller.robot_geometry import MAX_LEG_VELOCITY, PEAK_LEG_TORQUE_NM
 
 if TYPE_CHECKING:  # the records of sim_session (which imports rclpy; this module does not)
     from .sim_session import LegSample, PoseSample

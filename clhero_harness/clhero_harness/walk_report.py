@@ -22,12 +22,12 @@ from typing import Optional
 
 import rclpy
 
-from clhero_gait_controller.atomic_files import write_figure_atomically, write_json_atomically
-from clhero_gait_controller.leg_geometry import cycloid_average_speed, cycloid_half_step, geometric_half_step
-from clhero_gait_controller.robot_geometry import LEG_SHAPES
+from clhero_core.atomic_files import write_figure_atomically, write_json_atomically
+from clhero_core.leg_geometry import cycloid_average_speed, cycloid_half_step, geometric_half_step
+from clhero_core.robot_geometry import LEG_SHAPES
+from clhero_sim_control.terrain import FlatWorld, World, parse_world, world_spec
 
 from .sim_session import PoseSample, SimulatedRobot, WalkResult, unwrap_yaw_change
-from .terrain import FlatWorld, World, parse_world, world_spec
 
 CYCLES = 10
 TURN_ANGLE_RAD = math.radians(90.0)

@@ -1,10 +1,10 @@
-"""ros2 launch clhero_gait_controller hardware.launch.py
+"""ros2 launch clhero_bringup hardware.launch.py
 
 Starts the processes of the bring-up profile "hardware" (config/bringup_hardware.yaml), exactly what
-`ros2 run clhero_gait_controller clhero_bringup hardware` starts.
+`ros2 run clhero_bringup clhero_bringup hardware` starts.
 """
 
-from clhero_gait_controller.bringup import launch_description
+from clhero_bringup.profiles import launch_description
 
 
 def generate_launch_description():

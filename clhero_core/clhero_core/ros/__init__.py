@@ -1,0 +1,1 @@
+"""The small ROS helpers every clhero node shell uses, one concept a module."""

@@ -1,0 +1,19 @@
+"""The QoS profiles of the clhero topics: which stream may lose what, and how deep each queue is."""
+
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+#: Leg commands and orders: reliable, a short queue (never replay a backlog of stale commands).
+COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+#: Leg state streams: reliable (lost nothing up to 2-5 kHz here), the newest sample matters.
+STATE_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+#: The command interface's legs_state input: deep enough to hold 100 ms of 200 Hz states, so that a
+#: relay that falls behind for a moment (a simulation running ahead, held back only at 50 ms of
+#: lag) thins a backlog on its stamps instead of losing relay slots to a full queue.
+RELAY_INPUT_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+#: Status topics: latched, a late subscriber gets the last value.
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+#: Orders to patterns: reliable and deep enough for bursts of orders.
+ORDER_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)

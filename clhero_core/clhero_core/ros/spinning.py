@@ -1,0 +1,114 @@
+"""Executors, clocks and the life of a node executable: one executor per process, short callbacks
+(docs/design-notes.md §5), Ctrl-C and SIGTERM ending a node cleanly."""
+
+from __future__ import annotations
+
+import faulthandler
+import signal
+import threading
+from typing import Any, Callable, Optional, Sequence
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+#: How long an executor waits per spin_once (the EventsExecutor must spin with a finite timeout).
+SPIN_TIMEOUT_S = 0.1
+
+
+#: How long a shutdown waits for a spinning thread to end [s].
+THREAD_JOIN_TIMEOUT_S = 2.0
+
+
+def steady_clock() -> Clock:
+    """A monotonic wall clock for timers that must run whatever the node clock does (watchdogs)."""
+    return Clock(clock_type=ClockType.STEADY_TIME)
+
+
+def actuator_clock(node: Node) -> Clock:
+    """The clock an actuator interface judges command silence by: the node clock on sim time
+    (the simulation's own time, so a paused simulation trips nothing), else the steady clock.
+
+    The command interface's keep-alive ticks on the same clock, so that its re-sends are as
+    frequent for the actuator's watchdog at any real-time factor."""
+    if node.get_parameter("use_sim_time").value:
+        return node.get_clock()
+    return steady_clock()
+
+
+def make_executor(context: Optional[rclpy.context.Context] = None):
+    """One executor per process: the EventsExecutor where this rclpy has it (docs/design-notes.md §5)."""
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:  # pragma: no cover - older rclpy
+        return SingleThreadedExecutor(context=context)
+    return EventsExecutor(context=context)
+
+
+def spin_nodes(nodes: Sequence[Node], keep_running: Callable[[], bool] = lambda: True,
+               executor: Any = None) -> None:
+    """Spin nodes in one executor until shutdown (Ctrl-C, SIGTERM) or keep_running() is False."""
+    context = nodes[0].context
+    executor = executor or make_executor(context)
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        while context.ok() and keep_running():
+            try:
+                executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+            except (KeyboardInterrupt, ExternalShutdownException):
+                raise
+            except Exception as error:  # a faulty callback must not take the node down
+                if not context.ok():
+                    break  # shutting down: a callback caught mid-publish by the shutdown is no fault
+                nodes[0].get_logger().error(f"callback raised {type(error).__name__}: {error}")
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for node in nodes:
+            executor.remove_node(node)
+
+
+class SpinThread:
+    """Spins nodes (spin_nodes) in a thread of their own until stop()."""
+
+    def __init__(self, nodes: Sequence[Node], executor: Any = None, name: str = "spin") -> None:
+        self._running = threading.Event()
+        self._running.set()
+        self._thread = threading.Thread(target=spin_nodes, args=(list(nodes), self._running.is_set, executor),
+                                        name=name, daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._running.clear()
+        self._thread.join(timeout=THREAD_JOIN_TIMEOUT_S)
+
+
+def init_for_executable(args: Optional[list[str]] = None) -> None:
+    """rclpy.init for a node executable, with Ctrl-C / SIGTERM ending it cleanly.
+
+    rclpy's own handler shuts the context down (the spin loops end) and then chains to Python's
+    handler; the default one would raise KeyboardInterrupt wherever the main thread is, which
+    inside a C++ callback (a service response being taken) aborts the process. Ours does nothing.
+    SIGUSR1 dumps the stack of every thread to stderr (diagnosing a stalled node).
+    """
+    signal.signal(signal.SIGINT, lambda *_: None)
+    faulthandler.register(signal.SIGUSR1, all_threads=True)  # `kill -USR1 <pid>`: every thread's stack
+    rclpy.init(args=args)
+
+
+def run_node_main(node_factory: Callable[[], Node], args: Optional[list[str]] = None) -> None:
+    """The main() of a single-node executable."""
+    init_for_executable(args)
+    node = None
+    try:
+        node = node_factory()
+        spin_nodes([node])
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()

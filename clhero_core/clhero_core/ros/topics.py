@@ -1,0 +1,17 @@
+"""Topic and service names of the clhero chain (relative, so that a namespace applies to the whole chain)."""
+
+from __future__ import annotations
+
+LEGS_COMMAND = "legs_command"
+LEGS_STATE = "legs_state"
+LEGS_STATE_COM = "legs_state_com"
+PATTERN_COMMAND = "pattern_command"
+PATTERN_STATE = "pattern_state"
+GAIT_MANAGER_STATUS = "gait_manager_status"
+EMERGENCY_STOP_ACTIVE = "emergency_stop_active"
+OFFSET_SETTING = "offset_setting"
+REGISTER_GAIT_PATTERN = "register_gait_pattern"
+GAIT_PATTERN_CONTROL = "gait_pattern_control"
+CHANGE_GAIT_PATTERN = "change_gait_pattern"
+LEG_COMMAND_REQUEST = "leg_command_request"
+EMERGENCY_STOP = "emergency_stop"

@@ -1,0 +1,1 @@
+"""Rigs around the simulated CLHeRo: SimulatedRobot, the walk report, the gait study."""
