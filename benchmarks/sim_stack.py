@@ -34,15 +34,16 @@ import rclpy
 
 from clhero_core.atomic_files import write_json_atomically
 from clhero_core.robot_geometry import ALL_LEGS
+from clhero_core.ros.qos import STATE_QOS
+from clhero_core.ros.spinning import SpinThread
+from clhero_core.ros.topics import LEGS_STATE_COM
 from clhero_gait_controller.clhero_robot import ClheroRobot
+from clhero_gait_controller.patterns.tripod import PHASE_STATES
 from clhero_harness.sim_session import PoseSample, SimulatedRobot
 from clhero_msgs.msg import LegState
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from gait_controller_chain import percentile, prepare_run  # noqa: E402
-from clhero_core.ros.qos import STATE_QOS
-from clhero_core.ros.spinning import SpinThread
-from clhero_core.ros.topics import LEGS_STATE_COM
 
 
 #: Length of the legs_state_com counting window [s of wall time].
@@ -75,7 +76,7 @@ def time_to_walking(log_dir: pathlib.Path) -> dict:
 def distance_per_half_step(robot: SimulatedRobot, start: PoseSample, end: PoseSample) -> float:
     """Along-heading distance between two poses over the half-steps walked between them (fractional:
     the elapsed sim time over the mean phase duration of the gait meanwhile)."""
-    phases = [entry.time for entry in robot.entries("alternating_tripod") if entry.state in (3, 4)
+    phases = [entry.time for entry in robot.entries("alternating_tripod") if entry.state in PHASE_STATES
               and start.time <= entry.time <= end.time]
     if len(phases) < 3:
         return math.nan
@@ -172,7 +173,7 @@ def command_latency(log_dir: pathlib.Path, samples: int, rate_hz: float) -> dict
                 if pattern.send_commands():
                     sends.append(started)
                     round_trips.append(1000.0 * (time.monotonic() - started))
-                else:  # refused or unanswered within command_timeout_s: counted, not timed
+                else:  # refused or unanswered within command_answer_timeout_s: counted, not timed
                     refused.append(started)
                     pattern.clear_commands()
 

@@ -8,6 +8,7 @@ from typing import Sequence
 
 import canopen
 
+from clhero_hw_control.can_bus import NOTIFIER_CYCLE_S
 from clhero_hw_control.drive_profiles import MCD_EPOS_60W, DriveProfile
 from clhero_hw_control.epos_emulator import EposEmulator, MotorModel
 
@@ -21,6 +22,7 @@ class EmulatedDrives:
                  profile: DriveProfile = MCD_EPOS_60W) -> None:
         self.channel = f"{name}_{next(_channels)}_{time.monotonic_ns()}"
         self.network = canopen.Network()
+        self.network.NOTIFIER_CYCLE = NOTIFIER_CYCLE_S  # a disconnect waits this long, not 1 s
         self.network.connect(interface="virtual", channel=self.channel, receive_own_messages=False)
         self.model = MotorModel(initial_angles=list(initial_angles))
         self.emulator = EposEmulator(self.network, self.model, profile=profile)

@@ -1,5 +1,6 @@
 """Hardware in the loop, separate processes: gait patterns -> command interface -> hw_control_interface
--> CAN hub (socketcand protocol on 127.0.0.1) -> emulated MCD EPOS -> MuJoCo."""
+-> CAN hub (socketcand protocol on 127.0.0.1) -> emulated MCD EPOS -> MuJoCo: homing and drive reboots.
+The walk, orders and stops on hil (and the hil walk against the sim walk) are in test_sim_end_to_end."""
 
 from __future__ import annotations
 
@@ -20,25 +21,6 @@ from clhero_harness.sim_session import SimulatedRobot
 from clhero_msgs.srv import InjectDriveFault
 
 pytestmark = pytest.mark.slow
-
-
-def test_the_tripod_walks_on_hil_as_far_per_half_step_as_on_sim(tmp_path):
-    cycles = 10
-    # the reference at 2x: as fast as possible the patterns can fall behind on a loaded machine,
-    # and late phase switches lengthen the step (the swinging tripod pushes on)
-    with SimulatedRobot(real_time_factor=2.0, log_dir=tmp_path / "sim") as robot:
-        robot.stand_up()
-        reference = robot.walk(cycles)
-    port = free_port()
-    overrides = hil_overrides(port, [f"hw_control_interface.offsets_file={tmp_path / 'offsets.json'}"])
-    with SimulatedRobot(real_time_factor=1.0, profile="hil", overrides=overrides, log_dir=tmp_path / "hil") as robot:
-        robot.stand_up()
-        walked = robot.walk(cycles)
-        status = robot.observer.status
-    per_half_step = walked.distance_m / (2 * cycles)
-    reference_per_half_step = reference.distance_m / (2 * cycles)
-    assert per_half_step == pytest.approx(reference_per_half_step, rel=0.05)
-    assert status is not None and status.commands_applied == 0  # its legs_command input is not used on hil
 
 
 def test_the_offset_mode_homes_legs_started_at_random_angles(tmp_path):

@@ -16,8 +16,9 @@ from emulated_drives import EmulatedDrives
 from clhero_core.angles import TWO_PI, signed_difference
 from clhero_core.leg_commands import LegCommandSet
 from clhero_hw_control import cia402
-from clhero_hw_control.can_bus import BusSettings, open_network
+from clhero_hw_control.can_bus import NOTIFIER_CYCLE_S, BusSettings, open_network
 from clhero_hw_control.cia402 import DriveState
+from clhero_hw_control.drive_commands import LegReading
 from clhero_hw_control.drive_profiles import MCD_EPOS_60W
 from clhero_hw_control.drive_startup import DriveNotFound
 from clhero_hw_control.emulated_can import EmulatedController
@@ -55,7 +56,9 @@ class Rig:
             can_bus = self.controller = EmulatedController(inner, **self.controller_options)
         self.master_network = open_network(bus, can_bus)
         return EposMaster(self.master_network, bus, self.settings, saved_offsets=self.saved_offsets,
-                          on_state=lambda stamp, readings: self.readings.append(readings),
+                          on_state=lambda stamp, sample: self.readings.append(
+                              [LegReading(*leg) for leg in zip(sample.positions, sample.velocities, sample.torques,
+                                                               sample.currents)]),
                           on_event=lambda severity, text: self.events.append((severity, text)))
 
     def latest(self):
@@ -232,6 +235,7 @@ def test_a_weak_motor_trips_the_following_error_and_it_is_reported(rig):
 def test_a_plain_canopen_client_drives_an_emulated_drive(rig):
     """A user's tool: canopen's RemoteNode and SDO only, none of the suite's master."""
     network = canopen.Network()
+    network.NOTIFIER_CYCLE = NOTIFIER_CYCLE_S  # a disconnect waits this long, not 1 s
     network.connect(interface="virtual", channel=rig.channel, receive_own_messages=False)
     try:
         node = network.add_node(canopen.RemoteNode(6, MCD_EPOS_60W.dictionary.canopen_dictionary(6)))  # leg 1's

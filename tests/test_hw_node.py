@@ -126,7 +126,7 @@ def test_silent_legs_command_halts_every_leg(rig):
     silent_since = time.monotonic()  # no keep-alive: the watchdog must act
     assert wait_for(lambda: all(abs(v) < 0.03 for v in rig.model.velocities))
     assert time.monotonic() - silent_since > 0.2  # not before command_timeout_s (0.25 s)
-    assert rig.node._watchdog.trips == 1
+    assert rig.node.command_timeouts == 1
 
 
 def test_diagnostics_report_the_cycle_and_each_drive_and_a_fault(rig):

@@ -16,7 +16,7 @@ from test_hw_bus import Rig, command, wait_for
 from clhero_core.angles import signed_difference
 from clhero_core.leg_commands import LegCommandSet
 from clhero_hw_control import cia402, epos_objects as obj
-from clhero_hw_control.can_bus import BusSettings, BusState, CanBusUnavailable, open_network
+from clhero_hw_control.can_bus import NOTIFIER_CYCLE_S, BusSettings, BusState, CanBusUnavailable, open_network
 from clhero_hw_control.cia402 import DriveState
 from clhero_hw_control.drive_cycle import Homing
 from clhero_hw_control.drive_profiles import EPOS2, MCD_EPOS_60W
@@ -276,6 +276,7 @@ def test_every_sdo_the_master_sends_is_answered_without_an_abort(make_rig):
 def test_the_emulated_drive_answers_as_its_table_says(make_rig, profile):
     rig = make_rig(profile=profile)
     network = canopen.Network()
+    network.NOTIFIER_CYCLE = NOTIFIER_CYCLE_S  # a disconnect waits this long, not 1 s
     network.connect(interface="virtual", channel=rig.channel, receive_own_messages=False)
     try:
         node = network.add_node(canopen.RemoteNode(4, canopen.ObjectDictionary()))
@@ -309,6 +310,7 @@ def test_the_emulated_drive_answers_as_its_table_says(make_rig, profile):
 def _spin_then_quick_stop(rig: Rig, node_id: int) -> DriveState:
     """A plain canopen client: enable one drive in profile velocity, spin it, quick stop, wait for rest."""
     network = canopen.Network()
+    network.NOTIFIER_CYCLE = NOTIFIER_CYCLE_S  # a disconnect waits this long, not 1 s
     network.connect(interface="virtual", channel=rig.channel, receive_own_messages=False)
     try:
         dictionary = rig.emulator.drives[node_id].profile.dictionary.canopen_dictionary(node_id)

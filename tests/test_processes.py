@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import pathlib
 import time
 
 import pytest
@@ -16,6 +17,11 @@ from clhero_gait_controller.commander import GaitCommander
 from clhero_msgs.msg import PatternState
 
 pytestmark = pytest.mark.slow
+
+#: The pattern this test kills announces a 2 s DDS lease, so that it leaves the graph 2 s after the
+#: kill instead of Fast DDS's default 20 s (the gait pattern interface unregisters a pattern only
+#: once it is gone from the graph and silent).
+SHORT_LEASE = {"FASTRTPS_DEFAULT_PROFILES_FILE": str(pathlib.Path(__file__).with_name("short_lease_fastdds.xml"))}
 
 
 def test_start_order_does_not_matter_and_a_killed_active_pattern_halts_the_legs(ros_context, tmp_path):
@@ -31,7 +37,8 @@ def test_start_order_does_not_matter_and_a_killed_active_pattern_halts_the_legs(
     spinner = Spinner([recorder_node])
     try:
         # the pattern first, the manager last
-        pattern = NodeProcess.executable("clhero_gait_controller", "check_mode", log_path=tmp_path / "check_mode.log")
+        pattern = NodeProcess.executable("clhero_gait_controller", "check_mode", log_path=tmp_path / "check_mode.log",
+                                         environment=SHORT_LEASE)
         processes.append(pattern)
         processes.append(NodeProcess.executable("clhero_sim_control", "ideal_actuator_interface",
                                      log_path=tmp_path / "actuator.log"))

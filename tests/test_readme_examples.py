@@ -110,7 +110,7 @@ def test_apt_ros_path_commands_build_and_run():
     lines = commands(block)
     # Sourcing, building and one ros2 run that ends by itself (the others run until Ctrl-C).
     script = ("set -e\n" + "\n".join(lines[:3])
-              + "\nros2 run clhero_gait_controller clhero_bringup nosuch || test $? = 2\n")
+              + "\nros2 run clhero_bringup clhero_bringup nosuch || test $? = 2\n")
     result = subprocess.run(["bash", "-c", script], cwd=ROOT, capture_output=True, text=True, timeout=900)
     assert result.returncode == 0, result.stderr[-3000:]
 

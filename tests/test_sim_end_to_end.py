@@ -11,6 +11,7 @@ from robot_checks import assert_halted, free_port, hil_overrides, simulated_stac
 
 from clhero_core.leg_geometry import geometric_half_step
 from clhero_core.robot_geometry import HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, LEG_SHAPES
+from clhero_gait_controller.patterns.tripod import TripodState
 from clhero_gait_controller.response_codes import ControlAnswer
 from clhero_harness.sim_session import SimulatedRobot, unwrap_yaw_change
 
@@ -20,6 +21,10 @@ pytestmark = pytest.mark.slow
 #: profile (hardware interface over CAN to emulated drives on MuJoCo) runs on wall time: 1x.
 REAL_TIME_FACTORS = {"sim": 3.0, "hil": 1.0}
 TIMEOUT_S = 60.0
+#: Whole cycles of the walk on each profile (hil runs on wall time: fewer, each as long as on the robot).
+WALK_CYCLES = {"sim": 10, "hil": 4}
+#: The distance per half-step each profile walked [m]: the hil walk is compared with the sim one.
+WALKED_HALF_STEPS: dict[str, float] = {}
 C160 = LEG_SHAPES["c160"]
 
 
@@ -51,9 +56,9 @@ def stand(robot: SimulatedRobot) -> None:
 
 
 def cycles(robot: SimulatedRobot, pattern: str, count: int, since: float) -> list:
-    """Sim times of count + 1 successive entries into state 3 (count whole cycles)."""
-    entries = robot.wait_for_state_entries(pattern, 3, count + 1, since=since, timeout=TIMEOUT_S)
-    assert len(entries) >= count + 1, f"{pattern}: only {len(entries)} entries into state 3"
+    """Sim times of count + 1 successive entries into the first phase (count whole cycles)."""
+    entries = robot.wait_for_state_entries(pattern, TripodState.FIRST_PHASE, count + 1, since=since, timeout=TIMEOUT_S)
+    assert len(entries) >= count + 1, f"{pattern}: only {len(entries)} entries into its first phase"
     return entries[:count + 1]
 
 
@@ -68,15 +73,21 @@ def test_stand_up_ends_with_every_leg_within_3_deg_of_0(robot):
     assert robot.latest_pose().z > 0.15  # standing tallest: about twice the leg radius
 
 
-def test_the_tripod_gait_walks_10_cycles_as_predicted_and_straight(robot):
+def test_the_tripod_gait_walks_as_predicted_and_straight_and_as_far_on_hil_as_on_sim(robot):
+    profile = robot.bringup.profile.name
     since = fresh_start(robot)
     assert robot.orders.start("alternating_tripod", "ground_angle: 1.047, ground_velocity: 1.0").ok
-    entries = cycles(robot, "alternating_tripod", 10, since)
+    entries = cycles(robot, "alternating_tripod", WALK_CYCLES[profile], since)
     distance, drift = advance(robot, entries[0].time, entries[-1].time)
-    half_step = distance / 20
+    half_step = WALKED_HALF_STEPS[profile] = distance / (2 * WALK_CYCLES[profile])
     predicted = geometric_half_step(C160, 1.047)
     assert half_step == pytest.approx(predicted, rel=0.05)
     assert abs(drift) < 0.03 * distance
+    if profile == "hil":  # the same gait through CANopen and emulated drives: as far as on sim
+        assert "sim" in WALKED_HALF_STEPS, "the sim profile walks first (the fixture's order)"
+        assert half_step == pytest.approx(WALKED_HALF_STEPS["sim"], rel=0.05)
+        status = robot.observer.status
+        assert status is not None and status.commands_applied == 0  # its legs_command input is unused on hil
 
 
 def test_update_args_ground_angle_shortens_the_step_at_the_next_phase(robot):

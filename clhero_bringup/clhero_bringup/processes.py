@@ -61,12 +61,14 @@ class NodeProcess:
 
     @classmethod
     def executable(cls, package: str, executable: str, ros_args: Sequence[str] = (),
-                   log_path: Optional[pathlib.Path] = None) -> "NodeProcess":
-        """The executable `ros2 run <package> <executable> --ros-args <ros_args>` would start."""
+                   log_path: Optional[pathlib.Path] = None,
+                   environment: Optional[Mapping[str, str]] = None) -> "NodeProcess":
+        """The executable `ros2 run <package> <executable> --ros-args <ros_args>` would start
+        (`environment`: variables to set for it, beside this process' own)."""
         command = [str(executable_path(package, executable))]
         if ros_args:
             command += ["--ros-args", *ros_args]
-        return cls(executable, command, log_path)
+        return cls(executable, command, log_path, environment=environment)
 
     @property
     def pid(self) -> int:

@@ -73,8 +73,8 @@ class ClheroRobot:
         self._state_timeout = declare_parameter(
             self.node, "leg_state_timeout_s", 10.0, "How long leg-state getters wait for a first state [s]",
             0.0, 600.0)
-        self._command_timeout = declare_parameter(
-            self.node, "command_timeout_s", 1.0, "How long send_commands waits for the command interface [s]",
+        self._command_answer_timeout = declare_parameter(
+            self.node, "command_answer_timeout_s", 1.0, "How long send_commands waits for the command interface [s]",
             0.01, 60.0)
         heartbeat_rate = declare_parameter(
             self.node, "heartbeat_rate_hz", 10.0, "Rate of the pattern_state heartbeat [Hz]", 1.0, 1000.0)
@@ -219,9 +219,9 @@ class ClheroRobot:
             # Dispatched under the lock: a pause's hold command is always sent after it, never before.
             future, done = call_async_with_event(self._command_client,
                                                     command_request(command, self.pattern_name))
-        response = wait_for_response(self._command_client, future, done, self._command_timeout)
+        response = wait_for_response(self._command_client, future, done, self._command_answer_timeout)
         if response is None:
-            self.node.get_logger().warning(f"{LEG_COMMAND_REQUEST}: no answer within {self._command_timeout:g} s",
+            self.node.get_logger().warning(f"{LEG_COMMAND_REQUEST}: no answer within {self._command_answer_timeout:g} s",
                                            throttle_duration_sec=2.0)
             return False
         if response.ans != CommandAnswer.ACCEPTED:

@@ -21,6 +21,6 @@ command_interface:
   ros__parameters:
     leg_state_timeout_s: 10.0          # leg-state getters wait this long for a first state [s]
                                        # (a stack starting on a busy machine needs seconds)
-    command_timeout_s: 1.0             # send_commands waits this long for an answer [s]
+    command_answer_timeout_s: 1.0      # send_commands waits this long for an answer [s]
     heartbeat_rate_hz: 10.0            # pattern_state heartbeat [Hz]
     registration_retry_period_s: 0.5   # pause between registration attempts [s]

@@ -28,6 +28,7 @@ from typing import Optional, Sequence
 
 from clhero_core.atomic_files import write_figure_atomically, write_json_atomically
 from clhero_core.robot_geometry import LEG_SHAPES, NUMBER_OF_LEGS
+from clhero_gait_controller.patterns.tripod import PHASE_STATES
 from clhero_gait_controller.response_codes import ControlAnswer
 
 from .gait_study import (EXCEEDS_MOTOR, FALLS, OUTCOMES, TOO_SLOW, WALKS, Judgement, StudyTable, WalkMeasures,
@@ -36,7 +37,6 @@ from .parallel_stacks import enter_job_domain, run_jobs, split
 
 PATTERN = "alternating_tripod"
 #: The tripod's phases (states 3 and 4): each entry is the boundary between two steps.
-PHASE_STATES = (3, 4)
 #: The thesis' sweep angles and more (the contact window allows up to 207 deg), and ground
 #: velocities around its default 1 rad/s up to where the aerial speed passes the motor's.
 DEFAULT_ANGLES_DEG = (30.0, 45.0, 60.0, 75.0, 90.0, 120.0)

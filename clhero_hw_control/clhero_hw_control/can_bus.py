@@ -77,6 +77,11 @@ _OPEN_HINTS = {
 }
 
 
+#: How long the bus reader waits for a frame before it looks whether it should stop [s]: a
+#: disconnect waits at most this long (canopen's default, 1 s, made every shutdown a second longer).
+NOTIFIER_CYCLE_S = 0.1
+
+
 def quiet_socketcand_client() -> None:
     """python-can's socketcand client warns of every TCP read that ends mid-frame (normal on a
     stream): its logger is turned down to errors."""
@@ -89,6 +94,7 @@ def open_network(bus: BusSettings, can_bus: Optional[can.BusABC] = None) -> cano
     quiet_socketcand_client()
     kwargs = bus.bus_kwargs()
     network = canopen.Network(can_bus)
+    network.NOTIFIER_CYCLE = NOTIFIER_CYCLE_S
     try:
         if can_bus is None:
             network.bus = can.Bus(**kwargs)

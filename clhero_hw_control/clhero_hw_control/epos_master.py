@@ -25,6 +25,7 @@ from typing import Callable, Optional
 import can
 import canopen
 
+from clhero_core.actuator import LegStateSample
 from clhero_core.leg_commands import LegCommandSet
 from clhero_core.robot_geometry import LEG_IDS, NUMBER_OF_LEGS
 
@@ -91,11 +92,12 @@ class EposMaster:
 
     def __init__(self, network: canopen.Network, bus: BusSettings, settings: MasterSettings = MasterSettings(),
                  wiring: DriveWiring = DriveWiring(), saved_offsets: Optional[SavedOffsets] = None,
-                 on_state: Optional[Callable[[float, list[LegReading]], None]] = None,
+                 on_state: Optional[Callable[[float, LegStateSample], None]] = None,
                  on_event: Optional[Callable[[str, str], None]] = None) -> None:
         self.network, self.bus_settings, self.settings, self.wiring = network, bus, settings, wiring
         self.saved_offsets = saved_offsets
-        self.on_state = on_state or (lambda stamp, readings: None)
+        #: (the SYNC's time.monotonic(), the legs' state): one call per cycle, from the cycle thread.
+        self.on_state = on_state or (lambda stamp, sample: None)
         #: (severity 'info' | 'warning' | 'error', text): what an operator must hear about.
         self.on_event = on_event or (lambda severity, text: None)
         self.links = [DriveLink(leg, wiring.node_of(leg), LegFrame(wiring.sense(wiring.node_of(leg))))
@@ -235,6 +237,10 @@ class EposMaster:
         """Every leg to velocity 0 with the default profile (the command watchdog's halt)."""
         self._on_halt()
 
+    def leg_state(self) -> LegStateSample:
+        """The legs as the drives' last TxPDOs said, with each leg's homing."""
+        return state_sample([link.reading() for link in self.links], self.links)
+
     def _on_halt(self) -> None:
         with self._lock:
             self._pending_command = LegCommandSet.halt(default_profile=True)
@@ -332,7 +338,7 @@ class EposMaster:
     def _cycle(self, now: float) -> None:
         cycle = self.cycle
         if cycle.count_cycle():
-            self.on_state(cycle.sync_time, [link.reading() for link in self.links])
+            self.on_state(cycle.sync_time, self.leg_state())
         self.supervisor.watch(now)
         with self._lock:
             for link in self.links:
@@ -346,3 +352,10 @@ class EposMaster:
     def take_statistics(self) -> MasterStatistics:
         """The statistics since the previous call (and a fresh window)."""
         return MasterStatistics(self.cycle.take_statistics(), self.sender.take_statistics())
+
+
+def state_sample(readings: list[LegReading], links: list[DriveLink]) -> LegStateSample:
+    """The legs' state of one cycle (index = leg - 1), with whether each leg is homed."""
+    return LegStateSample([reading.position for reading in readings], [reading.velocity for reading in readings],
+                          [reading.torque for reading in readings], [reading.current for reading in readings],
+                          [link.homing is Homing.HOMED for link in links])

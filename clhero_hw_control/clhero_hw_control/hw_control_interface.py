@@ -27,7 +27,6 @@ from __future__ import annotations
 import sys
 import threading
 import time
-from array import array
 from pathlib import Path
 from typing import Any, Optional
 
@@ -36,21 +35,20 @@ from rclpy.node import Node
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
+from clhero_core.actuator import LegStateSample
 from clhero_core.robot_geometry import LEG_IDS
-from clhero_core.ros.messages import received_command
+from clhero_core.ros.actuator_node import ActuatorNodeShell
 from clhero_core.ros.parameters import declare_parameter, parameter_declarer
-from clhero_core.ros.qos import COMMAND_QOS, LATCHED_QOS, STATE_QOS
-from clhero_core.ros.spinning import actuator_clock, run_node_main, steady_clock
-from clhero_core.ros.topics import EMERGENCY_STOP_ACTIVE, LEGS_COMMAND, LEGS_STATE, OFFSET_SETTING
-from clhero_core.silence_watchdog import SilenceWatchdog
-from clhero_msgs.msg import DriveError, LegCommand, LegState, OffsetSetting
+from clhero_core.ros.qos import LATCHED_QOS
+from clhero_core.ros.spinning import run_node_main, steady_clock
+from clhero_core.ros.topics import EMERGENCY_STOP_ACTIVE, OFFSET_SETTING
+from clhero_msgs.msg import DriveError, OffsetSetting
 from clhero_msgs.srv import GetDriveErrors
 
 from .can_bus import BusSettings, BusState, CanBusUnavailable, open_network
 from .can_hub import DEFAULT_PORT
 from .cia402 import DriveState
-from .drive_commands import DriveWiring, LegReading, ProfileDefaults
-from .drive_cycle import Homing
+from .drive_commands import DriveWiring, ProfileDefaults
 from .drive_profiles import DRIVE_TYPES, profile_named
 from .drive_startup import DriveNotFound, DriveStartError
 from .epos_master import EposMaster, MasterSettings
@@ -129,9 +127,6 @@ class HwControlInterfaceNode(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("hw_control_interface", **node_kwargs)
         bus, settings, self._wiring = declare_settings(self)
-        timeout = declare_parameter(self, "command_timeout_s", 0.25,
-                                       "Every leg halts when no legs_command arrived for this long [s]",
-                                       0.01, 10.0, read_only=True)
         offsets_file = declare_parameter(self, "offsets_file", "",
                                             f"Homing offsets file ('' = {default_offsets_path()})", read_only=True)
         diagnostics_rate = declare_parameter(self, "diagnostics_rate_hz", 1.0, "Rate of /diagnostics [Hz]",
@@ -144,9 +139,6 @@ class HwControlInterfaceNode(Node):
         except OffsetFileError as error:
             self.get_logger().error(f"{error}; starting unhomed (the file is kept until the next homing)")
             saved = None
-        self._state_message = LegState()
-        self._homed: list[bool] = []
-        self._state_pub = self.create_publisher(LegState, LEGS_STATE, STATE_QOS)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         self.network = open_network(bus)  # raises CanBusUnavailable: main() reports and exits
         self.master = EposMaster(self.network, bus, settings, self._wiring, saved, self._publish_state,
@@ -157,35 +149,30 @@ class HwControlInterfaceNode(Node):
         except Exception:
             self.network.disconnect()
             raise
-        self._watchdog = SilenceWatchdog(timeout)
-        self._watchdog_clock = actuator_clock(self)
+        self._shell = ActuatorNodeShell(self, self.master, watchdog_rate_hz=WATCHDOG_RATE_HZ)
         self._offsets_lock = threading.Lock()
-        self.create_subscription(LegCommand, LEGS_COMMAND, self._on_command, COMMAND_QOS)
         self.create_subscription(OffsetSetting, OFFSET_SETTING, self._on_offset_setting, 10)
         self.create_subscription(Bool, EMERGENCY_STOP_ACTIVE, self._on_emergency_stop, LATCHED_QOS)
         self.create_service(GetDriveErrors, "~/get_drive_errors", self._on_get_drive_errors)
         self.create_service(Trigger, "~/reset_faults", self._on_reset_faults)
         self.create_service(Trigger, "~/accept_offsets", self._on_accept_offsets)
-        self.create_timer(1.0 / WATCHDOG_RATE_HZ, self._check_watchdog, clock=self._watchdog_clock)
         self.create_timer(1.0 / diagnostics_rate, self._publish_diagnostics, clock=steady_clock())
 
     # ================================================================= master -> ROS
-    def _publish_state(self, sync_monotonic: float, readings: list[LegReading]) -> None:
+    def _publish_state(self, sync_monotonic: float, sample: LegStateSample) -> None:
         """A leg state sample of the cycle thread, stamped with the node clock at its SYNC."""
         if not self.context.ok():  # shutting down: the cycle thread outlives the publisher by a cycle
             return
-        message = self._state_message
-        message.pos = array("d", [reading.position for reading in readings])
-        message.vel = array("d", [reading.velocity for reading in readings])
-        message.torq = array("d", [reading.torque for reading in readings])
-        message.current = array("d", [reading.current for reading in readings])
-        homed = [link.homing is Homing.HOMED for link in self.master.links]
-        if homed != self._homed:  # set only when it changes: a message field's setter checks every element
-            message.homed = self._homed = homed
+        shell: Optional[ActuatorNodeShell] = getattr(self, "_shell", None)
+        if shell is None:  # the cycle runs before the constructor ends
+            return
         now_ns = self.get_clock().now().nanoseconds
-        stamp_ns = now_ns - int((time.monotonic() - sync_monotonic) * 1e9)
-        message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-        self._state_pub.publish(message)
+        shell.publish(sample, now_ns - int((time.monotonic() - sync_monotonic) * 1e9))
+
+    @property
+    def command_timeouts(self) -> int:
+        """How often the command watchdog has halted the legs."""
+        return self._shell.command_timeouts
 
     def _log_event(self, severity: str, text: str) -> None:
         # One call site per severity: rclpy refuses a call site whose severity changes.
@@ -198,20 +185,6 @@ class HwControlInterfaceNode(Node):
             logger.error(text)
 
     # ================================================================= ROS -> master
-    def _on_command(self, message: LegCommand) -> None:
-        command = received_command(self, message)
-        if command is None:
-            return
-        self._watchdog.feed(self._watchdog_clock.now().nanoseconds * 1e-9)
-        if not self.master.command(command):
-            self.get_logger().warning(f"ignoring {LEGS_COMMAND}: {self.master.refusal}", throttle_duration_sec=2.0)
-
-    def _check_watchdog(self) -> None:
-        if self._watchdog.expired(self._watchdog_clock.now().nanoseconds * 1e-9):
-            self.master.halt()
-            self.get_logger().warning(f"no {LEGS_COMMAND} for {self._watchdog.timeout:g} s: every leg halted "
-                                      f"(command timeout {self._watchdog.trips}); the next command is obeyed")
-
     def _on_offset_setting(self, message: OffsetSetting) -> None:
         if len(message.leg_id) != len(message.actual_pos) or not message.leg_id:
             self.get_logger().error(f"dropping an {OFFSET_SETTING}: {len(message.leg_id)} leg ids, "

@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import Optional, Sequence
 
+from clhero_core.actuator import LegStateSample
 from clhero_core.angles import angular_distance, distance_in_sense, wrap_to_2pi
 from clhero_core.leg_commands import LegCommandSet
 from clhero_core.robot_geometry import NUMBER_OF_LEGS
@@ -40,7 +41,7 @@ class IdealLegs:
         positions = initial_positions or [0.0] * NUMBER_OF_LEGS
         self.legs = [LegMotion(position=wrap_to_2pi(p)) for p in positions]
 
-    def command(self, command: LegCommandSet) -> None:
+    def command(self, command: LegCommandSet) -> bool:
         """Apply a six-leg command (accelerations are ignored: the legs have no dynamics)."""
         for leg, target, velocity, is_position in zip(self.legs, command.pos, command.vel, command.position_command):
             if not (math.isfinite(target) and math.isfinite(velocity)):
@@ -58,6 +59,14 @@ class IdealLegs:
             leg.target, leg.sense = target, sense
             leg.remaining = 0.0 if sense == 0.0 or angular_distance(leg.position, target) <= SAME_TARGET_TOLERANCE \
                 else distance_in_sense(leg.position, target, sense)
+        return True
+
+    def halt(self) -> None:
+        """Stop every leg where it is (ideal legs stop at once)."""
+        self.command(LegCommandSet.halt(default_profile=True))
+
+    def leg_state(self) -> LegStateSample:
+        return LegStateSample(self.positions, self.velocities, [0.0] * NUMBER_OF_LEGS)
 
     def step(self, dt: float) -> None:
         for leg in self.legs:

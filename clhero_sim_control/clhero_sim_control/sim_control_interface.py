@@ -44,21 +44,22 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import SetBool, Trigger
 
+from clhero_core.actuator import LegStateSample
 from clhero_core.drive_law import DriveParameters
 from clhero_core.leg_commands import LegCommandSet
 from clhero_core.robot_geometry import LEG_IDS, LEG_SHAPES, NUMBER_OF_LEGS
-from clhero_core.ros.messages import header_stamp_ns, received_command
+from clhero_core.ros.actuator_node import ActuatorNodeShell, declare_command_timeout
+from clhero_core.ros.messages import header_stamp_ns
 from clhero_core.ros.parameters import parameter_declarer
-from clhero_core.ros.qos import COMMAND_QOS, STATE_QOS
+from clhero_core.ros.qos import STATE_QOS
 from clhero_core.ros.spinning import THREAD_JOIN_TIMEOUT_S, run_node_main, steady_clock
-from clhero_core.ros.topics import LEGS_COMMAND, LEGS_STATE, LEGS_STATE_COM
-from clhero_msgs.msg import LegCommand, LegState, SimulationStatus
+from clhero_core.ros.topics import LEGS_COMMAND, LEGS_STATE_COM
+from clhero_msgs.msg import LegState, SimulationStatus
 from clhero_msgs.srv import SetRobotPose, StepSimulation
 
 from .rendering import CAMERA_AZIMUTH_DEG, CAMERA_DISTANCE_M, CAMERA_ELEVATION_DEG, CameraView, FrameRecorder
 from .robot_model import RobotModelParameters
-from .simulation import (DEFAULT_COMMAND_TIMEOUT_S, INITIAL_POSES, OutputSchedule, RealTimePacer, RelayThrottle,
-    RobotSimulation)
+from .simulation import INITIAL_POSES, OutputSchedule, RealTimePacer, RelayThrottle, RobotSimulation
 from .terrain import parse_world
 
 GROUND_TRUTH_TOPIC = "ground_truth/odom"
@@ -140,9 +141,7 @@ def declare_parameters(node: Node) -> SimNodeSettings:
         control_period=declare("control_period", 0.005,
                                "Period of the drives' profile/torque law [s] (a multiple of the step)",
                                1e-4, 0.02, read_only=True),
-        command_timeout=declare("command_timeout_s", DEFAULT_COMMAND_TIMEOUT_S,
-                                "Every leg halts when no legs_command arrived for this long [s of sim time]",
-                                0.01, 10.0, read_only=True),
+        command_timeout=declare_command_timeout(node, "s of sim time"),
         max_relay_lag=declare("max_relay_lag_s", 0.05,
                               "The simulation waits when the newest legs_state_com is older than this [s of sim "
                               "time] (the stack is not keeping up); 0 = never wait", 0.0, 10.0, read_only=True),
@@ -219,7 +218,6 @@ class SimControlInterfaceNode(Node):
         self._recorder = (FrameRecorder(Path(settings.render_folder), settings.render_period, settings.render_size,
                                         settings.render_view)
                           if settings.render_folder else None)
-        self._legs_state_message = LegState()
         self._clock_message = Clock()
         self._joint_state_message = JointState(
             name=[f"leg_{leg}" for leg in LEG_IDS] + [f"leg_{leg}_compliance" for leg in LEG_IDS])
@@ -229,14 +227,13 @@ class SimControlInterfaceNode(Node):
         self._imu_message.header.frame_id = self._base_frame
 
         self._clock_pub = self.create_publisher(Clock, "/clock", 10)
-        if actuator_interface:
-            self._state_pub = self.create_publisher(LegState, LEGS_STATE, STATE_QOS)
+        # The simulation is its own back end: commands wait in _latest_command for the physics
+        # thread, whose watchdog runs in sim-time steps (simulation.py).
+        self._shell = ActuatorNodeShell(self, self, watchdog_rate_hz=None) if actuator_interface else None
         self._joint_pub = self.create_publisher(JointState, JOINT_STATES_TOPIC, 10)
         self._truth_pub = self.create_publisher(Odometry, GROUND_TRUTH_TOPIC, 10)
         self._imu_pub = self.create_publisher(Imu, IMU_TOPIC, 10)
         self._status_pub = self.create_publisher(SimulationStatus, "~/status", 10)
-        if actuator_interface:
-            self.create_subscription(LegCommand, LEGS_COMMAND, self._on_command, COMMAND_QOS)
         if self._throttle.enabled:  # raw: only the stamp is read, from the CDR bytes
             self.create_subscription(LegState, LEGS_STATE_COM, self._on_relayed_state, STATE_QOS, raw=True)
         self.create_service(SetBool, "~/pause", self._on_pause)
@@ -249,14 +246,18 @@ class SimControlInterfaceNode(Node):
         self._thread.start()
 
     # ================================================================= ROS callbacks
-    def _on_command(self, message: LegCommand) -> None:
-        received = time.monotonic()
-        command = received_command(self, message)
-        if command is None:
-            return
+    def command(self, command: LegCommandSet) -> bool:
+        """A legs_command (ActuatorBackEnd), for the physics thread to take at its next control period."""
         previous = self._latest_command
         sequence = previous[0] + 1 if previous is not None else 1
-        self._latest_command = (sequence, command, message.header.stamp, received)
+        self._latest_command = (sequence, command, self._shell.latest_stamp, self._shell.latest_received)
+        return True
+
+    def halt(self) -> None:
+        self.command(LegCommandSet.halt(default_profile=True))
+
+    def leg_state(self) -> LegStateSample:
+        return self.simulation.leg_state()
 
     def _on_relayed_state(self, raw: bytes) -> None:
         stamp_ns = header_stamp_ns(raw)
@@ -439,12 +440,7 @@ class SimControlInterfaceNode(Node):
 
     # Messages are built once and refilled: constructing an Odometry costs more than publishing it.
     def _publish_legs_state(self, sim_time: float) -> None:
-        simulation, message = self.simulation, self._legs_state_message
-        message.pos = array("d", simulation.leg_positions_list())
-        message.vel = array("d", simulation.leg_velocities_list())
-        message.torq = array("d", simulation.leg_efforts_list())
-        _set_stamp(message.header.stamp, sim_time)
-        self._state_pub.publish(message)
+        self._shell.publish(self.simulation.leg_state(), int(round(sim_time * 1e9)))
         self._legs_state_count += 1
 
     def _publish_joint_state(self, sim_time: float) -> None:

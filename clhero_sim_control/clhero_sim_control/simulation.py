@@ -20,6 +20,7 @@ from typing import Optional, Sequence
 import mujoco
 import numpy as np
 
+from clhero_core.actuator import LegStateSample
 from clhero_core.angles import TWO_PI, yaw_from_quaternion
 from clhero_core.drive_law import DriveParameters, LegDrives
 from clhero_core.leg_commands import LegCommandSet
@@ -197,6 +198,10 @@ class RobotSimulation:
         return np.mod(self.data.qpos[self._hip_qpos], TWO_PI)
 
     # Plain-list forms for the publishers (cheaper than numpy for six values).
+    def leg_state(self) -> LegStateSample:
+        """The legs now (ActuatorBackEnd.leg_state)."""
+        return LegStateSample(self.leg_positions_list(), self.leg_velocities_list(), self.leg_efforts_list())
+
     def leg_positions_list(self) -> list[float]:
         return [angle % TWO_PI for angle in self.data.qpos[self._hip_qpos].tolist()]
 

@@ -10,7 +10,7 @@ Each fresh command is turned into a gait (velocity_mapping: forward or backward 
 in place, walking on an arc) at `control_rate_hz`: the pattern is started when it is not the
 active one (or its direction changed), otherwise only args that changed are sent (update_args:
 the gait takes them at its next phase, without stopping). A zero twist, or silence longer than
-`command_timeout_s`, starts `stand_up` once (the legs return to standing) and the interface stays
+`cmd_vel_timeout_s`, starts `stand_up` once (the legs return to standing) and the interface stays
 quiet until the next non-zero command, so it never fights another front end. Non-finite values
 are dropped with a warning; speeds beyond reach are clamped, with one warning per episode.
 """
@@ -53,7 +53,7 @@ class VelInterfaceNode(Node):
         super().__init__("clhero_vel_interface", **node_kwargs)
         declare = parameter_declarer(self, read_only=True)
         stamped = declare("stamped", False, "Subscribe geometry_msgs/TwistStamped instead of Twist")
-        self.timeout_s = declare("command_timeout_s", 0.5, "Silence on cmd_vel that stops the walk [s]", 0.05, 10.0)
+        self.timeout_s = declare("cmd_vel_timeout_s", 0.5, "Silence on cmd_vel that stops the walk [s]", 0.05, 10.0)
         rate = declare("control_rate_hz", 10.0, "How often commands are turned into orders [Hz]", 1.0, 100.0)
         shape = declare("leg_shape", DEFAULT_LEG_SHAPE, f"C-leg: {' | '.join(sorted(LEG_SHAPES))}")
         if shape not in LEG_SHAPES:

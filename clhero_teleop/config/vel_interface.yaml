@@ -2,7 +2,7 @@
 clhero_vel_interface:
   ros__parameters:
     stamped: false                 # geometry_msgs/TwistStamped instead of Twist (Nav2's Jazzy default is Twist)
-    command_timeout_s: 0.5         # silence that stops the walk (as diff_drive_controller)
+    cmd_vel_timeout_s: 0.5         # silence that stops the walk (as diff_drive_controller)
     control_rate_hz: 10.0
     leg_shape: c160
     ground_angle: 1.0472           # 60 deg: the sweep the gait starts from [rad]

@@ -17,7 +17,7 @@ from clhero_core.robot_geometry import TRIPOD_1, TRIPOD_2
 
 from ..clhero_robot import ClheroRobot
 from .common import move_and_wait
-from .tripod import WALKING_ARGS, WALKING_CONSTRAINTS, attach_tripod_gait, leg_senses, tripod_phases
+from .tripod import WALKING_ARGS, WALKING_CONSTRAINTS, TripodState, attach_tripod_gait, leg_senses, tripod_phases
 
 PATTERN_NAME = "alternating_tripod"
 ARGS = WALKING_ARGS
@@ -30,7 +30,7 @@ def position_legs(robot: ClheroRobot, tolerance: float) -> None:
     moves = {leg: (gait.take_off_for(leg, senses[leg]), senses[leg] * gait.ground_velocity) for leg in TRIPOD_1}
     moves.update({leg: (gait.landing_for(leg, senses[leg]), -2.0 * senses[leg] * gait.ground_velocity)
                   for leg in TRIPOD_2})
-    move_and_wait(robot, moves, tolerance, next_state=3)
+    move_and_wait(robot, moves, tolerance, next_state=TripodState.FIRST_PHASE)
 
 
 def build(**robot_kwargs) -> ClheroRobot:

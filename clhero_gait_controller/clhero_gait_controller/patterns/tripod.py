@@ -4,6 +4,7 @@ the four states of the thesis' tripod gaits (7.4, 7.5).
 
 from __future__ import annotations
 
+from enum import IntEnum
 from typing import Callable, Optional, Sequence
 
 from clhero_core.robot_geometry import MAX_LEG_VELOCITY, TRIPOD_1, TRIPOD_2
@@ -13,6 +14,20 @@ from ..gait_math import (AIR_VELOCITY_EXPRESSION, MAX_GROUND_ANGLE, MAX_STEERING
     WIDE_SIDE_SWEEP_EXPRESSION, TripodPhases, turning_senses, walking_senses)
 from ..pattern_args import ArgConstraint, ArgSpec
 from .common import declare_in_position_tolerance, move_and_wait, stand_up_state
+
+class TripodState(IntEnum):
+    """The states of the thesis' tripod gaits (7.4, 7.5), as the pattern publishes them."""
+
+    STAND_UP = 1
+    POSITION_LEGS = 2
+    #: The first tripod swings (in the air) while the other is on the ground.
+    FIRST_PHASE = 3
+    #: The second tripod swings while the first is on the ground.
+    SECOND_PHASE = 4
+
+
+#: The gait's walking states: one entry into each is a half-step; one into FIRST_PHASE, a cycle.
+PHASE_STATES = (TripodState.FIRST_PHASE, TripodState.SECOND_PHASE)
 
 #: How close every leg must be to its target before the next phase [deg] (a closed-loop gait
 #: that waits for exact arrival stalls on the stance legs' sag).
@@ -75,9 +90,10 @@ def half_step(robot: ClheroRobot, on_ground: Sequence[int], aerial: Sequence[int
 
 def attach_tripod_gait(robot: ClheroRobot, position_legs: Callable[[ClheroRobot, float], None],
                        first_aerial: Sequence[int], direction_arg: Optional[str] = None) -> None:
-    """The four states of the thesis' tripod gaits: 1 stand up, 2 position_legs(robot, tolerance),
-    then 3 and 4 alternating, first_aerial swinging in state 3 while the other tripod is on the
-    ground; with direction_arg, the phases turn in place in the direction that arg names."""
+    """The four states of the thesis' tripod gaits (TripodState): stand up, position_legs(robot,
+    tolerance), then the two phases alternating, first_aerial swinging in FIRST_PHASE while the other
+    tripod is on the ground; with direction_arg, the phases turn in place in the direction that arg
+    names."""
     tolerance = declare_in_position_tolerance(robot, IN_POSITION_TOLERANCE_DEG)
     second_aerial = TRIPOD_2 if tuple(first_aerial) == TRIPOD_1 else TRIPOD_1
 
@@ -87,7 +103,11 @@ def attach_tripod_gait(robot: ClheroRobot, position_legs: Callable[[ClheroRobot,
 
         return run
 
-    robot.attach_state(1, stand_up_state(tolerance, "stand_up_velocity", next_state=2), initial=True)
-    robot.attach_state(2, lambda robot: position_legs(robot, tolerance))
-    robot.attach_state(3, phase(first_aerial, second_aerial, next_state=4))
-    robot.attach_state(4, phase(second_aerial, first_aerial, next_state=3))
+    robot.attach_state(TripodState.STAND_UP,
+                       stand_up_state(tolerance, "stand_up_velocity", next_state=TripodState.POSITION_LEGS),
+                       initial=True)
+    robot.attach_state(TripodState.POSITION_LEGS, lambda robot: position_legs(robot, tolerance))
+    robot.attach_state(TripodState.FIRST_PHASE,
+                       phase(first_aerial, second_aerial, next_state=TripodState.SECOND_PHASE))
+    robot.attach_state(TripodState.SECOND_PHASE,
+                       phase(second_aerial, first_aerial, next_state=TripodState.FIRST_PHASE))

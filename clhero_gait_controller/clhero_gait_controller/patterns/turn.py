@@ -16,7 +16,7 @@ from clhero_core.robot_geometry import TRIPOD_2
 from ..clhero_robot import ClheroRobot
 from ..pattern_args import ArgSpec
 from .common import move_and_wait
-from .tripod import TRIPOD_ARGS, TRIPOD_CONSTRAINTS, attach_tripod_gait
+from .tripod import TRIPOD_ARGS, TRIPOD_CONSTRAINTS, TripodState, attach_tripod_gait
 
 PATTERN_NAME = "turn"
 ARGS = [ArgSpec("direction", "choice", "left", choices=("left", "right"),
@@ -28,7 +28,7 @@ POSITIONING_SPEED_FACTOR = 2.0
 def position_legs(robot: ClheroRobot, tolerance: float) -> None:
     """State 2: tripod 1 stays where standing up left it (at 0, holding); tripod 2 swings up to pi."""
     speed = POSITIONING_SPEED_FACTOR * robot.arg("stand_up_velocity")
-    move_and_wait(robot, {leg: (math.pi, speed) for leg in TRIPOD_2}, tolerance, next_state=3)
+    move_and_wait(robot, {leg: (math.pi, speed) for leg in TRIPOD_2}, tolerance, next_state=TripodState.FIRST_PHASE)
 
 
 def build(**robot_kwargs) -> ClheroRobot:

@@ -1,4 +1,4 @@
-"""The README's example pattern is real code: under 40 lines, and it runs its FSM on the chain."""
+"""The example pattern of docs/writing-a-pattern.md is real code: under 40 lines, and it runs its FSM on the chain."""
 
 from __future__ import annotations
 
@@ -10,20 +10,20 @@ import rclpy
 from chain_helpers import Chain
 from clhero_gait_controller.response_codes import ControlAnswer
 
-README = pathlib.Path(__file__).resolve().parents[1] / "README.md"
+GUIDE = pathlib.Path(__file__).resolve().parents[1] / "docs" / "writing-a-pattern.md"
 
 
 def example_source() -> str:
-    text = README.read_text()
+    text = GUIDE.read_text()
     section = text[text.index("## Writing a gait pattern"):]
     return re.search(r"```python\n(.*?)```", section, re.S).group(1)
 
 
-def test_readme_pattern_is_short_and_alternates_its_states():
+def test_the_guide_pattern_is_short_and_alternates_its_states():
     source = example_source()
     assert len(source.strip().splitlines()) < 40
     namespace: dict = {}
-    exec(compile(source, "README example", "exec"), namespace)
+    exec(compile(source, "the guide's example", "exec"), namespace)
     rclpy.init()
     context = rclpy.get_default_context()
     chain = Chain(context)
