@@ -33,12 +33,13 @@ from typing import Optional
 import rclpy
 
 from clhero_core.atomic_files import write_json_atomically
-from clhero_core.robot_geometry import ALL_LEGS
+from clhero_core.leg_geometry import cycloid_half_step
+from clhero_core.robot_geometry import ALL_LEGS, DEFAULT_LEG_SHAPE, LEG_SHAPES
 from clhero_core.ros.qos import STATE_QOS
 from clhero_core.ros.spinning import SpinThread
 from clhero_core.ros.topics import LEGS_STATE_COM
 from clhero_gait_controller.clhero_robot import ClheroRobot
-from clhero_gait_controller.patterns.tripod import PHASE_STATES
+from clhero_gait_controller.patterns.tripod import PHASE_STATES, TRIPOD_ARGS, TripodState
 from clhero_harness.sim_session import PoseSample, SimulatedRobot
 from clhero_msgs.msg import LegState
 
@@ -53,24 +54,37 @@ DEFAULT_RELAY_RATE_HZ = 200.0
 #: A stack whose patterns get at least this share of the relay's rate per sim second kept up with the
 #: simulation (the counting window's ends cost a state or two).
 KEPT_UP_FRACTION = 0.97
-#: Tripod cycles of the real-time reference walk (distance per half-step at 1x).
+#: Whole tripod cycles of the real-time reference walk (distance per half-step at 1x).
 REFERENCE_CYCLES = 4
+#: The reference may differ from eq. 9.13 by this share at most; past it the benchmark fails, as a
+#: reference off by a quarter would misstate every comparison with it.
+REFERENCE_TOLERANCE = 0.05
+#: The alternating tripod's default ground sweep angle [rad] (the walk the reference is).
+DEFAULT_GROUND_ANGLE_RAD = next(spec.default for spec in TRIPOD_ARGS if spec.name == "ground_angle")
 #: The first commands after the benchmark pattern starts, reported apart (first-request costs).
 WARM_UP_COMMANDS = 10
 
 
 def time_to_walking(log_dir: pathlib.Path) -> dict:
-    """Bring-up -> walking at real time; then the reference walk: distance per half-step at 1x."""
+    """Bring-up -> walking at real time; then, in the same walk, the reference: distance per
+    half-step at 1x over whole cycles of the running gait (the first cycle, from standing, left out).
+
+    The reference is never a walk restarted after a stop: a restart begins from wherever the halted
+    tripods left the legs, and one such reference came out a quarter short of the other (123.7
+    against 162.8 mm). It is checked against eq. 9.13 instead (REFERENCE_TOLERANCE)."""
     started = time.monotonic()
     with SimulatedRobot(real_time_factor=1.0, log_dir=log_dir / "walk") as robot:
         registered = time.monotonic() - started
-        robot.orders.start("alternating_tripod")
-        robot.wait_for_state_entries("alternating_tripod", 3, 1, timeout=60.0)
+        begin = robot.start_pattern("alternating_tripod")
+        robot.wait_for_state_entries("alternating_tripod", TripodState.FIRST_PHASE, 1, since=begin, timeout=60.0)
         walking = time.monotonic() - started
+        start, end, _ = robot.whole_cycles("alternating_tripod", REFERENCE_CYCLES, since=begin)
         robot.orders.stop("alternating_tripod")
-        walk = robot.walk(REFERENCE_CYCLES)
+    half_step = start.moved_to(end)[0] / (2 * REFERENCE_CYCLES)
+    predicted = cycloid_half_step(LEG_SHAPES[DEFAULT_LEG_SHAPE].outer_radius_m, DEFAULT_GROUND_ANGLE_RAD)
     return {"patterns_registered_s": registered, "walking_s": walking,
-            "distance_per_half_step_at_1x_m": walk.distance_m / (2 * REFERENCE_CYCLES)}
+            "distance_per_half_step_at_1x_m": half_step, "eq_9_13_half_step_m": predicted,
+            "reference_within_tolerance": abs(half_step / predicted - 1.0) <= REFERENCE_TOLERANCE}
 
 
 def distance_per_half_step(robot: SimulatedRobot, start: PoseSample, end: PoseSample) -> float:
@@ -93,7 +107,7 @@ def throughput(log_dir: pathlib.Path, seconds: float, control_period: float, ext
         command_interface = next(spec for spec in robot.bringup.profile.processes if spec.name == "command_interface")
         relay_rate = command_interface.parameters.get("state_relay_rate_hz", DEFAULT_RELAY_RATE_HZ)
         robot.orders.start("alternating_tripod")
-        robot.wait_for_state_entries("alternating_tripod", 3, 1, timeout=60.0)
+        robot.wait_for_state_entries("alternating_tripod", TripodState.FIRST_PHASE, 1, timeout=60.0)
         processes = robot.bringup.processes
         first_pose = robot.observer.sample_pose()
         waited_before = robot.observer.status.relay_wait_wall_s
@@ -107,7 +121,7 @@ def throughput(log_dir: pathlib.Path, seconds: float, control_period: float, ext
         cpu["benchmark observer (this process)"] = 100.0 * (time.process_time() - own_before) / wall
         waited = robot.observer.status.relay_wait_wall_s - waited_before
         last_pose = robot.observer.sample_pose()
-        cycles = len(robot.entries("alternating_tripod", 3))
+        cycles = len(robot.entries("alternating_tripod", TripodState.FIRST_PHASE))
         half_step = distance_per_half_step(robot, first_pose, last_pose)
         # The relay rate in a window of its own: counting it here costs the stack CPU.
         counter = {"count": 0}
@@ -269,7 +283,12 @@ def main() -> int:
             startup = time_to_walking(log_dir)
             print(f"bring-up -> patterns registered {startup['patterns_registered_s']:.1f} s, "
                   f"-> walking {startup['walking_s']:.1f} s (target <= 10 s); distance per half-step at 1x "
-                  f"{1000 * startup['distance_per_half_step_at_1x_m']:.1f} mm")
+                  f"{1000 * startup['distance_per_half_step_at_1x_m']:.1f} mm "
+                  f"({100 * startup['distance_per_half_step_at_1x_m'] / startup['eq_9_13_half_step_m']:.1f} % of "
+                  f"eq. 9.13's {1000 * startup['eq_9_13_half_step_m']:.1f} mm)")
+            if not startup["reference_within_tolerance"]:
+                print(f"the 1x reference walk is more than {100 * REFERENCE_TOLERANCE:g} % off eq. 9.13: "
+                      "no comparison with it holds", file=sys.stderr)
         if "throughput" in options.parts:
             result = throughput(log_dir, options.duration_s, options.control_period, options.overrides)
             print_throughput(result, options.control_period,
@@ -285,7 +304,7 @@ def main() -> int:
     path = output_dir / "sim_benchmark.json"
     write_json_atomically(path, report)
     print(f"written to {path}")
-    return 0
+    return 0 if startup is None or startup["reference_within_tolerance"] else 1
 
 
 if __name__ == "__main__":

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from clhero_core.robot_geometry import LEG_SHAPES
-from clhero_sim_control.robot_model import RobotModelParameters, build_mjcf, load_model
+from clhero_sim_control.robot_model import RobotModelParameters, load_model
 from clhero_sim_control.simulation import RobotSimulation
-from clhero_sim_control.terrain import (WORLD_KINDS, FlatWorld, ObstaclesWorld, SlopeWorld, StairsWorld,
-    StepWorld, UnevenWorld, parse_world, world_spec)
+from clhero_sim_control.terrain import (MIN_FEATURE_START_M, WORLD_KINDS, FlatWorld, ObstaclesWorld, SlopeWorld,
+    StairsWorld, StepWorld, TerrainBox, UnevenWorld, parse_world, world_spec)
 
 RAY_START_Z = 2.0
 
@@ -111,10 +111,41 @@ def test_uneven_ground_follows_its_heightfield_and_starts_flush_with_the_floor()
 def test_obstacles_stand_where_the_world_lists_them():
     world = ObstaclesWorld(count=6, seed=2)
     model, data = compiled(world)
-    for x, y, _, _, height in world.boxes():
-        assert surface_height(model, data, x, y) == pytest.approx(height, abs=1e-6)
-        assert world.ground_height(x, y) == pytest.approx(height)
-    assert world.boxes() == ObstaclesWorld(count=6, seed=2).boxes()
+    for box in world.pieces():
+        x, y, half_height = box.centre
+        assert surface_height(model, data, x, y) == pytest.approx(2 * half_height, abs=1e-6)
+        assert world.ground_height(x, y) == pytest.approx(2 * half_height)
+    assert world.pieces() == ObstaclesWorld(count=6, seed=2).pieces()
+    assert world.pieces() != ObstaclesWorld(count=6, seed=3).pieces()
+
+
+@pytest.mark.parametrize("world", [SlopeWorld(), SlopeWorld(angle_deg=35.0, length_m=0.8), StepWorld(),
+                                   StairsWorld(), ObstaclesWorld(count=30, size_m=0.3, seed=5)],
+                         ids=lambda world: world_spec(world))
+def test_the_ground_height_is_the_compiled_model_s_surface_everywhere(world):
+    """ground_height and the geoms come from the same pieces: on a grid over the feature, the two
+    agree to the micrometre, at the edges and corners too (a pitch or yaw turned the wrong way, a
+    half size taken for a size, would move the surface by centimetres)."""
+    model, data = compiled(world)
+    for x in np.linspace(MIN_FEATURE_START_M - 0.1, world.goal_x_m + 1.0, 61) + 0.0013:  # off the edges:
+        for y in np.linspace(-1.2, 1.2, 25) + 0.0017:  # a ray exactly on one may miss the face
+            assert surface_height(model, data, x, y) == pytest.approx(world.ground_height(x, y), abs=2e-6), (x, y)
+
+
+def test_a_box_s_top_height_follows_its_pitch_and_yaw_in_both_senses():
+    flat = TerrainBox("b", (1.0, 0.0, 0.05), (0.5, 0.2, 0.05))
+    assert flat.top_height(1.2, 0.1) == pytest.approx(0.1) and flat.top_height(1.6, 0.0) is None
+    rising = TerrainBox("r", (1.0, 0.0, 0.0), (0.5, 0.2, 0.05), pitch_rad=-math.radians(10.0))
+    falling = TerrainBox("f", (1.0, 0.0, 0.0), (0.5, 0.2, 0.05), pitch_rad=math.radians(10.0))
+    assert rising.top_height(1.3, 0.0) > rising.top_height(0.7, 0.0)  # a negative pitch rises along +x
+    assert falling.top_height(1.3, 0.0) < falling.top_height(0.7, 0.0)
+    turned = TerrainBox("t", (0.0, 0.0, 0.05), (0.5, 0.05, 0.05), yaw_rad=math.radians(90.0))
+    assert turned.top_height(0.0, 0.4) == pytest.approx(0.1) and turned.top_height(0.4, 0.0) is None
+    for box in (rising, falling, turned):  # the quaternion is the rotation matrix's
+        quaternion = np.array(box.quaternion())
+        matrix = np.zeros(9)
+        mujoco.mju_quat2Mat(matrix, quaternion)
+        assert np.allclose(matrix.reshape(3, 3), box.rotation())
 
 
 def test_the_whole_leg_arc_collides_in_a_terrain_world_and_only_the_lower_part_on_flat_floor():
@@ -124,7 +155,8 @@ def test_the_whole_leg_arc_collides_in_a_terrain_world_and_only_the_lower_part_o
                    if model.geom(index).name.startswith("leg_1_c") and model.geom_contype[index])
 
     assert colliding_chords(FlatWorld()) < colliding_chords(StepWorld()) == RobotModelParameters().leg_segments
-    assert build_mjcf(RobotModelParameters()).count('material="terrain"/>') == 0
+    flat = load_model(RobotModelParameters())
+    assert not any(flat.geom_matid[index] == flat.material("terrain").id for index in range(flat.ngeom))
 
 
 @pytest.mark.parametrize("kind", sorted(WORLD_KINDS))

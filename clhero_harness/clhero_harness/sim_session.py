@@ -43,6 +43,8 @@ __all__ = ["SimulatedRobot", "TaskFailed", "PoseSample", "LegSample", "StateEntr
 
 #: How long start() waits for the patterns to register [s of wall time].
 STARTUP_TIMEOUT_S = 60.0
+#: How often start() looks whether a process of the stack has died meanwhile [s].
+STARTUP_POLL_S = 0.5
 #: After an odometry reset, comparisons start this much later [s of sim time] (the reset is in).
 ODOMETRY_RESET_SETTLE_S = 0.1
 #: Default wall-time limit of one task verb [s] (each takes seconds of sim time).
@@ -99,10 +101,12 @@ class SimulatedRobot:
             self.observer.on_unanswered = lambda: self.bringup.dump_stacks(SIM_NODE)
             self._spinner = SpinThread([self.observer.node], name="sim_observer")
             self.orders = GaitCommander("sim_session_commander", context=self.context)
-            if not self.orders.wait_for_patterns(self.patterns, timeout=timeout):
+            deadline = time.monotonic() + timeout
+            while not self.orders.wait_for_patterns(self.patterns, timeout=STARTUP_POLL_S):
                 dead = "; ".join(self.bringup.describe_death(spec, code) for spec, code in self.bringup.dead())
-                raise RuntimeError(f"patterns {self.patterns} did not register within {timeout:g} s"
-                                   + (f" ({dead})" if dead else ""))
+                if dead or time.monotonic() > deadline:  # a process that died will not register anything
+                    raise RuntimeError(f"patterns {self.patterns} did not register"
+                                       + (f": {dead}" if dead else f" within {timeout:g} s"))
             # Ready = registered, and the leg states flow through the command interface.
             if not self.wait_until(lambda: self.observer.relayed_states > 0, timeout):
                 raise RuntimeError(f"no {LEGS_STATE_COM} within {timeout:g} s of the patterns registering")

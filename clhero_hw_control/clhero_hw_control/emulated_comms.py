@@ -7,15 +7,12 @@ Both belong to one EmulatedEpos (emulated_epos.py) and read its dictionary throu
 from __future__ import annotations
 
 import struct
-from typing import TYPE_CHECKING, Callable, Optional
+from typing import Any, Callable, Optional
 
 from canopen.sdo import SdoAbortedError
 
 from . import epos_objects as obj
 from .drive_dictionary import DriveDictionary
-
-if TYPE_CHECKING:
-    from .emulated_epos import EmulatedEpos
 
 #: The longest PDO payload [bits].
 PDO_BITS = 64
@@ -59,7 +56,7 @@ class EmulatedPdos:
     """The drive's RxPDOs (applied on reception, in mapping order with the controlword last) and
     TxPDOs (sent on every n-th SYNC), rebuilt from its PDO objects whenever one is written."""
 
-    def __init__(self, drive: "EmulatedEpos") -> None:
+    def __init__(self, drive: Any) -> None:  # the EmulatedEpos it belongs to
         self._drive = drive
         self._rx_subscriptions: dict[int, Callable] = {}
         self._tx_pdos: list[tuple[int, int, str, tuple[tuple[int, int], ...]]] = []
@@ -124,7 +121,7 @@ class EmulatedPdos:
 class HeartbeatConsumer:
     """The drive's watch on a producer's heartbeat (0x1016: the PC's): silent past its time, it trips once."""
 
-    def __init__(self, drive: "EmulatedEpos") -> None:
+    def __init__(self, drive: Any) -> None:  # the EmulatedEpos it belongs to
         self._drive = drive
         self._subscriptions: dict[int, Callable] = {}
         self._last_seen: Optional[float] = None

@@ -1,17 +1,19 @@
 """The CLHeRo as an MJCF model, generated from the suite's geometry (models as data).
 
-`build_mjcf(RobotModelParameters(...), world)` returns the XML text (world: a terrain of
-terrain.py, flat floor by default); `load_model` compiles it. The files in the repository's
+`build_spec(RobotModelParameters(...), world)` builds it (world: a terrain of terrain.py, flat
+floor by default). The files in the repository's
 models/ folder are this generator's output for both leg variants and, in models/worlds/, for
 each terrain world (`python -m clhero_sim_control.robot_model --write models`), kept up to date
 by a test, so a user can open them in MuJoCo's viewer
 (`python -m mujoco.viewer --mjcf=models/clhero_c160.xml`).
 
+Built with mujoco.MjSpec (the model as data: bodies, geoms, joints, actuators and sensors added
+as objects; `build_spec` returns the spec, `load_model` compiles it, `build_mjcf` writes its MJCF).
 Bodies: `base_link` (free joint `base`, the chassis box, the `imu` site) and per leg
 `leg_N_hub` (hinge `leg_N` about +y: the leg angle, unwrapped) carrying `leg_N` (slide joint
 `leg_N_compliance` along the hip-to-centre axis: the leg's compliance). Actuators
 `leg_N_motor` are PD actuators (gain kp, bias -kp q - kv qd) whose input comes from
-actuator_control.py. Only leg-floor and
+clhero_core.drive_law. Only leg-floor and
 chassis-floor contacts exist (collision bits: legs 1, chassis 2, floor accepts 1|2).
 """
 
@@ -23,11 +25,13 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Optional, Sequence
 
+import mujoco
+
 from clhero_core.atomic_files import write_text_atomically
 from clhero_core.robot_geometry import (CHASSIS_HEIGHT_M, CHASSIS_LENGTH_M, CHASSIS_WIDTH_M, DEFAULT_LEG_SHAPE,
     HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, HIP_POSITIONS_M, LEG_IDS, LEG_SHAPES, PEAK_LEG_TORQUE_NM, CLegShape)
 
-from .terrain import WORLD_KINDS, FlatWorld, World
+from .terrain import FIELD_BASE_M, WORLD_KINDS, FlatWorld, TerrainBox, World
 
 
 @dataclass(frozen=True)
@@ -63,7 +67,7 @@ class RobotModelParameters:
     motor_armature_kg_m2: float = 0.001
     hip_damping_nms_per_rad: float = 0.01
     motor_peak_torque_nm: float = PEAK_LEG_TORQUE_NM
-    #: The drives' PD gains (actuator_control.py computes the input; MuJoCo applies the PD).
+    #: The drives' PD gains (clhero_core.drive_law computes the input; MuJoCo applies the PD).
     motor_position_gain: float = 100.0
     motor_velocity_gain: float = 2.0
     floor_friction: float = 0.9
@@ -75,10 +79,6 @@ class RobotModelParameters:
             return LEG_SHAPES[self.leg_shape]
         except KeyError:
             raise ValueError(f"unknown leg shape {self.leg_shape!r}; known: {sorted(LEG_SHAPES)}") from None
-
-
-def _vector(values: Sequence[float]) -> str:
-    return " ".join(f"{value:.6g}" for value in values)
 
 
 def leg_centreline(shape: CLegShape, capsule_radius: float, segments: int) -> list[tuple[float, float]]:
@@ -96,7 +96,13 @@ def leg_centreline(shape: CLegShape, capsule_radius: float, segments: int) -> li
             for index in range(segments + 1)]
 
 
-def _leg_body(leg: int, parameters: RobotModelParameters) -> str:
+def _pitch_quaternion(angle: float) -> list[float]:
+    """(w, x, y, z) of a rotation by `angle` about +y."""
+    return [math.cos(0.5 * angle), 0.0, math.sin(0.5 * angle), 0.0]
+
+
+def _add_leg(spec, chassis, leg: int, parameters: RobotModelParameters, classes: dict) -> None:
+    """Leg N: its hub on the hip hinge, the C on its compliance slide, capsules and visual plates."""
     shape = parameters.shape
     x, y = HIP_POSITIONS_M[leg]
     radius = parameters.leg_capsule_radius_m
@@ -106,119 +112,143 @@ def _leg_body(leg: int, parameters: RobotModelParameters) -> str:
     if rows not in (1, 2):
         raise ValueError(f"leg_contact_rows must be 1 or 2, got {rows}")
     capsule_mass = shape.mass_kg / (rows * parameters.leg_segments)
-    low, high = parameters.leg_compliance_range_m
-    lines = [
-        f'    <body name="leg_{leg}_hub" pos="{_vector((x, y, 0.0))}">',
-        f'      <joint name="leg_{leg}" type="hinge" axis="0 1 0" armature="{parameters.motor_armature_kg_m2:g}" '
-        f'damping="{parameters.hip_damping_nms_per_rad:g}"/>',
-        f'      <geom name="leg_{leg}_hub" class="visual" type="cylinder" size="0.02 0.012" '
-        f'euler="{math.pi / 2:.6g} 0 0" mass="{parameters.hub_mass_kg:g}" material="hub"/>',
-        f'      <body name="leg_{leg}">',
-        f'        <joint name="leg_{leg}_compliance" type="slide" axis="0 0 1" '
-        f'stiffness="{parameters.leg_stiffness_n_per_m:g}" damping="{parameters.leg_damping_ns_per_m:g}" '
-        f'range="{low:g} {high:g}"/>',
-    ]
+    hub = chassis.add_body(name=f"leg_{leg}_hub", pos=[x, y, 0.0])
+    hub.add_joint(name=f"leg_{leg}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0.0, 1.0, 0.0],
+                  armature=parameters.motor_armature_kg_m2, damping=parameters.hip_damping_nms_per_rad)
+    hub.add_geom(classes["visual"], name=f"leg_{leg}_hub", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                 size=[0.02, 0.012, 0.0], quat=[math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0],
+                 mass=parameters.hub_mass_kg, material="hub")
+    body = hub.add_body(name=f"leg_{leg}")
+    body.add_joint(name=f"leg_{leg}_compliance", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0.0, 0.0, 1.0],
+                   stiffness=[parameters.leg_stiffness_n_per_m, 0.0, 0.0], damping=parameters.leg_damping_ns_per_m,
+                   range=list(parameters.leg_compliance_range_m))
     step = (shape.arc_end_rad - shape.arc_start_rad) / parameters.leg_segments
     first_colliding = math.radians(parameters.contact_arc_start_deg)
     for row, offset in ((("c", 0.0),) if rows == 1 else (("a", row_offset), ("b", -row_offset))):
         for index, (start, end) in enumerate(zip(points, points[1:])):
             collides = shape.arc_start_rad + (index + 1) * step > first_colliding
-            contact = "" if collides else ' contype="0" conaffinity="0"'
-            lines.append(f'        <geom name="leg_{leg}_{row}{index}" class="leg" '
-                         f'fromto="{_vector((start[0], offset, start[1], end[0], offset, end[1]))}" '
-                         f'size="{radius:g}" mass="{capsule_mass:.6g}"{contact}/>')
+            geom = body.add_geom(classes["leg"], name=f"leg_{leg}_{row}{index}",
+                                 fromto=[start[0], offset, start[1], end[0], offset, end[1]],
+                                 size=[radius, 0.0, 0.0], mass=capsule_mass)
+            if not collides:
+                geom.contype = geom.conaffinity = 0
     plate_points = points[::parameters.segments_per_plate]
     for index, (start, end) in enumerate(zip(plate_points, plate_points[1:])):
-        centre = (0.5 * (start[0] + end[0]), 0.0, 0.5 * (start[1] + end[1]))
         length = math.hypot(end[0] - start[0], end[1] - start[1])
-        angle = math.atan2(-(end[1] - start[1]), end[0] - start[0])
-        lines.append(f'        <geom name="leg_{leg}_plate{index}" class="visual" type="box" '
-                     f'size="{_vector((0.5 * length, row_offset, 0.6 * radius))}" pos="{_vector(centre)}" '
-                     f'euler="0 {angle:.6g} 0" material="leg"/>')
-    lines += ['      </body>', '    </body>']
-    return "\n".join(lines)
+        body.add_geom(classes["visual"], name=f"leg_{leg}_plate{index}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                      size=[0.5 * length, row_offset, 0.6 * radius],
+                      pos=[0.5 * (start[0] + end[0]), 0.0, 0.5 * (start[1] + end[1])],
+                      quat=_pitch_quaternion(math.atan2(-(end[1] - start[1]), end[0] - start[0])), material="leg")
+
+
+def _add_terrain(spec, world: World, friction: Sequence[float]) -> None:
+    """The world's pieces (terrain.py) as geoms beside the floor: they collide with the legs (bit 1)
+    and the chassis (bit 2) as the floor does."""
+    for piece in world.pieces():
+        common = dict(name=piece.name, contype=0, conaffinity=3, condim=3, material="terrain")
+        if isinstance(piece, TerrainBox):
+            geom = spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=list(piece.half_size),
+                                           pos=list(piece.centre), quat=list(piece.quaternion()), **common)
+            if piece.friction is not None:
+                geom.friction = [piece.friction, friction[1], friction[2]]
+        else:
+            rows, columns = piece.heights.shape
+            spec.add_hfield(name=piece.name, nrow=rows, ncol=columns,
+                            size=[piece.half_length_m, piece.half_width_m, piece.amplitude_m, FIELD_BASE_M],
+                            userdata=[float(value) for value in piece.heights.ravel()])
+            spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname=piece.name,
+                                    pos=[piece.centre_x_m, 0.0, 0.0], **common)
+
+
+def _add_looks(spec) -> None:
+    """Sky, floor grid, colours, the sun and the offscreen buffer (what rendering.py shows)."""
+    spec.visual.global_.offwidth, spec.visual.global_.offheight = 1280, 720
+    spec.visual.quality.shadowsize = 2048
+    textures = (("sky", mujoco.mjtTexture.mjTEXTURE_SKYBOX, mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+                 [0.55, 0.7, 0.85], [0.1, 0.15, 0.2], 256),
+                ("grid", mujoco.mjtTexture.mjTEXTURE_2D, mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+                 [0.30, 0.32, 0.34], [0.24, 0.26, 0.28], 512),
+                ("terrain", mujoco.mjtTexture.mjTEXTURE_2D, mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+                 [0.66, 0.53, 0.38], [0.54, 0.42, 0.30], 256))
+    for name, kind, builtin, rgb1, rgb2, size in textures:
+        texture = spec.add_texture(name=name, type=kind, builtin=builtin, rgb1=rgb1, rgb2=rgb2, width=size,
+                                   height=size)
+        if name == "grid":
+            texture.mark, texture.markrgb = mujoco.mjtMark.mjMARK_EDGE, [0.5, 0.5, 0.5]
+    floor = spec.add_material(name="floor", texrepeat=[8.0, 8.0], reflectance=0.1)
+    floor.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
+    for name, rgba in (("chassis", [0.2, 0.55, 0.3, 1.0]), ("leg", [0.85, 0.75, 0.35, 1.0]),
+                       ("hub", [0.15, 0.15, 0.15, 1.0])):
+        spec.add_material(name=name, rgba=rgba)
+    terrain = spec.add_material(name="terrain", texrepeat=[8.0, 8.0], texuniform=True)
+    terrain.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "terrain"
+    spec.worldbody.add_light(name="sun", pos=[0.0, 0.0, 4.0], dir=[0.0, 0.3, -1.0], castshadow=True,
+                             type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+
+
+def build_spec(parameters: RobotModelParameters = RobotModelParameters(), world: World = FlatWorld()):
+    """The whole robot on the floor, with a world's terrain (terrain.py) on it, as a mujoco.MjSpec."""
+    if world.kind != FlatWorld.kind:  # an edge can meet any part of the C, not only what reaches flat floor
+        parameters = replace(parameters, contact_arc_start_deg=math.degrees(parameters.shape.arc_start_rad))
+    spec = mujoco.MjSpec()
+    spec.modelname = f"clhero_{parameters.shape.name}"
+    spec.comment = " Generated by clhero_sim_control.robot_model; edit the generator, not this file. "
+    spec.compiler.autolimits = True
+    spec.option.timestep = parameters.timestep
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
+    spec.option.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
+    spec.option.iterations = 50
+    _add_looks(spec)
+    friction = [parameters.floor_friction, 0.005, 0.0001]
+    spec.default.geom.contype = spec.default.geom.conaffinity = 0
+    spec.default.geom.solref = list(parameters.contact_solref)
+    spec.default.geom.friction = friction
+    leg_class = spec.add_default("leg", spec.default)
+    leg_class.geom.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+    leg_class.geom.contype, leg_class.geom.conaffinity, leg_class.geom.condim = 1, 0, 3
+    leg_class.geom.material = "leg"
+    visual_class = spec.add_default("visual", spec.default)
+    visual_class.geom.contype = visual_class.geom.conaffinity = 0
+    visual_class.geom.mass = 0.0
+    classes = {"leg": leg_class, "visual": visual_class}
+
+    spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0.0, 0.0, 0.05], contype=0,
+                            conaffinity=3, condim=3, material="floor")
+    _add_terrain(spec, world, friction)
+    chassis_half = [0.5 * CHASSIS_LENGTH_M, 0.5 * CHASSIS_WIDTH_M, 0.5 * CHASSIS_HEIGHT_M]
+    chassis_centre_z = 0.5 * CHASSIS_HEIGHT_M - HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M
+    chassis = spec.worldbody.add_body(name="base_link", pos=[0.0, 0.0, HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M],
+                                      mass=parameters.chassis_mass_kg, ipos=[0.0, 0.0, 0.0],
+                                      inertia=list(parameters.chassis_inertia), explicitinertial=True)
+    chassis.add_freejoint(name="base")
+    chassis.add_geom(name="chassis", type=mujoco.mjtGeom.mjGEOM_BOX, size=chassis_half,
+                     pos=[0.0, 0.0, chassis_centre_z], contype=2, conaffinity=0, condim=3, material="chassis")
+    chassis.add_geom(classes["visual"], name="front_marker", type=mujoco.mjtGeom.mjGEOM_BOX,
+                     size=[0.02, 0.12, 0.004], pos=[0.5 * CHASSIS_LENGTH_M - 0.04, 0.0,
+                                                    chassis_centre_z + chassis_half[2]], rgba=[0.9, 0.9, 0.9, 1.0])
+    chassis.add_site(name="imu", pos=[0.0, 0.0, 0.0], size=[0.01, 0.0, 0.0])
+    for leg in LEG_IDS:
+        _add_leg(spec, chassis, leg, parameters, classes)
+    kp, kv, torque = parameters.motor_position_gain, parameters.motor_velocity_gain, parameters.motor_peak_torque_nm
+    for leg in LEG_IDS:
+        spec.add_actuator(name=f"leg_{leg}_motor", target=f"leg_{leg}", trntype=mujoco.mjtTrn.mjTRN_JOINT,
+                          gainprm=[kp] + [0.0] * 9, biasprm=[0.0, -kp, -kv] + [0.0] * 7,
+                          biastype=mujoco.mjtBias.mjBIAS_AFFINE, forcerange=[-torque, torque])
+    for name, kind in (("imu_accelerometer", mujoco.mjtSensor.mjSENS_ACCELEROMETER),
+                       ("imu_gyro", mujoco.mjtSensor.mjSENS_GYRO), ("imu_orientation", mujoco.mjtSensor.mjSENS_FRAMEQUAT)):
+        spec.add_sensor(name=name, type=kind, objtype=mujoco.mjtObj.mjOBJ_SITE, objname="imu")
+    return spec
 
 
 def build_mjcf(parameters: RobotModelParameters = RobotModelParameters(), world: World = FlatWorld()) -> str:
-    """The MJCF text of the whole robot on the floor, with a world's terrain (terrain.py) on it."""
-    if world.kind != FlatWorld.kind:  # an edge can meet any part of the C, not only what reaches flat floor
-        parameters = replace(parameters, contact_arc_start_deg=math.degrees(parameters.shape.arc_start_rad))
-    shape = parameters.shape
-    chassis_half = (0.5 * CHASSIS_LENGTH_M, 0.5 * CHASSIS_WIDTH_M, 0.5 * CHASSIS_HEIGHT_M)
-    chassis_centre_z = 0.5 * CHASSIS_HEIGHT_M - HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M
-    friction = f"{parameters.floor_friction:g} 0.005 0.0001"
-    solref = _vector(parameters.contact_solref)
-    torque = parameters.motor_peak_torque_nm
-    legs = "\n".join(_leg_body(leg, parameters) for leg in LEG_IDS)
-    terrain_assets = "".join(f"\n    {asset}" for asset in world.assets())
-    ground = ('<geom name="floor" type="plane" size="0 0 0.05" contype="0" conaffinity="3" condim="3" '
-              'material="floor"/>' + "".join(f"\n    {geom}" for geom in world.geoms()))
-    kp, kv = parameters.motor_position_gain, parameters.motor_velocity_gain
-    motors = "\n".join(f'    <general name="leg_{leg}_motor" joint="leg_{leg}" gainprm="{kp:g}" '
-                       f'biasprm="0 {-kp:g} {-kv:g}" biastype="affine" forcerange="{-torque:.6g} {torque:.6g}"/>'
-                       for leg in LEG_IDS)
-    return f"""<mujoco model="clhero_{shape.name}">
-  <!-- Generated by clhero_sim_control.robot_model; edit the generator, not this file. -->
-  <compiler angle="radian" autolimits="true"/>
-  <option timestep="{parameters.timestep:g}" integrator="implicitfast" solver="Newton" cone="pyramidal"
-          iterations="50"/>
-  <visual>
-    <global offwidth="1280" offheight="720"/>
-    <quality shadowsize="2048"/>
-  </visual>
-  <asset>
-    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.55 0.7 0.85" rgb2="0.1 0.15 0.2" width="256"
-             height="256"/>
-    <texture name="grid" type="2d" builtin="checker" rgb1="0.30 0.32 0.34" rgb2="0.24 0.26 0.28" width="512"
-             height="512" mark="edge" markrgb="0.5 0.5 0.5"/>
-    <material name="floor" texture="grid" texrepeat="8 8" reflectance="0.1"/>
-    <material name="chassis" rgba="0.2 0.55 0.3 1"/>
-    <material name="leg" rgba="0.85 0.75 0.35 1"/>
-    <material name="hub" rgba="0.15 0.15 0.15 1"/>
-    <texture name="terrain" type="2d" builtin="checker" rgb1="0.66 0.53 0.38" rgb2="0.54 0.42 0.30" width="256"
-             height="256"/>
-    <material name="terrain" texture="terrain" texrepeat="8 8" texuniform="true"/>{terrain_assets}
-  </asset>
-  <default>
-    <geom contype="0" conaffinity="0" solref="{solref}" friction="{friction}"/>
-    <default class="leg">
-      <geom type="capsule" contype="1" conaffinity="0" condim="3" material="leg"/>
-    </default>
-    <default class="visual">
-      <geom contype="0" conaffinity="0" mass="0"/>
-    </default>
-  </default>
-  <worldbody>
-    <light name="sun" pos="0 0 4" dir="0 0.3 -1" directional="true" castshadow="true"/>
-    {ground}
-    <body name="base_link" pos="0 0 {HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M:g}">
-      <freejoint name="base"/>
-      <inertial pos="0 0 0" mass="{parameters.chassis_mass_kg:g}" diaginertia="{_vector(parameters.chassis_inertia)}"/>
-      <geom name="chassis" type="box" size="{_vector(chassis_half)}" pos="0 0 {chassis_centre_z:.6g}" contype="2"
-            conaffinity="0" condim="3" material="chassis"/>
-      <geom name="front_marker" class="visual" type="box" size="0.02 0.12 0.004"
-            pos="{0.5 * CHASSIS_LENGTH_M - 0.04:.6g} 0 {chassis_centre_z + chassis_half[2]:.6g}" rgba="0.9 0.9 0.9 1"/>
-      <site name="imu" pos="0 0 0" size="0.01"/>
-{legs}
-    </body>
-  </worldbody>
-  <actuator>
-{motors}
-  </actuator>
-  <sensor>
-    <accelerometer name="imu_accelerometer" site="imu"/>
-    <gyro name="imu_gyro" site="imu"/>
-    <framequat name="imu_orientation" objtype="site" objname="imu"/>
-  </sensor>
-</mujoco>
-"""
+    """The MJCF text of build_spec (what models/ holds)."""
+    return build_spec(parameters, world).to_xml()
 
 
 def load_model(parameters: RobotModelParameters = RobotModelParameters(), world: World = FlatWorld()):
-    """Compile the model (imports mujoco lazily: the generator itself needs no MuJoCo)."""
-    import mujoco
-
-    return mujoco.MjModel.from_xml_string(build_mjcf(parameters, world))
+    """The compiled model (mujoco.MjModel) of build_spec."""
+    return build_spec(parameters, world).compile()
 
 
 def model_file_name(leg_shape: str) -> str:

@@ -22,6 +22,10 @@ paused), ~/reset (std_srvs/Trigger: the robot back to its initial pose at the or
 runs on, so that no node sees time go backwards), ~/set_pose (SetRobotPose). Optional: a live viewer
 (`viewer`), offscreen PNG frames every `render_period_s` of sim time into `render_folder`, and an
 animated GIF of them (`render_video_file`) written when the node shuts down.
+
+One concept: the node around one running simulation. Its physics thread, publishers and services
+share that simulation's state and schedule; the parameters are sim_parameters.py's, the physics
+simulation.py's.
 """
 
 from __future__ import annotations
@@ -31,7 +35,6 @@ import queue
 import threading
 import time
 from array import array
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Optional
 
@@ -45,21 +48,19 @@ from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import SetBool, Trigger
 
 from clhero_core.actuator import LegStateSample
-from clhero_core.drive_law import DriveParameters
 from clhero_core.leg_commands import LegCommandSet
-from clhero_core.robot_geometry import LEG_IDS, LEG_SHAPES, NUMBER_OF_LEGS
-from clhero_core.ros.actuator_node import ActuatorNodeShell, declare_command_timeout
+from clhero_core.robot_geometry import LEG_IDS, NUMBER_OF_LEGS
+from clhero_core.ros.actuator_node import ActuatorNodeShell
 from clhero_core.ros.messages import header_stamp_ns
-from clhero_core.ros.parameters import parameter_declarer
 from clhero_core.ros.qos import STATE_QOS
 from clhero_core.ros.spinning import THREAD_JOIN_TIMEOUT_S, run_node_main, steady_clock
 from clhero_core.ros.topics import LEGS_COMMAND, LEGS_STATE_COM
 from clhero_msgs.msg import LegState, SimulationStatus
 from clhero_msgs.srv import SetRobotPose, StepSimulation
 
-from .rendering import CAMERA_AZIMUTH_DEG, CAMERA_DISTANCE_M, CAMERA_ELEVATION_DEG, CameraView, FrameRecorder
-from .robot_model import RobotModelParameters
-from .simulation import INITIAL_POSES, OutputSchedule, RealTimePacer, RelayThrottle, RobotSimulation
+from .rendering import FrameRecorder
+from .sim_parameters import declare_parameters
+from .simulation import OutputSchedule, RealTimePacer, RelayThrottle, RobotSimulation
 from .terrain import parse_world
 
 GROUND_TRUTH_TOPIC = "ground_truth/odom"
@@ -86,94 +87,6 @@ def _set_stamp(stamp: TimeMessage, seconds: float) -> TimeMessage:
 
 def _stamp(seconds: float) -> TimeMessage:
     return _set_stamp(TimeMessage(), seconds)
-
-
-@dataclass(frozen=True)
-class SimNodeSettings:
-    """The node's ROS parameters, read once (defaults in config/sim_control.yaml)."""
-
-    model: RobotModelParameters
-    drive: DriveParameters
-    control_period: float
-    command_timeout: float
-    max_relay_lag: float
-    real_time_factor: float
-    rates: dict
-    status_rate: float
-    initial_pose: str
-    world: str
-    frame_id: str
-    base_frame: str
-    start_paused: bool
-    viewer: bool
-    render_folder: str
-    render_period: float
-    render_size: tuple[int, int]
-    render_view: CameraView
-    video_file: str
-
-
-def declare_parameters(node: Node) -> SimNodeSettings:
-    """Declare every parameter with its descriptor and range; return the values as the core's dataclasses."""
-    declare = parameter_declarer(node)
-
-    return SimNodeSettings(
-        model=RobotModelParameters(
-            leg_shape=declare("leg_shape", "c160", f"C-leg variant: {', '.join(sorted(LEG_SHAPES))}",
-                              read_only=True),
-            timestep=declare("timestep", 0.001, "Physics step [s]", 1e-4, 0.01, read_only=True),
-            leg_stiffness_n_per_m=declare("leg_stiffness", 8166.0, "Leg compliance stiffness [N/m]", 1.0, 1e7,
-                                          read_only=True),
-            leg_damping_ns_per_m=declare("leg_damping", 100.0, "Leg compliance damping [N s/m]", 0.0, 1e5,
-                                         read_only=True),
-            floor_friction=declare("floor_friction", 0.9, "Floor friction coefficient", 0.0, 5.0, read_only=True),
-            leg_contact_rows=declare("leg_contact_rows", 1, "Collision capsule rows per leg (1 or 2)", 1, 2,
-                                     read_only=True)),
-        drive=DriveParameters(
-            position_gain=declare("position_gain", 100.0, "Drive position gain [N m/rad]", 0.0, 10000.0),
-            velocity_gain=declare("velocity_gain", 2.0, "Drive velocity gain [N m s/rad]", 0.0, 1000.0),
-            hold_integral_gain=declare("hold_integral_gain", 200.0, "Integral gain while holding [N m/(rad s)]",
-                                       0.0, 100000.0),
-            hold_integral_limit=declare("hold_integral_limit", 4.0, "Integral torque limit [N m]", 0.0, 100.0),
-            max_following_error=declare("max_following_error", 0.5, "Largest reference lead [rad]", 0.01, 10.0),
-            default_acceleration=declare("default_acceleration", 1200.0,
-                                         "Profile acceleration when a command gives none [rad/s^2]", 1.0, 1e5)),
-        control_period=declare("control_period", 0.005,
-                               "Period of the drives' profile/torque law [s] (a multiple of the step)",
-                               1e-4, 0.02, read_only=True),
-        command_timeout=declare_command_timeout(node, "s of sim time"),
-        max_relay_lag=declare("max_relay_lag_s", 0.05,
-                              "The simulation waits when the newest legs_state_com is older than this [s of sim "
-                              "time] (the stack is not keeping up); 0 = never wait", 0.0, 10.0, read_only=True),
-        real_time_factor=declare("real_time_factor", 1.0, "Simulation speed vs wall time; 0 = as fast as possible",
-                                 0.0, 1000.0),
-        rates={name: declare(f"{name}_rate_hz", default, f"Rate of {name} [Hz of sim time]; 0 = off", 0.0, 2000.0)
-               for name, default in (("legs_state", 200.0), ("joint_state", 50.0), ("ground_truth", 50.0),
-                                     ("imu", 50.0), ("clock", 50.0))},
-        status_rate=declare("status_rate_hz", 10.0, "Rate of ~/status [Hz of wall time]", 0.1, 100.0),
-        initial_pose=declare("initial_pose", "lying", f"Pose at start and reset: {', '.join(INITIAL_POSES)}",
-                             read_only=True),
-        world=declare("world", "flat", "Terrain: flat, slope, step, stairs, uneven or obstacles, with parameters "
-                      "as kind:name=value,... (clhero_sim_control/terrain.py)", read_only=True),
-        frame_id=declare("ground_truth_frame", "world", "Frame of the ground-truth pose", read_only=True),
-        base_frame=declare("base_frame", "base_link", "Frame of the chassis", read_only=True),
-        start_paused=declare("start_paused", False, "Start with the simulation paused"),
-        viewer=declare("viewer", False, "Open MuJoCo's live viewer (needs a display)", read_only=True),
-        render_folder=declare("render_folder", "", "Write PNG frames here ('' = off)", read_only=True),
-        render_period=declare("render_period_s", 0.5, "Sim time between rendered frames [s]", 0.01, 60.0),
-        render_view=CameraView(
-            declare("render_camera_distance", CAMERA_DISTANCE_M, "Tracking camera distance [m]", 0.1, 50.0,
-                    read_only=True),
-            declare("render_camera_elevation_deg", CAMERA_ELEVATION_DEG, "Tracking camera elevation [deg]", -90.0,
-                    90.0, read_only=True),
-            declare("render_camera_azimuth_deg", CAMERA_AZIMUTH_DEG,
-                    "Tracking camera azimuth [deg] (90: looking along +y, at the right side)", -360.0, 360.0,
-                    read_only=True)),
-        render_size=(declare("render_width", 640, "Frame width [px]", 16, 4096, read_only=True),
-                     declare("render_height", 360, "Frame height [px]", 16, 4096, read_only=True)),
-        video_file=declare("render_video_file", "", "Animated GIF of the frames, written at shutdown",
-                           read_only=True),
-    )
 
 
 class SimControlInterfaceNode(Node):

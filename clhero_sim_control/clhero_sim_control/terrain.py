@@ -1,8 +1,10 @@
 """Terrain worlds as data: flat ground, a slope, a step or stairs, uneven ground, scattered obstacles.
 
 Each world is a small frozen dataclass of parameters (SI units, angles in degrees where the name
-says so) whose `geoms()` and `assets()` give the MJCF elements that robot_model.build_mjcf puts
-next to the floor plane. The robot always starts at the origin facing +x, on flat floor: every
+says so) whose `pieces()` are the terrain as data: boxes (TerrainBox: centre, half sizes, pitch,
+yaw) and heightfields (TerrainField). robot_model puts them next to the floor plane with
+mujoco.MjSpec, and `ground_height(x, y)` is computed from the same pieces, so the two cannot
+disagree. The robot always starts at the origin facing +x, on flat floor: every
 feature begins `start_m` ahead of the chassis' centre (far enough for the standing robot's front
 legs), so the same start-up (stand up, position the tripods) works in every world.
 
@@ -22,7 +24,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields, replace
 from functools import cached_property
-from typing import ClassVar, Union
+from typing import ClassVar, Optional, Union
 
 import numpy as np
 
@@ -39,12 +41,76 @@ SLOPE_THICKNESS_M = 0.05
 #: before the end of a rough field) [m]; on flat floor, at FLAT_GOAL_X_M.
 ACROSS_M = 0.5
 FLAT_GOAL_X_M = 1.5
-#: Attributes shared by every terrain geom: collides with legs (bit 1) and chassis (bit 2).
-TERRAIN_COLLISION = 'contype="0" conaffinity="3" condim="3"'
+#: Thickness of a heightfield's base below its lowest point [m] (MuJoCo's hfield size[3]).
+FIELD_BASE_M = 0.02
 
 
-def _vector(values) -> str:
-    return " ".join(f"{value:.6g}" for value in values)
+@dataclass(frozen=True)
+class TerrainBox:
+    """A box of terrain: centre and half sizes [m], turned by pitch about y, then yaw about z [rad]."""
+
+    name: str
+    centre: tuple[float, float, float]
+    half_size: tuple[float, float, float]
+    pitch_rad: float = 0.0
+    yaw_rad: float = 0.0
+    #: Sliding friction of its surface (None: the floor's).
+    friction: Optional[float] = None
+
+    def rotation(self) -> np.ndarray:
+        """World-from-box rotation matrix (yaw after pitch)."""
+        cp, sp, cy, sy = math.cos(self.pitch_rad), math.sin(self.pitch_rad), math.cos(self.yaw_rad), math.sin(self.yaw_rad)
+        pitch = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+        yaw = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+        return yaw @ pitch
+
+    def quaternion(self) -> tuple[float, float, float, float]:
+        """(w, x, y, z) of rotation(): the yaw quaternion times the pitch quaternion."""
+        cp, sp = math.cos(0.5 * self.pitch_rad), math.sin(0.5 * self.pitch_rad)
+        cy, sy = math.cos(0.5 * self.yaw_rad), math.sin(0.5 * self.yaw_rad)
+        return cy * cp, -sy * sp, cy * sp, sy * cp
+
+    def top_height(self, x: float, y: float) -> Optional[float]:
+        """Height of the box's top face above (x, y), or None where the face is not above it."""
+        rotation = self.rotation()
+        half_x, half_y, half_z = self.half_size
+        offset = rotation.T @ (np.array([x, y, 0.0]) - np.array(self.centre))
+        up = rotation.T @ np.array([0.0, 0.0, 1.0])  # the world's z in the box frame
+        height = (half_z - offset[2]) / up[2]
+        local_x, local_y = offset[0] + height * up[0], offset[1] + height * up[1]
+        if abs(local_x) <= half_x + 1e-12 and abs(local_y) <= half_y + 1e-12:
+            return float(height)
+        return None
+
+
+@dataclass(frozen=True, eq=False)
+class TerrainField:
+    """A heightfield: heights in [0, 1] times `amplitude_m`, rows along y (from -y), columns along x,
+    spanning 2 half_length_m x 2 half_width_m around (centre_x_m, 0) on the floor."""
+
+    name: str
+    centre_x_m: float
+    half_length_m: float
+    half_width_m: float
+    amplitude_m: float
+    heights: np.ndarray
+
+    def top_height(self, x: float, y: float) -> Optional[float]:
+        """Bilinear height of the field (MuJoCo's own triangulation differs by < 1 cell's slope)."""
+        rows, columns = self.heights.shape
+        u = (x - self.centre_x_m + self.half_length_m) / (2.0 * self.half_length_m) * (columns - 1)
+        v = (y + self.half_width_m) / (2.0 * self.half_width_m) * (rows - 1)
+        if not (0.0 <= u <= columns - 1 and 0.0 <= v <= rows - 1):
+            return None
+        column, row = min(int(u), columns - 2), min(int(v), rows - 2)
+        du, dv = u - column, v - row
+        patch = self.heights[row:row + 2, column:column + 2]
+        value = (patch[0, 0] * (1 - du) * (1 - dv) + patch[0, 1] * du * (1 - dv)
+                 + patch[1, 0] * (1 - du) * dv + patch[1, 1] * du * dv)
+        return float(value) * self.amplitude_m
+
+
+TerrainPiece = Union[TerrainBox, TerrainField]
 
 
 @dataclass(frozen=True)
@@ -55,15 +121,22 @@ class FlatWorld:
     #: The parameters' ranges, inclusive (check() refuses a world outside them).
     RANGES: ClassVar[dict[str, tuple[float, float]]] = {}
 
-    def geoms(self) -> list[str]:
-        return []
+    def pieces(self) -> list[TerrainPiece]:
+        """The terrain on the floor (none: the floor alone)."""
+        return list(self._pieces)
 
-    def assets(self) -> list[str]:
+    @cached_property
+    def _pieces(self) -> tuple[TerrainPiece, ...]:
+        """Built once per world: ground_height asks for them at every point it is given."""
+        return tuple(self.build_pieces())
+
+    def build_pieces(self) -> list[TerrainPiece]:
         return []
 
     def ground_height(self, x: float, y: float) -> float:
-        """Height of the ground surface at (x, y) [m] (the floor is at 0)."""
-        return 0.0
+        """Height of the ground surface at (x, y) [m]: the highest piece above it, else the floor (0)."""
+        heights = [height for piece in self._pieces if (height := piece.top_height(x, y)) is not None]
+        return max(heights + [0.0])
 
     def check(self) -> None:
         """Raise ValueError when a parameter is out of its range."""
@@ -100,30 +173,19 @@ class SlopeWorld(FlatWorld):
     def top_start_m(self) -> float:
         return self.start_m + self.length_m * math.cos(math.radians(self.angle_deg))
 
-    def geoms(self) -> list[str]:
+    def build_pieces(self) -> list[TerrainPiece]:
         angle = math.radians(self.angle_deg)
         normal = (-math.sin(angle), math.cos(angle))
         mid_surface = (self.start_m + 0.5 * self.length_m * math.cos(angle), 0.5 * self.top_height_m)
         centre = (mid_surface[0] - 0.5 * SLOPE_THICKNESS_M * normal[0], 0.0,
                   mid_surface[1] - 0.5 * SLOPE_THICKNESS_M * normal[1])
-        friction = f'friction="{self.friction:g} 0.005 0.0001"'
         top = self.top_height_m
-        ramp_size = _vector((0.5 * self.length_m, 0.5 * FEATURE_WIDTH_M, 0.5 * SLOPE_THICKNESS_M))
-        top_size = _vector((0.5 * PLATEAU_LENGTH_M, 0.5 * FEATURE_WIDTH_M, 0.5 * top))
         return [
-            f'<geom name="slope" type="box" size="{ramp_size}" pos="{_vector(centre)}" euler="0 {-angle:.6g} 0" '
-            f'{TERRAIN_COLLISION} {friction} material="terrain"/>',
-            f'<geom name="slope_top" type="box" size="{top_size}" '
-            f'pos="{_vector((self.top_start_m + 0.5 * PLATEAU_LENGTH_M, 0.0, 0.5 * top))}" {TERRAIN_COLLISION} '
-            f'{friction} material="terrain"/>',
+            TerrainBox("slope", centre, (0.5 * self.length_m, 0.5 * FEATURE_WIDTH_M, 0.5 * SLOPE_THICKNESS_M),
+                       pitch_rad=-angle, friction=self.friction),
+            TerrainBox("slope_top", (self.top_start_m + 0.5 * PLATEAU_LENGTH_M, 0.0, 0.5 * top),
+                       (0.5 * PLATEAU_LENGTH_M, 0.5 * FEATURE_WIDTH_M, 0.5 * top), friction=self.friction),
         ]
-
-    def ground_height(self, x: float, y: float) -> float:
-        if abs(y) > 0.5 * FEATURE_WIDTH_M or x < self.start_m or x > self.top_start_m + PLATEAU_LENGTH_M:
-            return 0.0
-        if x >= self.top_start_m:
-            return self.top_height_m
-        return (x - self.start_m) * math.tan(math.radians(self.angle_deg))
 
     @property
     def goal_x_m(self) -> float:
@@ -155,17 +217,11 @@ class StepWorld(FlatWorld):
             treads.append((begin, end, (index + 1) * self.height_m))
         return treads
 
-    def geoms(self) -> list[str]:
+    def build_pieces(self) -> list[TerrainPiece]:
         # Each tread is a box from the floor up (solid stairs: no gap under a tread to catch a leg).
-        return [f'<geom name="step_{index}" type="box" '
-                f'size="{_vector((0.5 * (end - begin), 0.5 * FEATURE_WIDTH_M, 0.5 * top))}" '
-                f'pos="{_vector((0.5 * (begin + end), 0.0, 0.5 * top))}" {TERRAIN_COLLISION} material="terrain"/>'
+        return [TerrainBox(f"step_{index}", (0.5 * (begin + end), 0.0, 0.5 * top),
+                           (0.5 * (end - begin), 0.5 * FEATURE_WIDTH_M, 0.5 * top))
                 for index, (begin, end, top) in enumerate(self._treads())]
-
-    def ground_height(self, x: float, y: float) -> float:
-        if abs(y) > 0.5 * FEATURE_WIDTH_M:
-            return 0.0
-        return max([top for begin, end, top in self._treads() if begin <= x <= end], default=0.0)
 
     @property
     def top_height_m(self) -> float:
@@ -219,10 +275,6 @@ class UnevenWorld(FlatWorld):
         """(rows along y, columns along x) of the heightfield."""
         return (int(round(FEATURE_WIDTH_M / self.cell_m)) + 1, int(round(self.length_m / self.cell_m)) + 1)
 
-    @cached_property
-    def _heights(self) -> np.ndarray:
-        return self.elevation()
-
     def elevation(self) -> np.ndarray:
         """Heights in [0, 1] (times amplitude_m), rows along y, columns along x; 0 at the entry."""
         rows, columns = self.grid_shape
@@ -242,33 +294,9 @@ class UnevenWorld(FlatWorld):
         heights.flat[np.argmax(heights)] = 1.0
         return heights
 
-    def assets(self) -> list[str]:
-        rows, columns = self.grid_shape
-        # MJCF elevation rows run from +y to -y (as an image's); this world's rows from -y.
-        values = " ".join(f"{value:.4f}" for value in self._heights[::-1].ravel())
-        return [f'<hfield name="uneven" nrow="{rows}" ncol="{columns}" '
-                f'size="{_vector((0.5 * self.length_m, 0.5 * FEATURE_WIDTH_M, self.amplitude_m, 0.02))}" '
-                f'elevation="{values}"/>']
-
-    def geoms(self) -> list[str]:
-        return [f'<geom name="uneven" type="hfield" hfield="uneven" '
-                f'pos="{_vector((self.start_m + 0.5 * self.length_m, 0.0, 0.0))}" {TERRAIN_COLLISION} '
-                f'material="terrain"/>']
-
-    def ground_height(self, x: float, y: float) -> float:
-        """Bilinear height of the heightfield (MuJoCo's own triangulation differs by < 1 cell's slope)."""
-        u = (x - self.start_m) / self.cell_m
-        v = (y + 0.5 * FEATURE_WIDTH_M) / self.cell_m
-        rows, columns = self.grid_shape
-        if not (0.0 <= u <= columns - 1 and 0.0 <= v <= rows - 1):
-            return 0.0
-        heights = self._heights
-        column, row = min(int(u), columns - 2), min(int(v), rows - 2)
-        du, dv = u - column, v - row
-        patch = heights[row:row + 2, column:column + 2]
-        value = (patch[0, 0] * (1 - du) * (1 - dv) + patch[0, 1] * du * (1 - dv)
-                 + patch[1, 0] * (1 - du) * dv + patch[1, 1] * du * dv)
-        return float(value) * self.amplitude_m
+    def build_pieces(self) -> list[TerrainPiece]:
+        return [TerrainField("uneven", self.start_m + 0.5 * self.length_m, 0.5 * self.length_m,
+                             0.5 * FEATURE_WIDTH_M, self.amplitude_m, self.elevation())]
 
     @property
     def goal_x_m(self) -> float:
@@ -295,38 +323,19 @@ class ObstaclesWorld(FlatWorld):
         "start_m": (MIN_FEATURE_START_M, 10.0),
     }
 
-    def boxes(self) -> list[tuple[float, float, float, float, float]]:
-        """(x, y, yaw [rad], half size, height) of each box."""
-        return list(self._boxes)
-
-    @cached_property
-    def _boxes(self) -> tuple[tuple[float, float, float, float, float], ...]:
-        """Drawn once per world: ground_height asks for them at every point it is given."""
+    def build_pieces(self) -> list[TerrainPiece]:
         generator = np.random.default_rng(self.seed)
         half_width = 0.5 * FEATURE_WIDTH_M * 0.5  # within the robot's lane and its neighbours
         boxes = []
-        for _ in range(self.count):
+        for index in range(self.count):
             x = self.start_m + generator.uniform(0.0, self.length_m)
             y = generator.uniform(-half_width, half_width)
             yaw = generator.uniform(0.0, math.pi)
             half = 0.5 * self.size_m * generator.uniform(0.5, 1.0)
             height = self.max_height_m * generator.uniform(0.4, 1.0)
-            boxes.append((x, y, yaw, half, height))
-        return tuple(boxes)
-
-    def geoms(self) -> list[str]:
-        return [f'<geom name="obstacle_{index}" type="box" size="{_vector((half, half, 0.5 * height))}" '
-                f'pos="{_vector((x, y, 0.5 * height))}" euler="0 0 {yaw:.6g}" {TERRAIN_COLLISION} material="terrain"/>'
-                for index, (x, y, yaw, half, height) in enumerate(self.boxes())]
-
-    def ground_height(self, x: float, y: float) -> float:
-        height = 0.0
-        for box_x, box_y, yaw, half, box_height in self._boxes:
-            dx, dy = x - box_x, y - box_y
-            along, across = dx * math.cos(yaw) + dy * math.sin(yaw), -dx * math.sin(yaw) + dy * math.cos(yaw)
-            if abs(along) <= half and abs(across) <= half:
-                height = max(height, box_height)
-        return height
+            boxes.append(TerrainBox(f"obstacle_{index}", (x, y, 0.5 * height), (half, half, 0.5 * height),
+                                    yaw_rad=yaw))
+        return boxes
 
     @property
     def goal_x_m(self) -> float:
