@@ -10,6 +10,16 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(100, 199)))
 
 import pytest  # noqa: E402
 
+#: The shared stack's ROS domain is this many after the run's (the gait study's jobs take the next few).
+SHARED_STACK_DOMAIN_OFFSET = 50
+
+
+@pytest.hookimpl(trylast=True)  # after pytest grouped the tests by their fixtures' parameters
+def pytest_collection_modifyitems(session: pytest.Session, config: pytest.Config, items: list) -> None:
+    """The borrowers of the shared stack run last, one module after another: the stack lives (paused
+    between them) only while they run, not beside every other test (the order within stays)."""
+    items.sort(key=lambda item: "shared_sim_stack" in item.fixturenames)
+
 
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "slow: end-to-end tests with several processes (CI runs them all)")
@@ -25,3 +35,20 @@ def ros_context():
     yield context
     if context.ok():
         rclpy.shutdown(context=context)
+
+
+@pytest.fixture(scope="session")
+def shared_sim_stack(tmp_path_factory):
+    """One `sim` profile stack for the end-to-end modules that can share it (each borrows it with
+    robot_checks.borrowed: its real-time factor, a fresh start; paused between borrowers). It runs
+    in a ROS domain of its own (SHARED_STACK_DOMAIN_OFFSET after the run's), so that the stacks other
+    tests bring up meanwhile never meet it."""
+    from robot_checks import simulated_stack
+
+    from clhero_harness.parallel_stacks import worker_domain
+
+    domain = worker_domain(int(os.environ["ROS_DOMAIN_ID"]), SHARED_STACK_DOMAIN_OFFSET)
+    with simulated_stack(tmp_path_factory.mktemp("shared_sim_logs"), 2.0, odometry_topics=["legs_odom"],
+                         domain_id=domain) as robot:
+        robot.observer.pause(True)
+        yield robot

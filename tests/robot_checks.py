@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
 import socket
 
 import rclpy
@@ -39,11 +40,13 @@ def hil_overrides(port: int, extra=()) -> list[str]:
 
 
 @contextlib.contextmanager
-def simulated_stack(log_dir, real_time_factor: float, stand: bool = False, **robot_kwargs):
-    """The sim profile up in a private rclpy context (standing, if asked); closed again afterwards."""
+def simulated_stack(log_dir, real_time_factor: float, stand: bool = False, domain_id=None, **robot_kwargs):
+    """The sim profile up in a private rclpy context (standing, if asked; in a ROS domain of its
+    own, if given); closed again afterwards."""
     context = rclpy.context.Context()
-    rclpy.init(context=context)
-    robot = SimulatedRobot(real_time_factor=real_time_factor, context=context, log_dir=log_dir, **robot_kwargs)
+    rclpy.init(context=context, domain_id=domain_id)
+    robot = SimulatedRobot(real_time_factor=real_time_factor, context=context, log_dir=log_dir,
+                           domain_id=domain_id, **robot_kwargs)
     try:
         robot.start()
         if stand:
@@ -52,3 +55,43 @@ def simulated_stack(log_dir, real_time_factor: float, stand: bool = False, **rob
     finally:
         robot.close()
         rclpy.shutdown(context=context)
+
+
+#: Sim time a borrower of the shared stack lets pass on leaving and on arriving [s]: past the
+#: cmd_vel interface's silence (0.5 s of sim time), whose stand_up would otherwise come in the next
+#: borrower's walk (the interface's clock stops while the stack is paused).
+SETTLE_S = 1.0
+
+
+def domain_environment(robot: SimulatedRobot) -> dict[str, str]:
+    """The environment a process started beside a robot needs to reach it (its ROS domain)."""
+    domain = robot.domain_id if robot.domain_id is not None else os.environ["ROS_DOMAIN_ID"]
+    return {"ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+
+
+@contextlib.contextmanager
+def borrowed(robot: SimulatedRobot, real_time_factor: float, stand: bool = False):
+    """The shared sim-profile stack (conftest's shared_sim_stack) for one module: running at its
+    real-time factor, nothing active, the e-stop released, lying at the origin (standing, if
+    asked); paused again afterwards, so that it costs the modules in between nothing."""
+    robot.observer.pause(False)
+    robot.observer.set_real_time_factor(real_time_factor)
+    try:
+        robot.wait_sim_time(SETTLE_S)  # what a front end of the last borrower left pending runs out first
+        stop_whatever_is_active(robot)
+        robot.orders.set_emergency_stop(False)
+        assert robot.observer.set_pose(0.0, 0.0, 0.0, [math.pi] * 6).ans == 0
+        robot.wait_sim_time(0.3)
+        if stand:
+            robot.stand_up()
+        yield robot
+    finally:
+        robot.wait_sim_time(SETTLE_S)
+        stop_whatever_is_active(robot)
+        robot.observer.pause(True)
+
+
+def stop_whatever_is_active(robot: SimulatedRobot) -> None:
+    status = robot.orders.status()
+    if status is not None and status.active_pattern:
+        assert robot.orders.stop(status.active_pattern).ok

@@ -103,7 +103,7 @@ def test_ideal_legs_halt_on_silence_and_obey_the_next_command(ros_context):
         assert driver.stopped() and actuator.command_timeouts == 0  # dropped, not executed
         driver.stream()
         assert wait_until(driver.turning, 5.0)
-        time.sleep(1.0)  # a steady 20 Hz stream never trips it
+        time.sleep(0.75)  # a steady 20 Hz stream never trips it (three timeouts' worth)
         assert driver.turning() and actuator.command_timeouts == 0
         silent_from = driver.silence()
         assert wait_until(driver.stopped, 2.0)

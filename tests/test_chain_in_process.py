@@ -340,6 +340,6 @@ def test_a_state_waiting_for_a_leg_gives_up_after_its_time(chain, ros_context, g
         assert chain.commander.wait_for_status(lambda s: s.active_state == 2, 5.0)
         assert give_up_after_s - 0.3 <= time.monotonic() - started <= give_up_after_s + 1.5
         assert positions(chain)[0] < 0.2
-    else:
-        time.sleep(2.0)
+    else:  # twice the finite case's time and more: it does not give up
+        time.sleep(1.3)
         assert chain.commander.status().active_state == 1

@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from robot_checks import assert_halted, simulated_stack
+from robot_checks import assert_halted, borrowed, domain_environment
 
 from clhero_harness.sim_session import SimulatedRobot
 
@@ -55,10 +55,9 @@ class Tmux:
 
 
 @pytest.fixture(scope="module")
-def stack(tmp_path_factory):
-    with simulated_stack(tmp_path_factory.mktemp("terminal_logs"), 2.0) as robot:
-        environment = " ".join(f"{name}={os.environ[name]}"
-                               for name in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"))
+def stack(tmp_path_factory, shared_sim_stack):
+    with borrowed(shared_sim_stack, 2.0) as robot:
+        environment = " ".join(f"{name}={value}" for name, value in domain_environment(robot).items())
         status_file = tmp_path_factory.mktemp("terminal_status") / "exit_status"
         tmux = Tmux(f"env {environment} {ROOT / 'scripts' / 'with_env.sh'} {TERMINAL}; echo $? > {status_file}")
         tmux.status_file = status_file

@@ -6,6 +6,7 @@ from __future__ import annotations
 import random
 import threading
 
+import pytest
 import rclpy
 from chain_helpers import Chain, Spinner, leg_request, wait_until
 
@@ -46,6 +47,7 @@ def make_pattern(context, name: str) -> ClheroRobot:
     return robot
 
 
+@pytest.mark.slow  # 540 orders and a flood: seconds, out of the edit-test loop
 def test_random_orders_never_let_two_patterns_drive_the_legs(ros_context):
     chain = Chain(ros_context)
     try:

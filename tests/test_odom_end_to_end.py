@@ -8,7 +8,7 @@ import math
 import pytest
 
 from clhero_msgs.srv import ResetOdometry
-from robot_checks import simulated_stack
+from robot_checks import borrowed
 
 pytestmark = pytest.mark.slow
 
@@ -17,9 +17,8 @@ REAL_TIME_FACTOR = 3.0
 
 
 @pytest.fixture(scope="module")
-def robot(tmp_path_factory):
-    with simulated_stack(tmp_path_factory.mktemp("odom_logs"), REAL_TIME_FACTOR, stand=True,
-                         odometry_topics=[LEGS_ODOM]) as simulated:
+def robot(shared_sim_stack):
+    with borrowed(shared_sim_stack, REAL_TIME_FACTOR, stand=True) as simulated:
         yield simulated
 
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from robot_checks import assert_halted, free_port, hil_overrides, simulated_stack
+from robot_checks import assert_halted, borrowed, free_port, hil_overrides, simulated_stack
 
 from clhero_core.leg_geometry import geometric_half_step
 from clhero_core.robot_geometry import HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, LEG_SHAPES
@@ -29,12 +29,16 @@ C160 = LEG_SHAPES["c160"]
 
 
 @pytest.fixture(scope="module", params=sorted(REAL_TIME_FACTORS, reverse=True))
-def robot(request, tmp_path_factory):
+def robot(request, tmp_path_factory, shared_sim_stack):
     """The whole stack on the sim profile, then on the hil profile: every test runs on both."""
     profile = request.param
     logs = tmp_path_factory.mktemp(f"{profile}_logs")
     overrides = hil_overrides(free_port(), [f"hw_control_interface.offsets_file={logs / 'offsets.json'}"]) \
         if profile == "hil" else []
+    if profile == "sim":
+        with borrowed(shared_sim_stack, REAL_TIME_FACTORS[profile]) as simulated:
+            yield simulated
+        return
     with simulated_stack(logs, REAL_TIME_FACTORS[profile], profile=profile, overrides=overrides) as simulated:
         yield simulated
 

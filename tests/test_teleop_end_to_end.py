@@ -10,7 +10,7 @@ import subprocess
 import time
 
 import pytest
-from robot_checks import assert_halted, simulated_stack
+from robot_checks import assert_halted, borrowed, domain_environment
 from sensor_msgs.msg import Joy
 
 from clhero_bringup.processes import NodeProcess, executable_path
@@ -29,10 +29,11 @@ def joy(axes: dict | None = None, buttons=(), arrays=(6, 12)) -> Joy:
 
 
 @pytest.fixture(scope="module")
-def stack(tmp_path_factory):
+def stack(tmp_path_factory, shared_sim_stack):
     logs = tmp_path_factory.mktemp("teleop_logs")
-    with simulated_stack(logs, 2.0) as robot:
-        teleop = NodeProcess.executable("clhero_teleop", "clhero_teleop_joy", log_path=logs / "teleop.log")
+    with borrowed(shared_sim_stack, 2.0) as robot:
+        teleop = NodeProcess.executable("clhero_teleop", "clhero_teleop_joy", log_path=logs / "teleop.log",
+                                        environment=domain_environment(robot))
         source = RepeatingPublisher(Joy, "joy", robot.context, period_s=0.05, node_name="joy_test_source")  # 20 Hz
         yield robot, source
         source.close()

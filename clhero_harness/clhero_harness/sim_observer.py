@@ -14,6 +14,8 @@ from typing import Callable, Optional, Sequence
 import rclpy
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
 from std_srvs.srv import SetBool, Trigger
 
 from clhero_core.ros.messages import has_six_legs, stamp_seconds
@@ -123,6 +125,7 @@ class SimObserver:
                                                             raw=True)
         node.create_subscription(SimulationStatus, f"/{SIM_NODE}/status", self._on_status, 10)
         self._pause = node.create_client(SetBool, f"/{SIM_NODE}/pause")
+        self._set_parameters = node.create_client(SetParameters, f"/{SIM_NODE}/set_parameters")
         self._step = node.create_client(StepSimulation, f"/{SIM_NODE}/step")
         self._reset = node.create_client(Trigger, f"/{SIM_NODE}/reset")
         self._set_pose = node.create_client(SetRobotPose, f"/{SIM_NODE}/set_pose")
@@ -251,6 +254,13 @@ class SimObserver:
 
     def pause(self, paused: bool) -> SetBool.Response:
         return self._call(self._pause, SetBool.Request(data=bool(paused)))
+
+    def set_real_time_factor(self, factor: float) -> None:
+        """The simulation's speed against wall time from now on (0: as fast as possible)."""
+        parameter = Parameter("real_time_factor", value=float(factor)).to_parameter_msg()
+        response = self._call(self._set_parameters, SetParameters.Request(parameters=[parameter]))
+        if not response.results[0].successful:
+            raise ValueError(f"real_time_factor {factor}: {response.results[0].reason}")
 
     def step(self, steps: int) -> StepSimulation.Response:
         return self._call(self._step, StepSimulation.Request(steps=int(steps)), idempotent=False)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Callable, Optional, Sequence
 
@@ -63,11 +64,18 @@ class SimulatedRobot:
                  log_dir: Optional[Path] = None, context: Optional[rclpy.context.Context] = None,
                  patterns: Sequence[str] = ("stand_up", "lay_down", "alternating_tripod", "turn", "step_climb"),
                  record_legs: bool = True, record_poses: bool = True, odometry_topics: Sequence[str] = (),
-                 pin_cpus: bool = True) -> None:
-        """pin_cpus False: no process of the profile is pinned (several robots side by side)."""
+                 pin_cpus: bool = True, domain_id: Optional[int] = None) -> None:
+        """pin_cpus False: no process of the profile is pinned (several robots side by side).
+        domain_id: the stack's processes in that ROS domain instead of this process' one (a context
+        given must be initialised with it; one made here is)."""
         settings = [f"{SIM_NODE}.real_time_factor={real_time_factor}", *overrides]
         chosen = load_profile(profile)
-        self.bringup = Bringup((chosen if pin_cpus else chosen.without_pinning()).with_overrides(settings), log_dir)
+        chosen = (chosen if pin_cpus else chosen.without_pinning()).with_overrides(settings)
+        if domain_id is not None:
+            chosen = replace(chosen, environment={**chosen.environment, "ROS_DOMAIN_ID": str(domain_id)})
+        self.bringup = Bringup(chosen, log_dir)
+        #: The ROS domain of the stack (None: this process' own).
+        self.domain_id = domain_id
         self.context = context
         self.patterns = list(patterns)
         self.record_legs, self.record_poses = record_legs, record_poses
@@ -92,7 +100,7 @@ class SimulatedRobot:
         try:
             if self.context is None and not rclpy.ok():
                 self.context = rclpy.context.Context()
-                rclpy.init(context=self.context)
+                rclpy.init(context=self.context, domain_id=self.domain_id)
                 self._owned_context = self.context
             self.bringup.start()
             self.observer = SimObserver(self.context, record_legs=self.record_legs, record_poses=self.record_poses,
