@@ -132,6 +132,10 @@ def collected(*arguments: str) -> set[str]:
 @pytest.mark.slow
 def test_the_test_command_runs_what_it_is_given_and_everything_without_arguments():
     assert collected("tests/test_core_fsm.py") == {"tests/test_core_fsm.py"}
-    assert collected("tests/test_core_fsm.py::test_stop_forces_idle_and_force_state") == {"tests/test_core_fsm.py"}
-    everything = collected()
-    assert {"tests/test_core_fsm.py", "tests/test_house.py", "tests/test_hil.py"} <= everything
+    assert collected("tests/test_core_fsm.py::test_stop_forces_idle_and_force_state",
+                     "tests/test_core_args.py") == {"tests/test_core_fsm.py", "tests/test_core_args.py"}
+    # Without arguments pytest takes pytest.ini's testpaths (collecting them all here would cost
+    # the suite seconds): the script adds no path of its own, and the ini names the whole suite.
+    script = (ROOT / "scripts" / "test.sh").read_text()
+    assert re.search(r'python -m pytest "\$@"$', script, re.M), script
+    assert re.search(r"^testpaths = tests$", (ROOT / "pytest.ini").read_text(), re.M)

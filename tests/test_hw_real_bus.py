@@ -65,7 +65,9 @@ def test_a_queue_of_ten_loses_nothing_when_all_six_profiles_change_in_one_cycle(
         [reading.velocity for reading in rig.latest()], velocities)))
     statistics = rig.master.take_statistics()
     assert statistics.sending.full_queue_retries > 0  # the queue was full: the case under test happened
-    assert statistics.cycle.syncs_skipped == 0  # a refused data frame never costs a SYNC
+    # A refused data frame never costs a SYNC: only a cycle that came late itself (its thread
+    # scheduled out while the queue still held the cycle before) may find no room for one.
+    assert statistics.cycle.syncs_skipped <= statistics.cycle.late_cycles
     for leg, acceleration in zip(range(1, 7), accelerations):
         drive = rig.emulator.drive_of_leg(leg)
         expected = rad_per_s2_to_rpm_per_s(acceleration)

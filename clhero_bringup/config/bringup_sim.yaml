@@ -1,5 +1,5 @@
 # clhero_bringup profile "sim": the CLHeRo in MuJoCo behind the full gait controller chain.
-# Mirrored by launch/sim.launch.py (ros2 launch clhero_gait_controller sim.launch.py).
+# Mirrored by launch/sim.launch.py (ros2 launch clhero_bringup sim.launch.py).
 description: MuJoCo simulation, gait pattern interface, command interface, all gait patterns
 use_sim_time: true
 processes:

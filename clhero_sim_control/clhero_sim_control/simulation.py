@@ -1,6 +1,6 @@
 """The robot in MuJoCo with its simulated drives: the sim interface's core, without ROS.
 
-`RobotSimulation` owns the compiled model (robot_model.py) and the drives (actuator_control.py);
+`RobotSimulation` owns the compiled model (robot_model.py) and the drives (clhero_core.drive_law);
 `take_command` takes a leg command (a re-send of the one being executed changes nothing), `step`
 advances physics (the drives' profile runs once per control period, their PD at every physics
 step) and halts every leg when no command has arrived for `command_timeout` of sim time (the

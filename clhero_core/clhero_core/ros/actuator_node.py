@@ -43,21 +43,21 @@ def declare_command_timeout(node: Node, clock_name: str = "s") -> float:
 class ActuatorNodeShell:
     """`legs_command` in (with its freshness watchdog), `legs_state` out, for one back end."""
 
-    def __init__(self, node: Node, back_end: ActuatorBackEnd, publish_state: bool = True,
+    def __init__(self, node: Node, back_end: ActuatorBackEnd,
                  watchdog_rate_hz: Optional[float] = WATCHDOG_RATE_HZ) -> None:
         self._node = node
         self._back_end = back_end
-        self._watching = watchdog_rate_hz is not None
-        self.watchdog = SilenceWatchdog(declare_command_timeout(node) if self._watching else DEFAULT_COMMAND_TIMEOUT_S)
+        #: The legs_command watchdog (None: the back end keeps its own).
+        self.watchdog = SilenceWatchdog(declare_command_timeout(node)) if watchdog_rate_hz is not None else None
         self._clock = actuator_clock(node)
         #: The header stamp and the arrival time (time.monotonic()) of the command being taken.
         self.latest_stamp: Any = None
         self.latest_received = 0.0
         self._message = LegState()
         self._homed: list[bool] = []
-        self._state_pub = node.create_publisher(LegState, LEGS_STATE, STATE_QOS) if publish_state else None
+        self._state_pub = node.create_publisher(LegState, LEGS_STATE, STATE_QOS)
         node.create_subscription(LegCommand, LEGS_COMMAND, self._on_command, COMMAND_QOS)
-        if self._watching:
+        if self.watchdog is not None:
             node.create_timer(1.0 / watchdog_rate_hz, self.check_watchdog, clock=self._clock)
 
     def _now(self) -> float:
@@ -68,7 +68,7 @@ class ActuatorNodeShell:
         command = received_command(self._node, message)
         if command is None:
             return
-        if self._watching:
+        if self.watchdog is not None:
             self.watchdog.feed(self._now())
         self.latest_stamp, self.latest_received = message.header.stamp, received
         if not self._back_end.command(command):
@@ -77,7 +77,7 @@ class ActuatorNodeShell:
 
     def check_watchdog(self) -> bool:
         """Halt every leg if legs_command has been silent too long; True when it just tripped."""
-        if not self.watchdog.expired(self._now()):
+        if self.watchdog is None or not self.watchdog.expired(self._now()):
             return False
         self._back_end.halt()
         self._node.get_logger().warning(
@@ -87,8 +87,6 @@ class ActuatorNodeShell:
 
     def publish(self, sample: LegStateSample, stamp_ns: int) -> None:
         """Publish one legs_state sample stamped `stamp_ns` (the message is refilled, not rebuilt)."""
-        if self._state_pub is None:
-            return
         message = self._message
         message.pos = array("d", sample.positions)
         message.vel = array("d", sample.velocities)
@@ -103,5 +101,5 @@ class ActuatorNodeShell:
 
     @property
     def command_timeouts(self) -> int:
-        """How often the watchdog has halted the legs."""
-        return self.watchdog.trips
+        """How often the watchdog has halted the legs (0 where the back end keeps its own)."""
+        return self.watchdog.trips if self.watchdog is not None else 0
