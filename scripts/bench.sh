@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Set up (once) and run a benchmark: "chain" (the gait controller chain on ideal legs), "sim"
-# (the whole stack on MuJoCo), "hw" (the EPOS2 cycle through the CAN hub) or "odom" (leg odometry
+# (the whole stack on MuJoCo), "hw" (the EPOS cycle through the CAN hub), "odom" (leg odometry
 # accuracy against MuJoCo's ground truth), "vel" (cmd_vel tracking) or "terrain" (the gaits on
 # slopes, steps, stairs, uneven ground and obstacles); chain and sim when none is named. Extra options go to the script.
 set -euo pipefail

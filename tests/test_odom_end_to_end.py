@@ -8,7 +8,7 @@ import math
 import pytest
 
 from clhero_msgs.srv import ResetOdometry
-from robot_checks import borrowed
+from robot_checks import simulated_stack
 
 pytestmark = pytest.mark.slow
 
@@ -17,8 +17,12 @@ REAL_TIME_FACTOR = 3.0
 
 
 @pytest.fixture(scope="module")
-def robot(shared_sim_stack):
-    with borrowed(shared_sim_stack, REAL_TIME_FACTOR, stand=True) as simulated:
+def robot(tmp_path_factory):
+    """A stack of its own: the leg odometry's estimate is judged from a node that has seen nothing
+    but this module's walks (on the shared stack, after the other modules' turns and teleports,
+    the forward walk's error came out 3.9-4.7 % in two of three runs)."""
+    with simulated_stack(tmp_path_factory.mktemp("odom_logs"), REAL_TIME_FACTOR, stand=True,
+                         odometry_topics=[LEGS_ODOM]) as simulated:
         yield simulated
 
 
