@@ -27,6 +27,10 @@ from clhero_hw_control.epos_units import rad_per_s2_to_rpm_per_s
 from clhero_hw_control.offset_store import SavedOffsets
 
 
+#: Real-time emulations of a whole bus (a cycle thread, a controller thread, six drives at 1 kHz):
+#: seconds each, out of the edit-test loop.
+pytestmark = pytest.mark.slow
+
 @pytest.fixture
 def make_rig():
     rigs = []
@@ -89,7 +93,6 @@ def test_a_full_queue_at_every_cycle_keeps_the_cycle_and_the_state_going(make_ri
 
 
 # ----------------------------------------------------------------- CAN-id arbitration
-@pytest.mark.slow  # seconds of moves through the arbitrating controller
 def test_frames_leaving_in_id_order_still_carry_each_set_point_right(make_rig):
     rig = make_rig(controller={"tx_queue_length": 1000, "arbitration_delay_s": 0.001})
     rig.master.start()
@@ -127,7 +130,6 @@ def test_frames_leaving_in_id_order_still_carry_each_set_point_right(make_rig):
     assert (0x301, 0x302) in pairs and (0x302, 0x303) in pairs and (0x306, 0x305) not in pairs
 
 
-@pytest.mark.slow  # seconds of moves through the arbitrating controller
 def test_a_set_point_right_after_another_gets_an_edge_of_its_own(make_rig):
     """As a gait's state that ends at once (legs already there) followed by the next one."""
     rig = make_rig(initial_angles=(0.0,) * 6)
