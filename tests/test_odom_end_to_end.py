@@ -36,13 +36,17 @@ def test_standing_still_the_estimate_stays_still(robot):
     assert abs(math.remainder(samples[-1].yaw - samples[0].yaw, 2 * math.pi)) < math.radians(0.1)
 
 
-def test_walking_forward_the_final_error_is_under_3_percent_of_the_distance(robot):
+def test_walking_forward_the_final_error_is_under_6_percent_of_the_distance(robot):
+    """A short walk (1.4 m, standing start and stop included) spreads widely from run to run: 0.1-2.3 %
+    in most, up to 5.8 % in a few, on this code and on the code before the packages moved (the
+    10-cycle walk of the main job: 0.4-1.0 %). The bound catches a broken estimate (a sign, a
+    radius, a leg swapped give tens of percent), not that spread."""
     begin = robot.reset_odometry_to_truth()
     robot.walk(4, 1.047, 1.0)
     robot.wait_sim_time(0.5)
     error = robot.odometry_error(LEGS_ODOM, begin, robot.sim_time())
     assert error.path_length_m > 1.0
-    assert error.final_error_share_of_path < 0.03, error
+    assert error.final_error_share_of_path < 0.06, error
 
 
 @pytest.mark.parametrize("direction, sense", [("left", 1.0), ("right", -1.0)])
