@@ -70,16 +70,22 @@ class TerrainBox:
         cy, sy = math.cos(0.5 * self.yaw_rad), math.sin(0.5 * self.yaw_rad)
         return cy * cp, -sy * sp, cy * sp, sy * cp
 
+    @cached_property
+    def _box_from_world(self) -> tuple[tuple[float, float, float], ...]:
+        """rotation().T as plain floats, computed once: ground_height asks every box at every point."""
+        return tuple(tuple(float(value) for value in row) for row in self.rotation().T)
+
     def top_height(self, x: float, y: float) -> Optional[float]:
         """Height of the box's top face above (x, y), or None where the face is not above it."""
-        rotation = self.rotation()
         half_x, half_y, half_z = self.half_size
-        offset = rotation.T @ (np.array([x, y, 0.0]) - np.array(self.centre))
-        up = rotation.T @ np.array([0.0, 0.0, 1.0])  # the world's z in the box frame
+        dx, dy, dz = x - self.centre[0], y - self.centre[1], -self.centre[2]
+        (ax, ay, az), (bx, by, bz), (cx, cy, cz) = self._box_from_world
+        offset = (ax * dx + ay * dy + az * dz, bx * dx + by * dy + bz * dz, cx * dx + cy * dy + cz * dz)
+        up = (az, bz, cz)  # the world's z in the box frame
         height = (half_z - offset[2]) / up[2]
         local_x, local_y = offset[0] + height * up[0], offset[1] + height * up[1]
         if abs(local_x) <= half_x + 1e-12 and abs(local_y) <= half_y + 1e-12:
-            return float(height)
+            return height
         return None
 
 
