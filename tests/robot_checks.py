@@ -78,10 +78,7 @@ def borrowed(robot: SimulatedRobot, real_time_factor: float, stand: bool = False
     robot.observer.set_real_time_factor(real_time_factor)
     try:
         robot.wait_sim_time(SETTLE_S)  # what a front end of the last borrower left pending runs out first
-        stop_whatever_is_active(robot)
-        robot.orders.set_emergency_stop(False)
-        assert robot.observer.set_pose(0.0, 0.0, 0.0, [math.pi] * 6).ans == 0
-        robot.wait_sim_time(0.3)
+        fresh_start(robot)
         if stand:
             robot.stand_up()
         yield robot
@@ -95,3 +92,12 @@ def stop_whatever_is_active(robot: SimulatedRobot) -> None:
     status = robot.orders.status()
     if status is not None and status.active_pattern:
         assert robot.orders.stop(status.active_pattern).ok
+
+
+def fresh_start(robot: SimulatedRobot) -> float:
+    """Nothing active, e-stop released, the robot lying at the origin; returns the sim time."""
+    stop_whatever_is_active(robot)
+    robot.orders.set_emergency_stop(False)
+    assert robot.observer.set_pose(0.0, 0.0, 0.0, [math.pi] * 6).ans == 0
+    robot.wait_sim_time(0.3)
+    return robot.sim_time()

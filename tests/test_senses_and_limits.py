@@ -4,6 +4,7 @@ senses, terrain parameter ranges, the drives' heartbeat watch and the drive law'
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import fields, replace
 
@@ -113,7 +114,7 @@ class _Drive:
         self.silent = False
         self.now = 0.0
         self.entry = (producer << 16) | milliseconds
-        self.lock = _NoLock()
+        self.lock = contextlib.nullcontext()
 
     def value(self, index: int, subindex: int) -> int:
         assert index == CONSUMER_HEARTBEAT_TIME
@@ -121,14 +122,6 @@ class _Drive:
 
     def clock(self) -> float:
         return self.now
-
-
-class _NoLock:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc_info):
-        return False
 
 
 def test_the_drives_heartbeat_watch_holds_at_its_time_and_trips_just_past_it_once():

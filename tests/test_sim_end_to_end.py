@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from robot_checks import assert_halted, borrowed, free_port, hil_overrides, simulated_stack
+from robot_checks import assert_halted, borrowed, free_port, fresh_start, hil_overrides, simulated_stack
 
 from clhero_core.leg_geometry import geometric_half_step
 from clhero_core.robot_geometry import HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, LEG_SHAPES
@@ -41,17 +41,6 @@ def robot(request, tmp_path_factory, shared_sim_stack):
         return
     with simulated_stack(logs, REAL_TIME_FACTORS[profile], profile=profile, overrides=overrides) as simulated:
         yield simulated
-
-
-def fresh_start(robot: SimulatedRobot) -> float:
-    """Nothing active, e-stop released, the robot lying at the origin; returns the sim time."""
-    status = robot.orders.status()
-    if status is not None and status.active_pattern:
-        assert robot.orders.stop(status.active_pattern).ok
-    robot.orders.set_emergency_stop(False)
-    assert robot.observer.set_pose(0.0, 0.0, 0.0, [math.pi] * 6).ans == 0
-    robot.wait_sim_time(0.3)
-    return robot.sim_time()
 
 
 def stand(robot: SimulatedRobot) -> None:
