@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from robot_checks import assert_halted, borrowed
+from robot_checks import assert_halted, simulated_stack
 
 from clhero_harness.sim_session import CmdVelStream, SimulatedRobot, unwrap_yaw_change
 
@@ -18,8 +18,10 @@ TIMEOUT_S = 120.0
 
 
 @pytest.fixture(scope="module")
-def stack(shared_sim_stack):
-    with borrowed(shared_sim_stack, REAL_TIME_FACTOR, stand=True) as robot:
+def stack(tmp_path_factory):
+    """A stack of its own: the speeds are judged on a cmd_vel interface that has seen nothing but
+    this module's twists (on the shared stack a 0.15 m/s walk once came out at 0.10)."""
+    with simulated_stack(tmp_path_factory.mktemp("vel_logs"), REAL_TIME_FACTOR, stand=True) as robot:
         source = CmdVelStream(robot.context)
         yield robot, source
         source.close()
