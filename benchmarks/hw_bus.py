@@ -13,7 +13,7 @@
    maps (6 set-point frames encoded, 12 TPDOs decoded).
 2. command: the real path in separate processes (gait pattern interface, command interface, a
    pattern commanding at 20 Hz, hw_control_interface at 200 Hz, the hub, the emulator): latency
-   from the pattern's send_commands to the RxPDO1 frame on the bus that carries the new velocity
+   from the pattern's send_commands to the RxPDO3 frame on the bus that carries the new velocity
    (a listener on the hub), and the CPU of each process.
 3. hil: the hil profile walking (4 tripod cycles): the simulation's measured real-time factor
    (it runs on wall time, target 1) and the CPU of each process.
@@ -254,7 +254,7 @@ def measure_command_path(seconds: float) -> None:
                 break
     latencies_ms = sorted(1000.0 * value for value in latencies)
     if latencies_ms:
-        print(f"  send_commands -> RxPDO1 on the bus over {len(latencies_ms)} of {len(send_log)} commands: "
+        print(f"  send_commands -> RxPDO3 on the bus over {len(latencies_ms)} of {len(send_log)} commands: "
               f"p50 {percentile(latencies_ms, 0.5):.1f} ms, p99 {percentile(latencies_ms, 0.99):.1f} ms, "
               f"max {latencies_ms[-1]:.1f} ms")
     else:

@@ -146,9 +146,14 @@ def test_pdo_layouts_pack_with_the_drives_own_types():
     data = state.pack((0x0637, -123456, -1500))
     assert state.unpack(data) == (0x0637, -123456, -1500)
     assert data[:2] == b"\x37\x06"  # little-endian statusword first
-    assert obj.STATE_PDO.cob_id(3) == 0x183 and obj.SET_POINT_PDO.cob_id(6) == 0x306
+    assert obj.STATE_PDO.cob_id(3) == 0x183 and obj.SET_POINT_PDO.cob_id(6) == 0x506
     # the controlword is each set-point frame's last entry: a drive applying in mapping order acts on the new target
     assert obj.COMMAND_PDO.entries[-1] == obj.SET_POINT_PDO.entries[-1] == (obj.CONTROLWORD, 0)
+    # any drive's profile wins the arbitration against any drive's set-point: queued a cycle
+    # earlier, it leaves first whether the adapter sends its queue in order or by CAN-id
+    nodes = range(1, 128)
+    assert max(layout.cob_id(node) for layout in (obj.PROFILE_PDO, obj.DECELERATION_PDO) for node in nodes) < \
+        min(layout.cob_id(node) for layout in (obj.COMMAND_PDO, obj.SET_POINT_PDO) for node in nodes)
     with pytest.raises(ValueError, match="not PDO-mappable"):
         obj.PdoLayout("tx", 3, ((obj.ERROR_REGISTER, 0),)).codec(dictionary)
     with pytest.raises(ValueError, match="more than 8"):

@@ -93,15 +93,16 @@ def test_a_full_queue_at_every_cycle_keeps_the_cycle_and_the_state_going(make_ri
 
 
 # ----------------------------------------------------------------- CAN-id arbitration
-def test_frames_leaving_in_id_order_still_carry_each_set_point_right(make_rig):
-    rig = make_rig(controller={"tx_queue_length": 1000, "arbitration_delay_s": 0.001})
+@pytest.mark.parametrize("by_id", [True, False], ids=["by-id", "in-order"])
+def test_frames_leaving_by_id_or_in_order_still_carry_each_set_point_right(make_rig, by_id):
+    rig = make_rig(controller={"tx_queue_length": 1000, "arbitration_delay_s": 0.001, "by_id": by_id})
     rig.master.start()
     targets = [0.9 + 0.3 * index for index in range(6)]
     assert rig.master.command(per_leg_command(True, targets, [100.0] * 6))
     assert wait_for(lambda: all(abs(signed_difference(reading.position, target)) < 0.01
                                 for reading, target in zip(rig.latest(), targets)))
-    # a faster move: its new profile velocity (RxPDO3, id 0x400 + node) loses the arbitration to the
-    # set-point (RxPDO2, 0x300 + node) of the same cycle, so it must have left in an earlier one
+    # a faster move: its new profile velocity (RxPDO1, id 0x200 + node) must leave before the
+    # set-point (RxPDO4, 0x500 + node) that needs it, however long the queue
     peaks = [0.0] * 6
     done = threading.Event()
 
@@ -124,10 +125,13 @@ def test_frames_leaving_in_id_order_still_carry_each_set_point_right(make_rig):
     watcher.join()
     assert min(peaks) > 4.5, peaks  # each move ran at its own new speed
     assert [drive.set_points_accepted for drive in rig.emulator.drives.values()] == [2] * 6
-    # the master queues legs 1..6 (nodes 6..1); they left lowest id first, as arbitration sends them
+    # the master queues legs 1..6 (nodes 6..1); by id they left lowest id first, else as queued
     ids = rig.controller.transmitted_ids
     pairs = set(zip(ids, ids[1:]))
-    assert (0x301, 0x302) in pairs and (0x302, 0x303) in pairs and (0x306, 0x305) not in pairs
+    if by_id:
+        assert (0x501, 0x502) in pairs and (0x502, 0x503) in pairs and (0x506, 0x505) not in pairs
+    else:
+        assert (0x506, 0x505) in pairs and (0x505, 0x504) in pairs and (0x501, 0x502) not in pairs
 
 
 def test_a_set_point_right_after_another_gets_an_edge_of_its_own(make_rig):

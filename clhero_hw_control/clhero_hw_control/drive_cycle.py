@@ -5,15 +5,16 @@ Every cycle (docs/design-notes.md §8):
 1. the state the drives sent after the previous SYNC (TxPDO1: statusword, position, averaged
    current; TxPDO2: velocity, mode display, following error) becomes one leg state sample;
 2. SYNC and, every `pc_heartbeat_period_s`, the PC's heartbeat, which the drives consume;
-3. per drive one set-point frame: RxPDO1 (mode, target velocity, controlword) in profile
-   velocity mode or RxPDO2 (mode, target position, controlword) in profile position mode. Each
+3. per drive one set-point frame: RxPDO3 (mode, target velocity, controlword) in profile
+   velocity mode or RxPDO4 (mode, target position, controlword) in profile position mode. Each
    carries its whole set-point, so no set-point depends on the order in which two frames leave
-   (an adapter that sends by CAN-id priority sends RxPDO1 before RxPDO2);
-4. RxPDO3/4 (profile velocity, acceleration, deceleration) when a drive's profile changes: a
-   new set-point that needs the new profile waits in `pending` until the profile was queued
-   PROFILE_LEAD_CYCLES cycles before. One cycle is not enough: a cycle's frames on a bus loaded to
-   70 % can still be queued when the next cycle's come, and an adapter that sends its queue by
-   CAN-id would let the set-point (RxPDO1/2) overtake the profile (RxPDO3/4) it needs.
+   (an adapter that sends by CAN-id priority sends RxPDO3 before RxPDO4);
+4. RxPDO1/2 (profile velocity, acceleration, deceleration) when a drive's profile changes: a
+   new set-point that needs the new profile waits in `pending` until the profile was queued in
+   an earlier cycle. The profiles have the lower CAN-ids, so a profile queued before its
+   set-point leaves before it whether the adapter sends its queue in order or by CAN-id, however
+   late the queue drains (a count of cycles between them would only be a guess at the queue's
+   speed).
 
 Sending goes through `FrameSender`: a frame refused by a full transmit queue is tried again until
 its deadline, and what a frame changes is recorded only once it is in the queue (the last
@@ -46,8 +47,6 @@ MotionProfile = tuple[int, int, int]
 #: be in the transmit queue (a frame refused until then is built again by the next cycle).
 SYNC_DEADLINE_SHARE = 0.5
 DATA_DEADLINE_SHARE = 0.7
-#: A new set-point goes this many cycles after the profile it needs (module docstring, 4.).
-PROFILE_LEAD_CYCLES = 2
 
 
 class Homing(enum.Enum):
@@ -98,10 +97,9 @@ class DriveLink:
         self.last_controlword = 0
         self.handshake = SetPointHandshake()
         self.active = SetPoint(cia402.PROFILE_VELOCITY_MODE)  # what its set-point frame carries
-        self.pending: Optional[SetPoint] = None  # a new set-point waiting for its profile to leave
+        self.pending: Optional[SetPoint] = None  # a new set-point waiting for its profile to be queued
         self.motion_profile: MotionProfile = (1, 0, 0)
         self.sent_profile: Optional[MotionProfile] = None
-        self.profile_sync = 0  # the SYNC number of the cycle that queued sent_profile
         self.was_enabled = False
 
     def bind(self, profile: DriveProfile) -> None:
@@ -223,15 +221,14 @@ class DriveCycle:
             velocity, acceleration, deceleration = profile
 
             def profile_sent() -> None:
-                link.sent_profile, link.profile_sync = profile, self.sync_number
+                link.sent_profile = profile
 
             profile_group = FrameGroup(
                 [(obj.PROFILE_PDO.cob_id(link.node_id), link.codecs[obj.PROFILE_PDO].pack((velocity, acceleration))),
                  (obj.DECELERATION_PDO.cob_id(link.node_id), link.codecs[obj.DECELERATION_PDO].pack((deceleration,)))],
                 profile_sent)
-        elif link.pending is not None and (not enabled
-                                           or self.sync_number + 1 - link.profile_sync >= PROFILE_LEAD_CYCLES):
-            # its profile has left (or the drive is not enabled): it takes over
+        elif link.pending is not None:
+            # its profile was queued in an earlier cycle (or there was no new one): it takes over
             link.active, link.pending = link.pending, None
             if link.active.mode == cia402.PROFILE_POSITION_MODE:
                 link.handshake.request()

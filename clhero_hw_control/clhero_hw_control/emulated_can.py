@@ -9,7 +9,8 @@ and gives it what the robot's PC has:
   python-can's socketcan interface does;
 * CAN-id arbitration: of the frames waiting, the lowest id leaves first (`arbitration_delay_s`
   holds the bus for another node's frame before each burst, so that a whole cycle's frames
-  compete), at the bit timing of `bitrate` (worst-case stuffing);
+  compete), at the bit timing of `bitrate` (worst-case stuffing); or, with `by_id=False`, the
+  queue in the order it was filled, as an adapter with a single transmit buffer sends it;
 * error frames as SocketCAN reports them (`is_error_frame`, error class in the id, controller
   problems in data[1], error counters in data[6:8]): `error_passive()`, `error_active()`, and
   `bus_off()`, after which nothing is sent (the queue is lost, `send` fails with "Network is
@@ -44,12 +45,14 @@ class EmulatedController(can.BusABC):
     RECEIVE_SLICE_S = 0.01
 
     def __init__(self, inner: can.BusABC, tx_queue_length: int = DEFAULT_TX_QUEUE_LENGTH,
-                 bitrate: int = 1_000_000, arbitration_delay_s: float = 0.0, restart_ms: int = 100) -> None:
+                 bitrate: int = 1_000_000, arbitration_delay_s: float = 0.0, restart_ms: int = 100,
+                 by_id: bool = True) -> None:
         self.inner = inner
+        self.by_id = by_id
         self.tx_queue_length, self.bitrate = tx_queue_length, bitrate
         self.arbitration_delay_s, self.restart_ms = arbitration_delay_s, restart_ms
         self.channel_info = f"emulated controller on {inner.channel_info}"
-        self._pending: list[tuple[int, int, can.Message]] = []  # heap of (id, order, frame)
+        self._pending: list[tuple[int, int, can.Message]] = []  # heap of (id or 0, order, frame)
         self._order = itertools.count()
         self._condition = threading.Condition()
         self._error_frames: queue.SimpleQueue = queue.SimpleQueue()
@@ -70,7 +73,7 @@ class EmulatedController(can.BusABC):
                 raise can.CanOperationError("Failed to transmit: Network is down", errno.ENETDOWN)
             if len(self._pending) >= self.tx_queue_length:
                 raise can.CanOperationError("Transmit buffer full")
-            heapq.heappush(self._pending, (msg.arbitration_id, next(self._order), msg))
+            heapq.heappush(self._pending, (msg.arbitration_id if self.by_id else 0, next(self._order), msg))
             self._condition.notify()
 
     def _recv_internal(self, timeout: Optional[float]) -> tuple[Optional[can.Message], bool]:
@@ -109,7 +112,7 @@ class EmulatedController(can.BusABC):
             with self._condition:
                 if not self._pending:
                     continue
-                _, _, message = heapq.heappop(self._pending)  # arbitration: the lowest id wins
+                _, _, message = heapq.heappop(self._pending)  # arbitration: the lowest id wins (or the oldest)
             bus_free_at = max(bus_free_at, time.monotonic()) + frame_bits(message.dlc) / self.bitrate
             delay = bus_free_at - time.monotonic()
             if delay > 0.0005:  # sleep only what the clock can resolve; the average rate stays the bitrate's

@@ -117,14 +117,18 @@ def parse_mapping(value: int) -> tuple[int, int, int]:
     return value >> 16, (value >> 8) & 0xFF, value & 0xFF
 
 
-#: The cyclic exchange (docs/design-notes.md §8). Per drive and cycle one set-point frame: RxPDO1
-#: in profile velocity mode, RxPDO2 in profile position mode, each carrying its mode, its target
-#: and the controlword (so no set-point ever depends on the order of two frames); RxPDO3/4 in an
-#: earlier cycle when the profile changes; TxPDO1-2 on every SYNC.
-COMMAND_PDO = PdoLayout("rx", 1, ((MODES_OF_OPERATION, 0), (TARGET_VELOCITY, 0), (CONTROLWORD, 0)))
-SET_POINT_PDO = PdoLayout("rx", 2, ((MODES_OF_OPERATION, 0), (TARGET_POSITION, 0), (CONTROLWORD, 0)))
-PROFILE_PDO = PdoLayout("rx", 3, ((PROFILE_VELOCITY, 0), (PROFILE_ACCELERATION, 0)))
-DECELERATION_PDO = PdoLayout("rx", 4, ((PROFILE_DECELERATION, 0),))
+#: The cyclic exchange (docs/design-notes.md §8). RxPDO1/2 carry a drive's profile (velocity and
+#: acceleration, deceleration), in an earlier cycle than the set-point that needs it; per drive and
+#: cycle one set-point frame, RxPDO3 in profile velocity mode, RxPDO4 in profile position mode,
+#: each carrying its mode, its target and the controlword (so no set-point ever depends on the
+#: order of two set-point frames). The profiles have the lower COB-IDs (0x200/0x300 + node against
+#: 0x400/0x500 + node): queued earlier and winning every arbitration, a profile leaves before the
+#: set-point that needs it whether the adapter sends its queue in order or by CAN-id.
+#: TxPDO1-2 on every SYNC.
+PROFILE_PDO = PdoLayout("rx", 1, ((PROFILE_VELOCITY, 0), (PROFILE_ACCELERATION, 0)))
+DECELERATION_PDO = PdoLayout("rx", 2, ((PROFILE_DECELERATION, 0),))
+COMMAND_PDO = PdoLayout("rx", 3, ((MODES_OF_OPERATION, 0), (TARGET_VELOCITY, 0), (CONTROLWORD, 0)))
+SET_POINT_PDO = PdoLayout("rx", 4, ((MODES_OF_OPERATION, 0), (TARGET_POSITION, 0), (CONTROLWORD, 0)))
 STATE_PDO = PdoLayout("tx", 1, ((STATUSWORD, 0), (POSITION_ACTUAL, 0), (CURRENT_ACTUAL_AVERAGED, 0)), 1)
 MOTION_PDO = PdoLayout("tx", 2, ((VELOCITY_ACTUAL, 0), (MODES_OF_OPERATION_DISPLAY, 0),
                                  (FOLLOWING_ERROR_ACTUAL, 0)), 1)
