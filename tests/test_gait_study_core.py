@@ -51,6 +51,17 @@ def test_a_steady_walk_measures_its_step_apex_lambda_speed_and_energy():
     assert measures.straight and measures.air_velocity_rad_per_s == pytest.approx(5.0)
 
 
+def test_lambda_is_measured_at_the_transitions_even_when_the_phase_entries_come_late():
+    poses, legs, boundaries = synthetic_walk(steps=6)
+    # the pattern saw its legs arrive 0.15 s of sim time after the transition (a loaded machine):
+    # the height there is already 3 mm up the next hump, the trough is still the transition
+    late = [boundary + 0.15 for boundary in boundaries[1:5]]
+    measures = measure_walk(ANGLE_DEG, VELOCITY, poses, legs, late, MASS, RADIUS)
+    assert measures.lambda_m == pytest.approx(0.010, abs=5e-5)
+    assert measures.apex_m == pytest.approx(0.157, abs=2e-5)
+    assert measures.distance_per_step_m == pytest.approx(0.16, rel=5e-3)
+
+
 def test_steps_are_measured_between_the_boundaries_not_over_the_whole_record():
     poses, legs, boundaries = synthetic_walk(steps=6)
     # after the counted steps the robot stops, tips over and its drives strain: none of it counts

@@ -34,6 +34,9 @@ GRAVITY_M_PER_S2 = 9.81
 #: Outcomes of a run (the stability region's classes).
 WALKS, TOO_SLOW, EXCEEDS_MOTOR, FALLS = "walks", "too slow", "exceeds the motor", "falls"
 OUTCOMES = (WALKS, TOO_SLOW, EXCEEDS_MOTOR, FALLS)
+#: A transition's height is looked for this share of a step either side of its phase entry
+#: (transition_height).
+TRANSITION_SEARCH_SHARE = 0.25
 
 
 @dataclass(frozen=True)
@@ -71,7 +74,7 @@ class WalkMeasures:
     distance_per_step_m: float
     predicted_step_m: float  # thesis eq. 9.13 (rolling cycloid)
     apex_m: float  # mean over the steps of the chassis' highest point (hip height)
-    lambda_m: float  # mean over the steps of apex minus the height at the transitions
+    lambda_m: float  # mean over the steps of apex minus the height at the transitions (transition_height)
     average_speed_m_per_s: float
     nominal_speed_m_per_s: float  # eq. 9.13's step per phase time (ground_angle / ground_velocity)
     cost_of_transport: float  # drive energy (sum |torque x velocity| dt) / (weight x distance)
@@ -129,6 +132,7 @@ def measure_walk(ground_angle_deg: float, ground_velocity: float, poses: Sequenc
         return refused_run(ground_angle_deg, ground_velocity, leg_radius_m, "no whole step recorded", TOO_SLOW)
     tilt = max(pose.tilt for pose in window)
     distances, apexes, lambdas = [], [], []
+    step_duration = (end - begin) / (len(boundaries) - 1)
     for step_begin, step_end in zip(boundaries, boundaries[1:]):
         inside = [pose for pose in window if step_begin <= pose.time <= step_end]
         if not inside:
@@ -137,7 +141,8 @@ def measure_walk(ground_angle_deg: float, ground_velocity: float, poses: Sequenc
         distances.append(first.moved_to(last)[0])
         apex = max(pose.z for pose in inside)
         apexes.append(apex)
-        lambdas.append(apex - 0.5 * (first.z + last.z))
+        lambdas.append(apex - 0.5 * (transition_height(poses, step_begin, step_duration)
+                                     + transition_height(poses, step_end, step_duration)))
     start, finish = window[0], window[-1]
     along, across = start.moved_to(finish)
     duration = finish.time - start.time
@@ -165,6 +170,17 @@ def measure_walk(ground_angle_deg: float, ground_velocity: float, poses: Sequenc
         math.degrees(tilt), per_metre, across, straight, aerial)
     outcome, note = judge(measures, judgement)
     return replace(measures, outcome=outcome, note=note)
+
+
+def transition_height(poses: Sequence["PoseSample"], phase_entry: float, step_duration: float) -> float:
+    """The chassis' height at a tripod transition [m]: its lowest point within a quarter step of
+    the phase entry. Between two transitions the height is one hump (apex mid-step; Lambda is the
+    oscillation between apex and transition, thesis ch. 5),
+    so the trough is the transition itself; the phase entry is only when the pattern saw its legs
+    arrive, tens of ms of sim time late on a loaded machine at a real-time factor of 2, and the
+    height there is already on the next hump's rising side."""
+    reach = TRANSITION_SEARCH_SHARE * step_duration
+    return min(pose.z for pose in poses if abs(pose.time - phase_entry) <= reach)
 
 
 def _pose_at(poses: Sequence["PoseSample"], time: float) -> "PoseSample":
