@@ -63,6 +63,24 @@ class StateEntry:
     state: int
 
 
+def uninterrupted_cycles(entries: Sequence[StateEntry], pattern: str, first_phase: int, phases: Sequence[int],
+                         cycles: int) -> tuple[StateEntry, StateEntry] | None:
+    """The first and last entries into `first_phase` of the first `cycles` whole cycles that the
+    pattern walked without a break, each run's first cycle (from standing) left out; None when
+    no run has them yet. A run ends where the pattern enters a state outside `phases` (it was
+    started again) or another pattern enters a state (a front end stood the robot up on silence,
+    say): a cycle across a break measures the break, not the gait."""
+    run: list[StateEntry] = []
+    for entry in sorted(entries, key=lambda item: item.time):
+        if entry.pattern != pattern or entry.state not in phases:
+            run = []
+        elif entry.state == first_phase:
+            run.append(entry)
+            if len(run) >= cycles + 2:
+                return run[1], run[cycles + 1]
+    return None
+
+
 @dataclass(frozen=True)
 class WalkResult:
     """What one walk task did: ground truth at the first and last counted phase entries."""

@@ -30,13 +30,13 @@ from clhero_core.angles import all_near
 from clhero_core.ros.spinning import SpinThread
 from clhero_core.ros.topics import LEGS_STATE_COM
 from clhero_gait_controller.commander import GaitCommander
-from clhero_gait_controller.patterns.tripod import TripodState
+from clhero_gait_controller.patterns.tripod import PHASE_STATES, TripodState
 from clhero_msgs.srv import ResetOdometry
 from clhero_odom.accuracy import TrajectoryError, trajectory_error
 
 from .sim_observer import SIM_NODE, CmdVelStream, RepeatingPublisher, SimObserver
 from .sim_records import (CrossingResult, LegSample, PoseSample, StateEntry, TaskFailed, TurnResult, WalkResult,
-    crossing_result, unwrap_yaw_change)
+    crossing_result, uninterrupted_cycles, unwrap_yaw_change)
 
 #: The harness' API: the robot, and what its verbs return (defined beside it, importable from here).
 __all__ = ["SimulatedRobot", "TaskFailed", "PoseSample", "LegSample", "StateEntry", "WalkResult", "TurnResult",
@@ -305,13 +305,18 @@ class SimulatedRobot:
 
     def whole_cycles(self, pattern: str, cycles: int, since: float,
                      timeout: float = TASK_TIMEOUT_S) -> tuple[PoseSample, PoseSample, list[PoseSample]]:
-        """Ground truth over `cycles` whole gait cycles of a running pattern: from its 2nd entry into
-        its first phase after `since` (the first cycle, from standing, is left out) to `cycles` entries later;
-        (first pose, last pose, every pose between). Raises TaskFailed when they do not come."""
-        entries = self.wait_for_state_entries(pattern, TripodState.FIRST_PHASE, cycles + 2, since=since, timeout=timeout)
-        if len(entries) < cycles + 2:
-            raise TaskFailed(f"{cycles} {pattern} cycles not seen within {timeout:g} s ({self.describe(pattern)})")
-        begin, end = self.pose_at(entries[1].time), self.pose_at(entries[cycles + 1].time)
+        """Ground truth over `cycles` whole gait cycles of a running pattern, walked without a break
+        after `since` (sim_records.uninterrupted_cycles: the first cycle, from standing, is left
+        out); (first pose, last pose, every pose between). Raises TaskFailed when they do not come."""
+        def found() -> tuple[StateEntry, StateEntry] | None:
+            entries = [entry for entry in list(self.observer.state_entries) if entry.time >= since]
+            return uninterrupted_cycles(entries, pattern, TripodState.FIRST_PHASE, PHASE_STATES, cycles)
+
+        if not self.wait_until(lambda: found() is not None, timeout):
+            raise TaskFailed(f"{cycles} {pattern} cycles without a break not seen within {timeout:g} s "
+                             f"({self.describe(pattern)})")
+        first, last = found()
+        begin, end = self.pose_at(first.time), self.pose_at(last.time)
         return begin, end, [pose for pose in list(self.observer.poses) if begin.time <= pose.time <= end.time]
 
     def pose_at(self, sim_time: float) -> PoseSample:
