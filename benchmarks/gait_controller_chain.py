@@ -25,6 +25,7 @@ import rclpy
 
 from clhero_bringup.processes import NodeProcess
 from clhero_core.atomic_files import write_json_atomically
+from clhero_core.ros_domains import run_domain
 from clhero_gait_controller.commander import GaitCommander
 
 
@@ -42,7 +43,7 @@ def cpu_percent(processes: list[NodeProcess], seconds: float) -> dict[str, float
 def prepare_run(output_dir: str) -> pathlib.Path:
     """Localhost-only DDS on a domain of the run's own; the output folder, created."""
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    run_domain()
     path = pathlib.Path(output_dir)
     path.mkdir(parents=True, exist_ok=True)
     return path

@@ -35,8 +35,10 @@ import tempfile
 import threading
 import time
 
+from clhero_core.ros_domains import run_domain
+
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+run_domain()
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 
 import can  # noqa: E402

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import os
-import random
+
+from clhero_core.ros_domains import run_domain
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(100, 199)))
+run_domain()  # the run's own safe domain, unless the caller chose one
 
 import pytest  # noqa: E402
 

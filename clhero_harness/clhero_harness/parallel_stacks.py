@@ -15,15 +15,14 @@ import os
 import queue
 from typing import Any, Callable, Sequence
 
-#: Largest ROS domain id the jobs use (ids above 232 are not valid on Linux).
-MAX_DOMAIN_ID = 230
+from clhero_core.ros_domains import neighbour_domain
 #: How long the parent waits for a job to end after its last message [s].
 JOB_JOIN_TIMEOUT_S = 30.0
 
 
 def worker_domain(base: int, index: int) -> int:
-    """The ROS domain of job `index`: next to this process' own, wrapped within [1, MAX_DOMAIN_ID]."""
-    return 1 + (base + index) % MAX_DOMAIN_ID
+    """The ROS domain of job `index`: next to this process' own, among the safe ones (ros_domains)."""
+    return neighbour_domain(base, index)
 
 
 def enter_job_domain(domain: int) -> None:
