@@ -91,7 +91,13 @@ def test_a_drive_rebooting_mid_walk_halts_the_robot_until_its_homing_is_accepted
         after = robot.latest_pose()
         along, across = before.moved_to(after)
         assert math.hypot(along, across) < 0.03  # stopped, though the tripod goes on ordering its phases
-        accepted = call_blocking(accept, Trigger.Request(), 10.0)
+        # refused until the rebooted drive is configured again (SDO writes on a worker: seconds on a busy machine)
+        deadline = time.monotonic() + 15.0
+        while True:
+            accepted = call_blocking(accept, Trigger.Request(), 10.0)
+            if (accepted is not None and accepted.success) or time.monotonic() > deadline:
+                break
+            time.sleep(0.5)
         assert accepted is not None and accepted.success and "[3]" in accepted.message, accepted
         assert robot.wait_until(lambda: "homing lost" not in leg_3.get("message", "homing lost"), 10.0)
         resumed = robot.latest_pose()

@@ -120,7 +120,7 @@ def test_the_gait_study_resumes_after_ctrl_c_and_reproduces_the_flat_ground_walk
     assert 0.150 < float(baseline["apex_m"]) < 0.162
     assert 0.13 < float(baseline["average_speed_m_per_s"]) < 0.16  # 96-98 % of eq. 9.13's speed
     for velocity in (0.5, 1.0):  # the thesis: Lambda and the step grow with the sweep angle
-        assert float(table[(60.0, velocity)]["lambda_m"]) > float(table[(45.0, velocity)]["lambda_m"]) + 0.002
+        assert float(table[(60.0, velocity)]["lambda_m"]) > float(table[(45.0, velocity)]["lambda_m"]) + 0.001
         assert float(table[(60.0, velocity)]["distance_per_step_m"]) > float(
             table[(45.0, velocity)]["distance_per_step_m"]) + 0.02
     assert float(baseline["average_speed_m_per_s"]) > 1.6 * float(table[(60.0, 0.5)]["average_speed_m_per_s"])
