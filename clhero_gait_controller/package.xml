@@ -11,6 +11,7 @@
   <exec_depend>clhero_msgs</exec_depend>
   <exec_depend>clhero_core</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>

@@ -14,6 +14,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/LegCommand.msg"
   "msg/LegState.msg"
   "msg/OffsetSetting.msg"
+  "msg/OperatorHeartbeat.msg"
+  "msg/OperatorLink.msg"
   "msg/PatternCommand.msg"
   "msg/PatternInfo.msg"
   "msg/PatternState.msg"

@@ -1,11 +1,14 @@
 """control_terminal as a person uses it: in a real terminal (tmux), against the stack on MuJoCo,
-judged by the ground truth: start the walk, pause, continue, stop, drive with the keys, quit."""
+judged by the ground truth: start the walk, pause, continue, stop, drive with the keys, quit; and
+a terminal that dies mid-walk (its operator heartbeat falls silent) stops the robot."""
 
 from __future__ import annotations
 
+import itertools
 import os
 import re
 import shutil
+import signal
 import subprocess
 import time
 from pathlib import Path
@@ -20,13 +23,16 @@ pytestmark = [pytest.mark.slow, pytest.mark.skipif(shutil.which("tmux") is None,
 ROOT = Path(__file__).resolve().parents[1]
 TERMINAL = ROOT / "install" / "clhero_gait_controller" / "lib" / "clhero_gait_controller" / "control_terminal"
 TIMEOUT_S = 60.0
+#: The gait pattern interface's operator_timeout_s (gait_controller.yaml) [s].
+OPERATOR_TIMEOUT_S = 1.0
+_SESSIONS = itertools.count()
 
 
 class Tmux:
     """One tmux server of the test's own, one pane running a command."""
 
     def __init__(self, command: str) -> None:
-        self.socket = f"clhero_test_{os.getpid()}"
+        self.socket = f"clhero_test_{os.getpid()}_{next(_SESSIONS)}"
         self._tmux("new-session", "-d", "-s", "terminal", "-x", "160", "-y", "50", command)
 
     def _tmux(self, *args: str) -> str:
@@ -50,32 +56,37 @@ class Tmux:
             time.sleep(0.2)
         raise AssertionError(f"{pattern!r} not on the screen:\n{self.screen()}")
 
+    def kill_pane(self) -> None:
+        """SIGKILL to the pane's process group (the terminal and what exec'd it): a crash, no goodbye."""
+        pane = int(self._tmux("display-message", "-p", "-t", "terminal", "#{pane_pid}").strip())
+        os.killpg(os.getpgid(pane), signal.SIGKILL)
+
     def close(self) -> None:
         subprocess.run(["tmux", "-L", self.socket, "kill-server"], capture_output=True, timeout=10)
 
 
+def terminal_session(robot: SimulatedRobot, status_file: Path) -> Tmux:
+    environment = " ".join(f"{name}={value}" for name, value in domain_environment(robot).items())
+    tmux = Tmux(f"env {environment} {ROOT / 'scripts' / 'with_env.sh'} {TERMINAL}; echo $? > {status_file}")
+    tmux.status_file = status_file
+    return tmux
+
+
 @pytest.fixture(scope="module")
-def stack(tmp_path_factory, shared_sim_stack):
+def robot(shared_sim_stack):
     with borrowed(shared_sim_stack, 2.0) as robot:
-        environment = " ".join(f"{name}={value}" for name, value in domain_environment(robot).items())
-        status_file = tmp_path_factory.mktemp("terminal_status") / "exit_status"
-        tmux = Tmux(f"env {environment} {ROOT / 'scripts' / 'with_env.sh'} {TERMINAL}; echo $? > {status_file}")
-        tmux.status_file = status_file
-        yield robot, tmux
-        tmux.close()
+        yield robot
 
 
-def walked_since(robot: SimulatedRobot, since: float) -> float:
-    return robot.pose_at(since).moved_to(robot.latest_pose())[0]
+@pytest.fixture
+def stack(tmp_path, robot):
+    tmux = terminal_session(robot, tmp_path / "exit_status")
+    yield robot, tmux
+    tmux.close()
 
 
-def test_the_terminal_starts_pauses_continues_stops_drives_and_quits(stack):
-    robot, tmux = stack
-    tmux.wait_for(r"patterns registered\]\s+key:")
-    tmux.keys("6")  # a line cancelled with Ctrl-C: nothing sent, the menu goes on
-    tmux.wait_for(r"number \(Enter = cancel\):")
-    tmux.keys("C-c")
-    tmux.wait_for(r"\^C\s+cancelled")
+def start_walk(robot: SimulatedRobot, tmux: Tmux) -> float:
+    """Key 1, the tripod, its current args; the sim time of the start."""
     tmux.keys("1")
     number = tmux.wait_for(r"\[(\d+)\] alternating_tripod").group(1)
     tmux.keys(number, "Enter")
@@ -84,6 +95,22 @@ def test_the_terminal_starts_pauses_continues_stops_drives_and_quits(stack):
     tmux.keys("Enter")
     tmux.wait_for(r"ok: ")
     assert robot.wait_until(lambda: walked_since(robot, since) > 0.3, TIMEOUT_S), "the robot did not walk"
+    return since
+
+
+def walked_since(robot: SimulatedRobot, since: float) -> float:
+    return robot.pose_at(since).moved_to(robot.latest_pose())[0]
+
+
+def test_the_terminal_starts_pauses_continues_stops_drives_and_quits(stack):
+    robot, tmux = stack
+    tmux.wait_for(r"patterns registered \| link: ok\]\s+key:")  # the robot hears this operator
+    tmux.keys("6")  # a line cancelled with Ctrl-C: nothing sent, the menu goes on
+    tmux.wait_for(r"number \(Enter = cancel\):")
+    tmux.keys("C-c")
+    tmux.wait_for(r"\^C\s+cancelled")
+    start_walk(robot, tmux)
+    assert robot.orders.status().walk_operator_id.startswith("control_terminal@")
 
     tmux.keys("3")
     tmux.wait_for(r"pause alternating_tripod\? \[y/n\]")
@@ -113,3 +140,21 @@ def test_the_terminal_starts_pauses_continues_stops_drives_and_quits(stack):
     while not tmux.status_file.exists() and time.monotonic() < deadline:
         time.sleep(0.2)
     assert tmux.status_file.read_text().strip() == "0", tmux.screen()  # it ended by itself, exit status 0
+
+
+def test_a_terminal_that_dies_mid_walk_stops_the_robot_and_nothing_moves_until_ordered(stack):
+    robot, tmux = stack
+    tmux.wait_for(r"link: ok\]\s+key:")
+    start_walk(robot, tmux)
+    tmux.kill_pane()
+    killed = time.monotonic()
+    # within operator_timeout_s + 0.5 s of the kill the robot has stopped: < 3 cm over the next 2 s
+    time.sleep(max(0.0, killed + OPERATOR_TIMEOUT_S + 0.5 - time.monotonic()))
+    since = robot.sim_time()
+    assert robot.wait_sim_time(2.0)
+    assert abs(walked_since(robot, since)) < 0.03, f"walked {walked_since(robot, since):.3f} m after the kill"
+    status = robot.orders.wait_for_status(lambda s: s.active_pattern == "", 5.0)
+    assert status is not None and "not heard for" in status.last_event and status.walk_operator_id == ""
+    since = robot.sim_time()
+    assert robot.wait_sim_time(2.0)
+    assert abs(walked_since(robot, since)) < 0.03  # the legs hold: nothing walks on

@@ -6,11 +6,16 @@
     commander.pause("check_mode"); commander.resume("check_mode"); commander.stop("check_mode")
 
 It owns a node spun by its own executor thread, so its calls block the caller only.
-Used by the demo, the tests and the teleoperation front ends.
+Used by the demo, the tests and the teleoperation front ends. A front end on another machine than
+the robot gives an `operator_id` (operator_identity): the commander then sends it with every order
+and publishes its operator_heartbeat, so a walk it orders stops when its link dies
+(operator_watch.py), and `link()` says whether the robot hears it.
 """
 
 from __future__ import annotations
 
+import os
+import socket
 import threading
 import time
 from dataclasses import dataclass
@@ -19,11 +24,12 @@ from typing import Callable, Iterable, Optional
 import rclpy
 from std_srvs.srv import SetBool
 
-from clhero_core.ros.qos import LATCHED_QOS
+from clhero_core.ros.qos import LATCHED_QOS, STREAM_QOS
 from clhero_core.ros.services import call_blocking
-from clhero_core.ros.spinning import SpinThread
-from clhero_core.ros.topics import EMERGENCY_STOP, GAIT_MANAGER_STATUS, GAIT_PATTERN_CONTROL
-from clhero_msgs.msg import GaitManagerStatus
+from clhero_core.ros.spinning import SpinThread, steady_clock
+from clhero_core.ros.topics import (EMERGENCY_STOP, GAIT_MANAGER_STATUS, GAIT_PATTERN_CONTROL, OPERATOR_HEARTBEAT,
+    OPERATOR_LINK)
+from clhero_msgs.msg import GaitManagerStatus, OperatorHeartbeat, OperatorLink
 from clhero_msgs.srv import GaitPatternControl
 
 from .response_codes import Order
@@ -33,6 +39,29 @@ NO_ANSWER = -1
 #: Default wait for a service to be found and to answer [s] (start orders may wait for the
 #: gait pattern interface to discover the command interface at start-up).
 DEFAULT_TIMEOUT_S = 7.0
+#: Period of an operator's heartbeat [s]: five within the robot's default operator_timeout_s.
+OPERATOR_HEARTBEAT_PERIOD_S = 0.2
+
+
+def operator_identity(front_end: str) -> str:
+    """A name for this front end unique on the graph: front end, host and process."""
+    return f"{front_end}@{socket.gethostname()}:{os.getpid()}"
+
+
+@dataclass(frozen=True)
+class LinkState:
+    """What an operator knows of its link: whether the robot's operator_link keeps coming, and
+    whether it lists this operator as heard."""
+
+    robot_silence_s: float  # since the last operator_link arrived (inf: never)
+    heard_by_robot: bool  # the last operator_link lists this operator within the robot's timeout
+    walk_is_ours: bool  # the robot's walk is tied to this operator
+
+    def describe(self, timeout_s: float) -> str:
+        if self.robot_silence_s > timeout_s:
+            return ("link: no robot heard yet" if self.robot_silence_s == float("inf")
+                    else f"link LOST: robot not heard for {self.robot_silence_s:.1f} s")
+        return "link: ok" if self.heard_by_robot else "link: the robot does not hear us"
 
 
 @dataclass(frozen=True)
@@ -49,15 +78,34 @@ class GaitCommander:
     """Orders, status and emergency stop of a running gait controller."""
 
     def __init__(self, node_name: str = "gait_commander", namespace: str = "",
-                 context: Optional[rclpy.context.Context] = None) -> None:
+                 context: Optional[rclpy.context.Context] = None, operator_id: str = "",
+                 heartbeat_period_s: float = OPERATOR_HEARTBEAT_PERIOD_S) -> None:
+        """operator_id: "" for a program on the robot itself; a front end elsewhere names itself
+        (operator_identity) and is watched by the robot through its heartbeat."""
         self.node = rclpy.create_node(node_name, namespace=namespace, context=context,
                                       start_parameter_services=False)
+        self.operator_id = operator_id
         self._control = self.node.create_client(GaitPatternControl, GAIT_PATTERN_CONTROL)
         self._estop = self.node.create_client(SetBool, EMERGENCY_STOP)
         self._status_condition = threading.Condition()
         self._status: Optional[GaitManagerStatus] = None
+        self._link: Optional[tuple[float, OperatorLink]] = None  # (arrival, monotonic), message
         self.node.create_subscription(GaitManagerStatus, GAIT_MANAGER_STATUS, self._on_status, LATCHED_QOS)
+        if operator_id:
+            self._heartbeat_pub = self.node.create_publisher(OperatorHeartbeat, OPERATOR_HEARTBEAT, STREAM_QOS)
+            self._heartbeats = 0
+            self.node.create_subscription(OperatorLink, OPERATOR_LINK, self._on_link, STREAM_QOS)
+            self.node.create_timer(heartbeat_period_s, self._beat, clock=steady_clock())
         self._spinner = SpinThread([self.node], name=f"{node_name}_spin")
+
+    def _beat(self) -> None:
+        beat = OperatorHeartbeat(operator_id=self.operator_id, sequence=self._heartbeats % 2**32)
+        beat.stamp = self.node.get_clock().now().to_msg()
+        self._heartbeat_pub.publish(beat)
+        self._heartbeats += 1
+
+    def _on_link(self, message: OperatorLink) -> None:
+        self._link = (time.monotonic(), message)
 
     def _on_status(self, message: GaitManagerStatus) -> None:
         with self._status_condition:
@@ -69,7 +117,8 @@ class GaitCommander:
         """Send one gait_pattern_control order and return its answer."""
         if not self._control.wait_for_service(timeout_sec=timeout):
             return OrderResult(NO_ANSWER, f"{GAIT_PATTERN_CONTROL} is not available")
-        request = GaitPatternControl.Request(pattern_name=pattern_name, order=order, args=args)
+        request = GaitPatternControl.Request(pattern_name=pattern_name, order=order, args=args,
+                                             operator_id=self.operator_id)
         response = call_blocking(self._control, request, timeout)
         if response is None:
             return OrderResult(NO_ANSWER, f"no answer from {GAIT_PATTERN_CONTROL} within {timeout:g} s")
@@ -103,6 +152,16 @@ class GaitCommander:
         return response.success, response.message
 
     # ----------------------------------------------------------------- status
+    def link(self) -> LinkState:
+        """The link as this operator sees it (only with an operator_id)."""
+        if self._link is None:
+            return LinkState(float("inf"), False, False)
+        arrival, message = self._link
+        heard = dict(zip(message.operator_ids, message.silence_s))
+        return LinkState(time.monotonic() - arrival,
+                         heard.get(self.operator_id, float("inf")) <= message.operator_timeout_s,
+                         bool(self.operator_id) and message.walk_operator_id == self.operator_id)
+
     def status(self) -> Optional[GaitManagerStatus]:
         with self._status_condition:
             return self._status

@@ -7,7 +7,9 @@ Enter, no echo, Ctrl-C a key: it quits the menu and cancels a line; lines echoed
 terminal restored on exit and on errors), a GaitCommander for the orders (every call with a
 timeout: the terminal never hangs on a service), the emergency stop's latched state, and a
 cmd_vel publisher that repeats the drive mode's velocity at 10 Hz (the cmd_vel interface stops
-the robot when it falls silent).
+the robot when it falls silent). The terminal is an operator (commander.operator_identity): the
+robot stops a walk it ordered when its heartbeat falls silent (the link died, the terminal
+hung), and the status line shows the link as the terminal sees it.
 """
 
 from __future__ import annotations
@@ -23,11 +25,11 @@ import rclpy
 from geometry_msgs.msg import Twist
 from std_msgs.msg import Bool
 
-from clhero_core.ros.qos import LATCHED_QOS
+from clhero_core.ros.qos import LATCHED_QOS, STREAM_QOS
 from clhero_core.ros.spinning import SpinThread, init_for_executable, steady_clock
 from clhero_core.ros.topics import EMERGENCY_STOP_ACTIVE
 
-from .commander import GaitCommander
+from .commander import GaitCommander, operator_identity
 from .terminal_menu import TerminalMenu, key_from_sequence
 
 #: How often the drive mode's velocity is repeated on cmd_vel [s].
@@ -36,6 +38,8 @@ CMD_VEL_PERIOD_S = 0.1
 STATUS_REFRESH_S = 0.5
 #: How long the rest of an escape sequence may take to arrive [s].
 ESCAPE_SEQUENCE_WAIT_S = 0.05
+#: Silence of the robot's operator_link (2 Hz) after which the status line says the link is lost [s].
+LINK_LOST_AFTER_S = 1.5
 
 
 class RawTerminal:
@@ -105,12 +109,12 @@ class TerminalNode:
     """The terminal's ROS side: the orders, the e-stop state and the cmd_vel repeater."""
 
     def __init__(self) -> None:
-        self.commander = GaitCommander("control_terminal")
+        self.commander = GaitCommander("control_terminal", operator_id=operator_identity("control_terminal"))
         self.node = rclpy.create_node("control_terminal_io", start_parameter_services=False)
         self._lock = threading.Lock()
         self._velocity: Optional[tuple[float, float]] = None
         self.emergency_stop: Optional[bool] = None
-        self._cmd_vel = self.node.create_publisher(Twist, "cmd_vel", 10)
+        self._cmd_vel = self.node.create_publisher(Twist, "cmd_vel", STREAM_QOS)
         self.node.create_subscription(Bool, EMERGENCY_STOP_ACTIVE, self._on_estop, LATCHED_QOS)
         self.node.create_timer(CMD_VEL_PERIOD_S, self._repeat_velocity, clock=steady_clock())
         self._spinner = SpinThread([self.node], name="control_terminal_io")
@@ -156,7 +160,8 @@ def main(args: Optional[list[str]] = None) -> None:
     try:
         with RawTerminal() as terminal:
             menu = TerminalMenu(ros.commander, terminal.read_key, terminal.read_line, write, ros.publish_velocity,
-                                lambda: ros.emergency_stop)
+                                lambda: ros.emergency_stop,
+                                link=lambda: ros.commander.link().describe(LINK_LOST_AFTER_S))
             menu.run()
     except KeyboardInterrupt:
         write("\nbye (Ctrl-C)")

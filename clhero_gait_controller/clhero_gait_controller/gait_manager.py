@@ -5,7 +5,9 @@ Plain Python. The node shell gives it two actions: `set_active_at_command_interf
 pattern_command broadcast). Fixes of the original: stop clears the active pattern and halts the
 legs; start is a transaction (the command interface switches first; a refusal changes nothing)
 and stops the previous pattern before the new one starts; update_args and force_state
-are validated; duplicate and empty names are refused; vanished patterns are unregistered.
+are validated; duplicate and empty names are refused; vanished patterns are unregistered. New:
+a walk ordered by an operator on another machine stops when that operator falls silent
+(operator_watch.py).
 """
 
 from __future__ import annotations
@@ -16,10 +18,18 @@ from dataclasses import dataclass, field
 from typing import Callable, Iterable
 
 from .fsm import IDLE_STATE, PatternStatus
+from .operator_watch import OperatorWatch
 from .pattern_args import ArgConstraint, ArgError, ArgSet, ArgSpec
 from .response_codes import ControlAnswer, Order, RegisterAnswer
 
 PATTERN_NAME_PATTERN = re.compile(r"^[A-Za-z0-9_]{1,64}$")
+#: Orders that move the robot: only an operator the robot hears may give them (stop and pause
+#: are always obeyed).
+MOVING_ORDERS = (Order.START, Order.CONTINUE, Order.UPDATE_ARGS, Order.FORCE_STATE)
+#: Orders after which the walk belongs to the operator that gave them.
+TYING_ORDERS = (Order.START, Order.CONTINUE)
+#: The default silence of a walk's operator that stops the walk [s].
+DEFAULT_OPERATOR_TIMEOUT_S = 1.0
 
 
 @dataclass
@@ -55,6 +65,7 @@ class ManagerSnapshot:
     paused: bool
     last_transition_time: float
     last_event: str
+    walk_operator: str
 
 
 @dataclass
@@ -69,6 +80,9 @@ class GaitManager:
     paused: bool = False
     last_transition_time: float = 0.0
     last_event: str = "started"
+    #: Operator heartbeats, timed on the monotonic clock (never the wall clock, which may jump).
+    operators: OperatorWatch = field(default_factory=lambda: OperatorWatch(DEFAULT_OPERATOR_TIMEOUT_S))
+    monotonic: Callable[[], float] = time.monotonic
 
     # ----------------------------------------------------------------- registry
     def register(self, name: str, node_name: str, state_ids: Iterable[int],
@@ -135,11 +149,43 @@ class GaitManager:
         return False
 
     # ----------------------------------------------------------------- orders
-    def handle(self, pattern_name: str, order: str, args: str) -> Answer:
-        """One gait_pattern_control request. A refused order changes nothing."""
+    def handle(self, pattern_name: str, order: str, args: str, operator_id: str = "") -> Answer:
+        """One gait_pattern_control request (from `operator_id`, "" = the robot itself). A refused
+        order changes nothing."""
         if order not in Order.ALL:
             return Answer(ControlAnswer.UNKNOWN_ORDER,
                           f"unknown order {order!r}; orders: {', '.join(Order.ALL)}")
+        if order in MOVING_ORDERS and not self.operators.is_heard(operator_id, self.monotonic()):
+            return Answer(ControlAnswer.OPERATOR_NOT_HEARD,
+                          f"{order} refused: no operator_heartbeat of {operator_id!r} within "
+                          f"{self.operators.timeout_s:g} s (is its link up?); nothing changed")
+        answer = self._handle(pattern_name, order, args)
+        if answer.ok and order in TYING_ORDERS:
+            self.operators.tie(operator_id)
+        return answer
+
+    def operator_heard(self, operator_id: str) -> None:
+        """An operator_heartbeat arrived."""
+        self.operators.heard(operator_id, self.monotonic())
+
+    def check_operator(self) -> bool:
+        """Stop the active walk if its operator has gone silent; True when it did (the status changed)."""
+        lost = self.operators.lost(self.monotonic())
+        if lost is None:
+            return False
+        silence = self.operators.silence(lost, self.monotonic())
+        name = self.active_pattern
+        self.operators.release()
+        if not name:
+            return False
+        self.send_order(name, Order.STOP, "")
+        _, halted = self._deactivate()
+        heard = "never heard" if silence == float("inf") else f"not heard for {silence:.1f} s"
+        self._event(f"operator {lost} {heard} (operator_timeout_s {self.operators.timeout_s:g}): "
+                    f"{name} stopped; {halted}; nothing moves until an order comes")
+        return True
+
+    def _handle(self, pattern_name: str, order: str, args: str) -> Answer:
         pattern = self.patterns.get(pattern_name)
         if pattern is None:
             return Answer(ControlAnswer.NOT_REGISTERED,
@@ -240,6 +286,7 @@ class GaitManager:
             paused=self.paused,
             last_transition_time=self.last_transition_time,
             last_event=self.last_event,
+            walk_operator=self.operators.walk_operator,
         )
 
     def _deactivate(self) -> tuple[bool, str]:
@@ -251,6 +298,7 @@ class GaitManager:
     def _clear_active(self) -> None:
         self.active_pattern = ""
         self.paused = False
+        self.operators.release()
 
     def _event(self, text: str) -> None:
         self.last_event = text

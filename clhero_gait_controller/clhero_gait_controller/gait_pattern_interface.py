@@ -4,6 +4,9 @@ Services `register_gait_pattern` and `gait_pattern_control` (start, stop, pause,
 update_args, force_state); broadcasts orders on `pattern_command`; tells the command interface
 the active pattern through `change_gait_pattern`; publishes `gait_manager_status` latched on
 every change; unregisters patterns whose node left the graph (halting the legs if it was active).
+Watches the operators (operator_watch.py): `operator_heartbeat` in, a walk stopped when the
+operator that ordered it is silent for `operator_timeout_s`; `operator_link` (who is heard, how
+long ago) and `/diagnostics` out at `operator_link_rate_hz`.
 
 The order callbacks wait (at most command_interface_timeout_s) for the command interface's answer,
 so this node must not share an executor with the command interface: give it its own process or
@@ -16,20 +19,23 @@ import time
 from typing import Optional
 
 from builtin_interfaces.msg import Time as TimeMsg
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.time import Time
 
 from clhero_core.ros.parameters import declare_parameter
-from clhero_core.ros.qos import LATCHED_QOS, ORDER_QOS
+from clhero_core.ros.qos import LATCHED_QOS, ORDER_QOS, STREAM_QOS
 from clhero_core.ros.services import ServiceCaller, fully_qualified_names
 from clhero_core.ros.spinning import run_node_main, steady_clock
-from clhero_core.ros.topics import (CHANGE_GAIT_PATTERN, GAIT_MANAGER_STATUS, GAIT_PATTERN_CONTROL,
-    PATTERN_COMMAND, PATTERN_STATE, REGISTER_GAIT_PATTERN)
-from clhero_msgs.msg import GaitManagerStatus, PatternCommand, PatternInfo, PatternState
+from clhero_core.ros.topics import (CHANGE_GAIT_PATTERN, DIAGNOSTICS, GAIT_MANAGER_STATUS, GAIT_PATTERN_CONTROL,
+    OPERATOR_HEARTBEAT, OPERATOR_LINK, PATTERN_COMMAND, PATTERN_STATE, REGISTER_GAIT_PATTERN)
+from clhero_msgs.msg import (GaitManagerStatus, OperatorHeartbeat, OperatorLink, PatternCommand, PatternInfo,
+    PatternState)
 from clhero_msgs.srv import ChangeGaitPattern, GaitPatternControl, RegisterGaitPattern
 
 from .fsm import PatternStatus
-from .gait_manager import GaitManager
+from .gait_manager import DEFAULT_OPERATOR_TIMEOUT_S, GaitManager
+from .operator_watch import OperatorWatch
 from .pattern_arg_messages import (constraint_to_message, declaration_to_spec, message_to_constraint,
     spec_to_declaration)
 from .response_codes import ChangeAnswer, RegisterAnswer
@@ -59,7 +65,20 @@ class GaitPatternInterfaceNode(Node):
         self._order_pub = self.create_publisher(PatternCommand, PATTERN_COMMAND, ORDER_QOS)
         self._status_pub = self.create_publisher(GaitManagerStatus, GAIT_MANAGER_STATUS, LATCHED_QOS)
         self._ci = ServiceCaller(self, ChangeGaitPattern, CHANGE_GAIT_PATTERN)
-        self._manager = GaitManager(self._set_active_at_command_interface, self._send_order)
+        operator_timeout = declare_parameter(
+            self, "operator_timeout_s", DEFAULT_OPERATOR_TIMEOUT_S,
+            "Silence of the operator that ordered the walk that stops it [s]", 0.1, 60.0)
+        operator_check_rate = declare_parameter(
+            self, "operator_check_rate_hz", 20.0, "Check of the walk's operator [Hz]", 1.0, 200.0)
+        link_rate = declare_parameter(
+            self, "operator_link_rate_hz", 2.0, "operator_link and /diagnostics [Hz]", 0.1, 50.0)
+        self._manager = GaitManager(self._set_active_at_command_interface, self._send_order,
+                                    operators=OperatorWatch(operator_timeout))
+        self._link_pub = self.create_publisher(OperatorLink, OPERATOR_LINK, STREAM_QOS)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
+        self.create_subscription(OperatorHeartbeat, OPERATOR_HEARTBEAT, self._on_operator_heartbeat, STREAM_QOS)
+        self.create_timer(1.0 / operator_check_rate, self._check_operator, clock=steady_clock())
+        self.create_timer(1.0 / link_rate, self._publish_link, clock=steady_clock())
         self.create_subscription(PatternState, PATTERN_STATE, self._on_pattern_state, ORDER_QOS)
         self.create_service(RegisterGaitPattern, REGISTER_GAIT_PATTERN, self._on_register)
         self.create_service(GaitPatternControl, GAIT_PATTERN_CONTROL, self._on_control)
@@ -100,9 +119,11 @@ class GaitPatternInterfaceNode(Node):
 
     def _on_control(self, request: GaitPatternControl.Request,
                     response: GaitPatternControl.Response) -> GaitPatternControl.Response:
-        answer = self._manager.handle(request.pattern_name, request.order, request.args)
+        answer = self._manager.handle(request.pattern_name, request.order, request.args, request.operator_id)
         response.ans, response.message = int(answer.code), answer.message
-        self.get_logger().info(f"{request.order} {request.pattern_name!r} -> {int(answer.code)}: {answer.message}")
+        source = f" from {request.operator_id}" if request.operator_id else ""
+        self.get_logger().info(f"{request.order} {request.pattern_name!r}{source} -> {int(answer.code)}: "
+                               f"{answer.message}")
         if answer.ok or answer.code == GaitPatternControl.Response.COMMAND_INTERFACE_UNAVAILABLE:
             self._publish_status()
         return response
@@ -115,6 +136,38 @@ class GaitPatternInterfaceNode(Node):
             return
         if self._manager.pattern_reported(message.pattern_name, status, message.active_state):
             self._publish_status()
+
+    def _on_operator_heartbeat(self, message: OperatorHeartbeat) -> None:
+        self._manager.operator_heard(message.operator_id)
+
+    def _check_operator(self) -> None:
+        if self._manager.check_operator():
+            self.get_logger().error(self._manager.last_event)  # once: the walk is stopped and untied
+            self._publish_status()
+
+    def _publish_link(self) -> None:
+        operators = self._manager.operators
+        heard = operators.heard_lately(self._manager.monotonic())
+        link = OperatorLink(walk_operator_id=operators.walk_operator, operator_ids=[name for name, _ in heard],
+                            silence_s=[min(silence, 1e9) for _, silence in heard],
+                            operator_timeout_s=operators.timeout_s)
+        link.header.stamp = self.get_clock().now().to_msg()
+        self._link_pub.publish(link)
+        walk_silence = dict(heard).get(operators.walk_operator, 0.0) if operators.walk_operator else 0.0
+        late = walk_silence > 0.5 * operators.timeout_s
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if late else DiagnosticStatus.OK, name="gait_pattern_interface: operators",
+            hardware_id="clhero",
+            message=(f"the walk's operator {operators.walk_operator} silent for {walk_silence:.1f} s" if late else
+                     f"walk tied to {operators.walk_operator}" if operators.walk_operator else
+                     "no walk tied to an operator"),
+            values=[KeyValue(key="walk operator", value=operators.walk_operator or "-"),
+                    KeyValue(key="operator_timeout_s", value=f"{operators.timeout_s:g}"),
+                    KeyValue(key="last event", value=self._manager.last_event)]
+            + [KeyValue(key=f"silence of {name} [s]", value=f"{silence:.2f}") for name, silence in heard])
+        diagnostics = DiagnosticArray(status=[status])
+        diagnostics.header.stamp = link.header.stamp
+        self._diagnostics_pub.publish(diagnostics)
 
     def _check_liveness(self) -> None:
         if not self._manager.patterns:
@@ -136,6 +189,7 @@ class GaitPatternInterfaceNode(Node):
             active_pattern=snapshot.active_pattern,
             active_state=snapshot.active_state,
             paused=snapshot.paused,
+            walk_operator_id=snapshot.walk_operator,
             last_transition_time=_time_msg(snapshot.last_transition_time),
             last_event=snapshot.last_event,
         )

@@ -22,6 +22,7 @@ class ControlAnswer(IntEnum):
     UNKNOWN_STATE = 9
     INVALID_IN_CURRENT_STATE = 10
     CONSTRAINT_VIOLATED = 11
+    OPERATOR_NOT_HEARD = 12
 
 
 class CommandAnswer(IntEnum):

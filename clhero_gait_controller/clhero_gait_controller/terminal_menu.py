@@ -65,14 +65,17 @@ def answer_text(code: int, message: str) -> str:
     return f"refused, {name} ({code}): {message}"
 
 
-def status_line(status, emergency_stop: Optional[bool]) -> str:
+def status_line(status, emergency_stop: Optional[bool], link: Optional[str] = None) -> str:
+    """The one-line status: the active pattern, the e-stop, and (link) the operator link."""
+    shown_link = f" | {link}" if link else ""
     if status is None:
-        return "[no gait pattern interface yet: waiting for gait_manager_status]"
+        return f"[no gait pattern interface yet: waiting for gait_manager_status{shown_link}]"
     active = status.active_pattern or "none"
     state = f", state {status.active_state}" if status.active_pattern else ""
     paused = ", PAUSED" if status.paused else ""
     stop = {None: "", True: " | EMERGENCY STOP ENGAGED", False: ""}[emergency_stop]
-    return f"[active: {active}{state}{paused} | {len(status.registered_patterns)} patterns registered{stop}]"
+    return (f"[active: {active}{state}{paused} | {len(status.registered_patterns)} patterns registered{stop}"
+            f"{shown_link}]")
 
 
 def describe_arg(declaration, current: str) -> str:
@@ -104,9 +107,10 @@ class TerminalMenu:
     def __init__(self, orders: Orders, read_key: Callable[[], Optional[str]], read_line: Callable[[str], Optional[str]],
                  write: Callable[[str], None], publish_velocity: Callable[[float, float], None],
                  emergency_stop: Callable[[], Optional[bool]] = lambda: None,
-                 drive: DriveSettings = DriveSettings()) -> None:
+                 drive: DriveSettings = DriveSettings(), link: Callable[[], Optional[str]] = lambda: None) -> None:
         self.orders, self.read_key, self.read_line, self.write = orders, read_key, read_line, write
         self.publish_velocity, self.emergency_stop, self.drive_settings = publish_velocity, emergency_stop, drive
+        self.link = link
 
     def run(self) -> None:
         """The main loop. read_key may return None when no key came for a while: the status line
@@ -114,7 +118,7 @@ class TerminalMenu:
         self.write("CLHeRo control terminal\n" + HELP)
         shown: Optional[str] = None
         while True:
-            line = status_line(self.orders.status(), self.emergency_stop())
+            line = status_line(self.orders.status(), self.emergency_stop(), self.link())
             if line != shown:
                 self.write(("\r\x1b[K" if shown is not None else "") + line + "  key: ")
                 shown = line

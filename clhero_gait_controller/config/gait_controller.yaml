@@ -5,6 +5,9 @@ gait_pattern_interface:
     command_interface_discovery_timeout_s: 5.0  # wait for it to be discovered (start-up) [s]
     liveness_check_period_s: 0.5       # check for vanished pattern nodes [s]
     pattern_liveness_timeout_s: 2.0    # unregister a pattern gone from the graph and silent this long [s]
+    operator_timeout_s: 1.0            # a walk ordered by an operator stops after this much of its silence [s]
+    operator_check_rate_hz: 20.0       # check of the walk's operator [Hz]: the stop comes at most a period late
+    operator_link_rate_hz: 2.0         # operator_link and /diagnostics [Hz]
 
 command_interface:
   ros__parameters:

@@ -41,7 +41,7 @@ from clhero_core.ros.actuator_node import ActuatorNodeShell
 from clhero_core.ros.parameters import declare_parameter, parameter_declarer
 from clhero_core.ros.qos import LATCHED_QOS
 from clhero_core.ros.spinning import run_node_main, steady_clock
-from clhero_core.ros.topics import EMERGENCY_STOP_ACTIVE, OFFSET_SETTING
+from clhero_core.ros.topics import DIAGNOSTICS, EMERGENCY_STOP_ACTIVE, OFFSET_SETTING
 from clhero_msgs.msg import DriveError, OffsetSetting
 from clhero_msgs.srv import GetDriveErrors
 
@@ -56,7 +56,6 @@ from .offset_store import OffsetFileError, default_offsets_path, load_offsets, s
 
 #: How often the command watchdog is checked [Hz].
 WATCHDOG_RATE_HZ = 50.0
-DIAGNOSTICS_TOPIC = "/diagnostics"
 
 
 def declare_bus_and_wiring(node: Node, default_interface: str) -> tuple[BusSettings, DriveWiring]:
@@ -139,7 +138,7 @@ class HwControlInterfaceNode(Node):
         except OffsetFileError as error:
             self.get_logger().error(f"{error}; starting unhomed (the file is kept until the next homing)")
             saved = None
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
         self.network = open_network(bus)  # raises CanBusUnavailable: main() reports and exits
         self.master = EposMaster(self.network, bus, settings, self._wiring, saved, self._publish_state,
                                  self._log_event)

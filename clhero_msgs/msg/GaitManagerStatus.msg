@@ -12,6 +12,8 @@ string active_pattern
 int32 active_state
 # True while the active pattern is paused.
 bool paused
+# The operator the active walk is tied to (operator_link); empty = none or the robot itself.
+string walk_operator_id
 # When the active pattern or its FSM state last changed.
 builtin_interfaces/Time last_transition_time
 # Human-readable account of the last change (e.g. why a pattern was unregistered).

@@ -33,7 +33,7 @@ from clhero_core.robot_geometry import DEFAULT_LEG_SHAPE, LEG_SHAPES
 from clhero_core.ros.messages import stamp_seconds, time_message
 from clhero_core.ros.parameters import parameter_declarer
 from clhero_core.ros.spinning import run_node_main, steady_clock
-from clhero_core.ros.topics import LEGS_STATE
+from clhero_core.ros.topics import DIAGNOSTICS, LEGS_STATE
 from clhero_msgs.msg import LegState
 from clhero_msgs.srv import ResetOdometry
 
@@ -47,7 +47,6 @@ except ImportError:  # pragma: no cover - depends on the installation
 
 LEGS_ODOM = "legs_odom"
 TF_TOPIC = "/tf"
-DIAGNOSTICS_TOPIC = "/diagnostics"
 METHODS = ("arc", "thesis")
 IMU_MODES = ("none", "initial_heading", "gyro")
 #: Every leg state counts (a lost one is distance lost): a queue of 1 s of 200 Hz states, where the
@@ -161,7 +160,7 @@ class LegsOdometryNode(Node):
         self._imu_subscription = self.create_subscription(Imu, imu_topic, self._on_imu, 50) \
             if self.imu_mode != "none" else None
         self.create_service(ResetOdometry, "~/reset", self._on_reset)
-        self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+        self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
         self.create_timer(diagnostics_period, self._publish_diagnostics, clock=steady_clock())
         self.get_logger().info(f"leg odometry: {method} on {LEGS_ODOM}" +
                                (f", compared with {', '.join(names[1:])}" if len(names) > 1 else "") +

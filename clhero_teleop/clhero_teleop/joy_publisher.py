@@ -17,6 +17,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
 from clhero_core.ros.parameters import declare_parameter
+from clhero_core.ros.qos import STREAM_QOS
 from clhero_core.ros.spinning import run_node_main, steady_clock
 
 
@@ -51,7 +52,7 @@ class JoyPublisherNode(Node):
         self._values = {code: 0.0 for code in self._axis_codes}
         self._pressed = {code: 0 for code in self._button_codes}
         self._lock = threading.Lock()
-        self._publisher = self.create_publisher(Joy, "joy", 10)
+        self._publisher = self.create_publisher(Joy, "joy", STREAM_QOS)
         self.create_timer(1.0 / rate, self._publish, clock=steady_clock())
         threading.Thread(target=self._read, daemon=True, name="joy_publisher_read").start()
         self.get_logger().info(f"{device.name} ({device.path}): {len(self._axis_codes)} axes, "

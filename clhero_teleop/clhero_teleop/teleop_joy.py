@@ -24,6 +24,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
 from clhero_core.ros.parameters import parameter_declarer
+from clhero_core.ros.qos import STREAM_QOS
 from clhero_core.ros.spinning import run_node_main, steady_clock
 from clhero_gait_controller.commander import GaitCommander
 
@@ -50,7 +51,7 @@ class TeleopJoyNode(Node):
                                        context=self.context)
         self._reading: Optional[PadReading] = None
         self._stick_moving = False
-        self.create_subscription(Joy, "joy", self._on_joy, 10)
+        self.create_subscription(Joy, "joy", self._on_joy, STREAM_QOS)
         self._cmd_vel = self.create_publisher(Twist, "cmd_vel", 10) if self.use_sticks else None
         self.create_timer(1.0 / rate, self._tick, clock=steady_clock())
         actions = ", ".join(f"{action.name} -> {action.pattern}" for action in self.teleop.mapping.actions)

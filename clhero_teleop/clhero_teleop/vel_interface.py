@@ -25,6 +25,7 @@ from rclpy.node import Node
 
 from clhero_core.robot_geometry import DEFAULT_LEG_SHAPE, LEG_SHAPES
 from clhero_core.ros.parameters import parameter_declarer
+from clhero_core.ros.qos import STREAM_QOS
 from clhero_core.ros.spinning import run_node_main
 from clhero_gait_controller.commander import GaitCommander
 
@@ -84,7 +85,7 @@ class VelInterfaceNode(Node):
         self._warned = False
         self.dropped = 0
         message_type = TwistStamped if stamped else Twist
-        self.create_subscription(message_type, CMD_VEL, self._on_twist, 10)
+        self.create_subscription(message_type, CMD_VEL, self._on_twist, STREAM_QOS)
         self.create_timer(1.0 / rate, self._control)  # node clock: the timeout is of sim time in simulation
         self.get_logger().info(f"cmd_vel ({message_type.__name__}) -> gaits; stop after {self.timeout_s:g} s of "
                                "silence")

@@ -15,5 +15,11 @@ RELAY_INPUT_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE, h
 #: Status topics: latched, a late subscriber gets the last value.
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+#: Streams whose newest sample is all that matters and whose freshness timeout on the robot does
+#: the safety (operator heartbeats, cmd_vel, Joy): best effort, so a lossy link never holds new
+#: samples back behind retransmissions of stale ones; a short queue keeps a pad's press and
+#: release that arrive together. A best-effort subscription matches reliable publishers too
+#: (navigation stacks, joy_node).
+STREAM_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
 #: Orders to patterns: reliable and deep enough for bursts of orders.
 ORDER_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)

@@ -15,3 +15,7 @@ GAIT_PATTERN_CONTROL = "gait_pattern_control"
 CHANGE_GAIT_PATTERN = "change_gait_pattern"
 LEG_COMMAND_REQUEST = "leg_command_request"
 EMERGENCY_STOP = "emergency_stop"
+OPERATOR_HEARTBEAT = "operator_heartbeat"
+OPERATOR_LINK = "operator_link"
+#: diagnostic_msgs' aggregate topic: absolute, as every ROS diagnostics tool expects it.
+DIAGNOSTICS = "/diagnostics"
