@@ -65,6 +65,24 @@ def test_a_pad_that_falls_silent_while_held_pauses_the_walk(teleop):
     assert teleop.update(pad({5: 1.0}), 0.6, "alternating_tripod", False) == [Order(PAUSE, "alternating_tripod")]
 
 
+def test_a_pad_back_from_silence_with_the_button_still_held_orders_nothing_until_released(teleop):
+    teleop.update(pad({5: 1.0}), 0.0, "", False)
+    assert teleop.update(pad({5: 1.0}), 0.6, "alternating_tripod", False) == [Order(PAUSE, "alternating_tripod")]
+    # the link returns, the button (or a stuck one) still held: nothing
+    assert teleop.update(pad({5: 1.0}, now=1.0), 1.0, "alternating_tripod", True) == []
+    assert teleop.update(pad({5: 1.0}, now=1.1), 1.1, "alternating_tripod", True) == []
+    assert teleop.update(pad(now=1.2), 1.2, "alternating_tripod", True) == []  # the enable still held
+    assert teleop.update(pad(enable=False, now=1.25), 1.25, "alternating_tripod", True) == []  # all let go
+    assert teleop.update(pad({5: 1.0}, now=1.3), 1.3, "alternating_tripod", True) == \
+        [Order(CONTINUE, "alternating_tripod")]  # the next press orders again
+    # the same for the sticks: back from silence still pushed, nothing until they and the enable are let go
+    assert teleop.stick_velocity(pad({1: 1.0}, now=1.3), 1.3) != (0.0, 0.0)
+    assert teleop.stick_velocity(pad({1: 1.0}, now=1.3), 2.0) == (0.0, 0.0)  # silent
+    assert teleop.stick_velocity(pad({1: 1.0}, now=2.1), 2.1) == (0.0, 0.0)  # back, still pushed
+    assert teleop.stick_velocity(pad(enable=False, now=2.2), 2.2) == (0.0, 0.0)  # let go
+    assert teleop.stick_velocity(pad({1: 1.0}, now=2.3), 2.3) != (0.0, 0.0)
+
+
 @pytest.mark.parametrize("reading", [
     PadReading([], [], 0.0),  # unplugged: empty arrays
     PadReading([math.nan] * 6, [0] * 12, 0.0),

@@ -10,7 +10,9 @@ orders, as the thesis' teleop did but safer:
 - releasing it pauses the pattern it started (the legs halt at once);
 - nothing happens without the enable (deadman) button, when it is required;
 - a pad that falls silent for longer than `timeout_s` counts as released (a pad unplugged while a
-  button is held does not walk on); indices beyond a reading's arrays count as not pressed (an
+  button is held does not walk on), and when it speaks again nothing counts until every action
+  and the enable button have been seen released, as a deadman switch re-arms (a link that returns with a button still held, or stuck, orders
+  nothing: the next press does); indices beyond a reading's arrays count as not pressed (an
   unplugged pad publishes empty arrays), and so do non-finite axes;
 - the active pattern comes from the manager's status, never from memory.
 
@@ -138,10 +140,25 @@ class PadTeleop:
     def __post_init__(self) -> None:
         self.held: Optional[PadAction] = None
         self.started: Optional[PadAction] = None  # the action whose pattern this pad started last
+        #: The pad fell silent while something was held: nothing counts until it is seen released.
+        self.awaiting_release = False
+        self._sticks_moving = False
+
+    def _note_silence(self, reading: Optional[PadReading], now: float, was_active: bool) -> None:
+        """Silence while something was active arms the release wait; a reading with nothing held clears it."""
+        silent = self._silent(reading, now)
+        if silent and was_active:
+            self.awaiting_release = True
+        elif not silent and self.awaiting_release:
+            self.awaiting_release = self._anything_held(reading)
+
+    def _silent(self, reading: Optional[PadReading], now: float) -> bool:
+        return reading is None or now - reading.time > self.timeout_s
 
     def held_action(self, reading: Optional[PadReading], now: float) -> Optional[PadAction]:
-        """The action the pad asks for now (None: nothing, not enabled, or the pad is silent)."""
-        if reading is None or now - reading.time > self.timeout_s:
+        """The action the pad asks for now (None: nothing, not enabled, the pad is silent, or it
+        has not been seen released since it fell silent)."""
+        if self._silent(reading, now) or self.awaiting_release:
             return None
         if self.mapping.enable_button is not None and not reading.button(self.mapping.enable_button):
             return None
@@ -150,6 +167,7 @@ class PadTeleop:
 
     def update(self, reading: Optional[PadReading], now: float, active_pattern: str, paused: bool) -> list[Order]:
         """The orders for the latest reading (None: none yet) and the manager's status."""
+        self._note_silence(reading, now, self.held is not None)
         wanted = self.held_action(reading, now)
         orders: list[Order] = []
         if wanted is not None and (self.held is None or wanted.name != self.held.name):
@@ -165,9 +183,16 @@ class PadTeleop:
         self.held = wanted
         return orders
 
+    def _anything_held(self, reading: PadReading) -> bool:
+        return any(action.trigger.held(reading) for action in self.mapping.actions) or (
+            self.mapping.enable_button is not None and reading.button(self.mapping.enable_button))
+
     def stick_velocity(self, reading: Optional[PadReading], now: float) -> tuple[float, float]:
-        """(linear [m/s], angular [rad/s]) from the sticks; zero when silent or not enabled."""
-        if reading is None or now - reading.time > self.timeout_s:
+        """(linear [m/s], angular [rad/s]) from the sticks; zero when silent, not enabled, or not
+        seen released since it fell silent."""
+        self._note_silence(reading, now, self._sticks_moving)
+        self._sticks_moving = False
+        if self._silent(reading, now) or self.awaiting_release:
             return 0.0, 0.0
         if self.mapping.enable_button is not None and not reading.button(self.mapping.enable_button):
             return 0.0, 0.0
@@ -179,4 +204,6 @@ class PadTeleop:
                 return 0.0
             return math.copysign((abs(value) - sticks.dead_zone) / (1.0 - sticks.dead_zone), value) * limit
 
-        return scaled(sticks.linear_axis, sticks.max_linear), scaled(sticks.angular_axis, sticks.max_angular)
+        velocity = scaled(sticks.linear_axis, sticks.max_linear), scaled(sticks.angular_axis, sticks.max_angular)
+        self._sticks_moving = velocity != (0.0, 0.0)
+        return velocity
