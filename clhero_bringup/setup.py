@@ -23,6 +23,7 @@ setup(
     entry_points={
         "console_scripts": [
             "clhero_bringup = clhero_bringup.profiles:console_main",
+            "discovery_server = clhero_bringup.discovery_server:main",
         ],
     },
 )

@@ -4,6 +4,7 @@
     clhero_bringup hardware        # the `hardware` profile: the EPOS/CAN interface instead of MuJoCo
     clhero_bringup sim --set sim_control_interface.real_time_factor=0 --log-dir log/bringup
     clhero_bringup --profile my_robot.yaml
+    clhero_bringup hardware --discovery-server   # with Fast DDS's discovery server (operators over Wi-Fi)
 
 A profile (config/bringup_<name>.yaml of this package) lists the processes to start::
 
@@ -37,6 +38,7 @@ from typing import Any, Mapping, Optional, Sequence
 
 import yaml
 
+from .discovery_server import DEFAULT_PORT as DEFAULT_DISCOVERY_PORT, client_address
 from .processes import NodeProcess, executable_path
 
 #: How long the bring-up waits for the children to end after SIGINT before killing them [s].
@@ -136,6 +138,14 @@ class Profile:
         environment = {str(key): str(value) for key, value in (data.get("environment") or {}).items()}
         return cls(name, tuple(processes), bool(data.get("use_sim_time", False)), environment,
                    str(data.get("description", "")))
+
+    def with_discovery_server(self, port: int) -> "Profile":
+        """The profile with Fast DDS's discovery server (discovery_server.py) started first and
+        every process pointed at it on 127.0.0.1; operators use ROS_DISCOVERY_SERVER=<robot>:<port>."""
+        server = ProcessSpec("discovery_server", "clhero_bringup", "discovery_server", arguments=("--port", str(port)),
+                             use_sim_time=False)
+        environment = {**self.environment, "ROS_DISCOVERY_SERVER": client_address(port)}
+        return Profile(self.name, (server, *self.processes), self.use_sim_time, environment, self.description)
 
     def without_pinning(self) -> "Profile":
         """The profile with no process pinned to CPUs (for several stacks side by side, whose
@@ -325,13 +335,21 @@ def main(args: Optional[list[str]] = None) -> int:
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="PROCESS.PARAM=VALUE",
                         help="override a parameter of one process (repeatable)")
     parser.add_argument("--log-dir", type=Path, help="write each process' output to <dir>/<name>.log")
+    parser.add_argument("--discovery-server", nargs="?", type=int, const=DEFAULT_DISCOVERY_PORT, metavar="PORT",
+                        help="start Fast DDS's discovery server on this robot (UDP PORT, default "
+                             f"{DEFAULT_DISCOVERY_PORT}) and use it; operators set ROS_DISCOVERY_SERVER=<robot>:PORT")
     parser.add_argument("--world", metavar="SPEC",
                         help="the simulation's terrain (sim_control_interface.world): flat, slope, step, stairs, "
                              "uneven or obstacles, with parameters as kind:name=value,...")
     options = parser.parse_args(sys.argv[1:] if args is None else args)
     try:
         overrides = command_line_overrides(options.overrides, options.world)
-        bringup = Bringup(load_profile(options.profile).with_overrides(overrides), options.log_dir)
+        profile = load_profile(options.profile).with_overrides(overrides)
+        if options.discovery_server is not None:
+            if not 1 <= options.discovery_server <= 65535:
+                raise ProfileError(f"--discovery-server {options.discovery_server}: a UDP port is 1-65535")
+            profile = profile.with_discovery_server(options.discovery_server)
+        bringup = Bringup(profile, options.log_dir)
     except ProfileError as error:
         print(f"clhero_bringup: {error}", file=sys.stderr)
         return 2

@@ -64,13 +64,18 @@ class SimulatedRobot:
                  log_dir: Optional[Path] = None, context: Optional[rclpy.context.Context] = None,
                  patterns: Sequence[str] = ("stand_up", "lay_down", "alternating_tripod", "turn", "step_climb"),
                  record_legs: bool = True, record_poses: bool = True, odometry_topics: Sequence[str] = (),
-                 pin_cpus: bool = True, domain_id: Optional[int] = None) -> None:
+                 pin_cpus: bool = True, domain_id: Optional[int] = None,
+                 discovery_server_port: Optional[int] = None) -> None:
         """pin_cpus False: no process of the profile is pinned (several robots side by side).
         domain_id: the stack's processes in that ROS domain instead of this process' one (a context
-        given must be initialised with it; one made here is)."""
+        given must be initialised with it; one made here is). discovery_server_port: the stack with
+        Fast DDS's discovery server (clhero_bringup --discovery-server); this process' own nodes
+        need ROS_DISCOVERY_SERVER=127.0.0.1:<port> in the environment before rclpy starts."""
         settings = [f"{SIM_NODE}.real_time_factor={real_time_factor}", *overrides]
         chosen = load_profile(profile)
         chosen = (chosen if pin_cpus else chosen.without_pinning()).with_overrides(settings)
+        if discovery_server_port is not None:
+            chosen = chosen.with_discovery_server(discovery_server_port)
         if domain_id is not None:
             chosen = replace(chosen, environment={**chosen.environment, "ROS_DOMAIN_ID": str(domain_id)})
         self.bringup = Bringup(chosen, log_dir)

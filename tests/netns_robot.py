@@ -1,0 +1,72 @@
+"""The robot's side of a two-host test, run inside the robot's network namespace (network_namespaces.py).
+
+    ip netns exec <robot> env ... python tests/netns_robot.py --log-dir DIR [--discovery-server PORT]
+
+The `sim` stack at 1x real time (clhero_bringup's profile, with the discovery server when asked)
+and clhero_teleop_joy, watched from here: MuJoCo's ground truth and the gait manager's status are
+read in the robot's namespace, where they are true whatever the link does. One JSON line per
+request on stdin: `pose`, `status`, `stand` (stop what is active, stand up), `quit`; the first
+line out says it is ready.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+from clhero_bringup.discovery_server import client_address
+from clhero_bringup.processes import NodeProcess
+from clhero_bringup.profiles import share_file
+from clhero_harness.sim_session import SimulatedRobot
+
+
+def reply(payload: dict) -> None:
+    sys.stdout.write(json.dumps(payload) + "\n")
+    sys.stdout.flush()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--log-dir", type=Path, required=True)
+    parser.add_argument("--discovery-server", type=int)
+    options = parser.parse_args()
+    if options.discovery_server is not None:
+        os.environ["ROS_DISCOVERY_SERVER"] = client_address(options.discovery_server)
+    started = time.monotonic()
+    with SimulatedRobot(real_time_factor=1.0, log_dir=options.log_dir, pin_cpus=False,
+                        discovery_server_port=options.discovery_server) as robot:
+        teleop = NodeProcess.executable("clhero_teleop", "clhero_teleop_joy",
+                                        ros_args=["--params-file", str(share_file("clhero_teleop/config/teleop_joy.yaml"))],
+                                        log_path=options.log_dir / "clhero_teleop_joy.log")
+        try:
+            robot.stand_up()
+            reply({"ready": True, "ready_after_s": time.monotonic() - started})
+            for line in sys.stdin:
+                request = line.strip()
+                if request == "pose":
+                    pose = robot.latest_pose()
+                    reply({"time": pose.time, "x": pose.x, "y": pose.y, "yaw": pose.yaw, "wall": time.monotonic()})
+                elif request == "status":
+                    status = robot.orders.status()
+                    reply({"active": status.active_pattern, "paused": status.paused,
+                           "walk_operator": status.walk_operator_id, "last_event": status.last_event})
+                elif request == "stand":
+                    status = robot.orders.status()
+                    if status.active_pattern:
+                        robot.orders.stop(status.active_pattern)
+                    robot.stand_up()
+                    reply({"ok": True})
+                elif request == "quit":
+                    break
+                else:
+                    reply({"error": f"unknown request {request!r}"})
+        finally:
+            teleop.stop()
+
+
+if __name__ == "__main__":
+    main()

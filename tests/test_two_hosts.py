@@ -1,0 +1,210 @@
+"""The robot and its operator on two hosts: two network namespaces joined by a veth pair (the
+test makes and removes them; network_namespaces.py), the `sim` stack in the robot's, the control
+terminal (in tmux, keys as a person types them), a pad and a cmd_vel source in the operator's;
+plain discovery (SUBNET, multicast on the veth) and Fast DDS's discovery server. Judged by
+MuJoCo's ground truth, read in the robot's namespace: the robot walks when ordered from the
+operator's side; with the veth taken down mid-walk it has stopped (< 3 cm over 2 s) within the
+robot-side timeout + 0.5 s; with the link back it stays still until ordered, then walks again."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from network_namespaces import TwoHosts, discovery_environment
+from test_control_terminal import TERMINAL, Tmux
+
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(shutil.which("tmux") is None or shutil.which("ip") is None,
+                                                   reason="needs tmux and iproute2")]
+
+TESTS = Path(__file__).resolve().parent
+#: The robot side's timeouts (gait_controller.yaml operator_timeout_s; teleop_joy.yaml
+#: joy_timeout_s; vel_interface.yaml cmd_vel_timeout_s, sim time at 1x) [s].
+ROBOT_TIMEOUT_S = {"terminal": 1.0, "pad": 0.5, "cmd_vel": 0.5}
+STOPPED_M = 0.03
+WALKING_M = 0.15
+DISCOVERY_PORT = 11811
+TIMEOUT_S = 90.0
+FORWARD_PAD = ["--axis", "5=1.0", "--button", "6"]  # d-pad up with the enable button (pad_rumblepad2.yaml)
+
+
+@pytest.fixture(scope="module")
+def hosts():
+    if os.geteuid() != 0:
+        pytest.skip("network namespaces need root")
+    try:
+        made = TwoHosts.create()
+    except OSError as error:
+        pytest.skip(str(error))
+    yield made
+    made.remove()
+
+
+class RobotSide:
+    """tests/netns_robot.py in the robot's namespace, asked over its stdin."""
+
+    def __init__(self, hosts: TwoHosts, log_dir: Path, server_port: int | None) -> None:
+        environment = discovery_environment(int(os.environ["ROS_DOMAIN_ID"]))
+        command = [sys.executable, str(TESTS / "netns_robot.py"), "--log-dir", str(log_dir)]
+        if server_port is not None:
+            command += ["--discovery-server", str(server_port)]
+        self.process = subprocess.Popen(TwoHosts.command(hosts.robot, command, environment), stdin=subprocess.PIPE,
+                                        stdout=subprocess.PIPE, text=True, start_new_session=True)
+        ready = self._answer(180.0)
+        assert ready.get("ready"), ready
+
+    def _answer(self, timeout: float) -> dict:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            line = self.process.stdout.readline()
+            if not line:
+                raise AssertionError(f"the robot side ended (status {self.process.poll()})")
+            if line.startswith("{"):
+                return json.loads(line)
+        raise AssertionError("the robot side did not answer")
+
+    def ask(self, request: str) -> dict:
+        self.process.stdin.write(request + "\n")
+        self.process.stdin.flush()
+        return self._answer(60.0)
+
+    def position(self) -> tuple[float, float]:
+        pose = self.ask("pose")
+        return pose["x"], pose["y"]
+
+    def moved_over(self, seconds: float) -> float:
+        before = self.position()
+        time.sleep(seconds)
+        return math.dist(before, self.position())
+
+    def wait_walked(self, metres: float, timeout: float = TIMEOUT_S) -> float:
+        start, deadline = self.position(), time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            walked = math.dist(start, self.position())
+            if walked > metres:
+                return walked
+            time.sleep(0.2)
+        raise AssertionError(f"the robot did not walk {metres} m within {timeout:g} s ({self.ask('status')})")
+
+    def close(self) -> None:
+        try:
+            self.process.stdin.write("quit\n")
+            self.process.stdin.flush()
+            self.process.wait(timeout=60)
+        except (OSError, subprocess.TimeoutExpired):
+            os.killpg(self.process.pid, signal.SIGKILL)
+            self.process.wait()
+
+
+@pytest.fixture(scope="module", params=["multicast", "discovery_server"])
+def robot(request, hosts, tmp_path_factory):
+    port = DISCOVERY_PORT if request.param == "discovery_server" else None
+    side = RobotSide(hosts, tmp_path_factory.mktemp(f"robot_{request.param}"), port)
+    side.server = f"{hosts.robot_address}:{port}" if port else ""
+    yield side
+    side.close()
+
+
+def operator_environment(hosts: TwoHosts, robot: RobotSide) -> dict[str, str]:
+    return discovery_environment(int(os.environ["ROS_DOMAIN_ID"]), robot.server)
+
+
+def operator_stream(hosts: TwoHosts, robot: RobotSide, *arguments: str) -> subprocess.Popen:
+    command = [sys.executable, str(TESTS / "netns_operator.py"), *arguments]
+    return subprocess.Popen(TwoHosts.command(hosts.operator, command, operator_environment(hosts, robot)),
+                            stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, start_new_session=True)
+
+
+def say(stream: subprocess.Popen, line: str) -> None:
+    stream.stdin.write(line + "\n")
+    stream.stdin.flush()
+
+
+def end(stream: subprocess.Popen) -> None:
+    stream.terminate()
+    try:
+        stream.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        os.killpg(stream.pid, signal.SIGKILL)
+
+
+def assert_stops_on_link_loss(hosts: TwoHosts, robot: RobotSide, front_end: str) -> None:
+    """The veth down mid-walk: stopped (< 3 cm over 2 s) from the robot-side timeout + 0.5 s on."""
+    hosts.link(False)
+    down = time.monotonic()
+    time.sleep(max(0.0, down + ROBOT_TIMEOUT_S[front_end] + 0.5 - time.monotonic()))
+    moved = robot.moved_over(2.0)
+    assert moved < STOPPED_M, f"{front_end}: moved {moved * 1000:.0f} mm over 2 s after the link went down"
+
+
+def assert_still_after_the_link_returns(hosts: TwoHosts, robot: RobotSide, front_end: str) -> None:
+    hosts.link(True)
+    time.sleep(2.0)  # rediscovery, the streams' first samples
+    moved = robot.moved_over(2.0)
+    assert moved < STOPPED_M, f"{front_end}: moved {moved * 1000:.0f} mm with the link back, before any order"
+
+
+def test_the_terminal_on_the_operator_host_walks_the_robot_and_a_lost_link_stops_it(hosts, robot):
+    environment = " ".join(f"{name}={value}" for name, value in operator_environment(hosts, robot).items())
+    tmux = Tmux(f"ip netns exec {hosts.operator} env {environment} {TERMINAL}")
+    try:
+        tmux.wait_for(r"link: ok\]\s+key:", TIMEOUT_S)  # discovered, and the robot hears the terminal
+
+        def start_walk() -> None:
+            tmux.keys("1")
+            number = tmux.wait_for(r"\[(\d+)\] alternating_tripod").group(1)
+            tmux.keys(number, "Enter")
+            tmux.wait_for(r"Enter = current\)")
+            tmux.keys("Enter")
+
+        start_walk()
+        robot.wait_walked(WALKING_M)
+        assert robot.ask("status")["walk_operator"].startswith("control_terminal@")
+        assert_stops_on_link_loss(hosts, robot, "terminal")
+        tmux.wait_for(r"link LOST: robot not heard")
+        status = robot.ask("status")
+        assert status["active"] == "" and "not heard for" in status["last_event"], status
+        assert_still_after_the_link_returns(hosts, robot, "terminal")
+        tmux.wait_for(r"link: ok\]", 30.0)
+        start_walk()
+        robot.wait_walked(WALKING_M)
+    finally:
+        tmux.close()
+        robot.ask("stand")
+
+
+def test_the_pad_on_the_operator_host_walks_the_robot_and_a_lost_link_stops_it(hosts, robot):
+    pad = operator_stream(hosts, robot, "joy", *FORWARD_PAD)
+    try:
+        robot.wait_walked(WALKING_M)
+        assert_stops_on_link_loss(hosts, robot, "pad")
+        assert_still_after_the_link_returns(hosts, robot, "pad")  # the button still held: re-arm first
+        say(pad, "release")  # all let go ...
+        time.sleep(1.0)
+        say(pad, "press")  # ... and pressed again
+        robot.wait_walked(WALKING_M)
+    finally:
+        end(pad)
+        robot.ask("stand")
+
+
+def test_a_cmd_vel_source_on_the_operator_host_walks_the_robot_and_a_lost_link_stops_it(hosts, robot):
+    source = operator_stream(hosts, robot, "cmd_vel", "--linear", "0.1")
+    try:
+        robot.wait_walked(WALKING_M)
+        assert_stops_on_link_loss(hosts, robot, "cmd_vel")
+        end(source)  # the planner gave up while the link was down
+        assert_still_after_the_link_returns(hosts, robot, "cmd_vel")
+        source = operator_stream(hosts, robot, "cmd_vel", "--linear", "0.1")
+        robot.wait_walked(WALKING_M)
+    finally:
+        end(source)
+        robot.ask("stand")
