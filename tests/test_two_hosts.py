@@ -8,24 +8,18 @@ robot-side timeout + 0.5 s; with the link back it stays still until ordered, the
 
 from __future__ import annotations
 
-import json
-import math
 import os
 import shutil
-import signal
-import subprocess
-import sys
 import time
-from pathlib import Path
 
 import pytest
-from network_namespaces import TwoHosts, discovery_environment
 from test_control_terminal import TERMINAL, Tmux
+
+from clhero_harness.network_namespaces import RobotSide, TwoHosts, end, operator_environment, operator_stream, say
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(shutil.which("tmux") is None or shutil.which("ip") is None,
                                                    reason="needs tmux and iproute2")]
 
-TESTS = Path(__file__).resolve().parent
 #: The robot side's timeouts (gait_controller.yaml operator_timeout_s; teleop_joy.yaml
 #: joy_timeout_s; vel_interface.yaml cmd_vel_timeout_s, sim time at 1x) [s].
 ROBOT_TIMEOUT_S = {"terminal": 1.0, "pad": 0.5, "cmd_vel": 0.5}
@@ -48,92 +42,12 @@ def hosts():
     made.remove()
 
 
-class RobotSide:
-    """tests/netns_robot.py in the robot's namespace, asked over its stdin."""
-
-    def __init__(self, hosts: TwoHosts, log_dir: Path, server_port: int | None) -> None:
-        environment = discovery_environment(int(os.environ["ROS_DOMAIN_ID"]))
-        command = [sys.executable, str(TESTS / "netns_robot.py"), "--log-dir", str(log_dir)]
-        if server_port is not None:
-            command += ["--discovery-server", str(server_port)]
-        self.process = subprocess.Popen(TwoHosts.command(hosts.robot, command, environment), stdin=subprocess.PIPE,
-                                        stdout=subprocess.PIPE, text=True, start_new_session=True)
-        ready = self._answer(180.0)
-        assert ready.get("ready"), ready
-
-    def _answer(self, timeout: float) -> dict:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            line = self.process.stdout.readline()
-            if not line:
-                raise AssertionError(f"the robot side ended (status {self.process.poll()})")
-            if line.startswith("{"):
-                return json.loads(line)
-        raise AssertionError("the robot side did not answer")
-
-    def ask(self, request: str) -> dict:
-        self.process.stdin.write(request + "\n")
-        self.process.stdin.flush()
-        return self._answer(60.0)
-
-    def position(self) -> tuple[float, float]:
-        pose = self.ask("pose")
-        return pose["x"], pose["y"]
-
-    def moved_over(self, seconds: float) -> float:
-        before = self.position()
-        time.sleep(seconds)
-        return math.dist(before, self.position())
-
-    def wait_walked(self, metres: float, timeout: float = TIMEOUT_S) -> float:
-        start, deadline = self.position(), time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            walked = math.dist(start, self.position())
-            if walked > metres:
-                return walked
-            time.sleep(0.2)
-        raise AssertionError(f"the robot did not walk {metres} m within {timeout:g} s ({self.ask('status')})")
-
-    def close(self) -> None:
-        try:
-            self.process.stdin.write("quit\n")
-            self.process.stdin.flush()
-            self.process.wait(timeout=60)
-        except (OSError, subprocess.TimeoutExpired):
-            os.killpg(self.process.pid, signal.SIGKILL)
-            self.process.wait()
-
-
 @pytest.fixture(scope="module", params=["multicast", "discovery_server"])
 def robot(request, hosts, tmp_path_factory):
     port = DISCOVERY_PORT if request.param == "discovery_server" else None
     side = RobotSide(hosts, tmp_path_factory.mktemp(f"robot_{request.param}"), port)
-    side.server = f"{hosts.robot_address}:{port}" if port else ""
     yield side
     side.close()
-
-
-def operator_environment(hosts: TwoHosts, robot: RobotSide) -> dict[str, str]:
-    return discovery_environment(int(os.environ["ROS_DOMAIN_ID"]), robot.server)
-
-
-def operator_stream(hosts: TwoHosts, robot: RobotSide, *arguments: str) -> subprocess.Popen:
-    command = [sys.executable, str(TESTS / "netns_operator.py"), *arguments]
-    return subprocess.Popen(TwoHosts.command(hosts.operator, command, operator_environment(hosts, robot)),
-                            stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, start_new_session=True)
-
-
-def say(stream: subprocess.Popen, line: str) -> None:
-    stream.stdin.write(line + "\n")
-    stream.stdin.flush()
-
-
-def end(stream: subprocess.Popen) -> None:
-    stream.terminate()
-    try:
-        stream.wait(timeout=10)
-    except subprocess.TimeoutExpired:
-        os.killpg(stream.pid, signal.SIGKILL)
 
 
 def assert_stops_on_link_loss(hosts: TwoHosts, robot: RobotSide, front_end: str) -> None:

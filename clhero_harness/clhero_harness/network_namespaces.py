@@ -1,5 +1,5 @@
 """Two hosts on one machine: Linux network namespaces joined by a veth pair, made and removed by
-the test (root needed; skipped where namespaces cannot be made).
+the two-host tests and the network benchmark (root needed; no ROS here).
 
 Each namespace has only its loopback and its end of the veth, with addresses on a private /24
 that exists nowhere else, so discovery on SUBNET (multicast included) inside them never reaches a
@@ -9,13 +9,21 @@ robot's side, as a laptop leaving Wi-Fi range; the namespaces go at the end, als
 
 from __future__ import annotations
 
+import json
+import math
 import os
+import signal
 import subprocess
+import sys
+import time
 from dataclasses import dataclass
-from typing import Mapping, Sequence
+from pathlib import Path
+from typing import Mapping, Optional, Sequence
 
 #: The subnet's third octet comes from the pid, so two runs side by side get two subnets.
 SUBNET_PREFIX = "10.231"
+#: How long the robot side may take to walk a distance asked for [s of wall time].
+WALK_TIMEOUT_S = 90.0
 
 
 def _ip(*args: str, check: bool = True) -> subprocess.CompletedProcess:
@@ -85,3 +93,87 @@ def discovery_environment(domain: int, server: str = "") -> dict[str, str]:
     if server:
         environment["ROS_DISCOVERY_SERVER"] = server
     return environment
+
+
+class RobotSide:
+    """tests/netns_robot.py in the robot's namespace, asked over its stdin."""
+
+    def __init__(self, hosts: TwoHosts, log_dir: Path, server_port: Optional[int]) -> None:
+        environment = discovery_environment(int(os.environ["ROS_DOMAIN_ID"]))
+        command = [sys.executable, "-m", "clhero_harness.netns_robot", "--log-dir", str(log_dir)]
+        if server_port is not None:
+            command += ["--discovery-server", str(server_port)]
+        self.process = subprocess.Popen(TwoHosts.command(hosts.robot, command, environment), stdin=subprocess.PIPE,
+                                        stdout=subprocess.PIPE, text=True, start_new_session=True)
+        #: ROS_DISCOVERY_SERVER for the operator's side ("" with plain discovery).
+        self.server = f"{hosts.robot_address}:{server_port}" if server_port is not None else ""
+        ready = self._answer(180.0)
+        if not ready.get("ready"):
+            raise RuntimeError(f"the robot side did not come up: {ready}")
+
+    def _answer(self, timeout: float) -> dict:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            line = self.process.stdout.readline()
+            if not line:
+                raise RuntimeError(f"the robot side ended (status {self.process.poll()})")
+            if line.startswith("{"):
+                return json.loads(line)
+        raise RuntimeError("the robot side did not answer")
+
+    def ask(self, request: str) -> dict:
+        self.process.stdin.write(request + "\n")
+        self.process.stdin.flush()
+        return self._answer(60.0)
+
+    def position(self) -> tuple[float, float]:
+        pose = self.ask("pose")
+        return pose["x"], pose["y"]
+
+    def moved_over(self, seconds: float) -> float:
+        before = self.position()
+        time.sleep(seconds)
+        return math.dist(before, self.position())
+
+    def wait_walked(self, metres: float, timeout: float = WALK_TIMEOUT_S) -> float:
+        start, deadline = self.position(), time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            walked = math.dist(start, self.position())
+            if walked > metres:
+                return walked
+            time.sleep(0.2)
+        raise RuntimeError(f"the robot did not walk {metres} m within {timeout:g} s ({self.ask('status')})")
+
+    def close(self) -> None:
+        try:
+            self.process.stdin.write("quit\n")
+            self.process.stdin.flush()
+            self.process.wait(timeout=60)
+        except (OSError, subprocess.TimeoutExpired):
+            os.killpg(self.process.pid, signal.SIGKILL)
+            self.process.wait()
+
+
+def operator_environment(hosts: TwoHosts, robot: RobotSide) -> dict[str, str]:
+    """The operator's side: SUBNET in its namespace, the robot's discovery server where it has one."""
+    return discovery_environment(int(os.environ["ROS_DOMAIN_ID"]), robot.server)
+
+
+def operator_stream(hosts: TwoHosts, robot: RobotSide, *arguments: str) -> subprocess.Popen:
+    """clhero_harness.netns_operator in the operator's namespace (a pad, a cmd_vel source, a probe)."""
+    command = [sys.executable, "-m", "clhero_harness.netns_operator", *arguments]
+    return subprocess.Popen(TwoHosts.command(hosts.operator, command, operator_environment(hosts, robot)),
+                            stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, start_new_session=True)
+
+
+def say(stream: subprocess.Popen, line: str) -> None:
+    stream.stdin.write(line + "\n")
+    stream.stdin.flush()
+
+
+def end(stream: subprocess.Popen) -> None:
+    stream.terminate()
+    try:
+        stream.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        os.killpg(stream.pid, signal.SIGKILL)

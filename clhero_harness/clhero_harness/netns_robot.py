@@ -1,12 +1,14 @@
-"""The robot's side of a two-host test, run inside the robot's network namespace (network_namespaces.py).
+"""The robot's side of a two-host test, run inside the robot's network namespace (network_namespaces.RobotSide starts it).
 
-    ip netns exec <robot> env ... python tests/netns_robot.py --log-dir DIR [--discovery-server PORT]
+    ip netns exec <robot> env ... python -m clhero_harness.netns_robot --log-dir DIR [--discovery-server PORT]
 
 The `sim` stack at 1x real time (clhero_bringup's profile, with the discovery server when asked)
 and clhero_teleop_joy, watched from here: MuJoCo's ground truth and the gait manager's status are
 read in the robot's namespace, where they are true whatever the link does. One JSON line per
-request on stdin: `pose`, `status`, `stand` (stop what is active, stand up), `quit`; the first
-line out says it is ready.
+request on stdin: `pose`, `status`, `stand` (stop what is active, stand up), `walk` (the tripod
+ordered from the robot itself), `await_motion` (answers when a leg turns faster than
+MOVING_RAD_PER_S, with the monotonic time it was seen: the clock is the machine's, shared by
+both namespaces), `quit`; the first line out says it is ready.
 """
 
 from __future__ import annotations
@@ -22,6 +24,12 @@ from clhero_bringup.discovery_server import client_address
 from clhero_bringup.processes import NodeProcess
 from clhero_bringup.profiles import share_file
 from clhero_harness.sim_session import SimulatedRobot
+
+
+#: A leg turning faster than this is moving (await_motion) [rad/s].
+MOVING_RAD_PER_S = 0.5
+#: How often await_motion looks at the latest leg state [s].
+MOTION_POLL_S = 0.002
 
 
 def reply(payload: dict) -> None:
@@ -60,6 +68,16 @@ def main() -> None:
                         robot.orders.stop(status.active_pattern)
                     robot.stand_up()
                     reply({"ok": True})
+                elif request == "walk":
+                    answer = robot.orders.start("alternating_tripod")
+                    reply({"ok": answer.ok, "message": answer.message})
+                elif request == "await_motion":
+                    deadline = time.monotonic() + 30.0
+                    while time.monotonic() < deadline and not any(
+                            abs(velocity) > MOVING_RAD_PER_S for velocity in robot.latest_legs().velocities):
+                        time.sleep(MOTION_POLL_S)
+                    seen = time.monotonic()
+                    reply({"moving": seen, "timed_out": seen >= deadline})
                 elif request == "quit":
                     break
                 else:
