@@ -1,10 +1,12 @@
 """The robot and its operator on two hosts: two network namespaces joined by a veth pair (the
-test makes and removes them; network_namespaces.py), the `sim` stack in the robot's, the control
+test makes and removes them; clhero_harness.network_namespaces), the `sim` stack in the robot's, the control
 terminal (in tmux, keys as a person types them), a pad and a cmd_vel source in the operator's;
 plain discovery (SUBNET, multicast on the veth) and Fast DDS's discovery server. Judged by
 MuJoCo's ground truth, read in the robot's namespace: the robot walks when ordered from the
 operator's side; with the veth taken down mid-walk it has stopped (< 3 cm over 2 s) within the
-robot-side timeout + 0.5 s; with the link back it stays still until ordered, then walks again."""
+robot-side timeout + 0.5 s; with the link back it stays still until ordered, then walks again.
+The `hil` stack (emulated EPOS drives on the CAN hub, in the robot's namespace) with plain
+discovery too."""
 
 from __future__ import annotations
 
@@ -42,10 +44,12 @@ def hosts():
     made.remove()
 
 
-@pytest.fixture(scope="module", params=["multicast", "discovery_server"])
+@pytest.fixture(scope="module", params=[("sim", "multicast"), ("sim", "discovery_server"), ("hil", "multicast")],
+                ids=lambda param: "-".join(param))
 def robot(request, hosts, tmp_path_factory):
-    port = DISCOVERY_PORT if request.param == "discovery_server" else None
-    side = RobotSide(hosts, tmp_path_factory.mktemp(f"robot_{request.param}"), port)
+    profile, discovery = request.param
+    port = DISCOVERY_PORT if discovery == "discovery_server" else None
+    side = RobotSide(hosts, tmp_path_factory.mktemp(f"robot_{profile}_{discovery}"), port, profile)
     yield side
     side.close()
 

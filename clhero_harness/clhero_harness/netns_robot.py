@@ -1,8 +1,8 @@
 """The robot's side of a two-host test, run inside the robot's network namespace (network_namespaces.RobotSide starts it).
 
-    ip netns exec <robot> env ... python -m clhero_harness.netns_robot --log-dir DIR [--discovery-server PORT]
+    ip netns exec <robot> env ... python -m clhero_harness.netns_robot --log-dir DIR [--profile hil] [--discovery-server PORT]
 
-The `sim` stack at 1x real time (clhero_bringup's profile, with the discovery server when asked)
+The `sim` (or `hil`) stack at 1x real time (clhero_bringup's profile, with the discovery server when asked)
 and clhero_teleop_joy, watched from here: MuJoCo's ground truth and the gait manager's status are
 read in the robot's namespace, where they are true whatever the link does. One JSON line per
 request on stdin: `pose`, `status`, `stand` (stop what is active, stand up), `walk` (the tripod
@@ -41,11 +41,12 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--log-dir", type=Path, required=True)
     parser.add_argument("--discovery-server", type=int)
+    parser.add_argument("--profile", choices=("sim", "hil"), default="sim")
     options = parser.parse_args()
     if options.discovery_server is not None:
         os.environ["ROS_DISCOVERY_SERVER"] = client_address(options.discovery_server)
     started = time.monotonic()
-    with SimulatedRobot(real_time_factor=1.0, log_dir=options.log_dir, pin_cpus=False,
+    with SimulatedRobot(real_time_factor=1.0, profile=options.profile, log_dir=options.log_dir, pin_cpus=False,
                         discovery_server_port=options.discovery_server) as robot:
         teleop = NodeProcess.executable("clhero_teleop", "clhero_teleop_joy",
                                         ros_args=["--params-file", str(share_file("clhero_teleop/config/teleop_joy.yaml"))],

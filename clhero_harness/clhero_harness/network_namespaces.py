@@ -98,9 +98,9 @@ def discovery_environment(domain: int, server: str = "") -> dict[str, str]:
 class RobotSide:
     """tests/netns_robot.py in the robot's namespace, asked over its stdin."""
 
-    def __init__(self, hosts: TwoHosts, log_dir: Path, server_port: Optional[int]) -> None:
+    def __init__(self, hosts: TwoHosts, log_dir: Path, server_port: Optional[int], profile: str = "sim") -> None:
         environment = discovery_environment(int(os.environ["ROS_DOMAIN_ID"]))
-        command = [sys.executable, "-m", "clhero_harness.netns_robot", "--log-dir", str(log_dir)]
+        command = [sys.executable, "-m", "clhero_harness.netns_robot", "--log-dir", str(log_dir), "--profile", profile]
         if server_port is not None:
             command += ["--discovery-server", str(server_port)]
         self.process = subprocess.Popen(TwoHosts.command(hosts.robot, command, environment), stdin=subprocess.PIPE,
