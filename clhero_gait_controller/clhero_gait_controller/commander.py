@@ -55,7 +55,6 @@ class LinkState:
 
     robot_silence_s: float  # since the last operator_link arrived (inf: never)
     heard_by_robot: bool  # the last operator_link lists this operator within the robot's timeout
-    walk_is_ours: bool  # the robot's walk is tied to this operator
 
     def describe(self, timeout_s: float) -> str:
         if self.robot_silence_s > timeout_s:
@@ -89,7 +88,7 @@ class GaitCommander:
         self._estop = self.node.create_client(SetBool, EMERGENCY_STOP)
         self._status_condition = threading.Condition()
         self._status: Optional[GaitManagerStatus] = None
-        self._link: Optional[tuple[float, OperatorLink]] = None  # (arrival, monotonic), message
+        self._link: Optional[tuple[float, OperatorLink]] = None  # (arrival on the monotonic clock, message)
         self.node.create_subscription(GaitManagerStatus, GAIT_MANAGER_STATUS, self._on_status, LATCHED_QOS)
         if operator_id:
             self._heartbeat_pub = self.node.create_publisher(OperatorHeartbeat, OPERATOR_HEARTBEAT, STREAM_QOS)
@@ -155,12 +154,11 @@ class GaitCommander:
     def link(self) -> LinkState:
         """The link as this operator sees it (only with an operator_id)."""
         if self._link is None:
-            return LinkState(float("inf"), False, False)
+            return LinkState(float("inf"), False)
         arrival, message = self._link
         heard = dict(zip(message.operator_ids, message.silence_s))
         return LinkState(time.monotonic() - arrival,
-                         heard.get(self.operator_id, float("inf")) <= message.operator_timeout_s,
-                         bool(self.operator_id) and message.walk_operator_id == self.operator_id)
+                         heard.get(self.operator_id, float("inf")) <= message.operator_timeout_s)
 
     def status(self) -> Optional[GaitManagerStatus]:
         with self._status_condition:

@@ -5,7 +5,7 @@ Plain Python. The node shell gives it two actions: `set_active_at_command_interf
 pattern_command broadcast). Fixes of the original: stop clears the active pattern and halts the
 legs; start is a transaction (the command interface switches first; a refusal changes nothing)
 and stops the previous pattern before the new one starts; update_args and force_state
-are validated; duplicate and empty names are refused; vanished patterns are unregistered. New:
+are validated; duplicate and empty names are refused; vanished patterns are unregistered; and
 a walk ordered by an operator on another machine stops when that operator falls silent
 (operator_watch.py).
 """
