@@ -23,43 +23,25 @@ Writes network.json. Skips (exit 0, saying why) where network namespaces cannot 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import pathlib
 import shutil
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
 
+from clhero_bringup.discovery_server import DEFAULT_PORT as DISCOVERY_PORT
 from clhero_core.atomic_files import write_json_atomically
 from clhero_core.ros_domains import run_domain
-from clhero_harness.network_namespaces import RobotSide, TwoHosts, operator_environment, say
+from clhero_harness.network_namespaces import RobotSide, TwoHosts, answer, operator_environment, operator_stream, say
+from clhero_harness.terminal_session import Tmux, control_terminal_path
 
 ORDERS = 5
 LINK_DOWN_S = 5.0
 TRAFFIC_S = 10.0
-DISCOVERY_PORT = 11811
-TERMINAL = pathlib.Path(__file__).resolve().parents[1] / "install" / "clhero_gait_controller" / "lib" / \
-    "clhero_gait_controller" / "control_terminal"
-
-
-def answer(stream, timeout: float = 90.0) -> dict:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        line = stream.stdout.readline()
-        if not line:
-            raise RuntimeError("the probe ended")
-        if line.startswith("{"):
-            return json.loads(line)
-    raise RuntimeError("the probe did not answer")
-
-
-def probe(hosts: TwoHosts, robot: RobotSide) -> subprocess.Popen:
-    command = [sys.executable, "-m", "clhero_harness.netns_operator", "probe"]
-    return subprocess.Popen(TwoHosts.command(hosts.operator, command, operator_environment(hosts, robot)),
-                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, start_new_session=True)
+#: How long the terminal gets to come up and be discovered before the traffic is measured [s].
+TERMINAL_UP_S = 5.0
 
 
 def measure_mode(hosts: TwoHosts, mode: str, log_dir: pathlib.Path) -> dict:
@@ -67,17 +49,16 @@ def measure_mode(hosts: TwoHosts, mode: str, log_dir: pathlib.Path) -> dict:
     robot = RobotSide(hosts, log_dir / mode, port)
     try:
         launched = time.monotonic()
-        operator = probe(hosts, robot)
+        operator = operator_stream(hosts, robot, "probe", answers=True)
         node_up = answer(operator)["node_up"]
         discovered = answer(operator)["discovered"]
         heard = answer(operator)["heard"]
         latencies, round_trips, failures = [], [], []
         for _ in range(ORDERS):
-            robot.process.stdin.write("await_motion\n")
-            robot.process.stdin.flush()
+            say(robot.process, "await_motion")  # its answer comes once a leg turns
             say(operator, "start")
             sent = answer(operator)
-            motion = robot._answer(60.0)
+            motion = answer(robot.process)
             if not sent["ok"] or motion["timed_out"]:
                 failures.append(sent["message"] if not sent["ok"] else "ordered, but no leg moved within 30 s")
             else:
@@ -97,11 +78,9 @@ def measure_mode(hosts: TwoHosts, mode: str, log_dir: pathlib.Path) -> dict:
         operator.wait(timeout=30)
 
         environment = " ".join(f"{name}={value}" for name, value in operator_environment(hosts, robot).items())
-        socket = f"clhero_bench_{os.getpid()}"
-        subprocess.run(["tmux", "-L", socket, "new-session", "-d", "-s", "terminal", "-x", "160", "-y", "50",
-                        f"ip netns exec {hosts.operator} env {environment} {TERMINAL}"], check=True, timeout=10)
+        terminal = Tmux(f"ip netns exec {hosts.operator} env {environment} {control_terminal_path()}")
         try:
-            time.sleep(5.0)  # the terminal up and discovered
+            time.sleep(TERMINAL_UP_S)
             robot.ask("walk")
             time.sleep(2.0)
             before, started = hosts.veth_bytes(), time.monotonic()
@@ -109,7 +88,7 @@ def measure_mode(hosts: TwoHosts, mode: str, log_dir: pathlib.Path) -> dict:
             traffic = (hosts.veth_bytes() - before) / (time.monotonic() - started)
             robot.ask("stand")
         finally:
-            subprocess.run(["tmux", "-L", socket, "kill-server"], capture_output=True, timeout=10)
+            terminal.close()
         return {"discovery_from_launch_s": discovered - launched, "discovery_from_node_s": discovered - node_up,
                 "heard_by_robot_from_node_s": heard - node_up,
                 "order_to_legs_ms": [1000.0 * value for value in latencies],

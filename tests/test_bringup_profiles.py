@@ -129,3 +129,17 @@ def test_world_puts_the_terrain_on_the_simulation_and_a_bad_one_starts_nothing(c
     assert "--world: world 'slope' has no parameter 'steepness'" in error
     assert main(["hardware", "--world", "slope"]) == 2  # no simulation to put it on
     assert "no process 'sim_control_interface' in profile hardware" in capsys.readouterr().err
+
+
+def test_the_discovery_server_starts_first_and_every_process_is_pointed_at_it(capsys):
+    profile = load_profile("hardware").with_discovery_server(11900)
+    assert profile.processes[0].name == "discovery_server"
+    assert process_command(profile.processes[0], profile)[1:3] == ["--port", "11900"]
+    assert profile.environment["ROS_DISCOVERY_SERVER"] == "127.0.0.1:11900"
+    assert [spec.name for spec in profile.processes[1:]] == [spec.name for spec in load_profile("hardware").processes]
+    for port in (0, 65536):  # just outside the UDP ports, either side
+        with pytest.raises(ProfileError, match="no UDP port"):
+            load_profile("sim").with_discovery_server(port)
+        assert main(["sim", "--discovery-server", str(port)]) == 2
+        assert "no UDP port" in capsys.readouterr().err
+    assert load_profile("sim").with_discovery_server(65535).environment["ROS_DISCOVERY_SERVER"].endswith(":65535")

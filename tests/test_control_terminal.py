@@ -4,12 +4,7 @@ a terminal that dies mid-walk (its operator heartbeat falls silent) stops the ro
 
 from __future__ import annotations
 
-import itertools
-import os
-import re
 import shutil
-import signal
-import subprocess
 import time
 from pathlib import Path
 
@@ -17,57 +12,20 @@ import pytest
 from robot_checks import assert_halted, borrowed, domain_environment
 
 from clhero_harness.sim_session import SimulatedRobot
+from clhero_harness.terminal_session import Tmux, control_terminal_path
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(shutil.which("tmux") is None, reason="needs tmux")]
 
 ROOT = Path(__file__).resolve().parents[1]
-TERMINAL = ROOT / "install" / "clhero_gait_controller" / "lib" / "clhero_gait_controller" / "control_terminal"
 TIMEOUT_S = 60.0
 #: The gait pattern interface's operator_timeout_s (gait_controller.yaml) [s].
 OPERATOR_TIMEOUT_S = 1.0
-_SESSIONS = itertools.count()
-
-
-class Tmux:
-    """One tmux server of the test's own, one pane running a command."""
-
-    def __init__(self, command: str) -> None:
-        self.socket = f"clhero_test_{os.getpid()}_{next(_SESSIONS)}"
-        self._tmux("new-session", "-d", "-s", "terminal", "-x", "160", "-y", "50", command)
-
-    def _tmux(self, *args: str) -> str:
-        return subprocess.run(["tmux", "-L", self.socket, *args], check=True, capture_output=True,
-                              text=True, timeout=10).stdout
-
-    def keys(self, *keys: str) -> None:
-        for key in keys:
-            self._tmux("send-keys", "-t", "terminal", key)
-            time.sleep(0.15)
-
-    def screen(self) -> str:
-        return self._tmux("capture-pane", "-p", "-t", "terminal", "-S", "-200")
-
-    def wait_for(self, pattern: str, timeout: float = TIMEOUT_S) -> re.Match:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            found = re.search(pattern, self.screen())
-            if found:
-                return found
-            time.sleep(0.2)
-        raise AssertionError(f"{pattern!r} not on the screen:\n{self.screen()}")
-
-    def kill_pane(self) -> None:
-        """SIGKILL to the pane's process group (the terminal and what exec'd it): a crash, no goodbye."""
-        pane = int(self._tmux("display-message", "-p", "-t", "terminal", "#{pane_pid}").strip())
-        os.killpg(os.getpgid(pane), signal.SIGKILL)
-
-    def close(self) -> None:
-        subprocess.run(["tmux", "-L", self.socket, "kill-server"], capture_output=True, timeout=10)
 
 
 def terminal_session(robot: SimulatedRobot, status_file: Path) -> Tmux:
     environment = " ".join(f"{name}={value}" for name, value in domain_environment(robot).items())
-    tmux = Tmux(f"env {environment} {ROOT / 'scripts' / 'with_env.sh'} {TERMINAL}; echo $? > {status_file}")
+    tmux = Tmux(f"env {environment} {ROOT / 'scripts' / 'with_env.sh'} {control_terminal_path()}; "
+                f"echo $? > {status_file}")
     tmux.status_file = status_file
     return tmux
 
@@ -86,13 +44,9 @@ def stack(tmp_path, robot):
 
 
 def start_walk(robot: SimulatedRobot, tmux: Tmux) -> float:
-    """Key 1, the tripod, its current args; the sim time of the start."""
-    tmux.keys("1")
-    number = tmux.wait_for(r"\[(\d+)\] alternating_tripod").group(1)
-    tmux.keys(number, "Enter")
-    tmux.wait_for(r"Enter = current\)")
+    """The tripod ordered from the terminal; the sim time of the order."""
     since = robot.sim_time()
-    tmux.keys("Enter")
+    tmux.start_tripod()
     tmux.wait_for(r"ok: ")
     assert robot.wait_until(lambda: walked_since(robot, since) > 0.3, TIMEOUT_S), "the robot did not walk"
     return since

@@ -15,9 +15,10 @@ import shutil
 import time
 
 import pytest
-from test_control_terminal import TERMINAL, Tmux
 
+from clhero_bringup.discovery_server import DEFAULT_PORT as DISCOVERY_PORT
 from clhero_harness.network_namespaces import RobotSide, TwoHosts, end, operator_environment, operator_stream, say
+from clhero_harness.terminal_session import Tmux, control_terminal_path
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(shutil.which("tmux") is None or shutil.which("ip") is None,
                                                    reason="needs tmux and iproute2")]
@@ -27,7 +28,6 @@ pytestmark = [pytest.mark.slow, pytest.mark.skipif(shutil.which("tmux") is None 
 ROBOT_TIMEOUT_S = {"terminal": 1.0, "pad": 0.5, "cmd_vel": 0.5}
 STOPPED_M = 0.03
 WALKING_M = 0.15
-DISCOVERY_PORT = 11811
 TIMEOUT_S = 90.0
 FORWARD_PAD = ["--axis", "5=1.0", "--button", "6"]  # d-pad up with the enable button (pad_rumblepad2.yaml)
 
@@ -72,18 +72,10 @@ def assert_still_after_the_link_returns(hosts: TwoHosts, robot: RobotSide, front
 
 def test_the_terminal_on_the_operator_host_walks_the_robot_and_a_lost_link_stops_it(hosts, robot):
     environment = " ".join(f"{name}={value}" for name, value in operator_environment(hosts, robot).items())
-    tmux = Tmux(f"ip netns exec {hosts.operator} env {environment} {TERMINAL}")
+    tmux = Tmux(f"ip netns exec {hosts.operator} env {environment} {control_terminal_path()}")
     try:
         tmux.wait_for(r"link: ok\]\s+key:", TIMEOUT_S)  # discovered, and the robot hears the terminal
-
-        def start_walk() -> None:
-            tmux.keys("1")
-            number = tmux.wait_for(r"\[(\d+)\] alternating_tripod").group(1)
-            tmux.keys(number, "Enter")
-            tmux.wait_for(r"Enter = current\)")
-            tmux.keys("Enter")
-
-        start_walk()
+        tmux.start_tripod()
         robot.wait_walked(WALKING_M)
         assert robot.ask("status")["walk_operator"].startswith("control_terminal@")
         assert_stops_on_link_loss(hosts, robot, "terminal")
@@ -92,7 +84,7 @@ def test_the_terminal_on_the_operator_host_walks_the_robot_and_a_lost_link_stops
         assert status["active"] == "" and "not heard for" in status["last_event"], status
         assert_still_after_the_link_returns(hosts, robot, "terminal")
         tmux.wait_for(r"link: ok\]", 30.0)
-        start_walk()
+        tmux.start_tripod()
         robot.wait_walked(WALKING_M)
     finally:
         tmux.close()

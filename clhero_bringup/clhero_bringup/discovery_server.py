@@ -32,6 +32,11 @@ DEFAULT_PORT = 11811
 WHEEL_LIBRARY_FOLDERS = ("ros_fastrtps.libs",)
 
 
+def port_problem(port: int) -> str:
+    """What is wrong with a server port ('' when nothing)."""
+    return "" if 1 <= port <= 65535 else f"{port} is no UDP port (1-65535)"
+
+
 def client_address(port: int, host: str = "127.0.0.1") -> str:
     """ROS_DISCOVERY_SERVER for a node that uses this server (the robot's own: on 127.0.0.1)."""
     return f"{host}:{port}"
@@ -66,8 +71,8 @@ def main(args: Optional[list[str]] = None) -> None:
     parser = argparse.ArgumentParser(prog="discovery_server", description=__doc__.split("\n")[0])
     parser.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"UDP port (default {DEFAULT_PORT})")
     options = parser.parse_args(argv)
-    if not 1 <= options.port <= 65535:
-        parser.error(f"--port {options.port}: a UDP port is 1-65535")
+    if port_problem(options.port):
+        parser.error(f"--port {port_problem(options.port)}")
     try:
         command = server_command(options.port)
     except FileNotFoundError as error:

@@ -38,7 +38,7 @@ from typing import Any, Mapping, Optional, Sequence
 
 import yaml
 
-from .discovery_server import DEFAULT_PORT as DEFAULT_DISCOVERY_PORT, client_address
+from .discovery_server import DEFAULT_PORT as DEFAULT_DISCOVERY_PORT, client_address, port_problem
 from .processes import NodeProcess, executable_path
 
 #: How long the bring-up waits for the children to end after SIGINT before killing them [s].
@@ -142,6 +142,8 @@ class Profile:
     def with_discovery_server(self, port: int) -> "Profile":
         """The profile with Fast DDS's discovery server (discovery_server.py) started first and
         every process pointed at it on 127.0.0.1; operators use ROS_DISCOVERY_SERVER=<robot>:<port>."""
+        if port_problem(port):
+            raise ProfileError(f"--discovery-server {port_problem(port)}")
         server = ProcessSpec("discovery_server", "clhero_bringup", "discovery_server", arguments=("--port", str(port)),
                              use_sim_time=False)
         environment = {**self.environment, "ROS_DISCOVERY_SERVER": client_address(port)}
@@ -346,8 +348,6 @@ def main(args: Optional[list[str]] = None) -> int:
         overrides = command_line_overrides(options.overrides, options.world)
         profile = load_profile(options.profile).with_overrides(overrides)
         if options.discovery_server is not None:
-            if not 1 <= options.discovery_server <= 65535:
-                raise ProfileError(f"--discovery-server {options.discovery_server}: a UDP port is 1-65535")
             profile = profile.with_discovery_server(options.discovery_server)
         bringup = Bringup(profile, options.log_dir)
     except ProfileError as error:

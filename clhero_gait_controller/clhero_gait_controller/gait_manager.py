@@ -170,10 +170,11 @@ class GaitManager:
 
     def check_operator(self) -> bool:
         """Stop the active walk if its operator has gone silent; True when it did (the status changed)."""
-        lost = self.operators.lost(self.monotonic())
+        now = self.monotonic()
+        lost = self.operators.lost(now)
         if lost is None:
             return False
-        silence = self.operators.silence(lost, self.monotonic())
+        silence = self.operators.silence(lost, now)
         name = self.active_pattern
         self.operators.release()
         if not name:

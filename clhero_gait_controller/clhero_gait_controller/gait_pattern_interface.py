@@ -41,6 +41,10 @@ from .pattern_arg_messages import (constraint_to_message, declaration_to_spec, m
 from .response_codes import ChangeAnswer, RegisterAnswer
 
 
+#: /diagnostics warns once the walk's operator has been silent for this share of operator_timeout_s.
+OPERATOR_LATE_SHARE = 0.5
+
+
 def _time_msg(seconds: float) -> TimeMsg:
     return Time(nanoseconds=int(seconds * 1e9)).to_msg()
 
@@ -149,12 +153,12 @@ class GaitPatternInterfaceNode(Node):
         operators = self._manager.operators
         heard = operators.heard_lately(self._manager.monotonic())
         link = OperatorLink(walk_operator_id=operators.walk_operator, operator_ids=[name for name, _ in heard],
-                            silence_s=[min(silence, 1e9) for _, silence in heard],
+                            silence_s=[silence for _, silence in heard],
                             operator_timeout_s=operators.timeout_s)
         link.header.stamp = self.get_clock().now().to_msg()
         self._link_pub.publish(link)
         walk_silence = dict(heard).get(operators.walk_operator, 0.0) if operators.walk_operator else 0.0
-        late = walk_silence > 0.5 * operators.timeout_s
+        late = walk_silence > OPERATOR_LATE_SHARE * operators.timeout_s
         status = DiagnosticStatus(
             level=DiagnosticStatus.WARN if late else DiagnosticStatus.OK, name="gait_pattern_interface: operators",
             hardware_id="clhero",

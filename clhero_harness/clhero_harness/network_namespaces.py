@@ -95,8 +95,27 @@ def discovery_environment(domain: int, server: str = "") -> dict[str, str]:
     return environment
 
 
+def answer(process: subprocess.Popen, timeout: float = 60.0) -> dict:
+    """The next JSON line a side writes (other output passed over); raises if it ends or stays silent."""
+    side = process.args[process.args.index("-m") + 1]
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        line = process.stdout.readline()
+        if not line:
+            raise RuntimeError(f"{side} ended (status {process.poll()})")
+        if line.startswith("{"):
+            return json.loads(line)
+    raise RuntimeError(f"{side} did not answer within {timeout:g} s")
+
+
+def say(process: subprocess.Popen, line: str) -> None:
+    """One request line to a side."""
+    process.stdin.write(line + "\n")
+    process.stdin.flush()
+
+
 class RobotSide:
-    """tests/netns_robot.py in the robot's namespace, asked over its stdin."""
+    """clhero_harness.netns_robot in the robot's namespace, asked over its stdin."""
 
     def __init__(self, hosts: TwoHosts, log_dir: Path, server_port: Optional[int], profile: str = "sim") -> None:
         environment = discovery_environment(int(os.environ["ROS_DOMAIN_ID"]))
@@ -107,24 +126,13 @@ class RobotSide:
                                         stdout=subprocess.PIPE, text=True, start_new_session=True)
         #: ROS_DISCOVERY_SERVER for the operator's side ("" with plain discovery).
         self.server = f"{hosts.robot_address}:{server_port}" if server_port is not None else ""
-        ready = self._answer(180.0)
+        ready = answer(self.process, 180.0)
         if not ready.get("ready"):
             raise RuntimeError(f"the robot side did not come up: {ready}")
 
-    def _answer(self, timeout: float) -> dict:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            line = self.process.stdout.readline()
-            if not line:
-                raise RuntimeError(f"the robot side ended (status {self.process.poll()})")
-            if line.startswith("{"):
-                return json.loads(line)
-        raise RuntimeError("the robot side did not answer")
-
     def ask(self, request: str) -> dict:
-        self.process.stdin.write(request + "\n")
-        self.process.stdin.flush()
-        return self._answer(60.0)
+        say(self.process, request)
+        return answer(self.process)
 
     def position(self) -> tuple[float, float]:
         pose = self.ask("pose")
@@ -159,16 +167,13 @@ def operator_environment(hosts: TwoHosts, robot: RobotSide) -> dict[str, str]:
     return discovery_environment(int(os.environ["ROS_DOMAIN_ID"]), robot.server)
 
 
-def operator_stream(hosts: TwoHosts, robot: RobotSide, *arguments: str) -> subprocess.Popen:
-    """clhero_harness.netns_operator in the operator's namespace (a pad, a cmd_vel source, a probe)."""
+def operator_stream(hosts: TwoHosts, robot: RobotSide, *arguments: str, answers: bool = False) -> subprocess.Popen:
+    """clhero_harness.netns_operator in the operator's namespace (a pad, a cmd_vel source, or with
+    answers read back, the probe)."""
     command = [sys.executable, "-m", "clhero_harness.netns_operator", *arguments]
     return subprocess.Popen(TwoHosts.command(hosts.operator, command, operator_environment(hosts, robot)),
-                            stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, start_new_session=True)
-
-
-def say(stream: subprocess.Popen, line: str) -> None:
-    stream.stdin.write(line + "\n")
-    stream.stdin.flush()
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE if answers else subprocess.DEVNULL,
+                            text=True, start_new_session=True)
 
 
 def end(stream: subprocess.Popen) -> None:
