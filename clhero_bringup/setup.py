@@ -24,6 +24,8 @@ setup(
         "console_scripts": [
             "clhero_bringup = clhero_bringup.profiles:console_main",
             "discovery_server = clhero_bringup.discovery_server:main",
+            "record = clhero_bringup.recorder:main",
+            "recording_info = clhero_bringup.recording_info:main",
         ],
     },
 )

@@ -19,5 +19,6 @@ setup(
     maintainer_email="clhero@clhero-robot.org",
     description="Leg odometry of the CLHeRo.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["legs_odometry = clhero_odom.legs_odometry:main"]},
+    entry_points={"console_scripts": ["legs_odometry = clhero_odom.legs_odometry:main",
+                                      "odometry_replay = clhero_odom.replay:main"]},
 )

@@ -5,6 +5,7 @@
     clhero_bringup sim --set sim_control_interface.real_time_factor=0 --log-dir log/bringup
     clhero_bringup --profile my_robot.yaml
     clhero_bringup hardware --discovery-server   # with Fast DDS's discovery server (operators over Wi-Fi)
+    clhero_bringup hardware --record             # and a recording of the run in recordings/ (MCAP)
 
 A profile (config/bringup_<name>.yaml of this package) lists the processes to start::
 
@@ -52,6 +53,8 @@ PROCESS_KEYS = {"name", "package", "executable", "parameter_files", "parameters"
                 "use_sim_time", "cpus"}
 #: `cpus: rest` = every CPU this machine lets us use that no other process of the profile claims.
 REST_OF_THE_CPUS = "rest"
+#: Where --record puts recordings when no folder is given (relative to the working folder).
+DEFAULT_RECORDING_FOLDER = "recordings"
 #: The simulation's process in the profiles that have one (the target of --world).
 SIMULATION_PROCESS = "sim_control_interface"
 
@@ -148,6 +151,19 @@ class Profile:
                              use_sim_time=False)
         environment = {**self.environment, "ROS_DISCOVERY_SERVER": client_address(port)}
         return Profile(self.name, (server, *self.processes), self.use_sim_time, environment, self.description)
+
+    def with_recording(self, path: Path, topics: Sequence[str] = ()) -> "Profile":
+        """The profile with the recorder (recorder.py) writing `path`, started before the stack
+        (after a discovery server) so that it hears the stack from its start; its death does not
+        stop the robot. topics: the recorder's default set when empty."""
+        parameters: dict[str, Any] = {"output": str(path), "profile": self.name}
+        if topics:
+            parameters["topics"] = list(topics)
+        recorder = ProcessSpec("recorder", "clhero_bringup", "record", ("clhero_bringup/config/recorder.yaml",),
+                               parameters, required=False, use_sim_time=False)
+        servers = tuple(process for process in self.processes if process.name == "discovery_server")
+        rest = tuple(process for process in self.processes if process.name != "discovery_server")
+        return Profile(self.name, (*servers, recorder, *rest), self.use_sim_time, self.environment, self.description)
 
     def without_pinning(self) -> "Profile":
         """The profile with no process pinned to CPUs (for several stacks side by side, whose
@@ -307,6 +323,17 @@ def launch_description(profile_name: str):
     return LaunchDescription(nodes)
 
 
+def recording_path(folder: Path, profile_name: str) -> Path:
+    """A new recording's file in a folder (made): <profile>_<date>_<time>.mcap, never an existing one."""
+    folder.mkdir(parents=True, exist_ok=True)
+    stem = f"{profile_name}_{time.strftime('%Y%m%d_%H%M%S')}"
+    path, number = folder / f"{stem}.mcap", 1
+    while path.exists():
+        number += 1
+        path = folder / f"{stem}_{number}.mcap"
+    return path.resolve()
+
+
 def world_problem(spec: str) -> str:
     """What is wrong with a terrain spec ('' when nothing, or when the simulation package, which
     checks it again at start, is not installed)."""
@@ -340,6 +367,10 @@ def main(args: Optional[list[str]] = None) -> int:
     parser.add_argument("--discovery-server", nargs="?", type=int, const=DEFAULT_DISCOVERY_PORT, metavar="PORT",
                         help="start Fast DDS's discovery server on this robot (UDP PORT, default "
                              f"{DEFAULT_DISCOVERY_PORT}) and use it; operators set ROS_DISCOVERY_SERVER=<robot>:PORT")
+    parser.add_argument("--record", nargs="?", type=Path, const=Path(DEFAULT_RECORDING_FOLDER), metavar="DIR",
+                        help="record the run (MCAP, the recorder's default topics) into DIR/<profile>_<date>_<time>.mcap "
+                             f"(default DIR: {DEFAULT_RECORDING_FOLDER})")
+    parser.add_argument("--topics", metavar="A,B,...", help="with --record: these topics instead of the default set")
     parser.add_argument("--world", metavar="SPEC",
                         help="the simulation's terrain (sim_control_interface.world): flat, slope, step, stairs, "
                              "uneven or obstacles, with parameters as kind:name=value,...")
@@ -349,8 +380,14 @@ def main(args: Optional[list[str]] = None) -> int:
         profile = load_profile(options.profile).with_overrides(overrides)
         if options.discovery_server is not None:
             profile = profile.with_discovery_server(options.discovery_server)
+        if options.topics and options.record is None:
+            raise ProfileError("--topics chooses what --record records: give --record too")
+        if options.record is not None:
+            recording = recording_path(options.record, profile.name)
+            profile = profile.with_recording(recording, [name.strip() for name in (options.topics or "").split(",")
+                                                         if name.strip()])
         bringup = Bringup(profile, options.log_dir)
-    except ProfileError as error:
+    except (ProfileError, OSError) as error:
         print(f"clhero_bringup: {error}", file=sys.stderr)
         return 2
     stop_requested = threading.Event()
@@ -359,6 +396,8 @@ def main(args: Optional[list[str]] = None) -> int:
     bringup.start()
     names = ", ".join(bringup.processes)
     print(f"clhero_bringup: profile {bringup.profile.name} started: {names} (Ctrl-C stops)", flush=True)
+    if options.record is not None:
+        print(f"clhero_bringup: recording to {recording}", flush=True)
     status = 0
     reported: set[str] = set()
     while not stop_requested.wait(POLL_PERIOD_S):

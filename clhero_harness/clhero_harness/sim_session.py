@@ -65,17 +65,22 @@ class SimulatedRobot:
                  patterns: Sequence[str] = ("stand_up", "lay_down", "alternating_tripod", "turn", "step_climb"),
                  record_legs: bool = True, record_poses: bool = True, odometry_topics: Sequence[str] = (),
                  pin_cpus: bool = True, domain_id: Optional[int] = None,
-                 discovery_server_port: Optional[int] = None) -> None:
+                 discovery_server_port: Optional[int] = None, recording: Optional[Path] = None,
+                 recorded_topics: Sequence[str] = ()) -> None:
         """pin_cpus False: no process of the profile is pinned (several robots side by side).
         domain_id: the stack's processes in that ROS domain instead of this process' one (a context
         given must be initialised with it; one made here is). discovery_server_port: the stack with
         Fast DDS's discovery server (clhero_bringup --discovery-server); this process' own nodes
-        need ROS_DISCOVERY_SERVER=127.0.0.1:<port> in the environment before rclpy starts."""
+        need ROS_DISCOVERY_SERVER=127.0.0.1:<port> in the environment before rclpy starts.
+        recording: the stack with the recorder writing this MCAP file (recorded_topics: its
+        default set when empty; Profile.with_recording)."""
         settings = [f"{SIM_NODE}.real_time_factor={real_time_factor}", *overrides]
         chosen = load_profile(profile)
         chosen = (chosen if pin_cpus else chosen.without_pinning()).with_overrides(settings)
         if discovery_server_port is not None:
             chosen = chosen.with_discovery_server(discovery_server_port)
+        if recording is not None:
+            chosen = chosen.with_recording(recording, recorded_topics)
         if domain_id is not None:
             chosen = replace(chosen, environment={**chosen.environment, "ROS_DOMAIN_ID": str(domain_id)})
         self.bringup = Bringup(chosen, log_dir)
@@ -196,7 +201,8 @@ class SimulatedRobot:
             raise TaskFailed(f"a {math.degrees(angle):.0f} deg {direction} turn not reached within {timeout:g} s")
         self.wait_sim_time(settle_s)
         end = self.latest_pose()
-        return TurnResult(direction, begin, start, end, turned())
+        return TurnResult(direction, begin, start, end,
+                          unwrap_yaw_change([pose for pose in list(self.observer.poses) if begin <= pose.time <= end.time]))
 
     def lay_down(self, timeout: float = TASK_TIMEOUT_S, settle_s: float = 0.5) -> float:
         """Lay down (lay_down pattern) and wait until the legs rest at pi, still; the start's sim time."""

@@ -6,7 +6,10 @@ turn left by 90 deg; lay_down. Prints distance and speed against the cycloid pre
 eq. 9.13), lateral drift, yaw, the leg odometry's final error (both methods, clhero_odom) against
 the ground truth, sim and wall time, and writes to the output folder: report.json,
 walk_plot.png (trajectory, leg angles and height over time), snapshot.png and walk.gif (rendered
-by the simulation). `--world` puts the walk on a terrain (terrain.py) instead of flat floor.
+by the simulation) and walk.mcap, the run's recording (MCAP; docs/recording.md). `--world` puts
+the walk on a terrain (terrain.py) instead of flat floor. `--from walk.mcap` measures a recorded
+run again: the same figures from the recorded messages (the report's measured parts are computed
+by one function, measured_report, from the live observer's samples or from the recording's).
 """
 
 from __future__ import annotations
@@ -23,11 +26,16 @@ from typing import Optional
 import rclpy
 
 from clhero_core.atomic_files import write_figure_atomically, write_json_atomically
+from clhero_core.recording.reader import read_recording
 from clhero_core.leg_geometry import cycloid_average_speed, cycloid_half_step, geometric_half_step
 from clhero_core.robot_geometry import LEG_SHAPES
 from clhero_sim_control.terrain import FlatWorld, World, parse_world, world_spec
 
+from clhero_bringup.recorder import DEFAULT_TOPICS
+from clhero_odom.accuracy import trajectory_error
+
 from .sim_session import PoseSample, SimulatedRobot, WalkResult, unwrap_yaw_change
+from .walk_record import EVENTS_TOPIC, EventLog, WalkRun, walk_run_from_recording
 
 CYCLES = 10
 TURN_ANGLE_RAD = math.radians(90.0)
@@ -35,6 +43,9 @@ GROUND_ANGLE = 1.047
 GROUND_VELOCITY = 1.0
 #: The leg odometry's estimates compared with the ground truth: method -> topic (clhero_odom).
 ODOMETRY_TOPICS = {"arc": "legs_odom", "thesis": "legs_odom/thesis"}
+#: The run's recording, in the output folder: the recorder's default topics and the task events.
+RECORDING_NAME = "walk.mcap"
+RECORDED_TOPICS = (*DEFAULT_TOPICS, EVENTS_TOPIC)
 
 
 @dataclass
@@ -73,9 +84,35 @@ def walk_metrics(walk: WalkResult, poses: list[PoseSample], leg_radius: float, l
         walk.end.y - walk.start.y, math.degrees(unwrap_yaw_change(walked)), duration)
 
 
-def odometry_summary(robot: SimulatedRobot, begin: float, end: float) -> dict:
+def odometry_summary(run: WalkRun, begin: float, end: float) -> dict:
     """Each odometry method's error against the truth from `begin` (odometry reset there) to `end`."""
-    return {method: robot.odometry_error(topic, begin, end).as_dict() for method, topic in ODOMETRY_TOPICS.items()}
+    return {method: trajectory_error(run.poses_between(begin, end),
+                                     [sample for sample in run.estimates[topic] if begin <= sample.time <= end]).as_dict()
+            for method, topic in ODOMETRY_TOPICS.items()}
+
+
+def measured_report(run: WalkRun) -> tuple[dict, WalkMetrics]:
+    """The report's measured figures, from a run's samples and events (live or recorded alike)."""
+    settings, walked, turned = run.event("run"), run.event("walk"), run.event("turn")
+    odometry_begin, final = run.event("odometry_reset")["time"], run.pose_at(run.event("final")["time"])
+    walk = WalkResult(walked["cycles"], walked["begin"], run.pose_at(walked["start"]), run.pose_at(walked["end"]))
+    start, end = run.pose_at(turned["begin"]), run.pose_at(turned["end"])
+    yaw_turned = unwrap_yaw_change(run.poses_between(turned["begin"], end.time))
+    metrics = walk_metrics(walk, run.poses, LEG_SHAPES[settings["leg_shape"]].outer_radius_m, settings["leg_shape"])
+    report = {
+        "profile": settings["profile"], "leg_shape": settings["leg_shape"], "world": settings["world"],
+        "real_time_factor": settings["real_time_factor"],
+        "walk": asdict(metrics),
+        "turn": {"direction": turned["direction"], "yaw_turned_deg": math.degrees(yaw_turned),
+                 "centre_moved_m": math.hypot(end.x - start.x, end.y - start.y)},
+        "final": {"hip_height_m": final.z, "x_m": final.x, "y_m": final.y},
+        "sim_time_s": final.time, "odometry": odometry_summary(run, odometry_begin, final.time),
+    }
+    return report, metrics
+
+
+#: The report's parts measured from the run's samples (those walk_report --from recomputes).
+MEASURED_KEYS = ("walk", "turn", "final", "sim_time_s", "odometry")
 
 
 def plot(path: Path, poses: list[PoseSample], legs: list, phases: list[tuple[str, float, float]],
@@ -160,57 +197,79 @@ def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "s
     shutil.rmtree(frames, ignore_errors=True)
     rendered = profile not in UNRENDERED_PROFILES
     overrides = simulation_overrides(leg_shape, world_text, output, rendered)
+    recording = output / RECORDING_NAME
+    recording.unlink(missing_ok=True)  # a recorder never overwrites: this run's recording is a new one
     rclpy.init(args=["walk_report", "--ros-args", "--log-level", "warn"])
     phases: list[tuple[str, float, float]] = []
     report: dict = {}
     try:
         with SimulatedRobot(real_time_factor=real_time_factor, profile=profile, overrides=overrides,
-                            log_dir=output / "logs", odometry_topics=list(ODOMETRY_TOPICS.values())) as robot:
+                            log_dir=output / "logs", odometry_topics=list(ODOMETRY_TOPICS.values()),
+                            recording=recording, recorded_topics=RECORDED_TOPICS) as robot:
             print(f"Stack up in {robot.ready_after_s:.1f} s ({PROFILE_STACKS[profile]}, gait pattern interface, "
                   f"command interface, patterns: {', '.join(robot.patterns)}); profile {profile}, real-time factor "
-                  f"{real_time_factor:g}")
+                  f"{real_time_factor:g}; recording to {recording.name}")
+            events = EventLog(robot.observer.node)
+            events.add("run", profile=profile, leg_shape=leg_shape, world=world_spec(world),
+                       real_time_factor=real_time_factor, wall_stamps=not robot.bringup.profile.use_sim_time)
 
             def done(name: str, begin: float, args: str = "") -> None:
                 """One finished task: printed as it ends, recorded for the plot."""
                 end = robot.sim_time()
                 phases.append((name, begin, end))
+                events.add("task", name=name, begin=begin, end=end)
                 print(f"  {name:<19} t = {begin:6.2f} -> {end:6.2f} s" + (f"  ({args})" if args else ""), flush=True)
 
             done("stand_up", robot.stand_up())
-            odometry_begin = robot.reset_odometry_to_truth()  # compared from here to the end
+            events.add("odometry_reset", time=robot.reset_odometry_to_truth())  # compared from here to the end
             walk = robot.walk(CYCLES, GROUND_ANGLE, GROUND_VELOCITY)
+            events.add("walk", cycles=walk.cycles, begin=walk.begin_time, start=walk.start.time, end=walk.end.time)
             done("alternating_tripod", walk.begin_time,
                  f"ground_angle: {GROUND_ANGLE}, ground_velocity: {GROUND_VELOCITY}")
             turn = robot.turn("left", TURN_ANGLE_RAD)
+            events.add("turn", direction=turn.direction, begin=turn.begin_time, end=turn.end.time)
             done("turn", turn.begin_time, "direction: left")
             done("lay_down", robot.lay_down())
-            final = robot.latest_pose()
+            events.add("final", time=robot.latest_pose().time)
             poses, legs, _ = robot.observer.snapshot()
+            run = WalkRun(poses, legs, {topic: robot.observer.odometry_samples(topic)
+                                        for topic in ODOMETRY_TOPICS.values()}, events.events)
             ready_after = robot.ready_after_s
-            odometry = odometry_summary(robot, odometry_begin, final.time)
-            estimates = {method: [sample for sample in robot.observer.odometry_samples(topic)
-                                  if sample.time >= odometry_begin] for method, topic in ODOMETRY_TOPICS.items()}
-
-        metrics = walk_metrics(walk, poses, LEG_SHAPES[leg_shape].outer_radius_m, leg_shape)
+        report, metrics = measured_report(run)
         wall = time.monotonic() - wall_start
-        report = {
-            "profile": profile, "leg_shape": leg_shape, "world": world_spec(world),
-            "real_time_factor": real_time_factor,
-            "walk": asdict(metrics),
-            "turn": {"direction": turn.direction, "yaw_turned_deg": math.degrees(turn.yaw_turned_rad),
-                     "centre_moved_m": math.hypot(turn.end.x - turn.start.x, turn.end.y - turn.start.y)},
-            "final": {"hip_height_m": final.z, "x_m": final.x, "y_m": final.y},
-            "sim_time_s": final.time, "wall_time_s": wall,
-            "stack_up_s": ready_after, "odometry": odometry,
-            "measured_real_time_factor": final.time / max(1e-9, wall - ready_after),
-        }
-        plot(output / "walk_plot.png", poses, legs, phases, estimates, world)
-        write_json_atomically(output / "report.json", report)
+        report.update(wall_time_s=wall, stack_up_s=ready_after, recording=recording.name,
+                      measured_real_time_factor=report["sim_time_s"] / max(1e-9, wall - ready_after))
+        write_outputs(output, run, phases, report)
     finally:
         if rclpy.ok():
             rclpy.shutdown()
     snapshot = pick_snapshot(frames, output, phases)
     print_report(report, output, snapshot, rendered)
+    return 0
+
+
+def write_outputs(output: Path, run: WalkRun, phases: list[tuple[str, float, float]], report: dict) -> None:
+    """walk_plot.png and report.json (the odometry drawn from its reset on)."""
+    begin = run.event("odometry_reset")["time"]
+    estimates = {method: [sample for sample in run.estimates[topic] if sample.time >= begin]
+                 for method, topic in ODOMETRY_TOPICS.items()}
+    plot(output / "walk_plot.png", run.poses, run.legs, phases, estimates, parse_world(report["world"]))
+    write_json_atomically(output / "report.json", report)
+
+
+def report_from_recording(path: Path, output: Path) -> int:
+    """walk_report --from: the report and its plot again from a run's recording."""
+    try:
+        run = walk_run_from_recording(read_recording(path), list(ODOMETRY_TOPICS.values()))
+        report, _ = measured_report(run)
+    except (OSError, LookupError, KeyError, ValueError) as error:
+        print(f"walk_report --from {path}: {error}", file=sys.stderr)
+        return 2
+    settings = run.event("run")
+    output.mkdir(parents=True, exist_ok=True)
+    report.update(from_recording=str(path), real_time_factor=settings["real_time_factor"])
+    write_outputs(output, run, run.tasks(), report)
+    print_report(report, output, None, rendered=False)
     return 0
 
 
@@ -249,6 +308,11 @@ def print_report(report: dict, output: Path, snapshot: Optional[Path], rendered:
         print(f"  leg odometry ({method:<6}) final error {1000 * error['final_position_error_m']:5.0f} mm = "
               f"{100 * error['final_error_share_of_path']:5.2f} % of the {error['path_length_m']:.2f} m path, yaw "
               f"{math.degrees(error['yaw_error_rad']):+5.1f} deg (from standing to lying; ground truth: MuJoCo)")
+    if "from_recording" in report:
+        print(f"  time                   {report['sim_time_s']:.1f} s sim (measured again from the recording "
+              f"{report['from_recording']})")
+        print(f"\nWritten to {output}/: report.json, walk_plot.png")
+        return
     rtf = report.get("measured_real_time_factor")
     print(f"  time                   {report['sim_time_s']:.1f} s sim, {report['wall_time_s']:.1f} s wall "
           f"(including {report['stack_up_s']:.1f} s of start-up; the simulation ran at {rtf:.1f}x real time"
@@ -256,7 +320,8 @@ def print_report(report: dict, output: Path, snapshot: Optional[Path], rendered:
     pictures = ", snapshot.png, walk.gif, frames/" if snapshot else \
         (" (no rendering: no EGL/OSMesa; see README)" if rendered else
          " (not rendered on a wall-time profile: it would slow the simulation below real time)")
-    print(f"\nWritten to {output}/: report.json, walk_plot.png{pictures}, logs/")
+    print(f"\nWritten to {output}/: report.json, walk_plot.png{pictures}, {report['recording']} (the run's "
+          "recording: recording_info shows it, walk_report --from measures it again), logs/")
 
 
 def main(argv: Optional[list[str]] = None) -> None:
@@ -271,7 +336,12 @@ def main(argv: Optional[list[str]] = None) -> None:
     parser.add_argument("--world", default="flat", metavar="SPEC",
                         help="terrain: flat (default), slope, step, stairs, uneven or obstacles, with parameters as "
                              "kind:name=value,... (e.g. step:height_m=0.08)")
+    parser.add_argument("--from", dest="recording", type=Path, metavar="RUN.mcap",
+                        help="measure a run again from its recording (the walk.mcap a run writes) instead of "
+                             "running one; writes report.json and walk_plot.png to --output")
     options = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    if options.recording is not None:
+        sys.exit(report_from_recording(options.recording, options.output.resolve()))
     try:
         parse_world(options.world)
     except ValueError as error:

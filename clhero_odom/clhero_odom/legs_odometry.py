@@ -9,10 +9,12 @@
 | /tf (out)                 | tf2_msgs/TFMessage              | odom -> base_link, where tf2_msgs exists |
 | /diagnostics (out)        | diagnostic_msgs/DiagnosticArray | states used, dropped (by reason)         |
 | ~/reset (service)         | clhero_msgs/ResetOdometry       | pose to zero or to a given pose          |
+| ~/resets (out, latched)   | geometry_msgs/PoseStamped       | each reset: its pose, after which state  |
 
 REP 105: the pose in the odom frame, the twist in the child (base) frame. Stamps are the leg
 states' own, so the output is right under sim time too. The maths is plain Python
-(leg_odometry: the two velocity methods; dead_reckoning: checks, fusion, integration).
+(leg_odometry: the two velocity methods; dead_reckoning: checks, fusion, integration; estimator:
+the methods side by side as this node runs them, which replay.py runs again over a recording).
 """
 
 from __future__ import annotations
@@ -21,15 +23,14 @@ import math
 from typing import Any, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import TransformStamped
+from geometry_msgs.msg import PoseStamped, TransformStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu
 
 from clhero_core.angles import quaternion_from_yaw, yaw_from_quaternion
-from clhero_core.leg_geometry import ContactWindow
-from clhero_core.robot_geometry import DEFAULT_LEG_SHAPE, LEG_SHAPES
+from clhero_core.robot_geometry import LEG_SHAPES
 from clhero_core.ros.messages import stamp_seconds, time_message
 from clhero_core.ros.parameters import parameter_declarer
 from clhero_core.ros.spinning import run_node_main, steady_clock
@@ -37,8 +38,8 @@ from clhero_core.ros.topics import DIAGNOSTICS, LEGS_STATE
 from clhero_msgs.msg import LegState
 from clhero_msgs.srv import ResetOdometry
 
-from .dead_reckoning import GAP_BRIDGED, LegOdometry, OdometryEstimate, Pose2D, Uncertainty
-from .leg_odometry import ArcMethod, ThesisMethod, VelocityMethod
+from .dead_reckoning import GAP_BRIDGED, OdometryEstimate, Pose2D
+from .estimator import IMU_MODES, METHODS, OdometryEstimator, OdometryParameters
 
 try:  # not among the PyPI wheels: /tf is published only where a ROS install provides it
     from tf2_msgs.msg import TFMessage
@@ -47,8 +48,11 @@ except ImportError:  # pragma: no cover - depends on the installation
 
 LEGS_ODOM = "legs_odom"
 TF_TOPIC = "/tf"
-METHODS = ("arc", "thesis")
-IMU_MODES = ("none", "initial_heading", "gyro")
+#: Every reset, announced: the pose it set, stamped with the latest leg state integrated before it
+#: (the replay of a recording applies it right after that state). Latched, so a late recorder has them.
+RESETS_TOPIC = "~/resets"
+RESETS_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Every leg state counts (a lost one is distance lost): a queue of 1 s of 200 Hz states, where the
 #: control loops' STATE_QOS keeps 5 and a node held up for 25 ms would lose states.
 LEG_STATE_QUEUE = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
@@ -81,6 +85,17 @@ def _diagonal(x: float, y: float, yaw: float) -> list[float]:
     return covariance
 
 
+def reset_message(pose: Pose2D, after_state_stamp_s: float, odom_frame: str) -> PoseStamped:
+    """A reset's announcement on RESETS_TOPIC."""
+    message = PoseStamped()
+    message.header.stamp = time_message(after_state_stamp_s)
+    message.header.frame_id = odom_frame
+    message.pose.position.x, message.pose.position.y = pose.x, pose.y
+    orientation = message.pose.orientation
+    orientation.w, orientation.x, orientation.y, orientation.z = quaternion_from_yaw(pose.yaw)
+    return message
+
+
 def transform_message(message: Odometry) -> TransformStamped:
     """The odom -> base_link transform of an Odometry message."""
     transform = TransformStamped()
@@ -98,55 +113,58 @@ class LegsOdometryNode(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("legs_odometry", **node_kwargs)
         declare = parameter_declarer(self, read_only=True)
-        method = declare("method", "arc", f"Velocity method of legs_odom: {' | '.join(METHODS)}")
-        compared = declare("compare_methods", "thesis", "Methods also published on legs_odom/<method>, "
-                                                         "comma-separated")
+        defaults = OdometryParameters()
+        method = declare("method", defaults.method, f"Velocity method of legs_odom: {' | '.join(METHODS)}")
+        compared = declare("compare_methods", defaults.compare_methods, "Methods also published on "
+                                                                        "legs_odom/<method>, comma-separated")
         self.odom_frame = declare("odom_frame", "odom", "Frame of the pose")
         self.base_frame = declare("base_frame", "base_link", "Child frame (of the twist)")
         publish_tf = declare("publish_tf", True, "Publish odom -> base_link on /tf")
-        rate = declare("publish_rate_hz", 50.0, "Odometry messages per second of leg-state time", 1.0, 1000.0)
-        shape_name = declare("leg_shape", DEFAULT_LEG_SHAPE, f"C-leg: {' | '.join(sorted(LEG_SHAPES))}")
-        window = ContactWindow(
-            declare("max_take_off_angle", 1.81058, "Last angle of possible contact [rad] (eq. 8.17)", 0.0, math.pi),
-            declare("min_landing_angle", 4.85633, "First angle of possible contact [rad] (eq. 8.17)",
-                    math.pi, 2.0 * math.pi))
-        radius_factor = declare("thesis_effective_radius_factor", 0.9125, "Thesis method: R_eff / R", 0.1, 2.0)
-        stiffness = declare("leg_stiffness", 8166.0, "Arc method: radial leg stiffness [N/m]", 1.0, 1e7)
-        weight = declare("supported_weight", 60.26, "Arc method: the robot's weight [N]", 0.1, 1e4)
-        touch_down = declare("touch_down_time_constant", 0.05, "Arc method: landing legs take load this slowly [s]",
-                             0.0, 1.0)
-        sideways = declare("sideways_row_weight", 0.6, "Arc method: no-skid rows against rolling rows", 0.0, 1.0)
-        self.imu_mode = declare("imu_mode", "none", f"IMU use: {' | '.join(IMU_MODES)}")
+        parameters = OdometryParameters(
+            method=method, compare_methods=compared,
+            publish_rate_hz=declare("publish_rate_hz", defaults.publish_rate_hz,
+                                    "Odometry messages per second of leg-state time", 1.0, 1000.0),
+            leg_shape=declare("leg_shape", defaults.leg_shape, f"C-leg: {' | '.join(sorted(LEG_SHAPES))}"),
+            max_take_off_angle=declare("max_take_off_angle", defaults.max_take_off_angle,
+                                       "Last angle of possible contact [rad] (eq. 8.17)", 0.0, math.pi),
+            min_landing_angle=declare("min_landing_angle", defaults.min_landing_angle,
+                                      "First angle of possible contact [rad] (eq. 8.17)", math.pi, 2.0 * math.pi),
+            thesis_effective_radius_factor=declare("thesis_effective_radius_factor",
+                                                   defaults.thesis_effective_radius_factor,
+                                                   "Thesis method: R_eff / R", 0.1, 2.0),
+            leg_stiffness=declare("leg_stiffness", defaults.leg_stiffness, "Arc method: radial leg stiffness [N/m]",
+                                  1.0, 1e7),
+            supported_weight=declare("supported_weight", defaults.supported_weight,
+                                     "Arc method: the robot's weight [N]", 0.1, 1e4),
+            touch_down_time_constant=declare("touch_down_time_constant", defaults.touch_down_time_constant,
+                                             "Arc method: landing legs take load this slowly [s]", 0.0, 1.0),
+            sideways_row_weight=declare("sideways_row_weight", defaults.sideways_row_weight,
+                                        "Arc method: no-skid rows against rolling rows", 0.0, 1.0),
+            imu_mode=declare("imu_mode", defaults.imu_mode, f"IMU use: {' | '.join(IMU_MODES)}"),
+            position_variance_per_m=declare("position_variance_per_m", defaults.position_variance_per_m,
+                                            "[m^2 per m travelled]", 0.0, 1.0),
+            yaw_variance_per_rad=declare("yaw_variance_per_rad", defaults.yaw_variance_per_rad,
+                                         "[rad^2 per rad turned]", 0.0, 1.0),
+            yaw_variance_per_m=declare("yaw_variance_per_m", defaults.yaw_variance_per_m, "[rad^2 per m travelled]",
+                                       0.0, 1.0),
+            residual_scale=declare("residual_scale", defaults.residual_scale,
+                                   "Leg disagreement doubling the growth [m/s]", 1e-6, 10.0),
+            linear_velocity_variance=declare("linear_velocity_variance", defaults.linear_velocity_variance,
+                                             "[(m/s)^2]", 0.0, 10.0),
+            angular_velocity_variance=declare("angular_velocity_variance", defaults.angular_velocity_variance,
+                                              "[(rad/s)^2]", 1e-9, 10.0),
+            max_time_step=declare("max_time_step", defaults.max_time_step,
+                                  "Longer gaps are bridged, not integrated [s]", 1e-3, 10.0),
+            gyro_variance=declare("gyro_variance", defaults.gyro_variance, "Gyro yaw-rate variance [(rad/s)^2]",
+                                  1e-12, 10.0),
+            imu_timeout=declare("imu_timeout", defaults.imu_timeout,
+                                "Gyro samples older than this are not fused [s]", 1e-3, 10.0))
         imu_topic = declare("imu_topic", "imu", "sensor_msgs/Imu topic")
-        uncertainty = Uncertainty(
-            position_variance_per_m=declare("position_variance_per_m", 1e-4, "[m^2 per m travelled]", 0.0, 1.0),
-            yaw_variance_per_rad=declare("yaw_variance_per_rad", 1e-3, "[rad^2 per rad turned]", 0.0, 1.0),
-            yaw_variance_per_m=declare("yaw_variance_per_m", 1e-4, "[rad^2 per m travelled]", 0.0, 1.0),
-            residual_scale_m_per_s=declare("residual_scale", 0.02, "Leg disagreement doubling the growth [m/s]",
-                                           1e-6, 10.0),
-            linear_velocity_variance=declare("linear_velocity_variance", 1e-4, "[(m/s)^2]", 0.0, 10.0),
-            angular_velocity_variance=declare("angular_velocity_variance", 1e-3, "[(rad/s)^2]", 1e-9, 10.0))
-        odometry_settings = dict(
-            uncertainty=uncertainty,
-            max_time_step_s=declare("max_time_step", 0.1, "Longer gaps are bridged, not integrated [s]", 1e-3, 10.0),
-            gyro_variance=declare("gyro_variance", 1e-4, "Gyro yaw-rate variance [(rad/s)^2]", 1e-12, 10.0),
-            gyro_timeout_s=declare("imu_timeout", 0.1, "Gyro samples older than this are not fused [s]", 1e-3, 10.0))
         diagnostics_period = declare("diagnostics_period", 1.0, "/diagnostics period [s of wall time]", 0.1, 60.0)
-        names = [method] + [name.strip() for name in compared.split(",") if name.strip() and name.strip() != method]
-        unknown = [name for name in names if name not in METHODS] + \
-            ([self.imu_mode] if self.imu_mode not in IMU_MODES else []) + \
-            ([shape_name] if shape_name not in LEG_SHAPES else [])
-        if unknown:
-            raise ValueError(f"unknown method, imu_mode or leg_shape: {', '.join(unknown)}")
-        shape = LEG_SHAPES[shape_name]
-
-        def velocity_method(name: str) -> VelocityMethod:
-            if name == "thesis":
-                return ThesisMethod(window, shape.outer_radius_m, radius_factor)
-            return ArcMethod(window, shape, stiffness, weight, touch_down, sideways)
-
-        self.odometries = {name: LegOdometry(velocity_method(name), **odometry_settings) for name in names}
-        self.method = method
+        self.estimator = OdometryEstimator(parameters)
+        self.odometries = self.estimator.odometries
+        self.method, self.imu_mode = method, parameters.imu_mode
+        names = parameters.method_names
         self._odometry_publishers = {name: self.create_publisher(Odometry, LEGS_ODOM if name == method else
                                                         f"{LEGS_ODOM}/{name}", 10) for name in names}
         self._tf_publisher = self.create_publisher(TFMessage, TF_TOPIC, 10) \
@@ -154,8 +172,7 @@ class LegsOdometryNode(Node):
         if publish_tf and TFMessage is None:
             self.get_logger().warning("tf2_msgs is not installed: odom -> base_link is not published on /tf "
                                       f"(the pose is on {LEGS_ODOM})")
-        self._publish_period_s = 1.0 / rate
-        self._last_published_s = -math.inf
+        self._resets = self.create_publisher(PoseStamped, RESETS_TOPIC, RESETS_QOS)
         self.create_subscription(LegState, LEGS_STATE, self._on_leg_state, LEG_STATE_QUEUE)
         self._imu_subscription = self.create_subscription(Imu, imu_topic, self._on_imu, 50) \
             if self.imu_mode != "none" else None
@@ -168,15 +185,8 @@ class LegsOdometryNode(Node):
 
     # ----------------------------------------------------------------- inputs
     def _on_leg_state(self, message: LegState) -> None:
-        stamp = stamp_seconds(message.header.stamp)
-        estimates = {name: odometry.update(stamp, message.pos, message.vel)
-                     for name, odometry in self.odometries.items()}
-        if estimates[self.method] is None or stamp - self._last_published_s < self._publish_period_s:
-            return
-        self._last_published_s = stamp
+        estimates = self.estimator.leg_state(stamp_seconds(message.header.stamp), message.pos, message.vel)
         for name, estimate in estimates.items():
-            if estimate is None:
-                continue
             odometry = odometry_message(estimate, self.odom_frame, self.base_frame)
             self._odometry_publishers[name].publish(odometry)
             if name == self.method and self._tf_publisher is not None:
@@ -185,15 +195,13 @@ class LegsOdometryNode(Node):
     def _on_imu(self, message: Imu) -> None:
         stamp = stamp_seconds(message.header.stamp)
         if self.imu_mode == "gyro":
-            for odometry in self.odometries.values():
-                odometry.gyro(stamp, message.angular_velocity.z)
+            self.estimator.gyro(stamp, message.angular_velocity.z)
             return
         q = message.orientation
         yaw = yaw_from_quaternion(q.w, q.x, q.y, q.z)
         if not math.isfinite(yaw) or (q.w, q.x, q.y, q.z) == (0.0, 0.0, 0.0, 0.0):
             return  # no orientation in this message (REP 145: covariance[0] = -1); wait for one
-        for odometry in self.odometries.values():
-            odometry.set_heading(yaw)
+        self.estimator.set_heading(yaw)
         self.get_logger().info(f"initial heading from {message.header.frame_id or 'the IMU'}: "
                                f"{math.degrees(yaw):+.1f} deg")
         self.destroy_subscription(self._imu_subscription)
@@ -205,9 +213,8 @@ class LegsOdometryNode(Node):
             response.ans = ResetOdometry.Response.INVALID_POSE
             response.message = f"x, y and yaw must be finite numbers, got {values}: nothing changed"
             return response
-        for odometry in self.odometries.values():
-            odometry.reset(Pose2D(*values))
-        self._last_published_s = -math.inf
+        self.estimator.reset(Pose2D(*values))
+        self._resets.publish(reset_message(Pose2D(*values), self.estimator.last_state_stamp_s, self.odom_frame))
         response.ans = ResetOdometry.Response.SUCCESS
         response.message = (f"pose set to x {request.x:.3f} m, y {request.y:.3f} m, "
                             f"yaw {math.degrees(request.yaw):.1f} deg")

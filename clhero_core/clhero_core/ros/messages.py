@@ -67,3 +67,13 @@ def has_six_legs(message: LegState) -> bool:
     """A LegState whose pos, vel and torq arrays all have one value per leg (current: six or none)."""
     return (len(message.pos) == len(message.vel) == len(message.torq) == NUMBER_OF_LEGS
             and len(message.current) in (0, NUMBER_OF_LEGS))
+
+
+def message_class(type_name: str) -> type:
+    """The Python class of a message type named `pkg/msg/Name` (or `pkg/Name`)."""
+    import importlib
+
+    parts = type_name.split("/")
+    if len(parts) not in (2, 3) or (len(parts) == 3 and parts[1] != "msg"):
+        raise ValueError(f"{type_name!r} is not a message type name (package/msg/Name)")
+    return getattr(importlib.import_module(f"{parts[0]}.msg"), parts[-1])

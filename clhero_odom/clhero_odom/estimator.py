@@ -1,0 +1,134 @@
+"""The leg odometry as the legs_odometry node runs it, without ROS: its parameters, one
+LegOdometry per method fed every leg state, the publishing rate, resets and the IMU.
+
+The node (legs_odometry.py) and the replay over a recording (replay.py) both run this class, so
+a replay of the recorded leg states computes what the node computed, to the last bit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Mapping, Optional, Sequence
+
+from clhero_core.leg_geometry import ContactWindow
+from clhero_core.robot_geometry import DEFAULT_LEG_SHAPE, LEG_SHAPES
+
+from .dead_reckoning import LegOdometry, OdometryEstimate, Pose2D, Uncertainty
+from .leg_odometry import ArcMethod, ThesisMethod, VelocityMethod
+
+METHODS = ("arc", "thesis")
+IMU_MODES = ("none", "initial_heading", "gyro")
+
+
+@dataclass(frozen=True)
+class OdometryParameters:
+    """The node's estimation parameters (config/clhero_odom.yaml says what each is)."""
+
+    method: str = "arc"
+    compare_methods: str = "thesis"
+    publish_rate_hz: float = 50.0
+    leg_shape: str = DEFAULT_LEG_SHAPE
+    max_take_off_angle: float = 1.81058
+    min_landing_angle: float = 4.85633
+    thesis_effective_radius_factor: float = 0.9125
+    leg_stiffness: float = 8166.0
+    supported_weight: float = 60.26
+    touch_down_time_constant: float = 0.05
+    sideways_row_weight: float = 0.6
+    imu_mode: str = "none"
+    max_time_step: float = 0.1
+    gyro_variance: float = 1e-4
+    imu_timeout: float = 0.1
+    position_variance_per_m: float = 1e-4
+    yaw_variance_per_rad: float = 1e-3
+    yaw_variance_per_m: float = 1e-4
+    residual_scale: float = 0.02
+    linear_velocity_variance: float = 1e-4
+    angular_velocity_variance: float = 1e-3
+
+    @property
+    def method_names(self) -> list[str]:
+        """The published method first, then the compared ones."""
+        compared = [name.strip() for name in self.compare_methods.split(",") if name.strip()]
+        return [self.method] + [name for name in compared if name != self.method]
+
+    def problems(self) -> list[str]:
+        unknown = [name for name in self.method_names if name not in METHODS]
+        if self.imu_mode not in IMU_MODES:
+            unknown.append(self.imu_mode)
+        if self.leg_shape not in LEG_SHAPES:
+            unknown.append(self.leg_shape)
+        return unknown
+
+    @classmethod
+    def from_texts(cls, values: Mapping[str, str]) -> "OdometryParameters":
+        """From parameter values as text (a recording's metadata); others keep their defaults."""
+        chosen = {}
+        for parameter in dataclasses.fields(cls):
+            if parameter.name in values:
+                text = values[parameter.name]
+                chosen[parameter.name] = float(text) if parameter.type == "float" else str(text)
+        return cls(**chosen)
+
+
+class OdometryEstimator:
+    """Every method's LegOdometry on the same leg states; which estimates are due for publishing."""
+
+    def __init__(self, parameters: OdometryParameters) -> None:
+        problems = parameters.problems()
+        if problems:
+            raise ValueError(f"unknown method, imu_mode or leg_shape: {', '.join(problems)}")
+        self.parameters = parameters
+        shape = LEG_SHAPES[parameters.leg_shape]
+        window = ContactWindow(parameters.max_take_off_angle, parameters.min_landing_angle)
+        uncertainty = Uncertainty(
+            position_variance_per_m=parameters.position_variance_per_m,
+            yaw_variance_per_rad=parameters.yaw_variance_per_rad, yaw_variance_per_m=parameters.yaw_variance_per_m,
+            residual_scale_m_per_s=parameters.residual_scale,
+            linear_velocity_variance=parameters.linear_velocity_variance,
+            angular_velocity_variance=parameters.angular_velocity_variance)
+
+        def velocity_method(name: str) -> VelocityMethod:
+            if name == "thesis":
+                return ThesisMethod(window, shape.outer_radius_m, parameters.thesis_effective_radius_factor)
+            return ArcMethod(window, shape, parameters.leg_stiffness, parameters.supported_weight,
+                             parameters.touch_down_time_constant, parameters.sideways_row_weight)
+
+        self.method = parameters.method
+        self.odometries = {name: LegOdometry(velocity_method(name), uncertainty, parameters.max_time_step,
+                                             parameters.gyro_variance, parameters.imu_timeout)
+                           for name in parameters.method_names}
+        self._publish_period_s = 1.0 / parameters.publish_rate_hz
+        self._last_published_s = -math.inf
+        #: The stamp of the latest leg state handed in (a reset follows it: the replay applies it there).
+        self.last_state_stamp_s = 0.0
+
+    def leg_state(self, stamp_s: float, positions: Sequence[float],
+                  velocities: Sequence[float]) -> dict[str, OdometryEstimate]:
+        """Integrate one leg state in every method; the estimates to publish now (none between two
+        publications, none when the published method dropped the state)."""
+        estimates = {name: odometry.update(stamp_s, positions, velocities) for name, odometry in self.odometries.items()}
+        self.last_state_stamp_s = stamp_s
+        if estimates[self.method] is None or stamp_s - self._last_published_s < self._publish_period_s:
+            return {}
+        self._last_published_s = stamp_s
+        return {name: estimate for name, estimate in estimates.items() if estimate is not None}
+
+    def reset(self, pose: Pose2D) -> None:
+        """Every method at `pose`; the next state starts a new integration and is published."""
+        for odometry in self.odometries.values():
+            odometry.reset(pose)
+        self._last_published_s = -math.inf
+
+    def set_heading(self, yaw: float) -> None:
+        for odometry in self.odometries.values():
+            odometry.set_heading(yaw)
+
+    def gyro(self, stamp_s: float, yaw_rate: float) -> None:
+        for odometry in self.odometries.values():
+            odometry.gyro(stamp_s, yaw_rate)
+
+    def latest(self, name: Optional[str] = None) -> Optional[OdometryEstimate]:
+        return self.odometries[name or self.method].latest
