@@ -56,10 +56,23 @@ def start_simulation_benchmark(description: str, name: str, real_time_factor: fl
     parser = argparse.ArgumentParser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--real-time-factor", type=float, default=real_time_factor)
     parser.add_argument("--output-dir", default=output_dir)
+    parser.add_argument("--no-recording", action="store_true",
+                        help=f"do not record the run (default: {name}.mcap in the output folder)")
+    parser.add_argument("--from", dest="recording", type=pathlib.Path, metavar="RUN.mcap",
+                        help="measure a recorded run again instead of running one (where the benchmark can)")
     options = parser.parse_args()
     output = prepare_run(options.output_dir)
-    rclpy.init(args=[name, "--ros-args", "--log-level", "warn"])
+    options.record_to = None if options.no_recording or options.recording else fresh_recording(output, name)
+    if options.recording is None:
+        rclpy.init(args=[name, "--ros-args", "--log-level", "warn"])
     return options, output
+
+
+def fresh_recording(output: pathlib.Path, name: str) -> pathlib.Path:
+    """<output>/<name>.mcap for this run's recording (a recorder never overwrites: the last run's goes)."""
+    path = (output / f"{name}.mcap").resolve()
+    path.unlink(missing_ok=True)
+    return path
 
 
 def main() -> int:

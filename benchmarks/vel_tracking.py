@@ -5,8 +5,11 @@ case until the gait has walked whole cycles, and MuJoCo's ground truth over thos
 first, from standing, left out) gives the measured speed, yaw rate and curvature. Cases: forward
 speeds 0.03-0.20 m/s, backward 0.10, 0.30 (beyond reach: against the clamped speed the interface
 announces), yaw rates +-0.15..0.6 rad/s in place, arcs. Prints a table,
-writes vel_tracking.json and vel_tracking.png (commanded against measured). Targets: forward
-speed within 5 %, yaw rate within 10 %.
+writes vel_tracking.json and vel_tracking.png (commanded against measured) and the run's
+recording vel_tracking.mcap; `--from vel_tracking.mcap` measures the cases again from it (the same
+figures: the cases are found from the recorded cmd_vel, the cycles from the recorded pattern
+states, the motion from the recorded ground truth). Targets: forward speed within 5 %, yaw rate
+within 10 %.
 """
 
 from __future__ import annotations
@@ -18,6 +21,10 @@ import sys
 import rclpy
 
 from clhero_core.atomic_files import write_figure_atomically, write_json_atomically
+from clhero_core.recording.reader import read_recording
+from clhero_gait_controller.patterns.tripod import PHASE_STATES, TripodState
+from clhero_harness.recorded_run import RecordedRun
+from clhero_harness.sim_records import uninterrupted_cycles
 from clhero_harness.sim_session import CmdVelStream, SimulatedRobot, unwrap_yaw_change
 from clhero_teleop.velocity_mapping import MappingSettings, plan
 
@@ -30,15 +37,24 @@ ARCS = ((0.10, 0.10), (0.10, -0.15), (0.15, 0.10))
 SPEED_TARGET, YAW_TARGET = 0.05, 0.10
 
 
+def driven_pattern(linear: float) -> str:
+    """The pattern the cmd_vel interface walks a command with."""
+    return "turn" if abs(linear) < 0.01 else "alternating_tripod"
+
+
 def measure(robot: SimulatedRobot, stream: CmdVelStream, linear: float, angular: float, cycles: int) -> dict:
     since = robot.sim_time()
     stream.drive(linear, angular)
-    pattern = "turn" if abs(linear) < 0.01 else "alternating_tripod"
-    begin, end, poses = robot.whole_cycles(pattern, cycles, since, timeout=180.0)
+    begin, end, poses = robot.whole_cycles(driven_pattern(linear), cycles, since, timeout=180.0)
     stream.drive(0.0, 0.0)
     robot.orders.wait_for_status(lambda status: status.active_pattern == "stand_up", 20.0)
     robot.wait_until(lambda: robot.legs_near(0.0, math.radians(5.0)), 60.0)
     stream.silence()
+    return tracking(linear, angular, cycles, begin, end, poses)
+
+
+def tracking(linear: float, angular: float, cycles: int, begin, end, poses) -> dict:
+    """A case's figures from the ground truth over its whole cycles (live or recorded alike)."""
     duration = end.time - begin.time
     along = begin.moved_to(end)[0]
     yaw = unwrap_yaw_change(poses)
@@ -90,23 +106,65 @@ def plot(path: pathlib.Path, results: dict) -> None:
     write_figure_atomically(figure, path)
 
 
+def cases_from_recording(path: pathlib.Path, cycles=None) -> dict:
+    """The cases again from a run's recording: each held non-zero cmd_vel (the sim time of its
+    first message as `since`), measured over the whole cycles after it as the live run did
+    (cycles(kind, linear, angular): how many per case, default case_cycles)."""
+    cycles = cycles or case_cycles
+    run = RecordedRun(read_recording(path))
+    entries, twists = run.state_entries(), run.twists()
+    results: dict = {"forward": [], "turn": [], "arc": []}
+    held = None
+    for twist in twists:
+        command = (twist.linear, twist.angular)
+        if command == held:
+            continue
+        held = command
+        if command == (0.0, 0.0):
+            continue
+        linear, angular = command
+        kind = "turn" if linear == 0.0 else "forward" if angular == 0.0 else "arc"
+        counted = cycles(kind, linear, angular)
+        found = uninterrupted_cycles([entry for entry in entries if entry.time >= twist.time], driven_pattern(linear),
+                                     TripodState.FIRST_PHASE, PHASE_STATES, counted)
+        if found is None:
+            print(f"  {kind} {linear:+.3f} m/s, {angular:+.3f} rad/s: no whole cycles in the recording")
+            continue
+        begin, end = run.pose_at(found[0].time), run.pose_at(found[1].time)
+        poses = [pose for pose in run.poses if begin.time <= pose.time <= end.time]
+        results[kind].append(tracking(linear, angular, counted, begin, end, poses))
+        print_row(kind, results[kind][-1])
+    return results
+
+
+def case_cycles(kind: str, linear: float, angular: float) -> int:
+    """Whole cycles measured per case: one for the slowest (long cycles), two otherwise."""
+    if kind == "forward":
+        return 1 if abs(linear) < 0.06 else 2
+    if kind == "turn":
+        return 1 if abs(angular) < 0.2 else 2
+    return 2
+
+
 def main() -> int:
     options, output = start_simulation_benchmark(__doc__, "vel_tracking", 2.0, "output/vel_tracking")
+    if options.recording is not None:
+        results = cases_from_recording(options.recording)
+        write_json_atomically(output / "vel_tracking_from_recording.json", results)
+        print(f"Written to {output}/vel_tracking_from_recording.json (from {options.recording})")
+        return 0
     results: dict = {"forward": [], "turn": [], "arc": []}
     try:
-        with SimulatedRobot(real_time_factor=options.real_time_factor, log_dir=output / "logs") as robot:
+        with SimulatedRobot(real_time_factor=options.real_time_factor, log_dir=output / "logs",
+                            recording=options.record_to) as robot:
             stream = CmdVelStream(robot.context)
             try:
                 robot.stand_up()
-                for speed in SPEEDS:
-                    results["forward"].append(measure(robot, stream, speed, 0.0, 1 if abs(speed) < 0.06 else 2))
-                    print_row("forward", results["forward"][-1])
-                for yaw_rate in YAW_RATES:
-                    results["turn"].append(measure(robot, stream, 0.0, yaw_rate, 1 if abs(yaw_rate) < 0.2 else 2))
-                    print_row("turn", results["turn"][-1])
-                for linear, angular in ARCS:
-                    results["arc"].append(measure(robot, stream, linear, angular, 2))
-                    print_row("arc", results["arc"][-1])
+                cases = [("forward", speed, 0.0) for speed in SPEEDS] + [("turn", 0.0, rate) for rate in YAW_RATES] \
+                    + [("arc", linear, angular) for linear, angular in ARCS]
+                for kind, linear, angular in cases:
+                    results[kind].append(measure(robot, stream, linear, angular, case_cycles(kind, linear, angular)))
+                    print_row(kind, results[kind][-1])
             finally:
                 stream.close()
     finally:
@@ -120,7 +178,8 @@ def main() -> int:
           f"{'met' if max(yaw_errors) <= YAW_TARGET else 'NOT met'}")
     write_json_atomically(output / "vel_tracking.json", results)
     plot(output / "vel_tracking.png", results)
-    print(f"Written to {output}/: vel_tracking.json, vel_tracking.png")
+    print(f"Written to {output}/: vel_tracking.json, vel_tracking.png"
+          + (f", {options.record_to.name} (--from {options.record_to.name} measures it again)" if options.record_to else ""))
     return 0
 
 

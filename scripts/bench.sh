@@ -2,8 +2,9 @@
 # Set up (once) and run a benchmark: "chain" (the gait controller chain on ideal legs), "sim"
 # (the whole stack on MuJoCo), "hw" (the EPOS cycle through the CAN hub), "odom" (leg odometry
 # accuracy against MuJoCo's ground truth), "vel" (cmd_vel tracking), "terrain" (the gaits on
-# slopes, steps, stairs, uneven ground and obstacles) or "net" (robot and operator on two hosts:
-# network namespaces, root); chain and sim when none is named. Extra options go to the script.
+# slopes, steps, stairs, uneven ground and obstacles), "net" (robot and operator on two hosts:
+# network namespaces, root) or "rec" (the recorder's CPU, bytes and completeness); chain and sim
+# when none is named. Extra options go to the script.
 set -euo pipefail
 here="$(dirname "${BASH_SOURCE[0]}")"
 which="${1:-all}"
@@ -16,6 +17,7 @@ case "$which" in
   vel) exec "$here/with_env.sh" python benchmarks/vel_tracking.py "$@" ;;
   terrain) exec "$here/with_env.sh" python benchmarks/terrain.py "$@" ;;
   net) exec "$here/with_env.sh" python benchmarks/network.py "$@" ;;
+  rec) exec "$here/with_env.sh" python benchmarks/recording.py "$@" ;;
   all) "$here/with_env.sh" python benchmarks/gait_controller_chain.py && exec "$here/with_env.sh" python benchmarks/sim_stack.py ;;
-  *) echo "usage: $0 [chain|sim|hw|odom|vel|terrain|net|all] [options]" >&2; exit 2 ;;
+  *) echo "usage: $0 [chain|sim|hw|odom|vel|terrain|net|rec|all] [options]" >&2; exit 2 ;;
 esac

@@ -5,6 +5,7 @@ a publisher at 200 Hz, killed with SIGKILL, on a full disk, and in the bring-up.
 from __future__ import annotations
 
 import json
+import pathlib
 import subprocess
 import sys
 import time
@@ -118,6 +119,26 @@ def test_the_odometry_replay_equals_what_the_node_published(main_job):
     changed = replay(recording, parameters.__class__(**{**vars(parameters), "leg_stiffness": 4000.0}))
     assert agreement(changed["arc"], recorded_estimates(recording, "/legs_odom"), since).max_position_difference_m \
         > 1e-4  # a replay with other parameters computes something else: the equality above is not a copy
+
+
+@pytest.mark.slow
+def test_cmd_vel_tracking_from_the_recording_equals_the_live_figures(tmp_path):
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "benchmarks"))
+    import vel_tracking
+
+    from clhero_harness.sim_session import CmdVelStream, SimulatedRobot
+
+    path = tmp_path / "vel.mcap"
+    with SimulatedRobot(real_time_factor=2.0, log_dir=tmp_path / "logs", recording=path) as robot:
+        stream = CmdVelStream(robot.context)
+        try:
+            robot.stand_up()
+            live = [vel_tracking.measure(robot, stream, 0.10, 0.0, 1), vel_tracking.measure(robot, stream, 0.0, 0.3, 1)]
+        finally:
+            stream.close()
+    again = vel_tracking.cases_from_recording(path, cycles=lambda kind, linear, angular: 1)
+    assert again["forward"] == live[:1] and again["turn"] == live[1:]
+    assert live[0]["speed"] > 0.05 and live[1]["yaw_rate"] > 0.15  # it walked and turned: the figures mean something
 
 
 # ----------------------------------------------------------------- the recorder alone

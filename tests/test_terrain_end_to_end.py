@@ -133,3 +133,10 @@ def test_the_gait_study_resumes_after_ctrl_c_and_reproduces_the_flat_ground_walk
     assert again.returncode == 0, again.stderr
     assert "4 already in" in again.stdout and "0 to walk" in again.stdout
     assert rows(output / "gait_study.csv") == table
+
+    recomputed = subprocess.run([*STUDY, "--output", str(output), "--from-recordings"], capture_output=True,
+                                text=True, timeout=300, env=dict(os.environ))  # the jobs' recordings, measured again
+    assert recomputed.returncode == 0, recomputed.stdout + recomputed.stderr
+    assert "4 grid points measured again" in recomputed.stdout and "4 agree with gait_study.csv's rows" in recomputed.stdout
+    again = rows(output / "gait_study_from_recordings.csv")
+    assert set(again) == set(table) and all(again[key]["steps"] == table[key]["steps"] for key in table)

@@ -46,6 +46,7 @@ from clhero_core.ros.parameters import parameter_declarer
 from clhero_core.ros.spinning import run_node_main, steady_clock
 from clhero_core.ros.topics import DIAGNOSTICS
 
+RECORDER_NODE = "recorder"
 #: Metadata record names (MCAP metadata; rosbag2 keeps its own under `rosbag2`): the recording,
 #: and one record of parameters per node, `clhero.parameters/<node's full name>`.
 RECORDING_METADATA = "clhero.recording"
@@ -111,7 +112,7 @@ class Recorder(Node):
     """Subscribes to the chosen topics as their publishers appear; a writer thread writes."""
 
     def __init__(self, **node_kwargs: Any) -> None:
-        super().__init__("recorder", **node_kwargs)
+        super().__init__(RECORDER_NODE, **node_kwargs)
         declare = parameter_declarer(self, read_only=True)
         output = declare("output", "", "The MCAP file to write (an existing file is never overwritten); "
                                        "'' = recording_<date>_<time>.mcap here")

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Optional, Sequence
 
 from clhero_core.atomic_files import write_figure_atomically, write_json_atomically
+from clhero_core.recording.reader import read_recording
 from clhero_core.robot_geometry import LEG_SHAPES, NUMBER_OF_LEGS
 from clhero_gait_controller.patterns.tripod import PHASE_STATES
 from clhero_gait_controller.response_codes import ControlAnswer
@@ -34,6 +35,7 @@ from clhero_gait_controller.response_codes import ControlAnswer
 from .gait_study import (EXCEEDS_MOTOR, FALLS, OUTCOMES, TOO_SLOW, WALKS, Judgement, StudyTable, WalkMeasures,
     grid_key, measure_walk, refused_run, table_5_11_comparison, thesis_trends)
 from .parallel_stacks import enter_job_domain, run_jobs, split
+from .recorded_run import RecordedRun
 
 PATTERN = "alternating_tripod"
 #: The tripod's phases (states 3 and 4): each entry is the boundary between two steps.
@@ -56,6 +58,14 @@ SETTLE_S = 0.3
 #: positioning allowance) [s of sim time].
 RUN_TIME_FACTOR = 3.0
 POSITIONING_ALLOWANCE_S = 5.0
+#: Rows measured again from a recording agree with the live ones to this: the table keeps 6
+#: significant digits, so a value rounded there is up to 5e-6 off (and two roundings 1e-5).
+AGREEMENT_REL = 1e-5
+#: The jobs' recordings, in the output folder, of what the study measures from (two stacks share
+#: two cores here: a recorder of every topic would slow them below the phases' pace).
+RECORDINGS_FOLDER = "recordings"
+RECORDED_TOPICS = ("legs_state", "ground_truth/odom", "pattern_state", "pattern_command", "gait_manager_status",
+                   "/diagnostics")
 #: Wall-time limit of one run [s].
 RUN_WALL_TIMEOUT_S = 180.0
 OUTCOME_COLOURS = {WALKS: "tab:green", TOO_SLOW: "tab:orange", EXCEEDS_MOTOR: "tab:red", FALLS: "black"}
@@ -67,6 +77,7 @@ class StudySettings:
     leg_shape: str
     output: Path
     real_time_factor: float = DEFAULT_REAL_TIME_FACTOR
+    record: bool = True
 
 
 def robot_mass_kg(leg_shape: str) -> float:
@@ -104,13 +115,97 @@ def walk_one(robot, angle_deg: float, velocity: float, settings: StudySettings, 
                      RUN_WALL_TIMEOUT_S)
     robot.orders.stop(PATTERN)
     poses, legs, _ = robot.observer.snapshot()
-    boundaries = phase_entries()[2:needed]
+    return measured_run(angle_deg, velocity, poses, legs, phase_entries(), settings.cycles, robot.sim_time() - begin,
+                        mass_kg, radius, judgement)
+
+
+def measured_run(angle_deg: float, velocity: float, poses, legs, phase_entries: Sequence[float], cycles: int,
+                 run_s: float, mass_kg: float, radius: float, judgement: Judgement = Judgement()) -> WalkMeasures:
+    """One grid point's figures from its samples and its phase entries (live or recorded alike):
+    the warm-up cycle left out, `cycles` cycles measured."""
+    boundaries = list(phase_entries)[2:2 * (cycles + 1) + 1]
     if len(boundaries) < 2:
         fell = bool(poses) and max(pose.tilt for pose in poses) > judgement.max_tilt_rad
         return refused_run(angle_deg, velocity, radius, "fell before a whole step" if fell else
-                           f"{len(boundaries)} whole steps in {robot.sim_time() - begin:.0f} s",
-                           FALLS if fell else TOO_SLOW)
+                           f"{len(boundaries)} whole steps in {run_s:.0f} s", FALLS if fell else TOO_SLOW)
     return measure_walk(angle_deg, velocity, poses, legs, boundaries, mass_kg, radius, judgement)
+
+
+def args_values(text: str) -> dict[str, str]:
+    """'name: value, name: value' (a START order's args) as a mapping."""
+    pairs = (item.partition(":") for item in text.split(",") if item.strip())
+    return {name.strip(): value.strip() for name, _, value in pairs}
+
+
+def measures_from_recording(path: Path, cycles: int, judgement: Judgement = Judgement()) -> list[WalkMeasures]:
+    """Every tripod run of a job's recording, measured as the live study measured it: its START
+    order (with its args) to the next one, the recorded phase entries, ground truth and leg states."""
+    recording = read_recording(path)
+    run = RecordedRun(recording)
+    leg_shape = recording.metadata.get("clhero.parameters/sim_control_interface", {}).get("leg_shape", "c160")
+    radius, mass = LEG_SHAPES[leg_shape].outer_radius_m, robot_mass_kg(leg_shape)
+    entries, legs = run.state_entries(), run.legs()
+    starts = [order for order in run.orders() if order.pattern == PATTERN and order.order == "start"]
+    results = []
+    for index, start in enumerate(starts):
+        until = starts[index + 1].time if index + 1 < len(starts) else math.inf
+        values = args_values(start.args)
+        angle_deg = round(math.degrees(float(values["ground_angle"])), 3)
+        poses = [pose for pose in run.poses if start.time <= pose.time < until]
+        phases = [entry.time for entry in entries
+                  if entry.pattern == PATTERN and entry.state in PHASE_STATES and start.time <= entry.time < until]
+        results.append(measured_run(angle_deg, float(values["ground_velocity"]), poses,
+                                    [sample for sample in legs if start.time <= sample.time < until], phases, cycles,
+                                    (poses[-1].time - start.time) if poses else 0.0, mass, radius, judgement))
+    return results
+
+
+def recording_path(settings: "StudySettings", index: int) -> Path:
+    """A job's recording: <output>/recordings/job_<index>_<date>_<time>.mcap (a resumed sweep adds new ones)."""
+    folder = settings.output / RECORDINGS_FOLDER
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder / f"job_{index}_{time.strftime('%Y%m%d_%H%M%S')}.mcap"
+
+
+def study_from_recordings(output: Path, cycles: int) -> int:
+    """gait_study --from-recordings: every recorded grid point measured again, into
+    gait_study_from_recordings.csv; how many rows equal the live table's."""
+    # In the order they were made (a point walked again by a resumed sweep: the later run counts).
+    paths = sorted((output / RECORDINGS_FOLDER).glob("job_*.mcap"), key=lambda path: path.stem.split("_", 2)[2:])
+    if not paths:
+        print(f"gait_study: no recordings in {output / RECORDINGS_FOLDER}", file=sys.stderr)
+        return 2
+    again = StudyTable(output / "gait_study_from_recordings.csv")
+    for path in paths:
+        for measures in measures_from_recording(path, cycles):
+            again.rows[measures.key] = measures
+    again.save()
+    live = StudyTable(output / "gait_study.csv").load()
+    differences = {key: largest_difference(measures, live.rows[key]) for key, measures in again.rows.items()
+                   if key in live.rows}
+    same = [key for key, difference in differences.items() if difference <= AGREEMENT_REL]
+    largest = max(differences.values(), default=0.0)
+    print(f"gait_study: {len(again.rows)} grid points measured again from {len(paths)} recordings into "
+          f"{again.path}; {len(same)} agree with {live.path.name}'s rows (to {AGREEMENT_REL:g} relative; largest "
+          f"difference {largest:.2g})" + (f"; differ: {sorted(set(again.rows) - set(same))}"
+                                          if len(same) != len(again.rows) else ""))
+    return 0
+
+
+def largest_difference(measures: WalkMeasures, other: WalkMeasures) -> float:
+    """The largest relative difference of two rows' numbers (inf where a text or a NaN differs)."""
+    largest = 0.0
+    for name, value in asdict(measures).items():
+        theirs = getattr(other, name)
+        if isinstance(value, float) and isinstance(theirs, float):
+            if math.isnan(value) or math.isnan(theirs):
+                largest = max(largest, 0.0 if math.isnan(value) and math.isnan(theirs) else math.inf)
+            elif value != theirs:
+                largest = max(largest, abs(value - theirs) / max(abs(value), abs(theirs)))
+        elif value != theirs and name != "note":
+            return math.inf
+    return largest
+
 
 
 def _job(index: int, points: Sequence[tuple[float, float]], domain: int, settings: StudySettings,
@@ -126,7 +221,8 @@ def _job(index: int, points: Sequence[tuple[float, float]], domain: int, setting
                      f"sim_control_interface.ground_truth_rate_hz={GROUND_TRUTH_RATE_HZ}"]
         with SimulatedRobot(real_time_factor=settings.real_time_factor, overrides=overrides,
                             patterns=("stand_up", PATTERN), log_dir=settings.output / "logs" / f"job_{index}",
-                            pin_cpus=False) as robot:
+                            pin_cpus=False, recording=recording_path(settings, index) if settings.record else None,
+                            recorded_topics=RECORDED_TOPICS) as robot:
             for angle_deg, velocity in points:
                 results.put(("result", asdict(walk_one(robot, angle_deg, velocity, settings, mass))))
     except KeyboardInterrupt:  # Ctrl-C reaches the jobs too: the stack is closed, what was done is written
@@ -261,10 +357,17 @@ def main(argv: Optional[list[str]] = None) -> int:
                              "which lengthens the phases where the patterns cannot keep up)")
     parser.add_argument("--output", type=Path, default=Path("output") / "gait_study", help="output folder")
     parser.add_argument("--fresh", action="store_true", help="start over instead of resuming the folder's sweep")
+    parser.add_argument("--no-recording", action="store_true",
+                        help=f"do not record the jobs' runs (default: {RECORDINGS_FOLDER}/ in the output folder)")
+    parser.add_argument("--from-recordings", action="store_true",
+                        help="measure every recorded grid point of the output folder again (same --cycles) into "
+                             "gait_study_from_recordings.csv, and compare with gait_study.csv")
     options = parser.parse_args(sys.argv[1:] if argv is None else argv)
     if options.cycles < 1 or options.jobs < 1:
         parser.error("--cycles and --jobs must be at least 1")
     output = options.output.resolve()
+    if options.from_recordings:
+        return study_from_recordings(output, options.cycles)
     table_path = output / "gait_study.csv"
     try:
         table = StudyTable(table_path).load()  # a file that is not a study table is never overwritten
@@ -277,7 +380,8 @@ def main(argv: Optional[list[str]] = None) -> int:
     print(f"gait_study: {len(grid)} grid points ({len(options.angles)} sweep angles x {len(options.velocities)} "
           f"velocities), {len(grid) - len(todo)} already in {table_path}, {len(todo)} to walk"
           + (f" in {min(options.jobs, len(todo))} parallel stacks" if todo else ""), flush=True)
-    settings = StudySettings(options.cycles, options.leg_shape, output, options.real_time_factor)
+    settings = StudySettings(options.cycles, options.leg_shape, output, options.real_time_factor,
+                             not options.no_recording)
     errors = run_sweep(todo, settings, options.jobs, table) if todo else []
     in_grid = {grid_key(*point) for point in grid}
     rows = [row for key, row in sorted(table.rows.items()) if key in in_grid]

@@ -16,10 +16,11 @@ from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import SetBool, Trigger
 
 from clhero_core.ros.messages import has_six_legs, stamp_seconds
-from clhero_core.ros.qos import COMMAND_QOS, ORDER_QOS, STATE_QOS
+from clhero_core.ros.qos import ORDER_QOS
 from clhero_core.ros.services import call_blocking
 from clhero_core.ros.spinning import THREAD_JOIN_TIMEOUT_S
 from clhero_core.ros.topics import LEGS_COMMAND, LEGS_STATE, LEGS_STATE_COM, PATTERN_STATE
@@ -30,6 +31,11 @@ from clhero_sim_control.sim_control_interface import GROUND_TRUTH_TOPIC
 from .sim_records import CommandSample, LegSample, PoseSample, StateEntry, pose_from_odometry
 
 SIM_NODE = "sim_control_interface"
+#: The observer is a measuring instrument: every sample counts (a dropped leg state is energy and
+#: a dropped pose an apex missing from the figures). 2.5 s of 200 Hz, for a process held up by
+#: the test or script it runs in; the recorder's queues are as deep (its figures and the live
+#: ones are the same).
+MEASUREMENT_QOS = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 ODOMETRY_NODE = "legs_odometry"
 SERVICE_TIMEOUT_S = 10.0
 
@@ -110,17 +116,17 @@ class SimObserver:
         self.on_unanswered: Callable[[], str] = lambda: ""
         node = self.node
         if record_poses or wall_stamps:
-            node.create_subscription(Odometry, GROUND_TRUTH_TOPIC, self._on_pose, 50)
+            node.create_subscription(Odometry, GROUND_TRUTH_TOPIC, self._on_pose, MEASUREMENT_QOS)
         self._record_poses = record_poses
         if record_legs:  # legs_state and legs_command (the busiest topics)
-            node.create_subscription(LegState, LEGS_STATE, self._on_legs, STATE_QOS)
-            node.create_subscription(LegCommand, LEGS_COMMAND, self._on_command, COMMAND_QOS)
+            node.create_subscription(LegState, LEGS_STATE, self._on_legs, MEASUREMENT_QOS)
+            node.create_subscription(LegCommand, LEGS_COMMAND, self._on_command, MEASUREMENT_QOS)
         node.create_subscription(PatternState, PATTERN_STATE, self._on_pattern_state, ORDER_QOS)
         #: Leg odometry estimates by topic (legs_odom and the compared methods' legs_odom/<method>).
         self.odometry: dict[str, list[PoseSample]] = {topic: [] for topic in odometry_topics}
         for topic in odometry_topics:
             node.create_subscription(Odometry, topic,
-                                     lambda message, topic=topic: self._on_odometry(topic, message), 50)
+                                     lambda message, topic=topic: self._on_odometry(topic, message), MEASUREMENT_QOS)
         self._relay_subscription = node.create_subscription(LegState, LEGS_STATE_COM, self._on_relayed, 1,
                                                             raw=True)
         node.create_subscription(SimulationStatus, f"/{SIM_NODE}/status", self._on_status, 10)

@@ -26,6 +26,7 @@ from typing import Callable, Optional, Sequence
 import rclpy
 
 from clhero_bringup.profiles import Bringup, load_profile
+from clhero_bringup.recorder import DEFAULT_TOPICS, RECORDER_NODE
 from clhero_core.angles import all_near
 from clhero_core.ros.spinning import SpinThread
 from clhero_core.ros.topics import LEGS_STATE_COM
@@ -81,6 +82,7 @@ class SimulatedRobot:
             chosen = chosen.with_discovery_server(discovery_server_port)
         if recording is not None:
             chosen = chosen.with_recording(recording, recorded_topics)
+        self.recording, self.recorded_topics = recording, list(recorded_topics)
         if domain_id is not None:
             chosen = replace(chosen, environment={**chosen.environment, "ROS_DOMAIN_ID": str(domain_id)})
         self.bringup = Bringup(chosen, log_dir)
@@ -128,10 +130,24 @@ class SimulatedRobot:
             # Ready = registered, and the leg states flow through the command interface.
             if not self.wait_until(lambda: self.observer.relayed_states > 0, timeout):
                 raise RuntimeError(f"no {LEGS_STATE_COM} within {timeout:g} s of the patterns registering")
+            if self.recording is not None and not self.wait_until(self._recorder_subscribed, timeout):
+                raise RuntimeError(f"the recorder did not subscribe to {', '.join(self._recorder_missing())} within "
+                                   f"{timeout:g} s")
         except BaseException:
             self.close()
             raise
         self.ready_after_s = time.monotonic() - self.bringup.started_monotonic
+
+    def _recorder_missing(self) -> list[str]:
+        """Recorded topics with a publisher that the recorder has not subscribed to yet (an order
+        sent before it has would be missing from the recording)."""
+        node = self.observer.node
+        topics = [node.resolve_topic_name(name) for name in (self.recorded_topics or DEFAULT_TOPICS)]
+        return [topic for topic in topics if node.count_publishers(topic) > 0 and not any(
+            info.node_name == RECORDER_NODE for info in node.get_subscriptions_info_by_topic(topic))]
+
+    def _recorder_subscribed(self) -> bool:
+        return not self._recorder_missing()
 
     def close(self) -> None:
         """Stop the processes and this process' nodes (and rclpy, if start() initialised it)."""

@@ -9,25 +9,22 @@ measures the same steps again from the recorded messages.
 
 from __future__ import annotations
 
-import bisect
 import json
-from dataclasses import dataclass, field, replace
-from typing import Any, Optional
+from dataclasses import dataclass, field
+from typing import Any
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
 from clhero_core.recording.reader import Recording
-from clhero_core.ros.messages import has_six_legs, stamp_seconds
 from clhero_core.ros.recorded import decoded_on
 
-from .sim_records import LegSample, PoseSample, pose_from_odometry
+from .recorded_run import RecordedRun
+from .sim_records import LegSample, PoseSample
 
 EVENTS_TOPIC = "walk_report/events"
 EVENTS_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-GROUND_TRUTH_TOPIC = "/ground_truth/odom"
-LEGS_STATE_TOPIC = "/legs_state"
 
 
 @dataclass
@@ -73,52 +70,11 @@ class EventLog:
         self._publisher.publish(String(data=json.dumps(event)))
 
 
-class WallToSimTime:
-    """Wall-clock stamps (hardware in the loop) as sim time, from the recorded ground truth's
-    reception times: as the live observer turns them (sim_observer.SimObserver.sim_time_of)."""
-
-    def __init__(self, recording: Recording) -> None:
-        self._pairs = [(record.log_time_ns * 1e-9, stamp_seconds(message.header.stamp))
-                       for record, message in decoded_on(recording, GROUND_TRUTH_TOPIC)]
-
-        self._walls = [wall for wall, _ in self._pairs]
-
-    def sim_time(self, log_time_ns: int, stamp_s: float) -> Optional[float]:
-        """None before the first ground truth (as the observer drops them)."""
-        index = bisect.bisect_right(self._walls, log_time_ns * 1e-9) - 1
-        if index < 0:
-            return None
-        wall, sim = self._pairs[index]
-        return sim + (stamp_s - wall)
-
-
 def walk_run_from_recording(recording: Recording, odometry_topics: list[str]) -> WalkRun:
     """The run as the recording holds it; LookupError naming what it lacks."""
-    missing = [topic for topic in (GROUND_TRUTH_TOPIC, LEGS_STATE_TOPIC, f"/{EVENTS_TOPIC}")
-               if topic not in recording.topics]
-    if missing:
-        raise LookupError(f"{recording.path.name} has no {', '.join(missing)}: not a recording of walk_report")
+    if f"/{EVENTS_TOPIC}" not in recording.topics:
+        raise LookupError(f"{recording.path.name} has no /{EVENTS_TOPIC}: not a recording of walk_report")
     events = [json.loads(message.data) for _, message in decoded_on(recording, f"/{EVENTS_TOPIC}")]
     run_settings = next((event for event in events if event.get("event") == "run"), {})
-    poses = [pose_from_odometry(message) for _, message in decoded_on(recording, GROUND_TRUTH_TOPIC)]
-    to_sim = WallToSimTime(recording) if run_settings.get("wall_stamps") else None
-
-    def when(record, message) -> Optional[float]:
-        stamp = stamp_seconds(message.header.stamp)
-        return stamp if to_sim is None else to_sim.sim_time(record.log_time_ns, stamp)
-
-    legs = []
-    for record, message in decoded_on(recording, LEGS_STATE_TOPIC):
-        time = when(record, message)
-        if time is not None and has_six_legs(message):
-            legs.append(LegSample(time, tuple(message.pos), tuple(message.vel), tuple(message.torq)))
-    estimates: dict[str, list[PoseSample]] = {}
-    for topic in odometry_topics:
-        samples = []
-        for record, message in decoded_on(recording, f"/{topic}"):
-            time = when(record, message)
-            if time is not None:
-                samples.append(replace(pose_from_odometry(message), time=time))
-        estimates[topic] = samples
-    return WalkRun(poses, legs, estimates, events)
-
+    run = RecordedRun(recording, wall_stamps=bool(run_settings.get("wall_stamps")))
+    return WalkRun(run.poses, run.legs(), {topic: run.odometry(f"/{topic}") for topic in odometry_topics}, events)
