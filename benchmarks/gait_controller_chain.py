@@ -49,18 +49,22 @@ def prepare_run(output_dir: str) -> pathlib.Path:
     return path
 
 
-def start_simulation_benchmark(description: str, name: str, real_time_factor: float,
-                               output_dir: str) -> tuple[argparse.Namespace, pathlib.Path]:
-    """A benchmark on the simulated stack: its options (--real-time-factor, --output-dir),
-    prepare_run, and rclpy initialised (warnings only); (options, output folder)."""
+def start_simulation_benchmark(description: str, name: str, real_time_factor: float, output_dir: str,
+                               measures_recordings: bool = False) -> tuple[argparse.Namespace, pathlib.Path]:
+    """A benchmark on the simulated stack: its options (--real-time-factor, --output-dir, and
+    --no-recording; --from where it measures recordings), prepare_run, and rclpy initialised
+    (warnings only) unless it measures a recording; (options, output folder). options.record_to:
+    where the run's recording goes (None: not recorded)."""
     parser = argparse.ArgumentParser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--real-time-factor", type=float, default=real_time_factor)
     parser.add_argument("--output-dir", default=output_dir)
     parser.add_argument("--no-recording", action="store_true",
                         help=f"do not record the run (default: {name}.mcap in the output folder)")
-    parser.add_argument("--from", dest="recording", type=pathlib.Path, metavar="RUN.mcap",
-                        help="measure a recorded run again instead of running one (where the benchmark can)")
+    if measures_recordings:
+        parser.add_argument("--from", dest="recording", type=pathlib.Path, metavar="RUN.mcap",
+                            help="measure a recorded run again instead of running one")
     options = parser.parse_args()
+    options.recording = getattr(options, "recording", None)
     output = prepare_run(options.output_dir)
     options.record_to = None if options.no_recording or options.recording else fresh_recording(output, name)
     if options.recording is None:

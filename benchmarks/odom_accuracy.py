@@ -133,6 +133,7 @@ def main() -> int:
     started = time.monotonic()
     try:
         with SimulatedRobot(real_time_factor=options.real_time_factor, log_dir=output / "logs",
+                            recording=options.record_to,
                             odometry_topics=list(TOPICS.values())) as robot:
             runs = run_all(robot)
     finally:

@@ -9,12 +9,13 @@ robot's PC), and every message of a 200 Hz legs_state publisher counted in the f
    alternating tripod for --walk-s; CPU of the recorder's process (user + system) per second of
    wall time, file bytes per second, messages per second; the recorded legs_state stamps are
    5 ms apart throughout (none lost between the first and the last).
-2. hil: the same walk on the hil profile (hw_control_interface over CAN to emulated drives:
-   the rates and message sizes of the real robot's PC).
+2. hil: the same walk on the hil profile (hw_control_interface over CAN to emulated drives),
+   recording every default topic, and then only those the hardware profile has (without the
+   simulation's clock, ground truth, IMU and joint states): the robot's PC.
 3. 200 Hz: a publisher of LegState at 200 Hz for --count messages, reliable like the stack's;
    the file holds exactly as many, in order.
 
-Writes recording.json. The target: under 10 % of one core at the hil profile's rates.
+Writes recording.json. The target: under 10 % of one core at the hardware profile's rates.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import rclpy
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from clhero_bringup.processes import NodeProcess
+from clhero_bringup.recorder import DEFAULT_TOPICS
 from clhero_core.atomic_files import write_json_atomically
 from clhero_core.recording.reader import read_recording
 from clhero_core.ros.messages import stamp_seconds
@@ -42,20 +44,26 @@ from hw_bus import free_port  # noqa: E402
 #: The target of the recorder on the robot's PC [% of one core].
 CPU_TARGET_PERCENT = 10.0
 LEGS_STATE_PERIOD_S = 0.005
+#: What the hardware profile publishes of the recorder's default set: the hil profile without the
+#: simulation's own topics (its clock, ground truth, IMU and joint states), i.e. the robot's PC.
+SIMULATION_ONLY_TOPICS = ("/clock", "ground_truth/odom", "imu", "joint_states")
+ROBOT_PC_TOPICS = tuple(topic for topic in DEFAULT_TOPICS if topic not in SIMULATION_ONLY_TOPICS)
 
 
-def walk_recorded(profile: str, work: pathlib.Path, walk_s: float) -> dict:
-    """Stand up, walk for walk_s of wall time with the recorder running; its cost and the file."""
+def walk_recorded(profile: str, work: pathlib.Path, walk_s: float, topics: tuple[str, ...] = (),
+                  label: str = "") -> dict:
+    """Stand up, walk for walk_s of wall time with the recorder running (on `topics`, default its
+    own set); its cost and the file."""
     from clhero_harness.sim_session import SimulatedRobot
 
-    path = work / f"{profile}.mcap"
+    path = work / f"{label or profile}.mcap"
     overrides = []
     if profile == "hil":
         port = free_port()
         overrides = [f"can_hub.port={port}", f"sim_control_interface.port={port}", f"hw_control_interface.port={port}",
                      f"hw_control_interface.offsets_file={work / 'offsets.json'}"]
     with SimulatedRobot(real_time_factor=1.0, profile=profile, overrides=overrides, log_dir=work / f"logs_{profile}",
-                        recording=path, record_legs=False) as robot:
+                        recording=path, recorded_topics=topics) as robot:
         recorder = robot.bringup.processes["recorder"]
         robot.stand_up()
         robot.start_pattern("alternating_tripod")
@@ -118,9 +126,11 @@ def main() -> int:
     output = prepare_run(options.output_dir)
     work = pathlib.Path(tempfile.mkdtemp(prefix="clhero_recording_bench_"))
     results = {}
-    for profile in ("sim", "hil"):
-        print(f"{profile}: walking {options.walk_s:g} s with the recorder ...", flush=True)
-        row = results[profile] = walk_recorded(profile, work, options.walk_s)
+    for profile, label, topics, what in (
+            ("sim", "sim", (), "every default topic"), ("hil", "hil", (), "every default topic"),
+            ("hil", "robot_pc", ROBOT_PC_TOPICS, "the default topics the hardware profile has (no simulation's)")):
+        print(f"{label}: the {profile} profile walking {options.walk_s:g} s, recording {what} ...", flush=True)
+        row = results[label] = walk_recorded(profile, work, options.walk_s, topics, label)
         print(f"  recorder {row['recorder_cpu_percent_of_one_core']:.1f} % of one core, "
               f"{row['bytes_per_s'] / 1000:.1f} kB/s, {row['messages_per_s']:.0f} messages/s; legs_state "
               f"{row['legs_state_messages']} messages, largest step {1000 * (row['legs_state_largest_step_s'] or 0):.1f} ms"
@@ -130,9 +140,9 @@ def main() -> int:
     print(f"  published {burst['published']}, recorded {burst['recorded']} "
           f"({'all, in order' if burst['in_order_and_whole'] else 'NOT all in order'}) at {burst['rate_hz']:.1f} Hz; "
           f"recorder {burst['recorder_cpu_percent_of_one_core']:.1f} % of one core")
-    hil_cpu = results["hil"]["recorder_cpu_percent_of_one_core"]
-    print(f"\nrecorder at the hil profile's rates: {hil_cpu:.1f} % of one core (target < {CPU_TARGET_PERCENT:g} %): "
-          f"{'met' if hil_cpu < CPU_TARGET_PERCENT else 'NOT met'}")
+    robot_cpu = results["robot_pc"]["recorder_cpu_percent_of_one_core"]
+    print(f"\nrecorder at the hardware profile's rates (hil, the robot PC's topics): {robot_cpu:.1f} % of one core "
+          f"(target < {CPU_TARGET_PERCENT:g} %): {'met' if robot_cpu < CPU_TARGET_PERCENT else 'NOT met'}")
     write_json_atomically(output / "recording.json", results)
     print(f"written to {output / 'recording.json'} (recordings in {work})")
     return 0

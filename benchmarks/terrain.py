@@ -86,6 +86,7 @@ def _job(index: int, share: list[TerrainCase], domain: int, output: pathlib.Path
 
 def run_case(case: TerrainCase, output: pathlib.Path, real_time_factor: float) -> dict:
     """One case on a fresh stack (in a job: its ROS domain is set before rclpy is imported)."""
+    from clhero_harness.gait_study_runner import RECORDED_TOPICS
     from clhero_harness.sim_session import SimulatedRobot
 
     world = parse_world(case.world)
@@ -99,9 +100,13 @@ def run_case(case: TerrainCase, output: pathlib.Path, real_time_factor: float) -
                       f"sim_control_interface.render_height={RENDER_SIZE[1]}",
                       *(f"sim_control_interface.{name}={value}" for name, value in RENDER_CAMERA.items())]
     started = time.monotonic()
+    label = f"{case.group}_{case.pattern}_{case.figure:g}"
+    recording = output / "recordings" / f"{label}.mcap"
+    recording.parent.mkdir(parents=True, exist_ok=True)
+    recording.unlink(missing_ok=True)
     with SimulatedRobot(real_time_factor=real_time_factor, overrides=overrides, patterns=("stand_up", TRIPOD, CLIMB),
-                    log_dir=output / "logs" / f"{case.group}_{case.pattern}_{case.figure:g}",
-                    pin_cpus=False) as robot:
+                        log_dir=output / "logs" / label, pin_cpus=False, recording=recording,
+                        recorded_topics=RECORDED_TOPICS) as robot:
         robot.stand_up()
         crossing = robot.cross(case.pattern, world.goal_x_m, sim_timeout_s=CASE_SIM_TIMEOUT_S,
                                max_tilt_rad=MAX_TILT_RAD, stall_s=STALL_S)
@@ -209,7 +214,7 @@ def main() -> int:
         options.pictures.mkdir(parents=True, exist_ok=True)
         for picture in pictures:
             shutil.copyfile(picture, options.pictures / picture.name)
-    print(f"\nWritten to {output}/: terrain.json, " + ", ".join(picture.name for picture in pictures)
+    print(f"\nWritten to {output}/: terrain.json, recordings/ (one per case), " + ", ".join(picture.name for picture in pictures)
           + f"; {time.monotonic() - started:.0f} s")
     return 1 if errors or len(results) < len(listed) else 0
 

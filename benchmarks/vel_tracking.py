@@ -147,7 +147,8 @@ def case_cycles(kind: str, linear: float, angular: float) -> int:
 
 
 def main() -> int:
-    options, output = start_simulation_benchmark(__doc__, "vel_tracking", 2.0, "output/vel_tracking")
+    options, output = start_simulation_benchmark(__doc__, "vel_tracking", 2.0, "output/vel_tracking",
+                                                 measures_recordings=True)
     if options.recording is not None:
         results = cases_from_recording(options.recording)
         write_json_atomically(output / "vel_tracking_from_recording.json", results)

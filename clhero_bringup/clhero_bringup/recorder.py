@@ -59,6 +59,8 @@ DEFAULT_TOPICS = ("legs_command", "legs_state", "gait_manager_status", "pattern_
 #: How the two stamps of every message are to be read (written into the metadata).
 TIME_BASE = ("log_time and publish_time: wall clock (CLOCK_REALTIME, ns since the epoch) at the recorder's "
              "reception; sim time: /clock and the messages' header stamps")
+#: The writer thread takes what arrived this often [s] (the queues hold seconds; each wake costs).
+WRITE_PERIOD_S = 0.05
 #: Parameter services answer within this, or the node's parameters are not recorded [s].
 PARAMETER_TIMEOUT_S = 5.0
 _RELIABILITY = {ReliabilityPolicy.RELIABLE: "reliable", ReliabilityPolicy.BEST_EFFORT: "best_effort"}
@@ -211,7 +213,7 @@ class Recorder(Node):
             if time.monotonic() >= next_flush:
                 self.writer.flush()
                 next_flush = time.monotonic() + flush_period
-            self._stopping.wait(0.01)
+            self._stopping.wait(WRITE_PERIOD_S)
         self._drain()
 
     def _drain(self) -> None:
