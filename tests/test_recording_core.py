@@ -166,6 +166,7 @@ def test_a_full_disk_is_reported_and_nothing_is_written_after_it(tmp_path):
     assert 5 < accepted < 100 and not any(outcomes[accepted:])
     size = len(disk.data)
     assert writer.write(topic, 10**9, 0, b"late") is False
+    disk.room = 10**9  # room again (the stick back in): a summary now would index chunks that are not there
     writer.close()
     assert len(disk.data) == size  # nothing after the failure, not even the summary
     cut = tmp_path / "on_disk.mcap"

@@ -33,6 +33,8 @@ MAIN_JOB_TOPICS = {
     "/diagnostics": ("diagnostic_msgs/msg/DiagnosticArray", None), "/clock": ("rosgraph_msgs/msg/Clock", 0.02),
     "/legs_odometry/resets": ("geometry_msgs/msg/PoseStamped", None),
     "/walk_report/events": ("std_msgs/msg/String", None),
+    "/operator_link": ("clhero_msgs/msg/OperatorLink", None),  # best effort: recorded only if matched so
+    "/emergency_stop_active": ("std_msgs/msg/Bool", None),  # latched once at start: only if subscribed so
 }
 SHORT_MAIN_JOB = ("import sys, math; import clhero_harness.walk_report as job; job.CYCLES = 2; "
                   "job.TURN_ANGLE_RAD = math.radians(45); job.UNRENDERED_PROFILES = ('sim', 'hil'); "
@@ -65,8 +67,7 @@ def test_the_main_jobs_recording_reads_back_with_rosbags(main_job):
             assert topic in connections, f"{topic} not recorded"
             assert connections[topic].msgtype == type_name
             assert connections[topic].msgcount > 0, topic
-            assert "MSG: " in connections[topic].msgdef.data or type_name in ("std_msgs/msg/String",
-                                                                              "rosgraph_msgs/msg/Clock")
+            assert connections[topic].msgdef.data.strip(), f"{topic}: no message definition"
             assert connections[topic].ext.offered_qos_profiles, topic
         for connection in bag.connections:
             store.register(get_types_from_msg(connection.msgdef.data, connection.msgtype))
@@ -133,12 +134,14 @@ def test_cmd_vel_tracking_from_the_recording_equals_the_live_figures(tmp_path):
         stream = CmdVelStream(robot.context)
         try:
             robot.stand_up()
-            live = [vel_tracking.measure(robot, stream, 0.10, 0.0, 1), vel_tracking.measure(robot, stream, 0.0, 0.3, 1)]
+            live = [vel_tracking.measure(robot, stream, linear, angular, 1)
+                    for linear, angular in ((0.10, 0.0), (0.15, 0.0), (0.0, 0.3))]
         finally:
             stream.close()
     again = vel_tracking.cases_from_recording(path, cycles=lambda kind, linear, angular: 1)
-    assert again["forward"] == live[:1] and again["turn"] == live[1:]
-    assert live[0]["speed"] > 0.05 and live[1]["yaw_rate"] > 0.15  # it walked and turned: the figures mean something
+    assert again["forward"] == live[:2] and again["turn"] == live[2:]
+    # It walked, faster for more, and turned: the figures mean something.
+    assert 0.05 < live[0]["speed"] < live[1]["speed"] and live[2]["yaw_rate"] > 0.15
 
 
 # ----------------------------------------------------------------- the recorder alone

@@ -56,17 +56,15 @@ def interface_file(type_name: str, suffix: str, prefixes: Optional[Sequence[Path
 def field_types(definition: str, package: str) -> list[str]:
     """The message types (`pkg/msg/Name`) a .msg text's fields use, in order, each once.
 
-    Comments and constants (`TYPE NAME=value`) are skipped; an unqualified type is of the same
-    package, except `Header`, which is std_msgs' (the .msg convention)."""
+    Comments, primitives and constants (`TYPE NAME=value`, always of a primitive type) are
+    skipped; an unqualified type is of the same package, except `Header`, which is std_msgs'
+    (the .msg convention)."""
     found: list[str] = []
     for line in definition.splitlines():
         text = line.split("#", 1)[0].strip()
         if not text:
             continue
-        words = text.split()
-        if len(words) < 2 or "=" in words[1] or (len(words) > 2 and words[2].startswith("=")):
-            continue  # a constant (or not a field)
-        base = _TYPE_SUFFIX.sub("", words[0])
+        base = _TYPE_SUFFIX.sub("", text.split()[0])  # constants are of primitive types: skipped below
         if base in PRIMITIVE_TYPES:
             continue
         if "/" in base:
