@@ -17,6 +17,10 @@
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <!-- the recorder: mcap (PyPI, requirements-common.txt; no rosdep key) -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -4,6 +4,7 @@ a publisher at 200 Hz, killed with SIGKILL, on a full disk, and in the bring-up.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import pathlib
 import subprocess
@@ -169,26 +170,34 @@ class Counter:
             time.sleep(max(0.0, start + self.sent * self.period - time.monotonic()))
 
 
-def recorder(path, log, topics: str = "[/burst]", *extra: str) -> NodeProcess:
-    return NodeProcess.executable("clhero_bringup", "record", ["-p", f"output:={path}", "-p", f"topics:={topics}",
-                                                               "-p", "flush_period_s:=0.2", *extra], log_path=log)
+def recorder(path, log, *options: str) -> NodeProcess:
+    return NodeProcess.executable("clhero_bringup", "record", ["-p", f"output:={path}", "-p", "topics:=[/burst]",
+                                                               "-p", "flush_period_s:=0.2", *options], log_path=log)
 
 
-def burst_numbers(path) -> list[int]:
-    return [int(message.data) for _, message in decoded_on(read_recording(path), "/burst")]
+@contextlib.contextmanager
+def burst_rig(context, path, log, *recorder_options: str, rate_hz: float = 200.0):
+    """A recorder process writing `path` from a Counter's /burst; both ended on leaving."""
+    process = recorder(path, log, *recorder_options)
+    counter = Counter(context, rate_hz)
+    try:
+        counter.wait_for_recorder()
+        yield process, counter
+    finally:
+        process.stop(timeout=15.0)
+        counter.node.destroy_node()
+
+
+def burst_numbers(path, padding: int = 0) -> list[int]:
+    return [int(message.data[:len(message.data) - padding])
+            for _, message in decoded_on(read_recording(path), "/burst")]
 
 
 def test_the_recorder_keeps_every_message_of_a_200_hz_publisher(ros_context, tmp_path):
     path = tmp_path / "burst.mcap"
-    process = recorder(path, tmp_path / "recorder.log")
-    counter = Counter(ros_context)
-    try:
-        counter.wait_for_recorder()
+    with burst_rig(ros_context, path, tmp_path / "recorder.log") as (process, counter):
         counter.publish(1000)
         time.sleep(1.0)
-    finally:
-        process.stop(timeout=15.0)
-        counter.node.destroy_node()
     assert process.returncode == 0, (tmp_path / "recorder.log").read_text()
     assert burst_numbers(path) == list(range(1000))
     recording = read_recording(path)
@@ -197,15 +206,9 @@ def test_the_recorder_keeps_every_message_of_a_200_hz_publisher(ros_context, tmp
 
 def test_a_recorder_killed_mid_run_leaves_a_file_with_everything_flushed(ros_context, tmp_path):
     path = tmp_path / "killed.mcap"
-    process = recorder(path, tmp_path / "recorder.log")
-    counter = Counter(ros_context)
-    try:
-        counter.wait_for_recorder()
+    with burst_rig(ros_context, path, tmp_path / "recorder.log") as (process, counter):
         counter.publish(600)  # 3 s at 200 Hz: about 15 flushes
         process.kill()  # SIGKILL: no clean-up at all
-    finally:
-        process.stop()
-        counter.node.destroy_node()
     recording = read_recording(path)
     assert not recording.complete
     numbers = burst_numbers(path)
@@ -232,33 +235,29 @@ def tiny_disk(tmp_path):
 
 def test_a_full_disk_is_reported_and_the_recorder_runs_on(ros_context, tmp_path, tiny_disk):
     path = tiny_disk / "full.mcap"
-    process = recorder(path, tmp_path / "recorder.log", "[/burst]", "-p", "compression:=none")
-    counter = Counter(ros_context, rate_hz=400.0)
+    padding = "x" * 2000
     reports: list[DiagnosticArray] = []
-    counter.node.create_subscription(DiagnosticArray, "/diagnostics", reports.append, 10)
-    spinner = SpinThread([counter.node])
-    try:
-        counter.wait_for_recorder()
-        padding = "x" * 2000
-        for _ in range(400):  # 800 kB into 256 kB
-            counter.publisher.publish(String(data=str(counter.sent) + padding))
-            counter.sent += 1
-            time.sleep(0.0025)
-        deadline = time.monotonic() + 10.0
-        while not any(status.name == "clhero/recorder" and status.level == status.ERROR
-                      for array in list(reports) for status in array.status):
-            assert time.monotonic() < deadline, "no ERROR from the recorder on /diagnostics"
-            time.sleep(0.1)
-        assert process.alive()
-    finally:
-        spinner.stop()
-        process.stop(timeout=15.0)
-        counter.node.destroy_node()
+    with burst_rig(ros_context, path, tmp_path / "recorder.log", "-p", "compression:=none") as (process, counter):
+        counter.node.create_subscription(DiagnosticArray, "/diagnostics", reports.append, 10)
+        spinner = SpinThread([counter.node])
+        try:
+            for _ in range(400):  # 800 kB into 256 kB
+                counter.publisher.publish(String(data=str(counter.sent) + padding))
+                counter.sent += 1
+                time.sleep(0.0025)
+            deadline = time.monotonic() + 10.0
+            while not any(status.name == "clhero/recorder" and status.level == status.ERROR
+                          for array in list(reports) for status in array.status):
+                assert time.monotonic() < deadline, "no ERROR from the recorder on /diagnostics"
+                time.sleep(0.1)
+            assert process.alive()
+        finally:
+            spinner.stop()
     error = next(status for array in reports for status in array.status if status.level == status.ERROR)
     assert "ENOSPC" in error.message
     log = (tmp_path / "recorder.log").read_text()
     assert "recording stopped" in log and process.returncode == 0
-    numbers = [int(message.data[:-2000]) for _, message in decoded_on(read_recording(path), "/burst")]
+    numbers = burst_numbers(path, padding=len(padding))
     assert numbers == list(range(len(numbers))) and numbers  # the flushed part is whole
 
 
