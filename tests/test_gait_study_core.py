@@ -195,3 +195,11 @@ def test_the_command_refuses_a_foreign_csv_even_to_start_afresh(tmp_path, capsys
             gait_study_runner.main(["--output", str(tmp_path), "--angles", "60", "--velocities", "1", *extra])
         assert refused.value.code == 2 and "is not a gait study table" in capsys.readouterr().err
     assert (tmp_path / "gait_study.csv").read_text() == "a,b\n1,2\n"
+
+
+def test_a_walk_is_measured_up_to_a_quarter_step_after_its_last_boundary():
+    from clhero_harness.gait_study import measured_until
+
+    assert measured_until([10.0, 11.0, 12.0, 13.0]) == pytest.approx(13.25)  # steps of 1 s
+    assert measured_until([10.0, 12.0]) == pytest.approx(12.5)
+    assert measured_until([7.0]) == 7.0 and measured_until([]) == -math.inf

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
+import subprocess
 import time
 
 import pytest
@@ -118,3 +120,37 @@ def test_a_cmd_vel_source_on_the_operator_host_walks_the_robot_and_a_lost_link_s
     finally:
         end(source)
         robot.ask("stand")
+
+
+def test_a_recorder_on_the_operator_host_records_the_robot(hosts, robot, tmp_path):
+    """`ros2 run clhero_bringup record` on another host of the graph: the robot's topics, whole,
+    with the robot's nodes' parameters."""
+    from clhero_bringup.processes import executable_path
+    from clhero_core.recording.reader import read_recording
+    from clhero_core.ros.messages import stamp_seconds
+    from clhero_core.ros.recorded import decoded_on
+
+    path = tmp_path / "operator_side.mcap"
+    command = [str(executable_path("clhero_bringup", "record")), "--ros-args", "-p", f"output:={path}",
+               "-p", "topics:=[legs_state, ground_truth/odom, gait_manager_status, legs_odom]"]
+    recorder = subprocess.Popen(TwoHosts.command(hosts.operator, command, operator_environment(hosts, robot)),
+                                stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        deadline = time.monotonic() + TIMEOUT_S
+        while not (path.exists() and path.stat().st_size > 20_000):  # subscribed: the first flushes hold data
+            assert recorder.poll() is None and time.monotonic() < deadline, "the recorder did not record"
+            time.sleep(0.5)
+        assert robot.ask("walk")["ok"]
+        robot.wait_walked(WALKING_M)
+    finally:
+        os.killpg(recorder.pid, signal.SIGINT)
+        recorder.wait(timeout=30)
+        robot.ask("stand")
+    recording = read_recording(path)
+    assert recording.complete and recording.metadata["clhero.recording"]["host"]
+    assert "clhero.parameters/sim_control_interface" in recording.metadata  # asked across the link
+    assert recording.topics["/gait_manager_status"].count >= 1 and recording.topics["/legs_odom"].count > 50
+    truth = [stamp_seconds(message.header.stamp) for _, message in decoded_on(recording, "/ground_truth/odom")]
+    steps = [after - before for before, after in zip(truth, truth[1:])]
+    assert len(truth) > 100 and max(steps) == pytest.approx(0.02, abs=1e-6)  # none lost on the link
+    assert recording.topics["/legs_state"].rate_hz == pytest.approx(200.0, rel=0.1)

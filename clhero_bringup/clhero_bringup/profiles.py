@@ -1,5 +1,8 @@
 """clhero_bringup: start the whole stack from a YAML profile, forward Ctrl-C, report dying children.
 
+One concept: a bring-up profile, from its YAML (validated) through what the command line adds to
+it (overrides, a world, the discovery server, the recorder) to its running processes.
+
     clhero_bringup                 # the `sim` profile: MuJoCo, manager, command interface, patterns
     clhero_bringup hardware        # the `hardware` profile: the EPOS/CAN interface instead of MuJoCo
     clhero_bringup sim --set sim_control_interface.real_time_factor=0 --log-dir log/bringup

@@ -24,7 +24,7 @@ from rclpy.node import Node
 from rclpy.time import Time
 
 from clhero_core.ros.parameters import declare_parameter
-from clhero_core.ros.qos import LATCHED_QOS, ORDER_QOS, STREAM_QOS
+from clhero_core.ros.qos import LATCHED_QOS, ORDER_HISTORY_QOS, ORDER_QOS, STREAM_QOS
 from clhero_core.ros.services import ServiceCaller, fully_qualified_names
 from clhero_core.ros.spinning import run_node_main, steady_clock
 from clhero_core.ros.topics import (CHANGE_GAIT_PATTERN, DIAGNOSTICS, GAIT_MANAGER_STATUS, GAIT_PATTERN_CONTROL,
@@ -66,7 +66,7 @@ class GaitPatternInterfaceNode(Node):
             self, "pattern_liveness_timeout_s", 2.0,
             "A pattern whose node is not in the graph and silent this long is unregistered [s]", 0.1, 600.0)
 
-        self._order_pub = self.create_publisher(PatternCommand, PATTERN_COMMAND, ORDER_QOS)
+        self._order_pub = self.create_publisher(PatternCommand, PATTERN_COMMAND, ORDER_HISTORY_QOS)
         self._status_pub = self.create_publisher(GaitManagerStatus, GAIT_MANAGER_STATUS, LATCHED_QOS)
         self._ci = ServiceCaller(self, ChangeGaitPattern, CHANGE_GAIT_PATTERN)
         operator_timeout = declare_parameter(

@@ -183,6 +183,15 @@ def transition_height(poses: Sequence["PoseSample"], phase_entry: float, step_du
     return min(pose.z for pose in poses if abs(pose.time - phase_entry) <= reach)
 
 
+def measured_until(boundaries: Sequence[float]) -> float:
+    """The sim time up to which measure_walk reads samples: the last boundary and the search
+    for its transition's height after it (a quarter step)."""
+    if len(boundaries) < 2:
+        return boundaries[-1] if boundaries else -math.inf
+    step_duration = (boundaries[-1] - boundaries[0]) / (len(boundaries) - 1)
+    return boundaries[-1] + TRANSITION_SEARCH_SHARE * step_duration
+
+
 def _pose_at(poses: Sequence["PoseSample"], time: float) -> "PoseSample":
     return min(poses, key=lambda pose: abs(pose.time - time))
 

@@ -1,5 +1,8 @@
 """gait_study: the thesis' chapter-5 study of the alternating tripod, swept in MuJoCo.
 
+One concept: the sweep as a command (its grid, jobs, table and figures, and its points measured
+again from the jobs' recordings); the measuring itself is gait_study.py's.
+
     gait_study --angles 30,45,60,75,90,120 --velocities 0.5,1,2,3,5 --output output/gait_study
 
 For every (ground sweep angle, ground velocity) of the grid the real alternating_tripod pattern
@@ -33,7 +36,7 @@ from clhero_gait_controller.patterns.tripod import PHASE_STATES
 from clhero_gait_controller.response_codes import ControlAnswer
 
 from .gait_study import (EXCEEDS_MOTOR, FALLS, OUTCOMES, TOO_SLOW, WALKS, Judgement, StudyTable, WalkMeasures,
-    grid_key, measure_walk, refused_run, table_5_11_comparison, thesis_trends)
+    grid_key, measure_walk, measured_until, refused_run, table_5_11_comparison, thesis_trends)
 from .parallel_stacks import enter_job_domain, run_jobs, split
 from .recorded_run import RecordedRun
 
@@ -114,6 +117,10 @@ def walk_one(robot, angle_deg: float, velocity: float, settings: StudySettings, 
     robot.wait_until(lambda: len(phase_entries()) >= needed or robot.sim_time() >= deadline or tilted(),
                      RUN_WALL_TIMEOUT_S)
     robot.orders.stop(PATTERN)
+    # Every sample the measures read, up to a quarter step after the last boundary (and a ground
+    # truth period more): taken at once, the latest poses would still be on their way.
+    until = measured_until(phase_entries()[2:needed]) + 2.0 / GROUND_TRUTH_RATE_HZ
+    robot.wait_until(lambda: robot.sim_time() >= until, RUN_WALL_TIMEOUT_S)
     poses, legs, _ = robot.observer.snapshot()
     return measured_run(angle_deg, velocity, poses, legs, phase_entries(), settings.cycles, robot.sim_time() - begin,
                         mass_kg, radius, judgement)
@@ -349,8 +356,9 @@ def main(argv: Optional[list[str]] = None) -> int:
     parser.add_argument("--velocities", type=lambda text: parse_values(text, "--velocities"),
                         default=list(DEFAULT_VELOCITIES), help="ground velocities [rad/s] (default 0.5,1,2,3,5)")
     parser.add_argument("--cycles", type=int, default=DEFAULT_CYCLES, help="counted gait cycles per run (default 3)")
-    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
-                        help="simulated stacks in parallel (default: 2, or 1 on one CPU)")
+    parser.add_argument("--jobs", type=int,
+                        help="simulated stacks in parallel (default: 1 while recording; 2 with --no-recording, or 1 "
+                             "on one CPU: two stacks and their recorders do not keep the phases' pace on two cores)")
     parser.add_argument("--leg-shape", choices=sorted(LEG_SHAPES), default="c160")
     parser.add_argument("--real-time-factor", type=float, default=DEFAULT_REAL_TIME_FACTOR,
                         help="simulation speed of each stack (default 2; 0 = as fast as the machine allows, "
@@ -363,6 +371,8 @@ def main(argv: Optional[list[str]] = None) -> int:
                         help="measure every recorded grid point of the output folder again (same --cycles) into "
                              "gait_study_from_recordings.csv, and compare with gait_study.csv")
     options = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    if options.jobs is None:
+        options.jobs = min(2, os.cpu_count() or 1) if options.no_recording else 1
     if options.cycles < 1 or options.jobs < 1:
         parser.error("--cycles and --jobs must be at least 1")
     output = options.output.resolve()

@@ -25,11 +25,14 @@ LEGS_STATE_TOPIC = "/legs_state"
 PATTERN_STATE_TOPIC = "/pattern_state"
 PATTERN_COMMAND_TOPIC = "/pattern_command"
 CMD_VEL_TOPIC = "/cmd_vel"
+#: A stamp past this is of the wall clock (since 1970), one below it of sim time (since the
+#: simulation started) [s]: three years of simulation apart.
+WALL_CLOCK_AFTER_S = 1e8
 
 
 @dataclass(frozen=True)
 class RecordedOrder:
-    time: float  # sim time when the recorder received it [s]
+    time: float  # sim time when the gait pattern interface sent it [s]
     pattern: str
     order: str  # PatternCommand.ORDER_*
     args: str
@@ -102,12 +105,16 @@ class RecordedRun:
         return entries
 
     def orders(self) -> list[RecordedOrder]:
+        """The orders on sim time, from their stamps (the gait pattern interface's clock): a late
+        joiner gets the latest orders on subscribing (ORDER_HISTORY_QOS), so the reception says
+        nothing of when they were sent."""
         orders = []
         for record, message in decoded_on(self.recording, PATTERN_COMMAND_TOPIC):
-            time = self.sim_time_at(record.log_time_ns)
+            stamp = stamp_seconds(message.header.stamp)
+            time = self.sim_time_at(int(stamp * 1e9)) if stamp > WALL_CLOCK_AFTER_S else stamp
             if time is not None:
                 orders.append(RecordedOrder(time, message.pattern_name, message.order, message.args))
-        return orders
+        return sorted(orders, key=lambda order: order.time)
 
     def twists(self) -> list[RecordedTwist]:
         twists = []

@@ -16,11 +16,10 @@ from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import SetBool, Trigger
 
 from clhero_core.ros.messages import has_six_legs, stamp_seconds
-from clhero_core.ros.qos import ORDER_QOS
+from clhero_core.ros.qos import MEASUREMENT_QOS, ORDER_QOS
 from clhero_core.ros.services import call_blocking
 from clhero_core.ros.spinning import THREAD_JOIN_TIMEOUT_S
 from clhero_core.ros.topics import LEGS_COMMAND, LEGS_STATE, LEGS_STATE_COM, PATTERN_STATE
@@ -31,11 +30,6 @@ from clhero_sim_control.sim_control_interface import GROUND_TRUTH_TOPIC
 from .sim_records import CommandSample, LegSample, PoseSample, StateEntry, pose_from_odometry
 
 SIM_NODE = "sim_control_interface"
-#: The observer is a measuring instrument: every sample counts (a dropped leg state is energy and
-#: a dropped pose an apex missing from the figures). 2.5 s of 200 Hz, for a process held up by
-#: the test or script it runs in; the recorder's queues are as deep (its figures and the live
-#: ones are the same).
-MEASUREMENT_QOS = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 ODOMETRY_NODE = "legs_odometry"
 SERVICE_TIMEOUT_S = 10.0
 
@@ -89,7 +83,10 @@ class CmdVelStream(RepeatingPublisher):
 
 
 class SimObserver:
-    """One node recording what the simulated robot does, and calling the simulation's services."""
+    """One node recording what the simulated robot does, and calling the simulation's services.
+
+    A measuring instrument: its queues hold every sample (MEASUREMENT_QOS), so that a dropped
+    leg state or pose never goes missing from the figures (and a recording's figures are the same)."""
 
     def __init__(self, context: Optional[rclpy.context.Context] = None, node_name: str = "sim_observer",
                  record_legs: bool = True, record_poses: bool = True, wall_stamps: bool = False,

@@ -52,7 +52,7 @@ from clhero_core.leg_commands import LegCommandSet
 from clhero_core.robot_geometry import LEG_IDS, NUMBER_OF_LEGS
 from clhero_core.ros.actuator_node import ActuatorNodeShell
 from clhero_core.ros.messages import header_stamp_ns
-from clhero_core.ros.qos import STATE_QOS
+from clhero_core.ros.qos import MEASUREMENT_QOS, STATE_QOS
 from clhero_core.ros.spinning import THREAD_JOIN_TIMEOUT_S, run_node_main, steady_clock
 from clhero_core.ros.topics import LEGS_COMMAND, LEGS_STATE_COM
 from clhero_msgs.msg import LegState, SimulationStatus
@@ -144,7 +144,7 @@ class SimControlInterfaceNode(Node):
         # thread, whose watchdog runs in sim-time steps (simulation.py).
         self._shell = ActuatorNodeShell(self, self, watchdog_rate_hz=None) if actuator_interface else None
         self._joint_pub = self.create_publisher(JointState, JOINT_STATES_TOPIC, 10)
-        self._truth_pub = self.create_publisher(Odometry, GROUND_TRUTH_TOPIC, 10)
+        self._truth_pub = self.create_publisher(Odometry, GROUND_TRUTH_TOPIC, MEASUREMENT_QOS)
         self._imu_pub = self.create_publisher(Imu, IMU_TOPIC, 10)
         self._status_pub = self.create_publisher(SimulationStatus, "~/status", 10)
         if self._throttle.enabled:  # raw: only the stamp is read, from the CDR bytes

@@ -23,3 +23,13 @@ LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 STREAM_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
 #: Orders to patterns: reliable and deep enough for bursts of orders.
 ORDER_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+#: The manager's publisher of orders: as ORDER_QOS, and its last 50 orders kept for a late joiner
+#: that asks for them (a recorder, which subscribes transient local where every publisher offers
+#: it: a run's recording has its first order even when the recorder matched after it). The
+#: patterns subscribe volatile (ORDER_QOS): they never get an old order.
+ORDER_HISTORY_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Measuring streams (the simulation's ground truth; the harness' observer of every sample): a
+#: reader held up for a moment must lose nothing, and a reliable writer drops what its history no
+#: longer holds: 2.5 s of 200 Hz on either side.
+MEASUREMENT_QOS = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
