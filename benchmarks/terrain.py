@@ -70,13 +70,13 @@ def cases() -> list[TerrainCase]:
 
 
 def _job(index: int, share: list[TerrainCase], domain: int, output: pathlib.Path, real_time_factor: float,
-         results) -> None:
+         record: bool, results) -> None:
     """A job: one fresh stack per case (the world is fixed when the simulation starts)."""
     enter_job_domain(domain)
     try:
         for case in share:
             try:
-                results.put(("result", run_case(case, output, real_time_factor)))
+                results.put(("result", run_case(case, output, real_time_factor, record)))
             except Exception as error:  # a stack that would not start or stand: report it, go on
                 results.put(("error", f"{case.name}: {type(error).__name__}: {error}"))
     except KeyboardInterrupt:  # Ctrl-C reaches the jobs too: each stack is closed on the way out
@@ -84,7 +84,7 @@ def _job(index: int, share: list[TerrainCase], domain: int, output: pathlib.Path
     results.put(("done", index))
 
 
-def run_case(case: TerrainCase, output: pathlib.Path, real_time_factor: float) -> dict:
+def run_case(case: TerrainCase, output: pathlib.Path, real_time_factor: float, record: bool = True) -> dict:
     """One case on a fresh stack (in a job: its ROS domain is set before rclpy is imported)."""
     from clhero_harness.gait_study_runner import RECORDED_TOPICS
     from clhero_harness.sim_session import SimulatedRobot
@@ -101,9 +101,10 @@ def run_case(case: TerrainCase, output: pathlib.Path, real_time_factor: float) -
                       *(f"sim_control_interface.{name}={value}" for name, value in RENDER_CAMERA.items())]
     started = time.monotonic()
     label = f"{case.group}_{case.pattern}_{case.figure:g}"
-    recording = output / "recordings" / f"{label}.mcap"
-    recording.parent.mkdir(parents=True, exist_ok=True)
-    recording.unlink(missing_ok=True)
+    recording = output / "recordings" / f"{label}.mcap" if record else None
+    if recording is not None:
+        recording.parent.mkdir(parents=True, exist_ok=True)
+        recording.unlink(missing_ok=True)
     with SimulatedRobot(real_time_factor=real_time_factor, overrides=overrides, patterns=("stand_up", TRIPOD, CLIMB),
                         log_dir=output / "logs" / label, pin_cpus=False, recording=recording,
                         recorded_topics=RECORDED_TOPICS) as robot:
@@ -187,10 +188,15 @@ def print_results(results: list[dict], figures: dict) -> None:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--real-time-factor", type=float, default=2.0)
-    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--jobs", type=int,
+                        help="stacks in parallel (default 1 while recording, 2 with --no-recording: two stacks and "
+                             "their recorders do not keep the gaits' pace on two cores)")
+    parser.add_argument("--no-recording", action="store_true", help="do not record the cases (recordings/)")
     parser.add_argument("--output-dir", default="output")
     parser.add_argument("--pictures", type=pathlib.Path, help="also copy the world pictures into this folder")
     options = parser.parse_args()
+    if options.jobs is None:
+        options.jobs = 2 if options.no_recording else 1
     output = pathlib.Path(options.output_dir).resolve() / "terrain"
     output.mkdir(parents=True, exist_ok=True)
     listed = cases()
@@ -202,7 +208,8 @@ def main() -> int:
         print(f"[{len(results):>2}/{len(listed)}] {result['world']:<22} {result['pattern']:<19} {verdict(result):<8} "
               f"({time.monotonic() - started:.0f} s)", flush=True)
 
-    errors = run_jobs(_job, split(listed, options.jobs), (output, options.real_time_factor), take)
+    errors = run_jobs(_job, split(listed, options.jobs), (output, options.real_time_factor, not options.no_recording),
+                      take)
     for error in errors:
         print(f"terrain benchmark: {error}", file=sys.stderr)
     figures = summary(results)

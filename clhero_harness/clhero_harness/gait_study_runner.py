@@ -64,8 +64,8 @@ POSITIONING_ALLOWANCE_S = 5.0
 #: Rows measured again from a recording agree with the live ones to this: the table keeps 6
 #: significant digits, so a value rounded there is up to 5e-6 off (and two roundings 1e-5).
 AGREEMENT_REL = 1e-5
-#: The jobs' recordings, in the output folder, of what the study measures from (two stacks share
-#: two cores here: a recorder of every topic would slow them below the phases' pace).
+#: The jobs' recordings, in the output folder, of what the study measures from (a recorder of
+#: every topic costs the stacks' pace on two cores).
 RECORDINGS_FOLDER = "recordings"
 RECORDED_TOPICS = ("legs_state", "ground_truth/odom", "pattern_state", "pattern_command", "gait_manager_status",
                    "/diagnostics")
