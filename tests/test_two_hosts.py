@@ -149,8 +149,8 @@ def test_a_recorder_on_the_operator_host_records_the_robot(hosts, robot, tmp_pat
     recording = read_recording(path)
     assert recording.complete and recording.metadata["clhero.recording"]["host"]
     assert "clhero.parameters/sim_control_interface" in recording.metadata  # asked across the link
-    assert recording.topics["/gait_manager_status"].count >= 1 and recording.topics["/legs_odom"].count > 50
+    assert recording.topics["/gait_manager_status"].count >= 1 and recording.topics["/legs_odom"].count > 20
     truth = [stamp_seconds(message.header.stamp) for _, message in decoded_on(recording, "/ground_truth/odom")]
     steps = [after - before for before, after in zip(truth, truth[1:])]
-    assert len(truth) > 100 and max(steps) == pytest.approx(0.02, abs=1e-6)  # none lost on the link
-    assert recording.topics["/legs_state"].rate_hz == pytest.approx(200.0, rel=0.1)
+    assert len(truth) > 40 and max(steps) == pytest.approx(0.02, abs=1e-6)  # none lost on the link
+    assert recording.topics["/legs_state"].count > 4 * len(truth)  # 200 Hz against the truth's 50

@@ -294,4 +294,8 @@ class Recorder(Node):
 
 
 def main(args: Optional[list[str]] = None) -> None:
+    # With Fast DDS's discovery server a plain client learns only the endpoints matching its own:
+    # a recorder finds its topics in the graph, so it is a super client (sees the whole graph).
+    if os.environ.get("ROS_DISCOVERY_SERVER"):
+        os.environ.setdefault("ROS_SUPER_CLIENT", "TRUE")
     run_node_main(Recorder, args)
