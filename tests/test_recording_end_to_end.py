@@ -271,6 +271,19 @@ def test_the_recorder_runs_first_and_its_death_does_not_stop_the_robot(tmp_path)
     assert bringup_main(["sim", "--topics", "legs_state"]) == 2  # --topics alone records nothing: refused
 
 
+def test_the_recorder_refuses_to_overwrite_a_recording_and_says_why(tmp_path):
+    path = tmp_path / "earlier.mcap"
+    path.write_bytes(b"an earlier run")
+    process = recorder(path, tmp_path / "recorder.log")
+    process.process.wait(timeout=30)
+    assert process.returncode == 1 and path.read_bytes() == b"an earlier run"
+    log = (tmp_path / "recorder.log").read_text()
+    assert "never overwrites" in log and "Traceback" not in log
+    bad = recorder(tmp_path / "new.mcap", tmp_path / "bad.log", "-p", "compression:=brotli")
+    bad.process.wait(timeout=30)
+    assert bad.returncode == 1 and "compression 'brotli'" in (tmp_path / "bad.log").read_text()
+
+
 def test_a_recording_that_is_no_recording_is_refused_clearly(tmp_path):
     from clhero_bringup.recording_info import main as info_main
 

@@ -27,6 +27,7 @@ import functools
 import os
 import socket
 import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -298,4 +299,9 @@ def main(args: Optional[list[str]] = None) -> None:
     # a recorder finds its topics in the graph, so it is a super client (sees the whole graph).
     if os.environ.get("ROS_DISCOVERY_SERVER"):
         os.environ.setdefault("ROS_SUPER_CLIENT", "TRUE")
-    run_node_main(Recorder, args)
+    try:
+        run_node_main(Recorder, args)
+    except FileExistsError as error:
+        sys.exit(f"record: {error.filename} exists: a recorder never overwrites a recording; choose another output")
+    except (OSError, ValueError) as error:
+        sys.exit(f"record: {error}")

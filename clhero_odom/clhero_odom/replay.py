@@ -104,8 +104,11 @@ class Agreement:
 
 
 def agreement(replayed: list[PlanarPose], recorded: list[PlanarPose], since: float) -> Agreement:
-    ours = {pose.time: pose for pose in replayed if pose.time > since}
+    """Over the span both cover: from `since` to the last recorded estimate (a recorder stopped
+    with the stack may have the last leg states and not the estimates they gave)."""
     theirs = {pose.time: pose for pose in recorded if pose.time > since}
+    until = max(theirs, default=-math.inf)
+    ours = {pose.time: pose for pose in replayed if since < pose.time <= until}
     common = sorted(set(ours) & set(theirs))
     position = max((math.hypot(ours[t].x - theirs[t].x, ours[t].y - theirs[t].y) for t in common), default=0.0)
     yaw = max((abs(math.remainder(ours[t].yaw - theirs[t].yaw, 2.0 * math.pi)) for t in common), default=0.0)
