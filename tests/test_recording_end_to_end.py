@@ -1,6 +1,8 @@
 """Recordings of real runs: the main job's recording read back by an independent reader (rosbags),
-the analyses again from it (walk_report --from, the odometry replay), the recorder counted against
-a publisher at 200 Hz, killed with SIGKILL, on a full disk, and in the bring-up."""
+the analyses again from it (walk_report --from, the odometry replay, the cmd_vel tracking), the
+recorder counted against a publisher at 200 Hz, killed with SIGKILL, on a full disk, and in the
+bring-up. The recorder runs as a process of its own: every test but the bring-up's order and
+recording_info's summary is slow."""
 
 from __future__ import annotations
 
@@ -193,6 +195,7 @@ def burst_numbers(path, padding: int = 0) -> list[int]:
             for _, message in decoded_on(read_recording(path), "/burst")]
 
 
+@pytest.mark.slow
 def test_the_recorder_keeps_every_message_of_a_200_hz_publisher(ros_context, tmp_path):
     path = tmp_path / "burst.mcap"
     with burst_rig(ros_context, path, tmp_path / "recorder.log") as (process, counter):
@@ -204,6 +207,7 @@ def test_the_recorder_keeps_every_message_of_a_200_hz_publisher(ros_context, tmp
     assert recording.complete and recording.topics["/burst"].rate_hz == pytest.approx(200.0, rel=0.2)
 
 
+@pytest.mark.slow
 def test_a_recorder_killed_mid_run_leaves_a_file_with_everything_flushed(ros_context, tmp_path):
     path = tmp_path / "killed.mcap"
     with burst_rig(ros_context, path, tmp_path / "recorder.log") as (process, counter):
@@ -233,6 +237,7 @@ def tiny_disk(tmp_path):
     subprocess.run(["umount", "-l", str(folder)], check=False)
 
 
+@pytest.mark.slow
 def test_a_full_disk_is_reported_and_the_recorder_runs_on(ros_context, tmp_path, tiny_disk):
     path = tiny_disk / "full.mcap"
     padding = "x" * 2000
@@ -271,6 +276,7 @@ def test_the_recorder_runs_first_and_its_death_does_not_stop_the_robot(tmp_path)
     assert bringup_main(["sim", "--topics", "legs_state"]) == 2  # --topics alone records nothing: refused
 
 
+@pytest.mark.slow
 def test_the_recorder_refuses_to_overwrite_a_recording_and_says_why(tmp_path):
     path = tmp_path / "earlier.mcap"
     path.write_bytes(b"an earlier run")
@@ -284,6 +290,7 @@ def test_the_recorder_refuses_to_overwrite_a_recording_and_says_why(tmp_path):
     assert bad.returncode == 1 and "compression 'brotli'" in (tmp_path / "bad.log").read_text()
 
 
+@pytest.mark.slow
 def test_a_recording_that_is_no_recording_is_refused_clearly(tmp_path):
     from clhero_bringup.recording_info import main as info_main
 
