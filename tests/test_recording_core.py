@@ -204,3 +204,34 @@ def test_an_existing_recording_is_never_overwritten(tmp_path):
     with pytest.raises(FileExistsError):
         RecordingWriter(path, "test")
     assert path.read_bytes() == b"earlier run"
+
+
+def test_topics_registered_while_another_thread_writes_and_flushes_are_all_in_the_file(tmp_path):
+    """A recorder registers topics on its executor's thread while its writer thread writes."""
+    import threading
+
+    path = tmp_path / "threads.mcap"
+    writer, states = writer_with_states(path, 10, sync=False)
+    topics, done = [], threading.Event()
+
+    def register() -> None:
+        for index in range(60):
+            topics.append(writer.add_topic(f"/chatter_{index}", "std_msgs/msg/String",
+                                           message_definition("std_msgs/msg/String")))
+        done.set()
+
+    thread = threading.Thread(target=register)
+    thread.start()
+    count = 0
+    while not done.is_set() or count < 2000:
+        writer.write(states, 2_000_000_000 + count, 0, leg_state(count))
+        for topic in list(topics):
+            writer.write(topic, 2_000_000_000 + count, 0, text("x"))
+        if count % 5 == 0:
+            writer.flush()
+        count += 1
+    thread.join()
+    writer.flush()
+    on_disk = read_recording(path)  # before close: no summary to find a channel in
+    assert all(on_disk.topics[topic.name].count > 0 for topic in topics), "a channel missing from the data section"
+    writer.close()

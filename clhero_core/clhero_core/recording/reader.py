@@ -115,10 +115,18 @@ class Recording:
 
 
 def read_recording(path: Path) -> Recording:
-    """Every whole record of an MCAP file; reading stops quietly at a record cut short."""
+    """Every whole record of an MCAP file; reading stops quietly at a record cut short. A
+    message whose channel is described only later (in the summary) is kept."""
     recording = Recording(Path(path))
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
+    orphans: list[Message] = []
+
+    def take(channel: Channel, record: Message) -> None:
+        info = recording.topics[channel.topic]
+        info.log_times_ns.append(record.log_time)
+        recording.messages.append(RecordedMessage(channel.topic, info.type_name, record.log_time,
+                                                  record.publish_time, record.sequence, record.data))
     with open(path, "rb") as stream:
         try:
             for record in StreamReader(stream, validate_crcs=True).records:
@@ -136,19 +144,19 @@ def read_recording(path: Path) -> Recording:
                         schema.data.decode(errors="replace") if schema else "",
                         record.metadata.get("offered_qos_profiles", ""), record.metadata.get("topic_type_hash", "")))
                 elif isinstance(record, Message):
-                    channel = channels.get(record.channel_id)
-                    if channel is None:
+                    if record.channel_id not in channels:  # its channel may come later (the summary)
+                        orphans.append(record)
                         continue
-                    info = recording.topics[channel.topic]
-                    info.log_times_ns.append(record.log_time)
-                    recording.messages.append(RecordedMessage(channel.topic, info.type_name, record.log_time,
-                                                              record.publish_time, record.sequence, record.data))
+                    take(channels[record.channel_id], record)
                 elif isinstance(record, Metadata):
                     recording.metadata[record.name] = dict(record.metadata)
                 elif isinstance(record, Footer):
                     recording.complete = True
         except (McapError, ValueError, EOFError) as error:  # a record cut short, or a torn chunk
             recording.stopped_at = f"{type(error).__name__} {error}".strip()
+    for record in orphans:  # a message written before its channel record (another writer's order)
+        if record.channel_id in channels:
+            take(channels[record.channel_id], record)
     for info in recording.topics.values():
         info.log_times_ns.sort()
     return recording

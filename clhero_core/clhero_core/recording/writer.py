@@ -13,6 +13,7 @@ from __future__ import annotations
 import errno
 import io
 import os
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -75,6 +76,10 @@ class RecordingWriter:
         self._sync = sync
         self._schemas: dict[str, int] = {}
         self._stream = open(self.path, "xb") if stream is None else stream
+        #: One caller at a time: a recorder registers topics on its executor's thread while its
+        #: writer thread writes (the mcap writer is not thread-safe: a channel registered during a
+        #: flush went missing from the data section).
+        self._lock = threading.RLock()
         self._mcap = Writer(self._stream, chunk_size=chunk_size_bytes, compression=COMPRESSIONS[compression])
         self._closed = False
         self._guard(lambda: self._mcap.start(profile=PROFILE, library=library))
@@ -179,7 +184,11 @@ class RecordingWriter:
 
     # ----------------------------------------------------------------- failures
     def _guard(self, action: Callable[[], Result]) -> Optional[Result]:
-        """Run a write; on OSError record it (once) and write nothing more."""
+        """Run a write (under the lock); on OSError record it (once) and write nothing more."""
+        with self._lock:
+            return self._guarded(action)
+
+    def _guarded(self, action: Callable[[], Result]) -> Optional[Result]:
         if self.failure:
             return None
         try:
