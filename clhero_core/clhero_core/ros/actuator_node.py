@@ -23,7 +23,7 @@ from ..actuator import ActuatorBackEnd, LegStateSample
 from ..silence_watchdog import SilenceWatchdog
 from .messages import received_command
 from .parameters import declare_parameter
-from .qos import COMMAND_QOS, STATE_QOS
+from .qos import COMMAND_QOS, MEASUREMENT_QOS
 from .spinning import actuator_clock
 from .topics import LEGS_COMMAND, LEGS_STATE
 
@@ -55,7 +55,10 @@ class ActuatorNodeShell:
         self.latest_received = 0.0
         self._message = LegState()
         self._homed: list[bool] = []
-        self._state_pub = node.create_publisher(LegState, LEGS_STATE, STATE_QOS)
+        # The writer keeps 2.5 s: a reliable writer drops what its history no longer holds, and the
+        # readers that must lose no state (the leg odometry, a recorder) may be held up a moment;
+        # the control loops' readers keep their own few newest (STATE_QOS, RELAY_INPUT_QOS).
+        self._state_pub = node.create_publisher(LegState, LEGS_STATE, MEASUREMENT_QOS)
         node.create_subscription(LegCommand, LEGS_COMMAND, self._on_command, COMMAND_QOS)
         if self.watchdog is not None:
             node.create_timer(1.0 / watchdog_rate_hz, self.check_watchdog, clock=self._clock)
