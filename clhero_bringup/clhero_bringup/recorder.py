@@ -145,7 +145,6 @@ class Recorder(Node):
         self._metadata: collections.deque = collections.deque()  # (name, values)
         self._channels: dict[str, Any] = {}
         self._subscribed: dict[str, Any] = {}
-        self._received: collections.Counter = collections.Counter()
         self._parameters_asked: set[str] = set()
         self._reported_failure = False
         self._stopping = threading.Event()
@@ -204,7 +203,6 @@ class Recorder(Node):
         is not known here: rosbag2 writes the same where its middleware gives none)."""
         received = time.time_ns()
         self._queue.append((topic, received, received, data))
-        self._received[topic] += 1
 
     # ----------------------------------------------------------------- writing
     def _write_loop(self, flush_period: float) -> None:
@@ -225,13 +223,12 @@ class Recorder(Node):
             topic, received, sent, data = queue.popleft()
             writer.write(channels[topic], received, sent, data)
 
-    def close(self) -> dict:
-        """Write what is queued, complete the file; the per-topic counts received."""
+    def close(self) -> None:
+        """Write what is queued, complete the file."""
         if not self._stopping.is_set():
             self._stopping.set()
             self._writer_thread.join(timeout=30.0)
             self.writer.close({"recorded_by": software_version()})
-        return dict(self._received)
 
     def destroy_node(self) -> None:
         """Ctrl-C, SIGTERM, the end of the bring-up: the file is completed first."""

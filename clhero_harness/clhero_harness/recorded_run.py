@@ -18,7 +18,7 @@ from clhero_core.recording.reader import Recording
 from clhero_core.ros.messages import has_six_legs, stamp_seconds
 from clhero_core.ros.recorded import decoded_on
 
-from .sim_records import LegSample, PoseSample, StateEntry, pose_from_odometry
+from .sim_records import LegSample, PoseSample, StateEntry, nearest_pose, pose_from_odometry
 
 GROUND_TRUTH_TOPIC = "/ground_truth/odom"
 LEGS_STATE_TOPIC = "/legs_state"
@@ -126,4 +126,4 @@ class RecordedRun:
 
     def pose_at(self, sim_time: float) -> PoseSample:
         """The ground-truth sample nearest to a sim time."""
-        return min(self.poses, key=lambda sample: abs(sample.time - sim_time))
+        return nearest_pose(self.poses, sim_time)

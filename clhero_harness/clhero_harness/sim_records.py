@@ -149,6 +149,11 @@ def unwrap_yaw_change(poses: Sequence[PoseSample]) -> float:
     return sum(signed_difference(after.yaw, before.yaw) for before, after in zip(poses, poses[1:]))
 
 
+def nearest_pose(poses: Sequence[PoseSample], sim_time: float) -> PoseSample:
+    """The sample nearest to a sim time (poses: not empty)."""
+    return min(poses, key=lambda sample: abs(sample.time - sim_time))
+
+
 def pose_from_odometry(message: Odometry) -> PoseSample:
     position, q = message.pose.pose.position, message.pose.pose.orientation
     roll = math.atan2(2.0 * (q.w * q.x + q.y * q.z), 1.0 - 2.0 * (q.x * q.x + q.y * q.y))

@@ -37,7 +37,7 @@ from clhero_odom.accuracy import TrajectoryError, trajectory_error
 
 from .sim_observer import SIM_NODE, CmdVelStream, RepeatingPublisher, SimObserver
 from .sim_records import (CrossingResult, LegSample, PoseSample, StateEntry, TaskFailed, TurnResult, WalkResult,
-    crossing_result, uninterrupted_cycles, unwrap_yaw_change)
+    crossing_result, nearest_pose, uninterrupted_cycles, unwrap_yaw_change)
 
 #: The harness' API: the robot, and what its verbs return (defined beside it, importable from here).
 __all__ = ["SimulatedRobot", "TaskFailed", "PoseSample", "LegSample", "StateEntry", "WalkResult", "TurnResult",
@@ -351,4 +351,4 @@ class SimulatedRobot:
         poses = list(self.observer.poses)
         if not poses:
             raise RuntimeError("no ground truth received")
-        return min(poses, key=lambda sample: abs(sample.time - sim_time))
+        return nearest_pose(poses, sim_time)

@@ -20,7 +20,7 @@ from clhero_core.recording.reader import Recording
 from clhero_core.ros.recorded import decoded_on
 
 from .recorded_run import RecordedRun
-from .sim_records import LegSample, PoseSample
+from .sim_records import LegSample, PoseSample, nearest_pose
 
 EVENTS_TOPIC = "walk_report/events"
 EVENTS_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
@@ -51,7 +51,7 @@ class WalkRun:
         """The ground-truth sample nearest to a sim time."""
         if not self.poses:
             raise LookupError("no ground truth in the run")
-        return min(self.poses, key=lambda sample: abs(sample.time - sim_time))
+        return nearest_pose(self.poses, sim_time)
 
     def poses_between(self, begin: float, end: float) -> list[PoseSample]:
         return [pose for pose in self.poses if begin <= pose.time <= end]

@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Mapping, Optional, Sequence
+from typing import Mapping, Sequence
 
 from clhero_core.leg_geometry import ContactWindow
 from clhero_core.robot_geometry import DEFAULT_LEG_SHAPE, LEG_SHAPES
@@ -130,5 +130,3 @@ class OdometryEstimator:
         for odometry in self.odometries.values():
             odometry.gyro(stamp_s, yaw_rate)
 
-    def latest(self, name: Optional[str] = None) -> Optional[OdometryEstimate]:
-        return self.odometries[name or self.method].latest

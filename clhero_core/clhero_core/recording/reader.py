@@ -11,7 +11,7 @@ from __future__ import annotations
 import statistics as stats
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Iterator, Optional
+from typing import Iterator, Optional
 
 from mcap.exceptions import McapError
 from mcap.records import Channel, Footer, Header, Message, Metadata, Schema
@@ -194,7 +194,3 @@ def repair(source: Path, target: Optional[Path] = None, library: str = "clhero r
             raise OSError(writer.failure)
     return recording
 
-
-def topics_named(recording: Recording, names: Iterable[str]) -> list[str]:
-    """The names that are not in the recording (for a clear refusal)."""
-    return [name for name in names if name not in recording.topics]
