@@ -31,6 +31,8 @@ ROBOT_TIMEOUT_S = {"terminal": 1.0, "pad": 0.5, "cmd_vel": 0.5}
 STOPPED_M = 0.03
 WALKING_M = 0.15
 TIMEOUT_S = 90.0
+#: Leg states (200 Hz) that one reader may have received before the other: 0.1 s of latency apart.
+LATENCY_SLACK_MESSAGES = 20
 FORWARD_PAD = ["--axis", "5=1.0", "--button", "6"]  # d-pad up with the enable button (pad_rumblepad2.yaml)
 
 
@@ -131,17 +133,22 @@ def test_a_recorder_on_the_operator_host_records_the_robot(hosts, robot, tmp_pat
     from clhero_core.ros.recorded import decoded_on
 
     path = tmp_path / "operator_side.mcap"
+    topics = ["/legs_state", "/ground_truth/odom", "/gait_manager_status", "/legs_odom"]
     command = [str(executable_path("clhero_bringup", "record")), "--ros-args", "-p", f"output:={path}",
-               "-p", "topics:=[legs_state, ground_truth/odom, gait_manager_status, legs_odom]"]
+               "-p", f"topics:=[{', '.join(topic.lstrip('/') for topic in topics)}]"]
     recorder = subprocess.Popen(TwoHosts.command(hosts.operator, command, operator_environment(hosts, robot)),
                                 stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, start_new_session=True)
     try:
         deadline = time.monotonic() + TIMEOUT_S
-        while not (path.exists() and path.stat().st_size > 20_000):  # subscribed: the first flushes hold data
+        # Each topic is subscribed to once the recorder sees its publisher, one after another:
+        # recording = each has messages in the file so far (a file being written reads up to its last flush).
+        while not (path.exists() and all(topic in read_recording(path).topics for topic in topics)):
             assert recorder.poll() is None and time.monotonic() < deadline, "the recorder did not record"
             time.sleep(0.5)
+        before = robot.ask("legs_received")
         assert robot.ask("walk")["ok"]
-        robot.wait_walked(WALKING_M)
+        robot.wait_walked(3 * WALKING_M)  # a few seconds: the readers' latencies are a small part
+        after = robot.ask("legs_received")
     finally:
         os.killpg(recorder.pid, signal.SIGINT)
         recorder.wait(timeout=30)
@@ -151,6 +158,11 @@ def test_a_recorder_on_the_operator_host_records_the_robot(hosts, robot, tmp_pat
     assert "clhero.parameters/sim_control_interface" in recording.metadata  # asked across the link
     assert recording.topics["/gait_manager_status"].count >= 1 and recording.topics["/legs_odom"].count > 20
     truth = [stamp_seconds(message.header.stamp) for _, message in decoded_on(recording, "/ground_truth/odom")]
-    steps = [after - before for before, after in zip(truth, truth[1:])]
+    steps = [later - earlier for earlier, later in zip(truth, truth[1:])]
     assert len(truth) > 40 and max(steps) == pytest.approx(0.02, abs=1e-6)  # none lost on the link
-    assert recording.topics["/legs_state"].count > 4 * len(truth)  # 200 Hz against the truth's 50
+    # The leg states the robot side received while it walked, all recorded on the operator's side
+    # (both stamped on the machine's one wall clock; the two readers' latencies differ by a few).
+    received = after["count"] - before["count"]
+    recorded = sum(before["wall_ns"] <= log_time <= after["wall_ns"]
+                   for log_time in recording.topics["/legs_state"].log_times_ns)
+    assert received > 500 and recorded >= received - LATENCY_SLACK_MESSAGES, (recorded, received)

@@ -8,7 +8,9 @@ read in the robot's namespace, where they are true whatever the link does. One J
 request on stdin: `pose`, `status`, `stand` (stop what is active, stand up), `walk` (the tripod
 ordered from the robot itself), `await_motion` (answers when a leg turns faster than
 MOVING_RAD_PER_S, with the monotonic time it was seen: the clock is the machine's, shared by
-both namespaces), `quit`; the first line out says it is ready.
+both namespaces), `legs_received` (how many leg states the robot side has received, with the
+wall time: what a recorder elsewhere should have of the same span), `quit`; the first line out
+says it is ready.
 """
 
 from __future__ import annotations
@@ -79,6 +81,8 @@ def main() -> None:
                         time.sleep(MOTION_POLL_S)
                     seen = time.monotonic()
                     reply({"moving": seen, "timed_out": seen >= deadline})
+                elif request == "legs_received":
+                    reply({"count": len(robot.observer.legs), "wall_ns": time.time_ns()})
                 elif request == "quit":
                     break
                 else:
