@@ -1,10 +1,11 @@
 """Which gait cycles SimulatedRobot.whole_cycles measures: whole ones, walked without a break, the
-first from standing left out (sim_records.uninterrupted_cycles; no ROS)."""
+first from standing left out (sim_records.uninterrupted_cycles), and which pattern_state messages
+are entries at all (sim_records.StateChanges); no ROS."""
 
 from __future__ import annotations
 
 from clhero_gait_controller.patterns.tripod import PHASE_STATES, TripodState
-from clhero_harness.sim_records import StateEntry, uninterrupted_cycles
+from clhero_harness.sim_records import StateChanges, StateEntry, uninterrupted_cycles
 
 FIRST, SECOND = TripodState.FIRST_PHASE, TripodState.SECOND_PHASE
 
@@ -49,3 +50,11 @@ def test_a_restart_of_the_same_pattern_starts_the_count_again():
 def test_the_order_of_arrival_does_not_matter():
     entries = walking("turn", 0.0, 2) + [StateEntry(3.0, "stand_up", 1)] + walking("turn", 5.0, 3)
     assert window(list(reversed(entries))) == (6.5, 7.5)
+
+
+def test_a_repeated_state_is_a_heartbeat_and_each_pattern_changes_on_its_own():
+    changes = StateChanges()
+    stream = [("turn", FIRST), ("turn", FIRST), ("walk", FIRST), ("turn", SECOND), ("walk", FIRST),
+              ("turn", SECOND), ("turn", FIRST), ("walk", SECOND)]
+    entries = [(pattern, state) for pattern, state in stream if changes.is_entry(pattern, state)]
+    assert entries == [("turn", FIRST), ("walk", FIRST), ("turn", SECOND), ("turn", FIRST), ("walk", SECOND)]

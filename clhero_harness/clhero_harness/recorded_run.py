@@ -18,7 +18,7 @@ from clhero_core.recording.reader import Recording
 from clhero_core.ros.messages import has_six_legs, stamp_seconds
 from clhero_core.ros.recorded import decoded_on
 
-from .sim_records import LegSample, PoseSample, StateEntry, nearest_pose, pose_from_odometry
+from .sim_records import LegSample, PoseSample, StateChanges, StateEntry, nearest_pose, pose_from_odometry
 
 GROUND_TRUTH_TOPIC = "/ground_truth/odom"
 LEGS_STATE_TOPIC = "/legs_state"
@@ -95,11 +95,10 @@ class RecordedRun:
 
     def state_entries(self) -> list[StateEntry]:
         """Each pattern's FSM state changes, as SimObserver records them (a repeated state is a heartbeat)."""
-        entries, last = [], {}
+        entries, changes = [], StateChanges()
         for record, message in decoded_on(self.recording, PATTERN_STATE_TOPIC):
-            if last.get(message.pattern_name) == message.active_state:
+            if not changes.is_entry(message.pattern_name, message.active_state):
                 continue
-            last[message.pattern_name] = message.active_state
             time = self._stamp_time(record, message)
             entries.append(StateEntry(0.0 if time is None else time, message.pattern_name, message.active_state))
         return entries

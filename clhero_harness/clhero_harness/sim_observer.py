@@ -27,7 +27,7 @@ from clhero_msgs.msg import LegCommand, LegState, PatternState, SimulationStatus
 from clhero_msgs.srv import ResetOdometry, SetRobotPose, StepSimulation
 from clhero_sim_control.sim_control_interface import GROUND_TRUTH_TOPIC
 
-from .sim_records import CommandSample, LegSample, PoseSample, StateEntry, pose_from_odometry
+from .sim_records import CommandSample, LegSample, PoseSample, StateChanges, StateEntry, pose_from_odometry
 
 SIM_NODE = "sim_control_interface"
 ODOMETRY_NODE = "legs_odometry"
@@ -108,7 +108,7 @@ class SimObserver:
         #: [s]. The status shows the latest one only: a count seen in no status is missing here.
         self.applied_commands: dict[int, tuple[float, float]] = {}
         self.status: Optional[SimulationStatus] = None
-        self._last_state: dict[str, int] = {}
+        self._state_changes = StateChanges()
         #: Called when a simulation service does not answer; returns a description for the error.
         self.on_unanswered: Callable[[], str] = lambda: ""
         node = self.node
@@ -186,9 +186,8 @@ class SimObserver:
     def _on_pattern_state(self, message: PatternState) -> None:
         key = message.pattern_name
         with self._lock:
-            if self._last_state.get(key) == message.active_state:
-                return  # a heartbeat
-            self._last_state[key] = message.active_state
+            if not self._state_changes.is_entry(key, message.active_state):
+                return
             when = self.sim_time_of(message.header.stamp)
             self.state_entries.append(StateEntry(0.0 if when is None else when, key, message.active_state))
 

@@ -63,6 +63,21 @@ class StateEntry:
     state: int
 
 
+class StateChanges:
+    """A pattern's state entries out of its pattern_state stream: the pattern republishes its
+    state as a heartbeat, and only a change is an entry (live and from a recording alike)."""
+
+    def __init__(self) -> None:
+        self._last_state: dict[str, int] = {}
+
+    def is_entry(self, pattern: str, state: int) -> bool:
+        """True when state is new for the pattern (and remembered as its state); False for a heartbeat."""
+        if self._last_state.get(pattern) == state:
+            return False
+        self._last_state[pattern] = state
+        return True
+
+
 def uninterrupted_cycles(entries: Sequence[StateEntry], pattern: str, first_phase: int, phases: Sequence[int],
                          cycles: int) -> tuple[StateEntry, StateEntry] | None:
     """The first and last entries into `first_phase` of the first `cycles` whole cycles that the
