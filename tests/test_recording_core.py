@@ -222,8 +222,9 @@ def test_topics_registered_while_another_thread_writes_and_flushes_are_all_in_th
 
     thread = threading.Thread(target=register)
     thread.start()
-    count = 0
-    while not done.is_set() or count < 2000:
+    count, registered = 0, False
+    while not (registered and count >= 2000):
+        registered = done.is_set()  # before the list is read: this round writes on every topic
         writer.write(states, 2_000_000_000 + count, 0, leg_state(count))
         for topic in list(topics):
             writer.write(topic, 2_000_000_000 + count, 0, text("x"))

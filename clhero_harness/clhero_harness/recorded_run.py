@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import bisect
 from dataclasses import dataclass, replace
-from typing import Optional
+from typing import Optional, Sequence
 
 from clhero_core.recording.reader import Recording
 from clhero_core.ros.messages import has_six_legs, stamp_seconds
@@ -43,6 +43,19 @@ class RecordedTwist:
     time: float  # sim time when the recorder received it [s]
     linear: float
     angular: float
+
+
+def unheard_streams(recording: Recording, streams: Sequence[str], patterns: Sequence[str]) -> list[str]:
+    """The streams (topic names) with no message in the recording, and, where pattern_state is
+    among them, each pattern with no pattern_state of its own in it (a publisher each): what a
+    stack that starts recording waits for before it is ready, since a subscription in the graph
+    is not yet a matched one (what a publisher sends before it and the recorder have found each
+    other is not recorded)."""
+    unheard = [topic for topic in streams if topic not in recording.topics or recording.topics[topic].count == 0]
+    if PATTERN_STATE_TOPIC in streams and PATTERN_STATE_TOPIC not in unheard:
+        heard = {message.pattern_name for _, message in decoded_on(recording, PATTERN_STATE_TOPIC)}
+        unheard += [f"{PATTERN_STATE_TOPIC} of {pattern}" for pattern in patterns if pattern not in heard]
+    return unheard
 
 
 class RecordedRun:
@@ -106,11 +119,15 @@ class RecordedRun:
     def orders(self) -> list[RecordedOrder]:
         """The orders on sim time, from their stamps (the gait pattern interface's clock): a late
         joiner gets the latest orders on subscribing (ORDER_HISTORY_QOS), so the reception says
-        nothing of when they were sent."""
+        nothing of when they were sent. An order on the wall clock sent before the first ground
+        truth the recording holds is put at that first pose (in effect when the recording began)."""
         orders = []
+        first_pose_time = self.poses[0].time if self.poses else None
         for record, message in decoded_on(self.recording, PATTERN_COMMAND_TOPIC):
             stamp = stamp_seconds(message.header.stamp)
             time = self.sim_time_at(int(stamp * 1e9)) if stamp > WALL_CLOCK_AFTER_S else stamp
+            if time is None:
+                time = first_pose_time
             if time is not None:
                 orders.append(RecordedOrder(time, message.pattern_name, message.order, message.args))
         return sorted(orders, key=lambda order: order.time)

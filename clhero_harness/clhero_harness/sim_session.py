@@ -28,13 +28,16 @@ import rclpy
 from clhero_bringup.profiles import Bringup, load_profile
 from clhero_bringup.recorder import DEFAULT_TOPICS, RECORDER_NODE
 from clhero_core.angles import all_near
+from clhero_core.recording.reader import read_recording
 from clhero_core.ros.spinning import SpinThread
-from clhero_core.ros.topics import LEGS_STATE_COM
+from clhero_core.ros.topics import LEGS_STATE, LEGS_STATE_COM, PATTERN_STATE
 from clhero_gait_controller.commander import GaitCommander
 from clhero_gait_controller.patterns.tripod import PHASE_STATES, TripodState
 from clhero_msgs.srv import ResetOdometry
 from clhero_odom.accuracy import TrajectoryError, trajectory_error
+from clhero_sim_control.sim_control_interface import GROUND_TRUTH_TOPIC
 
+from .recorded_run import unheard_streams
 from .sim_observer import SIM_NODE, CmdVelStream, RepeatingPublisher, SimObserver
 from .sim_records import (CrossingResult, LegSample, PoseSample, StateEntry, TaskFailed, TurnResult, WalkResult,
     crossing_result, nearest_pose, uninterrupted_cycles, unwrap_yaw_change)
@@ -47,6 +50,10 @@ __all__ = ["SimulatedRobot", "TaskFailed", "PoseSample", "LegSample", "StateEntr
 STARTUP_TIMEOUT_S = 60.0
 #: How often start() looks whether a process of the stack has died meanwhile [s].
 STARTUP_POLL_S = 0.5
+#: The streams a recording must already hold before the stack is ready (what the analyses measure;
+#: volatile, so what the recorder did not hear yet is never in the file), pattern_state from each
+#: pattern (a publisher each).
+RECORDER_READY_STREAMS = (LEGS_STATE, GROUND_TRUTH_TOPIC, PATTERN_STATE)
 #: After an odometry reset, comparisons start this much later [s of sim time] (the reset is in).
 ODOMETRY_RESET_SETTLE_S = 0.1
 #: Default wall-time limit of one task verb [s] (each takes seconds of sim time).
@@ -133,6 +140,9 @@ class SimulatedRobot:
             if self.recording is not None and not self.wait_until(self._recorder_subscribed, timeout):
                 raise RuntimeError(f"the recorder did not subscribe to {', '.join(self._recorder_missing())} within "
                                    f"{timeout:g} s")
+            if self.recording is not None and not self.wait_until(lambda: not self._recorder_unheard(), timeout,
+                                                                  period=STARTUP_POLL_S):
+                raise RuntimeError(f"the recording holds no {', '.join(self._recorder_unheard())} within {timeout:g} s")
         except BaseException:
             self.close()
             raise
@@ -148,6 +158,16 @@ class SimulatedRobot:
 
     def _recorder_subscribed(self) -> bool:
         return not self._recorder_missing()
+
+    def _recorder_unheard(self) -> list[str]:
+        """What of RECORDER_READY_STREAMS the recording does not hold yet (recorded_run.unheard_streams;
+        the file is flushed once a second)."""
+        node = self.observer.node
+        recorded = {node.resolve_topic_name(name) for name in (self.recorded_topics or DEFAULT_TOPICS)}
+        streams = [topic for topic in map(node.resolve_topic_name, RECORDER_READY_STREAMS) if topic in recorded]
+        if not self.recording.exists():
+            return streams
+        return unheard_streams(read_recording(self.recording), streams, self.patterns)
 
     def close(self) -> None:
         """Stop the processes and this process' nodes (and rclpy, if start() initialised it)."""
