@@ -131,6 +131,7 @@ def test_a_recorder_on_the_operator_host_records_the_robot(hosts, robot, tmp_pat
     from clhero_core.recording.reader import read_recording
     from clhero_core.ros.messages import stamp_seconds
     from clhero_core.ros.recorded import decoded_on
+    from clhero_harness.recorded_run import unheard_streams
 
     path = tmp_path / "operator_side.mcap"
     topics = ["/legs_state", "/ground_truth/odom", "/gait_manager_status", "/legs_odom"]
@@ -140,9 +141,9 @@ def test_a_recorder_on_the_operator_host_records_the_robot(hosts, robot, tmp_pat
                                 stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, start_new_session=True)
     try:
         deadline = time.monotonic() + TIMEOUT_S
-        # Each topic is subscribed to once the recorder sees its publisher, one after another:
-        # recording = each has messages in the file so far (a file being written reads up to its last flush).
-        while not (path.exists() and all(topic in read_recording(path).topics for topic in topics)):
+        # Each topic is subscribed to once the recorder sees its publisher, one after another, and
+        # heard once they have matched: each has messages in the file (read up to its last flush).
+        while not (path.exists() and not unheard_streams(read_recording(path), topics, [])):
             assert recorder.poll() is None and time.monotonic() < deadline, "the recorder did not record"
             time.sleep(0.5)
         before = robot.ask("legs_received")
