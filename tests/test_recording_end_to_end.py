@@ -207,6 +207,37 @@ def test_the_recorder_keeps_every_message_of_a_200_hz_publisher(ros_context, tmp
     assert recording.complete and recording.topics["/burst"].rate_hz == pytest.approx(200.0, rel=0.2)
 
 
+def recorder_statuses(reports: list[DiagnosticArray]) -> list:
+    return [status for array in list(reports) for status in array.status if status.name == "clhero/recorder"]
+
+
+@pytest.mark.slow
+def test_the_recorders_status_tells_a_topic_subscribed_but_not_heard_yet(ros_context, tmp_path):
+    """Subscribed is not yet recording: the status says so until the topic's first message."""
+    reports: list[DiagnosticArray] = []
+    with burst_rig(ros_context, tmp_path / "status.mcap", tmp_path / "recorder.log",
+                   "-p", "diagnostics_period_s:=0.2") as (process, counter):
+        counter.node.create_subscription(DiagnosticArray, "/diagnostics", reports.append, 10)
+        spinner = SpinThread([counter.node])
+        try:
+            def latest(condition) -> object:
+                deadline = time.monotonic() + 10.0
+                while not (recorder_statuses(reports) and condition(recorder_statuses(reports)[-1])):
+                    assert time.monotonic() < deadline, [status.message for status in recorder_statuses(reports)]
+                    time.sleep(0.05)
+                return recorder_statuses(reports)[-1]
+
+            silent = latest(lambda status: True)
+            assert silent.message == "recording 1 topics, 1 not heard yet", silent.message
+            assert {value.key: value.value for value in silent.values}["not_heard"] == "/burst"
+            counter.publish(10)
+            heard = latest(lambda status: "not heard" not in status.message)
+            assert heard.message == "recording 1 topics" and heard.level == heard.OK
+            assert {value.key: value.value for value in heard.values}["not_heard"] == ""
+        finally:
+            spinner.stop()
+
+
 @pytest.mark.slow
 def test_a_recorder_killed_mid_run_leaves_a_file_with_everything_flushed(ros_context, tmp_path):
     path = tmp_path / "killed.mcap"

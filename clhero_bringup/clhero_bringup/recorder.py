@@ -145,6 +145,8 @@ class Recorder(Node):
         self._metadata: collections.deque = collections.deque()  # (name, values)
         self._channels: dict[str, Any] = {}
         self._subscribed: dict[str, Any] = {}
+        #: Topics with a message received: subscribed is not yet matched with the publishers.
+        self._heard: set[str] = set()
         self._parameters_asked: set[str] = set()
         self._reported_failure = False
         self._stopping = threading.Event()
@@ -203,6 +205,7 @@ class Recorder(Node):
         is not known here: rosbag2 writes the same where its middleware gives none)."""
         received = time.time_ns()
         self._queue.append((topic, received, received, data))
+        self._heard.add(topic)
 
     # ----------------------------------------------------------------- writing
     def _write_loop(self, flush_period: float) -> None:
@@ -272,6 +275,8 @@ class Recorder(Node):
         writer = self.writer
         statistics = writer.statistics
         waiting = [topic for topic in self.topics if topic not in self._subscribed]
+        unheard = [topic for topic, subscription in self._subscribed.items()
+                   if subscription is not None and topic not in self._heard]
         if writer.failure:
             level, message = DiagnosticStatus.ERROR, f"recording stopped: {writer.failure}"
             if not self._reported_failure:
@@ -280,10 +285,11 @@ class Recorder(Node):
                                                   "messages not recorded so far")
         else:
             level = DiagnosticStatus.OK
-            message = f"recording {len(self._channels)} topics" + (f", waiting for {len(waiting)}" if waiting else "")
+            message = (f"recording {len(self._channels)} topics" + (f", waiting for {len(waiting)}" if waiting else "")
+                       + (f", {len(unheard)} not heard yet" if unheard else ""))
         values = {"file": str(self.path), "messages": statistics.messages, "bytes": statistics.bytes,
                   "flushes": statistics.flushes, "not_recorded": statistics.dropped_after_failure,
-                  "waiting_for": ",".join(waiting), "queued": len(self._queue)}
+                  "waiting_for": ",".join(waiting), "not_heard": ",".join(unheard), "queued": len(self._queue)}
         array = DiagnosticArray(status=[DiagnosticStatus(
             level=level, name="clhero/recorder", hardware_id=socket.gethostname(), message=message,
             values=[KeyValue(key=key, value=str(value)) for key, value in values.items()])])
