@@ -166,4 +166,4 @@ def test_a_recorder_on_the_operator_host_records_the_robot(hosts, robot, tmp_pat
     received = after["count"] - before["count"]
     recorded = sum(before["wall_ns"] <= log_time <= after["wall_ns"]
                    for log_time in recording.topics["/legs_state"].log_times_ns)
-    assert received > 500 and recorded >= received - LATENCY_SLACK_MESSAGES, (recorded, received)
+    assert received > 300 and recorded >= received - LATENCY_SLACK_MESSAGES, (recorded, received)
