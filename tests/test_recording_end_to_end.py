@@ -212,8 +212,9 @@ def recorder_statuses(reports: list[DiagnosticArray]) -> list:
 
 
 @pytest.mark.slow
-def test_the_recorders_status_tells_a_topic_subscribed_but_not_heard_yet(ros_context, tmp_path):
-    """Subscribed is not yet recording: the status says so until the topic's first message."""
+def test_the_recorders_status_names_a_topic_with_a_publisher_it_cannot_hear(ros_context, tmp_path):
+    """Subscribed is not yet recording: a best-effort publisher beside the reliable one the
+    recorder subscribed for is never matched, and the status says so until it is gone."""
     reports: list[DiagnosticArray] = []
     with burst_rig(ros_context, tmp_path / "status.mcap", tmp_path / "recorder.log",
                    "-p", "diagnostics_period_s:=0.2") as (process, counter):
@@ -227,13 +228,16 @@ def test_the_recorders_status_tells_a_topic_subscribed_but_not_heard_yet(ros_con
                     time.sleep(0.05)
                 return recorder_statuses(reports)[-1]
 
-            silent = latest(lambda status: True)
-            assert silent.message == "recording 1 topics, 1 not heard yet", silent.message
-            assert {value.key: value.value for value in silent.values}["not_heard"] == "/burst"
-            counter.publish(10)
-            heard = latest(lambda status: "not heard" not in status.message)
-            assert heard.message == "recording 1 topics" and heard.level == heard.OK
-            assert {value.key: value.value for value in heard.values}["not_heard"] == ""
+            matched = latest(lambda status: True)
+            assert matched.message == "recording 1 topics" and matched.level == matched.OK, matched.message
+            unheard_publisher = counter.node.create_publisher(String, "/burst", QoSProfile(
+                depth=10, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST))
+            unmatched = latest(lambda status: "not matched" in status.message)
+            assert unmatched.message == "recording 1 topics, 1 not matched with every publisher"
+            assert {value.key: value.value for value in unmatched.values}["not_matched"] == "/burst"
+            counter.node.destroy_publisher(unheard_publisher)
+            again = latest(lambda status: "not matched" not in status.message)
+            assert {value.key: value.value for value in again.values}["not_matched"] == ""
         finally:
             spinner.stop()
 

@@ -143,10 +143,11 @@ class Recorder(Node):
             "ros_domain_id": os.environ.get("ROS_DOMAIN_ID", "0")})
         self._queue: collections.deque = collections.deque()  # (topic, received, sent, data)
         self._metadata: collections.deque = collections.deque()  # (name, values)
+        #: Topics subscribed, for the writer thread to register (topic, type name, offered QoS):
+        #: the executor never waits on the file (a flush's fsync holds the writer).
+        self._registrations: collections.deque = collections.deque()
         self._channels: dict[str, Any] = {}
         self._subscribed: dict[str, Any] = {}
-        #: Topics with a message received: subscribed is not yet matched with the publishers.
-        self._heard: set[str] = set()
         self._parameters_asked: set[str] = set()
         self._reported_failure = False
         self._stopping = threading.Event()
@@ -182,18 +183,12 @@ class Recorder(Node):
                               _DURABILITY.get(info.qos_profile.durability, "volatile"), "keep_last",
                               int(info.qos_profile.depth)) for info in publishers]
         try:
-            definition = message_definition(type_name)
-        except (DefinitionNotFound, OSError, ValueError) as error:
-            definition = ""
-            self.get_logger().warning(f"{topic}: {error}; recorded without its definition")
-        try:
             message_type = message_class(type_name)
         except (ImportError, AttributeError, ValueError) as error:
             self.get_logger().error(f"{topic}: cannot subscribe to {type_name} ({error}); not recorded")
             self._subscribed[topic] = None
             return
-        channel = self.writer.add_topic(topic, type_name, definition, offered, type_hash(type_name))
-        self._channels[topic] = channel
+        self._registrations.append((topic, type_name, offered))  # before any of its messages is queued
         self._subscribed[topic] = self.create_subscription(
             message_type, topic, functools.partial(self._on_message, topic), subscription_qos(offered, self._depth),
             raw=True)
@@ -205,7 +200,6 @@ class Recorder(Node):
         is not known here: rosbag2 writes the same where its middleware gives none)."""
         received = time.time_ns()
         self._queue.append((topic, received, received, data))
-        self._heard.add(topic)
 
     # ----------------------------------------------------------------- writing
     def _write_loop(self, flush_period: float) -> None:
@@ -220,11 +214,26 @@ class Recorder(Node):
 
     def _drain(self) -> None:
         queue, channels, writer = self._queue, self._channels, self.writer
+        self._register_topics()
         while self._metadata:
             writer.add_metadata(*self._metadata.popleft())
         while queue:
             topic, received, sent, data = queue.popleft()
+            if topic not in channels:  # subscribed during this drain: its registration came first
+                self._register_topics()
             writer.write(channels[topic], received, sent, data)
+
+    def _register_topics(self) -> None:
+        """A channel for each topic subscribed since: its definition and type hash (read from the
+        installed interface packages), on the writer thread."""
+        while self._registrations:
+            topic, type_name, offered = self._registrations.popleft()
+            try:
+                definition = message_definition(type_name)
+            except (DefinitionNotFound, OSError, ValueError) as error:
+                definition = ""
+                self.get_logger().warning(f"{topic}: {error}; recorded without its definition")
+            self._channels[topic] = self.writer.add_topic(topic, type_name, definition, offered, type_hash(type_name))
 
     def close(self) -> None:
         """Write what is queued, complete the file."""
@@ -275,8 +284,11 @@ class Recorder(Node):
         writer = self.writer
         statistics = writer.statistics
         waiting = [topic for topic in self.topics if topic not in self._subscribed]
-        unheard = [topic for topic, subscription in self._subscribed.items()
-                   if subscription is not None and topic not in self._heard]
+        recording = {topic: subscription for topic, subscription in self._subscribed.items() if subscription is not None}
+        # Subscribed is not yet recording: a publisher found later, or one whose QoS the
+        # subscription cannot match (best effort beside a reliable subscription), is not heard.
+        unmatched = [topic for topic, subscription in recording.items()
+                     if subscription.get_publisher_count() < self.count_publishers(topic)]
         if writer.failure:
             level, message = DiagnosticStatus.ERROR, f"recording stopped: {writer.failure}"
             if not self._reported_failure:
@@ -285,11 +297,11 @@ class Recorder(Node):
                                                   "messages not recorded so far")
         else:
             level = DiagnosticStatus.OK
-            message = (f"recording {len(self._channels)} topics" + (f", waiting for {len(waiting)}" if waiting else "")
-                       + (f", {len(unheard)} not heard yet" if unheard else ""))
+            message = (f"recording {len(recording)} topics" + (f", waiting for {len(waiting)}" if waiting else "")
+                       + (f", {len(unmatched)} not matched with every publisher" if unmatched else ""))
         values = {"file": str(self.path), "messages": statistics.messages, "bytes": statistics.bytes,
                   "flushes": statistics.flushes, "not_recorded": statistics.dropped_after_failure,
-                  "waiting_for": ",".join(waiting), "not_heard": ",".join(unheard), "queued": len(self._queue)}
+                  "waiting_for": ",".join(waiting), "not_matched": ",".join(unmatched), "queued": len(self._queue)}
         array = DiagnosticArray(status=[DiagnosticStatus(
             level=level, name="clhero/recorder", hardware_id=socket.gethostname(), message=message,
             values=[KeyValue(key=key, value=str(value)) for key, value in values.items()])])
