@@ -148,12 +148,15 @@ class SimulatedRobot:
             raise
         self.ready_after_s = time.monotonic() - self.bringup.started_monotonic
 
+    def _recorded_topic_names(self) -> list[str]:
+        """The recorder's topics, resolved as it resolves them (its default set when none were chosen)."""
+        return [self.observer.node.resolve_topic_name(name) for name in (self.recorded_topics or DEFAULT_TOPICS)]
+
     def _recorder_missing(self) -> list[str]:
         """Recorded topics with a publisher that the recorder has not subscribed to yet (an order
         sent before it has would be missing from the recording)."""
         node = self.observer.node
-        topics = [node.resolve_topic_name(name) for name in (self.recorded_topics or DEFAULT_TOPICS)]
-        return [topic for topic in topics if node.count_publishers(topic) > 0 and not any(
+        return [topic for topic in self._recorded_topic_names() if node.count_publishers(topic) > 0 and not any(
             info.node_name == RECORDER_NODE for info in node.get_subscriptions_info_by_topic(topic))]
 
     def _recorder_subscribed(self) -> bool:
@@ -162,9 +165,9 @@ class SimulatedRobot:
     def _recorder_unheard(self) -> list[str]:
         """What of RECORDER_READY_STREAMS the recording does not hold yet (recorded_run.unheard_streams;
         the file is flushed once a second)."""
-        node = self.observer.node
-        recorded = {node.resolve_topic_name(name) for name in (self.recorded_topics or DEFAULT_TOPICS)}
-        streams = [topic for topic in map(node.resolve_topic_name, RECORDER_READY_STREAMS) if topic in recorded]
+        recorded = self._recorded_topic_names()
+        streams = [topic for topic in map(self.observer.node.resolve_topic_name, RECORDER_READY_STREAMS)
+                   if topic in recorded]
         if not self.recording.exists():
             return streams
         return unheard_streams(read_recording(self.recording), streams, self.patterns)
