@@ -5,15 +5,18 @@ interface, the command interface, five patterns in one process) in separate proc
 
 1. time from starting the bring-up to the robot walking (real time; alternating_tripod started
    as soon as the patterns have registered; "walking" = the gait's first phase, state 3);
-2. with the tripod gait running as fast as the machine allows (real_time_factor 0): the
-   simulation's real-time factor, the legs_state_com rate a pattern sees (sim and wall), and the
-   CPU of every process;
+2. with the tripod gait running as fast as the machine allows (real_time_factor 0, in lockstep:
+   docs/simulation.md): the simulation's real-time factor, the legs_state_com rate a pattern sees
+   (sim and wall), and the CPU of every process; beside it, in the same run, the physical limit:
+   raw `mj_step` of the same model and world with the same drive law (RobotSimulation, no ROS),
+   the ratio of the two, and where a tick's wall time goes (physics, the wait for the answer);
 3. at real time, with a benchmark pattern (this process) commanding the lying robot's legs:
    the latency from send_commands to the command reaching the simulation node and to it acting
    in the MuJoCo drives (the simulation reports both, on CLOCK_MONOTONIC, for each command
    that changes a drive).
 
-Targets: at least 10x real time with the whole stack; walking within 10 s of the bring-up.
+Targets: at least 10x real time with the whole stack in lockstep and at least 0.4 of raw physics;
+walking within 10 s of the bring-up.
 Writes output/sim_benchmark.json.  ./scripts/bench.sh sim
 """
 
@@ -40,8 +43,10 @@ from clhero_core.ros.spinning import SpinThread
 from clhero_core.ros.topics import LEGS_STATE_COM
 from clhero_gait_controller.clhero_robot import ClheroRobot
 from clhero_gait_controller.patterns.tripod import PHASE_STATES, TRIPOD_ARGS, TripodState
+from clhero_core.leg_commands import LegCommandSet
 from clhero_harness.sim_session import PoseSample, SimulatedRobot
 from clhero_msgs.msg import LegState
+from clhero_sim_control.simulation import RobotSimulation
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from gait_controller_chain import percentile, prepare_run  # noqa: E402
@@ -63,6 +68,28 @@ REFERENCE_TOLERANCE = 0.05
 DEFAULT_GROUND_ANGLE_RAD = next(spec.default for spec in TRIPOD_ARGS if spec.name == "ground_angle")
 #: The first commands after the benchmark pattern starts, reported apart (first-request costs).
 WARM_UP_COMMANDS = 10
+#: Sim time of the raw-physics measurement [s], and the leg speed it turns the legs at [rad/s].
+RAW_PHYSICS_SIM_S = 20.0
+RAW_PHYSICS_LEG_VELOCITY = 1.0
+#: The targets the throughput is printed against.
+TARGET_REAL_TIME_FACTOR = 10.0
+TARGET_RAW_RATIO = 0.4
+
+
+def raw_physics(control_period: float, sim_seconds: float = RAW_PHYSICS_SIM_S) -> dict:
+    """The physical limit: the same model, world and drive law (RobotSimulation) stepped alone, the
+    legs turning (contacts, the drives' law every control period), as fast as this process can."""
+    simulation = RobotSimulation(initial_pose="standing", control_period=control_period)
+    command = LegCommandSet.halt(default_profile=True)
+    command.vel = [RAW_PHYSICS_LEG_VELOCITY] * len(command.vel)
+    periods = int(round(sim_seconds / (simulation.control_steps * simulation.timestep)))
+    started = time.perf_counter()
+    for _ in range(periods):
+        simulation.take_command(command)  # a re-send each period, as the stack's keep-alive
+        simulation.step(simulation.control_steps)
+    wall = time.perf_counter() - started
+    return {"real_time_factor": simulation.time / wall, "sim_seconds": simulation.time, "wall_seconds": wall,
+            "physics_ms_per_control_period": 1000.0 * wall / periods}
 
 
 def time_to_walking(log_dir: pathlib.Path) -> dict:
@@ -108,9 +135,11 @@ def throughput(log_dir: pathlib.Path, seconds: float, control_period: float, ext
         relay_rate = command_interface.parameters.get("state_relay_rate_hz", DEFAULT_RELAY_RATE_HZ)
         robot.orders.start("alternating_tripod")
         robot.wait_for_state_entries("alternating_tripod", TripodState.FIRST_PHASE, 1, timeout=60.0)
+        robot.let_go()  # the stack on its own over a wall-time window (in step within itself)
         processes = robot.bringup.processes
         first_pose = robot.observer.sample_pose()
         waited_before = robot.observer.status.relay_wait_wall_s
+        lockstep_before = (robot.observer.status.lockstep_wait_wall_s, robot.observer.status.lockstep_ticks)
         cpu_before = {name: process.cpu_seconds() for name, process in processes.items()}
         own_before = time.process_time()
         sim_before, wall_before = robot.sim_time(), time.monotonic()
@@ -120,6 +149,8 @@ def throughput(log_dir: pathlib.Path, seconds: float, control_period: float, ext
         cpu = {name: 100.0 * (process.cpu_seconds() - cpu_before[name]) / wall for name, process in processes.items()}
         cpu["benchmark observer (this process)"] = 100.0 * (time.process_time() - own_before) / wall
         waited = robot.observer.status.relay_wait_wall_s - waited_before
+        status = robot.observer.status
+        lockstep_wait, ticks = (status.lockstep_wait_wall_s - lockstep_before[0], status.lockstep_ticks - lockstep_before[1])
         last_pose = robot.observer.sample_pose()
         cycles = len(robot.entries("alternating_tripod", TripodState.FIRST_PHASE))
         half_step = distance_per_half_step(robot, first_pose, last_pose)
@@ -136,7 +167,9 @@ def throughput(log_dir: pathlib.Path, seconds: float, control_period: float, ext
             "relay_rate_hz": relay_rate,
             "legs_state_com_per_sim_second": states / state_sim if state_sim else 0.0,
             "legs_state_com_per_wall_second": states / state_wall, "cpu_percent_of_one_core": cpu,
-            "held_back_for_the_relay_fraction": waited / wall,
+            "held_back_for_the_relay_fraction": waited / wall, "lockstep": status.lockstep,
+            "lockstep_ticks": ticks, "lockstep_wait_fraction": lockstep_wait / wall,
+            "lockstep_wait_ms_per_tick": 1000.0 * lockstep_wait / ticks if ticks else math.nan,
             "distance_per_half_step_m": half_step, "tripod_cycles_walked": cycles}
 
 
@@ -164,12 +197,15 @@ def match_sends(sends: list[float], applied: dict[int, tuple[float, float]]) -> 
 
 
 def command_latency(log_dir: pathlib.Path, samples: int, rate_hz: float) -> dict:
-    """send_commands -> the simulation node and -> the drives, at real time, for every command sent.
+    """send_commands -> the simulation node and -> the drives, at real time, free running, for every
+    command sent.
 
     The simulation's status runs at 100 Hz here so that it shows each command (sent at rate_hz)."""
     overrides = ["sim_control_interface.status_rate_hz=100.0"]
+    # Free running: a command reaches the drives as soon as the stack carries it (in lockstep it
+    # would wait for the tick it answers).
     with SimulatedRobot(real_time_factor=1.0, log_dir=log_dir / "latency", record_legs=False,
-                        overrides=overrides) as robot:
+                        overrides=overrides, free_running=True) as robot:
         bench = ClheroRobot("latency_bench", context=robot.context)
         sends: list[float] = []  # monotonic times of the accepted requests, in order
         round_trips: list[float] = []
@@ -225,10 +261,26 @@ def command_latency(log_dir: pathlib.Path, samples: int, rate_hz: float) -> dict
             "requests_refused_or_unanswered": len(refused)}
 
 
-def print_throughput(result: dict, control_period: float, reference_half_step: Optional[float]) -> None:
-    print(f"real-time factor, whole stack walking, 1 ms physics, drives every "
+def print_throughput(result: dict, control_period: float, reference_half_step: Optional[float],
+                     raw: Optional[dict] = None) -> None:
+    mode = "lockstep" if result["lockstep"] else "free running"
+    print(f"real-time factor, whole stack walking ({mode}), 1 ms physics, drives every "
           f"{1000 * control_period:g} ms, 200 Hz legs_state: "
-          f"{result['real_time_factor']:.1f}x (target >= 10x); {result['tripod_cycles_walked']} cycles")
+          f"{result['real_time_factor']:.1f}x (target >= {TARGET_REAL_TIME_FACTOR:g}x); "
+          f"{result['tripod_cycles_walked']} cycles")
+    if raw is not None:
+        ratio = result["real_time_factor"] / raw["real_time_factor"]
+        print(f"raw physics, the same model and drive law without ROS: {raw['real_time_factor']:.1f}x; "
+              f"stack / raw {ratio:.2f} (target >= {TARGET_RAW_RATIO:g})")
+        wall_per_sim = 1.0 / result["real_time_factor"]
+        physics_share = (1.0 / raw["real_time_factor"]) / wall_per_sim
+        if result["lockstep"] and result["lockstep_ticks"]:
+            tick_ms = 1000.0 * result["wall_seconds"] / result["lockstep_ticks"]
+            print(f"  a tick ({result['lockstep_ticks']} in the window): {tick_ms:.2f} ms of wall time; physics "
+                  f"{100 * physics_share:.0f} %, waiting for the answer {100 * result['lockstep_wait_fraction']:.0f} % "
+                  f"({result['lockstep_wait_ms_per_tick']:.2f} ms: legs_state -> command interface -> patterns -> "
+                  f"acknowledgement -> legs_command, 4 DDS hops and each node's work), the rest the "
+                  f"simulation's publishing")
     per_sim_second = result["legs_state_com_per_sim_second"]
     kept_up = per_sim_second >= KEPT_UP_FRACTION * result["relay_rate_hz"]
     print(f"legs_state_com seen by a pattern: {per_sim_second:.0f} per sim second (the relay's "
@@ -291,8 +343,10 @@ def main() -> int:
                       "no comparison with it holds", file=sys.stderr)
         if "throughput" in options.parts:
             result = throughput(log_dir, options.duration_s, options.control_period, options.overrides)
+            raw = raw_physics(options.control_period)
+            result["raw_physics"] = raw
             print_throughput(result, options.control_period,
-                             startup["distance_per_half_step_at_1x_m"] if startup else None)
+                             startup["distance_per_half_step_at_1x_m"] if startup else None, raw)
         if "latency" in options.parts:
             latency = command_latency(log_dir, options.latency_samples, options.latency_rate)
             print_latency(latency)

@@ -156,8 +156,10 @@ def main() -> int:
         return 0
     results: dict = {"forward": [], "turn": [], "arc": []}
     try:
+        # The twists come on wall time, as a navigation stack's: this process stays out of the
+        # lockstep barrier (the stack is in step within itself).
         with SimulatedRobot(real_time_factor=options.real_time_factor, log_dir=output / "logs",
-                            recording=options.record_to) as robot:
+                            recording=options.record_to, in_step=False) as robot:
             stream = CmdVelStream(robot.context)
             try:
                 robot.stand_up()

@@ -13,6 +13,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/GaitManagerStatus.msg"
   "msg/LegCommand.msg"
   "msg/LegState.msg"
+  "msg/LockstepAck.msg"
+  "msg/LockstepTick.msg"
   "msg/OffsetSetting.msg"
   "msg/OperatorHeartbeat.msg"
   "msg/OperatorLink.msg"

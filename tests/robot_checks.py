@@ -70,12 +70,16 @@ def domain_environment(robot: SimulatedRobot) -> dict[str, str]:
 
 
 @contextlib.contextmanager
-def borrowed(robot: SimulatedRobot, real_time_factor: float, stand: bool = False):
+def borrowed(robot: SimulatedRobot, real_time_factor: float, stand: bool = False, in_step: bool = True):
     """The shared sim-profile stack (conftest's shared_sim_stack) for one module: running at its
     real-time factor, nothing active, the e-stop released, lying at the origin (standing, if
-    asked); paused again afterwards, so that it costs the modules in between nothing."""
+    asked); paused again afterwards, so that it costs the modules in between nothing. in_step
+    False: this process stays out of the lockstep barrier meanwhile (a module that feeds the
+    stack on wall time: a terminal, a pad)."""
     robot.observer.pause(False)
     robot.observer.set_real_time_factor(real_time_factor)
+    if not in_step:
+        robot.let_go()
     try:
         robot.wait_sim_time(SETTLE_S)  # what a front end of the last borrower left pending runs out first
         fresh_start(robot)
@@ -85,6 +89,7 @@ def borrowed(robot: SimulatedRobot, real_time_factor: float, stand: bool = False
     finally:
         robot.wait_sim_time(SETTLE_S)
         stop_whatever_is_active(robot)
+        robot.rejoin()
         robot.observer.pause(True)
 
 

@@ -53,7 +53,8 @@ def test_overrides_apply_to_one_process_with_yaml_values():
     profile = load_profile("sim").with_overrides(["sim_control_interface.real_time_factor=0",
                                                   "sim_control_interface.render_folder=/tmp/x"])
     spec = profile.processes[0]
-    assert spec.parameters == {"real_time_factor": 0, "render_folder": "/tmp/x"}
+    assert spec.parameters == {"lockstep": True, "lockstep_rate_hz": 100.0, "real_time_factor": 0,
+                               "render_folder": "/tmp/x"}
     command = process_command(spec, profile)
     assert "real_time_factor:=0" in command and "render_folder:=/tmp/x" in command
     with pytest.raises(ProfileError, match="no process"):

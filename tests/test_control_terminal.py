@@ -32,7 +32,7 @@ def terminal_session(robot: SimulatedRobot, status_file: Path) -> Tmux:
 
 @pytest.fixture(scope="module")
 def robot(shared_sim_stack):
-    with borrowed(shared_sim_stack, 2.0) as robot:
+    with borrowed(shared_sim_stack, 2.0, in_step=False) as robot:  # fed on wall time
         yield robot
 
 

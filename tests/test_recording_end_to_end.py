@@ -84,7 +84,9 @@ def test_the_main_jobs_recording_reads_back_with_rosbags(main_job):
                 stamps[connection.topic].append(stamp.sec + stamp.nanosec * 1e-9)
     for topic, (_, step) in MAIN_JOB_TOPICS.items():
         if step is not None:  # every message the simulation published between the first and the last
-            steps = [after - before for before, after in zip(stamps[topic], stamps[topic][1:])]
+            # (the first lockstep tick is published again until the stack answers it: once each)
+            unique = [stamp for index, stamp in enumerate(stamps[topic]) if not index or stamp != stamps[topic][index - 1]]
+            steps = [after - before for before, after in zip(unique, unique[1:])]
             assert max(steps) == pytest.approx(step, abs=1e-6) and min(steps) == pytest.approx(step, abs=1e-6), topic
     recording = read_recording(main_job / "walk.mcap")
     assert recording.complete
@@ -133,7 +135,8 @@ def test_cmd_vel_tracking_from_the_recording_equals_the_live_figures(tmp_path):
     from clhero_harness.sim_session import CmdVelStream, SimulatedRobot
 
     path = tmp_path / "vel.mcap"
-    with SimulatedRobot(real_time_factor=2.0, log_dir=tmp_path / "logs", recording=path) as robot:
+    with SimulatedRobot(real_time_factor=2.0, log_dir=tmp_path / "logs", recording=path,
+                        in_step=False) as robot:  # the twists come on wall time
         stream = CmdVelStream(robot.context)
         try:
             robot.stand_up()

@@ -31,7 +31,7 @@ def joy(axes: dict | None = None, buttons=(), arrays=(6, 12)) -> Joy:
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory, shared_sim_stack):
     logs = tmp_path_factory.mktemp("teleop_logs")
-    with borrowed(shared_sim_stack, 2.0) as robot:
+    with borrowed(shared_sim_stack, 2.0, in_step=False) as robot:  # fed on wall time
         teleop = NodeProcess.executable("clhero_teleop", "clhero_teleop_joy", log_path=logs / "teleop.log",
                                         environment=domain_environment(robot))
         source = RepeatingPublisher(Joy, "joy", robot.context, period_s=0.05, node_name="joy_test_source")  # 20 Hz

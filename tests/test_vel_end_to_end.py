@@ -20,8 +20,9 @@ TIMEOUT_S = 120.0
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory):
     """A stack of its own: the speeds are judged on a cmd_vel interface that has seen nothing but
-    this module's twists (on the shared stack a 0.15 m/s walk once came out at 0.10)."""
-    with simulated_stack(tmp_path_factory.mktemp("vel_logs"), REAL_TIME_FACTOR, stand=True) as robot:
+    this module's twists (on the shared stack a 0.15 m/s walk once came out at 0.10). The twists
+    come on wall time, as a navigation stack's: this process stays out of the lockstep barrier."""
+    with simulated_stack(tmp_path_factory.mktemp("vel_logs"), REAL_TIME_FACTOR, stand=True, in_step=False) as robot:
         source = CmdVelStream(robot.context)
         yield robot, source
         source.close()

@@ -168,6 +168,12 @@ class Profile:
         rest = tuple(process for process in self.processes if process.name != "discovery_server")
         return Profile(self.name, (*servers, recorder, *rest), self.use_sim_time, self.environment, self.description)
 
+    def without_lockstep(self) -> "Profile":
+        """The same stack free running (docs/simulation.md "Lockstep"): every process' lockstep off."""
+        return replace(self, processes=tuple(
+            replace(process, parameters={**process.parameters, "lockstep": False})
+            if "lockstep" in process.parameters else process for process in self.processes))
+
     def without_pinning(self) -> "Profile":
         """The profile with no process pinned to CPUs (for several stacks side by side, whose
         pinned simulations would otherwise share one CPU)."""
@@ -210,6 +216,25 @@ def share_file(reference: str) -> Path:
     if not path.is_file():
         raise ProfileError(f"parameter file {reference}: {path} does not exist")
     return path
+
+
+def process_parameter(profile: Profile, process_name: str, parameter: str, default: Any = None,
+                      node_name: Optional[str] = None) -> Any:
+    """A parameter's value as a profile's process gets it: its `parameters`, else its parameter
+    files (the node's section, node_name defaulting to the process name, then `/**`), else default."""
+    spec = next((entry for entry in profile.processes if entry.name == process_name), None)
+    if spec is None:
+        return default
+    if parameter in spec.parameters:
+        return spec.parameters[parameter]
+    value = default
+    for reference in spec.parameter_files:
+        content = yaml.safe_load(share_file(reference).read_text()) or {}
+        for section in ("/**", node_name or process_name):
+            parameters = (content.get(section) or {}).get("ros__parameters") or {}
+            if parameter in parameters:
+                value = parameters[parameter]
+    return value
 
 
 def process_command(spec: ProcessSpec, profile: Profile) -> list[str]:
@@ -377,10 +402,16 @@ def main(args: Optional[list[str]] = None) -> int:
     parser.add_argument("--world", metavar="SPEC",
                         help="the simulation's terrain (sim_control_interface.world): flat, slope, step, stairs, "
                              "uneven or obstacles, with parameters as kind:name=value,...")
+    parser.add_argument("--free-running", action="store_true",
+                        help="a simulation on its own pace instead of in lockstep with its controllers (a person "
+                             "driving at 1x; docs/simulation.md \"Lockstep\")")
     options = parser.parse_args(sys.argv[1:] if args is None else args)
     try:
         overrides = command_line_overrides(options.overrides, options.world)
-        profile = load_profile(options.profile).with_overrides(overrides)
+        profile = load_profile(options.profile)
+        if options.free_running:
+            profile = profile.without_lockstep()
+        profile = profile.with_overrides(overrides)
         if options.discovery_server is not None:
             profile = profile.with_discovery_server(options.discovery_server)
         if options.topics and options.record is None:

@@ -1,5 +1,9 @@
 # clhero_bringup profile "sim": the CLHeRo in MuJoCo behind the full gait controller chain.
 # Mirrored by launch/sim.launch.py (ros2 launch clhero_bringup sim.launch.py).
+# Lockstep (docs/simulation.md "Lockstep"): the simulation, the command interface and the patterns
+# run in step, ticks every 10 ms of sim time (the simulation's lockstep_rate_hz and the command
+# interface's state_relay_rate_hz: the patterns' decision rate, their state loops' 100 Hz). Free
+# running: clhero_bringup sim --free-running (every lockstep parameter false).
 description: MuJoCo simulation, gait pattern interface, command interface, all gait patterns
 use_sim_time: true
 processes:
@@ -8,6 +12,9 @@ processes:
     executable: sim_control_interface
     parameter_files: [clhero_sim_control/config/sim_control.yaml]
     use_sim_time: false          # it is the clock
+    parameters:
+      lockstep: true
+      lockstep_rate_hz: 100.0
     cpus: [0]                    # the physics thread gets a CPU of its own (no pinning on 1 CPU)
   - name: gait_pattern_interface
     package: clhero_gait_controller
@@ -20,6 +27,7 @@ processes:
     executable: command_interface
     parameter_files: [clhero_gait_controller/config/gait_controller.yaml]
     parameters:
+      lockstep: true
       state_relay_rate_hz: 100.0   # the patterns' state loops run at 100 Hz (sim time): no need for more
     cpus: rest
   - name: gait_patterns          # every pattern node in one process (each still its own node)
@@ -28,6 +36,8 @@ processes:
     arguments: [--patterns, "stand_up,lay_down,alternating_tripod,turn,step_climb,check_mode"]
     parameter_files: [clhero_gait_controller/config/gait_controller.yaml,
                       clhero_gait_controller/config/patterns.yaml]
+    parameters:
+      lockstep: true
     cpus: rest
   - name: legs_odometry
     package: clhero_odom

@@ -1,5 +1,8 @@
 """The Clhero_robot library: what a gait pattern node is written with.
 
+One concept: the pattern author's robot object (its FSM, orders, leg state and commands, and its
+part in a lockstep simulation), around one node.
+
 One ClheroRobot per pattern node. It owns the node, registers the pattern with the gait pattern
 interface (retrying until it answers, so start order does not matter), receives its orders,
 keeps the latest leg state, builds and sends leg commands, and runs the FSM engine (fsm.py)
@@ -20,6 +23,11 @@ in its own thread. A minimal pattern::
 Pause holds the legs (velocity 0) and freezes the FSM; commands sent while paused are kept and
 sent with the held ones at continue. Stop forces state 0 and drops pending commands (the command
 interface halts the legs).
+
+In a lockstep simulation (`lockstep`, docs/simulation.md "Lockstep") the pattern's time is the
+ticks' (the leg states' stamps): a state loop wakes at the first tick at or after its period, an
+order acts at the first tick after the one it was decided on, and the process acknowledges each
+tick once every pattern's FSM thread has finished acting on it (pattern_ticks.py).
 """
 
 from __future__ import annotations
@@ -35,6 +43,7 @@ from rclpy.node import Node
 
 from clhero_core.angles import all_near, wrap_to_2pi
 from clhero_core.leg_commands import DEFAULT_ACCELERATION, DEFAULT_VELOCITY, LegCommandSet
+from clhero_core.lockstep import ACT_ON_ARRIVAL, OrderQueue
 from clhero_core.robot_geometry import ALL_LEGS, as_leg_list, leg_index
 from clhero_core.ros.messages import command_request
 from clhero_core.ros.parameters import declare_parameter
@@ -80,9 +89,16 @@ class ClheroRobot:
             self.node, "heartbeat_rate_hz", 10.0, "Rate of the pattern_state heartbeat [Hz]", 1.0, 1000.0)
         self._retry_period = declare_parameter(
             self.node, "registration_retry_period_s", 0.5, "Pause between registration attempts [s]", 0.01, 60.0)
+        lockstep = declare_parameter(
+            self.node, "lockstep", False, "Lockstep simulation: the pattern runs on the ticks and acknowledges "
+            "them (docs/simulation.md)", read_only=True)
 
         self._engine = StateMachine(sleep=self._sleep, on_change=self._publish_pattern_state,
-                                    on_error=self._on_state_error)
+                                    on_error=self._on_state_error, on_idle=self._on_idle)
+        self._orders = OrderQueue()  # lockstep: orders waiting for the tick they act at
+        self._orders_received = 0
+        self._state_sequence = -1  # of the latest pattern_state published (PatternState.sequence)
+        self._state_lock = threading.Lock()
         self._buffered = False
         self._buffer = LegCommandSet()
         self._sent = LegCommandSet()  # what the legs were last told by this pattern (for continue)
@@ -99,7 +115,11 @@ class ClheroRobot:
         self._state_pub = self.node.create_publisher(PatternState, PATTERN_STATE, ORDER_QOS)
         self._order_sub = self.node.create_subscription(PatternCommand, PATTERN_COMMAND, self._on_order,
                                                         ORDER_QOS)
-        self.leg_state_cache = leg_state_cache or LegStateCache(self.node)
+        self.leg_state_cache = leg_state_cache or LegStateCache(self.node, lockstep=lockstep)
+        self._ticks = self.leg_state_cache.ticks
+        if self._ticks is not None:
+            self._ticks.add_member(pattern_name, self._on_tick, self._engine.quiescent, lambda: self._orders_received,
+                                   lambda: self._state_sequence + 1)
         self._registration = PatternRegistration(self.node, pattern_name, self._registration_request, self._order_sub,
                                                  self._retry_period, self._stopping)
         self.node.create_subscription(GaitManagerStatus, GAIT_MANAGER_STATUS, self._on_manager_status,
@@ -124,6 +144,13 @@ class ClheroRobot:
 
     def is_paused(self) -> bool:
         return self._engine.is_paused()
+
+    def now_s(self) -> float:
+        """The pattern's time [s]: the latest tick in a lockstep simulation, else the node clock
+        (sim time in simulation); what state timeouts are measured on."""
+        if self._ticks is not None:
+            return self._ticks.now_ns * 1e-9
+        return self.node.get_clock().now().nanoseconds * 1e-9
 
     def state_loop(self, rate_hz: float = 100.0) -> Iterator[int]:
         """Iterate at rate_hz (node clock: sim time in simulation) while the calling state is active."""
@@ -249,12 +276,16 @@ class ClheroRobot:
         """Fire-and-forget request, for order callbacks (which must not block the executor)."""
         if command.is_empty or not self._command_client.service_is_ready():
             return
+        if self._ticks is not None:  # its effect belongs to this tick: acknowledged once answered
+            self._ticks.acknowledger.request_sent()
         future = self._command_client.call_async(command_request(command, self.pattern_name))
 
         def report(done_future) -> None:
             result = done_future.result()
             if result is not None and result.ans != CommandAnswer.ACCEPTED:
                 self.node.get_logger().warning(f"hold/resume command refused: {result.message}")
+            if self._ticks is not None:
+                self._ticks.acknowledger.request_answered()
 
         future.add_done_callback(report)
 
@@ -297,9 +328,29 @@ class ClheroRobot:
         self._registration.check_listed(message.registered_patterns)
 
     def _on_order(self, message: PatternCommand) -> None:
-        if message.pattern_name != self.pattern_name:
-            return
         self._spin_thread_id = threading.get_ident()
+        self._orders_received = max(self._orders_received, message.order_id)
+        ticks = self._ticks
+        if message.pattern_name == self.pattern_name:
+            if (ticks is not None and message.act_after_ns != ACT_ON_ARRIVAL
+                    and ticks.now_ns <= message.act_after_ns):
+                self._orders.put(message.act_after_ns, message)  # acts at the next tick
+            else:
+                self._handle_order(message)
+        if ticks is not None:
+            ticks.acknowledger.maybe_acknowledge()
+
+    def _on_tick(self, stamp_ns: int) -> None:
+        """Lockstep: a new tick (executor thread): its orders act first, then the FSM sees it."""
+        for message in self._orders.due(stamp_ns):
+            self._handle_order(message)
+        self._engine.notify()
+
+    def _on_idle(self) -> None:
+        if self._ticks is not None:
+            self._ticks.acknowledger.maybe_acknowledge()
+
+    def _handle_order(self, message: PatternCommand) -> None:
         handler = self._order_handlers.get(message.order)
         if handler is None:
             self.node.get_logger().error(f"unknown order {message.order!r}")
@@ -354,13 +405,23 @@ class ClheroRobot:
     def _publish_pattern_state(self) -> None:
         if not self.node.context.ok():
             return
+        with self._state_lock:  # the FSM thread and the heartbeat timer both publish
+            self._publish_pattern_state_locked()
+
+    def _publish_pattern_state_locked(self) -> None:
         message = PatternState(pattern_name=self.pattern_name, status=int(self._engine.status),
-                               active_state=self._engine.active_state())
-        message.header.stamp = self.node.get_clock().now().to_msg()
+                               active_state=self._engine.active_state(), sequence=self._state_sequence + 1)
+        if self._ticks is not None:  # stamped with the tick it happened in
+            message.header.stamp.sec, message.header.stamp.nanosec = divmod(max(0, self._ticks.now_ns),
+                                                                            1_000_000_000)
+        else:
+            message.header.stamp = self.node.get_clock().now().to_msg()
         try:
             self._state_pub.publish(message)
         except Exception:  # the node is being destroyed
             pass
+        else:
+            self._state_sequence += 1
 
     def _on_state_error(self, state_id: int, error: Exception) -> None:
         self.node.get_logger().error(f"state {state_id} raised {type(error).__name__}: {error}; pattern stopped "
@@ -369,8 +430,14 @@ class ClheroRobot:
     def _sleep(self, engine: StateMachine, seconds: float) -> None:
         """Loop pacing on the node clock (sim time when use_sim_time), woken early by orders.
 
-        On sim time the pacing cannot be finer than /clock ticks (the simulation's clock_rate_hz).
+        On sim time the pacing cannot be finer than /clock ticks (the simulation's clock_rate_hz);
+        in a lockstep simulation it is the ticks': the first at or after the period.
         """
+        ticks = self._ticks
+        if ticks is not None:
+            target = ticks.now_ns + int(round(seconds * 1e9))
+            engine.wait_for_tick(lambda: ticks.now_ns >= target)
+            return
         clock = self.node.get_clock()
         if clock.clock_type != ClockType.ROS_TIME or not clock.ros_time_is_active:
             engine.wait_wall(seconds)

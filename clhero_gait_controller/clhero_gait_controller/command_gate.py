@@ -105,6 +105,10 @@ class CommandGate:
         self._table.new_acel_profile = [False] * len(self._table.new_acel_profile)
         return Published(self._table.copy(), self._source)
 
+    def halt(self) -> Published:
+        """Halt every leg (a lockstep participant given up on); the active pattern stays active."""
+        return self._halt()
+
     def _halt(self) -> Published:
         self._table = LegCommandSet.halt()
         self._source = ""

@@ -11,6 +11,14 @@ relayed ones are forwarded as received bytes), and halts every
 leg when the pattern changes, on `emergency_stop` and when the active pattern is silent for
 `pattern_timeout_s` (steady clock, so paused sim time cannot disable it).
 
+In a lockstep simulation (`lockstep`, docs/simulation.md "Lockstep") it is the barrier: it relays
+only the leg states on the tick grid (`state_relay_rate_hz`, equal to the simulation's
+`lockstep_rate_hz`), waits until every participant (`lockstep_ack`: the pattern processes, and the
+`lockstep_participants` named by the bring-up) has acknowledged the tick, and only then publishes
+the tick's `legs_command`, stamped with the tick: the simulation steps on. A tick that waits for a
+participant that is not a pattern is announced on `lockstep_tick`. A participant not heard for
+`lockstep_timeout_s` of wall time is named, dropped and the legs halted.
+
 Single-threaded by design: one executor thread runs every callback, so the command table needs no
 lock. Emergency stop: service `emergency_stop` (std_srvs/SetBool, true = engage, false = release);
 its state is latched on `emergency_stop_active` (std_msgs/Bool).
@@ -18,6 +26,7 @@ its state is latched on `emergency_stop_active` (std_msgs/Bool).
 
 from __future__ import annotations
 
+import time
 from typing import Optional
 
 from rclpy.node import Node
@@ -26,18 +35,22 @@ from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
 from clhero_core.leg_commands import CommandLimits, LegCommandSet
+from clhero_core.lockstep import Acknowledgement, TickBarrier, on_tick_grid, tick_period_ns
 from clhero_core.ros.messages import command_message, has_six_legs, header_stamp_ns
 from clhero_core.ros.parameters import declare_parameter
-from clhero_core.ros.qos import COMMAND_QOS, LATCHED_QOS, ORDER_QOS, RELAY_INPUT_QOS, STATE_QOS
+from clhero_core.ros.qos import COMMAND_QOS, LATCHED_QOS, LOCKSTEP_QOS, ORDER_QOS, RELAY_INPUT_QOS, STATE_QOS
 from clhero_core.ros.spinning import actuator_clock, run_node_main, steady_clock
 from clhero_core.ros.topics import (CHANGE_GAIT_PATTERN, EMERGENCY_STOP, EMERGENCY_STOP_ACTIVE, LEGS_COMMAND,
-    LEGS_STATE, LEGS_STATE_COM, LEG_COMMAND_REQUEST, PATTERN_STATE)
-from clhero_msgs.msg import LegCommand, LegState, PatternState
+    LEGS_STATE, LEGS_STATE_COM, LEG_COMMAND_REQUEST, LOCKSTEP_ACK, LOCKSTEP_TICK, PATTERN_STATE)
+from clhero_msgs.msg import LegCommand, LegState, LockstepAck, LockstepTick, PatternState
 from clhero_msgs.srv import ChangeGaitPattern, LegCommandRequest
 
 from .command_gate import CommandGate, Published, RelayRateLimiter
 from .gait_manager import PATTERN_NAME_PATTERN
 from .response_codes import ChangeAnswer
+
+#: How often the lockstep barrier looks for overdue participants [Hz of wall time].
+LOCKSTEP_CHECK_RATE_HZ = 10.0
 
 
 class CommandInterfaceNode(Node):
@@ -63,8 +76,24 @@ class CommandInterfaceNode(Node):
                                                   "Largest acceleration/deceleration accepted [rad/s^2]",
                                                   0.0, 1.0e6),
         )
+        self._lockstep = declare_parameter(self, "lockstep", False,
+                                           "Lockstep simulation: hold each tick until every participant has "
+                                           "acknowledged it (docs/simulation.md)", read_only=True)
+        participants = declare_parameter(self, "lockstep_participants", [""],
+                                         "Participants waited for from the first tick on (a script driving the "
+                                         "simulation), besides those that join by acknowledging", read_only=True)
+        lockstep_timeout = declare_parameter(self, "lockstep_timeout_s", 5.0,
+                                             "A participant a tick has waited for this long [s of wall time] is "
+                                             "dropped and the legs halted", 0.1, 600.0, read_only=True)
+        join_timeout = declare_parameter(self, "lockstep_join_timeout_s", 120.0,
+                                         "How long an expected participant may take to join [s of wall time]",
+                                         1.0, 3600.0, read_only=True)
         self._gate = CommandGate(limits, timeout)
         self._relay_limiter = RelayRateLimiter(relay_rate)
+        self._tick_period_ns = tick_period_ns(relay_rate)
+        self._barrier = TickBarrier([name for name in participants if name], lockstep_timeout, join_timeout)
+        self._tick_table: Optional[Published] = None  # lockstep: what the next tick's answer carries
+        self._tick_message: Optional[LegCommand] = None  # and its message, refilled only when it changes
 
         self._command_pub = self.create_publisher(LegCommand, LEGS_COMMAND, COMMAND_QOS)
         self._state_pub = self.create_publisher(LegState, LEGS_STATE_COM, STATE_QOS)
@@ -74,13 +103,21 @@ class CommandInterfaceNode(Node):
         self.create_service(ChangeGaitPattern, CHANGE_GAIT_PATTERN, self._on_change_gait_pattern)
         self.create_service(LegCommandRequest, LEG_COMMAND_REQUEST, self._on_leg_command_request)
         self.create_service(SetBool, EMERGENCY_STOP, self._on_emergency_stop)
-        if resend_rate > 0.0:
+        if self._lockstep:  # every tick is answered: no keep-alive re-send
+            self.create_subscription(LockstepAck, LOCKSTEP_ACK, self._on_lockstep_ack, LOCKSTEP_QOS)
+            self._tick_pub = self.create_publisher(LockstepTick, LOCKSTEP_TICK, LOCKSTEP_QOS)
+            self.create_timer(1.0 / LOCKSTEP_CHECK_RATE_HZ, self._check_lockstep, clock=steady_clock())
+        elif resend_rate > 0.0:
             self.create_timer(1.0 / resend_rate, self._resend, clock=actuator_clock(self))
         self.create_timer(1.0 / watchdog_rate, self._check_silence, clock=steady_clock())
         self._estop_pub.publish(Bool(data=False))
         self._publish(self._gate.set_active(""))
-        self.get_logger().info(f"command interface up: relay <= {relay_rate:g} Hz, re-send {resend_rate:g} Hz, "
-                               f"pattern timeout {timeout:g} s")
+        if self._lockstep:
+            self.get_logger().info(f"command interface up, lockstep: ticks every {self._tick_period_ns * 1e-6:g} ms "
+                                   f"of sim time, pattern timeout {timeout:g} s")
+        else:
+            self.get_logger().info(f"command interface up: relay <= {relay_rate:g} Hz, re-send {resend_rate:g} Hz, "
+                                   f"pattern timeout {timeout:g} s")
 
     # ----------------------------------------------------------------- services
     def _on_change_gait_pattern(self, request: ChangeGaitPattern.Request,
@@ -123,19 +160,90 @@ class CommandInterfaceNode(Node):
         self._gate.heard_from(message.pattern_name, running=message.status != PatternState.STATUS_STOPPED)
 
     def _on_legs_state(self, raw: bytes) -> None:
+        if self._lockstep:
+            self._on_lockstep_state(raw)
+            return
         # Slots on the states' own stamps (the actuator's clock, exact whatever the /clock rate);
         # the node clock for unstamped states.
         now_ns = header_stamp_ns(raw) or self.get_clock().now().nanoseconds
-        if not self._relay_limiter.due(now_ns):
-            return
-        message = deserialize_message(raw, LegState)
-        if not has_six_legs(message):
-            self.get_logger().warning(f"dropping a legs_state with array sizes {len(message.pos)}/"
-                                      f"{len(message.vel)}/{len(message.torq)} (6 expected)",
-                                      throttle_duration_sec=5.0)
+        if not self._relay_limiter.due(now_ns) or not self._six_legs(raw):
             return
         self._relay_limiter.relayed(now_ns)
         self._state_pub.publish(raw)
+
+    def _six_legs(self, raw: bytes) -> bool:
+        """A relayed state must hold six legs: one that does not is dropped with a warning."""
+        message = deserialize_message(raw, LegState)
+        if has_six_legs(message):
+            return True
+        self.get_logger().warning(f"dropping a legs_state with array sizes {len(message.pos)}/"
+                                  f"{len(message.vel)}/{len(message.torq)} (6 expected)", throttle_duration_sec=5.0)
+        return False
+
+    # ----------------------------------------------------------------- lockstep
+    def _on_lockstep_state(self, raw: bytes) -> None:
+        """A leg state in lockstep: a tick (on the grid) is relayed and held until acknowledged."""
+        stamp_ns = header_stamp_ns(raw)
+        if stamp_ns is None or not on_tick_grid(stamp_ns, self._tick_period_ns) or not self._six_legs(raw):
+            return
+        repeated = stamp_ns == self._barrier.pending_ns
+        self._state_pub.publish(raw)
+        if self._barrier.tick(stamp_ns, time.monotonic()):
+            self._answer_tick(self._barrier.completed_ns)
+        elif self._barrier.waits_for_others() or repeated:
+            self._announce_tick()
+
+    def _on_lockstep_ack(self, message: LockstepAck) -> None:
+        stamp = message.header.stamp
+        ack = Acknowledgement(message.participant, stamp.sec * 1_000_000_000 + stamp.nanosec,
+                              message.pattern_process, message.order_id, message.lease_until_ns, message.leaving,
+                              tuple(zip(message.patterns, message.states_published)))
+        if not ack.participant:
+            return
+        joined = ack.participant not in self._barrier.participants and not ack.leaving
+        if joined:
+            self.get_logger().info(f"lockstep: {ack.participant} joined at tick {ack.tick_ns * 1e-9:.3f} s")
+        if self._barrier.acknowledge(ack, time.monotonic()):
+            self._answer_tick(self._barrier.completed_ns)
+        elif joined and self._barrier.waits_for_others():
+            self._announce_tick()  # those who wait for the stack to be complete hear of it
+
+    def _check_lockstep(self) -> None:
+        late = self._barrier.overdue(time.monotonic())
+        if not late:
+            return
+        tick = self._barrier.pending_ns
+        fault = (f"lockstep: {', '.join(late)} did not acknowledge tick {tick * 1e-9:.3f} s within "
+                 f"{self._barrier.timeout_s:g} s of wall time: dropped from the barrier, every leg halted")
+        self.get_logger().error(fault)
+        self._publish(self._gate.halt())
+        completed = self._barrier.drop(late)
+        self._announce_tick(fault, tick)
+        if completed:
+            self._answer_tick(self._barrier.completed_ns)
+
+    def _announce_tick(self, fault: str = "", tick_ns: Optional[int] = None) -> None:
+        """LockstepTick: the waiting tick, for the participants that decide on it."""
+        barrier = self._barrier
+        stamp_ns = barrier.pending_ns if tick_ns is None else tick_ns
+        sequences = barrier.states_published()
+        message = LockstepTick(waiting_for=barrier.waiting_for(), participants=sorted(barrier.participants),
+                               patterns=list(sequences), states_published=list(sequences.values()),
+                               order_id=barrier.received_order_id(), fault=fault)
+        message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp_ns or 0, 1_000_000_000)
+        self._tick_pub.publish(message)
+
+    def _answer_tick(self, stamp_ns: int) -> None:
+        """The tick's legs_command, stamped with the tick: the simulation steps on."""
+        if self._tick_message is None or self._tick_table is not None:
+            table = self._tick_table or self._gate.repeat()
+            self._tick_message = command_message(table.table, table.source_pattern, self.get_clock().now().to_msg())
+            self._tick_table = None
+        message = self._tick_message
+        message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        self._command_pub.publish(message)
+        # The next tick re-sends the table without its one-shot profile flags.
+        message.new_acel_profile = [False] * len(message.new_acel_profile)
 
     def _resend(self) -> None:
         self._publish(self._gate.repeat())
@@ -148,6 +256,9 @@ class CommandInterfaceNode(Node):
             self._publish(published)
 
     def _publish(self, published: Published) -> None:
+        if self._lockstep:  # sent with the tick's answer
+            self._tick_table = published
+            return
         self._command_pub.publish(command_message(published.table, published.source_pattern,
                                                             self.get_clock().now().to_msg()))
 

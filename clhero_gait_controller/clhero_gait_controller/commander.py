@@ -32,6 +32,8 @@ from clhero_core.ros.topics import (EMERGENCY_STOP, GAIT_MANAGER_STATUS, GAIT_PA
 from clhero_msgs.msg import GaitManagerStatus, OperatorHeartbeat, OperatorLink
 from clhero_msgs.srv import GaitPatternControl
 
+from clhero_core.lockstep import ACT_ON_ARRIVAL
+
 from .response_codes import Order
 
 #: ans of an order that got no answer at all (not a GaitPatternControl code).
@@ -67,6 +69,8 @@ class LinkState:
 class OrderResult:
     code: int
     message: str
+    #: The id of the last order the call sent (PatternCommand.order_id; 0 when none was sent).
+    order_id: int = 0
 
     @property
     def ok(self) -> bool:
@@ -84,6 +88,10 @@ class GaitCommander:
         self.node = rclpy.create_node(node_name, namespace=namespace, context=context,
                                       start_parameter_services=False)
         self.operator_id = operator_id
+        #: In step with a lockstep simulation (set by the script that drives it): the tick every
+        #: order is decided on [ns] and who is told the id of each order sent.
+        self.decided_at: Optional[Callable[[], int]] = None
+        self.on_order_sent: Optional[Callable[[int], None]] = None
         self._control = self.node.create_client(GaitPatternControl, GAIT_PATTERN_CONTROL)
         self._estop = self.node.create_client(SetBool, EMERGENCY_STOP)
         self._status_condition = threading.Condition()
@@ -112,16 +120,22 @@ class GaitCommander:
             self._status_condition.notify_all()
 
     # ----------------------------------------------------------------- orders
-    def order(self, pattern_name: str, order: str, args: str = "", timeout: float = DEFAULT_TIMEOUT_S) -> OrderResult:
-        """Send one gait_pattern_control order and return its answer."""
+    def order(self, pattern_name: str, order: str, args: str = "", timeout: float = DEFAULT_TIMEOUT_S,
+              act_after_ns: int = ACT_ON_ARRIVAL) -> OrderResult:
+        """Send one gait_pattern_control order and return its answer. act_after_ns: in a lockstep
+        simulation, the tick the order was decided on (it acts at the next one)."""
         if not self._control.wait_for_service(timeout_sec=timeout):
             return OrderResult(NO_ANSWER, f"{GAIT_PATTERN_CONTROL} is not available")
+        if act_after_ns == ACT_ON_ARRIVAL and self.decided_at is not None:
+            act_after_ns = self.decided_at()
         request = GaitPatternControl.Request(pattern_name=pattern_name, order=order, args=args,
-                                             operator_id=self.operator_id)
+                                             operator_id=self.operator_id, act_after_ns=int(act_after_ns))
         response = call_blocking(self._control, request, timeout)
         if response is None:
             return OrderResult(NO_ANSWER, f"no answer from {GAIT_PATTERN_CONTROL} within {timeout:g} s")
-        return OrderResult(response.ans, response.message)
+        if response.order_id and self.on_order_sent is not None:
+            self.on_order_sent(response.order_id)
+        return OrderResult(response.ans, response.message, response.order_id)
 
     def start(self, pattern_name: str, args: str = "") -> OrderResult:
         return self.order(pattern_name, Order.START, args)

@@ -7,6 +7,10 @@ moves to the initial state when the pattern is started; stop forces state 0 at o
 
 Status: STOPPED (in state 0), ACTIVE (transitions allowed), PAUSED (the FSM is frozen: no
 transitions, state loops block; continue resumes the same state).
+
+In a lockstep simulation the engine tells when its thread is done with a tick (`quiescent`): it
+waits for a later tick, an order or a continue, and nothing it waits for has happened yet
+(clhero_core.lockstep.TickAcknowledger).
 """
 
 from __future__ import annotations
@@ -40,7 +44,10 @@ class StateMachine:
 
     def __init__(self, sleep: Optional[Callable[["StateMachine", float], None]] = None,
                  on_change: Optional[Callable[[], None]] = None,
-                 on_error: Optional[Callable[[int, Exception], None]] = None) -> None:
+                 on_error: Optional[Callable[[int, Exception], None]] = None,
+                 on_idle: Optional[Callable[[], None]] = None) -> None:
+        """on_idle: called (outside the lock) whenever the thread starts to wait for an order, a
+        continue or a tick (wait_for_tick): the moment it may have finished a tick's work."""
         self._condition = threading.Condition()
         self._states: dict[int, StateFunction] = {}
         self._initial_state: Optional[int] = None
@@ -52,6 +59,9 @@ class StateMachine:
         self._sleep = sleep or StateMachine.wait_wall
         self._on_change = on_change
         self._on_error = on_error
+        self._on_idle = on_idle
+        #: What would wake the thread from the wait it is in (None: it is not waiting, it works).
+        self._waiting: Optional[Callable[[], bool]] = None
 
     # ----------------------------------------------------------------- declaration
     def attach_state(self, state_id: int, function: StateFunction, initial: bool = False) -> None:
@@ -90,6 +100,12 @@ class StateMachine:
 
     def is_paused(self) -> bool:
         return self.status == PatternStatus.PAUSED
+
+    def quiescent(self) -> bool:
+        """True when the thread waits and what it waits for has not happened: it has finished
+        acting on what it has seen."""
+        with self._condition:
+            return self._waiting is not None and not self._waiting()
 
     # ----------------------------------------------------------------- orders
     def start(self) -> bool:
@@ -159,15 +175,55 @@ class StateMachine:
         with self._condition:
             running = self._running
         iteration = 0
+
+        def paused() -> bool:
+            return self._status == PatternStatus.PAUSED and self._is_current(running)
+
         while True:
             with self._condition:
-                while self._status == PatternStatus.PAUSED and self._is_current(running):
-                    self._condition.wait(WAKE_CHECK_PERIOD_S)
-                if not self._is_current(running):
+                held = paused()
+                if not held and not self._is_current(running):
                     return
+            if held:
+                self._idle_wait(lambda: not paused(), WAKE_CHECK_PERIOD_S)
+                continue
             yield iteration
             iteration += 1
             self._sleep(self, period)
+
+    def wait_for_tick(self, reached: Callable[[], bool]) -> None:
+        """Wait until reached() (a tick has come) or the calling state is left or the engine shuts
+        down, as a thread that has finished its work (quiescent meanwhile); woken by notify()."""
+        with self._condition:
+            running = self._running
+
+        def wake() -> bool:
+            return reached() or not self._is_current(running)
+
+        while True:
+            with self._condition:
+                if wake():
+                    return
+            self._idle_wait(wake, WAKE_CHECK_PERIOD_S)
+
+    def notify(self) -> None:
+        """Something a waiting thread may wait for happened (a tick): let it look again."""
+        with self._condition:
+            self._condition.notify_all()
+
+    def _idle_wait(self, wake: Callable[[], bool], timeout: float) -> None:
+        """Wait (lock not held by the caller) until wake() or timeout, marked as quiescent."""
+        with self._condition:
+            if wake():
+                return
+            self._waiting = wake
+        if self._on_idle is not None:
+            self._on_idle()
+        with self._condition:
+            try:
+                self._condition.wait_for(wake, timeout)
+            finally:
+                self._waiting = None
 
     def wait_wall(self, seconds: float) -> None:
         """Wait on wall time, waking early when an order changes the FSM."""
@@ -185,14 +241,25 @@ class StateMachine:
         stops the pattern (state 0) and reports the error through `on_error`.
         """
         finished: Optional[tuple[int, int]] = None
+
+        def order_came() -> bool:
+            return self._shutdown or (self._active_state, self._entry) != finished
+
         while True:
             function: Optional[StateFunction] = None
             with self._condition:
                 if self._shutdown:
                     return
                 current = (self._active_state, self._entry)
+                idle = current == finished
+            if idle:
+                self._idle_wait(order_came, WAKE_CHECK_PERIOD_S)
+                continue
+            with self._condition:
+                if self._shutdown:
+                    return
+                current = (self._active_state, self._entry)
                 if current == finished:
-                    self._condition.wait(WAKE_CHECK_PERIOD_S)
                     continue
                 self._running = current
                 if self._active_state != IDLE_STATE:

@@ -23,6 +23,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.time import Time
 
+from clhero_core.lockstep import ACT_ON_ARRIVAL
 from clhero_core.ros.parameters import declare_parameter
 from clhero_core.ros.qos import LATCHED_QOS, ORDER_HISTORY_QOS, ORDER_QOS, STREAM_QOS
 from clhero_core.ros.services import ServiceCaller, fully_qualified_names
@@ -76,6 +77,8 @@ class GaitPatternInterfaceNode(Node):
             self, "operator_check_rate_hz", 20.0, "Check of the walk's operator [Hz]", 1.0, 200.0)
         link_rate = declare_parameter(
             self, "operator_link_rate_hz", 2.0, "operator_link and /diagnostics [Hz]", 0.1, 50.0)
+        self._order_id = 0  # the last order's id (PatternCommand.order_id)
+        self._act_after_ns = ACT_ON_ARRIVAL  # of the orders the call being served sends
         self._manager = GaitManager(self._set_active_at_command_interface, self._send_order,
                                     operators=OperatorWatch(operator_timeout))
         self._link_pub = self.create_publisher(OperatorLink, OPERATOR_LINK, STREAM_QOS)
@@ -98,7 +101,9 @@ class GaitPatternInterfaceNode(Node):
         return response.ans == ChangeAnswer.SUCCESS, response.message
 
     def _send_order(self, pattern_name: str, order: str, args: str) -> None:
-        message = PatternCommand(pattern_name=pattern_name, order=order, args=args)
+        self._order_id += 1
+        message = PatternCommand(pattern_name=pattern_name, order=order, args=args, order_id=self._order_id,
+                                 act_after_ns=self._act_after_ns)
         message.header.stamp = self.get_clock().now().to_msg()
         self._order_pub.publish(message)
 
@@ -123,8 +128,14 @@ class GaitPatternInterfaceNode(Node):
 
     def _on_control(self, request: GaitPatternControl.Request,
                     response: GaitPatternControl.Response) -> GaitPatternControl.Response:
-        answer = self._manager.handle(request.pattern_name, request.order, request.args, request.operator_id)
+        sent_before = self._order_id
+        self._act_after_ns = request.act_after_ns  # a script in step names the tick it decided on
+        try:
+            answer = self._manager.handle(request.pattern_name, request.order, request.args, request.operator_id)
+        finally:
+            self._act_after_ns = ACT_ON_ARRIVAL  # the node's own orders (a lost operator) act on arrival
         response.ans, response.message = int(answer.code), answer.message
+        response.order_id = self._order_id if self._order_id > sent_before else 0
         source = f" from {request.operator_id}" if request.operator_id else ""
         self.get_logger().info(f"{request.order} {request.pattern_name!r}{source} -> {int(answer.code)}: "
                                f"{answer.message}")

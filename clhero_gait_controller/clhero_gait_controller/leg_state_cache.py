@@ -14,6 +14,8 @@ from clhero_core.ros.qos import STATE_QOS
 from clhero_core.ros.topics import LEGS_STATE_COM
 from clhero_msgs.msg import LegState
 
+from .pattern_ticks import PatternTicks
+
 
 
 class LegStateUnavailable(RuntimeError):
@@ -44,11 +46,14 @@ class LegStateCache:
     extra pattern. The message is converted to a snapshot only when a getter asks for it.
     """
 
-    def __init__(self, node: Node) -> None:
+    def __init__(self, node: Node, lockstep: bool = False) -> None:
+        """lockstep: the leg states are a lockstep simulation's ticks (`ticks`, pattern_ticks.py)."""
         self._condition = threading.Condition()
         self._message: Optional[LegState] = None
         self._received = 0.0
         self._snapshot: Optional[LegStateSnapshot] = None
+        #: The process' ticks and acknowledgements in a lockstep simulation (None otherwise).
+        self.ticks = PatternTicks(node) if lockstep else None
         node.create_subscription(LegState, LEGS_STATE_COM, self._on_leg_state, STATE_QOS)
 
     def _on_leg_state(self, message: LegState) -> None:
@@ -57,6 +62,9 @@ class LegStateCache:
         with self._condition:
             self._message, self._received, self._snapshot = message, time.monotonic(), None
             self._condition.notify_all()
+        if self.ticks is not None:  # after the state is in: a pattern woken by the tick reads it
+            stamp = message.header.stamp
+            self.ticks.on_leg_state(stamp.sec * 1_000_000_000 + stamp.nanosec)
 
     def latest(self, timeout: float) -> Optional[LegStateSnapshot]:
         """The latest state, waiting up to timeout for the first one; None if none came."""

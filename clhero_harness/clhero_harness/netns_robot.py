@@ -48,7 +48,9 @@ def main() -> None:
     if options.discovery_server is not None:
         os.environ["ROS_DISCOVERY_SERVER"] = client_address(options.discovery_server)
     started = time.monotonic()
+    # Its operators drive it on wall time from the other host: it stays out of the lockstep barrier.
     with SimulatedRobot(real_time_factor=1.0, profile=options.profile, log_dir=options.log_dir, pin_cpus=False,
+                        in_step=False,
                         discovery_server_port=options.discovery_server) as robot:
         teleop = NodeProcess.executable("clhero_teleop", "clhero_teleop_joy",
                                         ros_args=["--params-file", str(share_file("clhero_teleop/config/teleop_joy.yaml"))],

@@ -104,6 +104,9 @@ class SimObserver:
         self.state_entries: list[StateEntry] = []
         self.commands: list[CommandSample] = []
         self.relayed_states = 0  # legs_state_com messages seen (counted only until the first few)
+        #: Each pattern's latest pattern_state sequence received (a lockstep tick's states are all
+        #: in once these reach what the patterns published: lockstep_driver.py).
+        self.pattern_sequences: dict[str, int] = {}
         #: Commands that changed the drives, by the simulation's count: (received, applied), CLOCK_MONOTONIC
         #: [s]. The status shows the latest one only: a count seen in no status is missing here.
         self.applied_commands: dict[int, tuple[float, float]] = {}
@@ -139,7 +142,8 @@ class SimObserver:
         self._clock_pair = (time.time(), sample.time)
         if self._record_poses:
             with self._lock:
-                self.poses.append(sample)
+                if not self.poses or self.poses[-1].time != sample.time:  # a repeated tick is in already
+                    self.poses.append(sample)
 
     def _on_odometry(self, topic: str, message: Odometry) -> None:
         sample = pose_from_odometry(message)
@@ -166,7 +170,8 @@ class SimObserver:
         sample = LegSample(when, tuple(message.pos), tuple(message.vel),
                            tuple(message.torq))
         with self._lock:
-            self.legs.append(sample)
+            if not self.legs or self.legs[-1].time != sample.time:  # a repeated tick is in already
+                self.legs.append(sample)
 
     def _on_relayed(self, _raw: bytes) -> None:
         self.relayed_states += 1
@@ -186,6 +191,7 @@ class SimObserver:
     def _on_pattern_state(self, message: PatternState) -> None:
         key = message.pattern_name
         with self._lock:
+            self.pattern_sequences[key] = max(message.sequence, self.pattern_sequences.get(key, -1))
             if not self._state_changes.is_entry(key, message.active_state):
                 return
             when = self.sim_time_of(message.header.stamp)
@@ -276,6 +282,9 @@ class SimObserver:
                                        leg_positions=[float(angle) for angle in leg_positions])
         return self._call(self._set_pose, request)
 
-    def reset_odometry(self, x: float = 0.0, y: float = 0.0, yaw: float = 0.0) -> ResetOdometry.Response:
-        """Put the leg odometry at a pose (the truth's, to compare the two from there)."""
-        return self._call(self._reset_odometry, ResetOdometry.Request(x=float(x), y=float(y), yaw=float(yaw)))
+    def reset_odometry(self, x: float = 0.0, y: float = 0.0, yaw: float = 0.0,
+                       at_stamp_ns: int = -1) -> ResetOdometry.Response:
+        """Put the leg odometry at a pose (the truth's, to compare the two from there), after the
+        leg state stamped at_stamp_ns (-1: the latest)."""
+        return self._call(self._reset_odometry, ResetOdometry.Request(x=float(x), y=float(y), yaw=float(yaw),
+                                                                      at_stamp_ns=int(at_stamp_ns)))

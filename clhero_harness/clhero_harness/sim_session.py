@@ -7,12 +7,20 @@
         robot.turn("left", math.radians(90))
         robot.lay_down()
 
+On a profile whose simulation runs in lockstep (the `sim` profile; docs/simulation.md "Lockstep")
+the robot is in step with it: it holds the simulation at a tick while it decides, every order it
+gives acts at the next tick, and its waits look at the run every `decision_period_s` of sim time,
+so the same script gives the same run at any real-time factor and on any load.
+
 It starts a bring-up profile (default `sim`) as separate processes, and one observer node
 (recording ground truth, leg states, pattern states and the simulation's status, and calling the
 simulation's services) plus a GaitCommander in this process (`robot.orders`, for any order the
 task verbs do not cover). It initialises rclpy in a context of its own when none is given (and
 shuts it down on close), and whatever start() had started is stopped again if it fails. The
 main job (walk_report), the end-to-end tests and the benchmark use it.
+
+One concept: a script's simulated robot (the stack it brings up, its orders, what it watches, and
+its place in the lockstep barrier).
 """
 
 from __future__ import annotations
@@ -25,9 +33,10 @@ from typing import Callable, Optional, Sequence
 
 import rclpy
 
-from clhero_bringup.profiles import Bringup, load_profile
+from clhero_bringup.profiles import SIMULATION_PROCESS, Bringup, load_profile, process_parameter
 from clhero_bringup.recorder import DEFAULT_TOPICS, RECORDER_NODE
 from clhero_core.angles import all_near
+from clhero_core.lockstep import stamp_ns_of, tick_period_ns
 from clhero_core.recording.reader import read_recording
 from clhero_core.ros.spinning import SpinThread
 from clhero_core.ros.topics import LEGS_STATE, LEGS_STATE_COM, PATTERN_STATE
@@ -37,6 +46,7 @@ from clhero_msgs.srv import ResetOdometry
 from clhero_odom.accuracy import TrajectoryError, trajectory_error
 from clhero_sim_control.sim_control_interface import GROUND_TRUTH_TOPIC
 
+from .lockstep_driver import HARNESS_PARTICIPANT, LockstepDriver
 from .recorded_run import unheard_streams
 from .sim_observer import SIM_NODE, CmdVelStream, RepeatingPublisher, SimObserver
 from .sim_records import (CrossingResult, LegSample, PoseSample, StateEntry, TaskFailed, TurnResult, WalkResult,
@@ -63,6 +73,10 @@ SETTLED_TOLERANCE_RAD = math.radians(3.0)
 SETTLED_SPEED_RAD_PER_S = 0.05
 #: A crossing that moved less than this along x over its stall time is stuck [m].
 STALL_DISTANCE_M = 0.03
+#: In lockstep, how often the verbs look at the run [s of sim time]: the ground truth's period.
+DECISION_PERIOD_S = 0.02
+#: In lockstep, how long a wait for the leg odometry's estimates up to the held tick may take [s].
+ESTIMATES_TIMEOUT_S = 10.0
 
 
 class SimulatedRobot:
@@ -74,17 +88,33 @@ class SimulatedRobot:
                  record_legs: bool = True, record_poses: bool = True, odometry_topics: Sequence[str] = (),
                  pin_cpus: bool = True, domain_id: Optional[int] = None,
                  discovery_server_port: Optional[int] = None, recording: Optional[Path] = None,
-                 recorded_topics: Sequence[str] = ()) -> None:
+                 recorded_topics: Sequence[str] = (), decision_period_s: float = DECISION_PERIOD_S,
+                 in_step: bool = True, free_running: bool = False) -> None:
         """pin_cpus False: no process of the profile is pinned (several robots side by side).
         domain_id: the stack's processes in that ROS domain instead of this process' one (a context
         given must be initialised with it; one made here is). discovery_server_port: the stack with
         Fast DDS's discovery server (clhero_bringup --discovery-server); this process' own nodes
         need ROS_DISCOVERY_SERVER=127.0.0.1:<port> in the environment before rclpy starts.
         recording: the stack with the recorder writing this MCAP file (recorded_topics: its
-        default set when empty; Profile.with_recording)."""
+        default set when empty; Profile.with_recording). decision_period_s: in lockstep, how often
+        the verbs look at the run [s of sim time]. in_step False: on a lockstep profile this robot
+        stays out of the barrier (the stack is in step within itself; a test that feeds it on wall
+        time, a terminal, a pad, a cmd_vel stream, waits on wall time too)."""
         settings = [f"{SIM_NODE}.real_time_factor={real_time_factor}", *overrides]
         chosen = load_profile(profile)
+        chosen = chosen.without_lockstep() if free_running else chosen
         chosen = (chosen if pin_cpus else chosen.without_pinning()).with_overrides(settings)
+        #: The simulation runs in lockstep and this robot is in step with it.
+        self.lockstep = in_step and bool(process_parameter(chosen, SIMULATION_PROCESS, "lockstep", False))
+        if self.lockstep:  # the barrier waits for this script from the first tick on
+            chosen = chosen.with_overrides([f"command_interface.lockstep_participants=[{HARNESS_PARTICIPANT}]"])
+        self._decision_period_s = decision_period_s
+        rate = process_parameter(chosen, SIMULATION_PROCESS, "ground_truth_rate_hz", 50.0)
+        self._truth_period_ns = tick_period_ns(float(rate)) if float(rate) > 0.0 else None
+        rate = process_parameter(chosen, "legs_odometry", "publish_rate_hz", 50.0)
+        self._estimate_period_ns = tick_period_ns(float(rate))
+        self._lockstep: Optional[LockstepDriver] = None
+        self._released: Optional[LockstepDriver] = None  # the driver while let go
         if discovery_server_port is not None:
             chosen = chosen.with_discovery_server(discovery_server_port)
         if recording is not None:
@@ -126,23 +156,31 @@ class SimulatedRobot:
                                         wall_stamps=not self.bringup.profile.use_sim_time,
                                         odometry_topics=self.odometry_topics)
             self.observer.on_unanswered = lambda: self.bringup.dump_stacks(SIM_NODE)
+            if self.lockstep:
+                self._lockstep = LockstepDriver(self.observer.node, self._decision_period_s, self._tick_data_in)
             self._spinner = SpinThread([self.observer.node], name="sim_observer")
             self.orders = GaitCommander("sim_session_commander", context=self.context)
+            if self._lockstep is not None:  # every order names the held tick and is awaited by it
+                self.orders.decided_at = lambda: self._lockstep.horizon_ns
+                self.orders.on_order_sent = self._lockstep.order_sent
             deadline = time.monotonic() + timeout
             while not self.orders.wait_for_patterns(self.patterns, timeout=STARTUP_POLL_S):
                 dead = "; ".join(self.bringup.describe_death(spec, code) for spec, code in self.bringup.dead())
                 if dead or time.monotonic() > deadline:  # a process that died will not register anything
                     raise RuntimeError(f"patterns {self.patterns} did not register"
                                        + (f": {dead}" if dead else f" within {timeout:g} s"))
-            # Ready = registered, and the leg states flow through the command interface.
-            if not self.wait_until(lambda: self.observer.relayed_states > 0, timeout):
+            # Ready = registered, and the leg states flow through the command interface (in lockstep
+            # the simulation repeats its first tick until this robot lets it go on).
+            if not self._wait_wall(lambda: self.observer.relayed_states > 0, timeout):
                 raise RuntimeError(f"no {LEGS_STATE_COM} within {timeout:g} s of the patterns registering")
-            if self.recording is not None and not self.wait_until(self._recorder_subscribed, timeout):
+            if self.recording is not None and not self._wait_wall(self._recorder_subscribed, timeout):
                 raise RuntimeError(f"the recorder did not subscribe to {', '.join(self._recorder_missing())} within "
                                    f"{timeout:g} s")
-            if self.recording is not None and not self.wait_until(lambda: not self._recorder_unheard(), timeout,
+            if self.recording is not None and not self._wait_wall(lambda: not self._recorder_unheard(), timeout,
                                                                   period=STARTUP_POLL_S):
                 raise RuntimeError(f"the recording holds no {', '.join(self._recorder_unheard())} within {timeout:g} s")
+            if self._lockstep is not None:
+                self._lockstep.wait_for_first_tick(self.patterns, timeout, self._raise_if_dead)
         except BaseException:
             self.close()
             raise
@@ -174,6 +212,7 @@ class SimulatedRobot:
 
     def close(self) -> None:
         """Stop the processes and this process' nodes (and rclpy, if start() initialised it)."""
+        self._lockstep = None
         if self.orders is not None:
             self.orders.close()
             self.orders = None
@@ -188,6 +227,55 @@ class SimulatedRobot:
             if self._owned_context.ok():
                 rclpy.shutdown(context=self._owned_context)
             self.context = self._owned_context = None
+
+    def _tick_data_in(self, tick_ns: int, states_published: dict[str, int]) -> bool:
+        """Lockstep: everything up to a tick is here (its leg state and ground truth, every pattern
+        state published by the tick before)."""
+        observer = self.observer
+        if any(observer.pattern_sequences.get(name, -1) + 1 < published for name, published in states_published.items()):
+            return False
+        if self.record_legs and not (observer.legs and stamp_ns_of(observer.legs[-1].time) >= tick_ns):
+            return False
+        if self.record_poses and self._truth_period_ns is not None:
+            if not observer.poses or stamp_ns_of(observer.poses[-1].time) <= tick_ns - self._truth_period_ns:
+                return False
+        return True
+
+    def let_go(self) -> None:
+        """Leave the barrier: the simulation runs on at the stack's own pace (a measurement over a
+        wall-time window, a test that feeds the stack on wall time); waits and sim_time() go by
+        what arrives from then on, until rejoin()."""
+        if self._lockstep is not None:
+            self._lockstep.leave()
+            self._released, self._lockstep = self._lockstep, None
+            self.orders.decided_at = self.orders.on_order_sent = None
+
+    def rejoin(self, timeout: float = STARTUP_TIMEOUT_S) -> None:
+        """In step again after let_go: the simulation waits for this robot from the next tick on."""
+        if self._released is None:
+            return
+        driver, self._released = self._released, None
+        driver.join(self.patterns, timeout, self._raise_if_dead)
+        self._lockstep = driver
+        self.orders.decided_at = lambda: driver.horizon_ns
+        self.orders.on_order_sent = driver.order_sent
+
+    def _raise_if_dead(self) -> None:
+        dead = self.bringup.dead()
+        if dead:
+            raise RuntimeError("; ".join(self.bringup.describe_death(spec, code) for spec, code in dead))
+
+    def estimates(self, topic: str) -> list[PoseSample]:
+        """The leg odometry's estimates on a topic, up to the held tick in lockstep (waited for:
+        the odometry is no participant, its last estimates may still be on the way)."""
+        if self._lockstep is not None and self._lockstep.horizon_ns is not None:
+            horizon = self._lockstep.horizon_ns
+            if not self._wait_wall(lambda: any(stamp_ns_of(sample.time) > horizon - self._estimate_period_ns
+                                               for sample in self.observer.odometry_samples(topic)[-3:]),
+                                   ESTIMATES_TIMEOUT_S):
+                raise TaskFailed(f"no {topic} estimate of the last {self._estimate_period_ns * 1e-9:g} s up to "
+                                 f"{horizon * 1e-9:.3f} s within {ESTIMATES_TIMEOUT_S:g} s")
+        return self.observer.odometry_samples(topic)
 
     # ----------------------------------------------------------------- tasks
     def start_pattern(self, pattern: str, args: str = "") -> float:
@@ -287,6 +375,25 @@ class SimulatedRobot:
 
     # ----------------------------------------------------------------- watching
     def wait_until(self, predicate: Callable[[], bool], timeout: float, period: float = 0.02) -> bool:
+        """Poll predicate until True or timeout [s of wall time]; raises if a process died.
+
+        In lockstep the predicate is looked at on the held tick, then on the next tick that waits
+        for this robot (every decision_period_s of sim time) until it holds; period is unused."""
+        if self._lockstep is None:
+            return self._wait_wall(predicate, timeout, period)
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0:
+                return False
+            try:
+                self._lockstep.advance(remaining, self._raise_if_dead)
+            except TimeoutError:
+                self._raise_if_dead()
+                return False
+        return True
+
+    def _wait_wall(self, predicate: Callable[[], bool], timeout: float, period: float = 0.02) -> bool:
         """Poll predicate until True or timeout [s of wall time]; raises if a process died."""
         deadline = time.monotonic() + timeout
         while True:
@@ -306,7 +413,10 @@ class SimulatedRobot:
         return self.observer.legs[-1] if self.observer.legs else None
 
     def sim_time(self) -> float:
-        """The latest sim time seen (ground truth, else the simulation's status) [s]."""
+        """The latest sim time seen (the held tick in lockstep; else ground truth, else the
+        simulation's status) [s]."""
+        if self._lockstep is not None and self._lockstep.horizon_ns is not None:
+            return self._lockstep.horizon_s
         pose = self.latest_pose()
         if pose is not None:
             return pose.time
@@ -326,9 +436,13 @@ class SimulatedRobot:
         legs = self.latest_legs()
         return legs is not None and all(abs(v) <= max_speed for v in legs.velocities)
 
-    def entries(self, pattern: str, state: Optional[int] = None, since: float = -math.inf) -> list[StateEntry]:
+    def entries(self, pattern: Optional[str], state: Optional[int] = None,
+                since: float = -math.inf) -> list[StateEntry]:
+        """A pattern's (None: every pattern's) state entries since a sim time (in lockstep: before
+        the held tick, whose own entries may still be on the way)."""
+        before = self.sim_time() if self._lockstep is not None else math.inf
         return [entry for entry in list(self.observer.state_entries)
-                if entry.pattern == pattern and (state is None or entry.state == state) and entry.time >= since]
+                if (pattern is None or entry.pattern == pattern) and (state is None or entry.state == state) and since <= entry.time < before]
 
     def wait_for_state_entries(self, pattern: str, state: int, count: int, since: float = -math.inf,
                                timeout: float = 120.0) -> list[StateEntry]:
@@ -341,7 +455,8 @@ class SimulatedRobot:
         pose = self.latest_pose()
         if pose is None:
             raise RuntimeError("no ground truth received")
-        response = self.observer.reset_odometry(pose.x, pose.y, pose.yaw)
+        at_stamp_ns = self._lockstep.horizon_ns if self._lockstep is not None else -1
+        response = self.observer.reset_odometry(pose.x, pose.y, pose.yaw, at_stamp_ns)
         if response.ans != ResetOdometry.Response.SUCCESS:
             raise TaskFailed(f"odometry reset refused: {response.message}")
         self.wait_sim_time(ODOMETRY_RESET_SETTLE_S)
@@ -350,7 +465,7 @@ class SimulatedRobot:
     def odometry_error(self, topic: str, begin: float, end: float) -> TrajectoryError:
         """How far a recorded odometry topic was from the truth between two sim times."""
         poses, _, _ = self.observer.snapshot()
-        estimate = [sample for sample in self.observer.odometry_samples(topic) if begin <= sample.time <= end]
+        estimate = [sample for sample in self.estimates(topic) if begin <= sample.time <= end]
         return trajectory_error([pose for pose in poses if begin <= pose.time <= end], estimate)
 
     def whole_cycles(self, pattern: str, cycles: int, since: float,
@@ -359,7 +474,7 @@ class SimulatedRobot:
         after `since` (sim_records.uninterrupted_cycles: the first cycle, from standing, is left
         out); (first pose, last pose, every pose between). Raises TaskFailed when they do not come."""
         def found() -> tuple[StateEntry, StateEntry] | None:
-            entries = [entry for entry in list(self.observer.state_entries) if entry.time >= since]
+            entries = self.entries(None, since=since)
             return uninterrupted_cycles(entries, pattern, TripodState.FIRST_PHASE, PHASE_STATES, cycles)
 
         if not self.wait_until(lambda: found() is not None, timeout):

@@ -6,7 +6,9 @@ turn left by 90 deg; lay_down. Prints distance and speed against the cycloid pre
 eq. 9.13), lateral drift, yaw, the leg odometry's final error (both methods, clhero_odom) against
 the ground truth, sim and wall time, and writes to the output folder: report.json,
 walk_plot.png (trajectory, leg angles and height over time), snapshot.png and walk.gif (rendered
-by the simulation) and walk.mcap, the run's recording (MCAP; docs/recording.md). `--world` puts
+after the run from its recording, so that the pictures never hold the physics back) and
+walk.mcap, the run's recording (MCAP; docs/recording.md). The sim profile runs in lockstep: the
+same run, to the digit, at any --real-time-factor and on any load (docs/simulation.md). `--world` puts
 the walk on a terrain (terrain.py) instead of flat floor. `--from walk.mcap` measures a recorded
 run again: the same figures from the recorded messages (the report's measured parts are computed
 by one function, measured_report, from the live observer's samples or from the recording's).
@@ -29,6 +31,11 @@ from clhero_core.atomic_files import write_figure_atomically, write_json_atomica
 from clhero_core.recording.reader import read_recording
 from clhero_core.leg_geometry import cycloid_average_speed, cycloid_half_step, geometric_half_step
 from clhero_core.robot_geometry import LEG_SHAPES
+from clhero_core.ros.recorded import decoded_on
+from clhero_sim_control.rendering import FrameRecorder, body_states, render_states
+from clhero_sim_control.sim_control_interface import GROUND_TRUTH_TOPIC, JOINT_STATES_TOPIC
+from clhero_sim_control.robot_model import RobotModelParameters
+from clhero_sim_control.simulation import RobotSimulation
 from clhero_sim_control.terrain import FlatWorld, World, parse_world, world_spec
 
 from clhero_bringup.recorder import DEFAULT_TOPICS
@@ -172,21 +179,41 @@ def plot(path: Path, poses: list[PoseSample], legs: list, phases: list[tuple[str
 #: The profiles the report runs on: MuJoCo behind legs_command (sim), or behind emulated EPOS drives
 #: drives on CAN with the hardware interface (hil: wall time, so 1x real time).
 PROFILE_STACKS = {"sim": "MuJoCo", "hil": "MuJoCo behind emulated MCD EPOS drives on CAN, hw_control_interface"}
-#: Profiles on wall time are not rendered: a frame every 0.5 s slows the simulation to about half
-#: of real time, and the drives' speeds (per second of simulation) then disagree with the wall-time
-#: stamps of legs_state, which the leg odometry integrates.
+#: Profiles on wall time are not rendered: their recordings' stamps are wall time, and the
+#: frames would not line up with the simulation's own states.
 UNRENDERED_PROFILES = ("hil",)
+#: The pictures: a frame every FRAME_PERIOD_S of sim time, FRAME_SIZE pixels (width, height).
+FRAME_PERIOD_S = 0.5
+FRAME_SIZE = (480, 270)
 
 
-def simulation_overrides(leg_shape: str, world_text: str, output: Path, rendered: bool) -> list[str]:
-    """The simulation's parameters for the report: legs, world and (if rendered) the frames."""
-    overrides = [f"sim_control_interface.leg_shape={leg_shape}", f"sim_control_interface.world={world_text}"]
-    if rendered:
-        overrides += [f"sim_control_interface.render_folder={output / 'frames'}",
-                      "sim_control_interface.render_period_s=0.5", "sim_control_interface.render_width=480",
-                      "sim_control_interface.render_height=270",
-                      f"sim_control_interface.render_video_file={output / 'walk.gif'}"]
-    return overrides
+def simulation_overrides(leg_shape: str, world_text: str) -> list[str]:
+    """The simulation's parameters for the report: legs and world."""
+    return [f"sim_control_interface.leg_shape={leg_shape}", f"sim_control_interface.world={world_text}"]
+
+
+def render_from_recording(recording: Path, output: Path, leg_shape: str, world: World) -> Optional[str]:
+    """frames/ and walk.gif drawn from the run's recording (ground truth and joint_states) with the
+    same model; None when drawn, else why not (no GL for offscreen rendering)."""
+    poses, joints = [], []
+    for record, message in decoded_on(read_recording(recording), f"/{GROUND_TRUTH_TOPIC}", f"/{JOINT_STATES_TOPIC}"):
+        stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+        if record.topic == f"/{GROUND_TRUTH_TOPIC}":
+            pose = message.pose.pose
+            poses.append((stamp, (pose.position.x, pose.position.y, pose.position.z),
+                          (pose.orientation.w, pose.orientation.x, pose.orientation.y, pose.orientation.z)))
+        else:
+            legs = len(message.position) // 2
+            joints.append((stamp, tuple(message.position[:legs]), tuple(message.position[legs:])))
+    simulation = RobotSimulation(RobotModelParameters(leg_shape=leg_shape), world=world)
+    recorder = FrameRecorder(output / "frames", FRAME_PERIOD_S, FRAME_SIZE)
+    try:
+        render_states(simulation, body_states(sorted(poses), sorted(joints)), recorder)
+        if recorder.frames:
+            recorder.write_gif(output / "walk.gif")
+    finally:
+        recorder.close()
+    return recorder.error
 
 
 def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "sim", world_text: str = "flat") -> int:
@@ -196,7 +223,7 @@ def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "s
     frames = output / "frames"
     shutil.rmtree(frames, ignore_errors=True)
     rendered = profile not in UNRENDERED_PROFILES
-    overrides = simulation_overrides(leg_shape, world_text, output, rendered)
+    overrides = simulation_overrides(leg_shape, world_text)
     recording = output / RECORDING_NAME
     recording.unlink(missing_ok=True)  # a recorder never overwrites: this run's recording is a new one
     rclpy.init(args=["walk_report", "--ros-args", "--log-level", "warn"])
@@ -232,13 +259,17 @@ def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "s
             done("lay_down", robot.lay_down())
             events.add("final", time=robot.latest_pose().time)
             poses, legs, _ = robot.observer.snapshot()
-            run = WalkRun(poses, legs, {topic: robot.observer.odometry_samples(topic)
+            run = WalkRun(poses, legs, {topic: robot.estimates(topic)
                                         for topic in ODOMETRY_TOPICS.values()}, events.events)
             ready_after = robot.ready_after_s
         report, metrics = measured_report(run)
         wall = time.monotonic() - wall_start
         report.update(wall_time_s=wall, stack_up_s=ready_after, recording=recording.name,
                       measured_real_time_factor=report["sim_time_s"] / max(1e-9, wall - ready_after))
+        if rendered:  # after the run, from its recording: the pictures cost the simulation nothing
+            drawing_started = time.monotonic()
+            render_problem = render_from_recording(recording, output, leg_shape, world)
+            report.update(render_wall_s=time.monotonic() - drawing_started, render_problem=render_problem)
         write_outputs(output, run, phases, report)
     finally:
         if rclpy.ok():
@@ -315,11 +346,12 @@ def print_report(report: dict, output: Path, snapshot: Optional[Path], rendered:
         return
     rtf = report.get("measured_real_time_factor")
     print(f"  time                   {report['sim_time_s']:.1f} s sim, {report['wall_time_s']:.1f} s wall "
-          f"(including {report['stack_up_s']:.1f} s of start-up; the simulation ran at {rtf:.1f}x real time"
-          + (", rendering included)" if rendered else ")"))
+          f"(including {report['stack_up_s']:.1f} s of start-up; the simulation ran at {rtf:.1f}x real time)"
+          + (f"; pictures drawn from the recording afterwards in {report['render_wall_s']:.1f} s"
+             if "render_wall_s" in report else ""))
     pictures = ", snapshot.png, walk.gif, frames/" if snapshot else \
-        (" (no rendering: no EGL/OSMesa; see README)" if rendered else
-         " (not rendered on a wall-time profile: it would slow the simulation below real time)")
+        (f" (no rendering: {report.get('render_problem') or 'no frames'}; EGL/OSMesa, see README)" if rendered else
+         " (not rendered on a wall-time profile: its recording's stamps are wall time)")
     print(f"\nWritten to {output}/: report.json, walk_plot.png{pictures}, {report['recording']} (the run's "
           "recording: recording_info shows it, walk_report --from measures it again), logs/")
 
@@ -327,8 +359,9 @@ def print_report(report: dict, output: Path, snapshot: Optional[Path], rendered:
 def main(argv: Optional[list[str]] = None) -> None:
     parser = argparse.ArgumentParser(prog="walk_report", description=__doc__.split("\n")[0])
     parser.add_argument("--output", type=Path, default=Path("output") / "walk_report", help="output folder")
-    parser.add_argument("--real-time-factor", type=float, default=2.0,
-                        help="simulation speed (default 2; 0 = as fast as the machine allows)")
+    parser.add_argument("--real-time-factor", type=float, default=0.0,
+                        help="simulation speed against wall time (default 0: as fast as the stack computes; "
+                             "in lockstep the run is the same at any speed)")
     parser.add_argument("--leg-shape", choices=sorted(LEG_SHAPES), default="c160")
     parser.add_argument("--profile", choices=sorted(PROFILE_STACKS), default="sim",
                         help="sim (default) or hil: the hardware interface over CAN to emulated drives on MuJoCo "
@@ -349,7 +382,7 @@ def main(argv: Optional[list[str]] = None) -> None:
     rate = 1.0 if options.profile == "hil" else options.real_time_factor
     try:
         sys.exit(run(options.output.resolve(), rate, options.leg_shape, options.profile, options.world))
-    except (RuntimeError, TimeoutError) as error:  # TaskFailed included
+    except (RuntimeError, TimeoutError) as error:  # TaskFailed and LockstepFault included
         print(f"walk_report failed: {error} (logs in {options.output}/logs)", file=sys.stderr)
         sys.exit(1)
 

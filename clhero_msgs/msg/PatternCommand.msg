@@ -16,3 +16,9 @@ string order
 # Already validated arguments as "name: value, name: value" text (update_args and start), or the
 # target state id (force_state). Empty otherwise.
 string args
+# Set by the gait pattern interface: one number per order, increasing (0 = not numbered).
+uint64 order_id
+# Lockstep simulation: the order acts at the first tick (leg state) stamped after this sim time
+# [ns], so that an order decided on one tick acts on the next whatever the machine's timing;
+# -1 = as soon as it arrives.
+int64 act_after_ns -1

@@ -13,3 +13,6 @@ string pattern_name
 uint8 status
 # The FSM state currently running (0 = the idle state).
 int32 active_state
+# Messages this pattern has published before this one (heartbeats included): a reader that has
+# seen sequence N has every earlier message it was going to get (lockstep_driver.py).
+uint32 sequence

@@ -23,3 +23,11 @@ uint32 command_timeouts
 # Wall time the simulation has waited for the command interface's relay (legs_state_com) to catch up
 # [s] (max_relay_lag_s): 0 when the stack keeps up with the asked real-time factor.
 float64 relay_wait_wall_s
+# Lockstep (docs/simulation.md): whether the physics waits at each tick for the command
+# interface's answer, the wall time it has waited in total [s], the ticks answered, and what went
+# wrong last (the command interface not answering within lockstep_timeout_s: legs halted, the
+# simulation running free until it answers again); empty when nothing did.
+bool lockstep
+float64 lockstep_wait_wall_s
+uint64 lockstep_ticks
+string lockstep_fault

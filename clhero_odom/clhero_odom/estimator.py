@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Mapping, Sequence
+from typing import Optional, Mapping, Sequence
 
 from clhero_core.leg_geometry import ContactWindow
 from clhero_core.robot_geometry import DEFAULT_LEG_SHAPE, LEG_SHAPES
@@ -104,6 +104,10 @@ class OdometryEstimator:
         self._last_published_s = -math.inf
         #: The stamp of the latest leg state handed in (a reset follows it: the replay applies it there).
         self.last_state_stamp_s = 0.0
+        #: A reset asked for a leg state not handed in yet: (pose, that state's stamp [s]).
+        self._pending_reset: Optional[tuple[Pose2D, float]] = None
+        #: Resets done since the caller last took them (pose, the stamp of the state they follow).
+        self.resets_done: list[tuple[Pose2D, float]] = []
 
     def leg_state(self, stamp_s: float, positions: Sequence[float],
                   velocities: Sequence[float]) -> dict[str, OdometryEstimate]:
@@ -112,15 +116,28 @@ class OdometryEstimator:
         estimates = {name: odometry.update(stamp_s, positions, velocities) for name, odometry in self.odometries.items()}
         self.last_state_stamp_s = stamp_s
         if estimates[self.method] is None or stamp_s - self._last_published_s < self._publish_period_s:
-            return {}
-        self._last_published_s = stamp_s
-        return {name: estimate for name, estimate in estimates.items() if estimate is not None}
+            published = {}
+        else:
+            self._last_published_s = stamp_s
+            published = {name: estimate for name, estimate in estimates.items() if estimate is not None}
+        pending = self._pending_reset
+        if pending is not None and stamp_s >= pending[1]:
+            self.reset(pending[0])  # after its state, as if asked right then
+        return published
 
-    def reset(self, pose: Pose2D) -> None:
-        """Every method at `pose`; the next state starts a new integration and is published."""
+    def reset(self, pose: Pose2D, after_state_s: Optional[float] = None) -> None:
+        """Every method at `pose`; the next state starts a new integration and is published.
+
+        after_state_s: the reset holds after the leg state of that stamp [s] (a script in step with
+        a lockstep simulation names its tick); one not handed in yet is waited for."""
+        if after_state_s is not None and after_state_s > self.last_state_stamp_s:
+            self._pending_reset = (pose, after_state_s)
+            return
+        self._pending_reset = None
         for odometry in self.odometries.values():
             odometry.reset(pose)
         self._last_published_s = -math.inf
+        self.resets_done.append((pose, self.last_state_stamp_s))
 
     def set_heading(self, yaw: float) -> None:
         for odometry in self.odometries.values():

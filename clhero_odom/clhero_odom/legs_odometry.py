@@ -185,7 +185,11 @@ class LegsOdometryNode(Node):
 
     # ----------------------------------------------------------------- inputs
     def _on_leg_state(self, message: LegState) -> None:
+        if stamp_seconds(message.header.stamp) <= self.estimator.last_state_stamp_s and \
+                self.estimator.last_state_stamp_s > 0.0:
+            return  # a state repeated (a lockstep simulation waiting for its first answer) is in already
         estimates = self.estimator.leg_state(stamp_seconds(message.header.stamp), message.pos, message.vel)
+        self._announce_resets()
         for name, estimate in estimates.items():
             odometry = odometry_message(estimate, self.odom_frame, self.base_frame)
             self._odometry_publishers[name].publish(odometry)
@@ -213,12 +217,18 @@ class LegsOdometryNode(Node):
             response.ans = ResetOdometry.Response.INVALID_POSE
             response.message = f"x, y and yaw must be finite numbers, got {values}: nothing changed"
             return response
-        self.estimator.reset(Pose2D(*values))
-        self._resets.publish(reset_message(Pose2D(*values), self.estimator.last_state_stamp_s, self.odom_frame))
+        at_stamp_s = request.at_stamp_ns * 1e-9 if request.at_stamp_ns >= 0 else None
+        self.estimator.reset(Pose2D(*values), at_stamp_s)
+        self._announce_resets()
         response.ans = ResetOdometry.Response.SUCCESS
         response.message = (f"pose set to x {request.x:.3f} m, y {request.y:.3f} m, "
                             f"yaw {math.degrees(request.yaw):.1f} deg")
         return response
+
+    def _announce_resets(self) -> None:
+        while self.estimator.resets_done:
+            pose, after_state_s = self.estimator.resets_done.pop(0)
+            self._resets.publish(reset_message(pose, after_state_s, self.odom_frame))
 
     # ----------------------------------------------------------------- diagnostics
     def _publish_diagnostics(self) -> None:

@@ -17,6 +17,13 @@ Like every actuator interface it halts every leg when `legs_command` has been si
 arrays do not hold six values. When the patterns' leg states (legs_state_com) lag more than
 `max_relay_lag_s` of sim time behind, the physics waits for them (simulation.RelayThrottle).
 
+With `lockstep` (docs/simulation.md "Lockstep") the physics waits at every tick (a legs_state on
+the `lockstep_rate_hz` grid) for the command interface's answer, the tick's legs_command stamped
+with the tick, which acts `command_delay_s` later: the same orders give the same run at any speed
+and load. Until the first answer the waiting tick's outputs are published again now and then (for
+the nodes that matched after them); a tick unanswered for `lockstep_timeout_s` of wall time halts
+the legs, says so (log, ~/status) and lets the simulation run free until the answers come back.
+
 Services (under the node's name): ~/pause (std_srvs/SetBool), ~/step (StepSimulation, while
 paused), ~/reset (std_srvs/Trigger: the robot back to its initial pose at the origin; sim time
 runs on, so that no node sees time go backwards), ~/set_pose (SetRobotPose). Optional: a live viewer
@@ -49,6 +56,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from clhero_core.actuator import LegStateSample
 from clhero_core.leg_commands import LegCommandSet
+from clhero_core.lockstep import on_tick_grid, stamp_ns_of, tick_period_ns
 from clhero_core.robot_geometry import LEG_IDS, NUMBER_OF_LEGS
 from clhero_core.ros.actuator_node import ActuatorNodeShell
 from clhero_core.ros.messages import header_stamp_ns
@@ -60,7 +68,7 @@ from clhero_msgs.srv import SetRobotPose, StepSimulation
 
 from .rendering import FrameRecorder
 from .sim_parameters import declare_parameters
-from .simulation import OutputSchedule, RealTimePacer, RelayThrottle, RobotSimulation
+from .simulation import CommandDelayLine, OutputSchedule, RealTimePacer, RelayThrottle, RobotSimulation
 from .terrain import parse_world
 
 GROUND_TRUTH_TOPIC = "ground_truth/odom"
@@ -76,6 +84,10 @@ REQUEST_TIMEOUT_S = 30.0
 THROTTLE_POLL_S = 0.0002
 #: How often a paused simulation looks for requests [s].
 PAUSED_POLL_S = 0.05
+#: How often a lockstep tick waiting for its answer looks at the services' requests [s of wall time].
+ANSWER_POLL_S = 0.02
+#: How often a simulation that waits for its first answer says so [s of wall time].
+FIRST_ANSWER_NOTICE_PERIOD_S = 10.0
 #: Live viewer refresh period [s of wall time].
 VIEWER_SYNC_PERIOD_S = 1.0 / 60.0
 
@@ -108,7 +120,26 @@ class SimControlInterfaceNode(Node):
         self.simulation = RobotSimulation(settings.model, settings.drive, settings.initial_pose,
                                           settings.control_period, settings.command_timeout, world)
         self._pacer = RealTimePacer(settings.real_time_factor, MAX_SCHEDULE_LAG_S)
-        self._throttle = RelayThrottle(settings.max_relay_lag if actuator_interface else 0.0)
+        lockstep = settings.lockstep
+        self._lockstep = lockstep.enabled and actuator_interface  # hardware in the loop runs on wall time
+        self._lockstep_settings = lockstep
+        self._throttle = RelayThrottle(settings.max_relay_lag if actuator_interface and not self._lockstep else 0.0)
+        self._tick_period_ns = tick_period_ns(lockstep.rate_hz)
+        legs_state_rate = settings.rates["legs_state"]
+        if self._lockstep and (legs_state_rate <= 0.0
+                               or self._tick_period_ns % tick_period_ns(legs_state_rate) != 0
+                               or tick_period_ns(legs_state_rate) % stamp_ns_of(settings.control_period) != 0):
+            problem = (f"lockstep_rate_hz {lockstep.rate_hz:g} needs a legs_state on every tick: legs_state_rate_hz "
+                       f"({legs_state_rate:g}) a whole multiple of it, and a whole number of control periods "
+                       f"({settings.control_period:g} s) per legs_state")
+            self.get_logger().fatal(problem)
+            raise SystemExit(f"sim_control_interface: {problem}")
+        self._delay_line = CommandDelayLine(stamp_ns_of(lockstep.command_delay_s))
+        self._answer_condition = threading.Condition()
+        self._lockstep_ticks = 0
+        self._lockstep_wait_s = 0.0
+        self._lockstep_fault = ""
+        self._running_free = False  # lockstep given up on until the answers come back
 
         # Everything that changes the simulation runs on its thread: services queue requests.
         self._requests: queue.Queue = queue.Queue()
@@ -160,10 +191,13 @@ class SimControlInterfaceNode(Node):
 
     # ================================================================= ROS callbacks
     def command(self, command: LegCommandSet) -> bool:
-        """A legs_command (ActuatorBackEnd), for the physics thread to take at its next control period."""
+        """A legs_command (ActuatorBackEnd), for the physics thread to take at its next control period
+        (in lockstep: the answer to the tick its stamp names)."""
         previous = self._latest_command
         sequence = previous[0] + 1 if previous is not None else 1
-        self._latest_command = (sequence, command, self._shell.latest_stamp, self._shell.latest_received)
+        with self._answer_condition:
+            self._latest_command = (sequence, command, self._shell.latest_stamp, self._shell.latest_received)
+            self._answer_condition.notify_all()
         return True
 
     def halt(self) -> None:
@@ -263,11 +297,15 @@ class SimControlInterfaceNode(Node):
                 if self._paused:
                     self._anchor_schedule()
                 else:
-                    self._hold_back_for_the_relay()
-                    self._apply_latest_command()
+                    if self._lockstep and not self._running_free:
+                        self._apply_due_command()
+                    else:
+                        self._hold_back_for_the_relay()
+                        self._apply_latest_command()
                     self.simulation.step(self.simulation.control_steps)
                     self._report_command_timeouts()
-                    self._publish_outputs()
+                    if self._publish_outputs() and self._lockstep:
+                        self._await_answer()
                 if viewer is not None and time.monotonic() - last_viewer_sync > VIEWER_SYNC_PERIOD_S:
                     if viewer.is_running():
                         viewer.sync()
@@ -312,6 +350,76 @@ class SimControlInterfaceNode(Node):
             self._last_command_received = received
             self._last_command_monotonic = time.monotonic()
 
+    # ----------------------------------------------------------------- lockstep
+    def _answer_stamp_ns(self) -> int:
+        """The stamp of the newest legs_command [ns] (-1 when none came)."""
+        latest = self._latest_command
+        if latest is None or latest[2] is None:
+            return -1
+        return latest[2].sec * 1_000_000_000 + latest[2].nanosec
+
+    def _await_answer(self) -> None:
+        """Wait until the command interface answers the tick just published (its legs_command
+        stamped with the tick), serving the services meanwhile; see the module's docstring."""
+        tick_ns = stamp_ns_of(self.simulation.time)
+        if not on_tick_grid(tick_ns, self._tick_period_ns):
+            return
+        if self._running_free:
+            if self._answer_stamp_ns() < tick_ns - self._tick_period_ns:
+                return  # still unanswered: keep running free (the legs are halted)
+            self._running_free = False
+            self.get_logger().info(f"lockstep: the command interface answers again at tick {tick_ns * 1e-9:.3f} s")
+        settings = self._lockstep_settings
+        first = self._lockstep_ticks == 0
+        started = time.monotonic()
+        next_repeat = started + settings.repeat_period_s
+        next_notice = started + FIRST_ANSWER_NOTICE_PERIOD_S
+        while self._running and self.context.ok():
+            with self._answer_condition:
+                if self._answer_stamp_ns() < tick_ns:
+                    self._answer_condition.wait(ANSWER_POLL_S)
+            if self._answer_stamp_ns() >= tick_ns:
+                self._delay_line.put(tick_ns, self._latest_command[1])
+                self._lockstep_ticks += 1
+                break
+            self._serve_requests(wait=False)
+            now = time.monotonic()
+            if first:  # nothing answered yet: repeat the tick for nodes that matched after it
+                if now >= next_repeat:
+                    self._publish_outputs(repeat=True)
+                    next_repeat = now + settings.repeat_period_s
+                if now >= next_notice:
+                    self.get_logger().warning(f"lockstep: waiting for the command interface to answer tick "
+                                              f"{tick_ns * 1e-9:.3f} s (is it running, with lockstep on?)")
+                    next_notice = now + FIRST_ANSWER_NOTICE_PERIOD_S
+            elif now - started > settings.timeout_s:
+                self._give_up_lockstep(tick_ns)
+                break
+        self._lockstep_wait_s += time.monotonic() - started
+        self._anchor_schedule()  # a real-time schedule does not try to catch the wait up
+
+    def _give_up_lockstep(self, tick_ns: int) -> None:
+        self._lockstep_fault = (f"the command interface did not answer tick {tick_ns * 1e-9:.3f} s within "
+                                f"{self._lockstep_settings.timeout_s:g} s of wall time: every leg halted, the "
+                                "simulation runs free until it answers again")
+        self.get_logger().error(f"lockstep: {self._lockstep_fault}")
+        self._delay_line.clear()
+        self.simulation.take_command(LegCommandSet.halt(default_profile=True))
+        self._taken_sequence = self._latest_command[0] if self._latest_command is not None else 0
+        self._running_free = True
+
+    def _apply_due_command(self) -> None:
+        command = self._delay_line.due(stamp_ns_of(self.simulation.time))
+        if command is None:
+            return
+        latest = self._latest_command
+        self._taken_sequence = latest[0] if latest is not None else 0
+        if self.simulation.take_command(command):
+            self._commands_applied += 1
+            self._last_command_stamp = latest[2] if latest is not None else TimeMessage()
+            self._last_command_received = latest[3] if latest is not None else 0.0
+            self._last_command_monotonic = time.monotonic()
+
     def _hold_back_for_the_relay(self) -> None:
         """Wait while the patterns' leg states lag too far behind (RelayThrottle)."""
         before = time.monotonic()
@@ -332,24 +440,32 @@ class SimControlInterfaceNode(Node):
                 f"no {LEGS_COMMAND} for {self.simulation.command_watchdog.timeout:g} s of sim time: every leg "
                 f"halted (command timeout {timeouts}); the next command is obeyed")
 
-    def _publish_outputs(self) -> None:
+    def _publish_outputs(self, repeat: bool = False) -> bool:
+        """Publish what is due at this sim time (repeat: every stream again, none being due);
+        True when a legs_state went out."""
         sim_time = self.simulation.time
         schedules = self._schedules
-        if schedules["clock"].due(sim_time):
+
+        def due(name: str) -> bool:
+            return repeat or schedules[name].due(sim_time)
+
+        if due("clock"):
             _set_stamp(self._clock_message.clock, sim_time)
             self._clock_pub.publish(self._clock_message)
-        if schedules["legs_state"].due(sim_time) and self._actuator_interface:
+        legs_state = due("legs_state") and self._actuator_interface
+        if legs_state:
             self._publish_legs_state(sim_time)
         # The optional streams are built only when someone listens (a message no one reads costs
         # the physics thread as much as one that is read).
-        if schedules["joint_state"].due(sim_time) and self._joint_pub.get_subscription_count():
+        if due("joint_state") and self._joint_pub.get_subscription_count():
             self._publish_joint_state(sim_time)
-        if schedules["ground_truth"].due(sim_time) and self._truth_pub.get_subscription_count():
+        if due("ground_truth") and self._truth_pub.get_subscription_count():
             self._publish_ground_truth(sim_time)
-        if schedules["imu"].due(sim_time) and self._imu_pub.get_subscription_count():
+        if due("imu") and self._imu_pub.get_subscription_count():
             self._publish_imu(sim_time)
-        if self._recorder is not None:
+        if self._recorder is not None and not repeat:
             self._recorder.maybe_record(self.simulation)
+        return legs_state
 
     # Messages are built once and refilled: constructing an Odometry costs more than publishing it.
     def _publish_legs_state(self, sim_time: float) -> None:
@@ -401,7 +517,9 @@ class SimControlInterfaceNode(Node):
                                    commands_applied=self._commands_applied,
                                    command_timeouts=self.simulation.command_timeouts,
                                    relay_wait_wall_s=self._throttle.waited_s,
-                                   legs_state_count=self._legs_state_count)
+                                   legs_state_count=self._legs_state_count, lockstep=self._lockstep,
+                                   lockstep_wait_wall_s=self._lockstep_wait_s, lockstep_ticks=self._lockstep_ticks,
+                                   lockstep_fault=self._lockstep_fault)
         message.header.stamp = _stamp(sim_time)
         self._status_pub.publish(message)
 

@@ -19,6 +19,17 @@ from .simulation import INITIAL_POSES
 
 
 @dataclass(frozen=True)
+class LockstepSettings:
+    """The lockstep parameters (docs/simulation.md "Lockstep")."""
+
+    enabled: bool
+    rate_hz: float
+    command_delay_s: float
+    timeout_s: float
+    repeat_period_s: float
+
+
+@dataclass(frozen=True)
 class SimNodeSettings:
     """The node's ROS parameters, read once (defaults in config/sim_control.yaml)."""
 
@@ -41,6 +52,7 @@ class SimNodeSettings:
     render_size: tuple[int, int]
     render_view: CameraView
     video_file: str
+    lockstep: LockstepSettings
 
 
 def declare_parameters(node: Node) -> SimNodeSettings:
@@ -103,4 +115,19 @@ def declare_parameters(node: Node) -> SimNodeSettings:
                      declare("render_height", 360, "Frame height [px]", 16, 4096, read_only=True)),
         video_file=declare("render_video_file", "", "Animated GIF of the frames, written at shutdown",
                            read_only=True),
+        lockstep=LockstepSettings(
+            enabled=declare("lockstep", False, "Lockstep: the physics waits at each tick until the command interface "
+                            "answers it (every participant has acted on it)", read_only=True),
+            rate_hz=declare("lockstep_rate_hz", 100.0, "Ticks per second of sim time: the patterns' decision rate "
+                            "(the command interface's state_relay_rate_hz must be the same)", 1.0, 1000.0,
+                            read_only=True),
+            command_delay_s=declare("command_delay_s", 0.005, "Lockstep: a tick's answer acts this much sim time "
+                                    "after the tick [s] (rounded to control periods; the hardware path's wait for "
+                                    "the drives' next cycle)", 0.0, 0.1, read_only=True),
+            timeout_s=declare("lockstep_timeout_s", 5.0, "Lockstep: a tick unanswered this long [s of wall time] "
+                              "halts the legs and runs the simulation free until the answers come back",
+                              0.1, 600.0, read_only=True),
+            repeat_period_s=declare("lockstep_repeat_period_s", 0.5, "Lockstep: until the first answer, the "
+                                    "waiting tick's outputs are published again this often [s of wall time] (for "
+                                    "nodes that matched after it)", 0.05, 10.0, read_only=True)),
     )

@@ -6,14 +6,16 @@ advances physics (the drives' profile runs once per control period, their PD at 
 step) and halts every leg when no command has arrived for `command_timeout` of sim time (the
 actuator's command watchdog: a paused simulation does not trip it), and the getters return what
 the ROS shell publishes: leg angles wrapped to [0, 2*pi), velocities and motor torques, the
-chassis' ground-truth pose and twist, and the IMU. `OutputSchedule`, `RealTimePacer` and
-`RelayThrottle` are the shell's timing: which stream is due at a sim time, how long to sleep to
-keep a real-time factor, and when to wait for the patterns' leg states to catch up.
+chassis' ground-truth pose and twist, and the IMU. `OutputSchedule`, `RealTimePacer`,
+`RelayThrottle` and `CommandDelayLine` are the shell's timing: which stream is due at a sim time,
+how long to sleep to keep a real-time factor, when to wait for the patterns' leg states to catch
+up (free running), and when a lockstep tick's answer acts (docs/simulation.md "Lockstep").
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, replace
 from typing import Optional, Sequence
 
@@ -143,6 +145,18 @@ class RobotSimulation:
         self.data.qacc_warmstart[:] = 0.0
         mujoco.mj_forward(self.model, self.data)
         self.drives.reset(angles)
+
+    def show_state(self, position: Sequence[float], orientation: Sequence[float], leg_angles: Sequence[float],
+                   compressions: Sequence[float]) -> None:
+        """Put the model in a recorded state (chassis position [m] and orientation (w, x, y, z), the
+        legs' unwrapped angles [rad] and compressions [m]) at rest, for a picture of it; the drives
+        and the clock are not touched."""
+        qpos = self.data.qpos
+        qpos[0:3], qpos[3:7] = position, orientation
+        qpos[self._hip_qpos] = leg_angles
+        qpos[self._compliance_qpos] = compressions
+        self.data.qvel[:] = 0.0
+        mujoco.mj_forward(self.model, self.data)
 
     def resting_height(self, x: float, y: float, yaw: float, leg_angles: Sequence[float]) -> float:
         """Height of the hips at which the robot at (x, y, yaw) with these leg angles rests on the
@@ -325,3 +339,27 @@ class RelayThrottle:
         if not self.enabled or wall_time - self._relayed_wall_time > self.stale_after:
             return False
         return sim_time - self._relayed_sim_time > self.max_lag
+
+
+class CommandDelayLine:
+    """Lockstep: the answer to a tick acts `delay_ns` of sim time after the tick, whatever the
+    machine's speed (a fixed latency instead of the wall time a free-running stack takes)."""
+
+    def __init__(self, delay_ns: int) -> None:
+        if delay_ns < 0:
+            raise ValueError("the command delay cannot be negative")
+        self.delay_ns = delay_ns
+        self._line: deque = deque()  # (acts at [ns of sim time], command), in tick order
+
+    def put(self, tick_ns: int, command: LegCommandSet) -> None:
+        self._line.append((tick_ns + self.delay_ns, command))
+
+    def due(self, now_ns: int) -> Optional[LegCommandSet]:
+        """The newest command whose time has come (None when none has); older due ones are superseded."""
+        command = None
+        while self._line and self._line[0][0] <= now_ns:
+            command = self._line.popleft()[1]
+        return command
+
+    def clear(self) -> None:
+        self._line.clear()

@@ -33,3 +33,6 @@ ORDER_HISTORY_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE,
 #: reader held up for a moment must lose nothing, and a reliable writer drops what its history no
 #: longer holds: 2.5 s of 200 Hz on either side.
 MEASUREMENT_QOS = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+#: Lockstep acknowledgements and waiting ticks: reliable, none may be lost (a lost one costs a
+#: tick a timeout), deep enough for every participant's acknowledgements of a burst of ticks.
+LOCKSTEP_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)

@@ -17,5 +17,8 @@ LEG_COMMAND_REQUEST = "leg_command_request"
 EMERGENCY_STOP = "emergency_stop"
 OPERATOR_HEARTBEAT = "operator_heartbeat"
 OPERATOR_LINK = "operator_link"
+#: Lockstep simulation (clhero_core.lockstep): acknowledgements in, the waiting tick out.
+LOCKSTEP_ACK = "lockstep_ack"
+LOCKSTEP_TICK = "lockstep_tick"
 #: diagnostic_msgs' aggregate topic: absolute, as every ROS diagnostics tool expects it.
 DIAGNOSTICS = "/diagnostics"

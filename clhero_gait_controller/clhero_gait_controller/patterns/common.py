@@ -31,19 +31,18 @@ def move_and_wait(robot: ClheroRobot, moves: Mapping[int, tuple[float, float]], 
                   next_state: Optional[int], give_up_after_s: float = math.inf) -> None:
     """Send each leg of moves {leg: (target [rad], signed velocity [rad/s])}; loop while the state
     is active; once every moved leg is within tolerance, or give_up_after_s [s of the node's clock]
-    after the state began (a leg held by an obstacle), go to next_state (None: stay and hold)."""
+    after the state began (a leg held by an obstacle; robot.now_s), go to next_state (None: stay and hold)."""
     for leg, (target, velocity) in moves.items():
         robot.set_leg_position(leg, target, velocity=velocity)
     sent = robot.send_commands() if moves else True
     legs = list(moves)
     targets = [target for target, _ in moves.values()]
-    clock = robot.node.get_clock()
-    began = clock.now()
+    began = robot.now_s()
     for _ in robot.state_loop(rate_hz=STATE_RATE_HZ):
         if not sent:  # refused or unanswered: try again
             sent = robot.send_commands()
         elif next_state is not None and (not legs or robot.legs_at(targets, tolerance, legs=legs)
-                                         or (clock.now() - began).nanoseconds * 1e-9 >= give_up_after_s):
+                                         or robot.now_s() - began >= give_up_after_s):
             robot.transition(next_state)
 
 

@@ -1,0 +1,222 @@
+"""The lockstep core (clhero_core.lockstep): the barrier, the order queue, the pattern process'
+acknowledgements, and the FSM's quiescence they rest on. No ROS."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import pytest
+
+from clhero_core.lockstep import (ACT_ON_ARRIVAL, Acknowledgement, OrderQueue, TickAcknowledger, TickBarrier,
+    on_tick_grid, stamp_ns_of, tick_period_ns)
+from clhero_gait_controller.fsm import StateMachine
+from clhero_sim_control.simulation import CommandDelayLine
+from clhero_core.leg_commands import LegCommandSet
+
+MS = 1_000_000
+
+
+def pattern_ack(tick_ms: int, order_id: int = 0, name: str = "patterns") -> Acknowledgement:
+    return Acknowledgement(name, tick_ms * MS, pattern_process=True, order_id=order_id)
+
+
+def script_ack(tick_ms: int, lease_ms: int = -1, order_id: int = 0, name: str = "script") -> Acknowledgement:
+    return Acknowledgement(name, tick_ms * MS, order_id=order_id, lease_until_ns=lease_ms * MS if lease_ms >= 0 else -1)
+
+
+# ----------------------------------------------------------------- grid
+def test_the_tick_grid_is_whole_multiples_of_the_period_and_never_zero():
+    period = tick_period_ns(100.0)
+    assert period == 10 * MS
+    assert on_tick_grid(10 * MS, period) and on_tick_grid(20 * MS, period)
+    assert not on_tick_grid(15 * MS, period) and not on_tick_grid(10 * MS + 1, period) and not on_tick_grid(10 * MS - 1, period)
+    assert on_tick_grid(0, period)  # t = 0 is a multiple; the node shells never see it as a stamp (unstamped)
+    assert not on_tick_grid(-10 * MS, period)
+    with pytest.raises(ValueError):
+        tick_period_ns(0.0)
+    # a sim time accumulated in 1 ms steps still lands on the grid
+    time_s = 0.0
+    for _ in range(40_000):
+        time_s += 0.001
+    assert on_tick_grid(stamp_ns_of(time_s), period)
+
+
+# ----------------------------------------------------------------- barrier
+def test_a_tick_completes_only_once_every_participant_acknowledged_it():
+    barrier = TickBarrier()
+    assert barrier.tick(10 * MS, 0.0)  # nobody to wait for
+    barrier.acknowledge(pattern_ack(10), 0.0)
+    assert not barrier.tick(20 * MS, 0.0)
+    assert barrier.waiting_for() == ["patterns"]
+    assert not barrier.acknowledge(pattern_ack(10), 0.0)  # an older tick's acknowledgement
+    assert barrier.acknowledge(pattern_ack(20), 0.0)
+    assert barrier.completed_ns == 20 * MS and barrier.pending_ns is None
+
+
+def test_an_expected_participant_is_waited_for_before_it_ever_spoke():
+    barrier = TickBarrier(expected=["script"])
+    assert not barrier.tick(10 * MS, 0.0)
+    assert barrier.waiting_for() == ["script"] and barrier.waits_for_others()
+    assert barrier.acknowledge(script_ack(10), 0.0)
+
+
+def test_a_lease_lets_ticks_pass_up_to_and_including_its_end():
+    barrier = TickBarrier(expected=["script"])
+    barrier.tick(10 * MS, 0.0)
+    assert barrier.acknowledge(script_ack(10, lease_ms=29), 0.0)
+    assert barrier.tick(20 * MS, 0.0)  # inside the lease
+    assert not barrier.tick(30 * MS, 0.0)  # just outside
+    assert barrier.waiting_for() == ["script"]
+    barrier.drop(["script"])
+    barrier2 = TickBarrier(expected=["script"])
+    barrier2.tick(10 * MS, 0.0)
+    barrier2.acknowledge(script_ack(10, lease_ms=30), 0.0)
+    assert barrier2.tick(20 * MS, 0.0) and barrier2.tick(30 * MS, 0.0)  # a lease ending on a tick covers it
+
+
+def test_a_tick_waits_until_every_pattern_process_has_the_scripts_order():
+    barrier = TickBarrier(expected=["script"])
+    barrier.acknowledge(pattern_ack(0, name="a"), 0.0)
+    barrier.acknowledge(pattern_ack(0, name="b"), 0.0)
+    barrier.tick(10 * MS, 0.0)
+    barrier.acknowledge(pattern_ack(10, name="a"), 0.0)
+    barrier.acknowledge(pattern_ack(10, name="b"), 0.0)
+    assert not barrier.acknowledge(script_ack(10, order_id=7), 0.0)  # sent order 7 on this tick
+    assert barrier.waiting_for() == ["a", "b"]
+    assert not barrier.acknowledge(pattern_ack(10, order_id=6, name="a"), 0.0)
+    assert not barrier.acknowledge(pattern_ack(10, order_id=7, name="a"), 0.0)
+    assert barrier.waiting_for() == ["b"]
+    assert barrier.acknowledge(pattern_ack(10, order_id=8, name="b"), 0.0)
+    assert barrier.received_order_id() == 7
+
+
+def test_the_barrier_keeps_each_patterns_newest_states_published():
+    barrier = TickBarrier()
+    barrier.acknowledge(Acknowledgement("a", 0, True, states_published=(("stand_up", 3), ("turn", 0))), 0.0)
+    barrier.acknowledge(Acknowledgement("b", 0, True, states_published=(("lay_down", 4),)), 0.0)
+    barrier.acknowledge(Acknowledgement("b", 0, True, states_published=(("lay_down", 2),)), 0.0)  # older
+    barrier.acknowledge(script_ack(0), 0.0)
+    assert barrier.states_published() == {"lay_down": 4, "stand_up": 3, "turn": 0}
+
+
+def test_a_repeated_tick_is_answered_again_once_complete_and_never_twice_while_pending():
+    barrier = TickBarrier(expected=["script"])
+    assert not barrier.tick(10 * MS, 0.0)
+    assert not barrier.tick(10 * MS, 0.0)
+    assert barrier.acknowledge(script_ack(10, lease_ms=15), 0.0)
+    assert barrier.tick(10 * MS, 0.0)  # the simulation asks again: answer again
+    assert not barrier.tick(5 * MS, 0.0)  # an older one than the last answered: nothing to say
+
+
+def test_leaving_and_dropping_end_the_wait_for_a_participant():
+    barrier = TickBarrier(expected=["script"])
+    barrier.tick(10 * MS, 0.0)
+    assert barrier.acknowledge(Acknowledgement("script", 0, leaving=True), 0.0)
+    assert "script" not in barrier.participants
+    barrier = TickBarrier(expected=["script", "other"])
+    barrier.tick(10 * MS, 0.0)
+    assert not barrier.drop(["script"])
+    assert barrier.drop(["other"])
+
+
+def test_overdue_participants_by_their_timeouts_just_inside_and_just_outside():
+    barrier = TickBarrier(expected=["script"], timeout_s=5.0, join_timeout_s=60.0)
+    barrier.acknowledge(pattern_ack(0), 100.0)
+    barrier.tick(10 * MS, 100.0)
+    assert barrier.overdue(104.9) == []
+    assert barrier.overdue(160.0) == ["patterns"]  # the script has 60 s to join
+    assert barrier.overdue(160.1) == ["patterns", "script"]
+    barrier = TickBarrier(timeout_s=5.0)
+    barrier.acknowledge(script_ack(0), 100.0)
+    barrier.tick(10 * MS, 102.0)
+    barrier.acknowledge(script_ack(5), 104.0)  # heard (holding the tick): the timeout counts from here
+    assert barrier.overdue(108.9) == []
+    assert barrier.overdue(109.1) == ["script"]
+    assert TickBarrier().overdue(1e9) == []  # no tick pending, nobody is late
+
+
+# ----------------------------------------------------------------- orders
+def test_orders_act_at_the_first_tick_after_their_stamp_in_arrival_order():
+    queue = OrderQueue()
+    queue.put(10 * MS, "b")
+    queue.put(ACT_ON_ARRIVAL, "now")
+    queue.put(10 * MS, "c")
+    queue.put(20 * MS, "later")
+    assert queue.due(None) == ["now"]
+    assert queue.due(10 * MS) == []  # the tick it was decided on: not yet
+    assert queue.due(10 * MS + 1) == ["b", "c"]
+    assert len(queue) == 1
+    assert queue.due(20 * MS) == [] and queue.due(30 * MS) == ["later"]
+
+
+def test_a_commands_delay_line_gives_the_newest_due_command():
+    line = CommandDelayLine(5 * MS)
+    first, second = LegCommandSet.halt(), LegCommandSet.halt(default_profile=True)
+    line.put(10 * MS, first)
+    line.put(20 * MS, second)
+    assert line.due(14 * MS) is None
+    assert line.due(15 * MS) is first
+    assert line.due(30 * MS) is second and line.due(30 * MS) is None
+    with pytest.raises(ValueError):
+        CommandDelayLine(-1)
+
+
+# ----------------------------------------------------------------- a pattern process
+def test_a_process_acknowledges_once_every_member_is_quiescent_and_each_content_once():
+    sent = []
+    acknowledger = TickAcknowledger(sent.append)
+    quiet = {"a": True, "b": False}
+    orders = {"a": 3, "b": 2}
+    acknowledger.add_member("a", lambda: quiet["a"], lambda: orders["a"], lambda: 5)
+    acknowledger.add_member("b", lambda: quiet["b"], lambda: orders["b"], lambda: 7)
+    assert not acknowledger.maybe_acknowledge()  # no tick yet
+    assert acknowledger.new_tick(10 * MS)
+    assert not acknowledger.maybe_acknowledge()  # b still works
+    quiet["b"] = True
+    assert acknowledger.maybe_acknowledge()
+    assert sent[-1].tick_ns == 10 * MS and sent[-1].order_id == 2  # the lowest: every member has it
+    assert sent[-1].states_published == (("a", 5), ("b", 7))
+    assert not acknowledger.maybe_acknowledge()  # said already
+    acknowledger.request_sent()
+    orders["b"] = 3
+    assert not acknowledger.maybe_acknowledge()  # an unanswered request belongs to the tick
+    acknowledger.request_answered()
+    assert sent[-1].order_id == 3
+    assert not acknowledger.new_tick(10 * MS)  # repeated: not new, but acknowledged again
+    assert acknowledger.maybe_acknowledge()
+    assert not acknowledger.new_tick(5 * MS)
+
+
+def test_the_fsm_is_quiescent_only_while_it_waits_for_what_has_not_come():
+    ticks = {"now": 0}
+    idle_calls = []
+    engine = StateMachine(on_idle=lambda: idle_calls.append(1))
+    entered = threading.Event()
+
+    def state(robot) -> None:
+        entered.set()
+        for _ in engine.state_loop(0.01):
+            target = ticks["now"] + 10
+            engine.wait_for_tick(lambda: ticks["now"] >= target)
+
+    engine.attach_state(1, state, initial=True)
+    thread = threading.Thread(target=engine.run, args=(None,), daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 2.0
+    while not engine.quiescent() and time.monotonic() < deadline:  # idle in state 0
+        time.sleep(0.001)
+    assert engine.quiescent() and idle_calls
+    engine.start()
+    assert not engine.quiescent()  # an order came: it will run
+    assert entered.wait(2.0)
+    while not engine.quiescent() and time.monotonic() < deadline:  # waits for tick 10
+        time.sleep(0.001)
+    assert engine.quiescent()
+    ticks["now"] = 9
+    assert engine.quiescent()  # just before its tick
+    ticks["now"] = 10
+    assert not engine.quiescent()  # its tick came: it has work to do
+    engine.notify()
+    engine.shutdown()
+    thread.join(2.0)

@@ -1,0 +1,124 @@
+"""Lockstep (docs/simulation.md "Lockstep"): the same orders give the same run, bit for bit, at any
+speed and on any load; a participant that dies does not freeze the simulation silently.
+
+Each run is the sim profile in processes of its own on real DDS, recorded: stand up, walk two
+tripod cycles, stop. One run goes as fast as it computes beside a process that keeps a core busy,
+the other at 2x real time; their recorded leg states and ground truth (payloads and sim stamps)
+and the harness' figures must be identical.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+import signal
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+
+from clhero_core.recording.reader import read_recording
+from clhero_core.ros.messages import header_stamp_ns
+from clhero_core.ros.topics import LEGS_STATE
+from clhero_harness.lockstep_driver import LockstepFault
+from clhero_harness.sim_session import SimulatedRobot
+from clhero_sim_control.sim_control_interface import GROUND_TRUTH_TOPIC
+
+pytestmark = pytest.mark.slow
+
+WALK_CYCLES = 2
+
+
+def keep_a_core_busy(seconds: float) -> None:
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        pass
+
+
+def walk_once(tmp_path: Path, name: str, real_time_factor: float) -> dict:
+    """Stand up, walk, stop: the harness' figures and the recording's streams."""
+    recording = tmp_path / f"{name}.mcap"
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    try:
+        with SimulatedRobot(real_time_factor=real_time_factor, context=context, log_dir=tmp_path / name,
+                            recording=recording) as robot:
+            stood_at = robot.stand_up()
+            walk = robot.walk(WALK_CYCLES)
+            robot.wait_sim_time(0.2)
+            figures = {"stand_up": stood_at, "walk": (walk.begin_time, walk.start, walk.end, walk.distance_m),
+                       "end": robot.sim_time(), "legs": list(robot.observer.legs)}
+    finally:
+        rclpy.shutdown(context=context)
+    recorded = read_recording(recording)
+    streams = {}
+    for topic in (f"/{LEGS_STATE}", f"/{GROUND_TRUTH_TOPIC}"):
+        messages, seen = [], set()
+        for message in recorded.on(topic):
+            stamp = header_stamp_ns(message.data)
+            if stamp in seen:  # the first tick, published again until the stack answered it
+                continue
+            seen.add(stamp)
+            messages.append((stamp, message.data))
+        streams[topic] = messages
+    figures["streams"] = streams
+    return figures
+
+
+def common_span(first: list, second: list) -> tuple[list, list]:
+    """Both streams from the first stamp both hold (a recorder may hear a stream a tick later)."""
+    start = max(first[0][0], second[0][0])
+    end = min(first[-1][0], second[-1][0])
+    return ([item for item in first if start <= item[0] <= end], [item for item in second if start <= item[0] <= end])
+
+
+def test_the_same_orders_give_the_same_run_fast_and_loaded_or_slow(tmp_path):
+    busy = multiprocessing.get_context("spawn").Process(target=keep_a_core_busy, args=(120.0,), daemon=True)
+    busy.start()
+    try:
+        loaded = walk_once(tmp_path, "loaded", 0.0)
+    finally:
+        busy.terminate()
+        busy.join()
+    slow = walk_once(tmp_path, "slow", 2.0)
+    assert loaded["stand_up"] == slow["stand_up"]
+    assert loaded["walk"] == slow["walk"]
+    assert loaded["walk"][3] > 0.2  # it walked
+    assert loaded["end"] == slow["end"]
+    # every leg state the harness saw, to the bit (the stamp of the first may differ by a repeat)
+    assert loaded["legs"][-400:] == slow["legs"][-400:]
+    for topic in loaded["streams"]:
+        first, second = common_span(loaded["streams"][topic], slow["streams"][topic])
+        assert len(first) > 200, topic
+        assert first == second, f"{topic}: the recorded streams differ"
+
+
+def test_a_pattern_process_that_hangs_is_named_the_legs_halted_and_the_simulation_goes_on(tmp_path):
+    """SIGSTOP the patterns mid-walk: the barrier names them after lockstep_timeout_s (1 s here) and
+    halts the legs; the harness is told; the simulation's clock goes on."""
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    try:
+        with SimulatedRobot(real_time_factor=0.0, context=context, log_dir=tmp_path / "hang",
+                            overrides=["command_interface.lockstep_timeout_s=1.0"]) as robot:
+            robot.stand_up()
+            robot.start_pattern("alternating_tripod")
+            robot.wait_sim_time(0.5)
+            patterns = robot.bringup.processes["gait_patterns"]
+            os.kill(patterns.pid, signal.SIGSTOP)
+            try:
+                with pytest.raises(LockstepFault, match="gait_patterns|stand_up") as fault:
+                    robot.wait_sim_time(5.0, timeout=20.0)
+                assert "halted" in str(fault.value)
+                robot.let_go()
+                before = robot.observer.status.sim_time
+                time.sleep(1.0)
+                assert robot.observer.status.sim_time > before + 0.1  # not frozen
+                legs = robot.latest_legs()
+                assert max(abs(velocity) for velocity in legs.velocities) < 0.5  # halted
+            finally:
+                os.kill(patterns.pid, signal.SIGCONT)
+    finally:
+        rclpy.shutdown(context=context)
