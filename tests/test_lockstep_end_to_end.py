@@ -57,7 +57,7 @@ def walk_once(tmp_path: Path, name: str, real_time_factor: float) -> dict:
     for topic in (f"/{LEGS_STATE}", f"/{GROUND_TRUTH_TOPIC}"):
         messages, seen = [], set()
         for message in recorded.on(topic):
-            stamp = header_stamp_ns(message.data)
+            stamp = header_stamp_ns(message.data) or 0  # None: the first outputs, stamped 0
             if stamp in seen:  # the first tick, published again until the stack answered it
                 continue
             seen.add(stamp)

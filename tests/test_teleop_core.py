@@ -67,12 +67,27 @@ def test_the_ground_velocity_inverts_the_calibrated_speed():
     for speed in (0.02, 0.05, 0.1, 0.15, 0.2):
         velocity = ground_velocity_for(SETTINGS, speed, math.radians(60.0))
         assert side_speed(SETTINGS, math.radians(60.0), velocity) == pytest.approx(speed, rel=1e-9)
-    nominal = MappingSettings(calibration=GaitCalibration(1.0, 0.0, 0.0))
-    velocity = ground_velocity_for(nominal, 0.15, math.radians(60.0))  # eq. 9.13 without the waits
+    nominal = MappingSettings(calibration=GaitCalibration(step_efficiency=1.0, slow_step_rad_per_s=0.0))
+    velocity = ground_velocity_for(nominal, 0.15, math.radians(60.0))  # eq. 9.13 with the geometric step
     assert velocity == pytest.approx(0.15 * math.radians(60.0) / geometric_half_step(LEG_SHAPES["c160"],
                                                                                      math.radians(60.0)))
     assert ground_velocity_for(SETTINGS, 50.0, math.radians(60.0)) is None
+    fastest = side_speed(SETTINGS, math.radians(60.0), SETTINGS.max_ground_velocity)
+    assert ground_velocity_for(SETTINGS, 0.999 * fastest, math.radians(60.0)) is not None  # just inside
+    assert ground_velocity_for(SETTINGS, 1.001 * fastest, math.radians(60.0)) is None  # just outside
 
+
+def test_slow_steps_walk_further_as_measured_in_lockstep():
+    """docs/design-notes.md §10: walked / geometric half-step at 60 deg, measured 1.086 at 0.3 rad/s,
+    1.032 at 0.6, 1.000 at 1.0, 0.981 at 1.5 (lockstep: the same on every run)."""
+    calibration = GaitCalibration()
+    for velocity, measured in ((0.3, 1.0862), (0.6, 1.0323), (1.0, 0.9995), (1.5, 0.9808)):
+        assert calibration.efficiency(velocity) == pytest.approx(measured, abs=0.01)
+    assert calibration.efficiency(0.3) > calibration.efficiency(1.5)
+    assert calibration.efficiency(0.16) == calibration.max_step_efficiency  # capped below 0.3 rad/s
+    for speed in (0.01, 0.03, 0.0545):  # the inverse on both sides of the cap
+        velocity = ground_velocity_for(SETTINGS, speed, math.radians(60.0))
+        assert side_speed(SETTINGS, math.radians(60.0), velocity) == pytest.approx(speed, rel=1e-9)
 
 def test_forward_backward_turning_and_arcs_pick_their_gaits():
     forward = plan(SETTINGS, 0.1, 0.0)
@@ -94,13 +109,13 @@ def test_forward_backward_turning_and_arcs_pick_their_gaits():
 
 def test_a_fast_command_widens_the_sweep_and_recomputes_the_ground_velocity():
     settings = MappingSettings(max_air_velocity=6.0)
-    fast = plan(settings, 0.18, 0.0)
+    fast = plan(settings, 0.19, 0.0)  # 1.23 rad/s at 60 deg: an aerial 6.1 rad/s
     assert fast.args["ground_angle"] > settings.ground_angle
     assert air_velocity(fast.args["ground_angle"], fast.args["ground_velocity"]) <= settings.max_air_velocity
-    assert fast.expected_speed == pytest.approx(0.18) and fast.clamped is None
+    assert fast.expected_speed == pytest.approx(0.19) and fast.clamped is None
     assert plan(settings, 0.12, 0.0).args["ground_angle"] == settings.ground_angle  # slow enough: as it was
     narrow = MappingSettings(max_ground_velocity=1.0)
-    beyond = plan(narrow, 0.15, 0.0)  # 1.02 rad/s at 60 deg, more at any wider sweep: clamped
+    beyond = plan(narrow, 0.16, 0.0)  # 1.03 rad/s at 60 deg, more at any wider sweep: clamped
     assert beyond.args["ground_velocity"] <= narrow.max_ground_velocity and "beyond reach" in beyond.clamped
 
 
@@ -125,9 +140,9 @@ def test_the_node_defaults_are_the_mapping_defaults():
     config = yaml.safe_load((Path(__file__).resolve().parents[1] / "clhero_teleop" / "config" /
                              "vel_interface.yaml").read_text())["clhero_vel_interface"]["ros__parameters"]
     calibration = GaitCalibration()
-    assert (config["step_efficiency"], config["phase_wait_base_s"], config["phase_wait_per_velocity_s2"],
+    assert (config["step_efficiency"], config["slow_step_rad_per_s"], config["max_step_efficiency"],
             config["effective_track_m"], config["effective_arc_track_m"], config["arc_speed_loss"]) == \
-        (calibration.step_efficiency, calibration.wait_base_s, calibration.wait_per_velocity_s2,
+        (calibration.step_efficiency, calibration.slow_step_rad_per_s, calibration.max_step_efficiency,
          calibration.effective_track_m, calibration.effective_arc_track_m, calibration.arc_speed_loss)
     assert config["max_air_velocity"] == SETTINGS.max_air_velocity
     assert config["max_ground_velocity"] == SETTINGS.max_ground_velocity

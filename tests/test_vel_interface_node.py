@@ -15,6 +15,7 @@ from rclpy.parameter import Parameter
 from clhero_bringup.processes import executable_path
 from clhero_core.ros.spinning import SpinThread
 from clhero_teleop.vel_interface import CMD_VEL, VelInterfaceNode
+from clhero_teleop.velocity_mapping import MappingSettings, max_speed
 
 
 @pytest.fixture
@@ -54,4 +55,5 @@ def test_vel_limits_prints_the_reachable_speeds():
                             timeout=60)
     assert result.returncode == 0
     lines = result.stdout.splitlines()
-    assert lines[0].startswith("leg") and lines[1].startswith("c160") and "0.223" in lines[1]
+    fastest = f"{max_speed(MappingSettings()):.3f}"  # the calibration's fastest walk (velocity_mapping)
+    assert lines[0].startswith("leg") and lines[1].startswith("c160") and fastest in lines[1]

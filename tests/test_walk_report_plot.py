@@ -7,6 +7,7 @@ from __future__ import annotations
 import pytest
 
 from clhero_harness import walk_report
+from clhero_sim_control.rendering import body_states
 from clhero_harness.sim_session import LegSample, PoseSample
 from clhero_sim_control.terrain import FlatWorld, StepWorld
 
@@ -43,12 +44,19 @@ def test_flat_floor_draws_no_terrain(drawn):
     assert [line.get_label() for line in height.get_lines()] == ["hip height"]
 
 
-def test_the_report_sets_the_world_and_renders_where_asked(tmp_path):
-    rendered = walk_report.simulation_overrides("c200", "slope:angle_deg=20", tmp_path, rendered=True)
-    assert rendered[:2] == ["sim_control_interface.leg_shape=c200", "sim_control_interface.world=slope:angle_deg=20"]
-    assert f"sim_control_interface.render_folder={tmp_path / 'frames'}" in rendered
-    assert walk_report.simulation_overrides("c160", "flat", tmp_path, rendered=False) == [
-        "sim_control_interface.leg_shape=c160", "sim_control_interface.world=flat"]
+def test_the_report_sets_the_legs_and_the_world_and_never_renders_in_the_simulation():
+    assert walk_report.simulation_overrides("c200", "slope:angle_deg=20") == [
+        "sim_control_interface.leg_shape=c200", "sim_control_interface.world=slope:angle_deg=20"]
+
+
+def test_recorded_joint_states_are_drawn_with_the_newest_pose_not_after_them():
+    poses = [(0.0, (0.0, 0.0, 0.1), (1.0, 0.0, 0.0, 0.0)), (0.02, (0.01, 0.0, 0.1), (1.0, 0.0, 0.0, 0.0))]
+    joints = [(-0.02, (0.0,) * 6, (0.0,) * 6), (0.0, (1.0,) * 6, (0.0,) * 6), (0.019, (2.0,) * 6, (0.0,) * 6),
+              (0.02, (3.0,) * 6, (0.001,) * 6)]
+    states = body_states(poses, joints)
+    assert [state.time for state in states] == [0.0, 0.019, 0.02]  # none before the first pose
+    assert [state.position[0] for state in states] == [0.0, 0.0, 0.01]  # the newest pose not after each
+    assert states[-1].leg_angles == (3.0,) * 6 and states[-1].compressions == (0.001,) * 6
 
 
 def test_a_bad_world_is_refused_before_anything_starts(capsys):

@@ -185,9 +185,6 @@ class LegsOdometryNode(Node):
 
     # ----------------------------------------------------------------- inputs
     def _on_leg_state(self, message: LegState) -> None:
-        if stamp_seconds(message.header.stamp) <= self.estimator.last_state_stamp_s and \
-                self.estimator.last_state_stamp_s > 0.0:
-            return  # a state repeated (a lockstep simulation waiting for its first answer) is in already
         estimates = self.estimator.leg_state(stamp_seconds(message.header.stamp), message.pos, message.vel)
         self._announce_resets()
         for name, estimate in estimates.items():

@@ -159,6 +159,7 @@ class SimControlInterfaceNode(Node):
         self._rtf_window = (time.monotonic(), 0.0)
         self._measured_rtf = 0.0
         self._schedules = {name: OutputSchedule(rate) for name, rate in settings.rates.items()}
+        self._published: set[str] = set()  # the streams published at least once (a repeat sends their last)
         self._recorder = (FrameRecorder(Path(settings.render_folder), settings.render_period, settings.render_size,
                                         settings.render_view)
                           if settings.render_folder else None)
@@ -290,7 +291,7 @@ class SimControlInterfaceNode(Node):
         viewer = self._open_viewer()
         last_viewer_sync = 0.0
         self._anchor_schedule()
-        self._publish_outputs()
+        self._publish_outputs(everything=True)
         try:
             while self._running and self.context.ok():
                 self._serve_requests(wait=self._paused)
@@ -386,7 +387,7 @@ class SimControlInterfaceNode(Node):
             now = time.monotonic()
             if first:  # nothing answered yet: repeat the tick for nodes that matched after it
                 if now >= next_repeat:
-                    self._publish_outputs(repeat=True)
+                    self._republish_outputs()
                     next_repeat = now + settings.repeat_period_s
                 if now >= next_notice:
                     self.get_logger().warning(f"lockstep: waiting for the command interface to answer tick "
@@ -440,37 +441,53 @@ class SimControlInterfaceNode(Node):
                 f"no {LEGS_COMMAND} for {self.simulation.command_watchdog.timeout:g} s of sim time: every leg "
                 f"halted (command timeout {timeouts}); the next command is obeyed")
 
-    def _publish_outputs(self, repeat: bool = False) -> bool:
-        """Publish what is due at this sim time (repeat: every stream again, none being due);
+    def _publish_outputs(self, everything: bool = False) -> bool:
+        """Publish what is due at this sim time (everything: the optional streams too, listened to
+        or not: the first outputs, which a lockstep simulation repeats until its first answer);
         True when a legs_state went out."""
         sim_time = self.simulation.time
         schedules = self._schedules
 
         def due(name: str) -> bool:
-            return repeat or schedules[name].due(sim_time)
+            return schedules[name].due(sim_time)
 
         if due("clock"):
             _set_stamp(self._clock_message.clock, sim_time)
             self._clock_pub.publish(self._clock_message)
+            self._published.add("clock")
         legs_state = due("legs_state") and self._actuator_interface
         if legs_state:
             self._publish_legs_state(sim_time)
         # The optional streams are built only when someone listens (a message no one reads costs
         # the physics thread as much as one that is read).
-        if due("joint_state") and self._joint_pub.get_subscription_count():
+        if due("joint_state") and (everything or self._joint_pub.get_subscription_count()):
             self._publish_joint_state(sim_time)
-        if due("ground_truth") and self._truth_pub.get_subscription_count():
+        if due("ground_truth") and (everything or self._truth_pub.get_subscription_count()):
             self._publish_ground_truth(sim_time)
-        if due("imu") and self._imu_pub.get_subscription_count():
+        if due("imu") and (everything or self._imu_pub.get_subscription_count()):
             self._publish_imu(sim_time)
-        if self._recorder is not None and not repeat:
+        if self._recorder is not None:
             self._recorder.maybe_record(self.simulation)
         return legs_state
+
+    def _republish_outputs(self) -> None:
+        """Every stream's last message again, as it was (stamp and payload): a lockstep tick that
+        nobody answered yet, for the nodes that matched after the messages went out."""
+        publishers = {"clock": (self._clock_pub, self._clock_message), "joint_state": (self._joint_pub,
+                      self._joint_state_message), "ground_truth": (self._truth_pub, self._odometry_message),
+                      "imu": (self._imu_pub, self._imu_message)}
+        for name in sorted(self._published):
+            if name == "legs_state":
+                self._shell.republish()
+            elif name in publishers:
+                publisher, message = publishers[name]
+                publisher.publish(message)
 
     # Messages are built once and refilled: constructing an Odometry costs more than publishing it.
     def _publish_legs_state(self, sim_time: float) -> None:
         self._shell.publish(self.simulation.leg_state(), int(round(sim_time * 1e9)))
         self._legs_state_count += 1
+        self._published.add("legs_state")
 
     def _publish_joint_state(self, sim_time: float) -> None:
         simulation, message = self.simulation, self._joint_state_message
@@ -479,6 +496,7 @@ class SimControlInterfaceNode(Node):
         message.effort = array("d", np.concatenate((simulation.leg_efforts(), np.zeros(NUMBER_OF_LEGS))))
         message.header.stamp = _stamp(sim_time)
         self._joint_pub.publish(message)
+        self._published.add("joint_state")
 
     def _publish_ground_truth(self, sim_time: float) -> None:
         base, message = self.simulation.base_state(), self._odometry_message
@@ -490,6 +508,7 @@ class SimControlInterfaceNode(Node):
         twist.linear.x, twist.linear.y, twist.linear.z = base.linear_velocity
         twist.angular.x, twist.angular.y, twist.angular.z = base.angular_velocity
         self._truth_pub.publish(message)
+        self._published.add("ground_truth")
 
     def _publish_imu(self, sim_time: float) -> None:
         reading, message = self.simulation.imu(), self._imu_message
@@ -500,6 +519,7 @@ class SimControlInterfaceNode(Node):
         acceleration = message.linear_acceleration
         acceleration.x, acceleration.y, acceleration.z = reading.linear_acceleration
         self._imu_pub.publish(message)
+        self._published.add("imu")
 
     def _publish_status(self) -> None:
         now = time.monotonic()

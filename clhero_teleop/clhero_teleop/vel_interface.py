@@ -59,16 +59,20 @@ class VelInterfaceNode(Node):
         shape = declare("leg_shape", DEFAULT_LEG_SHAPE, f"C-leg: {' | '.join(sorted(LEG_SHAPES))}")
         if shape not in LEG_SHAPES:
             raise ValueError(f"unknown leg_shape {shape!r}")
+        defaults = GaitCalibration()
         calibration = GaitCalibration(
-            step_efficiency=declare("step_efficiency", 1.0, "Walked / geometric half-step", 0.1, 2.0),
-            wait_base_s=declare("phase_wait_base_s", 0.027, "Extra time per phase at rest [s]", 0.0, 5.0),
-            wait_per_velocity_s2=declare("phase_wait_per_velocity_s2", 0.038, "Extra time per phase per rad/s [s^2]",
-                                         0.0, 5.0),
-            effective_track_m=declare("effective_track_m", 0.73, "Turning in place: 2 v_side / yaw rate [m]",
-                                      0.05, 5.0),
-            effective_arc_track_m=declare("effective_arc_track_m", 0.80, "On an arc: 2 v s / yaw rate [m]", 0.05, 5.0),
-            arc_speed_loss=declare("arc_speed_loss", 0.8, "On an arc the speed is (1 - loss s^2) of straight",
-                                   0.0, 1.0))
+            step_efficiency=declare("step_efficiency", defaults.step_efficiency,
+                                    "Walked / geometric half-step at speed (plus slow_step_rad_per_s / w)", 0.1, 2.0),
+            slow_step_rad_per_s=declare("slow_step_rad_per_s", defaults.slow_step_rad_per_s,
+                                        "How much further slow steps walk: efficiency + this / w [rad/s]", 0.0, 2.0),
+            max_step_efficiency=declare("max_step_efficiency", defaults.max_step_efficiency,
+                                        "The slowest steps' walked / geometric half-step", 0.1, 3.0),
+            effective_track_m=declare("effective_track_m", defaults.effective_track_m,
+                                      "Turning in place: 2 v_side / yaw rate [m]", 0.05, 5.0),
+            effective_arc_track_m=declare("effective_arc_track_m", defaults.effective_arc_track_m,
+                                          "On an arc: 2 v s / yaw rate [m]", 0.05, 5.0),
+            arc_speed_loss=declare("arc_speed_loss", defaults.arc_speed_loss,
+                                   "On an arc the speed is (1 - loss s^2) of straight", 0.0, 1.0))
         self.settings = MappingSettings(
             shape=LEG_SHAPES[shape], calibration=calibration,
             ground_angle=declare("ground_angle", math.radians(60.0), "Sweep the gait starts from [rad]", 0.1, 3.6),

@@ -3,13 +3,13 @@
 The thesis (9.3, eqs. 9.13-9.15) gives the average forward speed of a tripod gait of sweep g
 and ground velocity w: one phase walks a half-step in g / w. Here the half-step is the leg's
 no-slip geometry (leg_geometry.geometric_half_step: the cycloid where the C rolls, its tip where
-it pivots) times a step efficiency, and a phase lasts g / w plus the time the closed-loop gait
-waits for every leg to arrive, which grows with the leg speed:
+it pivots) times a step efficiency that grows at low leg speeds, and a phase lasts g / w (in
+lockstep the phase ends on the tick its legs arrive: no wait beyond a tick):
 
-    v = efficiency * half_step(g) / (g / w + wait_base + wait_per_velocity * w)
+    v = min(max_step_efficiency, step_efficiency + slow_step_rad_per_s / w) * half_step(g) * w / g
 
-(`GaitCalibration`, measured on the MuJoCo robot: docs/design-notes.md §10). Solving for w is a
-quadratic; its smaller root is the gait's. Turning in place, each side's legs run the same gait
+(`GaitCalibration`, measured on the MuJoCo robot: docs/design-notes.md §10), linear in w.
+Turning in place, each side's legs run the same gait
 in opposite senses and the yaw rate is 2 v_side / effective_track: the effective track (wider
 than the hips' 0.578 m) carries the skid of the front and rear legs. On an arc (both speeds
 non-zero) the walking gait steers: the sides sweep g (1 -+ s) in the same phase time, so they
@@ -42,15 +42,16 @@ IDLE_PATTERN = "stand_up"
 class GaitCalibration:
     """How the simulated robot's gait differs from the nominal one (docs/design-notes.md §10)."""
 
-    step_efficiency: float = 1.0  # walked / geometric half-step
-    wait_base_s: float = 0.027  # extra time per phase at zero leg speed [s]
-    wait_per_velocity_s2: float = 0.038  # extra time per phase per rad/s of ground velocity [s^2]
+    step_efficiency: float = 0.960  # walked / geometric half-step, fast (the term that stays at any w)
+    slow_step_rad_per_s: float = 0.0387  # ... plus this / w: slow steps walk further [rad/s]
+    max_step_efficiency: float = 1.086  # ... up to this (measured at 0.3 rad/s and at 0.16)
     effective_track_m: float = 0.73  # turning in place: yaw rate = 2 v_side / track
-    effective_arc_track_m: float = 0.80  # walking on an arc: yaw rate = 2 v s / track
+    effective_arc_track_m: float = 0.88  # walking on an arc: yaw rate = 2 v s / track
     arc_speed_loss: float = 0.8  # on an arc the robot walks (1 - loss s^2) of the straight speed
 
-    def phase_time(self, ground_angle: float, ground_velocity: float) -> float:
-        return ground_angle / ground_velocity + self.wait_base_s + self.wait_per_velocity_s2 * ground_velocity
+    def efficiency(self, ground_velocity: float) -> float:
+        """Walked / geometric half-step at this ground velocity."""
+        return min(self.max_step_efficiency, self.step_efficiency + self.slow_step_rad_per_s / ground_velocity)
 
 
 @dataclass(frozen=True)
@@ -90,22 +91,24 @@ def _format(value: object) -> str:
 def side_speed(settings: MappingSettings, ground_angle: float, ground_velocity: float) -> float:
     """The calibrated average speed of one side's legs walking the gait [m/s]."""
     calibration = settings.calibration
-    return calibration.step_efficiency * geometric_half_step(settings.shape, ground_angle) / \
-        calibration.phase_time(ground_angle, ground_velocity)
+    return calibration.efficiency(ground_velocity) * geometric_half_step(settings.shape, ground_angle) * \
+        ground_velocity / ground_angle
 
 
 def ground_velocity_for(settings: MappingSettings, speed: float, ground_angle: float) -> Optional[float]:
     """The ground velocity [rad/s] that walks `speed` [m/s] at this sweep; None beyond reach."""
     calibration = settings.calibration
-    per_phase = calibration.step_efficiency * geometric_half_step(settings.shape, ground_angle) / abs(speed)
-    free_time = per_phase - calibration.wait_base_s  # = g / w + c w
-    slope = calibration.wait_per_velocity_s2
-    if slope <= 0.0:
-        return ground_angle / free_time if free_time > 0.0 else None
-    discriminant = free_time * free_time - 4.0 * slope * ground_angle
-    if free_time <= 0.0 or discriminant < 0.0:
+    if calibration.step_efficiency <= 0.0:
         return None
-    return (free_time - math.sqrt(discriminant)) / (2.0 * slope)
+    # speed = half_step * efficiency(w) * w / g solved for w: linear where the efficiency is
+    # e + e_slow / w, proportional below the w where it reaches its cap.
+    swept_rate = abs(speed) * ground_angle / geometric_half_step(settings.shape, ground_angle)  # = efficiency * w
+    velocity = (swept_rate - calibration.slow_step_rad_per_s) / calibration.step_efficiency
+    if calibration.efficiency(max(velocity, settings.min_ground_velocity)) >= calibration.max_step_efficiency:
+        velocity = swept_rate / calibration.max_step_efficiency
+    if velocity > settings.max_ground_velocity:
+        return None
+    return max(settings.min_ground_velocity, velocity)
 
 
 def air_velocity(ground_angle: float, ground_velocity: float, steering: float = 0.0) -> float:

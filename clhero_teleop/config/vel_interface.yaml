@@ -12,9 +12,9 @@ clhero_vel_interface:
     min_linear_speed: 0.01         # [m/s]
     min_angular_speed: 0.01        # [rad/s]
     # The gait's calibration, measured on the MuJoCo robot (c160 legs; docs/design-notes.md §10).
-    step_efficiency: 1.0
-    phase_wait_base_s: 0.027
-    phase_wait_per_velocity_s2: 0.038
+    step_efficiency: 0.960         # walked / geometric half-step = 0.960 + 0.0387 / w (w in rad/s)
+    slow_step_rad_per_s: 0.0387
+    max_step_efficiency: 1.086
     effective_track_m: 0.73
-    effective_arc_track_m: 0.80
+    effective_arc_track_m: 0.88
     arc_speed_loss: 0.8

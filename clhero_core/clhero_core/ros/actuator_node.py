@@ -102,6 +102,11 @@ class ActuatorNodeShell:
         message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
         self._state_pub.publish(message)
 
+    def republish(self) -> None:
+        """Publish the last legs_state again, as it was (a lockstep simulation repeating a tick
+        that nobody answered yet, for nodes that matched after it)."""
+        self._state_pub.publish(self._message)
+
     @property
     def command_timeouts(self) -> int:
         """How often the watchdog has halted the legs (0 where the back end keeps its own)."""
