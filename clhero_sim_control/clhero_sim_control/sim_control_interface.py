@@ -160,6 +160,7 @@ class SimControlInterfaceNode(Node):
         self._measured_rtf = 0.0
         self._schedules = {name: OutputSchedule(rate) for name, rate in settings.rates.items()}
         self._published: set[str] = set()  # the streams published at least once (a repeat sends their last)
+        self._skipped: set[str] = set()  # optional streams due at this sim time that nobody listened to
         self._recorder = (FrameRecorder(Path(settings.render_folder), settings.render_period, settings.render_size,
                                         settings.render_view)
                           if settings.render_folder else None)
@@ -178,6 +179,12 @@ class SimControlInterfaceNode(Node):
         self._joint_pub = self.create_publisher(JointState, JOINT_STATES_TOPIC, 10)
         self._truth_pub = self.create_publisher(Odometry, GROUND_TRUTH_TOPIC, MEASUREMENT_QOS)
         self._imu_pub = self.create_publisher(Imu, IMU_TOPIC, 10)
+        #: The streams published only while someone listens: name -> (publisher, how to publish one
+        #: at a sim time, the message it refills).
+        self._optional_streams = {
+            "joint_state": (self._joint_pub, self._publish_joint_state, self._joint_state_message),
+            "ground_truth": (self._truth_pub, self._publish_ground_truth, self._odometry_message),
+            "imu": (self._imu_pub, self._publish_imu, self._imu_message)}
         self._status_pub = self.create_publisher(SimulationStatus, "~/status", 10)
         if self._throttle.enabled:  # raw: only the stamp is read, from the CDR bytes
             self.create_subscription(LegState, LEGS_STATE_COM, self._on_relayed_state, STATE_QOS, raw=True)
@@ -451,6 +458,8 @@ class SimControlInterfaceNode(Node):
         def due(name: str) -> bool:
             return schedules[name].due(sim_time)
 
+        self._skipped.clear()
+
         if due("clock"):
             _set_stamp(self._clock_message.clock, sim_time)
             self._clock_pub.publish(self._clock_message)
@@ -460,27 +469,30 @@ class SimControlInterfaceNode(Node):
             self._publish_legs_state(sim_time)
         # The optional streams are built only when someone listens (a message no one reads costs
         # the physics thread as much as one that is read).
-        if due("joint_state") and (everything or self._joint_pub.get_subscription_count()):
-            self._publish_joint_state(sim_time)
-        if due("ground_truth") and (everything or self._truth_pub.get_subscription_count()):
-            self._publish_ground_truth(sim_time)
-        if due("imu") and (everything or self._imu_pub.get_subscription_count()):
-            self._publish_imu(sim_time)
+        for name, (publisher, publish, _) in self._optional_streams.items():
+            if due(name):
+                if everything or publisher.get_subscription_count():
+                    publish(sim_time)
+                else:
+                    self._skipped.add(name)
         if self._recorder is not None:
             self._recorder.maybe_record(self.simulation)
         return legs_state
 
     def _republish_outputs(self) -> None:
-        """Every stream's last message again, as it was (stamp and payload): a lockstep tick that
-        nobody answered yet, for the nodes that matched after the messages went out."""
-        publishers = {"clock": (self._clock_pub, self._clock_message), "joint_state": (self._joint_pub,
-                      self._joint_state_message), "ground_truth": (self._truth_pub, self._odometry_message),
-                      "imu": (self._imu_pub, self._imu_message)}
-        for name in sorted(self._published):
-            if name == "legs_state":
-                self._shell.republish()
-            elif name in publishers:
-                publisher, message = publishers[name]
+        """Every stream's last message again, as it was (stamp and payload), and those due at this
+        tick that nobody listened to then: a lockstep tick that nobody answered yet, for the nodes
+        that matched after the messages went out."""
+        streams = self._optional_streams
+        for name in sorted(self._skipped):
+            streams[name][1](self.simulation.time)
+        self._skipped.clear()
+        if "clock" in self._published:
+            self._clock_pub.publish(self._clock_message)
+        if "legs_state" in self._published:
+            self._shell.republish()
+        for name, (publisher, _, message) in streams.items():
+            if name in self._published:
                 publisher.publish(message)
 
     # Messages are built once and refilled: constructing an Odometry costs more than publishing it.
