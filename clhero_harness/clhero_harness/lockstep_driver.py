@@ -31,6 +31,8 @@ HARNESS_PARTICIPANT = "sim_session"
 KEEP_ALIVE_PERIOD_S = 1.0
 #: How often a wait for the next tick looks whether the stack is still there [s of wall time].
 WAIT_POLL_S = 0.05
+#: How often a tick that has come looks whether its data has arrived too [s of wall time].
+DATA_POLL_S = 0.001
 
 
 class LockstepFault(RuntimeError):
@@ -54,11 +56,11 @@ class LockstepDriver:
         #: The tick the script holds [ns of sim time] (None before the first).
         self.horizon_ns: Optional[int] = None
         self._awaited_order_id = 0
+        self._holding = False  # a tick held: its acknowledgement is re-sent now and then
         self._publisher = node.create_publisher(LockstepAck, LOCKSTEP_ACK, LOCKSTEP_QOS)
         self._ack = LockstepAck(participant=participant, lease_until_ns=-1)
         node.create_subscription(LockstepTick, LOCKSTEP_TICK, self._on_tick, LOCKSTEP_QOS)
         node.create_timer(KEEP_ALIVE_PERIOD_S, self._keep_alive, clock=steady_clock())
-        self._holding = False
 
     @property
     def horizon_s(self) -> float:
@@ -77,8 +79,9 @@ class LockstepDriver:
             self._condition.notify_all()
 
     def _keep_alive(self) -> None:
-        if self._holding:
-            self._publisher.publish(self._ack)
+        with self._condition:  # never a half-changed acknowledgement (advance changes it)
+            if self._holding:
+                self._publisher.publish(self._ack)
 
     def wait_for_first_tick(self, patterns: Sequence[str], timeout: float,
                             alive: Callable[[], None] = lambda: None) -> None:
@@ -91,12 +94,13 @@ class LockstepDriver:
         script once everything up to it has arrived. alive() raises when the stack died."""
         if self.horizon_ns is None:
             raise RuntimeError("no tick held yet: wait_for_first_tick first")
-        ack = self._ack
-        ack.header.stamp.sec, ack.header.stamp.nanosec = divmod(self.horizon_ns, 1_000_000_000)
-        ack.lease_until_ns = self.horizon_ns + self.decision_period_ns - 1
-        ack.order_id = self._awaited_order_id
-        self._holding = False
-        self._publisher.publish(ack)
+        with self._condition:
+            self._holding = False
+            ack = self._ack
+            ack.header.stamp.sec, ack.header.stamp.nanosec = divmod(self.horizon_ns, 1_000_000_000)
+            ack.lease_until_ns = self.horizon_ns + self.decision_period_ns - 1
+            ack.order_id = self._awaited_order_id
+            self._publisher.publish(ack)
         self._wait_for_tick_after(self.horizon_ns, timeout, alive)
 
     def _wait_for_tick_after(self, after_ns: int, timeout: float, alive: Callable[[], None],
@@ -113,18 +117,19 @@ class LockstepDriver:
                     stamp_ns = None
             if stamp_ns is not None and patterns <= set(tick.patterns) and self._ready(
                     stamp_ns, dict(zip(tick.patterns, tick.states_published))):
-                self.horizon_ns = stamp_ns
-                self._holding = True
-                ack = self._ack
-                ack.header.stamp.sec, ack.header.stamp.nanosec = divmod(stamp_ns - 1, 1_000_000_000)
-                ack.lease_until_ns = -1
+                with self._condition:  # held: the keep-alive says "done up to the tick before"
+                    self.horizon_ns = stamp_ns
+                    ack = self._ack
+                    ack.header.stamp.sec, ack.header.stamp.nanosec = divmod(stamp_ns - 1, 1_000_000_000)
+                    ack.lease_until_ns = -1
+                    self._holding = True
                 return
             alive()
             if time.monotonic() > deadline:
                 raise TimeoutError(f"no lockstep tick after {after_ns * 1e-9:.3f} s of sim time came within "
                                    f"{timeout:g} s" + (f" (waiting for {', '.join(tick.waiting_for)})" if tick else ""))
             if stamp_ns is not None:
-                time.sleep(0.001)  # the tick is here, its data still on the way
+                time.sleep(DATA_POLL_S)  # the tick is here, its data still on the way
 
     def leave(self) -> None:
         """The script stops driving: the simulation runs on without it."""
@@ -134,8 +139,9 @@ class LockstepDriver:
 
     def join(self, patterns: Sequence[str], timeout: float, alive: Callable[[], None] = lambda: None) -> None:
         """Join the barrier again (after leave) and hold the first tick that then waits for it."""
-        ack = self._ack
-        ack.header.stamp.sec = ack.header.stamp.nanosec = 0
-        ack.lease_until_ns, ack.order_id = -1, self._awaited_order_id
-        self._publisher.publish(ack)
+        with self._condition:
+            ack = self._ack
+            ack.header.stamp.sec = ack.header.stamp.nanosec = 0
+            ack.lease_until_ns, ack.order_id = -1, self._awaited_order_id
+            self._publisher.publish(ack)
         self._wait_for_tick_after(-1, timeout, alive, set(patterns))
