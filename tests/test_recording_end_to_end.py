@@ -135,8 +135,11 @@ def test_cmd_vel_tracking_from_the_recording_equals_the_live_figures(tmp_path):
     from clhero_harness.sim_session import CmdVelStream, SimulatedRobot
 
     path = tmp_path / "vel.mcap"
+    # The twists come on wall time: the stack free running, as a person drives it (in lockstep with
+    # the twists on wall time a turn's cycle once came out one ground-truth sample apart, live and
+    # from the recording: docs/tests.md).
     with SimulatedRobot(real_time_factor=2.0, log_dir=tmp_path / "logs", recording=path,
-                        in_step=False) as robot:  # the twists come on wall time
+                        free_running=True) as robot:
         stream = CmdVelStream(robot.context)
         try:
             robot.stand_up()
