@@ -96,13 +96,13 @@ def test_the_same_orders_give_the_same_run_fast_and_loaded_or_slow(tmp_path):
 
 
 def test_a_pattern_process_that_hangs_is_named_the_legs_halted_and_the_simulation_goes_on(tmp_path):
-    """SIGSTOP the patterns mid-walk: the barrier names them after lockstep_timeout_s (1 s here) and
+    """SIGSTOP the patterns mid-walk: the barrier names them after lockstep_timeout_s (2 s here) and
     halts the legs; the harness is told; the simulation's clock goes on."""
     context = rclpy.context.Context()
     rclpy.init(context=context)
     try:
         with SimulatedRobot(real_time_factor=0.0, context=context, log_dir=tmp_path / "hang",
-                            overrides=["command_interface.lockstep_timeout_s=1.0"]) as robot:
+                            overrides=["command_interface.lockstep_timeout_s=2.0"]) as robot:
             robot.stand_up()
             robot.start_pattern("alternating_tripod")
             robot.wait_sim_time(0.5)

@@ -29,7 +29,7 @@ def robot(tmp_path_factory):
 def test_standing_still_the_estimate_stays_still(robot):
     begin = robot.reset_odometry_to_truth()
     robot.wait_sim_time(3.0)
-    samples = [sample for sample in robot.observer.odometry_samples(LEGS_ODOM) if sample.time >= begin]
+    samples = [sample for sample in robot.estimates(LEGS_ODOM) if sample.time >= begin]
     assert len(samples) > 50
     drift = math.hypot(samples[-1].x - samples[0].x, samples[-1].y - samples[0].y)
     assert drift / (samples[-1].time - samples[0].time) < 0.001  # < 1 mm/s
@@ -63,11 +63,11 @@ def test_turning_in_place_the_yaw_has_the_right_sign_and_is_within_10_percent(ro
 def test_reset_moves_the_estimate_to_the_given_pose_and_refuses_nan(robot):
     assert robot.observer.reset_odometry(1.5, -0.5, math.pi).ans == ResetOdometry.Response.SUCCESS
     robot.wait_sim_time(0.3)
-    latest = robot.observer.odometry_samples(LEGS_ODOM)[-1]
+    latest = robot.estimates(LEGS_ODOM)[-1]
     assert (latest.x, latest.y) == pytest.approx((1.5, -0.5), abs=0.002)
     assert abs(math.remainder(latest.yaw - math.pi, 2 * math.pi)) < 0.01
     refused = robot.observer.reset_odometry(0.0, math.inf, 0.0)
     assert refused.ans == ResetOdometry.Response.INVALID_POSE
     robot.wait_sim_time(0.3)
-    latest = robot.observer.odometry_samples(LEGS_ODOM)[-1]
+    latest = robot.estimates(LEGS_ODOM)[-1]
     assert (latest.x, latest.y) == pytest.approx((1.5, -0.5), abs=0.002)

@@ -28,7 +28,7 @@ from clhero_msgs.msg import LockstepAck, LockstepTick
 HARNESS_PARTICIPANT = "sim_session"
 #: While the script holds a tick it says it lives this often [s of wall time] (the barrier drops a
 #: participant silent for its lockstep_timeout_s).
-KEEP_ALIVE_PERIOD_S = 1.0
+KEEP_ALIVE_PERIOD_S = 0.25
 #: How often a wait for the next tick looks whether the stack is still there [s of wall time].
 WAIT_POLL_S = 0.05
 #: How often a tick that has come looks whether its data has arrived too [s of wall time].
