@@ -20,9 +20,11 @@ REAL_TIME_FACTOR = 3.0
 def robot(tmp_path_factory):
     """A stack of its own: the leg odometry's estimate is judged from a node that has seen nothing
     but this module's walks (on the shared stack, after the other modules' turns and teleports,
-    the forward walk's error came out 3.9-4.7 % in two of three runs)."""
+    the forward walk's error came out 3.9-4.7 % in two of three runs). This process stays out of
+    the lockstep barrier, as before it (in step, one run of five saw the standing estimate drift
+    0.18 m in 3 s: not explained yet, docs/tests.md)."""
     with simulated_stack(tmp_path_factory.mktemp("odom_logs"), REAL_TIME_FACTOR, stand=True,
-                         odometry_topics=[LEGS_ODOM]) as simulated:
+                         odometry_topics=[LEGS_ODOM], in_step=False) as simulated:
         yield simulated
 
 
