@@ -418,10 +418,11 @@ class ClheroRobot:
             message.header.stamp = self.node.get_clock().now().to_msg()
         try:
             self._state_pub.publish(message)
-        except Exception:  # the node is being destroyed
-            pass
-        else:
-            self._state_sequence += 1
+        except Exception as error:  # the node being destroyed at shutdown; anything else is said
+            if self.node.context.ok():
+                self.node.get_logger().error(f"{PATTERN_STATE} not published: {type(error).__name__}: {error}")
+            return
+        self._state_sequence += 1
 
     def _on_state_error(self, state_id: int, error: Exception) -> None:
         self.node.get_logger().error(f"state {state_id} raised {type(error).__name__}: {error}; pattern stopped "
