@@ -20,7 +20,7 @@ from clhero_core.robot_geometry import ALL_LEGS
 from clhero_core.ros.qos import COMMAND_QOS, STATE_QOS
 from clhero_core.ros.topics import LEGS_COMMAND, LEGS_STATE_COM
 from clhero_gait_controller.clhero_robot import ClheroRobot
-from clhero_gait_controller.pattern_host import run_patterns
+from clhero_gait_controller.clhero_robot import run_patterns
 from clhero_msgs.msg import LegCommand, LegState
 
 BASE_VELOCITY = 1.0

@@ -74,6 +74,8 @@ RAW_PHYSICS_LEG_VELOCITY = 1.0
 #: The targets the throughput is printed against.
 TARGET_REAL_TIME_FACTOR = 10.0
 TARGET_RAW_RATIO = 0.4
+#: The tick's four DDS hops, by layout (separate_processes).
+HOPS = {False: "4 DDS hops within one process", True: "4 DDS hops, each across a process boundary"}
 
 
 def raw_physics(control_period: float, sim_seconds: float = RAW_PHYSICS_SIM_S) -> dict:
@@ -125,12 +127,15 @@ def distance_per_half_step(robot: SimulatedRobot, start: PoseSample, end: PoseSa
     return start.moved_to(end)[0] / ((end.time - start.time) / mean_phase)
 
 
-def throughput(log_dir: pathlib.Path, seconds: float, control_period: float, extra: list[str]) -> dict:
+def throughput(log_dir: pathlib.Path, seconds: float, control_period: float, extra: list[str],
+               separate_processes: bool = False) -> dict:
     """The tripod gait as fast as the machine allows: real-time factor, CPU, and what it costs the
-    controller (leg states the patterns get per sim second, distance per half-step)."""
+    controller (leg states the patterns get per sim second, distance per half-step). The profile as
+    shipped (the loop's nodes in one process), or with every node in a process of its own."""
     overrides = [f"sim_control_interface.control_period={control_period}", *extra]
-    with SimulatedRobot(real_time_factor=0.0, log_dir=log_dir / "max", record_legs=False, record_poses=False,
-                        overrides=overrides) as robot:
+    folder = log_dir / ("max_separate" if separate_processes else "max")
+    with SimulatedRobot(real_time_factor=0.0, log_dir=folder, record_legs=False, record_poses=False,
+                        overrides=overrides, separate_processes=separate_processes) as robot:
         command_interface = next(spec for spec in robot.bringup.profile.processes if spec.name == "command_interface")
         relay_rate = command_interface.parameters.get("state_relay_rate_hz", DEFAULT_RELAY_RATE_HZ)
         robot.orders.start("alternating_tripod")
@@ -146,7 +151,8 @@ def throughput(log_dir: pathlib.Path, seconds: float, control_period: float, ext
         time.sleep(seconds)
         wall = time.monotonic() - wall_before
         sim = robot.sim_time() - sim_before
-        cpu = {name: 100.0 * (process.cpu_seconds() - cpu_before[name]) / wall for name, process in processes.items()}
+        cpu = {robot.bringup.label(name): 100.0 * (process.cpu_seconds() - cpu_before[name]) / wall
+               for name, process in processes.items()}
         cpu["benchmark observer (this process)"] = 100.0 * (time.process_time() - own_before) / wall
         waited = robot.observer.status.relay_wait_wall_s - waited_before
         status = robot.observer.status
@@ -163,7 +169,8 @@ def throughput(log_dir: pathlib.Path, seconds: float, control_period: float, ext
         time.sleep(RATE_WINDOW_S)
         states = counter["count"] - count_start
         state_sim, state_wall = robot.sim_time() - sim_start, time.monotonic() - wall_start
-    return {"real_time_factor": sim / wall, "sim_seconds": sim, "wall_seconds": wall,
+    return {"separate_processes": separate_processes, "real_time_factor": sim / wall, "sim_seconds": sim,
+            "wall_seconds": wall,
             "relay_rate_hz": relay_rate,
             "legs_state_com_per_sim_second": states / state_sim if state_sim else 0.0,
             "legs_state_com_per_wall_second": states / state_wall, "cpu_percent_of_one_core": cpu,
@@ -264,7 +271,8 @@ def command_latency(log_dir: pathlib.Path, samples: int, rate_hz: float) -> dict
 def print_throughput(result: dict, control_period: float, reference_half_step: Optional[float],
                      raw: Optional[dict] = None) -> None:
     mode = "lockstep" if result["lockstep"] else "free running"
-    print(f"real-time factor, whole stack walking ({mode}), 1 ms physics, drives every "
+    layout = "every node in a process of its own" if result["separate_processes"] else "the loop in one process"
+    print(f"real-time factor, whole stack walking ({mode}, {layout}), 1 ms physics, drives every "
           f"{1000 * control_period:g} ms, 200 Hz legs_state: "
           f"{result['real_time_factor']:.1f}x (target >= {TARGET_REAL_TIME_FACTOR:g}x); "
           f"{result['tripod_cycles_walked']} cycles")
@@ -279,8 +287,8 @@ def print_throughput(result: dict, control_period: float, reference_half_step: O
             print(f"  a tick ({result['lockstep_ticks']} in the window): {tick_ms:.2f} ms of wall time; physics "
                   f"{100 * physics_share:.0f} %, waiting for the answer {100 * result['lockstep_wait_fraction']:.0f} % "
                   f"({result['lockstep_wait_ms_per_tick']:.2f} ms: legs_state -> command interface -> patterns -> "
-                  f"acknowledgement -> legs_command, 4 DDS hops and each node's work), the rest the "
-                  f"simulation's publishing")
+                  f"acknowledgement -> legs_command, {HOPS[result['separate_processes']]} and each node's work), "
+                  f"the rest the simulation's publishing")
     per_sim_second = result["legs_state_com_per_sim_second"]
     kept_up = per_sim_second >= KEPT_UP_FRACTION * result["relay_rate_hz"]
     print(f"legs_state_com seen by a pattern: {per_sim_second:.0f} per sim second (the relay's "
@@ -322,6 +330,9 @@ def main() -> int:
                         help="the drives' law period in the throughput run [s] (default 200 Hz)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="PROCESS.PARAM=VALUE",
                         help="bring-up override for the throughput run (repeatable)")
+    parser.add_argument("--layouts", default="shared,separate",
+                        help="throughput with the loop's nodes in one process (shared, the profile as shipped) "
+                             "and/or every node in a process of its own (separate); comma-separated")
     parser.add_argument("--parts", default="startup,throughput,latency",
                         help="which measurements, comma-separated (default: all)")
     parser.add_argument("--output-dir", default="output")
@@ -329,7 +340,8 @@ def main() -> int:
     output_dir = prepare_run(options.output_dir)
     log_dir = pathlib.Path(tempfile.mkdtemp(prefix="clhero_sim_bench_"))
     rclpy.init(args=["sim_benchmark", "--ros-args", "--log-level", "warn"])
-    startup = result = latency = None
+    startup = latency = None
+    results: dict[str, dict] = {}
     try:
         if "startup" in options.parts:
             startup = time_to_walking(log_dir)
@@ -342,18 +354,25 @@ def main() -> int:
                 print(f"the 1x reference walk is more than {100 * REFERENCE_TOLERANCE:g} % off eq. 9.13: "
                       "no comparison with it holds", file=sys.stderr)
         if "throughput" in options.parts:
-            result = throughput(log_dir, options.duration_s, options.control_period, options.overrides)
-            raw = raw_physics(options.control_period)
-            result["raw_physics"] = raw
-            print_throughput(result, options.control_period,
-                             startup["distance_per_half_step_at_1x_m"] if startup else None, raw)
+            layouts = [name.strip() for name in options.layouts.split(",") if name.strip()]
+            for name in layouts:
+                if name not in ("shared", "separate"):
+                    parser.error(f"--layouts: {name!r} is neither shared nor separate")
+                results[name] = throughput(log_dir, options.duration_s, options.control_period, options.overrides,
+                                           separate_processes=name == "separate")
+            raw = raw_physics(options.control_period)  # once, after the stacks: the machine as they had it
+            for result in results.values():
+                result["raw_physics"] = raw
+                print_throughput(result, options.control_period,
+                                 startup["distance_per_half_step_at_1x_m"] if startup else None, raw)
         if "latency" in options.parts:
             latency = command_latency(log_dir, options.latency_samples, options.latency_rate)
             print_latency(latency)
     finally:
         rclpy.shutdown()
     report = {"control_period_s": options.control_period, "overrides": options.overrides, "startup": startup,
-              "throughput": result, "command_latency": latency, "cores": os.cpu_count(),
+              "throughput": results.get("shared"), "throughput_separate_processes": results.get("separate"),
+              "command_latency": latency, "cores": os.cpu_count(),
               "python": sys.version.split()[0], "logs": str(log_dir)}
     path = output_dir / "sim_benchmark.json"
     write_json_atomically(path, report)

@@ -115,17 +115,22 @@ def cases_from_recording(path: pathlib.Path, cycles=None) -> dict:
     entries, twists = run.state_entries(), run.twists()
     results: dict = {"forward": [], "turn": [], "arc": []}
     held = None
+    stopped_at = -math.inf  # the previous case's stop: the robot stood up after it
     for twist in twists:
         command = (twist.linear, twist.angular)
         if command == held:
             continue
         held = command
         if command == (0.0, 0.0):
+            stopped_at = twist.time
             continue
         linear, angular = command
         kind = "turn" if linear == 0.0 else "forward" if angular == 0.0 else "arc"
         counted = cycles(kind, linear, angular)
-        found = uninterrupted_cycles([entry for entry in entries if entry.time >= twist.time], driven_pattern(linear),
+        # From the previous stop, not from this twist: a twist's sim time comes from the recorder's
+        # reception on wall time, which may lag the gait's start, and a first cycle left out that
+        # way would shift every cycle counted. The stand-up between cases breaks the earlier run.
+        found = uninterrupted_cycles([entry for entry in entries if entry.time >= stopped_at], driven_pattern(linear),
                                      TripodState.FIRST_PHASE, PHASE_STATES, counted)
         if found is None:
             print(f"  {kind} {linear:+.3f} m/s, {angular:+.3f} rad/s: no whole cycles in the recording")

@@ -26,6 +26,7 @@ setup(
             "discovery_server = clhero_bringup.discovery_server:main",
             "record = clhero_bringup.recorder:main",
             "recording_info = clhero_bringup.recording_info:main",
+            "node_host = clhero_bringup.node_host:main",
         ],
     },
 )

@@ -18,7 +18,7 @@ from clhero_gait_controller.clhero_robot import ClheroRobot
 from clhero_gait_controller.command_interface import CommandInterfaceNode
 from clhero_gait_controller.commander import GaitCommander
 from clhero_gait_controller.gait_pattern_interface import GaitPatternInterfaceNode
-from clhero_gait_controller.pattern_host import run_patterns
+from clhero_gait_controller.clhero_robot import run_patterns
 from clhero_msgs.msg import LegCommand, LegState
 from clhero_msgs.srv import LegCommandRequest
 from clhero_sim_control.ideal_actuator_interface import IdealActuatorInterfaceNode

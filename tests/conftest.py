@@ -10,6 +10,7 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 run_domain()  # the run's own safe domain, unless the caller chose one
 
 import pytest  # noqa: E402
+import suite_costs  # noqa: E402
 
 #: The shared stack's ROS domain is this many after the run's (the gait study's jobs take the next few).
 SHARED_STACK_DOMAIN_OFFSET = 50
@@ -24,6 +25,7 @@ def pytest_collection_modifyitems(session: pytest.Session, config: pytest.Config
 
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "slow: end-to-end tests with several processes (CI runs them all)")
+    suite_costs.register(config)
 
 
 @pytest.fixture

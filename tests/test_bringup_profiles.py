@@ -6,8 +6,9 @@ import time
 
 import pytest
 
+from clhero_bringup.node_host import Member
 from clhero_bringup.profiles import (Bringup, Profile, ProfileError, command_line_overrides, load_profile, main,
-    process_command, profile_names, resolve_cpus)
+    process_command, profile_names, resolve_cpus, ros_arguments)
 
 
 def test_the_sim_profile_starts_the_whole_chain_on_sim_time():
@@ -15,15 +16,89 @@ def test_the_sim_profile_starts_the_whole_chain_on_sim_time():
     names = [process.name for process in profile.processes]
     assert names == ["sim_control_interface", "gait_pattern_interface", "command_interface", "gait_patterns",
                      "legs_odometry", "clhero_vel_interface"]
-    commands = {spec.name: process_command(spec, profile) for spec in profile.processes}
-    assert "use_sim_time:=false" in commands["sim_control_interface"]  # it is the clock
-    assert "use_sim_time:=true" in commands["command_interface"]
-    assert any(part.endswith("sim_control.yaml") for part in commands["sim_control_interface"])
-    patterns = commands["gait_patterns"]
-    assert patterns[1:3] == ["--patterns", "stand_up,lay_down,alternating_tripod,turn,step_climb,check_mode"]
-    assert patterns.index("--ros-args") > 2
-    assert "use_sim_time:=false" in commands["legs_odometry"]  # its stamps are the leg states'
-    assert any(part.endswith("clhero_odom.yaml") for part in commands["legs_odometry"])
+    arguments = {spec.name: ros_arguments(spec, profile) for spec in profile.processes}
+    assert "use_sim_time:=false" in arguments["sim_control_interface"]  # it is the clock
+    assert "use_sim_time:=true" in arguments["command_interface"]
+    assert any(part.endswith("sim_control.yaml") for part in arguments["sim_control_interface"])
+    patterns = next(spec for spec in profile.processes if spec.name == "gait_patterns")
+    assert patterns.arguments == ("--patterns", "stand_up,lay_down,alternating_tripod,turn,step_climb,check_mode")
+    assert "use_sim_time:=false" in arguments["legs_odometry"]  # its stamps are the leg states'
+    assert any(part.endswith("clhero_odom.yaml") for part in arguments["legs_odometry"])
+    odometry = process_command(next(spec for spec in profile.processes if spec.name == "legs_odometry"), profile)
+    assert odometry[0].endswith("legs_odometry") and odometry[1:3] == ["--ros-args", "--params-file"]
+
+
+def test_the_loop_shares_one_process_and_each_entry_keeps_its_own_parameters():
+    profile = load_profile("sim")
+    assert [spec.name for spec in profile.hosts()] == ["sim_control_interface", "gait_pattern_interface",
+                                                       "legs_odometry", "clhero_vel_interface"]
+    loop = profile.hosts()[0]
+    assert [spec.name for spec in profile.members(loop)] == ["sim_control_interface", "command_interface",
+                                                             "gait_patterns"]
+    assert profile.host_of("gait_patterns") == "sim_control_interface" == profile.host_of("sim_control_interface")
+    assert profile.host_of("legs_odometry") == "legs_odometry"
+    command = process_command(loop, profile)
+    assert command[0].endswith("node_host") and command[1::2] == ["--member"] * 3
+    members = [Member.from_argument(text) for text in command[2::2]]
+    assert [(m.package, m.executable) for m in members] == [
+        ("clhero_sim_control", "sim_control_interface"), ("clhero_gait_controller", "command_interface"),
+        ("clhero_gait_controller", "gait_patterns")]
+    for member, spec in zip(members, profile.members(loop)):  # each its own, no one else's
+        assert list(member.ros_args) == ros_arguments(spec, profile)
+        assert member.arguments == spec.arguments
+    assert "use_sim_time:=false" in members[0].ros_args and "use_sim_time:=true" in members[1].ros_args
+    assert "state_relay_rate_hz:=100.0" in members[1].ros_args and "state_relay_rate_hz:=100.0" not in members[0].ros_args
+    # an override reaches its entry inside the shared process
+    overridden = profile.with_overrides(["command_interface.pattern_timeout_s=0.7"])
+    members = [Member.from_argument(text) for text in process_command(overridden.hosts()[0], overridden)[2::2]]
+    assert "pattern_timeout_s:=0.7" in members[1].ros_args and "pattern_timeout_s:=0.7" not in members[0].ros_args
+    separate = profile.with_separate_processes()
+    assert separate.hosts() == separate.processes and len(separate.processes) == 6
+    assert process_command(separate.processes[0], separate)[0].endswith("sim_control_interface")
+
+
+SIMULATION = {"name": "a", "package": "clhero_sim_control", "executable": "sim_control_interface"}
+COMMANDS = {"name": "b", "package": "clhero_gait_controller", "executable": "command_interface"}
+
+
+@pytest.mark.parametrize("processes, message", [
+    ([{**COMMANDS, "shares_process_with": "a"}, SIMULATION], "earlier entry"),  # the host listed later
+    ([SIMULATION, {**COMMANDS, "shares_process_with": "nobody"}], "earlier entry"),
+    ([SIMULATION, {**COMMANDS, "shares_process_with": "a"},  # no chains
+      {"name": "c", "package": "clhero_odom", "executable": "legs_odometry", "shares_process_with": "b"}],
+     "earlier entry"),
+    ([SIMULATION, {**COMMANDS, "shares_process_with": "a", "cpus": [1]}], "runs on its CPUs"),
+    ([SIMULATION, {"name": "b", "package": "clhero_teleop", "executable": "clhero_vel_interface",
+                   "shares_process_with": "a"}], "clhero_teleop clhero_vel_interface cannot share a process"),
+])
+def test_a_bad_shared_process_is_refused_with_why(processes, message):
+    with pytest.raises(ProfileError, match=message):
+        Profile.from_mapping("bad", {"processes": processes})
+    allowed = Profile.from_mapping("good", {"processes": [SIMULATION, {**COMMANDS, "shares_process_with": "a"}]})
+    assert allowed.host_of("b") == "a"
+
+
+def test_an_entry_that_cannot_host_others_is_refused():
+    document = {"processes": [{"name": "a", "package": "clhero_teleop", "executable": "clhero_vel_interface"},
+                              {"name": "b", "package": "clhero_odom", "executable": "legs_odometry",
+                               "shares_process_with": "a"}]}
+    with pytest.raises(ProfileError, match="clhero_teleop clhero_vel_interface cannot share a process"):
+        Profile.from_mapping("bad", document)
+    good = Profile.from_mapping("good", {**document, "processes": [
+        {**document["processes"][0], "package": "clhero_gait_controller", "executable": "gait_pattern_interface"},
+        document["processes"][1]]})
+    assert good.host_of("b") == "a"
+
+
+@pytest.mark.parametrize("text, message", [
+    ("not json", "not JSON"),
+    ('{"package": "clhero_odom"}', "needs text"),
+    ('{"package": "clhero_odom", "executable": "legs_odometry", "ros_args": "-p x:=1"}', "lists of text"),
+    ('{"package": "clhero_teleop", "executable": "teleop"}', "cannot share a process"),
+])
+def test_node_host_refuses_a_bad_member(text, message):
+    with pytest.raises(ValueError, match=message):
+        Member.from_argument(text)
 
 
 def test_every_robot_profile_runs_the_leg_odometry_and_the_cmd_vel_interface():
@@ -55,7 +130,7 @@ def test_overrides_apply_to_one_process_with_yaml_values():
     spec = profile.processes[0]
     assert spec.parameters == {"lockstep": True, "lockstep_rate_hz": 100.0, "real_time_factor": 0,
                                "render_folder": "/tmp/x"}
-    command = process_command(spec, profile)
+    command = ros_arguments(spec, profile)
     assert "real_time_factor:=0" in command and "render_folder:=/tmp/x" in command
     with pytest.raises(ProfileError, match="no process"):
         profile.with_overrides(["nobody.x=1"])
@@ -104,18 +179,19 @@ def test_an_unknown_profile_name_lists_the_profiles_there_are(capsys):
     assert ".yaml does not exist" not in error
 
 
-def test_the_simulation_gets_a_cpu_of_its_own_where_there_are_two():
+def test_the_loop_gets_a_cpu_of_its_own_where_there_are_two():
     profile = load_profile("sim")
-    assert resolve_cpus(profile.processes, frozenset({0, 1})) == {
+    assert resolve_cpus(profile.hosts(), frozenset({0, 1})) == {
         "sim_control_interface": frozenset({0}), "gait_pattern_interface": frozenset({1}),
-        "command_interface": frozenset({1}), "gait_patterns": frozenset({1}), "legs_odometry": frozenset({1}),
-        "clhero_vel_interface": frozenset({1})}
-    eight = resolve_cpus(profile.processes, frozenset(range(8)))
-    assert eight["sim_control_interface"] == {0} and eight["gait_patterns"] == frozenset(range(1, 8))
+        "legs_odometry": frozenset({1}), "clhero_vel_interface": frozenset({1})}
+    eight = resolve_cpus(profile.hosts(), frozenset(range(8)))
+    assert eight["sim_control_interface"] == {0} and eight["legs_odometry"] == frozenset(range(1, 8))
     # one CPU, or a CPU set without CPU 0: nothing is pinned where pinning would starve a process
-    assert set(resolve_cpus(profile.processes, frozenset({0})).values()) == {None}
-    shifted = resolve_cpus(profile.processes, frozenset({2, 3}))
-    assert shifted["sim_control_interface"] is None and shifted["command_interface"] == {2, 3}
+    assert set(resolve_cpus(profile.hosts(), frozenset({0})).values()) == {None}
+    shifted = resolve_cpus(profile.hosts(), frozenset({2, 3}))
+    assert shifted["sim_control_interface"] is None and shifted["legs_odometry"] == {2, 3}
+    separate = profile.with_separate_processes()  # as before: the patterns beside the others
+    assert resolve_cpus(separate.processes, frozenset({0, 1}))["gait_patterns"] == frozenset({1})
 
 
 def test_world_puts_the_terrain_on_the_simulation_and_a_bad_one_starts_nothing(capsys):
@@ -123,7 +199,7 @@ def test_world_puts_the_terrain_on_the_simulation_and_a_bad_one_starts_nothing(c
     assert overrides == ["command_interface.pattern_timeout_s=1.0", "sim_control_interface.world=step:height_m=0.1"]
     assert command_line_overrides(["a.b=1"], None) == ["a.b=1"]
     profile = load_profile("sim").with_overrides(overrides)
-    command = process_command(profile.processes[0], profile)
+    command = ros_arguments(profile.processes[0], profile)
     assert "world:=step:height_m=0.1" in command
     assert main(["sim", "--world", "slope:steepness=3"]) == 2
     error = capsys.readouterr().err

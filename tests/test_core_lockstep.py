@@ -9,7 +9,7 @@ import time
 import pytest
 
 from clhero_core.lockstep import (ACT_ON_ARRIVAL, Acknowledgement, OrderQueue, TickAcknowledger, TickBarrier,
-    on_tick_grid, stamp_ns_of, tick_period_ns)
+    on_tick_grid, stamp_ns_of, steps_before_the_answer, tick_period_ns)
 from clhero_gait_controller.fsm import StateMachine
 from clhero_sim_control.simulation import CommandDelayLine
 from clhero_core.leg_commands import LegCommandSet
@@ -162,6 +162,19 @@ def test_a_commands_delay_line_gives_the_newest_due_command():
         CommandDelayLine(-1)
 
 
+def test_the_physics_steps_without_the_answer_only_until_it_acts_and_never_into_the_next_tick():
+    tick, step, period = 10 * MS, 5 * MS, 10 * MS
+    # 5 ms delay: the step tick -> tick + 5 ms is the same with or without the answer
+    assert steps_before_the_answer(tick, tick, step, 5 * MS, period)
+    assert not steps_before_the_answer(tick, tick + step, step, 5 * MS, period)  # would pass the answer's time
+    assert not steps_before_the_answer(tick, tick, step, 5 * MS - 1, period)  # just inside the delay: wait
+    assert not steps_before_the_answer(tick, tick, step, 0, period)  # no delay: wait at the tick
+    # a delay as long as the tick or longer: never step into the next tick unanswered
+    assert steps_before_the_answer(tick, tick, step, period, period)
+    assert not steps_before_the_answer(tick, tick + step, step, period, period)
+    assert not steps_before_the_answer(tick, tick + step, step, 3 * period, period)
+
+
 # ----------------------------------------------------------------- a pattern process
 def test_a_process_acknowledges_once_every_member_is_quiescent_and_each_content_once():
     sent = []
@@ -220,3 +233,39 @@ def test_the_fsm_is_quiescent_only_while_it_waits_for_what_has_not_come():
     engine.notify()
     engine.shutdown()
     thread.join(2.0)
+
+
+def test_a_tick_wakes_a_thread_waiting_for_ticks_and_leaves_one_waiting_for_an_order_asleep():
+    ticks = {"now": 0}
+    engine = StateMachine()
+    wakes = []
+    condition = engine._condition
+    real_notify_all = condition.notify_all
+    condition.notify_all = lambda: (wakes.append(1), real_notify_all())
+    entered = threading.Event()
+
+    def state(robot) -> None:
+        entered.set()
+        engine.wait_for_tick(lambda: ticks["now"] >= 10)
+
+    engine.attach_state(1, state, initial=True)
+    thread = threading.Thread(target=engine.run, args=(None,), daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 2.0
+    while not engine.quiescent() and time.monotonic() < deadline:  # idle in state 0: waits for an order
+        time.sleep(0.001)
+    engine.notify()
+    assert wakes == []  # nothing for a tick to wake
+    engine.start()
+    assert entered.wait(2.0)
+    while not engine.quiescent() and time.monotonic() < deadline:  # in wait_for_tick
+        time.sleep(0.001)
+    wakes.clear()
+    ticks["now"] = 10
+    engine.notify()
+    assert wakes == [1]
+    while engine.active_state() == 1 and not engine.quiescent() and time.monotonic() < deadline:
+        time.sleep(0.001)
+    engine.shutdown()
+    thread.join(2.0)
+    assert not thread.is_alive()

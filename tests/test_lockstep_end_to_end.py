@@ -1,10 +1,11 @@
 """Lockstep (docs/simulation.md "Lockstep"): the same orders give the same run, bit for bit, at any
 speed and on any load; a participant that dies does not freeze the simulation silently.
 
-Each run is the sim profile in processes of its own on real DDS, recorded: stand up, walk two
-tripod cycles, stop. One run goes as fast as it computes beside a process that keeps a core busy,
-the other at 2x real time; their recorded leg states and ground truth (payloads and sim stamps)
-and the harness' figures must be identical.
+Each run is the sim profile on real DDS, recorded: stand up, walk two tripod cycles, stop. One run
+goes as fast as it computes beside a process that keeps a core busy, the loop's nodes sharing one
+process (the profile as shipped); the other at 2x real time with every node in a process of its
+own. Their recorded leg states and ground truth (payloads and sim stamps) and the harness' figures
+must be identical: neither the speed, nor the load, nor where the nodes run changes the run.
 """
 
 from __future__ import annotations
@@ -37,14 +38,14 @@ def keep_a_core_busy(seconds: float) -> None:
         pass
 
 
-def walk_once(tmp_path: Path, name: str, real_time_factor: float) -> dict:
+def walk_once(tmp_path: Path, name: str, real_time_factor: float, separate_processes: bool = False) -> dict:
     """Stand up, walk, stop: the harness' figures and the recording's streams."""
     recording = tmp_path / f"{name}.mcap"
     context = rclpy.context.Context()
     rclpy.init(context=context)
     try:
         with SimulatedRobot(real_time_factor=real_time_factor, context=context, log_dir=tmp_path / name,
-                            recording=recording) as robot:
+                            recording=recording, separate_processes=separate_processes) as robot:
             stood_at = robot.stand_up()
             walk = robot.walk(WALK_CYCLES)
             robot.wait_sim_time(0.2)
@@ -82,7 +83,7 @@ def test_the_same_orders_give_the_same_run_fast_and_loaded_or_slow(tmp_path):
     finally:
         busy.terminate()
         busy.join()
-    slow = walk_once(tmp_path, "slow", 2.0)
+    slow = walk_once(tmp_path, "slow", 2.0, separate_processes=True)
     assert loaded["stand_up"] == slow["stand_up"]
     assert loaded["walk"] == slow["walk"]
     assert loaded["walk"][3] > 0.2  # it walked
@@ -97,12 +98,13 @@ def test_the_same_orders_give_the_same_run_fast_and_loaded_or_slow(tmp_path):
 
 def test_a_pattern_process_that_hangs_is_named_the_legs_halted_and_the_simulation_goes_on(tmp_path):
     """SIGSTOP the patterns mid-walk: the barrier names them after lockstep_timeout_s (2 s here) and
-    halts the legs; the harness is told; the simulation's clock goes on."""
+    halts the legs; the harness is told; the simulation's clock goes on. Every entry in a process of
+    its own, so that the one stopped holds the patterns alone."""
     context = rclpy.context.Context()
     rclpy.init(context=context)
     try:
         with SimulatedRobot(real_time_factor=0.0, context=context, log_dir=tmp_path / "hang",
-                            overrides=["command_interface.lockstep_timeout_s=2.0"]) as robot:
+                            overrides=["command_interface.lockstep_timeout_s=2.0"], separate_processes=True) as robot:
             robot.stand_up()
             robot.start_pattern("alternating_tripod")
             robot.wait_sim_time(0.5)

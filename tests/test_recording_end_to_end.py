@@ -135,9 +135,9 @@ def test_cmd_vel_tracking_from_the_recording_equals_the_live_figures(tmp_path):
     from clhero_harness.sim_session import CmdVelStream, SimulatedRobot
 
     path = tmp_path / "vel.mcap"
-    # The twists come on wall time: the stack free running, as a person drives it (in lockstep with
-    # the twists on wall time a turn's cycle once came out one ground-truth sample apart, live and
-    # from the recording: docs/tests.md).
+    # The twists come on wall time: the stack free running, as a person drives it. Live, a cycle's
+    # last phase entry can arrive before the ground truth stamped with its time; the live figure
+    # waits for it (SimulatedRobot.pose_at), else it came out one sample short of the recording's.
     with SimulatedRobot(real_time_factor=2.0, log_dir=tmp_path / "logs", recording=path,
                         free_running=True) as robot:
         stream = CmdVelStream(robot.context)

@@ -31,6 +31,12 @@ WALK_CYCLES = {"sim": 10, "hil": 4}
 #: command delay; 0.73 with no delay), hil's (CANopen, emulated drives, wall time) measured
 #: 0.70-0.745, against the predicted 0.677.
 STEP_RATIO_TOLERANCE = {"sim": 0.12, "hil": 0.15}
+#: How near eq. 9.13 the walked half-step comes (relative), and the largest drift across the start
+#: heading (a share of the distance). The sim profile runs in lockstep: the same walk every run
+#: (99.5 % of eq. 9.13, drift 0.4 % here), so its bounds are the physics' margin, no longer the machine's
+#: (they were 5 % and 3 % for both); hil runs on wall time through CANopen.
+HALF_STEP_TOLERANCE = {"sim": 0.02, "hil": 0.05}
+DRIFT_SHARE = {"sim": 0.01, "hil": 0.03}
 #: The distance per half-step each profile walked [m]: the hil walk is compared with the sim one.
 WALKED_HALF_STEPS: dict[str, float] = {}
 C160 = LEG_SHAPES["c160"]
@@ -82,8 +88,8 @@ def test_the_tripod_gait_walks_as_predicted_and_straight_and_as_far_on_hil_as_on
     distance, drift = advance(robot, entries[0].time, entries[-1].time)
     half_step = WALKED_HALF_STEPS[profile] = distance / (2 * WALK_CYCLES[profile])
     predicted = geometric_half_step(C160, 1.047)
-    assert half_step == pytest.approx(predicted, rel=0.05)
-    assert abs(drift) < 0.03 * distance
+    assert half_step == pytest.approx(predicted, rel=HALF_STEP_TOLERANCE[profile])
+    assert abs(drift) < DRIFT_SHARE[profile] * distance
     if profile == "hil":  # the same gait through CANopen and emulated drives: as far as on sim
         assert "sim" in WALKED_HALF_STEPS, "the sim profile walks first (the fixture's order)"
         assert half_step == pytest.approx(WALKED_HALF_STEPS["sim"], rel=0.05)

@@ -33,8 +33,42 @@ def test_a_start_whose_process_dies_fails_at_once_and_names_it(tmp_path):
     with pytest.raises(RuntimeError, match="no_such_pattern"):
         robot.start(timeout=3.0)
     processes = robot.bringup.processes
-    assert set(processes) == {"sim_control_interface", "gait_pattern_interface", "command_interface",
-                              "gait_patterns", "legs_odometry", "clhero_vel_interface"}
+    assert set(processes) == {"sim_control_interface", "gait_pattern_interface", "legs_odometry",
+                              "clhero_vel_interface"}  # the loop's three entries in one process
+    assert robot.bringup.process_of("gait_patterns") is processes["sim_control_interface"]
     assert not any(process.alive() for process in processes.values())
     assert robot.context is None and robot.observer is None and robot.orders is None
     assert not rclpy.ok()
+
+
+def parameter_values(node, target: str, names: list[str]) -> list:
+    """The values of a running node's parameters (its get_parameters service; [] for undeclared ones)."""
+    from rcl_interfaces.srv import GetParameters
+    from rclpy.parameter import parameter_value_to_python
+
+    client = node.create_client(GetParameters, f"/{target}/get_parameters")
+    try:
+        assert client.wait_for_service(timeout_sec=10.0), target
+        future = client.call_async(GetParameters.Request(names=names))
+        deadline = time.monotonic() + 10.0
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert future.done(), f"{target} did not answer"
+        return [parameter_value_to_python(value) for value in future.result().values]
+    finally:
+        node.destroy_client(client)
+
+
+def test_the_nodes_sharing_a_process_keep_their_own_parameters(tmp_path):
+    with SimulatedRobot(real_time_factor=1.0, log_dir=tmp_path, in_step=False,
+                        overrides=["command_interface.pattern_timeout_s=0.7"]) as robot:
+        processes = robot.bringup.processes
+        shared = robot.bringup.process_of("command_interface")
+        assert shared is processes["sim_control_interface"] is robot.bringup.process_of("gait_patterns")
+        node = robot.observer.node
+        assert parameter_values(node, "sim_control_interface", ["use_sim_time", "lockstep_rate_hz"]) == [False, 100.0]
+        assert parameter_values(node, "command_interface", ["use_sim_time", "pattern_timeout_s",
+                                                            "state_relay_rate_hz"]) == [True, 0.7, 100.0]
+        assert parameter_values(node, "alternating_tripod", ["use_sim_time", "lockstep"])[1] is True
+        # nobody got another entry's: the simulation has no such parameters (an empty answer)
+        assert parameter_values(node, "sim_control_interface", ["pattern_timeout_s", "state_relay_rate_hz"]) == []

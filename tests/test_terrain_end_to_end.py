@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+import pathlib
 import signal
 import subprocess
 import sys
@@ -94,9 +95,21 @@ def interrupted_study(output) -> tuple[int, str]:
         if table.exists() and len(table.read_text().splitlines()) >= 2:
             break
         time.sleep(0.2)
+    ignored = signal_mask(process.pid, "SigIgn")  # said with the output: a study that ignores Ctrl-C
     os.killpg(process.pid, signal.SIGINT)
     text, _ = process.communicate(timeout=120)
-    return process.returncode, text
+    return process.returncode, f"{text}\n[SIGINT ignored by the study: {bool(ignored & (1 << (signal.SIGINT - 1)))}]"
+
+
+def signal_mask(pid: int, field: str) -> int:
+    """A process' signal mask from /proc (SigIgn, SigCgt, ...); 0 where it cannot be read."""
+    try:
+        for line in pathlib.Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith(f"{field}:"):
+                return int(line.split()[1], 16)
+    except OSError:
+        return 0
+    return 0
 
 
 def test_the_gait_study_resumes_after_ctrl_c_and_reproduces_the_flat_ground_walk(tmp_path):

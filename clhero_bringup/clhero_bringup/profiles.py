@@ -22,6 +22,9 @@ A profile (config/bringup_<name>.yaml of this package) lists the processes to st
         arguments: []                        # before --ros-args
         required: true                       # its death stops the bring-up (default true)
         cpus: [0]                            # pin it to these CPUs; `rest` = the CPUs no one claims
+      - name: command_interface
+        ...
+        shares_process_with: sim_control_interface   # run in that entry's process (node_host.py)
 
 Every process runs in a session of its own: Ctrl-C (or SIGTERM) reaches the bring-up, which sends
 each child one SIGINT, waits for them, then kills what is left. A required child that dies stops
@@ -43,6 +46,7 @@ from typing import Any, Mapping, Optional, Sequence
 import yaml
 
 from .discovery_server import DEFAULT_PORT as DEFAULT_DISCOVERY_PORT, client_address, port_problem
+from .node_host import Member, not_shareable
 from .processes import NodeProcess, executable_path
 
 #: How long the bring-up waits for the children to end after SIGINT before killing them [s].
@@ -53,7 +57,7 @@ STACK_DUMP_WAIT_S = 0.5
 POLL_PERIOD_S = 0.2
 PROFILE_KEYS = {"description", "use_sim_time", "environment", "processes"}
 PROCESS_KEYS = {"name", "package", "executable", "parameter_files", "parameters", "arguments", "required",
-                "use_sim_time", "cpus"}
+                "use_sim_time", "cpus", "shares_process_with"}
 #: `cpus: rest` = every CPU this machine lets us use that no other process of the profile claims.
 REST_OF_THE_CPUS = "rest"
 #: Where --record puts recordings when no folder is given (relative to the working folder).
@@ -77,6 +81,21 @@ class ProcessSpec:
     required: bool = True
     use_sim_time: Optional[bool] = None
     cpus: Optional[tuple[int, ...] | str] = None  # CPU ids, REST_OF_THE_CPUS, or None (no pinning)
+    shares_process_with: Optional[str] = None  # the entry whose process (a node_host) it runs in
+
+
+def _sharing_problem(entry: Mapping[str, Any], host: Any, earlier: Sequence[ProcessSpec]) -> str:
+    """Why an entry cannot share the process of `host` ('' when it can): the host must be an
+    earlier entry with a process of its own, both executables shareable (node_host.py), and the
+    CPUs are the host's."""
+    hosts = {process.name: process for process in earlier if process.shares_process_with is None}
+    if not isinstance(host, str) or host not in hosts:
+        return (f"shares_process_with {host!r} must name an earlier entry with a process of its own "
+                f"(earlier: {', '.join(hosts) or 'none'})")
+    if entry.get("cpus") is not None:
+        return f"cpus: an entry sharing {host}'s process runs on its CPUs"
+    return not_shareable(entry["package"], entry["executable"]) or not_shareable(hosts[host].package,
+                                                                                 hosts[host].executable)
 
 
 def resolve_cpus(processes: Sequence[ProcessSpec], available: frozenset[int]) -> dict[str, Optional[frozenset[int]]]:
@@ -136,14 +155,41 @@ class Profile:
                     isinstance(cpus, list) and cpus and all(isinstance(c, int) and not isinstance(c, bool) and c >= 0
                                                            for c in cpus)):
                 raise ProfileError(f"{where}: cpus must be a list of CPU ids (>= 0) or '{REST_OF_THE_CPUS}'")
+            host = entry.get("shares_process_with")
+            if host is not None:
+                problem = _sharing_problem(entry, host, processes)
+                if problem:
+                    raise ProfileError(f"{where}: {problem}")
             processes.append(ProcessSpec(
                 entry["name"], entry["package"], entry["executable"],
                 tuple(str(path) for path in entry.get("parameter_files") or ()), dict(parameters),
                 tuple(str(argument) for argument in entry.get("arguments") or ()), bool(entry.get("required", True)),
-                entry.get("use_sim_time"), tuple(cpus) if isinstance(cpus, list) else cpus))
+                entry.get("use_sim_time"), tuple(cpus) if isinstance(cpus, list) else cpus, host))
         environment = {str(key): str(value) for key, value in (data.get("environment") or {}).items()}
         return cls(name, tuple(processes), bool(data.get("use_sim_time", False)), environment,
                    str(data.get("description", "")))
+
+    def hosts(self) -> tuple[ProcessSpec, ...]:
+        """The entries that have a process of their own (each with those that share it)."""
+        return tuple(process for process in self.processes if process.shares_process_with is None)
+
+    def members(self, host: ProcessSpec) -> tuple[ProcessSpec, ...]:
+        """The entries running in host's process, host first, in profile order."""
+        return (host, *(process for process in self.processes if process.shares_process_with == host.name))
+
+    def host_of(self, name: str) -> str:
+        """The name of the entry whose process runs entry `name` (its own name when it has one)."""
+        spec = next((process for process in self.processes if process.name == name), None)
+        return name if spec is None or spec.shares_process_with is None else spec.shares_process_with
+
+    def with_separate_processes(self) -> "Profile":
+        """Every entry in a process of its own (a test that stops or kills one node's process); an
+        entry that shared a pinned process runs on the CPUs no one claims (`rest`)."""
+        pinned = {process.name for process in self.hosts() if process.cpus is not None}
+        return replace(self, processes=tuple(
+            replace(process, shares_process_with=None,
+                    cpus=REST_OF_THE_CPUS if process.shares_process_with in pinned else process.cpus)
+            for process in self.processes))
 
     def with_discovery_server(self, port: int) -> "Profile":
         """The profile with Fast DDS's discovery server (discovery_server.py) started first and
@@ -237,20 +283,40 @@ def process_parameter(profile: Profile, process_name: str, parameter: str, defau
     return value
 
 
+def ros_arguments(spec: ProcessSpec, profile: Profile) -> list[str]:
+    """What follows --ros-args for one profile entry: its parameter files, then its values."""
+    arguments = []
+    for reference in spec.parameter_files:
+        arguments += ["--params-file", str(share_file(reference))]
+    use_sim_time = profile.use_sim_time if spec.use_sim_time is None else spec.use_sim_time
+    parameters = {"use_sim_time": use_sim_time, **spec.parameters}
+    for name, value in parameters.items():
+        arguments += ["-p", f"{name}:={_parameter_text(value)}"]
+    return arguments
+
+
 def process_command(spec: ProcessSpec, profile: Profile) -> list[str]:
-    """The command line `ros2 run` would use for one profile entry."""
+    """The command line of the process of one profile entry: what `ros2 run` would use, or for
+    an entry others share their process with, a node_host running them all (node_host.py)."""
+    members = profile.members(spec)
+    if len(members) > 1:
+        try:
+            host = executable_path("clhero_bringup", "node_host")
+        except (FileNotFoundError, LookupError) as error:
+            raise ProfileError(f"{spec.name}: {error}") from None
+        command = [str(host)]
+        for member in members:
+            problem = not_shareable(member.package, member.executable)
+            if problem:
+                raise ProfileError(f"{member.name}: {problem}")
+            command += ["--member", Member(member.package, member.executable, member.arguments,
+                                           tuple(ros_arguments(member, profile))).to_argument()]
+        return command
     try:
         command = [str(executable_path(spec.package, spec.executable)), *spec.arguments]
     except (FileNotFoundError, LookupError) as error:
         raise ProfileError(f"{spec.name}: {error}") from None
-    ros_args = []
-    for reference in spec.parameter_files:
-        ros_args += ["--params-file", str(share_file(reference))]
-    use_sim_time = profile.use_sim_time if spec.use_sim_time is None else spec.use_sim_time
-    parameters = {"use_sim_time": use_sim_time, **spec.parameters}
-    for name, value in parameters.items():
-        ros_args += ["-p", f"{name}:={_parameter_text(value)}"]
-    return command + ["--ros-args", *ros_args]
+    return command + ["--ros-args", *ros_arguments(spec, profile)]
 
 
 def profile_names() -> list[str]:
@@ -276,31 +342,43 @@ def load_profile(name_or_path: str) -> Profile:
 
 
 class Bringup:
-    """The running stack of one profile."""
+    """The running stack of one profile: a process per host entry (Profile.hosts)."""
 
     def __init__(self, profile: Profile, log_dir: Optional[Path] = None) -> None:
         self.profile = profile
         self.log_dir = log_dir
+        #: The running processes by the name of the entry that hosts each (Profile.host_of).
         self.processes: dict[str, NodeProcess] = {}
         self.started_monotonic = 0.0
         # Commands are resolved before anything starts: a missing package or file starts nothing.
-        self._commands = {spec.name: process_command(spec, profile) for spec in profile.processes}
-        self.cpus = resolve_cpus(profile.processes, frozenset(os.sched_getaffinity(0)))
+        self._commands = {spec.name: process_command(spec, profile) for spec in profile.hosts()}
+        self.cpus = resolve_cpus(profile.hosts(), frozenset(os.sched_getaffinity(0)))
 
     def start(self) -> None:
         self.started_monotonic = time.monotonic()
         if self.log_dir is not None:
             self.log_dir.mkdir(parents=True, exist_ok=True)
-        for spec in self.profile.processes:
+        for spec in self.profile.hosts():
             log_path = self.log_dir / f"{spec.name}.log" if self.log_dir is not None else None
             self.processes[spec.name] = NodeProcess(spec.name, self._commands[spec.name], log_path,
                                                     inherit_output=log_path is None,
                                                     environment=self.profile.environment, new_session=True,
                                                     cpus=self.cpus[spec.name])
 
+    def process_of(self, name: str) -> Optional[NodeProcess]:
+        """The process that runs entry `name` (its own, or the one it shares); None if not started."""
+        return self.processes.get(self.profile.host_of(name))
+
+    def label(self, host_name: str) -> str:
+        """A process' name for reports: its host entry and the entries sharing it."""
+        spec = next(process for process in self.profile.hosts() if process.name == host_name)
+        return " + ".join(member.name for member in self.profile.members(spec))
+
     def dead(self) -> list[tuple[ProcessSpec, int]]:
-        """Children that have exited, with their exit status."""
-        return [(spec, self.processes[spec.name].returncode) for spec in self.profile.processes
+        """Children that have exited, with their exit status: the host entry of a shared process,
+        required when any entry in it is."""
+        return [(replace(spec, required=any(member.required for member in self.profile.members(spec))),
+                 self.processes[spec.name].returncode) for spec in self.profile.hosts()
                 if spec.name in self.processes and not self.processes[spec.name].alive()]
 
     def stop(self, timeout: float = SHUTDOWN_TIMEOUT_S) -> None:
@@ -314,7 +392,7 @@ class Bringup:
     def dump_stacks(self, name: str, lines: int = 60) -> str:
         """Have a child write every thread's stack to its log (SIGUSR1, clhero_core.ros.spinning.init_for_executable)
         and return the log's last lines: what a stalled node was doing."""
-        process = self.processes.get(name)
+        process = self.process_of(name)
         if process is None or not process.alive():
             return f"{name} is not running"
         os.kill(process.pid, signal.SIGUSR1)
@@ -327,7 +405,10 @@ class Bringup:
     def describe_death(self, spec: ProcessSpec, returncode: int) -> str:
         how = f"signal {signal.Signals(-returncode).name}" if returncode < 0 else f"exit status {returncode}"
         log = self.processes[spec.name].log_path
-        return f"{spec.name} ({spec.package} {spec.executable}) ended with {how}" + (f"; log: {log}" if log else "")
+        members = self.profile.members(spec)
+        what = (f"{spec.name} ({spec.package} {spec.executable})" if len(members) == 1 else
+                f"the process of {self.label(spec.name)} (node_host)")
+        return f"{what} ended with {how}" + (f"; log: {log}" if log else "")
 
 
 def launch_description(profile_name: str):
@@ -341,7 +422,12 @@ def launch_description(profile_name: str):
 
     profile = load_profile(profile_name)
     nodes = []
-    for spec in profile.processes:
+    for spec in profile.hosts():
+        if len(profile.members(spec)) > 1:  # node_host: each entry's parameters are in its --member
+            command = process_command(spec, profile)
+            nodes.append(Node(package="clhero_bringup", executable="node_host", arguments=command[1:],
+                              output="screen", additional_env=dict(profile.environment)))
+            continue
         use_sim_time = profile.use_sim_time if spec.use_sim_time is None else spec.use_sim_time
         parameters = [str(share_file(reference)) for reference in spec.parameter_files]
         parameters.append({"use_sim_time": use_sim_time, **spec.parameters})
@@ -405,12 +491,17 @@ def main(args: Optional[list[str]] = None) -> int:
     parser.add_argument("--free-running", action="store_true",
                         help="a simulation on its own pace instead of in lockstep with its controllers (a person "
                              "driving at 1x; docs/simulation.md \"Lockstep\")")
+    parser.add_argument("--separate-processes", action="store_true",
+                        help="every entry of the profile in a process of its own, none sharing one "
+                             "(docs/simulation.md \"One process for the loop\")")
     options = parser.parse_args(sys.argv[1:] if args is None else args)
     try:
         overrides = command_line_overrides(options.overrides, options.world)
         profile = load_profile(options.profile)
         if options.free_running:
             profile = profile.without_lockstep()
+        if options.separate_processes:
+            profile = profile.with_separate_processes()
         profile = profile.with_overrides(overrides)
         if options.discovery_server is not None:
             profile = profile.with_discovery_server(options.discovery_server)
@@ -428,7 +519,7 @@ def main(args: Optional[list[str]] = None) -> int:
     for signal_number in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signal_number, lambda *_: stop_requested.set())
     bringup.start()
-    names = ", ".join(bringup.processes)
+    names = ", ".join(bringup.label(name) for name in bringup.processes)
     print(f"clhero_bringup: profile {bringup.profile.name} started: {names} (Ctrl-C stops)", flush=True)
     if options.record is not None:
         print(f"clhero_bringup: recording to {recording}", flush=True)

@@ -4,6 +4,9 @@
 # run in step, ticks every 10 ms of sim time (the simulation's lockstep_rate_hz and the command
 # interface's state_relay_rate_hz: the patterns' decision rate, their state loops' 100 Hz). Free
 # running: clhero_bringup sim --free-running (every lockstep parameter false).
+# The loop's nodes (simulation, command interface, patterns) share one process, each still a node
+# of its own with its own parameters (docs/simulation.md "One process for the loop"); every entry
+# in a process of its own: clhero_bringup sim --separate-processes.
 description: MuJoCo simulation, gait pattern interface, command interface, all gait patterns
 use_sim_time: true
 processes:
@@ -15,7 +18,7 @@ processes:
     parameters:
       lockstep: true
       lockstep_rate_hz: 100.0
-    cpus: [0]                    # the physics thread gets a CPU of its own (no pinning on 1 CPU)
+    cpus: [0]                    # the loop gets a CPU of its own (no pinning on 1 CPU)
   - name: gait_pattern_interface
     package: clhero_gait_controller
     executable: gait_pattern_interface
@@ -29,7 +32,7 @@ processes:
     parameters:
       lockstep: true
       state_relay_rate_hz: 100.0   # the patterns' state loops run at 100 Hz (sim time): no need for more
-    cpus: rest
+    shares_process_with: sim_control_interface
   - name: gait_patterns          # every pattern node in one process (each still its own node)
     package: clhero_gait_controller
     executable: gait_patterns
@@ -38,7 +41,7 @@ processes:
                       clhero_gait_controller/config/patterns.yaml]
     parameters:
       lockstep: true
-    cpus: rest
+    shares_process_with: sim_control_interface
   - name: legs_odometry
     package: clhero_odom
     executable: legs_odometry

@@ -62,6 +62,7 @@ class StateMachine:
         self._on_idle = on_idle
         #: What would wake the thread from the wait it is in (None: it is not waiting, it works).
         self._waiting: Optional[Callable[[], bool]] = None
+        self._waits_for_tick = False  # the thread is in wait_for_tick: notify() has someone to wake
 
     # ----------------------------------------------------------------- declaration
     def attach_state(self, state_id: int, function: StateFunction, initial: bool = False) -> None:
@@ -196,20 +197,28 @@ class StateMachine:
         down, as a thread that has finished its work (quiescent meanwhile); woken by notify()."""
         with self._condition:
             running = self._running
+            self._waits_for_tick = True  # before the first look: a tick after it wakes the thread
 
         def wake() -> bool:
             return reached() or not self._is_current(running)
 
-        while True:
+        try:
+            while True:
+                with self._condition:
+                    if wake():
+                        return
+                self._idle_wait(wake, WAKE_CHECK_PERIOD_S)
+        finally:
             with self._condition:
-                if wake():
-                    return
-            self._idle_wait(wake, WAKE_CHECK_PERIOD_S)
+                self._waits_for_tick = False
 
     def notify(self) -> None:
-        """Something a waiting thread may wait for happened (a tick): let it look again."""
+        """A tick came: a thread in wait_for_tick looks again. One waiting for an order is left
+        asleep (orders wake it themselves): at every tick, six patterns' threads of which one walks
+        would otherwise each take the interpreter's lock for nothing."""
         with self._condition:
-            self._condition.notify_all()
+            if self._waits_for_tick:
+                self._condition.notify_all()
 
     def _idle_wait(self, wake: Callable[[], bool], timeout: float) -> None:
         """Wait (lock not held by the caller) until wake() or timeout, marked as quiescent."""

@@ -1,7 +1,8 @@
-"""Running gait patterns: run_patterns, the life of a pattern process, and the gait_patterns executable.
+"""Running gait patterns: the life of a pattern process, and the gait_patterns executable.
 
-`pattern_main(build)` is the main() of a pattern executable; `run_patterns([...])` runs several
-patterns in one process and one executor, as gait_patterns runs the shipped ones. Each pattern
+`pattern_main(build)` is the main() of a pattern executable; gait_patterns runs several patterns
+in one process and one executor (`node_group` builds them for a process shared with other nodes,
+clhero_bringup's node_host; clhero_robot.run_patterns runs them in a test's thread). Each pattern
 stays a separate node (and runnable alone with `ros2 run clhero_gait_controller <pattern>`);
 sharing a process saves about 60 MB and a few seconds of discovery per pattern, and one
 legs_state_com subscription serves them all. Usage::
@@ -13,33 +14,43 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Callable, Optional
+from typing import Any, Callable, Optional, Sequence
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 
-from clhero_core.ros.spinning import init_for_executable
+from clhero_core.ros.spinning import NodeGroup, run_node_groups
 
-from .clhero_robot import ClheroRobot, run_patterns
+from .clhero_robot import ClheroRobot
 from .patterns import PATTERNS
 
 
-def run_pattern_process(add_robots: Callable[[list[ClheroRobot]], None], args: Optional[list[str]] = None) -> None:
-    """The life of a pattern process: init, add_robots(robots) builds them into the list, run them
-    all in one executor, and on the way out (Ctrl-C, SIGTERM, error) destroy every node built."""
-    init_for_executable(args)
-    robots: list[ClheroRobot] = []
-    try:
-        add_robots(robots)
-        run_patterns(robots)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
+def pattern_group(robots: list[ClheroRobot]) -> NodeGroup:
+    """Patterns as a group of a node process: their nodes, their FSM threads started and shut down."""
+    def start() -> None:
         for robot in robots:
-            robot.node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+            robot.start()
+
+    def stop() -> None:
+        for robot in robots:
+            robot.shutdown()
+
+    return NodeGroup([robot.node for robot in robots], start, stop)
+
+
+def run_pattern_process(add_robots: Callable[[list[ClheroRobot]], None], args: Optional[list[str]] = None) -> None:
+    """The life of a pattern process: add_robots(robots) builds them into the list, and they run
+    in one executor until Ctrl-C or SIGTERM (clhero_core.ros.spinning.run_node_groups)."""
+    def build(groups: list[NodeGroup]) -> None:
+        robots: list[ClheroRobot] = []
+        group = pattern_group(robots)
+        groups.append(group)
+        try:
+            add_robots(robots)
+        finally:  # what was built before a failure is destroyed too
+            group.nodes[:] = [robot.node for robot in robots]
+
+    run_node_groups(build, args)
 
 
 def pattern_main(build: Callable[[], ClheroRobot], args: Optional[list[str]] = None) -> None:
@@ -71,29 +82,43 @@ def share_sim_time(robots: list[ClheroRobot]) -> None:
         time_source.attach_clock(robot.node.get_clock())
 
 
-def main(args: Optional[list[str]] = None) -> None:
-    arguments = list(sys.argv if args is None else args)
-    non_ros = rclpy.utilities.remove_ros_args(arguments)
+def build_patterns(names: Sequence[str], robots: list[ClheroRobot], **node_kwargs: Any) -> None:
+    """The named patterns into robots, every one with node_kwargs (cli_args: its own parameters).
+
+    One legs_state_com subscription and one /clock subscription serve every pattern: the others
+    run on wall time themselves and get the first node's sim time attached (share_sim_time)."""
+    for name in names:
+        if not robots:
+            robots.append(PATTERNS[name](**node_kwargs))
+            continue
+        robots.append(PATTERNS[name](leg_state_cache=robots[0].leg_state_cache,
+                                     parameter_overrides=[Parameter("use_sim_time", value=False)], **node_kwargs))
+    share_sim_time(robots)
+
+
+def parse_arguments(arguments: Sequence[str]) -> list[str]:
+    """The gait_patterns command line (ROS arguments removed) -> the pattern names; exits with a
+    usage error naming the unknown ones."""
     parser = argparse.ArgumentParser(prog="gait_patterns", description=__doc__.split("\n")[0])
     parser.add_argument("--patterns", default=",".join(PATTERNS), help="comma-separated names (default: all)")
-    options = parser.parse_args(non_ros[1:])
+    options = parser.parse_args(list(arguments))
     try:
-        names = parse_pattern_names(options.patterns)
+        return parse_pattern_names(options.patterns)
     except ValueError as error:
         parser.error(str(error))
 
-    def add_robots(robots: list[ClheroRobot]) -> None:
-        for name in names:
-            if not robots:
-                robots.append(PATTERNS[name]())
-                continue
-            # One legs_state_com subscription and one /clock subscription serve every pattern: the
-            # others run on wall time themselves and get the first node's sim time attached below.
-            robots.append(PATTERNS[name](leg_state_cache=robots[0].leg_state_cache,
-                                               parameter_overrides=[Parameter("use_sim_time", value=False)]))
-        share_sim_time(robots)
 
-    run_pattern_process(add_robots, arguments)
+def node_group(arguments: Sequence[str], **node_kwargs: Any) -> NodeGroup:
+    """gait_patterns as a group of a shared process (clhero_bringup's node_host)."""
+    robots: list[ClheroRobot] = []
+    build_patterns(parse_arguments(arguments), robots, **node_kwargs)
+    return pattern_group(robots)
+
+
+def main(args: Optional[list[str]] = None) -> None:
+    arguments = list(sys.argv if args is None else args)
+    names = parse_arguments(rclpy.utilities.remove_ros_args(arguments)[1:])
+    run_pattern_process(lambda robots: build_patterns(names, robots), arguments)
 
 
 def pattern_entry_point(name: str) -> Callable[[Optional[list[str]]], None]:

@@ -75,6 +75,10 @@ SETTLED_SPEED_RAD_PER_S = 0.05
 STALL_DISTANCE_M = 0.03
 #: In lockstep, how often the verbs look at the run [s of sim time]: the ground truth's period.
 DECISION_PERIOD_S = 0.02
+#: Not in step, how long pose_at waits for the ground truth to reach the time asked for [s of wall
+#: time], and how often it looks [s].
+POSE_ARRIVAL_TIMEOUT_S = 2.0
+POSE_ARRIVAL_POLL_S = 0.005
 #: In lockstep, how long a wait for the leg odometry's estimates up to the held tick may take [s].
 ESTIMATES_TIMEOUT_S = 10.0
 
@@ -89,7 +93,7 @@ class SimulatedRobot:
                  pin_cpus: bool = True, domain_id: Optional[int] = None,
                  discovery_server_port: Optional[int] = None, recording: Optional[Path] = None,
                  recorded_topics: Sequence[str] = (), decision_period_s: float = DECISION_PERIOD_S,
-                 in_step: bool = True, free_running: bool = False) -> None:
+                 in_step: bool = True, free_running: bool = False, separate_processes: bool = False) -> None:
         """pin_cpus False: no process of the profile is pinned (several robots side by side).
         domain_id: the stack's processes in that ROS domain instead of this process' one (a context
         given must be initialised with it; one made here is). discovery_server_port: the stack with
@@ -99,10 +103,13 @@ class SimulatedRobot:
         default set when empty; Profile.with_recording). decision_period_s: in lockstep, how often
         the verbs look at the run [s of sim time]. in_step False: on a lockstep profile this robot
         stays out of the barrier (the stack is in step within itself; a test that feeds it on wall
-        time, a terminal, a pad, a cmd_vel stream, waits on wall time too)."""
+        time, a terminal, a pad, a cmd_vel stream, waits on wall time too). separate_processes: every
+        entry of the profile in a process of its own (Profile.with_separate_processes), for a test
+        that stops one node's process."""
         settings = [f"{SIM_NODE}.real_time_factor={real_time_factor}", *overrides]
         chosen = load_profile(profile)
         chosen = chosen.without_lockstep() if free_running else chosen
+        chosen = chosen.with_separate_processes() if separate_processes else chosen
         chosen = (chosen if pin_cpus else chosen.without_pinning()).with_overrides(settings)
         #: The simulation runs in lockstep and this robot is in step with it.
         self.lockstep = in_step and bool(process_parameter(chosen, SIMULATION_PROCESS, "lockstep", False))
@@ -485,7 +492,14 @@ class SimulatedRobot:
         return begin, end, [pose for pose in list(self.observer.poses) if begin.time <= pose.time <= end.time]
 
     def pose_at(self, sim_time: float) -> PoseSample:
-        """The ground-truth sample nearest to a sim time."""
+        """The ground-truth sample nearest to a sim time. Not in step, a state entry may arrive
+        before the ground truth stamped with its time (another stream): the nearest sample is
+        chosen once one at or after that time has come (or POSE_ARRIVAL_TIMEOUT_S passed: a paused
+        simulation), as a recording of the run would choose it. In step, the data up to the held
+        tick are complete already."""
+        if self._lockstep is None:
+            self._wait_wall(lambda: bool(self.observer.poses) and self.observer.poses[-1].time >= sim_time,
+                            POSE_ARRIVAL_TIMEOUT_S, POSE_ARRIVAL_POLL_S)
         poses = list(self.observer.poses)
         if not poses:
             raise RuntimeError("no ground truth received")

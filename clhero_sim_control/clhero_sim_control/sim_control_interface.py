@@ -20,7 +20,8 @@ arrays do not hold six values. When the patterns' leg states (legs_state_com) la
 With `lockstep` (docs/simulation.md "Lockstep") the physics waits at every tick (a legs_state on
 the `lockstep_rate_hz` grid) for the command interface's answer, the tick's legs_command stamped
 with the tick, which acts `command_delay_s` later: the same orders give the same run at any speed
-and load. Until the first answer the waiting tick's outputs are published again now and then (for
+and load. The motion up to that moment does not depend on the answer, so the physics steps there
+while the controllers compute, and waits only before going past it. Until the first answer the waiting tick's outputs are published again now and then (for
 the nodes that matched after them); a tick unanswered for `lockstep_timeout_s` of wall time halts
 the legs, says so (log, ~/status) and lets the simulation run free until the answers come back.
 
@@ -56,7 +57,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from clhero_core.actuator import LegStateSample
 from clhero_core.leg_commands import LegCommandSet
-from clhero_core.lockstep import on_tick_grid, stamp_ns_of, tick_period_ns
+from clhero_core.lockstep import on_tick_grid, stamp_ns_of, steps_before_the_answer, tick_period_ns
 from clhero_core.robot_geometry import LEG_IDS, NUMBER_OF_LEGS
 from clhero_core.ros.actuator_node import ActuatorNodeShell
 from clhero_core.ros.messages import header_stamp_ns
@@ -137,6 +138,8 @@ class SimControlInterfaceNode(Node):
         self._delay_line = CommandDelayLine(stamp_ns_of(lockstep.command_delay_s))
         self._answer_condition = threading.Condition()
         self._lockstep_ticks = 0
+        self._owed_tick_ns: Optional[int] = None  # the tick whose answer the physics may step without
+        self._control_period_ns = stamp_ns_of(self.simulation.control_steps * self.simulation.timestep)
         self._lockstep_wait_s = 0.0
         self._lockstep_fault = ""
         self._running_free = False  # lockstep given up on until the answers come back
@@ -306,6 +309,7 @@ class SimControlInterfaceNode(Node):
                     self._anchor_schedule()
                 else:
                     if self._lockstep and not self._running_free:
+                        self._settle_owed_answer()
                         self._apply_due_command()
                     else:
                         self._hold_back_for_the_relay()
@@ -313,7 +317,7 @@ class SimControlInterfaceNode(Node):
                     self.simulation.step(self.simulation.control_steps)
                     self._report_command_timeouts()
                     if self._publish_outputs() and self._lockstep:
-                        self._await_answer()
+                        self._owe_answer()
                 if viewer is not None and time.monotonic() - last_viewer_sync > VIEWER_SYNC_PERIOD_S:
                     if viewer.is_running():
                         viewer.sync()
@@ -366,9 +370,8 @@ class SimControlInterfaceNode(Node):
             return -1
         return latest[2].sec * 1_000_000_000 + latest[2].nanosec
 
-    def _await_answer(self) -> None:
-        """Wait until the command interface answers the tick just published (its legs_command
-        stamped with the tick), serving the services meanwhile; see the module's docstring."""
+    def _owe_answer(self) -> None:
+        """A legs_state just went out: if it is a tick, its answer is owed (_settle_owed_answer)."""
         tick_ns = stamp_ns_of(self.simulation.time)
         if not on_tick_grid(tick_ns, self._tick_period_ns):
             return
@@ -377,6 +380,24 @@ class SimControlInterfaceNode(Node):
                 return  # still unanswered: keep running free (the legs are halted)
             self._running_free = False
             self.get_logger().info(f"lockstep: the command interface answers again at tick {tick_ns * 1e-9:.3f} s")
+        self._owed_tick_ns = tick_ns
+        if self._lockstep_ticks == 0:  # the first: waited for here, its outputs repeated as they were
+            self._await_answer(tick_ns)
+
+    def _settle_owed_answer(self) -> None:
+        """Before the next control period: wait for the owed answer unless the physics may step
+        without it (lockstep.steps_before_the_answer: the physics runs while the controllers
+        compute; the same run, sooner)."""
+        owed = self._owed_tick_ns
+        if owed is None or steps_before_the_answer(owed, stamp_ns_of(self.simulation.time), self._control_period_ns,
+                                                   self._delay_line.delay_ns, self._tick_period_ns):
+            return
+        self._await_answer(owed)
+
+    def _await_answer(self, tick_ns: int) -> None:
+        """Wait until the command interface answers the tick (its legs_command stamped with it),
+        serving the services meanwhile; see the module's docstring."""
+        self._owed_tick_ns = None
         settings = self._lockstep_settings
         first = self._lockstep_ticks == 0
         started = time.monotonic()

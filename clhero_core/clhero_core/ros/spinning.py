@@ -6,6 +6,7 @@ from __future__ import annotations
 import faulthandler
 import signal
 import threading
+from dataclasses import dataclass
 from typing import Any, Callable, Optional, Sequence
 
 import rclpy
@@ -98,17 +99,44 @@ def init_for_executable(args: Optional[list[str]] = None) -> None:
     rclpy.init(args=args)
 
 
-def run_node_main(node_factory: Callable[[], Node], args: Optional[list[str]] = None) -> None:
-    """The main() of a single-node executable."""
+@dataclass
+class NodeGroup:
+    """The nodes one executable contributes to a process, and what starts and stops the threads of
+    their own (a pattern's FSM thread). An executable that can share a process with others
+    (clhero_bringup's node_host, docs/simulation.md "One process for the loop") builds its nodes
+    through a function that returns one of these, from its arguments and the keyword arguments
+    every node of it gets (cli_args: its own parameter files and values)."""
+
+    nodes: list[Node]
+    start: Callable[[], None] = lambda: None
+    stop: Callable[[], None] = lambda: None
+
+
+def run_node_groups(build_groups: Callable[[list[NodeGroup]], None], args: Optional[list[str]] = None) -> None:
+    """The life of a node process: init, build_groups(groups) adds the groups to the list, start
+    them, spin every node in one executor, and on the way out (Ctrl-C, SIGTERM, error) stop the
+    groups and destroy every node built (also those of a group whose construction failed midway)."""
     init_for_executable(args)
-    node = None
+    groups: list[NodeGroup] = []
+    started: list[NodeGroup] = []
     try:
-        node = node_factory()
-        spin_nodes([node])
+        build_groups(groups)
+        for group in groups:
+            group.start()
+            started.append(group)
+        spin_nodes([node for group in groups for node in group.nodes])
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
-            node.destroy_node()
+        for group in reversed(started):
+            group.stop()
+        for group in reversed(groups):
+            for node in group.nodes:
+                node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+
+
+def run_node_main(node_factory: Callable[[], Node], args: Optional[list[str]] = None) -> None:
+    """The main() of a single-node executable."""
+    run_node_groups(lambda groups: groups.append(NodeGroup([node_factory()])), args)
