@@ -8,7 +8,8 @@ import time
 
 import pytest
 
-from clhero_core.lockstep import (ACT_ON_ARRIVAL, Acknowledgement, OrderQueue, TickAcknowledger, TickBarrier,
+from clhero_core.lockstep import (ACT_ON_ARRIVAL, Acknowledgement, LeaseAcknowledger, OrderQueue, TickAcknowledger,
+    TickBarrier,
     on_tick_grid, stamp_ns_of, steps_before_the_answer, tick_period_ns)
 from clhero_gait_controller.fsm import StateMachine
 from clhero_sim_control.simulation import CommandDelayLine
@@ -173,6 +174,23 @@ def test_the_physics_steps_without_the_answer_only_until_it_acts_and_never_into_
     assert steps_before_the_answer(tick, tick, step, period, period)
     assert not steps_before_the_answer(tick, tick + step, step, period, period)
     assert not steps_before_the_answer(tick, tick + step, step, 3 * period, period)
+
+
+def test_a_follower_acknowledges_a_lease_ahead_and_the_barrier_waits_only_past_it():
+    sent = []
+    follower = LeaseAcknowledger(100 * MS, lambda stamp, until: sent.append((stamp, until)))
+    assert follower.state_done(0) and sent == [(0, 100 * MS)]  # the first state at once
+    assert not follower.state_done(50 * MS - 1)  # just inside half the lease: nothing new
+    assert follower.state_done(50 * MS) and sent[-1] == (50 * MS, 150 * MS)  # half of it used up
+    assert not follower.state_done(60 * MS)
+    assert follower.state_done(60 * MS) and sent[-1] == (50 * MS, 150 * MS) and len(sent) == 3  # seen again
+    barrier = TickBarrier(expected=["legs_odometry"])
+    assert not barrier.tick(0, 0.0)  # an expected follower not heard yet: the first tick waits
+    assert barrier.acknowledge(Acknowledgement("legs_odometry", 50 * MS, lease_until_ns=150 * MS), 0.0)
+    assert barrier.tick(150 * MS, 0.0)  # the lease's last tick: no wait
+    assert not barrier.tick(160 * MS, 0.0) and barrier.waiting_for() == ["legs_odometry"]  # just past it
+    with pytest.raises(ValueError):
+        LeaseAcknowledger(0, lambda stamp, until: None)
 
 
 # ----------------------------------------------------------------- a pattern process

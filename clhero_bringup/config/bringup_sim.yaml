@@ -32,6 +32,7 @@ processes:
     parameters:
       lockstep: true
       state_relay_rate_hz: 100.0   # the patterns' state loops run at 100 Hz (sim time): no need for more
+      lockstep_participants: [legs_odometry]   # waited for from the first tick: it misses no leg state
     shares_process_with: sim_control_interface
   - name: gait_patterns          # every pattern node in one process (each still its own node)
     package: clhero_gait_controller
@@ -47,6 +48,8 @@ processes:
     executable: legs_odometry
     parameter_files: [clhero_odom/config/clhero_odom.yaml]
     use_sim_time: false          # its stamps are the leg states' own; on sim time it would handle every /clock
+    parameters:
+      lockstep: true             # a lease ahead of the simulation: the same estimate at any speed and load
     cpus: rest
   - name: clhero_vel_interface
     package: clhero_teleop

@@ -197,6 +197,39 @@ class TickBarrier:
         return True
 
 
+# ===================================================================== a follower: a lease ahead
+
+class LeaseAcknowledger:
+    """A participant that follows the leg states without deciding anything (the leg odometry):
+    it acknowledges the newest state it has worked on with a lease `lease_ns` beyond it, so the
+    simulation runs on without waiting for it while it keeps within the lease, and waits (nothing
+    lost, nothing skipped) when it falls further behind. An acknowledgement goes out at the first
+    state and then once half the lease is used up: a few a second, not one per tick. A state seen
+    again (the simulation repeats a tick nobody answered yet) repeats the last acknowledgement: one
+    sent before the command interface listened is not lost for good."""
+
+    def __init__(self, lease_ns: int, send: Callable[[int, int], None]) -> None:
+        if lease_ns <= 0:
+            raise ValueError(f"a lease must be positive, got {lease_ns} ns")
+        self.lease_ns = lease_ns
+        self._send = send  # send(acknowledged stamp [ns], lease until [ns])
+        self._last: Optional[tuple[int, int]] = None  # the last acknowledgement sent
+        self._newest_ns: Optional[int] = None  # the newest state seen
+
+    def state_done(self, stamp_ns: int) -> bool:
+        """A leg state is worked on; True when an acknowledgement went out for it."""
+        last, newest = self._last, self._newest_ns
+        self._newest_ns = stamp_ns if newest is None else max(newest, stamp_ns)
+        if last is not None and newest is not None and stamp_ns <= newest:  # seen again: the stack waits
+            self._send(*last)
+            return True
+        if last is not None and stamp_ns < last[0] + self.lease_ns // 2:
+            return False
+        self._last = (stamp_ns, stamp_ns + self.lease_ns)
+        self._send(*self._last)
+        return True
+
+
 # ===================================================================== a pattern process
 class OrderQueue:
     """Orders that act at the first tick stamped after their act_after_ns (thread-safe)."""

@@ -113,8 +113,11 @@ class SimulatedRobot:
         chosen = (chosen if pin_cpus else chosen.without_pinning()).with_overrides(settings)
         #: The simulation runs in lockstep and this robot is in step with it.
         self.lockstep = in_step and bool(process_parameter(chosen, SIMULATION_PROCESS, "lockstep", False))
-        if self.lockstep:  # the barrier waits for this script from the first tick on
-            chosen = chosen.with_overrides([f"command_interface.lockstep_participants=[{HARNESS_PARTICIPANT}]"])
+        if self.lockstep:  # the barrier waits for this script from the first tick on, beside the profile's
+            named = [name for name in process_parameter(chosen, "command_interface", "lockstep_participants", [])
+                     if name]
+            chosen = chosen.with_overrides([f"command_interface.lockstep_participants="
+                                            f"[{', '.join([*named, HARNESS_PARTICIPANT])}]"])
         self._decision_period_s = decision_period_s
         rate = process_parameter(chosen, SIMULATION_PROCESS, "ground_truth_rate_hz", 50.0)
         self._truth_period_ns = tick_period_ns(float(rate)) if float(rate) > 0.0 else None

@@ -10,11 +10,16 @@
 | /diagnostics (out)        | diagnostic_msgs/DiagnosticArray | states used, dropped (by reason)         |
 | ~/reset (service)         | clhero_msgs/ResetOdometry       | pose to zero or to a given pose          |
 | ~/resets (out, latched)   | geometry_msgs/PoseStamped       | each reset: its pose, after which state  |
+| lockstep_ack (out)        | clhero_msgs/LockstepAck         | with `lockstep`: the states worked on    |
 
 REP 105: the pose in the odom frame, the twist in the child (base) frame. Stamps are the leg
 states' own, so the output is right under sim time too. The maths is plain Python
 (leg_odometry: the two velocity methods; dead_reckoning: checks, fusion, integration; estimator:
 the methods side by side as this node runs them, which replay.py runs again over a recording).
+
+With `lockstep` (a lockstep simulation, docs/simulation.md) it is a participant of the barrier a
+lease ahead (`lockstep_lease_s`): the simulation never runs further ahead of the estimate, so no
+leg state is ever lost to a full queue and the estimate is the same at any speed and load.
 """
 
 from __future__ import annotations
@@ -31,11 +36,13 @@ from sensor_msgs.msg import Imu
 
 from clhero_core.angles import quaternion_from_yaw, yaw_from_quaternion
 from clhero_core.robot_geometry import LEG_SHAPES
+from clhero_core.lockstep import LeaseAcknowledger, stamp_ns_of
 from clhero_core.ros.messages import stamp_seconds, time_message
 from clhero_core.ros.parameters import parameter_declarer
+from clhero_core.ros.qos import LOCKSTEP_QOS
 from clhero_core.ros.spinning import run_node_main, steady_clock
-from clhero_core.ros.topics import DIAGNOSTICS, LEGS_STATE
-from clhero_msgs.msg import LegState
+from clhero_core.ros.topics import DIAGNOSTICS, LEGS_STATE, LOCKSTEP_ACK
+from clhero_msgs.msg import LegState, LockstepAck
 from clhero_msgs.srv import ResetOdometry
 
 from .dead_reckoning import GAP_BRIDGED, OdometryEstimate, Pose2D
@@ -56,6 +63,8 @@ RESETS_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, histor
 #: Every leg state counts (a lost one is distance lost): a queue of 1 s of 200 Hz states, where the
 #: control loops' STATE_QOS keeps 5 and a node held up for 25 ms would lose states.
 LEG_STATE_QUEUE = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+#: In lockstep the simulation runs at most a lease ahead of the estimate: less than the queue holds.
+MAX_LEASE_S = 0.5
 #: Variance reported for what leg odometry does not estimate (z, roll, pitch): unknown.
 UNKNOWN_VARIANCE = 1e6
 
@@ -160,6 +169,11 @@ class LegsOdometryNode(Node):
             imu_timeout=declare("imu_timeout", defaults.imu_timeout,
                                 "Gyro samples older than this are not fused [s]", 1e-3, 10.0))
         imu_topic = declare("imu_topic", "imu", "sensor_msgs/Imu topic")
+        lockstep = declare("lockstep", False, "Lockstep simulation: a participant a lease ahead, so that the "
+                                              "simulation never outruns the estimate (docs/simulation.md)")
+        lease_s = declare("lockstep_lease_s", 0.25, "How far the simulation may run ahead of the estimate in "
+                                                    "lockstep [s of sim time]; below the input queue's 1 s",
+                          0.01, MAX_LEASE_S)
         diagnostics_period = declare("diagnostics_period", 1.0, "/diagnostics period [s of wall time]", 0.1, 60.0)
         self.estimator = OdometryEstimator(parameters)
         self.odometries = self.estimator.odometries
@@ -177,6 +191,8 @@ class LegsOdometryNode(Node):
         self._imu_subscription = self.create_subscription(Imu, imu_topic, self._on_imu, 50) \
             if self.imu_mode != "none" else None
         self.create_service(ResetOdometry, "~/reset", self._on_reset)
+        self._lockstep_publisher = self.create_publisher(LockstepAck, LOCKSTEP_ACK, LOCKSTEP_QOS) if lockstep else None
+        self._lease = LeaseAcknowledger(stamp_ns_of(lease_s), self._acknowledge) if lockstep else None
         self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
         self.create_timer(diagnostics_period, self._publish_diagnostics, clock=steady_clock())
         self.get_logger().info(f"leg odometry: {method} on {LEGS_ODOM}" +
@@ -192,6 +208,20 @@ class LegsOdometryNode(Node):
             self._odometry_publishers[name].publish(odometry)
             if name == self.method and self._tf_publisher is not None:
                 self._tf_publisher.publish(TFMessage(transforms=[transform_message(odometry)]))
+        if self._lease is not None:
+            stamp = message.header.stamp
+            self._lease.state_done(stamp.sec * 1_000_000_000 + stamp.nanosec)
+
+    def _acknowledge(self, stamp_ns: int, lease_until_ns: int, leaving: bool = False) -> None:
+        """LockstepAck: the leg states up to stamp_ns are in the estimate (clhero_core.lockstep)."""
+        acknowledgement = LockstepAck(participant=self.get_name(), lease_until_ns=lease_until_ns, leaving=leaving)
+        acknowledgement.header.stamp.sec, acknowledgement.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        self._lockstep_publisher.publish(acknowledgement)
+
+    def destroy_node(self) -> None:
+        if self._lockstep_publisher is not None and self.context.ok():  # the barrier stops waiting for it
+            self._acknowledge(0, 0, leaving=True)
+        super().destroy_node()
 
     def _on_imu(self, message: Imu) -> None:
         stamp = stamp_seconds(message.header.stamp)

@@ -7,6 +7,8 @@ legs_odometry:
     base_frame: base_link
     publish_tf: true               # odom -> base_link on /tf (where tf2_msgs is installed)
     publish_rate_hz: 50.0          # of leg-state time; every leg state is integrated
+    lockstep: false                # a lockstep simulation's participant (the sim profile sets it)
+    lockstep_lease_s: 0.25         # the simulation runs at most this far ahead of the estimate [s of sim time]
     leg_shape: c160
     # Contact window (thesis eq. 8.17): where the leg can reach below the chassis bottom. The
     # defaults are the model's proven limits for the 160 mm leg (leg_geometry.contact_window):
