@@ -84,8 +84,12 @@ def test_an_entry_that_cannot_host_others_is_refused():
                                "shares_process_with": "a"}]}
     with pytest.raises(ProfileError, match="clhero_teleop clhero_vel_interface cannot share a process"):
         Profile.from_mapping("bad", document)
+    with pytest.raises(ProfileError, match="clhero_gait_controller gait_pattern_interface cannot share a process"):
+        Profile.from_mapping("bad", {**document, "processes": [  # it waits inside a callback for the others
+            {**document["processes"][0], "package": "clhero_gait_controller", "executable": "gait_pattern_interface"},
+            document["processes"][1]]})
     good = Profile.from_mapping("good", {**document, "processes": [
-        {**document["processes"][0], "package": "clhero_gait_controller", "executable": "gait_pattern_interface"},
+        {**document["processes"][0], "package": "clhero_gait_controller", "executable": "command_interface"},
         document["processes"][1]]})
     assert good.host_of("b") == "a"
 

@@ -33,10 +33,10 @@ SHAREABLE_EXECUTABLES = {
     ("clhero_sim_control", "sim_control_interface"): "clhero_sim_control.sim_control_interface:SimControlInterfaceNode",
     ("clhero_gait_controller", "command_interface"): "clhero_gait_controller.command_interface:CommandInterfaceNode",
     ("clhero_gait_controller", "gait_patterns"): "clhero_gait_controller.pattern_host:node_group",
-    ("clhero_gait_controller", "gait_pattern_interface"):
-        "clhero_gait_controller.gait_pattern_interface:GaitPatternInterfaceNode",
     ("clhero_odom", "legs_odometry"): "clhero_odom.legs_odometry:LegsOdometryNode",
 }
+# Not the gait pattern interface: it waits for the command interface inside a service callback
+# (docs/architecture.md "Executors"), which in a shared executor would wait for itself.
 
 
 @dataclass(frozen=True)
