@@ -343,3 +343,24 @@ def test_a_state_waiting_for_a_leg_gives_up_after_its_time(chain, ros_context, g
     else:  # twice the finite case's time and more: it does not give up
         time.sleep(1.3)
         assert chain.commander.status().active_state == 1
+
+
+def test_a_pattern_that_joins_again_hears_the_order_history_and_acts_only_on_newer_orders(chain, ros_context):
+    """The interface keeps its last orders for late joiners (a subscription that matched after an
+    order went out still gets it); a pattern registering again must not act on those of its name
+    from before its registration: the old spinner's start is in the history when the new one joins."""
+    first = chain.add_patterns(make_spinner(ros_context, "spinner", 1.0))
+    c = chain.commander
+    assert c.wait_for_patterns(["spinner"], 15.0)
+    assert c.start("spinner").ok
+    assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [1.0] * 6, 5.0)
+    first.stop()  # the pattern's process dies: no stop order was sent
+    assert c.wait_for_status(lambda s: "spinner" not in s.registered_patterns, 15.0)
+    again = make_spinner(ros_context, "spinner", 2.0)
+    chain.add_patterns(again)
+    assert c.wait_for_patterns(["spinner"], 15.0)
+    assert wait_until(lambda: again.registered, 5.0)
+    time.sleep(1.0)
+    assert again.status() == PatternStatus.STOPPED  # the old start, heard from the history, is not for it
+    assert c.start("spinner").ok  # a new order is
+    assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [2.0] * 6, 5.0)

@@ -135,6 +135,16 @@ def test_overdue_participants_by_their_timeouts_just_inside_and_just_outside():
     assert barrier.overdue(108.9) == []
     assert barrier.overdue(109.1) == ["script"]
     assert TickBarrier().overdue(1e9) == []  # no tick pending, nobody is late
+    # a pattern process that keeps acknowledging but never got the script's order: named all the same
+    barrier = TickBarrier(timeout_s=5.0)
+    barrier.acknowledge(pattern_ack(0, order_id=3), 100.0)
+    barrier.acknowledge(script_ack(10, lease_ms=30, order_id=4), 100.0)
+    assert not barrier.tick(10 * MS, 100.0)
+    for wall in (101.0, 103.0, 105.0):
+        barrier.acknowledge(pattern_ack(10, order_id=3), wall)  # the repeats of a tick nobody answered
+    assert barrier.waiting_for() == ["patterns"]
+    assert barrier.overdue(104.9) == []
+    assert barrier.overdue(105.1) == ["patterns"]
 
 
 # ----------------------------------------------------------------- orders

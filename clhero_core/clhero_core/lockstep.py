@@ -176,7 +176,9 @@ class TickBarrier:
     def overdue(self, wall_s: float) -> list[str]:
         """The participants the pending tick has waited for too long: timeout_s since the tick
         came or since they were last heard (a participant holding a tick re-sends its
-        acknowledgement to show it lives), join_timeout_s for an expected one never heard."""
+        acknowledgement to show it lives), join_timeout_s for an expected one never heard; a
+        pattern process that acknowledged it but lacks an order another participant issued (lost
+        on its way) timeout_s since the tick came, however often it acknowledges."""
         if self.pending_ns is None:
             return []
         late = []
@@ -185,6 +187,9 @@ class TickBarrier:
             if participant.heard_wall_s is None:
                 since = self._first_tick_wall_s if self._first_tick_wall_s is not None else wall_s
                 if wall_s - since > self.join_timeout_s:
+                    late.append(name)
+            elif participant.done_with(self.pending_ns):  # it acknowledged, but an order it awaits never came:
+                if wall_s - self._pending_since_wall_s > self.timeout_s:  # its repeats do not show it lives on
                     late.append(name)
             elif wall_s - max(self._pending_since_wall_s, participant.heard_wall_s) > self.timeout_s:
                 late.append(name)

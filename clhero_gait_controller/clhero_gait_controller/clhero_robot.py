@@ -47,7 +47,7 @@ from clhero_core.lockstep import ACT_ON_ARRIVAL, OrderQueue
 from clhero_core.robot_geometry import ALL_LEGS, as_leg_list, leg_index
 from clhero_core.ros.messages import command_request
 from clhero_core.ros.parameters import declare_parameter
-from clhero_core.ros.qos import LATCHED_QOS, ORDER_QOS
+from clhero_core.ros.qos import LATCHED_QOS, ORDER_HISTORY_QOS, ORDER_QOS
 from clhero_core.ros.services import call_async_with_event, wait_for_response
 from clhero_core.ros.spinning import THREAD_JOIN_TIMEOUT_S, spin_nodes, steady_clock
 from clhero_core.ros.topics import (GAIT_MANAGER_STATUS, LEGS_STATE_COM, LEG_COMMAND_REQUEST, PATTERN_COMMAND,
@@ -113,15 +113,20 @@ class ClheroRobot:
 
         self._command_client = self.node.create_client(LegCommandRequest, LEG_COMMAND_REQUEST)
         self._state_pub = self.node.create_publisher(PatternState, PATTERN_STATE, ORDER_QOS)
+        # The interface keeps its last orders for late joiners: a subscription matched after an order
+        # went out still gets it (the order id tells the stale ones: _take_order).
         self._order_sub = self.node.create_subscription(PatternCommand, PATTERN_COMMAND, self._on_order,
-                                                        ORDER_QOS)
+                                                        ORDER_HISTORY_QOS)
+        self._order_lock = threading.Lock()
+        self._stale_order_id: Optional[int] = None  # orders of this name up to it predate the registration
+        self._early_orders: list[PatternCommand] = []  # of this name, before the registration was answered
         self.leg_state_cache = leg_state_cache or LegStateCache(self.node, lockstep=lockstep)
         self._ticks = self.leg_state_cache.ticks
         if self._ticks is not None:
             self._ticks.add_member(pattern_name, self._on_tick, self._engine.quiescent, lambda: self._orders_received,
                                    lambda: self._state_sequence + 1)
         self._registration = PatternRegistration(self.node, pattern_name, self._registration_request, self._order_sub,
-                                                 self._retry_period, self._stopping)
+                                                 self._retry_period, self._stopping, self._on_registered)
         self.node.create_subscription(GaitManagerStatus, GAIT_MANAGER_STATUS, self._on_manager_status,
                                       LATCHED_QOS)
         self.node.create_timer(1.0 / heartbeat_rate, self._on_heartbeat_timer,
@@ -330,15 +335,36 @@ class ClheroRobot:
     def _on_order(self, message: PatternCommand) -> None:
         self._spin_thread_id = threading.get_ident()
         self._orders_received = max(self._orders_received, message.order_id)
-        ticks = self._ticks
         if message.pattern_name == self.pattern_name:
-            if (ticks is not None and message.act_after_ns != ACT_ON_ARRIVAL
-                    and ticks.now_ns <= message.act_after_ns):
-                self._orders.put(message.act_after_ns, message)  # acts at the next tick
-            else:
-                self._handle_order(message)
-        if ticks is not None:
-            ticks.acknowledger.maybe_acknowledge()
+            with self._order_lock:
+                if self._stale_order_id is None and message.order_id > 0:  # registration not answered yet
+                    self._early_orders.append(message)
+                    message = None
+            if message is not None:
+                self._take_order(message)
+        if self._ticks is not None:
+            self._ticks.acknowledger.maybe_acknowledge()
+
+    def _on_registered(self, last_order_id: Optional[int]) -> None:
+        """The interface answered the registration (its last order id then), or no longer lists the
+        pattern (None): the orders held meanwhile that are newer go on (registration thread)."""
+        with self._order_lock:
+            self._stale_order_id = last_order_id
+            held, self._early_orders = self._early_orders, []
+        for message in held if last_order_id is not None else ():
+            self._take_order(message)
+
+    def _take_order(self, message: PatternCommand) -> None:
+        """An order of this pattern: one of an earlier registration (the history a joining
+        subscription hears) is dropped; one stamped with a tick acts at the next; others at once."""
+        stale = self._stale_order_id
+        if message.order_id > 0 and stale is not None and message.order_id <= stale:
+            return
+        ticks = self._ticks
+        if ticks is not None and message.act_after_ns != ACT_ON_ARRIVAL and ticks.now_ns <= message.act_after_ns:
+            self._orders.put(message.act_after_ns, message)  # acts at the next tick
+        else:
+            self._handle_order(message)
 
     def _on_tick(self, stamp_ns: int) -> None:
         """Lockstep: a new tick (executor thread): its orders act first, then the FSM sees it."""

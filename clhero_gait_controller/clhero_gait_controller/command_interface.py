@@ -213,8 +213,9 @@ class CommandInterfaceNode(Node):
         if not late:
             return
         tick = self._barrier.pending_ns
-        fault = (f"lockstep: {', '.join(late)} did not acknowledge tick {tick * 1e-9:.3f} s within "
-                 f"{self._barrier.timeout_s:g} s of wall time: dropped from the barrier, every leg halted")
+        fault = (f"lockstep: {', '.join(late)} did not acknowledge tick {tick * 1e-9:.3f} s (or did not receive "
+                 f"the order it awaits) within {self._barrier.timeout_s:g} s of wall time: dropped from the "
+                 "barrier, every leg halted")
         self.get_logger().error(fault)
         self._publish(self._gate.halt())
         completed = self._barrier.drop(late)

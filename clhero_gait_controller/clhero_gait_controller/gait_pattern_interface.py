@@ -119,6 +119,7 @@ class GaitPatternInterfaceNode(Node):
         answer = self._manager.register(request.pattern_name, request.node_name, request.state_ids, specs,
                                         constraints)
         response.ans, response.message = int(answer.code), answer.message
+        response.last_order_id = self._order_id
         if answer.ok:
             self.get_logger().info(f"register: {answer.message}")
             self._publish_status()

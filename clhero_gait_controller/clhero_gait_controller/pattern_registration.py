@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Callable, Iterable
+from typing import Callable, Iterable, Optional
 
 from rclpy.node import Node
 
@@ -33,8 +33,10 @@ class PatternRegistration:
     """
 
     def __init__(self, node: Node, pattern_name: str, make_request: Callable[[], RegisterGaitPattern.Request],
-                 order_subscription, retry_period: float, stopping: threading.Event) -> None:
+                 order_subscription, retry_period: float, stopping: threading.Event,
+                 on_registered: Callable[[Optional[int]], None] = lambda last_order_id: None) -> None:
         self._node = node
+        self._on_registered = on_registered  # (the interface's last order id), None when unlisted
         self._pattern_name = pattern_name
         self._make_request = make_request
         self._order_subscription = order_subscription
@@ -48,6 +50,7 @@ class PatternRegistration:
         if self.registered.is_set() and self._pattern_name not in registered_patterns:
             self._node.get_logger().warning("the gait pattern interface does not list this pattern: re-registering")
             self.registered.clear()
+            self._on_registered(None)
 
     def run(self) -> None:
         request = self._make_request()
@@ -66,6 +69,7 @@ class PatternRegistration:
             if response is None:
                 continue
             if response.ans == RegisterAnswer.SUCCESS:
+                self._on_registered(response.last_order_id)
                 self.registered.set()
                 logger.info(f"registered as {self._pattern_name}")
             elif response.ans == RegisterAnswer.DUPLICATE_NAME:

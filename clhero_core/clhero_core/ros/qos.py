@@ -26,7 +26,8 @@ ORDER_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history
 #: The manager's publisher of orders: as ORDER_QOS, and its last 50 orders kept for a late joiner
 #: that asks for them (a recorder, which subscribes transient local where every publisher offers
 #: it: a run's recording has its first order even when the recorder matched after it). The
-#: patterns subscribe volatile (ORDER_QOS): they never get an old order.
+#: patterns subscribe to the history too (an order is not lost to a late match) and drop those of
+#: their name from before their registration (RegisterGaitPattern.last_order_id).
 ORDER_HISTORY_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Measuring streams (the simulation's ground truth; the harness' observer of every sample): a
