@@ -36,7 +36,7 @@ from std_srvs.srv import SetBool
 
 from clhero_core.leg_commands import CommandLimits, LegCommandSet
 from clhero_core.lockstep import Acknowledgement, TickBarrier, on_tick_grid, tick_period_ns
-from clhero_core.ros.messages import command_message, has_six_legs, header_stamp_ns
+from clhero_core.ros.messages import command_message, has_six_legs, header_stamp_ns, set_stamp_ns, stamp_ns
 from clhero_core.ros.parameters import declare_parameter
 from clhero_core.ros.qos import COMMAND_QOS, LATCHED_QOS, LOCKSTEP_QOS, ORDER_QOS, RELAY_INPUT_QOS, STATE_QOS
 from clhero_core.ros.spinning import actuator_clock, run_node_main, steady_clock
@@ -195,7 +195,7 @@ class CommandInterfaceNode(Node):
 
     def _on_lockstep_ack(self, message: LockstepAck) -> None:
         stamp = message.header.stamp
-        ack = Acknowledgement(message.participant, stamp.sec * 1_000_000_000 + stamp.nanosec,
+        ack = Acknowledgement(message.participant, stamp_ns(stamp),
                               message.pattern_process, message.order_id, message.lease_until_ns, message.leaving,
                               tuple(zip(message.patterns, message.states_published)))
         if not ack.participant:
@@ -231,7 +231,7 @@ class CommandInterfaceNode(Node):
         message = LockstepTick(waiting_for=barrier.waiting_for(), participants=sorted(barrier.participants),
                                patterns=list(sequences), states_published=list(sequences.values()),
                                order_id=barrier.received_order_id(), fault=fault)
-        message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp_ns or 0, 1_000_000_000)
+        set_stamp_ns(message.header.stamp, stamp_ns or 0)
         self._tick_pub.publish(message)
 
     def _answer_tick(self, stamp_ns: int) -> None:
@@ -241,7 +241,7 @@ class CommandInterfaceNode(Node):
             self._tick_message = command_message(table.table, table.source_pattern, self.get_clock().now().to_msg())
             self._tick_table = None
         message = self._tick_message
-        message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        set_stamp_ns(message.header.stamp, stamp_ns)
         self._command_pub.publish(message)
         # The next tick re-sends the table without its one-shot profile flags.
         message.new_acel_profile = [False] * len(message.new_acel_profile)

@@ -9,7 +9,7 @@ from typing import Optional
 
 from rclpy.node import Node
 
-from clhero_core.ros.messages import has_six_legs, stamp_seconds
+from clhero_core.ros.messages import has_six_legs, stamp_ns, stamp_seconds
 from clhero_core.ros.qos import STATE_QOS
 from clhero_core.ros.topics import LEGS_STATE_COM
 from clhero_msgs.msg import LegState
@@ -64,7 +64,7 @@ class LegStateCache:
             self._condition.notify_all()
         if self.ticks is not None:  # after the state is in: a pattern woken by the tick reads it
             stamp = message.header.stamp
-            self.ticks.on_leg_state(stamp.sec * 1_000_000_000 + stamp.nanosec)
+            self.ticks.on_leg_state(stamp_ns(stamp))
 
     def latest(self, timeout: float) -> Optional[LegStateSnapshot]:
         """The latest state, waiting up to timeout for the first one; None if none came."""

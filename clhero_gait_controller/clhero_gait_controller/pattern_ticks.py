@@ -13,6 +13,7 @@ from typing import Callable
 from rclpy.node import Node
 
 from clhero_core.lockstep import AcknowledgementContent, TickAcknowledger
+from clhero_core.ros.messages import set_stamp_ns
 from clhero_core.ros.qos import LOCKSTEP_QOS
 from clhero_core.ros.topics import LOCKSTEP_ACK
 from clhero_msgs.msg import LockstepAck
@@ -51,7 +52,7 @@ class PatternTicks:
 
     def _publish(self, content: AcknowledgementContent) -> None:
         message = self._message
-        message.header.stamp.sec, message.header.stamp.nanosec = divmod(content.tick_ns, 1_000_000_000)
+        set_stamp_ns(message.header.stamp, content.tick_ns)
         message.order_id = content.order_id
         message.states_published = [sequence for _, sequence in content.states_published]
         self._publisher.publish(message)

@@ -19,6 +19,8 @@ from typing import Callable, Optional, Sequence
 from rclpy.node import Node
 
 from clhero_core.lockstep import tick_period_ns
+from clhero_core.ros.messages import set_stamp_ns
+from clhero_core.ros.messages import stamp_ns as stamp_ns_of_message  # the name stamp_ns is a local here
 from clhero_core.ros.qos import LOCKSTEP_QOS
 from clhero_core.ros.spinning import steady_clock
 from clhero_core.ros.topics import LOCKSTEP_ACK, LOCKSTEP_TICK
@@ -97,7 +99,7 @@ class LockstepDriver:
         with self._condition:
             self._holding = False
             ack = self._ack
-            ack.header.stamp.sec, ack.header.stamp.nanosec = divmod(self.horizon_ns, 1_000_000_000)
+            set_stamp_ns(ack.header.stamp, self.horizon_ns)
             ack.lease_until_ns = self.horizon_ns + self.decision_period_ns - 1
             ack.order_id = self._awaited_order_id
             self._publisher.publish(ack)
@@ -111,7 +113,7 @@ class LockstepDriver:
                 if self._fault:
                     raise LockstepFault(self._fault)
                 tick = self._tick
-                stamp_ns = None if tick is None else tick.header.stamp.sec * 1_000_000_000 + tick.header.stamp.nanosec
+                stamp_ns = None if tick is None else stamp_ns_of_message(tick.header.stamp)
                 if stamp_ns is None or stamp_ns <= after_ns:
                     self._condition.wait(WAIT_POLL_S)
                     stamp_ns = None
@@ -120,7 +122,7 @@ class LockstepDriver:
                 with self._condition:  # held: the keep-alive says "done up to the tick before"
                     self.horizon_ns = stamp_ns
                     ack = self._ack
-                    ack.header.stamp.sec, ack.header.stamp.nanosec = divmod(stamp_ns - 1, 1_000_000_000)
+                    set_stamp_ns(ack.header.stamp, stamp_ns - 1)
                     ack.lease_until_ns = -1
                     self._holding = True
                 return

@@ -37,7 +37,7 @@ from sensor_msgs.msg import Imu
 from clhero_core.angles import quaternion_from_yaw, yaw_from_quaternion
 from clhero_core.robot_geometry import LEG_SHAPES
 from clhero_core.lockstep import LeaseAcknowledger, stamp_ns_of
-from clhero_core.ros.messages import stamp_seconds, time_message
+from clhero_core.ros.messages import set_stamp_ns, stamp_ns, stamp_seconds, time_message
 from clhero_core.ros.parameters import parameter_declarer
 from clhero_core.ros.qos import LOCKSTEP_QOS
 from clhero_core.ros.spinning import run_node_main, steady_clock
@@ -209,13 +209,12 @@ class LegsOdometryNode(Node):
             if name == self.method and self._tf_publisher is not None:
                 self._tf_publisher.publish(TFMessage(transforms=[transform_message(odometry)]))
         if self._lease is not None:
-            stamp = message.header.stamp
-            self._lease.state_done(stamp.sec * 1_000_000_000 + stamp.nanosec)
+            self._lease.state_done(stamp_ns(message.header.stamp))
 
     def _acknowledge(self, stamp_ns: int, lease_until_ns: int, leaving: bool = False) -> None:
         """LockstepAck: the leg states up to stamp_ns are in the estimate (clhero_core.lockstep)."""
         acknowledgement = LockstepAck(participant=self.get_name(), lease_until_ns=lease_until_ns, leaving=leaving)
-        acknowledgement.header.stamp.sec, acknowledgement.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        set_stamp_ns(acknowledgement.header.stamp, stamp_ns)
         self._lockstep_publisher.publish(acknowledgement)
 
     def destroy_node(self) -> None:

@@ -60,7 +60,7 @@ from clhero_core.leg_commands import LegCommandSet
 from clhero_core.lockstep import on_tick_grid, stamp_ns_of, steps_before_the_answer, tick_period_ns
 from clhero_core.robot_geometry import LEG_IDS, NUMBER_OF_LEGS
 from clhero_core.ros.actuator_node import ActuatorNodeShell
-from clhero_core.ros.messages import header_stamp_ns
+from clhero_core.ros.messages import header_stamp_ns, set_stamp_ns, stamp_ns
 from clhero_core.ros.qos import MEASUREMENT_QOS, STATE_QOS
 from clhero_core.ros.spinning import THREAD_JOIN_TIMEOUT_S, run_node_main, steady_clock
 from clhero_core.ros.topics import LEGS_COMMAND, LEGS_STATE_COM
@@ -94,7 +94,7 @@ VIEWER_SYNC_PERIOD_S = 1.0 / 60.0
 
 
 def _set_stamp(stamp: TimeMessage, seconds: float) -> TimeMessage:
-    stamp.sec, stamp.nanosec = divmod(int(round(seconds * 1e9)), 1_000_000_000)
+    set_stamp_ns(stamp, stamp_ns_of(seconds))
     return stamp
 
 
@@ -368,7 +368,7 @@ class SimControlInterfaceNode(Node):
         latest = self._latest_command
         if latest is None or latest[2] is None:
             return -1
-        return latest[2].sec * 1_000_000_000 + latest[2].nanosec
+        return stamp_ns(latest[2])
 
     def _owe_answer(self) -> None:
         """A legs_state just went out: if it is a tick, its answer is owed (_settle_owed_answer)."""

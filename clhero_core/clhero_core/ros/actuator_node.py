@@ -21,7 +21,7 @@ from clhero_msgs.msg import LegCommand, LegState
 
 from ..actuator import ActuatorBackEnd, LegStateSample
 from ..silence_watchdog import SilenceWatchdog
-from .messages import received_command
+from .messages import received_command, set_stamp_ns
 from .parameters import declare_parameter
 from .qos import COMMAND_QOS, MEASUREMENT_QOS
 from .spinning import actuator_clock
@@ -99,7 +99,7 @@ class ActuatorNodeShell:
         homed = list(sample.homed)
         if homed != self._homed:  # set only when it changes: the field's setter checks every element
             message.homed = self._homed = homed
-        message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        set_stamp_ns(message.header.stamp, stamp_ns)
         self._state_pub.publish(message)
 
     def republish(self) -> None:

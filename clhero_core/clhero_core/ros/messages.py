@@ -49,6 +49,16 @@ def time_message(seconds: float) -> TimeMessage:
     return TimeMessage(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
+def stamp_ns(stamp: Any) -> int:
+    """A builtin_interfaces/Time as integer nanoseconds (the stamps lockstep compares)."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def set_stamp_ns(stamp: Any, nanoseconds: int) -> None:
+    """Set a builtin_interfaces/Time in place from integer nanoseconds (the inverse of stamp_ns)."""
+    stamp.sec, stamp.nanosec = divmod(nanoseconds, 1_000_000_000)
+
+
 def header_stamp_ns(raw: bytes) -> Optional[int]:
     """The header stamp [ns] of a serialised message whose first field is a std_msgs/Header.
 
