@@ -116,7 +116,7 @@ class Recorder(Node):
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__(RECORDER_NODE, **node_kwargs)
-        declare = parameter_declarer(self, read_only=True)
+        declare = parameter_declarer(self)
         output = declare("output", "", "The MCAP file to write (an existing file is never overwritten); "
                                        "'' = recording_<date>_<time>.mcap here")
         self.topics = [self.resolve_topic_name(name) for name in declare(

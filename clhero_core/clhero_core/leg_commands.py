@@ -15,7 +15,10 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from .angles import TWO_PI, wrap_to_2pi
-from .robot_geometry import NUMBER_OF_LEGS
+from .robot_geometry import MAX_LEG_VELOCITY, NUMBER_OF_LEGS
+
+#: The largest acceleration or deceleration the command interface accepts by default [rad/s^2].
+MAX_LEG_ACCELERATION = 5000.0
 
 #: Library defaults of the thesis: profile speed 2*pi rad/s, acceleration = deceleration 1200 rad/s^2.
 DEFAULT_VELOCITY = 2.0 * math.pi
@@ -139,8 +142,8 @@ class LegCommandSet:
 class CommandLimits:
     """What the command interface accepts (ROS parameters of the command interface)."""
 
-    max_velocity: float = 38.0
-    max_acceleration: float = 5000.0
+    max_velocity: float = MAX_LEG_VELOCITY
+    max_acceleration: float = MAX_LEG_ACCELERATION
 
 
 def validate_command(command: LegCommandSet, limits: CommandLimits) -> str:
@@ -172,6 +175,22 @@ def validate_command(command: LegCommandSet, limits: CommandLimits) -> str:
                 if not 0.0 < value <= limits.max_acceleration:
                     return (f"leg {leg}: {name} {value:.3f} rad/s^2 is outside "
                             f"(0, {limits.max_acceleration}] rad/s^2")
+    return ""
+
+
+def latched_limit_violation(table: LegCommandSet, limits: CommandLimits) -> str:
+    """Why a latched table, as the drives now run it, breaks limits ('' = it does not): every
+    leg's velocity, and the acceleration profile of every leg that moves (a limit lowered at run
+    time must not leave a faster leg turning)."""
+    for index in range(NUMBER_OF_LEGS):
+        leg, velocity = index + 1, table.vel[index]
+        if abs(velocity) > limits.max_velocity:
+            return f"leg {leg}: |vel| {abs(velocity):.3f} rad/s exceeds the limit {limits.max_velocity} rad/s"
+        if velocity != 0.0:
+            for name in ("acel", "decel"):
+                value = getattr(table, name)[index]
+                if value > limits.max_acceleration:
+                    return f"leg {leg}: {name} {value:.3f} rad/s^2 exceeds the limit {limits.max_acceleration} rad/s^2"
     return ""
 
 

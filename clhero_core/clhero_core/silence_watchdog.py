@@ -12,12 +12,16 @@ class SilenceWatchdog:
     """Trips once when `timeout` [s] passes without a `feed`; disarmed until the first feed."""
 
     def __init__(self, timeout: float) -> None:
-        if not timeout > 0.0:
-            raise ValueError(f"a silence timeout must be positive, got {timeout}")
-        self.timeout = timeout
+        self.set_timeout(timeout)
         self._last_fed: float | None = None
         self._tripped = False
         self.trips = 0
+
+    def set_timeout(self, timeout: float) -> None:
+        """A new timeout, from the last feed on (a parameter set at run time)."""
+        if not timeout > 0.0:
+            raise ValueError(f"a silence timeout must be positive, got {timeout}")
+        self.timeout = timeout
 
     def feed(self, now: float) -> None:
         """The input was heard at `now`: arm (again) and restart the timeout."""

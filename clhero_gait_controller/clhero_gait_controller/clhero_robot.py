@@ -91,7 +91,7 @@ class ClheroRobot:
             self.node, "registration_retry_period_s", 0.5, "Pause between registration attempts [s]", 0.01, 60.0)
         lockstep = declare_parameter(
             self.node, "lockstep", False, "Lockstep simulation: the pattern runs on the ticks and acknowledges "
-            "them (docs/simulation.md)", read_only=True)
+            "them (docs/simulation.md)")
 
         self._engine = StateMachine(sleep=self._sleep, on_change=self._publish_pattern_state,
                                     on_error=self._on_state_error, on_idle=self._on_idle)

@@ -12,7 +12,8 @@ import time
 from dataclasses import dataclass
 from typing import Callable, Optional
 
-from clhero_core.leg_commands import CommandLimits, LegCommandSet, normalised, validate_command
+from clhero_core.leg_commands import (CommandLimits, LegCommandSet, latched_limit_violation, normalised,
+    validate_command)
 from clhero_core.silence_watchdog import SilenceWatchdog
 
 from .response_codes import CommandAnswer
@@ -42,6 +43,18 @@ class CommandGate:
     @property
     def pattern_timeout(self) -> float:
         return self._silence.timeout
+
+    def set_pattern_timeout(self, timeout_s: float) -> None:
+        """A new silence timeout for the active pattern, judged from its last heartbeat."""
+        self._silence.set_timeout(timeout_s)
+
+    def set_limits(self, limits: CommandLimits) -> Optional[Published]:
+        """New limits for the requests to come; when the latched table breaks them, every leg
+        halts (returned to publish): a lowered limit is obeyed at once, not at the next command."""
+        self.limits = limits
+        if latched_limit_violation(self._table, limits):
+            return self._halt()
+        return None
 
     # ----------------------------------------------------------------- inputs
     def set_active(self, name: str) -> Published:

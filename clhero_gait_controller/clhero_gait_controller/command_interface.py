@@ -26,6 +26,7 @@ its state is latched on `emergency_stop_active` (std_msgs/Bool).
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from typing import Optional
 
@@ -34,10 +35,11 @@ from rclpy.serialization import deserialize_message
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
-from clhero_core.leg_commands import CommandLimits, LegCommandSet
+from clhero_core.leg_commands import MAX_LEG_ACCELERATION, CommandLimits, LegCommandSet
 from clhero_core.lockstep import Acknowledgement, TickBarrier, on_tick_grid, tick_period_ns
 from clhero_core.ros.messages import command_message, has_six_legs, header_stamp_ns, set_stamp_ns, stamp_ns
-from clhero_core.ros.parameters import declare_parameter
+from clhero_core.robot_geometry import MAX_LEG_VELOCITY
+from clhero_core.ros.parameters import LiveParameter, declare_parameter
 from clhero_core.ros.qos import COMMAND_QOS, LATCHED_QOS, LOCKSTEP_QOS, ORDER_QOS, RELAY_INPUT_QOS, STATE_QOS
 from clhero_core.ros.spinning import actuator_clock, run_node_main, steady_clock
 from clhero_core.ros.topics import (CHANGE_GAIT_PATTERN, EMERGENCY_STOP, EMERGENCY_STOP_ACTIVE, LEGS_COMMAND,
@@ -65,29 +67,34 @@ class CommandInterfaceNode(Node):
                                            "Rate at which the latched legs_command is re-sent [Hz]; 0 = never",
                                            0.0, 1000.0)
         timeout = declare_parameter(self, "pattern_timeout_s", 0.5,
-                                       "Legs halt when the active pattern is silent this long [s]", 0.05, 10.0)
+                                    "Legs halt when the active pattern is silent this long [s]", 0.05, 10.0,
+                                    live=LiveParameter(self._set_pattern_timeout))
         watchdog_rate = declare_parameter(self, "watchdog_rate_hz", 50.0,
-                                             "Rate of the silent-pattern check [Hz]; the halt comes at most "
-                                             "one period after pattern_timeout_s", 20.0, 1000.0)
+                                          "Rate of the silent-pattern check [Hz]; the halt comes at most "
+                                          "one period after pattern_timeout_s", 20.0, 1000.0)
         limits = CommandLimits(
-            max_velocity=declare_parameter(self, "max_leg_velocity", 38.0,
-                                              "Largest |velocity| accepted [rad/s]", 0.0, 1000.0),
-            max_acceleration=declare_parameter(self, "max_leg_acceleration", 5000.0,
-                                                  "Largest acceleration/deceleration accepted [rad/s^2]",
-                                                  0.0, 1.0e6),
+            max_velocity=declare_parameter(self, "max_leg_velocity", MAX_LEG_VELOCITY,
+                                           "Largest |velocity| accepted [rad/s]; lowered below the latched "
+                                           "command's, the legs halt", 0.0, 1000.0,
+                                           live=LiveParameter(lambda value: self._set_limit(max_velocity=value))),
+            max_acceleration=declare_parameter(self, "max_leg_acceleration", MAX_LEG_ACCELERATION,
+                                               "Largest acceleration/deceleration accepted [rad/s^2]; lowered "
+                                               "below the latched command's, the legs halt", 0.0, 1.0e6,
+                                               live=LiveParameter(
+                                                   lambda value: self._set_limit(max_acceleration=value))),
         )
         self._lockstep = declare_parameter(self, "lockstep", False,
                                            "Lockstep simulation: hold each tick until every participant has "
-                                           "acknowledged it (docs/simulation.md)", read_only=True)
+                                           "acknowledged it (docs/simulation.md)")
         participants = declare_parameter(self, "lockstep_participants", [""],
                                          "Participants waited for from the first tick on (a script driving the "
-                                         "simulation), besides those that join by acknowledging", read_only=True)
+                                         "simulation), besides those that join by acknowledging")
         lockstep_timeout = declare_parameter(self, "lockstep_timeout_s", 5.0,
                                              "A participant a tick has waited for this long [s of wall time] is "
-                                             "dropped and the legs halted", 0.1, 600.0, read_only=True)
+                                             "dropped and the legs halted", 0.1, 600.0)
         join_timeout = declare_parameter(self, "lockstep_join_timeout_s", 120.0,
                                          "How long an expected participant may take to join [s of wall time]",
-                                         1.0, 3600.0, read_only=True)
+                                         1.0, 3600.0)
         self._gate = CommandGate(limits, timeout)
         self._relay_limiter = RelayRateLimiter(relay_rate)
         self._tick_period_ns = tick_period_ns(relay_rate)
@@ -118,6 +125,20 @@ class CommandInterfaceNode(Node):
         else:
             self.get_logger().info(f"command interface up: relay <= {relay_rate:g} Hz, re-send {resend_rate:g} Hz, "
                                    f"pattern timeout {timeout:g} s")
+
+    # ----------------------------------------------------------------- parameters at run time
+    def _set_pattern_timeout(self, timeout_s: float) -> None:
+        self._gate.set_pattern_timeout(timeout_s)
+        self.get_logger().info(f"pattern_timeout_s set to {timeout_s:g} s")
+
+    def _set_limit(self, **limit: float) -> None:
+        halted = self._gate.set_limits(dataclasses.replace(self._gate.limits, **limit))
+        name, value = next(iter(limit.items()))
+        if halted is None:
+            self.get_logger().info(f"{name} set to {value:g}")
+            return
+        self.get_logger().warning(f"{name} set to {value:g}: the latched command exceeds it, every leg halted")
+        self._publish(halted)
 
     # ----------------------------------------------------------------- services
     def _on_change_gait_pattern(self, request: ChangeGaitPattern.Request,

@@ -24,7 +24,7 @@ from rclpy.node import Node
 from rclpy.time import Time
 
 from clhero_core.lockstep import ACT_ON_ARRIVAL
-from clhero_core.ros.parameters import declare_parameter
+from clhero_core.ros.parameters import LiveParameter, declare_parameter
 from clhero_core.ros.qos import LATCHED_QOS, ORDER_HISTORY_QOS, ORDER_QOS, STREAM_QOS
 from clhero_core.ros.services import ServiceCaller, fully_qualified_names
 from clhero_core.ros.spinning import run_node_main, steady_clock
@@ -65,14 +65,16 @@ class GaitPatternInterfaceNode(Node):
             self, "liveness_check_period_s", 0.5, "Period of the check for vanished pattern nodes [s]", 0.05, 60.0)
         self._liveness_timeout = declare_parameter(
             self, "pattern_liveness_timeout_s", 2.0,
-            "A pattern whose node is not in the graph and silent this long is unregistered [s]", 0.1, 600.0)
+            "A pattern whose node is not in the graph and silent this long is unregistered [s]", 0.1, 600.0,
+            live=LiveParameter(self._set_liveness_timeout))
 
         self._order_pub = self.create_publisher(PatternCommand, PATTERN_COMMAND, ORDER_HISTORY_QOS)
         self._status_pub = self.create_publisher(GaitManagerStatus, GAIT_MANAGER_STATUS, LATCHED_QOS)
         self._ci = ServiceCaller(self, ChangeGaitPattern, CHANGE_GAIT_PATTERN)
         operator_timeout = declare_parameter(
             self, "operator_timeout_s", DEFAULT_OPERATOR_TIMEOUT_S,
-            "Silence of the operator that ordered the walk that stops it [s]", 0.1, 60.0)
+            "Silence of the operator that ordered the walk that stops it [s]", 0.1, 60.0,
+            live=LiveParameter(self._set_operator_timeout))
         operator_check_rate = declare_parameter(
             self, "operator_check_rate_hz", 20.0, "Check of the walk's operator [Hz]", 1.0, 200.0)
         link_rate = declare_parameter(
@@ -92,6 +94,15 @@ class GaitPatternInterfaceNode(Node):
         self.create_timer(check_period, self._check_liveness, clock=steady_clock())
         self._publish_status()
         self.get_logger().info("gait pattern interface up")
+
+    # ----------------------------------------------------------------- parameters at run time
+    def _set_liveness_timeout(self, timeout_s: float) -> None:
+        self._liveness_timeout = timeout_s
+        self.get_logger().info(f"pattern_liveness_timeout_s set to {timeout_s:g} s")
+
+    def _set_operator_timeout(self, timeout_s: float) -> None:
+        self._manager.operators.timeout_s = timeout_s  # judged at the next check (operator_check_rate_hz)
+        self.get_logger().info(f"operator_timeout_s set to {timeout_s:g} s")
 
     # ----------------------------------------------------------------- actions given to the core
     def _set_active_at_command_interface(self, name: str) -> tuple[bool, str]:

@@ -16,8 +16,9 @@ command_interface:
                                        # clock: sim time in simulation, steady otherwise]; 0 = never
     pattern_timeout_s: 0.5             # halt when the active pattern is silent this long [s]
     watchdog_rate_hz: 50.0             # silent-pattern check [Hz, 20-1000]: the halt comes at most one period late
-    max_leg_velocity: 38.0             # [rad/s] (motor limit at the leg)
-    max_leg_acceleration: 5000.0       # [rad/s^2]
+    # max_leg_velocity [rad/s] and max_leg_acceleration [rad/s^2], both settable at run time: by
+    # default the motor's limit at the leg (clhero_core.robot_geometry.MAX_LEG_VELOCITY, 38.0) and
+    # clhero_core.leg_commands.MAX_LEG_ACCELERATION (5000); set them here to lower them.
 
 # Every pattern node (Clhero_robot library) accepts these.
 /**:

@@ -198,11 +198,9 @@ def main(args: Optional[list[str]] = None) -> None:
     class CanHubNode(Node):
         def __init__(self) -> None:
             super().__init__("can_hub")
-            host = declare_parameter(self, "host", "127.0.0.1", "Loopback address to listen on", read_only=True)
-            port = declare_parameter(self, "port", DEFAULT_PORT, "TCP port (socketcand protocol)", 1, 65535,
-                                        read_only=True)
-            channel = declare_parameter(self, "channel", DEFAULT_CHANNEL, "The bus' channel name",
-                                           read_only=True)
+            host = declare_parameter(self, "host", "127.0.0.1", "Loopback address to listen on")
+            port = declare_parameter(self, "port", DEFAULT_PORT, "TCP port (socketcand protocol)", 1, 65535)
+            channel = declare_parameter(self, "channel", DEFAULT_CHANNEL, "The bus' channel name")
             self.hub = CanHub(host, port, channel).start()
             self.get_logger().info(f"CAN hub on {host}:{self.hub.port}, channel {channel} (socketcand protocol)")
 

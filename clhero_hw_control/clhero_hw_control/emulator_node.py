@@ -34,26 +34,20 @@ def declare_emulator_parameters(node: Node) -> tuple[BusSettings, DriveWiring, E
 
     bus, wiring = declare_bus_and_wiring(node, "socketcand")
     settings = EmulatorSettings(
-        enable_delay_s=declare("enable_delay_s", 0.01, "Switched on -> operation enabled delay [s]", 0.0, 1.0,
-                               read_only=True),
+        enable_delay_s=declare("enable_delay_s", 0.01, "Switched on -> operation enabled delay [s]", 0.0, 1.0),
         encoders_referenced=declare("encoders_referenced", True,
-                                    "Encoders count the true leg angle (else from 0 at power-up: home the legs)",
-                                    read_only=True),
-        seed=declare("seed", 1, "Random seed of lost frames", 0, 1 << 30, read_only=True))
-    profile = profile_named(declare("drive_type", "mcd_epos_60w", "The emulated drives' type: mcd_epos_60w, epos2",
-                                    read_only=True))
+                                    "Encoders count the true leg angle (else from 0 at power-up: home the legs)"),
+        seed=declare("seed", 1, "Random seed of lost frames", 0, 1 << 30))
+    profile = profile_named(declare("drive_type", "mcd_epos_60w", "The emulated drives' type: mcd_epos_60w, epos2"))
     return bus, wiring, settings, profile
 
 
 def attach_fault_injection(node: Node, emulator: EposEmulator) -> None:
     """Faults by parameter (at start) and by the ~/inject_fault service."""
-    silent = declare_parameter(node, "silent_legs", [0], "Legs whose drive is off the bus (0 = none)",
-                                  read_only=True)
-    weak = declare_parameter(node, "weak_legs", [0], "Legs whose motor is weak (0 = none)", read_only=True)
-    weak_factor = declare_parameter(node, "weak_factor", 0.2, "Torque limit scale of a weak motor", 0.0, 1.0,
-                                       read_only=True)
-    lost = declare_parameter(node, "lost_frame_share", 0.0, "Share of every drive's frames lost", 0.0, 1.0,
-                                read_only=True)
+    silent = declare_parameter(node, "silent_legs", [0], "Legs whose drive is off the bus (0 = none)")
+    weak = declare_parameter(node, "weak_legs", [0], "Legs whose motor is weak (0 = none)")
+    weak_factor = declare_parameter(node, "weak_factor", 0.2, "Torque limit scale of a weak motor", 0.0, 1.0)
+    lost = declare_parameter(node, "lost_frame_share", 0.0, "Share of every drive's frames lost", 0.0, 1.0)
     for leg in LEG_IDS:
         drive = emulator.drive_of_leg(leg)
         drive.set_silent(leg in silent)
@@ -104,7 +98,7 @@ class EposEmulatorNode(Node):
         super().__init__("epos_emulator", **node_kwargs)
         bus, wiring, settings, profile = declare_emulator_parameters(self)
         initial = declare_parameter(self, "initial_positions", [0.0] * NUMBER_OF_LEGS,
-                                       "Leg angles at start-up [rad], index = leg - 1", read_only=True)
+                                       "Leg angles at start-up [rad], index = leg - 1")
         self.model = MotorModel(initial_angles=list(initial))
         self.network = open_network(bus)
         self.emulator = EposEmulator(self.network, self.model, wiring, settings, profile=profile)

@@ -65,18 +65,15 @@ def declare_bus_and_wiring(node: Node, default_interface: str) -> tuple[BusSetti
     defaults, wiring = BusSettings(), DriveWiring()
     bus = BusSettings(
         interface=declare("interface", default_interface, "python-can interface: socketcan, pcan, kvaser, slcan, "
-                          "socketcand, virtual, ...", read_only=True),
-        channel=declare("channel", defaults.channel, "CAN channel (can0, PCAN_USBBUS1, /dev/ttyACM0, ...)",
-                        read_only=True),
+                          "socketcand, virtual, ..."),
+        channel=declare("channel", defaults.channel, "CAN channel (can0, PCAN_USBBUS1, /dev/ttyACM0, ...)"),
         bitrate=declare("bitrate", defaults.bitrate, "Bit rate [bit/s] (socketcan: set on the link instead)", 10000,
-                        1000000, read_only=True),
-        host=declare("host", "127.0.0.1", "socketcand server address", read_only=True),
-        port=declare("port", DEFAULT_PORT, "socketcand server port", 1, 65535, read_only=True))
+                        1000000),
+        host=declare("host", "127.0.0.1", "socketcand server address"),
+        port=declare("port", DEFAULT_PORT, "socketcand server port", 1, 65535))
     wiring = DriveWiring(
-        tuple(declare("leg_nodes", list(wiring.leg_nodes), "CANopen node id of each leg's drive, index = leg - 1",
-                      read_only=True)),
-        tuple(declare("mirrored_nodes", list(wiring.mirrored_nodes), "Nodes whose motor turns opposite to its leg",
-                      read_only=True)))
+        tuple(declare("leg_nodes", list(wiring.leg_nodes), "CANopen node id of each leg's drive, index = leg - 1")),
+        tuple(declare("mirrored_nodes", list(wiring.mirrored_nodes), "Nodes whose motor turns opposite to its leg")))
     return bus, wiring
 
 
@@ -85,40 +82,36 @@ def declare_settings(node: Node) -> tuple[BusSettings, MasterSettings, DriveWiri
 
     bus, wiring = declare_bus_and_wiring(node, BusSettings().interface)
     drive_type = declare("drive_type", "mcd_epos_60w", f"The drives' type: {', '.join(DRIVE_TYPES)} (auto: by "
-                         "their identity 0x1018)", read_only=True)
+                         "their identity 0x1018)")
     if drive_type != "auto":
         profile_named(drive_type)  # a ValueError names the types there are
     settings = MasterSettings(
         drive_type=drive_type,
         reset_faults_at_start=declare("reset_faults_at_start", False, "Clear the drives' faults at start-up (else "
-                                      "they are the operator's to clear: ~/reset_faults)", read_only=True),
-        cycle_rate_hz=declare("cycle_rate_hz", 200.0, "SYNC + PDO cycle rate (and legs_state rate) [Hz]", 1.0, 1000.0,
-                              read_only=True),
-        pc_node_id=declare("pc_node_id", 100, "Node id of the PC's heartbeat", 1, 127, read_only=True),
-        pc_heartbeat_period_s=declare("pc_heartbeat_period_s", 0.05, "Period of the PC's heartbeat [s]", 0.01, 1.0,
-                                      read_only=True),
+                                      "they are the operator's to clear: ~/reset_faults)"),
+        cycle_rate_hz=declare("cycle_rate_hz", 200.0, "SYNC + PDO cycle rate (and legs_state rate) [Hz]", 1.0, 1000.0),
+        pc_node_id=declare("pc_node_id", 100, "Node id of the PC's heartbeat", 1, 127),
+        pc_heartbeat_period_s=declare("pc_heartbeat_period_s", 0.05, "Period of the PC's heartbeat [s]", 0.01, 1.0),
         drive_heartbeat_period_s=declare("drive_heartbeat_period_s", 0.1, "Period of the drives' heartbeats [s]",
-                                         0.01, 10.0, read_only=True),
+                                         0.01, 10.0),
         drive_heartbeat_timeout_s=declare("drive_heartbeat_timeout_s", 0.25,
-                                          "A drive silent this long is lost and the robot halted [s]", 0.02, 30.0,
-                                          read_only=True),
+                                          "A drive silent this long is lost and the robot halted [s]", 0.02, 30.0),
         pc_heartbeat_timeout_s=declare("pc_heartbeat_timeout_s", 0.25,
                                        "The drives quick-stop by themselves when the PC is silent this long [s]",
-                                       0.02, 30.0, read_only=True),
-        sdo_timeout_s=declare("sdo_timeout_s", 0.3, "SDO response timeout [s]", 0.01, 5.0, read_only=True),
+                                       0.02, 30.0),
+        sdo_timeout_s=declare("sdo_timeout_s", 0.3, "SDO response timeout [s]", 0.01, 5.0),
         discovery_timeout_s=declare("discovery_timeout_s", 10.0, "Start-up: time for every drive to answer [s]",
-                                    0.1, 120.0, read_only=True),
-        enable_timeout_s=declare("enable_timeout_s", 2.0, "Start-up: time for every drive to enable [s]", 0.1, 30.0,
-                                 read_only=True),
+                                    0.1, 120.0),
+        enable_timeout_s=declare("enable_timeout_s", 2.0, "Start-up: time for every drive to enable [s]", 0.1, 30.0),
         max_following_error=declare("max_following_error", 0.35, "The drives fault beyond this following error "
-                                    "[rad at the leg]", 0.01, 10.0, read_only=True),
+                                    "[rad at the leg]", 0.01, 10.0),
         quick_stop_deceleration=declare("quick_stop_deceleration", 200.0, "Quick-stop ramp [rad/s^2 at the leg]",
-                                        1.0, 10000.0, read_only=True),
+                                        1.0, 10000.0),
         max_profile_velocity_rpm=declare("max_profile_velocity_rpm", 12000, "Motor speed limit 0x607F [rpm]",
-                                         1, 25000, read_only=True),
+                                         1, 25000),
         profile=ProfileDefaults(
             acceleration=declare("default_acceleration", 1200.0,
-                                 "Profile acceleration when a command gives none [rad/s^2]", 1.0, 1e5, read_only=True)))
+                                 "Profile acceleration when a command gives none [rad/s^2]", 1.0, 1e5)))
     return bus, settings, wiring
 
 
@@ -127,7 +120,7 @@ class HwControlInterfaceNode(Node):
         super().__init__("hw_control_interface", **node_kwargs)
         bus, settings, self._wiring = declare_settings(self)
         offsets_file = declare_parameter(self, "offsets_file", "",
-                                            f"Homing offsets file ('' = {default_offsets_path()})", read_only=True)
+                                            f"Homing offsets file ('' = {default_offsets_path()})")
         diagnostics_rate = declare_parameter(self, "diagnostics_rate_hz", 1.0, "Rate of /diagnostics [Hz]",
                                                 0.1, 50.0)
         self._offsets_path = Path(offsets_file).expanduser() if offsets_file else default_offsets_path()

@@ -121,7 +121,7 @@ class LegsOdometryNode(Node):
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("legs_odometry", **node_kwargs)
-        declare = parameter_declarer(self, read_only=True)
+        declare = parameter_declarer(self)
         defaults = OdometryParameters()
         method = declare("method", defaults.method, f"Velocity method of legs_odom: {' | '.join(METHODS)}")
         compared = declare("compare_methods", defaults.compare_methods, "Methods also published on "

@@ -49,7 +49,6 @@ from typing import Any, Callable, Optional
 import numpy as np
 from builtin_interfaces.msg import Time as TimeMessage
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
@@ -196,7 +195,6 @@ class SimControlInterfaceNode(Node):
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetRobotPose, "~/set_pose", self._on_set_pose)
         self.create_timer(1.0 / settings.status_rate, self._publish_status, clock=steady_clock())
-        self.add_on_set_parameters_callback(self._on_parameters)
         self._thread = threading.Thread(target=self._run, name="mujoco", daemon=True)
         self._thread.start()
 
@@ -286,12 +284,11 @@ class SimControlInterfaceNode(Node):
         response.ans = SetRobotPose.Response.SUCCESS if ok else SetRobotPose.Response.INVALID_POSE
         return response
 
-    def _on_parameters(self, parameters: list) -> SetParametersResult:
-        for parameter in parameters:
-            if parameter.name == "real_time_factor":
-                self._pacer.real_time_factor = float(parameter.value)
-                self._anchor_schedule()
-        return SetParametersResult(successful=True)
+    def set_real_time_factor(self, factor: float) -> None:
+        """real_time_factor set at run time (the pacer is read by the simulation thread; the schedule
+        starts again from now, so a change does not try to catch up or wait out the past)."""
+        self._pacer.real_time_factor = float(factor)
+        self._anchor_schedule()
 
     # ================================================================= simulation thread
     def _anchor_schedule(self) -> None:

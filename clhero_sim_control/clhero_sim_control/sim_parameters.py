@@ -11,7 +11,7 @@ from rclpy.node import Node
 from clhero_core.drive_law import DriveParameters
 from clhero_core.robot_geometry import LEG_SHAPES
 from clhero_core.ros.actuator_node import declare_command_timeout
-from clhero_core.ros.parameters import parameter_declarer
+from clhero_core.ros.parameters import LiveParameter, parameter_declarer
 
 from .rendering import CAMERA_AZIMUTH_DEG, CAMERA_DISTANCE_M, CAMERA_ELEVATION_DEG, CameraView
 from .robot_model import RobotModelParameters
@@ -61,16 +61,12 @@ def declare_parameters(node: Node) -> SimNodeSettings:
 
     return SimNodeSettings(
         model=RobotModelParameters(
-            leg_shape=declare("leg_shape", "c160", f"C-leg variant: {', '.join(sorted(LEG_SHAPES))}",
-                              read_only=True),
-            timestep=declare("timestep", 0.001, "Physics step [s]", 1e-4, 0.01, read_only=True),
-            leg_stiffness_n_per_m=declare("leg_stiffness", 8166.0, "Leg compliance stiffness [N/m]", 1.0, 1e7,
-                                          read_only=True),
-            leg_damping_ns_per_m=declare("leg_damping", 100.0, "Leg compliance damping [N s/m]", 0.0, 1e5,
-                                         read_only=True),
-            floor_friction=declare("floor_friction", 0.9, "Floor friction coefficient", 0.0, 5.0, read_only=True),
-            leg_contact_rows=declare("leg_contact_rows", 1, "Collision capsule rows per leg (1 or 2)", 1, 2,
-                                     read_only=True)),
+            leg_shape=declare("leg_shape", "c160", f"C-leg variant: {', '.join(sorted(LEG_SHAPES))}"),
+            timestep=declare("timestep", 0.001, "Physics step [s]", 1e-4, 0.01),
+            leg_stiffness_n_per_m=declare("leg_stiffness", 8166.0, "Leg compliance stiffness [N/m]", 1.0, 1e7),
+            leg_damping_ns_per_m=declare("leg_damping", 100.0, "Leg compliance damping [N s/m]", 0.0, 1e5),
+            floor_friction=declare("floor_friction", 0.9, "Floor friction coefficient", 0.0, 5.0),
+            leg_contact_rows=declare("leg_contact_rows", 1, "Collision capsule rows per leg (1 or 2)", 1, 2)),
         drive=DriveParameters(
             position_gain=declare("position_gain", 100.0, "Drive position gain [N m/rad]", 0.0, 10000.0),
             velocity_gain=declare("velocity_gain", 2.0, "Drive velocity gain [N m s/rad]", 0.0, 1000.0),
@@ -82,52 +78,47 @@ def declare_parameters(node: Node) -> SimNodeSettings:
                                          "Profile acceleration when a command gives none [rad/s^2]", 1.0, 1e5)),
         control_period=declare("control_period", 0.005,
                                "Period of the drives' profile/torque law [s] (a multiple of the step)",
-                               1e-4, 0.02, read_only=True),
+                               1e-4, 0.02),
         command_timeout=declare_command_timeout(node, "s of sim time"),
         max_relay_lag=declare("max_relay_lag_s", 0.05,
                               "The simulation waits when the newest legs_state_com is older than this [s of sim "
-                              "time] (the stack is not keeping up); 0 = never wait", 0.0, 10.0, read_only=True),
+                              "time] (the stack is not keeping up); 0 = never wait", 0.0, 10.0),
         real_time_factor=declare("real_time_factor", 1.0, "Simulation speed vs wall time; 0 = as fast as possible",
-                                 0.0, 1000.0),
+                                 0.0, 1000.0, live=LiveParameter(lambda value: node.set_real_time_factor(value))),
         rates={name: declare(f"{name}_rate_hz", default, f"Rate of {name} [Hz of sim time]; 0 = off", 0.0, 2000.0)
                for name, default in (("legs_state", 200.0), ("joint_state", 50.0), ("ground_truth", 50.0),
                                      ("imu", 50.0), ("clock", 50.0))},
         status_rate=declare("status_rate_hz", 10.0, "Rate of ~/status [Hz of wall time]", 0.1, 100.0),
-        initial_pose=declare("initial_pose", "lying", f"Pose at start and reset: {', '.join(INITIAL_POSES)}",
-                             read_only=True),
+        initial_pose=declare("initial_pose", "lying", f"Pose at start and reset: {', '.join(INITIAL_POSES)}"),
         world=declare("world", "flat", "Terrain: flat, slope, step, stairs, uneven or obstacles, with parameters "
-                      "as kind:name=value,... (clhero_sim_control/terrain.py)", read_only=True),
-        frame_id=declare("ground_truth_frame", "world", "Frame of the ground-truth pose", read_only=True),
-        base_frame=declare("base_frame", "base_link", "Frame of the chassis", read_only=True),
+                      "as kind:name=value,... (clhero_sim_control/terrain.py)"),
+        frame_id=declare("ground_truth_frame", "world", "Frame of the ground-truth pose"),
+        base_frame=declare("base_frame", "base_link", "Frame of the chassis"),
         start_paused=declare("start_paused", False, "Start with the simulation paused"),
-        viewer=declare("viewer", False, "Open MuJoCo's live viewer (needs a display)", read_only=True),
-        render_folder=declare("render_folder", "", "Write PNG frames here ('' = off)", read_only=True),
+        viewer=declare("viewer", False, "Open MuJoCo's live viewer (needs a display)"),
+        render_folder=declare("render_folder", "", "Write PNG frames here ('' = off)"),
         render_period=declare("render_period_s", 0.5, "Sim time between rendered frames [s]", 0.01, 60.0),
         render_view=CameraView(
-            declare("render_camera_distance", CAMERA_DISTANCE_M, "Tracking camera distance [m]", 0.1, 50.0,
-                    read_only=True),
+            declare("render_camera_distance", CAMERA_DISTANCE_M, "Tracking camera distance [m]", 0.1, 50.0),
             declare("render_camera_elevation_deg", CAMERA_ELEVATION_DEG, "Tracking camera elevation [deg]", -90.0,
-                    90.0, read_only=True),
+                    90.0),
             declare("render_camera_azimuth_deg", CAMERA_AZIMUTH_DEG,
-                    "Tracking camera azimuth [deg] (90: looking along +y, at the right side)", -360.0, 360.0,
-                    read_only=True)),
-        render_size=(declare("render_width", 640, "Frame width [px]", 16, 4096, read_only=True),
-                     declare("render_height", 360, "Frame height [px]", 16, 4096, read_only=True)),
-        video_file=declare("render_video_file", "", "Animated GIF of the frames, written at shutdown",
-                           read_only=True),
+                    "Tracking camera azimuth [deg] (90: looking along +y, at the right side)", -360.0, 360.0)),
+        render_size=(declare("render_width", 640, "Frame width [px]", 16, 4096),
+                     declare("render_height", 360, "Frame height [px]", 16, 4096)),
+        video_file=declare("render_video_file", "", "Animated GIF of the frames, written at shutdown"),
         lockstep=LockstepSettings(
             enabled=declare("lockstep", False, "Lockstep: the physics waits at each tick until the command interface "
-                            "answers it (every participant has acted on it)", read_only=True),
+                            "answers it (every participant has acted on it)"),
             rate_hz=declare("lockstep_rate_hz", 100.0, "Ticks per second of sim time: the patterns' decision rate "
-                            "(the command interface's state_relay_rate_hz must be the same)", 1.0, 1000.0,
-                            read_only=True),
+                            "(the command interface's state_relay_rate_hz must be the same)", 1.0, 1000.0),
             command_delay_s=declare("command_delay_s", 0.005, "Lockstep: a tick's answer acts this much sim time "
                                     "after the tick [s] (rounded to control periods; the hardware path's wait for "
-                                    "the drives' next cycle)", 0.0, 0.1, read_only=True),
+                                    "the drives' next cycle)", 0.0, 0.1),
             timeout_s=declare("lockstep_timeout_s", 5.0, "Lockstep: a tick unanswered this long [s of wall time] "
                               "halts the legs and runs the simulation free until the answers come back",
-                              0.1, 600.0, read_only=True),
+                              0.1, 600.0),
             repeat_period_s=declare("lockstep_repeat_period_s", 0.5, "Lockstep: until the first answer, the "
                                     "waiting tick's outputs are published again this often [s of wall time] (for "
-                                    "nodes that matched after it)", 0.05, 10.0, read_only=True)),
+                                    "nodes that matched after it)", 0.05, 10.0)),
     )

@@ -41,8 +41,7 @@ def find_gamepad(evdev: Any) -> Optional[Any]:
 class JoyPublisherNode(Node):
     def __init__(self, evdev: Any, device: Any, **node_kwargs: Any) -> None:
         super().__init__("joy_publisher", **node_kwargs)
-        rate = declare_parameter(self, "autorepeat_rate_hz", 20.0, "Joy repeated this often [Hz]", 1.0, 200.0,
-                                    read_only=True)
+        rate = declare_parameter(self, "autorepeat_rate_hz", 20.0, "Joy repeated this often [Hz]", 1.0, 200.0)
         self.evdev, self.device = evdev, device
         capabilities = device.capabilities(absinfo=True)
         self._axes = {code: info for code, info in capabilities.get(evdev.ecodes.EV_ABS, [])}

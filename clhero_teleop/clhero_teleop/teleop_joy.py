@@ -41,7 +41,7 @@ def load_mapping(path: str) -> PadMapping:
 class TeleopJoyNode(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("clhero_teleop_joy", **node_kwargs)
-        declare = parameter_declarer(self, read_only=True)
+        declare = parameter_declarer(self)
         mapping_file = declare("mapping_file", "", "Pad mapping YAML (empty: the RumblePad 2 one)")
         timeout = declare("joy_timeout_s", 0.5, "A pad silent this long counts as released [s]", 0.05, 10.0)
         rate = declare("rate_hz", 20.0, "How often the pad is looked at [Hz]", 1.0, 200.0)

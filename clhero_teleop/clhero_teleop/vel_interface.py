@@ -52,7 +52,7 @@ def args_changed(old: dict[str, Any], new: dict[str, Any]) -> bool:
 class VelInterfaceNode(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("clhero_vel_interface", **node_kwargs)
-        declare = parameter_declarer(self, read_only=True)
+        declare = parameter_declarer(self)
         stamped = declare("stamped", False, "Subscribe geometry_msgs/TwistStamped instead of Twist")
         self.timeout_s = declare("cmd_vel_timeout_s", 0.5, "Silence on cmd_vel that stops the walk [s]", 0.05, 10.0)
         rate = declare("control_rate_hz", 10.0, "How often commands are turned into orders [Hz]", 1.0, 100.0)

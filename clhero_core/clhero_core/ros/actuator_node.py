@@ -37,7 +37,7 @@ def declare_command_timeout(node: Node, clock_name: str = "s") -> float:
     """The `command_timeout_s` parameter of an actuator interface [s] (`clock_name` says on which clock)."""
     return declare_parameter(node, "command_timeout_s", DEFAULT_COMMAND_TIMEOUT_S,
                              f"Every leg halts when no legs_command arrived for this long [{clock_name}]", 0.01,
-                             10.0, read_only=True)
+                             10.0)
 
 
 class ActuatorNodeShell:
