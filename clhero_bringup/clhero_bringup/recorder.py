@@ -44,8 +44,9 @@ from clhero_core.recording.definitions import DefinitionNotFound, message_defini
 from clhero_core.recording.writer import RecordingWriter
 from clhero_core.ros.messages import message_class
 from clhero_core.ros.parameters import parameter_declarer
-from clhero_core.ros.spinning import run_node_main, steady_clock
+from clhero_core.ros.spinning import process_failure, run_node_main, steady_clock
 from clhero_core.ros.topics import DIAGNOSTICS
+from clhero_core.threads import start_guarded
 
 RECORDER_NODE = "recorder"
 #: Metadata record names (MCAP metadata; rosbag2 keeps its own under `rosbag2`): the recording,
@@ -151,9 +152,10 @@ class Recorder(Node):
         self._parameters_asked: set[str] = set()
         self._reported_failure = False
         self._stopping = threading.Event()
-        self._writer_thread = threading.Thread(target=self._write_loop, args=(flush_period,), name="recorder_writer",
-                                               daemon=True)
-        self._writer_thread.start()
+        # Its death ends the process, named (clhero_core.threads): a recording that silently stops
+        # growing would be found out only after the run.
+        self._writer_thread = start_guarded(lambda: self._write_loop(flush_period), "recorder_writer",
+                                            process_failure(self))
         self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
         self.create_timer(discovery_period, self._discover, clock=steady_clock())
         self.create_timer(diagnostics_period, self._publish_diagnostics, clock=steady_clock())

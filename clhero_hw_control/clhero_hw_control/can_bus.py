@@ -233,11 +233,24 @@ class BusHealth:
         return None
 
 
-class BusListener(can.Listener):
-    """On the network's notifier: counts received frames and bits, hands error frames to `on_error_frame`."""
+#: The name under which the death of python-can's notifier thread is reported.
+NOTIFIER_THREAD = "can-notifier"
 
-    def __init__(self, on_frame: Callable[[int], None], on_error_frame: Callable[[int, bytes], None]) -> None:
+
+class BusListener(can.Listener):
+    """On the network's notifier: counts received frames and bits, hands error frames to
+    `on_error_frame`, and an exception that ends the notifier's thread (a bus read failing: no
+    frame is received any more) to `on_notifier_failure(thread name, error)`."""
+
+    def __init__(self, on_frame: Callable[[int], None], on_error_frame: Callable[[int, bytes], None],
+                 on_notifier_failure: Optional[Callable[[str, BaseException], None]] = None) -> None:
         self.on_frame, self.on_error_frame = on_frame, on_error_frame
+        self.on_notifier_failure = on_notifier_failure
+
+    def on_error(self, exc: Exception) -> None:
+        if self.on_notifier_failure is None:
+            raise NotImplementedError  # python-can's own handling: the thread dies with the exception
+        self.on_notifier_failure(NOTIFIER_THREAD, exc)
 
     def on_message_received(self, message: can.Message) -> None:
         if message.is_error_frame:

@@ -28,6 +28,7 @@ import canopen
 from clhero_core.actuator import LegStateSample
 from clhero_core.leg_commands import LegCommandSet
 from clhero_core.robot_geometry import LEG_IDS, NUMBER_OF_LEGS
+from clhero_core.threads import FailureHandler, start_guarded
 
 from . import cia402
 from . import epos_objects as obj
@@ -87,13 +88,18 @@ class MasterStatistics:
         return self.sending.bits_sent + self.cycle.bits_received
 
 
+#: How many cycles stop() waits for the drives to report their power stage off.
+DISABLE_TIMEOUT_CYCLES = 20
+
+
 class EposMaster:
     """Six EPOS drives behind leg commands and leg states (module docstring)."""
 
     def __init__(self, network: canopen.Network, bus: BusSettings, settings: MasterSettings = MasterSettings(),
                  wiring: DriveWiring = DriveWiring(), saved_offsets: Optional[SavedOffsets] = None,
                  on_state: Optional[Callable[[float, LegStateSample], None]] = None,
-                 on_event: Optional[Callable[[str, str], None]] = None) -> None:
+                 on_event: Optional[Callable[[str, str], None]] = None,
+                 on_thread_failure: Optional[FailureHandler] = None) -> None:
         self.network, self.bus_settings, self.settings, self.wiring = network, bus, settings, wiring
         self.saved_offsets = saved_offsets
         #: (the SYNC's time.monotonic(), the legs' state): one call per cycle, from the cycle thread.
@@ -102,7 +108,14 @@ class EposMaster:
         self.on_event = on_event or (lambda severity, text: None)
         self.links = [DriveLink(leg, wiring.node_of(leg), LegFrame(wiring.sense(wiring.node_of(leg))))
                       for leg in LEG_IDS]
-        self._lock = threading.RLock()  # commands and goals (ROS thread) vs the cycle
+        #: What a dead worker thread of the master (the cycle, the reconfiguration) calls, after the
+        #: master stopped commanding (the drives' heartbeat watch then quick-stops them).
+        self.on_thread_failure = on_thread_failure or self._raise_in_thread
+        # The links' state, shared by the ROS thread (commands, goals), the cycle thread, canopen's
+        # notifier thread (TxPDOs: statusword, position) and the reconfiguration worker (a rebooted
+        # drive's unwrapper and flags); _state_changed is notified with every statusword taken.
+        self._lock = threading.RLock()
+        self._state_changed = threading.Condition(self._lock)
         self._pending_command: Optional[LegCommandSet] = None
         self.quick_stop_active = False
         self.cycle_period = 1.0 / settings.cycle_rate_hz
@@ -113,12 +126,13 @@ class EposMaster:
         self.startup = DriveStartup(network, self.links, wiring, settings.configuration(), self.on_event,
                                     bus.describe())
         self.supervisor = Supervisor(self.links, self.startup, self.halts, settings.drive_heartbeat_period_s,
-                                     settings.drive_heartbeat_timeout_s, settings.enable_timeout_s, self.on_event)
+                                     settings.drive_heartbeat_timeout_s, settings.enable_timeout_s, self.on_event,
+                                     self._lock, self._worker_failed)
         #: Why the last command was refused ('' = it was not).
         self.refusal = ""
         self._running = False
         self._thread: Optional[threading.Thread] = None
-        self._listener = BusListener(self._count_received, self.supervisor.on_error_frame)
+        self._listener = BusListener(self._count_received, self.supervisor.on_error_frame, self._worker_failed)
         network.notifier.add_listener(self._listener)
 
     @property
@@ -145,8 +159,7 @@ class EposMaster:
             self.network.nmt.state = "OPERATIONAL"
             self.supervisor.start()
             self._running = True
-            self._thread = threading.Thread(target=self._run, name="epos-cycle", daemon=True)
-            self._thread.start()
+            self._thread = start_guarded(self._run, "epos-cycle", self._worker_failed)
             self._wait_enabled()
         except Exception:
             self.stop()
@@ -188,13 +201,27 @@ class EposMaster:
         self.on_event("info", f"{enabled} of {NUMBER_OF_LEGS} drives enabled on {self.bus_settings.describe()} "
                               f"at {self.settings.cycle_rate_hz:g} Hz")
 
+    @staticmethod
+    def _raise_in_thread(thread_name: str, error: BaseException) -> None:
+        raise error  # no handler given: the thread dies loudly (threading.excepthook)
+
+    def _worker_failed(self, thread_name: str, error: BaseException) -> None:
+        """A worker thread died: nothing commands the drives any more (their watch of the PC's
+        heartbeat quick-stops them); the owner is told (on_thread_failure: the node ends)."""
+        self._running = False
+        self.on_thread_failure(thread_name, error)
+
     def stop(self) -> None:
-        """Stop the cycle (the drives' heartbeat consumers then quick-stop them: disable first)."""
+        """Stop the cycle (the drives' heartbeat consumers then quick-stop them: disable first,
+        and wait until every drive on the bus reports its power stage off)."""
         if self._running and self._thread is not None:
             with self._lock:
                 for link in self.links:
                     link.goal = Goal.DISABLED
-            time.sleep(3 * self.cycle_period)
+                if not self._state_changed.wait_for(self._all_disabled, DISABLE_TIMEOUT_CYCLES * self.cycle_period):
+                    still = [link.describe() for link in self.links if not self._disabled(link)]
+                    self.on_event("warning", f"stopping with {', '.join(still)} not reported disabled within "
+                                             f"{DISABLE_TIMEOUT_CYCLES} cycles: their heartbeat watch quick-stops them")
         self._running = False
         self.supervisor.stop()
         if self._thread is not None:
@@ -202,8 +229,9 @@ class EposMaster:
             self._thread = None
         try:
             self.network.nmt.state = "PRE-OPERATIONAL"
-        except (can.CanError, OSError):  # the bus is gone already: the drives' heartbeat watch acts
-            pass
+        except (can.CanError, OSError) as error:  # the bus is gone already: the drives' heartbeat watch acts
+            self.on_event("warning", f"NMT pre-operational not sent ({type(error).__name__}: {error}): the bus is "
+                                     "gone; the drives' watch of the PC's heartbeat stops them")
         if self._listener in self.network.notifier.listeners:
             self.network.notifier.remove_listener(self._listener)
 
@@ -311,10 +339,22 @@ class EposMaster:
         cycle = self.cycle
 
         def on_pdo(can_id: int, data: bytes, timestamp: float) -> None:
-            if len(data) >= codec.size and link.configured:
-                take(codec.unpack(data), cycle.sync_number)
+            if len(data) < codec.size:
+                return
+            with self._state_changed:
+                if link.configured:  # a rebooted drive's frames wait for its reconfiguration
+                    take(codec.unpack(data), cycle.sync_number)
+                    self._state_changed.notify_all()
 
         return on_pdo
+
+    @staticmethod
+    def _disabled(link: DriveLink) -> bool:
+        """Its power stage is off (or it is off the bus: nothing to wait for)."""
+        return link.lost or link.state not in (DriveState.OPERATION_ENABLED, DriveState.QUICK_STOP_ACTIVE)
+
+    def _all_disabled(self) -> bool:
+        return all(self._disabled(link) for link in self.links)
 
     def _count_received(self, size: int) -> None:
         statistics = self.cycle.statistics

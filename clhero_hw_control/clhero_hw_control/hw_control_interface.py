@@ -40,7 +40,7 @@ from clhero_core.robot_geometry import LEG_IDS
 from clhero_core.ros.actuator_node import ActuatorNodeShell
 from clhero_core.ros.parameters import declare_parameter, parameter_declarer
 from clhero_core.ros.qos import LATCHED_QOS
-from clhero_core.ros.spinning import run_node_main, steady_clock
+from clhero_core.ros.spinning import process_failure, run_node_main, steady_clock
 from clhero_core.ros.topics import DIAGNOSTICS, EMERGENCY_STOP_ACTIVE, OFFSET_SETTING
 from clhero_msgs.msg import DriveError, OffsetSetting
 from clhero_msgs.srv import GetDriveErrors
@@ -133,8 +133,9 @@ class HwControlInterfaceNode(Node):
             saved = None
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
         self.network = open_network(bus)  # raises CanBusUnavailable: main() reports and exits
+        # A dead worker thread of the master (cycle, reconfiguration, notifier) ends the process, named.
         self.master = EposMaster(self.network, bus, settings, self._wiring, saved, self._publish_state,
-                                 self._log_event)
+                                 self._log_event, process_failure(self))
         self.get_logger().info(f"starting {len(LEG_IDS)} drives ({settings.drive_type}) on {bus.describe()}")
         try:
             self.master.start()  # raises DriveNotFound / DriveStartError: main() reports and exits

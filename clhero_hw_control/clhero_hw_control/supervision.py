@@ -27,6 +27,8 @@ from typing import Callable, Optional
 import canopen
 from canopen.emcy import EmcyError
 
+from clhero_core.threads import FailureHandler, start_guarded
+
 from .can_bus import BusHealth, BusState
 from .cia402 import DriveState
 from .drive_cycle import DriveLink, Homing
@@ -78,8 +80,14 @@ class Supervisor:
 
     def __init__(self, links: list[DriveLink], startup: DriveStartup, halts: Halts,
                  drive_heartbeat_period_s: float, drive_heartbeat_timeout_s: float, enable_timeout_s: float,
-                 on_event: Callable[[str, str], None]) -> None:
+                 on_event: Callable[[str, str], None], lock: threading.RLock,
+                 on_thread_failure: FailureHandler) -> None:
         self.links, self.startup, self.halts = links, startup, halts
+        #: The master's lock of the links' state (EposMaster): the reconfiguration takes it to
+        #: replace a rebooted link's unwrapper and flags, never across an SDO transfer (canopen's
+        #: notifier thread, which delivers the answers, takes it for every TxPDO).
+        self.lock = lock
+        self.on_thread_failure = on_thread_failure
         self.drive_heartbeat_period_s = drive_heartbeat_period_s
         self.drive_heartbeat_timeout_s = drive_heartbeat_timeout_s
         self.enable_timeout_s = enable_timeout_s
@@ -179,8 +187,7 @@ class Supervisor:
 
     def start(self) -> None:
         self._running = True
-        self._worker = threading.Thread(target=self._reconfigure_rebooted, name="epos-reconfigure", daemon=True)
-        self._worker.start()
+        self._worker = start_guarded(self._reconfigure_rebooted, "epos-reconfigure", self.on_thread_failure)
 
     def stop(self) -> None:
         self._running = False
@@ -206,7 +213,9 @@ class Supervisor:
         deadline = time.monotonic() + self.startup.configuration.discovery_timeout_s
         while self._running and time.monotonic() < deadline:
             try:
-                link.unwrapper = PositionUnwrapper()  # the encoder counts from 0 again
+                with self.lock:  # its TxPDOs are ignored until it is configured again
+                    link.configured = False
+                    link.unwrapper = PositionUnwrapper()  # the encoder counts from 0 again
                 self.startup.configure(link)
                 break
             except DriveStartError as failure:
@@ -216,10 +225,11 @@ class Supervisor:
             self.halts.set(f"reboot:{link.leg}", f"{link.describe()} rebooted and could not be configured again: "
                                                  f"{error}", "restart hw_control_interface", replace=True)
             return
-        link.was_enabled = False
-        link.lost = False
-        link.heartbeat_seen = time.monotonic()
-        link.configured = True
+        with self.lock:
+            link.was_enabled = False
+            link.lost = False
+            link.heartbeat_seen = time.monotonic()
+            link.configured = True
         self.startup.start_node(link)
         enabled_by = time.monotonic() + self.enable_timeout_s
         while self._running and time.monotonic() < enabled_by:

@@ -58,10 +58,11 @@ from clhero_core.actuator import LegStateSample
 from clhero_core.leg_commands import LegCommandSet
 from clhero_core.lockstep import on_tick_grid, stamp_ns_of, steps_before_the_answer, tick_period_ns
 from clhero_core.robot_geometry import LEG_IDS, NUMBER_OF_LEGS
+from clhero_core.threads import start_guarded
 from clhero_core.ros.actuator_node import ActuatorNodeShell
 from clhero_core.ros.messages import header_stamp_ns, set_stamp_ns, stamp_ns
 from clhero_core.ros.qos import MEASUREMENT_QOS, STATE_QOS
-from clhero_core.ros.spinning import THREAD_JOIN_TIMEOUT_S, run_node_main, steady_clock
+from clhero_core.ros.spinning import THREAD_JOIN_TIMEOUT_S, process_failure, run_node_main, steady_clock
 from clhero_core.ros.topics import LEGS_COMMAND, LEGS_STATE_COM
 from clhero_msgs.msg import LegState, SimulationStatus
 from clhero_msgs.srv import SetRobotPose, StepSimulation
@@ -195,8 +196,9 @@ class SimControlInterfaceNode(Node):
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetRobotPose, "~/set_pose", self._on_set_pose)
         self.create_timer(1.0 / settings.status_rate, self._publish_status, clock=steady_clock())
-        self._thread = threading.Thread(target=self._run, name="mujoco", daemon=True)
-        self._thread.start()
+        # Its death ends the process (clhero_core.threads): /clock and every node on sim time would
+        # freeze behind a node that still answers.
+        self._thread = start_guarded(self._run, "mujoco", process_failure(self))
 
     # ================================================================= ROS callbacks
     def command(self, command: LegCommandSet) -> bool:
@@ -324,9 +326,9 @@ class SimControlInterfaceNode(Node):
                 ahead = 0.0 if self._paused else self._pacer.sleep_needed(time.monotonic(), self.simulation.time)
                 if ahead > 0.0:  # never sleep(0): it would hand the GIL away at every step for nothing
                     time.sleep(ahead)
-        except Exception as error:  # keep the node answering; report what stopped the physics
+        except Exception:
             if self._running and self.context.ok():  # not a normal shutdown (context gone mid-publish)
-                self.get_logger().error(f"simulation thread stopped: {type(error).__name__}: {error}")
+                raise  # to start_guarded: the process ends, naming this thread
         finally:
             if viewer is not None:
                 viewer.close()

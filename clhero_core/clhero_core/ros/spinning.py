@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import faulthandler
 import signal
 import threading
@@ -13,6 +14,8 @@ import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+
+from ..threads import FailureHandler, describe_failure, traceback_text
 
 #: How long an executor waits per spin_once (the EventsExecutor must spin with a finite timeout).
 SPIN_TIMEOUT_S = 0.1
@@ -55,17 +58,17 @@ def spin_nodes(nodes: Sequence[Node], keep_running: Callable[[], bool] = lambda:
     for node in nodes:
         executor.add_node(node)
     try:
-        while context.ok() and keep_running():
-            try:
-                executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
-            except (KeyboardInterrupt, ExternalShutdownException):
-                raise
-            except Exception as error:  # a faulty callback must not take the node down
-                if not context.ok():
-                    break  # shutting down: a callback caught mid-publish by the shutdown is no fault
-                nodes[0].get_logger().error(f"callback raised {type(error).__name__}: {error}")
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        with contextlib.suppress(KeyboardInterrupt, ExternalShutdownException):  # the normal ends
+            while context.ok() and keep_running():
+                try:
+                    executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+                except (KeyboardInterrupt, ExternalShutdownException):
+                    raise
+                except Exception as error:  # a faulty callback must not take the node down
+                    if not context.ok():
+                        break  # shutting down: a callback caught mid-publish by the shutdown is no fault
+                    nodes[0].get_logger().error(f"callback raised {type(error).__name__}: {error}\n"
+                                                f"{traceback_text(error)}")
     finally:
         for node in nodes:
             executor.remove_node(node)
@@ -99,6 +102,40 @@ def init_for_executable(args: Optional[list[str]] = None) -> None:
     rclpy.init(args=args)
 
 
+#: The dead worker threads of this process (process_failure): the process exits non-zero with them.
+_FAILURES: list[str] = []
+_FAILURES_LOCK = threading.Lock()
+
+
+def process_failure(node: Node, halt: Callable[[], None] = lambda: None) -> FailureHandler:
+    """The on_failure of a worker thread the node cannot do without (clhero_core.threads): halt
+    what it drives, say so as an ERROR with the traceback, and end the process (its context shut
+    down, run_node_groups exits non-zero naming the thread), so that the bring-up sees the child
+    end, names it and why, and stops the robot. A thread that ends because the node is shutting
+    down is no failure."""
+
+    def on_failure(thread_name: str, error: BaseException) -> None:
+        if not node.context.ok():
+            return
+        line = describe_failure(thread_name, error)
+        try:
+            halt()
+        except Exception as halt_error:  # noqa: BLE001 - the process ends all the same; both are said
+            line += f" (and halting failed: {type(halt_error).__name__}: {halt_error})"
+        node.get_logger().fatal(f"{line}; the process ends\n{traceback_text(error)}")
+        with _FAILURES_LOCK:
+            _FAILURES.append(f"{node.get_name()}: {line}")
+        node.context.try_shutdown()
+
+    return on_failure
+
+
+def process_failures() -> list[str]:
+    """What ended this process from a worker thread (process_failure), oldest first."""
+    with _FAILURES_LOCK:
+        return list(_FAILURES)
+
+
 @dataclass
 class NodeGroup:
     """The nodes one executable contributes to a process, and what starts and stops the threads of
@@ -115,18 +152,18 @@ class NodeGroup:
 def run_node_groups(build_groups: Callable[[list[NodeGroup]], None], args: Optional[list[str]] = None) -> None:
     """The life of a node process: init, build_groups(groups) adds the groups to the list, start
     them, spin every node in one executor, and on the way out (Ctrl-C, SIGTERM, error) stop the
-    groups and destroy every node built (also those of a group whose construction failed midway)."""
+    groups and destroy every node built (also those of a group whose construction failed midway).
+    A worker thread that died (process_failure) makes the process exit non-zero, naming it."""
     init_for_executable(args)
     groups: list[NodeGroup] = []
     started: list[NodeGroup] = []
-    try:
+    try:  # a worker thread's death (process_failure) ends the spin; its exit status is set below
         build_groups(groups)
         for group in groups:
             group.start()
             started.append(group)
-        spin_nodes([node for group in groups for node in group.nodes])
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        with contextlib.suppress(KeyboardInterrupt, ExternalShutdownException):  # the normal ends
+            spin_nodes([node for group in groups for node in group.nodes])
     finally:
         for group in reversed(started):
             group.stop()
@@ -135,6 +172,9 @@ def run_node_groups(build_groups: Callable[[list[NodeGroup]], None], args: Optio
                 node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+    failures = process_failures()
+    if failures:  # a worker thread died: the bring-up reads the exit status and this line
+        raise SystemExit("; ".join(failures))
 
 
 def run_node_main(node_factory: Callable[[], Node], args: Optional[list[str]] = None) -> None:
