@@ -87,7 +87,7 @@ def test_constraint_declarations_are_checked():
 
 def test_the_manager_refuses_a_violating_start_and_changes_nothing():
     orders = []
-    manager = GaitManager(lambda name: (True, ""), lambda *order: orders.append(order), clock=lambda: 0.0)
+    manager = GaitManager(lambda name, done: done(True, ""), lambda *order: orders.append(order), clock=lambda: 0.0)
     assert manager.register("alternating_tripod", "/n", [1, 2, 3, 4], TRIPOD_ARGS,
                             TRIPOD_CONSTRAINTS).code == RegisterAnswer.SUCCESS
     answer = manager.handle("alternating_tripod", "start", "ground_angle: 0.2, ground_velocity: 2.0")

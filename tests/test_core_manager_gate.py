@@ -12,13 +12,24 @@ ARGS = [ArgSpec("velocity", "float", 1.0, minimum=0.1, maximum=6.0, unit="rad/s"
 
 
 class FakeChain:
+    """The command interface answering at once, or (deferred) when the test says so."""
+
     def __init__(self):
         self.log: list[tuple] = []
         self.ci_ok = True
+        self.deferred = False
+        self.waiting: list = []  # (name, done) of the calls not answered yet
 
-    def set_active(self, name):
+    def set_active(self, name, done):
         self.log.append(("ci", name))
-        return self.ci_ok, "ok" if self.ci_ok else "down"
+        if self.deferred:
+            self.waiting.append((name, done))
+        else:
+            done(self.ci_ok, "ok" if self.ci_ok else "down")
+
+    def answer(self, ok: bool = True):
+        name, done = self.waiting.pop(0)
+        done(ok, "ok" if ok else "down")
 
     def send(self, name, order, args):
         self.log.append((order, name, args))
@@ -135,7 +146,7 @@ def test_a_start_refused_by_the_command_interface_changes_nothing(manager):
 def test_vanished_active_pattern_is_unregistered_and_legs_halted():
     chain = FakeChain()
     now = [0.0]
-    manager = GaitManager(chain.set_active, chain.send, clock=lambda: now[0])
+    manager = GaitManager(chain.set_active, chain.send, clock=lambda: 100.0, monotonic=lambda: now[0])
     manager.register("walk", "/walk_node", [1], ARGS)
     manager.handle("walk", "start", "")
     now[0] = 1.0
@@ -145,6 +156,38 @@ def test_vanished_active_pattern_is_unregistered_and_legs_halted():
     assert manager.prune(set(), liveness_timeout=5.0) == ["walk"]
     assert manager.active_pattern == "" and chain.log[-1] == ("ci", "")
     assert "disappeared" in manager.last_event and "halted" in manager.last_event
+
+
+def test_an_order_waiting_for_the_command_interface_is_answered_when_it_answers(manager):
+    chain = manager.chain
+    chain.deferred = True
+    answers = []
+    assert manager.handle("walk", "start", "velocity: 1.5", on_answer=answers.append) is None  # not yet
+    assert manager.active_pattern == "" and answers == [] and chain.log == [("ci", "walk")]
+    assert manager.handle("turn", "pause", "").code == ControlAnswer.NOT_ACTIVE_PATTERN  # others at once
+    chain.answer(True)
+    assert [answer.ok for answer in answers] == [True] and manager.active_pattern == "walk"
+    assert chain.log[-1] == ("start", "walk", "velocity: 1.5")
+    stopped = []
+    assert manager.handle("walk", "stop", "", on_answer=stopped.append) is None
+    assert manager.active_pattern == ""  # at once: nothing is active while the halt is confirmed
+    chain.answer(False)
+    assert stopped[0].code == ControlAnswer.COMMAND_INTERFACE_UNAVAILABLE and "did not confirm" in stopped[0].message
+
+
+def test_a_start_superseded_while_it_waits_starts_nothing(manager):
+    chain = manager.chain
+    assert manager.handle("walk", "start", "").ok
+    chain.deferred = True
+    answers = []
+    manager.handle("turn", "start", "velocity: 3", on_answer=answers.append)
+    manager.unregister("walk", "node gone")  # meanwhile: the active pattern vanished, the legs halt
+    assert manager.active_pattern == ""
+    chain.answer(True)  # turn's switch, answered after the halt was asked
+    chain.answer(True)  # the halt
+    assert answers[0].code == ControlAnswer.COMMAND_INTERFACE_UNAVAILABLE and "nothing started" in answers[0].message
+    assert manager.active_pattern == "" and ("start", "turn", "velocity: 3.0") not in chain.log
+    assert manager.patterns["turn"].args.values["velocity"] == 1.0
 
 
 # ---------------------------------------------------------------- command gate

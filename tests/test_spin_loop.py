@@ -61,8 +61,9 @@ def test_a_faulty_callback_is_logged_and_the_loop_goes_on():
     executor = Executor(context, shut_down_first=False, spins=3)
     spin_nodes([node], executor=executor)
     assert executor.calls == 3
-    assert node.logger.errors[:2] == ["callback raised RuntimeError: Failed to publish: publisher's context is "
-                                      "invalid"] * 2
+    first_lines = [error.splitlines()[0] for error in node.logger.errors[:2]]
+    assert first_lines == ["callback raised RuntimeError: Failed to publish: publisher's context is invalid"] * 2
+    assert all("Traceback (most recent call last)" in error for error in node.logger.errors[:2])  # where it was
     assert executor.nodes == []
 
 

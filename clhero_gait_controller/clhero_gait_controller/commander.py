@@ -25,7 +25,7 @@ import rclpy
 from std_srvs.srv import SetBool
 
 from clhero_core.ros.qos import LATCHED_QOS, STREAM_QOS
-from clhero_core.ros.services import call_blocking
+from clhero_core.ros.services import AsyncCaller, call_blocking
 from clhero_core.ros.spinning import SpinThread, steady_clock
 from clhero_core.ros.topics import (EMERGENCY_STOP, GAIT_MANAGER_STATUS, GAIT_PATTERN_CONTROL, OPERATOR_HEARTBEAT,
     OPERATOR_LINK)
@@ -103,6 +103,9 @@ class GaitCommander:
             self._heartbeats = 0
             self.node.create_subscription(OperatorLink, OPERATOR_LINK, self._on_link, STREAM_QOS)
             self.node.create_timer(heartbeat_period_s, self._beat, clock=steady_clock())
+        #: Orders that do not wait (order_async): answered on this commander's spin thread.
+        self._async = AsyncCaller(self.node, GaitPatternControl, GAIT_PATTERN_CONTROL)
+        self.node.create_timer(AsyncCaller.CHECK_PERIOD_S, self._async.check, clock=steady_clock())
         self._spinner = SpinThread([self.node], name=f"{node_name}_spin")
 
     def _beat(self) -> None:
@@ -126,11 +129,24 @@ class GaitCommander:
         simulation, the tick the order was decided on (it acts at the next one)."""
         if not self._control.wait_for_service(timeout_sec=timeout):
             return OrderResult(NO_ANSWER, f"{GAIT_PATTERN_CONTROL} is not available")
+        response = call_blocking(self._control, self._request(pattern_name, order, args, act_after_ns), timeout)
+        return self._result(response, timeout)
+
+    def order_async(self, pattern_name: str, order: str, args: str, on_result: Callable[[OrderResult], None],
+                    timeout: float = DEFAULT_TIMEOUT_S) -> None:
+        """order() without waiting, for a node whose timers must not wait (docs/design-notes.md §5):
+        on_result(answer) on this commander's spin thread, NO_ANSWER after `timeout` (the service
+        not found, or silent)."""
+        self._async.call(self._request(pattern_name, order, args, ACT_ON_ARRIVAL),
+                         lambda response: on_result(self._result(response, timeout)), timeout, timeout)
+
+    def _request(self, pattern_name: str, order: str, args: str, act_after_ns: int) -> GaitPatternControl.Request:
         if act_after_ns == ACT_ON_ARRIVAL and self.decided_at is not None:
             act_after_ns = self.decided_at()
-        request = GaitPatternControl.Request(pattern_name=pattern_name, order=order, args=args,
-                                             operator_id=self.operator_id, act_after_ns=int(act_after_ns))
-        response = call_blocking(self._control, request, timeout)
+        return GaitPatternControl.Request(pattern_name=pattern_name, order=order, args=args,
+                                          operator_id=self.operator_id, act_after_ns=int(act_after_ns))
+
+    def _result(self, response: Optional[GaitPatternControl.Response], timeout: float) -> OrderResult:
         if response is None:
             return OrderResult(NO_ANSWER, f"no answer from {GAIT_PATTERN_CONTROL} within {timeout:g} s")
         if response.order_id and self.on_order_sent is not None:

@@ -1,5 +1,9 @@
 """The CANopen master of the robot's six EPOS drives behind leg commands and leg states (no ROS).
 
+One concept: the master, which owns the links' state and the threads that share it (the caller's
+commands, the cycle, canopen's notifier, the reconfiguration worker: one lock, a worker's death
+reported through on_thread_failure).
+
 It works over an injected canopen Network (`can_bus.open_network`, or a test bus) and is put
 together from the concepts of this package, one module each:
 

@@ -9,7 +9,9 @@
 Each fresh command is turned into a gait (velocity_mapping: forward or backward walking, turning
 in place, walking on an arc) at `control_rate_hz`: the pattern is started when it is not the
 active one (or its direction changed), otherwise only args that changed are sent (update_args:
-the gait takes them at its next phase, without stopping). A zero twist, or silence longer than
+the gait takes them at its next phase, without stopping). Orders never wait in the control timer:
+each goes out without waiting (GaitCommander.order_async) and the next decision is taken once it
+is answered. A zero twist, or silence longer than
 `cmd_vel_timeout_s`, starts `stand_up` once (the legs return to standing) and the interface stays
 quiet until the next non-zero command, so it never fights another front end. Non-finite values
 are dropped with a warning; speeds beyond reach are clamped, with one warning per episode.
@@ -18,6 +20,7 @@ are dropped with a warning; speeds beyond reach are clamped, with one warning pe
 from __future__ import annotations
 
 import math
+import queue
 from typing import Any, Optional
 
 from geometry_msgs.msg import Twist, TwistStamped
@@ -28,6 +31,7 @@ from clhero_core.ros.parameters import parameter_declarer
 from clhero_core.ros.qos import STREAM_QOS
 from clhero_core.ros.spinning import run_node_main
 from clhero_gait_controller.commander import GaitCommander
+from clhero_gait_controller.response_codes import Order
 
 from .velocity_mapping import IDLE_PATTERN, GaitCalibration, GaitPlan, MappingSettings, plan
 
@@ -86,6 +90,8 @@ class VelInterfaceNode(Node):
                                        context=self.context)
         self._latest: Optional[tuple[float, float, float]] = None  # (linear, angular, arrival on the node clock)
         self._sent: Optional[GaitPlan] = None  # what the interface last ordered; None = quiet
+        self._in_flight: Optional[GaitPlan] = None  # the plan of the order out, not answered yet
+        self._answers: queue.SimpleQueue = queue.SimpleQueue()  # (plan, order, why, OrderResult), from the commander
         self._warned = False
         self.dropped = 0
         message_type = TwistStamped if stamped else Twist
@@ -105,6 +111,9 @@ class VelInterfaceNode(Node):
         self._latest = (linear, angular, self._now())
 
     def _control(self) -> None:
+        self._take_answers()
+        if self._in_flight is not None:
+            return  # the next decision once the order out is answered (within its timeout)
         latest = self._latest
         fresh = latest is not None and self._now() - latest[2] <= self.timeout_s
         wanted = plan(self.settings, latest[0], latest[1]) if fresh else GaitPlan(IDLE_PATTERN, {})
@@ -125,24 +134,34 @@ class VelInterfaceNode(Node):
             self._order_start(wanted, f"walking at {wanted.expected_speed:+.3f} m/s, {wanted.expected_yaw_rate:+.3f}"
                                       " rad/s")
         elif args_changed(sent.args, wanted.args):
-            result = self.commander.update_args(wanted.pattern, wanted.args_text())
-            if result.ok:
-                self._sent = wanted
-            else:
-                self.get_logger().warning(f"update_args {wanted.pattern} refused ({result.code}): {result.message}",
-                                          throttle_duration_sec=2.0)
+            self._send(wanted, Order.UPDATE_ARGS, "")
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _order_start(self, wanted: GaitPlan, why: str) -> None:
-        result = self.commander.start(wanted.pattern, wanted.args_text())
-        if result.ok:
-            self._sent = wanted
-            self.get_logger().info(f"{why} ({wanted.pattern} {wanted.args_text()})".replace(" ()", ""))
-        else:
-            self.get_logger().warning(f"start {wanted.pattern} refused ({result.code}): {result.message}",
-                                      throttle_duration_sec=2.0)
+        self._send(wanted, Order.START, why)
+
+    def _send(self, wanted: GaitPlan, order: str, why: str) -> None:
+        self._in_flight = wanted
+        self.commander.order_async(wanted.pattern, order, wanted.args_text(),
+                                   lambda result: self._answers.put((wanted, order, why, result)))
+
+    def _take_answers(self) -> None:
+        """The answers that came (on the commander's thread) since the last control tick."""
+        while True:
+            try:
+                wanted, order, why, result = self._answers.get_nowait()
+            except queue.Empty:
+                return
+            self._in_flight = None
+            if result.ok:
+                self._sent = wanted
+                if why:
+                    self.get_logger().info(f"{why} ({wanted.pattern} {wanted.args_text()})".replace(" ()", ""))
+            else:
+                self.get_logger().warning(f"{order} {wanted.pattern} refused ({result.code}): {result.message}",
+                                          throttle_duration_sec=2.0)
 
     def destroy_node(self) -> None:
         self.commander.close()

@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
+import math
 import threading
-from typing import Any, Optional
+import time
+from dataclasses import dataclass
+from typing import Any, Callable, Optional
 
-import rclpy
 from rclpy.client import Client
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
-
-from .spinning import SpinThread
 
 def call_async_with_event(client: Client, request: Any) -> tuple[Any, threading.Event]:
     """Send a request; the Event is set when the response has arrived."""
@@ -39,33 +37,71 @@ def call_blocking(client: Client, request: Any, timeout: float) -> Optional[Any]
     return wait_for_response(client, future, done, timeout)
 
 
-class ServiceCaller:
-    """Blocking service calls usable from inside a callback of another node.
+@dataclass
+class _PendingCall:
+    request: Any
+    on_response: Callable[[Optional[Any]], None]
+    send_by: float  # monotonic: given up if the service is not discovered by then
+    timeout_s: float
+    future: Any = None
+    answer_by: float = math.inf
 
-    A node's callback cannot wait for a response its own executor must deliver, so the client
-    lives on a private node spun by a private executor thread.
-    """
 
-    def __init__(self, owner: Node, service_type: Any, service_name: str) -> None:
-        # Wall time: the caller only waits for answers; on sim time it would handle every /clock.
-        self._node = rclpy.create_node(f"{owner.get_name()}_caller", namespace=owner.get_namespace(),
-                                       context=owner.context, start_parameter_services=False,
-                                       parameter_overrides=[Parameter("use_sim_time", value=False)])
-        self._client = self._node.create_client(service_type, service_name)
-        self._spinner = SpinThread([self._node], SingleThreadedExecutor(context=owner.context),
-                                   name=f"{service_name}_caller")
+class AsyncCaller:
+    """Service calls that never wait: the response (None when the service was not discovered
+    within the discovery timeout or did not answer within the timeout) goes to on_response on the
+    node's executor thread. For a node whose timers guard the robot (docs/design-notes.md §5): a
+    callback that waited for an answer would hold them all. `check()` sends what waited for the
+    service and gives up on what is overdue: call it from a steady timer (CHECK_PERIOD_S)."""
 
-    def call(self, request: Any, timeout: float, discovery_timeout: float = 0.0) -> Optional[Any]:
-        """The response, or None when the service was not found within discovery_timeout (or
-        timeout, if longer) or did not answer within timeout."""
-        if not self._client.service_is_ready() and \
-                not self._client.wait_for_service(timeout_sec=max(timeout, discovery_timeout)):
-            return None
-        return call_blocking(self._client, request, timeout)
+    #: How often the owner calls check() [s]: the resolution of the timeouts.
+    CHECK_PERIOD_S = 0.02
 
-    def destroy(self) -> None:
-        self._spinner.stop()
-        self._node.destroy_node()
+    def __init__(self, node: Node, service_type: Any, service_name: str,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self._client = node.create_client(service_type, service_name)
+        self._clock = clock
+        self._pending: list[_PendingCall] = []
+        self._lock = threading.Lock()
+
+    def call(self, request: Any, on_response: Callable[[Optional[Any]], None], timeout_s: float,
+             discovery_timeout_s: float = 0.0) -> None:
+        call = _PendingCall(request, on_response, self._clock() + max(timeout_s, discovery_timeout_s), timeout_s)
+        with self._lock:
+            self._pending.append(call)
+        self._send_if_ready(call)
+
+    def check(self) -> None:
+        now = self._clock()
+        with self._lock:
+            waiting = list(self._pending)
+        for call in waiting:
+            if call.future is None:
+                if not self._send_if_ready(call) and now > call.send_by:
+                    self._finish(call, None)
+            elif now > call.answer_by:
+                self._client.remove_pending_request(call.future)
+                self._finish(call, None)
+
+    @property
+    def pending(self) -> int:
+        with self._lock:
+            return len(self._pending)
+
+    def _send_if_ready(self, call: _PendingCall) -> bool:
+        if call.future is not None or not self._client.service_is_ready():
+            return call.future is not None
+        call.answer_by = self._clock() + call.timeout_s
+        call.future = self._client.call_async(call.request)
+        call.future.add_done_callback(lambda future: self._finish(call, future.result()))
+        return True
+
+    def _finish(self, call: _PendingCall, response: Optional[Any]) -> None:
+        with self._lock:
+            if call not in self._pending:
+                return  # answered and timed out at once: the first one counts
+            self._pending.remove(call)
+        call.on_response(response)
 
 
 def fully_qualified_names(node: Node) -> set[str]:
