@@ -97,3 +97,19 @@ def test_the_manager_refuses_a_violating_start_and_changes_nothing():
     answer = manager.handle("alternating_tripod", "update_args", "ground_velocity: 6.0")  # air 41 rad/s
     assert answer.code == ControlAnswer.CONSTRAINT_VIOLATED
     assert manager.patterns["alternating_tripod"].args.values["ground_velocity"] == 1.0
+
+
+@pytest.mark.parametrize("steering, share", [(0.0, 1.0), (0.4, 1.0), (-0.4, 1.0), (0.0, 0.5)])
+def test_the_flight_speed_has_one_formula_and_its_constraint_text_says_the_same(steering, share):
+    from clhero_gait_controller.gait_math import air_velocity, air_velocity_expression
+
+    constraint = ArgConstraint("air_velocity", air_velocity_expression(steered=True, flight_time_share=share))
+    for angle in (0.3, 1.0472, 1.7):
+        for velocity in (0.1, 1.0, 2.5):
+            expected = air_velocity(angle, velocity, steering, share)
+            values = {"ground_angle": angle, "ground_velocity": velocity, "steering": steering}
+            assert constraint.evaluate(values) == pytest.approx(expected, rel=1e-12)
+    # the tripod's: equal phases, 2 pi - g in the time g takes; step_climb's pairs: in half of it
+    assert air_velocity(math.pi / 3, 1.0) == pytest.approx(5.0)
+    assert air_velocity(math.pi / 3, 1.0, flight_time_share=0.5) == pytest.approx(10.0)
+    assert air_velocity(math.pi / 3, 1.0, steering=0.5) == pytest.approx((2 * math.pi - math.pi / 6) / (math.pi / 3))

@@ -338,3 +338,15 @@ def test_discard_sent_keeps_commands_set_meanwhile():
     buffer.discard_sent(sent)
     assert buffer.new_command == [False, True, False, False, False, False]
     assert buffer.vel[1] == 2.0
+
+
+def test_liveness_is_timed_on_the_monotonic_clock_whatever_the_wall_clock_does():
+    chain = FakeChain()
+    wall, steady = [1000.0], [5.0]
+    manager = GaitManager(chain.set_active, chain.send, clock=lambda: wall[0], monotonic=lambda: steady[0])
+    manager.register("walk", "/walk_node", [1], ARGS)
+    wall[0] += 3600.0  # an NTP step of an hour: nobody went silent
+    assert manager.prune(set(), liveness_timeout=2.0) == []
+    wall[0] -= 7200.0  # and back: nobody is kept alive either
+    steady[0] += 2.1
+    assert manager.prune(set(), liveness_timeout=2.0) == ["walk"]

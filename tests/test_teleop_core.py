@@ -132,24 +132,6 @@ def test_what_no_sweep_reaches_is_clamped_and_said():
     assert spin.clamped and spin.expected_yaw_rate < 0.0
 
 
-def test_the_node_defaults_are_the_mapping_defaults():
-    from pathlib import Path
-
-    import yaml
-
-    config = yaml.safe_load((Path(__file__).resolve().parents[1] / "clhero_teleop" / "config" /
-                             "vel_interface.yaml").read_text())["clhero_vel_interface"]["ros__parameters"]
-    calibration = GaitCalibration()
-    assert (config["step_efficiency"], config["slow_step_rad_per_s"], config["max_step_efficiency"],
-            config["effective_track_m"], config["effective_arc_track_m"], config["arc_speed_loss"]) == \
-        (calibration.step_efficiency, calibration.slow_step_rad_per_s, calibration.max_step_efficiency,
-         calibration.effective_track_m, calibration.effective_arc_track_m, calibration.arc_speed_loss)
-    assert config["max_air_velocity"] == SETTINGS.max_air_velocity
-    assert config["max_ground_velocity"] == SETTINGS.max_ground_velocity
-    assert config["ground_angle"] == pytest.approx(SETTINGS.ground_angle, abs=1e-4)
-    assert config["max_ground_angle"] == pytest.approx(SETTINGS.max_ground_angle, abs=1e-4)
-
-
 def test_the_limits_table_names_every_leg_shape():
     table = limits_table(SETTINGS)
     assert "c160" in table and "c200" in table

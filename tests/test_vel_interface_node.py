@@ -103,3 +103,19 @@ def test_an_order_waiting_for_its_answer_holds_nothing_of_the_node(context):
         node.destroy_node()
         peer.destroy_node()
         slow.destroy_node()
+
+
+def test_the_node_defaults_are_the_mapping_and_calibration_defaults(context):
+    """One place for them (velocity_mapping's dataclasses): the YAML sets none, the node declares those."""
+    from pathlib import Path
+
+    import yaml
+
+    config = yaml.safe_load((Path(__file__).resolve().parents[1] / "clhero_teleop" / "config" /
+                             "vel_interface.yaml").read_text())["clhero_vel_interface"]["ros__parameters"]
+    assert set(config) == {"stamped", "cmd_vel_timeout_s", "control_rate_hz", "leg_shape"}
+    node = VelInterfaceNode(context=context)
+    try:
+        assert node.settings == MappingSettings()
+    finally:
+        node.destroy_node()

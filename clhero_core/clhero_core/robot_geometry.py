@@ -80,6 +80,10 @@ PEAK_MOTOR_CURRENT_A = 9.0
 #: Leg torque per motor current [N m/A] (no gear losses modelled).
 LEG_TORQUE_PER_AMPERE = TORQUE_CONSTANT_NM_PER_A * GEAR_RATIO
 MAX_LEG_VELOCITY = MAX_MOTOR_SPEED_RPM * 2.0 * math.pi / 60.0 / GEAR_RATIO  # 38.0 rad/s
+#: The fastest the patterns' velocity arguments turn a leg to a position (stand-up, lay-down, the
+#: check mode, the gaits' stand-up) and the cmd_vel interface's aerial limit [rad/s]: about a
+#: third of MAX_LEG_VELOCITY, leaving the drives' torque to the compliant legs' loads.
+PATTERN_MAX_LEG_VELOCITY = 12.0
 CONTINUOUS_LEG_TORQUE_NM = CONTINUOUS_MOTOR_CURRENT_A * LEG_TORQUE_PER_AMPERE  # 2.26 N m
 PEAK_LEG_TORQUE_NM = PEAK_MOTOR_CURRENT_A * LEG_TORQUE_PER_AMPERE  # 7.83 N m
 

@@ -25,10 +25,29 @@ from clhero_core.robot_geometry import LEFT_LEGS, LEG_IDS, MAX_LEG_VELOCITY, THE
 
 #: Widest ground sweep: both contact ends at the maximum take-off angle (the original's limit).
 MAX_GROUND_ANGLE = 2.0 * THESIS_MAX_TAKE_OFF_RAD
-#: The aerial velocity as an ArgConstraint expression over the tripod args.
-AIR_VELOCITY_EXPRESSION = "ground_velocity * (2 * pi - ground_angle) / ground_angle"
-#: With steering: the narrow side's aerial velocity, and the wide side's sweep.
-STEERED_AIR_VELOCITY_EXPRESSION = "ground_velocity * (2 * pi - ground_angle * (1 - abs(steering))) / ground_angle"
+
+
+def air_velocity(ground_angle: float, ground_velocity: float, steering: float = 0.0,
+                 flight_time_share: float = 1.0) -> float:
+    """The flight (aerial) speed of a leg [rad/s]: the rest of the circle, 2 pi minus its ground
+    sweep, in `flight_time_share` of the time the ground sweep takes (1: the tripod's equal
+    phases; 0.5: step_climb's pairs). With steering, the narrow side's: its sweep is
+    ground_angle (1 - |steering|) at ground_velocity (1 - |steering|), so its phase time is the
+    same and its flight the longest. The one formula: air_velocity_expression is its text."""
+    return ground_velocity * (TWO_PI - ground_angle * (1.0 - abs(steering))) / (ground_angle * flight_time_share)
+
+
+def air_velocity_expression(steered: bool = False, flight_time_share: float = 1.0) -> str:
+    """air_velocity as an ArgConstraint expression over a pattern's args (ground_angle,
+    ground_velocity, and steering when steered), for the manager to check before a start."""
+    narrow = "ground_angle * (1 - abs(steering))" if steered else "ground_angle"
+    return f"ground_velocity * (2 * pi - {narrow}) / (ground_angle * {flight_time_share!r})"
+
+
+#: The tripod's aerial velocity, without and with steering (the narrow side's), as ArgConstraint
+#: expressions over its args.
+AIR_VELOCITY_EXPRESSION = air_velocity_expression()
+STEERED_AIR_VELOCITY_EXPRESSION = air_velocity_expression(steered=True)
 WIDE_SIDE_SWEEP_EXPRESSION = "ground_angle * (1 + abs(steering))"
 #: Largest |steering|: the narrow side keeps a fifth of the sweep.
 MAX_STEERING = 0.8
@@ -71,7 +90,7 @@ class TripodPhases:
     @property
     def air_velocity(self) -> float:
         """Aerial speed that makes both phases last the same time [rad/s]."""
-        return self.ground_velocity * self.air_angle / self.ground_angle
+        return air_velocity(self.ground_angle, self.ground_velocity)
 
     @property
     def take_off_angle(self) -> float:
@@ -154,5 +173,6 @@ def stand_up_moves(positions: Sequence[float], velocity: float, tolerance: float
 
 
 def max_ground_velocity(ground_angle: float, max_air_velocity: float = MAX_LEG_VELOCITY) -> float:
-    """The fastest ground velocity whose aerial velocity stays within max_air_velocity [rad/s]."""
-    return max_air_velocity * ground_angle / (TWO_PI - ground_angle)
+    """The fastest ground velocity whose aerial velocity stays within max_air_velocity [rad/s]
+    (air_velocity is linear in the ground velocity)."""
+    return max_air_velocity / air_velocity(ground_angle, 1.0)

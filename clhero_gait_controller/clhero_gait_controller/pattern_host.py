@@ -17,7 +17,6 @@ import sys
 from typing import Any, Callable, Optional, Sequence
 
 import rclpy
-from rclpy.parameter import Parameter
 
 from clhero_core.ros.spinning import NodeGroup, run_node_groups
 
@@ -67,33 +66,18 @@ def parse_pattern_names(text: str) -> list[str]:
     return names
 
 
-def share_sim_time(robots: list[ClheroRobot]) -> None:
-    """Drive every pattern's clock from the first node's time source (if it is on sim time).
-
-    Each rclpy node on sim time handles every /clock message itself; at 100 Hz of sim time and 10x
-    real time that is 1000 callbacks a second per node. rclpy has no public accessor for a node's
-    TimeSource, hence the private attribute (guarded: without it each node keeps its own clock).
-    """
-    first = robots[0].node
-    time_source = getattr(first, "_time_source", None)
-    if time_source is None or not first.get_parameter("use_sim_time").value:
-        return
-    for robot in robots[1:]:
-        time_source.attach_clock(robot.node.get_clock())
-
-
 def build_patterns(names: Sequence[str], robots: list[ClheroRobot], **node_kwargs: Any) -> None:
     """The named patterns into robots, every one with node_kwargs (cli_args: its own parameters).
 
-    One legs_state_com subscription and one /clock subscription serve every pattern: the others
-    run on wall time themselves and get the first node's sim time attached (share_sim_time)."""
+    One legs_state_com subscription serves every pattern (the first one's LegStateCache). Each
+    node keeps its own clock and says so (use_sim_time as the profile set it): one /clock
+    subscription per pattern costs nothing measurable in the lockstep benchmark (6.2-6.8x against
+    6.6x with one shared, docs/benchmarks.md)."""
     for name in names:
         if not robots:
             robots.append(PATTERNS[name](**node_kwargs))
             continue
-        robots.append(PATTERNS[name](leg_state_cache=robots[0].leg_state_cache,
-                                     parameter_overrides=[Parameter("use_sim_time", value=False)], **node_kwargs))
-    share_sim_time(robots)
+        robots.append(PATTERNS[name](leg_state_cache=robots[0].leg_state_cache, **node_kwargs))
 
 
 def parse_arguments(arguments: Sequence[str]) -> list[str]:

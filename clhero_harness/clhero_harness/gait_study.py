@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Iterable, Optional, Sequence
 from clhero_core.atomic_files import write_text_atomically
 from clhero_core.leg_geometry import cycloid_half_step
 from clhero_core.robot_geometry import MAX_LEG_VELOCITY, PEAK_LEG_TORQUE_NM
-from clhero_gait_controller.gait_math import TripodPhases
+from clhero_gait_controller.gait_math import air_velocity
 
 if TYPE_CHECKING:  # the records of sim_session (which imports rclpy; this module does not)
     from .sim_session import LegSample, PoseSample
@@ -96,11 +96,6 @@ class WalkMeasures:
 def grid_key(ground_angle_deg: float, ground_velocity: float) -> tuple[float, float]:
     """The identity of a grid point (rounded, so that a CSV round trip finds it again)."""
     return round(float(ground_angle_deg), 3), round(float(ground_velocity), 4)
-
-
-def air_velocity(ground_angle: float, ground_velocity: float) -> float:
-    """The tripod's aerial leg speed [rad/s]."""
-    return TripodPhases(ground_angle, ground_velocity).air_velocity
 
 
 def refused_run(ground_angle_deg: float, ground_velocity: float, leg_radius_m: float, reason: str,

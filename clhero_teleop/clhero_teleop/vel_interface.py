@@ -26,7 +26,7 @@ from typing import Any, Optional
 from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.node import Node
 
-from clhero_core.robot_geometry import DEFAULT_LEG_SHAPE, LEG_SHAPES
+from clhero_core.robot_geometry import DEFAULT_LEG_SHAPE, LEG_SHAPES, MAX_LEG_VELOCITY
 from clhero_core.ros.parameters import parameter_declarer
 from clhero_core.ros.qos import STREAM_QOS
 from clhero_core.ros.spinning import run_node_main
@@ -63,7 +63,7 @@ class VelInterfaceNode(Node):
         shape = declare("leg_shape", DEFAULT_LEG_SHAPE, f"C-leg: {' | '.join(sorted(LEG_SHAPES))}")
         if shape not in LEG_SHAPES:
             raise ValueError(f"unknown leg_shape {shape!r}")
-        defaults = GaitCalibration()
+        defaults, mapping = GaitCalibration(), MappingSettings()  # the one place of the defaults
         calibration = GaitCalibration(
             step_efficiency=declare("step_efficiency", defaults.step_efficiency,
                                     "Walked / geometric half-step at speed (plus slow_step_rad_per_s / w)", 0.1, 2.0),
@@ -79,13 +79,15 @@ class VelInterfaceNode(Node):
                                    "On an arc the speed is (1 - loss s^2) of straight", 0.0, 1.0))
         self.settings = MappingSettings(
             shape=LEG_SHAPES[shape], calibration=calibration,
-            ground_angle=declare("ground_angle", math.radians(60.0), "Sweep the gait starts from [rad]", 0.1, 3.6),
-            max_ground_angle=declare("max_ground_angle", math.radians(100.0), "Widest sweep [rad]", 0.1, 3.6),
-            max_air_velocity=declare("max_air_velocity", 12.0, "Fastest aerial leg speed [rad/s]", 0.1, 38.0),
-            max_ground_velocity=declare("max_ground_velocity", 1.6, "Fastest ground leg speed (the calibrated "
-                                        "range) [rad/s]", 0.1, 38.0),
-            min_linear_speed=declare("min_linear_speed", 0.01, "Slower is zero [m/s]", 0.0, 1.0),
-            min_angular_speed=declare("min_angular_speed", 0.01, "Slower is zero [rad/s]", 0.0, 1.0))
+            ground_angle=declare("ground_angle", mapping.ground_angle, "Sweep the gait starts from [rad]", 0.1, 3.6),
+            max_ground_angle=declare("max_ground_angle", mapping.max_ground_angle, "Widest sweep [rad]", 0.1, 3.6),
+            max_air_velocity=declare("max_air_velocity", mapping.max_air_velocity, "Fastest aerial leg speed [rad/s]",
+                                     0.1, MAX_LEG_VELOCITY),
+            max_ground_velocity=declare("max_ground_velocity", mapping.max_ground_velocity, "Fastest ground leg "
+                                        "speed (the calibrated range) [rad/s]", 0.1, MAX_LEG_VELOCITY),
+            min_linear_speed=declare("min_linear_speed", mapping.min_linear_speed, "Slower is zero [m/s]", 0.0, 1.0),
+            min_angular_speed=declare("min_angular_speed", mapping.min_angular_speed, "Slower is zero [rad/s]",
+                                      0.0, 1.0))
         self.commander = GaitCommander(f"{self.get_name()}_orders", namespace=self.get_namespace(),
                                        context=self.context)
         self._latest: Optional[tuple[float, float, float]] = None  # (linear, angular, arrival on the node clock)

@@ -30,8 +30,8 @@ from dataclasses import dataclass, field
 from typing import Optional
 
 from clhero_core.leg_geometry import geometric_half_step
-from clhero_core.robot_geometry import LEG_SHAPES, CLegShape
-from clhero_gait_controller.gait_math import MAX_STEERING
+from clhero_core.robot_geometry import LEG_SHAPES, PATTERN_MAX_LEG_VELOCITY, CLegShape
+from clhero_gait_controller.gait_math import MAX_STEERING, air_velocity
 
 WALK_PATTERN = "alternating_tripod"
 TURN_PATTERN = "turn"
@@ -61,7 +61,7 @@ class MappingSettings:
     ground_angle: float = math.radians(60.0)  # the sweep the gait starts from [rad]
     max_ground_angle: float = math.radians(100.0)  # the widest sweep it widens to (the original's) [rad]
     ground_angle_step: float = math.radians(5.0)
-    max_air_velocity: float = 12.0  # [rad/s]
+    max_air_velocity: float = PATTERN_MAX_LEG_VELOCITY  # [rad/s]
     #: The fastest ground velocity used: the calibration's range (beyond it the gait's waits grow
     #: faster than the model: 0.25 m/s asked for 1.85 rad/s and walked 16 % short) [rad/s].
     max_ground_velocity: float = 1.6
@@ -109,12 +109,6 @@ def ground_velocity_for(settings: MappingSettings, speed: float, ground_angle: f
     if velocity > settings.max_ground_velocity:
         return None
     return max(settings.min_ground_velocity, velocity)
-
-
-def air_velocity(ground_angle: float, ground_velocity: float, steering: float = 0.0) -> float:
-    """The narrow side's aerial speed (gait_math: it covers the larger aerial angle)."""
-    narrow = ground_angle * (1.0 - abs(steering))
-    return ground_velocity * (2.0 * math.pi - narrow) / ground_angle
 
 
 def _feasible(settings: MappingSettings, speed: float, steering: float) -> Optional[tuple[float, float]]:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from clhero_core.robot_geometry import ALL_LEGS
+from clhero_core.robot_geometry import ALL_LEGS, PATTERN_MAX_LEG_VELOCITY
 
 from ..clhero_robot import ClheroRobot
 from ..pattern_args import ArgSpec
@@ -19,7 +19,7 @@ BACKWARD_TARGET = math.radians(270.0)
 #: A leg within 2 deg of its target has arrived (the thesis' threshold).
 ARRIVAL_TOLERANCE = math.radians(2.0)
 
-ARGS = [ArgSpec("velocity", "float", math.pi, minimum=0.1, maximum=12.0, unit="rad/s",
+ARGS = [ArgSpec("velocity", "float", math.pi, minimum=0.1, maximum=PATTERN_MAX_LEG_VELOCITY, unit="rad/s",
                 description="Leg speed of both moves (forward in state 1, backwards in state 2)")]
 
 

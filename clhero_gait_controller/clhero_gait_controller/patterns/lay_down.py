@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 
-from clhero_core.robot_geometry import ALL_LEGS
+from clhero_core.robot_geometry import ALL_LEGS, PATTERN_MAX_LEG_VELOCITY
 
 from ..clhero_robot import ClheroRobot
 from ..pattern_args import ArgSpec
@@ -16,7 +16,7 @@ from .common import SETTLING_TOLERANCE_DEG, declare_in_position_tolerance, move_
 PATTERN_NAME = "lay_down"
 
 ARGS = [
-    ArgSpec("velocity", "float", 1.5, minimum=0.1, maximum=12.0, unit="rad/s",
+    ArgSpec("velocity", "float", 1.5, minimum=0.1, maximum=PATTERN_MAX_LEG_VELOCITY, unit="rad/s",
             description="Leg speed while laying down (turning backwards)"),
     ArgSpec("rest_angle", "float", math.pi, minimum=math.radians(120.0), maximum=math.radians(240.0), unit="rad",
             description="Leg angle to rest at, legs up (the thesis' stand-by position is pi)"),

@@ -6,13 +6,15 @@ chassis up. Legs short of 160 deg turn back to 0 the shorter way at 0.8 of the s
 
 from __future__ import annotations
 
+from clhero_core.robot_geometry import PATTERN_MAX_LEG_VELOCITY
+
 from ..clhero_robot import ClheroRobot
 from ..pattern_args import ArgSpec
 from .common import SETTLING_TOLERANCE_DEG, declare_in_position_tolerance, stand_up_state
 
 PATTERN_NAME = "stand_up"
 
-ARGS = [ArgSpec("velocity", "float", 2.0, minimum=0.1, maximum=12.0, unit="rad/s",
+ARGS = [ArgSpec("velocity", "float", 2.0, minimum=0.1, maximum=PATTERN_MAX_LEG_VELOCITY, unit="rad/s",
                 description="Leg speed while standing up")]
 
 

@@ -22,11 +22,10 @@ The args are re-read at every state entry.
 
 from __future__ import annotations
 
-from clhero_core.angles import TWO_PI
-from clhero_core.robot_geometry import FRONT_PAIR, MAX_LEG_VELOCITY, MIDDLE_PAIR, REAR_PAIR
+from clhero_core.robot_geometry import FRONT_PAIR, MAX_LEG_VELOCITY, MIDDLE_PAIR, PATTERN_MAX_LEG_VELOCITY, REAR_PAIR
 
 from ..clhero_robot import ClheroRobot
-from ..gait_math import MAX_GROUND_ANGLE, TripodPhases
+from ..gait_math import MAX_GROUND_ANGLE, TripodPhases, air_velocity, air_velocity_expression
 from ..pattern_args import ArgConstraint, ArgSpec
 from .common import declare_in_position_tolerance, move_and_wait, stand_up_state
 from .tripod import IN_POSITION_TOLERANCE_DEG
@@ -43,14 +42,16 @@ ARGS = [
                         "(0.8 rad: short phases keep the body low while the front is on the edge)"),
     ArgSpec("ground_velocity", "float", 1.0, minimum=0.01, maximum=MAX_LEG_VELOCITY, unit="rad/s",
             description="Leg speed on the ground"),
-    ArgSpec("stand_up_velocity", "float", 2.0, minimum=0.1, maximum=12.0, unit="rad/s",
+    ArgSpec("stand_up_velocity", "float", 2.0, minimum=0.1, maximum=PATTERN_MAX_LEG_VELOCITY, unit="rad/s",
             description="Leg speed while standing up before the gait"),
     ArgSpec("phase_timeout_factor", "float", 2.0, minimum=1.0, maximum=100.0,
             description="A phase ends after this many times its nominal time even if a leg is not in "
                         "position (a leg pressed against the riser must not stall the climb)"),
 ]
 
-AIR_VELOCITY_EXPRESSION = "2 * ground_velocity * (2 * pi - ground_angle) / ground_angle"
+#: The swinging pair covers the rest of the circle in half the time the ground pairs sweep.
+FLIGHT_TIME_SHARE = 0.5
+AIR_VELOCITY_EXPRESSION = air_velocity_expression(flight_time_share=FLIGHT_TIME_SHARE)
 CONSTRAINTS = [
     ArgConstraint("air_velocity", AIR_VELOCITY_EXPRESSION, maximum=MAX_LEG_VELOCITY, unit="rad/s",
                   description="the swinging pair's speed (the rest of the circle in half the ground time) must "
@@ -58,9 +59,9 @@ CONSTRAINTS = [
 ]
 
 
-def air_velocity(ground_angle: float, ground_velocity: float) -> float:
+def swing_velocity(ground_angle: float, ground_velocity: float) -> float:
     """Speed of the swinging pair [rad/s]: 2 pi - g in the time the ground pairs sweep g/2."""
-    return 2.0 * ground_velocity * (TWO_PI - ground_angle) / ground_angle
+    return air_velocity(ground_angle, ground_velocity, flight_time_share=FLIGHT_TIME_SHARE)
 
 
 def phase_moves(swinging: int, ground_angle: float, ground_velocity: float) -> dict[int, tuple[float, float]]:
@@ -71,7 +72,7 @@ def phase_moves(swinging: int, ground_angle: float, ground_velocity: float) -> d
     take_off, landing = window.take_off_angle, window.landing_angle
     just_landed = SWING_ORDER[(swinging - 1) % len(SWING_ORDER)]
     mid_stance = SWING_ORDER[(swinging - 2) % len(SWING_ORDER)]
-    moves = {leg: (landing, air_velocity(ground_angle, ground_velocity)) for leg in SWING_ORDER[swinging]}
+    moves = {leg: (landing, swing_velocity(ground_angle, ground_velocity)) for leg in SWING_ORDER[swinging]}
     moves.update({leg: (0.0, ground_velocity) for leg in just_landed})
     moves.update({leg: (take_off, ground_velocity) for leg in mid_stance})
     return moves

@@ -7,7 +7,7 @@ from __future__ import annotations
 from enum import IntEnum
 from typing import Callable, Optional, Sequence
 
-from clhero_core.robot_geometry import MAX_LEG_VELOCITY, TRIPOD_1, TRIPOD_2
+from clhero_core.robot_geometry import MAX_LEG_VELOCITY, PATTERN_MAX_LEG_VELOCITY, TRIPOD_1, TRIPOD_2
 
 from ..clhero_robot import ClheroRobot
 from ..gait_math import (AIR_VELOCITY_EXPRESSION, MAX_GROUND_ANGLE, MAX_STEERING, STEERED_AIR_VELOCITY_EXPRESSION,
@@ -38,7 +38,7 @@ TRIPOD_ARGS = [
             description="Ground sweep angle: each leg is on the ground from -g/2 to +g/2"),
     ArgSpec("ground_velocity", "float", 1.0, minimum=0.01, maximum=MAX_LEG_VELOCITY, unit="rad/s",
             description="Leg speed in the ground phase"),
-    ArgSpec("stand_up_velocity", "float", 2.0, minimum=0.1, maximum=12.0, unit="rad/s",
+    ArgSpec("stand_up_velocity", "float", 2.0, minimum=0.1, maximum=PATTERN_MAX_LEG_VELOCITY, unit="rad/s",
             description="Leg speed while standing up before the gait"),
 ]
 
