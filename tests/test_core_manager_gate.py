@@ -289,14 +289,23 @@ def test_silence_watchdog_trips_once_per_silence():
     from clhero_core.silence_watchdog import SilenceWatchdog
 
     watchdog = SilenceWatchdog(0.25)
+    assert not watchdog.tripped and watchdog.last_fed is None  # new: neither tripped nor fed
     assert not watchdog.expired(1e9)  # never fed: disarmed
     watchdog.feed(1.0)
+    assert watchdog.last_fed == 1.0
     assert not watchdog.expired(1.25) and watchdog.expired(1.2501) and not watchdog.expired(5.0)
     assert watchdog.tripped and watchdog.trips == 1
     watchdog.feed(6.0)
     assert not watchdog.tripped and watchdog.expired(6.3) and watchdog.trips == 2
+    watchdog.disarm()  # tripped, then nothing to watch: no longer tripped, never trips
+    assert not watchdog.tripped and not watchdog.expired(1e9) and watchdog.last_fed is None
+    for bad in (0.0, -0.25):
+        with pytest.raises(ValueError):
+            SilenceWatchdog(bad)
+    watchdog.set_timeout(1e-9)  # just above zero is a timeout
     with pytest.raises(ValueError):
-        SilenceWatchdog(0.0)
+        watchdog.set_timeout(-1.0)
+    assert watchdog.timeout == 1e-9
 
 
 def test_repeat_sends_the_profile_flag_once_and_wraps_positions():

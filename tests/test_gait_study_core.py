@@ -8,8 +8,9 @@ from dataclasses import replace
 
 import pytest
 
-from clhero_harness.gait_study import (EXCEEDS_MOTOR, FALLS, TOO_SLOW, WALKS, StudyTable, judge, measure_walk,
-    refused_run, table_5_11_comparison, thesis_trends)
+from clhero_core.robot_geometry import MAX_LEG_VELOCITY
+from clhero_harness.gait_study import (EXCEEDS_MOTOR, FALLS, TOO_SLOW, WALKS, Judgement, StudyTable, judge,
+    measure_walk, refused_run, table_5_11_comparison, thesis_trends)
 from clhero_harness.sim_session import LegSample, PoseSample
 
 RADIUS = 0.08
@@ -98,6 +99,29 @@ def test_the_outcome_rules():
     assert judge(replace(walking, distance_per_step_m=0.3 * PREDICTED))[0] == TOO_SLOW
     turning = replace(walking, straight=False, heading_change_deg_per_m=9.0)
     assert judge(turning) == (WALKS, "turns 9.0 deg/m")
+
+
+def test_every_judgement_limit_just_inside_and_just_outside():
+    poses, legs, boundaries = synthetic_walk()
+    walking = measure_walk(ANGLE_DEG, VELOCITY, poses, legs, boundaries, MASS, RADIUS)
+    limits = Judgement()
+    tilt_limit_deg = math.degrees(limits.max_tilt_rad)
+    assert judge(replace(walking, max_tilt_deg=tilt_limit_deg))[0] == WALKS  # at the limit: still walking
+    assert judge(replace(walking, max_tilt_deg=tilt_limit_deg + 0.01)) == (FALLS, "tilted 45 deg")
+    assert judge(replace(walking, air_velocity_rad_per_s=MAX_LEG_VELOCITY))[0] == WALKS
+    assert judge(replace(walking, air_velocity_rad_per_s=MAX_LEG_VELOCITY + 0.01))[0] == EXCEEDS_MOTOR
+    assert judge(replace(walking, saturated_share=limits.max_saturated_share))[0] == WALKS
+    assert judge(replace(walking, saturated_share=limits.max_saturated_share + 0.001))[0] == EXCEEDS_MOTOR
+    nominal = walking.nominal_speed_m_per_s
+    assert judge(replace(walking, average_speed_m_per_s=limits.min_timing_share * nominal))[0] == WALKS
+    assert judge(replace(walking, average_speed_m_per_s=limits.min_timing_share * nominal * 0.999))[0] == \
+        EXCEEDS_MOTOR
+    slow = replace(walking, nominal_speed_m_per_s=limits.min_speed_m_per_s)
+    assert judge(replace(slow, average_speed_m_per_s=limits.min_speed_m_per_s))[0] == WALKS
+    assert judge(replace(slow, average_speed_m_per_s=limits.min_speed_m_per_s * 0.999))[0] == TOO_SLOW
+    step = walking.predicted_step_m * limits.min_step_share
+    assert judge(replace(walking, distance_per_step_m=step))[0] == WALKS
+    assert judge(replace(walking, distance_per_step_m=step * 0.999))[0] == TOO_SLOW
 
 
 def test_tilting_past_the_limit_is_a_fall_and_turning_is_not_straight():

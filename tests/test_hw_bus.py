@@ -19,7 +19,7 @@ from clhero_hw_control import cia402
 from clhero_hw_control.can_bus import NOTIFIER_CYCLE_S, BusSettings, open_network
 from clhero_hw_control.cia402 import DriveState
 from clhero_hw_control.drive_commands import LegReading
-from clhero_hw_control.drive_profiles import MCD_EPOS_60W
+from clhero_hw_control.drive_profiles import EPOS2, MCD_EPOS_60W
 from clhero_hw_control.drive_startup import DriveNotFound
 from clhero_hw_control.emulated_can import EmulatedController
 from clhero_hw_control.epos_master import EposMaster, MasterSettings
@@ -112,7 +112,9 @@ def test_positions_in_both_senses_across_the_wrap_and_velocities(rig):
     assert rig.model.angles == pytest.approx([math.radians(20.0)] * 6, abs=0.01)  # 0.5 -> -10 deg -> 20 deg
     rig.master.command(command(False, 0.0, 1.5))  # switch to velocity mode at once
     assert wait_for(lambda: all(abs(r.velocity - 1.5) < 0.02 for r in rig.latest()))
-    assert rig.model.velocities == pytest.approx([1.5] * 6, abs=0.02)
+    # the motor model settles in the emulator's own steps: a loaded machine takes them later, so
+    # the model is waited for too (a reading within 0.02 can precede the model's last overshoot)
+    assert wait_for(lambda: rig.model.velocities == pytest.approx([1.5] * 6, abs=0.02)), rig.model.velocities
     assert [link.mode_display for link in rig.master.links] == [cia402.PROFILE_VELOCITY_MODE] * 6
     rig.master.command(_mixed())
     assert wait_for(lambda: abs(rig.latest()[0].position - 1.0) < 0.01 and abs(rig.latest()[1].velocity + 0.5) < 0.02)
@@ -210,7 +212,20 @@ def test_a_drive_that_does_not_answer_is_named_and_nothing_pretends_it_is_there(
         rig.close()
 
 
-def test_the_emergency_quick_stop_halts_and_its_release_holds(rig):
+@pytest.mark.parametrize("profile", [MCD_EPOS_60W, EPOS2], ids=lambda profile: profile.key)
+def test_the_emergency_quick_stop_halts_and_its_release_holds_on_each_drive_type(profile):
+    """Each type stops by its own means (drive_profiles) and, released, holds the legs until the
+    next command: no old command resumes."""
+    rig = Rig(settings=MasterSettings(drive_type=profile.key), profile=profile)
+    try:
+        _quick_stop_then_release(rig)
+        rig.master.command(command(False, 0.0, 1.0))  # the next command is obeyed
+        assert wait_for(lambda: all(abs(velocity - 1.0) < 0.05 for velocity in rig.model.velocities))
+    finally:
+        rig.close()
+
+
+def _quick_stop_then_release(rig: Rig) -> None:
     rig.master.start()
     rig.master.command(command(False, 0.0, 3.0))
     assert wait_for(lambda: all(abs(velocity - 3.0) < 0.05 for velocity in rig.model.velocities))

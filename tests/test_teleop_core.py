@@ -126,8 +126,20 @@ def test_what_no_sweep_reaches_is_clamped_and_said():
     assert too_fast.args["ground_angle"] <= SETTINGS.max_ground_angle + 1e-9
     assert air_velocity(too_fast.args["ground_angle"], too_fast.args["ground_velocity"]) \
         <= SETTINGS.max_air_velocity + 1e-9
-    tight = plan(SETTINGS, 0.05, 1.0)
-    assert "too tight" in tight.clamped and tight.args["steering"] == pytest.approx(max_steering(SETTINGS))
+    limit = max_steering(SETTINGS)
+    for linear, angular, sense in ((0.05, 1.0, 1.0), (0.05, -1.0, -1.0), (-0.05, 1.0, -1.0), (-0.05, -1.0, 1.0)):
+        tight = plan(SETTINGS, linear, angular)  # every turning sense, forwards and backwards
+        assert "too tight" in tight.clamped and tight.args["steering"] == pytest.approx(sense * limit), \
+            (linear, angular)
+    # the clamp's limit itself, just inside and just outside, in both senses
+    track = SETTINGS.calibration.effective_arc_track_m
+    for sense in (1.0, -1.0):
+        at_limit = sense * limit * 2.0 * 0.1 / track  # the yaw rate that asks for exactly the limit at 0.1 m/s
+        inside = plan(SETTINGS, 0.1, at_limit * 0.999)
+        assert inside.clamped is None or "too tight" not in inside.clamped
+        assert inside.args["steering"] == pytest.approx(sense * limit * 0.999)
+        outside = plan(SETTINGS, 0.1, at_limit * 1.001)
+        assert "too tight" in outside.clamped and outside.args["steering"] == pytest.approx(sense * limit)
     spin = plan(SETTINGS, 0.0, -10.0)
     assert spin.clamped and spin.expected_yaw_rate < 0.0
 

@@ -34,6 +34,29 @@ ODOMETRY_NODE = "legs_odometry"
 SERVICE_TIMEOUT_S = 10.0
 
 
+
+class ClockRelation:
+    """Wall-clock stamps as sim time: a stack on wall time (hardware in the loop, the simulation
+    near 1x) stamps its messages with the wall clock, the ground truth with sim time; a stamp is
+    placed by the latest (wall arrival, sim time) pair of the ground truth. Without wall stamps a
+    stamp is sim time already."""
+
+    def __init__(self, wall_stamps: bool) -> None:
+        self.wall_stamps = wall_stamps
+        self._pair: Optional[tuple[float, float]] = None  # (wall time, sim time) of the latest ground truth
+
+    def heard(self, wall_s: float, sim_s: float) -> None:
+        self._pair = (wall_s, sim_s)
+
+    def sim_time_of(self, stamp_s: float) -> Optional[float]:
+        """The stamp [s] as sim time; None while no ground truth relates the two clocks."""
+        if not self.wall_stamps:
+            return stamp_s
+        if self._pair is None:
+            return None
+        wall, sim = self._pair
+        return sim + (stamp_s - wall)
+
 class RepeatingPublisher:
     """A node publishing one message again and again (as a navigation stack or a pad's driver
     does) until told otherwise, on a thread of its own."""
@@ -96,8 +119,7 @@ class SimObserver:
         simulation with sim time; stamps are turned into sim time at reception, from the latest
         ground truth (whose subscription is then always made)."""
         self.node = rclpy.create_node(node_name, context=context)
-        self._wall_stamps = wall_stamps
-        self._clock_pair = (0.0, 0.0)  # (wall time, sim time) of the latest ground truth
+        self._clocks = ClockRelation(wall_stamps)
         self._lock = threading.Lock()
         self.poses: list[PoseSample] = []
         self.legs: list[LegSample] = []
@@ -139,7 +161,7 @@ class SimObserver:
 
     def _on_pose(self, message: Odometry) -> None:
         sample = pose_from_odometry(message)
-        self._clock_pair = (time.time(), sample.time)
+        self._clocks.heard(time.time(), sample.time)
         if self._record_poses:
             with self._lock:
                 if not self.poses or self.poses[-1].time != sample.time:  # a repeated tick is in already
@@ -155,11 +177,7 @@ class SimObserver:
     def sim_time_of(self, stamp) -> Optional[float]:
         """A message stamp as sim time [s] (the simulation runs at ~1x when the stack is on wall
         time); None while no ground truth has come to relate the two clocks."""
-        seconds = stamp_seconds(stamp)
-        if not self._wall_stamps:
-            return seconds
-        wall, sim = self._clock_pair
-        return None if wall == 0.0 else sim + (seconds - wall)
+        return self._clocks.sim_time_of(stamp_seconds(stamp))
 
     def _on_legs(self, message: LegState) -> None:
         if not has_six_legs(message):
