@@ -115,7 +115,7 @@ def main(arguments: list[str]) -> int:
         print(__doc__)
         return 2
     target, tests = arguments[0], arguments[1:]
-    modules = list(CORE_TESTS) if target == "core" else [target]
+    modules = list(CORE_TESTS) if target == "core" else target.split(",")
     results = []
     for module in modules:
         chosen = tests or CORE_TESTS.get(module)
@@ -128,10 +128,10 @@ def main(arguments: list[str]) -> int:
               f"{result['equivalent_in_annotations']} in annotations (equivalent, not counted)")
         for survivor in result["survivors"]:
             print(f"  line {survivor['line']} {survivor['operator']}: {survivor['diff']}")
-    summary = OUTPUT / "summary.json"
-    previous = json.loads(summary.read_text()) if summary.exists() else {}
-    previous.update({result["module"]: result for result in results})
-    write_text_atomically(summary, json.dumps(previous, indent=1) + "\n")
+        summary = OUTPUT / "summary.json"  # after each module: an interrupted run keeps what it measured
+        previous = json.loads(summary.read_text()) if summary.exists() else {}
+        previous[module] = result
+        write_text_atomically(summary, json.dumps(previous, indent=1) + "\n")
     killed = sum(result["killed"] for result in results)
     total = sum(result["mutants"] for result in results)
     print(f"score: {killed} of {total} mutants killed ({100 * killed / max(total, 1):.1f} %)")

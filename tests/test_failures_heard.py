@@ -164,3 +164,72 @@ def test_stopping_the_master_waits_until_every_drive_reports_its_power_stage_off
     finally:
         rig.master_network.disconnect()
         rig.drives.close()
+
+
+def _bringup_of(tmp_path, entries: str):
+    """`clhero_bringup <profile file>` as a person starts it (its own process, its children)."""
+    from clhero_bringup.processes import executable_path
+
+    profile = tmp_path / "one.yaml"
+    profile.write_text("processes:\n" + entries)
+    return subprocess.Popen([str(executable_path("clhero_bringup", "clhero_bringup")), str(profile),
+                             "--log-dir", str(tmp_path / "logs")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _children(pid: int) -> list[int]:
+    from pathlib import Path
+
+    found = []
+    for status in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = status.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            found.append(int(status.parent.name))
+    return found
+
+
+@pytest.mark.slow
+def test_the_bring_up_names_a_stopped_child_and_stops_the_robot(tmp_path):
+    import os
+    import signal
+
+    from clhero_bringup.profiles import STOPPED_TIMEOUT_S
+
+    bringup = _bringup_of(tmp_path, "  - {name: command_interface, package: clhero_gait_controller, "
+                                    "executable: command_interface}\n")
+    try:
+        assert wait_until(lambda: _children(bringup.pid), 20.0)
+        [child] = _children(bringup.pid)
+        time.sleep(2.0)  # up and spinning
+        os.kill(child, signal.SIGSTOP)
+        stopped_at = time.monotonic()
+        _, stderr = bringup.communicate(timeout=STOPPED_TIMEOUT_S + 20.0)
+        assert bringup.returncode == 1, stderr
+        assert "command_interface is stopped (SIGSTOP or a debugger)" in stderr and "stopping the robot" in stderr
+        assert time.monotonic() - stopped_at < STOPPED_TIMEOUT_S + 12.0  # noticed, then everything stopped
+    finally:
+        if bringup.poll() is None:
+            bringup.kill()
+
+
+def test_the_bring_up_says_why_a_child_ended_from_its_log(tmp_path):
+    from types import SimpleNamespace
+
+    from clhero_bringup.profiles import Bringup, load_profile
+
+    (tmp_path / "one.yaml").write_text("processes:\n  - {name: sim_control_interface, package: clhero_sim_control, "
+                                       "executable: sim_control_interface}\n")
+    bringup = Bringup(load_profile(str(tmp_path / "one.yaml")), tmp_path)
+    log = tmp_path / "sim_control_interface.log"
+    log.write_text("[INFO] up\n[FATAL] [sim_control_interface]: thread mujoco died: FloatingPointError: unstable; "
+                   "the process ends\nTraceback (most recent call last):\n")
+    bringup.processes["sim_control_interface"] = SimpleNamespace(log_path=log)
+    [spec] = bringup.profile.hosts()
+    text = bringup.describe_death(spec, 1)
+    assert text.startswith("sim_control_interface (clhero_sim_control sim_control_interface) ended with exit status 1")
+    assert "thread mujoco died: FloatingPointError: unstable" in text and f"log: {log}" in text
+    log.write_text("[INFO] up\n")  # nothing said: only how it ended
+    assert "died" not in bringup.describe_death(spec, 1)

@@ -77,6 +77,15 @@ class NodeProcess:
     def alive(self) -> bool:
         return self.process.poll() is None
 
+    def stopped(self) -> bool:
+        """Running no more without having ended: stopped by a signal (SIGSTOP, SIGTSTP) or held
+        by a debugger (Linux /proc state T or t); it answers nothing until continued."""
+        try:
+            state = pathlib.Path(f"/proc/{self.pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except (OSError, IndexError):
+            return False  # ended meanwhile: alive() and returncode say so
+        return state in ("T", "t")
+
     def kill(self) -> None:
         """SIGKILL: the process vanishes without any clean-up (a crash)."""
         self.process.kill()

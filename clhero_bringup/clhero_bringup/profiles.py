@@ -55,6 +55,9 @@ SHUTDOWN_TIMEOUT_S = 8.0
 STACK_DUMP_WAIT_S = 0.5
 #: How often it checks that its children are alive [s].
 POLL_PERIOD_S = 0.2
+#: A required child stopped (not scheduled) this long stops the robot [s]: long enough for a
+#: debugger's breakpoint to be a choice, short against every watchdog of the robot's own.
+STOPPED_TIMEOUT_S = 2.0
 PROFILE_KEYS = {"description", "use_sim_time", "environment", "processes"}
 PROCESS_KEYS = {"name", "package", "executable", "parameter_files", "parameters", "arguments", "required",
                 "use_sim_time", "cpus", "shares_process_with"}
@@ -408,7 +411,22 @@ class Bringup:
         members = self.profile.members(spec)
         what = (f"{spec.name} ({spec.package} {spec.executable})" if len(members) == 1 else
                 f"the process of {self.label(spec.name)} (node_host)")
-        return f"{what} ended with {how}" + (f"; log: {log}" if log else "")
+        return f"{what} ended with {how}" + self._last_words(log) + (f"; log: {log}" if log else "")
+
+    def stopped(self) -> list[ProcessSpec]:
+        """Children that are stopped (NodeProcess.stopped): they answer nothing."""
+        return [replace(spec, required=any(member.required for member in self.profile.members(spec)))
+                for spec in self.profile.hosts()
+                if spec.name in self.processes and self.processes[spec.name].alive()
+                and self.processes[spec.name].stopped()]
+
+    @staticmethod
+    def _last_words(log: Optional[Path]) -> str:
+        """Why a child ended, as its log says (a dead worker thread's line: process_failure)."""
+        if log is None or not log.exists():
+            return ""
+        lines = [line for line in log.read_text(errors="replace").splitlines() if " died: " in line]
+        return f" ({lines[-1].strip()[-300:]})" if lines else ""
 
 
 def launch_description(profile_name: str):
@@ -525,6 +543,7 @@ def main(args: Optional[list[str]] = None) -> int:
         print(f"clhero_bringup: recording to {recording}", flush=True)
     status = 0
     reported: set[str] = set()
+    stopped_since: dict[str, float] = {}
     while not stop_requested.wait(POLL_PERIOD_S):
         for spec, returncode in bringup.dead():
             if spec.name in reported:
@@ -532,6 +551,16 @@ def main(args: Optional[list[str]] = None) -> int:
             reported.add(spec.name)
             print(f"clhero_bringup: {bringup.describe_death(spec, returncode)}", file=sys.stderr, flush=True)
             if spec.required:
+                status = 1
+                stop_requested.set()
+        now = time.monotonic()
+        stopped = {spec.name: spec for spec in bringup.stopped()}
+        stopped_since = {name: stopped_since.get(name, now) for name in stopped}
+        for name, since in stopped_since.items():
+            if now - since > STOPPED_TIMEOUT_S and name not in reported and stopped[name].required:
+                reported.add(name)
+                print(f"clhero_bringup: {bringup.label(name)} is stopped (SIGSTOP or a debugger) and has answered "
+                      f"nothing for {now - since:.1f} s: stopping the robot", file=sys.stderr, flush=True)
                 status = 1
                 stop_requested.set()
     print("clhero_bringup: stopping", flush=True)
