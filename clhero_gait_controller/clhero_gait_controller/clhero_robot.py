@@ -32,6 +32,7 @@ tick once every pattern's FSM thread has finished acting on it (pattern_ticks.py
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
 from typing import Any, Callable, Iterable, Iterator, Optional, Sequence
@@ -480,9 +481,8 @@ def run_patterns(robots: Sequence[ClheroRobot], keep_running: Callable[[], bool]
     for robot in robots:
         robot.start()
     try:
-        spin_nodes([robot.node for robot in robots], keep_running)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        with contextlib.suppress(KeyboardInterrupt, ExternalShutdownException):  # the normal ends
+            spin_nodes([robot.node for robot in robots], keep_running)
     finally:
         for robot in robots:
             robot.shutdown()

@@ -14,6 +14,7 @@ The hub only ever listens on a loopback address.
 
 from __future__ import annotations
 
+import contextlib
 import ipaddress
 import selectors
 import socket
@@ -184,10 +185,9 @@ class CanHub:
     def _drop(self, client: _Client) -> None:
         if self._clients.pop(client.connection, None) is None:
             return
-        try:
+        # KeyError: never registered (dropped while connecting); ValueError: its socket is closed already
+        with contextlib.suppress(KeyError, ValueError):
             self._selector.unregister(client.connection)
-        except (KeyError, ValueError):
-            pass
         client.connection.close()
 
 

@@ -79,10 +79,8 @@ class EmulatedController(can.BusABC):
     def _recv_internal(self, timeout: Optional[float]) -> tuple[Optional[can.Message], bool]:
         deadline = None if timeout is None else time.monotonic() + timeout
         while True:  # in slices, so that an error frame never waits behind a quiet bus
-            try:
+            if not self._error_frames.empty():  # only this thread takes them: what is there stays
                 return self._error_frames.get_nowait(), False
-            except queue.Empty:
-                pass
             remaining = self.RECEIVE_SLICE_S if deadline is None else min(self.RECEIVE_SLICE_S,
                                                                           deadline - time.monotonic())
             message = self.inner.recv(max(0.0, remaining))

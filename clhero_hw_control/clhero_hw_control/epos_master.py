@@ -131,7 +131,7 @@ class EposMaster:
                                     bus.describe())
         self.supervisor = Supervisor(self.links, self.startup, self.halts, settings.drive_heartbeat_period_s,
                                      settings.drive_heartbeat_timeout_s, settings.enable_timeout_s, self.on_event,
-                                     self._lock, self._worker_failed)
+                                     self._state_changed, self._worker_failed)
         #: Why the last command was refused ('' = it was not).
         self.refusal = ""
         self._running = False
@@ -183,13 +183,12 @@ class EposMaster:
 
     def _wait_enabled(self) -> None:
         """Every drive not in fault enabled within enable_timeout_s; a faulted one halts the robot."""
-        deadline = time.monotonic() + self.settings.enable_timeout_s
-        while time.monotonic() < deadline:
-            waiting = [link for link in self.links if not link.was_enabled and
-                       (link.reset_fault or link.state is not DriveState.FAULT)]
-            if not waiting:
-                break
-            time.sleep(0.01)
+        def all_enabled() -> bool:
+            return not [link for link in self.links if not link.was_enabled and
+                        (link.reset_fault or link.state is not DriveState.FAULT)]
+
+        with self._state_changed:  # woken by every statusword (the cycle marks the enabled ones)
+            self._state_changed.wait_for(all_enabled, self.settings.enable_timeout_s)
         faulted = [link for link in self.links if link.state is DriveState.FAULT and not link.reset_fault]
         stuck = [f"{link.describe()}: {link.state.value} (statusword 0x{link.statusword:04X}"
                  + (f", last EMCY 0x{link.emergencies[-1].code:04X} {link.emergencies[-1].text}"

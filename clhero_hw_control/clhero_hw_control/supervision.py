@@ -75,18 +75,23 @@ class Halts:
             return "; ".join(self._reasons.values())
 
 
+#: How often the reconfiguration, waiting for a drive to be enabled, looks whether it must stop [s].
+STOP_CHECK_S = 0.1
+
+
 class Supervisor:
     """The watches of the module docstring over the master's links."""
 
     def __init__(self, links: list[DriveLink], startup: DriveStartup, halts: Halts,
                  drive_heartbeat_period_s: float, drive_heartbeat_timeout_s: float, enable_timeout_s: float,
-                 on_event: Callable[[str, str], None], lock: threading.RLock,
+                 on_event: Callable[[str, str], None], state_changed: threading.Condition,
                  on_thread_failure: FailureHandler) -> None:
         self.links, self.startup, self.halts = links, startup, halts
-        #: The master's lock of the links' state (EposMaster): the reconfiguration takes it to
-        #: replace a rebooted link's unwrapper and flags, never across an SDO transfer (canopen's
-        #: notifier thread, which delivers the answers, takes it for every TxPDO).
-        self.lock = lock
+        #: The master's lock of the links' state, as a condition notified with every statusword
+        #: (EposMaster): the reconfiguration takes it to replace a rebooted link's unwrapper and
+        #: flags, never across an SDO transfer (canopen's notifier thread, which delivers the
+        #: answers, takes it for every TxPDO), and waits on it for the drive to be enabled.
+        self.lock = state_changed
         self.on_thread_failure = on_thread_failure
         self.drive_heartbeat_period_s = drive_heartbeat_period_s
         self.drive_heartbeat_timeout_s = drive_heartbeat_timeout_s
@@ -232,12 +237,13 @@ class Supervisor:
             link.configured = True
         self.startup.start_node(link)
         enabled_by = time.monotonic() + self.enable_timeout_s
-        while self._running and time.monotonic() < enabled_by:
-            if link.was_enabled:
-                self.halts.clear(f"reboot:{link.leg}")
-                self.on_event("warning", f"{link.describe()}: configured, started and enabled again after its "
-                                         f"reboot; the leg is {link.homing.value}")
-                return
-            time.sleep(0.01)
+        with self.lock:
+            while self._running and not link.was_enabled and time.monotonic() < enabled_by:
+                self.lock.wait(min(STOP_CHECK_S, max(0.0, enabled_by - time.monotonic())))
+        if link.was_enabled:
+            self.halts.clear(f"reboot:{link.leg}")
+            self.on_event("warning", f"{link.describe()}: configured, started and enabled again after its "
+                                     f"reboot; the leg is {link.homing.value}")
+            return
         self.halts.set(f"reboot:{link.leg}", f"{link.describe()} rebooted and was not enabled again "
                                              f"({link.state.value})", replace=True)

@@ -172,8 +172,9 @@ class RecordingWriter:
             self._guard(finish)
         try:
             self._stream.close()
-        except OSError:  # the buffer could not go to a full disk: what was flushed stays
-            pass
+        except OSError as error:  # the buffer could not go to a full disk: what was flushed stays
+            self.failure = self.failure or (f"{self.path}: closing it failed ({error.strerror or error}); the "
+                                            f"file keeps what its {self.statistics.flushes} flushes put on the disk")
 
     def _fsync(self) -> None:
         try:
