@@ -85,12 +85,25 @@ def test_the_simulation_node_ends_when_its_physics_thread_dies(ros_context, monk
         simulation.destroy_node()
 
 
-def test_a_dead_master_cycle_is_reported_and_the_drives_quick_stop():
-    rig = Rig()
-    failures: list[str] = []
-    rig.master.on_thread_failure = lambda name, error: failures.append(describe_failure(name, error))
-    try:
+@pytest.fixture
+def started_rig():
+    """Makes started rigs whose master reports its dead threads into a list: (rig, failures)."""
+    made = []
+
+    def make():
+        rig = Rig()
+        failures: list[str] = []
+        rig.master.on_thread_failure = lambda name, error: failures.append(describe_failure(name, error))
+        made.append(rig)
         rig.master.start()
+        return rig, failures
+
+    return make
+
+
+def test_a_dead_master_cycle_is_reported_and_the_drives_quick_stop(started_rig):
+    rig, failures = started_rig()
+    try:
         rig.master.command(command(False, 0.0, 2.0))
         assert wait_for(lambda: all(abs(v - 2.0) < 0.05 for v in rig.model.velocities))
 
@@ -107,12 +120,9 @@ def test_a_dead_master_cycle_is_reported_and_the_drives_quick_stop():
         rig.close()
 
 
-def test_a_dead_notifier_is_reported():
-    rig = Rig()
-    failures: list[str] = []
-    rig.master.on_thread_failure = lambda name, error: failures.append(describe_failure(name, error))
+def test_a_dead_notifier_is_reported(started_rig):
+    rig, failures = started_rig()
     try:
-        rig.master.start()
         rig.master._listener.on_error(OSError("read failed"))  # what python-can's notifier calls as it dies
         assert failures == ["thread can-notifier died: OSError: read failed"]
     finally:
@@ -120,15 +130,12 @@ def test_a_dead_notifier_is_reported():
 
 
 @pytest.mark.slow
-def test_drives_rebooting_again_and_again_during_a_walk_leave_the_master_whole():
+def test_drives_rebooting_again_and_again_during_a_walk_leave_the_master_whole(started_rig):
     """Ten reboots, one drive after another, while the legs turn: each halts the robot until the
     drive is reconfigured and enabled again (the worker replacing the link's unwrapper under the
     master's lock while TxPDOs arrive), no thread dies, and the legs turn again when commanded."""
-    rig = Rig()
-    failures: list[str] = []
-    rig.master.on_thread_failure = lambda name, error: failures.append(describe_failure(name, error))
+    rig, failures = started_rig()
     try:
-        rig.master.start()
         rig.master.command(command(False, 0.0, 1.0))
         assert wait_for(lambda: all(abs(v - 1.0) < 0.05 for v in rig.model.velocities))
         expected = {leg: 0 for leg in range(1, 7)}
