@@ -72,8 +72,10 @@ def test_start_order_does_not_matter_and_a_killed_active_pattern_halts_the_legs(
         assert halt_stamp - killed_wall < 0.5 + 0.02 + 1.5, halt_stamp - killed_wall
         assert wait_until(lambda: recorder.last_state().vel.tolist() == [0.0] * 6, 5.0)
         status = commander.wait_for_status(lambda s: "check_mode" not in s.registered_patterns, 20.0)
-        assert status is not None and status.active_pattern == ""
-        assert "disappeared" in status.last_event and "halted" in status.last_event
+        assert status is not None and status.active_pattern == "" and "disappeared" in status.last_event
+        # and once the command interface confirmed the halt (its answer comes on its own)
+        status = commander.wait_for_status(lambda s: "halted" in s.last_event, 10.0)
+        assert status is not None and "disappeared" in status.last_event and status.active_pattern == ""
         frozen = list(recorder.last_state().pos)
         time.sleep(0.5)
         assert list(recorder.last_state().pos) == pytest.approx(frozen, abs=math.radians(0.01))

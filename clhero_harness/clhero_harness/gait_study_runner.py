@@ -23,6 +23,7 @@ import argparse
 import math
 import multiprocessing
 import os
+import signal
 import sys
 import time
 from dataclasses import asdict, dataclass
@@ -424,6 +425,10 @@ def main(argv: Optional[list[str]] = None) -> int:
 
 
 def console_main() -> None:
+    # Ctrl-C saves what was walked and stops (exit 130), however the study was started: a shell
+    # that starts a job in the background (`&`, CI) hands it SIGINT ignored, and Python then never
+    # raises KeyboardInterrupt; the study installs Python's own handler itself.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         sys.exit(main())
     except KeyboardInterrupt:
