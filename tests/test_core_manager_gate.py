@@ -359,3 +359,79 @@ def test_liveness_is_timed_on_the_monotonic_clock_whatever_the_wall_clock_does()
     wall[0] -= 7200.0  # and back: nobody is kept alive either
     steady[0] += 2.1
     assert manager.prune(set(), liveness_timeout=2.0) == ["walk"]
+
+
+def _fresh(text: str) -> str:
+    """The same characters as a new string object (a name from a message is never the literal)."""
+    return "".join(list(text))
+
+
+def test_the_relay_limiters_slots_at_their_edges():
+    from clhero_gait_controller.command_gate import RelayRateLimiter
+
+    for bad in (0.0, -1.0):
+        with pytest.raises(ValueError):
+            RelayRateLimiter(bad)
+    limiter = RelayRateLimiter(100.0, early_fraction=0.1)  # 10 ms slots, 1 ms early counts
+    assert limiter.period_ns == 10_000_000
+    assert limiter.due(0)  # the first at once
+    limiter.relayed(0)
+    assert not limiter.due(8_999_999) and limiter.due(9_000_000)  # a slot's early edge, both sides
+    limiter.relayed(9_000_000)  # early, on schedule: the next slot stays at 20 ms
+    assert not limiter.due(18_999_999) and limiter.due(19_000_000)
+    limiter.relayed(19_500_000)
+    assert not limiter.due(28_999_999) and limiter.due(29_000_000)
+    limiter.relayed(29_999_999)  # the last instant of the slot after: still on schedule (next at 40 ms)
+    assert not limiter.due(38_999_999) and limiter.due(39_000_000)
+    limiter.relayed(60_000_000)  # one slot past where it should: a gap, the slots restart from it
+    assert not limiter.due(68_999_999) and limiter.due(69_000_000)
+    assert limiter.due(59_999_999)  # the clock went back (a sim reset): relay at once
+    assert not limiter.due(60_000_000 + 1_000_000)  # the same instant is no backwards step
+    exact = RelayRateLimiter(3.0)
+    assert exact.period_ns == 333_333_333
+
+
+def test_only_the_active_patterns_own_name_feeds_the_gate():
+    now = [0.0]
+    gate = CommandGate(CommandLimits(), pattern_timeout=0.5, clock=lambda: now[0])
+    assert gate.check_silence() is None  # no active pattern: never silent
+    gate.set_active(_fresh("m"))
+    now[0] = 0.51  # the timeout runs from the switch, not from a first heartbeat
+    assert gate.check_silence() is not None
+    gate.set_active("m")
+    for other in ("a", "z", "", "mm"):  # before and after it in order, empty, a longer name
+        now[0] += 0.3
+        gate.heard_from(other)
+        command = LegCommandSet(new_command=[True] * 6, vel=[1.0] * 6)
+        answer, why, _ = gate.request(other, command)
+        assert answer.name == "NOT_ACTIVE_PATTERN" and "(active: m)" in why, (other, why)
+    assert gate.check_silence() is not None  # nobody else kept it alive
+    gate.set_active("m")
+    now[0] += 0.3
+    gate.heard_from(_fresh("m"))  # its own name, however the string was made
+    now[0] += 0.3
+    assert gate.check_silence() is None
+    assert gate.request(_fresh("m"), LegCommandSet(new_command=[True] * 6, vel=[1.0] * 6))[0].name == "ACCEPTED"
+    gate.heard_from("m", running=False)  # a stopped pattern's heartbeat does not count
+    now[0] += 0.51
+    assert gate.check_silence() is not None
+    gate.set_active("")
+    assert "(active: none)" in gate.request("m", LegCommandSet(new_command=[True] * 6, vel=[1.0] * 6))[1]
+
+
+def test_a_released_emergency_stop_restarts_the_silence_timeout():
+    now = [0.0]
+    gate = CommandGate(CommandLimits(), pattern_timeout=0.5, clock=lambda: now[0])
+    gate.set_active("m")
+    gate.engage_emergency_stop()
+    now[0] = 10.0
+    gate.release_emergency_stop()  # a long e-stop: the pattern gets its full timeout again
+    now[0] = 10.4
+    assert gate.check_silence() is None
+    now[0] = 10.51
+    assert gate.check_silence() is not None
+    idle = CommandGate(CommandLimits(), pattern_timeout=0.5, clock=lambda: now[0])
+    idle.engage_emergency_stop()
+    idle.release_emergency_stop()  # nothing active: nothing armed
+    now[0] = 100.0
+    assert idle.check_silence() is None and not idle.silence_halted

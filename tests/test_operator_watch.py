@@ -119,3 +119,21 @@ def test_the_walk_belongs_to_whoever_started_or_continued_it_last(robot):
     assert robot.handle("walk", "update_args", "velocity: 2", TERMINAL).ok
     assert robot.snapshot().walk_operator == ""  # an update ties nothing
     assert not advance(robot, 3.0) and robot.active_pattern == "walk"
+
+
+def test_an_operator_is_forgotten_after_exactly_the_horizon_and_silence_is_never_negative():
+    from clhero_gait_controller.operator_watch import FORGET_AFTER_TIMEOUTS
+
+    watch = OperatorWatch(0.5)
+    horizon = FORGET_AFTER_TIMEOUTS * 0.5
+    watch.heard("pad", 0.0)
+    watch.heard("terminal", 0.0)
+    watch.tie("terminal")
+    assert [name for name, _ in watch.heard_lately(horizon)] == ["pad", "terminal"]  # at the horizon: kept
+    assert [name for name, _ in watch.heard_lately(horizon + 0.001)] == ["terminal"]  # past it: forgotten
+    watch.release()
+    assert watch.heard_lately(horizon + 0.001) == []  # untied, the walk's operator goes too
+    watch.heard("pad", 10.0)
+    assert watch.silence("pad", 9.0) == 0.0  # a clock read before the heartbeat: no negative silence
+    assert watch.heard_lately(9.5) == [("pad", 0.0)]
+    assert watch.silence("nobody", 10.0) == float("inf")
