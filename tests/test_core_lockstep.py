@@ -297,3 +297,38 @@ def test_a_tick_wakes_a_thread_waiting_for_ticks_and_leaves_one_waiting_for_an_o
     engine.shutdown()
     thread.join(2.0)
     assert not thread.is_alive()
+
+
+def test_the_grid_and_stamps_exactly():
+    for bad in (0.0, -100.0):
+        with pytest.raises(ValueError):
+            tick_period_ns(bad)
+    assert tick_period_ns(7.0) == 142_857_143  # rounded to the nearest ns, not truncated
+    assert tick_period_ns(1e9) == 1
+    assert stamp_ns_of(1.5) == 1_500_000_000 and stamp_ns_of(2.0000000004) == 2_000_000_000
+    assert stamp_ns_of(2.0000000006) == 2_000_000_001
+
+
+def test_the_physics_never_steps_past_the_next_tick_unanswered_however_long_the_delay():
+    tick, step, period = 10 * MS, 5 * MS, 10 * MS
+    assert not steps_before_the_answer(tick, tick + period, step, 3 * period, period)  # ends past the next tick
+    assert not steps_before_the_answer(tick, tick + period - step, step, 3 * period, period)  # ends at it
+    assert steps_before_the_answer(tick, tick + period - step - 1, step, 3 * period, period)  # just before it
+
+
+def test_the_timeouts_count_from_when_the_wait_began_at_any_wall_time():
+    # wall times near zero (a monotonic clock shortly after boot): only the difference counts
+    barrier = TickBarrier(expected=["script"], timeout_s=5.0, join_timeout_s=60.0)
+    barrier.tick(10 * MS, 10.0)
+    assert barrier.overdue(70.0) == []
+    assert barrier.overdue(70.1) == ["script"]  # never joined, 60.1 s after the first tick
+    barrier = TickBarrier(timeout_s=5.0)
+    barrier.acknowledge(script_ack(0), 3.0)
+    barrier.tick(10 * MS, 3.0)
+    assert barrier.overdue(8.0) == [] and barrier.overdue(8.1) == ["script"]  # heard at 3 s, silent 5.1 s
+    barrier = TickBarrier(timeout_s=5.0)
+    barrier.acknowledge(pattern_ack(0, order_id=3), 2.0)
+    barrier.acknowledge(script_ack(10, lease_ms=30, order_id=4), 2.0)
+    barrier.tick(10 * MS, 2.0)
+    barrier.acknowledge(pattern_ack(10, order_id=3), 6.5)  # acknowledged, the script's order still missing
+    assert barrier.overdue(7.0) == [] and barrier.overdue(7.1) == ["patterns"]
