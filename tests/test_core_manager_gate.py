@@ -369,9 +369,10 @@ def _fresh(text: str) -> str:
 def test_the_relay_limiters_slots_at_their_edges():
     from clhero_gait_controller.command_gate import RelayRateLimiter
 
-    for bad in (0.0, -1.0):
+    for bad in (0.0, -0.5, -1.0):
         with pytest.raises(ValueError):
             RelayRateLimiter(bad)
+    assert RelayRateLimiter(0.5).period_ns == 2_000_000_000 and RelayRateLimiter(1.0).period_ns == 1_000_000_000
     limiter = RelayRateLimiter(100.0, early_fraction=0.1)  # 10 ms slots, 1 ms early counts
     assert limiter.period_ns == 10_000_000
     assert limiter.due(0)  # the first at once
@@ -384,6 +385,7 @@ def test_the_relay_limiters_slots_at_their_edges():
     limiter.relayed(29_999_999)  # the last instant of the slot after: still on schedule (next at 40 ms)
     assert not limiter.due(38_999_999) and limiter.due(39_000_000)
     limiter.relayed(60_000_000)  # one slot past where it should: a gap, the slots restart from it
+    assert not limiter.due(60_000_000)  # the same instant again is no step back in time
     assert not limiter.due(68_999_999) and limiter.due(69_000_000)
     assert limiter.due(59_999_999)  # the clock went back (a sim reset): relay at once
     assert not limiter.due(60_000_000 + 1_000_000)  # the same instant is no backwards step

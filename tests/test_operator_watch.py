@@ -128,7 +128,7 @@ def test_an_operator_is_forgotten_after_exactly_the_horizon_and_silence_is_never
     horizon = FORGET_AFTER_TIMEOUTS * 0.5
     watch.heard("pad", 0.0)
     watch.heard("terminal", 0.0)
-    watch.tie("terminal")
+    watch.tie("".join(["term", "inal"]))  # the same name as another string object (from a message)
     assert [name for name, _ in watch.heard_lately(horizon)] == ["pad", "terminal"]  # at the horizon: kept
     assert [name for name, _ in watch.heard_lately(horizon + 0.001)] == ["terminal"]  # past it: forgotten
     watch.release()

@@ -94,6 +94,7 @@ def test_the_gate_applies_new_limits_and_timeouts_at_once():
     # a shorter pattern timeout, from the last heartbeat on
     gate.heard_from("p")
     gate.set_pattern_timeout(0.2)
+    assert gate.pattern_timeout == 0.2
     now[0] = 0.2
     assert gate.check_silence() is None
     now[0] = 0.2001
