@@ -29,8 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 OUTPUT = ROOT / "output" / "mutation"
 #: The plain-Python core modules and the unit tests that guard each (no ROS graph: seconds a run).
 CORE_TESTS = {
-    "clhero_core.leg_commands": ["tests/test_core_manager_gate.py", "tests/test_parameters_at_run_time.py::"
-                                 "test_the_gate_applies_new_limits_and_timeouts_at_once"],
+    "clhero_core.leg_commands": ["tests/test_core_leg_commands.py", "tests/test_core_manager_gate.py"],
     "clhero_core.silence_watchdog": ["tests/test_core_manager_gate.py", "tests/test_actuator_watchdogs.py"],
     "clhero_core.lockstep": ["tests/test_core_lockstep.py"],
     "clhero_gait_controller.command_gate": ["tests/test_core_manager_gate.py",
