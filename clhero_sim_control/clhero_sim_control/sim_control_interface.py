@@ -58,12 +58,12 @@ from clhero_core.actuator import LegStateSample
 from clhero_core.leg_commands import LegCommandSet
 from clhero_core.lockstep import on_tick_grid, stamp_ns_of, steps_before_the_answer, tick_period_ns
 from clhero_core.robot_geometry import LEG_IDS, NUMBER_OF_LEGS
-from clhero_core.threads import start_guarded
 from clhero_core.ros.actuator_node import ActuatorNodeShell
 from clhero_core.ros.messages import header_stamp_ns, set_stamp_ns, stamp_ns
 from clhero_core.ros.qos import MEASUREMENT_QOS, STATE_QOS
 from clhero_core.ros.spinning import THREAD_JOIN_TIMEOUT_S, process_failure, run_node_main, steady_clock
 from clhero_core.ros.topics import LEGS_COMMAND, LEGS_STATE_COM
+from clhero_core.threads import start_guarded
 from clhero_msgs.msg import LegState, SimulationStatus
 from clhero_msgs.srv import SetRobotPose, StepSimulation
 

@@ -1,5 +1,5 @@
 """ROS parameters with descriptors: every clhero parameter says what it is and its range, and
-either takes effect when set at run time or is read-only (docs/design-notes.md "Parameters").
+either takes effect when set at run time or is read-only (docs/architecture.md "Parameters").
 
 A parameter is read-only unless it is declared with a `LiveParameter`: then a set is first
 checked (the descriptor's range by rclpy, then the parameter's own check, for every parameter of
