@@ -98,7 +98,7 @@ def test_the_terminal_starts_pauses_continues_stops_drives_and_quits(stack):
 
 def test_a_terminal_that_dies_mid_walk_stops_the_robot_and_nothing_moves_until_ordered(stack):
     robot, tmux = stack
-    tmux.wait_for(r"link: ok\]\s+key:")
+    tmux.wait_for(r"patterns registered \| link: ok\]\s+key:")
     start_walk(robot, tmux)
     tmux.kill_pane()
     killed = time.monotonic()

@@ -78,7 +78,8 @@ def test_the_terminal_on_the_operator_host_walks_the_robot_and_a_lost_link_stops
     environment = " ".join(f"{name}={value}" for name, value in operator_environment(hosts, robot).items())
     tmux = Tmux(f"ip netns exec {hosts.operator} env {environment} {control_terminal_path()}")
     try:
-        tmux.wait_for(r"link: ok\]\s+key:", TIMEOUT_S)  # discovered, and the robot hears the terminal
+        # discovered, the robot hears the terminal, and its latched status (the patterns) has come too
+        tmux.wait_for(r"patterns registered \| link: ok\]\s+key:", TIMEOUT_S)
         tmux.start_tripod()
         robot.wait_walked(WALKING_M)
         assert robot.ask("status")["walk_operator"].startswith("control_terminal@")
@@ -87,7 +88,7 @@ def test_the_terminal_on_the_operator_host_walks_the_robot_and_a_lost_link_stops
         status = robot.ask("status")
         assert status["active"] == "" and "not heard for" in status["last_event"], status
         assert_still_after_the_link_returns(hosts, robot, "terminal")
-        tmux.wait_for(r"link: ok\]", 30.0)
+        tmux.wait_for(r"patterns registered \| link: ok\]", 30.0)
         tmux.start_tripod()
         robot.wait_walked(WALKING_M)
     finally:
