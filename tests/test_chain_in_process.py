@@ -46,6 +46,14 @@ def make_spinner(context, name: str, velocity: float) -> ClheroRobot:
     return robot
 
 
+def start_spinning(chain: Chain, context, velocity: float, name: str = "spinner") -> None:
+    """A spinner registered, started, and every leg turning at its velocity."""
+    chain.add_patterns(make_spinner(context, name, velocity))
+    assert chain.commander.wait_for_patterns([name], 15.0)
+    assert chain.commander.start(name).ok
+    assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [velocity] * 6, 5.0)
+
+
 @pytest.fixture
 def chain(ros_context):
     chain = Chain(ros_context)
@@ -148,11 +156,8 @@ def test_every_order_answers_its_codes(chain, ros_context):
 
 
 def test_emergency_stop_halts_and_refuses_until_released(chain, ros_context):
-    chain.add_patterns(make_spinner(ros_context, "spinner", 2.0))
+    start_spinning(chain, ros_context, 2.0)
     c = chain.commander
-    assert c.wait_for_patterns(["spinner"], 15.0)
-    assert c.start("spinner").ok
-    assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [2.0] * 6, 5.0)
     ok, message = c.set_emergency_stop(True)
     assert ok and "engaged" in message
     engaged_at = time.monotonic()

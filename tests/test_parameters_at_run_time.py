@@ -23,7 +23,7 @@ from clhero_msgs.msg import SimulationStatus
 from clhero_msgs.srv import LegCommandRequest
 from clhero_sim_control.sim_control_interface import SimControlInterfaceNode
 
-from test_chain_in_process import make_spinner
+from test_chain_in_process import start_spinning
 
 Accepted = LegCommandRequest.Response.ACCEPTED
 Invalid = LegCommandRequest.Response.INVALID_COMMAND
@@ -53,11 +53,8 @@ def set_parameters(node: rclpy.node.Node, target: str, atomically: bool = False,
 
 
 def test_a_lowered_velocity_limit_halts_the_faster_legs_and_refuses_faster_commands(chain, ros_context):
-    chain.add_patterns(make_spinner(ros_context, "spinner", 5.1))
+    start_spinning(chain, ros_context, 5.1)
     commander = chain.commander
-    assert commander.wait_for_patterns(["spinner"], 15.0)
-    assert commander.start("spinner").ok
-    assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [5.1] * 6, 5.0)
     [result] = set_parameters(commander.node, "command_interface", max_leg_velocity=3.0)
     assert result.successful, result.reason
     assert chain.command_interface.get_parameter("max_leg_velocity").value == 3.0
