@@ -49,10 +49,6 @@ class LiveParameters:
         node.add_on_set_parameters_callback(self._check)
         node.add_post_set_parameters_callback(self._apply)
 
-    @property
-    def names(self) -> list[str]:
-        return sorted(self._parameters)
-
     def add(self, name: str, live: LiveParameter) -> None:
         self._parameters[name] = live
 

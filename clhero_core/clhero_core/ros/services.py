@@ -83,11 +83,6 @@ class AsyncCaller:
                 self._client.remove_pending_request(call.future)
                 self._finish(call, None)
 
-    @property
-    def pending(self) -> int:
-        with self._lock:
-            return len(self._pending)
-
     def _send_if_ready(self, call: _PendingCall) -> bool:
         if call.future is not None or not self._client.service_is_ready():
             return call.future is not None
