@@ -36,9 +36,15 @@ CORE_TESTS = {
                                             "tests/test_parameters_at_run_time.py::"
                                             "test_the_gate_applies_new_limits_and_timeouts_at_once"],
     "clhero_gait_controller.operator_watch": ["tests/test_operator_watch.py"],
-    "clhero_gait_controller.gait_math": ["tests/test_core_gait_math_constraints.py"],
-    "clhero_teleop.velocity_mapping": ["tests/test_teleop_core.py"],
+    "clhero_gait_controller.gait_math": ["tests/test_core_gait_math.py", "tests/test_core_gait_math_constraints.py",
+                                         "tests/test_teleop_core.py"],
+    "clhero_gait_controller.fsm": ["tests/test_core_fsm.py"],
+    "clhero_teleop.velocity_mapping": ["tests/test_teleop_core.py", "tests/test_senses_and_limits.py"],
     "clhero_harness.gait_study": ["tests/test_gait_study_core.py"],
+    "clhero_odom.leg_odometry": ["tests/test_odom_core.py"],
+    "clhero_odom.dead_reckoning": ["tests/test_odom_core.py"],
+    "clhero_hw_control.cia402": ["tests/test_hw_core.py"],
+    "clhero_hw_control.epos_units": ["tests/test_hw_core.py"],
 }
 #: A mutant whose tests run longer than this is counted as killed by timeout [s].
 TIMEOUT_S = 60.0

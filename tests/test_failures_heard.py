@@ -240,3 +240,82 @@ def test_the_bring_up_says_why_a_child_ended_from_its_log(tmp_path):
     assert "thread mujoco died: FloatingPointError: unstable" in text and f"log: {log}" in text
     log.write_text("[INFO] up\n")  # nothing said: only how it ended
     assert "died" not in bringup.describe_death(spec, 1)
+
+
+HANGING_NODE = '''
+import time
+from rclpy.node import Node
+from clhero_core.ros.spinning import run_node_main
+
+class Hangs(Node):
+    def __init__(self):
+        super().__init__("hangs")
+        self.create_timer({hang_after_s}, self.hang_in_a_callback)
+
+    def hang_in_a_callback(self):
+        time.sleep(3600.0)
+
+run_node_main(Hangs)
+'''
+
+
+def _node_process(tmp_path, name: str, hang_after_s: float):
+    from clhero_bringup.processes import NodeProcess
+
+    script = tmp_path / f"{name}.py"
+    script.write_text(HANGING_NODE.format(hang_after_s=hang_after_s))
+    return NodeProcess(name, [sys.executable, str(script)], tmp_path / f"{name}.log", heartbeat=True)
+
+
+@pytest.mark.slow
+def test_the_bring_up_names_a_child_whose_executor_hangs_and_stops_the_robot(tmp_path):
+    """A real node process, alive and scheduled, whose executor is stuck in a callback: its
+    heartbeat stops, the watch says so with the callback in its stacks exactly past
+    UNANSWERING_TIMEOUT_S of silence and not at it, and asks the robot stopped; a healthy child
+    beside it beats on and is not named."""
+    from clhero_bringup.profiles import UNANSWERING_TIMEOUT_S, Bringup, ChildWatch, load_profile
+    from clhero_core.executor_heartbeat import HEARTBEAT_PERIOD_S
+
+    (tmp_path / "two.yaml").write_text(
+        "processes:\n  - {name: command_interface, package: clhero_gait_controller, executable: command_interface}\n"
+        "  - {name: legs_odometry, package: clhero_odom, executable: legs_odometry}\n")
+    bringup = Bringup(load_profile(str(tmp_path / "two.yaml")), tmp_path)
+    bringup.processes["command_interface"] = _node_process(tmp_path, "command_interface", hang_after_s=2.0)
+    bringup.processes["legs_odometry"] = _node_process(tmp_path, "legs_odometry", hang_after_s=3600.0)
+    watch = ChildWatch(bringup)
+    try:
+        hung, healthy = bringup.processes["command_interface"], bringup.processes["legs_odometry"]
+        assert wait_until(lambda: hung.silent_for() is not None and healthy.silent_for() is not None, 20.0)
+        assert watch.poll() == ([], False)  # both beating
+        assert wait_until(lambda: hung.silent_for() > 3 * HEARTBEAT_PERIOD_S, 10.0)  # hung now
+        last_beat = hung._heartbeat.last_beat_monotonic
+        assert watch.poll(last_beat + UNANSWERING_TIMEOUT_S) == ([], False)  # at the limit: not yet
+        assert healthy.silent_for() < 3 * HEARTBEAT_PERIOD_S
+        time.sleep(0.3)
+        reports, stop_the_robot = watch.poll(last_beat + UNANSWERING_TIMEOUT_S + 0.01)
+        assert stop_the_robot
+        [report] = reports  # the healthy one is not named
+        assert report.startswith("command_interface is running but its executor has run nothing for ")
+        assert "stopping the robot" in report and "hang_in_a_callback" in report  # its stacks, from its log
+        assert watch.poll(last_beat + 2 * UNANSWERING_TIMEOUT_S) == ([], False)  # said once
+    finally:
+        bringup.stop(timeout=5.0)
+
+
+def test_a_heartbeat_pipe_tells_since_when_its_writer_is_silent():
+    import os
+
+    from clhero_core.executor_heartbeat import HeartbeatPipe, beat
+
+    pipe = HeartbeatPipe()
+    try:
+        assert pipe.silent_for(100.0) is None  # never beat: still starting
+        beat(pipe.child_fd)
+        assert pipe.silent_for(100.0) == 0.0
+        assert pipe.silent_for(102.5) == 2.5  # nothing since
+        for _ in range(100000):  # a full pipe is no failure of the writer
+            beat(pipe.child_fd)
+        assert pipe.silent_for(103.0) == 0.0
+    finally:
+        os.close(pipe.child_fd)
+        pipe.close()

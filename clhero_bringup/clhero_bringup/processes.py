@@ -15,6 +15,8 @@ from typing import Callable, Mapping, Optional, Sequence
 
 from ament_index_python.packages import get_package_prefix
 
+from clhero_core.executor_heartbeat import HeartbeatPipe
+
 
 def executable_path(package: str, executable: str) -> pathlib.Path:
     """<prefix>/lib/<package>/<executable>, the place ros2 run looks in."""
@@ -46,18 +48,29 @@ class NodeProcess:
     new_session puts the child in a session of its own, so that a terminal's Ctrl-C reaches only
     the parent, which forwards it once (the bring-up does). On Linux every child also gets SIGTERM
     when its parent dies, however it dies: no orphaned node keeps running on the domain. cpus
-    restricts it (every thread it will start) to those CPUs.
+    restricts it (every thread it will start) to those CPUs. With heartbeat, a node process beats
+    on a pipe while its executor runs (clhero_core.executor_heartbeat): silent_for says since when
+    it has not.
     """
 
     def __init__(self, name: str, command: Sequence[str], log_path: Optional[pathlib.Path] = None,
                  inherit_output: bool = False, environment: Optional[Mapping[str, str]] = None,
-                 new_session: bool = False, cpus: Optional[frozenset[int]] = None) -> None:
+                 new_session: bool = False, cpus: Optional[frozenset[int]] = None, heartbeat: bool = False) -> None:
         self.name = name
         self.log_path = log_path
         self._log = open(log_path, "wb") if log_path else (None if inherit_output else subprocess.DEVNULL)
+        self._heartbeat = HeartbeatPipe() if heartbeat else None
+        heartbeat_environment = self._heartbeat.environment() if self._heartbeat else {}
         self.process = subprocess.Popen(list(command), stdout=self._log, stderr=subprocess.STDOUT,
-                                        env={**os.environ, **(environment or {})}, start_new_session=new_session,
-                                        preexec_fn=_child_setup(cpus))
+                                        env={**os.environ, **(environment or {}), **heartbeat_environment},
+                                        start_new_session=new_session, preexec_fn=_child_setup(cpus),
+                                        pass_fds=(self._heartbeat.child_fd,) if self._heartbeat else ())
+        if self._heartbeat:
+            self._heartbeat.child_started()
+
+    def silent_for(self, now: Optional[float] = None) -> Optional[float]:
+        """Seconds since the child's executor last beat; None without a heartbeat or before its first."""
+        return self._heartbeat.silent_for(now) if self._heartbeat else None
 
     @classmethod
     def executable(cls, package: str, executable: str, ros_args: Sequence[str] = (),
@@ -101,6 +114,9 @@ class NodeProcess:
                 self.process.wait(timeout=timeout)
         if self._log not in (None, subprocess.DEVNULL):
             self._log.close()
+        if self._heartbeat:
+            self._heartbeat.close()
+            self._heartbeat = None
 
     def interrupt(self) -> None:
         """SIGINT (a clean shutdown request), if still running."""

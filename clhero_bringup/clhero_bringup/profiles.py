@@ -58,6 +58,11 @@ POLL_PERIOD_S = 0.2
 #: A required child stopped (not scheduled) this long stops the robot [s]: long enough for a
 #: debugger's breakpoint to be a choice, short against every watchdog of the robot's own.
 STOPPED_TIMEOUT_S = 2.0
+#: A required child alive and scheduled whose executor has not run for this long (a callback that
+#: does not return, a deadlock: clhero_core.executor_heartbeat) stops the robot [s]. Its silence
+#: has halted the legs long before (the freshness timeouts); this names it, and is long against
+#: the second or so a loaded machine can delay a timer, so that load is not called a hang.
+UNANSWERING_TIMEOUT_S = 5.0
 PROFILE_KEYS = {"description", "use_sim_time", "environment", "processes"}
 PROCESS_KEYS = {"name", "package", "executable", "parameter_files", "parameters", "arguments", "required",
                 "use_sim_time", "cpus", "shares_process_with"}
@@ -366,7 +371,7 @@ class Bringup:
             self.processes[spec.name] = NodeProcess(spec.name, self._commands[spec.name], log_path,
                                                     inherit_output=log_path is None,
                                                     environment=self.profile.environment, new_session=True,
-                                                    cpus=self.cpus[spec.name])
+                                                    cpus=self.cpus[spec.name], heartbeat=True)
 
     def process_of(self, name: str) -> Optional[NodeProcess]:
         """The process that runs entry `name` (its own, or the one it shares); None if not started."""
@@ -419,6 +424,20 @@ class Bringup:
                 for spec in self.profile.hosts()
                 if spec.name in self.processes and self.processes[spec.name].alive()
                 and self.processes[spec.name].stopped()]
+
+    def unanswering(self, now: Optional[float] = None) -> list[tuple[ProcessSpec, float]]:
+        """Children alive and not stopped whose executor has not beaten for UNANSWERING_TIMEOUT_S,
+        with how long (a child that never beat yet is still starting: not listed)."""
+        found = []
+        for spec in self.profile.hosts():
+            process = self.processes.get(spec.name)
+            if process is None or not process.alive() or process.stopped():
+                continue
+            silent = process.silent_for(now)
+            if silent is not None and silent > UNANSWERING_TIMEOUT_S:
+                found.append((replace(spec, required=any(member.required for member in self.profile.members(spec))),
+                              silent))
+        return found
 
     @staticmethod
     def _last_words(log: Optional[Path]) -> str:
@@ -490,6 +509,44 @@ def command_line_overrides(overrides: Sequence[str], world: Optional[str]) -> li
     return [*overrides, f"{SIMULATION_PROCESS}.world={world}"]
 
 
+class ChildWatch:
+    """What the bring-up says of its children, poll after poll: a child that ended (with why, from
+    its log), one stopped for STOPPED_TIMEOUT_S, one whose executor has not run for
+    UNANSWERING_TIMEOUT_S (with its threads' stacks); each said once. A required one among them
+    stops the robot (the whole profile)."""
+
+    def __init__(self, bringup: Bringup) -> None:
+        self.bringup = bringup
+        self._reported: set[str] = set()
+        self._stopped_since: dict[str, float] = {}
+
+    def poll(self, now: Optional[float] = None) -> tuple[list[str], bool]:
+        """(the new reports, whether to stop the robot)."""
+        now = time.monotonic() if now is None else now
+        bringup, reports, stop_the_robot = self.bringup, [], False
+        for spec, returncode in bringup.dead():
+            if spec.name not in self._reported:
+                self._reported.add(spec.name)
+                reports.append(bringup.describe_death(spec, returncode))
+                stop_the_robot |= spec.required
+        stopped = {spec.name: spec for spec in bringup.stopped()}
+        self._stopped_since = {name: self._stopped_since.get(name, now) for name in stopped}
+        for name, since in self._stopped_since.items():
+            if now - since > STOPPED_TIMEOUT_S and name not in self._reported and stopped[name].required:
+                self._reported.add(name)
+                reports.append(f"{bringup.label(name)} is stopped (SIGSTOP or a debugger) and has answered nothing "
+                               f"for {now - since:.1f} s: stopping the robot")
+                stop_the_robot = True
+        for spec, silent in bringup.unanswering(now):
+            if spec.name not in self._reported and spec.required:
+                self._reported.add(spec.name)
+                reports.append(f"{bringup.label(spec.name)} is running but its executor has run nothing for "
+                               f"{silent:.1f} s (a callback that does not return, or a deadlock): stopping the robot; "
+                               f"{bringup.dump_stacks(spec.name)}")
+                stop_the_robot = True
+        return reports, stop_the_robot
+
+
 def main(args: Optional[list[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog="clhero_bringup", description=__doc__.split("\n")[0])
     parser.add_argument("profile", nargs="?", default="sim", help="profile name (sim, hardware) or YAML file")
@@ -541,28 +598,15 @@ def main(args: Optional[list[str]] = None) -> int:
     print(f"clhero_bringup: profile {bringup.profile.name} started: {names} (Ctrl-C stops)", flush=True)
     if options.record is not None:
         print(f"clhero_bringup: recording to {recording}", flush=True)
+    watch = ChildWatch(bringup)
     status = 0
-    reported: set[str] = set()
-    stopped_since: dict[str, float] = {}
     while not stop_requested.wait(POLL_PERIOD_S):
-        for spec, returncode in bringup.dead():
-            if spec.name in reported:
-                continue
-            reported.add(spec.name)
-            print(f"clhero_bringup: {bringup.describe_death(spec, returncode)}", file=sys.stderr, flush=True)
-            if spec.required:
-                status = 1
-                stop_requested.set()
-        now = time.monotonic()
-        stopped = {spec.name: spec for spec in bringup.stopped()}
-        stopped_since = {name: stopped_since.get(name, now) for name in stopped}
-        for name, since in stopped_since.items():
-            if now - since > STOPPED_TIMEOUT_S and name not in reported and stopped[name].required:
-                reported.add(name)
-                print(f"clhero_bringup: {bringup.label(name)} is stopped (SIGSTOP or a debugger) and has answered "
-                      f"nothing for {now - since:.1f} s: stopping the robot", file=sys.stderr, flush=True)
-                status = 1
-                stop_requested.set()
+        reports, stop_the_robot = watch.poll()
+        for report in reports:
+            print(f"clhero_bringup: {report}", file=sys.stderr, flush=True)
+        if stop_the_robot:
+            status = 1
+            stop_requested.set()
     print("clhero_bringup: stopping", flush=True)
     bringup.stop()
     return status

@@ -15,6 +15,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
+from ..executor_heartbeat import HEARTBEAT_PERIOD_S, beat, heartbeat_fd_from_environment
 from ..threads import FailureHandler, describe_failure, traceback_text
 
 #: How long an executor waits per spin_once (the EventsExecutor must spin with a finite timeout).
@@ -153,17 +154,22 @@ def run_node_groups(build_groups: Callable[[list[NodeGroup]], None], args: Optio
     """The life of a node process: init, build_groups(groups) adds the groups to the list, start
     them, spin every node in one executor, and on the way out (Ctrl-C, SIGTERM, error) stop the
     groups and destroy every node built (also those of a group whose construction failed midway).
-    A worker thread that died (process_failure) makes the process exit non-zero, naming it."""
+    A worker thread that died (process_failure) makes the process exit non-zero, naming it.
+    Started by the bring-up, the executor beats on the pipe it was given (executor_heartbeat)."""
     init_for_executable(args)
     groups: list[NodeGroup] = []
     started: list[NodeGroup] = []
     try:  # a worker thread's death (process_failure) ends the spin; its exit status is set below
         build_groups(groups)
+        heartbeat_fd = heartbeat_fd_from_environment()
+        nodes = [node for group in groups for node in group.nodes]
+        if heartbeat_fd is not None and nodes:  # the bring-up hears that the executor runs
+            nodes[0].create_timer(HEARTBEAT_PERIOD_S, lambda: beat(heartbeat_fd), clock=steady_clock())
         for group in groups:
             group.start()
             started.append(group)
         with contextlib.suppress(KeyboardInterrupt, ExternalShutdownException):  # the normal ends
-            spin_nodes([node for group in groups for node in group.nodes])
+            spin_nodes(nodes)
     finally:
         for group in reversed(started):
             group.stop()
