@@ -38,7 +38,7 @@ CORE_TESTS = {
     "clhero_gait_controller.operator_watch": ["tests/test_operator_watch.py"],
     "clhero_gait_controller.gait_math": ["tests/test_core_gait_math.py", "tests/test_core_gait_math_constraints.py",
                                          "tests/test_teleop_core.py"],
-    "clhero_gait_controller.fsm": ["tests/test_core_fsm.py"],
+    "clhero_gait_controller.fsm": ["tests/test_core_fsm.py", "tests/test_core_lockstep.py"],
     "clhero_teleop.velocity_mapping": ["tests/test_teleop_core.py", "tests/test_senses_and_limits.py"],
     "clhero_harness.gait_study": ["tests/test_gait_study_core.py"],
     "clhero_odom.leg_odometry": ["tests/test_odom_core.py"],
