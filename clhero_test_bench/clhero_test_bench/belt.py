@@ -1,0 +1,119 @@
+"""The bench's belt (thesis 11.1.2-11.1.3): its speed against the motor's, the PWM duty that
+drives it, and the ramp that keeps it within the motor's acceleration.
+
+The drum has an external diameter of 50 mm and the pulleys are 1:1, so the motor turns at
+v / (2 pi R_drum) * 60 rpm: 763.94 rpm at the bench's 2 m/s (eq. 11.13). The belt was sized for
+2 m/s^2 without slip (11.1.3). The XY-14AS driver takes a PWM duty of 0.1 % to 100 % as its
+speed set-point; the speed a duty gives is not linear (friction, the belt's load), so it is a
+measured table (docs/test-bench.md "Calibrating the belt").
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+#: The drum's external radius [m] (50 mm diameter, 11.1.2).
+DRUM_RADIUS_M = 0.025
+#: Motor pulley turns per drum turn (1:1, 11.1.2).
+PULLEY_RATIO = 1.0
+#: The bench's top speed [m/s] and the acceleration its motor was chosen for [m/s^2] (11.1.3).
+MAX_BELT_SPEED = 2.0
+MAX_BELT_ACCELERATION = 2.0
+#: The XY-14AS driver's effective duty range [fraction of the period] (11.1.3): below its
+#: lowest duty the motor does not turn, so a lower set-point is a stop (duty 0).
+MIN_DRIVER_DUTY = 0.001
+MAX_DRIVER_DUTY = 1.0
+
+
+def motor_rpm(belt_speed: float, drum_radius: float = DRUM_RADIUS_M, pulley_ratio: float = PULLEY_RATIO) -> float:
+    """The motor's speed [rpm] that moves the belt at belt_speed [m/s] (thesis eq. 11.13)."""
+    return belt_speed / (2.0 * math.pi * drum_radius) * 60.0 * pulley_ratio
+
+
+@dataclass(frozen=True)
+class DutyCalibration:
+    """Measured pairs of belt speed [m/s] and PWM duty [0..1], both strictly increasing from the
+    driver's lowest duty; between two pairs the duty is interpolated linearly."""
+
+    speeds: tuple[float, ...]
+    duties: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        if len(self.speeds) != len(self.duties) or len(self.speeds) < 2:
+            raise ValueError(f"a duty calibration needs two or more (speed, duty) pairs of equal length, got "
+                             f"{len(self.speeds)} speeds and {len(self.duties)} duties")
+        for name, values in (("speeds", self.speeds), ("duties", self.duties)):
+            if not all(math.isfinite(value) for value in values):
+                raise ValueError(f"the calibration's {name} must be finite, got {list(values)}")
+            if any(later <= earlier for earlier, later in zip(values, values[1:])):
+                raise ValueError(f"the calibration's {name} must increase strictly, got {list(values)}")
+        if self.speeds[0] < 0.0:
+            raise ValueError(f"the calibration's speeds start at 0 or above, got {self.speeds[0]}")
+        if self.duties[0] < MIN_DRIVER_DUTY or self.duties[-1] > MAX_DRIVER_DUTY:
+            raise ValueError(f"the calibration's duties must lie in the driver's range [{MIN_DRIVER_DUTY}, "
+                             f"{MAX_DRIVER_DUTY}], got {self.duties[0]} .. {self.duties[-1]}")
+
+    @classmethod
+    def from_lists(cls, speeds: Sequence[float], duties: Sequence[float]) -> "DutyCalibration":
+        return cls(tuple(float(value) for value in speeds), tuple(float(value) for value in duties))
+
+    @property
+    def max_speed(self) -> float:
+        """The fastest calibrated speed [m/s]: a faster set-point is clamped to it."""
+        return self.speeds[-1]
+
+    def duty(self, speed: float) -> float:
+        """The duty for a belt speed [m/s]: 0 (stopped) below the first calibrated speed or for a
+        speed that is not positive; the last duty at and beyond the fastest."""
+        if not math.isfinite(speed):
+            raise ValueError(f"a belt speed must be finite, got {speed}")
+        if speed <= 0.0 or speed < self.speeds[0]:
+            return 0.0
+        if speed >= self.speeds[-1]:
+            return self.duties[-1]
+        upper = bisect.bisect_right(self.speeds, speed)
+        lower = upper - 1
+        share = (speed - self.speeds[lower]) / (self.speeds[upper] - self.speeds[lower])
+        return self.duties[lower] + share * (self.duties[upper] - self.duties[lower])
+
+    def speed(self, duty: float) -> float:
+        """The belt speed a duty gives [m/s] (the table read backwards): the belt's speed as far
+        as the bench knows it, which has no encoder."""
+        if duty < self.duties[0]:
+            return 0.0
+        if duty >= self.duties[-1]:
+            return self.speeds[-1]
+        upper = bisect.bisect_right(self.duties, duty)
+        lower = upper - 1
+        share = (duty - self.duties[lower]) / (self.duties[upper] - self.duties[lower])
+        return self.speeds[lower] + share * (self.speeds[upper] - self.speeds[lower])
+
+
+class SpeedRamp:
+    """A set-point that follows its target at no more than `acceleration` [m/s^2], on the
+    caller's clock; the first value starts from `initial` (a stopped belt), never jumps."""
+
+    def __init__(self, acceleration: float, initial: float = 0.0) -> None:
+        self.set_acceleration(acceleration)
+        self.value = initial
+        self._last_time: float | None = None
+
+    def set_acceleration(self, acceleration: float) -> None:
+        if not (math.isfinite(acceleration) and acceleration > 0.0):
+            raise ValueError(f"a ramp's acceleration must be positive and finite, got {acceleration}")
+        self.acceleration = acceleration
+
+    def step(self, now: float, target: float) -> float:
+        """The ramped value at `now` towards `target`; a time that does not advance keeps it."""
+        if self._last_time is not None and now > self._last_time:
+            largest_change = self.acceleration * (now - self._last_time)
+            self.value += max(-largest_change, min(largest_change, target - self.value))
+        if self._last_time is None or now > self._last_time:
+            self._last_time = now
+        return self.value
+
+    def stopped(self) -> bool:
+        return self.value == 0.0

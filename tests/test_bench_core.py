@@ -1,0 +1,261 @@
+"""The test bench's plain core (clhero_test_bench; thesis ch. 11): the PID's sense, limits and
+anti-windup, the belt's eq. 11.13 and calibration table, the ramp, the bench's frame and zones,
+and the control's silence and zone stops, each limit just inside and just outside."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from clhero_test_bench.belt import (MAX_BELT_SPEED, MIN_DRIVER_DUTY, DutyCalibration, SpeedRamp, motor_rpm)
+from clhero_test_bench.bench_core import BenchControl, BenchSettings, BenchState
+from clhero_test_bench.centring import TrackedPose, Zone, position_on_bench, rotate_into
+from clhero_test_bench.pid import OutputLimits, Pid, PidGains
+
+LIMITS = OutputLimits(0.0, 1.0)
+
+
+def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
+    return (0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
+
+
+def test_eq_11_13_the_motor_turns_763_94_rpm_at_the_bench_s_2_m_s():
+    assert motor_rpm(2.0) == pytest.approx(763.94, abs=0.005)
+    assert motor_rpm(-1.0) == pytest.approx(-381.97, abs=0.005)
+
+
+# ------------------------------------------------------------------ PID
+@pytest.mark.parametrize("x, sense", [(+0.1, +1), (-0.1, -1)])
+def test_the_pid_speeds_the_belt_up_for_a_robot_ahead_and_down_for_one_behind(x, sense):
+    pid = Pid(PidGains(2.0), OutputLimits(-1.0, 1.0))
+    assert pid.update(0.0, x) == pytest.approx(sense * 0.2)
+
+
+def test_the_pid_has_no_kick_on_its_first_sample_and_integrates_from_there():
+    pid = Pid(PidGains(1.0, integral=0.5, derivative=10.0), OutputLimits(-5.0, 5.0))
+    assert pid.update(0.0, 0.2) == pytest.approx(0.2)  # no derivative, no integral yet
+    assert pid.update(1.0, 0.2) == pytest.approx(0.2 + 0.5 * 0.2 * 1.0)  # the measurement held: no derivative
+    assert pid.update(2.0, 0.3) == pytest.approx(0.3 + 0.5 * 0.5 + 10.0 * 0.1)  # derivative of the measurement
+
+
+def test_the_pid_keeps_its_output_inside_its_limits_just_inside_and_just_outside():
+    pid = Pid(PidGains(1.0), LIMITS)
+    assert pid.update(0.0, 0.999) == pytest.approx(0.999)
+    assert pid.update(0.1, 1.001) == 1.0
+    assert pid.update(0.2, -0.001) == 0.0
+    assert pid.update(0.3, 0.001) == pytest.approx(0.001)
+
+
+def test_a_saturated_pid_winds_nothing_up_either_way():
+    pid = Pid(PidGains(1.0, integral=1.0), LIMITS)
+    pid.update(0.0, 5.0)
+    for second in range(1, 20):
+        assert pid.update(float(second), 5.0) == 1.0  # held at the top: the integral does not grow
+    assert pid.integral == 0.0
+    assert pid.update(20.0, 0.1) == pytest.approx(0.1 + 0.1)  # back inside: no wound-up overshoot
+    pid.reset()
+    pid.update(0.0, -5.0)
+    for second in range(1, 20):
+        assert pid.update(float(second), -5.0) == 0.0  # behind, the belt stopped
+    assert pid.integral == 0.0
+
+
+def test_a_saturated_pid_still_integrates_back_out_of_the_limit():
+    pid = Pid(PidGains(0.0, integral=1.0), LIMITS)
+    pid.update(0.0, 0.5)
+    pid.update(4.0, 0.5)  # integral 2: output at the top
+    assert pid.output == 1.0 and pid.integral == pytest.approx(2.0)
+    pid.update(5.0, -0.5)  # the error turned: integrating down is allowed at the top
+    assert pid.integral == pytest.approx(1.5)
+
+
+def test_a_repeated_or_reordered_sample_changes_nothing_and_bad_input_is_refused():
+    pid = Pid(PidGains(1.0, integral=1.0), LIMITS)
+    pid.update(1.0, 0.2)
+    before = (pid.output, pid.integral)
+    assert pid.update(1.0, 0.9) == before[0] and pid.update(0.5, 0.9) == before[0]
+    assert (pid.output, pid.integral) == before
+    with pytest.raises(ValueError, match="finite"):
+        pid.update(2.0, math.nan)
+    assert (pid.output, pid.integral) == before
+
+
+@pytest.mark.parametrize("gains", [dict(proportional=-1e-9), dict(proportional=1.0, integral=-1.0),
+                                   dict(proportional=1.0, derivative=math.inf)])
+def test_gains_must_be_finite_and_not_negative(gains):
+    with pytest.raises(ValueError, match="gain"):
+        PidGains(**gains)
+    PidGains(0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("lowest, highest", [(0.0, 0.0), (1.0, 0.5), (0.0, math.inf)])
+def test_output_limits_must_be_an_interval(lowest, highest):
+    with pytest.raises(ValueError, match="limits"):
+        OutputLimits(lowest, highest)
+
+
+def test_new_gains_keep_the_integral_s_share_of_the_output():
+    pid = Pid(PidGains(0.0, integral=1.0), OutputLimits(-5.0, 5.0))
+    pid.update(0.0, 0.5)
+    pid.update(2.0, 0.5)  # integral 1.0, output 1.0
+    pid.set_gains(PidGains(0.0, integral=2.0))
+    assert pid.integral * 2.0 == pytest.approx(1.0)  # the same contribution: no bump
+    pid.set_gains(PidGains(0.0, integral=0.0))
+    assert pid.integral == 0.0
+
+
+# ------------------------------------------------------------------ belt
+CALIBRATION = DutyCalibration.from_lists([0.05, 0.5, 1.0, 2.0], [0.02, 0.2, 0.45, 1.0])
+
+
+@pytest.mark.parametrize("speed, duty", [(0.0, 0.0), (-0.3, 0.0), (0.0499, 0.0), (0.05, 0.02), (0.275, 0.11),
+                                         (1.0, 0.45), (1.5, 0.725), (2.0, 1.0), (2.5, 1.0)])
+def test_the_calibration_table_maps_speed_to_duty_at_and_between_its_points(speed, duty):
+    assert CALIBRATION.duty(speed) == pytest.approx(duty)
+
+
+@pytest.mark.parametrize("duty, speed", [(0.0, 0.0), (0.0199, 0.0), (0.02, 0.05), (0.725, 1.5), (1.0, 2.0)])
+def test_the_calibration_reads_backwards_for_the_belt_s_speed(duty, speed):
+    assert CALIBRATION.speed(duty) == pytest.approx(speed)
+
+
+@pytest.mark.parametrize("speeds, duties, words", [
+    ([0.1], [0.1], "two or more"), ([0.1, 0.2], [0.1], "two or more"),
+    ([0.1, 0.1], [0.1, 0.2], "speeds must increase"), ([0.1, 0.2], [0.3, 0.2], "duties must increase"),
+    ([-0.01, 0.2], [0.1, 0.2], "start at 0"), ([0.0, 0.2], [MIN_DRIVER_DUTY - 1e-6, 0.2], "driver's range"),
+    ([0.0, 0.2], [0.1, 1.0 + 1e-6], "driver's range"), ([0.0, math.nan], [0.1, 0.2], "finite")])
+def test_a_calibration_that_cannot_be_read_is_refused(speeds, duties, words):
+    with pytest.raises(ValueError, match=words):
+        DutyCalibration.from_lists(speeds, duties)
+    DutyCalibration.from_lists([0.0, 0.2], [MIN_DRIVER_DUTY, 1.0])
+
+
+def test_the_ramp_starts_where_the_belt_is_and_keeps_within_its_acceleration_both_ways():
+    ramp = SpeedRamp(2.0)
+    assert ramp.step(10.0, 1.0) == 0.0  # the first step: no time has passed, no jump
+    assert ramp.step(10.1, 1.0) == pytest.approx(0.2)
+    assert ramp.step(10.2, 0.25) == pytest.approx(0.25)  # within reach: exactly there
+    assert ramp.step(10.2, 5.0) == pytest.approx(0.25)  # no time: no change
+    assert ramp.step(10.3, -1.0) == pytest.approx(0.05)
+    assert ramp.step(10.4, 0.0) == 0.0 and ramp.stopped()
+    with pytest.raises(ValueError, match="positive"):
+        ramp.set_acceleration(0.0)
+    assert MAX_BELT_SPEED == 2.0
+
+
+# ------------------------------------------------------------------ frames and zones
+def test_the_robot_s_place_is_read_in_the_bench_s_frame():
+    bench = TrackedPose((1.0, 2.0, 0.3), yaw_quaternion(math.pi / 2.0), 0.0)  # the belt runs along world y
+    robot = TrackedPose((1.0, 2.5, 0.4), yaw_quaternion(math.pi / 2.0), 0.0)
+    assert position_on_bench(robot, bench) == pytest.approx((0.5, 0.0, 0.1))  # ahead of the centre
+    robot = TrackedPose((0.8, 2.0, 0.4), yaw_quaternion(0.0), 0.0)
+    assert position_on_bench(robot, bench) == pytest.approx((0.0, 0.2, 0.1))  # to the bench's left
+    assert rotate_into((0.0, 0.0, 0.0, 1.0), (1.0, 2.0, 3.0)) == pytest.approx((1.0, 2.0, 3.0))
+    tilted = (math.sin(math.pi / 4.0), 0.0, 0.0, math.cos(math.pi / 4.0))  # roll 90 deg
+    assert rotate_into(tilted, (0.0, 0.0, 1.0)) == pytest.approx((0.0, 1.0, 0.0))
+
+
+def test_a_pose_must_be_finite_with_a_unit_quaternion():
+    with pytest.raises(ValueError, match="unit quaternion"):
+        TrackedPose((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.01), 0.0)
+    with pytest.raises(ValueError, match="finite"):
+        TrackedPose((math.nan, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), 0.0)
+    TrackedPose((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0009), 0.0)
+
+
+@pytest.mark.parametrize("x, y, words", [(0.6, 0.0, ""), (0.6001, 0.0, "front edge"), (-0.6001, 0.0, "rear edge"),
+                                         (0.0, 0.3, ""), (0.0, 0.3001, "left edge"), (0.0, -0.3001, "right edge")])
+def test_a_zone_is_inside_up_to_its_edges(x, y, words):
+    zone = Zone(0.6, 0.3)
+    assert zone.contains(x, y) == (words == "")
+    assert (words in zone.why_outside(x, y, "robot")) and (zone.why_outside(x, y, "robot") == "") == (words == "")
+
+
+# ------------------------------------------------------------------ the bench's control
+SETTINGS = BenchSettings(gains=PidGains(1.0, integral=0.2), limits=OutputLimits(0.0, MAX_BELT_SPEED),
+                         acceleration=2.0, pose_timeout_s=0.25, safe_zone=Zone(0.6, 0.3),
+                         capture_volume=Zone(3.0, 2.0))
+BENCH = TrackedPose((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), 0.0)
+
+
+def robot_at(x: float, y: float = 0.0) -> TrackedPose:
+    return TrackedPose((x, y, 0.1), (0.0, 0.0, 0.0, 1.0), 0.0)
+
+
+def control_with(x: float, now: float = 0.0) -> BenchControl:
+    control = BenchControl(SETTINGS)
+    control.pose("bench", BENCH, now)
+    control.pose("robot", robot_at(x), now)
+    return control
+
+
+def test_the_belt_stays_stopped_until_both_trackables_are_heard():
+    control = BenchControl(SETTINGS)
+    assert control.step(0.0).state is BenchState.WAITING
+    control.pose("robot", robot_at(0.3), 0.0)
+    order = control.step(0.1)
+    assert (order.state, order.speed) == (BenchState.WAITING, 0.0)
+    control.pose("bench", BENCH, 0.1)
+    order = control.step(0.2)
+    assert order.state is BenchState.RUNNING and order.error == pytest.approx(0.3)
+    assert order.speed == pytest.approx(0.2)  # 2 m/s^2 for 0.1 s from the stopped belt: no jump to 0.3
+    control.pose("robot", robot_at(0.3), 0.3)
+    control.pose("bench", BENCH, 0.3)
+    assert control.step(0.3).speed == pytest.approx(0.3 + 0.2 * 0.3 * 0.1)  # the PID's, reachable now
+
+
+def test_a_silent_trackable_stops_the_belt_just_past_its_timeout_and_the_fault_holds():
+    control = control_with(0.3)
+    for step in range(1, 6):
+        control.step(0.05 * step)
+    running = control.step(0.25)
+    assert running.state is BenchState.RUNNING and running.speed > 0.0  # at exactly the timeout: still fresh
+    control.pose("robot", robot_at(0.3), 0.25)
+    stopping = control.step(0.2501)  # the bench's pose, last at 0.0, is now 0.2501 s old
+    assert stopping.state is BenchState.FAULT and "bench trackable's pose is silent" in stopping.reason
+    assert stopping.speed < running.speed  # ramping down
+    assert control.reset(0.26).startswith("the fault cannot be cleared: the bench")
+    control.pose("bench", BENCH, 0.27)
+    assert control.step(0.28).state is BenchState.FAULT  # held until reset
+    assert control.reset(0.29) == ""
+    assert control.step(0.3).state is BenchState.RUNNING
+
+
+@pytest.mark.parametrize("x, y, inside", [(0.6, 0.0, True), (0.6001, 0.0, False), (-0.6001, 0.0, False),
+                                          (0.0, 0.3001, False), (0.0, -0.3, True)])
+def test_leaving_the_safe_zone_ramps_the_belt_to_a_stop(x, y, inside):
+    control = BenchControl(SETTINGS)
+    control.pose("bench", BENCH, 0.0)
+    control.pose("robot", robot_at(x, y), 0.0)
+    order = control.step(0.0)
+    assert (order.state is BenchState.RUNNING) == inside
+    if not inside:
+        assert "the robot left the safe zone" in order.reason and order.speed == 0.0
+
+
+def test_leaving_the_capture_volume_is_a_fault_even_on_the_bench():
+    control = BenchControl(SETTINGS)
+    far_bench = TrackedPose((3.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), 0.0)
+    control.pose("bench", far_bench, 0.0)
+    control.pose("robot", robot_at(3.0001), 0.0)  # at the bench's centre, beyond the cameras' box
+    order = control.step(0.0)
+    assert order.state is BenchState.FAULT and "capture volume" in order.reason
+    control.pose("robot", robot_at(3.0), 0.1)
+    assert control.reset(0.1) == ""
+
+
+def test_the_belt_settles_at_the_robot_s_walking_speed():
+    """A robot walking at 0.15 m/s on a belt that carries it back: the PID's integral makes the
+    belt's speed the robot's, with the robot back at the centre."""
+    control, x, walking, period = BenchControl(SETTINGS), 0.0, 0.15, 0.01
+    control.pose("bench", BENCH, 0.0)
+    order = None
+    for step in range(6000):
+        now = step * period
+        control.pose("robot", robot_at(x), now)
+        control.pose("bench", BENCH, now)
+        order = control.step(now)
+        x += (walking - order.speed) * period
+    assert order.state is BenchState.RUNNING
+    assert order.speed == pytest.approx(walking, abs=1e-3) and x == pytest.approx(0.0, abs=5e-3)
