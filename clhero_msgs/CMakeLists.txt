@@ -9,6 +9,7 @@ find_package(std_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ArgConstraint.msg"
   "msg/ArgDeclaration.msg"
+  "msg/BeltSpeed.msg"
   "msg/DriveError.msg"
   "msg/GaitManagerStatus.msg"
   "msg/LegCommand.msg"

@@ -19,5 +19,5 @@ setup(
     maintainer_email="clhero@clhero-robot.org",
     description="The test bench of the CLHeRo (thesis ch. 11): treadmill control, belt drive, log, trials.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["belt_drive = clhero_test_bench.belt_drive:main"]},
 )

@@ -15,6 +15,8 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
+from clhero_core.silence_watchdog import SilenceWatchdog
+
 #: The drum's external radius [m] (50 mm diameter, 11.1.2).
 DRUM_RADIUS_M = 0.025
 #: Motor pulley turns per drum turn (1:1, 11.1.2).
@@ -117,3 +119,40 @@ class SpeedRamp:
 
     def stopped(self) -> bool:
         return self.value == 0.0
+
+
+@dataclass(frozen=True)
+class BeltStep:
+    duty: float  # the PWM duty to write [0..1]
+    speed: float  # the ramped speed it stands for [m/s]
+    silent: bool  # the set-point is stale: the belt is ramping to a stop
+
+
+class BeltDrive:
+    """The belt motor's side: the newest set-point, fresh for `set_point_timeout_s`, ramped at the
+    motor's acceleration and turned into a duty by the calibration. On silence the target is 0."""
+
+    def __init__(self, calibration: DutyCalibration, acceleration: float, set_point_timeout_s: float) -> None:
+        self.calibration = calibration
+        self.ramp = SpeedRamp(acceleration)
+        self.watchdog = SilenceWatchdog(set_point_timeout_s)
+        self.target = 0.0
+
+    def set_point(self, speed: float, now: float) -> str:
+        """Take a set-point [m/s] heard at `now`; '' when taken as it is, else what was done or why
+        it was refused (a refused one changes nothing)."""
+        if not math.isfinite(speed):
+            return f"refused: a belt speed must be finite, got {speed}"
+        if speed < 0.0:
+            return f"refused: the belt runs one way, a set-point is 0 or more, got {speed:+.3f} m/s"
+        self.watchdog.feed(now)
+        self.target = min(speed, self.calibration.max_speed)
+        if speed > self.calibration.max_speed:
+            return (f"clamped: {speed:.3f} m/s is beyond the calibrated {self.calibration.max_speed:.3f} m/s")
+        return ""
+
+    def step(self, now: float) -> BeltStep:
+        self.watchdog.expired(now)
+        silent = self.watchdog.tripped or self.watchdog.last_fed is None
+        speed = self.ramp.step(now, 0.0 if silent else self.target)
+        return BeltStep(self.calibration.duty(speed), speed, silent)

@@ -22,3 +22,11 @@ LOCKSTEP_ACK = "lockstep_ack"
 LOCKSTEP_TICK = "lockstep_tick"
 #: diagnostic_msgs' aggregate topic: absolute, as every ROS diagnostics tool expects it.
 DIAGNOSTICS = "/diagnostics"
+#: The test bench (clhero_test_bench, thesis ch. 11): the belt's set-point and what it runs at.
+BELT_SET_POINT = "belt/set_point"
+BELT_STATE = "belt/state"
+
+
+def mocap_pose_topic(tracker: str) -> str:
+    """A motion-capture trackable's pose, as the vrpn_mocap driver names it (absolute)."""
+    return f"/vrpn_mocap/{tracker}/pose"
