@@ -116,9 +116,8 @@ def _feasible(settings: MappingSettings, speed: float, steering: float) -> Optio
     angle = settings.ground_angle
     while angle * (1.0 + abs(steering)) <= settings.max_ground_angle + 1e-9:
         velocity = ground_velocity_for(settings, speed, angle)
-        if velocity is not None and velocity <= settings.max_ground_velocity and \
-                air_velocity(angle, velocity, steering) <= settings.max_air_velocity:
-            return angle, max(settings.min_ground_velocity, velocity)
+        if velocity is not None and air_velocity(angle, velocity, steering) <= settings.max_air_velocity:
+            return angle, velocity  # ground_velocity_for keeps it within [min, max]_ground_velocity
         angle += settings.ground_angle_step
     return None
 
