@@ -13,6 +13,7 @@
   <exec_depend>clhero_hw_control</exec_depend>
   <exec_depend>clhero_odom</exec_depend>
   <exec_depend>clhero_teleop</exec_depend>
+  <exec_depend>clhero_test_bench</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>

@@ -19,5 +19,7 @@ setup(
     maintainer_email="clhero@clhero-robot.org",
     description="The test bench of the CLHeRo (thesis ch. 11): treadmill control, belt drive, log, trials.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["belt_drive = clhero_test_bench.belt_drive:main"]},
+    entry_points={"console_scripts": ["belt_drive = clhero_test_bench.belt_drive:main",
+                                      "bench_control = clhero_test_bench.bench_control:main",
+                                      "bench_log = clhero_test_bench.bench_log:main"]},
 )

@@ -8,7 +8,8 @@ import math
 
 import pytest
 
-from clhero_test_bench.belt import (MAX_BELT_SPEED, MIN_DRIVER_DUTY, DutyCalibration, SpeedRamp, motor_rpm)
+from clhero_core.ramp import SpeedRamp
+from clhero_test_bench.belt import MAX_BELT_SPEED, MIN_DRIVER_DUTY, DutyCalibration, motor_rpm
 from clhero_test_bench.bench_core import BenchControl, BenchSettings, BenchState
 from clhero_test_bench.centring import TrackedPose, Zone, position_on_bench, rotate_into
 from clhero_test_bench.pid import OutputLimits, Pid, PidGains

@@ -222,6 +222,26 @@ class Profile:
         rest = tuple(process for process in self.processes if process.name != "discovery_server")
         return Profile(self.name, (*servers, recorder, *rest), self.use_sim_time, self.environment, self.description)
 
+    def with_bench(self, log_folder: Optional[Path] = None) -> "Profile":
+        """The profile with the test bench (docs/test-bench.md): bench_control and bench_log, and
+        where the profile simulates, motion capture from the simulation (its treadmill world turns
+        the belt); on the robot, belt_drive for the belt's Firmata board (motion capture comes from
+        the lab's vrpn_mocap driver). log_folder: where the bench's log goes (the recording's)."""
+        names = {process.name for process in self.processes}
+        taken = names & {"bench_control", "bench_log", "belt_drive"}
+        if taken:
+            raise ProfileError(f"--bench: the profile already has {', '.join(sorted(taken))}")
+        files = ("clhero_test_bench/config/test_bench.yaml",)
+        processes = tuple(replace(process, parameters={**process.parameters, "mocap": True})
+                          if process.name == SIMULATION_PROCESS else process for process in self.processes)
+        log = {"log_folder": str(log_folder)} if log_folder is not None else {}
+        added = [ProcessSpec("bench_control", "clhero_test_bench", "bench_control", files, cpus=REST_OF_THE_CPUS),
+                 ProcessSpec("bench_log", "clhero_test_bench", "bench_log", files, log, required=False,
+                             cpus=REST_OF_THE_CPUS)]
+        if SIMULATION_PROCESS not in names:
+            added.insert(0, ProcessSpec("belt_drive", "clhero_test_bench", "belt_drive", files))
+        return replace(self, processes=(*processes, *added))
+
     def without_lockstep(self) -> "Profile":
         """The same stack free running (docs/simulation.md "Lockstep"): every process' lockstep off."""
         return replace(self, processes=tuple(
@@ -566,6 +586,10 @@ def main(args: Optional[list[str]] = None) -> int:
     parser.add_argument("--free-running", action="store_true",
                         help="a simulation on its own pace instead of in lockstep with its controllers (a person "
                              "driving at 1x; docs/simulation.md \"Lockstep\")")
+    parser.add_argument("--bench", action="store_true",
+                        help="the test bench beside the robot: bench_control and bench_log, motion capture from "
+                             "the simulation or the lab's vrpn_mocap, belt_drive on the robot "
+                             "(docs/test-bench.md); with --world treadmill in simulation")
     parser.add_argument("--separate-processes", action="store_true",
                         help="every entry of the profile in a process of its own, none sharing one "
                              "(docs/simulation.md \"One process for the loop\")")
@@ -577,6 +601,8 @@ def main(args: Optional[list[str]] = None) -> int:
             profile = profile.without_lockstep()
         if options.separate_processes:
             profile = profile.with_separate_processes()
+        if options.bench:
+            profile = profile.with_bench(options.record)
         profile = profile.with_overrides(overrides)
         if options.discovery_server is not None:
             profile = profile.with_discovery_server(options.discovery_server)

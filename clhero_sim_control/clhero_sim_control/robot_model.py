@@ -31,7 +31,7 @@ from clhero_core.atomic_files import write_text_atomically
 from clhero_core.robot_geometry import (CHASSIS_HEIGHT_M, CHASSIS_LENGTH_M, CHASSIS_WIDTH_M, DEFAULT_LEG_SHAPE,
     HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, HIP_POSITIONS_M, LEG_IDS, LEG_SHAPES, PEAK_LEG_TORQUE_NM, CLegShape)
 
-from .terrain import FIELD_BASE_M, WORLD_KINDS, FlatWorld, TerrainBox, World
+from .terrain import BELT_TOP_M, FIELD_BASE_M, WORLD_KINDS, FlatWorld, TerrainBox, TreadmillWorld, World
 
 
 @dataclass(frozen=True)
@@ -160,6 +160,39 @@ def _add_terrain(spec, world: World, friction: Sequence[float]) -> None:
                                     pos=[piece.centre_x_m, 0.0, 0.0], **common)
 
 
+#: The treadmill's belt: its mass [kg] and its motor's velocity gain [N per m/s] (stiff: the belt
+#: runs at the speed it is set to, the robot's pull is a disturbance it rejects).
+BELT_MASS_KG = 20.0
+BELT_VELOCITY_GAIN = 5000.0
+#: The bench's frame beside the belt (visual): the side barriers' height and their gap to the belt [m].
+BARRIER_HEIGHT_M, BARRIER_GAP_M = 0.12, 0.05
+
+
+def _add_treadmill(spec, world: TreadmillWorld, friction: Sequence[float], classes: dict) -> None:
+    """The test bench (terrain.TreadmillWorld): the belt's strip, a body on a slide joint along x
+    whose top is the surface the legs walk on, driven by a velocity actuator (belt_motor: its
+    control is the strip's velocity along x, the negated belt speed); the bench's side barriers
+    and a site at its centre (the bench trackable). Added after the robot, so that the robot's
+    joints keep the first places in qpos."""
+    thickness = BELT_TOP_M
+    belt = spec.worldbody.add_body(name="belt", pos=[0.0, 0.0, 0.5 * thickness], mass=BELT_MASS_KG,
+                                   ipos=[0.0, 0.0, 0.0], inertia=[1.0, 1.0, 1.0], explicitinertial=True)
+    belt.add_joint(name="belt", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1.0, 0.0, 0.0])
+    belt.add_geom(name="belt", type=mujoco.mjtGeom.mjGEOM_BOX,
+                  size=[0.5 * world.strip_length_m, 0.5 * world.width_m, 0.5 * thickness], contype=0, conaffinity=3,
+                  condim=3, friction=[world.friction, friction[1], friction[2]], rgba=[0.12, 0.12, 0.12, 1.0])
+    spec.add_actuator(name="belt_motor", target="belt", trntype=mujoco.mjtTrn.mjTRN_JOINT,
+                      gainprm=[BELT_VELOCITY_GAIN] + [0.0] * 9, biasprm=[0.0, 0.0, -BELT_VELOCITY_GAIN] + [0.0] * 7,
+                      biastype=mujoco.mjtBias.mjBIAS_AFFINE, ctrlrange=[-world.max_speed_mps, world.max_speed_mps])
+    for side in (-1.0, 1.0):
+        spec.worldbody.add_geom(classes["visual"], name=f"bench_barrier_{'left' if side > 0 else 'right'}",
+                                type=mujoco.mjtGeom.mjGEOM_BOX,
+                                size=[0.5 * world.walking_length_m, 0.015, 0.5 * BARRIER_HEIGHT_M],
+                                pos=[0.0, side * (0.5 * world.width_m + BARRIER_GAP_M), 0.5 * BARRIER_HEIGHT_M],
+                                rgba=[0.7, 0.7, 0.72, 1.0])
+    spec.worldbody.add_site(name="bench_centre", pos=[0.0, 0.0, thickness], size=[0.01, 0.0, 0.0])
+
+
 def _add_looks(spec) -> None:
     """Sky, floor grid, colours, the sun and the offscreen buffer (what rendering.py shows)."""
     spec.visual.global_.offwidth, spec.visual.global_.offheight = 1280, 720
@@ -188,7 +221,7 @@ def _add_looks(spec) -> None:
 
 def build_spec(parameters: RobotModelParameters = RobotModelParameters(), world: World = FlatWorld()):
     """The whole robot on the floor, with a world's terrain (terrain.py) on it, as a mujoco.MjSpec."""
-    if world.kind != FlatWorld.kind:  # an edge can meet any part of the C, not only what reaches flat floor
+    if world.kind not in (FlatWorld.kind, TreadmillWorld.kind):  # an edge can meet any part of the C
         parameters = replace(parameters, contact_arc_start_deg=math.degrees(parameters.shape.arc_start_rad))
     spec = mujoco.MjSpec()
     spec.modelname = f"clhero_{parameters.shape.name}"
@@ -235,6 +268,8 @@ def build_spec(parameters: RobotModelParameters = RobotModelParameters(), world:
         spec.add_actuator(name=f"leg_{leg}_motor", target=f"leg_{leg}", trntype=mujoco.mjtTrn.mjTRN_JOINT,
                           gainprm=[kp] + [0.0] * 9, biasprm=[0.0, -kp, -kv] + [0.0] * 7,
                           biastype=mujoco.mjtBias.mjBIAS_AFFINE, forcerange=[-torque, torque])
+    if isinstance(world, TreadmillWorld):
+        _add_treadmill(spec, world, friction, classes)
     for name, kind in (("imu_accelerometer", mujoco.mjtSensor.mjSENS_ACCELEROMETER),
                        ("imu_gyro", mujoco.mjtSensor.mjSENS_GYRO), ("imu_orientation", mujoco.mjtSensor.mjSENS_FRAMEQUAT)):
         spec.add_sensor(name=name, type=kind, objtype=mujoco.mjtObj.mjOBJ_SITE, objname="imu")

@@ -68,6 +68,7 @@ from clhero_msgs.msg import LegState, SimulationStatus
 from clhero_msgs.srv import SetRobotPose, StepSimulation
 
 from .rendering import FrameRecorder
+from .sim_bench import SimulatedBench
 from .sim_parameters import declare_parameters
 from .simulation import CommandDelayLine, OutputSchedule, RealTimePacer, RelayThrottle, RobotSimulation
 from .terrain import parse_world
@@ -189,6 +190,7 @@ class SimControlInterfaceNode(Node):
             "ground_truth": (self._truth_pub, self._publish_ground_truth, self._odometry_message),
             "imu": (self._imu_pub, self._publish_imu, self._imu_message)}
         self._status_pub = self.create_publisher(SimulationStatus, "~/status", 10)
+        self._bench = SimulatedBench(self, self.simulation, settings.bench, self._lockstep)
         if self._throttle.enabled:  # raw: only the stamp is read, from the CDR bytes
             self.create_subscription(LegState, LEGS_STATE_COM, self._on_relayed_state, STATE_QOS, raw=True)
         self.create_service(SetBool, "~/pause", self._on_pause)
@@ -313,6 +315,9 @@ class SimControlInterfaceNode(Node):
                     else:
                         self._hold_back_for_the_relay()
                         self._apply_latest_command()
+                    self._bench.before_step(self.simulation.time + self.simulation.control_steps * self.simulation.timestep,
+                                            self._lockstep_settings.timeout_s, lambda: self._running and self.context.ok(),
+                                            self._lockstep and not self._running_free)
                     self.simulation.step(self.simulation.control_steps)
                     self._report_command_timeouts()
                     if self._publish_outputs() and self._lockstep:
@@ -495,6 +500,8 @@ class SimControlInterfaceNode(Node):
                     publish(sim_time)
                 else:
                     self._skipped.add(name)
+        if self._bench.active:
+            self._bench.publish(sim_time)
         if self._recorder is not None:
             self._recorder.maybe_record(self.simulation)
         return legs_state

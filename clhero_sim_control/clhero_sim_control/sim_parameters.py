@@ -13,9 +13,11 @@ from clhero_core.robot_geometry import LEG_SHAPES
 from clhero_core.ros.actuator_node import declare_command_timeout
 from clhero_core.ros.parameters import LiveParameter, parameter_declarer
 
+from .mocap import MocapSettings
 from .rendering import CAMERA_AZIMUTH_DEG, CAMERA_DISTANCE_M, CAMERA_ELEVATION_DEG, CameraView
 from .robot_model import RobotModelParameters
 from .simulation import INITIAL_POSES
+from .treadmill import TreadmillSettings
 
 
 @dataclass(frozen=True)
@@ -53,6 +55,20 @@ class SimNodeSettings:
     render_view: CameraView
     video_file: str
     lockstep: LockstepSettings
+    bench: "BenchSimSettings"
+
+
+@dataclass(frozen=True)
+class BenchSimSettings:
+    """The test bench in simulation (docs/test-bench.md): motion capture and the belt's motor."""
+
+    mocap: bool
+    mocap_settings: MocapSettings
+    robot_tracker: str
+    bench_tracker: str
+    capture_frame: str
+    treadmill: TreadmillSettings
+    belt_state_rate_hz: float
 
 
 def declare_parameters(node: Node) -> SimNodeSettings:
@@ -121,4 +137,34 @@ def declare_parameters(node: Node) -> SimNodeSettings:
             repeat_period_s=declare("lockstep_repeat_period_s", 0.5, "Lockstep: until the first answer, the "
                                     "waiting tick's outputs are published again this often [s of wall time] (for "
                                     "nodes that matched after it)", 0.05, 10.0)),
+        bench=_declare_bench(declare),
     )
+
+
+def _declare_bench(declare) -> BenchSimSettings:
+    defaults = MocapSettings()
+    return BenchSimSettings(
+        mocap=declare("mocap", False, "Publish motion capture's trackables (/vrpn_mocap/<tracker>/pose) as an "
+                                      "OptiTrack system over VRPN would (docs/test-bench.md)"),
+        mocap_settings=MocapSettings(
+            rate_hz=declare("mocap_rate_hz", defaults.rate_hz, "Captures per second [Hz of sim time]", 1.0, 1000.0),
+            latency_s=declare("mocap_latency_s", defaults.latency_s, "A capture is published this long after it "
+                              "[s of sim time]", 0.0, 0.1),
+            position_noise_m=declare("mocap_position_noise_m", defaults.position_noise_m,
+                                     "Position noise per axis, one standard deviation [m]", 0.0, 0.1),
+            angle_noise_rad=declare("mocap_angle_noise_rad", defaults.angle_noise_rad,
+                                    "Orientation noise, one standard deviation [rad]", 0.0, 0.5),
+            seed=declare("mocap_seed", defaults.seed, "Seed of the capture noise (the same run, the same noise)",
+                         0, 2 ** 31 - 1)),
+        robot_tracker=declare("robot_tracker", "clhero", "The robot's trackable (vrpn_mocap's tracker name)"),
+        bench_tracker=declare("bench_tracker", "test_bench", "The bench's trackable (treadmill world)"),
+        capture_frame=declare("capture_frame", "world", "The frame the captured poses are given in"),
+        treadmill=TreadmillSettings(
+            set_point_timeout_s=declare("belt_set_point_timeout_s", 0.5, "Treadmill: a belt set-point older than "
+                                        "this stops the belt [s of sim time]", 0.01, 10.0),
+            set_point_delay_s=declare("belt_set_point_delay_s", 0.02, "Treadmill: a set-point acts this long after "
+                                      "the capture it was computed from [s of sim time] (more than mocap_latency_s)",
+                                      0.0, 1.0),
+            lockstep=False),  # the node's own lockstep decides (SimControlInterfaceNode)
+        belt_state_rate_hz=declare("belt_state_rate_hz", 50.0, "Treadmill: rate of belt/state [Hz of sim time]",
+                                   0.1, 1000.0))

@@ -32,7 +32,7 @@ from clhero_core.robot_geometry import (CHASSIS_LENGTH_M, CHASSIS_WIDTH_M, HIP_H
 from clhero_core.silence_watchdog import SilenceWatchdog
 
 from .robot_model import RobotModelParameters, load_model
-from .terrain import FlatWorld, World
+from .terrain import FlatWorld, TreadmillWorld, World
 
 #: Start-up poses: lying = chassis on the floor with the legs up (the thesis' stand-by position,
 #: pi); standing = legs at 0 on the floor.
@@ -96,6 +96,13 @@ class RobotSimulation:
         self._actuators = np.array([self.model.actuator(f"leg_{leg}_motor").id for leg in LEG_IDS])
         self._sensor = {name: (self.model.sensor(name).adr[0], self.model.sensor(name).dim[0])
                         for name in ("imu_accelerometer", "imu_gyro", "imu_orientation")}
+        #: The test bench's belt (a treadmill world): its joint's places and its motor.
+        self.has_belt = isinstance(world, TreadmillWorld)
+        if self.has_belt:
+            belt = joint("belt")
+            self._belt_qpos, self._belt_dof = belt.qposadr[0], belt.dofadr[0]
+            self._belt_actuator = self.model.actuator("belt_motor").id
+            self._bench_site = self.model.site("bench_centre").id
         self.reset()
 
     @property
@@ -260,6 +267,23 @@ class RobotSimulation:
     def imu(self) -> ImuReading:
         values = {name: tuple(self.data.sensordata[adr:adr + dim]) for name, (adr, dim) in self._sensor.items()}
         return ImuReading(values["imu_accelerometer"], values["imu_gyro"], values["imu_orientation"])
+
+    # ----------------------------------------------------------------- the test bench's belt
+    def set_belt_speed(self, speed: float) -> None:
+        """Drive the belt at speed [m/s]: its top surface towards -x (the bench's rear)."""
+        self.data.ctrl[self._belt_actuator] = -speed
+
+    def belt_speed(self) -> float:
+        """The belt's speed [m/s] (positive: carrying the robot towards -x)."""
+        return -float(self.data.qvel[self._belt_dof])
+
+    def belt_travel(self) -> float:
+        """How far the belt has run since the start [m]."""
+        return -float(self.data.qpos[self._belt_qpos])
+
+    def bench_pose(self) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
+        """The bench's centre (its trackable): position [m] and orientation (w, x, y, z)."""
+        return tuple(float(value) for value in self.data.site_xpos[self._bench_site]), (1.0, 0.0, 0.0, 0.0)
 
     def chassis_on_floor(self) -> bool:
         """True when the chassis box touches the floor."""

@@ -8,7 +8,8 @@ disagree. The robot always starts at the origin facing +x, on flat floor: every
 feature begins `start_m` ahead of the chassis' centre (far enough for the standing robot's front
 legs), so the same start-up (stand up, position the tripods) works in every world.
 
-A world is named by a spec: a kind (`flat`, `slope`, `step`, `stairs`, `uneven`, `obstacles`),
+A world is named by a spec: a kind (`flat`, `slope`, `step`, `stairs`, `uneven`, `obstacles`,
+`treadmill`: the test bench's belt),
 optionally with parameters: `slope:angle_deg=20,friction=1.1`, `step:height_m=0.1`. `parse_world`
 turns a spec into a world and refuses unknown kinds, unknown parameters and values out of range
 with a message that lists what is allowed. Each kind with its default parameters is
@@ -348,9 +349,46 @@ class ObstaclesWorld(FlatWorld):
         return self.start_m + self.length_m
 
 
-World = Union[FlatWorld, SlopeWorld, StepWorld, StairsWorld, UnevenWorld, ObstaclesWorld]
+@dataclass(frozen=True)
+class TreadmillWorld(FlatWorld):
+    """The thesis' test bench (ch. 11): a belt the robot walks on, centred on the origin, moving
+    towards -x at the speed its motor is set to (clhero_sim_control.treadmill), between the bench's
+    side barriers. walking_length_m and width_m are the span between the drum and the roller and
+    the belt's width (11.1.2: 2 m and 1 m); the moving strip is strip_length_m long, so a run may
+    carry the robot back by about half of it before the strip's front end arrives."""
+
+    kind: ClassVar[str] = "treadmill"
+    walking_length_m: float = 2.0
+    width_m: float = 1.0
+    strip_length_m: float = 60.0
+    friction: float = 1.0  # rubber (11.1.2)
+    max_speed_mps: float = 2.0  # the bench's top speed (eq. 11.13)
+    acceleration_mps2: float = 2.0  # its motor's design acceleration (11.1.3)
+    RANGES: ClassVar[dict[str, tuple[float, float]]] = {
+        "walking_length_m": (1.0, 10.0),
+        "width_m": (0.8, 3.0),
+        "strip_length_m": (10.0, 400.0),
+        "friction": (0.05, 5.0),
+        "max_speed_mps": (0.1, 5.0),
+        "acceleration_mps2": (0.1, 20.0),
+    }
+
+    def ground_height(self, x: float, y: float) -> float:
+        on_strip = abs(x) <= 0.5 * self.strip_length_m and abs(y) <= 0.5 * self.width_m
+        return BELT_TOP_M if on_strip else 0.0
+
+    @property
+    def goal_x_m(self) -> float:
+        return 0.0  # the robot is kept at the bench's centre
+
+
+#: Height of the belt's top surface above the floor [m] (the strip's thickness).
+BELT_TOP_M = 0.01
+
+World = Union[FlatWorld, SlopeWorld, StepWorld, StairsWorld, UnevenWorld, ObstaclesWorld, TreadmillWorld]
 WORLD_KINDS: dict[str, type] = {kind.kind: kind for kind in
-                                (FlatWorld, SlopeWorld, StepWorld, StairsWorld, UnevenWorld, ObstaclesWorld)}
+                                (FlatWorld, SlopeWorld, StepWorld, StairsWorld, UnevenWorld, ObstaclesWorld,
+                                 TreadmillWorld)}
 
 
 def _in_range(name: str, value: float, low: float, high: float) -> None:

@@ -42,3 +42,17 @@ sim_control_interface:
     leg_damping: 100.0                 # [N s/m]
     floor_friction: 0.9
     leg_contact_rows: 1                # collision capsule rows per leg (1 or 2)
+    # The test bench (docs/test-bench.md): motion capture (clhero_bringup --bench turns it on) and,
+    # in the treadmill world, the belt's motor.
+    mocap: false
+    mocap_rate_hz: 120.0               # [Hz of sim time], at the first control period on its schedule
+    mocap_latency_s: 0.005             # a capture goes out this long after it [s of sim time]
+    mocap_position_noise_m: 0.0002     # per axis, one standard deviation [m]
+    mocap_angle_noise_rad: 0.001       # one standard deviation [rad]
+    mocap_seed: 1
+    robot_tracker: clhero
+    bench_tracker: test_bench
+    capture_frame: world
+    belt_set_point_timeout_s: 0.5      # [s of sim time]
+    belt_set_point_delay_s: 0.02       # a set-point acts this long after its capture [s of sim time]
+    belt_state_rate_hz: 50.0

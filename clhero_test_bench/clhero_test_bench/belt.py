@@ -1,5 +1,5 @@
 """The bench's belt (thesis 11.1.2-11.1.3): its speed against the motor's, the PWM duty that
-drives it, and the ramp that keeps it within the motor's acceleration.
+drives it, and the drive that ramps it within the motor's acceleration.
 
 The drum has an external diameter of 50 mm and the pulleys are 1:1, so the motor turns at
 v / (2 pi R_drum) * 60 rpm: 763.94 rpm at the bench's 2 m/s (eq. 11.13). The belt was sized for
@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
+from clhero_core.ramp import SpeedRamp
 from clhero_core.silence_watchdog import SilenceWatchdog
 
 #: The drum's external radius [m] (50 mm diameter, 11.1.2).
@@ -92,33 +93,6 @@ class DutyCalibration:
         lower = upper - 1
         share = (duty - self.duties[lower]) / (self.duties[upper] - self.duties[lower])
         return self.speeds[lower] + share * (self.speeds[upper] - self.speeds[lower])
-
-
-class SpeedRamp:
-    """A set-point that follows its target at no more than `acceleration` [m/s^2], on the
-    caller's clock; the first value starts from `initial` (a stopped belt), never jumps."""
-
-    def __init__(self, acceleration: float, initial: float = 0.0) -> None:
-        self.set_acceleration(acceleration)
-        self.value = initial
-        self._last_time: float | None = None
-
-    def set_acceleration(self, acceleration: float) -> None:
-        if not (math.isfinite(acceleration) and acceleration > 0.0):
-            raise ValueError(f"a ramp's acceleration must be positive and finite, got {acceleration}")
-        self.acceleration = acceleration
-
-    def step(self, now: float, target: float) -> float:
-        """The ramped value at `now` towards `target`; a time that does not advance keeps it."""
-        if self._last_time is not None and now > self._last_time:
-            largest_change = self.acceleration * (now - self._last_time)
-            self.value += max(-largest_change, min(largest_change, target - self.value))
-        if self._last_time is None or now > self._last_time:
-            self._last_time = now
-        return self.value
-
-    def stopped(self) -> bool:
-        return self.value == 0.0
 
 
 @dataclass(frozen=True)

@@ -16,9 +16,9 @@ import enum
 from dataclasses import dataclass
 from typing import Optional
 
+from clhero_core.ramp import SpeedRamp
 from clhero_core.silence_watchdog import SilenceWatchdog
 
-from .belt import SpeedRamp
 from .centring import TrackedPose, Zone, position_on_bench
 from .pid import OutputLimits, Pid, PidGains
 
@@ -72,7 +72,22 @@ class BenchControl:
     def pose(self, trackable: str, pose: TrackedPose, now: float) -> None:
         """A pose of 'robot' or 'bench' heard at `now` (the receiver's clock)."""
         self.poses[trackable] = pose
+        self.heard(trackable, now)
+
+    def heard(self, trackable: str, now: float) -> None:
+        """The trackable's stream spoke at `now` (the receiver's clock): it is fresh."""
         self.watchdogs[trackable].feed(now)
+
+    def frame(self, robot: TrackedPose, bench: TrackedPose) -> BeltOrder:
+        """One capture frame (the two trackables at one instant): the step at its time."""
+        self.poses["robot"], self.poses["bench"] = robot, bench
+        return self.step(robot.stamp)
+
+    def silent(self, now: float) -> bool:
+        """A trackable is silent now (the belt must stop, though no frame comes to say so)."""
+        for watchdog in self.watchdogs.values():
+            watchdog.expired(now)
+        return any(watchdog.tripped for watchdog in self.watchdogs.values())
 
     def cause(self, now: float) -> tuple[str, Optional[tuple[float, float, float]]]:
         """Why the belt must not run now ('' when it may), and the robot's place on the bench."""

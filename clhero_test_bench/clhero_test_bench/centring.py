@@ -75,3 +75,42 @@ class Zone:
             side = "left" if y > 0.0 else "right"
             return f"{what}: {abs(y) - self.half_width:.3f} m beyond its {side} edge (y {y:+.3f} m)"
         return ""
+
+
+class CapturePairing:
+    """The robot's pose of each capture frame with the bench's pose of the same frame.
+
+    A motion-capture frame gives every trackable at one instant, and the two arrive on two
+    topics in either order; the control must see them together, or which bench pose meets which
+    robot pose would depend on delivery order (and the same run in simulation would differ). A
+    robot pose is paired once a bench pose stamped no earlier than `tolerance_s` before it has
+    come, with the heard bench pose nearest to it in time. Unpaired robot poses wait, at most
+    `max_waiting` of them (the oldest dropped: the bench's silence is then the control's fault)."""
+
+    def __init__(self, tolerance_s: float, max_waiting: int = 240) -> None:
+        if not tolerance_s >= 0.0:
+            raise ValueError(f"a pairing tolerance is 0 or more, got {tolerance_s}")
+        self.tolerance_s, self.max_waiting = tolerance_s, max_waiting
+        self._robot: list[TrackedPose] = []
+        self._bench: list[TrackedPose] = []
+
+    def robot(self, pose: TrackedPose) -> list[tuple[TrackedPose, TrackedPose]]:
+        self._robot.append(pose)
+        del self._robot[:-self.max_waiting]
+        return self._pairs()
+
+    def bench(self, pose: TrackedPose) -> list[tuple[TrackedPose, TrackedPose]]:
+        self._bench.append(pose)
+        return self._pairs()
+
+    def _pairs(self) -> list[tuple[TrackedPose, TrackedPose]]:
+        pairs = []
+        self._robot.sort(key=lambda pose: pose.stamp)
+        self._bench.sort(key=lambda pose: pose.stamp)
+        while self._robot and self._bench and self._bench[-1].stamp >= self._robot[0].stamp - self.tolerance_s:
+            robot = self._robot.pop(0)
+            nearest = min(self._bench, key=lambda pose: (abs(pose.stamp - robot.stamp), pose.stamp))
+            pairs.append((robot, nearest))
+            # bench poses older than the nearest one can never be nearer to a later robot pose
+            del self._bench[:self._bench.index(nearest)]
+        return pairs

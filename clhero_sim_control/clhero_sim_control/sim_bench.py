@@ -1,0 +1,113 @@
+"""The simulation node's side of the test bench (docs/test-bench.md): motion capture out (the
+robot's chassis and, in the treadmill world, the bench's centre, on vrpn_mocap's topics), the
+belt's set-points in, belt/state out. The physics thread calls before_step and publish; the
+executor delivers the set-points."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+from typing import Callable, Optional
+
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+
+from clhero_core.ros.messages import stamp_seconds, time_message
+from clhero_core.ros.topics import BELT_SET_POINT, BELT_STATE, mocap_pose_topic
+from clhero_msgs.msg import BeltSpeed
+
+from .mocap import Capture, MocapStream
+from .sim_parameters import BenchSimSettings
+from .simulation import OutputSchedule, RobotSimulation
+from .treadmill import Treadmill
+
+#: How long one wait for a set-point lasts before the physics thread looks at shutdown again [s].
+WAIT_SLICE_S = 0.1
+
+
+class SimulatedBench:
+    def __init__(self, node: Node, simulation: RobotSimulation, settings: BenchSimSettings, lockstep: bool) -> None:
+        self._node, self._simulation, self._settings = node, simulation, settings
+        self.treadmill = Treadmill(simulation.world, replace(settings.treadmill, lockstep=lockstep)) \
+            if simulation.has_belt else None
+        self._mocap = MocapStream(settings.mocap_settings) if settings.mocap else None
+        self._capture_schedule = OutputSchedule(settings.mocap_settings.rate_hz)
+        self._belt_schedule = OutputSchedule(settings.belt_state_rate_hz)
+        trackers = [settings.robot_tracker] + ([settings.bench_tracker] if self.treadmill else [])
+        self._pose_publishers = {tracker: node.create_publisher(PoseStamped, mocap_pose_topic(tracker), 100)
+                                 for tracker in trackers} if self._mocap else {}
+        self._pose_message = PoseStamped()
+        self._pose_message.header.frame_id = settings.capture_frame
+        if self.treadmill is not None:
+            self._belt_state = node.create_publisher(BeltSpeed, BELT_STATE, 10)
+            node.create_subscription(BeltSpeed, BELT_SET_POINT, self._on_set_point, 10)
+        self._refused = ""
+
+    @property
+    def active(self) -> bool:
+        return self._mocap is not None or self.treadmill is not None
+
+    # ----------------------------------------------------------------- executor thread
+    def _on_set_point(self, message: BeltSpeed) -> None:
+        why = self.treadmill.set_point(message.speed, stamp_seconds(message.header.stamp), self._simulation.time)
+        if why and why != self._refused:
+            self._node.get_logger().warning(f"belt set-point {why}")
+        self._refused = why
+
+    # ----------------------------------------------------------------- physics thread
+    def before_step(self, until: float, timeout_wall_s: float, running: Callable[[], bool], lockstep: bool) -> None:
+        """Before the physics steps to sim time `until`: in lockstep, the set-points due by then
+        have come (or bench_control is given up on after timeout_wall_s); the belt's speed set."""
+        treadmill = self.treadmill
+        if treadmill is None:
+            return
+        if lockstep:
+            owed = treadmill.owed_before(until)
+            deadline = time.monotonic() + timeout_wall_s
+            while owed is not None and running():
+                if treadmill.await_set_points(until, min(WAIT_SLICE_S, max(0.0, deadline - time.monotonic()))):
+                    break
+                if time.monotonic() >= deadline:
+                    treadmill.give_up()
+                    self._node.get_logger().error(
+                        f"bench_control has not answered the capture of {owed:.3f} s within {timeout_wall_s:.1f} s "
+                        "of wall time: the belt stops on its set-point's silence")
+                    break
+        self._simulation.set_belt_speed(treadmill.speed(self._simulation.time))
+
+    def publish(self, sim_time: float) -> None:
+        """The captures taken and delivered at this sim time, and belt/state when due."""
+        if self._mocap is not None:
+            if self._capture_schedule.due(sim_time):
+                self._mocap.capture(self._captures(sim_time))
+            for capture in self._mocap.delivered(sim_time):
+                self._publish_capture(capture)
+        if self.treadmill is not None and self._belt_schedule.due(sim_time):
+            message = BeltSpeed(speed=self._simulation.belt_speed(), stale=self.treadmill.silent)
+            message.header.stamp = time_message(sim_time)
+            message.header.frame_id = "bench"
+            self._belt_state.publish(message)
+
+    def _captures(self, sim_time: float) -> list[Capture]:
+        settings, simulation, stream = self._settings, self._simulation, self._mocap
+        base = simulation.base_state()
+        w, x, y, z = base.orientation
+        captures = []
+        if self.treadmill is not None:  # the bench first: bench_control pairs the two of a frame
+            position, (bw, bx, by, bz) = simulation.bench_pose()
+            captures.append(stream.noisy(settings.bench_tracker, sim_time, position, (bx, by, bz, bw)))
+        captures.append(stream.noisy(settings.robot_tracker, sim_time, base.position, (x, y, z, w)))
+        return captures
+
+    def _publish_capture(self, capture: Capture) -> None:
+        message = self._pose_message
+        message.header.stamp = time_message(capture.stamp)
+        position, orientation = message.pose.position, message.pose.orientation
+        position.x, position.y, position.z = capture.position
+        orientation.x, orientation.y, orientation.z, orientation.w = capture.orientation
+        self._pose_publishers[capture.tracker].publish(message)
+        if capture.tracker == self._settings.robot_tracker and self.treadmill is not None:
+            self.treadmill.captured(capture.stamp)
+
+    def waiting_for(self) -> Optional[float]:
+        return None if self.treadmill is None else self.treadmill.owed_before(float("inf"))
