@@ -232,7 +232,8 @@ class Profile:
         if taken:
             raise ProfileError(f"--bench: the profile already has {', '.join(sorted(taken))}")
         files = ("clhero_test_bench/config/test_bench.yaml",)
-        processes = tuple(replace(process, parameters={**process.parameters, "mocap": True})
+        bench_in_the_simulation = {"mocap": True, "belt_set_points_expected": True}
+        processes = tuple(replace(process, parameters={**process.parameters, **bench_in_the_simulation})
                           if process.name == SIMULATION_PROCESS else process for process in self.processes)
         log = {"log_folder": str(log_folder)} if log_folder is not None else {}
         added = [ProcessSpec("bench_control", "clhero_test_bench", "bench_control", files, cpus=REST_OF_THE_CPUS),

@@ -165,6 +165,9 @@ def _declare_bench(declare) -> BenchSimSettings:
             set_point_delay_s=declare("belt_set_point_delay_s", 0.02, "Treadmill: a set-point acts this long after "
                                       "the capture it was computed from [s of sim time] (more than mocap_latency_s)",
                                       0.0, 1.0),
-            lockstep=False),  # the node's own lockstep decides (SimControlInterfaceNode)
+            lockstep=False,  # the node's own lockstep decides (SimControlInterfaceNode)
+            expected=declare("belt_set_points_expected", False, "Treadmill in lockstep: bench_control is part of "
+                             "the stack, its set-points are awaited from the first capture on (clhero_bringup "
+                             "--bench sets it)")),
         belt_state_rate_hz=declare("belt_state_rate_hz", 50.0, "Treadmill: rate of belt/state [Hz of sim time]",
                                    0.1, 1000.0))

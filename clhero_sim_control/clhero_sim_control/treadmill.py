@@ -31,6 +31,9 @@ class TreadmillSettings:
     set_point_timeout_s: float  # [s of sim time]
     set_point_delay_s: float  # [s of sim time] after the capture stamp
     lockstep: bool
+    #: bench_control is part of the stack: in lockstep its set-points are awaited from the first
+    #: capture on (else from its first set-point, which a run may hear at different sim times).
+    expected: bool = False
 
 
 class Treadmill:
@@ -45,7 +48,7 @@ class Treadmill:
         self._due: list[tuple[float, int, float]] = []  # (due time, arrival index, speed)
         self._arrivals = 0
         self._awaited: deque[float] = deque()  # capture stamps published, their set-point not come yet
-        self.answered = False  # bench_control has sent a set-point: in lockstep it is waited for
+        self.answered = settings.expected  # bench_control is waited for (in lockstep)
         self.set_points = 0
 
     def captured(self, stamp: float) -> None:

@@ -23,6 +23,7 @@ from typing import Any, Optional, TextIO
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 
+from clhero_core.ros.messages import stamp_seconds
 from clhero_core.ros.parameters import parameter_declarer
 from clhero_core.ros.spinning import NodeGroup, run_node_groups
 from clhero_core.ros.topics import BELT_STATE, mocap_pose_topic
@@ -56,6 +57,39 @@ class SpeedOverWindow:
             self._samples.popleft()
         first_stamp, first_position = self._samples[0]
         return None if stamp == first_stamp else (position - first_position) / (stamp - first_stamp)
+
+
+class BeltAtCapture:
+    """The belt's speed at each capture's time, interpolated between the belt states around it: a
+    frame waits until a belt state stamped at or after it has come (then no nearer one can), so the
+    log does not depend on which of the two topics is delivered first."""
+
+    def __init__(self) -> None:
+        self._previous: Optional[tuple[float, float]] = None  # (stamp, speed) of the last belt state
+        self._frames: deque[tuple[float, tuple[float, ...]]] = deque()  # (stamp, the row without the belt)
+
+    def frame(self, stamp: float, row: tuple[float, ...]) -> None:
+        self._frames.append((stamp, row))
+
+    def belt(self, stamp: float, speed: float) -> list[tuple[tuple[float, ...], float]]:
+        """A belt state: the frames it settles, each with its belt speed."""
+        previous, settled = self._previous, []
+        while self._frames and self._frames[0][0] <= stamp:
+            frame_stamp, row = self._frames.popleft()
+            if previous is None or stamp <= previous[0]:
+                settled.append((row, speed))
+            else:
+                share = max(0.0, (frame_stamp - previous[0]) / (stamp - previous[0]))
+                settled.append((row, previous[1] + share * (speed - previous[1])))
+        self._previous = (stamp, speed)
+        return settled
+
+    def rest(self) -> list[tuple[tuple[float, ...], float]]:
+        """At the end: the frames no belt state came after, with the last belt speed."""
+        speed = self._previous[1] if self._previous is not None else 0.0
+        rows = [(row, speed) for _, row in self._frames]
+        self._frames.clear()
+        return rows
 
 
 class LogFile:
@@ -99,7 +133,7 @@ class BenchLogNode(Node):
         self.log = LogFile(Path(folder) / f"{name}.txt", HEADER)
         self.pairing = CapturePairing(tolerance_s)
         self.speed = SpeedOverWindow(window_s)
-        self.belt_speed = 0.0
+        self.belt_at_capture = BeltAtCapture()
         self.create_subscription(PoseStamped, mocap_pose_topic(robot_tracker),
                                  lambda message: self._frames(self.pairing.robot, message), 100)
         self.create_subscription(PoseStamped, mocap_pose_topic(bench_tracker),
@@ -108,7 +142,11 @@ class BenchLogNode(Node):
         self.get_logger().info(f"bench log: {self.log.path}")
 
     def _on_belt(self, message: BeltSpeed) -> None:
-        self.belt_speed = message.speed
+        self._write(self.belt_at_capture.belt(stamp_seconds(message.header.stamp), message.speed))
+
+    def _write(self, rows: list[tuple[tuple[float, ...], float]]) -> None:
+        for (stamp, x, y, rate), belt_speed in rows:
+            self.log.write((stamp, x, y, rate + belt_speed, belt_speed, x - self.target_x))
 
     def _frames(self, pair, message: PoseStamped) -> None:
         try:
@@ -120,9 +158,10 @@ class BenchLogNode(Node):
             x, y, _ = position_on_bench(robot, bench)
             rate = self.speed.add(robot.stamp, x)
             if rate is not None:
-                self.log.write((robot.stamp, x, y, rate + self.belt_speed, self.belt_speed, x - self.target_x))
+                self.belt_at_capture.frame(robot.stamp, (robot.stamp, x, y, rate))
 
     def finish(self) -> None:
+        self._write(self.belt_at_capture.rest())
         self.log.finish()
         self.get_logger().info(f"bench log: {self.log.lines} lines in {self.log.path}")
 
