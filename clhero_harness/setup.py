@@ -24,6 +24,7 @@ setup(
             "walk_report = clhero_harness.walk_report:main",
             "gait_study = clhero_harness.gait_study_runner:console_main",
             "gait_controller_demo = clhero_harness.gait_controller_demo:main",
+            "bench_trials = clhero_harness.bench_trials:main",
         ],
     },
 )
