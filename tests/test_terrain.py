@@ -164,13 +164,16 @@ def test_the_robot_starts_standing_on_flat_floor_in_every_world(kind):
     simulation = RobotSimulation(initial_pose="standing", world=WORLD_KINDS[kind]())
     simulation.step(600)
     state = simulation.base_state()
-    assert state.position[2] == pytest.approx(2 * LEG_SHAPES["c160"].outer_radius_m, abs=0.006)
+    ground = simulation.world.ground_height(0.0, 0.0)  # the treadmill's belt is a strip above the floor
+    assert state.position[2] == pytest.approx(2 * LEG_SHAPES["c160"].outer_radius_m + ground, abs=0.006)
     assert abs(state.position[0]) < 0.01 and abs(state.position[1]) < 0.01
     floor = simulation.model.geom("floor").id
     touching = {int(g) for contact in simulation.data.contact[:simulation.data.ncon] for g in (contact.geom1,
                                                                                             contact.geom2)}
     statics = {index for index in range(simulation.model.ngeom) if simulation.model.geom_bodyid[index] == 0}
-    assert touching & statics == {floor}  # the legs stand on the floor, touching no terrain
+    underfoot = {simulation.model.geom("belt").id} if simulation.has_belt else {floor}
+    belt = underfoot - {floor}
+    assert touching & (statics | belt) == underfoot  # the legs stand on the floor (or the belt), touching no terrain
 
 
 def test_a_pose_set_over_a_step_rests_on_its_top():

@@ -23,7 +23,7 @@ import argparse
 import math
 import sys
 import time
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Optional
 
@@ -47,6 +47,8 @@ CYCLES_PER_TRIAL = 4  # 8 steps: a step is a tripod's half-cycle (8 x 60 deg swe
 TRIALS = 10
 #: Between trials the robot stands this long [s of sim time]: the belt comes to rest.
 PAUSE_S = 2.0
+#: The long walk before the trials: a minute of the tripod (29 cycles of 2.09 s).
+CENTRING_CYCLES = 29
 #: Table 8.6's means: the thesis' figures, printed beside ours.
 THESIS = {"mean_capture_distance_m": 1.244, "mean_odometry_distance_m": 1.269, "distance_error_percent": 1.97,
           "mean_mse_m2": 0.0055, "mean_max_error_m": 0.1096, "final_error_m": 0.025}
@@ -92,6 +94,41 @@ class CaptureProbe:
         self.node.destroy_node()
 
 
+@dataclass(frozen=True)
+class Centring:
+    """A long walk on the bench: how far from the centre the robot went, and the belt's speed
+    against the robot's walking speed (its travel over the belt) once settled."""
+
+    walked_s: float
+    largest_distance_ahead_m: float  # the robot's largest |x| on the bench after the settling time
+    largest_distance_aside_m: float  # ... and |y|
+    belt_speed_mps: float  # the belt's mean speed over the settled window
+    walking_speed_mps: float  # the robot's travel over the belt / time, over the same window
+
+    @property
+    def belt_to_walking(self) -> float:
+        return self.belt_speed_mps / self.walking_speed_mps
+
+
+#: A long walk's first seconds are the belt's start-up: its figures count from this much later [s].
+SETTLING_S = 10.0
+
+
+def centring_run(robot: SimulatedRobot, probe: "CaptureProbe", cycles: int) -> Centring:
+    """Walk `cycles` tripod cycles on the bench (Table 8.5's gait) and measure the centring."""
+    from clhero_test_bench.trials import belt_run, interpolated
+
+    walk = robot.walk(cycles, GROUND_ANGLE_RAD, GROUND_VELOCITY)
+    begin, end = walk.start.time, walk.end.time
+    probe.wait_until_heard(end, belt=True)
+    settled = [capture for capture in probe.captures if begin + SETTLING_S <= capture.time <= end]
+    start, finish = interpolated(probe.captures, begin + SETTLING_S), interpolated(probe.captures, end)
+    window = end - begin - SETTLING_S
+    belt = belt_run(probe.belt, end) - belt_run(probe.belt, begin + SETTLING_S)
+    return Centring(end - begin, max(abs(capture.x) for capture in settled), max(abs(capture.y) for capture in settled),
+                    belt / window, (finish.x - start.x + belt) / window)
+
+
 def estimates_of(robot: SimulatedRobot, topic: str) -> list[Sample]:
     return [Sample(sample.time, sample.x, sample.y, sample.yaw) for sample in robot.estimates(topic)]
 
@@ -106,6 +143,13 @@ def scenario_1(output: Path, real_time_factor: float, trials: int) -> dict:
         probe = CaptureProbe(robot.context)
         try:
             robot.stand_up()
+            robot.wait_sim_time(PAUSE_S)
+            centring = centring_run(robot, probe, CENTRING_CYCLES)
+            print(f"  a minute on the bench: {centring.walked_s:.1f} s walked, the robot within "
+                  f"{centring.largest_distance_ahead_m * 1000:.1f} mm of the centre along the belt "
+                  f"({centring.largest_distance_aside_m * 1000:.1f} mm across) after {SETTLING_S:g} s; belt "
+                  f"{centring.belt_speed_mps:.4f} m/s against the robot's {centring.walking_speed_mps:.4f} m/s",
+                  flush=True)
             robot.wait_sim_time(PAUSE_S)
             for trial in range(trials):
                 begin = robot.reset_odometry_to_truth()
@@ -135,6 +179,7 @@ def scenario_1(output: Path, real_time_factor: float, trials: int) -> dict:
             "mean_max_error_m": sum(error.max_error_m for error in errors) / len(errors),
             "final_error_m": sum(error.final_error_m for error in errors) / len(errors),
             "trials": [asdict(error) for error in errors]}
+    summary["centring"] = {**asdict(centring), "belt_to_walking": centring.belt_to_walking}
     plot_velocities(output / "fig_bench_velocities.png", output / "bench.txt", windows[-1][1])
     return summary
 
