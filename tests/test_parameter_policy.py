@@ -34,6 +34,12 @@ LIVE_PARAMETER_TESTS = {
         f"{RUN_TIME}::test_the_gait_pattern_interface_timeouts_take_effect",
     ("sim_control_interface", "real_time_factor"):
         f"{RUN_TIME}::test_the_real_time_factor_set_at_run_time_paces_the_simulation",
+    **{("bench_control", name): "test_bench_nodes.py::test_the_bench_control_parameters_take_effect_at_once"
+       for name in ("proportional_gain", "integral_gain", "derivative_gain", "max_belt_speed",
+                    "max_belt_acceleration", "pose_timeout_s", "safe_half_length_m", "safe_half_width_m",
+                    "capture_half_length_m", "capture_half_width_m", "target_x_m")},
+    **{("belt_drive", name): "test_bench_belt_drive.py::test_its_parameters_take_effect_or_are_refused"
+       for name in ("max_acceleration", "set_point_timeout_s")},
 }
 
 #: Nodes each profile must show (all of its nodes are checked; these guard against checking none).
@@ -41,6 +47,8 @@ EXPECTED_NODES = {
     "sim": {"sim_control_interface", "command_interface", "gait_pattern_interface", "alternating_tripod",
             "legs_odometry", "clhero_vel_interface"},
     "teleop": {"clhero_teleop_joy"},
+    "sim --bench": {"sim_control_interface", "command_interface", "gait_pattern_interface", "legs_odometry",
+                    "bench_control", "bench_log"},
     "hil": {"can_hub", "sim_control_interface", "hw_control_interface", "command_interface",
             "gait_pattern_interface", "offset_setting", "legs_odometry", "clhero_vel_interface"},
 }
@@ -89,7 +97,9 @@ def call(probe: rclpy.node.Node, service_type, name: str, request):
 @pytest.mark.slow
 @pytest.mark.parametrize("profile_name", sorted(EXPECTED_NODES))
 def test_every_parameter_takes_effect_or_is_read_only(profile_name, ros_context, tmp_path):
-    bringup = Bringup(load_profile(profile_name), tmp_path / "logs")
+    name, _, option = profile_name.partition(" ")
+    profile = load_profile(name).with_bench(tmp_path) if option == "--bench" else load_profile(name)
+    bringup = Bringup(profile, tmp_path / "logs")
     probe = rclpy.create_node("parameter_policy_probe", context=ros_context)
     spinner = SpinThread([probe])
     bringup.start()
