@@ -11,7 +11,8 @@ import pytest
 
 from clhero_core.robot_geometry import LEFT_LEGS, LEG_IDS, MAX_LEG_VELOCITY, RIGHT_LEGS, THESIS_MAX_TAKE_OFF_RAD
 from clhero_gait_controller.gait_math import (MAX_GROUND_ANGLE, MAX_STEERING, STAND_UP_BACKWARD_FACTOR,
-                                              STAND_UP_REVERSE_BELOW_RAD, TripodPhases, air_velocity,
+                                              STAND_UP_REVERSE_BELOW_RAD, STEERED_AIR_VELOCITY_EXPRESSION,
+                                              TripodPhases, air_velocity, air_velocity_expression,
                                               max_ground_velocity, stand_up_moves, turning_senses, walking_senses)
 
 TWO_PI = 2.0 * math.pi
@@ -101,7 +102,7 @@ def test_a_half_step_moves_each_tripod_on_its_side(steering):
 
 
 @pytest.mark.parametrize("ground_angle, ok", [(EPS, True), (0.0, False), (-EPS, False),
-                                              (TWO_PI - EPS, True), (TWO_PI, False)])
+                                              (TWO_PI - EPS, True), (TWO_PI, False), (TWO_PI + 0.1, False)])
 def test_the_ground_angle_limits(ground_angle, ok):
     if ok:
         TripodPhases(ground_angle, W)
@@ -133,8 +134,25 @@ def test_the_steering_limit_both_ways(steering, ok):
 def test_the_wide_side_must_fit_in_a_turn_both_ways(steering):
     just_fits = TWO_PI / 1.5 - 1e-6
     TripodPhases(just_fits, W, steering)
+    too_wide = TWO_PI / 1.5 + 1e-6
+    with pytest.raises(ValueError, match=f"the wide side's sweep {too_wide * 1.5}"):
+        TripodPhases(too_wide, W, steering)
+    exactly = 4.0 * math.pi / 3.0  # x 1.5 = 2 pi in floating point too: a whole turn is not a sweep
+    assert exactly * 1.5 == TWO_PI
     with pytest.raises(ValueError, match="wide side"):
-        TripodPhases(TWO_PI / 1.5 + 1e-6, W, steering)
+        TripodPhases(exactly, W, steering)
+
+
+def test_the_steering_limit_leaves_the_narrow_side_a_fifth_and_its_constraint_is_steered():
+    assert 1.0 - MAX_STEERING == pytest.approx(0.2)
+    assert STEERED_AIR_VELOCITY_EXPRESSION == air_velocity_expression(steered=True)
+    assert "steering" in STEERED_AIR_VELOCITY_EXPRESSION
+
+
+def test_directions_read_as_words_whatever_string_object_carries_them():
+    forward, left = "".join(["for", "ward"]), "".join(["le", "ft"])  # built at run time, as parsed args are
+    assert walking_senses(forward) == walking_senses("forward")
+    assert turning_senses(left) == turning_senses("left")
 
 
 def test_walking_senses_both_directions_and_a_refusal():

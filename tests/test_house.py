@@ -22,9 +22,10 @@ ALLOWED_IMPORTS = {
     "clhero_hw_control": {"clhero_msgs", "clhero_core"},
     "clhero_teleop": {"clhero_msgs", "clhero_core", "clhero_gait_controller"},
     "clhero_sim_control": {"clhero_msgs", "clhero_core", "clhero_hw_control"},
+    "clhero_test_bench": {"clhero_msgs", "clhero_core"},
     "clhero_bringup": {"clhero_msgs", "clhero_core", "clhero_sim_control"},
     "clhero_harness": {"clhero_msgs", "clhero_core", "clhero_gait_controller", "clhero_odom", "clhero_sim_control",
-                       "clhero_bringup"},
+                       "clhero_bringup", "clhero_test_bench"},
 }
 #: Past this many lines a module must say in its docstring which one concept it holds.
 MODULE_LINES = 400

@@ -32,6 +32,7 @@ from geometry_msgs.msg import PoseStamped
 
 from clhero_core.angles import yaw_from_quaternion
 from clhero_core.atomic_files import write_figure_atomically, write_json_atomically
+from clhero_core.robot_geometry import NUMBER_OF_LEGS
 from clhero_core.ros.messages import stamp_seconds
 from clhero_core.ros.spinning import SpinThread
 from clhero_core.ros.topics import BELT_STATE, mocap_pose_topic
@@ -56,8 +57,11 @@ ODOMETRY_TOPICS = {"arc": "legs_odom", "thesis": "legs_odom/thesis"}
 #: Scenario 2's circuit: (cycles of the tripod, then a left turn of this angle) four times.
 CIRCUIT = ((4, math.radians(90.0)), (3, math.radians(90.0)), (4, math.radians(90.0)), (3, math.radians(90.0)))
 ROBOT_TRACKER = "clhero"
-#: How long to wait for the captures and belt states of a trial's end to arrive [s of wall time].
+#: How long to wait for the captures and belt states of a trial's end to arrive [s of wall time],
+#: once the simulation has run this far past it [s of sim time]: past the captures' latency (5 ms)
+#: and a belt state's period (20 ms).
 ARRIVAL_TIMEOUT_S = 10.0
+ARRIVAL_MARGIN_S = 0.05
 
 
 class CaptureProbe:
@@ -79,7 +83,11 @@ class CaptureProbe:
     def _on_belt(self, message: BeltSpeed) -> None:
         self.belt.append((stamp_seconds(message.header.stamp), message.speed))
 
-    def wait_until_heard(self, sim_time: float, belt: bool) -> None:
+    def wait_until_heard(self, robot: SimulatedRobot, sim_time: float, belt: bool) -> None:
+        """Wait until the captures (and belt states) up to sim_time are here. The simulation is let
+        on by ARRIVAL_MARGIN_S first: a capture goes out its latency after its time, and a script
+        in lockstep holding the tick at sim_time would wait for it for ever."""
+        robot.wait_sim_time(ARRIVAL_MARGIN_S)
         deadline = time.monotonic() + ARRIVAL_TIMEOUT_S
         while time.monotonic() < deadline:
             if self.captures and self.captures[-1].time >= sim_time and (not belt or (self.belt and
@@ -116,15 +124,16 @@ SETTLING_S = 10.0
 
 def centring_run(robot: SimulatedRobot, probe: "CaptureProbe", cycles: int) -> Centring:
     """Walk `cycles` tripod cycles on the bench (Table 8.5's gait) and measure the centring."""
-    from clhero_test_bench.trials import belt_run, interpolated
+    from clhero_test_bench.trials import BeltRun, Track
 
     walk = robot.walk(cycles, GROUND_ANGLE_RAD, GROUND_VELOCITY)
     begin, end = walk.start.time, walk.end.time
-    probe.wait_until_heard(end, belt=True)
+    probe.wait_until_heard(robot, end, belt=True)
     settled = [capture for capture in probe.captures if begin + SETTLING_S <= capture.time <= end]
-    start, finish = interpolated(probe.captures, begin + SETTLING_S), interpolated(probe.captures, end)
+    track, ran = Track(probe.captures), BeltRun(probe.belt)
+    start, finish = track.at(begin + SETTLING_S), track.at(end)
     window = end - begin - SETTLING_S
-    belt = belt_run(probe.belt, end) - belt_run(probe.belt, begin + SETTLING_S)
+    belt = ran(end) - ran(begin + SETTLING_S)
     return Centring(end - begin, max(abs(capture.x) for capture in settled), max(abs(capture.y) for capture in settled),
                     belt / window, (finish.x - start.x + belt) / window)
 
@@ -134,8 +143,8 @@ def estimates_of(robot: SimulatedRobot, topic: str) -> list[Sample]:
 
 
 def scenario_1(output: Path, real_time_factor: float, trials: int) -> dict:
-    """The trials on the treadmill; per trial and method, the errors."""
-    results: dict[str, list[TrialErrors]] = {method: [] for method in ODOMETRY_TOPICS}
+    """The trials on the treadmill; per trial and method, the errors (computed once the stack has
+    stopped: a script in lockstep holds the simulation while it works)."""
     windows = []
     with SimulatedRobot(real_time_factor=real_time_factor, overrides=["sim_control_interface.world=treadmill"],
                         bench=True, bench_log_folder=output, log_dir=output / "logs_scenario_1",
@@ -150,24 +159,24 @@ def scenario_1(output: Path, real_time_factor: float, trials: int) -> dict:
                   f"({centring.largest_distance_aside_m * 1000:.1f} mm across) after {SETTLING_S:g} s; belt "
                   f"{centring.belt_speed_mps:.4f} m/s against the robot's {centring.walking_speed_mps:.4f} m/s",
                   flush=True)
-            robot.wait_sim_time(PAUSE_S)
             for trial in range(trials):
+                # as in the lab: the robot put back on the bench's centre, facing along the belt
+                robot.observer.set_pose(0.0, 0.0, 0.0, [0.0] * NUMBER_OF_LEGS)
+                robot.wait_sim_time(PAUSE_S)
                 begin = robot.reset_odometry_to_truth()
                 robot.walk(CYCLES_PER_TRIAL, GROUND_ANGLE_RAD, GROUND_VELOCITY)
                 robot.wait_sim_time(PAUSE_S)
-                end = robot.sim_time()
-                probe.wait_until_heard(end, belt=True)
-                windows.append((begin, end))
-                for method, topic in ODOMETRY_TOPICS.items():
-                    results[method].append(trial_errors(estimates_of(robot, topic), probe.captures, probe.belt,
-                                                        begin, end))
-                arc = results["arc"][-1]
-                print(f"  trial {trial + 1:2d}: t = {begin:6.2f} -> {end:6.2f} s, capture {arc.capture_distance_m:.3f} m, "
-                      f"odometry arc {arc.odometry_distance_m:.3f} m / thesis "
-                      f"{results['thesis'][-1].odometry_distance_m:.3f} m", flush=True)
-            plot_trial(output / "fig_trial_odometry.png", robot, probe, windows[0])
+                windows.append((begin, robot.sim_time()))
+                print(f"  trial {trial + 1:2d}: t = {windows[-1][0]:6.2f} -> {windows[-1][1]:6.2f} s", flush=True)
+            probe.wait_until_heard(robot, windows[-1][1], belt=True)
+            estimates = {method: estimates_of(robot, topic) for method, topic in ODOMETRY_TOPICS.items()}
         finally:
             probe.close()
+    results = {method: [trial_errors(estimates[method], probe.captures, probe.belt, begin, end)
+                        for begin, end in windows] for method in ODOMETRY_TOPICS}
+    for number, (arc, thesis) in enumerate(zip(results["arc"], results["thesis"]), 1):
+        print(f"  trial {number:2d}: capture {arc.capture_distance_m:.3f} m, odometry arc {arc.odometry_distance_m:.3f} m"
+              f" / thesis {thesis.odometry_distance_m:.3f} m")
     summary = {}
     for method, errors in results.items():
         capture = sum(error.capture_distance_m for error in errors) / len(errors)
@@ -180,6 +189,7 @@ def scenario_1(output: Path, real_time_factor: float, trials: int) -> dict:
             "final_error_m": sum(error.final_error_m for error in errors) / len(errors),
             "trials": [asdict(error) for error in errors]}
     summary["centring"] = {**asdict(centring), "belt_to_walking": centring.belt_to_walking}
+    plot_trial(output / "fig_trial_odometry.png", estimates, probe, windows[0])
     plot_velocities(output / "fig_bench_velocities.png", output / "bench.txt", windows[-1][1])
     return summary
 
@@ -197,12 +207,13 @@ def scenario_2(output: Path, real_time_factor: float) -> dict:
                 robot.turn("left", angle)
             robot.wait_sim_time(PAUSE_S)
             end = robot.sim_time()
-            probe.wait_until_heard(end, belt=False)
-            errors: dict[str, PathErrors] = {method: path_errors(estimates_of(robot, topic), probe.captures, begin, end)
-                                             for method, topic in ODOMETRY_TOPICS.items()}
-            inside = all(abs(capture.x) <= 4.0 and abs(capture.y) <= 3.0 for capture in probe.captures)
+            probe.wait_until_heard(robot, end, belt=False)
+            estimates = {method: estimates_of(robot, topic) for method, topic in ODOMETRY_TOPICS.items()}
         finally:
             probe.close()
+    errors: dict[str, PathErrors] = {method: path_errors(estimates[method], probe.captures, begin, end)
+                                     for method in ODOMETRY_TOPICS}
+    inside = all(abs(capture.x) <= 4.0 and abs(capture.y) <= 3.0 for capture in probe.captures)
     return {method: {**asdict(error), "final_error_percent": error.final_error_percent}
             for method, error in errors.items()} | {"inside_8_by_6_m": inside, "circuit": [
                 {"cycles": cycles, "turn_deg": math.degrees(angle)} for cycles, angle in CIRCUIT]}
@@ -230,26 +241,25 @@ def plot_velocities(path: Path, log: Path, until: float) -> None:
     write_figure_atomically(figure, path)
 
 
-def plot_trial(path: Path, robot: SimulatedRobot, probe: CaptureProbe, window: tuple[float, float]) -> None:
+def plot_trial(path: Path, estimates: dict[str, list[Sample]], probe: CaptureProbe, window: tuple[float, float]) -> None:
     """Like the thesis' Fig. 8.16: the travel by capture and by each odometry over one trial."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from clhero_test_bench.trials import along, belt_run, interpolated
+    from clhero_test_bench.trials import BeltRun, Track, along, interpolated
 
     begin, end = window
     figure, axis = plt.subplots(figsize=(10, 4))
-    start = interpolated(probe.captures, begin)
+    start, ran = Track(probe.captures).at(begin), BeltRun(probe.belt)
     captured = [capture for capture in probe.captures if begin <= capture.time <= end]
-    axis.plot([c.time - begin for c in captured],
-              [along(start, c, start.yaw) + belt_run(probe.belt, c.time) - belt_run(probe.belt, begin) for c in captured],
+    axis.plot([c.time - begin for c in captured], [along(start, c, start.yaw) + ran(c.time) - ran(begin) for c in captured],
               color="k", label="motion capture + belt")
-    for (method, topic), colour in zip(ODOMETRY_TOPICS.items(), ("tab:blue", "tab:red")):
-        estimates = [sample for sample in estimates_of(robot, topic) if begin <= sample.time <= end]
-        first = interpolated(estimates, begin)
-        axis.plot([e.time - begin for e in estimates], [along(first, e, first.yaw) for e in estimates], color=colour,
+    for method, colour in zip(ODOMETRY_TOPICS, ("tab:blue", "tab:red")):
+        trial = [sample for sample in estimates[method] if begin <= sample.time <= end]
+        first = interpolated(trial, begin)
+        axis.plot([e.time - begin for e in trial], [along(first, e, first.yaw) for e in trial], color=colour,
                   linestyle="--", label=f"odometry ({method})")
     axis.set_xlabel("time in the trial [s]")
     axis.set_ylabel("travel [m]")
@@ -295,6 +305,17 @@ def print_second(second: dict) -> None:
     print(f"  the circuit stayed in the 8 x 6 m capture area: {'yes' if second['inside_8_by_6_m'] else 'NO'}")
 
 
+#: What the simulation logs when it stops waiting for a participant (the run is no longer in step).
+LOCKSTEP_BREAKS = ("did not answer tick", "has not answered the capture")
+
+
+def lockstep_breaks(output: Path) -> list[str]:
+    """The simulation's log lines of this run where it left lockstep (none: the run is the same on
+    any machine)."""
+    return [line.strip() for log in sorted(output.glob("logs_scenario_*/sim_control_interface.log"))
+            for line in log.read_text(errors="replace").splitlines() if any(mark in line for mark in LOCKSTEP_BREAKS)]
+
+
 def main(argv: Optional[list[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog="bench_trials", description=__doc__.split("\n")[0])
     parser.add_argument("--output", type=Path, default=Path("output/bench_trials"), help="the output folder")
@@ -306,6 +327,8 @@ def main(argv: Optional[list[str]] = None) -> int:
     if options.trials < 1:
         parser.error("--trials: 1 or more")
     options.output.mkdir(parents=True, exist_ok=True)
+    for old_log in options.output.glob("logs_scenario_*/*.log"):
+        old_log.unlink()  # this run's lines only
     wall = time.monotonic()
     rclpy.init(args=["bench_trials", "--ros-args", "--log-level", "warn"])
     try:
@@ -315,7 +338,11 @@ def main(argv: Optional[list[str]] = None) -> int:
     finally:
         if rclpy.ok():
             rclpy.shutdown()
+    broken = lockstep_breaks(options.output)
+    for line in broken:
+        print(f"bench_trials: the run left lockstep, its figures may differ on another run: {line}", file=sys.stderr)
     report = {"scenario_1": first, "scenario_2": second, "thesis": THESIS, "wall_time_s": time.monotonic() - wall,
+              "lockstep_kept": not broken,
               "gait": {"ground_angle_deg": 60.0, "ground_velocity_rad_s": GROUND_VELOCITY, "cycles": CYCLES_PER_TRIAL}}
     write_json_atomically(options.output / "report.json", report)
     print_table(first, second)

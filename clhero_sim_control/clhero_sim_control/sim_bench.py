@@ -21,8 +21,9 @@ from .sim_parameters import BenchSimSettings
 from .simulation import OutputSchedule, RobotSimulation
 from .treadmill import Treadmill
 
-#: How long one wait for a set-point lasts before the physics thread looks at shutdown again [s].
-WAIT_SLICE_S = 0.1
+#: How long one wait for a set-point lasts before the physics thread serves requests and looks at
+#: shutdown again [s].
+WAIT_SLICE_S = 0.01
 
 
 class SimulatedBench:
@@ -55,9 +56,12 @@ class SimulatedBench:
         self._refused = why
 
     # ----------------------------------------------------------------- physics thread
-    def before_step(self, until: float, timeout_wall_s: float, running: Callable[[], bool], lockstep: bool) -> None:
+    def before_step(self, until: float, timeout_wall_s: float, running: Callable[[], bool], lockstep: bool,
+                    serve: Callable[[], None]) -> None:
         """Before the physics steps to sim time `until`: in lockstep, the set-points due by then
-        have come (or bench_control is given up on after timeout_wall_s); the belt's speed set."""
+        have come (or bench_control is given up on after timeout_wall_s), the node's service
+        requests served meanwhile (a service callback waits for this thread, and holds the
+        executor that delivers the set-points); the belt's speed set."""
         treadmill = self.treadmill
         if treadmill is None:
             return
@@ -67,6 +71,7 @@ class SimulatedBench:
             while owed is not None and running():
                 if treadmill.await_set_points(until, min(WAIT_SLICE_S, max(0.0, deadline - time.monotonic()))):
                     break
+                serve()
                 if time.monotonic() >= deadline:
                     treadmill.give_up()
                     self._node.get_logger().error(

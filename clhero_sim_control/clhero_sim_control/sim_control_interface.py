@@ -315,9 +315,7 @@ class SimControlInterfaceNode(Node):
                     else:
                         self._hold_back_for_the_relay()
                         self._apply_latest_command()
-                    self._bench.before_step(self.simulation.time + self.simulation.control_steps * self.simulation.timestep,
-                                            self._lockstep_settings.timeout_s, lambda: self._running and self.context.ok(),
-                                            self._lockstep and not self._running_free)
+                    self._step_the_bench()
                     self.simulation.step(self.simulation.control_steps)
                     self._report_command_timeouts()
                     if self._publish_outputs() and self._lockstep:
@@ -340,6 +338,13 @@ class SimControlInterfaceNode(Node):
             if self._recorder is not None:
                 self._recorder.close()  # on this thread: the renderer's GL context belongs to it
             self._serve_requests(wait=False)
+
+    def _step_the_bench(self) -> None:
+        """The test bench's belt before the next control period (sim_bench.py)."""
+        simulation = self.simulation
+        self._bench.before_step(simulation.time + simulation.control_steps * simulation.timestep,
+                                self._lockstep_settings.timeout_s, lambda: self._running and self.context.ok(),
+                                self._lockstep and not self._running_free, lambda: self._serve_requests(wait=False))
 
     def _serve_requests(self, wait: bool) -> None:
         if not wait and self._requests.empty():

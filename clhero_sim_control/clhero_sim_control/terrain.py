@@ -1,4 +1,7 @@
-"""Terrain worlds as data: flat ground, a slope, a step or stairs, uneven ground, scattered obstacles.
+"""Terrain worlds as data: flat ground, a slope, a step or stairs, uneven ground, scattered obstacles,
+the test bench's treadmill.
+
+One concept: the ground a simulated run walks on, as parameters and pieces.
 
 Each world is a small frozen dataclass of parameters (SI units, angles in degrees where the name
 says so) whose `pieces()` are the terrain as data: boxes (TerrainBox: centre, half sizes, pitch,

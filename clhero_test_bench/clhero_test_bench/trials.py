@@ -42,24 +42,52 @@ class TrialErrors:
         return 100.0 * abs(self.odometry_distance_m - self.capture_distance_m) / self.capture_distance_m
 
 
+class BeltRun:
+    """How far the belt ran [m] from its first state to a time: the trapezoidal integral of its
+    (time, speed) states, the last speed held after the last state. Built once, asked in log time."""
+
+    def __init__(self, states: Sequence[tuple[float, float]]) -> None:
+        self.states = list(states)
+        self.times = [time for time, _ in self.states]
+        self.cumulative = [0.0]
+        for (t0, v0), (t1, v1) in zip(self.states, self.states[1:]):
+            self.cumulative.append(self.cumulative[-1] + 0.5 * (v0 + v1) * (t1 - t0))
+
+    def __call__(self, until: float) -> float:
+        states = self.states
+        if not states or until <= states[0][0]:
+            return 0.0
+        index = bisect.bisect_right(self.times, until) - 1
+        t0, v0 = states[index]
+        if index + 1 >= len(states):
+            return self.cumulative[index] + v0 * (until - t0)
+        t1, v1 = states[index + 1]
+        v_end = v0 + (v1 - v0) * (until - t0) / (t1 - t0) if t1 > t0 else v1
+        return self.cumulative[index] + 0.5 * (v0 + v_end) * (until - t0)
+
+
 def belt_run(states: Sequence[tuple[float, float]], until: float) -> float:
-    """How far the belt ran [m] from the first state to `until`: the trapezoidal integral of its
-    (time, speed) states, the last speed held after the last state."""
-    run = 0.0
-    for (t0, v0), (t1, v1) in zip(states, states[1:]):
-        if t0 >= until:
-            break
-        end = min(t1, until)
-        v_end = v0 + (v1 - v0) * (end - t0) / (t1 - t0) if t1 > t0 else v1
-        run += 0.5 * (v0 + v_end) * (end - t0)
-    if states and until > states[-1][0]:
-        run += states[-1][1] * (until - states[-1][0])
-    return run
+    """BeltRun(states)(until), for one question."""
+    return BeltRun(states)(until)
+
+
+class Track:
+    """Samples in time order, interpolated at any time in log time (built once)."""
+
+    def __init__(self, samples: Sequence[Sample]) -> None:
+        self.samples = list(samples)
+        self.times = [sample.time for sample in self.samples]
+
+    def at(self, time: float) -> Sample:
+        return _interpolated(self.samples, self.times, time)
 
 
 def interpolated(samples: Sequence[Sample], time: float) -> Sample:
     """The sample at `time`, linear between the two around it (held beyond the ends)."""
-    times = [sample.time for sample in samples]
+    return _interpolated(samples, [sample.time for sample in samples], time)
+
+
+def _interpolated(samples: Sequence[Sample], times: Sequence[float], time: float) -> Sample:
     index = bisect.bisect_left(times, time)
     if index == 0:
         return samples[0]
@@ -83,14 +111,14 @@ def trial_errors(estimates: Sequence[Sample], captures: Sequence[Sample], belt: 
     inside = [estimate for estimate in estimates if begin <= estimate.time <= end]
     if len(inside) < 2:
         raise ValueError(f"a trial needs two estimates or more between {begin:.3f} and {end:.3f} s, got {len(inside)}")
-    start_capture = interpolated(captures, begin)
+    captured, ran = Track(captures), BeltRun(belt)
+    start_capture = captured.at(begin)
     start_estimate = interpolated(estimates, begin)
     heading = start_capture.yaw
-    belt_at_begin = belt_run(belt, begin)
+    belt_at_begin = ran(begin)
     errors = []
     for estimate in inside:
-        travelled = along(start_capture, interpolated(captures, estimate.time), heading) + \
-            belt_run(belt, estimate.time) - belt_at_begin
+        travelled = along(start_capture, captured.at(estimate.time), heading) + ran(estimate.time) - belt_at_begin
         estimated = along(start_estimate, estimate, start_estimate.yaw)
         errors.append((estimated, travelled))
     squared = [(estimated - travelled) ** 2 for estimated, travelled in errors]
@@ -135,8 +163,9 @@ def path_errors(estimates: Sequence[Sample], captures: Sequence[Sample], begin: 
     captured = [capture for capture in captures if begin <= capture.time <= end]
     if len(inside) < 2 or len(captured) < 2:
         raise ValueError(f"a circuit needs estimates and captures between {begin:.3f} and {end:.3f} s")
+    track = Track(captures)
     distances = [math.hypot(estimate.x - truth.x, estimate.y - truth.y)
-                 for estimate in inside for truth in (interpolated(captures, estimate.time),)]
-    final_truth = interpolated(captures, inside[-1].time)
+                 for estimate in inside for truth in (track.at(estimate.time),)]
+    final_truth = track.at(inside[-1].time)
     return PathErrors(path_length(captured), path_length(inside), distances[-1],
                       abs(math.remainder(inside[-1].yaw - final_truth.yaw, 2.0 * math.pi)), max(distances))
