@@ -161,6 +161,7 @@ def test_its_parameters_take_effect_or_are_refused(ros_context, board, name, val
         drive.destroy_node()
 
 
+@pytest.mark.slow
 def test_the_node_process_ends_naming_the_board_when_it_vanishes(board, tmp_path):
     from clhero_bringup.processes import executable_path
 
@@ -179,6 +180,7 @@ def test_the_node_process_ends_naming_the_board_when_it_vanishes(board, tmp_path
             process.kill()
 
 
+@pytest.mark.slow
 def test_the_node_process_refuses_to_start_without_its_port():
     from clhero_bringup.processes import executable_path
 

@@ -57,6 +57,7 @@ def bench(ros_context):
     peer.destroy_node()
 
 
+@pytest.mark.slow
 def test_frames_give_set_points_a_silent_trackable_stops_the_belt_and_a_reset_restarts_it(bench):
     from std_srvs.srv import Trigger
 

@@ -21,6 +21,11 @@ from .sim_parameters import BenchSimSettings
 from .simulation import OutputSchedule, RobotSimulation
 from .treadmill import Treadmill
 
+#: The node whose set-points the simulation awaits (clhero_test_bench's bench_control).
+BENCH_CONTROL_NODE = "bench_control"
+#: How long the physics waits at its start for bench_control to be on the graph [s of wall time]:
+#: a process starting beside the others, on a loaded machine.
+BENCH_CONTROL_START_TIMEOUT_S = 60.0
 #: How long one wait for a set-point lasts before the physics thread serves requests and looks at
 #: shutdown again [s].
 WAIT_SLICE_S = 0.01
@@ -43,6 +48,10 @@ class SimulatedBench:
             self._belt_state = node.create_publisher(BeltSpeed, BELT_STATE, 10)
             node.create_subscription(BeltSpeed, BELT_SET_POINT, self._on_set_point, 10)
         self._refused = ""
+        #: In lockstep with bench_control expected, the physics waits for it before its first step:
+        #: a capture it missed while starting would never be answered (and which one it first
+        #: hears would differ from run to run).
+        self._await_bench_control = bool(self.treadmill is not None and lockstep and settings.treadmill.expected)
 
     @property
     def active(self) -> bool:
@@ -65,6 +74,9 @@ class SimulatedBench:
         treadmill = self.treadmill
         if treadmill is None:
             return
+        if self._await_bench_control:
+            self._await_bench_control = False
+            self._wait_for_bench_control(running, serve)
         if lockstep:
             owed = treadmill.owed_before(until)
             deadline = time.monotonic() + timeout_wall_s
@@ -79,6 +91,25 @@ class SimulatedBench:
                         "of wall time: the belt stops on its set-point's silence")
                     break
         self._simulation.set_belt_speed(treadmill.speed(self._simulation.time))
+
+    def _bench_control_on_the_graph(self) -> bool:
+        node = self._node
+        listens = all(any(info.node_name == BENCH_CONTROL_NODE for info in node.get_subscriptions_info_by_topic(
+            publisher.topic_name)) for publisher in self._pose_publishers.values())
+        answers = any(info.node_name == BENCH_CONTROL_NODE for info in node.get_publishers_info_by_topic(
+            node.resolve_topic_name(BELT_SET_POINT)))
+        return listens and answers
+
+    def _wait_for_bench_control(self, running: Callable[[], bool], serve: Callable[[], None]) -> None:
+        deadline = time.monotonic() + BENCH_CONTROL_START_TIMEOUT_S
+        while running() and not self._bench_control_on_the_graph():
+            if time.monotonic() > deadline:
+                self.treadmill.give_up()
+                self._node.get_logger().error(f"{BENCH_CONTROL_NODE} is not on the graph after "
+                                              f"{BENCH_CONTROL_START_TIMEOUT_S:g} s: the belt is not awaited")
+                return
+            serve()
+            time.sleep(WAIT_SLICE_S)  # wall time before the first step: the graph, not the simulation
 
     def publish(self, sim_time: float) -> None:
         """The captures taken and delivered at this sim time, and belt/state when due."""

@@ -75,24 +75,24 @@ class DutyCalibration:
             raise ValueError(f"a belt speed must be finite, got {speed}")
         if speed <= 0.0 or speed < self.speeds[0]:
             return 0.0
-        if speed >= self.speeds[-1]:
-            return self.duties[-1]
-        upper = bisect.bisect_right(self.speeds, speed)
-        lower = upper - 1
-        share = (speed - self.speeds[lower]) / (self.speeds[upper] - self.speeds[lower])
-        return self.duties[lower] + share * (self.duties[upper] - self.duties[lower])
+        return _between(self.speeds, self.duties, speed)
 
     def speed(self, duty: float) -> float:
         """The belt speed a duty gives [m/s] (the table read backwards): the belt's speed as far
         as the bench knows it, which has no encoder."""
         if duty < self.duties[0]:
             return 0.0
-        if duty >= self.duties[-1]:
-            return self.speeds[-1]
-        upper = bisect.bisect_right(self.duties, duty)
-        lower = upper - 1
-        share = (duty - self.duties[lower]) / (self.duties[upper] - self.duties[lower])
-        return self.speeds[lower] + share * (self.speeds[upper] - self.speeds[lower])
+        return _between(self.duties, self.speeds, duty)
+
+
+def _between(xs: Sequence[float], ys: Sequence[float], x: float) -> float:
+    """y at x on the increasing table (xs, ys), linear between its points, the last y beyond."""
+    if x >= xs[-1]:
+        return ys[-1]
+    upper = bisect.bisect_right(xs, x)
+    lower = upper - 1
+    share = (x - xs[lower]) / (xs[upper] - xs[lower])
+    return ys[lower] + share * (ys[upper] - ys[lower])
 
 
 @dataclass(frozen=True)
