@@ -17,7 +17,7 @@ from clhero_sim_control.terrain import TreadmillWorld, parse_world
 from clhero_sim_control.treadmill import Treadmill, TreadmillSettings
 from clhero_test_bench.bench_log import BeltAtCapture, LogFile, SpeedOverWindow
 from clhero_test_bench.centring import CapturePairing, TrackedPose
-from clhero_test_bench.trials import (Sample, belt_run, path_errors, path_length, trial_errors)
+from clhero_test_bench.trials import BeltRun, Sample, TravelTrack, belt_run, path_errors, path_length, trial_errors
 
 WORLD = TreadmillWorld()
 DELAY = 0.02
@@ -199,14 +199,16 @@ def test_a_trial_s_travel_is_the_captured_displacement_plus_the_belt_s_run():
     captures = [Sample(t / 100.0, 0.05 * t / 100.0, 0.0, 0.0) for t in range(0, 1001)]
     belt = [(t / 10.0, 0.1) for t in range(0, 101)]
     estimates = [Sample(t / 50.0, 1.1 * 0.15 * t / 50.0, 0.0, 0.0) for t in range(0, 501)]
-    errors = trial_errors(estimates, captures, belt, 0.0, 10.0)
+    errors = trial_errors(estimates, captures, BeltRun(belt), 0.0, 10.0)
+    by_travel = trial_errors(estimates, captures, TravelTrack([(t, 0.1 * t) for t, _ in belt]), 0.0, 10.0)
+    assert (by_travel.capture_distance_m, by_travel.mse_m2) == pytest.approx((errors.capture_distance_m, errors.mse_m2))
     assert errors.capture_distance_m == pytest.approx(1.5)
     assert errors.odometry_distance_m == pytest.approx(1.65)
     assert errors.distance_error_percent == pytest.approx(10.0)
     assert errors.final_error_m == pytest.approx(0.15) and errors.max_error_m == pytest.approx(0.15)
     assert errors.mse_m2 == pytest.approx(np.mean([(0.015 * t / 50.0) ** 2 for t in range(0, 501)]))
     with pytest.raises(ValueError, match="two estimates"):
-        trial_errors(estimates, captures, belt, 3.0, 3.01)
+        trial_errors(estimates, captures, BeltRun(belt), 3.0, 3.01)
 
 
 def test_a_heading_turns_the_travel_and_a_path_s_length_ignores_the_capture_noise():
@@ -214,7 +216,7 @@ def test_a_heading_turns_the_travel_and_a_path_s_length_ignores_the_capture_nois
     captures = [Sample(t / 10.0, 0.1 * t / 10.0 * math.cos(heading), 0.1 * t / 10.0 * math.sin(heading), heading)
                 for t in range(0, 101)]
     estimates = [Sample(t / 10.0, c.x, c.y, heading) for t, c in enumerate(captures)]
-    assert trial_errors(estimates, captures, [(0.0, 0.0)], 0.0, 10.0).capture_distance_m == pytest.approx(1.0)
+    assert trial_errors(estimates, captures, BeltRun([(0.0, 0.0)]), 0.0, 10.0).capture_distance_m == pytest.approx(1.0)
     random = np.random.default_rng(1)
     noisy = [Sample(t / 120.0, t / 1200.0 + random.normal(0, 0.0002), random.normal(0, 0.0002)) for t in range(1201)]
     assert path_length(noisy) == pytest.approx(1.0, abs=0.01)

@@ -37,7 +37,7 @@ from clhero_core.ros.messages import stamp_seconds
 from clhero_core.ros.spinning import SpinThread
 from clhero_core.ros.topics import BELT_STATE, mocap_pose_topic
 from clhero_msgs.msg import BeltSpeed
-from clhero_test_bench.trials import PathErrors, Sample, TrialErrors, path_errors, trial_errors
+from clhero_test_bench.trials import PathErrors, Sample, TrialErrors, TravelTrack, path_errors, trial_errors
 
 from .sim_session import SimulatedRobot
 
@@ -57,6 +57,8 @@ ODOMETRY_TOPICS = {"arc": "legs_odom", "thesis": "legs_odom/thesis"}
 #: Scenario 2's circuit: (cycles of the tripod, then a left turn of this angle) four times.
 CIRCUIT = ((4, math.radians(90.0)), (3, math.radians(90.0)), (4, math.radians(90.0)), (3, math.radians(90.0)))
 ROBOT_TRACKER = "clhero"
+#: The simulation's capture rate (its mocap_rate_hz default) [Hz of sim time].
+CAPTURE_RATE_HZ = 120.0
 #: How long to wait for the captures and belt states of a trial's end to arrive [s of wall time],
 #: once the simulation has run this far past it [s of sim time]: past the captures' latency (5 ms)
 #: and a belt state's period (20 ms).
@@ -70,7 +72,7 @@ class CaptureProbe:
     def __init__(self, context) -> None:
         self.node = rclpy.create_node("bench_trials_probe", context=context)
         self.captures: list[Sample] = []
-        self.belt: list[tuple[float, float]] = []
+        self.belt: list[tuple[float, float]] = []  # (time, how far the belt had run) from belt/state
         self.node.create_subscription(PoseStamped, mocap_pose_topic(ROBOT_TRACKER), self._on_pose, 1000)
         self.node.create_subscription(BeltSpeed, BELT_STATE, self._on_belt, 1000)
         self._spinner = SpinThread([self.node], name="bench_trials_probe")
@@ -81,7 +83,13 @@ class CaptureProbe:
                                     message.pose.position.y, yaw_from_quaternion(q.w, q.x, q.y, q.z)))
 
     def _on_belt(self, message: BeltSpeed) -> None:
-        self.belt.append((stamp_seconds(message.header.stamp), message.speed))
+        self.belt.append((stamp_seconds(message.header.stamp), message.travel))
+
+    def lost_captures(self) -> int:
+        """Captures missing between those heard (gaps longer than two capture periods): a run
+        whose figures would not be the same on another machine."""
+        nominal = 1.0 / CAPTURE_RATE_HZ
+        return sum(1 for a, b in zip(self.captures, self.captures[1:]) if b.time - a.time > 2.0 * nominal)
 
     def wait_until_heard(self, robot: SimulatedRobot, sim_time: float, belt: bool) -> None:
         """Wait until the captures (and belt states) up to sim_time are here. The simulation is let
@@ -124,13 +132,13 @@ SETTLING_S = 10.0
 
 def centring_run(robot: SimulatedRobot, probe: "CaptureProbe", cycles: int) -> Centring:
     """Walk `cycles` tripod cycles on the bench (Table 8.5's gait) and measure the centring."""
-    from clhero_test_bench.trials import BeltRun, Track
+    from clhero_test_bench.trials import Track, TravelTrack
 
     walk = robot.walk(cycles, GROUND_ANGLE_RAD, GROUND_VELOCITY)
     begin, end = walk.start.time, walk.end.time
     probe.wait_until_heard(robot, end, belt=True)
     settled = [capture for capture in probe.captures if begin + SETTLING_S <= capture.time <= end]
-    track, ran = Track(probe.captures), BeltRun(probe.belt)
+    track, ran = Track(probe.captures), TravelTrack(probe.belt)
     start, finish = track.at(begin + SETTLING_S), track.at(end)
     window = end - begin - SETTLING_S
     belt = ran(end) - ran(begin + SETTLING_S)
@@ -172,7 +180,9 @@ def scenario_1(output: Path, real_time_factor: float, trials: int) -> dict:
             estimates = {method: estimates_of(robot, topic) for method, topic in ODOMETRY_TOPICS.items()}
         finally:
             probe.close()
-    results = {method: [trial_errors(estimates[method], probe.captures, probe.belt, begin, end)
+    lost = probe.lost_captures()
+    ran = TravelTrack(probe.belt)
+    results = {method: [trial_errors(estimates[method], probe.captures, ran, begin, end)
                         for begin, end in windows] for method in ODOMETRY_TOPICS}
     for number, (arc, thesis) in enumerate(zip(results["arc"], results["thesis"]), 1):
         print(f"  trial {number:2d}: capture {arc.capture_distance_m:.3f} m, odometry arc {arc.odometry_distance_m:.3f} m"
@@ -189,6 +199,7 @@ def scenario_1(output: Path, real_time_factor: float, trials: int) -> dict:
             "final_error_m": sum(error.final_error_m for error in errors) / len(errors),
             "trials": [asdict(error) for error in errors]}
     summary["centring"] = {**asdict(centring), "belt_to_walking": centring.belt_to_walking}
+    summary["captures_lost"] = lost
     plot_trial(output / "fig_trial_odometry.png", estimates, probe, windows[0])
     plot_velocities(output / "fig_bench_velocities.png", output / "bench.txt", windows[-1][1])
     return summary
@@ -215,7 +226,8 @@ def scenario_2(output: Path, real_time_factor: float) -> dict:
                                      for method in ODOMETRY_TOPICS}
     inside = all(abs(capture.x) <= 4.0 and abs(capture.y) <= 3.0 for capture in probe.captures)
     return {method: {**asdict(error), "final_error_percent": error.final_error_percent}
-            for method, error in errors.items()} | {"inside_8_by_6_m": inside, "circuit": [
+            for method, error in errors.items()} | {"inside_8_by_6_m": inside, "captures_lost": probe.lost_captures(),
+                                                    "circuit": [
                 {"cycles": cycles, "turn_deg": math.degrees(angle)} for cycles, angle in CIRCUIT]}
 
 
@@ -248,11 +260,11 @@ def plot_trial(path: Path, estimates: dict[str, list[Sample]], probe: CapturePro
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from clhero_test_bench.trials import BeltRun, Track, along, interpolated
+    from clhero_test_bench.trials import Track, TravelTrack, along, interpolated
 
     begin, end = window
     figure, axis = plt.subplots(figsize=(10, 4))
-    start, ran = Track(probe.captures).at(begin), BeltRun(probe.belt)
+    start, ran = Track(probe.captures).at(begin), TravelTrack(probe.belt)
     captured = [capture for capture in probe.captures if begin <= capture.time <= end]
     axis.plot([c.time - begin for c in captured], [along(start, c, start.yaw) + ran(c.time) - ran(begin) for c in captured],
               color="k", label="motion capture + belt")
@@ -338,7 +350,9 @@ def main(argv: Optional[list[str]] = None) -> int:
     finally:
         if rclpy.ok():
             rclpy.shutdown()
-    broken = lockstep_breaks(options.output)
+    broken = lockstep_breaks(options.output) + [f"{scenario}: {result['captures_lost']} captures not heard"
+                                                for scenario, result in (("scenario 1", first), ("scenario 2", second))
+                                                if result is not None and result["captures_lost"]]
     for line in broken:
         print(f"bench_trials: the run left lockstep, its figures may differ on another run: {line}", file=sys.stderr)
     report = {"scenario_1": first, "scenario_2": second, "thesis": THESIS, "wall_time_s": time.monotonic() - wall,

@@ -21,6 +21,9 @@ from .sim_parameters import BenchSimSettings
 from .simulation import OutputSchedule, RobotSimulation
 from .treadmill import Treadmill
 
+#: The captures' and belt states' publisher history: seconds of them, so that a listener that falls
+#: behind for a while (a script measuring a run) still gets every one (reliable, kept this many).
+HISTORY = 1000
 #: The node whose set-points the simulation awaits (clhero_test_bench's bench_control).
 BENCH_CONTROL_NODE = "bench_control"
 #: How long the physics waits at its start for bench_control to be on the graph [s of wall time]:
@@ -40,12 +43,12 @@ class SimulatedBench:
         self._capture_schedule = OutputSchedule(settings.mocap_settings.rate_hz)
         self._belt_schedule = OutputSchedule(settings.belt_state_rate_hz)
         trackers = [settings.robot_tracker] + ([settings.bench_tracker] if self.treadmill else [])
-        self._pose_publishers = {tracker: node.create_publisher(PoseStamped, mocap_pose_topic(tracker), 100)
+        self._pose_publishers = {tracker: node.create_publisher(PoseStamped, mocap_pose_topic(tracker), HISTORY)
                                  for tracker in trackers} if self._mocap else {}
         self._pose_message = PoseStamped()
         self._pose_message.header.frame_id = settings.capture_frame
         if self.treadmill is not None:
-            self._belt_state = node.create_publisher(BeltSpeed, BELT_STATE, 10)
+            self._belt_state = node.create_publisher(BeltSpeed, BELT_STATE, HISTORY)
             node.create_subscription(BeltSpeed, BELT_SET_POINT, self._on_set_point, 10)
         self._refused = ""
         #: In lockstep with bench_control expected, the physics waits for it before its first step:
@@ -119,7 +122,8 @@ class SimulatedBench:
             for capture in self._mocap.delivered(sim_time):
                 self._publish_capture(capture)
         if self.treadmill is not None and self._belt_schedule.due(sim_time):
-            message = BeltSpeed(speed=self._simulation.belt_speed(), stale=self.treadmill.silent)
+            message = BeltSpeed(speed=self._simulation.belt_speed(), stale=self.treadmill.silent,
+                                travel=self._simulation.belt_travel())
             message.header.stamp = time_message(sim_time)
             message.header.frame_id = "bench"
             self._belt_state.publish(message)

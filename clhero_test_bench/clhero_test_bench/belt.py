@@ -100,6 +100,7 @@ class BeltStep:
     duty: float  # the PWM duty to write [0..1]
     speed: float  # the ramped speed it stands for [m/s]
     silent: bool  # the set-point is stale: the belt is ramping to a stop
+    travel: float  # how far the belt has run since the drive started [m] (the speed's integral)
 
 
 class BeltDrive:
@@ -111,6 +112,8 @@ class BeltDrive:
         self.ramp = SpeedRamp(acceleration)
         self.watchdog = SilenceWatchdog(set_point_timeout_s)
         self.target = 0.0
+        self.travel = 0.0
+        self._last: tuple[float, float] | None = None  # (time, speed) of the last step
 
     def set_point(self, speed: float, now: float) -> str:
         """Take a set-point [m/s] heard at `now`; '' when taken as it is, else what was done or why
@@ -129,4 +132,7 @@ class BeltDrive:
         self.watchdog.expired(now)
         silent = self.watchdog.tripped or self.watchdog.last_fed is None
         speed = self.ramp.step(now, 0.0 if silent else self.target)
-        return BeltStep(self.calibration.duty(speed), speed, silent)
+        if self._last is not None and now > self._last[0]:
+            self.travel += 0.5 * (self._last[1] + speed) * (now - self._last[0])
+        self._last = (now, speed)
+        return BeltStep(self.calibration.duty(speed), speed, silent, self.travel)

@@ -86,7 +86,8 @@ class BeltDriveNode(Node):
             self._fail("belt-drive", error)  # its line: "thread belt-drive died: BoardError: ..."
             return
         self._last = step
-        self._state.publish(BeltSpeed(header=self._header(), speed=step.speed, duty=step.duty, stale=step.silent))
+        self._state.publish(BeltSpeed(header=self._header(), speed=step.speed, duty=step.duty, stale=step.silent,
+                                      travel=step.travel))
 
     def _header(self) -> Header:
         return Header(stamp=time_message(self._now()), frame_id="bench")

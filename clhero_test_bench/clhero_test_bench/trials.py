@@ -3,8 +3,8 @@ the robot's travel over the belt, and the errors of an odometry's estimate of it
 
 On the bench the robot walks on a belt that carries it back, so what it walked is what the
 cameras see it move plus what the belt ran meanwhile: travel(t) = x(t) - x(begin) + belt(t) -
-belt(begin), with the belt's run the integral of its speed (the bench has no encoder: the belt's
-speed is what the drive reports). The leg odometry estimates the same travel from the legs. Over
+belt(begin), with the belt's run the integral of its speed (the bench has no encoder: the drive
+reports its speed and that integral as belt/state's travel; the simulation its strip's own). The leg odometry estimates the same travel from the legs. Over
 a trial both are compared along the robot's heading at the trial's start, at each estimate: the
 mean squared error and the largest error, and the final error and distances.
 """
@@ -14,7 +14,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 
 @dataclass(frozen=True)
@@ -104,14 +104,33 @@ def along(start: Sample, later: Sample, heading: float) -> float:
     return (later.x - start.x) * math.cos(heading) + (later.y - start.y) * math.sin(heading)
 
 
-def trial_errors(estimates: Sequence[Sample], captures: Sequence[Sample], belt: Sequence[tuple[float, float]],
+class TravelTrack:
+    """How far the belt had run at a time, from (time, travel) states (belt/state's travel),
+    linear between them."""
+
+    def __init__(self, states: Sequence[tuple[float, float]]) -> None:
+        self.states = list(states)
+        self.times = [time for time, _ in self.states]
+
+    def __call__(self, time: float) -> float:
+        index = bisect.bisect_left(self.times, time)
+        if index == 0:
+            return self.states[0][1]
+        if index >= len(self.states):
+            return self.states[-1][1]
+        (t0, r0), (t1, r1) = self.states[index - 1], self.states[index]
+        return r0 + (r1 - r0) * (time - t0) / (t1 - t0) if t1 > t0 else r1
+
+
+def trial_errors(estimates: Sequence[Sample], captures: Sequence[Sample], belt: Callable[[float], float],
                  begin: float, end: float) -> TrialErrors:
     """The odometry's estimates against the captured travel on the belt between begin and end
-    [s], along the robot's captured heading at begin."""
+    [s], along the robot's captured heading at begin; belt(t): how far the belt had run at t
+    (BeltRun of its speeds, or TravelTrack of its reported travel)."""
     inside = [estimate for estimate in estimates if begin <= estimate.time <= end]
     if len(inside) < 2:
         raise ValueError(f"a trial needs two estimates or more between {begin:.3f} and {end:.3f} s, got {len(inside)}")
-    captured, ran = Track(captures), BeltRun(belt)
+    captured, ran = Track(captures), belt
     start_capture = captured.at(begin)
     start_estimate = interpolated(estimates, begin)
     heading = start_capture.yaw
