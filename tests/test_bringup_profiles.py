@@ -224,3 +224,19 @@ def test_the_discovery_server_starts_first_and_every_process_is_pointed_at_it(ca
         assert main(["sim", "--discovery-server", str(port)]) == 2
         assert "no UDP port" in capsys.readouterr().err
     assert load_profile("sim").with_discovery_server(65535).environment["ROS_DISCOVERY_SERVER"].endswith(":65535")
+
+
+def test_the_bench_joins_a_simulation_with_motion_capture_and_the_robot_with_its_belt_drive(tmp_path):
+    sim = load_profile("sim").with_bench(tmp_path)
+    names = [process.name for process in sim.processes]
+    assert names[-2:] == ["bench_control", "bench_log"] and "belt_drive" not in names
+    simulation = next(process for process in sim.processes if process.name == "sim_control_interface")
+    assert simulation.parameters["mocap"] is True and simulation.parameters["belt_set_points_expected"] is True
+    log = next(process for process in sim.processes if process.name == "bench_log")
+    assert log.parameters == {"log_folder": str(tmp_path)} and not log.required
+    hardware = load_profile("hardware").with_bench()
+    names = [process.name for process in hardware.processes]
+    assert names[-3:] == ["belt_drive", "bench_control", "bench_log"]
+    assert "mocap" not in str([process.parameters for process in hardware.processes])
+    with pytest.raises(ProfileError, match="already has bench_control"):
+        sim.with_bench()

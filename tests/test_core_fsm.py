@@ -294,6 +294,9 @@ def test_an_order_wakes_a_thread_waiting_for_one_at_once(no_backstop):
     assert wait_for(engine.quiescent)
     engine.transition(2)
     assert wait_for(lambda: entries == [1, 2], 1.0)
+    assert wait_for(engine.quiescent)
+    engine.transition(1)  # to a lower state id: the wake does not hang on the ids' order
+    assert wait_for(lambda: entries == [1, 2, 1], 1.0)
     finish(engine, thread)
 
 
