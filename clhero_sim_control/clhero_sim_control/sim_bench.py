@@ -21,9 +21,11 @@ from .sim_parameters import BenchSimSettings
 from .simulation import OutputSchedule, RobotSimulation
 from .treadmill import Treadmill
 
-#: The captures' and belt states' publisher history: seconds of them, so that a listener that falls
-#: behind for a while (a script measuring a run) still gets every one (reliable, kept this many).
-HISTORY = 1000
+#: The captures' and belt states' publisher history: under a second of them. Tried once: 1000
+#: (seconds, for a listener that falls behind); that run, beside two busy processes, stopped
+#: advancing at 56.7 s of sim time with nothing logged (the cause not found). A listener that
+#: loses captures says so (bench_trials' captures_lost).
+POSE_HISTORY, BELT_STATE_HISTORY = 100, 10
 #: The node whose set-points the simulation awaits (clhero_test_bench's bench_control).
 BENCH_CONTROL_NODE = "bench_control"
 #: How long the physics waits at its start for bench_control to be on the graph [s of wall time]:
@@ -43,12 +45,12 @@ class SimulatedBench:
         self._capture_schedule = OutputSchedule(settings.mocap_settings.rate_hz)
         self._belt_schedule = OutputSchedule(settings.belt_state_rate_hz)
         trackers = [settings.robot_tracker] + ([settings.bench_tracker] if self.treadmill else [])
-        self._pose_publishers = {tracker: node.create_publisher(PoseStamped, mocap_pose_topic(tracker), HISTORY)
+        self._pose_publishers = {tracker: node.create_publisher(PoseStamped, mocap_pose_topic(tracker), POSE_HISTORY)
                                  for tracker in trackers} if self._mocap else {}
         self._pose_message = PoseStamped()
         self._pose_message.header.frame_id = settings.capture_frame
         if self.treadmill is not None:
-            self._belt_state = node.create_publisher(BeltSpeed, BELT_STATE, HISTORY)
+            self._belt_state = node.create_publisher(BeltSpeed, BELT_STATE, BELT_STATE_HISTORY)
             node.create_subscription(BeltSpeed, BELT_SET_POINT, self._on_set_point, 10)
         self._refused = ""
         #: In lockstep with bench_control expected, the physics waits for it before its first step:
