@@ -106,6 +106,7 @@ def _publisher(ros_context):
     return node, node.create_publisher(BeltSpeed, BELT_SET_POINT, 10), BeltSpeed
 
 
+@pytest.mark.slow
 def test_the_node_ramps_to_the_calibrated_duty_stops_on_silence_and_at_shutdown(ros_context, board):
     drive = _drive_node(ros_context, board, set_point_timeout_s=0.3)
     sender, publisher, BeltSpeed = _publisher(ros_context)
@@ -141,6 +142,7 @@ def test_the_node_ramps_to_the_calibrated_duty_stops_on_silence_and_at_shutdown(
     sender.destroy_node()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name, value, ok", [("max_acceleration", 1.0, True), ("max_acceleration", 2.0, True),
                                              ("max_acceleration", 2.001, False), ("set_point_timeout_s", 0.01, True),
                                              ("set_point_timeout_s", 0.009, False), ("calibration_speeds", [0.0, 1.0], False),

@@ -86,6 +86,7 @@ def test_frames_give_set_points_a_silent_trackable_stops_the_belt_and_a_reset_re
     assert control.last_order.state.value == "running"
 
 
+@pytest.mark.slow
 def test_a_malformed_pose_is_refused_and_the_node_goes_on(bench):
     control, peer, frame, robot, heard = bench
     robot.publish(_pose_message(1.0, math.nan))
@@ -96,6 +97,7 @@ def test_a_malformed_pose_is_refused_and_the_node_goes_on(bench):
     assert control.context.ok()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name, value, where", [
     ("proportional_gain", 2.5, lambda s: s.gains.proportional), ("integral_gain", 0.7, lambda s: s.gains.integral),
     ("derivative_gain", 0.1, lambda s: s.gains.derivative), ("max_belt_speed", 1.2, lambda s: s.limits.highest),
