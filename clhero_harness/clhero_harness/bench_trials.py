@@ -57,6 +57,9 @@ ODOMETRY_TOPICS = {"arc": "legs_odom", "thesis": "legs_odom/thesis"}
 #: Scenario 2's circuit: (cycles of the tripod, then a left turn of this angle) four times.
 CIRCUIT = ((4, math.radians(90.0)), (3, math.radians(90.0)), (4, math.radians(90.0)), (3, math.radians(90.0)))
 ROBOT_TRACKER = "clhero"
+#: A trial (4 cycles of 2.09 s and the pause) taking longer than this [s of sim time] was held up:
+#: its figures include the wait.
+TRIAL_SIM_LIMIT_S = 1.5 * (CYCLES_PER_TRIAL * 2.0 * GROUND_ANGLE_RAD / GROUND_VELOCITY + PAUSE_S)
 #: The simulation's capture rate (its mocap_rate_hz default) [Hz of sim time].
 CAPTURE_RATE_HZ = 120.0
 #: How long to wait for the captures and belt states of a trial's end to arrive [s of wall time],
@@ -176,6 +179,8 @@ def scenario_1(output: Path, real_time_factor: float, trials: int) -> dict:
                 robot.wait_sim_time(PAUSE_S)
                 windows.append((begin, robot.sim_time()))
                 print(f"  trial {trial + 1:2d}: t = {windows[-1][0]:6.2f} -> {windows[-1][1]:6.2f} s", flush=True)
+            slow = [f"trial {number} took {end - begin:.1f} s of sim time" for number, (begin, end)
+                    in enumerate(windows, 1) if end - begin > TRIAL_SIM_LIMIT_S]
             probe.wait_until_heard(robot, windows[-1][1], belt=True)
             estimates = {method: estimates_of(robot, topic) for method, topic in ODOMETRY_TOPICS.items()}
         finally:
@@ -200,6 +205,7 @@ def scenario_1(output: Path, real_time_factor: float, trials: int) -> dict:
             "trials": [asdict(error) for error in errors]}
     summary["centring"] = {**asdict(centring), "belt_to_walking": centring.belt_to_walking}
     summary["captures_lost"] = lost
+    summary["slow_trials"] = slow
     plot_trial(output / "fig_trial_odometry.png", estimates, probe, windows[0])
     plot_velocities(output / "fig_bench_velocities.png", output / "bench.txt", windows[-1][1])
     return summary
@@ -353,8 +359,11 @@ def main(argv: Optional[list[str]] = None) -> int:
     broken = lockstep_breaks(options.output) + [f"{scenario}: {result['captures_lost']} captures not heard"
                                                 for scenario, result in (("scenario 1", first), ("scenario 2", second))
                                                 if result is not None and result["captures_lost"]]
+    broken += [f"scenario 1: {line} (a walk and a pause take {TRIAL_SIM_LIMIT_S / 1.5:.1f} s)"
+               for line in (first or {}).get("slow_trials", [])]
     for line in broken:
-        print(f"bench_trials: the run left lockstep, its figures may differ on another run: {line}", file=sys.stderr)
+        print(f"bench_trials: the run was not in step throughout, its figures may differ on another run: {line}",
+              file=sys.stderr)
     report = {"scenario_1": first, "scenario_2": second, "thesis": THESIS, "wall_time_s": time.monotonic() - wall,
               "lockstep_kept": not broken,
               "gait": {"ground_angle_deg": 60.0, "ground_velocity_rad_s": GROUND_VELOCITY, "cycles": CYCLES_PER_TRIAL}}
