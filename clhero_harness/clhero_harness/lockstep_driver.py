@@ -12,6 +12,7 @@ tick before. What the script then sees is the same on every run, at any speed an
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
 from typing import Callable, Optional, Sequence
@@ -35,6 +36,10 @@ KEEP_ALIVE_PERIOD_S = 0.25
 WAIT_POLL_S = 0.05
 #: How often a tick that has come looks whether its data has arrived too [s of wall time].
 DATA_POLL_S = 0.001
+
+
+#: How long the script waits for a tick before it says what it waits for [s of wall time].
+WAIT_NOTICE_S = 10.0
 
 
 class LockstepFault(RuntimeError):
@@ -107,8 +112,19 @@ class LockstepDriver:
 
     def _wait_for_tick_after(self, after_ns: int, timeout: float, alive: Callable[[], None],
                              patterns: frozenset[str] | set[str] = frozenset()) -> None:
-        deadline = time.monotonic() + timeout
+        started = time.monotonic()
+        deadline = started + timeout
+        notice_at = started + WAIT_NOTICE_S
         while True:
+            if time.monotonic() > notice_at:  # say what the script waits for, once a notice period
+                notice_at = time.monotonic() + WAIT_NOTICE_S
+                with self._condition:
+                    newest = self._tick
+                print(f"lockstep: the script has waited {time.monotonic() - started:.0f} s for a tick after "
+                      f"{after_ns * 1e-9:.3f} s; the newest waiting for it: "
+                      f"{'none' if newest is None else f'{stamp_ns_of_message(newest.header.stamp) * 1e-9:.3f} s'}"
+                      + ("" if newest is None else f", its data in: {self._ready(stamp_ns_of_message(newest.header.stamp), dict(zip(newest.patterns, newest.states_published)))}"
+                         f", patterns {dict(zip(newest.patterns, newest.states_published))}"), file=sys.stderr, flush=True)
             with self._condition:
                 if self._fault:
                     raise LockstepFault(self._fault)

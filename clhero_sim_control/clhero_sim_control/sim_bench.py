@@ -21,10 +21,8 @@ from .sim_parameters import BenchSimSettings
 from .simulation import OutputSchedule, RobotSimulation
 from .treadmill import Treadmill
 
-#: The captures' and belt states' publisher history: under a second of them. Tried once: 1000
-#: (seconds, for a listener that falls behind); that run, beside two busy processes, stopped
-#: advancing at 56.7 s of sim time with nothing logged (the cause not found). A listener that
-#: loses captures says so (bench_trials' captures_lost).
+#: The captures' and belt states' publisher history: under a second of them (a listener that
+#: loses captures says so: bench_trials' captures_lost).
 POSE_HISTORY, BELT_STATE_HISTORY = 100, 10
 #: The node whose set-points the simulation awaits (clhero_test_bench's bench_control).
 BENCH_CONTROL_NODE = "bench_control"
