@@ -75,6 +75,18 @@ def common_span(first: list, second: list) -> tuple[list, list]:
     return ([item for item in first if start <= item[0] <= end], [item for item in second if start <= item[0] <= end])
 
 
+def once_each(samples: list) -> list:
+    """The samples with a repeat of the one before (the same stamp) dropped, after checking that it
+    is the same state: a repeated tick publishes its state again as it was."""
+    kept = []
+    for sample in samples:
+        if kept and sample.time == kept[-1].time:
+            assert sample == kept[-1], f"two different leg states stamped {sample.time}"
+            continue
+        kept.append(sample)
+    return kept
+
+
 def test_the_same_orders_give_the_same_run_fast_and_loaded_or_slow(tmp_path):
     busy = multiprocessing.get_context("spawn").Process(target=keep_a_core_busy, args=(120.0,), daemon=True)
     busy.start()
@@ -88,8 +100,13 @@ def test_the_same_orders_give_the_same_run_fast_and_loaded_or_slow(tmp_path):
     assert loaded["walk"] == slow["walk"]
     assert loaded["walk"][3] > 0.2  # it walked
     assert loaded["end"] == slow["end"]
-    # every leg state the harness saw, to the bit (the stamp of the first may differ by a repeat)
-    assert loaded["legs"][-400:] == slow["legs"][-400:]
+    # every leg state the harness saw, to the bit, over the span both saw (the first may differ by a
+    # repeat); a tick published again is the same state twice, counted once
+    first, second = once_each(loaded["legs"]), once_each(slow["legs"])
+    start, end = max(first[0].time, second[0].time), min(first[-1].time, second[-1].time)
+    first = [sample for sample in first if start <= sample.time <= end]
+    second = [sample for sample in second if start <= sample.time <= end]
+    assert len(first) > 400 and first == second
     for topic in loaded["streams"]:
         first, second = common_span(loaded["streams"][topic], slow["streams"][topic])
         assert len(first) > 200, topic
