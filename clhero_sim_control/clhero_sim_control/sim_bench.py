@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import replace
-from typing import Callable, Optional
+from typing import Callable
 
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
@@ -148,6 +148,3 @@ class SimulatedBench:
         self._pose_publishers[capture.tracker].publish(message)
         if capture.tracker == self._settings.robot_tracker and self.treadmill is not None:
             self.treadmill.captured(capture.stamp)
-
-    def waiting_for(self) -> Optional[float]:
-        return None if self.treadmill is None else self.treadmill.owed_before(float("inf"))

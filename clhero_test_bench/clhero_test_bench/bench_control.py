@@ -47,11 +47,11 @@ class BenchControlNode(Node):
         super().__init__("bench_control", **node_arguments)
         declare = parameter_declarer(self)
 
-        def live(change: Callable[[BenchSettings, Any], BenchSettings], check: Callable[[Any], str] = None):
+        def live(change: Callable[[BenchSettings, Any], BenchSettings]) -> LiveParameter:
             def apply(value: Any) -> None:
                 self.control.apply(change(self.control.settings, value))
 
-            return LiveParameter(apply, check) if check else LiveParameter(apply)
+            return LiveParameter(apply)
 
         robot_tracker = declare("robot_tracker", "clhero", "The robot's trackable (vrpn_mocap tracker name)")
         bench_tracker = declare("bench_tracker", "test_bench", "The bench's trackable: its centre")
