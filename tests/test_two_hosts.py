@@ -26,7 +26,7 @@ pytestmark = [pytest.mark.slow, pytest.mark.skipif(shutil.which("tmux") is None 
                                                    reason="needs tmux and iproute2")]
 
 #: The robot side's timeouts (gait_controller.yaml operator_timeout_s; teleop_joy.yaml
-#: joy_timeout_s; vel_interface.yaml cmd_vel_timeout_s, sim time at 1x) [s].
+#: joy_timeout_s; vel_interface.yaml cmd_vel_timeout_s) [s of simulation time].
 ROBOT_TIMEOUT_S = {"terminal": 1.0, "pad": 0.5, "cmd_vel": 0.5}
 STOPPED_M = 0.03
 WALKING_M = 0.15
@@ -58,18 +58,28 @@ def robot(request, hosts, tmp_path_factory):
     side.close()
 
 
+@pytest.fixture(autouse=True)
+def link_up_after(hosts):
+    """The veth up again after each test, also one that failed while it was down: the next test
+    on the same robot side starts joined."""
+    yield
+    hosts.link(True)
+
+
 def assert_stops_on_link_loss(hosts: TwoHosts, robot: RobotSide, front_end: str) -> None:
-    """The veth down mid-walk: stopped (< 3 cm over 2 s) from the robot-side timeout + 0.5 s on."""
+    """The veth down mid-walk: stopped (< 3 cm over 2 s) from the robot-side timeout + 0.5 s on,
+    all of simulation time (the robot side's timeouts are; the simulation runs below 1x when the
+    machine is loaded)."""
     hosts.link(False)
-    down = time.monotonic()
-    time.sleep(max(0.0, down + ROBOT_TIMEOUT_S[front_end] + 0.5 - time.monotonic()))
+    down = robot.sim_time()
+    robot.wait_sim_time(down + ROBOT_TIMEOUT_S[front_end] + 0.5)
     moved = robot.moved_over(2.0)
     assert moved < STOPPED_M, f"{front_end}: moved {moved * 1000:.0f} mm over 2 s after the link went down"
 
 
 def assert_still_after_the_link_returns(hosts: TwoHosts, robot: RobotSide, front_end: str) -> None:
     hosts.link(True)
-    time.sleep(2.0)  # rediscovery, the streams' first samples
+    time.sleep(2.0)  # rediscovery, the streams' first samples (of the network: wall time)
     moved = robot.moved_over(2.0)
     assert moved < STOPPED_M, f"{front_end}: moved {moved * 1000:.0f} mm with the link back, before any order"
 

@@ -24,6 +24,8 @@ from typing import Mapping, Optional, Sequence
 SUBNET_PREFIX = "10.231"
 #: How long the robot side may take to walk a distance asked for [s of wall time].
 WALK_TIMEOUT_S = 90.0
+#: How often a wait of simulation time asks for the latest pose [s of wall time].
+SIM_TIME_POLL_S = 0.05
 
 
 def _ip(*args: str, check: bool = True) -> subprocess.CompletedProcess:
@@ -138,10 +140,26 @@ class RobotSide:
         pose = self.ask("pose")
         return pose["x"], pose["y"]
 
+    def sim_time(self) -> float:
+        """The simulation's time of its latest ground truth [s]."""
+        return self.ask("pose")["time"]
+
+    def wait_sim_time(self, until: float, timeout: float = WALK_TIMEOUT_S) -> dict:
+        """The first pose at or after simulation time `until`: what a wait of sim time is whatever
+        the machine's load makes the simulation's pace (it runs below 1x on a loaded machine)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            pose = self.ask("pose")
+            if pose["time"] >= until:
+                return pose
+            time.sleep(SIM_TIME_POLL_S)
+        raise RuntimeError(f"the simulation did not reach {until:.3f} s within {timeout:g} s of wall time")
+
     def moved_over(self, seconds: float) -> float:
-        before = self.position()
-        time.sleep(seconds)
-        return math.dist(before, self.position())
+        """How far the chassis went over the next `seconds` of simulation time [m]."""
+        before = self.ask("pose")
+        after = self.wait_sim_time(before["time"] + seconds)
+        return math.dist((before["x"], before["y"]), (after["x"], after["y"]))
 
     def wait_walked(self, metres: float, timeout: float = WALK_TIMEOUT_S) -> float:
         start, deadline = self.position(), time.monotonic() + timeout
