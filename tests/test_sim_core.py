@@ -109,3 +109,40 @@ def test_relay_throttle_holds_the_simulation_back_only_while_the_relay_lags():
     off = RelayThrottle(max_lag=0.0)
     off.relayed(0.0, 0.0)
     assert not off.enabled and not off.must_wait(100.0, 0.0)
+
+
+@pytest.mark.slow
+def test_the_simulations_time_stays_on_the_nanosecond_grid_of_its_steps_past_181_s():
+    """MuJoCo's own sum of 1 ms timesteps is 1 ns off its step count from 180.965 s on: a leg
+    state stamped there falls off the lockstep's tick grid and the run leaves lockstep. The
+    simulation counts its steps instead (200 s here, every control period checked)."""
+    from clhero_core.lockstep import stamp_ns_of
+
+    simulation = RobotSimulation()
+    assert simulation.timestep_ns == 1_000_000
+    off = []
+    for _ in range(200_000 // simulation.control_steps):
+        simulation.step(simulation.control_steps)
+        if stamp_ns_of(simulation.time) != simulation.time_ns:
+            off.append(simulation.time_ns)
+    assert simulation.time_ns == 200 * 10**9 and simulation.time == 200.0
+    assert not off, f"{len(off)} control periods off the grid, the first at {off[0] * 1e-9:.3f} s"
+    simulation.reset()
+    assert simulation.time == 0.0 and simulation.time_ns == 0
+
+
+def test_an_output_schedule_stays_on_its_nanosecond_grid_over_an_hour_of_sim_time():
+    """200 Hz from 1 ms steps for an hour: due at every 5 ms and never between (a float sum of
+    periods drifts a step off, and the stream leaves the lockstep's grid); a stream that falls
+    behind is due once, then on its grid again; rate 0 is due once."""
+    from clhero_sim_control.simulation import OutputSchedule
+
+    schedule = OutputSchedule(200.0)
+    due_at = [step for step in range(3_600_000) if schedule.due(step / 1000)]
+    assert len(due_at) == 720_000 and all(step % 5 == 0 for step in due_at)
+    late = OutputSchedule(200.0)  # its grid: 0, 5, 10, 15 ... ms
+    assert late.due(0.0) and not late.due(0.004) and late.due(0.012)  # 5 and 10 ms missed: once
+    assert not late.due(0.013) and not late.due(0.014) and late.due(0.015) and not late.due(0.016)
+    assert late.due(0.020)
+    once = OutputSchedule(0.0)
+    assert once.due(0.0) and not once.due(1.0)

@@ -232,7 +232,7 @@ class Profile:
         if taken:
             raise ProfileError(f"--bench: the profile already has {', '.join(sorted(taken))}")
         files = ("clhero_test_bench/config/test_bench.yaml",)
-        bench_in_the_simulation = {"mocap": True, "belt_set_points_expected": True}
+        bench_in_the_simulation = {"mocap": True, "belt_set_points_expected": True, "bench_log_expected": True}
         processes = tuple(replace(process, parameters={**process.parameters, **bench_in_the_simulation})
                           if process.name == SIMULATION_PROCESS else process for process in self.processes)
         log = {"log_folder": str(log_folder)} if log_folder is not None else {}

@@ -69,6 +69,19 @@ ARRIVAL_TIMEOUT_S = 10.0
 ARRIVAL_MARGIN_S = 0.05
 
 
+#: A gap in a stream longer than this many of its periods is a message lost: captures come at the
+#: first control period (5 ms) at or after their 120 Hz schedule, 5 or 10 ms apart, so one lost
+#: leaves 15 ms or more; the odometry's estimates come every 20 ms exactly.
+LOST_GAP_PERIODS = 1.5
+#: The leg odometry's estimates (legs_odometry.yaml publish_rate_hz) [Hz of sim time].
+ESTIMATE_RATE_HZ = 50.0
+
+
+def gaps_in(times: list[float], period_s: float) -> int:
+    """How many gaps between consecutive times are longer than LOST_GAP_PERIODS periods."""
+    return sum(1 for a, b in zip(times, times[1:]) if b - a > LOST_GAP_PERIODS * period_s)
+
+
 class CaptureProbe:
     """The robot's captured poses and the belt's states, heard in this process."""
 
@@ -89,10 +102,8 @@ class CaptureProbe:
         self.belt.append((stamp_seconds(message.header.stamp), message.travel))
 
     def lost_captures(self) -> int:
-        """Captures missing between those heard (gaps longer than two capture periods): a run
-        whose figures would not be the same on another machine."""
-        nominal = 1.0 / CAPTURE_RATE_HZ
-        return sum(1 for a, b in zip(self.captures, self.captures[1:]) if b.time - a.time > 2.0 * nominal)
+        """Gaps in the captures heard (a run whose figures would not be the same on another run)."""
+        return gaps_in([capture.time for capture in self.captures], 1.0 / CAPTURE_RATE_HZ)
 
     def wait_until_heard(self, robot: SimulatedRobot, sim_time: float, belt: bool) -> None:
         """Wait until the captures (and belt states) up to sim_time are here. The simulation is let
@@ -186,6 +197,8 @@ def scenario_1(output: Path, real_time_factor: float, trials: int) -> dict:
         finally:
             probe.close()
     lost = probe.lost_captures()
+    unheard = {method: gaps_in([sample.time for sample in estimates[method] if windows[0][0] <= sample.time],
+                               1.0 / ESTIMATE_RATE_HZ) for method in ODOMETRY_TOPICS}
     ran = TravelTrack(probe.belt)
     results = {method: [trial_errors(estimates[method], probe.captures, ran, begin, end)
                         for begin, end in windows] for method in ODOMETRY_TOPICS}
@@ -205,6 +218,7 @@ def scenario_1(output: Path, real_time_factor: float, trials: int) -> dict:
             "trials": [asdict(error) for error in errors]}
     summary["centring"] = {**asdict(centring), "belt_to_walking": centring.belt_to_walking}
     summary["captures_lost"] = lost
+    summary["estimates_lost"] = unheard
     summary["slow_trials"] = slow
     plot_trial(output / "fig_trial_odometry.png", estimates, probe, windows[0])
     plot_velocities(output / "fig_bench_velocities.png", output / "bench.txt", windows[-1][1])
@@ -233,6 +247,10 @@ def scenario_2(output: Path, real_time_factor: float) -> dict:
     inside = all(abs(capture.x) <= 4.0 and abs(capture.y) <= 3.0 for capture in probe.captures)
     return {method: {**asdict(error), "final_error_percent": error.final_error_percent}
             for method, error in errors.items()} | {"inside_8_by_6_m": inside, "captures_lost": probe.lost_captures(),
+                                                    "estimates_lost": {method: gaps_in(
+                                                        [sample.time for sample in estimates[method]
+                                                         if begin <= sample.time], 1.0 / ESTIMATE_RATE_HZ)
+                                                        for method in ODOMETRY_TOPICS},
                                                     "circuit": [
                 {"cycles": cycles, "turn_deg": math.degrees(angle)} for cycles, angle in CIRCUIT]}
 
@@ -359,6 +377,9 @@ def main(argv: Optional[list[str]] = None) -> int:
     broken = lockstep_breaks(options.output) + [f"{scenario}: {result['captures_lost']} captures not heard"
                                                 for scenario, result in (("scenario 1", first), ("scenario 2", second))
                                                 if result is not None and result["captures_lost"]]
+    broken += [f"{scenario}: {count} gaps in the {method} odometry's estimates heard"
+               for scenario, result in (("scenario 1", first), ("scenario 2", second)) if result is not None
+               for method, count in result["estimates_lost"].items() if count]
     broken += [f"scenario 1: {line} (a walk and a pause take {TRIAL_SIM_LIMIT_S / 1.5:.1f} s)"
                for line in (first or {}).get("slow_trials", [])]
     for line in broken:

@@ -39,7 +39,7 @@ from clhero_core.robot_geometry import LEG_SHAPES
 from clhero_core.lockstep import LeaseAcknowledger, stamp_ns_of
 from clhero_core.ros.messages import set_stamp_ns, stamp_ns, stamp_seconds, time_message
 from clhero_core.ros.parameters import parameter_declarer
-from clhero_core.ros.qos import LOCKSTEP_QOS
+from clhero_core.ros.qos import LOCKSTEP_QOS, MEASUREMENT_QOS
 from clhero_core.ros.spinning import run_node_main, steady_clock
 from clhero_core.ros.topics import DIAGNOSTICS, LEGS_STATE, LOCKSTEP_ACK
 from clhero_msgs.msg import LegState, LockstepAck
@@ -180,7 +180,7 @@ class LegsOdometryNode(Node):
         self.method, self.imu_mode = method, parameters.imu_mode
         names = parameters.method_names
         self._odometry_publishers = {name: self.create_publisher(Odometry, LEGS_ODOM if name == method else
-                                                        f"{LEGS_ODOM}/{name}", 10) for name in names}
+                                                        f"{LEGS_ODOM}/{name}", MEASUREMENT_QOS) for name in names}
         self._tf_publisher = self.create_publisher(TFMessage, TF_TOPIC, 10) \
             if publish_tf and TFMessage is not None else None
         if publish_tf and TFMessage is None:

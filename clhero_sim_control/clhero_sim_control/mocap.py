@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from clhero_core.lockstep import stamp_ns_of
+
 
 @dataclass(frozen=True)
 class MocapSettings:
@@ -74,6 +76,7 @@ class MocapStream:
     def delivered(self, now: float) -> list[Capture]:
         """The captures whose delivery time has come by sim time now, oldest first."""
         out = []
-        while self._pending and self._pending[0].stamp + self.settings.latency_s <= now + 1e-12:
+        now_ns, latency_ns = stamp_ns_of(now), stamp_ns_of(self.settings.latency_s)
+        while self._pending and stamp_ns_of(self._pending[0].stamp) + latency_ns <= now_ns:
             out.append(self._pending.popleft())
         return out

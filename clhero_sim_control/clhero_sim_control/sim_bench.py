@@ -13,6 +13,7 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 
 from clhero_core.ros.messages import stamp_seconds, time_message
+from clhero_core.ros.qos import MEASUREMENT_QOS
 from clhero_core.ros.topics import BELT_SET_POINT, BELT_STATE, mocap_pose_topic
 from clhero_msgs.msg import BeltSpeed
 
@@ -21,11 +22,9 @@ from .sim_parameters import BenchSimSettings
 from .simulation import OutputSchedule, RobotSimulation
 from .treadmill import Treadmill
 
-#: The captures' and belt states' publisher history: under a second of them (a listener that
-#: loses captures says so: bench_trials' captures_lost).
-POSE_HISTORY, BELT_STATE_HISTORY = 100, 10
-#: The node whose set-points the simulation awaits (clhero_test_bench's bench_control).
-BENCH_CONTROL_NODE = "bench_control"
+#: The node whose set-points the simulation awaits (clhero_test_bench's bench_control), and the
+#: bench's log, whose listening it awaits at the start.
+BENCH_CONTROL_NODE, BENCH_LOG_NODE = "bench_control", "bench_log"
 #: How long the physics waits at its start for bench_control to be on the graph [s of wall time]:
 #: a process starting beside the others, on a loaded machine.
 BENCH_CONTROL_START_TIMEOUT_S = 60.0
@@ -43,12 +42,12 @@ class SimulatedBench:
         self._capture_schedule = OutputSchedule(settings.mocap_settings.rate_hz)
         self._belt_schedule = OutputSchedule(settings.belt_state_rate_hz)
         trackers = [settings.robot_tracker] + ([settings.bench_tracker] if self.treadmill else [])
-        self._pose_publishers = {tracker: node.create_publisher(PoseStamped, mocap_pose_topic(tracker), POSE_HISTORY)
+        self._pose_publishers = {tracker: node.create_publisher(PoseStamped, mocap_pose_topic(tracker), MEASUREMENT_QOS)
                                  for tracker in trackers} if self._mocap else {}
         self._pose_message = PoseStamped()
         self._pose_message.header.frame_id = settings.capture_frame
         if self.treadmill is not None:
-            self._belt_state = node.create_publisher(BeltSpeed, BELT_STATE, BELT_STATE_HISTORY)
+            self._belt_state = node.create_publisher(BeltSpeed, BELT_STATE, MEASUREMENT_QOS)
             node.create_subscription(BeltSpeed, BELT_SET_POINT, self._on_set_point, 10)
         self._refused = ""
         #: In lockstep with bench_control expected, the physics waits for it before its first step:
@@ -95,21 +94,33 @@ class SimulatedBench:
                     break
         self._simulation.set_belt_speed(treadmill.speed(self._simulation.time))
 
+    def _listening(self, name: str, topics: list[str]) -> bool:
+        """Node `name` subscribes to every one of these topics."""
+        return all(any(info.node_name == name for info in self._node.get_subscriptions_info_by_topic(topic))
+                   for topic in topics)
+
     def _bench_control_on_the_graph(self) -> bool:
         node = self._node
-        listens = all(any(info.node_name == BENCH_CONTROL_NODE for info in node.get_subscriptions_info_by_topic(
-            publisher.topic_name)) for publisher in self._pose_publishers.values())
+        listens = self._listening(BENCH_CONTROL_NODE, [publisher.topic_name for publisher in self._pose_publishers.values()])
         answers = any(info.node_name == BENCH_CONTROL_NODE for info in node.get_publishers_info_by_topic(
             node.resolve_topic_name(BELT_SET_POINT)))
         return listens and answers
 
+    def _bench_log_listening(self) -> bool:
+        topics = [publisher.topic_name for publisher in self._pose_publishers.values()] + [self._belt_state.topic_name]
+        return not self._settings.log_expected or self._listening(BENCH_LOG_NODE, topics)
+
     def _wait_for_bench_control(self, running: Callable[[], bool], serve: Callable[[], None]) -> None:
         deadline = time.monotonic() + BENCH_CONTROL_START_TIMEOUT_S
-        while running() and not self._bench_control_on_the_graph():
+        while running() and not (self._bench_control_on_the_graph() and self._bench_log_listening()):
             if time.monotonic() > deadline:
-                self.treadmill.give_up()
-                self._node.get_logger().error(f"{BENCH_CONTROL_NODE} is not on the graph after "
-                                              f"{BENCH_CONTROL_START_TIMEOUT_S:g} s: the belt is not awaited")
+                if not self._bench_control_on_the_graph():
+                    self.treadmill.give_up()
+                    self._node.get_logger().error(f"{BENCH_CONTROL_NODE} is not on the graph after "
+                                                  f"{BENCH_CONTROL_START_TIMEOUT_S:g} s: the belt is not awaited")
+                else:
+                    self._node.get_logger().warning(f"{BENCH_LOG_NODE} does not listen after "
+                                                    f"{BENCH_CONTROL_START_TIMEOUT_S:g} s: its log starts when it does")
                 return
             serve()
             time.sleep(WAIT_SLICE_S)  # wall time before the first step: the graph, not the simulation

@@ -69,6 +69,9 @@ class BenchSimSettings:
     capture_frame: str
     treadmill: TreadmillSettings
     belt_state_rate_hz: float
+    #: In lockstep with bench_control awaited, the physics also waits at its start for bench_log
+    #: to listen: its log then holds the whole run, the same on every run.
+    log_expected: bool = False
 
 
 def declare_parameters(node: Node) -> SimNodeSettings:
@@ -170,4 +173,6 @@ def _declare_bench(declare) -> BenchSimSettings:
                              "the stack, its set-points are awaited from the first capture on (clhero_bringup "
                              "--bench sets it)")),
         belt_state_rate_hz=declare("belt_state_rate_hz", 50.0, "Treadmill: rate of belt/state [Hz of sim time]",
-                                   0.1, 1000.0))
+                                   0.1, 1000.0),
+        log_expected=declare("bench_log_expected", False, "Treadmill in lockstep: bench_log is part of the stack, "
+                             "the physics waits at its start for it to listen (clhero_bringup --bench sets it)"))

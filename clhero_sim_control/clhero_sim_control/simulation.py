@@ -1,5 +1,8 @@
 """The robot in MuJoCo with its simulated drives: the sim interface's core, without ROS.
 
+One concept: the simulated robot on the simulation's clock (its physics, its drives, its time in
+whole nanosecond steps) and the timing of what the shell publishes from it.
+
 `RobotSimulation` owns the compiled model (robot_model.py) and the drives (clhero_core.drive_law);
 `take_command` takes a leg command (a re-send of the one being executed changes nothing), `step`
 advances physics (the drives' profile runs once per control period, their PD at every physics
@@ -27,6 +30,7 @@ from clhero_core.angles import TWO_PI, yaw_from_quaternion
 from clhero_core.drive_law import DriveParameters, LegDrives
 from clhero_core.leg_commands import LegCommandSet
 from clhero_core.leg_geometry import lowest_point_depth
+from clhero_core.lockstep import stamp_ns_of, tick_period_ns
 from clhero_core.robot_geometry import (CHASSIS_LENGTH_M, CHASSIS_WIDTH_M, HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M,
     HIP_POSITIONS_M, LEG_IDS, NUMBER_OF_LEGS)
 from clhero_core.silence_watchdog import SilenceWatchdog
@@ -80,6 +84,14 @@ class RobotSimulation:
                                         motor_peak_torque_nm=drive_parameters.peak_torque)
         self.world = world
         self.model = load_model(self.model_parameters, world)
+        #: Time is counted in whole steps of a whole number of nanoseconds: MuJoCo's own sum of
+        #: timesteps drifts off them (by 1 ns from about 181 s of sim time at 1 ms steps), and every
+        #: stamp out of the simulation, the lockstep's tick grid above all, is an integer of them.
+        self.timestep_ns = int(round(self.model.opt.timestep * 1e9))
+        if self.timestep_ns <= 0:
+            raise ValueError(f"the model's timestep {self.model.opt.timestep!r} s is under a nanosecond")
+        self.model.opt.timestep = self.timestep_ns / 1e9
+        self.steps_taken = 0
         self.data = mujoco.MjData(self.model)
         self.drives = LegDrives(drive_parameters)
         #: Halts every leg when no command arrives for command_timeout [s of sim time].
@@ -111,13 +123,19 @@ class RobotSimulation:
 
     @property
     def time(self) -> float:
+        """[s]: the nearest double to time_ns (exact to the nanosecond for a thousand days)."""
         return float(self.data.time)
+
+    @property
+    def time_ns(self) -> int:
+        return self.steps_taken * self.timestep_ns
 
     # ----------------------------------------------------------------- world
     def reset(self) -> None:
         """Back to the initial pose at t = 0, drives holding."""
         mujoco.mj_resetData(self.model, self.data)
         self.set_pose(0.0, 0.0, 0.0, [INITIAL_POSES[self.initial_pose]] * NUMBER_OF_LEGS)
+        self.steps_taken = 0
         self.data.time = 0.0
 
     def reset_world(self) -> None:
@@ -211,6 +229,8 @@ class RobotSimulation:
             data.ctrl[self._actuators] = self.drives.update(steps * self.timestep, data.qpos[self._hip_qpos].tolist(),
                                                             data.qvel[self._hip_dof].tolist())
             mujoco.mj_step(self.model, data, nstep=steps)
+            self.steps_taken += steps
+            data.time = self.time_ns / 1e9  # MuJoCo's sum of timesteps replaced by the count's
             count -= steps
 
     # ----------------------------------------------------------------- state
@@ -293,16 +313,22 @@ class RobotSimulation:
 
 
 class OutputSchedule:
-    """The sim-time period of one published stream: due() is True once per period."""
+    """The sim-time period of one published stream: due() is True once per period, at the first
+    call at or after each point of a grid of whole nanoseconds from 0 (a float sum of periods
+    would drift off the lockstep's tick grid in a long run)."""
 
     def __init__(self, rate_hz: float) -> None:
-        self.period = 1.0 / rate_hz if rate_hz > 0.0 else math.inf
-        self.next = 0.0
+        self.period_ns: Optional[int] = tick_period_ns(rate_hz) if rate_hz > 0.0 else None
+        self.next_ns: Optional[int] = 0
 
     def due(self, sim_time: float) -> bool:
-        if sim_time + 1e-9 < self.next:
+        now_ns = stamp_ns_of(sim_time)
+        if self.next_ns is None or now_ns < self.next_ns:
             return False
-        self.next = max(self.next + self.period, sim_time) if math.isfinite(self.period) else math.inf
+        if self.period_ns is None:
+            self.next_ns = None
+        else:  # the next grid point after now: periods missed are skipped, not made up in a burst
+            self.next_ns += self.period_ns * ((now_ns - self.next_ns) // self.period_ns + 1)
         return True
 
 

@@ -57,3 +57,4 @@ sim_control_interface:
     belt_set_point_delay_s: 0.02       # a set-point acts this long after its capture [s of sim time]
     belt_state_rate_hz: 50.0
     belt_set_points_expected: false    # lockstep: await bench_control from the first capture (--bench)
+    bench_log_expected: false          # lockstep: await bench_log's listening at the start (--bench)

@@ -25,6 +25,7 @@ from rclpy.node import Node
 
 from clhero_core.ros.messages import stamp_seconds
 from clhero_core.ros.parameters import parameter_declarer
+from clhero_core.ros.qos import MEASUREMENT_QOS
 from clhero_core.ros.spinning import NodeGroup, run_node_groups
 from clhero_core.ros.topics import BELT_STATE, mocap_pose_topic
 from clhero_msgs.msg import BeltSpeed
@@ -135,10 +136,10 @@ class BenchLogNode(Node):
         self.speed = SpeedOverWindow(window_s)
         self.belt_at_capture = BeltAtCapture()
         self.create_subscription(PoseStamped, mocap_pose_topic(robot_tracker),
-                                 lambda message: self._frames(self.pairing.robot, message), 100)
+                                 lambda message: self._frames(self.pairing.robot, message), MEASUREMENT_QOS)
         self.create_subscription(PoseStamped, mocap_pose_topic(bench_tracker),
-                                 lambda message: self._frames(self.pairing.bench, message), 100)
-        self.create_subscription(BeltSpeed, BELT_STATE, self._on_belt, 10)
+                                 lambda message: self._frames(self.pairing.bench, message), MEASUREMENT_QOS)
+        self.create_subscription(BeltSpeed, BELT_STATE, self._on_belt, MEASUREMENT_QOS)  # a log loses nothing
         self.get_logger().info(f"bench log: {self.log.path}")
 
     def _on_belt(self, message: BeltSpeed) -> None:
