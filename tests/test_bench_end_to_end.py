@@ -1,6 +1,7 @@
 """The robot walking on the simulated test bench (the treadmill world, motion capture, bench_control,
 bench_log; thesis ch. 11): it stays in the safe zone for 30 s of walking and the belt settles at its
-walking speed; the bench's log is written whole."""
+walking speed; the bench's log is written whole: from the first capture on (the simulation waits
+for bench_log to listen), one line per capture frame, none lost."""
 
 from __future__ import annotations
 
@@ -29,3 +30,8 @@ def test_the_robot_walks_30_s_on_the_treadmill_centred_and_the_belt_settles_at_i
     log = (tmp_path / "bench.txt").read_text().splitlines()
     assert log[1].split() == ["time_s", "robot_x_m", "robot_y_m", "robot_speed_mps", "belt_speed_mps", "error_m"]
     assert len(log) > 30 * 120 and not (tmp_path / "bench.txt.partial").exists()
+    times = [float(line.split()[0]) for line in log[2:]]
+    assert times[0] <= 0.02, f"the log starts at {times[0]:.3f} s of sim time: bench_log listened late"
+    longest = max(later - earlier for earlier, later in zip(times, times[1:]))
+    assert longest < 0.015, f"a gap of {longest * 1000:.0f} ms in the log: a capture frame lost"  # 5 or 10 ms apart
+    assert probe.lost_captures() == 0

@@ -124,3 +124,56 @@ def test_the_bench_control_parameters_take_effect_at_once(ros_context, name, val
         assert not read_only.successful
     finally:
         control.destroy_node()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("log_expected", [True, False], ids=["bench_log_expected", "bench_log_not_expected"])
+def test_the_physics_waits_at_its_start_for_bench_control_and_an_expected_bench_log(ros_context, log_expected):
+    """In lockstep with --bench the first step waits until bench_control listens to the captures
+    and answers on belt/set_point and, when expected, bench_log listens to the captures and
+    belt/state: its log then starts at the first capture on every run. Not expected, bench_log's
+    absence holds nothing up."""
+    import threading
+
+    import rclpy
+    from geometry_msgs.msg import PoseStamped
+
+    from clhero_msgs.msg import BeltSpeed
+    from clhero_sim_control.sim_bench import BENCH_CONTROL_NODE, BENCH_LOG_NODE, SimulatedBench
+    from clhero_sim_control.sim_parameters import BenchSimSettings
+    from clhero_sim_control.mocap import MocapSettings
+    from clhero_sim_control.simulation import RobotSimulation
+    from clhero_sim_control.terrain import TreadmillWorld
+    from clhero_sim_control.treadmill import TreadmillSettings
+    from clhero_core.ros.topics import BELT_STATE
+
+    settings = BenchSimSettings(mocap=True, mocap_settings=MocapSettings(), robot_tracker="clhero",
+                                bench_tracker="test_bench", capture_frame="world",
+                                treadmill=TreadmillSettings(0.5, 0.02, lockstep=True, expected=True),
+                                belt_state_rate_hz=50.0, log_expected=log_expected)
+    simulation_node = rclpy.create_node("sim_control_interface", context=ros_context)
+    bench = SimulatedBench(simulation_node, RobotSimulation(world=TreadmillWorld()), settings, lockstep=True)
+    control = rclpy.create_node(BENCH_CONTROL_NODE, context=ros_context)
+    for tracker in ("clhero", "test_bench"):
+        control.create_subscription(PoseStamped, mocap_pose_topic(tracker), lambda message: None, 10)
+    control.create_publisher(BeltSpeed, BELT_SET_POINT, 10)
+    started = threading.Event()
+    stepping = threading.Thread(target=lambda: (bench.before_step(0.005, 5.0, lambda: True, True, lambda: None),
+                                                started.set()), daemon=True)
+    stepping.start()
+    log = None
+    try:
+        if log_expected:
+            assert not started.wait(2.0), "the physics stepped before bench_log listened"
+            log = rclpy.create_node(BENCH_LOG_NODE, context=ros_context)
+            for tracker in ("clhero", "test_bench"):
+                log.create_subscription(PoseStamped, mocap_pose_topic(tracker), lambda message: None, 10)
+            assert not started.wait(1.0), "the physics stepped before bench_log listened to belt/state"
+            log.create_subscription(BeltSpeed, BELT_STATE, lambda message: None, 10)
+        assert started.wait(10.0), "the physics did not step once the bench's nodes were on the graph"
+        assert bench.treadmill.answered  # bench_control still awaited
+    finally:
+        stepping.join(timeout=70.0)
+        for node in (control, log, simulation_node):
+            if node is not None:
+                node.destroy_node()

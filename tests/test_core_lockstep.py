@@ -9,8 +9,7 @@ import time
 import pytest
 
 from clhero_core.lockstep import (ACT_ON_ARRIVAL, Acknowledgement, LeaseAcknowledger, OrderQueue, TickAcknowledger,
-    TickBarrier,
-    on_tick_grid, stamp_ns_of, steps_before_the_answer, tick_period_ns)
+                                  TickBarrier, on_tick_grid, stamp_ns_of, tick_period_ns)
 from clhero_gait_controller.fsm import StateMachine
 from clhero_sim_control.simulation import CommandDelayLine
 from clhero_core.leg_commands import LegCommandSet
@@ -173,19 +172,6 @@ def test_a_commands_delay_line_gives_the_newest_due_command():
         CommandDelayLine(-1)
 
 
-def test_the_physics_steps_without_the_answer_only_until_it_acts_and_never_into_the_next_tick():
-    tick, step, period = 10 * MS, 5 * MS, 10 * MS
-    # 5 ms delay: the step tick -> tick + 5 ms is the same with or without the answer
-    assert steps_before_the_answer(tick, tick, step, 5 * MS, period)
-    assert not steps_before_the_answer(tick, tick + step, step, 5 * MS, period)  # would pass the answer's time
-    assert not steps_before_the_answer(tick, tick, step, 5 * MS - 1, period)  # just inside the delay: wait
-    assert not steps_before_the_answer(tick, tick, step, 0, period)  # no delay: wait at the tick
-    # a delay as long as the tick or longer: never step into the next tick unanswered
-    assert steps_before_the_answer(tick, tick, step, period, period)
-    assert not steps_before_the_answer(tick, tick + step, step, period, period)
-    assert not steps_before_the_answer(tick, tick + step, step, 3 * period, period)
-
-
 def test_a_follower_acknowledges_a_lease_ahead_and_the_barrier_waits_only_past_it():
     sent = []
     follower = LeaseAcknowledger(100 * MS, lambda stamp, until: sent.append((stamp, until)))
@@ -307,13 +293,6 @@ def test_the_grid_and_stamps_exactly():
     assert tick_period_ns(1e9) == 1
     assert stamp_ns_of(1.5) == 1_500_000_000 and stamp_ns_of(2.0000000004) == 2_000_000_000
     assert stamp_ns_of(2.0000000006) == 2_000_000_001
-
-
-def test_the_physics_never_steps_past_the_next_tick_unanswered_however_long_the_delay():
-    tick, step, period = 10 * MS, 5 * MS, 10 * MS
-    assert not steps_before_the_answer(tick, tick + period, step, 3 * period, period)  # ends past the next tick
-    assert not steps_before_the_answer(tick, tick + period - step, step, 3 * period, period)  # ends at it
-    assert steps_before_the_answer(tick, tick + period - step - 1, step, 3 * period, period)  # just before it
 
 
 def test_the_timeouts_count_from_when_the_wait_began_at_any_wall_time():

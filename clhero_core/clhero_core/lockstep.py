@@ -43,16 +43,6 @@ def stamp_ns_of(sim_time_s: float) -> int:
     return int(round(sim_time_s * 1e9))
 
 
-def steps_before_the_answer(owed_tick_ns: int, now_ns: int, step_ns: int, delay_ns: int, period_ns: int) -> bool:
-    """May the physics step from now_ns to now_ns + step_ns before the answer to the owed tick came?
-
-    Yes while that step ends no later than the answer acts (the tick + delay_ns: the motion until
-    then does not depend on it) and before the next tick (whose state needs the answer applied):
-    the physics runs while the controllers compute, and the run is the one it would be waiting."""
-    end_ns = now_ns + step_ns
-    return end_ns <= owed_tick_ns + delay_ns and end_ns < owed_tick_ns + period_ns
-
-
 # ===================================================================== the command interface's barrier
 
 

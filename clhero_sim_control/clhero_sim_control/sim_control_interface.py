@@ -20,8 +20,8 @@ arrays do not hold six values. When the patterns' leg states (legs_state_com) la
 With `lockstep` (docs/simulation.md "Lockstep") the physics waits at every tick (a legs_state on
 the `lockstep_rate_hz` grid) for the command interface's answer, the tick's legs_command stamped
 with the tick, which acts `command_delay_s` later: the same orders give the same run at any speed
-and load. The motion up to that moment does not depend on the answer, so the physics steps there
-while the controllers compute, and waits only before going past it. Until the first answer the waiting tick's outputs are published again now and then (for
+and load. The physics waits at the tick itself, so that whatever a script in step asks of it
+while it holds the tick is served at the tick's time. Until the first answer the waiting tick's outputs are published again now and then (for
 the nodes that matched after them); a tick unanswered for `lockstep_timeout_s` of wall time halts
 the legs, says so (log, ~/status) and lets the simulation run free until the answers come back.
 
@@ -56,7 +56,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from clhero_core.actuator import LegStateSample
 from clhero_core.leg_commands import LegCommandSet
-from clhero_core.lockstep import on_tick_grid, stamp_ns_of, steps_before_the_answer, tick_period_ns
+from clhero_core.lockstep import on_tick_grid, stamp_ns_of, tick_period_ns
 from clhero_core.robot_geometry import LEG_IDS, NUMBER_OF_LEGS
 from clhero_core.ros.actuator_node import ActuatorNodeShell
 from clhero_core.ros.messages import header_stamp_ns, set_stamp_ns, stamp_ns
@@ -139,8 +139,7 @@ class SimControlInterfaceNode(Node):
         self._delay_line = CommandDelayLine(stamp_ns_of(lockstep.command_delay_s))
         self._answer_condition = threading.Condition()
         self._lockstep_ticks = 0
-        self._owed_tick_ns: Optional[int] = None  # the tick whose answer the physics may step without
-        self._control_period_ns = stamp_ns_of(self.simulation.control_steps * self.simulation.timestep)
+        self._owed_tick_ns: Optional[int] = None  # the tick whose answer the physics waits for next
         self._lockstep_wait_s = 0.0
         self._lockstep_fault = ""
         self._running_free = False  # lockstep given up on until the answers come back
@@ -394,14 +393,13 @@ class SimControlInterfaceNode(Node):
             self._await_answer(tick_ns)
 
     def _settle_owed_answer(self) -> None:
-        """Before the next control period: wait for the owed answer unless the physics may step
-        without it (lockstep.steps_before_the_answer: the physics runs while the controllers
-        compute; the same run, sooner)."""
+        """Before the next control period: wait for the owed answer. The physics waits at the
+        tick itself, not a step further: every request a script in step makes while it holds the
+        tick (a pose set, the leg odometry reset on the tick's state) is served at the tick's own
+        time and before any later output, so it has the same effect on every run."""
         owed = self._owed_tick_ns
-        if owed is None or steps_before_the_answer(owed, stamp_ns_of(self.simulation.time), self._control_period_ns,
-                                                   self._delay_line.delay_ns, self._tick_period_ns):
-            return
-        self._await_answer(owed)
+        if owed is not None:
+            self._await_answer(owed)
 
     def _await_answer(self, tick_ns: int) -> None:
         """Wait until the command interface answers the tick (its legs_command stamped with it),
