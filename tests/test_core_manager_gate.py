@@ -391,6 +391,22 @@ def test_the_relay_limiters_slots_at_their_edges():
     assert not limiter.due(60_000_000 + 1_000_000)  # the same instant is no backwards step
     exact = RelayRateLimiter(3.0)
     assert exact.period_ns == 333_333_333
+    late = RelayRateLimiter(100.0, early_fraction=0.1)
+    late.relayed(0)  # the next slot at 10 ms
+    late.relayed(20_000_000)  # exactly a whole slot after it: a gap, the slots restart from it
+    assert not late.due(28_999_999) and late.due(29_000_000)
+    inside = RelayRateLimiter(100.0, early_fraction=0.1)
+    inside.relayed(0)
+    inside.relayed(19_999_999)  # the slot's last instant: on schedule, the next slot at 20 ms (not 30)
+    assert inside.due(20_000_000)
+    twice = RelayRateLimiter(100.0, early_fraction=0.1)
+    twice.relayed(0)
+    twice.relayed(0)  # relayed twice at one instant: two slots used, the next at 20 ms
+    assert not twice.due(18_999_999) and twice.due(19_000_000)
+    back = RelayRateLimiter(100.0, early_fraction=0.1)
+    back.relayed(100_000_000)
+    back.relayed(50_000_000)  # relayed after the clock went back (a sim reset): the slots restart from it
+    assert not back.due(58_999_999) and back.due(59_000_000)
 
 
 def test_only_the_active_patterns_own_name_feeds_the_gate():
