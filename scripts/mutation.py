@@ -31,7 +31,7 @@ OUTPUT = ROOT / "output" / "mutation"
 CORE_TESTS = {
     "clhero_core.leg_commands": ["tests/test_core_leg_commands.py", "tests/test_core_manager_gate.py"],
     "clhero_core.silence_watchdog": ["tests/test_core_manager_gate.py", "tests/test_actuator_watchdogs.py"],
-    "clhero_core.lockstep": ["tests/test_core_lockstep.py"],
+    "clhero_core.lockstep": ["tests/test_core_lockstep.py", "tests/test_core_lockstep_edges.py"],
     "clhero_gait_controller.command_gate": ["tests/test_core_manager_gate.py",
                                             "tests/test_parameters_at_run_time.py::"
                                             "test_the_gate_applies_new_limits_and_timeouts_at_once"],
