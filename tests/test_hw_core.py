@@ -15,8 +15,8 @@ from clhero_hw_control.cia402 import DriveState, DriveStateMachine, Goal, SetPoi
 from clhero_hw_control.drive_commands import DriveWiring, LegFrame, leg_frames, plan_set_point
 from clhero_hw_control.drive_profiles import MCD_EPOS_60W
 from clhero_hw_control.epos_units import (COUNTS_PER_LEG_TURN, PositionUnwrapper, counts_to_rad, int32_difference,
-    leg_torque_to_milliamperes, milliamperes_to_leg_torque, rad_per_s2_to_rpm_per_s, rad_per_s_to_rpm,
-    rad_to_counts, rpm_to_rad_per_s, to_int32)
+    RPM_PER_RAD_PER_S, RAD_PER_COUNT, leg_torque_to_milliamperes, milliamperes_to_leg_torque, rad_per_s2_to_rpm_per_s,
+    rad_per_s_to_rpm, rad_to_counts, rpm_per_s_to_rad_per_s2, rpm_to_rad_per_s, to_int32)
 from clhero_hw_control.offset_store import OffsetFileError, load_offsets, save_offsets
 
 
@@ -34,7 +34,19 @@ def test_unit_conversions_match_the_drive_figures():
     assert leg_torque_to_milliamperes(milliamperes_to_leg_torque(-750)) == -750
 
 
+def test_conversions_round_to_the_nearest_and_a_profile_is_at_least_1_rpm_per_s():
+    assert rad_to_counts(2.6 * RAD_PER_COUNT) == 3 and rad_to_counts(2.4 * RAD_PER_COUNT) == 2  # nearest, not floor
+    assert rad_to_counts(-2.6 * RAD_PER_COUNT) == -3
+    assert rpm_per_s_to_rad_per_s2(RPM_PER_RAD_PER_S) == pytest.approx(1.0)
+    assert rpm_per_s_to_rad_per_s2(3157) == pytest.approx(10.0, abs=0.01)  # the drive's profile back in leg units
+    assert rpm_per_s_to_rad_per_s2(-3157) == pytest.approx(-10.0, abs=0.01)
+    assert rad_per_s2_to_rpm_per_s(1.0 / RPM_PER_RAD_PER_S) == 1  # exactly 1 rpm/s
+    assert rad_per_s2_to_rpm_per_s(2.0 / RPM_PER_RAD_PER_S) == 2
+    assert rad_per_s2_to_rpm_per_s(0.0) == 1 and rad_per_s2_to_rpm_per_s(0.4 / RPM_PER_RAD_PER_S) == 1  # 0 is no profile
+
+
 def test_the_32_bit_counter_is_unwrapped():
+    assert PositionUnwrapper().counts == 0  # nothing read yet
     assert to_int32(2**31) == -2**31 and to_int32(-2**31 - 1) == 2**31 - 1
     assert int32_difference(-2**31 + 5, 2**31 - 5) == 10
     unwrapper = PositionUnwrapper()

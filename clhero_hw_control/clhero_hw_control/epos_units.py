@@ -26,8 +26,6 @@ RAD_PER_COUNT = 2.0 * math.pi / COUNTS_PER_LEG_TURN
 RPM_PER_RAD_PER_S = 60.0 / (2.0 * math.pi) * GEAR_RATIO
 
 INT32_RANGE = 1 << 32
-INT32_MAX = (1 << 31) - 1
-UINT32_MAX = (1 << 32) - 1
 
 
 def counts_to_rad(counts: float) -> float:
