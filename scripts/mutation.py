@@ -44,7 +44,7 @@ CORE_TESTS = {
     "clhero_harness.gait_study": ["tests/test_gait_study_core.py"],
     "clhero_odom.leg_odometry": ["tests/test_odom_core.py"],
     "clhero_odom.dead_reckoning": ["tests/test_core_dead_reckoning.py", "tests/test_odom_core.py"],
-    "clhero_hw_control.cia402": ["tests/test_hw_core.py"],
+    "clhero_hw_control.cia402": ["tests/test_hw_core.py", "tests/test_core_cia402.py"],
     "clhero_hw_control.epos_units": ["tests/test_hw_core.py"],
 }
 #: A mutant whose tests run longer than this is counted as killed by timeout [s].
