@@ -68,6 +68,9 @@ def test_leg_disagreement_grows_the_variances_faster():
     assert other.angular_velocity_variance == pytest.approx(1e-3 * 3.0 ** 2)
     assert other.linear_velocity_variance == pytest.approx(1e-4 + 0.04 ** 2)
     assert Uncertainty(position_variance_per_m=2e-4).position_variance_per_m == 2e-4
+    assert estimate.yaw_variance == pytest.approx(2.0 * 1e-4) and other.yaw_variance == pytest.approx(3.0 * 1e-4)
+    half = run(LegOdometry(Scripted(vx=0.5, residual=0.01)), 2.0)  # half the scale: 1.5 times as fast
+    assert half.position_variance == pytest.approx(1.5 * 1e-4) and half.yaw_variance == pytest.approx(1.5 * 1e-4)
 
 
 def test_two_yaw_rates_fuse_by_their_inverse_variances():
