@@ -47,6 +47,7 @@ def test_fewer_than_three_legs_that_can_touch_means_at_rest():
         angles = [0.0, 0.0, math.pi, math.pi, math.pi, math.pi]
         velocity = method.estimate(0.0, angles, [5.0] * 6)
         assert (velocity.vx, velocity.vy, velocity.wz, velocity.supported) == (0.0, 0.0, 0.0, False)
+        assert velocity.contact_weights == (0.0,) * 6 and velocity.residual_m_per_s == 0.0  # no leg, no slip
 
 
 # ----------------------------------------------------------------- least squares
@@ -302,3 +303,80 @@ def test_an_error_as_a_dict_carries_the_derived_figures():
     assert figures["final_error_share_of_path"] == pytest.approx(0.1)
     assert figures["yaw_error_rad"] == pytest.approx(0.2) and figures["yaw_error_share"] == pytest.approx(0.1)
     assert figures["path_length_m"] == pytest.approx(2.0) and figures["final_position_error_m"] == pytest.approx(0.2)
+
+
+# ----------------------------------------------------------------- least squares and eq. 8.19, by other means
+def _reference_twist(rows, speeds, weights, sideways_row_weight=1.0):
+    """Weighted least squares by its normal equations (not lstsq), and the weighted RMS."""
+    import numpy as np
+
+    w = np.repeat(np.asarray(weights, float), 2) * np.tile((1.0, sideways_row_weight), 6)
+    targets = np.zeros(12)
+    targets[0::2] = speeds
+    twist = np.linalg.solve(rows.T @ (w[:, None] * rows), rows.T @ (w * targets))
+    residuals = rows @ twist - targets
+    return twist, math.sqrt(float(w @ residuals ** 2) / float(w.sum()))
+
+
+def test_the_rigid_body_rows_are_the_hips_lever_arms():
+    hips = {leg: (0.1 * leg, -0.05 * leg) for leg in range(1, 7)}
+    rows = rigid_body_rows(hips)
+    for leg in range(1, 7):
+        x, y = hips[leg]
+        assert list(rows[2 * (leg - 1)]) == [1.0, 0.0, -y] and list(rows[2 * leg - 1]) == [0.0, 1.0, x]
+
+
+@pytest.mark.parametrize("sideways_row_weight", [1.0, 0.25, 3.0])
+def test_a_slipping_leg_gives_the_least_squares_twist_and_its_weighted_rms(sideways_row_weight):
+    rows = rigid_body_rows()
+    speeds = [0.12, 0.31, 0.05, -0.07, 0.2, 0.16]  # no rigid body moves its legs so
+    weights = [1.0, 0.5, 1.0, 0.0, 0.75, 1.0]
+    twist, rms = solve_twist(rows, speeds, weights, sideways_row_weight)
+    expected, expected_rms = _reference_twist(rows, speeds, weights, sideways_row_weight)
+    assert list(twist) == pytest.approx(list(expected), abs=1e-12) and rms == pytest.approx(expected_rms, rel=1e-9)
+    assert rms > 0.01
+    if sideways_row_weight == 1.0:  # the default
+        default_twist, default_rms = solve_twist(rows, speeds, weights)
+        assert list(default_twist) == list(twist) and default_rms == rms
+
+
+def test_the_rms_at_a_total_weight_of_one_and_of_none():
+    rows = rigid_body_rows()
+    speeds = [0.1, 0.3, 0.0, 0.0, 0.0, 0.0]
+    twist, rms = solve_twist(rows, speeds, [0.25, 0.25, 0.0, 0.0, 0.0, 0.0])  # rows weigh 1 in all
+    assert rms == pytest.approx(_reference_twist(rows, speeds, [0.25, 0.25, 0, 0, 0, 0])[1], rel=1e-9) and rms > 0.0
+    twist, rms = solve_twist(rows, speeds, [0.0] * 6)  # nothing to fit: no disagreement either
+    assert rms == 0.0
+
+
+def test_the_thesis_method_reports_the_twist_and_the_legs_it_used():
+    method = ThesisMethod(WINDOW, 0.080)
+    assert ThesisMethod(WINDOW, 0.080).effective_radius_factor == 0.9125  # the original's calibration
+    positions = [0.0, 0.3, 6.0, math.pi, math.pi, math.pi]  # legs 1-3 can touch
+    velocities = [1.0, 2.0, 0.5, 0.0, 0.0, 0.0]  # unequal: the body turns as it goes
+    velocity = method.estimate(0.0, positions, velocities)
+    weights = (1.0, 1.0, 1.0, 0.0, 0.0, 0.0)
+    assert velocity.contact_weights == weights and velocity.supported
+    speeds = [method.leg_speed(angle, rate) for angle, rate in zip(positions, velocities)]
+    twist, rms = _reference_twist(rigid_body_rows(), speeds, weights)
+    assert (velocity.vx, velocity.vy, velocity.wz) == pytest.approx(tuple(twist), abs=1e-12)
+    assert abs(velocity.vx - velocity.vy) > 1e-3 and abs(velocity.wz - velocity.vy) > 1e-3
+    assert velocity.residual_m_per_s == pytest.approx(rms, rel=1e-9)
+
+
+def test_exactly_three_legs_that_can_touch_are_a_support():
+    assert ThesisMethod(WINDOW, 0.080).contact_legs([0.0, 0.2, 6.1, math.pi, math.pi, math.pi]) == [0, 1, 2]
+
+
+def test_the_thesis_keeps_the_three_nearest_vertical_of_any_candidates_wrapped_or_not():
+    import random
+
+    method = ThesisMethod(WINDOW, 0.080)
+    generator = random.Random(8_19)
+    for _ in range(300):
+        positions = [generator.uniform(0.0, 2.0 * math.pi) + 2.0 * math.pi * generator.randint(-2, 2)
+                     for _ in range(6)]
+        candidates = [index for index, angle in enumerate(positions) if WINDOW.contains(angle)]
+        expected = [] if len(candidates) < 3 else sorted(sorted(
+            candidates, key=lambda index: abs(math.remainder(positions[index], 2.0 * math.pi)))[:3])
+        assert method.contact_legs(positions) == expected, positions
