@@ -380,3 +380,84 @@ def test_the_thesis_keeps_the_three_nearest_vertical_of_any_candidates_wrapped_o
         expected = [] if len(candidates) < 3 else sorted(sorted(
             candidates, key=lambda index: abs(math.remainder(positions[index], 2.0 * math.pi)))[:3])
         assert method.contact_legs(positions) == expected, positions
+
+
+def test_the_methods_defaults_are_the_shipped_configuration():
+    arc, thesis = ArcMethod(WINDOW, C160), ThesisMethod(WINDOW, 0.080)
+    assert (arc.leg_stiffness_n_per_m, arc.supported_weight_n, arc.touch_down_time_constant_s,
+            arc.sideways_row_weight) == (CONFIG["leg_stiffness"], CONFIG["supported_weight"],
+                                         CONFIG["touch_down_time_constant"], CONFIG["sideways_row_weight"])
+    assert thesis.effective_radius_factor == CONFIG["thesis_effective_radius_factor"]
+
+
+def _loads_by_bisection(depths, stiffness, weight):
+    """The floor depth where the springs carry the weight, found by bisection (not the sorted sums)."""
+    low, high = -1.0, 1.0
+    for _ in range(200):
+        floor = 0.5 * (low + high)
+        carried = sum(stiffness * max(0.0, depth - floor) for depth in depths if depth is not None)
+        low, high = (floor, high) if carried > weight else (low, floor)
+    return [0.0 if depth is None else stiffness * max(0.0, depth - floor) for depth in depths]
+
+
+def test_the_stance_loads_carry_the_weight_as_springs_from_the_deepest_leg_on():
+    import random
+
+    generator = random.Random(8166)
+    cases = [[0.05, None, None, None, None, None], [0.08, 0.03, 0.0795, None, 0.02, None]]  # one leg; a deep pair
+    cases += [[generator.choice([None, generator.uniform(0.0, 0.09)]) for _ in range(6)] for _ in range(200)]
+    for depths in cases:
+        if all(depth is None for depth in depths):
+            assert stance_loads(depths, 8166.0, 60.26) == [0.0] * 6
+            continue
+        loads = stance_loads(depths, 8166.0, 60.26)
+        assert loads == pytest.approx(_loads_by_bisection(depths, 8166.0, 60.26), abs=1e-6), depths
+        assert sum(loads) == pytest.approx(60.26)
+
+
+def test_a_landing_legs_share_rises_with_the_touch_down_lag_and_falls_at_once():
+    method = ArcMethod(WINDOW, C160, touch_down_time_constant_s=0.05)
+    first = method.load_shares(10.0, [0.05, None, None, 0.05, None, None])  # two legs carry half each
+    assert first == pytest.approx([0.5, 0.0, 0.0, 0.5, 0.0, 0.0])
+    step = method.load_shares(10.01, [0.05, 0.05, None, 0.05, None, None])  # leg 2 lands: a fifth of the way
+    target = stance_loads([0.05, 0.05, None, 0.05, None, None], 8166.0, 60.26)
+    assert step[1] == pytest.approx(0.2 * target[1] / 60.26)
+    assert step[0] == pytest.approx(target[0] / 60.26)  # leg 1's share fell: at once, not lagged
+    late = method.load_shares(10.09, [0.05, 0.05, None, 0.05, None, None])  # 80 ms later: past the lag, no overshoot
+    assert late == pytest.approx([share / 60.26 for share in target])
+
+
+def _depth_angle(depth):
+    """A c160 leg angle in its contact window reaching `depth` below the hip (by bisection)."""
+    low, high = 0.0, WINDOW.max_take_off
+    for _ in range(100):
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if lowest_point_depth(C160, middle) > depth else (low, middle)
+    return low
+
+
+@pytest.mark.parametrize("loaded, at_rest", [(1, True), (2, False)])
+def test_the_arc_method_needs_two_legs_carrying_load(loaded, at_rest):
+    deepest = lowest_point_depth(C160, 0.0)
+    shallow = _depth_angle(deepest - 0.05)  # 5 cm shallower: far above the floor the deep legs set
+    positions = [0.0] * loaded + [shallow] * (3 - loaded) + [math.pi] * 3
+    velocity = ArcMethod(WINDOW, C160).estimate(0.0, positions, [1.0] * 6)
+    assert sum(1 for share in velocity.contact_weights if share > 0.0) == (0 if at_rest else loaded)
+    assert velocity.supported is not at_rest
+
+
+def test_the_arc_method_reports_the_weighted_twist_of_its_loaded_legs():
+    from clhero_odom.leg_odometry import hip_speed
+
+    method = ArcMethod(WINDOW, C160)
+    positions = [0.0, 0.2, 6.1, 0.1, math.pi, 5.9]
+    velocities = [1.0, 2.5, 0.4, 1.5, 0.0, 0.8]  # unequal: the body turns and skids as it goes
+    velocity = method.estimate(0.0, positions, velocities)
+    shares = velocity.contact_weights
+    depths = method.depths(positions)
+    speeds = [hip_speed(rate, depth, share * method.supported_weight_n / method.leg_stiffness_n_per_m)
+              if share > 0.0 else 0.0 for rate, depth, share in zip(velocities, depths, shares)]
+    twist, rms = _reference_twist(rigid_body_rows(), speeds, shares, method.sideways_row_weight)
+    assert (velocity.vx, velocity.vy, velocity.wz) == pytest.approx(tuple(twist), abs=1e-12)
+    assert abs(velocity.vy - velocity.wz) > 1e-3 and abs(velocity.vx - velocity.vy) > 1e-3
+    assert velocity.residual_m_per_s == pytest.approx(rms, rel=1e-9)

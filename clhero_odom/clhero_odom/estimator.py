@@ -16,7 +16,8 @@ from clhero_core.leg_geometry import ContactWindow
 from clhero_core.robot_geometry import DEFAULT_LEG_SHAPE, LEG_SHAPES
 
 from .dead_reckoning import LegOdometry, OdometryEstimate, Pose2D, Uncertainty
-from .leg_odometry import ArcMethod, ThesisMethod, VelocityMethod
+from .leg_odometry import (LEG_STIFFNESS_N_PER_M, SIDEWAYS_ROW_WEIGHT, SUPPORTED_WEIGHT_N, THESIS_EFFECTIVE_RADIUS_FACTOR,
+                           TOUCH_DOWN_TIME_CONSTANT_S, ArcMethod, ThesisMethod, VelocityMethod)
 
 METHODS = ("arc", "thesis")
 IMU_MODES = ("none", "initial_heading", "gyro")
@@ -32,11 +33,11 @@ class OdometryParameters:
     leg_shape: str = DEFAULT_LEG_SHAPE
     max_take_off_angle: float = 1.81058
     min_landing_angle: float = 4.85633
-    thesis_effective_radius_factor: float = 0.9125
-    leg_stiffness: float = 8166.0
-    supported_weight: float = 60.26
-    touch_down_time_constant: float = 0.05
-    sideways_row_weight: float = 0.6
+    thesis_effective_radius_factor: float = THESIS_EFFECTIVE_RADIUS_FACTOR
+    leg_stiffness: float = LEG_STIFFNESS_N_PER_M
+    supported_weight: float = SUPPORTED_WEIGHT_N
+    touch_down_time_constant: float = TOUCH_DOWN_TIME_CONSTANT_S
+    sideways_row_weight: float = SIDEWAYS_ROW_WEIGHT
     imu_mode: str = "none"
     max_time_step: float = 0.1
     gyro_variance: float = 1e-4

@@ -45,6 +45,15 @@ from clhero_core.robot_geometry import HIP_POSITIONS_M, LEG_IDS, NUMBER_OF_LEGS,
 
 #: The thesis needs a tripod on the ground to call the robot moving (eq. 8.18).
 MINIMUM_SUPPORTING_LEGS = 3
+#: The methods' calibration (docs/odometry.md), the defaults of both the methods and the node
+#: (clhero_odom/config/clhero_odom.yaml ships the same figures): the original's rolling radius
+#: factor, the fibreglass leg's radial stiffness, the robot's weight (6.143 kg x 9.81), the
+#: touch-down lag and the no-skid rows' weight (calibrated turning in place).
+THESIS_EFFECTIVE_RADIUS_FACTOR = 0.9125
+LEG_STIFFNESS_N_PER_M = 8166.0
+SUPPORTED_WEIGHT_N = 60.26
+TOUCH_DOWN_TIME_CONSTANT_S = 0.05
+SIDEWAYS_ROW_WEIGHT = 0.6
 #: The thesis' method keeps this many legs (eq. 8.19).
 THESIS_LEGS_KEPT = 3
 
@@ -115,7 +124,7 @@ class ThesisMethod:
     window: ContactWindow
     leg_radius_m: float
     #: R_eff / R: the original's calibrated rolling radius (0.073 m for the 80 mm leg).
-    effective_radius_factor: float = 0.9125
+    effective_radius_factor: float = THESIS_EFFECTIVE_RADIUS_FACTOR
     hip_positions: dict[int, tuple[float, float]] = field(default_factory=lambda: dict(HIP_POSITIONS_M))
     name: str = "thesis"
 
@@ -180,16 +189,16 @@ class ArcMethod:
     window: ContactWindow
     shape: CLegShape
     #: The stance legs' radial stiffness [N/m] (thesis: fibreglass leg, 8166 N/m).
-    leg_stiffness_n_per_m: float = 8166.0
+    leg_stiffness_n_per_m: float = LEG_STIFFNESS_N_PER_M
     #: The weight the legs carry [N] (the whole robot's).
-    supported_weight_n: float = 60.2
+    supported_weight_n: float = SUPPORTED_WEIGHT_N
     #: A leg's share rises towards its load with this time constant after touch-down [s] (and
     #: falls at once at lift-off): a landing leg still turning at the aerial speed slides until
     #: its compliance has taken the load.
-    touch_down_time_constant_s: float = 0.05
+    touch_down_time_constant_s: float = TOUCH_DOWN_TIME_CONSTANT_S
     #: Weight of the no-skid (sideways) rows against the rolling rows: below 1, turning in place
     #: lets the front and rear legs skid sideways, as a skid-steered robot's do.
-    sideways_row_weight: float = 0.6
+    sideways_row_weight: float = SIDEWAYS_ROW_WEIGHT
     hip_positions: dict[int, tuple[float, float]] = field(default_factory=lambda: dict(HIP_POSITIONS_M))
     name: str = "arc"
 
