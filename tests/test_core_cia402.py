@@ -131,3 +131,78 @@ def test_a_fault_reset_acts_on_its_rising_edge_in_fault_only(state):
     held.state = S.FAULT
     held.controlword(0x80, now=0.1)  # still high: no edge
     assert held.state is S.FAULT
+
+
+def test_a_fault_reset_is_asked_for_after_any_word_without_bit_7():
+    from clhero_hw_control.cia402 import FAULT_RESET, DISABLE_VOLTAGE, Goal, controlword_towards
+
+    for previous in (0x0000, 0x0006, 0x010F, 0x0070):
+        assert controlword_towards(S.FAULT, Goal.ENABLED, previous, reset_fault=True) == FAULT_RESET
+    for previous in (0x0080, 0x0086, 0x0180):  # bit 7 still high: low first, for an edge
+        assert controlword_towards(S.FAULT, Goal.ENABLED, previous, reset_fault=True) == DISABLE_VOLTAGE
+
+
+def test_the_drive_sees_a_fault_resets_edge_after_any_word_without_bit_7():
+    for previous in (0x0100, 0x010F, 0x0006):
+        machine = DriveStateMachine()
+        machine.controlword(previous, now=0.0)
+        machine.state = S.FAULT
+        transition = machine.controlword(0x0080, now=0.1)
+        assert machine.state is S.SWITCH_ON_DISABLED and transition.fault_reset, hex(previous)
+    assert not DriveStateMachine().controlword(0x0006, now=0.0).fault_reset  # a plain command resets nothing
+
+
+def test_the_set_point_handshake_reads_only_its_own_bits():
+    from clhero_hw_control.cia402 import NEW_SET_POINT_BITS, SetPointHandshake
+
+    handshake = SetPointHandshake()
+    handshake.request()
+    assert handshake.bits(0x0437) == NEW_SET_POINT_BITS  # other bits set, no acknowledge: raise it
+    assert handshake.bits(0x6437) == NEW_SET_POINT_BITS  # bits above the acknowledge's too
+    handshake.sent(NEW_SET_POINT_BITS)
+    assert handshake.bits(0x1437) == 0  # acknowledged among other bits: lower it
+    handshake.sent(0x0020)  # a word with bit 5 but not bit 4: the set-point bit fell
+    assert not handshake.raised
+    handshake.request()
+    handshake.reset()
+    assert not handshake.pending and not handshake.raised
+
+
+def test_the_drive_defaults_are_the_mcd_epos_and_enabling_takes_its_delay_at_any_time():
+    machine = DriveStateMachine()
+    assert machine.enable_delay == 0.01 and machine.quick_stop_option == 2
+    machine.state = S.SWITCHED_ON
+    machine.controlword(0x0F, now=10.0)
+    assert machine.tick(10.005).state is S.SWITCHED_ON  # not before its delay, late in a run too
+    assert machine.tick(10.0101).state is S.OPERATION_ENABLED
+
+
+@pytest.mark.parametrize("word", [0x0007, 0x0006, 0x008F], ids=["switch on", "shutdown", "enable with bit 7"])
+def test_enabling_is_abandoned_by_any_other_command_before_its_delay(word):
+    machine = DriveStateMachine()
+    machine.state = S.SWITCHED_ON
+    machine.controlword(0x0F, now=0.0)
+    machine.controlword(word, now=0.005)
+    assert machine.tick(1.0).state is not S.OPERATION_ENABLED
+
+
+def test_enable_operation_with_the_fault_reset_bit_is_no_enable():
+    assert _after(S.SWITCHED_ON, 0x008F) is S.SWITCHED_ON and _after(S.READY_TO_SWITCH_ON, 0x0087) is S.READY_TO_SWITCH_ON
+
+
+@pytest.mark.parametrize("option, after", [(2, S.SWITCH_ON_DISABLED), (4, S.SWITCH_ON_DISABLED),
+                                           (5, S.QUICK_STOP_ACTIVE), (6, S.QUICK_STOP_ACTIVE)])
+def test_a_quick_stop_ends_by_its_option_once_the_motor_stopped(option, after):
+    machine = DriveStateMachine(quick_stop_option=option)
+    machine.state = S.QUICK_STOP_ACTIVE
+    assert machine.stopped().state is after
+
+
+def test_the_motor_stopping_changes_nothing_outside_a_stop():
+    for state in (S.OPERATION_ENABLED, S.SWITCHED_ON, S.FAULT):
+        machine = DriveStateMachine(quick_stop_option=2)
+        machine.state = state
+        assert machine.stopped().state is state
+    reacting = DriveStateMachine()
+    reacting.state = S.FAULT_REACTION_ACTIVE
+    assert reacting.stopped().state is S.FAULT

@@ -99,8 +99,6 @@ def decode_state(statusword: int) -> DriveState:
         return DriveState.FAULT_REACTION_ACTIVE
     if statusword & 0x4F == 0x40:
         return DriveState.SWITCH_ON_DISABLED
-    if statusword & 0x4F == 0x00:
-        return DriveState.NOT_READY_TO_SWITCH_ON
     low = statusword & 0x6F
     if low == 0x21:
         return DriveState.READY_TO_SWITCH_ON
@@ -110,7 +108,7 @@ def decode_state(statusword: int) -> DriveState:
         return DriveState.OPERATION_ENABLED
     if low == 0x07:
         return DriveState.QUICK_STOP_ACTIVE
-    return DriveState.NOT_READY_TO_SWITCH_ON
+    return DriveState.NOT_READY_TO_SWITCH_ON  # its own coding (x0xx 0000) and any word of no state
 
 
 def controlword_towards(state: DriveState, goal: Goal, previous_controlword: int,
