@@ -206,3 +206,12 @@ def test_the_motor_stopping_changes_nothing_outside_a_stop():
     reacting = DriveStateMachine()
     reacting.state = S.FAULT_REACTION_ACTIVE
     assert reacting.stopped().state is S.FAULT
+
+
+def test_a_quick_stop_is_held_while_active_and_from_a_drive_not_enabled_the_voltage_goes():
+    from clhero_hw_control.cia402 import DISABLE_VOLTAGE, QUICK_STOP, Goal, controlword_towards
+
+    assert controlword_towards(S.OPERATION_ENABLED, Goal.QUICK_STOP, 0x0F) == QUICK_STOP
+    assert controlword_towards(S.QUICK_STOP_ACTIVE, Goal.QUICK_STOP, 0x02) == QUICK_STOP
+    for state in (S.SWITCHED_ON, S.READY_TO_SWITCH_ON, S.SWITCH_ON_DISABLED):
+        assert controlword_towards(state, Goal.QUICK_STOP, 0x06) == DISABLE_VOLTAGE
