@@ -37,6 +37,7 @@ from clhero_core.ros.messages import stamp_seconds
 from clhero_core.ros.spinning import SpinThread
 from clhero_core.ros.topics import BELT_STATE, mocap_pose_topic
 from clhero_msgs.msg import BeltSpeed
+from clhero_odom.estimator import OdometryParameters
 from clhero_test_bench.trials import PathErrors, Sample, TrialErrors, TravelTrack, path_errors, trial_errors
 
 from .sim_session import SimulatedRobot
@@ -73,8 +74,8 @@ ARRIVAL_MARGIN_S = 0.05
 #: first control period (5 ms) at or after their 120 Hz schedule, 5 or 10 ms apart, so one lost
 #: leaves 15 ms or more; the odometry's estimates come every 20 ms exactly.
 LOST_GAP_PERIODS = 1.5
-#: The leg odometry's estimates (legs_odometry.yaml publish_rate_hz) [Hz of sim time].
-ESTIMATE_RATE_HZ = 50.0
+#: The leg odometry's estimates (its publish_rate_hz) [Hz of sim time].
+ESTIMATE_RATE_HZ = OdometryParameters.publish_rate_hz
 
 
 def gaps_in(times: list[float], period_s: float) -> int:

@@ -123,7 +123,7 @@ class RobotSimulation:
 
     @property
     def time(self) -> float:
-        """[s]: the nearest double to time_ns (exact to the nanosecond for a thousand days)."""
+        """[s]: the nearest double to time_ns (stamp_ns_of gives time_ns back for 26 days of sim time)."""
         return float(self.data.time)
 
     @property
