@@ -24,6 +24,7 @@ class PatternTicks:
 
     def __init__(self, node: Node) -> None:
         self.participant = node.get_name()
+        self._context = node.context
         self._publisher = node.create_publisher(LockstepAck, LOCKSTEP_ACK, LOCKSTEP_QOS)
         self._message = LockstepAck(participant=self.participant, pattern_process=True)
         self.acknowledger = TickAcknowledger(self._publish)
@@ -55,4 +56,9 @@ class PatternTicks:
         set_stamp_ns(message.header.stamp, content.tick_ns)
         message.order_id = content.order_id
         message.states_published = [sequence for _, sequence in content.states_published]
-        self._publisher.publish(message)
+        try:
+            self._publisher.publish(message)
+        except RuntimeError:  # rclpy's RCLError: the context went while an FSM thread acknowledged
+            if self._context.ok():
+                raise  # not a shutdown: the thread dies loudly and the barrier names the process
+            # shutting down: the barrier goes with the stack, nothing waits for this acknowledgement
