@@ -55,6 +55,7 @@ class MocapStream:
         if not settings.rate_hz > 0.0:
             raise ValueError(f"a capture rate must be positive, got {settings.rate_hz}")
         self.settings = settings
+        self._latency_ns = stamp_ns_of(settings.latency_s)
         self._random = np.random.default_rng(settings.seed)
         self._pending: deque[Capture] = deque()
 
@@ -76,7 +77,7 @@ class MocapStream:
     def delivered(self, now: float) -> list[Capture]:
         """The captures whose delivery time has come by sim time now, oldest first."""
         out = []
-        now_ns, latency_ns = stamp_ns_of(now), stamp_ns_of(self.settings.latency_s)
-        while self._pending and stamp_ns_of(self._pending[0].stamp) + latency_ns <= now_ns:
+        now_ns = stamp_ns_of(now)
+        while self._pending and stamp_ns_of(self._pending[0].stamp) + self._latency_ns <= now_ns:
             out.append(self._pending.popleft())
         return out
