@@ -6,6 +6,7 @@ import contextlib
 import math
 import os
 import socket
+import sys
 
 import rclpy
 
@@ -100,9 +101,15 @@ def stop_whatever_is_active(robot: SimulatedRobot) -> None:
 
 
 def fresh_start(robot: SimulatedRobot) -> float:
-    """Nothing active, e-stop released, the robot lying at the origin; returns the sim time."""
+    """Nothing active, e-stop released, no drive in fault (hil), the robot lying at the origin;
+    returns the sim time."""
     stop_whatever_is_active(robot)
     robot.orders.set_emergency_stop(False)
+    if robot.bringup.profile.name == "hil":  # a fault a test before left stays in that test
+        reset = robot.observer.reset_drive_faults()
+        assert reset.success, reset.message
+        if "(0 of" not in reset.message:
+            print(f"fresh start: {reset.message}", file=sys.stderr)
     assert robot.observer.set_pose(0.0, 0.0, 0.0, [math.pi] * 6).ans == 0
     robot.wait_sim_time(0.3)
     return robot.sim_time()

@@ -2,14 +2,15 @@
 zero, the barrier's defaults, a participant ahead of the pending tick, a repeated tick's timeout,
 a tick answered before, a script that ordered nothing, a lease of one nanosecond and odd leases,
 orders due together in arrival order, an order decided at tick 0, a pattern process' ticks in and
-out of order and its outstanding requests counted exactly."""
+out of order and its outstanding requests counted exactly, the pending tick announced again
+every ANNOUNCE_PERIOD_S while it waits."""
 
 from __future__ import annotations
 
 import pytest
 
-from clhero_core.lockstep import (Acknowledgement, LeaseAcknowledger, OrderQueue, TickAcknowledger, TickBarrier,
-                                  on_tick_grid, tick_period_ns)
+from clhero_core.lockstep import (ANNOUNCE_PERIOD_S, Acknowledgement, LeaseAcknowledger, OrderQueue,
+                                  TickAcknowledger, TickBarrier, on_tick_grid, tick_period_ns)
 
 MS = 1_000_000
 
@@ -42,6 +43,19 @@ def test_a_repeated_tick_keeps_the_time_of_its_first_arrival_for_the_timeout():
     assert not barrier.tick(int("10000000000"), 4.0)  # the simulation repeats the tick
     assert barrier.overdue(5.9) == []
     assert barrier.overdue(6.1) == ["script"]  # 5 s from its first arrival, not from the repeat
+
+
+def test_a_pending_tick_is_announced_again_every_period_and_none_is_without_one():
+    barrier = TickBarrier(["script"])
+    assert not barrier.announcement_due(100.0)  # no tick pending: nothing to announce
+    assert not barrier.tick(10 * MS, 1.0)
+    assert barrier.announcement_due(1.0)  # never announced yet
+    barrier.announced(1.0)
+    assert not barrier.announcement_due(1.0 + ANNOUNCE_PERIOD_S - 1e-6)
+    assert barrier.announcement_due(1.0 + ANNOUNCE_PERIOD_S)
+    barrier.acknowledge(Acknowledgement("script", 10 * MS), 2.0)  # complete: nothing pending any more
+    assert not barrier.announcement_due(10.0)
+    assert ANNOUNCE_PERIOD_S == 0.25  # docs/simulation.md "Lockstep"
 
 
 def test_a_tick_answered_before_is_answered_again_whoever_joined_since():

@@ -26,10 +26,13 @@ processes:
       port: 29536
       channel: can0
       # The emulated drives share this machine with the whole stack: on 2 loaded cores a process
-      # can stall for 0.3 s at start-up (seen in the end-to-end tests), which the robot's 0.25 s
-      # would report as a silent bus. The real robot's profile keeps 0.25 s.
-      drive_heartbeat_timeout_s: 1.0
-      pc_heartbeat_timeout_s: 1.0
+      # can stall for 0.3 s at start-up, and on a shared virtual machine its host can take a
+      # virtual core away for a second (seen in CI: every drive faulted on a silent PC heartbeat),
+      # which the robot's 0.25 s would report as a silent bus. The real robot's profile keeps
+      # 0.25 s; the drives' heartbeat supervision is tested with it against the emulator
+      # (tests/test_hw_bus.py).
+      drive_heartbeat_timeout_s: 3.0
+      pc_heartbeat_timeout_s: 3.0
     cpus: rest
   - name: gait_pattern_interface
     package: clhero_gait_controller

@@ -24,6 +24,10 @@ from typing import Any, Callable, Optional, Sequence
 ACT_ON_ARRIVAL = -1
 #: lease_until_ns of a participant that needs every tick.
 NO_LEASE = -1
+#: While a tick waits for its participants, the command interface announces it again this often
+#: [s of wall time]: the simulation, waiting for the tick's answer, hears from it that it lives and
+#: waits for a participant that lives (a script deciding for as long as it needs).
+ANNOUNCE_PERIOD_S = 0.25
 
 
 def tick_period_ns(rate_hz: float) -> int:
@@ -94,6 +98,7 @@ class TickBarrier:
         self.completed_ns: Optional[int] = None
         self._pending_since_wall_s = 0.0
         self._first_tick_wall_s: Optional[float] = None
+        self._announced_wall_s = -float("inf")
 
     # ----------------------------------------------------------------- inputs
     def tick(self, stamp_ns: int, wall_s: float) -> bool:
@@ -162,6 +167,14 @@ class TickBarrier:
     def waits_for_others(self) -> bool:
         """True when the pending tick waits for a participant that is not a pattern process."""
         return any(not self.participants[name].pattern_process for name in self.waiting_for())
+
+    def announcement_due(self, wall_s: float) -> bool:
+        """True when the pending tick is to be announced again (ANNOUNCE_PERIOD_S since the last)."""
+        return self.pending_ns is not None and wall_s - self._announced_wall_s >= ANNOUNCE_PERIOD_S
+
+    def announced(self, wall_s: float) -> None:
+        """The pending tick (or the fault) was announced."""
+        self._announced_wall_s = wall_s
 
     def overdue(self, wall_s: float) -> list[str]:
         """The participants the pending tick has waited for too long: timeout_s since the tick

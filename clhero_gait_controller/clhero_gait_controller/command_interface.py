@@ -230,8 +230,11 @@ class CommandInterfaceNode(Node):
             self._announce_tick()  # those who wait for the stack to be complete hear of it
 
     def _check_lockstep(self) -> None:
-        late = self._barrier.overdue(time.monotonic())
+        now = time.monotonic()
+        late = self._barrier.overdue(now)
         if not late:
+            if self._barrier.announcement_due(now):  # the simulation waits on: it hears that we live
+                self._announce_tick()
             return
         tick = self._barrier.pending_ns
         fault = (f"lockstep: {', '.join(late)} did not acknowledge tick {tick * 1e-9:.3f} s (or did not receive "
@@ -254,6 +257,7 @@ class CommandInterfaceNode(Node):
                                order_id=barrier.received_order_id(), fault=fault)
         set_stamp_ns(message.header.stamp, stamp_ns or 0)
         self._tick_pub.publish(message)
+        barrier.announced(time.monotonic())
 
     def _answer_tick(self, stamp_ns: int) -> None:
         """The tick's legs_command, stamped with the tick: the simulation steps on."""

@@ -29,8 +29,10 @@ from clhero_msgs.msg import LockstepAck, LockstepTick
 
 #: The name a harness joins the barrier with (the bring-up names it in lockstep_participants).
 HARNESS_PARTICIPANT = "sim_session"
-#: While the script holds a tick it says it lives this often [s of wall time] (the barrier drops a
-#: participant silent for its lockstep_timeout_s).
+#: In the barrier the script re-sends its latest acknowledgement this often [s of wall time]: holding
+#: a tick it says it lives (the barrier drops a participant silent for its lockstep_timeout_s), and
+#: one sent before the command interface's subscription matched this script's publisher (the first
+#: ticks: a volatile topic drops it) still arrives.
 KEEP_ALIVE_PERIOD_S = 0.25
 #: How often a wait for the next tick looks whether the stack is still there [s of wall time].
 WAIT_POLL_S = 0.05
@@ -63,7 +65,7 @@ class LockstepDriver:
         #: The tick the script holds [ns of sim time] (None before the first).
         self.horizon_ns: Optional[int] = None
         self._awaited_order_id = 0
-        self._holding = False  # a tick held: its acknowledgement is re-sent now and then
+        self._in_barrier = False  # its latest acknowledgement is re-sent now and then
         self._publisher = node.create_publisher(LockstepAck, LOCKSTEP_ACK, LOCKSTEP_QOS)
         self._ack = LockstepAck(participant=participant, lease_until_ns=-1)
         node.create_subscription(LockstepTick, LOCKSTEP_TICK, self._on_tick, LOCKSTEP_QOS)
@@ -87,7 +89,7 @@ class LockstepDriver:
 
     def _keep_alive(self) -> None:
         with self._condition:  # never a half-changed acknowledgement (advance changes it)
-            if self._holding:
+            if self._in_barrier:
                 self._publisher.publish(self._ack)
 
     def wait_for_first_tick(self, patterns: Sequence[str], timeout: float,
@@ -102,7 +104,6 @@ class LockstepDriver:
         if self.horizon_ns is None:
             raise RuntimeError("no tick held yet: wait_for_first_tick first")
         with self._condition:
-            self._holding = False
             ack = self._ack
             set_stamp_ns(ack.header.stamp, self.horizon_ns)
             ack.lease_until_ns = self.horizon_ns + self.decision_period_ns - 1
@@ -140,7 +141,7 @@ class LockstepDriver:
                     ack = self._ack
                     set_stamp_ns(ack.header.stamp, stamp_ns - 1)
                     ack.lease_until_ns = -1
-                    self._holding = True
+                    self._in_barrier = True
                 return
             alive()
             if time.monotonic() > deadline:
@@ -152,7 +153,7 @@ class LockstepDriver:
     def leave(self) -> None:
         """The script stops driving: the simulation runs on without it."""
         with self._condition:
-            self._holding, self._tick, self.horizon_ns = False, None, None
+            self._in_barrier, self._tick, self.horizon_ns = False, None, None
         self._publisher.publish(LockstepAck(participant=self.participant, leaving=True))
 
     def join(self, patterns: Sequence[str], timeout: float, alive: Callable[[], None] = lambda: None) -> None:
@@ -162,4 +163,5 @@ class LockstepDriver:
             ack.header.stamp.sec = ack.header.stamp.nanosec = 0
             ack.lease_until_ns, ack.order_id = -1, self._awaited_order_id
             self._publisher.publish(ack)
+            self._in_barrier = True
         self._wait_for_tick_after(-1, timeout, alive, set(patterns))

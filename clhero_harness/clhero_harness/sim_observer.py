@@ -31,6 +31,8 @@ from .sim_records import CommandSample, LegSample, PoseSample, StateChanges, Sta
 
 SIM_NODE = "sim_control_interface"
 ODOMETRY_NODE = "legs_odometry"
+#: The hardware interface of the hardware-in-the-loop stack (its drives' faults are cleared there).
+HARDWARE_NODE = "hw_control_interface"
 SERVICE_TIMEOUT_S = 10.0
 
 
@@ -158,6 +160,7 @@ class SimObserver:
         self._reset = node.create_client(Trigger, f"/{SIM_NODE}/reset")
         self._set_pose = node.create_client(SetRobotPose, f"/{SIM_NODE}/set_pose")
         self._reset_odometry = node.create_client(ResetOdometry, f"/{ODOMETRY_NODE}/reset")
+        self._reset_drive_faults = node.create_client(Trigger, f"/{HARDWARE_NODE}/reset_faults")
 
     def _on_pose(self, message: Odometry) -> None:
         sample = pose_from_odometry(message)
@@ -293,6 +296,11 @@ class SimObserver:
 
     def reset(self) -> Trigger.Response:
         return self._call(self._reset, Trigger.Request())
+
+    def reset_drive_faults(self) -> Trigger.Response:
+        """Clear the drives' faults (hardware in the loop: hw_control_interface's ~/reset_faults);
+        its message says how many drives were in fault."""
+        return self._call(self._reset_drive_faults, Trigger.Request())
 
     def set_pose(self, x: float, y: float, yaw: float, leg_positions: Sequence[float] = (),
                  z: float = math.nan) -> SetRobotPose.Response:

@@ -21,9 +21,12 @@ With `lockstep` (docs/simulation.md "Lockstep") the physics waits at every tick 
 the `lockstep_rate_hz` grid) for the command interface's answer, the tick's legs_command stamped
 with the tick, which acts `command_delay_s` later: the same orders give the same run at any speed
 and load. The physics waits at the tick itself, so that whatever a script in step asks of it
-while it holds the tick is served at the tick's time. Until the first answer the waiting tick's outputs are published again now and then (for
-the nodes that matched after them); a tick unanswered for `lockstep_timeout_s` of wall time halts
-the legs, says so (log, ~/status) and lets the simulation run free until the answers come back.
+while it holds the tick is served at the tick's time. Until the first answer the waiting tick's
+outputs are published again now and then (for the nodes that matched after them). A tick may wait
+as long as a participant needs (a script deciding): the command interface announces it again on
+`lockstep_tick` while it waits. One unanswered for `lockstep_timeout_s` of wall time with no such
+word (a command interface that died or hangs) halts the legs, says so (log, ~/status) and lets the
+simulation run free until the answers come back.
 
 Services (under the node's name): ~/pause (std_srvs/SetBool), ~/step (StepSimulation, while
 paused), ~/reset (std_srvs/Trigger: the robot back to its initial pose at the origin; sim time
@@ -60,11 +63,11 @@ from clhero_core.lockstep import on_tick_grid, stamp_ns_of, tick_period_ns
 from clhero_core.robot_geometry import LEG_IDS, NUMBER_OF_LEGS
 from clhero_core.ros.actuator_node import ActuatorNodeShell
 from clhero_core.ros.messages import header_stamp_ns, set_stamp_ns, stamp_ns
-from clhero_core.ros.qos import MEASUREMENT_QOS, STATE_QOS
+from clhero_core.ros.qos import LOCKSTEP_QOS, MEASUREMENT_QOS, STATE_QOS
 from clhero_core.ros.spinning import THREAD_JOIN_TIMEOUT_S, process_failure, run_node_main, steady_clock
-from clhero_core.ros.topics import LEGS_COMMAND, LEGS_STATE_COM
+from clhero_core.ros.topics import LEGS_COMMAND, LEGS_STATE_COM, LOCKSTEP_TICK
 from clhero_core.threads import start_guarded
-from clhero_msgs.msg import LegState, SimulationStatus
+from clhero_msgs.msg import LegState, LockstepTick, SimulationStatus
 from clhero_msgs.srv import SetRobotPose, StepSimulation
 
 from .rendering import FrameRecorder
@@ -143,6 +146,9 @@ class SimControlInterfaceNode(Node):
         self._lockstep_wait_s = 0.0
         self._lockstep_fault = ""
         self._running_free = False  # lockstep given up on until the answers come back
+        #: (tick [ns], CLOCK_MONOTONIC [s]) of the command interface's latest announcement of the
+        #: tick it holds for its participants: it lives, so the wait for its answer goes on.
+        self._tick_announced = (-1, 0.0)
 
         # Everything that changes the simulation runs on its thread: services queue requests.
         self._requests: queue.Queue = queue.Queue()
@@ -190,6 +196,8 @@ class SimControlInterfaceNode(Node):
             "imu": (self._imu_pub, self._publish_imu, self._imu_message)}
         self._status_pub = self.create_publisher(SimulationStatus, "~/status", 10)
         self._bench = SimulatedBench(self, self.simulation, settings.bench, self._lockstep)
+        if self._lockstep:
+            self.create_subscription(LockstepTick, LOCKSTEP_TICK, self._on_tick_announced, LOCKSTEP_QOS)
         if self._throttle.enabled:  # raw: only the stamp is read, from the CDR bytes
             self.create_subscription(LegState, LEGS_STATE_COM, self._on_relayed_state, STATE_QOS, raw=True)
         self.create_service(SetBool, "~/pause", self._on_pause)
@@ -211,6 +219,10 @@ class SimControlInterfaceNode(Node):
             self._latest_command = (sequence, command, self._shell.latest_stamp, self._shell.latest_received)
             self._answer_condition.notify_all()
         return True
+
+    def _on_tick_announced(self, message: LockstepTick) -> None:
+        """The command interface holds a tick for a participant (a script deciding): it lives."""
+        self._tick_announced = (stamp_ns(message.header.stamp), time.monotonic())
 
     def halt(self) -> None:
         self.command(LegCommandSet.halt(default_profile=True))
@@ -428,11 +440,18 @@ class SimControlInterfaceNode(Node):
                     self.get_logger().warning(f"lockstep: waiting for the command interface to answer tick "
                                               f"{tick_ns * 1e-9:.3f} s (is it running, with lockstep on?)")
                     next_notice = now + FIRST_ANSWER_NOTICE_PERIOD_S
-            elif now - started > settings.timeout_s:
+            elif now - self._heard_waiting_since(tick_ns, started) > settings.timeout_s:
                 self._give_up_lockstep(tick_ns)
                 break
         self._lockstep_wait_s += time.monotonic() - started
         self._anchor_schedule()  # a real-time schedule does not try to catch the wait up
+
+    def _heard_waiting_since(self, tick_ns: int, started: float) -> float:
+        """Since when the wait for the tick's answer counts [s of CLOCK_MONOTONIC]: the command
+        interface's latest announcement that it holds this tick for a participant that lives
+        (it re-announces it while it waits: lockstep.ANNOUNCE_PERIOD_S), else the wait's start."""
+        announced_ns, announced_at = self._tick_announced
+        return max(started, announced_at) if announced_ns == tick_ns else started
 
     def _give_up_lockstep(self, tick_ns: int) -> None:
         self._lockstep_fault = (f"the command interface did not answer tick {tick_ns * 1e-9:.3f} s within "

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from rclpy.node import Node
 
 from clhero_core.drive_law import DriveParameters
+from clhero_core.lockstep import ANNOUNCE_PERIOD_S
 from clhero_core.robot_geometry import LEG_SHAPES
 from clhero_core.ros.actuator_node import declare_command_timeout
 from clhero_core.ros.parameters import LiveParameter, parameter_declarer
@@ -18,6 +19,10 @@ from .rendering import CAMERA_AZIMUTH_DEG, CAMERA_DISTANCE_M, CAMERA_ELEVATION_D
 from .robot_model import RobotModelParameters
 from .simulation import INITIAL_POSES
 from .treadmill import TreadmillSettings
+
+#: The shortest lockstep_timeout_s: several of the command interface's announcements of a tick it
+#: holds for a participant fit in it, so a participant deciding never passes for a silent command interface.
+LOCKSTEP_TIMEOUT_MIN_S = 4 * ANNOUNCE_PERIOD_S
 
 
 @dataclass(frozen=True)
@@ -134,9 +139,10 @@ def declare_parameters(node: Node) -> SimNodeSettings:
             command_delay_s=declare("command_delay_s", 0.005, "Lockstep: a tick's answer acts this much sim time "
                                     "after the tick [s] (rounded to control periods; the hardware path's wait for "
                                     "the drives' next cycle)", 0.0, 0.1),
-            timeout_s=declare("lockstep_timeout_s", 5.0, "Lockstep: a tick unanswered this long [s of wall time] "
+            timeout_s=declare("lockstep_timeout_s", 5.0, "Lockstep: a tick unanswered this long [s of wall time], "
+                              "with no word from the command interface that it holds it for a participant, "
                               "halts the legs and runs the simulation free until the answers come back",
-                              0.1, 600.0),
+                              LOCKSTEP_TIMEOUT_MIN_S, 600.0),
             repeat_period_s=declare("lockstep_repeat_period_s", 0.5, "Lockstep: until the first answer, the "
                                     "waiting tick's outputs are published again this often [s of wall time] (for "
                                     "nodes that matched after it)", 0.05, 10.0)),
