@@ -128,3 +128,44 @@ def test_the_refusals_say_what_was_asked_and_what_is_done_instead():
     assert both.clamped == (f"an arc of radius {0.1:.3f} m is too tight: steering at {widest:+.2f}; "
                             f"speed -1.000 m/s is beyond reach: walking at {-walked:+.3f} m/s")
     assert both.expected_speed == pytest.approx(-walked, rel=1e-6)
+
+
+def test_with_thresholds_of_zero_zero_is_still_no_walk_and_no_turn_in_either_sense():
+    exact = replace(SETTINGS, min_linear_speed=0.0, min_angular_speed=0.0)  # the parameters' lower bound
+    assert plan(exact, 0.0, 0.0).pattern == IDLE_PATTERN
+    assert plan(exact, 0.0, 0.5).args["direction"] == "left" and plan(exact, 0.0, 0.5).pattern == TURN_PATTERN
+    assert plan(exact, 0.0, -0.5).args["direction"] == "right"
+    forward, backward = plan(exact, 0.1, 0.0), plan(exact, -0.1, 0.0)
+    assert forward.pattern == backward.pattern == WALK_PATTERN
+    assert forward.args["direction"] == "forward" and backward.args["direction"] == "backward"
+    assert forward.args["steering"] == backward.args["steering"] == 0.0
+
+
+@pytest.mark.parametrize("sense", [1.0, -1.0])
+def test_an_arc_at_exactly_the_widest_steering_is_not_reduced_and_one_just_tighter_is(sense):
+    track = MEASURED_ARC_TRACK_M
+    linear = track / 2.0  # steering = angular * track / (2 linear) = angular
+    widest = max_steering(SETTINGS)
+    at_limit = plan(SETTINGS, linear, sense * widest)
+    assert at_limit.args["steering"] == sense * widest, "the test needs the steering exactly at its limit"
+    assert at_limit.clamped is None or "too tight" not in at_limit.clamped
+    tighter = plan(SETTINGS, linear, sense * widest * (1.0 + 1e-9))
+    assert "too tight" in tighter.clamped and tighter.args["steering"] == sense * widest
+
+
+def test_a_sweep_whose_aerial_speed_is_exactly_the_limit_is_taken_and_one_just_over_is_widened():
+    from clhero_gait_controller.gait_math import air_velocity
+
+    speed = 0.05
+    velocity = ground_velocity_for(SETTINGS, speed, G)
+    exactly = replace(SETTINGS, max_air_velocity=air_velocity(G, velocity, 0.0))
+    assert _feasible(exactly, speed, 0.0) == (G, velocity)
+    just_under = replace(SETTINGS, max_air_velocity=air_velocity(G, velocity, 0.0) * (1.0 - 1e-9))
+    angle, _ = _feasible(just_under, speed, 0.0)
+    assert angle == pytest.approx(G + SETTINGS.ground_angle_step)
+
+
+def test_the_tightest_arc_s_radius_follows_the_widest_steering_wherever_it_lies():
+    half = replace(SETTINGS, max_ground_angle=1.5 * G)  # widest steering 0.5, not the default 2/3
+    assert max_steering(half) == pytest.approx(0.5)
+    assert velocity_limits(half).min_turn_radius == pytest.approx(MEASURED_ARC_TRACK_M / (2.0 * 0.5))

@@ -139,8 +139,9 @@ def max_speed(settings: MappingSettings, steering: float = 0.0) -> float:
 def plan(settings: MappingSettings, linear: float, angular: float) -> GaitPlan:
     """The gait for a commanded forward speed [m/s] and yaw rate [rad/s] (both finite)."""
     calibration = settings.calibration
-    walking = abs(linear) >= settings.min_linear_speed
-    turning = abs(angular) >= settings.min_angular_speed
+    # "slower is zero" at a threshold of 0 too: zero is never a walk or a turn (no arc of infinite steering)
+    walking = linear != 0.0 and abs(linear) >= settings.min_linear_speed
+    turning = angular != 0.0 and abs(angular) >= settings.min_angular_speed
     if not walking and not turning:
         return GaitPlan(IDLE_PATTERN, {})
     if not walking:  # turn in place: each side at |w| track / 2
