@@ -133,3 +133,31 @@ def test_a_latched_table_breaks_a_lowered_limit_only_where_it_moves_beyond_it(in
     assert latched_limit_violation(one_leg(index, vel=1.0, decel=80.001), limits) == \
         f"leg {leg}: decel 80.001 rad/s^2 exceeds the limit 80.0 rad/s^2"
     assert latched_limit_violation(one_leg(index, vel=0.0, acel=500.0), limits) == ""  # standing: its profile is idle
+
+
+def test_set_leg_takes_its_values_by_name_only():
+    with pytest.raises(TypeError):  # a swapped pos and vel cannot pass by position
+        LegCommandSet().set_leg(0, False, 0.0, 1.0, 10.0, 10.0, True)
+
+
+def test_discard_sent_keeps_a_newer_smaller_command_and_drops_an_equal_one_of_other_objects():
+    table, sent = one_leg(2, vel=1.0), one_leg(2, vel=2.0)  # newer and slower than what went out
+    table.discard_sent(sent)
+    assert table.new_command[2]  # every value at most the sent one's is not the same command
+    table, sent = one_leg(2, vel=1.5, pos=0.25), one_leg(2, vel=1.5, pos=0.25)
+    table.vel[2], table.pos[2] = float("1.5"), float("0.25")  # equal values held by other objects
+    assert table.vel[2] is not sent.vel[2] and table.pos[2] is not sent.pos[2]
+    table.discard_sent(sent)
+    assert not table.new_command[2]  # equal is equal, whatever object holds it
+
+
+def test_a_position_command_turns_either_way_and_the_smallest_profile_is_accepted():
+    assert validate_command(one_leg(1, position_command=True, pos=1.0, vel=-1.0), CommandLimits()) == ""
+    assert validate_command(one_leg(1, position_command=True, pos=1.0, vel=1.0), CommandLimits()) == ""
+    assert validate_command(one_leg(1, acel=0.5, decel=1e-9), CommandLimits()) == ""  # just inside (0, max]
+
+
+def test_a_latched_table_turning_backwards_breaks_a_lowered_acceleration_limit():
+    table = one_leg(4, vel=-1.0, acel=100.0, decel=100.0)
+    assert "leg 5: acel 100.000" in latched_limit_violation(table, CommandLimits(max_acceleration=50.0))
+    assert latched_limit_violation(table, CommandLimits(max_acceleration=100.0)) == ""
