@@ -41,7 +41,7 @@ CORE_TESTS = {
     "clhero_gait_controller.fsm": ["tests/test_core_fsm.py", "tests/test_core_lockstep.py"],
     "clhero_teleop.velocity_mapping": ["tests/test_core_velocity_mapping.py", "tests/test_teleop_core.py",
                                        "tests/test_senses_and_limits.py"],
-    "clhero_harness.gait_study": ["tests/test_gait_study_core.py"],
+    "clhero_harness.gait_study": ["tests/test_gait_study_core.py", "tests/test_gait_study_measures.py"],
     "clhero_odom.leg_odometry": ["tests/test_odom_core.py"],
     "clhero_odom.dead_reckoning": ["tests/test_core_dead_reckoning.py", "tests/test_odom_core.py"],
     "clhero_hw_control.cia402": ["tests/test_hw_core.py", "tests/test_core_cia402.py"],
