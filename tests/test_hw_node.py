@@ -130,13 +130,18 @@ def test_silent_legs_command_halts_every_leg(rig):
 
 
 def test_diagnostics_report_the_cycle_and_each_drive_and_a_fault(rig):
-    # The first report may cover the enabling (a slow cycle then is a WARN): wait for a steady one.
-    assert wait_for(lambda: len(rig.diagnostics) >= 2 and rig.status("clhero/can_bus").level == DiagnosticStatus.OK)
+    # The first report may cover the enabling: wait for one with every drive enabled. Its level
+    # is checked against its own figures, not against this machine's speed: a loaded machine may
+    # keep a slower cycle, which the report then calls a WARN.
+    assert wait_for(lambda: len(rig.diagnostics) >= 2 and all(
+        rig.status(f"clhero/drive/leg_{leg}").level == DiagnosticStatus.OK for leg in range(1, 7)))
     bus = rig.status("clhero/can_bus")
     values = {entry.key: entry.value for entry in bus.values}
-    assert float(values["cycle rate [Hz]"]) > 150.0
-    assert float(values["bus load [%]"]) > 10.0
-    assert all(rig.status(f"clhero/drive/leg_{leg}").level == DiagnosticStatus.OK for leg in range(1, 7))
+    rate, target = float(values["cycle rate [Hz]"]), float(values["target cycle rate [Hz]"])
+    assert target == 200.0 and 0.0 < rate <= 1.1 * target and float(values["bus load [%]"]) > 0.0
+    steady = rate >= 0.9 * target and float(values["complete cycles [%]"]) >= 95.0 and \
+        values["frames deferred to the next cycle"] == "0" and values["SYNCs not sent"] == "0"
+    assert bus.level == (DiagnosticStatus.OK if steady else DiagnosticStatus.WARN), (bus.message, values)
     rig.emulator.drive_of_leg(3).inject_fault(0x2310)
     count = len(rig.diagnostics)
     assert wait_for(lambda: len(rig.diagnostics) > count + 1)
