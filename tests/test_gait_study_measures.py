@@ -72,6 +72,11 @@ def irregular_walk(gaps: tuple[int, ...] = (), strict: bool = False, steps: int 
     return poses, legs, boundaries
 
 
+def walk_of(poses, legs, boundaries, judgement: Judgement = JUDGEMENT):
+    """The walk measured at the module's grid point, leg radius and mass."""
+    return measure_walk(ANGLE_DEG, VELOCITY, poses, legs, boundaries, MASS, RADIUS, judgement)
+
+
 def expected_measures(poses, legs, boundaries) -> dict[str, float]:
     """The measures written out again, without the module's code (numpy where it can)."""
     begin, end = boundaries[0], boundaries[-1]
@@ -118,7 +123,7 @@ def expected_measures(poses, legs, boundaries) -> dict[str, float]:
                                                           ((1, 2), True, 4, 4)])
 def test_the_measures_of_an_irregular_walk_are_those_computed_independently(gaps, strict, steps, counted):
     poses, legs, boundaries = irregular_walk(gaps, strict, steps)
-    measures = measure_walk(ANGLE_DEG, VELOCITY, poses, legs, boundaries, MASS, RADIUS)
+    measures = walk_of(poses, legs, boundaries)
     expected = expected_measures(poses, legs, boundaries)
     assert measures.steps == expected["steps"] == counted
     for name, value in expected.items():
@@ -127,10 +132,6 @@ def test_the_measures_of_an_irregular_walk_are_those_computed_independently(gaps
     predicted = cycloid_half_step(RADIUS, math.radians(ANGLE_DEG))
     assert measures.nominal_speed_m_per_s == pytest.approx(predicted * VELOCITY / math.radians(ANGLE_DEG), rel=1e-12)
     assert measures.air_velocity_rad_per_s == pytest.approx(air_velocity(math.radians(ANGLE_DEG), VELOCITY))
-
-
-def walk_of(poses, legs, boundaries):
-    return measure_walk(ANGLE_DEG, VELOCITY, poses, legs, boundaries, MASS, RADIUS)
 
 
 def straight_walk(seconds: float, speed: float = 0.05, legs_every: int = 1):
@@ -182,7 +183,8 @@ def test_a_refused_point_s_row_is_nothing_but_its_prediction():
 def test_the_judgements_say_their_figures(figure, shown):
     poses, legs, boundaries = irregular_walk()
     walking = replace(walk_of(poses, legs, boundaries), saturated_share=0.0)
-    assert judge(replace(walking, saturated_share=figure)) == (EXCEEDS_MOTOR, f"at the peak torque {shown} % of the time")
+    saturated = replace(walking, saturated_share=figure)
+    assert judge(saturated) == (EXCEEDS_MOTOR, f"at the peak torque {shown} % of the time")
     slow_swing = replace(walking, average_speed_m_per_s=figure * walking.nominal_speed_m_per_s)
     assert judge(slow_swing) == (EXCEEDS_MOTOR, f"the swing keeps {shown} % of the nominal speed")
     step = {"12": 0.0124995, "13": 0.0125005}[shown]
@@ -201,11 +203,9 @@ def test_a_heading_rate_needs_more_than_the_shortest_distance_and_at_its_limit_i
     assert walk_of(poses, legs, [0.0, 0.5]).heading_change_deg_per_m == math.inf
     turning = [replace(pose, yaw=0.001 * pose.time) for pose in straight_walk(1.0, 0.1)[0]]
     rate = walk_of(turning, legs, [0.0, 1.0]).heading_change_deg_per_m
-    at_limit = measure_walk(ANGLE_DEG, VELOCITY, turning, legs, [0.0, 1.0], MASS, RADIUS,
-                            replace(JUDGEMENT, max_heading_change_deg_per_m=rate))
+    at_limit = walk_of(turning, legs, [0.0, 1.0], replace(JUDGEMENT, max_heading_change_deg_per_m=rate))
     assert at_limit.straight
-    beyond = measure_walk(ANGLE_DEG, VELOCITY, turning, legs, [0.0, 1.0], MASS, RADIUS,
-                          replace(JUDGEMENT, max_heading_change_deg_per_m=rate * (1.0 - 1e-12)))
+    beyond = walk_of(turning, legs, [0.0, 1.0], replace(JUDGEMENT, max_heading_change_deg_per_m=rate * (1.0 - 1e-12)))
     assert not beyond.straight
 
 
@@ -268,7 +268,7 @@ def trend_rows(highest_apex_m: float = 0.1567) -> list:
                     average_speed_m_per_s=step[angle] * speed_factor[velocity]) for angle, velocity in points]
 
 
-#: Spreads whose percentage rounds the other way at 0.99 and at 1.01 of it.
+# Spreads whose percentage rounds the other way at 0.99 and at 1.01 of it.
 @pytest.mark.parametrize("highest_apex_m, shown", [(0.1567, "156.7 mm, within 2.6"), (0.156, "156.0 mm, within 2.2")])
 def test_the_trends_evidence_lists_each_series_in_order_and_the_apexes_spread(highest_apex_m, shown):
     from clhero_harness.gait_study import thesis_trends
