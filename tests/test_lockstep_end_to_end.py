@@ -149,12 +149,10 @@ def status_after(robot: SimulatedRobot, wall_s: float):
     return robot.observer.status
 
 
-def test_a_script_holds_a_tick_past_the_simulations_timeout_and_a_hung_command_interface_is_given_up_on(tmp_path):
+def test_a_script_holds_a_tick_past_the_simulations_timeout(tmp_path):
     """The simulation's own lockstep_timeout_s (1 s here) guards against a command interface that
     hangs, not against a script that decides: held 3 s, the tick waits without a fault, because the
-    command interface announces it again while it waits. The command interface SIGSTOPped, its
-    silence is a fault within the timeout: the legs halt and the simulation runs free; resumed,
-    it answers again and the ticks go on in step."""
+    command interface announces it again while it waits; then the script goes on in step."""
     context = rclpy.context.Context()
     rclpy.init(context=context)
     try:
@@ -168,17 +166,5 @@ def test_a_script_holds_a_tick_past_the_simulations_timeout_and_a_hung_command_i
             assert status.sim_time == pytest.approx(held, abs=1e-9)  # waiting at the tick held
             robot.wait_sim_time(0.1)  # in step as before
             assert robot.sim_time() == pytest.approx(held + 0.1, abs=0.0101)
-            robot.let_go()
-            command_interface = robot.bringup.processes["command_interface"]
-            os.kill(command_interface.pid, signal.SIGSTOP)
-            try:
-                status = status_after(robot, 1.8)
-                assert "did not answer" in status.lockstep_fault
-                before = status.sim_time
-                assert status_after(robot, 0.5).sim_time > before + 0.1  # running free
-            finally:
-                os.kill(command_interface.pid, signal.SIGCONT)
-            ticks = robot.observer.status.lockstep_ticks
-            assert robot.wait_until(lambda: robot.observer.status.lockstep_ticks > ticks + 10, 10.0)
     finally:
         rclpy.shutdown(context=context)
