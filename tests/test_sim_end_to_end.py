@@ -5,6 +5,7 @@ the `hil` profile (the hardware interface over CAN to emulated MCD EPOS drives, 
 from __future__ import annotations
 
 import math
+import time
 
 import pytest
 from robot_checks import assert_halted, borrowed, free_port, fresh_start, hil_overrides, simulated_stack
@@ -196,7 +197,13 @@ def test_simulation_services_pause_step_set_pose_reset(robot):
     observer = robot.observer
     assert observer.pause(True).success
     try:
-        robot.wait_until(lambda: observer.status is not None and observer.status.paused, 5.0)
+        # The status is awaited on wall time, the held tick not let go: in lockstep the simulation
+        # is then paused while it waits for that tick's answer, and must not take one step more
+        # once it comes (the wait below lets the tick go).
+        deadline = time.monotonic() + 5.0
+        while not (observer.status is not None and observer.status.paused) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert observer.status.paused
         frozen = observer.status.sim_time
         robot.wait_until(lambda: False, 0.5)
         assert observer.status.sim_time == pytest.approx(frozen)

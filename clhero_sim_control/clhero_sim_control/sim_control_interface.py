@@ -320,13 +320,18 @@ class SimControlInterfaceNode(Node):
                 if self._paused:
                     self._anchor_schedule()
                 else:
-                    if self._lockstep and not self._running_free:
+                    in_step = self._lockstep and not self._running_free
+                    if in_step:
                         self._settle_owed_answer()
-                        self._apply_due_command()
                     else:
                         self._hold_back_for_the_relay()
-                        self._apply_latest_command()
                     self._step_the_bench()
+                    if self._paused:  # by a request served while waiting: paused means not one step more
+                        continue
+                    if in_step:
+                        self._apply_due_command()
+                    else:
+                        self._apply_latest_command()
                     self.simulation.step(self.simulation.control_steps)
                     self._report_command_timeouts()
                     if self._publish_outputs() and self._lockstep:
