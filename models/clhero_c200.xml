@@ -36,7 +36,9 @@
       <joint name="base" type="free"/>
       <geom name="chassis" size="0.3 0.2 0.05" pos="0 0 -0.011" type="box" contype="2" material="chassis"/>
       <geom name="front_marker" class="visual" size="0.02 0.12 0.004" pos="0.26 0 0.039" type="box" rgba="0.9 0.9 0.9 1" mass="0"/>
+      <geom name="laser_case" class="visual" size="0.025 0.025 0.035" pos="0.25 0 0.074" type="box" rgba="0.1 0.1 0.12 1" mass="0"/>
       <site name="imu" size="0.01"/>
+      <site name="laser" size="0.01" pos="0.25 0 0.084"/>
       <body name="leg_1_hub" pos="-0.235 0.233 0">
         <joint name="leg_1" armature="0.001" damping="0.01" axis="0 1 0"/>
         <geom name="leg_1_hub" class="visual" size="0.02 0.012" quat="0.707107 0.707107 0 0" type="cylinder" mass="0.005" material="hub"/>

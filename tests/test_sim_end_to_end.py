@@ -8,15 +8,21 @@ import math
 import time
 
 import pytest
+from sensor_msgs.msg import LaserScan
 from robot_checks import assert_halted, borrowed, free_port, fresh_start, hil_overrides, simulated_stack
 
 from clhero_core.leg_geometry import geometric_half_step
+from clhero_core.ros.messages import stamp_ns
+from clhero_core.ros.qos import MEASUREMENT_QOS
 from clhero_core.robot_geometry import HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, LEG_SHAPES
 from clhero_gait_controller.patterns.tripod import TripodState
 from clhero_gait_controller.response_codes import ControlAnswer
 from clhero_harness.sim_session import SimulatedRobot, unwrap_yaw_change
+from clhero_sim_control.sim_control_interface import SCAN_TOPIC
 
 pytestmark = pytest.mark.slow
+
+URG_STEP_RAD = 2.0 * math.pi / 1024
 
 #: The sim profile runs in lockstep, as fast as it computes (its figures do not depend on the
 #: speed). The hil profile (hardware interface over CAN to emulated drives on MuJoCo) runs on wall
@@ -190,6 +196,28 @@ def test_an_aerial_speed_beyond_the_motor_is_refused_and_changes_nothing(robot):
     assert robot.orders.status().active_pattern == ""
     assert [c.name for c in listed().constraints] == ["air_velocity", "wide_side_sweep"]
     assert listed().current_args == before
+
+
+def test_the_laser_scans_in_its_frame_every_tenth_of_a_second_of_sim_time(robot):
+    """The URG-04LX (clhero_sim_control/laser.py) on `scan`: 683 beams over 239.8 deg in the
+    `laser` frame, 10 scans per second of sim time; on the flat floor only the legs, raised beside
+    the chassis, are within its range."""
+    fresh_start(robot)
+    scans = []
+    node = robot.observer.node
+    subscription = node.create_subscription(LaserScan, SCAN_TOPIC, scans.append, MEASUREMENT_QOS)
+    try:
+        assert robot.wait_until(lambda: len(scans) >= 5, TIMEOUT_S)
+    finally:
+        node.destroy_subscription(subscription)
+    stamps = [stamp_ns(scan.header.stamp) for scan in scans]
+    assert all(stamp % 100_000_000 == 0 for stamp in stamps)
+    assert {later - earlier for earlier, later in zip(stamps, stamps[1:5])} == {100_000_000}
+    for scan in scans:
+        assert scan.header.frame_id == "laser" and len(scan.ranges) == 683
+        assert (scan.angle_min, scan.angle_max) == pytest.approx((-340 * URG_STEP_RAD, 342 * URG_STEP_RAD))
+        assert (scan.range_min, scan.range_max, scan.scan_time) == pytest.approx((0.02, 5.6, 0.1))
+        assert all(math.isinf(value) and value > 0 or 0.2 < value < 0.4 for value in scan.ranges)
 
 
 def test_simulation_services_pause_step_set_pose_reset(robot):

@@ -125,6 +125,14 @@ CHASSIS_LENGTH_M = 0.60
 CHASSIS_WIDTH_M = 0.40
 CHASSIS_HEIGHT_M = 0.10
 
+#: The Hokuyo URG-04LX-UG01 laser range finder (thesis 10.1, Fig. 10.1: on the chassis' top, at
+#: the front, looking forward): its scan plane's centre in the base frame [m]. x: 50 mm behind the
+#: chassis' front face; z: the chassis' top (39 mm above the hips) plus the sensor's optical
+#: centre, taken as 45 mm above its base (the sensor is 50 x 50 x 70 mm).
+LASER_MOUNT_POSITION_M: tuple[float, float, float] = (0.25, 0.0, 0.084)
+#: The sensor's case (width, depth, height) [m], for the model's looks.
+LASER_CASE_SIZE_M: tuple[float, float, float] = (0.05, 0.05, 0.07)
+
 
 def leg_index(leg: int) -> int:
     """Message array index of a leg id; raises ValueError for anything but 1..6."""

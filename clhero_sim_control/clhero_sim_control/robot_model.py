@@ -9,7 +9,8 @@ by a test, so a user can open them in MuJoCo's viewer
 
 Built with mujoco.MjSpec (the model as data: bodies, geoms, joints, actuators and sensors added
 as objects; `build_spec` returns the spec, `load_model` compiles it, `build_mjcf` writes its MJCF).
-Bodies: `base_link` (free joint `base`, the chassis box, the `imu` site) and per leg
+Bodies: `base_link` (free joint `base`, the chassis box, the `imu` site, the `laser` site and
+the laser's case) and per leg
 `leg_N_hub` (hinge `leg_N` about +y: the leg angle, unwrapped) carrying `leg_N` (slide joint
 `leg_N_compliance` along the hip-to-centre axis: the leg's compliance). Actuators
 `leg_N_motor` are PD actuators (gain kp, bias -kp q - kv qd) whose input comes from
@@ -29,8 +30,10 @@ import mujoco
 
 from clhero_core.atomic_files import write_text_atomically
 from clhero_core.robot_geometry import (CHASSIS_HEIGHT_M, CHASSIS_LENGTH_M, CHASSIS_WIDTH_M, DEFAULT_LEG_SHAPE,
-    HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, HIP_POSITIONS_M, LEG_IDS, LEG_SHAPES, PEAK_LEG_TORQUE_NM, CLegShape)
+    HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, HIP_POSITIONS_M, LASER_CASE_SIZE_M, LASER_MOUNT_POSITION_M, LEG_IDS, LEG_SHAPES,
+    PEAK_LEG_TORQUE_NM, CLegShape)
 
+from .laser import LASER_SITE
 from .terrain import BELT_TOP_M, FIELD_BASE_M, WORLD_KINDS, FlatWorld, TerrainBox, TreadmillWorld, World
 
 
@@ -139,6 +142,17 @@ def _add_leg(spec, chassis, leg: int, parameters: RobotModelParameters, classes:
                       size=[0.5 * length, row_offset, 0.6 * radius],
                       pos=[0.5 * (start[0] + end[0]), 0.0, 0.5 * (start[1] + end[1])],
                       quat=_pitch_quaternion(math.atan2(-(end[1] - start[1]), end[0] - start[0])), material="leg")
+
+
+def _add_laser(chassis, chassis_top_z: float, classes: dict) -> None:
+    """The Hokuyo URG-04LX (thesis Fig. 10.1): its case on the chassis' top (looks only) and the
+    `laser` site at its scan plane's centre, whose x axis looks forward (laser.py casts from it)."""
+    width, depth, height = LASER_CASE_SIZE_M
+    x, y, z = LASER_MOUNT_POSITION_M
+    chassis.add_geom(classes["visual"], name="laser_case", type=mujoco.mjtGeom.mjGEOM_BOX,
+                     size=[0.5 * depth, 0.5 * width, 0.5 * height], pos=[x, y, chassis_top_z + 0.5 * height],
+                     rgba=[0.1, 0.1, 0.12, 1.0])
+    chassis.add_site(name=LASER_SITE, pos=[x, y, z], size=[0.01, 0.0, 0.0])
 
 
 def _add_terrain(spec, world: World, friction: Sequence[float]) -> None:
@@ -261,6 +275,7 @@ def build_spec(parameters: RobotModelParameters = RobotModelParameters(), world:
                      size=[0.02, 0.12, 0.004], pos=[0.5 * CHASSIS_LENGTH_M - 0.04, 0.0,
                                                     chassis_centre_z + chassis_half[2]], rgba=[0.9, 0.9, 0.9, 1.0])
     chassis.add_site(name="imu", pos=[0.0, 0.0, 0.0], size=[0.01, 0.0, 0.0])
+    _add_laser(chassis, chassis_centre_z + chassis_half[2], classes)
     for leg in LEG_IDS:
         _add_leg(spec, chassis, leg, parameters, classes)
     kp, kv, torque = parameters.motor_position_gain, parameters.motor_velocity_gain, parameters.motor_peak_torque_nm

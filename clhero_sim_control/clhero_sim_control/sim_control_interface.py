@@ -10,6 +10,7 @@ steps the physics (simulation.py) at `real_time_factor` (0 = as fast as possible
 | joint_states          | sensor_msgs/JointState      | joint_state_rate_hz      |
 | ground_truth/odom     | nav_msgs/Odometry           | ground_truth_rate_hz     |
 | imu                   | sensor_msgs/Imu             | imu_rate_hz              |
+| scan                  | sensor_msgs/LaserScan       | scan_rate_hz             |
 | ~/status              | clhero_msgs/SimulationStatus| status_rate_hz (wall)    |
 
 Like every actuator interface it halts every leg when `legs_command` has been silent for
@@ -54,7 +55,7 @@ from builtin_interfaces.msg import Time as TimeMessage
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Imu, JointState
+from sensor_msgs.msg import Imu, JointState, LaserScan
 from std_srvs.srv import SetBool, Trigger
 
 from clhero_core.actuator import LegStateSample
@@ -70,6 +71,7 @@ from clhero_core.threads import start_guarded
 from clhero_msgs.msg import LegState, LockstepTick, SimulationStatus
 from clhero_msgs.srv import SetRobotPose, StepSimulation
 
+from .laser import SimulatedLaser
 from .rendering import FrameRecorder
 from .sim_bench import SimulatedBench
 from .sim_parameters import declare_parameters
@@ -79,6 +81,7 @@ from .terrain import parse_world
 GROUND_TRUTH_TOPIC = "ground_truth/odom"
 JOINT_STATES_TOPIC = "joint_states"
 IMU_TOPIC = "imu"
+SCAN_TOPIC = "scan"
 #: Most steps one ~/step call may ask for (10 s at 1 ms).
 MAX_STEPS_PER_CALL = 10000
 #: When the simulation falls this far behind its real-time schedule it stops trying to catch up [s].
@@ -180,6 +183,13 @@ class SimControlInterfaceNode(Node):
         self._odometry_message.header.frame_id = self._frame_id
         self._imu_message = Imu()
         self._imu_message.header.frame_id = self._base_frame
+        self._laser = SimulatedLaser(self.simulation.model, settings.laser)
+        laser = settings.laser
+        self._scan_message = LaserScan(angle_min=laser.angle_min_rad, angle_max=laser.angle_max_rad,
+                                       angle_increment=laser.angle_increment_rad,
+                                       time_increment=laser.time_increment_s, scan_time=laser.scan_period_s,
+                                       range_min=laser.range_min_m, range_max=laser.range_max_m)
+        self._scan_message.header.frame_id = settings.laser_frame
 
         self._clock_pub = self.create_publisher(Clock, "/clock", 10)
         # The simulation is its own back end: commands wait in _latest_command for the physics
@@ -188,12 +198,14 @@ class SimControlInterfaceNode(Node):
         self._joint_pub = self.create_publisher(JointState, JOINT_STATES_TOPIC, 10)
         self._truth_pub = self.create_publisher(Odometry, GROUND_TRUTH_TOPIC, MEASUREMENT_QOS)
         self._imu_pub = self.create_publisher(Imu, IMU_TOPIC, 10)
+        self._scan_pub = self.create_publisher(LaserScan, SCAN_TOPIC, MEASUREMENT_QOS)
         #: The streams published only while someone listens: name -> (publisher, how to publish one
         #: at a sim time, the message it refills).
         self._optional_streams = {
             "joint_state": (self._joint_pub, self._publish_joint_state, self._joint_state_message),
             "ground_truth": (self._truth_pub, self._publish_ground_truth, self._odometry_message),
-            "imu": (self._imu_pub, self._publish_imu, self._imu_message)}
+            "imu": (self._imu_pub, self._publish_imu, self._imu_message),
+            "scan": (self._scan_pub, self._publish_scan, self._scan_message)}
         self._status_pub = self.create_publisher(SimulationStatus, "~/status", 10)
         self._bench = SimulatedBench(self, self.simulation, settings.bench, self._lockstep)
         if self._lockstep:
@@ -586,6 +598,13 @@ class SimControlInterfaceNode(Node):
         acceleration.x, acceleration.y, acceleration.z = reading.linear_acceleration
         self._imu_pub.publish(message)
         self._published.add("imu")
+
+    def _publish_scan(self, sim_time: float) -> None:
+        message = self._scan_message
+        message.header.stamp = _stamp(sim_time)
+        message.ranges = array("f", self._laser.scan(self.simulation.data, stamp_ns_of(sim_time)).tobytes())
+        self._scan_pub.publish(message)
+        self._published.add("scan")
 
     def _publish_status(self) -> None:
         now = time.monotonic()

@@ -14,6 +14,7 @@ from clhero_core.robot_geometry import LEG_SHAPES
 from clhero_core.ros.actuator_node import declare_command_timeout
 from clhero_core.ros.parameters import LiveParameter, parameter_declarer
 
+from .laser import LaserSettings
 from .mocap import MocapSettings
 from .rendering import CAMERA_AZIMUTH_DEG, CAMERA_DISTANCE_M, CAMERA_ELEVATION_DEG, CameraView
 from .robot_model import RobotModelParameters
@@ -61,6 +62,8 @@ class SimNodeSettings:
     video_file: str
     lockstep: LockstepSettings
     bench: "BenchSimSettings"
+    laser: LaserSettings
+    laser_frame: str
 
 
 @dataclass(frozen=True)
@@ -111,7 +114,8 @@ def declare_parameters(node: Node) -> SimNodeSettings:
                                  0.0, 1000.0, live=LiveParameter(lambda value: node.set_real_time_factor(value))),
         rates={name: declare(f"{name}_rate_hz", default, f"Rate of {name} [Hz of sim time]; 0 = off", 0.0, 2000.0)
                for name, default in (("legs_state", 200.0), ("joint_state", 50.0), ("ground_truth", 50.0),
-                                     ("imu", 50.0), ("clock", 50.0))},
+                                     ("imu", 50.0), ("clock", 50.0),
+                                     ("scan", 1.0 / LaserSettings.scan_period_s))},
         status_rate=declare("status_rate_hz", 10.0, "Rate of ~/status [Hz of wall time]", 0.1, 100.0),
         initial_pose=declare("initial_pose", "lying", f"Pose at start and reset: {', '.join(INITIAL_POSES)}"),
         world=declare("world", "flat", "Terrain: flat, slope, step, stairs, uneven or obstacles, with parameters "
@@ -147,6 +151,12 @@ def declare_parameters(node: Node) -> SimNodeSettings:
                                     "waiting tick's outputs are published again this often [s of wall time] (for "
                                     "nodes that matched after it)", 0.05, 10.0)),
         bench=_declare_bench(declare),
+        laser=LaserSettings(
+            noise=declare("laser_noise", True, "The laser's readings carry the URG-04LX's documented accuracy as "
+                          "noise (clhero_sim_control/laser.py)"),
+            seed=declare("laser_noise_seed", LaserSettings.seed, "Seed of the laser's noise (the same run, the "
+                         "same scans)", 0, 2 ** 31 - 1)),
+        laser_frame=declare("laser_frame", "laser", "Frame of the laser's scans (the robot description's laser link)"),
     )
 
 

@@ -13,6 +13,7 @@ sim_control_interface:
     joint_state_rate_hz: 50.0
     ground_truth_rate_hz: 50.0
     imu_rate_hz: 50.0
+    scan_rate_hz: 10.0                 # the laser's scans (its 10 revolutions per second); 0 = off
     clock_rate_hz: 50.0                # /clock: the granularity of every sim-time timer and loop (20 ms);
                                        # each tick costs every node on sim time ~0.15 ms of CPU here;
                                        # 100 halves the granularity and costs ~20 % of the speed at 10x
@@ -23,6 +24,9 @@ sim_control_interface:
     ground_truth_frame: world
     base_frame: base_link
     start_paused: false
+    laser_frame: laser                 # the Hokuyo URG-04LX (laser.py): frame of `scan`
+    laser_noise: true                  # its documented accuracy as noise
+    laser_noise_seed: 1
     viewer: false                      # MuJoCo's live viewer (needs a display)
     render_folder: ""                  # PNG frames here ('' = off)
     render_period_s: 0.5               # [s of sim time]
