@@ -23,5 +23,7 @@ setup(
         "ideal_actuator_interface = clhero_sim_control.ideal_actuator_interface:main",
         "sim_control_interface = clhero_sim_control.sim_control_interface:main",
         "hil_simulation = clhero_sim_control.hil_simulation:main",
+        "robot_frames = clhero_sim_control.robot_frames:main",
+        "robot_description = clhero_sim_control.robot_description:main",
     ]},
 )

@@ -15,7 +15,7 @@ def test_the_sim_profile_starts_the_whole_chain_on_sim_time():
     profile = load_profile("sim")
     names = [process.name for process in profile.processes]
     assert names == ["sim_control_interface", "gait_pattern_interface", "command_interface", "gait_patterns",
-                     "legs_odometry", "clhero_vel_interface"]
+                     "legs_odometry", "robot_frames", "clhero_vel_interface"]
     arguments = {spec.name: ros_arguments(spec, profile) for spec in profile.processes}
     assert "use_sim_time:=false" in arguments["sim_control_interface"]  # it is the clock
     assert "use_sim_time:=true" in arguments["command_interface"]
@@ -31,7 +31,7 @@ def test_the_sim_profile_starts_the_whole_chain_on_sim_time():
 def test_the_loop_shares_one_process_and_each_entry_keeps_its_own_parameters():
     profile = load_profile("sim")
     assert [spec.name for spec in profile.hosts()] == ["sim_control_interface", "gait_pattern_interface",
-                                                       "legs_odometry", "clhero_vel_interface"]
+                                                       "legs_odometry", "robot_frames", "clhero_vel_interface"]
     loop = profile.hosts()[0]
     assert [spec.name for spec in profile.members(loop)] == ["sim_control_interface", "command_interface",
                                                              "gait_patterns"]
@@ -53,7 +53,7 @@ def test_the_loop_shares_one_process_and_each_entry_keeps_its_own_parameters():
     members = [Member.from_argument(text) for text in process_command(overridden.hosts()[0], overridden)[2::2]]
     assert "pattern_timeout_s:=0.7" in members[1].ros_args and "pattern_timeout_s:=0.7" not in members[0].ros_args
     separate = profile.with_separate_processes()
-    assert separate.hosts() == separate.processes and len(separate.processes) == 6
+    assert separate.hosts() == separate.processes and len(separate.processes) == 7
     assert process_command(separate.processes[0], separate)[0].endswith("sim_control_interface")
 
 
@@ -105,10 +105,10 @@ def test_node_host_refuses_a_bad_member(text, message):
         Member.from_argument(text)
 
 
-def test_every_robot_profile_runs_the_leg_odometry_and_the_cmd_vel_interface():
+def test_every_robot_profile_runs_the_leg_odometry_the_cmd_vel_interface_and_the_robots_frames():
     for name in ("sim", "hil", "hardware"):
         executables = [process.executable for process in load_profile(name).processes]
-        assert "legs_odometry" in executables and "clhero_vel_interface" in executables, name
+        assert {"legs_odometry", "clhero_vel_interface", "robot_frames"} <= set(executables), name
 
 
 def test_a_stalled_childs_stacks_can_be_read_from_its_log(tmp_path):
@@ -187,7 +187,7 @@ def test_the_loop_gets_a_cpu_of_its_own_where_there_are_two():
     profile = load_profile("sim")
     assert resolve_cpus(profile.hosts(), frozenset({0, 1})) == {
         "sim_control_interface": frozenset({0}), "gait_pattern_interface": frozenset({1}),
-        "legs_odometry": frozenset({1}), "clhero_vel_interface": frozenset({1})}
+        "legs_odometry": frozenset({1}), "robot_frames": frozenset({1}), "clhero_vel_interface": frozenset({1})}
     eight = resolve_cpus(profile.hosts(), frozenset(range(8)))
     assert eight["sim_control_interface"] == {0} and eight["legs_odometry"] == frozenset(range(1, 8))
     # one CPU, or a CPU set without CPU 0: nothing is pinned where pinning would starve a process

@@ -15,6 +15,7 @@ from chain_helpers import wait_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from emulated_drives import EmulatedDrives
 from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
@@ -118,6 +119,32 @@ def test_legs_state_carries_si_values_and_the_current(rig):
     assert wait_for(lambda: rig.model.velocities == pytest.approx([2.0] * 6, abs=0.03))
     stamps = [stamp_seconds(message.header.stamp) for message in rig.states[-10:]]
     assert all(later > earlier for earlier, later in zip(stamps, stamps[1:]))
+
+
+def test_joint_states_carry_the_legs_angles_for_the_robots_frames(ros_context, tmp_path):
+    """joint_states at joint_state_rate_hz (the robot description's joints: each leg's angle, its
+    compression 0, stamped as legs_state); none at 0 (hardware in the loop)."""
+    heard: list[JointState] = []
+    rig = NodeRig(ros_context, tmp_path, [Parameter("joint_state_rate_hz", value=20.0)])
+    try:
+        rig.probe.create_subscription(JointState, "joint_states", heard.append, 10)
+        assert wait_for(lambda: len(heard) > 5)
+        message = heard[-1]
+        assert list(message.name) == [f"leg_{leg}" for leg in range(1, 7)] + \
+            [f"leg_{leg}_compliance" for leg in range(1, 7)]
+        assert list(message.position) == pytest.approx([1.0] * 6 + [0.0] * 6, abs=1e-3)
+        state_stamps = {stamp_seconds(state.header.stamp) for state in list(rig.states)}
+        assert stamp_seconds(message.header.stamp) in state_stamps
+    finally:
+        rig.close()
+    silent: list[JointState] = []
+    rig = NodeRig(ros_context, tmp_path, [Parameter("joint_state_rate_hz", value=0.0)])
+    try:
+        rig.probe.create_subscription(JointState, "joint_states", silent.append, 10)
+        assert wait_for(lambda: len(rig.states) > 50)
+        assert silent == [] and rig.node.count_publishers("joint_states") == 0
+    finally:
+        rig.close()
 
 
 def test_silent_legs_command_halts_every_leg(rig):

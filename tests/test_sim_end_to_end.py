@@ -9,15 +9,18 @@ import time
 
 import pytest
 from sensor_msgs.msg import LaserScan
+from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
 from robot_checks import assert_halted, borrowed, free_port, fresh_start, hil_overrides, simulated_stack
 
 from clhero_core.leg_geometry import geometric_half_step
+from clhero_core.robot_geometry import HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, LASER_MOUNT_POSITION_M, LEG_SHAPES
 from clhero_core.ros.messages import stamp_ns
-from clhero_core.ros.qos import MEASUREMENT_QOS
-from clhero_core.robot_geometry import HIP_HEIGHT_ABOVE_CHASSIS_BOTTOM_M, LEG_SHAPES
+from clhero_core.ros.qos import LATCHED_QOS, MEASUREMENT_QOS
 from clhero_gait_controller.patterns.tripod import TripodState
 from clhero_gait_controller.response_codes import ControlAnswer
 from clhero_harness.sim_session import SimulatedRobot, unwrap_yaw_change
+from clhero_sim_control.robot_description import robot_description
 from clhero_sim_control.sim_control_interface import SCAN_TOPIC
 
 pytestmark = pytest.mark.slow
@@ -218,6 +221,41 @@ def test_the_laser_scans_in_its_frame_every_tenth_of_a_second_of_sim_time(robot)
         assert (scan.angle_min, scan.angle_max) == pytest.approx((-340 * URG_STEP_RAD, 342 * URG_STEP_RAD))
         assert (scan.range_min, scan.range_max, scan.scan_time) == pytest.approx((0.02, 5.6, 0.1))
         assert all(math.isinf(value) and value > 0 or 0.2 < value < 0.4 for value in scan.ranges)
+
+
+def test_the_robots_description_and_frames_are_on_the_graph(robot):
+    """/robot_description (the generated URDF), /tf_static (the fixed frames: the laser where
+    Fig. 10.1 puts it) and /tf (the legs' joints at their angles, the odometry's odom ->
+    base_link): what RViz, a SLAM and Nav2 read (docs/mapping.md)."""
+    fresh_start(robot)
+    node = robot.observer.node
+    descriptions, static, moving = [], {}, {}
+
+    def on_tf(store: dict, message: TFMessage) -> None:
+        for transform in message.transforms:
+            store[(transform.header.frame_id, transform.child_frame_id)] = transform
+
+    subscriptions = [node.create_subscription(String, "/robot_description", descriptions.append, LATCHED_QOS),
+                     node.create_subscription(TFMessage, "/tf_static", lambda m: on_tf(static, m), LATCHED_QOS),
+                     node.create_subscription(TFMessage, "/tf", lambda m: on_tf(moving, m), 100)]
+    wanted = [("odom", "base_link")] + [("base_link", f"leg_{leg}_hub") for leg in range(1, 7)] + \
+        [(f"leg_{leg}_hub", f"leg_{leg}") for leg in range(1, 7)]
+    try:
+        assert robot.wait_until(lambda: descriptions and ("base_link", "laser") in static
+                                and all(pair in moving for pair in wanted), TIMEOUT_S), sorted(moving)
+    finally:
+        for subscription in subscriptions:
+            node.destroy_subscription(subscription)
+    assert descriptions[-1].data == robot_description()
+    laser = static[("base_link", "laser")].transform.translation
+    assert (laser.x, laser.y, laser.z) == pytest.approx(LASER_MOUNT_POSITION_M)
+    assert static[("base_link", "base_footprint")].transform.translation.z == pytest.approx(-2 * C160.outer_radius_m)
+    legs = robot.latest_legs().positions  # lying still after fresh_start
+    for leg in range(1, 7):
+        rotation = moving[("base_link", f"leg_{leg}_hub")].transform.rotation
+        assert abs(rotation.x) < 1e-9 and abs(rotation.z) < 1e-9  # about +y
+        angle = 2.0 * math.atan2(rotation.y, rotation.w)
+        assert math.remainder(angle - legs[leg - 1], 2.0 * math.pi) == pytest.approx(0.0, abs=0.02)
 
 
 def test_simulation_services_pause_step_set_pose_reset(robot):

@@ -25,6 +25,9 @@ processes:
     package: clhero_odom
     executable: legs_odometry
     parameter_files: [clhero_odom/config/clhero_odom.yaml]
+  - name: robot_frames           # /robot_description, /tf_static, the legs on /tf (docs/mapping.md)
+    package: clhero_sim_control
+    executable: robot_frames
   - name: clhero_vel_interface
     package: clhero_teleop
     executable: clhero_vel_interface

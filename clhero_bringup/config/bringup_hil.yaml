@@ -33,6 +33,7 @@ processes:
       # (tests/test_hw_bus.py).
       drive_heartbeat_timeout_s: 3.0
       pc_heartbeat_timeout_s: 3.0
+      joint_state_rate_hz: 0.0     # the simulation publishes joint_states, with the legs' compressions
     cpus: rest
   - name: gait_pattern_interface
     package: clhero_gait_controller
@@ -57,6 +58,10 @@ processes:
     package: clhero_odom
     executable: legs_odometry
     parameter_files: [clhero_odom/config/clhero_odom.yaml]
+    cpus: rest
+  - name: robot_frames           # /robot_description, /tf_static, the legs on /tf (docs/mapping.md)
+    package: clhero_sim_control
+    executable: robot_frames
     cpus: rest
   - name: clhero_vel_interface
     package: clhero_teleop

@@ -50,6 +50,11 @@ processes:
     parameters:
       lockstep: true             # a lease ahead of the simulation: the same estimate at any speed and load
     cpus: rest
+  - name: robot_frames           # /robot_description, /tf_static, the legs on /tf (docs/mapping.md)
+    package: clhero_sim_control
+    executable: robot_frames
+    use_sim_time: false          # its stamps are joint_states' own
+    cpus: rest
   - name: clhero_vel_interface
     package: clhero_teleop
     executable: clhero_vel_interface

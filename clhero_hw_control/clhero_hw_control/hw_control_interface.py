@@ -8,6 +8,7 @@ The actuator interface of the hardware (thesis 6.9.3), the same contract as the 
 | offset_setting (in)       | clhero_msgs/OffsetSetting         | homing: a leg is at this angle now            |
 | emergency_stop_active (in)| std_msgs/Bool (latched)           | the command interface's e-stop: stop, hold  |
 | legs_state (out)          | clhero_msgs/LegState              | at the cycle rate: rad, rad/s, N m, A, homed |
+| joint_states (out)        | sensor_msgs/JointState            | `joint_state_rate_hz`: the legs' joints of the robot description (docs/mapping.md) |
 | /diagnostics (out)        | diagnostic_msgs/DiagnosticArray   | the bus (load, state, errors), each drive    |
 | ~/get_drive_errors        | clhero_msgs/GetDriveErrors        | error register and history, decoded          |
 | ~/reset_faults            | std_srvs/Trigger                  | clear the faults (answers at once), hold     |
@@ -32,12 +33,14 @@ from typing import Any, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
 from clhero_core.actuator import LegStateSample
 from clhero_core.robot_geometry import LEG_IDS
 from clhero_core.ros.actuator_node import ActuatorNodeShell
+from clhero_core.ros.messages import set_stamp_ns
 from clhero_core.ros.parameters import declare_parameter, parameter_declarer
 from clhero_core.ros.qos import LATCHED_QOS
 from clhero_core.ros.spinning import process_failure, run_node_main, steady_clock
@@ -54,6 +57,7 @@ from .drive_startup import DriveNotFound, DriveStartError
 from .epos_master import EposMaster, MasterSettings
 from .offset_store import OffsetFileError, default_offsets_path, load_offsets, save_offsets
 
+JOINT_STATES = "joint_states"
 #: How often the command watchdog is checked [Hz].
 WATCHDOG_RATE_HZ = 50.0
 
@@ -131,7 +135,17 @@ class HwControlInterfaceNode(Node):
         except OffsetFileError as error:
             self.get_logger().error(f"{error}; starting unhomed (the file is kept until the next homing)")
             saved = None
+        joint_state_rate = declare_parameter(self, "joint_state_rate_hz", 50.0,
+                                             "Rate of joint_states [Hz]; 0 = none (hardware in the loop: the "
+                                             "simulation publishes them, with the legs' compressions)", 0.0, 200.0)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
+        #: The latest leg state and its stamp [ns], replaced whole by the cycle thread.
+        self._latest_state: Optional[tuple[LegStateSample, int]] = None
+        # The robot description's joints: each leg's angle, and its compression, which the robot
+        # does not measure (0: the C as built).
+        self._joint_state = JointState(name=[f"leg_{leg}" for leg in LEG_IDS] +
+                                       [f"leg_{leg}_compliance" for leg in LEG_IDS])
+        self._joint_state_pub = self.create_publisher(JointState, JOINT_STATES, 10) if joint_state_rate > 0 else None
         self.network = open_network(bus)  # raises CanBusUnavailable: main() reports and exits
         # A dead worker thread of the master (cycle, reconfiguration, notifier) ends the process, named.
         self.master = EposMaster(self.network, bus, settings, self._wiring, saved, self._publish_state,
@@ -150,6 +164,8 @@ class HwControlInterfaceNode(Node):
         self.create_service(Trigger, "~/reset_faults", self._on_reset_faults)
         self.create_service(Trigger, "~/accept_offsets", self._on_accept_offsets)
         self.create_timer(1.0 / diagnostics_rate, self._publish_diagnostics, clock=steady_clock())
+        if self._joint_state_pub is not None:
+            self.create_timer(1.0 / joint_state_rate, self._publish_joint_state, clock=steady_clock())
 
     # ================================================================= master -> ROS
     def _publish_state(self, sync_monotonic: float, sample: LegStateSample) -> None:
@@ -160,7 +176,21 @@ class HwControlInterfaceNode(Node):
         if shell is None:  # the cycle runs before the constructor ends
             return
         now_ns = self.get_clock().now().nanoseconds
-        shell.publish(sample, now_ns - int((time.monotonic() - sync_monotonic) * 1e9))
+        stamp_ns = now_ns - int((time.monotonic() - sync_monotonic) * 1e9)
+        shell.publish(sample, stamp_ns)
+        self._latest_state = (sample, stamp_ns)
+
+    def _publish_joint_state(self) -> None:
+        latest = self._latest_state
+        if latest is None:
+            return
+        sample, stamp_ns = latest
+        message = self._joint_state
+        message.position = list(sample.positions) + [0.0] * len(LEG_IDS)
+        message.velocity = list(sample.velocities) + [0.0] * len(LEG_IDS)
+        message.effort = list(sample.torques) + [0.0] * len(LEG_IDS)
+        set_stamp_ns(message.header.stamp, stamp_ns)
+        self._joint_state_pub.publish(message)
 
     @property
     def command_timeouts(self) -> int:

@@ -26,3 +26,4 @@ hw_control_interface:
     command_timeout_s: 0.25            # legs halt after this long without legs_command [s]
     offsets_file: ""                   # '' = $XDG_STATE_HOME/clhero/leg_offsets.json
     diagnostics_rate_hz: 1.0
+    joint_state_rate_hz: 50.0          # joint_states for the robot description's frames (docs/mapping.md)

@@ -6,7 +6,7 @@
 | imu (in, optional)        | sensor_msgs/Imu                 | imu_mode initial_heading or gyro         |
 | legs_odom (out)           | nav_msgs/Odometry               | `method`; frame odom, child base_link    |
 | legs_odom/<method> (out)  | nav_msgs/Odometry               | each of `compare_methods`, same states   |
-| /tf (out)                 | tf2_msgs/TFMessage              | odom -> base_link, where tf2_msgs exists |
+| /tf (out)                 | tf2_msgs/TFMessage              | odom -> base_link (`publish_tf`)         |
 | /diagnostics (out)        | diagnostic_msgs/DiagnosticArray | states used, dropped (by reason)         |
 | ~/reset (service)         | clhero_msgs/ResetOdometry       | pose to zero or to a given pose          |
 | ~/resets (out, latched)   | geometry_msgs/PoseStamped       | each reset: its pose, after which state  |
@@ -33,6 +33,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu
+from tf2_msgs.msg import TFMessage
 
 from clhero_core.angles import quaternion_from_yaw, yaw_from_quaternion
 from clhero_core.robot_geometry import LEG_SHAPES
@@ -48,10 +49,6 @@ from clhero_msgs.srv import ResetOdometry
 from .dead_reckoning import GAP_BRIDGED, OdometryEstimate, Pose2D
 from .estimator import IMU_MODES, METHODS, OdometryEstimator, OdometryParameters
 
-try:  # not among the PyPI wheels: /tf is published only where a ROS install provides it
-    from tf2_msgs.msg import TFMessage
-except ImportError:  # pragma: no cover - depends on the installation
-    TFMessage = None
 
 LEGS_ODOM = "legs_odom"
 TF_TOPIC = "/tf"
@@ -181,11 +178,7 @@ class LegsOdometryNode(Node):
         names = parameters.method_names
         self._odometry_publishers = {name: self.create_publisher(Odometry, LEGS_ODOM if name == method else
                                                         f"{LEGS_ODOM}/{name}", MEASUREMENT_QOS) for name in names}
-        self._tf_publisher = self.create_publisher(TFMessage, TF_TOPIC, 10) \
-            if publish_tf and TFMessage is not None else None
-        if publish_tf and TFMessage is None:
-            self.get_logger().warning("tf2_msgs is not installed: odom -> base_link is not published on /tf "
-                                      f"(the pose is on {LEGS_ODOM})")
+        self._tf_publisher = self.create_publisher(TFMessage, TF_TOPIC, 10) if publish_tf else None
         self._resets = self.create_publisher(PoseStamped, RESETS_TOPIC, RESETS_QOS)
         self.create_subscription(LegState, LEGS_STATE, self._on_leg_state, LEG_STATE_QUEUE)
         self._imu_subscription = self.create_subscription(Imu, imu_topic, self._on_imu, 50) \
