@@ -22,6 +22,7 @@ ALLOWED_IMPORTS = {
     "clhero_hw_control": {"clhero_msgs", "clhero_core"},
     "clhero_teleop": {"clhero_msgs", "clhero_core", "clhero_gait_controller"},
     "clhero_sim_control": {"clhero_msgs", "clhero_core", "clhero_hw_control"},
+    "clhero_mapping": {"clhero_msgs", "clhero_core"},
     "clhero_test_bench": {"clhero_msgs", "clhero_core"},
     "clhero_bringup": {"clhero_msgs", "clhero_core", "clhero_sim_control"},
     "clhero_harness": {"clhero_msgs", "clhero_core", "clhero_gait_controller", "clhero_odom", "clhero_sim_control",

@@ -22,14 +22,19 @@ def replacing(path: Path) -> Iterator[Path]:
         temporary.unlink(missing_ok=True)
 
 
-def write_text_atomically(path: Path, text: str) -> None:
-    """Write text to a temporary file beside path, flush it to the disk, then rename it over
-    path: after a crash or a power cut the file holds the old text or the new, never a mix."""
+def write_bytes_atomically(path: Path, data: bytes) -> None:
+    """Write data to a temporary file beside path, flush it to the disk, then rename it over
+    path: after a crash or a power cut the file holds the old data or the new, never a mix."""
     with replacing(path) as temporary:
-        with open(temporary, "w") as stream:
-            stream.write(text)
+        with open(temporary, "wb") as stream:
+            stream.write(data)
             stream.flush()
             os.fsync(stream.fileno())
+
+
+def write_text_atomically(path: Path, text: str) -> None:
+    """write_bytes_atomically of the text (UTF-8)."""
+    write_bytes_atomically(path, text.encode())
 
 
 def write_json_atomically(path: Path, data: Any) -> None:

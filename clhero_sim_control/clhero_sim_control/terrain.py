@@ -12,7 +12,7 @@ feature begins `start_m` ahead of the chassis' centre (far enough for the standi
 legs), so the same start-up (stand up, position the tripods) works in every world.
 
 A world is named by a spec: a kind (`flat`, `slope`, `step`, `stairs`, `uneven`, `obstacles`,
-`treadmill`: the test bench's belt),
+`treadmill`: the test bench's belt; `indoor` and `corridor`: the buildings chapter 10 maps),
 optionally with parameters: `slope:angle_deg=20,friction=1.1`, `step:height_m=0.1`. `parse_world`
 turns a spec into a world and refuses unknown kinds, unknown parameters and values out of range
 with a message that lists what is allowed. Each kind with its default parameters is
@@ -388,10 +388,211 @@ class TreadmillWorld(FlatWorld):
 #: Height of the belt's top surface above the floor [m] (the strip's thickness).
 BELT_TOP_M = 0.01
 
-World = Union[FlatWorld, SlopeWorld, StepWorld, StairsWorld, UnevenWorld, ObstaclesWorld, TreadmillWorld]
+#: The mapping worlds' walls (thesis 10.3): thickness and height [m] (far above the laser's plane).
+WALL_THICKNESS_M = 0.1
+WALL_HEIGHT_M = 1.0
+
+
+def wall(name: str, start: tuple[float, float], end: tuple[float, float], height_m: float = WALL_HEIGHT_M,
+         thickness_m: float = WALL_THICKNESS_M, base_m: float = 0.0, pitch_rad: float = 0.0) -> TerrainBox:
+    """A straight wall from start to end (x, y) [m] on the floor (or standing on base_m), its ends
+    reaching half a thickness past both points so that walls meeting at a corner close it."""
+    (x0, y0), (x1, y1) = start, end
+    length = math.hypot(x1 - x0, y1 - y0)
+    return TerrainBox(name, (0.5 * (x0 + x1), 0.5 * (y0 + y1), base_m + 0.5 * height_m),
+                      (0.5 * (length + thickness_m), 0.5 * thickness_m, 0.5 * height_m),
+                      pitch_rad=pitch_rad, yaw_rad=math.atan2(y1 - y0, x1 - x0))
+
+
+def walls_along(name: str, points: list[tuple[float, float]], gaps: list[tuple[float, float]] = ()) -> list[TerrainBox]:
+    """The walls of a polyline through points, with the openings `gaps` ((begin, end) distances
+    along the whole polyline [m]: doorways) left out."""
+    pieces, travelled = [], 0.0
+    for index, (start, end) in enumerate(zip(points, points[1:])):
+        length = math.hypot(end[0] - start[0], end[1] - start[1])
+        cuts = sorted((max(0.0, begin - travelled), min(length, stop - travelled)) for begin, stop in gaps
+                      if stop > travelled and begin < travelled + length)
+        solid, position = [], 0.0
+        for begin, stop in cuts:
+            if begin > position:
+                solid.append((position, begin))
+            position = max(position, stop)
+        if position < length:
+            solid.append((position, length))
+        for part, (begin, stop) in enumerate(solid):
+            along = ((end[0] - start[0]) / length, (end[1] - start[1]) / length)
+            pieces.append(wall(f"{name}_{index}_{part}", (start[0] + begin * along[0], start[1] + begin * along[1]),
+                               (start[0] + stop * along[0], start[1] + stop * along[1])))
+        travelled += length
+    return pieces
+
+
+@dataclass(frozen=True)
+class IndoorWorld(FlatWorld):
+    """A building's ground floor like the one chapter 10 maps (10.3, the CAR building): a hall the
+    robot starts in, a long corridor leaving it ahead (+x) with doors in its walls, a short one
+    leaving it to the left (+y) into a room, furniture in the hall and the room. Walls 1 m high,
+    0.1 m thick; the doors are niches 0.9 m wide and 0.2 m deep (closed doors in their frames, as a laser
+    sees them), which keep a long corridor from looking the same all along it."""
+
+    kind: ClassVar[str] = "indoor"
+    hall_length_m: float = 8.0
+    hall_width_m: float = 6.0
+    long_corridor_m: float = 20.0
+    short_corridor_m: float = 8.0
+    corridor_width_m: float = 2.0
+    room_length_m: float = 6.0
+    room_depth_m: float = 5.0
+    door_spacing_m: float = 3.0
+    RANGES: ClassVar[dict[str, tuple[float, float]]] = {
+        "hall_length_m": (4.0, 30.0),
+        "hall_width_m": (4.0, 30.0),
+        "long_corridor_m": (2.0, 100.0),
+        "short_corridor_m": (2.0, 100.0),
+        "corridor_width_m": (1.2, 5.0),
+        "room_length_m": (3.0, 30.0),
+        "room_depth_m": (3.0, 30.0),
+        "door_spacing_m": (1.5, 50.0),
+    }
+    #: Where the hall begins behind the start [m], and the short corridor's offset from the hall's west end.
+    HALL_BEHIND_M: ClassVar[float] = 2.0
+    SHORT_CORRIDOR_OFFSET_M: ClassVar[float] = 3.0
+    DOOR_WIDTH_M: ClassVar[float] = 0.9
+    #: How far a door stands back from its wall's centre line [m] (a door in its frame).
+    DOOR_DEPTH_M: ClassVar[float] = 0.2
+
+    def check(self) -> None:
+        super().check()
+        _in_range("corridor_width_m", self.corridor_width_m, 1.2, min(self.hall_width_m, self.hall_length_m) - 1.0)
+
+    @property
+    def hall_east_m(self) -> float:
+        return self.hall_length_m - self.HALL_BEHIND_M
+
+    @property
+    def short_corridor_x_m(self) -> tuple[float, float]:
+        west = -self.HALL_BEHIND_M + min(self.SHORT_CORRIDOR_OFFSET_M, self.hall_length_m - self.corridor_width_m - 0.5)
+        return west, west + self.corridor_width_m
+
+    def build_pieces(self) -> list[TerrainPiece]:
+        half_hall, half_corridor = 0.5 * self.hall_width_m, 0.5 * self.corridor_width_m
+        west, east = -self.HALL_BEHIND_M, self.hall_east_m
+        corridor_end = east + self.long_corridor_m
+        short_west, short_east = self.short_corridor_x_m
+        room_south = half_hall + self.short_corridor_m
+        room_west = 0.5 * (short_west + short_east) - 0.5 * self.room_length_m
+        room_east = room_west + self.room_length_m
+        door = 0.5 * self.DOOR_WIDTH_M
+        pieces: list[TerrainPiece] = []
+        # the hall's outline, from the long corridor's right wall round to its left one
+        pieces += walls_along("hall", [(east, -half_corridor), (east, -half_hall), (west, -half_hall),
+                                       (west, half_hall), (short_west, half_hall)])
+        pieces += walls_along("hall_north", [(short_east, half_hall), (east, half_hall), (east, half_corridor)])
+        # the long corridor, its doors alternating sides, and its end
+        doors = [self.door_spacing_m * (index + 1) for index in range(int(self.long_corridor_m // self.door_spacing_m))
+                 if self.door_spacing_m * (index + 1) + door < self.long_corridor_m]
+        for side, sign, offset in (("right", -1.0, 0), ("left", 1.0, 1)):
+            y = sign * half_corridor
+            gaps = [(along - door, along + door) for number, along in enumerate(doors) if number % 2 == offset]
+            pieces += walls_along(f"corridor_{side}", [(east, y), (corridor_end, y)], gaps)
+            for number, (begin, stop) in enumerate(gaps):
+                recess = y + sign * self.DOOR_DEPTH_M
+                pieces.append(wall(f"door_{side}_{number}", (east + begin, recess), (east + stop, recess)))
+                for edge in (begin, stop):  # the door frame's sides
+                    pieces.append(wall(f"door_{side}_{number}_{int(edge == stop)}", (east + edge, y),
+                                       (east + edge, recess)))
+        pieces.append(wall("corridor_end", (corridor_end, -half_corridor), (corridor_end, half_corridor)))
+        # the short corridor and the room at its end, its doorway in the middle of the room's south wall
+        pieces += walls_along("short_corridor_west", [(short_west, half_hall), (short_west, room_south)])
+        pieces += walls_along("short_corridor_east", [(short_east, half_hall), (short_east, room_south)])
+        doorway = 0.5 * (short_west + short_east)
+        pieces += walls_along("room", [(room_west, room_south), (room_west, room_south + self.room_depth_m),
+                                       (room_east, room_south + self.room_depth_m), (room_east, room_south),
+                                       (room_west, room_south)],
+                              gaps=[(2.0 * self.room_depth_m + self.room_length_m + (room_east - doorway) - door,
+                                     2.0 * self.room_depth_m + self.room_length_m + (room_east - doorway) + door)])
+        # furniture: benches and cabinets in the hall (clear of the start and the doorways), a table
+        # and shelves in the room, each a solid box
+        furniture = [("hall_bench", (west + 1.0, -half_hall + 0.5), (0.8, 0.25, 0.25)),
+                     ("hall_cabinet", (east - 1.2, -half_hall + 0.4), (0.5, 0.3, 0.6)),
+                     ("hall_counter", (west + 0.6, half_hall - 1.6), (0.3, 0.8, 0.5)),
+                     ("room_table", (0.5 * (room_west + room_east) + 1.0, room_south + 0.5 * self.room_depth_m),
+                      (0.8, 0.5, 0.38)),
+                     ("room_shelf", (room_west + 0.35, room_south + self.room_depth_m - 1.5), (0.25, 1.0, 0.9))]
+        pieces += [TerrainBox(name, (x, y, height), (half_x, half_y, height)) for name, (x, y), (half_x, half_y, height)
+                   in furniture]
+        return pieces
+
+    @property
+    def goal_x_m(self) -> float:
+        return self.hall_east_m + ACROSS_M  # into the long corridor
+
+
+@dataclass(frozen=True)
+class CorridorWorld(FlatWorld):
+    """An outdoor corridor (10.3's second map): a path between two building walls that rises at a
+    light slope (angle_deg) after start_m, with pillars along its walls; open at its far end."""
+
+    kind: ClassVar[str] = "corridor"
+    length_m: float = 24.0
+    width_m: float = 3.0
+    angle_deg: float = 2.0
+    start_m: float = 2.0
+    pillar_spacing_m: float = 3.0
+    RANGES: ClassVar[dict[str, tuple[float, float]]] = {
+        "length_m": (4.0, 100.0),
+        "width_m": (1.5, 10.0),
+        "angle_deg": (0.0, 10.0),
+        "start_m": (MIN_FEATURE_START_M, 10.0),
+        "pillar_spacing_m": (1.0, 20.0),
+    }
+    #: How far the path reaches behind the start [m], and a pillar's side [m].
+    BEHIND_M: ClassVar[float] = 2.0
+    PILLAR_SIDE_M: ClassVar[float] = 0.3
+
+    def surface_height(self, x: float) -> float:
+        """The path's height at x [m]: flat to start_m, then rising at angle_deg."""
+        return max(0.0, x - self.start_m) * math.tan(math.radians(self.angle_deg))
+
+    def build_pieces(self) -> list[TerrainPiece]:
+        half = 0.5 * self.width_m
+        end = self.start_m + self.length_m
+        angle = math.radians(self.angle_deg)
+        pieces: list[TerrainPiece] = []
+        if self.angle_deg > 0.0:
+            rise = self.length_m * math.tan(angle)
+            slope_length = self.length_m / math.cos(angle)
+            normal = (-math.sin(angle), math.cos(angle))
+            middle = (self.start_m + 0.5 * self.length_m, 0.5 * rise)
+            pieces.append(TerrainBox("path", (middle[0] - 0.5 * SLOPE_THICKNESS_M * normal[0], 0.0,
+                                              middle[1] - 0.5 * SLOPE_THICKNESS_M * normal[1]),
+                                     (0.5 * slope_length, half + WALL_THICKNESS_M, 0.5 * SLOPE_THICKNESS_M),
+                                     pitch_rad=-angle))
+        for side, sign in (("right", -1.0), ("left", 1.0)):
+            y = sign * (half + 0.5 * WALL_THICKNESS_M)
+            pieces.append(wall(f"wall_{side}_flat", (-self.BEHIND_M, y), (self.start_m, y)))
+            rise = self.length_m * math.tan(angle)
+            pieces.append(wall(f"wall_{side}_slope", (self.start_m, y), (end, y),
+                               height_m=WALL_HEIGHT_M + rise, base_m=0.0))
+            count = int(self.length_m // self.pillar_spacing_m)
+            for number in range(count):
+                x = self.start_m + (number + 0.5) * self.pillar_spacing_m
+                inner = sign * (half - 0.5 * self.PILLAR_SIDE_M)
+                pieces.append(TerrainBox(f"pillar_{side}_{number}", (x, inner, 0.5 * (WALL_HEIGHT_M + rise)),
+                                         (0.5 * self.PILLAR_SIDE_M, 0.5 * self.PILLAR_SIDE_M,
+                                          0.5 * (WALL_HEIGHT_M + rise))))
+        pieces.append(wall("wall_behind", (-self.BEHIND_M, -half), (-self.BEHIND_M, half)))
+        return pieces
+
+    @property
+    def goal_x_m(self) -> float:
+        return self.start_m + ACROSS_M
+
+World = Union[FlatWorld, SlopeWorld, StepWorld, StairsWorld, UnevenWorld, ObstaclesWorld, TreadmillWorld,
+              IndoorWorld, CorridorWorld]
 WORLD_KINDS: dict[str, type] = {kind.kind: kind for kind in
                                 (FlatWorld, SlopeWorld, StepWorld, StairsWorld, UnevenWorld, ObstaclesWorld,
-                                 TreadmillWorld)}
+                                 TreadmillWorld, IndoorWorld, CorridorWorld)}
 
 
 def _in_range(name: str, value: float, low: float, high: float) -> None:

@@ -1,0 +1,177 @@
+"""Mapping's parts (clhero_mapping, docs/mapping.md): scans as points, their registration with
+small_gicp, the occupancy grid and map_server's pgm + yaml pair, the map measured against the
+world, and the SLAM correcting the odometry on a short tour of the indoor world's hall."""
+
+from __future__ import annotations
+
+import math
+
+import gtsam
+import mujoco
+import numpy as np
+import pytest
+import yaml
+
+from clhero_core.robot_geometry import LASER_MOUNT_POSITION_M
+from clhero_mapping.map_accuracy import Footprint, map_accuracy
+from clhero_mapping.occupancy_grid import FREE, OCCUPIED, UNKNOWN, OccupancyMap, build_map, load_map, save_map
+from clhero_mapping.scan_registration import RegistrationSettings, register, scan_points
+from clhero_mapping.slam import ScanMatchingSlam, SlamSettings
+from clhero_sim_control.laser import LaserSettings, SimulatedLaser, beam_angles
+from clhero_sim_control.robot_model import load_model
+from clhero_sim_control.terrain import IndoorWorld
+
+SENSOR = gtsam.Pose2(LASER_MOUNT_POSITION_M[0], LASER_MOUNT_POSITION_M[1], 0.0)
+SETTINGS = RegistrationSettings()
+
+
+class IndoorScans:
+    """The laser's scans anywhere in the indoor world (the robot placed, not walked)."""
+
+    def __init__(self, noise: bool = True) -> None:
+        self.model = load_model(world=IndoorWorld())
+        self.data = mujoco.MjData(self.model)
+        self.laser = SimulatedLaser(self.model, LaserSettings(noise=noise))
+
+    def at(self, x: float, y: float, yaw: float, scan_time_ns: int = 0) -> np.ndarray:
+        self.data.qpos[:7] = [x, y, 0.16, math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)]
+        self.data.qpos[7:] = 0.0  # every leg at 0: below the scan plane
+        mujoco.mj_kinematics(self.model, self.data)
+        return self.laser.scan(self.data, scan_time_ns)
+
+    def points(self, x: float, y: float, yaw: float) -> np.ndarray:
+        settings = self.laser.settings
+        return scan_points(self.at(x, y, yaw), settings.angle_min_rad, settings.angle_increment_rad, SENSOR, SETTINGS)
+
+
+@pytest.fixture(scope="module")
+def indoor():
+    return IndoorScans()
+
+
+def test_a_scans_points_leave_out_the_legs_and_what_is_out_of_range():
+    angles_min, increment = -0.5, 0.5
+    ranges = [0.3, 0.35, 2.0, 5.5, 5.51, math.inf]
+    points = scan_points(ranges, angles_min, increment, gtsam.Pose2(0.25, 0.0, 0.0), SETTINGS)
+    expected = [(0.25 + r * math.cos(a), r * math.sin(a)) for r, a in
+                ((0.35, 0.0), (2.0, 0.5), (5.5, 1.0))]
+    assert points.ravel().tolist() == pytest.approx(np.ravel(expected).tolist())
+
+
+@pytest.mark.parametrize("where", [(1.0, 0.5, 0.2), (12.0, 0.0, 0.0), (1.5, 13.0, 0.5)])
+def test_registration_finds_how_far_the_robot_moved_between_two_scans(indoor, where):
+    """Hall, long corridor (its doors' frames pin it along), room: 0.3 m and 0.1 m and 5 deg
+    apart, found from a guess 0.2 m and 3 deg off, within 2 cm and 0.3 deg."""
+    x, y, yaw = where
+    moved = gtsam.Pose2(0.3, 0.1, math.radians(5.0))
+    second = gtsam.Pose2(x, y, yaw).compose(moved)
+    target = indoor.points(x, y, yaw)
+    source = indoor.points(second.x(), second.y(), second.theta())
+    found = register(target, source, gtsam.Pose2(0.5, 0.0, math.radians(2.0)), SETTINGS)
+    assert found.converged and found.inlier_fraction > 0.9
+    assert (found.pose.x(), found.pose.y()) == pytest.approx((moved.x(), moved.y()), abs=0.02)
+    assert math.degrees(found.pose.theta()) == pytest.approx(5.0, abs=0.3)
+    information = np.linalg.eigvalsh(found.information)
+    assert information.min() > 0.0
+
+
+def test_the_long_corridor_pins_the_pose_across_it_far_better_than_along_it(indoor):
+    found = register(indoor.points(14.0, 0.0, 0.0), indoor.points(14.2, 0.0, 0.0), gtsam.Pose2(0.2, 0.0, 0.0),
+                     SETTINGS)
+    along, across = found.information[0, 0], found.information[1, 1]
+    assert across > 20.0 * along > 0.0
+
+
+def test_registration_with_too_few_points_does_not_claim_to_converge():
+    few = np.array([[1.0, 0.0], [1.0, 0.1]])
+    assert not register(few, few, gtsam.Pose2(), SETTINGS).converged
+
+
+def wall_scan(distance_m: float, count: int = 181):
+    """A scan from the origin, facing a straight wall across +x at distance_m, over +-45 deg."""
+    angles = np.linspace(-math.pi / 4, math.pi / 4, count)
+    return gtsam.Pose2(), angles, distance_m / np.cos(angles)
+
+
+def test_the_grid_marks_the_wall_occupied_the_way_there_free_and_beyond_unknown():
+    occupancy = build_map([wall_scan(2.0)], resolution_m=0.05, max_range_m=5.5)
+    row, column = occupancy.cell_of(2.0 + 0.01, 0.0)
+    assert occupancy.cells[row, column] == OCCUPIED
+    assert occupancy.cells[occupancy.cell_of(1.0, 0.0)] == FREE
+    assert occupancy.cells[occupancy.cell_of(1.95 - 0.01, 0.0)] == FREE
+    assert occupancy.cells[occupancy.cell_of(2.5, 0.0)] == UNKNOWN
+    assert occupancy.cells[occupancy.cell_of(-0.5, 0.0)] == UNKNOWN  # behind the laser
+
+
+def test_one_beam_once_is_enough_to_mark_where_it_ended():
+    """Its end cell is not also counted as one it crossed."""
+    occupancy = build_map([(gtsam.Pose2(), np.array([0.0]), np.array([1.04]))], resolution_m=0.05, max_range_m=5.5)
+    assert occupancy.cells[occupancy.cell_of(1.04, 0.0)] == OCCUPIED  # its samples reach into that cell
+    assert np.count_nonzero(occupancy.cells == OCCUPIED) == 1
+
+
+def test_no_return_marks_free_up_to_the_trusted_range_and_nothing_occupied():
+    """Seen three times (a cell is free once three beams crossed it and none ended in it)."""
+    pose, angles, _ = wall_scan(2.0)
+    occupancy = build_map([(pose, angles, np.full(len(angles), math.inf))] * 3, resolution_m=0.05, max_range_m=3.0)
+    assert not np.any(occupancy.cells == OCCUPIED)
+    assert occupancy.cells[occupancy.cell_of(2.9, 0.0)] == FREE
+    assert occupancy.cells[occupancy.cell_of(3.2, 0.0)] == UNKNOWN
+
+
+def test_the_map_files_are_map_servers_pair_and_load_back(tmp_path):
+    occupancy = build_map([wall_scan(2.0), wall_scan(1.5)], resolution_m=0.05, max_range_m=5.5)
+    pgm, description = save_map(occupancy, tmp_path / "hall")
+    settings = yaml.safe_load(description.read_text())
+    assert settings == {"image": "hall.pgm", "mode": "trinary", "resolution": 0.05,
+                        "origin": [occupancy.origin_xy_m[0], occupancy.origin_xy_m[1], 0.0], "negate": 0,
+                        "occupied_thresh": 0.65, "free_thresh": 0.196}
+    rows, columns = occupancy.cells.shape
+    assert pgm.read_bytes().startswith(b"P5\n") and f"\n{columns} {rows}\n255\n".encode() in pgm.read_bytes()[:80]
+    loaded = load_map(description)
+    assert np.array_equal(loaded.cells, occupancy.cells)
+    assert (loaded.resolution_m, loaded.origin_xy_m) == (occupancy.resolution_m, occupancy.origin_xy_m)
+    assert sorted(path.name for path in tmp_path.iterdir()) == ["hall.pgm", "hall.yaml"]  # no temporary left
+
+
+def test_map_accuracy_is_whole_for_the_true_walls_and_falls_when_they_are_shifted():
+    wall = Footprint((2.05, 0.0), (0.05, 2.0), 0.0)
+    cells = np.full((80, 80), FREE, dtype=np.int8)
+    truth = OccupancyMap(0.05, (-1.0, -2.0), cells)
+    row, column = truth.cell_of(2.02, 0.0)
+    cells[:, column:] = UNKNOWN
+    cells[:, column] = OCCUPIED
+    trajectory = np.array([[0.0, 0.0]])
+    exact = map_accuracy(truth, [wall], trajectory, reach_m=5.5)
+    assert exact.precision == 1.0 and exact.recall == 1.0
+    shifted = OccupancyMap(0.05, (-1.0, -2.0), np.roll(cells, 3, axis=1))
+    off = map_accuracy(shifted, [wall], trajectory, reach_m=5.5)
+    assert off.precision < 0.1 and off.recall < 0.1
+    nearby = OccupancyMap(0.05, (-1.0, -2.0), np.roll(cells, 1, axis=1))  # one cell off: still the wall
+    assert map_accuracy(nearby, [wall], trajectory, reach_m=5.5).precision == 1.0
+
+
+def test_the_slam_corrects_the_odometry_on_a_short_tour_of_the_hall(indoor):
+    """3 m ahead and a quarter turn in the hall, on an odometry 5 % long in distance and turn: the
+    SLAM's pose at the end is nearer the truth than the odometry's, its heading within 1 deg."""
+    slam = ScanMatchingSlam(SlamSettings(), SENSOR)
+    poses = [(0.05 * index, 0.0, 0.0) for index in range(61)] + [(3.0, 0.0, 0.05 * index) for index in range(1, 32)]
+    odometry, previous = gtsam.Pose2(), None
+    settings = indoor.laser.settings
+    for index, (x, y, yaw) in enumerate(poses):
+        true = gtsam.Pose2(x, y, yaw)
+        if previous is not None:
+            step = previous.between(true)
+            odometry = odometry.compose(gtsam.Pose2(1.05 * step.x(), step.y(), 1.05 * step.theta()))
+        previous = true
+        slam.add_scan(0.1 * index, odometry, settings.angle_min_rad, settings.angle_increment_rad,
+                      indoor.at(x, y, yaw, index * 100_000_000))
+    estimate, truth = slam.robot_in_map(odometry), previous
+    slam_error = math.hypot(estimate.x() - truth.x(), estimate.y() - truth.y())
+    odometry_error = math.hypot(odometry.x() - truth.x(), odometry.y() - truth.y())
+    assert slam_error < 0.7 * odometry_error
+    assert abs(math.degrees(estimate.theta() - truth.theta())) < 1.0 < abs(math.degrees(odometry.theta() - truth.theta()))
+    assert slam.counts.keyframes > 20 and slam.counts.registrations_rejected == 0
+    occupancy = slam.occupancy()
+    assert np.count_nonzero(occupancy.cells == OCCUPIED) > 200
+    assert beam_angles(settings).size == len(slam.keyframes[0].ranges)
