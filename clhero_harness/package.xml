@@ -15,6 +15,7 @@
   <exec_depend>clhero_hw_control</exec_depend>
   <exec_depend>clhero_odom</exec_depend>
   <exec_depend>clhero_test_bench</exec_depend>
+  <exec_depend>clhero_mapping</exec_depend>
   <exec_depend>clhero_bringup</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>

@@ -240,3 +240,13 @@ def test_the_bench_joins_a_simulation_with_motion_capture_and_the_robot_with_its
     assert "mocap" not in str([process.parameters for process in hardware.processes])
     with pytest.raises(ProfileError, match="already has bench_control"):
         sim.with_bench()
+
+
+def test_slam_adds_the_slam_node_once_with_its_parameters():
+    profile = load_profile("sim").with_slam()
+    slam = next(spec for spec in profile.processes if spec.name == "slam")
+    assert (slam.package, slam.executable) == ("clhero_mapping", "slam")
+    assert any(part.endswith("slam.yaml") for part in ros_arguments(slam, profile))
+    assert [spec.name for spec in load_profile("sim").processes] == [spec.name for spec in profile.processes][:-1]
+    with pytest.raises(ProfileError, match="already has slam"):
+        profile.with_slam()

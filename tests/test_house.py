@@ -26,7 +26,7 @@ ALLOWED_IMPORTS = {
     "clhero_test_bench": {"clhero_msgs", "clhero_core"},
     "clhero_bringup": {"clhero_msgs", "clhero_core", "clhero_sim_control"},
     "clhero_harness": {"clhero_msgs", "clhero_core", "clhero_gait_controller", "clhero_odom", "clhero_sim_control",
-                       "clhero_bringup", "clhero_test_bench"},
+                       "clhero_bringup", "clhero_test_bench", "clhero_mapping"},
 }
 #: Past this many lines a module must say in its docstring which one concept it holds.
 MODULE_LINES = 400

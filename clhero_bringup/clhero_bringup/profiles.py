@@ -243,6 +243,15 @@ class Profile:
             added.insert(0, ProcessSpec("belt_drive", "clhero_test_bench", "belt_drive", files))
         return replace(self, processes=(*processes, *added))
 
+    def with_slam(self) -> "Profile":
+        """The profile with the SLAM (docs/mapping.md): the map of the laser's scans on the leg
+        odometry, map -> odom on /tf."""
+        if any(process.name == "slam" for process in self.processes):
+            raise ProfileError("--slam: the profile already has slam")
+        slam = ProcessSpec("slam", "clhero_mapping", "slam", ("clhero_mapping/config/slam.yaml",),
+                           cpus=REST_OF_THE_CPUS)
+        return replace(self, processes=(*self.processes, slam))
+
     def without_lockstep(self) -> "Profile":
         """The same stack free running (docs/simulation.md "Lockstep"): every process' lockstep off."""
         return replace(self, processes=tuple(
@@ -583,7 +592,7 @@ def main(args: Optional[list[str]] = None) -> int:
     parser.add_argument("--topics", metavar="A,B,...", help="with --record: these topics instead of the default set")
     parser.add_argument("--world", metavar="SPEC",
                         help="the simulation's terrain (sim_control_interface.world): flat, slope, step, stairs, "
-                             "uneven or obstacles, with parameters as kind:name=value,...")
+                             "uneven, obstacles, treadmill, indoor or corridor, with parameters as kind:name=value,...")
     parser.add_argument("--free-running", action="store_true",
                         help="a simulation on its own pace instead of in lockstep with its controllers (a person "
                              "driving at 1x; docs/simulation.md \"Lockstep\")")
@@ -591,6 +600,9 @@ def main(args: Optional[list[str]] = None) -> int:
                         help="the test bench beside the robot: bench_control and bench_log, motion capture from "
                              "the simulation or the lab's vrpn_mocap, belt_drive on the robot "
                              "(docs/test-bench.md); with --world treadmill in simulation")
+    parser.add_argument("--slam", action="store_true",
+                        help="map with the laser on the leg odometry (the map on `map`, map -> odom on /tf; "
+                             "docs/mapping.md); in simulation with --world indoor or corridor")
     parser.add_argument("--separate-processes", action="store_true",
                         help="every entry of the profile in a process of its own, none sharing one "
                              "(docs/simulation.md \"One process for the loop\")")
@@ -604,6 +616,8 @@ def main(args: Optional[list[str]] = None) -> int:
             profile = profile.with_separate_processes()
         if options.bench:
             profile = profile.with_bench(options.record)
+        if options.slam:
+            profile = profile.with_slam()
         profile = profile.with_overrides(overrides)
         if options.discovery_server is not None:
             profile = profile.with_discovery_server(options.discovery_server)

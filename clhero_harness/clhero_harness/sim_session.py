@@ -94,7 +94,7 @@ class SimulatedRobot:
                  discovery_server_port: Optional[int] = None, recording: Optional[Path] = None,
                  recorded_topics: Sequence[str] = (), decision_period_s: float = DECISION_PERIOD_S,
                  in_step: bool = True, free_running: bool = False, separate_processes: bool = False,
-                 bench: bool = False, bench_log_folder: Optional[Path] = None) -> None:
+                 bench: bool = False, bench_log_folder: Optional[Path] = None, slam: bool = False) -> None:
         """pin_cpus False: no process of the profile is pinned (several robots side by side).
         domain_id: the stack's processes in that ROS domain instead of this process' one (a context
         given must be initialised with it; one made here is). discovery_server_port: the stack with
@@ -107,12 +107,14 @@ class SimulatedRobot:
         time, a terminal, a pad, a cmd_vel stream, waits on wall time too). separate_processes: every
         entry of the profile in a process of its own (Profile.with_separate_processes), for a test
         that stops one node's process. bench: the test bench beside it (Profile.with_bench: motion
-        capture, bench_control, bench_log into bench_log_folder; the treadmill world turns the belt)."""
+        capture, bench_control, bench_log into bench_log_folder; the treadmill world turns the belt).
+        slam: the SLAM beside it (Profile.with_slam, docs/mapping.md)."""
         settings = [f"{SIM_NODE}.real_time_factor={real_time_factor}", *overrides]
         chosen = load_profile(profile)
         chosen = chosen.without_lockstep() if free_running else chosen
         chosen = chosen.with_separate_processes() if separate_processes else chosen
         chosen = chosen.with_bench(bench_log_folder) if bench else chosen
+        chosen = chosen.with_slam() if slam else chosen
         chosen = (chosen if pin_cpus else chosen.without_pinning()).with_overrides(settings)
         #: The simulation runs in lockstep and this robot is in step with it.
         self.lockstep = in_step and bool(process_parameter(chosen, SIMULATION_PROCESS, "lockstep", False))

@@ -36,6 +36,10 @@ class RegistrationSettings:
     #: Farthest a point may be from its match [m].
     max_correspondence_m: float = 0.5
     max_iterations: int = 30
+    #: Registration stops when an iteration changes the pose by less than these: far under a
+    #: keyframe's odometry error (0.2 m at 3 % is 6 mm), so that it is corrected, not kept.
+    rotation_epsilon_rad: float = 1e-4
+    translation_epsilon_m: float = 1e-4
 
 
 @dataclass(frozen=True)
@@ -96,7 +100,8 @@ def register(target_points: np.ndarray, source_points: np.ndarray, guess: gtsam.
     result = small_gicp.align(target, source, _matrix(guess), registration_type="GICP",
                               downsampling_resolution=settings.downsampling_m,
                               max_correspondence_distance=settings.max_correspondence_m, num_threads=1,
-                              max_iterations=settings.max_iterations)
+                              max_iterations=settings.max_iterations, rotation_epsilon=settings.rotation_epsilon_rad,
+                              translation_epsilon=settings.translation_epsilon_m)
     planar = [3, 4, 2]  # small_gicp's tangent is (rx, ry, rz, tx, ty, tz)
     return Registration(_planar(result.T_target_source), bool(result.converged),
                         min(1.0, result.num_inliers / len(source)), np.asarray(result.H)[np.ix_(planar, planar)])

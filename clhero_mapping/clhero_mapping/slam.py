@@ -8,8 +8,8 @@ keyframes, from the pose the odometry predicts, and joins the pose graph (GTSAM:
 BetweenFactorPose2 for the odometry's step and for the registration's, each with its own noise).
 A keyframe that comes back near an old one (loop_search_radius_m, at least loop_min_separation
 keyframes apart) is registered against that one's neighbourhood too; a match that fits well
-(loop_min_inlier_fraction) is a loop closure, with a Huber-robust noise, and the graph is
-optimised again (Levenberg-Marquardt). `map_from_odom` is the correction a SLAM publishes on
+(loop_min_inlier_fraction) is a loop closure, with a Huber-robust noise. The whole graph is solved
+again at each keyframe (Levenberg-Marquardt). `map_from_odom` is the correction a SLAM publishes on
 /tf (map -> odom); `occupancy()` the map from every keyframe's scan at its optimised pose.
 
 Everything is a function of the scans and odometry poses given, in their order: the same run
@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Optional
 
 import gtsam
 import numpy as np
@@ -45,9 +46,18 @@ class SlamSettings:
     #: A registration's information is its Hessian times this: consecutive scans' errors are
     #: not independent, so each is trusted less than its own fit says.
     registration_information_scale: float = 0.25
-    loop_search_radius_m: float = 2.0
+    loop_search_radius_m: float = 3.0
     loop_min_separation: int = 25
-    loop_min_inlier_fraction: float = 0.7
+    #: A loop is looked for at every this many keyframes, from guesses up to loop_search_offset_m
+    #: from the estimate (in x and y), loop_search_step_m apart.
+    loop_attempt_every: int = 3
+    loop_search_offset_m: float = 1.0
+    loop_search_step_m: float = 0.5
+    loop_min_inlier_fraction: float = 0.8
+    #: The least information a loop's registration must have in every direction of the plane
+    #: [1/m^2 of GICP's Hessian]: the hall and the room have tens of thousands, a corridor along
+    #: its length under a thousand.
+    loop_min_information: float = 5000.0
     loop_sigmas: tuple[float, float, float] = (0.03, 0.03, 0.02)
     #: Huber's threshold on a loop closure's whitened error.
     loop_robust_threshold: float = 1.0
@@ -82,6 +92,9 @@ class ScanMatchingSlam:
         #: The laser's pose in the robot's frame (the robot description's base_link -> laser, in the plane).
         self.sensor_pose = sensor_pose
         self.keyframes: list[Keyframe] = []
+        #: Every factor so far, and the estimate: the whole graph solved again (Levenberg-Marquardt,
+        #: from the last estimate) at each keyframe. iSAM2, tried in its place, let the corridor's
+        #: loop closures pull the map apart (wall precision 32 % against 90 % on the tour of docs/mapping.md).
         self.graph = gtsam.NonlinearFactorGraph()
         self.estimate = gtsam.Values()
         self.counts = SlamCounts()
@@ -105,8 +118,10 @@ class ScanMatchingSlam:
         points = scan_points(ranges, angle_min_rad, angle_increment_rad, self.sensor_pose, self.settings.registration)
         keyframe = Keyframe(len(self.keyframes), stamp_s, odometry, points, angles, ranges)
         if not self.keyframes:
-            self.graph.add(gtsam.PriorFactorPose2(0, odometry, gtsam.noiseModel.Diagonal.Sigmas(np.full(3, 1e-6))))
-            self.estimate.insert(0, odometry)
+            factors, values = gtsam.NonlinearFactorGraph(), gtsam.Values()
+            factors.add(gtsam.PriorFactorPose2(0, odometry, gtsam.noiseModel.Diagonal.Sigmas(np.full(3, 1e-6))))
+            values.insert(0, odometry)
+            self._solve(factors, values)
         else:
             self._add_keyframe(keyframe)
         self.keyframes.append(keyframe)
@@ -122,26 +137,35 @@ class ScanMatchingSlam:
         previous = self.keyframes[-1]
         step = previous.odometry.between(keyframe.odometry)
         predicted = self.pose(previous.index).compose(step)
-        self.graph.add(gtsam.BetweenFactorPose2(previous.index, keyframe.index, step, self._odometry_noise))
+        factors, values = gtsam.NonlinearFactorGraph(), gtsam.Values()
+        factors.add(gtsam.BetweenFactorPose2(previous.index, keyframe.index, step, self._odometry_noise))
         local = self.keyframes[-self.settings.local_map_keyframes:]
         target = np.vstack([transform_points(self.pose(frame.index), frame.points) for frame in local])
         matched = register(target, keyframe.points, predicted, self.settings.registration)
-        if self.settings.local_map_radius_m > 0.0 and matched.converged:
+        if self.settings.local_map_radius_m > 0.0 and self._usable(matched):
             near = [frame for frame in self.keyframes
                     if math.hypot(self.pose(frame.index).x() - matched.pose.x(),
                                   self.pose(frame.index).y() - matched.pose.y()) <= self.settings.local_map_radius_m]
             target = np.vstack([transform_points(self.pose(frame.index), frame.points) for frame in near])
             matched = register(target, keyframe.points, matched.pose, self.settings.registration)
-        if matched.converged and matched.inlier_fraction >= self.settings.min_inlier_fraction:
-            self.graph.add(gtsam.BetweenFactorPose2(previous.index, keyframe.index,
-                                                    self.pose(previous.index).between(matched.pose),
-                                                    self._registration_noise_of(matched.information)))
-            self.estimate.insert(keyframe.index, matched.pose)
+        if self._usable(matched):
+            factors.add(gtsam.BetweenFactorPose2(previous.index, keyframe.index,
+                                                 self.pose(previous.index).between(matched.pose),
+                                                 self._registration_noise_of(matched.information)))
+            found = matched.pose
         else:
             self.counts.registrations_rejected += 1
-            self.estimate.insert(keyframe.index, predicted)
-        self._close_loop(keyframe)
-        self._optimise()
+            found = predicted
+        values.insert(keyframe.index, found)
+        loop = self._loop_closure(keyframe, found)
+        if loop is not None:
+            factors.add(loop)
+        self._solve(factors, values)
+
+    def _usable(self, matched) -> bool:
+        """A registration to build on: most of the scan fitted. One that ran out of iterations
+        still creeping along a corridor counts too: its Hessian says how little it knows there."""
+        return matched.inlier_fraction >= self.settings.min_inlier_fraction and bool(np.all(np.isfinite(matched.information)))
 
     def _registration_noise_of(self, information: np.ndarray) -> gtsam.noiseModel.Base:
         """A registration's noise from its Hessian (GICP's, in its own covariances' units),
@@ -152,28 +176,46 @@ class ScanMatchingSlam:
             return self._registration_noise
         return gtsam.noiseModel.Gaussian.Information(symmetric * self.settings.registration_information_scale)
 
-    def _close_loop(self, keyframe: Keyframe) -> bool:
-        """Register a keyframe against the nearest old one within reach; True when it closed a loop."""
+    def _loop_closure(self, keyframe: Keyframe, current: gtsam.Pose2) -> Optional[gtsam.NonlinearFactor]:
+        """Register a keyframe (now at `current`) against the nearest old one within reach, from a grid of guesses
+        around its estimate (the drift on coming back may be a metre or more); the best fit is a
+        loop closure where it fits well and the geometry there pins every direction down
+        (loop_min_information: not along a corridor, where a door frame may pass for another).
+        The loop's factor, or None."""
         settings = self.settings
-        current = self.pose(keyframe.index)
+        if keyframe.index % settings.loop_attempt_every:
+            return None
         candidates = [(math.hypot(self.pose(frame.index).x() - current.x(), self.pose(frame.index).y() - current.y()),
                        frame.index) for frame in self.keyframes[:max(0, keyframe.index - settings.loop_min_separation)]]
         candidates = [item for item in candidates if item[0] <= settings.loop_search_radius_m]
         if not candidates:
-            return False
+            return None
         self.counts.loop_candidates += 1
         _, nearest = min(candidates)
         neighbourhood = self.keyframes[max(0, nearest - 2):nearest + 3]
         target = np.vstack([transform_points(self.pose(frame.index), frame.points) for frame in neighbourhood])
-        matched = register(target, keyframe.points, current, settings.registration)
-        if not (matched.converged and matched.inlier_fraction >= settings.loop_min_inlier_fraction):
-            return False
-        self.graph.add(gtsam.BetweenFactorPose2(nearest, keyframe.index, self.pose(nearest).between(matched.pose),
-                                                self._loop_noise))
+        offsets = np.arange(-settings.loop_search_offset_m, settings.loop_search_offset_m + 1e-9,
+                            settings.loop_search_step_m)
+        best = None
+        for dx in offsets:
+            for dy in offsets:
+                guess = gtsam.Pose2(current.x() + dx, current.y() + dy, current.theta())
+                matched = register(target, keyframe.points, guess, settings.registration)
+                if matched.converged and (best is None or matched.inlier_fraction > best.inlier_fraction):
+                    best = matched
+        if best is None or best.inlier_fraction < settings.loop_min_inlier_fraction:
+            return None
+        if np.linalg.eigvalsh(0.5 * (best.information[:2, :2] + best.information[:2, :2].T)).min() \
+                < settings.loop_min_information:
+            return None
         self.counts.loop_closures += 1
-        return True
+        return gtsam.BetweenFactorPose2(nearest, keyframe.index, self.pose(nearest).between(best.pose),
+                                        self._loop_noise)
 
-    def _optimise(self) -> None:
+    def _solve(self, factors: gtsam.NonlinearFactorGraph, values: gtsam.Values) -> None:
+        for index in range(factors.size()):
+            self.graph.add(factors.at(index))
+        self.estimate.insert(values)
         self.estimate = gtsam.LevenbergMarquardtOptimizer(self.graph, self.estimate).optimize()
 
     # ----------------------------------------------------------------- output
@@ -195,13 +237,18 @@ class ScanMatchingSlam:
     def robot_in_map(self, odometry: gtsam.Pose2) -> gtsam.Pose2:
         return self.map_from_odom.compose(odometry)
 
+    def map_inputs(self) -> list[tuple[gtsam.Pose2, np.ndarray, np.ndarray]]:
+        """Every keyframe's scan at its sensor's optimised pose, the legs' readings left out: what
+        the map is built from (a snapshot, for a map built elsewhere while the SLAM goes on)."""
+        minimum = self.settings.registration.min_range_m
+        return [(self.pose(frame.index).compose(self.sensor_pose), frame.angles,
+                 np.where(frame.ranges < minimum, np.nan, frame.ranges)) for frame in self.keyframes]
+
+    def occupancy_of(self, scans: list[tuple[gtsam.Pose2, np.ndarray, np.ndarray]]) -> OccupancyMap:
+        return build_map(scans, self.settings.map_resolution_m, self.settings.registration.max_range_m)
+
     def occupancy(self) -> OccupancyMap:
+        """The map now."""
         if not self.keyframes:
             raise ValueError("no keyframe yet: no map")
-        registration = self.settings.registration
-        scans = []
-        for frame in self.keyframes:
-            sensor = self.pose(frame.index).compose(self.sensor_pose)
-            ranges = np.where(frame.ranges < registration.min_range_m, np.nan, frame.ranges)  # the legs
-            scans.append((sensor, frame.angles, ranges))
-        return build_map(scans, self.settings.map_resolution_m, registration.max_range_m)
+        return self.occupancy_of(self.map_inputs())
