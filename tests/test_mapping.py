@@ -175,3 +175,27 @@ def test_the_slam_corrects_the_odometry_on_a_short_tour_of_the_hall(indoor):
     occupancy = slam.occupancy()
     assert np.count_nonzero(occupancy.cells == OCCUPIED) > 200
     assert beam_angles(settings).size == len(slam.keyframes[0].ranges)
+
+
+def test_a_scan_takes_the_odometrys_pose_interpolated_at_its_time_and_none_outside_it():
+    from clhero_mapping.slam_node import OdometryHistory
+    history = OdometryHistory(keep_s=1.0)
+    history.add(1_000_000_000, gtsam.Pose2(0.0, 0.0, 0.0))
+    history.add(1_100_000_000, gtsam.Pose2(0.1, 0.0, 0.2))
+    history.add(1_100_000_000, gtsam.Pose2(9.0, 9.0, 0.0))  # a repeat of a stamp: not newer, ignored
+    middle = history.at(1_050_000_000)
+    assert (middle.x(), middle.y(), middle.theta()) == pytest.approx((0.05, 0.0, 0.1), abs=1e-12)
+    assert history.at(1_100_000_000).x() == 0.1
+    assert history.at(999_999_999) is None and history.at(1_100_000_001) is None
+    history.add(2_100_000_001, gtsam.Pose2(1.0, 0.0, 0.0))  # more than keep_s later: the old ones go
+    assert history.at(1_050_000_000) is None and history.newest_ns == 2_100_000_001
+
+
+def test_the_map_message_carries_the_grid_as_it_is():
+    from clhero_mapping.slam_node import occupancy_message, occupancy_of
+    occupancy = build_map([wall_scan(2.0)] * 3, resolution_m=0.05, max_range_m=5.5)
+    message = occupancy_message(occupancy, "map", 5_000_000_000)
+    assert message.header.frame_id == "map" and message.header.stamp.sec == 5
+    assert (message.info.width, message.info.height) == (occupancy.cells.shape[1], occupancy.cells.shape[0])
+    back = occupancy_of(message)
+    assert np.array_equal(back.cells, occupancy.cells) and back.origin_xy_m == pytest.approx(occupancy.origin_xy_m)
