@@ -134,7 +134,7 @@ def main() -> None:
     options, output = start_simulation_benchmark(__doc__, "mapping", 0.0, "output/mapping")
     world = IndoorWorld()
     with SimulatedRobot(real_time_factor=options.real_time_factor, slam=True, log_dir=output / "logs",
-                        overrides=["sim_control_interface.world=indoor", "slam.map_period_s=5.0"]) as robot:
+                        overrides=["sim_control_interface.world=indoor", "slam.map_period_s=1.0"]) as robot:
         listener = Listener(robot.observer.node)
         slam_pid = robot.bringup.processes["slam"].pid
         cpu_before, wall_before = cpu_seconds(slam_pid), time.monotonic()
@@ -149,12 +149,13 @@ def main() -> None:
         with listener.lock:
             waiting = sum(1 for scan in listener.scans if stamp_ns(scan.header.stamp) >
                           (listener.corrections[-1][0] if listener.corrections else 0))
-        robot.wait_until(lambda: listener.maps and stamp_ns(listener.maps[-1].header.stamp) * 1e-9 > end - 0.5, 60.0)
-        robot.let_go()
-        deadline = time.monotonic() + 30.0
+        # the tick held: the SLAM works through the scans so far, its map comes on wall time
+        caught_up_after = time.monotonic()
+        deadline = caught_up_after + 120.0
         while time.monotonic() < deadline and not (listener.maps and stamp_ns(listener.maps[-1].header.stamp) * 1e-9
-                                                  > end - 0.5):
-            time.sleep(0.5)
+                                                  > end - 0.15):
+            time.sleep(0.1)
+        caught_up_after = time.monotonic() - caught_up_after
         truth = [(p.time, p.x, p.y, p.yaw) for p in robot.observer.poses]
     rclpy.shutdown()
     with listener.lock:
@@ -179,6 +180,7 @@ def main() -> None:
         "odometry_only": {"precision": odometry_accuracy.precision, "recall": odometry_accuracy.recall,
                           "final_error_m": odometry_error},
         "slam_cpu_share": cpu / wall, "slam_scans_waiting_at_the_end": waiting,
+        "map_of_every_scan_after_the_walk_s": caught_up_after,
         "laser_cost_per_sim_second_s": scan_cost, "physics_per_sim_second_s": physics_cost,
     }
     print(f"tour: {path:.1f} m in {end:.0f} s of sim time ({wall:.0f} s wall), {len(scans)} scans")
@@ -186,7 +188,8 @@ def main() -> None:
     print(f"{'wall precision':24s}{slam_accuracy.precision:10.1%}{odometry_accuracy.precision:10.1%}{WALL_TARGET:>10.0%}")
     print(f"{'wall recall':24s}{slam_accuracy.recall:10.1%}{odometry_accuracy.recall:10.1%}{WALL_TARGET:>10.0%}")
     print(f"{'final error [m]':24s}{slam_error:10.3f}{odometry_error:10.3f}{FINAL_ERROR_TARGET_M:>10.2f}")
-    print(f"SLAM: {cpu / wall:.1%} of a core over the run; {waiting} scans not yet worked on when the walk ended")
+    print(f"SLAM: {cpu / wall:.1%} of a core over the run; {waiting} scans not yet worked on when the walk ended; "
+          f"the map of every scan {caught_up_after:.1f} s of wall time after it")
     print(f"laser: {scan_cost * 1e3:.2f} ms of casting per second of sim time against {physics_cost * 1e3:.1f} ms of "
           f"physics: {scan_cost / physics_cost:.1%} (target under {LASER_SHARE_TARGET:.0%})")
     write_json_atomically(output / "mapping.json", figures)

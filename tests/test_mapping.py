@@ -187,8 +187,14 @@ def test_a_scan_takes_the_odometrys_pose_interpolated_at_its_time_and_none_outsi
     assert (middle.x(), middle.y(), middle.theta()) == pytest.approx((0.05, 0.0, 0.1), abs=1e-12)
     assert history.at(1_100_000_000).x() == 0.1
     assert history.at(999_999_999) is None and history.at(1_100_000_001) is None
-    history.add(2_100_000_001, gtsam.Pose2(1.0, 0.0, 0.0))  # more than keep_s later: the old ones go
-    assert history.at(1_050_000_000) is None and history.newest_ns == 2_100_000_001
+    history.add(3_900_000_000, gtsam.Pose2(0.9, 0.0, 0.0))
+    history.add(5_000_000_000, gtsam.Pose2(1.0, 0.0, 0.0))
+    history.forget_before(1_050_000_000)  # a scan of 1.05 s still waits: its poses stay, however old
+    assert history.at(1_050_000_000) is not None
+    history.forget_before(1_100_000_000)  # the pose just before a scan's time goes once it is not needed
+    assert history.at(1_050_000_000) is None and history.at(1_100_000_000).x() == 0.1
+    history.forget_before(None)  # none waiting: keep_s before the newest (and the pose just before that)
+    assert history.at(1_100_000_000) is None and history.at(3_950_000_000) is not None
 
 
 def test_the_map_message_carries_the_grid_as_it_is():

@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -14,6 +15,7 @@ import rclpy
 from nav_msgs.msg import OccupancyGrid
 from tf2_msgs.msg import TFMessage
 
+from clhero_core.ros.messages import stamp_ns
 from clhero_core.ros.qos import LATCHED_QOS
 from clhero_harness.mapping_tour import world_footprints
 from clhero_harness.sim_session import SimulatedRobot
@@ -30,7 +32,7 @@ def test_the_slam_maps_the_hall_while_the_robot_walks_and_the_map_saver_writes_i
     rclpy.init(context=context)
     try:
         with SimulatedRobot(real_time_factor=0.0, context=context, log_dir=tmp_path / "logs", slam=True,
-                            overrides=["sim_control_interface.world=indoor", "slam.map_period_s=2.0"]) as robot:
+                            overrides=["sim_control_interface.world=indoor", "slam.map_period_s=1.0"]) as robot:
             node = robot.observer.node
             maps, corrections = [], []
             node.create_subscription(OccupancyGrid, "map", maps.append, LATCHED_QOS)
@@ -40,8 +42,11 @@ def test_the_slam_maps_the_hall_while_the_robot_walks_and_the_map_saver_writes_i
             walk = robot.walk(8)
             assert walk.distance_m > 1.0
             stop = robot.sim_time()
-            assert robot.wait_until(lambda: maps and maps[-1].header.stamp.sec + 1e-9 * maps[-1].header.stamp.nanosec
-                                    > stop - 2.5, 60.0)
+            # the tick held: the SLAM works through the scans so far, its map comes on wall time
+            deadline = time.monotonic() + 60.0
+            while not (maps and stamp_ns(maps[-1].header.stamp) * 1e-9 > stop - 0.15) and time.monotonic() < deadline:
+                time.sleep(0.1)
+            assert maps and stamp_ns(maps[-1].header.stamp) * 1e-9 > stop - 0.15, "no map of the whole walk"
             trajectory = np.array([[pose.x, pose.y] for pose in robot.observer.poses])
             saved = subprocess.run([sys.executable, "-m", "clhero_mapping.map_saver", "-f", str(tmp_path / "hall"),
                                     "--timeout", "20"], capture_output=True, text=True, timeout=60)

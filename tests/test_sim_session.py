@@ -33,7 +33,7 @@ def test_a_start_whose_process_dies_fails_at_once_and_names_it(tmp_path):
     with pytest.raises(RuntimeError, match="no_such_pattern"):
         robot.start(timeout=3.0)
     processes = robot.bringup.processes
-    assert set(processes) == {"sim_control_interface", "gait_pattern_interface", "legs_odometry",
+    assert set(processes) == {"sim_control_interface", "gait_pattern_interface", "legs_odometry", "robot_frames",
                               "clhero_vel_interface"}  # the loop's three entries in one process
     assert robot.bringup.process_of("gait_patterns") is processes["sim_control_interface"]
     assert not any(process.alive() for process in processes.values())

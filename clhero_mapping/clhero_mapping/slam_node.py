@@ -4,14 +4,15 @@
 |----------------------|------------------------|----------------------------------------------------------|
 | scan (in)            | sensor_msgs/LaserScan  | the laser (the simulation's, or urg_node2 on the robot)  |
 | legs_odom (in)       | nav_msgs/Odometry      | the leg odometry: each scan takes its pose at the scan's time |
-| map (out, latched)   | nav_msgs/OccupancyGrid | every `map_period_s`, built in a thread of its own        |
+| map (out, latched)   | nav_msgs/OccupancyGrid | every `map_period_s` of wall time, built in a thread of its own |
 | /tf (out)            | tf2_msgs/TFMessage     | map -> odom, at each scan worked on                       |
 | ~/diagnostics        | (on /diagnostics)      | scans, keyframes, loop closures, the scans waiting         |
 
 The SLAM itself is slam.py's. A scan waits until the odometry has passed its time (the two poses
 around it interpolated), so that every scan is worked on with its own pose, in order, whatever
-the speed the stack runs at: the same run gives the same map. A scan older than the odometry kept
-(odometry_buffer_s) is dropped and counted.
+the speed the stack runs at: the same run gives the same map. The odometry is kept as far back
+as the oldest waiting scan, however far behind the SLAM is; a scan older than any odometry (one
+that came before the odometry began) is dropped and counted.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from clhero_core.robot_geometry import LASER_MOUNT_POSITION_M
 from clhero_core.ros.messages import set_stamp_ns, stamp_ns
 from clhero_core.ros.parameters import parameter_declarer
 from clhero_core.ros.qos import LATCHED_QOS, MEASUREMENT_QOS
-from clhero_core.ros.spinning import process_failure, run_node_main
+from clhero_core.ros.spinning import process_failure, run_node_main, steady_clock
 from clhero_core.ros.topics import DIAGNOSTICS
 from clhero_core.threads import start_guarded
 
@@ -68,7 +69,9 @@ def occupancy_of(message: OccupancyGrid) -> OccupancyMap:
 
 
 class OdometryHistory:
-    """The odometry's recent poses, for the pose at a scan's time."""
+    """The odometry's poses since the oldest scan still to be worked on, for the pose at a
+    scan's time. Kept for every waiting scan however far the SLAM is behind (a SLAM that falls
+    behind must not lose its scans' poses); with no scan waiting, keep_s of them."""
 
     def __init__(self, keep_s: float) -> None:
         self._keep_ns = int(keep_s * 1e9)
@@ -80,7 +83,14 @@ class OdometryHistory:
             return  # not newer: a repeat
         self._stamps.append(stamp_nanoseconds)
         self._poses.append(pose)
-        while self._stamps and self._stamps[0] < stamp_nanoseconds - self._keep_ns:
+
+    def forget_before(self, oldest_needed_ns: Optional[int]) -> None:
+        """Drop the poses no scan needs: before the one just ahead of oldest_needed_ns (the oldest
+        waiting scan's stamp), or, with none waiting, older than keep_s before the newest."""
+        if not self._stamps:
+            return
+        limit = self._stamps[-1] - self._keep_ns if oldest_needed_ns is None else oldest_needed_ns
+        while len(self._stamps) > 1 and self._stamps[1] <= limit:
             self._stamps.popleft()
             self._poses.popleft()
 
@@ -125,9 +135,10 @@ class SlamNode(Node):
                              declare("laser_yaw_rad", 0.0, "yaw [rad]", -math.pi, math.pi))
         self._map_frame = declare("map_frame", "map", "The map's frame")
         self._odom_frame = declare("odom_frame", "odom", "The odometry's frame (its poses' parent)")
-        map_period = declare("map_period_s", 5.0, "How often the map is published [s of the node's clock]", 0.1, 600.0)
-        self._history = OdometryHistory(declare("odometry_buffer_s", 10.0, "Odometry kept for the scans' times [s]",
-                                                0.5, 600.0))
+        map_period = declare("map_period_s", 5.0, "How often the map is published [s of wall time: a script "
+                             "holding a lockstep tick still gets the map of every scan so far]", 0.1, 600.0)
+        self._history = OdometryHistory(declare("odometry_buffer_s", 10.0, "Odometry kept with no scan waiting "
+                                                "[s of its stamps] (with scans waiting: back to the oldest)", 0.5, 600.0))
         self.slam = ScanMatchingSlam(settings, sensor)
         self._lock = threading.Lock()  # the SLAM's state, between this executor and the map thread
         self._waiting: deque[LaserScan] = deque()
@@ -141,8 +152,8 @@ class SlamNode(Node):
                                  MEASUREMENT_QOS)
         self.create_subscription(LaserScan, declare("scan_topic", "scan", "The laser's scans"), self._on_scan,
                                  MEASUREMENT_QOS)
-        self.create_timer(map_period, self._map_requested.set)
-        self.create_timer(1.0, self._publish_diagnostics)
+        self.create_timer(map_period, self._map_requested.set, clock=steady_clock())
+        self.create_timer(1.0, self._publish_diagnostics, clock=steady_clock())
         self._running = True
         self._map_thread = start_guarded(self._build_maps, "slam_map", process_failure(self))
 
@@ -175,6 +186,7 @@ class SlamNode(Node):
                 correction = self.slam.map_from_odom
             self._latest_stamp_ns = stamp
             self._publish_correction(correction, stamp)
+        self._history.forget_before(stamp_ns(self._waiting[0].header.stamp) if self._waiting else None)
 
     def _publish_correction(self, correction: gtsam.Pose2, stamp_nanoseconds: int) -> None:
         transform = TransformStamped()

@@ -11,7 +11,7 @@ slam:
     keyframe_angle_rad: 0.15
     loop_search_radius_m: 3.0
     map_resolution_m: 0.05
-    map_period_s: 5.0              # [s of the node's clock: sim time in simulation]
+    map_period_s: 5.0              # [s of wall time]
     odometry_buffer_s: 10.0
     laser_x_m: 0.25                # base_link -> laser (clhero_core/robot_geometry.py LASER_MOUNT_POSITION_M)
     laser_y_m: 0.0
