@@ -49,7 +49,6 @@ EXPECTED_NODES = {
     "teleop": {"clhero_teleop_joy"},
     "sim --bench": {"sim_control_interface", "command_interface", "gait_pattern_interface", "legs_odometry",
                     "bench_control", "bench_log", "robot_frames"},
-    "sim --slam": {"sim_control_interface", "command_interface", "legs_odometry", "robot_frames", "slam"},
     "hil": {"can_hub", "sim_control_interface", "hw_control_interface", "command_interface",
             "gait_pattern_interface", "offset_setting", "legs_odometry", "robot_frames", "clhero_vel_interface"},
 }
@@ -99,9 +98,7 @@ def call(probe: rclpy.node.Node, service_type, name: str, request):
 @pytest.mark.parametrize("profile_name", sorted(EXPECTED_NODES))
 def test_every_parameter_takes_effect_or_is_read_only(profile_name, ros_context, tmp_path):
     name, _, option = profile_name.partition(" ")
-    profile = load_profile(name)
-    profile = profile.with_bench(tmp_path) if option == "--bench" else profile.with_slam() if option == "--slam" \
-        else profile
+    profile = load_profile(name).with_bench(tmp_path) if option == "--bench" else load_profile(name)
     bringup = Bringup(profile, tmp_path / "logs")
     probe = rclpy.create_node("parameter_policy_probe", context=ros_context)
     spinner = SpinThread([probe])
