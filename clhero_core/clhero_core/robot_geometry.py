@@ -57,6 +57,11 @@ REAR_PAIR: tuple[int, ...] = (1, 2)
 LEFT_LEGS: tuple[int, ...] = (1, 3, 5)
 RIGHT_LEGS: tuple[int, ...] = (2, 4, 6)
 
+#: The joints joint_states names, in its order (the robot description's, docs/mapping.md): each
+#: leg's angle (`leg_N`, about the hip), then its compliance (`leg_N_compliance`, along the C).
+JOINT_STATE_NAMES: tuple[str, ...] = tuple(f"leg_{leg}" for leg in LEG_IDS) + \
+    tuple(f"leg_{leg}_compliance" for leg in LEG_IDS)
+
 #: Hip positions in the base frame [m] (x forward, y left), by leg id.
 HIP_POSITIONS_M: dict[int, tuple[float, float]] = {
     1: (-0.235, +0.233),

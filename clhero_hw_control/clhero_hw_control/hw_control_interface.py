@@ -38,7 +38,7 @@ from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
 from clhero_core.actuator import LegStateSample
-from clhero_core.robot_geometry import LEG_IDS
+from clhero_core.robot_geometry import JOINT_STATE_NAMES, LEG_IDS
 from clhero_core.ros.actuator_node import ActuatorNodeShell
 from clhero_core.ros.messages import set_stamp_ns
 from clhero_core.ros.parameters import declare_parameter, parameter_declarer
@@ -143,8 +143,7 @@ class HwControlInterfaceNode(Node):
         self._latest_state: Optional[tuple[LegStateSample, int]] = None
         # The robot description's joints: each leg's angle, and its compression, which the robot
         # does not measure (0: the C as built).
-        self._joint_state = JointState(name=[f"leg_{leg}" for leg in LEG_IDS] +
-                                       [f"leg_{leg}_compliance" for leg in LEG_IDS])
+        self._joint_state = JointState(name=list(JOINT_STATE_NAMES))
         self._joint_state_pub = self.create_publisher(JointState, JOINT_STATES, 10) if joint_state_rate > 0 else None
         self.network = open_network(bus)  # raises CanBusUnavailable: main() reports and exits
         # A dead worker thread of the master (cycle, reconfiguration, notifier) ends the process, named.

@@ -23,6 +23,7 @@ from xml.etree import ElementTree
 import mujoco
 import numpy as np
 
+from clhero_core.angles import yaw_from_quaternion
 from clhero_core.robot_geometry import MAX_LEG_VELOCITY, PEAK_LEG_TORQUE_NM
 
 from .laser import LASER_SITE
@@ -41,8 +42,7 @@ def rpy_from_quaternion(quaternion: Sequence[float]) -> tuple[float, float, floa
     w, x, y, z = quaternion
     roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw
+    return roll, pitch, yaw_from_quaternion(w, x, y, z)
 
 
 def _numbers(values: Sequence[float]) -> str:

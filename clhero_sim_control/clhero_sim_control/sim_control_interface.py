@@ -61,7 +61,7 @@ from std_srvs.srv import SetBool, Trigger
 from clhero_core.actuator import LegStateSample
 from clhero_core.leg_commands import LegCommandSet
 from clhero_core.lockstep import on_tick_grid, stamp_ns_of, tick_period_ns
-from clhero_core.robot_geometry import LEG_IDS, NUMBER_OF_LEGS
+from clhero_core.robot_geometry import JOINT_STATE_NAMES, NUMBER_OF_LEGS
 from clhero_core.ros.actuator_node import ActuatorNodeShell
 from clhero_core.ros.messages import header_stamp_ns, set_stamp_ns, stamp_ns
 from clhero_core.ros.qos import LOCKSTEP_QOS, MEASUREMENT_QOS, STATE_QOS
@@ -177,8 +177,7 @@ class SimControlInterfaceNode(Node):
                                         settings.render_view)
                           if settings.render_folder else None)
         self._clock_message = Clock()
-        self._joint_state_message = JointState(
-            name=[f"leg_{leg}" for leg in LEG_IDS] + [f"leg_{leg}_compliance" for leg in LEG_IDS])
+        self._joint_state_message = JointState(name=list(JOINT_STATE_NAMES))
         self._odometry_message = Odometry(child_frame_id=self._base_frame)
         self._odometry_message.header.frame_id = self._frame_id
         self._imu_message = Imu()
