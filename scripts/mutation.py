@@ -46,6 +46,11 @@ CORE_TESTS = {
     "clhero_odom.dead_reckoning": ["tests/test_core_dead_reckoning.py", "tests/test_odom_core.py"],
     "clhero_hw_control.cia402": ["tests/test_hw_core.py", "tests/test_core_cia402.py"],
     "clhero_hw_control.epos_units": ["tests/test_hw_core.py"],
+    "clhero_test_bench.pid": ["tests/test_bench_core.py"],
+    "clhero_test_bench.centring": ["tests/test_bench_core.py", "tests/test_bench_pieces.py"],
+    "clhero_test_bench.belt": ["tests/test_bench_core.py"],
+    "clhero_test_bench.bench_core": ["tests/test_bench_core.py"],
+    "clhero_test_bench.trials": ["tests/test_bench_pieces.py"],
 }
 #: A mutant whose tests run longer than this is counted as killed by timeout [s].
 TIMEOUT_S = 60.0

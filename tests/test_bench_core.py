@@ -4,6 +4,7 @@ and the control's silence and zone stops, each limit just inside and just outsid
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -33,6 +34,29 @@ def test_the_pid_speeds_the_belt_up_for_a_robot_ahead_and_down_for_one_behind(x,
     assert pid.update(0.0, x) == pytest.approx(sense * 0.2)
 
 
+def test_the_pid_s_error_is_the_measurement_from_its_target_and_it_starts_at_rest():
+    pid = Pid(PidGains(2.0), OutputLimits(-1.0, 1.0))
+    assert pid.output == 0.0  # before any sample, and after a reset: the belt at rest
+    assert pid.update(0.0, 0.3, target=0.1) == pytest.approx(0.4)
+    assert pid.update(1.0, 0.3, target=0.5) == pytest.approx(-0.4)
+    pid.reset()
+    assert pid.output == 0.0
+    assert Pid(PidGains(1.0), OutputLimits(0.5, 1.0)).output == 0.5  # rest clamped into the limits
+
+
+def test_gains_and_limits_are_values_that_cannot_change_under_a_running_pid():
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        PidGains(1.0).proportional = 2.0
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        OutputLimits(0.0, 1.0).highest = 2.0
+
+
+def test_the_pid_s_derivative_is_per_second_over_any_sample_interval():
+    pid = Pid(PidGains(0.0, derivative=1.0), OutputLimits(-5.0, 5.0))
+    pid.update(0.0, 0.0)
+    assert pid.update(0.25, 0.1) == pytest.approx(0.4)  # 0.1 m in 0.25 s
+
+
 def test_the_pid_has_no_kick_on_its_first_sample_and_integrates_from_there():
     pid = Pid(PidGains(1.0, integral=0.5, derivative=10.0), OutputLimits(-5.0, 5.0))
     assert pid.update(0.0, 0.2) == pytest.approx(0.2)  # no derivative, no integral yet
@@ -60,6 +84,20 @@ def test_a_saturated_pid_winds_nothing_up_either_way():
     for second in range(1, 20):
         assert pid.update(float(second), -5.0) == 0.0  # behind, the belt stopped
     assert pid.integral == 0.0
+
+
+@pytest.mark.parametrize("measurement, limit", [(0.5, 1.0), (-0.5, 0.0)])
+def test_a_pid_saturated_by_a_small_error_winds_nothing_up(measurement, limit):
+    """An error well under a metre pushed into a limit by a strong gain, and one exactly at it."""
+    pid = Pid(PidGains(4.0, integral=1.0), LIMITS)
+    pid.update(0.0, measurement)
+    for second in range(1, 5):
+        assert pid.update(float(second), measurement) == limit
+    assert pid.integral == 0.0
+    at_the_top = Pid(PidGains(1.0, integral=1.0), LIMITS)
+    at_the_top.update(0.0, 1.0)
+    at_the_top.update(1.0, 1.0)  # the output exactly at the top is held there: no integration
+    assert at_the_top.integral == 0.0 and at_the_top.output == 1.0
 
 
 def test_a_saturated_pid_still_integrates_back_out_of_the_limit():
@@ -104,6 +142,16 @@ def test_new_gains_keep_the_integral_s_share_of_the_output():
     assert pid.integral * 2.0 == pytest.approx(1.0)  # the same contribution: no bump
     pid.set_gains(PidGains(0.0, integral=0.0))
     assert pid.integral == 0.0
+
+
+def test_an_integral_turned_on_starts_from_zero():
+    """While its gain is zero the integral does not run: turning it on later gives no bump."""
+    pid = Pid(PidGains(1.0), OutputLimits(-5.0, 5.0))
+    pid.update(0.0, 0.5)
+    pid.update(10.0, 0.5)
+    assert pid.integral == 0.0
+    pid.set_gains(PidGains(1.0, integral=1.0))
+    assert pid.update(11.0, 0.5) == pytest.approx(0.5 + 0.5 * 1.0)
 
 
 # ------------------------------------------------------------------ belt

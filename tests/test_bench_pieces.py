@@ -211,6 +211,19 @@ def test_a_trial_s_travel_is_the_captured_displacement_plus_the_belt_s_run():
         trial_errors(estimates, captures, BeltRun(belt), 3.0, 3.01)
 
 
+def test_a_capture_after_the_trial_s_end_does_not_reach_into_it():
+    """The robot put back on the centre just after a trial: the first capture of the new place
+    comes a few milliseconds after the trial's last estimate and must not bend it."""
+    captures = [Sample(t / 120.0, 0.15 * t / 120.0, 0.0, 0.0) for t in range(0, 1201)]
+    estimates = [Sample(t / 50.0, 0.15 * t / 50.0, 0.0, 0.0) for t in range(0, 501)]
+    put_back = [Sample(10.0 + 0.5 / 120.0 + t / 120.0, 0.0, 0.0, 0.0) for t in range(0, 60)]
+    alone = trial_errors(estimates, captures, BeltRun([(0.0, 0.0)]), 0.0, 10.0)
+    followed = trial_errors(estimates, captures[:-1] + put_back, BeltRun([(0.0, 0.0)]), 0.0, 10.0)
+    assert alone.capture_distance_m == pytest.approx(1.5)
+    assert followed.capture_distance_m == pytest.approx(1.5, abs=0.15 / 120.0)
+    assert followed.final_error_m < 0.15 / 120.0 + 1e-9
+
+
 def test_a_heading_turns_the_travel_and_a_path_s_length_ignores_the_capture_noise():
     heading = math.radians(30.0)
     captures = [Sample(t / 10.0, 0.1 * t / 10.0 * math.cos(heading), 0.1 * t / 10.0 * math.sin(heading), heading)

@@ -66,10 +66,11 @@ class Pid:
         self.output = self.limits.clamp(0.0)
 
     def set_gains(self, gains: PidGains) -> None:
-        """New gains from the next update on; the integral's contribution is kept (bumpless)."""
+        """New gains from the next update on; the integral's contribution is kept (bumpless). The
+        integral only runs while its gain is positive, so turning it on starts it from zero."""
         if self.gains.integral > 0.0 and gains.integral > 0.0:
             self.integral *= self.gains.integral / gains.integral
-        elif gains.integral == 0.0:
+        else:
             self.integral = 0.0
         self.gains = gains
 
@@ -83,7 +84,7 @@ class Pid:
             raise ValueError(f"a PID sample must be finite, got t={now}, measurement={measurement}, target={target}")
         error = measurement - target
         if self._last_time is None:
-            derivative, step = 0.0, 0.0
+            derivative, step = 0.0, 0.0  # the first sample: nothing to differentiate or integrate over
         else:
             step = now - self._last_time
             if step <= 0.0:
@@ -97,7 +98,7 @@ class Pid:
         unclamped = law(self.integral)
         saturated_high = unclamped >= self.limits.highest and error > 0.0
         saturated_low = unclamped <= self.limits.lowest and error < 0.0
-        if step > 0.0 and not (saturated_high or saturated_low):
+        if gains.integral > 0.0 and not (saturated_high or saturated_low):
             self.integral += error * step
             unclamped = law(self.integral)
         self._last_time, self._last_measurement = now, measurement

@@ -126,11 +126,14 @@ def trial_errors(estimates: Sequence[Sample], captures: Sequence[Sample], belt: 
                  begin: float, end: float) -> TrialErrors:
     """The odometry's estimates against the captured travel on the belt between begin and end
     [s], along the robot's captured heading at begin; belt(t): how far the belt had run at t
-    (BeltRun of its speeds, or TravelTrack of its reported travel)."""
+    (BeltRun of its speeds, or TravelTrack of its reported travel). A capture after `end` is not
+    the trial's (on the bench the robot is put back on the centre for the next trial at once): an
+    estimate at the end is compared with the last capture before it, never interpolated towards
+    one taken after the robot was moved."""
     inside = [estimate for estimate in estimates if begin <= estimate.time <= end]
     if len(inside) < 2:
         raise ValueError(f"a trial needs two estimates or more between {begin:.3f} and {end:.3f} s, got {len(inside)}")
-    captured, ran = Track(captures), belt
+    captured, ran = Track([capture for capture in captures if capture.time <= end]), belt
     start_capture = captured.at(begin)
     start_estimate = interpolated(estimates, begin)
     heading = start_capture.yaw
