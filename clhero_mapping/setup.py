@@ -23,5 +23,6 @@ setup(
     entry_points={"console_scripts": [
         "slam = clhero_mapping.slam_node:main",
         "map_saver = clhero_mapping.map_saver:main",
+        "slam_replay = clhero_mapping.slam_replay:main",
     ]},
 )

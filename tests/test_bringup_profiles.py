@@ -250,3 +250,28 @@ def test_slam_adds_the_slam_node_once_with_its_parameters():
     assert [spec.name for spec in load_profile("sim").processes] == [spec.name for spec in profile.processes][:-1]
     with pytest.raises(ProfileError, match="already has slam"):
         profile.with_slam()
+
+
+@pytest.mark.parametrize("name, free_running, in_step", [("sim", False, True), ("sim", True, False),
+                                                         ("hil", False, False), ("hardware", False, False)])
+def test_slam_is_a_lockstep_participant_awaited_at_the_start_exactly_where_the_simulation_is_in_step(
+        name, free_running, in_step):
+    profile = load_profile(name)
+    profile = (profile.without_lockstep() if free_running else profile).with_slam()
+    slam = next(spec for spec in profile.processes if spec.name == "slam")
+    assert slam.parameters.get("lockstep", False) is in_step
+    simulation = [spec for spec in profile.processes if spec.name == "sim_control_interface"]
+    expected = [spec.parameters.get("scan_listeners_expected", [""]) for spec in simulation]
+    assert expected == ([["slam"]] if in_step else [[""]] * len(simulation))
+
+
+
+@pytest.mark.parametrize("topics, waits", [((), True), (("scan", "legs_odom", "legs_state"), True),
+                                           (("legs_state", "legs_odom"), False), (("/scan",), False)])
+def test_a_recorder_of_the_scans_is_awaited_beside_the_slam_in_step(tmp_path, topics, waits):
+    profile = load_profile("sim").with_slam().with_recording(tmp_path / "run.mcap", topics)
+    simulation = next(spec for spec in profile.processes if spec.name == "sim_control_interface")
+    assert simulation.parameters["scan_listeners_expected"] == (["slam", "recorder"] if waits else ["slam"])
+    plain = load_profile("sim").with_recording(tmp_path / "run.mcap")  # no SLAM: nothing awaited
+    assert next(spec for spec in plain.processes
+                if spec.name == "sim_control_interface").parameters.get("scan_listeners_expected", [""]) == [""]

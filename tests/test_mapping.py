@@ -178,7 +178,7 @@ def test_the_slam_corrects_the_odometry_on_a_short_tour_of_the_hall(indoor):
 
 
 def test_a_scan_takes_the_odometrys_pose_interpolated_at_its_time_and_none_outside_it():
-    from clhero_mapping.slam_node import OdometryHistory
+    from clhero_mapping.scan_feed import OdometryHistory
     history = OdometryHistory(keep_s=1.0)
     history.add(1_000_000_000, gtsam.Pose2(0.0, 0.0, 0.0))
     history.add(1_100_000_000, gtsam.Pose2(0.1, 0.0, 0.2))
@@ -205,3 +205,47 @@ def test_the_map_message_carries_the_grid_as_it_is():
     assert (message.info.width, message.info.height) == (occupancy.cells.shape[1], occupancy.cells.shape[0])
     back = occupancy_of(message)
     assert np.array_equal(back.cells, occupancy.cells) and back.origin_xy_m == pytest.approx(occupancy.origin_xy_m)
+
+
+class RecordingSlam:
+    """A stand-in SLAM that keeps what the feed gives it."""
+
+    def __init__(self) -> None:
+        self.added = []
+
+    def add_scan(self, stamp_s, odometry, angle_min_rad, angle_increment_rad, ranges):
+        self.added.append((stamp_s, odometry.x(), angle_min_rad, angle_increment_rad, list(ranges)))
+
+
+def test_the_feed_hands_each_scan_over_once_the_odometry_passed_it_in_order_with_its_pose():
+    from clhero_mapping.scan_feed import Scan, ScanFeed
+    slam = RecordingSlam()
+    feed = ScanFeed(slam, odometry_keep_s=1.0)
+    feed.odometry(1_000_000_000, gtsam.Pose2(0.0, 0.0, 0.0))
+    feed.scan(Scan(900_000_000, -1.0, 0.01, [1.0]))  # before any odometry: dropped, counted
+    feed.scan(Scan(1_050_000_000, -1.0, 0.01, [2.0]))
+    feed.scan(Scan(1_100_000_000, -1.0, 0.01, [3.0]))
+    worked = feed.work()
+    assert [(w.stamp_ns, w.mapped) for w in worked] == [(900_000_000, False)]  # the others wait
+    assert feed.dropped == 1 and feed.waiting == 2 and slam.added == []
+    feed.odometry(1_100_000_000, gtsam.Pose2(0.2, 0.0, 0.0))  # exactly at the second scan's time
+    worked = feed.work()
+    assert [(w.stamp_ns, w.mapped) for w in worked] == [(1_050_000_000, True), (1_100_000_000, True)]
+    assert [(a[0], a[1]) for a in slam.added] == [pytest.approx((1.05, 0.1)), pytest.approx((1.1, 0.2))]
+    assert [a[4] for a in slam.added] == [[2.0], [3.0]]
+    assert slam.added[0][2:4] == (-1.0, 0.01) and feed.waiting == 0 and feed.work() == []
+
+
+def test_the_node_s_parameters_set_the_slam_s_settings_and_the_laser_s_pose():
+    from clhero_mapping.slam import settings_from_parameters
+    settings, sensor = settings_from_parameters({"min_range_m": 0.4, "max_range_m": 4.0, "keyframe_distance_m": 0.3,
+                                                 "keyframe_angle_rad": 0.2, "loop_search_radius_m": 2.0,
+                                                 "map_resolution_m": 0.1, "laser_x_m": 0.3, "laser_y_m": -0.1,
+                                                 "laser_yaw_rad": 0.5, "map_frame": "map"})
+    assert (settings.registration.min_range_m, settings.registration.max_range_m) == (0.4, 4.0)
+    assert (settings.keyframe_distance_m, settings.keyframe_angle_rad, settings.loop_search_radius_m,
+            settings.map_resolution_m) == (0.3, 0.2, 2.0, 0.1)
+    assert (sensor.x(), sensor.y(), sensor.theta()) == pytest.approx((0.3, -0.1, 0.5))
+    defaults, mount = settings_from_parameters({})
+    assert defaults == SlamSettings()
+    assert (mount.x(), mount.y(), mount.theta()) == (LASER_MOUNT_POSITION_M[0], LASER_MOUNT_POSITION_M[1], 0.0)

@@ -5,9 +5,11 @@ and the map's walls are where the world's are."""
 from __future__ import annotations
 
 import math
+import multiprocessing
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -62,3 +64,98 @@ def test_the_slam_maps_the_hall_while_the_robot_walks_and_the_map_saver_writes_i
     accuracy = map_accuracy(occupancy, world_footprints(IndoorWorld()), trajectory, reach_m=5.5)
     assert np.count_nonzero(occupancy.cells == OCCUPIED) > 300
     assert accuracy.precision > 0.9, accuracy
+
+
+DETERMINISM_CYCLES = 4
+
+
+def map_a_walk(tmp_path: Path, name: str, real_time_factor: float) -> tuple[bytes, list]:
+    """Stand up and walk in the hall with the SLAM; the map of every scan, and map -> odom."""
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    try:
+        with SimulatedRobot(real_time_factor=real_time_factor, context=context, log_dir=tmp_path / name, slam=True,
+                            overrides=["sim_control_interface.world=indoor", "slam.map_period_s=0.5"]) as robot:
+            node = robot.observer.node
+            maps, corrections = [], []
+            node.create_subscription(OccupancyGrid, "map", maps.append, LATCHED_QOS)
+            node.create_subscription(TFMessage, "/tf", lambda message: corrections.extend(
+                (stamp_ns(t.header.stamp), t.transform.translation.x, t.transform.translation.y,
+                 t.transform.rotation.z, t.transform.rotation.w)
+                for t in message.transforms if (t.header.frame_id, t.child_frame_id) == ("map", "odom")), 1000)
+            robot.stand_up()
+            robot.walk(DETERMINISM_CYCLES)
+            stop = robot.sim_time()
+            deadline = time.monotonic() + 60.0  # the tick held: the last scans' map comes on wall time
+            while not (maps and stamp_ns(maps[-1].header.stamp) * 1e-9 > stop - 0.15) and time.monotonic() < deadline:
+                time.sleep(0.05)
+            assert maps and stamp_ns(maps[-1].header.stamp) * 1e-9 > stop - 0.15, "no map of the whole walk"
+            while not (corrections and max(corrections)[0] * 1e-9 > stop - 0.15) and time.monotonic() < deadline:
+                time.sleep(0.05)
+            return bytes(np.asarray(maps[-1].data, dtype=np.int8)), max(corrections)
+    finally:
+        rclpy.shutdown(context=context)
+
+
+def keep_a_core_busy(seconds: float) -> None:
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        pass
+
+
+def test_the_same_walk_gives_the_same_map_fast_and_loaded_or_slow(tmp_path):
+    """In lockstep the SLAM maps every scan from the first with its own pose: the map and the
+    last map -> odom correction are the same to the bit at full speed beside a busy core and at 2x."""
+    busy = multiprocessing.get_context("spawn").Process(target=keep_a_core_busy, args=(120.0,), daemon=True)
+    busy.start()
+    try:
+        loaded = map_a_walk(tmp_path, "loaded", 0.0)
+    finally:
+        busy.terminate()
+        busy.join()
+    slow = map_a_walk(tmp_path, "slow", 2.0)
+    assert np.count_nonzero(np.frombuffer(loaded[0], dtype=np.int8) == OCCUPIED) > 200
+    assert loaded[0] == slow[0], "the two maps differ"
+    assert loaded[1] == slow[1], "the last corrections differ"
+
+
+def test_slam_replay_maps_a_recorded_tour_again_to_the_same_map(tmp_path):
+    """A lockstep walk recorded with its scans, odometry and maps: slam_replay over the recording
+    gives the node's last map cell for cell, and writes it as map_saver does."""
+    from clhero_core.recording.reader import read_recording
+    from clhero_mapping.slam_replay import cells_differing, last_recorded_map, recorded_parameters, replay
+    recording = tmp_path / "tour.mcap"
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    try:
+        with SimulatedRobot(real_time_factor=0.0, context=context, log_dir=tmp_path / "logs", slam=True,
+                            recording=recording, overrides=["sim_control_interface.world=indoor",
+                                                            "slam.map_period_s=0.5"]) as robot:
+            maps = []
+            robot.observer.node.create_subscription(OccupancyGrid, "map", maps.append, LATCHED_QOS)
+            robot.stand_up()
+            robot.walk(DETERMINISM_CYCLES)
+            stop = robot.sim_time()
+            deadline = time.monotonic() + 60.0
+            while not (maps and stamp_ns(maps[-1].header.stamp) * 1e-9 > stop - 0.15) and time.monotonic() < deadline:
+                time.sleep(0.05)
+            time.sleep(1.5)  # the recorder's writer takes it too
+    finally:
+        rclpy.shutdown(context=context)
+    recorded = read_recording(recording)
+    assert {"/scan", "/legs_odom", "/map", "/tf", "/tf_static"} <= set(recorded.topics)
+    parameters = recorded_parameters(recorded)
+    assert parameters and parameters["lockstep"] in ("True", "true")
+    stamp, node_map = last_recorded_map(recorded)
+    assert stamp * 1e-9 > stop - 0.15
+    replayed = replay(recorded, parameters, until_ns=stamp)
+    assert replayed.keyframes > 5 and replayed.dropped == 0
+    assert cells_differing(replayed.occupancy, node_map) == 0
+    changed = replay(recorded, {**parameters, "keyframe_distance_m": "0.5"}, until_ns=stamp)
+    assert changed.keyframes < replayed.keyframes
+    written = subprocess.run([sys.executable, "-m", "clhero_mapping.slam_replay", str(recording), "-f",
+                              str(tmp_path / "again"), "--until", f"{stamp * 1e-9:.9f}"],
+                             capture_output=True, text=True, timeout=120)
+    assert written.returncode == 0, written.stderr
+    assert " 0 of " in written.stdout, written.stdout
+    assert np.array_equal(load_map(tmp_path / "again.yaml").cells, node_map.cells)

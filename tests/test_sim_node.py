@@ -15,13 +15,14 @@ from rclpy.parameter import Parameter
 from clhero_core.ros.qos import STATE_QOS
 from clhero_core.ros.topics import LEGS_STATE_COM
 from clhero_msgs.msg import LegState, SimulationStatus
+from std_srvs.srv import SetBool
 from clhero_sim_control.sim_control_interface import SimControlInterfaceNode
 
 
 def test_the_simulation_waits_for_a_lagging_relay(ros_context):
     simulation = SimControlInterfaceNode(context=ros_context, parameter_overrides=[
         Parameter("real_time_factor", value=0.0), Parameter("max_relay_lag_s", value=0.05),
-        Parameter("status_rate_hz", value=50.0)])
+        Parameter("status_rate_hz", value=50.0), Parameter("start_paused", value=True)])
     node = rclpy.create_node("fake_relay", context=ros_context)
     relay = node.create_publisher(LegState, LEGS_STATE_COM, STATE_QOS)
     statuses: list[SimulationStatus] = []
@@ -42,6 +43,13 @@ def test_the_simulation_waits_for_a_lagging_relay(ros_context):
         assert wait_until(lambda: relay.get_subscription_count() > 0 and statuses, 5.0)
         relaying.set()
         thread.start()
+        # paused until the relay is heard: running free before it, the simulation could be past
+        # the relay's 1 s already
+        assert wait_until(lambda: simulation._throttle._relayed_sim_time == 1.0, 5.0)
+        pause = node.create_client(SetBool, "/sim_control_interface/pause")
+        assert pause.wait_for_service(timeout_sec=5.0)
+        future = pause.call_async(SetBool.Request(data=False))
+        assert wait_until(future.done, 5.0) and future.result().success
         time.sleep(1.0)
         held = statuses[-1]
         assert held.sim_time < 1.0 + 0.05 + 0.01, held.sim_time  # waits at 50 ms ahead of the relay

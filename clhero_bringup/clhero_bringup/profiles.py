@@ -218,8 +218,20 @@ class Profile:
             parameters["topics"] = list(topics)
         recorder = ProcessSpec("recorder", "clhero_bringup", "record", ("clhero_bringup/config/recorder.yaml",),
                                parameters, required=False, use_sim_time=False)
-        servers = tuple(process for process in self.processes if process.name == "discovery_server")
-        rest = tuple(process for process in self.processes if process.name != "discovery_server")
+        # A simulation in step that waits at its start for the scans' listeners (--slam) waits for
+        # a recorder of the scans too: the recording then holds every scan the SLAM mapped, and
+        # slam_replay maps it again to the same map.
+        chosen = set(topics)
+        records_scans = not topics or (bool(chosen & {"scan", "/scan"}) and bool(chosen & {"legs_odom", "/legs_odom"}))
+        processes = []
+        for process in self.processes:
+            listeners = [name for name in (process.parameters.get("scan_listeners_expected") or []) if name]
+            if process.name == SIMULATION_PROCESS and listeners and records_scans:
+                process = replace(process, parameters={**process.parameters,
+                                                       "scan_listeners_expected": [*listeners, "recorder"]})
+            processes.append(process)
+        servers = tuple(process for process in processes if process.name == "discovery_server")
+        rest = tuple(process for process in processes if process.name != "discovery_server")
         return Profile(self.name, (*servers, recorder, *rest), self.use_sim_time, self.environment, self.description)
 
     def with_bench(self, log_folder: Optional[Path] = None) -> "Profile":
@@ -248,9 +260,18 @@ class Profile:
         odometry, map -> odom on /tf."""
         if any(process.name == "slam" for process in self.processes):
             raise ProfileError("--slam: the profile already has slam")
+        simulation = next((process for process in self.processes if process.name == SIMULATION_PROCESS), None)
+        in_step = simulation is not None and bool(simulation.parameters.get("lockstep", False))
+        # In lockstep the SLAM is a participant a lease ahead and the physics waits at its start for
+        # it to listen: every scan mapped, the same map on every run (docs/mapping.md).
+        listeners = [name for name in (simulation.parameters.get("scan_listeners_expected") or []) if name] \
+            if simulation is not None else []
+        processes = tuple(replace(process, parameters={**process.parameters,
+                                                       "scan_listeners_expected": [*listeners, "slam"]})
+                          if in_step and process is simulation else process for process in self.processes)
         slam = ProcessSpec("slam", "clhero_mapping", "slam", ("clhero_mapping/config/slam.yaml",),
-                           cpus=REST_OF_THE_CPUS)
-        return replace(self, processes=(*self.processes, slam))
+                           {"lockstep": True} if in_step else {}, cpus=REST_OF_THE_CPUS)
+        return replace(self, processes=(*processes, slam))
 
     def without_lockstep(self) -> "Profile":
         """The same stack free running (docs/simulation.md "Lockstep"): every process' lockstep off."""

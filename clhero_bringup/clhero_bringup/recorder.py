@@ -54,10 +54,12 @@ RECORDER_NODE = "recorder"
 RECORDING_METADATA = "clhero.recording"
 PARAMETERS_METADATA = "clhero.parameters"
 #: The default topic set (config/recorder.yaml): orders and states of the chain, the patterns, the
-#: sensors, the simulation's ground truth, the odometry, the operators' inputs, diagnostics, clock.
+#: sensors, the simulation's ground truth, the odometry, the operators' inputs, diagnostics, clock,
+#: the laser, the map and the frames (docs/mapping.md: slam_replay maps a recording again).
 DEFAULT_TOPICS = ("legs_command", "legs_state", "gait_manager_status", "pattern_state", "pattern_command",
                   "joint_states", "imu", "ground_truth/odom", "legs_odom", "legs_odom/thesis", "legs_odometry/resets",
-                  "cmd_vel", "joy", "operator_link", "emergency_stop_active", "/diagnostics", "/clock")
+                  "cmd_vel", "joy", "operator_link", "emergency_stop_active", "/diagnostics", "/clock",
+                  "scan", "map", "/tf", "/tf_static")
 #: How the two stamps of every message are to be read (written into the metadata).
 TIME_BASE = ("log_time and publish_time: wall clock (CLOCK_REALTIME, ns since the epoch) at the recorder's "
              "reception; sim time: /clock and the messages' header stamps")

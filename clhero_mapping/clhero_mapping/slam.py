@@ -20,10 +20,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Optional
+from dataclasses import replace
+from typing import Any, Mapping, Optional
 
 import gtsam
 import numpy as np
+
+from clhero_core.robot_geometry import LASER_MOUNT_POSITION_M
 
 from .occupancy_grid import OccupancyMap, build_map
 from .scan_registration import RegistrationSettings, register, scan_points, transform_points
@@ -62,6 +65,21 @@ class SlamSettings:
     #: Huber's threshold on a loop closure's whitened error.
     loop_robust_threshold: float = 1.0
     map_resolution_m: float = 0.05
+
+
+def settings_from_parameters(parameters: Mapping[str, Any]) -> tuple[SlamSettings, gtsam.Pose2]:
+    """The SLAM's settings and the laser's pose in base_link from the slam node's parameters (by
+    their names, as the node has them or a recording kept them; one missing keeps its default)."""
+    defaults = SlamSettings()
+    registration = replace(defaults.registration, **{name: float(parameters[name]) for name in
+                                                     ("min_range_m", "max_range_m") if name in parameters})
+    chosen = {name: float(parameters[name]) for name in ("keyframe_distance_m", "keyframe_angle_rad",
+                                                         "loop_search_radius_m", "map_resolution_m")
+              if name in parameters}
+    sensor = gtsam.Pose2(*(float(parameters.get(name, default)) for name, default in
+                           (("laser_x_m", LASER_MOUNT_POSITION_M[0]), ("laser_y_m", LASER_MOUNT_POSITION_M[1]),
+                            ("laser_yaw_rad", 0.0))))
+    return replace(defaults, registration=registration, **chosen), sensor
 
 
 @dataclass

@@ -7,20 +7,21 @@
 | map (out, latched)   | nav_msgs/OccupancyGrid | every `map_period_s` of wall time, built in a thread of its own |
 | /tf (out)            | tf2_msgs/TFMessage     | map -> odom, at each scan worked on                       |
 | ~/diagnostics        | (on /diagnostics)      | scans, keyframes, loop closures, the scans waiting         |
+| lockstep_ack (out)   | clhero_msgs/LockstepAck | with `lockstep`: the scans worked on                      |
 
-The SLAM itself is slam.py's. A scan waits until the odometry has passed its time (the two poses
-around it interpolated), so that every scan is worked on with its own pose, in order, whatever
-the speed the stack runs at: the same run gives the same map. The odometry is kept as far back
-as the oldest waiting scan, however far behind the SLAM is; a scan older than any odometry (one
-that came before the odometry began) is dropped and counted.
+The SLAM itself is slam.py's; scan_feed.py hands it the scans in order, each with the odometry's
+pose at its time, so the same run gives the same map whatever the speed the stack runs at.
+
+With `lockstep` (a lockstep simulation, docs/simulation.md) it is a participant a lease ahead, as
+the leg odometry is: it joins the barrier with its first scan worked on, and the simulation never
+runs more than `lockstep_lease_s` beyond the newest one, so the SLAM keeps up at any speed and
+load (the simulation also waits at its start for it to listen: clhero_bringup --slam).
 """
 
 from __future__ import annotations
 
-import bisect
 import math
 import threading
-from collections import deque
 from typing import Any, Optional
 
 import gtsam
@@ -33,19 +34,24 @@ from sensor_msgs.msg import LaserScan
 from tf2_msgs.msg import TFMessage
 
 from clhero_core.angles import quaternion_from_yaw, yaw_from_quaternion
+from clhero_core.lockstep import LeaseAcknowledger, stamp_ns_of
 from clhero_core.robot_geometry import LASER_MOUNT_POSITION_M
 from clhero_core.ros.messages import set_stamp_ns, stamp_ns
 from clhero_core.ros.parameters import parameter_declarer
-from clhero_core.ros.qos import LATCHED_QOS, MEASUREMENT_QOS
+from clhero_core.ros.qos import LATCHED_QOS, LOCKSTEP_QOS, MEASUREMENT_QOS
 from clhero_core.ros.spinning import process_failure, run_node_main, steady_clock
-from clhero_core.ros.topics import DIAGNOSTICS
+from clhero_core.ros.topics import DIAGNOSTICS, LOCKSTEP_ACK
+from clhero_msgs.msg import LockstepAck
 from clhero_core.threads import start_guarded
 
 from .occupancy_grid import OccupancyMap
-from .scan_registration import RegistrationSettings
-from .slam import ScanMatchingSlam, SlamSettings
+from .scan_feed import Scan, ScanFeed
+from .slam import ScanMatchingSlam, SlamSettings, settings_from_parameters
 
 MAP_TOPIC = "map"
+#: The lease's bounds [s of sim time]: over two scan periods (a scan waits for the odometry to pass
+#: it), and well under what the scan subscription's queue holds.
+LEASE_MIN_S, LEASE_MAX_S = 0.25, 20.0
 
 
 def occupancy_message(occupancy: OccupancyMap, frame_id: str, stamp_nanoseconds: int) -> OccupancyGrid:
@@ -68,86 +74,59 @@ def occupancy_of(message: OccupancyGrid) -> OccupancyMap:
     return OccupancyMap(float(message.info.resolution), (float(origin.x), float(origin.y)), cells)
 
 
-class OdometryHistory:
-    """The odometry's poses since the oldest scan still to be worked on, for the pose at a
-    scan's time. Kept for every waiting scan however far the SLAM is behind (a SLAM that falls
-    behind must not lose its scans' poses); with no scan waiting, keep_s of them."""
+def pose_of_odometry(message: Odometry) -> gtsam.Pose2:
+    """An Odometry message's pose on the plane."""
+    pose = message.pose.pose
+    orientation = pose.orientation
+    return gtsam.Pose2(pose.position.x, pose.position.y,
+                       yaw_from_quaternion(orientation.w, orientation.x, orientation.y, orientation.z))
 
-    def __init__(self, keep_s: float) -> None:
-        self._keep_ns = int(keep_s * 1e9)
-        self._stamps: deque[int] = deque()
-        self._poses: deque[gtsam.Pose2] = deque()
 
-    def add(self, stamp_nanoseconds: int, pose: gtsam.Pose2) -> None:
-        if self._stamps and stamp_nanoseconds <= self._stamps[-1]:
-            return  # not newer: a repeat
-        self._stamps.append(stamp_nanoseconds)
-        self._poses.append(pose)
-
-    def forget_before(self, oldest_needed_ns: Optional[int]) -> None:
-        """Drop the poses no scan needs: before the one just ahead of oldest_needed_ns (the oldest
-        waiting scan's stamp), or, with none waiting, older than keep_s before the newest."""
-        if not self._stamps:
-            return
-        limit = self._stamps[-1] - self._keep_ns if oldest_needed_ns is None else oldest_needed_ns
-        while len(self._stamps) > 1 and self._stamps[1] <= limit:
-            self._stamps.popleft()
-            self._poses.popleft()
-
-    @property
-    def newest_ns(self) -> Optional[int]:
-        return self._stamps[-1] if self._stamps else None
-
-    def at(self, stamp_nanoseconds: int) -> Optional[gtsam.Pose2]:
-        """The pose at a time within the history, interpolated on the plane; None outside it."""
-        if not self._stamps or not self._stamps[0] <= stamp_nanoseconds <= self._stamps[-1]:
-            return None
-        after = bisect.bisect_left(self._stamps, stamp_nanoseconds)
-        if self._stamps[after] == stamp_nanoseconds:
-            return self._poses[after]
-        before_stamp, after_stamp = self._stamps[after - 1], self._stamps[after]
-        share = (stamp_nanoseconds - before_stamp) / (after_stamp - before_stamp)
-        step = self._poses[after - 1].between(self._poses[after])
-        return self._poses[after - 1].compose(gtsam.Pose2(share * step.x(), share * step.y(), share * step.theta()))
+def scan_of(message: LaserScan) -> Scan:
+    return Scan(stamp_ns(message.header.stamp), message.angle_min, message.angle_increment, message.ranges)
 
 
 class SlamNode(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("slam", **node_kwargs)
         declare = parameter_declarer(self)
-        defaults, registration = SlamSettings(), RegistrationSettings()
-        settings = SlamSettings(
-            registration=RegistrationSettings(
-                min_range_m=declare("min_range_m", registration.min_range_m, "Readings nearer are dropped (the "
-                                    "legs swing through the scan plane beside the chassis) [m]", 0.0, 10.0),
-                max_range_m=declare("max_range_m", registration.max_range_m, "Readings beyond are dropped (the "
-                                    "thesis' maxUrange, 10.2) [m]", 0.1, 100.0)),
-            keyframe_distance_m=declare("keyframe_distance_m", defaults.keyframe_distance_m,
-                                        "A scan becomes a keyframe after this much travel [m]", 0.01, 10.0),
-            keyframe_angle_rad=declare("keyframe_angle_rad", defaults.keyframe_angle_rad,
-                                       "Or this much turn [rad]", 0.01, 3.0),
-            loop_search_radius_m=declare("loop_search_radius_m", defaults.loop_search_radius_m,
-                                         "Old keyframes this near are tried for a loop closure [m]", 0.0, 50.0),
-            map_resolution_m=declare("map_resolution_m", defaults.map_resolution_m, "Map cell size [m]", 0.01, 1.0))
-        sensor = gtsam.Pose2(declare("laser_x_m", LASER_MOUNT_POSITION_M[0], "The laser in base_link: x [m]",
-                                     -5.0, 5.0),
-                             declare("laser_y_m", LASER_MOUNT_POSITION_M[1], "y [m]", -5.0, 5.0),
-                             declare("laser_yaw_rad", 0.0, "yaw [rad]", -math.pi, math.pi))
+        defaults = SlamSettings()
+        parameters = {
+            "min_range_m": declare("min_range_m", defaults.registration.min_range_m, "Readings nearer are dropped "
+                                   "(the legs swing through the scan plane beside the chassis) [m]", 0.0, 10.0),
+            "max_range_m": declare("max_range_m", defaults.registration.max_range_m, "Readings beyond are dropped "
+                                   "(the thesis' maxUrange, 10.2) [m]", 0.1, 100.0),
+            "keyframe_distance_m": declare("keyframe_distance_m", defaults.keyframe_distance_m,
+                                           "A scan becomes a keyframe after this much travel [m]", 0.01, 10.0),
+            "keyframe_angle_rad": declare("keyframe_angle_rad", defaults.keyframe_angle_rad, "Or this much turn [rad]",
+                                          0.01, 3.0),
+            "loop_search_radius_m": declare("loop_search_radius_m", defaults.loop_search_radius_m,
+                                            "Old keyframes this near are tried for a loop closure [m]", 0.0, 50.0),
+            "map_resolution_m": declare("map_resolution_m", defaults.map_resolution_m, "Map cell size [m]", 0.01, 1.0),
+            "laser_x_m": declare("laser_x_m", LASER_MOUNT_POSITION_M[0], "The laser in base_link: x [m]", -5.0, 5.0),
+            "laser_y_m": declare("laser_y_m", LASER_MOUNT_POSITION_M[1], "y [m]", -5.0, 5.0),
+            "laser_yaw_rad": declare("laser_yaw_rad", 0.0, "yaw [rad]", -math.pi, math.pi)}
+        settings, sensor = settings_from_parameters(parameters)
         self._map_frame = declare("map_frame", "map", "The map's frame")
         self._odom_frame = declare("odom_frame", "odom", "The odometry's frame (its poses' parent)")
         map_period = declare("map_period_s", 5.0, "How often the map is published [s of wall time: a script "
                              "holding a lockstep tick still gets the map of every scan so far]", 0.1, 600.0)
-        self._history = OdometryHistory(declare("odometry_buffer_s", 10.0, "Odometry kept with no scan waiting "
-                                                "[s of its stamps] (with scans waiting: back to the oldest)", 0.5, 600.0))
+        odometry_keep_s = declare("odometry_buffer_s", 10.0, "Odometry kept with no scan waiting [s of its stamps] "
+                                  "(with scans waiting: back to the oldest)", 0.5, 600.0)
+        lockstep = declare("lockstep", False, "Lockstep simulation: a participant a lease ahead, so that every "
+                           "scan is mapped and the map is the same at any speed and load (docs/mapping.md)")
+        lease_s = declare("lockstep_lease_s", 1.0, "How far the simulation may run ahead of the newest scan worked "
+                          "on in lockstep [s of sim time]", LEASE_MIN_S, LEASE_MAX_S)
         self.slam = ScanMatchingSlam(settings, sensor)
+        self._feed = ScanFeed(self.slam, odometry_keep_s)
         self._lock = threading.Lock()  # the SLAM's state, between this executor and the map thread
-        self._waiting: deque[LaserScan] = deque()
-        self._dropped = 0
         self._latest_stamp_ns = 0
         self._map_requested = threading.Event()
         self._map_pub = self.create_publisher(OccupancyGrid, MAP_TOPIC, LATCHED_QOS)
         self._tf_pub = self.create_publisher(TFMessage, "/tf", 10)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
+        self._lockstep_pub = self.create_publisher(LockstepAck, LOCKSTEP_ACK, LOCKSTEP_QOS) if lockstep else None
+        self._lease = LeaseAcknowledger(stamp_ns_of(lease_s), self._acknowledge) if lockstep else None
         self.create_subscription(Odometry, declare("odom_topic", "legs_odom", "The odometry"), self._on_odometry,
                                  MEASUREMENT_QOS)
         self.create_subscription(LaserScan, declare("scan_topic", "scan", "The laser's scans"), self._on_scan,
@@ -159,34 +138,29 @@ class SlamNode(Node):
 
     # ----------------------------------------------------------------- input
     def _on_odometry(self, message: Odometry) -> None:
-        pose = message.pose.pose
-        orientation = pose.orientation
-        self._history.add(stamp_ns(message.header.stamp), gtsam.Pose2(
-            pose.position.x, pose.position.y,
-            yaw_from_quaternion(orientation.w, orientation.x, orientation.y, orientation.z)))
+        self._feed.odometry(stamp_ns(message.header.stamp), pose_of_odometry(message))
         self._work()
 
     def _on_scan(self, message: LaserScan) -> None:
-        self._waiting.append(message)
+        self._feed.scan(scan_of(message))
         self._work()
 
     def _work(self) -> None:
-        """The scans the odometry has passed, in order."""
-        newest = self._history.newest_ns
-        while self._waiting and newest is not None and stamp_ns(self._waiting[0].header.stamp) <= newest:
-            scan = self._waiting.popleft()
-            stamp = stamp_ns(scan.header.stamp)
-            odometry = self._history.at(stamp)
-            if odometry is None:
-                self._dropped += 1
-                continue
-            with self._lock:
-                self.slam.add_scan(stamp * 1e-9, odometry, scan.angle_min, scan.angle_increment,
-                                   np.asarray(scan.ranges, dtype=np.float64))
-                correction = self.slam.map_from_odom
-            self._latest_stamp_ns = stamp
-            self._publish_correction(correction, stamp)
-        self._history.forget_before(stamp_ns(self._waiting[0].header.stamp) if self._waiting else None)
+        """The scans the odometry has passed, in order (scan_feed.ScanFeed)."""
+        for worked in self._feed.work(self._lock):
+            if worked.mapped:
+                with self._lock:
+                    correction = self.slam.map_from_odom
+                self._latest_stamp_ns = worked.stamp_ns
+                self._publish_correction(correction, worked.stamp_ns)
+            if self._lease is not None:
+                self._lease.state_done(worked.stamp_ns)
+
+    def _acknowledge(self, stamp_nanoseconds: int, lease_until_ns: int, leaving: bool = False) -> None:
+        """LockstepAck: the scans up to stamp_nanoseconds are worked on (clhero_core.lockstep)."""
+        acknowledgement = LockstepAck(participant=self.get_name(), lease_until_ns=lease_until_ns, leaving=leaving)
+        set_stamp_ns(acknowledgement.header.stamp, stamp_nanoseconds)
+        self._lockstep_pub.publish(acknowledgement)
 
     def _publish_correction(self, correction: gtsam.Pose2, stamp_nanoseconds: int) -> None:
         transform = TransformStamped()
@@ -218,18 +192,21 @@ class SlamNode(Node):
         counts = self.slam.counts
         status = DiagnosticStatus(name="slam", hardware_id="laser", level=DiagnosticStatus.OK,
                                   message=f"{counts.keyframes} keyframes, {counts.loop_closures} loop closures")
-        if self._dropped:
+        dropped = self._feed.dropped
+        if dropped:
             status.level = DiagnosticStatus.WARN
-            status.message += f", {self._dropped} scans dropped (older than the odometry kept)"
+            status.message += f", {dropped} scans dropped (older than the odometry kept)"
         status.values = [KeyValue(key=key, value=str(value)) for key, value in (
             ("scans", counts.scans), ("keyframes", counts.keyframes), ("loop_closures", counts.loop_closures),
-            ("registrations_rejected", counts.registrations_rejected), ("scans_waiting", len(self._waiting)),
-            ("scans_dropped", self._dropped))]
+            ("registrations_rejected", counts.registrations_rejected), ("scans_waiting", self._feed.waiting),
+            ("scans_dropped", dropped))]
         message = DiagnosticArray(status=[status])
         message.header.stamp = self.get_clock().now().to_msg()
         self._diagnostics_pub.publish(message)
 
     def destroy_node(self) -> None:
+        if self._lockstep_pub is not None and self.context.ok():  # the barrier stops waiting for it
+            self._acknowledge(0, 0, leaving=True)
         self._running = False
         self._map_requested.set()
         self._map_thread.join(timeout=5.0)

@@ -13,6 +13,8 @@ slam:
     map_resolution_m: 0.05
     map_period_s: 5.0              # [s of wall time]
     odometry_buffer_s: 10.0
+    lockstep: false                # a lockstep participant a lease ahead (clhero_bringup sets it in step)
+    lockstep_lease_s: 1.0          # [s of sim time]
     laser_x_m: 0.25                # base_link -> laser (clhero_core/robot_geometry.py LASER_MOUNT_POSITION_M)
     laser_y_m: 0.0
     laser_yaw_rad: 0.0

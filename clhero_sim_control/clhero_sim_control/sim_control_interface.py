@@ -82,6 +82,11 @@ GROUND_TRUTH_TOPIC = "ground_truth/odom"
 JOINT_STATES_TOPIC = "joint_states"
 IMU_TOPIC = "imu"
 SCAN_TOPIC = "scan"
+#: The leg odometry's estimates: a mapping node's other input (clhero_odom's LEGS_ODOM).
+LEGS_ODOM_TOPIC = "legs_odom"
+#: How long the physics waits at its start for an expected scan listener [s of wall time], and how
+#: often it looks.
+LISTENER_START_TIMEOUT_S, LISTENER_POLL_S = 60.0, 0.01
 #: Most steps one ~/step call may ask for (10 s at 1 ms).
 MAX_STEPS_PER_CALL = 10000
 #: When the simulation falls this far behind its real-time schedule it stops trying to catch up [s].
@@ -189,6 +194,7 @@ class SimControlInterfaceNode(Node):
                                        time_increment=laser.time_increment_s, scan_time=laser.scan_period_s,
                                        range_min=laser.range_min_m, range_max=laser.range_max_m)
         self._scan_message.header.frame_id = settings.laser_frame
+        self._scan_listeners_expected = [name for name in settings.scan_listeners_expected if name]
 
         self._clock_pub = self.create_publisher(Clock, "/clock", 10)
         # The simulation is its own back end: commands wait in _latest_command for the physics
@@ -323,6 +329,7 @@ class SimControlInterfaceNode(Node):
     def _run(self) -> None:
         viewer = self._open_viewer()
         last_viewer_sync = 0.0
+        self._wait_for_the_scan_listeners()
         self._anchor_schedule()
         self._publish_outputs(everything=True)
         try:
@@ -365,6 +372,32 @@ class SimControlInterfaceNode(Node):
             if self._recorder is not None:
                 self._recorder.close()  # on this thread: the renderer's GL context belongs to it
             self._serve_requests(wait=False)
+
+    def _wait_for_the_scan_listeners(self) -> None:
+        """In lockstep with scan listeners expected (scan_listeners_expected): before the first
+        step, until each of them subscribes to scan and to the leg odometry and the scan's publisher
+        has matched a subscription (a scan nobody listens to is not cast). Wall time, before the
+        simulation starts: the graph, not the simulation; the node's requests are served meanwhile."""
+        names = self._scan_listeners_expected
+        if not names or not self._lockstep:
+            return
+        topics = [self._scan_pub.topic_name, self.resolve_topic_name(LEGS_ODOM_TOPIC)]
+
+        def missing() -> list[str]:
+            if not self._scan_pub.get_subscription_count():
+                return list(names)
+            return [name for name in names if not all(
+                any(info.node_name == name for info in self.get_subscriptions_info_by_topic(topic)) for topic in topics)]
+
+        deadline = time.monotonic() + LISTENER_START_TIMEOUT_S
+        while self._running and self.context.ok() and missing():
+            if time.monotonic() > deadline:
+                self.get_logger().warning(f"{', '.join(missing())} not listening to {' and '.join(topics)} after "
+                                          f"{LISTENER_START_TIMEOUT_S:g} s: their scans start when they do")
+                return
+            self._serve_requests(wait=False)
+            time.sleep(LISTENER_POLL_S)
+        self.get_logger().info(f"lockstep: {', '.join(names)} listening to {' and '.join(topics)}")
 
     def _step_the_bench(self) -> None:
         """The test bench's belt before the next control period (sim_bench.py)."""

@@ -64,6 +64,9 @@ class SimNodeSettings:
     bench: "BenchSimSettings"
     laser: LaserSettings
     laser_frame: str
+    #: In lockstep, the nodes that take every scan (the SLAM, a recorder): the physics waits at its
+    #: start until they listen, so that each holds every scan from the first, the same on every run.
+    scan_listeners_expected: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -157,6 +160,10 @@ def declare_parameters(node: Node) -> SimNodeSettings:
             seed=declare("laser_noise_seed", LaserSettings.seed, "Seed of the laser's noise (the same run, the "
                          "same scans)", 0, 2 ** 31 - 1)),
         laser_frame=declare("laser_frame", "laser", "Frame of the laser's scans (the robot description's laser link)"),
+        scan_listeners_expected=tuple(declare(
+            "scan_listeners_expected", [""], "Lockstep: the nodes that take every scan (the SLAM; a recorder of "
+            "scan and legs_odom); the physics waits at its start until each subscribes to scan and to the leg "
+            "odometry, so each holds every scan from the first (clhero_bringup --slam adds slam)") or ()),
     )
 
 

@@ -25,6 +25,7 @@ sim_control_interface:
     base_frame: base_link
     start_paused: false
     laser_frame: laser                 # the Hokuyo URG-04LX (laser.py): frame of `scan`
+    scan_listeners_expected: [""]      # lockstep: nodes taking every scan, awaited at the start (--slam: slam)
     laser_noise: true                  # its documented accuracy as noise
     laser_noise_seed: 1
     viewer: false                      # MuJoCo's live viewer (needs a display)

@@ -1,0 +1,126 @@
+"""Scans and the odometry into the SLAM, in order and each with its own pose (no ROS): what the
+slam node does with its two inputs, and what slam_replay does with a recording's.
+
+A scan waits until the odometry has passed its time; its pose is then the odometry's, interpolated
+between the two poses around the scan's stamp, so the result does not depend on how the two
+streams interleave on their way or on the speed they come at. The odometry is kept as far back as
+the oldest waiting scan, however far behind the SLAM is; a scan older than any odometry (one that
+came before the odometry began) is dropped and counted.
+"""
+
+from __future__ import annotations
+
+import bisect
+from collections import deque
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+import gtsam
+import numpy as np
+
+from .slam import ScanMatchingSlam
+
+
+class OdometryHistory:
+    """The odometry's poses since the oldest scan still to be worked on, for the pose at a
+    scan's time. Kept for every waiting scan however far the SLAM is behind (a SLAM that falls
+    behind must not lose its scans' poses); with no scan waiting, keep_s of them."""
+
+    def __init__(self, keep_s: float) -> None:
+        self._keep_ns = int(keep_s * 1e9)
+        self._stamps: deque[int] = deque()
+        self._poses: deque[gtsam.Pose2] = deque()
+
+    def add(self, stamp_nanoseconds: int, pose: gtsam.Pose2) -> None:
+        if self._stamps and stamp_nanoseconds <= self._stamps[-1]:
+            return  # not newer: a repeat
+        self._stamps.append(stamp_nanoseconds)
+        self._poses.append(pose)
+
+    def forget_before(self, oldest_needed_ns: Optional[int]) -> None:
+        """Drop the poses no scan needs: before the one just ahead of oldest_needed_ns (the oldest
+        waiting scan's stamp), or, with none waiting, older than keep_s before the newest."""
+        if not self._stamps:
+            return
+        limit = self._stamps[-1] - self._keep_ns if oldest_needed_ns is None else oldest_needed_ns
+        while len(self._stamps) > 1 and self._stamps[1] <= limit:
+            self._stamps.popleft()
+            self._poses.popleft()
+
+    @property
+    def newest_ns(self) -> Optional[int]:
+        return self._stamps[-1] if self._stamps else None
+
+    def at(self, stamp_nanoseconds: int) -> Optional[gtsam.Pose2]:
+        """The pose at a time within the history, interpolated on the plane; None outside it."""
+        if not self._stamps or not self._stamps[0] <= stamp_nanoseconds <= self._stamps[-1]:
+            return None
+        after = bisect.bisect_left(self._stamps, stamp_nanoseconds)
+        if self._stamps[after] == stamp_nanoseconds:
+            return self._poses[after]
+        before_stamp, after_stamp = self._stamps[after - 1], self._stamps[after]
+        share = (stamp_nanoseconds - before_stamp) / (after_stamp - before_stamp)
+        step = self._poses[after - 1].between(self._poses[after])
+        return self._poses[after - 1].compose(gtsam.Pose2(share * step.x(), share * step.y(), share * step.theta()))
+
+
+@dataclass(frozen=True)
+class Scan:
+    """A LaserScan's content: its stamp [ns], first beam's angle and step [rad], ranges [m]."""
+
+    stamp_ns: int
+    angle_min_rad: float
+    angle_increment_rad: float
+    ranges: Sequence[float]
+
+
+@dataclass(frozen=True)
+class WorkedScan:
+    """A scan the feed handed to the SLAM (mapped: False when it was older than any odometry)."""
+
+    stamp_ns: int
+    mapped: bool
+
+
+class ScanFeed:
+    """The slam node's inputs in order. Not thread-safe: one caller (the node's executor, or a
+    replay) feeds it; the SLAM it feeds may be read under the caller's own lock."""
+
+    def __init__(self, slam: ScanMatchingSlam, odometry_keep_s: float) -> None:
+        self.slam = slam
+        self.history = OdometryHistory(odometry_keep_s)
+        self._waiting: deque[Scan] = deque()
+        self.dropped = 0
+
+    @property
+    def waiting(self) -> int:
+        return len(self._waiting)
+
+    def odometry(self, stamp_nanoseconds: int, pose: gtsam.Pose2) -> None:
+        self.history.add(stamp_nanoseconds, pose)
+
+    def scan(self, scan: Scan) -> None:
+        self._waiting.append(scan)
+
+    def work(self, lock=None) -> list[WorkedScan]:
+        """The waiting scans the odometry has passed, into the SLAM in order (under `lock`, a
+        context manager, while the SLAM changes)."""
+        worked = []
+        newest = self.history.newest_ns
+        while self._waiting and newest is not None and self._waiting[0].stamp_ns <= newest:
+            scan = self._waiting.popleft()
+            odometry = self.history.at(scan.stamp_ns)
+            if odometry is None:
+                self.dropped += 1
+            elif lock is None:
+                self._add(scan, odometry)
+            else:
+                with lock:
+                    self._add(scan, odometry)
+            worked.append(WorkedScan(scan.stamp_ns, odometry is not None))
+        self.history.forget_before(self._waiting[0].stamp_ns if self._waiting else None)
+        return worked
+
+    def _add(self, scan: Scan, odometry: gtsam.Pose2) -> None:
+        self.slam.add_scan(scan.stamp_ns * 1e-9, odometry, scan.angle_min_rad, scan.angle_increment_rad,
+                           np.asarray(scan.ranges, dtype=np.float64))
