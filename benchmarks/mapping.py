@@ -134,6 +134,7 @@ def main() -> None:
     options, output = start_simulation_benchmark(__doc__, "mapping", 0.0, "output/mapping")
     world = IndoorWorld()
     with SimulatedRobot(real_time_factor=options.real_time_factor, slam=True, log_dir=output / "logs",
+                        recording=output / "tour.mcap",
                         overrides=["sim_control_interface.world=indoor", "slam.map_period_s=1.0"]) as robot:
         listener = Listener(robot.observer.node)
         slam_pid = robot.bringup.processes["slam"].pid

@@ -5,12 +5,14 @@ and the control's silence and zone stops, each limit just inside and just outsid
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import replace
 import math
 
 import pytest
 
 from clhero_core.ramp import SpeedRamp
-from clhero_test_bench.belt import MAX_BELT_SPEED, MIN_DRIVER_DUTY, DutyCalibration, motor_rpm
+from clhero_test_bench.belt import (MAX_BELT_ACCELERATION, MAX_BELT_SPEED, MIN_DRIVER_DUTY, BeltDrive,
+                                    DutyCalibration, motor_rpm)
 from clhero_test_bench.bench_core import BenchControl, BenchSettings, BenchState
 from clhero_test_bench.centring import TrackedPose, Zone, position_on_bench, rotate_into
 from clhero_test_bench.pid import OutputLimits, Pid, PidGains
@@ -193,6 +195,57 @@ def test_the_ramp_starts_where_the_belt_is_and_keeps_within_its_acceleration_bot
     assert MAX_BELT_SPEED == 2.0
 
 
+def test_the_motor_turns_with_the_pulleys_and_the_belt_was_sized_for_2_m_s2():
+    assert motor_rpm(2.0, pulley_ratio=2.0) == pytest.approx(2.0 * 763.94, abs=0.01)
+    assert motor_rpm(2.0, drum_radius=0.05) == pytest.approx(763.94 / 2.0, abs=0.005)
+    assert (MAX_BELT_SPEED, MAX_BELT_ACCELERATION) == (2.0, 2.0)  # thesis 11.1.3
+
+
+def test_a_calibration_is_read_at_its_fastest_speed_and_is_a_value():
+    assert CALIBRATION.max_speed == 2.0
+    with pytest.raises(ValueError, match="two or more"):
+        DutyCalibration.from_lists([0.1, 0.2, 0.3], [0.1, 0.2])  # more speeds than duties
+    with pytest.raises(ValueError, match=r"got -0\.01"):
+        DutyCalibration.from_lists([-0.01, 0.2], [0.1, 0.2])
+    with pytest.raises(ValueError, match=r"got 0\.0005 \.\. 0\.2"):
+        DutyCalibration.from_lists([0.0, 0.1, 0.2], [0.0005, 0.1, 0.2])
+    with pytest.raises(ValueError, match=r"got 0\.1 \.\. 1\.5"):
+        DutyCalibration.from_lists([0.0, 0.1, 0.2], [0.1, 0.2, 1.5])
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        CALIBRATION.speeds = (0.0, 1.0)
+    three = DutyCalibration.from_lists([0.0, 1.0, 2.0], [0.1, 0.3, 1.0])
+    assert three.duty(1.5) == pytest.approx(0.65) and three.duty(0.5) == pytest.approx(0.2)
+
+
+def test_the_drive_refuses_a_bad_set_point_clamps_a_fast_one_and_takes_the_rest():
+    drive = BeltDrive(CALIBRATION, acceleration=2.0, set_point_timeout_s=0.5)
+    assert "finite" in drive.set_point(math.nan, 0.0) and drive.target == 0.0
+    assert "one way" in drive.set_point(-0.001, 0.0) and drive.target == 0.0
+    assert drive.watchdog.last_fed is None  # a refused set-point does not keep the belt going
+    assert drive.set_point(0.0, 0.0) == "" and drive.target == 0.0  # a stop is a set-point
+    assert drive.set_point(2.0, 0.0) == "" and drive.target == 2.0  # exactly the fastest: taken
+    assert "clamped" in drive.set_point(2.001, 0.0) and drive.target == 2.0
+
+
+def test_the_drive_ramps_to_its_set_point_integrates_its_travel_and_stops_on_silence():
+    drive = BeltDrive(CALIBRATION, acceleration=2.0, set_point_timeout_s=0.5)
+    first = drive.step(0.0)
+    assert first.silent and first.speed == 0.0 and first.duty == 0.0 and first.travel == 0.0  # none heard yet
+    drive.set_point(1.0, 0.0)
+    step = drive.step(0.25)
+    assert not step.silent and step.speed == pytest.approx(0.5) and step.duty == pytest.approx(CALIBRATION.duty(0.5))
+    assert step.travel == pytest.approx(0.5 * 0.5 * 0.25)  # the trapezoid of 0 .. 0.5 m/s over 0.25 s
+    again = drive.step(0.25)  # the same instant: no travel
+    assert again.travel == pytest.approx(step.travel)
+    at_the_timeout = drive.step(0.5)  # exactly the timeout after the set-point: still fresh
+    assert not at_the_timeout.silent and at_the_timeout.speed == pytest.approx(1.0)
+    drive.set_point(1.0, 0.625)
+    assert not drive.step(1.125).silent and drive.step(1.125).speed == pytest.approx(1.0)
+    late = drive.step(1.125 + 0.0078125)  # just past it: silent, ramping down
+    assert late.silent and late.speed == pytest.approx(1.0 - 2.0 * 0.0078125)
+    assert drive.step(2.0).speed == 0.0
+
+
 # ------------------------------------------------------------------ frames and zones
 def test_the_robot_s_place_is_read_in_the_bench_s_frame():
     bench = TrackedPose((1.0, 2.0, 0.3), yaw_quaternion(math.pi / 2.0), 0.0)  # the belt runs along world y
@@ -292,6 +345,40 @@ def test_leaving_the_capture_volume_is_a_fault_even_on_the_bench():
     assert order.state is BenchState.FAULT and "capture volume" in order.reason
     control.pose("robot", robot_at(3.0), 0.1)
     assert control.reset(0.1) == ""
+
+
+def test_the_capture_volume_holds_across_the_bench_too():
+    control = BenchControl(SETTINGS)
+    control.pose("bench", BENCH, 0.0)
+    control.pose("robot", TrackedPose((0.0, 2.0001, 0.0), (0.0, 0.0, 0.0, 1.0), 0.0), 0.0)  # z inside, y not
+    assert "capture volume" in control.step(0.0).reason
+
+
+def test_a_held_fault_keeps_its_first_reason_and_its_belt_stays_stopped():
+    control = control_with(0.3)
+    control.step(0.0)
+    control.step(0.1)
+    silent = control.step(0.3)  # both trackables last heard at 0.0: silent
+    assert silent.state is BenchState.FAULT and "silent" in silent.reason
+    control.pose("bench", BENCH, 0.35)
+    control.pose("robot", robot_at(0.9), 0.35)  # now also out of the safe zone
+    held = control.step(0.35)
+    assert held.reason == silent.reason
+    assert control.step(5.0).speed == 0.0 and control.step(6.0).speed == 0.0  # stopped, never backwards
+
+
+def test_the_error_is_from_the_target_and_new_settings_take_effect_at_once():
+    control = BenchControl(replace(SETTINGS, target_x=0.1))
+    control.pose("bench", BENCH, 0.0)
+    control.pose("robot", robot_at(0.3), 0.0)
+    assert control.step(0.0).error == pytest.approx(0.2)
+    control.apply(replace(SETTINGS, pose_timeout_s=1.0))
+    assert control.step(0.9).state is BenchState.RUNNING  # the old 0.25 s would have stopped it
+    assert not control.silent(1.0) and control.silent(1.0001)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        SETTINGS.target_x = 1.0
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        control.step(1.0).speed = 1.0
 
 
 def test_the_belt_settles_at_the_robot_s_walking_speed():

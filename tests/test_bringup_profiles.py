@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import pytest
+import yaml
 
 from clhero_bringup.node_host import Member
 from clhero_bringup.profiles import (Bringup, Profile, ProfileError, command_line_overrides, load_profile, main,
@@ -248,7 +250,7 @@ def test_slam_adds_the_slam_node_once_with_its_parameters():
     assert (slam.package, slam.executable) == ("clhero_mapping", "slam")
     assert any(part.endswith("slam.yaml") for part in ros_arguments(slam, profile))
     assert [spec.name for spec in load_profile("sim").processes] == [spec.name for spec in profile.processes][:-1]
-    with pytest.raises(ProfileError, match="already has slam"):
+    with pytest.raises(ProfileError, match="already has a SLAM"):
         profile.with_slam()
 
 
@@ -275,3 +277,27 @@ def test_a_recorder_of_the_scans_is_awaited_beside_the_slam_in_step(tmp_path, to
     plain = load_profile("sim").with_recording(tmp_path / "run.mcap")  # no SLAM: nothing awaited
     assert next(spec for spec in plain.processes
                 if spec.name == "sim_control_interface").parameters.get("scan_listeners_expected", [""]) == [""]
+
+
+
+def test_slam_toolbox_runs_its_async_node_with_the_suite_s_configuration_or_is_refused_where_it_is_missing():
+    profile = load_profile("sim").with_slam("slam_toolbox")
+    toolbox = next(spec for spec in profile.processes if spec.name == "slam_toolbox")
+    assert (toolbox.package, toolbox.executable) == ("slam_toolbox", "async_slam_toolbox_node")
+    files = ros_arguments(toolbox, profile)
+    configuration = yaml.safe_load(Path(files[files.index("--params-file") + 1]).read_text())
+    values = configuration["slam_toolbox"]["ros__parameters"]
+    assert (values["odom_frame"], values["map_frame"], values["base_frame"]) == ("odom", "map", "base_link")
+    assert values["max_laser_range"] == 5.5 and values["resolution"] == 0.05
+    assert "use_sim_time:=true" in " ".join(files)
+    assert not any(spec.name == "slam" for spec in profile.processes)
+    simulation = next(spec for spec in profile.processes if spec.name == "sim_control_interface")
+    assert simulation.parameters.get("scan_listeners_expected", [""]) == [""]  # not a lockstep participant
+    with pytest.raises(ProfileError, match="already has a SLAM"):
+        profile.with_slam()
+    with pytest.raises(ProfileError, match="one of embedded, slam_toolbox"):
+        load_profile("sim").with_slam("gmapping")
+    try:
+        process_command(toolbox, profile)
+    except ProfileError as error:  # no slam_toolbox here (the wheels): a clear refusal naming it
+        assert "slam_toolbox" in str(error)

@@ -74,6 +74,9 @@ DEFAULT_RECORDING_FOLDER = "recordings"
 SIMULATION_PROCESS = "sim_control_interface"
 
 
+#: What `--slam` may run: the suite's SLAM (clhero_mapping) or slam_toolbox where it is installed.
+SLAM_ENGINES = ("embedded", "slam_toolbox")
+
 class ProfileError(ValueError):
     """A profile that cannot be used (message says where)."""
 
@@ -255,11 +258,19 @@ class Profile:
             added.insert(0, ProcessSpec("belt_drive", "clhero_test_bench", "belt_drive", files))
         return replace(self, processes=(*processes, *added))
 
-    def with_slam(self) -> "Profile":
+    def with_slam(self, engine: str = "embedded") -> "Profile":
         """The profile with the SLAM (docs/mapping.md): the map of the laser's scans on the leg
-        odometry, map -> odom on /tf."""
-        if any(process.name == "slam" for process in self.processes):
-            raise ProfileError("--slam: the profile already has slam")
+        odometry, map -> odom on /tf. engine: "embedded" (clhero_mapping's slam) or
+        "slam_toolbox" (its async node with clhero_mapping/config/slam_toolbox.yaml, where it is
+        installed; not a lockstep participant)."""
+        if any(process.name in ("slam", "slam_toolbox") for process in self.processes):
+            raise ProfileError("--slam: the profile already has a SLAM")
+        if engine not in SLAM_ENGINES:
+            raise ProfileError(f"--slam {engine!r}: one of {', '.join(SLAM_ENGINES)}")
+        if engine == "slam_toolbox":
+            toolbox = ProcessSpec("slam_toolbox", "slam_toolbox", "async_slam_toolbox_node",
+                                  ("clhero_mapping/config/slam_toolbox.yaml",), cpus=REST_OF_THE_CPUS)
+            return replace(self, processes=(*self.processes, toolbox))
         simulation = next((process for process in self.processes if process.name == SIMULATION_PROCESS), None)
         in_step = simulation is not None and bool(simulation.parameters.get("lockstep", False))
         # In lockstep the SLAM is a participant a lease ahead and the physics waits at its start for
@@ -621,9 +632,10 @@ def main(args: Optional[list[str]] = None) -> int:
                         help="the test bench beside the robot: bench_control and bench_log, motion capture from "
                              "the simulation or the lab's vrpn_mocap, belt_drive on the robot "
                              "(docs/test-bench.md); with --world treadmill in simulation")
-    parser.add_argument("--slam", action="store_true",
+    parser.add_argument("--slam", nargs="?", const="embedded", choices=SLAM_ENGINES,
                         help="map with the laser on the leg odometry (the map on `map`, map -> odom on /tf; "
-                             "docs/mapping.md); in simulation with --world indoor or corridor")
+                             "docs/mapping.md); in simulation with --world indoor or corridor; `--slam slam_toolbox` "
+                             "runs slam_toolbox where it is installed instead of the embedded SLAM")
     parser.add_argument("--separate-processes", action="store_true",
                         help="every entry of the profile in a process of its own, none sharing one "
                              "(docs/simulation.md \"One process for the loop\")")
@@ -638,7 +650,7 @@ def main(args: Optional[list[str]] = None) -> int:
         if options.bench:
             profile = profile.with_bench(options.record)
         if options.slam:
-            profile = profile.with_slam()
+            profile = profile.with_slam(options.slam)
         profile = profile.with_overrides(overrides)
         if options.discovery_server is not None:
             profile = profile.with_discovery_server(options.discovery_server)
