@@ -2,7 +2,8 @@
 odometry alone, both against the world's own geometry.
 
 `clhero_bringup sim --world indoor --slam` in lockstep, as fast as it computes: the robot stands
-up, walks down the long corridor, turns round, walks back into the hall and turns round again.
+up, walks down the long corridor, turns round, walks back into the hall, turns round again and
+walks a loop through the hall.
 The benchmark listens to the scans, the leg odometry, the SLAM's map -> odom and the ground
 truth. It prints, each beside its target:
   - the SLAM's map and the odometry-only map (the same keyframes' scans at the leg odometry's
@@ -40,17 +41,21 @@ from clhero_harness.mapping_tour import world_footprints
 from clhero_harness.sim_session import SimulatedRobot
 from clhero_mapping.map_accuracy import map_accuracy
 from clhero_mapping.occupancy_grid import OCCUPIED, build_map
-from clhero_mapping.slam import SlamSettings
+from clhero_mapping.slam import SlamSettings, moved_enough
 from clhero_mapping.slam_node import occupancy_of
 from clhero_sim_control.laser import SimulatedLaser
 from clhero_sim_control.robot_model import load_model
 from clhero_sim_control.terrain import IndoorWorld
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-from gait_controller_chain import start_simulation_benchmark  # noqa: E402
+from gait_controller_chain import fresh_recording, start_simulation_benchmark  # noqa: E402
 
-#: The tour: tripod cycles down the corridor (about 0.33 m each) and back.
+#: The tour: tripod cycles down the corridor (about 0.33 m each) and back, then a loop through the
+#: hall (its sides, each followed by a quarter turn left).
 CORRIDOR_CYCLES = 50
+HALL_LOOP_CYCLES = (9, 6, 9, 6)
+#: The walls the laser saw are cast from every this many scans' true poses (map_accuracy).
+ACCURACY_SCAN_STEP = 5
 #: Targets (docs/mapping.md).
 WALL_TARGET, FINAL_ERROR_TARGET_M, LASER_SHARE_TARGET = 0.95, 0.10, 0.10
 SENSOR = gtsam.Pose2(LASER_MOUNT_POSITION_M[0], LASER_MOUNT_POSITION_M[1], 0.0)
@@ -91,22 +96,32 @@ def odometry_at(odometry: list, stamp: int):
 
 
 def odometry_only_map(scans: list, odometry: list):
-    """The scans at the leg odometry's poses, one each keyframe_distance_m or keyframe_angle_rad."""
+    """The scans at the leg odometry's poses, one at each keyframe the SLAM's rule would take."""
     settings = SlamSettings()
     chosen, last = [], None
     for scan in scans:
         pose = odometry_at(odometry, stamp_ns(scan.header.stamp))
-        if last is not None:
-            step = last.between(pose)
-            if math.hypot(step.x(), step.y()) < settings.keyframe_distance_m and \
-                    abs(step.theta()) < settings.keyframe_angle_rad:
-                continue
+        if last is not None and not moved_enough(last, pose, settings):
+            continue
         last = pose
         ranges = np.asarray(scan.ranges, dtype=np.float64)
         ranges[ranges < settings.registration.min_range_m] = np.nan
-        angles = scan.angle_min + scan.angle_increment * np.arange(len(ranges))
-        chosen.append((pose.compose(SENSOR), angles, ranges))
+        chosen.append((pose.compose(SENSOR), beam_angles_of(scan), ranges))
     return build_map(chosen, settings.map_resolution_m, settings.registration.max_range_m)
+
+
+def beam_angles_of(scan: LaserScan) -> np.ndarray:
+    return scan.angle_min + scan.angle_increment * np.arange(len(scan.ranges))
+
+
+def true_laser_poses(scans: list, truth: list) -> list:
+    """The laser's true pose at every ACCURACY_SCAN_STEP-th scan (the ground truth nearest its stamp)."""
+    times = np.array([item[0] for item in truth])
+    poses = []
+    for scan in scans[::ACCURACY_SCAN_STEP]:
+        _, x, y, yaw = truth[int(np.argmin(np.abs(times - stamp_ns(scan.header.stamp) * 1e-9)))]
+        poses.append(gtsam.Pose2(x, y, yaw).compose(SENSOR))
+    return poses
 
 
 def laser_share() -> tuple[float, float]:
@@ -134,7 +149,7 @@ def main() -> None:
     options, output = start_simulation_benchmark(__doc__, "mapping", 0.0, "output/mapping")
     world = IndoorWorld()
     with SimulatedRobot(real_time_factor=options.real_time_factor, slam=True, log_dir=output / "logs",
-                        recording=output / "tour.mcap",
+                        recording=fresh_recording(output, "tour"),
                         overrides=["sim_control_interface.world=indoor", "slam.map_period_s=1.0"]) as robot:
         listener = Listener(robot.observer.node)
         slam_pid = robot.bringup.processes["slam"].pid
@@ -144,6 +159,9 @@ def main() -> None:
         robot.turn("left", math.pi)
         robot.walk(CORRIDOR_CYCLES)
         robot.turn("left", math.pi)
+        for cycles in HALL_LOOP_CYCLES:  # a loop through the hall, left turns
+            robot.walk(cycles)
+            robot.turn("left", math.pi / 2.0)
         end = robot.sim_time()
         wall = time.monotonic() - wall_before
         cpu = cpu_seconds(slam_pid) - cpu_before
@@ -165,8 +183,9 @@ def main() -> None:
     trajectory = np.array([[x, y] for _, x, y, _ in truth])
     footprints = world_footprints(world)
     slam_map, odometry_map = occupancy_of(maps[-1]), odometry_only_map(scans, odometry)
-    slam_accuracy = map_accuracy(slam_map, footprints, trajectory, SlamSettings().registration.max_range_m)
-    odometry_accuracy = map_accuracy(odometry_map, footprints, trajectory, SlamSettings().registration.max_range_m)
+    seen_from, angles, reach = true_laser_poses(scans, truth), beam_angles_of(scans[0]), SlamSettings().registration.max_range_m
+    slam_accuracy = map_accuracy(slam_map, footprints, seen_from, angles, reach)
+    odometry_accuracy = map_accuracy(odometry_map, footprints, seen_from, angles, reach)
     final_stamp, correction = corrections[-1]
     final_odometry = odometry_at(odometry, final_stamp)
     final_slam = correction.compose(final_odometry)

@@ -141,14 +141,32 @@ def test_map_accuracy_is_whole_for_the_true_walls_and_falls_when_they_are_shifte
     row, column = truth.cell_of(2.02, 0.0)
     cells[:, column:] = UNKNOWN
     cells[:, column] = OCCUPIED
-    trajectory = np.array([[0.0, 0.0]])
-    exact = map_accuracy(truth, [wall], trajectory, reach_m=5.5)
+    laser = [gtsam.Pose2(0.0, 0.0, 0.0)]
+    angles = np.radians(np.arange(-60.0, 60.01, 0.25))
+    exact = map_accuracy(truth, [wall], laser, angles, max_range_m=5.5)
     assert exact.precision == 1.0 and exact.recall == 1.0
     shifted = OccupancyMap(0.05, (-1.0, -2.0), np.roll(cells, 3, axis=1))
-    off = map_accuracy(shifted, [wall], trajectory, reach_m=5.5)
+    off = map_accuracy(shifted, [wall], laser, angles, max_range_m=5.5)
     assert off.precision < 0.1 and off.recall < 0.1
     nearby = OccupancyMap(0.05, (-1.0, -2.0), np.roll(cells, 1, axis=1))  # one cell off: still the wall
-    assert map_accuracy(nearby, [wall], trajectory, reach_m=5.5).precision == 1.0
+    assert map_accuracy(nearby, [wall], laser, angles, max_range_m=5.5).precision == 1.0
+
+
+def test_only_the_walls_the_laser_saw_are_expected():
+    """A wall behind another, one out of the field of view and one out of range are not counted:
+    a map of the near wall alone is complete."""
+    near, behind = Footprint((2.05, 0.0), (0.05, 1.0), 0.0), Footprint((3.05, 0.0), (0.05, 0.5), 0.0)
+    side, far = Footprint((0.0, 1.55), (0.3, 0.05), 0.0), Footprint((-1.0, -1.95), (0.05, 0.05), 0.0)
+    cells = np.full((80, 120), FREE, dtype=np.int8)
+    grid = OccupancyMap(0.05, (-2.0, -2.0), cells)
+    rows = [grid.cell_of(2.02, y)[0] for y in np.arange(-0.975, 1.0, 0.05)]
+    cells[rows, grid.cell_of(2.02, 0.0)[1]] = OCCUPIED
+    laser, angles = [gtsam.Pose2(0.0, 0.0, 0.0)], np.radians(np.arange(-45.0, 45.01, 0.25))
+    accuracy = map_accuracy(grid, [near, behind, side, far], laser, angles, max_range_m=2.5)
+    assert accuracy.recall == 1.0 and accuracy.precision == 1.0
+    assert map_accuracy(grid, [near, behind, side, far], laser, angles, max_range_m=2.0).wall_cells == 0  # beyond reach
+    wide = np.radians(np.arange(-120.0, 120.01, 0.25))  # now the side wall is in view, and not in the map
+    assert map_accuracy(grid, [near, behind, side, far], laser, wide, max_range_m=2.5).recall < 0.9
 
 
 def test_the_slam_corrects_the_odometry_on_a_short_tour_of_the_hall(indoor):

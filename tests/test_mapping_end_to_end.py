@@ -11,12 +11,14 @@ import sys
 import time
 from pathlib import Path
 
+import gtsam
 import numpy as np
 import pytest
 import rclpy
 from nav_msgs.msg import OccupancyGrid
 from tf2_msgs.msg import TFMessage
 
+from clhero_core.robot_geometry import LASER_MOUNT_POSITION_M
 from clhero_core.ros.messages import stamp_ns
 from clhero_core.ros.qos import LATCHED_QOS
 from clhero_harness.mapping_tour import world_footprints
@@ -24,6 +26,7 @@ from clhero_harness.sim_session import SimulatedRobot
 from clhero_mapping.map_accuracy import map_accuracy
 from clhero_mapping.occupancy_grid import OCCUPIED, load_map
 from clhero_mapping.slam_node import occupancy_of
+from clhero_sim_control.laser import LaserSettings, beam_angles
 from clhero_sim_control.terrain import IndoorWorld
 
 pytestmark = pytest.mark.slow
@@ -49,7 +52,7 @@ def test_the_slam_maps_the_hall_while_the_robot_walks_and_the_map_saver_writes_i
             while not (maps and stamp_ns(maps[-1].header.stamp) * 1e-9 > stop - 0.15) and time.monotonic() < deadline:
                 time.sleep(0.1)
             assert maps and stamp_ns(maps[-1].header.stamp) * 1e-9 > stop - 0.15, "no map of the whole walk"
-            trajectory = np.array([[pose.x, pose.y] for pose in robot.observer.poses])
+            poses = [(pose.x, pose.y, pose.yaw) for pose in robot.observer.poses]
             saved = subprocess.run([sys.executable, "-m", "clhero_mapping.map_saver", "-f", str(tmp_path / "hall"),
                                     "--timeout", "20"], capture_output=True, text=True, timeout=60)
     finally:
@@ -61,7 +64,10 @@ def test_the_slam_maps_the_hall_while_the_robot_walks_and_the_map_saver_writes_i
     occupancy = occupancy_of(latest)
     loaded = load_map(tmp_path / "hall.yaml")
     assert loaded.resolution_m == pytest.approx(0.05) and np.count_nonzero(loaded.cells == OCCUPIED) > 300
-    accuracy = map_accuracy(occupancy, world_footprints(IndoorWorld()), trajectory, reach_m=5.5)
+    laser = [gtsam.Pose2(x, y, yaw).compose(gtsam.Pose2(LASER_MOUNT_POSITION_M[0], LASER_MOUNT_POSITION_M[1], 0.0))
+             for x, y, yaw in poses[::25]]
+    angles = beam_angles(LaserSettings())
+    accuracy = map_accuracy(occupancy, world_footprints(IndoorWorld()), laser, angles, max_range_m=5.5)
     assert np.count_nonzero(occupancy.cells == OCCUPIED) > 300
     assert accuracy.precision > 0.9, accuracy
 

@@ -1,21 +1,21 @@
 """A map measured against the world it was made in (docs/mapping.md "Measured").
 
 The truth is the world's own geometry: every box of terrain (terrain.py's pieces) that crosses
-the laser's plane, rasterised at the map's resolution; its wall cells are those of its outline
-that face the free space the robot was in (the connected free cells around the start) within the
-laser's reach of the trajectory. Precision: the share of the map's occupied cells within one cell
-(the eight around) of a wall cell. Recall: the share of the wall cells with an occupied map cell
-within one cell. The trajectory's error is the SLAM's keyframe poses against the ground truth at
-the same stamps.
+the laser's plane, rasterised at the map's resolution. What a perfect mapper could have mapped are
+the wall cells the laser saw: the first obstacle cell along each beam, cast through the rasterised
+world from the laser's true poses over the scan's angles and range (occlusion counts: a wall
+behind another, or never in the field of view, is not expected). Precision: the share of the map's
+occupied cells within one cell (the eight around) of an obstacle's outline. Recall: the share of
+the seen wall cells with an occupied map cell within one cell.
 """
 
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
 from typing import Sequence
 
+import gtsam
 import numpy as np
 
 from .occupancy_grid import OCCUPIED, OccupancyMap
@@ -70,37 +70,44 @@ def _neighbourhood(cells: np.ndarray, reach: int = 1) -> np.ndarray:
     return grown
 
 
-def free_space_around(obstacles: np.ndarray, start: tuple[int, int]) -> np.ndarray:
-    """The free cells connected (4-neighbours) to the start cell."""
-    free = np.zeros_like(obstacles)
+def outline(obstacles: np.ndarray) -> np.ndarray:
+    """The obstacle cells next to a free one: the faces a laser can hit."""
+    return obstacles & _neighbourhood(~obstacles)
+
+
+def seen_walls(obstacles: np.ndarray, like: OccupancyMap, laser_poses: Sequence[gtsam.Pose2],
+               beam_angles_rad: np.ndarray, max_range_m: float) -> np.ndarray:
+    """The obstacle cells a perfect laser at these poses hits first along its beams (bool)."""
+    resolution = like.resolution_m
     rows, columns = obstacles.shape
-    queue = deque([start])
-    free[start] = True
-    while queue:
-        row, column = queue.popleft()
-        for next_row, next_column in ((row + 1, column), (row - 1, column), (row, column + 1), (row, column - 1)):
-            if 0 <= next_row < rows and 0 <= next_column < columns and not obstacles[next_row, next_column] \
-                    and not free[next_row, next_column]:
-                free[next_row, next_column] = True
-                queue.append((next_row, next_column))
-    return free
+    distances = np.arange(0.5 * resolution, max_range_m, 0.5 * resolution)
+    seen = np.zeros_like(obstacles)
+    for pose in laser_poses:
+        directions = beam_angles_rad + pose.theta()
+        xs = pose.x() + np.outer(np.cos(directions), distances)
+        ys = pose.y() + np.outer(np.sin(directions), distances)
+        row = np.floor((ys - like.origin_xy_m[1]) / resolution).astype(int)
+        column = np.floor((xs - like.origin_xy_m[0]) / resolution).astype(int)
+        inside = (row >= 0) & (row < rows) & (column >= 0) & (column < columns)
+        blocked = np.zeros(row.shape, dtype=bool)
+        blocked[inside] = obstacles[row[inside], column[inside]]
+        hits = blocked.any(axis=1)
+        first = np.argmax(blocked, axis=1)[hits]
+        beams = np.nonzero(hits)[0]
+        seen[row[beams, first], column[beams, first]] = True
+    return seen
 
 
-def map_accuracy(occupancy: OccupancyMap, footprints: Sequence[Footprint], trajectory_xy: np.ndarray,
-                 reach_m: float) -> MapAccuracy:
-    """Precision and recall of the map's walls against the world's (see the module docstring)."""
+def map_accuracy(occupancy: OccupancyMap, footprints: Sequence[Footprint], laser_poses: Sequence[gtsam.Pose2],
+                 beam_angles_rad: np.ndarray, max_range_m: float) -> MapAccuracy:
+    """Precision and recall of the map's walls against the world's (see the module docstring):
+    laser_poses, the laser's true poses (a sample of the scans'), with the scan's beam angles."""
     obstacles = rasterise(footprints, occupancy)
-    start = occupancy.cell_of(float(trajectory_xy[0][0]), float(trajectory_xy[0][1]))
-    free = free_space_around(obstacles, start)
-    x, y = _cell_centres(occupancy)
-    reached = np.zeros(obstacles.shape, dtype=bool)
-    for px, py in trajectory_xy[::max(1, len(trajectory_xy) // 400)]:
-        reached |= (x - px) ** 2 + (y - py) ** 2 <= reach_m ** 2
-    walls = obstacles & _neighbourhood(free) & reached
+    walls = seen_walls(obstacles, occupancy, laser_poses, np.asarray(beam_angles_rad, dtype=np.float64), max_range_m)
     occupied = occupancy.cells == OCCUPIED
-    near_walls = _neighbourhood(walls)
+    near_faces = _neighbourhood(outline(obstacles))
     near_occupied = _neighbourhood(occupied)
     occupied_count, wall_count = int(occupied.sum()), int(walls.sum())
-    return MapAccuracy(precision=float((occupied & near_walls).sum() / max(1, occupied_count)),
+    return MapAccuracy(precision=float((occupied & near_faces).sum() / max(1, occupied_count)),
                        recall=float((walls & near_occupied).sum() / max(1, wall_count)),
                        occupied_cells=occupied_count, wall_cells=wall_count)

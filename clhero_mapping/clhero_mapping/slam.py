@@ -4,8 +4,12 @@ registered against the local map, loop closures, a pose graph, an occupancy grid
 Each scan comes with the odometry's pose at its time. A scan becomes a keyframe once the
 odometry has moved keyframe_distance_m or turned keyframe_angle_rad since the last one; it is
 registered (scan_registration, small_gicp) against the points of the latest local_map_keyframes
-keyframes, from the pose the odometry predicts, and joins the pose graph (GTSAM: Pose2 keyframes,
-BetweenFactorPose2 for the odometry's step and for the registration's, each with its own noise).
+keyframes, from the pose the odometry predicts, and then against each of the latest
+pairwise_keyframes keyframes on its own; it joins the pose graph (GTSAM: Pose2 keyframes,
+BetweenFactorPose2 for the odometry's step and for each pairwise registration, each with its own
+noise: the registration's Hessian, so a corridor's length is left to the odometry). The many
+factors a keyframe gets average the registrations' errors, which one factor a keyframe would add
+up along the way (docs/mapping.md "SLAM").
 A keyframe that comes back near an old one (loop_search_radius_m, at least loop_min_separation
 keyframes apart) is registered against that one's neighbourhood too; a match that fits well
 (loop_min_inlier_fraction) is a loop closure, with a Huber-robust noise. The whole graph is solved
@@ -38,17 +42,20 @@ class SlamSettings:
     keyframe_distance_m: float = 0.2
     keyframe_angle_rad: float = 0.15
     local_map_keyframes: int = 8
-    #: Then against every keyframe within this distance of the pose found (the map so far there) [m]; 0 = not.
-    local_map_radius_m: float = 4.0
+    #: Then against each of the latest this many keyframes on its own, from the pose the local map
+    #: gave: one factor each, so that the graph averages their errors (a registration's yaw is good
+    #: to about 0.2 deg with this laser; one factor a keyframe lets them add up along the way).
+    pairwise_keyframes: int = 8
     #: A registration is trusted when this share of the scan's points matched.
     min_inlier_fraction: float = 0.5
     #: One standard deviation of the odometry's step between keyframes (x, y [m], yaw [rad]).
     odometry_sigmas: tuple[float, float, float] = (0.05, 0.05, 0.05)
     #: And of a registration's where its Hessian is unusable.
     registration_sigmas: tuple[float, float, float] = (0.02, 0.02, 0.01)
-    #: A registration's information is its Hessian times this: consecutive scans' errors are
-    #: not independent, so each is trusted less than its own fit says.
-    registration_information_scale: float = 0.25
+    #: A registration's information is its Hessian times this: the pairwise registrations of a
+    #: keyframe share its scan and their errors are not independent, so each is trusted far less
+    #: than its own fit says.
+    registration_information_scale: float = 0.05
     loop_search_radius_m: float = 3.0
     loop_min_separation: int = 25
     #: A loop is looked for at every this many keyframes, from guesses up to loop_search_offset_m
@@ -80,6 +87,13 @@ def settings_from_parameters(parameters: Mapping[str, Any]) -> tuple[SlamSetting
                            (("laser_x_m", LASER_MOUNT_POSITION_M[0]), ("laser_y_m", LASER_MOUNT_POSITION_M[1]),
                             ("laser_yaw_rad", 0.0))))
     return replace(defaults, registration=registration, **chosen), sensor
+
+
+def moved_enough(last: gtsam.Pose2, now: gtsam.Pose2, settings: SlamSettings) -> bool:
+    """The keyframe rule: the odometry has moved keyframe_distance_m or turned keyframe_angle_rad."""
+    step = last.between(now)
+    return (math.hypot(step.x(), step.y()) >= settings.keyframe_distance_m
+            or abs(step.theta()) >= settings.keyframe_angle_rad)
 
 
 @dataclass
@@ -147,9 +161,7 @@ class ScanMatchingSlam:
         return True
 
     def _moved_enough(self, last: gtsam.Pose2, now: gtsam.Pose2) -> bool:
-        step = last.between(now)
-        return (math.hypot(step.x(), step.y()) >= self.settings.keyframe_distance_m
-                or abs(step.theta()) >= self.settings.keyframe_angle_rad)
+        return moved_enough(last, now, self.settings)
 
     def _add_keyframe(self, keyframe: Keyframe) -> None:
         previous = self.keyframes[-1]
@@ -160,20 +172,17 @@ class ScanMatchingSlam:
         local = self.keyframes[-self.settings.local_map_keyframes:]
         target = np.vstack([transform_points(self.pose(frame.index), frame.points) for frame in local])
         matched = register(target, keyframe.points, predicted, self.settings.registration)
-        if self.settings.local_map_radius_m > 0.0 and self._usable(matched):
-            near = [frame for frame in self.keyframes
-                    if math.hypot(self.pose(frame.index).x() - matched.pose.x(),
-                                  self.pose(frame.index).y() - matched.pose.y()) <= self.settings.local_map_radius_m]
-            target = np.vstack([transform_points(self.pose(frame.index), frame.points) for frame in near])
-            matched = register(target, keyframe.points, matched.pose, self.settings.registration)
-        if self._usable(matched):
-            factors.add(gtsam.BetweenFactorPose2(previous.index, keyframe.index,
-                                                 self.pose(previous.index).between(matched.pose),
-                                                 self._registration_noise_of(matched.information)))
-            found = matched.pose
-        else:
+        found = matched.pose if self._usable(matched) else predicted
+        registered = 0
+        for frame in self.keyframes[-self.settings.pairwise_keyframes:]:
+            pair = register(transform_points(self.pose(frame.index), frame.points), keyframe.points, found,
+                            self.settings.registration)
+            if self._usable(pair):
+                factors.add(gtsam.BetweenFactorPose2(frame.index, keyframe.index, self.pose(frame.index).between(pair.pose),
+                                                     self._registration_noise_of(pair.information)))
+                registered += 1
+        if not registered:
             self.counts.registrations_rejected += 1
-            found = predicted
         values.insert(keyframe.index, found)
         loop = self._loop_closure(keyframe, found)
         if loop is not None:
