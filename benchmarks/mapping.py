@@ -124,20 +124,27 @@ def true_laser_poses(scans: list, truth: list) -> list:
     return poses
 
 
-def laser_share() -> tuple[float, float]:
-    """(a second's scans [s], a second's physics [s]) of the standing robot in the indoor world."""
+def laser_share(repeats: int = 3) -> tuple[float, float]:
+    """(a second's scans [s], a second's physics [s]) of the standing robot in the indoor world:
+    each the fastest of `repeats` timings after a warm-up (the first calls pay for caches)."""
     model = load_model(world=IndoorWorld())
     data = mujoco.MjData(model)
     data.qpos[2] = 0.16
     laser = SimulatedLaser(model)
     mujoco.mj_forward(model, data)
-    started = time.perf_counter()
-    mujoco.mj_step(model, data, nstep=int(round(1.0 / model.opt.timestep)))
-    physics = time.perf_counter() - started
-    started = time.perf_counter()
-    for index in range(100):
-        laser.scan(data, index)
-    return (time.perf_counter() - started) / 10.0, physics
+    steps = int(round(1.0 / model.opt.timestep))
+    mujoco.mj_step(model, data, nstep=steps // 10)
+    laser.scan(data, 0)
+    physics, scans = [], []
+    for _ in range(repeats):
+        started = time.perf_counter()
+        mujoco.mj_step(model, data, nstep=steps)
+        physics.append(time.perf_counter() - started)
+        started = time.perf_counter()
+        for index in range(100):
+            laser.scan(data, index)
+        scans.append((time.perf_counter() - started) / 10.0)
+    return min(scans), min(physics)
 
 
 def cpu_seconds(pid: int) -> float:

@@ -142,8 +142,18 @@ def test_new_gains_keep_the_integral_s_share_of_the_output():
     pid.update(2.0, 0.5)  # integral 1.0, output 1.0
     pid.set_gains(PidGains(0.0, integral=2.0))
     assert pid.integral * 2.0 == pytest.approx(1.0)  # the same contribution: no bump
+    pid.set_gains(PidGains(0.0, integral=0.5))
+    assert pid.integral * 0.5 == pytest.approx(1.0)  # a lower gain: the same contribution too
     pid.set_gains(PidGains(0.0, integral=0.0))
     assert pid.integral == 0.0
+
+
+def test_an_output_exactly_at_its_lower_limit_winds_nothing_down():
+    pid = Pid(PidGains(1.0, integral=1.0), LIMITS)
+    pid.update(0.0, 0.1)
+    pid.update(1.0, 0.1)  # integral 0.1
+    pid.update(2.0, -0.1)  # 1 * -0.1 + 1 * 0.1 = 0: at the lower limit, pushed further down
+    assert pid.integral == pytest.approx(0.1) and pid.output == 0.0
 
 
 def test_an_integral_turned_on_starts_from_zero():
@@ -172,7 +182,7 @@ def test_the_calibration_reads_backwards_for_the_belt_s_speed(duty, speed):
 
 
 @pytest.mark.parametrize("speeds, duties, words", [
-    ([0.1], [0.1], "two or more"), ([0.1, 0.2], [0.1], "two or more"),
+    ([0.1], [0.1], "two or more"), ([0.1, 0.2], [0.1], "two or more"), ([0.1, 0.2], [0.1, 0.2, 0.3], "two or more"),
     ([0.1, 0.1], [0.1, 0.2], "speeds must increase"), ([0.1, 0.2], [0.3, 0.2], "duties must increase"),
     ([-0.01, 0.2], [0.1, 0.2], "start at 0"), ([0.0, 0.2], [MIN_DRIVER_DUTY - 1e-6, 0.2], "driver's range"),
     ([0.0, 0.2], [0.1, 1.0 + 1e-6], "driver's range"), ([0.0, math.nan], [0.1, 0.2], "finite")])
@@ -215,6 +225,8 @@ def test_a_calibration_is_read_at_its_fastest_speed_and_is_a_value():
         CALIBRATION.speeds = (0.0, 1.0)
     three = DutyCalibration.from_lists([0.0, 1.0, 2.0], [0.1, 0.3, 1.0])
     assert three.duty(1.5) == pytest.approx(0.65) and three.duty(0.5) == pytest.approx(0.2)
+    assert three.duty(0.0) == 0.0  # a table from 0 m/s: zero is still a stop, not its first duty
+    assert DutyCalibration.from_lists([0.0, 1.5], [0.1, 0.8]).max_speed == 1.5  # need not end at full duty
 
 
 def test_the_drive_refuses_a_bad_set_point_clamps_a_fast_one_and_takes_the_rest():
@@ -244,6 +256,18 @@ def test_the_drive_ramps_to_its_set_point_integrates_its_travel_and_stops_on_sil
     late = drive.step(1.125 + 0.0078125)  # just past it: silent, ramping down
     assert late.silent and late.speed == pytest.approx(1.0 - 2.0 * 0.0078125)
     assert drive.step(2.0).speed == 0.0
+
+
+def test_the_drive_s_travel_is_the_trapezoid_between_steps_and_time_going_back_adds_nothing():
+    drive = BeltDrive(CALIBRATION, acceleration=2.0, set_point_timeout_s=10.0)
+    drive.set_point(1.0, 100.0)
+    drive.step(100.0)
+    drive.step(100.25)  # 0 -> 0.5 m/s
+    before = drive.step(100.5)  # 0.5 -> 1.0 m/s
+    assert before.travel == pytest.approx(0.5 * 0.5 * 0.25 + 0.75 * 0.25)
+    assert drive.step(100.4).travel == pytest.approx(before.travel)  # a clock that went back
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        before.duty = 0.0
 
 
 # ------------------------------------------------------------------ frames and zones

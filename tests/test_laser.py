@@ -12,10 +12,11 @@ import numpy as np
 import pytest
 import yaml
 
-from clhero_core.robot_geometry import LASER_MOUNT_POSITION_M
+from clhero_core.robot_geometry import LASER_MOUNT_POSITION_M, LEG_SHAPES
 from clhero_sim_control.laser import (LASER_SITE, LaserSettings, SimulatedLaser, accuracy_bound_m, beam_angles,
-                                      noisy, within_limits)
-from clhero_sim_control.robot_model import build_spec
+                                      noisy, unseen_bodies, within_limits)
+from clhero_sim_control.robot_model import RobotModelParameters, build_spec
+from clhero_sim_control.terrain import IndoorWorld
 
 URG_STEP_RAD = 2.0 * math.pi / 1024
 
@@ -135,6 +136,46 @@ def test_the_chassis_carrying_the_laser_is_not_seen_and_the_legs_are():
     mujoco.mj_forward(model, data)
     ranges = laser.scan(data, 0)
     assert np.any(np.isfinite(ranges)) and np.nanmin(ranges[np.isfinite(ranges)]) > 0.2
+
+
+@pytest.mark.parametrize("leg_shape", sorted(LEG_SHAPES))
+def test_only_the_rear_legs_are_left_out_of_the_casting(leg_shape):
+    model = build_spec(RobotModelParameters(leg_shape=leg_shape)).compile()
+    names = sorted(model.body(body).name for body in unseen_bodies(model, LaserSettings()))
+    assert names == ["leg_1", "leg_1_hub", "leg_2", "leg_2_hub"]
+    narrow = sorted(model.body(body).name for body in unseen_bodies(model, LaserSettings(first_step=300, last_step=468)))
+    assert "leg_3" in narrow and "leg_5" not in narrow  # 60 deg: the middle legs are behind it too, the front ones not
+
+
+@pytest.mark.parametrize("leg_shape", sorted(LEG_SHAPES))
+def test_leaving_the_unseen_legs_out_changes_no_reading(leg_shape):
+    """Every leg at every angle (in 10 deg steps), fully compressed or stretched, the chassis
+    pitched and rolled: the scan cast with the rear legs left out is the scan cast with all."""
+    model = build_spec(RobotModelParameters(leg_shape=leg_shape), IndoorWorld()).compile()
+    data = mujoco.MjData(model)
+    laser = SimulatedLaser(model, LaserSettings(noise=False))
+    assert sum(model.geom_group == 1) > 0
+    everything = np.empty(laser.settings.beam_count)
+    geoms = np.empty(laser.settings.beam_count, dtype=np.int32)
+    hips = [model.joint(f"leg_{leg}").qposadr[0] for leg in range(1, 7)]
+    slides = [model.joint(f"leg_{leg}_compliance").qposadr[0] for leg in range(1, 7)]
+    random = np.random.default_rng(3)
+    legs_seen = set()
+    for angle in np.radians(np.arange(0.0, 360.0, 10.0)):
+        for compression in model.jnt_range[model.joint("leg_1_compliance").id]:
+            data.qpos[2] = 0.16
+            roll, pitch = random.uniform(-0.1, 0.1, 2)
+            data.qpos[3:7] = [math.cos(0.5 * roll) * math.cos(0.5 * pitch), math.sin(0.5 * roll) * math.cos(0.5 * pitch),
+                              math.cos(0.5 * roll) * math.sin(0.5 * pitch), -math.sin(0.5 * roll) * math.sin(0.5 * pitch)]
+            data.qpos[hips], data.qpos[slides] = angle, compression
+            mujoco.mj_forward(model, data)
+            culled = laser.true_ranges(data)
+            origin = data.site_xpos[model.site(LASER_SITE).id].copy()
+            mujoco.mj_multiRay(model, data, origin, laser._world_directions.ravel(), None, True, model.body("base_link").id,
+                               geoms, everything, None, laser.settings.beam_count, laser.settings.range_max_m)
+            assert np.array_equal(culled, everything), (math.degrees(angle), compression)
+            legs_seen |= {model.body(model.geom_bodyid[geom]).name for geom in geoms if geom >= 0} - {"world"}
+    assert {"leg_3", "leg_4", "leg_5", "leg_6"} <= legs_seen  # the sweep does bring the other legs into view
 
 
 def test_the_laser_is_mounted_where_the_robot_geometry_puts_it():

@@ -72,3 +72,25 @@ def test_the_nodes_sharing_a_process_keep_their_own_parameters(tmp_path):
         assert parameter_values(node, "alternating_tripod", ["use_sim_time", "lockstep"])[1] is True
         # nobody got another entry's: the simulation has no such parameters (an empty answer)
         assert parameter_values(node, "sim_control_interface", ["pattern_timeout_s", "state_relay_rate_hz"]) == []
+
+
+def test_in_step_a_state_entered_at_the_held_tick_is_never_counted_whatever_its_float():
+    """At a held tick the patterns' own entries of that tick may still be on the way: they are
+    left out, compared in nanoseconds (252 + 0.07 is below 252070000000 * 1e-9 as floats), so
+    that a decision never depends on whether they had arrived."""
+    from types import SimpleNamespace
+
+    from clhero_core.ros.messages import stamp_seconds
+    from builtin_interfaces.msg import Time
+    from clhero_harness.sim_records import StateEntry
+    at_the_tick = stamp_seconds(Time(sec=252, nanosec=70_000_000))
+    assert at_the_tick < 252_070_000_000 * 1e-9  # the float trap itself
+    entries = [StateEntry(stamp_seconds(Time(sec=252, nanosec=50_000_000)), "alternating_tripod", 3),
+               StateEntry(at_the_tick, "alternating_tripod", 3)]
+    held = SimpleNamespace(_lockstep=SimpleNamespace(horizon_ns=252_070_000_000),
+                           observer=SimpleNamespace(state_entries=entries))
+    assert [entry.time for entry in SimulatedRobot.entries(held, "alternating_tripod", 3)] == [entries[0].time]
+    held._lockstep.horizon_ns = 252_070_000_001  # a nanosecond later, the tick's entry is before it
+    assert len(SimulatedRobot.entries(held, "alternating_tripod", 3)) == 2
+    free = SimpleNamespace(_lockstep=None, observer=SimpleNamespace(state_entries=entries))
+    assert len(SimulatedRobot.entries(free, "alternating_tripod", 3, since=252.06)) == 1

@@ -454,10 +454,14 @@ class SimulatedRobot:
     def entries(self, pattern: Optional[str], state: Optional[int] = None,
                 since: float = -math.inf) -> list[StateEntry]:
         """A pattern's (None: every pattern's) state entries since a sim time (in lockstep: before
-        the held tick, whose own entries may still be on the way)."""
-        before = self.sim_time() if self._lockstep is not None else math.inf
+        the held tick, whose own entries may still be on the way). The held tick is compared in
+        whole nanoseconds: as floats, an entry stamped at the tick itself comes out below the
+        tick's own time in four ticks of ten (252 + 0.07 < 252070000000 * 1e-9), and whether it
+        counted would depend on whether it had arrived."""
+        horizon_ns = self._lockstep.horizon_ns if self._lockstep is not None else None
         return [entry for entry in list(self.observer.state_entries)
-                if (pattern is None or entry.pattern == pattern) and (state is None or entry.state == state) and since <= entry.time < before]
+                if (pattern is None or entry.pattern == pattern) and (state is None or entry.state == state)
+                and since <= entry.time and (horizon_ns is None or round(entry.time * 1e9) < horizon_ns)]
 
     def wait_for_state_entries(self, pattern: str, state: int, count: int, since: float = -math.inf,
                                timeout: float = 120.0) -> list[StateEntry]:

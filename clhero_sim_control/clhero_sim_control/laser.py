@@ -10,7 +10,10 @@ bound, clipped to it, so that every reading is within the datasheet's accuracy.
 A scan is cast in one call of MuJoCo's batched rays (mj_multiRay) from the `laser` site, at the
 moment the scan is published (the real sensor's 0.1 s sweep is not spread over time: at the
 robot's speeds it moves under 2 cm during one). The robot's chassis, which carries the sensor, is
-not seen; its legs are, where they swing through the scan plane, as on the robot. Out-of-range
+not seen; its legs are, where they swing through the scan plane, as on the robot. A leg that can
+never come into the field of view (the rear pair, behind the laser's 240 deg) is left out of the
+casting (unseen_bodies: a bound on where each leg's geoms can be at any angle and compression),
+which saves a quarter of the rays' tests and changes no reading. Out-of-range
 readings follow REP 117: +inf where nothing is within range_max, -inf where something is closer
 than range_min. The noise of a scan is drawn from (seed, scan time): the same run gives the same
 scans, whichever scans anyone listened to.
@@ -26,6 +29,10 @@ import numpy as np
 
 #: The MJCF site the scans are cast from, and the frame they are published in.
 LASER_SITE = "laser"
+#: The geom group of the robot's parts the laser can never see; the casting takes group 0 only.
+#: (MuJoCo's viewer and renderer draw groups 0-2 alike: nothing changes on a picture.)
+UNSEEN_GEOM_GROUP = 1
+CAST_GEOM_GROUPS = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)
 
 
 @dataclass(frozen=True)
@@ -105,8 +112,46 @@ def noisy(true_ranges_m: np.ndarray, settings: LaserSettings, scan_time_ns: int)
     return np.where(true_ranges_m >= 0.0, true_ranges_m + error, true_ranges_m)
 
 
+def unseen_bodies(model: mujoco.MjModel, settings: LaserSettings, carrier: str = "base_link") -> list[int]:
+    """The bodies hung on the carrier (the legs' hubs, the Cs) that no beam can reach at any joint
+    position: all of a moving part's geoms lie within a sphere about where its hinge meets the
+    carrier (its reach at the model's rest position, plus its slides' travel), and a sphere whose
+    disc in the plane lies wholly behind the field of view, seen from the laser, is never hit."""
+    carrier_id = model.body(carrier).id
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    rotation = data.xmat[carrier_id].reshape(3, 3)
+    laser = rotation.T @ (data.site_xpos[model.site(LASER_SITE).id] - data.xpos[carrier_id])
+    half_field = 0.5 * (settings.last_step - settings.first_step) * settings.angle_increment_rad
+    unseen = []
+    for part in (body for body in range(model.nbody) if model.body_parentid[body] == carrier_id and body != carrier_id):
+        family = [body for body in range(model.nbody) if _descends_from(model, body, part)]
+        centre = data.xpos[part]
+        reach = max((np.linalg.norm(data.geom_xpos[geom] - centre) + model.geom_rbound[geom]
+                     for geom in range(model.ngeom) if model.geom_bodyid[geom] in family), default=0.0)
+        reach += sum(float(np.ptp(model.jnt_range[joint])) for joint in range(model.njnt)
+                     if model.jnt_bodyid[joint] in family and model.jnt_type[joint] == mujoco.mjtJoint.mjJNT_SLIDE)
+        offset = rotation.T @ (centre - data.xpos[carrier_id]) - laser
+        distance = math.hypot(offset[0], offset[1])
+        if distance <= reach:
+            continue  # around the laser itself: it may be anywhere
+        bearing = abs(math.atan2(offset[1], offset[0]))
+        if bearing - math.asin(reach / distance) > half_field:
+            unseen += family
+    return unseen
+
+
+def _descends_from(model: mujoco.MjModel, body: int, ancestor: int) -> bool:
+    while body != 0:
+        if body == ancestor:
+            return True
+        body = model.body_parentid[body]
+    return ancestor == 0
+
+
 class SimulatedLaser:
-    """Casts the URG-04LX's scans in a compiled model with a `laser` site on the body `carrier`."""
+    """Casts the URG-04LX's scans in a compiled model with a `laser` site on the body `carrier`.
+    Puts the robot's parts it can never see (unseen_bodies) into UNSEEN_GEOM_GROUP."""
 
     def __init__(self, model: mujoco.MjModel, settings: LaserSettings = LaserSettings(),
                  carrier: str = "base_link") -> None:
@@ -114,6 +159,10 @@ class SimulatedLaser:
         self._model = model
         self._site = model.site(LASER_SITE).id
         self._carrier = model.body(carrier).id
+        hidden = set(unseen_bodies(model, settings, carrier))
+        for geom in range(model.ngeom):
+            if model.geom_bodyid[geom] in hidden:
+                model.geom_group[geom] = UNSEEN_GEOM_GROUP
         angles = beam_angles(settings)
         #: Beam directions in the laser frame, one row each.
         self._directions = np.column_stack((np.cos(angles), np.sin(angles), np.zeros_like(angles)))
@@ -127,7 +176,8 @@ class SimulatedLaser:
         origin = data.site_xpos[self._site].copy()
         rotation = data.site_xmat[self._site].reshape(3, 3)
         np.matmul(self._directions, rotation.T, out=self._world_directions)
-        mujoco.mj_multiRay(self._model, data, origin, self._world_directions.ravel(), None, True, self._carrier,
+        mujoco.mj_multiRay(self._model, data, origin, self._world_directions.ravel(), CAST_GEOM_GROUPS, True,
+                           self._carrier,
                            self._geoms, self._distances, None, self.settings.beam_count, self.settings.range_max_m)
         return self._distances.copy()
 
