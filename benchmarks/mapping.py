@@ -41,6 +41,7 @@ from clhero_harness.mapping_tour import world_footprints
 from clhero_harness.sim_session import SimulatedRobot
 from clhero_mapping.map_accuracy import map_accuracy
 from clhero_mapping.occupancy_grid import OCCUPIED, build_map
+from clhero_mapping.scan_registration import beam_angles
 from clhero_mapping.slam import SlamSettings, moved_enough
 from clhero_mapping.slam_node import occupancy_of
 from clhero_sim_control.laser import SimulatedLaser
@@ -111,7 +112,7 @@ def odometry_only_map(scans: list, odometry: list):
 
 
 def beam_angles_of(scan: LaserScan) -> np.ndarray:
-    return scan.angle_min + scan.angle_increment * np.arange(len(scan.ranges))
+    return beam_angles(scan.angle_min, scan.angle_increment, len(scan.ranges))
 
 
 def true_laser_poses(scans: list, truth: list) -> list:
@@ -206,7 +207,7 @@ def main() -> None:
         "slam": {"precision": slam_accuracy.precision, "recall": slam_accuracy.recall, "final_error_m": slam_error},
         "odometry_only": {"precision": odometry_accuracy.precision, "recall": odometry_accuracy.recall,
                           "final_error_m": odometry_error},
-        "slam_cpu_share": cpu / wall, "slam_scans_waiting_at_the_end": waiting,
+        "slam_cpu_share": cpu / wall, "real_time_factor": end / wall, "slam_scans_waiting_at_the_end": waiting,
         "map_of_every_scan_after_the_walk_s": caught_up_after,
         "laser_cost_per_sim_second_s": scan_cost, "physics_per_sim_second_s": physics_cost,
     }
@@ -215,8 +216,9 @@ def main() -> None:
     print(f"{'wall precision':24s}{slam_accuracy.precision:10.1%}{odometry_accuracy.precision:10.1%}{WALL_TARGET:>10.0%}")
     print(f"{'wall recall':24s}{slam_accuracy.recall:10.1%}{odometry_accuracy.recall:10.1%}{WALL_TARGET:>10.0%}")
     print(f"{'final error [m]':24s}{slam_error:10.3f}{odometry_error:10.3f}{FINAL_ERROR_TARGET_M:>10.2f}")
-    print(f"SLAM: {cpu / wall:.1%} of a core over the run; {waiting} scans not yet worked on when the walk ended; "
-          f"the map of every scan {caught_up_after:.1f} s of wall time after it")
+    print(f"SLAM: {cpu / wall:.1%} of a core over the run, which went at {end / wall:.1f}x real time with the SLAM "
+          f"in step; {waiting} scans not yet worked on when the walk ended; the map of every scan "
+          f"{caught_up_after:.1f} s of wall time after it")
     print(f"laser: {scan_cost * 1e3:.2f} ms of casting per second of sim time against {physics_cost * 1e3:.1f} ms of "
           f"physics: {scan_cost / physics_cost:.1%} (target under {LASER_SHARE_TARGET:.0%})")
     write_json_atomically(output / "mapping.json", figures)

@@ -16,6 +16,7 @@ from clhero_core.robot_geometry import LASER_MOUNT_POSITION_M
 from clhero_mapping.map_accuracy import Footprint, map_accuracy
 from clhero_mapping.occupancy_grid import FREE, OCCUPIED, UNKNOWN, OccupancyMap, build_map, load_map, save_map
 from clhero_mapping.scan_registration import RegistrationSettings, register, scan_points
+from clhero_mapping.scan_registration import beam_angles as scan_beam_angles
 from clhero_mapping.slam import ScanMatchingSlam, SlamSettings
 from clhero_sim_control.laser import LaserSettings, SimulatedLaser, beam_angles
 from clhero_sim_control.robot_model import load_model
@@ -41,7 +42,7 @@ class IndoorScans:
 
     def points(self, x: float, y: float, yaw: float) -> np.ndarray:
         settings = self.laser.settings
-        return scan_points(self.at(x, y, yaw), settings.angle_min_rad, settings.angle_increment_rad, SENSOR, SETTINGS)
+        return scan_points(self.at(x, y, yaw), beam_angles(settings), SENSOR, SETTINGS)
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +53,8 @@ def indoor():
 def test_a_scans_points_leave_out_the_legs_and_what_is_out_of_range():
     angles_min, increment = -0.5, 0.5
     ranges = [0.3, 0.35, 2.0, 5.5, 5.51, math.inf]
-    points = scan_points(ranges, angles_min, increment, gtsam.Pose2(0.25, 0.0, 0.0), SETTINGS)
+    points = scan_points(ranges, scan_beam_angles(angles_min, increment, len(ranges)), gtsam.Pose2(0.25, 0.0, 0.0),
+                         SETTINGS)
     expected = [(0.25 + r * math.cos(a), r * math.sin(a)) for r, a in
                 ((0.35, 0.0), (2.0, 0.5), (5.5, 1.0))]
     assert points.ravel().tolist() == pytest.approx(np.ravel(expected).tolist())

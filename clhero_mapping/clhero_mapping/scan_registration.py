@@ -55,11 +55,16 @@ class Registration:
     information: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
 
 
-def scan_points(ranges: Sequence[float], angle_min_rad: float, angle_increment_rad: float,
-                sensor_pose: gtsam.Pose2, settings: RegistrationSettings) -> np.ndarray:
-    """The usable readings of a scan as (x, y) points in the robot's frame (N x 2) [m]."""
+def beam_angles(angle_min_rad: float, angle_increment_rad: float, count: int) -> np.ndarray:
+    """A LaserScan's beam angles [rad], first to last (its angle_min and angle_increment)."""
+    return angle_min_rad + angle_increment_rad * np.arange(count)
+
+
+def scan_points(ranges: Sequence[float], angles: np.ndarray, sensor_pose: gtsam.Pose2,
+                settings: RegistrationSettings) -> np.ndarray:
+    """The usable readings of a scan (at their beam angles) as (x, y) points in the robot's frame
+    (N x 2) [m]."""
     ranges = np.asarray(ranges, dtype=np.float64)
-    angles = angle_min_rad + angle_increment_rad * np.arange(len(ranges))
     usable = np.isfinite(ranges) & (ranges >= settings.min_range_m) & (ranges <= settings.max_range_m)
     in_sensor = np.column_stack((ranges[usable] * np.cos(angles[usable]), ranges[usable] * np.sin(angles[usable])))
     return transform_points(sensor_pose, in_sensor)

@@ -33,7 +33,7 @@ import numpy as np
 from clhero_core.robot_geometry import LASER_MOUNT_POSITION_M
 
 from .occupancy_grid import OccupancyMap, build_map
-from .scan_registration import RegistrationSettings, register, scan_points, transform_points
+from .scan_registration import RegistrationSettings, beam_angles, register, scan_points, transform_points
 
 
 @dataclass(frozen=True)
@@ -146,8 +146,8 @@ class ScanMatchingSlam:
         if self.keyframes and not self._moved_enough(self.keyframes[-1].odometry, odometry):
             return False
         ranges = np.asarray(ranges, dtype=np.float64)
-        angles = angle_min_rad + angle_increment_rad * np.arange(len(ranges))
-        points = scan_points(ranges, angle_min_rad, angle_increment_rad, self.sensor_pose, self.settings.registration)
+        angles = beam_angles(angle_min_rad, angle_increment_rad, len(ranges))
+        points = scan_points(ranges, angles, self.sensor_pose, self.settings.registration)
         keyframe = Keyframe(len(self.keyframes), stamp_s, odometry, points, angles, ranges)
         if not self.keyframes:
             factors, values = gtsam.NonlinearFactorGraph(), gtsam.Values()

@@ -27,7 +27,7 @@ from typing import Any, Optional
 import gtsam
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import TransformStamped
+from builtin_interfaces.msg import Time as TimeMessage
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
@@ -36,7 +36,7 @@ from tf2_msgs.msg import TFMessage
 from clhero_core.angles import quaternion_from_yaw, yaw_from_quaternion
 from clhero_core.lockstep import LeaseAcknowledger, stamp_ns_of
 from clhero_core.robot_geometry import LASER_MOUNT_POSITION_M
-from clhero_core.ros.messages import set_stamp_ns, stamp_ns
+from clhero_core.ros.messages import set_stamp_ns, stamp_ns, transform_stamped
 from clhero_core.ros.parameters import parameter_declarer
 from clhero_core.ros.qos import LATCHED_QOS, LOCKSTEP_QOS, MEASUREMENT_QOS
 from clhero_core.ros.spinning import process_failure, run_node_main, steady_clock
@@ -163,13 +163,11 @@ class SlamNode(Node):
         self._lockstep_pub.publish(acknowledgement)
 
     def _publish_correction(self, correction: gtsam.Pose2, stamp_nanoseconds: int) -> None:
-        transform = TransformStamped()
-        set_stamp_ns(transform.header.stamp, stamp_nanoseconds)
-        transform.header.frame_id, transform.child_frame_id = self._map_frame, self._odom_frame
-        transform.transform.translation.x, transform.transform.translation.y = correction.x(), correction.y()
-        rotation = transform.transform.rotation
-        rotation.w, rotation.x, rotation.y, rotation.z = quaternion_from_yaw(correction.theta())
-        self._tf_pub.publish(TFMessage(transforms=[transform]))
+        stamp = TimeMessage()
+        set_stamp_ns(stamp, stamp_nanoseconds)
+        self._tf_pub.publish(TFMessage(transforms=[transform_stamped(
+            self._map_frame, self._odom_frame, (correction.x(), correction.y(), 0.0),
+            quaternion_from_yaw(correction.theta()), stamp)]))
 
     # ----------------------------------------------------------------- output
     def _build_maps(self) -> None:

@@ -38,7 +38,7 @@ from tf2_msgs.msg import TFMessage
 from clhero_core.angles import quaternion_from_yaw, yaw_from_quaternion
 from clhero_core.robot_geometry import LEG_SHAPES
 from clhero_core.lockstep import LeaseAcknowledger, stamp_ns_of
-from clhero_core.ros.messages import set_stamp_ns, stamp_ns, stamp_seconds, time_message
+from clhero_core.ros.messages import set_stamp_ns, stamp_ns, stamp_seconds, time_message, transform_stamped
 from clhero_core.ros.parameters import parameter_declarer
 from clhero_core.ros.qos import LOCKSTEP_QOS, MEASUREMENT_QOS
 from clhero_core.ros.spinning import run_node_main, steady_clock
@@ -103,14 +103,10 @@ def reset_message(pose: Pose2D, after_state_stamp_s: float, odom_frame: str) -> 
 
 
 def transform_message(message: Odometry) -> TransformStamped:
-    """The odom -> base_link transform of an Odometry message."""
-    transform = TransformStamped()
-    transform.header = message.header
-    transform.child_frame_id = message.child_frame_id
-    position = message.pose.pose.position
-    transform.transform.translation.x, transform.transform.translation.y = position.x, position.y
-    transform.transform.rotation = message.pose.pose.orientation
-    return transform
+    """The odom -> base_link transform of an Odometry message (on the plane: no height)."""
+    position, orientation = message.pose.pose.position, message.pose.pose.orientation
+    return transform_stamped(message.header.frame_id, message.child_frame_id, (position.x, position.y, 0.0),
+                             (orientation.w, orientation.x, orientation.y, orientation.z), message.header.stamp)
 
 
 class LegsOdometryNode(Node):

@@ -31,6 +31,7 @@ from tf2_msgs.msg import TFMessage
 
 from clhero_core.robot_frames import JointFrames, Transform
 from clhero_core.robot_geometry import LEG_SHAPES
+from clhero_core.ros.messages import transform_stamped
 from clhero_core.ros.parameters import parameter_declarer
 from clhero_core.ros.qos import LATCHED_QOS
 from clhero_core.ros.spinning import run_node_main
@@ -48,14 +49,8 @@ MALFORMED_REPORT_PERIOD_S = 5.0
 
 
 def transform_message(transform: Transform, stamp: Any, frame_prefix: str = "") -> TransformStamped:
-    message = TransformStamped()
-    message.header.stamp = stamp
-    message.header.frame_id = frame_prefix + transform.parent
-    message.child_frame_id = frame_prefix + transform.child
-    translation, rotation = message.transform.translation, message.transform.rotation
-    translation.x, translation.y, translation.z = transform.translation
-    rotation.w, rotation.x, rotation.y, rotation.z = transform.rotation
-    return message
+    return transform_stamped(frame_prefix + transform.parent, frame_prefix + transform.child, transform.translation,
+                             transform.rotation, stamp)
 
 
 def joint_positions(message: JointState) -> dict[str, float]:

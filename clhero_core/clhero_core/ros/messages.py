@@ -1,4 +1,5 @@
-"""Conversions between the clhero messages and the core records (leg commands, stamps, leg states)."""
+"""Conversions between the clhero messages and the core records (leg commands, stamps, leg states,
+transforms)."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import struct
 from typing import Any, Optional
 
 from builtin_interfaces.msg import Time as TimeMessage
+from geometry_msgs.msg import TransformStamped
 from rclpy.node import Node
 
 from clhero_msgs.msg import LegCommand, LegState
@@ -71,6 +73,18 @@ def header_stamp_ns(raw: bytes) -> Optional[int]:
     seconds, nanoseconds = struct.unpack_from("<iI" if raw[1] == 1 else ">iI", raw, 4)
     stamp = seconds * 1_000_000_000 + nanoseconds
     return stamp if stamp > 0 else None
+
+
+def transform_stamped(parent: str, child: str, translation: tuple[float, float, float],
+                      rotation_wxyz: tuple[float, float, float, float], stamp: Any) -> TransformStamped:
+    """One transform for /tf or /tf_static: child in parent, at a stamp (a Time message)."""
+    message = TransformStamped()
+    message.header.stamp = stamp
+    message.header.frame_id, message.child_frame_id = parent, child
+    offset, rotation = message.transform.translation, message.transform.rotation
+    offset.x, offset.y, offset.z = (float(value) for value in translation)
+    rotation.w, rotation.x, rotation.y, rotation.z = (float(value) for value in rotation_wxyz)
+    return message
 
 
 def has_six_legs(message: LegState) -> bool:
