@@ -5,6 +5,7 @@ file, and the trials' maths (the travel on the belt, the errors of an odometry a
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 import time
@@ -237,3 +238,70 @@ def test_a_heading_turns_the_travel_and_a_path_s_length_ignores_the_capture_nois
                           [Sample(0.0, 0.0, 0.0), Sample(1.0, 1.0, 0.0, 0.0)], 0.0, 1.0)
     assert circuit.final_position_error_m == pytest.approx(0.1) and circuit.final_yaw_error_rad == pytest.approx(0.2)
     assert circuit.final_error_percent == pytest.approx(10.0)
+
+
+# ------------------------------------------------------------------ the trials' measures, edge by edge
+def test_a_track_holds_its_ends_and_interpolates_position_and_heading_between_across_pi():
+    from clhero_test_bench.trials import interpolated
+    samples = [Sample(1.0, 0.0, 0.0, 3.0), Sample(2.0, 1.0, 2.0, -3.0), Sample(4.0, 3.0, -2.0, -2.0),
+               Sample(4.0, 5.0, 5.0, 0.5)]
+    assert interpolated(samples, 0.5) == samples[0] and interpolated(samples, 9.0) == samples[-1]
+    middle = interpolated(samples, 1.5)  # across +-pi: the short way, through pi
+    assert (middle.time, middle.x, middle.y) == pytest.approx((1.5, 0.5, 1.0))
+    assert math.remainder(middle.yaw - math.pi, 2.0 * math.pi) == pytest.approx(0.0, abs=1e-9)
+    later = interpolated(samples, 3.5)  # the third interval: its own two samples
+    assert (later.x, later.y, later.yaw) == pytest.approx((2.5, -1.0, -2.25))
+    assert interpolated(samples, 2.0).x == pytest.approx(1.0)
+    assert Sample(0.0, 1.0, 2.0).yaw == 0.0
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        samples[0].x = 1.0
+
+
+def test_the_belt_s_run_is_the_trapezoid_of_its_speeds_from_its_first_state_on():
+    run = BeltRun([(10.0, 0.2), (11.0, 0.4), (12.0, 0.4), (12.0, 0.6), (13.0, 0.0)])
+    assert run(9.0) == 0.0 and run(10.0) == 0.0
+    assert run(10.5) == pytest.approx(0.5 * (0.2 + 0.3) * 0.5)  # the speed interpolated to 0.3 at 10.5 s
+    assert run(11.0) == pytest.approx(0.3)
+    assert run(12.0) == pytest.approx(0.7)
+    assert run(12.5) == pytest.approx(0.7 + 0.5 * (0.6 + 0.3) * 0.5)  # after the step to 0.6 at 12 s
+    assert run(14.0) == pytest.approx(0.7 + 0.3)  # the last speed (0) held after the last state
+    assert BeltRun([(5.0, 0.5)])(7.0) == pytest.approx(1.0)  # one state: its speed held
+    assert BeltRun([])(7.0) == 0.0
+
+
+def test_the_belt_s_reported_travel_is_read_between_its_states_and_held_at_the_ends():
+    track = TravelTrack([(10.0, 1.0), (11.0, 1.5), (13.0, 2.5), (13.0, 3.0), (14.0, 3.5)])
+    assert track(9.0) == 1.0 and track(10.0) == 1.0
+    assert track(10.5) == pytest.approx(1.25) and track(12.0) == pytest.approx(2.0)
+    assert track(13.0) == pytest.approx(2.5) and track(13.5) == pytest.approx(3.25)
+    assert track(20.0) == 3.5
+
+
+def test_a_path_is_summed_over_samples_a_tenth_of_a_second_apart_and_ends_at_its_last():
+    square = [Sample(0.0, 0.0, 0.0), Sample(0.05, 9.0, 9.0), Sample(0.1, 0.0, 1.0), Sample(0.2, 1.0, 1.0),
+              Sample(0.25, 1.0, 1.5)]
+    # 0.05 s after the first: skipped; 0.1 s after: kept (the edge counts); the last is always kept
+    assert path_length(square) == pytest.approx(1.0 + 1.0 + 0.5)
+    assert path_length([]) == 0.0 and path_length(square[:1]) == 0.0
+    assert path_length([Sample(0.0, 0.0, 0.0), Sample(0.05, 0.0, 2.0)]) == pytest.approx(2.0)
+
+
+def test_a_circuit_s_errors_are_its_last_estimate_s_against_the_capture_then():
+    captures = [Sample(0.0, 0.0, 0.0, 3.1), Sample(1.0, 1.0, 0.0, 3.1), Sample(2.0, 2.0, 0.0, 3.1)]
+    estimates = [Sample(0.0, 0.0, 0.0, 3.1), Sample(1.0, 1.0, 0.3, -3.1), Sample(2.0, 2.0, -0.1, -3.1)]
+    errors = path_errors(estimates, captures, 0.0, 2.0)
+    assert errors.final_position_error_m == pytest.approx(0.1) and errors.max_position_error_m == pytest.approx(0.3)
+    assert errors.final_yaw_error_rad == pytest.approx(2.0 * math.pi - 6.2)  # across +-pi: 0.083 rad
+    assert (errors.capture_length_m, errors.final_error_percent) == (pytest.approx(2.0), pytest.approx(5.0))
+    assert path_errors(estimates[:2], captures[:2], 0.0, 1.0).final_position_error_m == pytest.approx(0.3)
+    for few_estimates, few_captures in ((estimates[:1], captures), (estimates, captures[:1])):
+        with pytest.raises(ValueError, match="estimates and captures"):
+            path_errors(few_estimates, few_captures, 0.0, 2.0)
+
+
+def test_a_trial_s_distance_error_is_the_odometry_s_either_way_of_the_capture():
+    from clhero_test_bench.trials import TrialErrors
+    short = TrialErrors(capture_distance_m=2.0, odometry_distance_m=1.9, mse_m2=0.0, max_error_m=0.0,
+                        final_error_m=0.1, samples=2)
+    assert short.distance_error_percent == pytest.approx(5.0)
+    assert dataclasses.replace(short, odometry_distance_m=2.1).distance_error_percent == pytest.approx(5.0)
