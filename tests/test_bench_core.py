@@ -8,13 +8,14 @@ import dataclasses
 from dataclasses import replace
 import math
 
+import numpy as np
 import pytest
 
 from clhero_core.ramp import SpeedRamp
 from clhero_test_bench.belt import (MAX_BELT_ACCELERATION, MAX_BELT_SPEED, MIN_DRIVER_DUTY, BeltDrive,
                                     DutyCalibration, motor_rpm)
 from clhero_test_bench.bench_core import BenchControl, BenchSettings, BenchState
-from clhero_test_bench.centring import TrackedPose, Zone, position_on_bench, rotate_into
+from clhero_test_bench.centring import CapturePairing, TrackedPose, Zone, position_on_bench, rotate_into
 from clhero_test_bench.pid import OutputLimits, Pid, PidGains
 
 LIMITS = OutputLimits(0.0, 1.0)
@@ -419,3 +420,58 @@ def test_the_belt_settles_at_the_robot_s_walking_speed():
         x += (walking - order.speed) * period
     assert order.state is BenchState.RUNNING
     assert order.speed == pytest.approx(walking, abs=1e-3) and x == pytest.approx(0.0, abs=5e-3)
+
+
+# ------------------------------------------------------------------ frames, zones and pairing: edges
+def quaternion_matrix(x: float, y: float, z: float, w: float) -> list[list[float]]:
+    """The rotation matrix of a unit quaternion (the textbook formula, independent of rotate_into)."""
+    return [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_a_vector_is_taken_into_any_tilted_frame_as_its_rotation_matrix_transposed_does(seed):
+    random = np.random.default_rng(seed)
+    q = random.normal(size=4)
+    x, y, z, w = q / np.linalg.norm(q)
+    vector = tuple(random.uniform(-2.0, 2.0, 3))
+    expected = np.asarray(quaternion_matrix(x, y, z, w)).T @ np.asarray(vector)
+    assert rotate_into((x, y, z, w), vector) == pytest.approx(tuple(expected), abs=1e-12)
+
+
+@pytest.mark.parametrize("orientation, accepted", [((0.0, 0.0, 0.0, 1.0009), True), ((0.0, 0.0, 0.0, 1.0011), False),
+                                                   ((0.0, 0.0, 0.0, 0.9989), False), ((0.0, 0.0, 0.0, 0.0005), False),
+                                                   ((0.0, 0.0, 0.0, 2.0), False)])
+def test_a_tracked_orientation_is_a_unit_quaternion_to_a_thousandth(orientation, accepted):
+    if accepted:
+        TrackedPose((0.0, 0.0, 0.0), orientation, 0.0)
+    else:
+        with pytest.raises(ValueError, match="unit quaternion"):
+            TrackedPose((0.0, 0.0, 0.0), orientation, 0.0)
+
+
+@pytest.mark.parametrize("half_length, half_width", [(0.0, 1.0), (1.0, 0.0), (-1.0, 1.0), (1.0, -1.0)])
+def test_a_zone_has_positive_extents(half_length, half_width):
+    with pytest.raises(ValueError, match="positive"):
+        Zone(half_length, half_width)
+
+
+@pytest.mark.parametrize("x, y, words", [(0.7, 0.0, "0.100 m beyond its front edge (x +0.700 m)"),
+                                         (-0.75, 0.0, "0.150 m beyond its rear edge (x -0.750 m)"),
+                                         (0.0, 0.35, "0.050 m beyond its left edge (y +0.350 m)"),
+                                         (0.0, -0.4, "0.100 m beyond its right edge (y -0.400 m)")])
+def test_leaving_a_zone_says_which_edge_and_by_how_much(x, y, words):
+    assert Zone(0.6, 0.3).why_outside(x, y, "the robot left the safe zone") == f"the robot left the safe zone: {words}"
+
+
+def test_pairing_takes_a_tolerance_of_zero_or_more_and_keeps_its_newest_waiting_robot_poses():
+    with pytest.raises(ValueError, match="0 or more"):
+        CapturePairing(-1e-9)
+    pairing = CapturePairing(0.0)
+    assert pairing.max_waiting == 240
+    for index in range(241):  # the bench silent: robot poses wait, the oldest dropped past 240
+        pairing.robot(TrackedPose((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), 1.0 + index / 120.0))
+    pairs = pairing.bench(TrackedPose((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), 1.0 + 240 / 120.0))
+    assert len(pairs) == 240 and pairs[0][0].stamp == pytest.approx(1.0 + 1 / 120.0)
+    assert [robot.stamp for robot, _ in pairs] == sorted(robot.stamp for robot, _ in pairs)  # oldest first

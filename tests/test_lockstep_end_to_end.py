@@ -11,7 +11,6 @@ must be identical: neither the speed, nor the load, nor where the nodes run chan
 from __future__ import annotations
 
 import math
-import multiprocessing
 import os
 import signal
 import time
@@ -26,16 +25,12 @@ from clhero_core.ros.topics import LEGS_STATE
 from clhero_harness.lockstep_driver import LockstepFault
 from clhero_harness.sim_session import SimulatedRobot
 from clhero_sim_control.sim_control_interface import GROUND_TRUTH_TOPIC
+from robot_checks import a_busy_core
 
 pytestmark = pytest.mark.slow
 
 WALK_CYCLES = 2
 
-
-def keep_a_core_busy(seconds: float) -> None:
-    deadline = time.monotonic() + seconds
-    while time.monotonic() < deadline:
-        pass
 
 
 def walk_once(tmp_path: Path, name: str, real_time_factor: float, separate_processes: bool = False) -> dict:
@@ -88,13 +83,8 @@ def once_each(samples: list) -> list:
 
 
 def test_the_same_orders_give_the_same_run_fast_and_loaded_or_slow(tmp_path):
-    busy = multiprocessing.get_context("spawn").Process(target=keep_a_core_busy, args=(120.0,), daemon=True)
-    busy.start()
-    try:
+    with a_busy_core():
         loaded = walk_once(tmp_path, "loaded", 0.0)
-    finally:
-        busy.terminate()
-        busy.join()
     slow = walk_once(tmp_path, "slow", 2.0, separate_processes=True)
     assert loaded["stand_up"] == slow["stand_up"]
     assert loaded["walk"] == slow["walk"]

@@ -5,7 +5,6 @@ and the map's walls are where the world's are."""
 from __future__ import annotations
 
 import math
-import multiprocessing
 import subprocess
 import sys
 import time
@@ -28,6 +27,7 @@ from clhero_mapping.occupancy_grid import OCCUPIED, load_map
 from clhero_mapping.slam_node import occupancy_of
 from clhero_sim_control.laser import LaserSettings, beam_angles
 from clhero_sim_control.terrain import IndoorWorld
+from robot_checks import a_busy_core
 
 pytestmark = pytest.mark.slow
 
@@ -103,22 +103,12 @@ def map_a_walk(tmp_path: Path, name: str, real_time_factor: float) -> tuple[byte
         rclpy.shutdown(context=context)
 
 
-def keep_a_core_busy(seconds: float) -> None:
-    deadline = time.monotonic() + seconds
-    while time.monotonic() < deadline:
-        pass
-
 
 def test_the_same_walk_gives_the_same_map_fast_and_loaded_or_slow(tmp_path):
     """In lockstep the SLAM maps every scan from the first with its own pose: the map and the
     last map -> odom correction are the same to the bit at full speed beside a busy core and at 2x."""
-    busy = multiprocessing.get_context("spawn").Process(target=keep_a_core_busy, args=(120.0,), daemon=True)
-    busy.start()
-    try:
+    with a_busy_core():
         loaded = map_a_walk(tmp_path, "loaded", 0.0)
-    finally:
-        busy.terminate()
-        busy.join()
     slow = map_a_walk(tmp_path, "slow", 2.0)
     assert np.count_nonzero(np.frombuffer(loaded[0], dtype=np.int8) == OCCUPIED) > 200
     assert loaded[0] == slow[0], "the two maps differ"
