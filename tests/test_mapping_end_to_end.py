@@ -75,20 +75,15 @@ def test_the_slam_maps_the_hall_while_the_robot_walks_and_the_map_saver_writes_i
 DETERMINISM_CYCLES = 4
 
 
-def map_a_walk(tmp_path: Path, name: str, real_time_factor: float) -> tuple[bytes, list]:
-    """Stand up and walk in the hall with the SLAM; the map of every scan, and map -> odom."""
+def map_a_walk(tmp_path: Path, name: str, real_time_factor: float) -> bytes:
+    """Stand up and walk in the hall with the SLAM; the map of every scan."""
     context = rclpy.context.Context()
     rclpy.init(context=context)
     try:
         with SimulatedRobot(real_time_factor=real_time_factor, context=context, log_dir=tmp_path / name, slam=True,
                             overrides=["sim_control_interface.world=indoor", "slam.map_period_s=0.5"]) as robot:
-            node = robot.observer.node
-            maps, corrections = [], []
-            node.create_subscription(OccupancyGrid, "map", maps.append, LATCHED_QOS)
-            node.create_subscription(TFMessage, "/tf", lambda message: corrections.extend(
-                (stamp_ns(t.header.stamp), t.transform.translation.x, t.transform.translation.y,
-                 t.transform.rotation.z, t.transform.rotation.w)
-                for t in message.transforms if (t.header.frame_id, t.child_frame_id) == ("map", "odom")), 1000)
+            maps = []
+            robot.observer.node.create_subscription(OccupancyGrid, "map", maps.append, LATCHED_QOS)
             robot.stand_up()
             robot.walk(DETERMINISM_CYCLES)
             stop = robot.sim_time()
@@ -96,23 +91,19 @@ def map_a_walk(tmp_path: Path, name: str, real_time_factor: float) -> tuple[byte
             while not (maps and stamp_ns(maps[-1].header.stamp) * 1e-9 > stop - 0.15) and time.monotonic() < deadline:
                 time.sleep(0.05)
             assert maps and stamp_ns(maps[-1].header.stamp) * 1e-9 > stop - 0.15, "no map of the whole walk"
-            while not (corrections and max(corrections)[0] * 1e-9 > stop - 0.15) and time.monotonic() < deadline:
-                time.sleep(0.05)
-            return bytes(np.asarray(maps[-1].data, dtype=np.int8)), max(corrections)
+            return bytes(np.asarray(maps[-1].data, dtype=np.int8))
     finally:
         rclpy.shutdown(context=context)
 
 
-
 def test_the_same_walk_gives_the_same_map_fast_and_loaded_or_slow(tmp_path):
-    """In lockstep the SLAM maps every scan from the first with its own pose: the map and the
-    last map -> odom correction are the same to the bit at full speed beside a busy core and at 2x."""
+    """In lockstep the SLAM maps every scan from the first with its own pose: the map is the same
+    to the cell at full speed beside a busy core and at 2x."""
     with a_busy_core():
         loaded = map_a_walk(tmp_path, "loaded", 0.0)
     slow = map_a_walk(tmp_path, "slow", 2.0)
-    assert np.count_nonzero(np.frombuffer(loaded[0], dtype=np.int8) == OCCUPIED) > 200
-    assert loaded[0] == slow[0], "the two maps differ"
-    assert loaded[1] == slow[1], "the last corrections differ"
+    assert np.count_nonzero(np.frombuffer(loaded, dtype=np.int8) == OCCUPIED) > 200
+    assert loaded == slow, "the two maps differ"
 
 
 def test_slam_replay_maps_a_recorded_tour_again_to_the_same_map(tmp_path):

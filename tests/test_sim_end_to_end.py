@@ -52,6 +52,10 @@ WALKED_HALF_STEPS: dict[str, float] = {}
 C160 = LEG_SHAPES["c160"]
 
 
+#: After the robot is put down lying, how long it takes to come to rest [s of sim time].
+LYING_SETTLE_S = 1.0
+
+
 @pytest.fixture(scope="module", params=sorted(REAL_TIME_FACTORS, reverse=True))
 def robot(request, tmp_path_factory, shared_sim_stack):
     """The whole stack on the sim profile, then on the hil profile: every test runs on both."""
@@ -206,6 +210,7 @@ def test_the_laser_scans_in_its_frame_every_tenth_of_a_second_of_sim_time(robot)
     `laser` frame, 10 scans per second of sim time; on the flat floor only the legs, raised beside
     the chassis, are within its range."""
     fresh_start(robot)
+    robot.wait_sim_time(LYING_SETTLE_S)  # put down at the origin: come to rest before looking
     scans = []
     node = robot.observer.node
     subscription = node.create_subscription(LaserScan, SCAN_TOPIC, scans.append, MEASUREMENT_QOS)
@@ -220,7 +225,10 @@ def test_the_laser_scans_in_its_frame_every_tenth_of_a_second_of_sim_time(robot)
         assert scan.header.frame_id == "laser" and len(scan.ranges) == 683
         assert (scan.angle_min, scan.angle_max) == pytest.approx((-340 * URG_STEP_RAD, 342 * URG_STEP_RAD))
         assert (scan.range_min, scan.range_max, scan.scan_time) == pytest.approx((0.02, 5.6, 0.1))
-        assert all(math.isinf(value) and value > 0 or 0.2 < value < 0.4 for value in scan.ranges)
+        unexpected = [(index, round(value, 3)) for index, value in enumerate(scan.ranges)
+                      if not (math.isinf(value) and value > 0 or 0.2 < value < 0.4)]
+        assert not unexpected, (f"scan at {stamp_ns(scan.header.stamp) * 1e-9:.3f} s: readings other than the "
+                                f"legs' (beam, m): {unexpected[:12]}; robot {robot.latest_pose()}")
 
 
 def test_the_robots_description_and_frames_are_on_the_graph(robot):
