@@ -20,6 +20,7 @@ from clhero_core.ros.qos import LATCHED_QOS, MEASUREMENT_QOS
 from clhero_gait_controller.patterns.tripod import TripodState
 from clhero_gait_controller.response_codes import ControlAnswer
 from clhero_harness.sim_session import SimulatedRobot, unwrap_yaw_change
+from clhero_sim_control.laser import LaserSettings
 from clhero_sim_control.robot_description import robot_description
 from clhero_sim_control.sim_control_interface import SCAN_TOPIC
 
@@ -54,6 +55,9 @@ C160 = LEG_SHAPES["c160"]
 
 #: After the robot is put down lying, how long it takes to come to rest [s of sim time].
 LYING_SETTLE_S = 1.0
+#: What the laser reads of the legs raised beside the chassis: 0.21-0.28 m (docs/mapping.md),
+#: widened by the URG's 30 mm accuracy near the sensor (its noise is clipped there) [m].
+LEG_READINGS_M = (0.21 - LaserSettings.near_accuracy_m, 0.28 + LaserSettings.near_accuracy_m)
 
 
 @pytest.fixture(scope="module", params=sorted(REAL_TIME_FACTORS, reverse=True))
@@ -226,7 +230,7 @@ def test_the_laser_scans_in_its_frame_every_tenth_of_a_second_of_sim_time(robot)
         assert (scan.angle_min, scan.angle_max) == pytest.approx((-340 * URG_STEP_RAD, 342 * URG_STEP_RAD))
         assert (scan.range_min, scan.range_max, scan.scan_time) == pytest.approx((0.02, 5.6, 0.1))
         unexpected = [(index, round(value, 3)) for index, value in enumerate(scan.ranges)
-                      if not (math.isinf(value) and value > 0 or 0.2 < value < 0.4)]
+                      if not (math.isinf(value) and value > 0 or LEG_READINGS_M[0] <= value <= LEG_READINGS_M[1])]
         assert not unexpected, (f"scan at {stamp_ns(scan.header.stamp) * 1e-9:.3f} s: readings other than the "
                                 f"legs' (beam, m): {unexpected[:12]}; robot {robot.latest_pose()}")
 
