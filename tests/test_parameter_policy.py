@@ -59,6 +59,7 @@ MAY_END = {"teleop": {"joy_publisher"}}
 GRAPH_SETTLED_S = 2.0
 START_TIMEOUT_S = 60.0
 CALL_TIMEOUT_S = 5.0
+CALL_ATTEMPTS = 3
 
 
 def test_every_named_run_time_test_exists():
@@ -84,12 +85,18 @@ def settled_node_names(probe: rclpy.node.Node, expected: set[str]) -> set[str]:
 
 
 def call(probe: rclpy.node.Node, service_type, name: str, request):
+    """One parameter service call, asked again when no answer comes within CALL_TIMEOUT_S: a ROS 2
+    service is two topics, and a new client's request or its answer can be lost while their
+    endpoints are still being matched (seen twice in full runs, once for each of two nodes, never
+    when asked again); every call here may be repeated without changing anything."""
     client = probe.create_client(service_type, name)
     try:
         assert client.wait_for_service(timeout_sec=CALL_TIMEOUT_S), f"no {name}"
-        response = call_blocking(client, request, CALL_TIMEOUT_S)
-        assert response is not None, f"{name} did not answer"
-        return response
+        for _ in range(CALL_ATTEMPTS):
+            response = call_blocking(client, request, CALL_TIMEOUT_S)
+            if response is not None:
+                return response
+        pytest.fail(f"{name} did not answer {CALL_ATTEMPTS} calls of {CALL_TIMEOUT_S:g} s")
     finally:
         probe.destroy_client(client)
 
