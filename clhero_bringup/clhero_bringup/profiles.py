@@ -45,6 +45,8 @@ from typing import Any, Mapping, Optional, Sequence
 
 import yaml
 
+from clhero_core.ros.topics import LEGS_ODOM, SCAN
+
 from .discovery_server import DEFAULT_PORT as DEFAULT_DISCOVERY_PORT, client_address, port_problem
 from .node_host import Member, not_shareable
 from .processes import NodeProcess, executable_path
@@ -76,6 +78,12 @@ SIMULATION_PROCESS = "sim_control_interface"
 
 #: What `--slam` may run: the suite's SLAM (clhero_mapping) or slam_toolbox where it is installed.
 SLAM_ENGINES = ("embedded", "slam_toolbox")
+
+
+def scan_listeners(process: "ProcessSpec") -> list[str]:
+    """The nodes a simulation entry awaits at its start as listeners of its scans (its
+    scan_listeners_expected, empty names left out)."""
+    return [name for name in (process.parameters.get("scan_listeners_expected") or []) if name]
 
 class ProfileError(ValueError):
     """A profile that cannot be used (message says where)."""
@@ -224,11 +232,11 @@ class Profile:
         # A simulation in step that waits at its start for the scans' listeners (--slam) waits for
         # a recorder of the scans too: the recording then holds every scan the SLAM mapped, and
         # slam_replay maps it again to the same map.
-        chosen = set(topics)
-        records_scans = not topics or (bool(chosen & {"scan", "/scan"}) and bool(chosen & {"legs_odom", "/legs_odom"}))
+        chosen = {topic.lstrip("/") for topic in topics}
+        records_scans = not topics or {SCAN, LEGS_ODOM} <= chosen
         processes = []
         for process in self.processes:
-            listeners = [name for name in (process.parameters.get("scan_listeners_expected") or []) if name]
+            listeners = scan_listeners(process)
             if process.name == SIMULATION_PROCESS and listeners and records_scans:
                 process = replace(process, parameters={**process.parameters,
                                                        "scan_listeners_expected": [*listeners, "recorder"]})
@@ -275,8 +283,7 @@ class Profile:
         in_step = simulation is not None and bool(simulation.parameters.get("lockstep", False))
         # In lockstep the SLAM is a participant a lease ahead and the physics waits at its start for
         # it to listen: every scan mapped, the same map on every run (docs/mapping.md).
-        listeners = [name for name in (simulation.parameters.get("scan_listeners_expected") or []) if name] \
-            if simulation is not None else []
+        listeners = scan_listeners(simulation) if simulation is not None else []
         processes = tuple(replace(process, parameters={**process.parameters,
                                                        "scan_listeners_expected": [*listeners, "slam"]})
                           if in_step and process is simulation else process for process in self.processes)

@@ -34,14 +34,13 @@ from sensor_msgs.msg import LaserScan
 from tf2_msgs.msg import TFMessage
 
 from clhero_core.angles import quaternion_from_yaw, yaw_from_quaternion
-from clhero_core.lockstep import LeaseAcknowledger, stamp_ns_of
 from clhero_core.robot_geometry import LASER_MOUNT_POSITION_M
 from clhero_core.ros.messages import set_stamp_ns, stamp_ns, transform_stamped
 from clhero_core.ros.parameters import parameter_declarer
-from clhero_core.ros.qos import LATCHED_QOS, LOCKSTEP_QOS, MEASUREMENT_QOS
+from clhero_core.ros.lease_participant import LeaseParticipant
+from clhero_core.ros.qos import LATCHED_QOS, MEASUREMENT_QOS
 from clhero_core.ros.spinning import process_failure, run_node_main, steady_clock
-from clhero_core.ros.topics import DIAGNOSTICS, LOCKSTEP_ACK
-from clhero_msgs.msg import LockstepAck
+from clhero_core.ros.topics import DIAGNOSTICS, LEGS_ODOM, SCAN
 from clhero_core.threads import start_guarded
 
 from .occupancy_grid import OccupancyMap
@@ -125,11 +124,10 @@ class SlamNode(Node):
         self._map_pub = self.create_publisher(OccupancyGrid, MAP_TOPIC, LATCHED_QOS)
         self._tf_pub = self.create_publisher(TFMessage, "/tf", 10)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
-        self._lockstep_pub = self.create_publisher(LockstepAck, LOCKSTEP_ACK, LOCKSTEP_QOS) if lockstep else None
-        self._lease = LeaseAcknowledger(stamp_ns_of(lease_s), self._acknowledge) if lockstep else None
-        self.create_subscription(Odometry, declare("odom_topic", "legs_odom", "The odometry"), self._on_odometry,
+        self._lease = LeaseParticipant(self, lease_s) if lockstep else None
+        self.create_subscription(Odometry, declare("odom_topic", LEGS_ODOM, "The odometry"), self._on_odometry,
                                  MEASUREMENT_QOS)
-        self.create_subscription(LaserScan, declare("scan_topic", "scan", "The laser's scans"), self._on_scan,
+        self.create_subscription(LaserScan, declare("scan_topic", SCAN, "The laser's scans"), self._on_scan,
                                  MEASUREMENT_QOS)
         self.create_timer(map_period, self._map_requested.set, clock=steady_clock())
         self.create_timer(1.0, self._publish_diagnostics, clock=steady_clock())
@@ -153,14 +151,8 @@ class SlamNode(Node):
                     correction = self.slam.map_from_odom
                 self._latest_stamp_ns = worked.stamp_ns
                 self._publish_correction(correction, worked.stamp_ns)
-            if self._lease is not None:
-                self._lease.state_done(worked.stamp_ns)
-
-    def _acknowledge(self, stamp_nanoseconds: int, lease_until_ns: int, leaving: bool = False) -> None:
-        """LockstepAck: the scans up to stamp_nanoseconds are worked on (clhero_core.lockstep)."""
-        acknowledgement = LockstepAck(participant=self.get_name(), lease_until_ns=lease_until_ns, leaving=leaving)
-        set_stamp_ns(acknowledgement.header.stamp, stamp_nanoseconds)
-        self._lockstep_pub.publish(acknowledgement)
+            if self._lease is not None:  # the scans up to this one are worked on
+                self._lease.done(worked.stamp_ns)
 
     def _publish_correction(self, correction: gtsam.Pose2, stamp_nanoseconds: int) -> None:
         stamp = TimeMessage()
@@ -203,8 +195,8 @@ class SlamNode(Node):
         self._diagnostics_pub.publish(message)
 
     def destroy_node(self) -> None:
-        if self._lockstep_pub is not None and self.context.ok():  # the barrier stops waiting for it
-            self._acknowledge(0, 0, leaving=True)
+        if self._lease is not None:
+            self._lease.leave()
         self._running = False
         self._map_requested.set()
         self._map_thread.join(timeout=5.0)

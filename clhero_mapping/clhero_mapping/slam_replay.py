@@ -26,6 +26,7 @@ import numpy as np
 from clhero_core.recording.reader import Recording, read_recording
 from clhero_core.ros.messages import stamp_ns
 from clhero_core.ros.recorded import decoded_on
+from clhero_core.ros.topics import LEGS_ODOM, SCAN
 
 from .occupancy_grid import OccupancyMap, save_map
 from .scan_feed import ScanFeed
@@ -34,7 +35,7 @@ from .slam_node import MAP_TOPIC, occupancy_of, pose_of_odometry, scan_of
 
 PARAMETERS_RECORD = "clhero.parameters/slam"
 #: The node's defaults where the recording has no parameters (clhero_mapping/config/slam.yaml).
-DEFAULT_TOPICS = {"scan_topic": "scan", "odom_topic": "legs_odom"}
+DEFAULT_TOPICS = {"scan_topic": SCAN, "odom_topic": LEGS_ODOM}
 #: What the replay's feed keeps of the odometry with no scan waiting [s] (the node's
 #: odometry_buffer_s; the result does not depend on it).
 ODOMETRY_KEEP_S = 10.0

@@ -37,20 +37,19 @@ from tf2_msgs.msg import TFMessage
 
 from clhero_core.angles import quaternion_from_yaw, yaw_from_quaternion
 from clhero_core.robot_geometry import LEG_SHAPES
-from clhero_core.lockstep import LeaseAcknowledger, stamp_ns_of
-from clhero_core.ros.messages import set_stamp_ns, stamp_ns, stamp_seconds, time_message, transform_stamped
+from clhero_core.ros.lease_participant import LeaseParticipant
+from clhero_core.ros.messages import stamp_ns, stamp_seconds, time_message, transform_stamped
 from clhero_core.ros.parameters import parameter_declarer
-from clhero_core.ros.qos import LOCKSTEP_QOS, MEASUREMENT_QOS
+from clhero_core.ros.qos import MEASUREMENT_QOS
 from clhero_core.ros.spinning import run_node_main, steady_clock
-from clhero_core.ros.topics import DIAGNOSTICS, LEGS_STATE, LOCKSTEP_ACK
-from clhero_msgs.msg import LegState, LockstepAck
+from clhero_core.ros.topics import DIAGNOSTICS, LEGS_ODOM, LEGS_STATE
+from clhero_msgs.msg import LegState
 from clhero_msgs.srv import ResetOdometry
 
 from .dead_reckoning import GAP_BRIDGED, OdometryEstimate, Pose2D
 from .estimator import IMU_MODES, METHODS, OdometryEstimator, OdometryParameters
 
 
-LEGS_ODOM = "legs_odom"
 TF_TOPIC = "/tf"
 #: Every reset, announced: the pose it set, stamped with the latest leg state integrated before it
 #: (the replay of a recording applies it right after that state). Latched, so a late recorder has them.
@@ -180,8 +179,7 @@ class LegsOdometryNode(Node):
         self._imu_subscription = self.create_subscription(Imu, imu_topic, self._on_imu, 50) \
             if self.imu_mode != "none" else None
         self.create_service(ResetOdometry, "~/reset", self._on_reset)
-        self._lockstep_publisher = self.create_publisher(LockstepAck, LOCKSTEP_ACK, LOCKSTEP_QOS) if lockstep else None
-        self._lease = LeaseAcknowledger(stamp_ns_of(lease_s), self._acknowledge) if lockstep else None
+        self._lease = LeaseParticipant(self, lease_s) if lockstep else None
         self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
         self.create_timer(diagnostics_period, self._publish_diagnostics, clock=steady_clock())
         self.get_logger().info(f"leg odometry: {method} on {LEGS_ODOM}" +
@@ -197,18 +195,12 @@ class LegsOdometryNode(Node):
             self._odometry_publishers[name].publish(odometry)
             if name == self.method and self._tf_publisher is not None:
                 self._tf_publisher.publish(TFMessage(transforms=[transform_message(odometry)]))
-        if self._lease is not None:
-            self._lease.state_done(stamp_ns(message.header.stamp))
-
-    def _acknowledge(self, stamp_ns: int, lease_until_ns: int, leaving: bool = False) -> None:
-        """LockstepAck: the leg states up to stamp_ns are in the estimate (clhero_core.lockstep)."""
-        acknowledgement = LockstepAck(participant=self.get_name(), lease_until_ns=lease_until_ns, leaving=leaving)
-        set_stamp_ns(acknowledgement.header.stamp, stamp_ns)
-        self._lockstep_publisher.publish(acknowledgement)
+        if self._lease is not None:  # the leg states up to this one are in the estimate
+            self._lease.done(stamp_ns(message.header.stamp))
 
     def destroy_node(self) -> None:
-        if self._lockstep_publisher is not None and self.context.ok():  # the barrier stops waiting for it
-            self._acknowledge(0, 0, leaving=True)
+        if self._lease is not None:
+            self._lease.leave()
         super().destroy_node()
 
     def _on_imu(self, message: Imu) -> None:

@@ -66,7 +66,7 @@ from clhero_core.ros.actuator_node import ActuatorNodeShell
 from clhero_core.ros.messages import header_stamp_ns, set_stamp_ns, stamp_ns
 from clhero_core.ros.qos import LOCKSTEP_QOS, MEASUREMENT_QOS, STATE_QOS
 from clhero_core.ros.spinning import THREAD_JOIN_TIMEOUT_S, process_failure, run_node_main, steady_clock
-from clhero_core.ros.topics import LEGS_COMMAND, LEGS_STATE_COM, LOCKSTEP_TICK
+from clhero_core.ros.topics import LEGS_COMMAND, LEGS_ODOM, LEGS_STATE_COM, LOCKSTEP_TICK, SCAN
 from clhero_core.threads import start_guarded
 from clhero_msgs.msg import LegState, LockstepTick, SimulationStatus
 from clhero_msgs.srv import SetRobotPose, StepSimulation
@@ -81,9 +81,7 @@ from .terrain import parse_world
 GROUND_TRUTH_TOPIC = "ground_truth/odom"
 JOINT_STATES_TOPIC = "joint_states"
 IMU_TOPIC = "imu"
-SCAN_TOPIC = "scan"
-#: The leg odometry's estimates: a mapping node's other input (clhero_odom's LEGS_ODOM).
-LEGS_ODOM_TOPIC = "legs_odom"
+SCAN_TOPIC = SCAN
 #: How long the physics waits at its start for an expected scan listener [s of wall time], and how
 #: often it looks.
 LISTENER_START_TIMEOUT_S, LISTENER_POLL_S = 60.0, 0.01
@@ -381,7 +379,7 @@ class SimControlInterfaceNode(Node):
         names = self._scan_listeners_expected
         if not names or not self._lockstep:
             return
-        topics = [self._scan_pub.topic_name, self.resolve_topic_name(LEGS_ODOM_TOPIC)]
+        topics = [self._scan_pub.topic_name, self.resolve_topic_name(LEGS_ODOM)]
 
         def missing() -> list[str]:
             if not self._scan_pub.get_subscription_count():

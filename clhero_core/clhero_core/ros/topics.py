@@ -22,6 +22,9 @@ LOCKSTEP_ACK = "lockstep_ack"
 LOCKSTEP_TICK = "lockstep_tick"
 #: diagnostic_msgs' aggregate topic: absolute, as every ROS diagnostics tool expects it.
 DIAGNOSTICS = "/diagnostics"
+#: The leg odometry's estimates (clhero_odom) and the laser's scans (ch. 10): the SLAM's two inputs.
+LEGS_ODOM = "legs_odom"
+SCAN = "scan"
 #: The test bench (clhero_test_bench, thesis ch. 11): the belt's set-point and what it runs at.
 BELT_SET_POINT = "belt/set_point"
 BELT_STATE = "belt/state"
