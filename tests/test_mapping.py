@@ -236,6 +236,10 @@ class RecordingSlam:
     def add_scan(self, stamp_s, odometry, angle_min_rad, angle_increment_rad, ranges):
         self.added.append((stamp_s, odometry.x(), angle_min_rad, angle_increment_rad, list(ranges)))
 
+    @property
+    def map_from_odom(self):
+        return gtsam.Pose2(float(len(self.added)), 0.0, 0.0)  # the correction after the n-th scan: x = n
+
 
 def test_the_feed_hands_each_scan_over_once_the_odometry_passed_it_in_order_with_its_pose():
     from clhero_mapping.scan_feed import Scan, ScanFeed
@@ -247,10 +251,13 @@ def test_the_feed_hands_each_scan_over_once_the_odometry_passed_it_in_order_with
     feed.scan(Scan(1_100_000_000, -1.0, 0.01, [3.0]))
     worked = feed.work()
     assert [(w.stamp_ns, w.mapped) for w in worked] == [(900_000_000, False)]  # the others wait
-    assert feed.dropped == 1 and feed.waiting == 2 and slam.added == []
+    assert feed.dropped == 1 and feed.waiting == 2 and slam.added == [] and feed.latest_stamp_ns is None
+    assert worked[0].map_from_odom is None
     feed.odometry(1_100_000_000, gtsam.Pose2(0.2, 0.0, 0.0))  # exactly at the second scan's time
     worked = feed.work()
     assert [(w.stamp_ns, w.mapped) for w in worked] == [(1_050_000_000, True), (1_100_000_000, True)]
+    assert [w.map_from_odom.x() for w in worked] == [1.0, 2.0]  # each scan's own correction, not the last's
+    assert feed.latest_stamp_ns == 1_100_000_000
     assert [(a[0], a[1]) for a in slam.added] == [pytest.approx((1.05, 0.1)), pytest.approx((1.1, 0.2))]
     assert [a[4] for a in slam.added] == [[2.0], [3.0]]
     assert slam.added[0][2:4] == (-1.0, 0.01) and feed.waiting == 0 and feed.work() == []

@@ -11,6 +11,7 @@ came before the odometry began) is dropped and counted.
 from __future__ import annotations
 
 import bisect
+import contextlib
 from collections import deque
 from dataclasses import dataclass
 from typing import Optional, Sequence
@@ -76,10 +77,15 @@ class Scan:
 
 @dataclass(frozen=True)
 class WorkedScan:
-    """A scan the feed handed to the SLAM (mapped: False when it was older than any odometry)."""
+    """A scan the feed handed to the SLAM, and the SLAM's map -> odom right after it (None: the
+    scan was older than any odometry, and not mapped)."""
 
     stamp_ns: int
-    mapped: bool
+    map_from_odom: Optional[gtsam.Pose2]
+
+    @property
+    def mapped(self) -> bool:
+        return self.map_from_odom is not None
 
 
 class ScanFeed:
@@ -91,6 +97,9 @@ class ScanFeed:
         self.history = OdometryHistory(odometry_keep_s)
         self._waiting: deque[Scan] = deque()
         self.dropped = 0
+        #: The stamp of the newest scan in the SLAM [ns] (None before the first), changed with it:
+        #: read under the same lock, it is the stamp of what the SLAM holds.
+        self.latest_stamp_ns: Optional[int] = None
 
     @property
     def waiting(self) -> int:
@@ -102,7 +111,7 @@ class ScanFeed:
     def scan(self, scan: Scan) -> None:
         self._waiting.append(scan)
 
-    def work(self, lock=None) -> list[WorkedScan]:
+    def work(self, lock=contextlib.nullcontext()) -> list[WorkedScan]:
         """The waiting scans the odometry has passed, into the SLAM in order (under `lock`, a
         context manager, while the SLAM changes)."""
         worked = []
@@ -112,15 +121,12 @@ class ScanFeed:
             odometry = self.history.at(scan.stamp_ns)
             if odometry is None:
                 self.dropped += 1
-            elif lock is None:
-                self._add(scan, odometry)
-            else:
-                with lock:
-                    self._add(scan, odometry)
-            worked.append(WorkedScan(scan.stamp_ns, odometry is not None))
+                worked.append(WorkedScan(scan.stamp_ns, None))
+                continue
+            with lock:
+                self.slam.add_scan(scan.stamp_ns * 1e-9, odometry, scan.angle_min_rad, scan.angle_increment_rad,
+                                   np.asarray(scan.ranges, dtype=np.float64))
+                self.latest_stamp_ns = scan.stamp_ns
+                worked.append(WorkedScan(scan.stamp_ns, self.slam.map_from_odom))
         self.history.forget_before(self._waiting[0].stamp_ns if self._waiting else None)
         return worked
-
-    def _add(self, scan: Scan, odometry: gtsam.Pose2) -> None:
-        self.slam.add_scan(scan.stamp_ns * 1e-9, odometry, scan.angle_min_rad, scan.angle_increment_rad,
-                           np.asarray(scan.ranges, dtype=np.float64))

@@ -119,7 +119,6 @@ class SlamNode(Node):
         self.slam = ScanMatchingSlam(settings, sensor)
         self._feed = ScanFeed(self.slam, odometry_keep_s)
         self._lock = threading.Lock()  # the SLAM's state, between this executor and the map thread
-        self._latest_stamp_ns = 0
         self._map_requested = threading.Event()
         self._map_pub = self.create_publisher(OccupancyGrid, MAP_TOPIC, LATCHED_QOS)
         self._tf_pub = self.create_publisher(TFMessage, "/tf", 10)
@@ -147,10 +146,7 @@ class SlamNode(Node):
         """The scans the odometry has passed, in order (scan_feed.ScanFeed)."""
         for worked in self._feed.work(self._lock):
             if worked.mapped:
-                with self._lock:
-                    correction = self.slam.map_from_odom
-                self._latest_stamp_ns = worked.stamp_ns
-                self._publish_correction(correction, worked.stamp_ns)
+                self._publish_correction(worked.map_from_odom, worked.stamp_ns)
             if self._lease is not None:  # the scans up to this one are worked on
                 self._lease.done(worked.stamp_ns)
 
@@ -173,7 +169,7 @@ class SlamNode(Node):
                 if not self.slam.keyframes:
                     continue
                 scans = self.slam.map_inputs()
-                stamp = self._latest_stamp_ns
+                stamp = self._feed.latest_stamp_ns
             occupancy = self.slam.occupancy_of(scans)
             if self._running:
                 self._map_pub.publish(occupancy_message(occupancy, self._map_frame, stamp))
