@@ -46,9 +46,13 @@ def test_a_frozen_command_interface_stops_neither_the_operator_check_nor_operato
     (tmp_path / "two.yaml").write_text(PROFILE)
     bringup = Bringup(load_profile(str(tmp_path / "two.yaml")), tmp_path / "logs")
     listener = rclpy.create_node("timers_listener", context=ros_context)
-    links: list[float] = []
+    #: When the gait pattern interface's timer sent each operator_link: its header stamp, on the
+    #: robot's clock (wall time here), so the listener's own scheduling does not count.
+    link_sent_s: list[float] = []
     stops: list[float] = []
-    listener.create_subscription(OperatorLink, OPERATOR_LINK, lambda _: links.append(time.monotonic()), STREAM_QOS)
+    listener.create_subscription(OperatorLink, OPERATOR_LINK,
+                                 lambda m: link_sent_s.append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec),
+                                 STREAM_QOS)
     listener.create_subscription(PatternCommand, PATTERN_COMMAND, lambda m: stops.append(time.monotonic())
                                  if m.pattern_name == "spinner" and m.order == "stop" else None, ORDER_HISTORY_QOS)
     spinner = Spinner([listener])
@@ -80,9 +84,10 @@ def test_a_frozen_command_interface_stops_neither_the_operator_check_nor_operato
         operator.close()  # op1 falls silent: its last heartbeat is at most one period before this
         operator_closed = True
         silent_since = time.monotonic()
+        silent_since_wall_s = time.time()
         time.sleep(FROZEN_S)
         frozen.clear()
-        during = [stamp for stamp in links if silent_since <= stamp <= silent_since + FROZEN_S]
+        during = [sent for sent in link_sent_s if silent_since_wall_s <= sent <= silent_since_wall_s + FROZEN_S]
         gaps = [later - earlier for earlier, later in zip(during, during[1:])]
         assert len(during) >= FROZEN_S / LINK_PERIOD_S - 2, during
         assert max(gaps) < LINK_PERIOD_S + MARGIN_S, gaps
