@@ -206,3 +206,77 @@ def test_the_flight_speed_of_the_narrow_side_and_of_shared_phases(steering):
     narrow = G * (1 - abs(steering))
     assert air_velocity(G, W, steering) == pytest.approx(W * (TWO_PI - narrow) / G)
     assert air_velocity(G, W, 0.0, 0.5) == pytest.approx(W * (TWO_PI - G) / (0.5 * G))
+
+
+# ------------------------------------------------------------- flight velocity and stance centre
+EQUAL_PHASES_AIR = W * (TWO_PI - G) / G
+
+
+@pytest.mark.parametrize("flight, expected", [
+    (0.0, EQUAL_PHASES_AIR),                       # 0: the thesis' equal phases
+    (EQUAL_PHASES_AIR - 0.5, EQUAL_PHASES_AIR),    # slower than the equal phases: the phase would wait for it
+    (EQUAL_PHASES_AIR + 0.5, EQUAL_PHASES_AIR + 0.5),  # faster: lands early, both tripods stand together
+])
+def test_the_flight_velocity_is_a_floor_on_the_aerial_speed(flight, expected):
+    phases = TripodPhases(G, W, flight_velocity=flight)
+    assert phases.air_velocity == pytest.approx(expected)
+    assert phases.phase_command(False, +1.0)[1] == pytest.approx(expected)
+    assert phases.phase_command(False, -1.0)[1] == pytest.approx(-expected)
+    assert phases.phase_command(True, +1.0)[1] == pytest.approx(W)  # the stance keeps its speed
+    assert phases.half_period == pytest.approx(G / W)
+
+
+@pytest.mark.parametrize("centre", [0.3, -0.3])
+def test_the_stance_centre_shifts_both_ends_of_the_sweep_both_ways(centre):
+    phases = TripodPhases(G, W, stance_centre=centre)
+    assert phases.take_off_angle == pytest.approx((centre + G / 2.0) % TWO_PI)
+    assert phases.landing_angle == pytest.approx((centre - G / 2.0) % TWO_PI)
+    assert phases.phase_command(True, +1.0)[0] == pytest.approx((centre + G / 2.0) % TWO_PI)  # forward: take-off
+    assert phases.phase_command(True, -1.0)[0] == pytest.approx((centre - G / 2.0) % TWO_PI)  # backward: landing
+    # the ground sweep keeps its width
+    assert (phases.take_off_angle - phases.landing_angle) % TWO_PI == pytest.approx(G)
+
+
+def test_the_defaults_are_the_thesis_gait_to_the_bit():
+    thesis, shifted = TripodPhases(G, W), TripodPhases(G, W, flight_velocity=0.0, stance_centre=0.0)
+    assert (thesis.take_off_angle, thesis.landing_angle, thesis.air_velocity) == \
+           (G / 2.0, TWO_PI - G / 2.0, air_velocity(G, W))
+    assert (shifted.take_off_angle, shifted.landing_angle) == (thesis.take_off_angle, thesis.landing_angle)
+
+
+def test_a_steered_side_keeps_the_flight_velocity_and_the_stance_centre():
+    phases = TripodPhases(G, W, 0.5, flight_velocity=30.0, stance_centre=0.1)
+    for leg in LEG_IDS:
+        side = phases.side(leg)
+        assert (side.flight_velocity, side.stance_centre) == (30.0, 0.1)
+
+
+def test_the_flight_velocity_and_stance_centre_limits():
+    from clhero_gait_controller.gait_math import MAX_STANCE_CENTRE
+
+    TripodPhases(G, W, flight_velocity=0.0)
+    TripodPhases(G, W, stance_centre=MAX_STANCE_CENTRE)
+    TripodPhases(G, W, stance_centre=-MAX_STANCE_CENTRE)
+    with pytest.raises(ValueError, match="flight_velocity"):
+        TripodPhases(G, W, flight_velocity=-EPS)
+    with pytest.raises(ValueError, match="stance_centre"):
+        TripodPhases(G, W, stance_centre=MAX_STANCE_CENTRE + EPS)
+    with pytest.raises(ValueError, match="stance_centre"):
+        TripodPhases(G, W, stance_centre=-MAX_STANCE_CENTRE - EPS)
+
+
+def test_the_walking_gait_refuses_a_flight_over_the_motor_and_a_stance_beyond_the_window():
+    from clhero_gait_controller.pattern_args import ArgError, ArgSet
+    from clhero_gait_controller.patterns.tripod import WALKING_ARGS, WALKING_CONSTRAINTS
+
+    args = ArgSet.from_specs(WALKING_ARGS, WALKING_CONSTRAINTS)
+    args.validate(f"flight_velocity: {MAX_LEG_VELOCITY}")
+    with pytest.raises(ArgError, match="flight_velocity"):
+        args.validate(f"flight_velocity: {MAX_LEG_VELOCITY + 1e-6}")
+    reach = 0.5 * MAX_GROUND_ANGLE  # either end of the stance at most this far from under the hip
+    args.validate(f"ground_angle: 2.4, stance_centre: {reach - 1.2 - 1e-6}")
+    args.validate(f"ground_angle: 2.4, stance_centre: {-(reach - 1.2 - 1e-6)}")
+    with pytest.raises(ArgError, match="wide_side_sweep"):
+        args.validate(f"ground_angle: 2.4, stance_centre: {reach - 1.2 + 1e-6}")
+    with pytest.raises(ArgError, match="wide_side_sweep"):
+        args.validate(f"ground_angle: 2.4, stance_centre: {-(reach - 1.2 + 1e-6)}")

@@ -12,6 +12,13 @@ Steering (walking on an arc): with `steering` s the left legs sweep g (1 - s) an
 g (1 + s) in the same phase time g / w_ground, so the right side walks (1 + s) / (1 - s) times as
 far as the left and the robot turns left for s > 0 (counter-clockwise seen from above). Each
 side's aerial speed covers its own aerial angle in that time: the narrow side's is the higher.
+
+Beyond the thesis, two of RHexLib's walk parameters (docs/gait-search.md): a flight velocity
+w_f, a floor on the aerial speed (the aerial tripod flies at max(w_f, w_air) and, when faster
+than w_air, lands early and waits: both tripods on the ground for part of the phase, a duty
+factor above one half; 0 keeps the thesis' equal phases), and a stance centre c (RHexLib's leg
+offset), the angle the ground sweep is centred on: the legs land at c - g/2 and take off at
+c + g/2 (0: centred under the hip, the thesis' gait).
 """
 
 from __future__ import annotations
@@ -25,6 +32,9 @@ from clhero_core.robot_geometry import LEFT_LEGS, LEG_IDS, MAX_LEG_VELOCITY, THE
 
 #: Widest ground sweep: both contact ends at the maximum take-off angle (the original's limit).
 MAX_GROUND_ANGLE = 2.0 * THESIS_MAX_TAKE_OFF_RAD
+#: Furthest stance centre from under the hip either way [rad]: a fifth of the contact window, so
+#: that the default sweep (60 deg) keeps inside the window at either end.
+MAX_STANCE_CENTRE = 0.2 * MAX_GROUND_ANGLE
 
 
 def air_velocity(ground_angle: float, ground_velocity: float, steering: float = 0.0,
@@ -49,6 +59,9 @@ def air_velocity_expression(steered: bool = False, flight_time_share: float = 1.
 AIR_VELOCITY_EXPRESSION = air_velocity_expression()
 STEERED_AIR_VELOCITY_EXPRESSION = air_velocity_expression(steered=True)
 WIDE_SIDE_SWEEP_EXPRESSION = "ground_angle * (1 + abs(steering))"
+#: The walking gait's wide side's sweep with its stance centre: twice the farthest its legs reach
+#: from under the hip (within the contact window: both ends at most MAX_GROUND_ANGLE / 2 away).
+CENTRED_WIDE_SIDE_SWEEP_EXPRESSION = f"{WIDE_SIDE_SWEEP_EXPRESSION} + 2 * abs(stance_centre)"
 #: Largest |steering|: the narrow side keeps a fifth of the sweep.
 MAX_STEERING = 0.8
 #: Stand-up: legs at or beyond this angle turn forward to 0 (the thesis' sense), legs short of it
@@ -64,6 +77,10 @@ class TripodPhases:
     ground_angle: float
     ground_velocity: float
     steering: float = 0.0
+    #: Floor on the aerial speed [rad/s] (0: the equal phases' speed).
+    flight_velocity: float = 0.0
+    #: The angle the ground sweep is centred on [rad] (0: under the hip).
+    stance_centre: float = 0.0
 
     def __post_init__(self) -> None:
         if not 0.0 < self.ground_angle < TWO_PI:
@@ -75,13 +92,18 @@ class TripodPhases:
         if not 0.0 < self.ground_angle * (1.0 + abs(self.steering)) < TWO_PI:
             raise ValueError(f"the wide side's sweep {self.ground_angle * (1.0 + abs(self.steering))} is not in "
                              "(0, 2*pi)")
+        if not self.flight_velocity >= 0.0:
+            raise ValueError(f"flight_velocity must be 0 or positive, got {self.flight_velocity}")
+        if not abs(self.stance_centre) <= MAX_STANCE_CENTRE:
+            raise ValueError(f"stance_centre must be within +-{MAX_STANCE_CENTRE:.4f} rad, got {self.stance_centre}")
 
     def side(self, leg: int) -> "TripodPhases":
         """The phases of one leg's side: its own sweep and speeds, the same phase time."""
         if self.steering == 0.0:
             return self
         scale = 1.0 - self.steering if leg in LEFT_LEGS else 1.0 + self.steering
-        return TripodPhases(self.ground_angle * scale, self.ground_velocity * scale)
+        return TripodPhases(self.ground_angle * scale, self.ground_velocity * scale,
+                            flight_velocity=self.flight_velocity, stance_centre=self.stance_centre)
 
     @property
     def air_angle(self) -> float:
@@ -89,16 +111,17 @@ class TripodPhases:
 
     @property
     def air_velocity(self) -> float:
-        """Aerial speed that makes both phases last the same time [rad/s]."""
-        return air_velocity(self.ground_angle, self.ground_velocity)
+        """Aerial speed [rad/s]: the one that makes both phases last the same time, or the flight
+        velocity where that is faster (the aerial tripod then lands early and waits)."""
+        return max(self.flight_velocity, air_velocity(self.ground_angle, self.ground_velocity))
 
     @property
     def take_off_angle(self) -> float:
-        return 0.5 * self.ground_angle
+        return (self.stance_centre + 0.5 * self.ground_angle) % TWO_PI
 
     @property
     def landing_angle(self) -> float:
-        return TWO_PI - 0.5 * self.ground_angle
+        return (self.stance_centre - 0.5 * self.ground_angle) % TWO_PI
 
     @property
     def half_period(self) -> float:

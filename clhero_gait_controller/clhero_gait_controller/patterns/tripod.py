@@ -10,8 +10,8 @@ from typing import Callable, Optional, Sequence
 from clhero_core.robot_geometry import MAX_LEG_VELOCITY, PATTERN_MAX_LEG_VELOCITY, TRIPOD_1, TRIPOD_2
 
 from ..clhero_robot import ClheroRobot
-from ..gait_math import (AIR_VELOCITY_EXPRESSION, MAX_GROUND_ANGLE, MAX_STEERING, STEERED_AIR_VELOCITY_EXPRESSION,
-    WIDE_SIDE_SWEEP_EXPRESSION, TripodPhases, turning_senses, walking_senses)
+from ..gait_math import (AIR_VELOCITY_EXPRESSION, CENTRED_WIDE_SIDE_SWEEP_EXPRESSION, MAX_GROUND_ANGLE,
+    MAX_STANCE_CENTRE, MAX_STEERING, STEERED_AIR_VELOCITY_EXPRESSION, TripodPhases, turning_senses, walking_senses)
 from ..pattern_args import ArgConstraint, ArgSpec
 from .common import declare_in_position_tolerance, move_and_wait, stand_up_state
 
@@ -56,22 +56,32 @@ WALKING_ARGS = TRIPOD_ARGS + [
     ArgSpec("steering", "float", 0.0, minimum=-MAX_STEERING, maximum=MAX_STEERING,
             description="Walk on an arc: left legs sweep ground_angle (1 - steering), right legs "
                         "ground_angle (1 + steering), in the same phase time; > 0 turns left"),
+    ArgSpec("flight_velocity", "float", 0.0, minimum=0.0, maximum=MAX_LEG_VELOCITY, unit="rad/s",
+            description="Least aerial leg speed: faster than the equal phases' speed, the aerial tripod lands "
+                        "early and both tripods stand together until the phase ends; 0 = equal phases"),
+    ArgSpec("stance_centre", "float", 0.0, minimum=-MAX_STANCE_CENTRE, maximum=MAX_STANCE_CENTRE, unit="rad",
+            description="Angle the ground sweep is centred on (RHexLib's leg offset): legs land at "
+                        "stance_centre - g/2 and take off at stance_centre + g/2; > 0 ahead of the hip"),
 ]
 
 WALKING_CONSTRAINTS = [
     ArgConstraint("air_velocity", STEERED_AIR_VELOCITY_EXPRESSION, maximum=MAX_LEG_VELOCITY, unit="rad/s",
                   description="the narrow side's aerial leg speed must stay within the motor limit; lower "
-                              "ground_velocity or steering, or widen ground_angle"),
-    ArgConstraint("wide_side_sweep", WIDE_SIDE_SWEEP_EXPRESSION, maximum=MAX_GROUND_ANGLE, unit="rad",
-                  description="the wide side's sweep must stay within the contact window; lower ground_angle "
-                              "or steering"),
+                              "ground_velocity or steering, or widen ground_angle (flight_velocity is within it "
+                              "by its range)"),
+    ArgConstraint("wide_side_sweep", CENTRED_WIDE_SIDE_SWEEP_EXPRESSION, maximum=MAX_GROUND_ANGLE, unit="rad",
+                  description="the wide side's sweep, off centre by stance_centre, must stay within the contact "
+                              "window; lower ground_angle, steering or |stance_centre|"),
 ]
 
 
 def tripod_phases(robot: ClheroRobot) -> TripodPhases:
     """The phase geometry of the current args (re-read at every state entry)."""
-    steering = robot.arg("steering") if robot.has_arg("steering") else 0.0
-    return TripodPhases(robot.arg("ground_angle"), robot.arg("ground_velocity"), steering)
+    def optional(name: str) -> float:
+        return robot.arg(name) if robot.has_arg(name) else 0.0
+
+    return TripodPhases(robot.arg("ground_angle"), robot.arg("ground_velocity"), optional("steering"),
+                        optional("flight_velocity"), optional("stance_centre"))
 
 
 def leg_senses(robot: ClheroRobot, turn_arg: Optional[str]) -> Optional[dict[int, float]]:
