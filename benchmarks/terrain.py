@@ -3,7 +3,10 @@
 Each case is one world (clhero_sim_control/terrain.py) and one walking pattern through the whole
 ROS 2 chain (the `sim` profile): stand up at the start, walk with the pattern's default args
 until the chassis passes the world's goal (past its feature), tilts past 70 deg (fell), stands
-still for 15 s (stuck) or runs out of time. Cases run in parallel stacks (parallel_stacks.py).
+still for 15 s (stuck) or runs out of time. Every case is a Dask task on a fresh stack
+(clhero_harness.study_cluster: a local cluster, one worker per core, or --scheduler
+tcp://HOST:PORT); terrain.json is rewritten as each case ends, so an interrupted run (Ctrl-C)
+resumes from it when started again (--fresh starts over).
 Prints a table and the figures (the steepest slope and the highest step each pattern crossed,
 the walking speed, from 0.3 m on, on uneven ground, among obstacles and up the stairs against
 flat ground), writes terrain.json and one rendered picture per world
@@ -13,6 +16,7 @@ flat ground), writes terrain.json and one rendered picture per world
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import pathlib
 import shutil
@@ -22,7 +26,7 @@ from dataclasses import asdict, dataclass
 from typing import Optional
 
 from clhero_core.atomic_files import write_json_atomically
-from clhero_harness.parallel_stacks import enter_job_domain, run_jobs, split
+from clhero_harness.study_cluster import add_cluster_arguments, cluster_choice, run_tasks, study_client
 from clhero_sim_control.terrain import parse_world
 
 TRIPOD, CLIMB = "alternating_tripod", "step_climb"
@@ -60,7 +64,6 @@ def cases() -> list[TerrainCase]:
     listed = [TerrainCase("flat", "flat", TRIPOD, 0.0, pictured=True), TerrainCase("flat", "flat", CLIMB, 0.0)]
     listed += [TerrainCase("slope", f"slope:angle_deg={angle:g}", TRIPOD, angle, pictured=angle == 20.0)
                for angle in SLOPES_DEG]
-    # pattern outermost: the round-robin split then gives each job both patterns on every other height
     listed += [TerrainCase("step", f"step:height_m={height:g}", pattern, height,
                            pictured=pattern == CLIMB and height == 0.14)
                for pattern in (TRIPOD, CLIMB) for height in STEPS_M]
@@ -69,23 +72,8 @@ def cases() -> list[TerrainCase]:
     return listed
 
 
-def _job(index: int, share: list[TerrainCase], domain: int, output: pathlib.Path, real_time_factor: float,
-         record: bool, results) -> None:
-    """A job: one fresh stack per case (the world is fixed when the simulation starts)."""
-    enter_job_domain(domain)
-    try:
-        for case in share:
-            try:
-                results.put(("result", run_case(case, output, real_time_factor, record)))
-            except Exception as error:  # a stack that would not start or stand: report it, go on
-                results.put(("error", f"{case.name}: {type(error).__name__}: {error}"))
-    except KeyboardInterrupt:  # Ctrl-C reaches the jobs too: each stack is closed on the way out
-        return
-    results.put(("done", index))
-
-
 def run_case(case: TerrainCase, output: pathlib.Path, real_time_factor: float, record: bool = True) -> dict:
-    """One case on a fresh stack (in a job: its ROS domain is set before rclpy is imported)."""
+    """One case on a fresh stack, as a Dask task (in the worker's own ROS domain)."""
     from clhero_harness.gait_study_runner import RECORDED_TOPICS
     from clhero_harness.sim_session import SimulatedRobot
 
@@ -187,34 +175,50 @@ def print_results(results: list[dict], figures: dict) -> None:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--real-time-factor", type=float, default=2.0)
-    parser.add_argument("--jobs", type=int,
-                        help="stacks in parallel (default 1 while recording, 2 with --no-recording: two stacks and "
-                             "their recorders do not keep the gaits' pace on two cores)")
+    parser.add_argument("--real-time-factor", type=float, default=0.0,
+                        help="simulation speed of each stack (default 0: as fast as it computes; in lockstep the "
+                             "cases are the same at any speed)")
     parser.add_argument("--no-recording", action="store_true", help="do not record the cases (recordings/)")
     parser.add_argument("--output-dir", default="output")
     parser.add_argument("--pictures", type=pathlib.Path, help="also copy the world pictures into this folder")
+    parser.add_argument("--fresh", action="store_true", help="start over instead of resuming terrain.json's cases")
+    add_cluster_arguments(parser)
     options = parser.parse_args()
-    if options.jobs is None:
-        options.jobs = 2 if options.no_recording else 1
+    cluster = cluster_choice(options, parser)
     output = pathlib.Path(options.output_dir).resolve() / "terrain"
     output.mkdir(parents=True, exist_ok=True)
     listed = cases()
-    results: list[dict] = []
+    names = {case.name for case in listed}
+    results = [] if options.fresh else [result for result in earlier_results(output / "terrain.json")
+                                          if TerrainCase(**{field: result[field] for field in CASE_FIELDS}).name in names]
+    done = {TerrainCase(**{field: result[field] for field in CASE_FIELDS}).name for result in results}
+    todo = [case for case in listed if case.name not in done]
+    print(f"terrain benchmark: {len(listed)} cases, {len(results)} already in {output / 'terrain.json'}, "
+          f"{len(todo)} to run", flush=True)
     started = time.monotonic()
 
-    def take(result: dict) -> None:
-        results.append(result)
-        print(f"[{len(results):>2}/{len(listed)}] {result['world']:<22} {result['pattern']:<19} {verdict(result):<8} "
-              f"({time.monotonic() - started:.0f} s)", flush=True)
+    def save(errors: list[str]) -> dict:
+        figures = summary(results)
+        write_json_atomically(output / "terrain.json", {"cases": results, "figures": figures, "errors": errors,
+                                                        "real_time_factor": options.real_time_factor})
+        return figures
 
-    errors = run_jobs(_job, split(listed, options.jobs), (output, options.real_time_factor, not options.no_recording),
-                      take)
+    def take(case: TerrainCase, result: dict) -> str:
+        results.append(result)
+        save([])
+        return f"{result['world']:<22} {result['pattern']:<19} {verdict(result)}"
+
+    errors: list[str] = []
+    if todo:
+        with study_client(cluster) as client:
+            errors = run_tasks(client, run_case, todo, (output, options.real_time_factor, not options.no_recording), take,
+                               len(todo), label_of=lambda case: f"{case.group}-{case.pattern}-{case.figure:g}",
+                               unit="case").failed
     for error in errors:
         print(f"terrain benchmark: {error}", file=sys.stderr)
-    figures = summary(results)
-    write_json_atomically(output / "terrain.json", {"cases": results, "figures": figures, "errors": errors,
-                                                    "real_time_factor": options.real_time_factor})
+    results.sort(key=lambda result: [case.name for case in listed].index(
+        TerrainCase(**{field: result[field] for field in CASE_FIELDS}).name))
+    figures = save(errors)
     print_results(results, figures)
     pictures = sorted(pathlib.Path(result["picture"]) for result in results if result.get("picture"))
     if options.pictures:
@@ -224,6 +228,21 @@ def main() -> int:
     print(f"\nWritten to {output}/: terrain.json, recordings/ (one per case), " + ", ".join(picture.name for picture in pictures)
           + f"; {time.monotonic() - started:.0f} s")
     return 1 if errors or len(results) < len(listed) else 0
+
+
+#: The fields of a TerrainCase, which every result repeats (asdict).
+CASE_FIELDS = ("group", "world", "pattern", "figure", "pictured")
+
+
+def earlier_results(path: pathlib.Path) -> list[dict]:
+    """The cases an earlier (maybe interrupted) run wrote to terrain.json; none where there is no file."""
+    if not path.exists():
+        return []
+    try:
+        return list(json.loads(path.read_text())["cases"])
+    except (ValueError, KeyError, TypeError) as error:
+        raise SystemExit(f"terrain benchmark: {path} is not a terrain benchmark's result ({error}); move it away or "
+                         "run with --fresh") from None
 
 
 if __name__ == "__main__":

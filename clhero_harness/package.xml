@@ -20,6 +20,7 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <!-- the studies: dask, distributed, optuna, tqdm (PyPI, requirements-common.txt; no rosdep keys) -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -25,6 +25,7 @@ setup(
             "gait_study = clhero_harness.gait_study_runner:console_main",
             "gait_controller_demo = clhero_harness.gait_controller_demo:main",
             "bench_trials = clhero_harness.bench_trials:main",
+            "gait_search = clhero_harness.gait_search:console_main",
         ],
     },
 )

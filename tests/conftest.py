@@ -44,14 +44,19 @@ def ros_context():
 def shared_sim_stack(tmp_path_factory):
     """One `sim` profile stack for the end-to-end modules that can share it (each borrows it with
     robot_checks.borrowed: its real-time factor, a fresh start; paused between borrowers). It runs
-    in a ROS domain of its own (SHARED_STACK_DOMAIN_OFFSET after the run's), so that the stacks other
-    tests bring up meanwhile never meet it."""
+    in a ROS domain of its own (claimed from SHARED_STACK_DOMAIN_OFFSET after the run's on, as the
+    Dask workers of the studies claim theirs), so that the stacks other tests bring up meanwhile
+    never meet it."""
     from robot_checks import simulated_stack
 
-    from clhero_harness.parallel_stacks import worker_domain
+    from clhero_core.ros_domains import DomainClaim, neighbour_domain
 
-    domain = worker_domain(int(os.environ["ROS_DOMAIN_ID"]), SHARED_STACK_DOMAIN_OFFSET)
-    with simulated_stack(tmp_path_factory.mktemp("shared_sim_logs"), 2.0, odometry_topics=["legs_odom"],
-                         domain_id=domain) as robot:
-        robot.observer.pause(True)
-        yield robot
+    base = int(os.environ["ROS_DOMAIN_ID"])
+    claim = DomainClaim(neighbour_domain(base, SHARED_STACK_DOMAIN_OFFSET), avoid=(base,))
+    try:
+        with simulated_stack(tmp_path_factory.mktemp("shared_sim_logs"), 2.0, odometry_topics=["legs_odom"],
+                             domain_id=claim.domain) as robot:
+            robot.observer.pause(True)
+            yield robot
+    finally:
+        claim.release()

@@ -8,12 +8,12 @@ import pathlib
 import random
 import re
 import subprocess
+import sys
 
 import pytest
 
-from clhero_core.ros_domains import (EPHEMERAL_PORTS_FROM, SAFE_DOMAIN_IDS, SAFE_PARTICIPANTS, highest_port,
-    neighbour_domain, pick_run_domain, run_domain)
-from clhero_harness.parallel_stacks import worker_domain
+from clhero_core.ros_domains import (EPHEMERAL_PORTS_FROM, SAFE_DOMAIN_IDS, SAFE_PARTICIPANTS, DomainClaim,
+    highest_port, neighbour_domain, pick_run_domain, run_domain)
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -32,7 +32,36 @@ def test_neighbours_wrap_within_the_safe_domains_and_stay_distinct():
         assert neighbours[0] == base
     assert neighbour_domain(SAFE_DOMAIN_IDS[-1], 1) == SAFE_DOMAIN_IDS[0]
     assert neighbour_domain(SAFE_DOMAIN_IDS[0], -1) == SAFE_DOMAIN_IDS[-1]
-    assert worker_domain(100, 50) == neighbour_domain(100, 50) == 49  # the shared test stack of a run on 100
+    assert neighbour_domain(100, 50) == 49  # the shared test stack of a run on 100
+
+
+def test_claims_take_distinct_domains_skip_the_avoided_and_give_them_back(tmp_path):
+    first = DomainClaim(100, avoid=(7,), folder=tmp_path)
+    second = DomainClaim(100, avoid=(7,), folder=tmp_path)  # 100 is held: the next one, wrapping past 101
+    third = DomainClaim(1, avoid=(1, 2), folder=tmp_path)  # 1 and 2 avoided (2 also held by no one)
+    assert (first.domain, second.domain, third.domain) == (100, 101, 3)
+    assert DomainClaim(101, folder=tmp_path).domain == 1  # 101 held: it wraps to the first safe domain
+    first.release()
+    assert DomainClaim(100, folder=tmp_path).domain == 100  # given back
+
+
+def test_a_killed_holder_gives_its_domain_back_and_a_live_one_keeps_it(tmp_path):
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from clhero_core.ros_domains import DomainClaim;"
+                               f" claim = DomainClaim(40, folder=__import__('pathlib').Path({str(tmp_path)!r}));"
+                               " print(claim.domain, flush=True); time.sleep(60)"],
+                              stdout=subprocess.PIPE, text=True, env=dict(os.environ))
+    try:
+        assert holder.stdout.readline().strip() == "40"
+        assert DomainClaim(40, folder=tmp_path).domain == 41  # held by the live process
+    finally:
+        holder.kill()
+        holder.wait()
+    assert DomainClaim(40, folder=tmp_path).domain == 40
+
+
+def test_a_claim_of_every_domain_says_so(tmp_path):
+    with pytest.raises(RuntimeError, match="every safe ROS domain"):
+        DomainClaim(1, avoid=SAFE_DOMAIN_IDS, folder=tmp_path)
 
 
 def test_a_run_picks_a_safe_domain_unless_one_is_set(monkeypatch):

@@ -74,6 +74,8 @@ REST_OF_THE_CPUS = "rest"
 DEFAULT_RECORDING_FOLDER = "recordings"
 #: The simulation's process in the profiles that have one (the target of --world).
 SIMULATION_PROCESS = "sim_control_interface"
+#: The executable that runs several gait patterns in one process (clhero_gait_controller.pattern_host).
+PATTERN_PROCESS_EXECUTABLE = "gait_patterns"
 
 
 #: What `--slam` may run: the suite's SLAM (clhero_mapping) or slam_toolbox where it is installed.
@@ -290,6 +292,18 @@ class Profile:
         slam = ProcessSpec("slam", "clhero_mapping", "slam", ("clhero_mapping/config/slam.yaml",),
                            {"lockstep": True} if in_step else {}, cpus=REST_OF_THE_CPUS)
         return replace(self, processes=(*processes, slam))
+
+    def with_gait_params(self, path: Path) -> "Profile":
+        """The profile whose pattern processes are given a gait file (gait_search's best.yaml,
+        clhero_core.gait_params): the pattern it names starts from its args (gait_params_file)."""
+        from clhero_core.gait_params import load_gait_params
+
+        params = load_gait_params(path)  # a bad file is refused here, before anything starts
+        hosts = [process.name for process in self.processes if process.package == "clhero_gait_controller"
+                 and process.executable in (PATTERN_PROCESS_EXECUTABLE, params.pattern)]
+        if not hosts:
+            raise ProfileError(f"--gait-params: profile {self.name} runs no {params.pattern} pattern")
+        return self.with_overrides([f"{name}.gait_params_file={Path(path).resolve()}" for name in hosts])
 
     def without_lockstep(self) -> "Profile":
         """The same stack free running (docs/simulation.md "Lockstep"): every process' lockstep off."""
@@ -643,6 +657,9 @@ def main(args: Optional[list[str]] = None) -> int:
                         help="map with the laser on the leg odometry (the map on `map`, map -> odom on /tf; "
                              "docs/mapping.md); in simulation with --world indoor or corridor; `--slam slam_toolbox` "
                              "runs slam_toolbox where it is installed instead of the embedded SLAM")
+    parser.add_argument("--gait-params", type=Path, metavar="FILE",
+                        help="a gait file (gait_search's best.yaml, docs/gait-search.md): its pattern starts from "
+                             "its args (any start without args, from the terminal, the pad or cmd_vel)")
     parser.add_argument("--separate-processes", action="store_true",
                         help="every entry of the profile in a process of its own, none sharing one "
                              "(docs/simulation.md \"One process for the loop\")")
@@ -659,6 +676,8 @@ def main(args: Optional[list[str]] = None) -> int:
         if options.slam:
             profile = profile.with_slam(options.slam)
         profile = profile.with_overrides(overrides)
+        if options.gait_params is not None:
+            profile = profile.with_gait_params(options.gait_params)
         if options.discovery_server is not None:
             profile = profile.with_discovery_server(options.discovery_server)
         if options.topics and options.record is None:
@@ -668,7 +687,7 @@ def main(args: Optional[list[str]] = None) -> int:
             profile = profile.with_recording(recording, [name.strip() for name in (options.topics or "").split(",")
                                                          if name.strip()])
         bringup = Bringup(profile, options.log_dir)
-    except (ProfileError, OSError) as error:
+    except (ProfileError, OSError, ValueError) as error:  # ValueError: a gait file that is not one
         print(f"clhero_bringup: {error}", file=sys.stderr)
         return 2
     stop_requested = threading.Event()

@@ -11,9 +11,12 @@ left out, as it is the domain of every ROS user who sets nothing.
 
 from __future__ import annotations
 
+import fcntl
 import os
 import random
-from typing import Optional
+import tempfile
+from pathlib import Path
+from typing import IO, Iterable, Optional
 
 #: RTPS port mapping (DDSI-RTPS 2.x, 9.6.1.1): port base, domain gain, participant gain, offsets.
 PORT_BASE, DOMAIN_GAIN, PARTICIPANT_GAIN = 7400, 250, 2
@@ -51,3 +54,45 @@ def run_domain() -> int:
         chosen = str(pick_run_domain())
         os.environ["ROS_DOMAIN_ID"] = chosen
     return int(chosen)
+
+
+#: Where the domain claims of this host are kept (one lock file per claimed domain).
+CLAIMS_FOLDER = Path(tempfile.gettempdir()) / "clhero-ros-domains"
+
+
+class DomainClaim:
+    """A safe ROS domain held by this process on this host until released (or the process ends).
+
+    Several simulated stacks on one host (Dask workers, the test suite's shared stack) each need a
+    domain of their own: a claim takes the first domain from `first` on (wrapping within
+    SAFE_DOMAIN_IDS, skipping `avoid`) whose lock file no other holder has locked. The lock is a
+    flock on an open file, so a process that dies, even killed, gives its domain back at once."""
+
+    def __init__(self, first: int, avoid: Iterable[int] = (), folder: Path = CLAIMS_FOLDER) -> None:
+        skipped = set(avoid)
+        folder.mkdir(parents=True, exist_ok=True)
+        self._lock: Optional[IO[str]] = None
+        for offset in range(len(SAFE_DOMAIN_IDS)):
+            domain = neighbour_domain(first, offset)
+            if domain in skipped:
+                continue
+            lock = (folder / f"{domain}.lock").open("a+")
+            try:
+                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                lock.close()
+                continue
+            lock.seek(0)
+            lock.truncate()
+            lock.write(f"{os.getpid()}\n")
+            lock.flush()
+            self._lock, self.domain = lock, domain
+            return
+        raise RuntimeError(f"every safe ROS domain ({FIRST_SAFE_DOMAIN_ID}-{LAST_SAFE_DOMAIN_ID}) is claimed on this "
+                           f"host or avoided (claims in {folder})")
+
+    def release(self) -> None:
+        """Give the domain back (closing the lock file unlocks it)."""
+        if self._lock is not None:
+            self._lock.close()
+            self._lock = None

@@ -35,6 +35,7 @@ from __future__ import annotations
 import contextlib
 import math
 import threading
+from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, Optional, Sequence
 
 import rclpy
@@ -43,6 +44,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from clhero_core.angles import all_near, wrap_to_2pi
+from clhero_core.gait_params import load_gait_params
 from clhero_core.leg_commands import DEFAULT_ACCELERATION, DEFAULT_VELOCITY, LegCommandSet
 from clhero_core.lockstep import ACT_ON_ARRIVAL, OrderQueue
 from clhero_core.robot_geometry import ALL_LEGS, as_leg_list, leg_index
@@ -93,6 +95,11 @@ class ClheroRobot:
         lockstep = declare_parameter(
             self.node, "lockstep", False, "Lockstep simulation: the pattern runs on the ticks and acknowledges "
             "them (docs/simulation.md)")
+        gait_params_file = declare_parameter(
+            self.node, "gait_params_file", "", "A gait file (best.yaml, clhero_core.gait_params): its args become "
+            "this pattern's defaults where it names this pattern; read at start-up ('' = none)")
+        if gait_params_file:
+            self._use_gait_params(Path(gait_params_file))
 
         self._engine = StateMachine(sleep=self._sleep, on_change=self._publish_pattern_state,
                                     on_error=self._on_state_error, on_idle=self._on_idle)
@@ -132,6 +139,19 @@ class ClheroRobot:
                                       LATCHED_QOS)
         self.node.create_timer(1.0 / heartbeat_rate, self._on_heartbeat_timer,
                                clock=steady_clock())
+
+    def _use_gait_params(self, path: Path) -> None:
+        """The gait file's args as this pattern's defaults (registered, and started from); a file
+        for another pattern is left alone (every pattern of a process is given it). A bad file or
+        args it refuses stop the start-up with the reason."""
+        params = load_gait_params(path)
+        if params.pattern != self.pattern_name:
+            return
+        try:
+            self._args = self._args.with_defaults(params.args_text())
+        except ArgError as error:
+            raise ValueError(f"{path}: {error.message}") from None
+        self.node.get_logger().info(f"default args from {path}: {self._args.format()}")
 
     # ================================================================= FSM API
     def attach_state(self, state_id: int, function: StateFunction, initial: bool = False) -> None:

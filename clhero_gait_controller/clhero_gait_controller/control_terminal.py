@@ -1,6 +1,6 @@
 """control_terminal: drive the gait controller from a terminal with single keys (thesis 9.1).
 
-    ros2 run clhero_gait_controller control_terminal
+    ros2 run clhero_gait_controller control_terminal [--gait-params best.yaml]
 
 The menu is terminal_menu.TerminalMenu; this module gives it a raw terminal (keys without
 Enter, no echo, Ctrl-C a key: it quits the menu and cancels a line; lines echoed as typed; the
@@ -14,17 +14,20 @@ hung), and the status line shows the link as the terminal sees it.
 
 from __future__ import annotations
 
+import argparse
 import os
 import select
 import sys
 import termios
 import threading
+from pathlib import Path
 from typing import Optional
 
 import rclpy
 from geometry_msgs.msg import Twist
 from std_msgs.msg import Bool
 
+from clhero_core.gait_params import load_gait_params
 from clhero_core.ros.qos import LATCHED_QOS, STREAM_QOS
 from clhero_core.ros.spinning import SpinThread, init_for_executable, steady_clock
 from clhero_core.ros.topics import EMERGENCY_STOP_ACTIVE
@@ -145,8 +148,26 @@ class TerminalNode:
         self.commander.close()
 
 
+def gait_file_args(arguments: list[str]) -> dict[str, str]:
+    """control_terminal [--gait-params FILE] (ROS arguments removed): {pattern: args} of the gait
+    file, sent by a start on Enter; exits with a usage error for a file that is not one."""
+    parser = argparse.ArgumentParser(prog="control_terminal", description=__doc__.split("\n")[0])
+    parser.add_argument("--gait-params", type=Path, metavar="FILE",
+                        help="a gait file (gait_search's best.yaml): a start of its pattern sends its args on Enter")
+    options = parser.parse_args(arguments)
+    if options.gait_params is None:
+        return {}
+    try:
+        params = load_gait_params(options.gait_params)
+    except ValueError as error:
+        parser.error(str(error))
+    return {params.pattern: params.args_text()}
+
+
 def main(args: Optional[list[str]] = None) -> None:
-    init_for_executable(args)
+    arguments = list(sys.argv if args is None else args)
+    gait_args = gait_file_args(rclpy.utilities.remove_ros_args(arguments)[1:])
+    init_for_executable(arguments)
     if not sys.stdin.isatty():
         print("control_terminal needs a terminal (stdin is not one)", file=sys.stderr)
         sys.exit(2)
@@ -161,7 +182,7 @@ def main(args: Optional[list[str]] = None) -> None:
         with RawTerminal() as terminal:
             menu = TerminalMenu(ros.commander, terminal.read_key, terminal.read_line, write, ros.publish_velocity,
                                 lambda: ros.emergency_stop,
-                                link=lambda: ros.commander.link().describe(LINK_LOST_AFTER_S))
+                                link=lambda: ros.commander.link().describe(LINK_LOST_AFTER_S), gait_args=gait_args)
             menu.run()
     except KeyboardInterrupt:
         write("\nbye (Ctrl-C)")

@@ -12,7 +12,7 @@ import ast
 import math
 import operator
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Iterable, Mapping
 
 from .response_codes import ControlAnswer
@@ -291,6 +291,14 @@ class ArgSet:
         values = self.validate(text)
         self.apply(values)
         return values
+
+    def with_defaults(self, text: str) -> "ArgSet":
+        """This set with other defaults (args syntax, validated as an update): what a pattern
+        registers and starts from when it is given a gait (clhero_core.gait_params)."""
+        values = self.validate(text)
+        specs = {name: replace(spec, default=values[name]) if name in values else spec
+                 for name, spec in self.specs.items()}
+        return ArgSet(specs, {**self.values, **values}, self.constraints)
 
     def format(self, values: Mapping[str, Any] | None = None) -> str:
         """The given values (default: all current values) in the args syntax."""

@@ -107,10 +107,14 @@ class TerminalMenu:
     def __init__(self, orders: Orders, read_key: Callable[[], Optional[str]], read_line: Callable[[str], Optional[str]],
                  write: Callable[[str], None], publish_velocity: Callable[[float, float], None],
                  emergency_stop: Callable[[], Optional[bool]] = lambda: None,
-                 drive: DriveSettings = DriveSettings(), link: Callable[[], Optional[str]] = lambda: None) -> None:
+                 drive: DriveSettings = DriveSettings(), link: Callable[[], Optional[str]] = lambda: None,
+                 gait_args: Optional[dict[str, str]] = None) -> None:
+        """gait_args: {pattern: args text} a start of that pattern sends on Enter (a gait file's,
+        control_terminal --gait-params)."""
         self.orders, self.read_key, self.read_line, self.write = orders, read_key, read_line, write
         self.publish_velocity, self.emergency_stop, self.drive_settings = publish_velocity, emergency_stop, drive
         self.link = link
+        self.gait_args = dict(gait_args or {})
 
     def run(self) -> None:
         """The main loop. read_key may return None when no key came for a while: the status line
@@ -185,11 +189,13 @@ class TerminalMenu:
         if info.args:
             values = current_values(info.current_args)
             self.write("its arguments:\n" + "\n".join(describe_arg(arg, values.get(arg.name, "")) for arg in info.args))
-        args = self.read_line("args as 'name: value, ...' (Enter = current): ")
+        from_file = self.gait_args.get(info.pattern_name)
+        args = self.read_line("args as 'name: value, ...' (Enter = "
+                              + (f"the gait file's: {from_file}): " if from_file else "current): "))
         if args is None:
             self.write("cancelled")
             return
-        self.show(self.orders.start(info.pattern_name, args.strip()))
+        self.show(self.orders.start(info.pattern_name, args.strip() or from_file or ""))
 
     def confirmed_order(self, order: str) -> None:
         status = self.orders.status()

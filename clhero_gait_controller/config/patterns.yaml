@@ -8,6 +8,7 @@ lay_down:
 alternating_tripod:
   ros__parameters:
     in_position_tolerance: 0.0873      # 5 deg: switch phases once every leg is this close [rad]
+    gait_params_file: ""               # a gait file (gait_search's best.yaml) for its default args; "" = none
 turn:
   ros__parameters:
     in_position_tolerance: 0.0873      # 5 deg [rad]

@@ -1,17 +1,18 @@
 """gait_study: the thesis' chapter-5 study of the alternating tripod, swept in MuJoCo.
 
-One concept: the sweep as a command (its grid, jobs, table and figures, and its points measured
-again from the jobs' recordings); the measuring itself is gait_study.py's.
+One concept: the sweep as a command (its grid, tasks, table and figures, and its points measured
+again from their recordings); the measuring itself is gait_study.py's.
 
     gait_study --angles 30,45,60,75,90,120 --velocities 0.5,1,2,3,5 --output output/gait_study
 
 For every (ground sweep angle, ground velocity) of the grid the real alternating_tripod pattern
 walks the simulated robot on flat ground through the whole ROS 2 chain (the `sim` profile,
-headless, at twice real time), and gait_study.py measures its steps. Grid points run in
-parallel, one simulated stack per job (each in a ROS domain of its own, next to this process'
-ROS_DOMAIN_ID; parallel_stacks.py), and every result is written at once to gait_study.csv
-(atomically), so an interrupted sweep (Ctrl-C, a crash) resumes from what it wrote when run
-again with the same output folder (--fresh starts over). At the end it writes figures.png (distance per step, apex,
+headless, in lockstep), and gait_study.py measures its steps. Every grid point is one Dask task
+on a fresh simulated stack (study_cluster.py: a local cluster, one worker per core, or
+--scheduler tcp://HOST:PORT; each worker in a ROS domain of its own), so a point's figures do not
+depend on which worker walked it or what it walked before. Every result is written at once to
+gait_study.csv (atomically), so an interrupted sweep (Ctrl-C, a crash) resumes from what it wrote
+when run again with the same output folder (--fresh starts over). At the end it writes figures.png (distance per step, apex,
 Lambda and cost of transport against the sweep angle, a line per velocity: the thesis' Figs.
 5.19-5.21), stability_region.png (Fig. 5.23: walks / too slow / exceeds the motor / falls),
 summary.json and prints the thesis' trends with what the sweep shows.
@@ -21,11 +22,8 @@ from __future__ import annotations
 
 import argparse
 import math
-import multiprocessing
-import os
 import signal
 import sys
-import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Optional, Sequence
@@ -33,13 +31,14 @@ from typing import Optional, Sequence
 from clhero_core.atomic_files import write_figure_atomically, write_json_atomically
 from clhero_core.recording.reader import read_recording
 from clhero_core.robot_geometry import LEG_SHAPES, NUMBER_OF_LEGS
+from clhero_gait_controller.pattern_args import split_args_text
 from clhero_gait_controller.patterns.tripod import PHASE_STATES
 from clhero_gait_controller.response_codes import ControlAnswer
 
 from .gait_study import (EXCEEDS_MOTOR, FALLS, OUTCOMES, TOO_SLOW, WALKS, Judgement, StudyTable, WalkMeasures,
     grid_key, measure_walk, measured_until, refused_run, table_5_11_comparison, thesis_trends)
-from .parallel_stacks import enter_job_domain, run_jobs, split
 from .recorded_run import RecordedRun
+from .study_cluster import ClusterChoice, add_cluster_arguments, cluster_choice, run_tasks, study_client
 
 PATTERN = "alternating_tripod"
 #: The tripod's phases (states 3 and 4): each entry is the boundary between two steps.
@@ -47,10 +46,9 @@ PATTERN = "alternating_tripod"
 #: velocities around its default 1 rad/s up to where the aerial speed passes the motor's.
 DEFAULT_ANGLES_DEG = (30.0, 45.0, 60.0, 75.0, 90.0, 120.0)
 DEFAULT_VELOCITIES = (0.5, 1.0, 2.0, 3.0, 5.0)
-#: Simulation speed of each stack: the phase switches wait for the patterns to see their legs in
-#: position, so a stack that cannot keep up lengthens the phases (speed) and blurs the steps'
-#: boundaries. Two stacks at 2x keep up on two cores; as fast as possible (0) they do not.
-DEFAULT_REAL_TIME_FACTOR = 2.0
+#: Simulation speed of each stack: as fast as it computes (in lockstep a run is the same at any
+#: speed and load: docs/simulation.md "Lockstep").
+DEFAULT_REAL_TIME_FACTOR = 0.0
 #: Counted gait cycles per run (after one cycle of warm-up from standing).
 DEFAULT_CYCLES = 3
 #: Ground truth at this rate for the apex and Lambda [Hz of sim time] (the sim profile's 50 Hz
@@ -65,8 +63,8 @@ POSITIONING_ALLOWANCE_S = 5.0
 #: Rows measured again from a recording agree with the live ones to this: the table keeps 6
 #: significant digits, so a value rounded there is up to 5e-6 off (and two roundings 1e-5).
 AGREEMENT_REL = 1e-5
-#: The jobs' recordings, in the output folder, of what the study measures from (a recorder of
-#: every topic costs the stacks' pace on two cores).
+#: The points' recordings, in the output folder, of what the study measures from (a recorder of
+#: every topic would cost each stack time).
 RECORDINGS_FOLDER = "recordings"
 RECORDED_TOPICS = ("legs_state", "ground_truth/odom", "pattern_state", "pattern_command", "gait_manager_status",
                    "/diagnostics")
@@ -139,12 +137,6 @@ def measured_run(angle_deg: float, velocity: float, poses, legs, phase_entries: 
     return measure_walk(angle_deg, velocity, poses, legs, boundaries, mass_kg, radius, judgement)
 
 
-def args_values(text: str) -> dict[str, str]:
-    """'name: value, name: value' (a START order's args) as a mapping."""
-    pairs = (item.partition(":") for item in text.split(",") if item.strip())
-    return {name.strip(): value.strip() for name, _, value in pairs}
-
-
 def measures_from_recording(path: Path, cycles: int, judgement: Judgement = Judgement()) -> list[WalkMeasures]:
     """Every tripod run of a job's recording, measured as the live study measured it: its START
     order (with its args) to the next one, the recorded phase entries, ground truth and leg states."""
@@ -157,7 +149,7 @@ def measures_from_recording(path: Path, cycles: int, judgement: Judgement = Judg
     results = []
     for index, start in enumerate(starts):
         until = starts[index + 1].time if index + 1 < len(starts) else math.inf
-        values = args_values(start.args)
+        values = split_args_text(start.args)
         angle_deg = round(math.degrees(float(values["ground_angle"])), 3)
         poses = [pose for pose in run.poses if start.time <= pose.time < until]
         phases = [entry.time for entry in entries
@@ -168,18 +160,19 @@ def measures_from_recording(path: Path, cycles: int, judgement: Judgement = Judg
     return results
 
 
-def recording_path(settings: "StudySettings", index: int) -> Path:
-    """A job's recording: <output>/recordings/job_<index>_<date>_<time>.mcap (a resumed sweep adds new ones)."""
+def recording_path(settings: "StudySettings", point: tuple[float, float]) -> Path:
+    """A grid point's recording: <output>/recordings/point_<angle>deg_<velocity>radps.mcap (a point
+    walked again replaces its recording)."""
     folder = settings.output / RECORDINGS_FOLDER
     folder.mkdir(parents=True, exist_ok=True)
-    return folder / f"job_{index}_{time.strftime('%Y%m%d_%H%M%S')}.mcap"
+    angle_deg, velocity = grid_key(*point)
+    return folder / f"point_{angle_deg:g}deg_{velocity:g}radps.mcap"
 
 
 def study_from_recordings(output: Path, cycles: int) -> int:
     """gait_study --from-recordings: every recorded grid point measured again, into
     gait_study_from_recordings.csv; how many rows equal the live table's."""
-    # In the order they were made (a point walked again by a resumed sweep: the later run counts).
-    paths = sorted((output / RECORDINGS_FOLDER).glob("job_*.mcap"), key=lambda path: path.stem.split("_", 2)[2:])
+    paths = sorted((output / RECORDINGS_FOLDER).glob("point_*.mcap"))
     if not paths:
         print(f"gait_study: no recordings in {output / RECORDINGS_FOLDER}", file=sys.stderr)
         return 2
@@ -216,28 +209,23 @@ def largest_difference(measures: WalkMeasures, other: WalkMeasures) -> float:
 
 
 
-def _job(index: int, points: Sequence[tuple[float, float]], domain: int, settings: StudySettings,
-         results: multiprocessing.Queue) -> None:
-    """A job (parallel_stacks.py): one stack in its own ROS domain walking its share of the grid."""
-    enter_job_domain(domain)
+def walk_grid_point(point: tuple[float, float], settings: StudySettings) -> dict:
+    """One grid point as a Dask task (study_cluster.py): a fresh stack in the worker's ROS domain
+    walks it; its WalkMeasures as a dict."""
     from .sim_session import SimulatedRobot
 
-    try:
-        mass = robot_mass_kg(settings.leg_shape)
-        overrides = ["sim_control_interface.initial_pose=standing",
-                     f"sim_control_interface.leg_shape={settings.leg_shape}",
-                     f"sim_control_interface.ground_truth_rate_hz={GROUND_TRUTH_RATE_HZ}"]
-        with SimulatedRobot(real_time_factor=settings.real_time_factor, overrides=overrides,
-                            patterns=("stand_up", PATTERN), log_dir=settings.output / "logs" / f"job_{index}",
-                            pin_cpus=False, recording=recording_path(settings, index) if settings.record else None,
-                            recorded_topics=RECORDED_TOPICS) as robot:
-            for angle_deg, velocity in points:
-                results.put(("result", asdict(walk_one(robot, angle_deg, velocity, settings, mass))))
-    except KeyboardInterrupt:  # Ctrl-C reaches the jobs too: the stack is closed, what was done is written
-        return
-    except Exception as error:  # the stack died or would not start: say so, the sweep resumes later
-        results.put(("error", f"job {index}: {type(error).__name__}: {error}"))
-    results.put(("done", index))
+    angle_deg, velocity = point
+    recording = recording_path(settings, point) if settings.record else None
+    if recording is not None:
+        recording.unlink(missing_ok=True)  # a recorder never overwrites: the point's new run replaces the old
+    overrides = ["sim_control_interface.initial_pose=standing",
+                 f"sim_control_interface.leg_shape={settings.leg_shape}",
+                 f"sim_control_interface.ground_truth_rate_hz={GROUND_TRUTH_RATE_HZ}"]
+    label = f"{angle_deg:g}deg_{velocity:g}radps"
+    with SimulatedRobot(real_time_factor=settings.real_time_factor, overrides=overrides,
+                        patterns=("stand_up", PATTERN), log_dir=settings.output / "logs" / label, pin_cpus=False,
+                        recording=recording, recorded_topics=RECORDED_TOPICS) as robot:
+        return asdict(walk_one(robot, angle_deg, velocity, settings, robot_mass_kg(settings.leg_shape)))
 
 
 def describe(measures: WalkMeasures) -> str:
@@ -251,27 +239,22 @@ def describe(measures: WalkMeasures) -> str:
             + (f" ({measures.note})" if measures.note else ""))
 
 
-def run_sweep(points: Sequence[tuple[float, float]], settings: StudySettings, jobs: int,
+def run_sweep(points: Sequence[tuple[float, float]], settings: StudySettings, cluster: ClusterChoice,
               table: StudyTable) -> list[str]:
-    """Walk the grid points in `jobs` parallel stacks, adding each result to the table (and the
-    progress line) as it comes; the errors of jobs that gave up."""
-    started = time.monotonic()
-    done = []
-
-    def take(payload: dict) -> None:
+    """Walk the grid points as Dask tasks, adding each result to the table (and a line under the
+    progress bar) as it comes; the points that failed, with why."""
+    def take(point: tuple[float, float], payload: dict) -> str:
         measures = WalkMeasures(**payload)
         table.add(measures)
-        done.append(measures.key)
-        elapsed = time.monotonic() - started
-        left = (len(points) - len(done)) * elapsed / len(done)
-        print(f"[{len(done):>3}/{len(points)}] {measures.ground_angle_deg:5.1f} deg "
-              f"{measures.ground_velocity_rad_per_s:4.2f} rad/s: {describe(measures)}  "
-              f"({elapsed:.0f} s, about {left:.0f} s left)", flush=True)
+        return f"{measures.ground_angle_deg:5.1f} deg {measures.ground_velocity_rad_per_s:4.2f} rad/s: " \
+               f"{describe(measures)}"
 
-    errors = run_jobs(_job, split(points, jobs), (settings,), take)
-    for error in errors:
-        print(f"gait_study: {error}", file=sys.stderr, flush=True)
-    return errors
+    with study_client(cluster) as client:
+        report = run_tasks(client, walk_grid_point, points, (settings,), take, len(points),
+                           label_of=lambda point: f"{point[0]:g}deg-{point[1]:g}radps", unit="point")
+    for failure in report.failed:
+        print(f"gait_study: {failure}", file=sys.stderr, flush=True)
+    return report.failed
 
 
 def plot_figures(path: Path, rows: Sequence[WalkMeasures]) -> None:
@@ -357,25 +340,22 @@ def main(argv: Optional[list[str]] = None) -> int:
     parser.add_argument("--velocities", type=lambda text: parse_values(text, "--velocities"),
                         default=list(DEFAULT_VELOCITIES), help="ground velocities [rad/s] (default 0.5,1,2,3,5)")
     parser.add_argument("--cycles", type=int, default=DEFAULT_CYCLES, help="counted gait cycles per run (default 3)")
-    parser.add_argument("--jobs", type=int,
-                        help="simulated stacks in parallel (default: 1 while recording; 2 with --no-recording, or 1 "
-                             "on one CPU: two stacks and their recorders do not keep the phases' pace on two cores)")
     parser.add_argument("--leg-shape", choices=sorted(LEG_SHAPES), default="c160")
     parser.add_argument("--real-time-factor", type=float, default=DEFAULT_REAL_TIME_FACTOR,
-                        help="simulation speed of each stack (default 2; 0 = as fast as the machine allows, "
-                             "which lengthens the phases where the patterns cannot keep up)")
+                        help="simulation speed of each stack (default 0: as fast as it computes; in lockstep the "
+                             "figures are the same at any speed)")
     parser.add_argument("--output", type=Path, default=Path("output") / "gait_study", help="output folder")
     parser.add_argument("--fresh", action="store_true", help="start over instead of resuming the folder's sweep")
     parser.add_argument("--no-recording", action="store_true",
-                        help=f"do not record the jobs' runs (default: {RECORDINGS_FOLDER}/ in the output folder)")
+                        help=f"do not record the points' runs (default: {RECORDINGS_FOLDER}/ in the output folder)")
     parser.add_argument("--from-recordings", action="store_true",
                         help="measure every recorded grid point of the output folder again (same --cycles) into "
                              "gait_study_from_recordings.csv, and compare with gait_study.csv")
+    add_cluster_arguments(parser)
     options = parser.parse_args(sys.argv[1:] if argv is None else argv)
-    if options.jobs is None:
-        options.jobs = min(2, os.cpu_count() or 1) if options.no_recording else 1
-    if options.cycles < 1 or options.jobs < 1:
-        parser.error("--cycles and --jobs must be at least 1")
+    cluster = cluster_choice(options, parser)
+    if options.cycles < 1:
+        parser.error("--cycles must be at least 1")
     output = options.output.resolve()
     if options.from_recordings:
         return study_from_recordings(output, options.cycles)
@@ -389,11 +369,10 @@ def main(argv: Optional[list[str]] = None) -> int:
     grid = [(angle, velocity) for angle in options.angles for velocity in options.velocities]
     todo = table.missing(grid)
     print(f"gait_study: {len(grid)} grid points ({len(options.angles)} sweep angles x {len(options.velocities)} "
-          f"velocities), {len(grid) - len(todo)} already in {table_path}, {len(todo)} to walk"
-          + (f" in {min(options.jobs, len(todo))} parallel stacks" if todo else ""), flush=True)
+          f"velocities), {len(grid) - len(todo)} already in {table_path}, {len(todo)} to walk", flush=True)
     settings = StudySettings(options.cycles, options.leg_shape, output, options.real_time_factor,
                              not options.no_recording)
-    errors = run_sweep(todo, settings, options.jobs, table) if todo else []
+    errors = run_sweep(todo, settings, cluster, table) if todo else []
     in_grid = {grid_key(*point) for point in grid}
     rows = [row for key, row in sorted(table.rows.items()) if key in in_grid]
     if rows:

@@ -94,7 +94,8 @@ class SimulatedRobot:
                  discovery_server_port: Optional[int] = None, recording: Optional[Path] = None,
                  recorded_topics: Sequence[str] = (), decision_period_s: float = DECISION_PERIOD_S,
                  in_step: bool = True, free_running: bool = False, separate_processes: bool = False,
-                 bench: bool = False, bench_log_folder: Optional[Path] = None, slam: bool = False) -> None:
+                 bench: bool = False, bench_log_folder: Optional[Path] = None, slam: bool = False,
+                 gait_params: Optional[Path] = None) -> None:
         """pin_cpus False: no process of the profile is pinned (several robots side by side).
         domain_id: the stack's processes in that ROS domain instead of this process' one (a context
         given must be initialised with it; one made here is). discovery_server_port: the stack with
@@ -108,13 +109,15 @@ class SimulatedRobot:
         entry of the profile in a process of its own (Profile.with_separate_processes), for a test
         that stops one node's process. bench: the test bench beside it (Profile.with_bench: motion
         capture, bench_control, bench_log into bench_log_folder; the treadmill world turns the belt).
-        slam: the SLAM beside it (Profile.with_slam, docs/mapping.md)."""
+        slam: the SLAM beside it (Profile.with_slam, docs/mapping.md). gait_params: a gait file
+        whose pattern starts from its args (Profile.with_gait_params, docs/gait-search.md)."""
         settings = [f"{SIM_NODE}.real_time_factor={real_time_factor}", *overrides]
         chosen = load_profile(profile)
         chosen = chosen.without_lockstep() if free_running else chosen
         chosen = chosen.with_separate_processes() if separate_processes else chosen
         chosen = chosen.with_bench(bench_log_folder) if bench else chosen
         chosen = chosen.with_slam() if slam else chosen
+        chosen = chosen.with_gait_params(gait_params) if gait_params is not None else chosen
         chosen = (chosen if pin_cpus else chosen.without_pinning()).with_overrides(settings)
         #: The simulation runs in lockstep and this robot is in step with it.
         self.lockstep = in_step and bool(process_parameter(chosen, SIMULATION_PROCESS, "lockstep", False))
@@ -312,13 +315,15 @@ class SimulatedRobot:
         return begin
 
     def walk(self, cycles: int, ground_angle: Optional[float] = None, ground_velocity: Optional[float] = None,
-             timeout: float = TASK_TIMEOUT_S) -> WalkResult:
-        """Walk `cycles` tripod cycles with the alternating tripod, then stop (the legs halt).
+             timeout: float = TASK_TIMEOUT_S, args: Optional[str] = None) -> WalkResult:
+        """Walk `cycles` tripod cycles with the alternating tripod, then stop (the legs halt);
+        args: the whole args text instead of ground_angle and ground_velocity (a gait file's).
 
         Measured from the gait's first phase (TripodState.FIRST_PHASE) to `cycles` entries of it later."""
-        args = ", ".join(f"{name}: {value}" for name, value in (("ground_angle", ground_angle),
-                                                                ("ground_velocity", ground_velocity))
-                         if value is not None)
+        if args is None:
+            args = ", ".join(f"{name}: {value}" for name, value in (("ground_angle", ground_angle),
+                                                                    ("ground_velocity", ground_velocity))
+                             if value is not None)
         begin = self.start_pattern("alternating_tripod", args)
         entries = self.wait_for_state_entries("alternating_tripod", TripodState.FIRST_PHASE, cycles + 1, since=begin, timeout=timeout)
         self.orders.stop("alternating_tripod")

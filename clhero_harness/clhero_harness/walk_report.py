@@ -28,6 +28,8 @@ from typing import Optional
 import rclpy
 
 from clhero_core.atomic_files import write_figure_atomically, write_json_atomically
+from clhero_core.gait_params import GaitParams, load_gait_params
+from clhero_gait_controller.pattern_args import split_args_text
 from clhero_core.recording.reader import read_recording
 from clhero_core.leg_geometry import cycloid_average_speed, cycloid_half_step, geometric_half_step
 from clhero_core.robot_geometry import LEG_SHAPES
@@ -74,19 +76,21 @@ class WalkMetrics:
     walk_sim_time_s: float
 
 
-def walk_metrics(walk: WalkResult, poses: list[PoseSample], leg_radius: float, leg_shape_name: str) -> WalkMetrics:
-    """Distance along the heading at the start of the walk, drift across it, and the predictions."""
+def walk_metrics(walk: WalkResult, poses: list[PoseSample], leg_radius: float, leg_shape_name: str,
+                 ground_angle: float = GROUND_ANGLE, ground_velocity: float = GROUND_VELOCITY) -> WalkMetrics:
+    """Distance along the heading at the start of the walk, drift across it, and the predictions
+    (eq. 9.13 for the walk's sweep and ground velocity, a stance centred under the hips)."""
     along, across = walk.distance_m, walk.drift_m
     half_steps = 2 * walk.cycles
     duration = walk.duration_s
-    predicted_step = cycloid_half_step(leg_radius, GROUND_ANGLE)
-    predicted_speed = cycloid_average_speed(leg_radius, GROUND_VELOCITY, 0.5 * GROUND_ANGLE,
-                                            2.0 * math.pi - 0.5 * GROUND_ANGLE)
+    predicted_step = cycloid_half_step(leg_radius, ground_angle)
+    predicted_speed = cycloid_average_speed(leg_radius, ground_velocity, 0.5 * ground_angle,
+                                            2.0 * math.pi - 0.5 * ground_angle)
     speed = along / duration if duration > 0 else math.nan
     walked = [pose for pose in poses if walk.start.time <= pose.time <= walk.end.time]
     return WalkMetrics(
         walk.cycles, half_steps, along, along / half_steps, predicted_step,
-        geometric_half_step(LEG_SHAPES[leg_shape_name], GROUND_ANGLE), along / half_steps / predicted_step,
+        geometric_half_step(LEG_SHAPES[leg_shape_name], ground_angle), along / half_steps / predicted_step,
         speed, predicted_speed, speed / predicted_speed, across, abs(across) / along if along else math.nan,
         walk.end.y - walk.start.y, math.degrees(unwrap_yaw_change(walked)), duration)
 
@@ -105,8 +109,12 @@ def measured_report(run: WalkRun) -> tuple[dict, WalkMetrics]:
     walk = WalkResult(walked["cycles"], walked["begin"], run.pose_at(walked["start"]), run.pose_at(walked["end"]))
     start, end = run.pose_at(turned["begin"]), run.pose_at(turned["end"])
     yaw_turned = unwrap_yaw_change(run.poses_between(turned["begin"], end.time))
-    metrics = walk_metrics(walk, run.poses, LEG_SHAPES[settings["leg_shape"]].outer_radius_m, settings["leg_shape"])
+    # the walk's args (a recording made before they were in the walk event walked the defaults)
+    args = split_args_text(walked.get("args", f"ground_angle: {GROUND_ANGLE}, ground_velocity: {GROUND_VELOCITY}"))
+    metrics = walk_metrics(walk, run.poses, LEG_SHAPES[settings["leg_shape"]].outer_radius_m, settings["leg_shape"],
+                           float(args["ground_angle"]), float(args["ground_velocity"]))
     report = {
+        "walk_args": args,
         "profile": settings["profile"], "leg_shape": settings["leg_shape"], "world": settings["world"],
         "real_time_factor": settings["real_time_factor"],
         "walk": asdict(metrics),
@@ -192,6 +200,25 @@ def simulation_overrides(leg_shape: str, world_text: str) -> list[str]:
     return [f"sim_control_interface.leg_shape={leg_shape}", f"sim_control_interface.world={world_text}"]
 
 
+def gait_trial_figures(robot: SimulatedRobot, gait: GaitParams, begin: float, leg_shape: str) -> dict:
+    """The gait file's walk measured as the gait search measured its trial (gait_trial: the same
+    start, the same counted cycles), beside the figures the search stored."""
+    from .gait_study_runner import robot_mass_kg
+    from .gait_trial import DEFAULT_TRIAL_CYCLES, PATTERN, phase_entry_times, trial_measures
+
+    cycles = int(gait.found.get("cycles", DEFAULT_TRIAL_CYCLES))
+    poses, legs, _ = robot.observer.snapshot()
+    result = trial_measures(gait.args, [pose for pose in poses if pose.time >= begin],
+                            [sample for sample in legs if sample.time >= begin],
+                            phase_entry_times(robot.entries(PATTERN, since=begin)), cycles, robot_mass_kg(leg_shape),
+                            leg_shape, robot.sim_time() - begin)
+    speed, cost = result.objectives()
+    return {"args": dict(gait.args), "cycles": cycles, "speed_m_per_s": speed, "cost_of_transport": cost,
+            "search_speed_m_per_s": gait.found.get("speed_m_per_s"),
+            "search_cost_of_transport": gait.found.get("cost_of_transport"), "study": gait.found.get("study"),
+            "trial": gait.found.get("trial")}
+
+
 def render_from_recording(recording: Path, output: Path, leg_shape: str, world: World) -> Optional[str]:
     """frames/ and walk.gif drawn from the run's recording (ground truth and joint_states) with the
     same model; None when drawn, else why not (no GL for offscreen rendering)."""
@@ -216,7 +243,10 @@ def render_from_recording(recording: Path, output: Path, leg_shape: str, world: 
     return recorder.error
 
 
-def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "sim", world_text: str = "flat") -> int:
+def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "sim", world_text: str = "flat",
+        gait: Optional[GaitParams] = None) -> int:
+    """The main job; with a gait file (gait: its pattern must be the alternating tripod) the walk
+    has its args and the report measures it as the gait search did (gait_trial)."""
     world = parse_world(world_text)
     wall_start = time.monotonic()
     output.mkdir(parents=True, exist_ok=True)
@@ -249,10 +279,14 @@ def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "s
 
             done("stand_up", robot.stand_up())
             events.add("odometry_reset", time=robot.reset_odometry_to_truth())  # compared from here to the end
-            walk = robot.walk(CYCLES, GROUND_ANGLE, GROUND_VELOCITY)
-            events.add("walk", cycles=walk.cycles, begin=walk.begin_time, start=walk.start.time, end=walk.end.time)
-            done("alternating_tripod", walk.begin_time,
-                 f"ground_angle: {GROUND_ANGLE}, ground_velocity: {GROUND_VELOCITY}")
+            walk_args = gait.args_text() if gait is not None else \
+                f"ground_angle: {GROUND_ANGLE}, ground_velocity: {GROUND_VELOCITY}"
+            walk = robot.walk(CYCLES, args=walk_args)
+            events.add("walk", cycles=walk.cycles, begin=walk.begin_time, start=walk.start.time, end=walk.end.time,
+                       args=walk_args)
+            done("alternating_tripod", walk.begin_time, walk_args)
+            if gait is not None:
+                report_gait = gait_trial_figures(robot, gait, walk.begin_time, leg_shape)
             turn = robot.turn("left", TURN_ANGLE_RAD)
             events.add("turn", direction=turn.direction, begin=turn.begin_time, end=turn.end.time)
             done("turn", turn.begin_time, "direction: left")
@@ -263,6 +297,8 @@ def run(output: Path, real_time_factor: float, leg_shape: str, profile: str = "s
                                         for topic in ODOMETRY_TOPICS.values()}, events.events)
             ready_after = robot.ready_after_s
         report, metrics = measured_report(run)
+        if gait is not None:
+            report["gait_params"] = report_gait
         wall = time.monotonic() - wall_start
         report.update(wall_time_s=wall, stack_up_s=ready_after, recording=recording.name,
                       measured_real_time_factor=report["sim_time_s"] / max(1e-9, wall - ready_after))
@@ -318,8 +354,8 @@ def pick_snapshot(frames: Path, output: Path, phases: list[tuple[str, float, flo
 
 def print_report(report: dict, output: Path, snapshot: Optional[Path], rendered: bool = True) -> None:
     walk, turn = report["walk"], report["turn"]
-    print(f"\nWalk report ({report['leg_shape']} legs, world {report['world']}, ground angle {GROUND_ANGLE} rad, "
-          f"ground velocity {GROUND_VELOCITY} rad/s)")
+    print(f"\nWalk report ({report['leg_shape']} legs, world {report['world']}, "
+          + ", ".join(f"{name} {value}" for name, value in report["walk_args"].items()) + ")")
     print(f"  tripod cycles          {walk['cycles']} ({walk['half_steps']} half-steps) in "
           f"{walk['walk_sim_time_s']:.2f} s of sim time")
     print(f"  distance walked        {walk['distance_m']:.3f} m along the start heading")
@@ -339,6 +375,13 @@ def print_report(report: dict, output: Path, snapshot: Optional[Path], rendered:
         print(f"  leg odometry ({method:<6}) final error {1000 * error['final_position_error_m']:5.0f} mm = "
               f"{100 * error['final_error_share_of_path']:5.2f} % of the {error['path_length_m']:.2f} m path, yaw "
               f"{math.degrees(error['yaw_error_rad']):+5.1f} deg (from standing to lying; ground truth: MuJoCo)")
+    if "gait_params" in report:
+        gait = report["gait_params"]
+        searched = gait["search_speed_m_per_s"] is not None
+        print(f"  gait file's walk       {gait['speed_m_per_s']:.6g} m/s, cost of transport {gait['cost_of_transport']:.6g} "
+              f"over cycles 2-{gait['cycles'] + 1}" + (f" (the search's trial {gait['trial']}: "
+                                                        f"{gait['search_speed_m_per_s']:.6g} m/s, "
+                                                        f"{gait['search_cost_of_transport']:.6g})" if searched else ""))
     if "from_recording" in report:
         print(f"  time                   {report['sim_time_s']:.1f} s sim (measured again from the recording "
               f"{report['from_recording']})")
@@ -362,26 +405,44 @@ def main(argv: Optional[list[str]] = None) -> None:
     parser.add_argument("--real-time-factor", type=float, default=0.0,
                         help="simulation speed against wall time (default 0: as fast as the stack computes; "
                              "in lockstep the run is the same at any speed)")
-    parser.add_argument("--leg-shape", choices=sorted(LEG_SHAPES), default="c160")
+    parser.add_argument("--leg-shape", choices=sorted(LEG_SHAPES),
+                        help="the legs (default: the gait file's, else c160)")
     parser.add_argument("--profile", choices=sorted(PROFILE_STACKS), default="sim",
                         help="sim (default) or hil: the hardware interface over CAN to emulated drives on MuJoCo "
                              "(wall time: the real-time factor is 1)")
-    parser.add_argument("--world", default="flat", metavar="SPEC",
-                        help="terrain: flat (default), slope, step, stairs, uneven or obstacles, with parameters as "
-                             "kind:name=value,... (e.g. step:height_m=0.08)")
+    parser.add_argument("--world", metavar="SPEC",
+                        help="terrain: flat (default; or the gait file's), slope, step, stairs, uneven or obstacles, "
+                             "with parameters as kind:name=value,... (e.g. step:height_m=0.08)")
+    parser.add_argument("--gait-params", type=Path, metavar="FILE",
+                        help="walk the gait of a gait file (gait_search's best.yaml, docs/gait-search.md) on its legs "
+                             "and world, and measure it as the search did")
     parser.add_argument("--from", dest="recording", type=Path, metavar="RUN.mcap",
                         help="measure a run again from its recording (the walk.mcap a run writes) instead of "
                              "running one; writes report.json and walk_plot.png to --output")
     options = parser.parse_args(sys.argv[1:] if argv is None else argv)
     if options.recording is not None:
         sys.exit(report_from_recording(options.recording, options.output.resolve()))
+    gait = None
+    if options.gait_params is not None:
+        try:
+            gait = load_gait_params(options.gait_params)
+        except ValueError as error:
+            parser.error(f"--gait-params: {error}")
+        if gait.pattern != "alternating_tripod":
+            parser.error(f"--gait-params: the main job walks the alternating tripod; {options.gait_params} is a gait "
+                         f"of {gait.pattern}")
+    found = gait.found if gait is not None else {}
+    options.leg_shape = options.leg_shape or found.get("leg_shape", "c160")
+    options.world = options.world or found.get("world", "flat")
+    if options.leg_shape not in LEG_SHAPES:
+        parser.error(f"--gait-params: leg shape {options.leg_shape!r} is not one of {', '.join(sorted(LEG_SHAPES))}")
     try:
         parse_world(options.world)
     except ValueError as error:
         parser.error(f"--world: {error}")
     rate = 1.0 if options.profile == "hil" else options.real_time_factor
     try:
-        sys.exit(run(options.output.resolve(), rate, options.leg_shape, options.profile, options.world))
+        sys.exit(run(options.output.resolve(), rate, options.leg_shape, options.profile, options.world, gait))
     except (RuntimeError, TimeoutError) as error:  # TaskFailed and LockstepFault included
         print(f"walk_report failed: {error} (logs in {options.output}/logs)", file=sys.stderr)
         sys.exit(1)
