@@ -4,8 +4,9 @@
 # accuracy against MuJoCo's ground truth), "vel" (cmd_vel tracking), "terrain" (the gaits on
 # slopes, steps, stairs, uneven ground and obstacles), "net" (robot and operator on two hosts:
 # network namespaces, root), "rec" (the recorder's CPU, bytes and completeness), "bench" (chapter 8's
-# odometry trials on the simulated test bench, docs/test-bench.md) or "map" (mapping the indoor
-# world, SLAM against the leg odometry alone, docs/mapping.md); chain and sim
+# odometry trials on the simulated test bench, docs/test-bench.md), "map" (mapping the indoor
+# world, SLAM against the leg odometry alone, docs/mapping.md) or "search" (the studies on Dask and
+# the gait search against the chapter-5 grid and per world, docs/gait-search.md); chain and sim
 # when none is named. Extra options go to the script.
 set -euo pipefail
 here="$(dirname "${BASH_SOURCE[0]}")"
@@ -22,6 +23,7 @@ case "$which" in
   rec) exec "$here/with_env.sh" python benchmarks/recording.py "$@" ;;
   bench) exec "$here/with_env.sh" python -m clhero_harness.bench_trials "$@" ;;
   map) exec "$here/with_env.sh" python benchmarks/mapping.py "$@" ;;
+  search) exec "$here/with_env.sh" python benchmarks/gait_search.py "$@" ;;
   all) "$here/with_env.sh" python benchmarks/gait_controller_chain.py && exec "$here/with_env.sh" python benchmarks/sim_stack.py ;;
-  *) echo "usage: $0 [chain|sim|hw|odom|vel|terrain|net|rec|bench|map|all] [options]" >&2; exit 2 ;;
+  *) echo "usage: $0 [chain|sim|hw|odom|vel|terrain|net|rec|bench|map|search|all] [options]" >&2; exit 2 ;;
 esac

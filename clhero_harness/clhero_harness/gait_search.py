@@ -1,5 +1,7 @@
 """gait_search: the alternating tripod's best gaits for a leg shape and a world, found by Optuna.
 
+One concept: the search as a command (its study, its trials on the cluster, its front and files).
+
     python -m clhero_harness.gait_search --world flat --trials 30
     ros2 run clhero_harness gait_search --world slope --trials 30 --scheduler tcp://HOST:8786
 
@@ -125,10 +127,10 @@ def study_name(sampler: str, leg_shape: str, world: str) -> str:
 
 def make_sampler(kind: str, seed: int) -> optuna.samplers.BaseSampler:
     """TPE, multi-objective with the trials' constraints (Trial.set_constraint; a pending trial
-    counts as its liar value, so that several in flight spread out), or the chapter-5 grid."""
+    counts as its liar value, so that several in flight spread out); for the grid, whose points
+    are queued in the study (open_study), a sampler that only ever takes them."""
     if kind == "grid":
-        return optuna.samplers.GridSampler({"ground_angle": [math.radians(angle) for angle in GRID_ANGLES_DEG],
-                                            "ground_velocity": list(GRID_VELOCITIES)}, seed=seed)
+        return optuna.samplers.RandomSampler(seed=seed)
     return optuna.samplers.TPESampler(seed=seed, n_startup_trials=TPE_STARTUP_TRIALS, multivariate=True,
                                       constant_liar=True)
 
@@ -143,21 +145,32 @@ def suggest(trial: optuna.Trial, kind: str) -> dict[str, float]:
     return {name: trial.suggest_float(name, low, high) for name, (low, high) in SEARCH_SPACE.items()}
 
 
+def suggest_fixed(params: Mapping[str, float]) -> dict[str, float]:
+    """A grid point's args (equal phases, centred stance)."""
+    return {"flight_velocity": 0.0, "stance_centre": 0.0, **params}
+
+
 def open_study(storage: str, name: str, kind: str, seed: int) -> optuna.Study:
-    """The stored study (created with the thesis' gait as its first trial); trials an interrupted
-    run left running are failed and, outside the grid, asked again with the same args."""
+    """The stored study, created with the thesis' gait as its first trial (the search) or every
+    grid point queued (the grid); trials an interrupted run left running are failed and queued
+    again with the same args."""
     study = optuna.create_study(storage=storage, study_name=name, directions=["maximize", "minimize"],
                                 sampler=make_sampler(kind, seed), load_if_exists=True)
     if not study.trials:
         study.set_user_attr("seed", seed)
         study.set_user_attr("sampler", kind)
-        if kind != "grid":
-            study.enqueue_trial(THESIS_GAIT)
+        queued = [{"ground_angle": math.radians(angle), "ground_velocity": velocity}
+                  for angle in GRID_ANGLES_DEG for velocity in GRID_VELOCITIES] if kind == "grid" else [THESIS_GAIT]
+        for params in queued:
+            study.enqueue_trial(params)
     for stale in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
         study.tell(stale.number, state=optuna.trial.TrialState.FAIL)
-        if kind != "grid":
-            study.enqueue_trial(dict(stale.params), user_attrs={"repeats": stale.number})
+        study.enqueue_trial(dict(stale.params), user_attrs={"repeats": stale.number})
     return study
+
+
+def queued_trials(study: optuna.Study) -> int:
+    return len(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.WAITING,)))
 
 
 def simulated_trials(study: optuna.Study) -> int:
@@ -191,7 +204,7 @@ def trials_to_walk(study: optuna.Study, settings: SearchSettings, in_flight: lis
     """(trial, args) for every simulation still in the budget; args the gait refuses are told at
     once (infeasible, no simulation). in_flight[0] counts what was handed out and not told yet."""
     while simulated_trials(study) + in_flight[0] < settings.trials:
-        if settings.sampler == "grid" and study.sampler.is_exhausted(study):
+        if settings.sampler == "grid" and not queued_trials(study):  # every grid point walked
             return
         trial = study.ask()
         args = suggest(trial, settings.sampler)
@@ -222,8 +235,9 @@ def run_search(study: optuna.Study, settings: SearchSettings, client) -> list[st
             trial.set_constraint(constraint, value)
         speed, cost = result.objectives()
         study.tell(trial, [speed, cost])
-        verdict = "feasible" if all(value <= 0.0 for value in constraints.values()) else \
-            f"infeasible ({result.measures.outcome}{', ' + result.measures.note if result.measures.note else ''})"
+        broken = [name for name, value in constraints.items() if value > 0.0]
+        verdict = "feasible" if not broken else f"infeasible ({', '.join(broken)}: {result.measures.outcome}" + \
+            (f", {result.measures.note})" if result.measures.note else ")")
         return f"trial {trial.number}: {describe_args(args)} -> {speed:.4f} m/s, CoT {cost:.3f}, {verdict}"
 
     def failed(item: tuple[Any, dict], error: BaseException) -> None:
@@ -232,9 +246,20 @@ def run_search(study: optuna.Study, settings: SearchSettings, client) -> list[st
         study.tell(trial, state=optuna.trial.TrialState.FAIL)
 
     total = max(0, settings.trials - simulated_trials(study))
-    return run_tasks(client, walk_trial, trials_to_walk(study, settings, in_flight), (settings.trial,), told, total,
-                     label_of=lambda item: f"trial-{item[0].number}", payload_of=lambda item: item[1],
-                     on_failure=failed, ahead=lambda: worker_threads(client), unit="trial").failed
+    if settings.sampler == "grid":  # the grid's points the gait accepts, at most
+        waiting = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.WAITING,))
+        total = min(total, sum(1 for trial in waiting
+                               if refusal(suggest_fixed(trial.system_attrs.get("fixed_params", {}))) is None))
+    return run_tasks(client, walk_search_trial, trials_to_walk(study, settings, in_flight), (settings.trial,), told,
+                     total, label_of=lambda item: f"trial-{item[0].number}",
+                     payload_of=lambda item: (item[1], f"trial_{item[0].number:04d}"), on_failure=failed,
+                     ahead=lambda: worker_threads(client), unit="trial").failed
+
+
+def walk_search_trial(payload: tuple[dict, str], settings: TrialSettings) -> dict:
+    """A search trial as a Dask task: its args and its label (its logs' folder)."""
+    args, label = payload
+    return walk_trial(args, settings, label)
 
 
 def describe_args(args: Mapping[str, float]) -> str:

@@ -16,6 +16,8 @@ limits, the drives' speed and torque) and `TrialResult.objectives` into its two 
 from __future__ import annotations
 
 import math
+import os
+import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Mapping, Optional, Sequence
@@ -145,14 +147,24 @@ def trial_deadline(args: Mapping[str, Any], cycles: int) -> float:
     return POSITIONING_ALLOWANCE_S + RUN_TIME_FACTOR * (cycles + WARM_UP_CYCLES) * 2.0 * half_period
 
 
-def walk_trial(args: Mapping[str, Any], settings: TrialSettings, label: str = "trial") -> dict:
+def walk_trial(args: Mapping[str, Any], settings: TrialSettings, label: Optional[str] = None) -> dict:
     """One trial as a Dask task (study_cluster.py): a fresh stack in the worker's ROS domain stands
     up, starts the tripod with args and walks until its counted cycles are measured (or it falls,
-    or runs out of time); TrialResult.as_dict()."""
+    or runs out of time); TrialResult.as_dict(). label: its logs' folder in settings.log_folder
+    (default: one of this process and instant's own)."""
+    label = label or f"trial_{os.getpid()}_{time.time_ns()}"
+    log_dir = settings.log_folder / label if settings.log_folder is not None else None
+    try:
+        return _walk_trial(args, settings, log_dir)
+    except (RuntimeError, TimeoutError) as error:  # TaskFailed and a stack that would not start: where to look
+        raise RuntimeError(f"{type(error).__name__}: {error}" + (f" (logs in {log_dir})" if log_dir else "")) \
+            from error
+
+
+def _walk_trial(args: Mapping[str, Any], settings: TrialSettings, log_dir: Optional[Path]) -> dict:
     from .gait_study_runner import robot_mass_kg
     from .sim_session import SimulatedRobot, TaskFailed
 
-    log_dir = settings.log_folder / label if settings.log_folder is not None else None
     with SimulatedRobot(real_time_factor=settings.real_time_factor, overrides=simulation_overrides(settings),
                         patterns=("stand_up", PATTERN), log_dir=log_dir, pin_cpus=False) as robot:
         robot.stand_up()
@@ -190,3 +202,17 @@ def phase_entry_times(entries) -> list[float]:
 
     return [entry.time for entry in entries if entry.state in PHASE_STATES]
 
+
+
+def walk_report_figures(robot, found: Mapping[str, Any], args: Mapping[str, Any], begin: float,
+                        leg_shape: str) -> TrialResult:
+    """A longer walk of the same start (walk_report --gait-params) measured as its trial was: the
+    counted cycles the gait file names, from the tripod's start at `begin`."""
+    from .gait_study_runner import robot_mass_kg
+
+    cycles = int(found.get("cycles", DEFAULT_TRIAL_CYCLES))
+    poses, legs, _ = robot.observer.snapshot()
+    return trial_measures(args, [pose for pose in poses if pose.time >= begin],
+                          [sample for sample in legs if sample.time >= begin],
+                          phase_entry_times(robot.entries(PATTERN, since=begin)), cycles, robot_mass_kg(leg_shape),
+                          leg_shape, robot.sim_time() - begin)

@@ -1,5 +1,7 @@
 """walk_report: the main job. The CLHeRo walks in MuJoCo through the full ROS 2 chain, with a report.
 
+One concept: the main job (its run, its report, its plot and pictures, and its run measured again).
+
 Brings the `sim` profile up headless (separate processes: MuJoCo, gait pattern interface,
 command interface, the patterns), then: stand_up; alternating_tripod for 10 tripod cycles;
 turn left by 90 deg; lay_down. Prints distance and speed against the cycloid prediction (thesis
@@ -201,19 +203,13 @@ def simulation_overrides(leg_shape: str, world_text: str) -> list[str]:
 
 
 def gait_trial_figures(robot: SimulatedRobot, gait: GaitParams, begin: float, leg_shape: str) -> dict:
-    """The gait file's walk measured as the gait search measured its trial (gait_trial: the same
-    start, the same counted cycles), beside the figures the search stored."""
-    from .gait_study_runner import robot_mass_kg
-    from .gait_trial import DEFAULT_TRIAL_CYCLES, PATTERN, phase_entry_times, trial_measures
+    """The gait file's walk measured as the gait search measured its trial, beside what the search
+    stored (gait_trial: the same start, the same counted cycles)."""
+    from .gait_trial import DEFAULT_TRIAL_CYCLES, walk_report_figures
 
-    cycles = int(gait.found.get("cycles", DEFAULT_TRIAL_CYCLES))
-    poses, legs, _ = robot.observer.snapshot()
-    result = trial_measures(gait.args, [pose for pose in poses if pose.time >= begin],
-                            [sample for sample in legs if sample.time >= begin],
-                            phase_entry_times(robot.entries(PATTERN, since=begin)), cycles, robot_mass_kg(leg_shape),
-                            leg_shape, robot.sim_time() - begin)
-    speed, cost = result.objectives()
-    return {"args": dict(gait.args), "cycles": cycles, "speed_m_per_s": speed, "cost_of_transport": cost,
+    speed, cost = walk_report_figures(robot, gait.found, gait.args, begin, leg_shape).objectives()
+    return {"args": dict(gait.args), "cycles": int(gait.found.get("cycles", DEFAULT_TRIAL_CYCLES)),
+            "speed_m_per_s": speed, "cost_of_transport": cost,
             "search_speed_m_per_s": gait.found.get("speed_m_per_s"),
             "search_cost_of_transport": gait.found.get("cost_of_transport"), "study": gait.found.get("study"),
             "trial": gait.found.get("trial")}
