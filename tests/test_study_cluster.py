@@ -13,6 +13,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -28,8 +29,9 @@ from clhero_harness.study_cluster import ClusterChoice, run_tasks, study_client
 
 pytestmark = pytest.mark.slow
 
-#: One counted cycle keeps the trials short; the figures are measured all the same.
-SHORT = TrialSettings(cycles=1)
+#: One counted cycle keeps the trials short; the figures are measured all the same. Each trial's
+#: stack logs into a folder of its own under this run's temporary folder.
+SHORT = TrialSettings(cycles=1, log_folder=Path(tempfile.gettempdir()) / f"clhero_study_cluster_{os.getpid()}")
 #: How long a Dask process may take to come up [s].
 START_TIMEOUT_S = 60.0
 

@@ -8,7 +8,9 @@ lay_down:
 alternating_tripod:
   ros__parameters:
     in_position_tolerance: 0.0873      # 5 deg: switch phases once every leg is this close [rad]
-    gait_params_file: ""               # a gait file (gait_search's best.yaml) for its default args; "" = none
+    # gait_params_file (a gait file, gait_search's best.yaml, for its default args; "" = none) is
+    # given by clhero_bringup --gait-params to the whole pattern process: a value here, for this
+    # node alone, would win over it.
 turn:
   ros__parameters:
     in_position_tolerance: 0.0873      # 5 deg [rad]

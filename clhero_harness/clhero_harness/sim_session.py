@@ -303,15 +303,15 @@ class SimulatedRobot:
             raise TaskFailed(f"start {pattern} refused ({result.code}): {result.message}")
         return self.sim_time()
 
-    def _settle_at(self, target: float, what: str, timeout: float) -> None:
+    def _settle_at(self, target: float, what: str, timeout: float, pattern: str) -> None:
         if not self.wait_until(lambda: self.legs_near(target, SETTLED_TOLERANCE_RAD)
                                and self.legs_still(SETTLED_SPEED_RAD_PER_S), timeout):
-            raise TaskFailed(f"{what} not reached within {timeout:g} s")
+            raise TaskFailed(f"{what} not reached within {timeout:g} s ({self.describe(pattern)})")
 
     def stand_up(self, velocity: Optional[float] = None, timeout: float = TASK_TIMEOUT_S) -> float:
         """Stand up (stand_up pattern) and wait until every leg is at 0 and still; the start's sim time."""
         begin = self.start_pattern("stand_up", f"velocity: {velocity}" if velocity is not None else "")
-        self._settle_at(0.0, "standing", timeout)
+        self._settle_at(0.0, "standing", timeout, "stand_up")
         return begin
 
     def walk(self, cycles: int, ground_angle: Optional[float] = None, ground_velocity: Optional[float] = None,
@@ -354,7 +354,7 @@ class SimulatedRobot:
     def lay_down(self, timeout: float = TASK_TIMEOUT_S, settle_s: float = 0.5) -> float:
         """Lay down (lay_down pattern) and wait until the legs rest at pi, still; the start's sim time."""
         begin = self.start_pattern("lay_down")
-        self._settle_at(math.pi, "laying down", timeout)
+        self._settle_at(math.pi, "laying down", timeout, "lay_down")
         self.wait_sim_time(settle_s)
         return begin
 
