@@ -26,7 +26,8 @@ from dataclasses import asdict, dataclass
 from typing import Optional
 
 from clhero_core.atomic_files import write_json_atomically
-from clhero_harness.study_cluster import add_cluster_arguments, cluster_choice, run_tasks, study_client
+from clhero_harness.study_cluster import (ClusterUnavailable, add_cluster_arguments, cluster_choice, run_tasks,
+    study_client)
 from clhero_sim_control.terrain import parse_world
 
 TRIPOD, CLIMB = "alternating_tripod", "step_climb"
@@ -210,10 +211,14 @@ def main() -> int:
 
     errors: list[str] = []
     if todo:
-        with study_client(cluster) as client:
-            errors = run_tasks(client, run_case, todo, (output, options.real_time_factor, not options.no_recording), take,
-                               len(todo), label_of=lambda case: f"{case.group}-{case.pattern}-{case.figure:g}",
-                               unit="case").failed
+        try:
+            with study_client(cluster) as client:
+                errors = run_tasks(client, run_case, todo, (output, options.real_time_factor, not options.no_recording),
+                                   take, len(todo), label_of=lambda case: f"{case.group}-{case.pattern}-{case.figure:g}",
+                                   unit="case").failed
+        except ClusterUnavailable as error:
+            print(f"terrain benchmark: {error}", file=sys.stderr)
+            return 1
     for error in errors:
         print(f"terrain benchmark: {error}", file=sys.stderr)
     results.sort(key=lambda result: [case.name for case in listed].index(

@@ -235,11 +235,15 @@ def test_the_bench_joins_a_simulation_with_motion_capture_and_the_robot_with_its
     simulation = next(process for process in sim.processes if process.name == "sim_control_interface")
     assert simulation.parameters["mocap"] is True and simulation.parameters["belt_set_points_expected"] is True
     log = next(process for process in sim.processes if process.name == "bench_log")
-    assert log.parameters == {"log_folder": str(tmp_path)} and not log.required
+    assert log.parameters == {"log_folder": str(tmp_path), "lockstep": True} and not log.required  # a lease ahead
+    free = next(process for process in load_profile("sim").without_lockstep().with_bench(tmp_path).processes
+                if process.name == "bench_log")
+    assert free.parameters == {"log_folder": str(tmp_path)}  # no barrier to take part in
     hardware = load_profile("hardware").with_bench()
     names = [process.name for process in hardware.processes]
     assert names[-3:] == ["belt_drive", "bench_control", "bench_log"]
     assert "mocap" not in str([process.parameters for process in hardware.processes])
+    assert "lockstep" not in next(process for process in hardware.processes if process.name == "bench_log").parameters
     with pytest.raises(ProfileError, match="already has bench_control"):
         sim.with_bench()
 

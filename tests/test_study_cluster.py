@@ -253,3 +253,14 @@ def test_the_bring_up_starts_the_tripod_from_a_gait_file_and_refuses_a_bad_one(t
             pass
     log = (tmp_path / "bad_logs").glob("*.log")
     assert any("air_velocity" in path.read_text() for path in log)
+
+
+def test_a_scheduler_that_is_not_there_is_said_and_changes_nothing(tmp_path):
+    study = subprocess.run([sys.executable, "-m", "clhero_harness.gait_study_runner", "--angles", "60",
+                            "--velocities", "1", "--scheduler", "tcp://127.0.0.1:9", "--output", str(tmp_path)],
+                           capture_output=True, text=True, timeout=300, env=dict(os.environ))
+    assert study.returncode == 1 and "no Dask scheduler at tcp://127.0.0.1:9" in study.stderr, study.stderr[-2000:]
+    assert not (tmp_path / "gait_study.csv").exists()
+    refused = subprocess.run([sys.executable, "-m", "clhero_harness.gait_search", "--scheduler", "127.0.0.1:8786",
+                              "--output", str(tmp_path)], capture_output=True, text=True, timeout=60, env=dict(os.environ))
+    assert refused.returncode == 2 and "an address like tcp://HOST:PORT" in refused.stderr

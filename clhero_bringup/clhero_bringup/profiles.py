@@ -261,6 +261,9 @@ class Profile:
         processes = tuple(replace(process, parameters={**process.parameters, **bench_in_the_simulation})
                           if process.name == SIMULATION_PROCESS else process for process in self.processes)
         log = {"log_folder": str(log_folder)} if log_folder is not None else {}
+        simulation = next((process for process in self.processes if process.name == SIMULATION_PROCESS), None)
+        if simulation is not None and simulation.parameters.get("lockstep", False):
+            log["lockstep"] = True  # a participant a lease ahead: no capture frame lost at any speed
         added = [ProcessSpec("bench_control", "clhero_test_bench", "bench_control", files, cpus=REST_OF_THE_CPUS),
                  ProcessSpec("bench_log", "clhero_test_bench", "bench_log", files, log, required=False,
                              cpus=REST_OF_THE_CPUS)]

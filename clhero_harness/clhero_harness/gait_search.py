@@ -47,7 +47,8 @@ from clhero_gait_controller.gait_math import MAX_STANCE_CENTRE
 
 from .gait_trial import (DEFAULT_TRIAL_CYCLES, NOT_WALKED_COST_OF_TRANSPORT, PATTERN, TrialLimits, TrialResult,
     TrialSettings, trial_feasibility, walk_trial)
-from .study_cluster import add_cluster_arguments, cluster_choice, run_tasks, study_client, worker_threads
+from .study_cluster import (ClusterUnavailable, add_cluster_arguments, cluster_choice, run_tasks, study_client,
+    worker_threads)
 
 #: The search's ranges: sweep angles of the chapter-5 study, ground velocities from its slowest
 #: to a little past its fastest (the aerial-speed limit cuts the fast narrow sweeps), every flight
@@ -404,8 +405,12 @@ def main(argv: Optional[list[str]] = None) -> int:
     started = time.monotonic()
     failures: list[str] = []
     if done < options.trials:
-        with study_client(cluster) as client:
-            failures = run_search(study, settings, client)
+        try:
+            with study_client(cluster) as client:
+                failures = run_search(study, settings, client)
+        except ClusterUnavailable as error:
+            print(f"gait_search: {error}", file=sys.stderr)
+            return 1
     grid_name = study_name("grid", options.leg_shape, world)
     grid = measured(optuna.load_study(study_name=grid_name, storage=storage)) \
         if grid_name != name and grid_name in optuna.get_all_study_names(storage) else []

@@ -38,7 +38,8 @@ from clhero_gait_controller.response_codes import ControlAnswer
 from .gait_study import (EXCEEDS_MOTOR, FALLS, OUTCOMES, TOO_SLOW, WALKS, Judgement, StudyTable, WalkMeasures,
     grid_key, measure_walk, measured_until, refused_run, table_5_11_comparison, thesis_trends)
 from .recorded_run import RecordedRun
-from .study_cluster import ClusterChoice, add_cluster_arguments, cluster_choice, run_tasks, study_client
+from .study_cluster import (ClusterChoice, ClusterUnavailable, add_cluster_arguments, cluster_choice, run_tasks,
+    study_client)
 
 PATTERN = "alternating_tripod"
 #: The tripod's phases (states 3 and 4): each entry is the boundary between two steps.
@@ -372,7 +373,11 @@ def main(argv: Optional[list[str]] = None) -> int:
           f"velocities), {len(grid) - len(todo)} already in {table_path}, {len(todo)} to walk", flush=True)
     settings = StudySettings(options.cycles, options.leg_shape, output, options.real_time_factor,
                              not options.no_recording)
-    errors = run_sweep(todo, settings, cluster, table) if todo else []
+    try:
+        errors = run_sweep(todo, settings, cluster, table) if todo else []
+    except ClusterUnavailable as error:
+        print(f"gait_study: {error}", file=sys.stderr)
+        return 1
     in_grid = {grid_key(*point) for point in grid}
     rows = [row for key, row in sorted(table.rows.items()) if key in in_grid]
     if rows:

@@ -17,6 +17,7 @@ clhero_core.ros_domains.DomainClaim) and keeps discovery on localhost, so two st
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import time
 from contextlib import contextmanager
@@ -33,6 +34,12 @@ from clhero_core.ros_domains import DomainClaim, neighbour_domain, run_domain
 PROGRESS_PERIOD_S = 1.0
 #: How long a cluster's workers may take to start or join [s].
 WORKERS_TIMEOUT_S = 120.0
+#: How long connecting to a scheduler may take before it counts as not there [s].
+SCHEDULER_CONNECT_TIMEOUT_S = 10.0
+
+
+class ClusterUnavailable(RuntimeError):
+    """The cluster has no worker to run on (the studies' commands say so and exit 1)."""
 
 
 class WorkerRosDomain(WorkerPlugin):
@@ -91,13 +98,20 @@ def study_client(choice: ClusterChoice, say: Callable[[str], None] = print) -> I
     cluster = None
     if choice.scheduler is None:
         cluster = LocalCluster(n_workers=choice.local_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address="127.0.0.1:0", silence_logs=40)
+                               dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
     try:
-        client = Client(cluster if cluster is not None else choice.scheduler, timeout=WORKERS_TIMEOUT_S)
+        try:
+            client = Client(cluster if cluster is not None else choice.scheduler, timeout=SCHEDULER_CONNECT_TIMEOUT_S)
+        except (OSError, TimeoutError) as error:
+            raise ClusterUnavailable(f"no Dask scheduler at {choice.scheduler}: {error}") from None
         try:
             client.register_plugin(WorkerRosDomain(neighbour_domain(base, 1), avoid=(base,)))
-            if cluster is not None:
-                client.wait_for_workers(choice.local_workers, timeout=WORKERS_TIMEOUT_S)
+            try:  # a local cluster's every worker; a scheduler's first (more may join later)
+                client.wait_for_workers(choice.local_workers if cluster is not None else 1, timeout=WORKERS_TIMEOUT_S)
+            except TimeoutError:
+                raise ClusterUnavailable(f"no Dask worker joined {choice.scheduler or 'the local cluster'} within "
+                                   f"{WORKERS_TIMEOUT_S:g} s (start one with: dask worker {choice.scheduler} "
+                                   "--nthreads 1)") from None
             workers = len(client.scheduler_info(n_workers=-1)["workers"])
             where = f"a local Dask cluster of {workers} workers" if cluster is not None else \
                 f"the Dask scheduler {choice.scheduler} ({workers} workers now)"

@@ -11,6 +11,11 @@ the belt (its place's rate of change plus the belt's speed: what it walks), the 
 the PID's error. Columns are named, with units, in the header. The file is written as
 <log_folder>/<log_name>.txt.partial and renamed to .txt when the node ends, so a .txt is always
 whole (docs/test-bench.md "The log"); put log_folder beside the run's MCAP recording.
+
+With `lockstep` (a lockstep simulation, docs/simulation.md) it is a participant a lease ahead, as
+the leg odometry is: the simulation never runs more than `lockstep_lease_s` beyond the newest
+capture frame it has taken, so no frame is lost however fast the simulation runs or however
+loaded the machine is (the pose subscriptions hold several seconds of frames).
 """
 
 from __future__ import annotations
@@ -23,6 +28,8 @@ from typing import Any, Optional, TextIO
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 
+from clhero_core.lockstep import stamp_ns_of
+from clhero_core.ros.lease_participant import LeaseParticipant
 from clhero_core.ros.messages import stamp_seconds
 from clhero_core.ros.parameters import parameter_declarer
 from clhero_core.ros.qos import MEASUREMENT_QOS
@@ -118,6 +125,11 @@ class LogFile:
         os.replace(self.partial, self.path)
 
 
+#: The lease's bounds [s of sim time]: over a few capture frames, well under what the pose
+#: subscriptions' queues hold (MEASUREMENT_QOS: 500 frames, over 4 s at 120 Hz).
+LEASE_MIN_S, LEASE_MAX_S = 0.05, 3.0
+
+
 class BenchLogNode(Node):
     def __init__(self, **node_arguments: Any) -> None:
         super().__init__("bench_log", **node_arguments)
@@ -131,14 +143,23 @@ class BenchLogNode(Node):
                            0.01, 10.0)
         tolerance_s = declare("pairing_tolerance_s", 0.002, "Two trackables' poses this close in time belong to "
                               "one capture frame [s]", 0.0, 0.1)
+        lockstep = declare("lockstep", False, "Lockstep simulation: a participant a lease ahead, so that no capture "
+                           "frame is lost at any speed and load")
+        lease_s = declare("lockstep_lease_s", 1.0, "How far the simulation may run ahead of the newest capture "
+                          "frame taken in lockstep [s of sim time]", LEASE_MIN_S, LEASE_MAX_S)
+        self._lease = LeaseParticipant(self, lease_s) if lockstep else None
+        #: The newest capture of each trackable taken [ns of sim time]: frames are taken up to the older.
+        self._taken_ns = {robot_tracker: -1, bench_tracker: -1}
         self.log = LogFile(Path(folder) / f"{name}.txt", HEADER)
         self.pairing = CapturePairing(tolerance_s)
         self.speed = SpeedOverWindow(window_s)
         self.belt_at_capture = BeltAtCapture()
         self.create_subscription(PoseStamped, mocap_pose_topic(robot_tracker),
-                                 lambda message: self._frames(self.pairing.robot, message), MEASUREMENT_QOS)
+                                 lambda message: self._frames(self.pairing.robot, message, robot_tracker),
+                                 MEASUREMENT_QOS)
         self.create_subscription(PoseStamped, mocap_pose_topic(bench_tracker),
-                                 lambda message: self._frames(self.pairing.bench, message), MEASUREMENT_QOS)
+                                 lambda message: self._frames(self.pairing.bench, message, bench_tracker),
+                                 MEASUREMENT_QOS)
         self.create_subscription(BeltSpeed, BELT_STATE, self._on_belt, MEASUREMENT_QOS)  # a log loses nothing
         self.get_logger().info(f"bench log: {self.log.path}")
 
@@ -149,7 +170,7 @@ class BenchLogNode(Node):
         for (stamp, x, y, rate), belt_speed in rows:
             self.log.write((stamp, x, y, rate + belt_speed, belt_speed, x - self.target_x))
 
-    def _frames(self, pair, message: PoseStamped) -> None:
+    def _frames(self, pair, message: PoseStamped, tracker: str) -> None:
         try:
             pose = tracked_pose(message)
         except ValueError as error:
@@ -160,8 +181,13 @@ class BenchLogNode(Node):
             rate = self.speed.add(robot.stamp, x)
             if rate is not None:
                 self.belt_at_capture.frame(robot.stamp, (robot.stamp, x, y, rate))
+        if self._lease is not None:  # the frames up to both trackables' newest are taken
+            self._taken_ns[tracker] = stamp_ns_of(pose.stamp)
+            self._lease.done(min(self._taken_ns.values()))
 
     def finish(self) -> None:
+        if self._lease is not None:
+            self._lease.leave()
         self._write(self.belt_at_capture.rest())
         self.log.finish()
         self.get_logger().info(f"bench log: {self.log.lines} lines in {self.log.path}")

@@ -37,3 +37,5 @@ bench_log:
     target_x_m: 0.0
     speed_window_s: 0.25
     pairing_tolerance_s: 0.002
+    lockstep: false                    # clhero_bringup --bench sets it beside a lockstep simulation
+    lockstep_lease_s: 1.0              # [s of sim time]
