@@ -7,7 +7,6 @@ walk_report with the search's figures. Real stacks on MuJoCo, real Dask processe
 from __future__ import annotations
 
 import json
-import math
 import os
 import shutil
 import signal
@@ -186,12 +185,13 @@ def test_a_search_resumes_after_ctrl_c_and_its_best_gait_walks_in_the_stack_with
     storage = f"sqlite:///{output / 'study.db'}"
     study = optuna.load_study(study_name="tpe-c160-flat", storage=storage)
     told = [trial for trial in study.trials if trial.state == optuna.trial.TrialState.COMPLETE]
-    assert 1 <= len(told) < 4, [trial.state for trial in study.trials]
+    walked = [trial for trial in told if trial.user_attrs.get("simulated")]  # (refused args cost no simulation)
+    assert 1 <= len(walked) < 4, [trial.state for trial in study.trials]
 
     again = subprocess.run([*SEARCH, "--output", str(output)], capture_output=True, text=True, timeout=600,
                            env=dict(os.environ))
     assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
-    assert f"{len(told)} of 4 simulations done" in again.stdout
+    assert f"{len(walked)} of 4 simulations done" in again.stdout
     study = optuna.load_study(study_name="tpe-c160-flat", storage=storage)
     simulated = [trial for trial in study.trials if trial.user_attrs.get("simulated")]
     assert len(simulated) == 4 and all(trial.state == optuna.trial.TrialState.COMPLETE for trial in simulated)
@@ -214,9 +214,9 @@ def test_a_search_resumes_after_ctrl_c_and_its_best_gait_walks_in_the_stack_with
                              str(folder / "best.yaml"), "--output", str(tmp_path / "walk")], capture_output=True,
                             text=True, timeout=300, env=dict(os.environ))
     assert report.returncode == 0, report.stdout[-3000:] + report.stderr[-3000:]
-    walked = json.loads((tmp_path / "walk" / "report.json").read_text())["gait_params"]
-    assert walked["speed_m_per_s"] == gait.found["speed_m_per_s"]  # the search's figures, every digit
-    assert walked["cost_of_transport"] == gait.found["cost_of_transport"]
+    replayed = json.loads((tmp_path / "walk" / "report.json").read_text())["gait_params"]
+    assert replayed["speed_m_per_s"] == gait.found["speed_m_per_s"]  # the search's figures, every digit
+    assert replayed["cost_of_transport"] == gait.found["cost_of_transport"]
 
 
 def test_the_bring_up_starts_the_tripod_from_a_gait_file_and_refuses_a_bad_one(tmp_path):

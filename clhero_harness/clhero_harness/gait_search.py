@@ -31,7 +31,6 @@ import argparse
 import csv
 import io
 import math
-import signal
 import sys
 import time
 from dataclasses import asdict, dataclass
@@ -48,7 +47,7 @@ from clhero_gait_controller.gait_math import MAX_STANCE_CENTRE
 from .gait_trial import (DEFAULT_TRIAL_CYCLES, NOT_WALKED_COST_OF_TRANSPORT, PATTERN, TrialLimits, TrialResult,
     TrialSettings, trial_feasibility, walk_trial)
 from .study_cluster import (ClusterUnavailable, add_cluster_arguments, cluster_choice, run_tasks, study_client,
-    worker_threads)
+    run_study_command, worker_threads)
 
 #: The search's ranges: sweep angles of the chapter-5 study, ground velocities from its slowest
 #: to a little past its fastest (the aerial-speed limit cuts the fast narrow sweeps), every flight
@@ -441,13 +440,7 @@ def print_summary(summary: dict, folder: Path) -> None:
 
 
 def console_main() -> None:
-    # As the gait study: Ctrl-C leaves the finished trials in the storage and stops (exit 130).
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
-        sys.exit(main())
-    except KeyboardInterrupt:
-        print("\ngait_search: interrupted; run it again with the same --output to resume", file=sys.stderr)
-        sys.exit(130)
+    run_study_command(main, "gait_search")
 
 
 if __name__ == "__main__":

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import signal
 import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -39,7 +38,7 @@ from .gait_study import (EXCEEDS_MOTOR, FALLS, OUTCOMES, TOO_SLOW, WALKS, Judgem
     grid_key, measure_walk, measured_until, refused_run, table_5_11_comparison, thesis_trends)
 from .recorded_run import RecordedRun
 from .study_cluster import (ClusterChoice, ClusterUnavailable, add_cluster_arguments, cluster_choice, run_tasks,
-    study_client)
+    study_client, run_study_command)
 
 PATTERN = "alternating_tripod"
 #: The tripod's phases (states 3 and 4): each entry is the boundary between two steps.
@@ -409,15 +408,7 @@ def main(argv: Optional[list[str]] = None) -> int:
 
 
 def console_main() -> None:
-    # Ctrl-C saves what was walked and stops (exit 130), however the study was started: a shell
-    # that starts a job in the background (`&`, CI) hands it SIGINT ignored, and Python then never
-    # raises KeyboardInterrupt; the study installs Python's own handler itself.
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
-        sys.exit(main())
-    except KeyboardInterrupt:
-        print("\ngait_study: interrupted; run it again with the same --output to resume", file=sys.stderr)
-        sys.exit(130)
+    run_study_command(main, "gait_study")
 
 
 if __name__ == "__main__":

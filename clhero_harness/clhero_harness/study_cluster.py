@@ -19,6 +19,8 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import signal
+import sys
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -206,3 +208,16 @@ def running_tasks(client: Client, keys: set) -> int:
     threads = client.nthreads()
     return sum(min(threads.get(worker, 1), sum(1 for key in tasks if key in keys))
                for worker, tasks in client.processing().items())
+
+
+def run_study_command(main: Callable[[], int], program: str) -> None:
+    """A study's console entry: main()'s status, and on Ctrl-C what was done stays on disk and the
+    command says how to resume (exit 130), however it was started: a shell that starts a job in
+    the background (`&`, CI) hands it SIGINT ignored, and Python then never raises
+    KeyboardInterrupt, so Python's own handler is installed here."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:
+        print(f"\n{program}: interrupted; run it again with the same --output to resume", file=sys.stderr)
+        sys.exit(130)
