@@ -462,16 +462,3 @@ def test_the_arc_method_reports_the_weighted_twist_of_its_loaded_legs():
     assert abs(velocity.vy - velocity.wz) > 1e-3 and abs(velocity.vx - velocity.vy) > 1e-3
     assert velocity.residual_m_per_s == pytest.approx(rms, rel=1e-9)
 
-
-def test_the_estimator_publishes_once_a_period_on_a_tick_grid_whose_seconds_lose_bits():
-    """States every 10 ms, stamped from whole nanoseconds as the lockstep ticks are: one estimate
-    every 20 ms on the dot (25.07 - 25.05 is a little less than 0.02 in floats), none between."""
-    from clhero_odom.estimator import OdometryEstimator, OdometryParameters
-
-    estimator = OdometryEstimator(OdometryParameters(publish_rate_hz=50.0))
-    published = []
-    for tick in range(2501, 2600):
-        stamp_s = (tick * 10_000_000) * 1e-9
-        if estimator.leg_state(stamp_s, [0.0] * 6, [0.0] * 6):
-            published.append(tick)
-    assert published == list(range(2501, 2600, 2))

@@ -21,10 +21,6 @@ from .leg_odometry import (LEG_STIFFNESS_N_PER_M, SIDEWAYS_ROW_WEIGHT, SUPPORTED
 
 METHODS = ("arc", "thesis")
 IMU_MODES = ("none", "initial_heading", "gyro")
-#: Stamps this close count as the same instant [s]: leg states come on a tick grid of whole
-#: nanoseconds, and in seconds their differences lose the last bits (25.07 - 25.05 < 0.02), which
-#: would skip a publication due exactly one period after the last.
-STAMP_TOLERANCE_S = 1e-6
 
 
 @dataclass(frozen=True)
@@ -120,8 +116,7 @@ class OdometryEstimator:
         publications, none when the published method dropped the state)."""
         estimates = {name: odometry.update(stamp_s, positions, velocities) for name, odometry in self.odometries.items()}
         self.last_state_stamp_s = stamp_s
-        if estimates[self.method] is None or \
-                stamp_s - self._last_published_s < self._publish_period_s - STAMP_TOLERANCE_S:
+        if estimates[self.method] is None or stamp_s - self._last_published_s < self._publish_period_s:
             published = {}
         else:
             self._last_published_s = stamp_s
