@@ -138,7 +138,7 @@ def measured_run(angle_deg: float, velocity: float, poses, legs, phase_entries: 
 
 
 def measures_from_recording(path: Path, cycles: int, judgement: Judgement = Judgement()) -> list[WalkMeasures]:
-    """Every tripod run of a job's recording, measured as the live study measured it: its START
+    """Every tripod run of a point's recording, measured as the live study measured it: its START
     order (with its args) to the next one, the recorded phase entries, ground truth and leg states."""
     recording = read_recording(path)
     run = RecordedRun(recording)
