@@ -661,8 +661,9 @@ def main(args: Optional[list[str]] = None) -> int:
                              "docs/mapping.md); in simulation with --world indoor or corridor; `--slam slam_toolbox` "
                              "runs slam_toolbox where it is installed instead of the embedded SLAM")
     parser.add_argument("--gait-params", type=Path, metavar="FILE",
-                        help="a gait file (gait_search's best.yaml, docs/gait-search.md): its pattern starts from "
-                             "its args (any start without args, from the terminal, the pad or cmd_vel)")
+                        help="a gait file (gait_search's best.yaml, docs/gait-search.md): its pattern's defaults "
+                             "(a start without args walks it; the pad and cmd_vel still set their own sweep and "
+                             "ground velocity)")
     parser.add_argument("--separate-processes", action="store_true",
                         help="every entry of the profile in a process of its own, none sharing one "
                              "(docs/simulation.md \"One process for the loop\")")
