@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Optional
 
 import gtsam
 import numpy as np
@@ -73,6 +74,24 @@ def test_the_slam_maps_the_hall_while_the_robot_walks_and_the_map_saver_writes_i
 
 
 DETERMINISM_CYCLES = 4
+#: The map of the walk's last scans: stamped within this of the held tick [s of sim time] (the
+#: scans come every 0.1 s and the last one waits for the odometry to pass it).
+LAST_SCANS_S = 0.15
+#: How long the SLAM may take to work the walk's last scans while the tick is held [s].
+LAST_MAP_TIMEOUT_S = 60.0
+
+
+def final_map(maps: list, stop_s: float) -> Optional[OccupancyGrid]:
+    """The SLAM's map once it has worked every scan it will while the tick is held at stop_s: a
+    map of the last scans, published again with the same stamp (the map thread publishes every
+    map_period_s; a first map of the last scans may still lack the very last one)."""
+    deadline = time.monotonic() + LAST_MAP_TIMEOUT_S
+    while time.monotonic() < deadline:
+        if len(maps) >= 2 and stamp_ns(maps[-1].header.stamp) == stamp_ns(maps[-2].header.stamp) \
+                and stamp_ns(maps[-1].header.stamp) * 1e-9 > stop_s - LAST_SCANS_S:
+            return maps[-1]
+        time.sleep(0.05)
+    return None
 
 
 def map_a_walk(tmp_path: Path, name: str, real_time_factor: float) -> bytes:
@@ -86,12 +105,9 @@ def map_a_walk(tmp_path: Path, name: str, real_time_factor: float) -> bytes:
             robot.observer.node.create_subscription(OccupancyGrid, "map", maps.append, LATCHED_QOS)
             robot.stand_up()
             robot.walk(DETERMINISM_CYCLES)
-            stop = robot.sim_time()
-            deadline = time.monotonic() + 60.0  # the tick held: the last scans' map comes on wall time
-            while not (maps and stamp_ns(maps[-1].header.stamp) * 1e-9 > stop - 0.15) and time.monotonic() < deadline:
-                time.sleep(0.05)
-            assert maps and stamp_ns(maps[-1].header.stamp) * 1e-9 > stop - 0.15, "no map of the whole walk"
-            return bytes(np.asarray(maps[-1].data, dtype=np.int8))
+            final = final_map(maps, robot.sim_time())
+            assert final is not None, "no map of the whole walk"
+            return bytes(np.asarray(final.data, dtype=np.int8))
     finally:
         rclpy.shutdown(context=context)
 
@@ -123,9 +139,7 @@ def test_slam_replay_maps_a_recorded_tour_again_to_the_same_map(tmp_path):
             robot.stand_up()
             robot.walk(DETERMINISM_CYCLES)
             stop = robot.sim_time()
-            deadline = time.monotonic() + 60.0
-            while not (maps and stamp_ns(maps[-1].header.stamp) * 1e-9 > stop - 0.15) and time.monotonic() < deadline:
-                time.sleep(0.05)
+            assert final_map(maps, stop) is not None, "no map of the whole walk"
             time.sleep(1.5)  # the recorder's writer takes it too
     finally:
         rclpy.shutdown(context=context)
@@ -134,7 +148,7 @@ def test_slam_replay_maps_a_recorded_tour_again_to_the_same_map(tmp_path):
     parameters = recorded_parameters(recorded)
     assert parameters and parameters["lockstep"] in ("True", "true")
     stamp, node_map = last_recorded_map(recorded)
-    assert stamp * 1e-9 > stop - 0.15
+    assert stamp * 1e-9 > stop - LAST_SCANS_S
     replayed = replay(recorded, parameters, until_ns=stamp)
     assert replayed.keyframes > 5 and replayed.dropped == 0
     assert cells_differing(replayed.occupancy, node_map) == 0
