@@ -162,7 +162,6 @@ def walk_trial(args: Mapping[str, Any], settings: TrialSettings, label: Optional
 
 
 def _walk_trial(args: Mapping[str, Any], settings: TrialSettings, log_dir: Optional[Path]) -> dict:
-    from .gait_study_runner import robot_mass_kg
     from .sim_session import SimulatedRobot, TaskFailed
 
     with SimulatedRobot(real_time_factor=settings.real_time_factor, overrides=simulation_overrides(settings),
@@ -189,10 +188,7 @@ def _walk_trial(args: Mapping[str, Any], settings: TrialSettings, log_dir: Optio
         robot.wait_until(lambda: len(phase_entries()) >= needed or robot.sim_time() >= deadline or fallen(),
                          TRIAL_WALL_TIMEOUT_S)
         robot.orders.stop(PATTERN)
-        poses, legs, _ = robot.observer.snapshot()
-        result = trial_measures(args, [pose for pose in poses if pose.time >= begin],
-                                [sample for sample in legs if sample.time >= begin], phase_entries(), settings.cycles,
-                                robot_mass_kg(settings.leg_shape), settings.leg_shape, robot.sim_time() - begin)
+        result = measured_since(robot, args, begin, settings.cycles, settings.leg_shape)
     return result.as_dict()
 
 
@@ -204,13 +200,11 @@ def phase_entry_times(entries) -> list[float]:
 
 
 
-def walk_report_figures(robot, found: Mapping[str, Any], args: Mapping[str, Any], begin: float,
-                        leg_shape: str) -> TrialResult:
-    """A longer walk of the same start (walk_report --gait-params) measured as its trial was: the
-    counted cycles the gait file names, from the tripod's start at `begin`."""
+def measured_since(robot, args: Mapping[str, Any], begin: float, cycles: int, leg_shape: str) -> TrialResult:
+    """A walk started at `begin` measured as a trial is, from the robot's samples so far: the
+    trial itself, or a longer walk of the same start (walk_report --gait-params)."""
     from .gait_study_runner import robot_mass_kg
 
-    cycles = int(found.get("cycles", DEFAULT_TRIAL_CYCLES))
     poses, legs, _ = robot.observer.snapshot()
     return trial_measures(args, [pose for pose in poses if pose.time >= begin],
                           [sample for sample in legs if sample.time >= begin],

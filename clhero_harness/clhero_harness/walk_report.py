@@ -205,10 +205,11 @@ def simulation_overrides(leg_shape: str, world_text: str) -> list[str]:
 def gait_trial_figures(robot: SimulatedRobot, gait: GaitParams, begin: float, leg_shape: str) -> dict:
     """The gait file's walk measured as the gait search measured its trial, beside what the search
     stored (gait_trial: the same start, the same counted cycles)."""
-    from .gait_trial import DEFAULT_TRIAL_CYCLES, walk_report_figures
+    from .gait_trial import DEFAULT_TRIAL_CYCLES, measured_since
 
-    speed, cost = walk_report_figures(robot, gait.found, gait.args, begin, leg_shape).objectives()
-    return {"args": dict(gait.args), "cycles": int(gait.found.get("cycles", DEFAULT_TRIAL_CYCLES)),
+    cycles = int(gait.found.get("cycles", DEFAULT_TRIAL_CYCLES))
+    speed, cost = measured_since(robot, gait.args, begin, cycles, leg_shape).objectives()
+    return {"args": dict(gait.args), "cycles": cycles,
             "speed_m_per_s": speed, "cost_of_transport": cost,
             "search_speed_m_per_s": gait.found.get("speed_m_per_s"),
             "search_cost_of_transport": gait.found.get("cost_of_transport"), "study": gait.found.get("study"),
