@@ -10,7 +10,7 @@ import yaml
 
 from clhero_bringup.node_host import Member
 from clhero_bringup.profiles import (Bringup, Profile, ProfileError, command_line_overrides, load_profile, main,
-    process_command, profile_names, resolve_cpus, ros_arguments)
+    process_command, process_parameter, profile_names, resolve_cpus, ros_arguments)
 
 
 def test_the_sim_profile_starts_the_whole_chain_on_sim_time():
@@ -269,8 +269,12 @@ def test_slam_is_a_lockstep_participant_awaited_at_the_start_exactly_where_the_s
     simulation = [spec for spec in profile.processes if spec.name == "sim_control_interface"]
     expected = [spec.parameters.get("scan_listeners_expected", [""]) for spec in simulation]
     assert expected == ([["slam"]] if in_step else [[""]] * len(simulation))
-
-
+    barrier = [process_parameter(profile, "command_interface", "lockstep_participants", [""])]
+    assert barrier == ([["slam"]] if in_step else [[""]])  # in step: waited for from the first tick
+    kept = load_profile(name).with_overrides(["command_interface.lockstep_participants=[script]"])
+    kept = (kept.without_lockstep() if free_running else kept).with_slam()
+    assert process_parameter(kept, "command_interface", "lockstep_participants") == (
+        ["script", "slam"] if in_step else ["script"])  # beside those named before
 
 @pytest.mark.parametrize("topics, waits", [((), True), (("scan", "legs_odom", "legs_state"), True),
                                            (("legs_state", "legs_odom"), False), (("/scan",), False)])

@@ -189,6 +189,35 @@ def test_a_follower_acknowledges_a_lease_ahead_and_the_barrier_waits_only_past_i
         LeaseAcknowledger(0, lambda stamp, until: None)
 
 
+def test_a_follower_that_joins_before_its_input_lets_the_first_lease_pass():
+    """The SLAM: waited for from the first tick, its scans do not come with every tick; it joins
+    at its start with a lease from sim time 0."""
+    sent = []
+    follower = LeaseAcknowledger(100 * MS, lambda stamp, until: sent.append((stamp, until)))
+    follower.join()
+    assert sent == [(0, 100 * MS)]
+    follower.join()
+    assert sent == [(0, 100 * MS)]  # joined once
+    barrier = TickBarrier(expected=["slam"])
+    assert not barrier.tick(0, 0.0)
+    assert barrier.acknowledge(Acknowledgement("slam", 0, lease_until_ns=100 * MS), 0.0)
+    assert barrier.tick(100 * MS, 0.0) and not barrier.tick(110 * MS, 0.0)  # the lease's last tick, one past it
+    assert not follower.state_done(50 * MS - 1)  # the first scan within half the lease: no new lease yet
+    assert follower.state_done(50 * MS) and sent[-1] == (50 * MS, 150 * MS)
+
+
+def test_a_follower_told_a_tick_waits_for_it_repeats_only_an_acknowledgement_that_covers_the_tick():
+    """Covered: the acknowledgement was lost on its way and goes again. Not covered: the follower
+    is behind, and says nothing (the barrier's timeout is for that)."""
+    sent = []
+    follower = LeaseAcknowledger(100 * MS, lambda stamp, until: sent.append((stamp, until)))
+    assert not follower.waited_for(0) and sent == []  # nothing sent yet: nothing to repeat
+    follower.state_done(20 * MS)
+    assert follower.waited_for(120 * MS) and sent == [(20 * MS, 120 * MS)] * 2  # the lease's last tick
+    assert not follower.waited_for(120 * MS + 1) and len(sent) == 2  # one past it: behind
+    assert follower.waited_for(0) and len(sent) == 3
+
+
 # ----------------------------------------------------------------- a pattern process
 def test_a_process_acknowledges_once_every_member_is_quiescent_and_each_content_once():
     sent = []

@@ -263,6 +263,23 @@ def test_the_feed_hands_each_scan_over_once_the_odometry_passed_it_in_order_with
     assert slam.added[0][2:4] == (-1.0, 0.01) and feed.waiting == 0 and feed.work() == []
 
 
+def test_a_scan_heard_again_is_worked_once_however_often_it_comes():
+    """A lockstep simulation publishes its first outputs again until its first tick is answered
+    (as often as that takes on wall time): the SLAM takes each scan once."""
+    from clhero_mapping.scan_feed import Scan, ScanFeed
+    slam = RecordingSlam()
+    feed = ScanFeed(slam, odometry_keep_s=1.0)
+    feed.odometry(1_000_000_000, gtsam.Pose2(0.0, 0.0, 0.0))
+    for _ in range(3):
+        feed.scan(Scan(1_000_000_000, -1.0, 0.01, [1.0]))
+    feed.scan(Scan(999_999_999, -1.0, 0.01, [9.0]))  # older than one taken: out of order, left out too
+    feed.scan(Scan(1_000_000_001, -1.0, 0.01, [2.0]))  # a nanosecond newer: a scan of its own
+    feed.odometry(1_100_000_000, gtsam.Pose2(0.1, 0.0, 0.0))
+    worked = feed.work()
+    assert [w.stamp_ns for w in worked] == [1_000_000_000, 1_000_000_001]
+    assert [a[4] for a in slam.added] == [[1.0], [2.0]] and feed.repeats == 3
+
+
 def test_the_node_s_parameters_set_the_slam_s_settings_and_the_laser_s_pose():
     from clhero_mapping.slam import settings_from_parameters
     settings, sensor = settings_from_parameters({"min_range_m": 0.4, "max_range_m": 4.0, "keyframe_distance_m": 0.3,

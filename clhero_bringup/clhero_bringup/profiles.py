@@ -74,6 +74,8 @@ REST_OF_THE_CPUS = "rest"
 DEFAULT_RECORDING_FOLDER = "recordings"
 #: The simulation's process in the profiles that have one (the target of --world).
 SIMULATION_PROCESS = "sim_control_interface"
+#: The command interface's process (its lockstep barrier names the participants waited for).
+COMMAND_INTERFACE_PROCESS = "command_interface"
 #: The executable that runs several gait patterns in one process (clhero_gait_controller.pattern_host).
 PATTERN_PROCESS_EXECUTABLE = "gait_patterns"
 
@@ -286,12 +288,16 @@ class Profile:
             return replace(self, processes=(*self.processes, toolbox))
         simulation = next((process for process in self.processes if process.name == SIMULATION_PROCESS), None)
         in_step = simulation is not None and bool(simulation.parameters.get("lockstep", False))
-        # In lockstep the SLAM is a participant a lease ahead and the physics waits at its start for
-        # it to listen: every scan mapped, the same map on every run (docs/mapping.md).
+        # In lockstep the SLAM is a participant a lease ahead, waited for from the first tick, and
+        # the physics waits at its start for it to listen: every scan mapped, the same map on every
+        # run (docs/mapping.md).
         listeners = scan_listeners(simulation) if simulation is not None else []
-        processes = tuple(replace(process, parameters={**process.parameters,
-                                                       "scan_listeners_expected": [*listeners, "slam"]})
-                          if in_step and process is simulation else process for process in self.processes)
+        participants = [name for name in process_parameter(self, COMMAND_INTERFACE_PROCESS, "lockstep_participants",
+                                                           []) if name]
+        added = {SIMULATION_PROCESS: {"scan_listeners_expected": [*listeners, "slam"]},
+                 COMMAND_INTERFACE_PROCESS: {"lockstep_participants": [*participants, "slam"]}}
+        processes = tuple(replace(process, parameters={**process.parameters, **added[process.name]})
+                          if in_step and process.name in added else process for process in self.processes)
         slam = ProcessSpec("slam", "clhero_mapping", "slam", ("clhero_mapping/config/slam.yaml",),
                            {"lockstep": True} if in_step else {}, cpus=REST_OF_THE_CPUS)
         return replace(self, processes=(*processes, slam))

@@ -32,6 +32,7 @@ processes:
     parameters:
       lockstep: true
       state_relay_rate_hz: 100.0   # the patterns' state loops run at 100 Hz (sim time): no need for more
+      lockstep_participants: [legs_odometry]   # waited for from the first tick: it integrates every leg state
     shares_process_with: sim_control_interface
   - name: gait_patterns          # every pattern node in one process (each still its own node)
     package: clhero_gait_controller

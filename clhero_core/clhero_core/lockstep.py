@@ -237,6 +237,26 @@ class LeaseAcknowledger:
         self._send(*self._last)
         return True
 
+    def join(self) -> None:
+        """Join the barrier before any input came (a follower waited for from the first tick whose
+        input does not come with every tick, as the SLAM's scans): nothing before sim time 0 to
+        work on, the simulation may run a lease ahead of it; the inputs it then misses come from
+        their publishers' history (the scans' and the odometry's are transient local)."""
+        if self._last is None:
+            self._last = (0, self.lease_ns)
+            self._send(*self._last)
+
+    def waited_for(self, tick_ns: int) -> bool:
+        """The barrier announced that a tick waits for this follower: when the last acknowledgement
+        covers that tick, it was lost (sent before the command interface listened) and goes out
+        again (True); when it does not, the follower is behind and the barrier's timeout is its
+        to run out."""
+        last = self._last
+        if last is None or last[1] < tick_ns:
+            return False
+        self._send(*last)
+        return True
+
 
 # ===================================================================== a pattern process
 class OrderQueue:

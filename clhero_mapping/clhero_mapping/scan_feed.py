@@ -97,6 +97,9 @@ class ScanFeed:
         self.history = OdometryHistory(odometry_keep_s)
         self._waiting: deque[Scan] = deque()
         self.dropped = 0
+        #: Scans left out as repeats of one already taken (ScanFeed.scan).
+        self.repeats = 0
+        self._newest_scan_ns: Optional[int] = None
         #: The stamp of the newest scan in the SLAM [ns] (None before the first), changed with it:
         #: read under the same lock, it is the stamp of what the SLAM holds.
         self.latest_stamp_ns: Optional[int] = None
@@ -109,6 +112,13 @@ class ScanFeed:
         self.history.add(stamp_nanoseconds, pose)
 
     def scan(self, scan: Scan) -> None:
+        """A scan, to be worked once the odometry passes it; one not newer than the last is a
+        repeat (a lockstep simulation publishes its first outputs again until the first tick is
+        answered, as many times as that takes) and is left out, as the odometry's repeats are."""
+        if self._newest_scan_ns is not None and scan.stamp_ns <= self._newest_scan_ns:
+            self.repeats += 1
+            return
+        self._newest_scan_ns = scan.stamp_ns
         self._waiting.append(scan)
 
     def work(self, lock=contextlib.nullcontext()) -> list[WorkedScan]:

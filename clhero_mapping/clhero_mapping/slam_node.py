@@ -13,9 +13,11 @@ The SLAM itself is slam.py's; scan_feed.py hands it the scans in order, each wit
 pose at its time, so the same run gives the same map whatever the speed the stack runs at.
 
 With `lockstep` (a lockstep simulation, docs/simulation.md) it is a participant a lease ahead, as
-the leg odometry is: it joins the barrier with its first scan worked on, and the simulation never
-runs more than `lockstep_lease_s` beyond the newest one, so the SLAM keeps up at any speed and
-load (the simulation also waits at its start for it to listen: clhero_bringup --slam).
+the leg odometry is: the barrier waits for it from the first tick (clhero_bringup --slam names
+it), it joins at its start, and the simulation never runs more than `lockstep_lease_s` beyond the
+newest scan worked on, so the SLAM keeps up at any speed and load. Its subscriptions then take
+the scans' and the odometry's history as well: whatever went out before they matched comes too,
+so the SLAM maps every scan from the first on every run.
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ from clhero_core.robot_geometry import LASER_MOUNT_POSITION_M
 from clhero_core.ros.messages import set_stamp_ns, stamp_ns, transform_stamped
 from clhero_core.ros.parameters import parameter_declarer
 from clhero_core.ros.lease_participant import LeaseParticipant
-from clhero_core.ros.qos import LATCHED_QOS, MEASUREMENT_QOS
+from clhero_core.ros.qos import LATCHED_QOS, MEASUREMENT_HISTORY_QOS, MEASUREMENT_QOS
 from clhero_core.ros.spinning import process_failure, run_node_main, steady_clock
 from clhero_core.ros.topics import DIAGNOSTICS, LEGS_ODOM, SCAN
 from clhero_core.threads import start_guarded
@@ -123,11 +125,17 @@ class SlamNode(Node):
         self._map_pub = self.create_publisher(OccupancyGrid, MAP_TOPIC, LATCHED_QOS)
         self._tf_pub = self.create_publisher(TFMessage, "/tf", 10)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
-        self._lease = LeaseParticipant(self, lease_s) if lockstep else None
+        # In lockstep the inputs' history too: what went out before these subscriptions matched
+        # (the simulation's and the odometry's publishers keep it). Volatile otherwise, which a
+        # driver's volatile publisher (urg_node2) also matches.
+        inputs_qos = MEASUREMENT_HISTORY_QOS if lockstep else MEASUREMENT_QOS
         self.create_subscription(Odometry, declare("odom_topic", LEGS_ODOM, "The odometry"), self._on_odometry,
-                                 MEASUREMENT_QOS)
+                                 inputs_qos)
         self.create_subscription(LaserScan, declare("scan_topic", SCAN, "The laser's scans"), self._on_scan,
-                                 MEASUREMENT_QOS)
+                                 inputs_qos)
+        self._lease = LeaseParticipant(self, lease_s) if lockstep else None
+        if self._lease is not None:  # waited for from the first tick (clhero_bringup --slam): join at once
+            self._lease.join()
         self.create_timer(map_period, self._map_requested.set, clock=steady_clock())
         self.create_timer(1.0, self._publish_diagnostics, clock=steady_clock())
         self._running = True

@@ -21,6 +21,10 @@ from .leg_odometry import (LEG_STIFFNESS_N_PER_M, SIDEWAYS_ROW_WEIGHT, SUPPORTED
 
 METHODS = ("arc", "thesis")
 IMU_MODES = ("none", "initial_heading", "gyro")
+#: Stamps this close to the start of a publication period count as in it [periods]: leg states
+#: come on a tick grid of whole nanoseconds, and in seconds times a rate they lose their last bits
+#: (25.06 s x 50 Hz = 1252.9999999999998), which would put a state on the dot in the period before.
+PERIOD_EDGE_TOLERANCE = 1e-6
 
 
 @dataclass(frozen=True)
@@ -101,8 +105,10 @@ class OdometryEstimator:
         self.odometries = {name: LegOdometry(velocity_method(name), uncertainty, parameters.max_time_step,
                                              parameters.gyro_variance, parameters.imu_timeout)
                            for name in parameters.method_names}
-        self._publish_period_s = 1.0 / parameters.publish_rate_hz
-        self._last_published_s = -math.inf
+        self._publish_rate_hz = parameters.publish_rate_hz
+        #: The publication period of the last estimate published (-inf: none since the start or a
+        #: reset). Periods count from sim time 0, so the stamps do not depend on the first state.
+        self._last_published_period = -math.inf
         #: The stamp of the latest leg state handed in (a reset follows it: the replay applies it there).
         self.last_state_stamp_s = 0.0
         #: A reset asked for a leg state not handed in yet: (pose, that state's stamp [s]).
@@ -116,10 +122,11 @@ class OdometryEstimator:
         publications, none when the published method dropped the state)."""
         estimates = {name: odometry.update(stamp_s, positions, velocities) for name, odometry in self.odometries.items()}
         self.last_state_stamp_s = stamp_s
-        if estimates[self.method] is None or stamp_s - self._last_published_s < self._publish_period_s:
+        period = math.floor(stamp_s * self._publish_rate_hz + PERIOD_EDGE_TOLERANCE)
+        if estimates[self.method] is None or period <= self._last_published_period:
             published = {}
         else:
-            self._last_published_s = stamp_s
+            self._last_published_period = period
             published = {name: estimate for name, estimate in estimates.items() if estimate is not None}
         pending = self._pending_reset
         if pending is not None and stamp_s >= pending[1]:
@@ -137,7 +144,7 @@ class OdometryEstimator:
         self._pending_reset = None
         for odometry in self.odometries.values():
             odometry.reset(pose)
-        self._last_published_s = -math.inf
+        self._last_published_period = -math.inf
         self.resets_done.append((pose, self.last_state_stamp_s))
 
     def set_heading(self, yaw: float) -> None:

@@ -40,7 +40,7 @@ from clhero_core.robot_geometry import LEG_SHAPES
 from clhero_core.ros.lease_participant import LeaseParticipant
 from clhero_core.ros.messages import stamp_ns, stamp_seconds, time_message, transform_stamped
 from clhero_core.ros.parameters import parameter_declarer
-from clhero_core.ros.qos import MEASUREMENT_QOS
+from clhero_core.ros.qos import MEASUREMENT_HISTORY_QOS
 from clhero_core.ros.spinning import run_node_main, steady_clock
 from clhero_core.ros.topics import DIAGNOSTICS, LEGS_ODOM, LEGS_STATE
 from clhero_msgs.msg import LegState
@@ -172,7 +172,7 @@ class LegsOdometryNode(Node):
         self.method, self.imu_mode = method, parameters.imu_mode
         names = parameters.method_names
         self._odometry_publishers = {name: self.create_publisher(Odometry, LEGS_ODOM if name == method else
-                                                        f"{LEGS_ODOM}/{name}", MEASUREMENT_QOS) for name in names}
+                                                        f"{LEGS_ODOM}/{name}", MEASUREMENT_HISTORY_QOS) for name in names}
         self._tf_publisher = self.create_publisher(TFMessage, TF_TOPIC, 10) if publish_tf else None
         self._resets = self.create_publisher(PoseStamped, RESETS_TOPIC, RESETS_QOS)
         self.create_subscription(LegState, LEGS_STATE, self._on_leg_state, LEG_STATE_QUEUE)

@@ -64,7 +64,7 @@ from clhero_core.lockstep import on_tick_grid, stamp_ns_of, tick_period_ns
 from clhero_core.robot_geometry import JOINT_STATE_NAMES, NUMBER_OF_LEGS
 from clhero_core.ros.actuator_node import ActuatorNodeShell
 from clhero_core.ros.messages import header_stamp_ns, set_stamp_ns, stamp_ns
-from clhero_core.ros.qos import LOCKSTEP_QOS, MEASUREMENT_QOS, STATE_QOS
+from clhero_core.ros.qos import LOCKSTEP_QOS, MEASUREMENT_HISTORY_QOS, MEASUREMENT_QOS, STATE_QOS
 from clhero_core.ros.spinning import THREAD_JOIN_TIMEOUT_S, process_failure, run_node_main, steady_clock
 from clhero_core.ros.topics import LEGS_COMMAND, LEGS_ODOM, LEGS_STATE_COM, LOCKSTEP_TICK, SCAN
 from clhero_core.threads import start_guarded
@@ -201,7 +201,7 @@ class SimControlInterfaceNode(Node):
         self._joint_pub = self.create_publisher(JointState, JOINT_STATES_TOPIC, 10)
         self._truth_pub = self.create_publisher(Odometry, GROUND_TRUTH_TOPIC, MEASUREMENT_QOS)
         self._imu_pub = self.create_publisher(Imu, IMU_TOPIC, 10)
-        self._scan_pub = self.create_publisher(LaserScan, SCAN_TOPIC, MEASUREMENT_QOS)
+        self._scan_pub = self.create_publisher(LaserScan, SCAN_TOPIC, MEASUREMENT_HISTORY_QOS)
         #: The streams published only while someone listens: name -> (publisher, how to publish one
         #: at a sim time, the message it refills).
         self._optional_streams = {

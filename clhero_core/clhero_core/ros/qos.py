@@ -34,6 +34,12 @@ ORDER_HISTORY_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE,
 #: reader held up for a moment must lose nothing, and a reliable writer drops what its history no
 #: longer holds: 2.5 s of 200 Hz on either side.
 MEASUREMENT_QOS = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+#: The streams a lockstep follower maps from their first sample (the laser's scans, the leg
+#: odometry): as MEASUREMENT_QOS, and what the writer holds is offered to a late joiner that asks
+#: for it (a follower whose subscription matched after the first samples went out: the SLAM, a
+#: recorder). A volatile subscription matches it as well.
+MEASUREMENT_HISTORY_QOS = QoSProfile(depth=MEASUREMENT_QOS.depth, reliability=ReliabilityPolicy.RELIABLE,
+                                     history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Lockstep acknowledgements and waiting ticks: reliable, none may be lost (a lost one costs a
 #: tick a timeout), deep enough for every participant's acknowledgements of a burst of ticks.
 LOCKSTEP_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
