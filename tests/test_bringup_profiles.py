@@ -269,8 +269,11 @@ def test_slam_is_a_lockstep_participant_awaited_at_the_start_exactly_where_the_s
     simulation = [spec for spec in profile.processes if spec.name == "sim_control_interface"]
     expected = [spec.parameters.get("scan_listeners_expected", [""]) for spec in simulation]
     assert expected == ([["slam"]] if in_step else [[""]] * len(simulation))
-    barrier = [process_parameter(profile, "command_interface", "lockstep_participants", [""])]
-    assert barrier == ([["slam"]] if in_step else [[""]])  # in step: waited for from the first tick
+    named = [name for name in process_parameter(load_profile(name), "command_interface", "lockstep_participants",
+                                                [""]) if name]
+    barrier = [name for name in process_parameter(profile, "command_interface", "lockstep_participants", [""]) if name]
+    assert named == (["legs_odometry"] if name == "sim" else [])  # it integrates every leg state from the first
+    assert barrier == ([*named, "slam"] if in_step else named)  # in step: waited for from the first tick
     kept = load_profile(name).with_overrides(["command_interface.lockstep_participants=[script]"])
     kept = (kept.without_lockstep() if free_running else kept).with_slam()
     assert process_parameter(kept, "command_interface", "lockstep_participants") == (

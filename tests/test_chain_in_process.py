@@ -172,6 +172,29 @@ def test_emergency_stop_halts_and_refuses_until_released(chain, ros_context):
     assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [2.0] * 6, 5.0)
 
 
+def test_a_registration_asked_again_keeps_its_first_answer_and_the_order_sent_meanwhile(chain, ros_context):
+    """A pattern whose registration answer was lost asks again (the same instance_id): it is
+    answered with the first registration's last order id, so a start sent in between is still
+    its own; a new life of the node (another id) hears that everything until now was earlier."""
+    chain.add_patterns(make_spinner(ros_context, "spinner", 1.0))
+    c = chain.commander
+    assert c.wait_for_patterns(["spinner"], 15.0)
+    register = c.node.create_client(RegisterGaitPattern, REGISTER_GAIT_PATTERN)
+    assert register.wait_for_service(timeout_sec=5.0)
+
+    def registration(instance_id: str) -> RegisterGaitPattern.Response:
+        return call_blocking(register, RegisterGaitPattern.Request(pattern_name="lost_answer", node_name="/lost",
+                                                                   state_ids=[1], instance_id=instance_id), 5.0)
+
+    first = registration("life-1")
+    assert first.ans == RegisterGaitPattern.Response.SUCCESS
+    assert c.start("spinner").ok and c.stop("spinner").ok  # orders after the registration
+    again = registration("life-1")
+    assert again.ans == RegisterGaitPattern.Response.SUCCESS and again.last_order_id == first.last_order_id
+    restarted = registration("life-2")
+    assert restarted.last_order_id >= first.last_order_id + 2
+
+
 def test_malformed_inputs_get_codes_and_nothing_dies(chain, ros_context):
     chain.add_patterns(make_spinner(ros_context, "spinner", 1.0))
     c = chain.commander

@@ -127,6 +127,25 @@ def test_a_restarted_active_pattern_is_no_longer_active(manager):
     assert "restarted" in manager.last_event and "halted" in manager.last_event
 
 
+def test_a_registration_asked_again_by_the_same_life_of_a_pattern_changes_nothing(manager):
+    """A pattern whose registration answer was lost asks again: the same registration, answered
+    with the first one's last order (a start sent meanwhile is its own), the walk left running;
+    a new life of the node (another instance id) is a restart."""
+    assert manager.register("climb", "/climb_node", [1], ARGS, instance_id="life-1", last_order_id=4).ok
+    manager.handle("climb", "start", "")
+    manager.chain.log.clear()
+    again = manager.register("climb", "/climb_node", [1], ARGS, instance_id="life-1", last_order_id=9)
+    assert again.ok and "asked again" in again.message
+    assert manager.registered_order_id("climb") == 4
+    assert manager.active_pattern == "climb" and manager.chain.log == []
+    restarted = manager.register("climb", "/climb_node", [1], ARGS, instance_id="life-2", last_order_id=9)
+    assert restarted.ok and manager.registered_order_id("climb") == 9
+    assert manager.active_pattern == "" and "restarted" in manager.last_event
+    assert manager.register("other", "/other_node", [1], ARGS, last_order_id=3).ok  # no id: every one new
+    assert manager.register("other", "/other_node", [1], ARGS, last_order_id=5).ok
+    assert manager.registered_order_id("other") == 5 and manager.registered_order_id("gone") == 0
+
+
 def test_a_start_refused_by_the_command_interface_changes_nothing(manager):
     assert manager.handle("walk", "start", "velocity: 1.5").ok
     manager.chain.log.clear()

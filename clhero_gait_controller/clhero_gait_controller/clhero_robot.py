@@ -35,6 +35,7 @@ from __future__ import annotations
 import contextlib
 import math
 import threading
+import uuid
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, Optional, Sequence
 
@@ -127,6 +128,8 @@ class ClheroRobot:
                                                         ORDER_HISTORY_QOS)
         self._order_lock = threading.Lock()
         self._stale_order_id: Optional[int] = None  # orders of this name up to it predate the registration
+        #: This node's life, in its registration: a request sent again is the same registration.
+        self._instance_id = uuid.uuid4().hex
         self._early_orders: list[PatternCommand] = []  # of this name, before the registration was answered
         self.leg_state_cache = leg_state_cache or LegStateCache(self.node, lockstep=lockstep)
         self._ticks = self.leg_state_cache.ticks
@@ -345,6 +348,7 @@ class ClheroRobot:
     def _registration_request(self) -> RegisterGaitPattern.Request:
         return RegisterGaitPattern.Request(
             pattern_name=self.pattern_name, node_name=self.node.get_fully_qualified_name(),
+            instance_id=self._instance_id,
             state_ids=list(self._engine.state_ids),
             args=[spec_to_declaration(spec) for spec in self._args.specs.values()],
             constraints=[constraint_to_message(constraint) for constraint in self._args.constraints])

@@ -47,6 +47,10 @@ class RegisteredPattern:
     reported_status: PatternStatus = PatternStatus.STOPPED
     reported_state: int = -1
     last_heard: float = 0.0
+    #: The registering node's life (RegisterGaitPattern.instance_id; "" = not given).
+    instance_id: str = ""
+    #: What the interface answered this registration with (its last order id then).
+    answered_order_id: int = 0
 
 
 @dataclass
@@ -104,8 +108,12 @@ class GaitManager:
 
     # ----------------------------------------------------------------- registry
     def register(self, name: str, node_name: str, state_ids: Iterable[int],
-                 arg_specs: Iterable[ArgSpec], constraints: Iterable[ArgConstraint] = ()) -> Answer:
-        """Register a pattern; the same node registering again refreshes its declaration."""
+                 arg_specs: Iterable[ArgSpec], constraints: Iterable[ArgConstraint] = (), instance_id: str = "",
+                 last_order_id: int = 0) -> Answer:
+        """Register a pattern; the same node registering again refreshes its declaration (it was
+        restarted), unless it is the same life of the node asking again (instance_id: its answer
+        was lost), which changes nothing. last_order_id: the interface's last order now, which
+        the registration is answered with (registered_order_id says it for a repeated one)."""
         if not PATTERN_NAME_PATTERN.match(name or ""):
             return Answer(RegisterAnswer.INVALID_NAME,
                           f"pattern name {name!r} must be 1-64 characters of [A-Za-z0-9_]")
@@ -113,6 +121,9 @@ class GaitManager:
         if existing is not None and existing.node_name != node_name:
             return Answer(RegisterAnswer.DUPLICATE_NAME,
                           f"{name!r} is already registered by {existing.node_name}")
+        if existing is not None and instance_id and existing.instance_id == instance_id:
+            existing.last_heard = self.monotonic()
+            return Answer(RegisterAnswer.SUCCESS, f"{name} registered (asked again)")
         ids = tuple(sorted(set(int(state_id) for state_id in state_ids)))
         if any(state_id <= IDLE_STATE for state_id in ids):
             return Answer(RegisterAnswer.INVALID_DECLARATION, "state ids must be positive (0 is the idle state)")
@@ -122,7 +133,8 @@ class GaitManager:
             return Answer(RegisterAnswer.INVALID_DECLARATION, str(error))
         if existing is not None:
             arg_set.apply({key: value for key, value in existing.args.values.items() if key in arg_set.specs})
-        self.patterns[name] = RegisteredPattern(name, node_name, ids, arg_set, last_heard=self.monotonic())
+        self.patterns[name] = RegisteredPattern(name, node_name, ids, arg_set, last_heard=self.monotonic(),
+                                                instance_id=instance_id, answered_order_id=last_order_id)
         verb = "re-registered" if existing else "registered"
         if existing is not None and name == self.active_pattern:
             # A pattern registers again only after a restart: its FSM is idle, whatever ran is gone.
@@ -130,6 +142,11 @@ class GaitManager:
         else:
             self._event(f"{name} {verb} by {node_name}")
         return Answer(RegisterAnswer.SUCCESS, f"{name} {verb}")
+
+    def registered_order_id(self, name: str) -> int:
+        """The last order id a pattern's registration was answered with (0: not registered)."""
+        pattern = self.patterns.get(name)
+        return pattern.answered_order_id if pattern is not None else 0
 
     def unregister(self, name: str, reason: str) -> None:
         """Remove a pattern; if it was active, halt the legs."""

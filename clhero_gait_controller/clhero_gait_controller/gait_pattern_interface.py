@@ -189,8 +189,10 @@ class GaitPatternInterfaceNode(Node):
             return response
         with self._lock:
             answer = self._manager.register(request.pattern_name, request.node_name, request.state_ids, specs,
-                                            constraints)
-            response.last_order_id = self._order_id
+                                            constraints, request.instance_id, self._order_id)
+            # a repeated registration gets the first one's answer: the orders since are its own
+            response.last_order_id = self._manager.registered_order_id(request.pattern_name) if answer.ok \
+                else self._order_id
             if answer.ok:
                 self._publish_status()
         response.ans, response.message = int(answer.code), answer.message

@@ -17,9 +17,11 @@ states' own, so the output is right under sim time too. The maths is plain Pytho
 (leg_odometry: the two velocity methods; dead_reckoning: checks, fusion, integration; estimator:
 the methods side by side as this node runs them, which replay.py runs again over a recording).
 
-With `lockstep` (a lockstep simulation, docs/simulation.md) it joins the barrier with its first
-acknowledgement and stays a lease ahead (`lockstep_lease_s`): the simulation never runs further ahead of the estimate, so no
-leg state is ever lost to a full queue and the estimate is the same at any speed and load.
+With `lockstep` (a lockstep simulation, docs/simulation.md) it is a participant of the barrier a
+lease ahead (`lockstep_lease_s`), waited for from the first tick (the sim profile names it): the
+simulation never runs further ahead of the estimate, so no leg state is ever lost to a full queue
+and the estimate is the same at any speed and load. Its estimates are transient local: a
+follower that subscribed late (the SLAM, a recorder) still gets them from the first.
 """
 
 from __future__ import annotations
