@@ -33,7 +33,8 @@ from typing import Callable, Optional, Sequence
 
 import rclpy
 
-from clhero_bringup.profiles import COMMAND_INTERFACE_PROCESS, SIMULATION_PROCESS, Bringup, load_profile, process_parameter
+from clhero_bringup.profiles import (COMMAND_INTERFACE_PROCESS, SIMULATION_PROCESS, Bringup, load_profile,
+                                     process_parameter)
 from clhero_bringup.recorder import DEFAULT_TOPICS, RECORDER_NODE
 from clhero_core.angles import all_near
 from clhero_core.lockstep import stamp_ns_of, tick_period_ns

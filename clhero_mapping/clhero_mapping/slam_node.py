@@ -6,7 +6,7 @@
 | legs_odom (in)       | nav_msgs/Odometry      | the leg odometry: each scan takes its pose at the scan's time |
 | map (out, latched)   | nav_msgs/OccupancyGrid | every `map_period_s` of wall time, built in a thread of its own |
 | /tf (out)            | tf2_msgs/TFMessage     | map -> odom, at each scan worked on                       |
-| ~/diagnostics        | (on /diagnostics)      | scans, keyframes, loop closures, the scans waiting         |
+| ~/diagnostics        | (on /diagnostics)      | scans, keyframes, loop closures, scans waiting, repeated   |
 | lockstep_ack (out)   | clhero_msgs/LockstepAck | with `lockstep`: the scans worked on                      |
 
 The SLAM itself is slam.py's; scan_feed.py hands it the scans in order, each with the odometry's
@@ -193,7 +193,7 @@ class SlamNode(Node):
         status.values = [KeyValue(key=key, value=str(value)) for key, value in (
             ("scans", counts.scans), ("keyframes", counts.keyframes), ("loop_closures", counts.loop_closures),
             ("registrations_rejected", counts.registrations_rejected), ("scans_waiting", self._feed.waiting),
-            ("scans_dropped", dropped))]
+            ("scans_dropped", dropped), ("scans_repeated", self._feed.repeats))]
         message = DiagnosticArray(status=[status])
         message.header.stamp = self.get_clock().now().to_msg()
         self._diagnostics_pub.publish(message)
