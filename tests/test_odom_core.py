@@ -462,3 +462,30 @@ def test_the_arc_method_reports_the_weighted_twist_of_its_loaded_legs():
     assert abs(velocity.vy - velocity.wz) > 1e-3 and abs(velocity.vx - velocity.vy) > 1e-3
     assert velocity.residual_m_per_s == pytest.approx(rms, rel=1e-9)
 
+
+
+def published_stamps(first_state_ns: int, last_state_ns: int, reset_after_ns: int = -1) -> list[int]:
+    """The stamps the estimator publishes for leg states every 5 ms (standing legs) [ns]."""
+    from clhero_odom.estimator import OdometryEstimator, OdometryParameters
+    from clhero_odom.dead_reckoning import Pose2D
+    estimator = OdometryEstimator(OdometryParameters())
+    stamps = []
+    for stamp in range(first_state_ns, last_state_ns + 1, 5_000_000):
+        seconds = stamp // 1_000_000_000 + (stamp % 1_000_000_000) * 1e-9  # as messages.stamp_seconds reads it
+        if estimator.leg_state(seconds, [0.0] * 6, [0.0] * 6):
+            stamps.append(stamp)
+        if stamp == reset_after_ns:
+            estimator.reset(Pose2D(0.0, 0.0, 0.0))
+    return stamps
+
+
+def test_the_estimates_are_published_on_a_grid_of_sim_time_whatever_the_first_state():
+    """50 Hz from sim time 0: a run whose first leg state came 5 ms late publishes at the same
+    stamps from the first whole period on, and a state on the dot is in its period (1.16 s x 50
+    in floats is 57.99999999999999)."""
+    on_time, late = published_stamps(0, 200_000_000), published_stamps(5_000_000, 200_000_000)
+    assert on_time == list(range(0, 200_000_001, 20_000_000))
+    assert late == [5_000_000, *on_time[1:]]
+    assert published_stamps(1_140_000_000, 1_200_000_000) == [1_140_000_000 + k * 20_000_000 for k in range(4)]
+    reset = published_stamps(0, 60_000_000, reset_after_ns=25_000_000)  # the state after a reset goes out
+    assert reset == [0, 20_000_000, 30_000_000, 40_000_000, 60_000_000]

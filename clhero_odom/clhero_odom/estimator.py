@@ -23,7 +23,7 @@ METHODS = ("arc", "thesis")
 IMU_MODES = ("none", "initial_heading", "gyro")
 #: Stamps this close to the start of a publication period count as in it [periods]: leg states
 #: come on a tick grid of whole nanoseconds, and in seconds times a rate they lose their last bits
-#: (25.06 s x 50 Hz = 1252.9999999999998), which would put a state on the dot in the period before.
+#: (1.16 s x 50 Hz = 57.99999999999999), which would put a state on the dot in the period before.
 PERIOD_EDGE_TOLERANCE = 1e-6
 
 
