@@ -10,7 +10,8 @@ import yaml
 
 from clhero_bringup.node_host import Member
 from clhero_bringup.profiles import (Bringup, Profile, ProfileError, command_line_overrides, load_profile, main,
-    process_command, process_parameter, profile_names, resolve_cpus, ros_arguments)
+    lockstep_participants, process_command, process_parameter, profile_names, resolve_cpus,
+    ros_arguments)
 
 
 def test_the_sim_profile_starts_the_whole_chain_on_sim_time():
@@ -269,9 +270,7 @@ def test_slam_is_a_lockstep_participant_awaited_at_the_start_exactly_where_the_s
     simulation = [spec for spec in profile.processes if spec.name == "sim_control_interface"]
     expected = [spec.parameters.get("scan_listeners_expected", [""]) for spec in simulation]
     assert expected == ([["slam"]] if in_step else [[""]] * len(simulation))
-    named = [name for name in process_parameter(load_profile(name), "command_interface", "lockstep_participants",
-                                                [""]) if name]
-    barrier = [name for name in process_parameter(profile, "command_interface", "lockstep_participants", [""]) if name]
+    named, barrier = lockstep_participants(load_profile(name)), lockstep_participants(profile)
     assert named == (["legs_odometry"] if name == "sim" else [])  # it integrates every leg state from the first
     assert barrier == ([*named, "slam"] if in_step else named)  # in step: waited for from the first tick
     kept = load_profile(name).with_overrides(["command_interface.lockstep_participants=[script]"])

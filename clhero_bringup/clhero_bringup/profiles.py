@@ -89,6 +89,13 @@ def scan_listeners(process: "ProcessSpec") -> list[str]:
     scan_listeners_expected, empty names left out)."""
     return [name for name in (process.parameters.get("scan_listeners_expected") or []) if name]
 
+def lockstep_participants(profile: "Profile") -> list[str]:
+    """The participants a profile's command interface waits for from the first tick (its
+    lockstep_participants, empty names left out)."""
+    return [name for name in process_parameter(profile, COMMAND_INTERFACE_PROCESS, "lockstep_participants", [])
+            if name]
+
+
 class ProfileError(ValueError):
     """A profile that cannot be used (message says where)."""
 
@@ -292,10 +299,8 @@ class Profile:
         # the physics waits at its start for it to listen: every scan mapped, the same map on every
         # run (docs/mapping.md).
         listeners = scan_listeners(simulation) if simulation is not None else []
-        participants = [name for name in process_parameter(self, COMMAND_INTERFACE_PROCESS, "lockstep_participants",
-                                                           []) if name]
         added = {SIMULATION_PROCESS: {"scan_listeners_expected": [*listeners, "slam"]},
-                 COMMAND_INTERFACE_PROCESS: {"lockstep_participants": [*participants, "slam"]}}
+                 COMMAND_INTERFACE_PROCESS: {"lockstep_participants": [*lockstep_participants(self), "slam"]}}
         processes = tuple(replace(process, parameters={**process.parameters, **added[process.name]})
                           if in_step and process.name in added else process for process in self.processes)
         slam = ProcessSpec("slam", "clhero_mapping", "slam", ("clhero_mapping/config/slam.yaml",),

@@ -34,7 +34,7 @@ from typing import Callable, Optional, Sequence
 import rclpy
 
 from clhero_bringup.profiles import (COMMAND_INTERFACE_PROCESS, SIMULATION_PROCESS, Bringup, load_profile,
-                                     process_parameter)
+                                     lockstep_participants, process_parameter)
 from clhero_bringup.recorder import DEFAULT_TOPICS, RECORDER_NODE
 from clhero_core.angles import all_near
 from clhero_core.lockstep import stamp_ns_of, tick_period_ns
@@ -125,10 +125,8 @@ class SimulatedRobot:
         #: The simulation runs in lockstep and this robot is in step with it.
         self.lockstep = in_step and bool(process_parameter(chosen, SIMULATION_PROCESS, "lockstep", False))
         if self.lockstep:  # the barrier waits for this script from the first tick on, beside the profile's
-            named = [name for name in process_parameter(chosen, COMMAND_INTERFACE_PROCESS, "lockstep_participants", [])
-                     if name]
-            chosen = chosen.with_overrides([f"{COMMAND_INTERFACE_PROCESS}.lockstep_participants="
-                                            f"[{', '.join([*named, HARNESS_PARTICIPANT])}]"])
+            named = [*lockstep_participants(chosen), HARNESS_PARTICIPANT]
+            chosen = chosen.with_overrides([f"{COMMAND_INTERFACE_PROCESS}.lockstep_participants=[{', '.join(named)}]"])
         self._decision_period_s = decision_period_s
         rate = process_parameter(chosen, SIMULATION_PROCESS, "ground_truth_rate_hz", 50.0)
         self._truth_period_ns = tick_period_ns(float(rate)) if float(rate) > 0.0 else None
