@@ -22,10 +22,9 @@ from .response_codes import RegisterAnswer
 #: Before registering, wait this long for the order topic to match (so that no start is missed).
 ORDER_TOPIC_MATCH_TIMEOUT_S = 5.0
 ORDER_TOPIC_POLL_S = 0.01
-#: How long one registration attempt waits for the answer [s]. An answer that comes later is lost
-#: and the registration sent again is taken for a restart, which drops the orders sent in between
-#: (seen with two stacks starting at once on two cores: answers after more than 1 s); a few seconds
-#: cover a loaded start, and a lost answer is rare.
+#: How long one registration attempt waits for the answer [s]: a few seconds cover a loaded start
+#: (two stacks starting at once on two cores answered after more than 1 s). A request sent again
+#: carries the same instance id and is answered as the first was (RegisterGaitPattern).
 REGISTRATION_ANSWER_TIMEOUT_S = 5.0
 
 

@@ -80,8 +80,6 @@ DECISION_PERIOD_S = 0.02
 #: time], and how often it looks [s].
 POSE_ARRIVAL_TIMEOUT_S = 2.0
 POSE_ARRIVAL_POLL_S = 0.005
-#: In lockstep, the newest estimate waited for is at most this many of its periods before the held tick.
-ESTIMATE_GAP_PERIODS = 2
 #: In lockstep, how long a wait for the leg odometry's estimates up to the held tick may take [s].
 ESTIMATES_TIMEOUT_S = 10.0
 
@@ -286,16 +284,14 @@ class SimulatedRobot:
 
     def estimates(self, topic: str) -> list[PoseSample]:
         """The leg odometry's estimates on a topic, up to the held tick in lockstep (waited for:
-        the odometry is no participant, its last estimates may still be on the way)."""
+        the odometry is a participant a lease ahead, its last estimates may still be on the way)."""
         if self._lockstep is not None and self._lockstep.horizon_ns is not None:
             horizon = self._lockstep.horizon_ns
-            # Estimates come a period apart, or a tick more: the odometry compares its stamps in
-            # seconds, where two a period apart on the tick grid may differ by a little less.
-            within = ESTIMATE_GAP_PERIODS * self._estimate_period_ns
-            if not self._wait_wall(lambda: any(stamp_ns_of(sample.time) > horizon - within
+            # the odometry publishes once in each of its periods, counted from sim time 0
+            if not self._wait_wall(lambda: any(stamp_ns_of(sample.time) > horizon - self._estimate_period_ns
                                                for sample in self.observer.odometry_samples(topic)[-3:]),
                                    ESTIMATES_TIMEOUT_S):
-                raise TaskFailed(f"no {topic} estimate of the last {within * 1e-9:g} s up to "
+                raise TaskFailed(f"no {topic} estimate of the last {self._estimate_period_ns * 1e-9:g} s up to "
                                  f"{horizon * 1e-9:.3f} s within {ESTIMATES_TIMEOUT_S:g} s")
         return self.observer.odometry_samples(topic)
 
