@@ -182,3 +182,37 @@ def test_the_keep_alive_ticks_on_the_clock_the_actuator_judges_silence_by(ros_co
             assert actuator_clock(node).clock_type == clock_type
         finally:
             node.destroy_node()
+
+
+def test_in_lockstep_the_barrier_not_the_heartbeat_watches_a_pattern_of_its_pattern_processes(ros_context):
+    """In lockstep no tick completes without the active pattern's process, and the barrier drops it
+    (halting the legs) when it falls silent: a heartbeat late on wall time (a stalled machine) must
+    not halt the legs at whatever tick that happened to be. A pattern outside the barrier, and one
+    whose process left it, are watched on their heartbeats as ever."""
+    from clhero_gait_controller.command_interface import CommandInterfaceNode
+    from clhero_msgs.msg import LockstepAck
+    from clhero_msgs.srv import ChangeGaitPattern
+
+    timeout_s = 0.1
+    node = CommandInterfaceNode(context=ros_context, parameter_overrides=[
+        Parameter("lockstep", value=True), Parameter("pattern_timeout_s", value=timeout_s)])
+
+    def acknowledge(patterns: list[str], leaving: bool = False) -> None:
+        node._on_lockstep_ack(LockstepAck(participant="gait_patterns", pattern_process=True, patterns=patterns,
+                                          states_published=[1] * len(patterns), leaving=leaving))
+
+    def halted_after_silence(active: str) -> bool:
+        node._on_change_gait_pattern(ChangeGaitPattern.Request(name=active), ChangeGaitPattern.Response())
+        time.sleep(1.5 * timeout_s)  # no heartbeat for longer than the timeout
+        node._check_silence()
+        return node._gate.silence_halted
+
+    try:
+        acknowledge(["walk", "turn"])
+        assert not halted_after_silence("walk")
+        assert not halted_after_silence("turn")
+        assert halted_after_silence("outsider")
+        acknowledge([], leaving=True)
+        assert halted_after_silence("walk")
+    finally:
+        node.destroy_node()

@@ -7,6 +7,7 @@ import time
 
 import pytest
 from chain_helpers import Chain, leg_request, wait_until
+from rclpy.parameter import Parameter
 
 from clhero_core.angles import signed_difference
 from clhero_core.robot_geometry import ALL_LEGS
@@ -392,3 +393,40 @@ def test_a_pattern_that_joins_again_hears_the_order_history_and_acts_only_on_new
     assert again.status() == PatternStatus.STOPPED  # the old start, heard from the history, is not for it
     assert c.start("spinner").ok  # a new order is
     assert wait_until(lambda: chain.recorder.last_state().vel.tolist() == [2.0] * 6, 5.0)
+
+
+def test_in_lockstep_an_order_held_until_the_registration_is_answered_holds_its_tick(ros_context):
+    """An order of a pattern whose registration answer is late (lost, and asked again) is held until
+    the answer; while held it is not acknowledged as received, so the tick it was decided on waits
+    for it and it acts at the next tick, on every run. Orders of other patterns count at once."""
+    from clhero_msgs.msg import PatternCommand
+
+    tick_ns = 10_000_000
+    robot = ClheroRobot("walker", context=ros_context, parameter_overrides=[Parameter("lockstep", value=True)])
+    robot.attach_state(1, lambda r: None, initial=True)
+
+    def order(pattern: str, order_id: int) -> PatternCommand:
+        return PatternCommand(pattern_name=pattern, order=PatternCommand.ORDER_START, order_id=order_id,
+                              act_after_ns=tick_ns)
+
+    try:
+        robot.leg_state_cache.ticks.on_leg_state(tick_ns)
+        robot._on_order(order("other", 3))
+        assert robot._orders_taken() == 3
+        robot._on_order(order("walker", 4))  # the registration not answered yet: held
+        robot._on_order(order("other", 5))
+        assert robot._orders_taken() == 3  # the tick waits for order 4
+        robot._on_registered(2)  # the answer: orders after id 2 are this registration's own
+        assert robot._orders_taken() == 5
+        assert len(robot._orders) == 1  # waiting for the next tick, not done at once
+        assert robot._engine.status == PatternStatus.STOPPED
+    finally:
+        robot.node.destroy_node()
+
+
+def test_a_registration_unanswered_is_asked_again_after_1_then_2_then_4_then_5_s():
+    from itertools import islice
+
+    from clhero_gait_controller.pattern_registration import registration_answer_timeouts
+
+    assert list(islice(registration_answer_timeouts(), 6)) == [1.0, 2.0, 4.0, 5.0, 5.0, 5.0]

@@ -244,6 +244,38 @@ def test_a_process_acknowledges_once_every_member_is_quiescent_and_each_content_
     assert not acknowledger.new_tick(5 * MS)
 
 
+def test_a_tick_is_acted_on_whole_before_a_thread_going_to_wait_may_acknowledge_it():
+    """The tick's first order stops one pattern, whose thread goes to wait and looks at the
+    acknowledgement while the tick's second order, which starts another, is not given yet: the
+    tick must wait for the started one (its first command belongs to this tick, not the next)."""
+    sent = []
+    acknowledger = TickAcknowledger(sent.append)
+    started_has_work = threading.Event()
+    acknowledger.add_member("stopped", lambda: True, lambda: 1, lambda: 0)
+    acknowledger.add_member("started", lambda: not started_has_work.is_set(), lambda: 1, lambda: 0)
+    acknowledger.on_tick(10 * MS, lambda stamp_ns: None)
+    assert [content.tick_ns for content in sent] == [10 * MS]
+    looked = threading.Event()
+    threads = []
+
+    def stopped_thread_goes_to_wait() -> None:
+        acknowledger.maybe_acknowledge()
+        looked.set()
+
+    def give_the_ticks_orders(stamp_ns: int) -> None:
+        threads.append(threading.Thread(target=stopped_thread_goes_to_wait))  # the first order stopped it
+        threads[0].start()
+        looked.wait(0.2)  # time enough for it to look, were it let
+        started_has_work.set()  # the second order starts the other
+
+    acknowledger.on_tick(20 * MS, give_the_ticks_orders)
+    threads[0].join(5.0)
+    assert looked.is_set()
+    assert [content.tick_ns for content in sent] == [10 * MS]  # 20 ms waits for the started pattern
+    started_has_work.clear()  # its thread acted and waits for the next tick
+    assert acknowledger.maybe_acknowledge() and sent[-1].tick_ns == 20 * MS
+
+
 def test_the_fsm_is_quiescent_only_while_it_waits_for_what_has_not_come():
     ticks = {"now": 0}
     idle_calls = []
@@ -340,3 +372,15 @@ def test_the_timeouts_count_from_when_the_wait_began_at_any_wall_time():
     barrier.tick(10 * MS, 2.0)
     barrier.acknowledge(pattern_ack(10, order_id=3), 6.5)  # acknowledged, the script's order still missing
     assert barrier.overdue(7.0) == [] and barrier.overdue(7.1) == ["patterns"]
+
+
+def test_the_barrier_runs_the_patterns_its_pattern_processes_named_while_they_are_in_it():
+    barrier = TickBarrier(expected=["sim_session"])
+    barrier.acknowledge(Acknowledgement("gait_patterns", 0, pattern_process=True,
+                                        states_published=(("walk", 3), ("turn", 1))), 0.0)
+    barrier.acknowledge(Acknowledgement("sim_session", 0), 0.0)
+    assert barrier.runs_pattern("walk") and barrier.runs_pattern("turn")
+    assert not barrier.runs_pattern("sim_session")  # a participant, not a pattern
+    assert not barrier.runs_pattern("") and not barrier.runs_pattern("outsider")
+    barrier.drop(["gait_patterns"])
+    assert not barrier.runs_pattern("walk")

@@ -145,6 +145,11 @@ class TickBarrier:
         """The highest order id every pattern process has received (0 without pattern processes)."""
         return min((p.order_id for p in self.participants.values() if p.pattern_process), default=0)
 
+    def runs_pattern(self, name: str) -> bool:
+        """True when a pattern process in the barrier runs this pattern (it named it in its
+        acknowledgements): every tick waits for it, and it is dropped when it falls silent."""
+        return bool(name) and any(name in participant.states_published for participant in self.participants.values())
+
     def states_published(self) -> dict[str, int]:
         """Every pattern of the pattern processes in the barrier -> how many pattern_state messages
         it had published by their latest acknowledgements."""
@@ -310,6 +315,12 @@ class TickAcknowledger:
     no fire-and-forget command request is still unanswered (its effect must be in the tick).
     `maybe_acknowledge` is called whenever that may have become true: a tick, an order, an FSM
     thread going to wait, an answer arriving. Each content is acknowledged once.
+
+    A new tick is acted on whole before anyone may acknowledge it (`on_tick`): its orders are given
+    to every member while no FSM thread can look. Otherwise a thread that goes to wait meanwhile
+    (a pattern stopped by one of the tick's orders) acknowledges the tick while a member that a
+    later order of it starts still looks quiescent, and that member's first command comes a tick
+    late, on some runs and not others.
     """
 
     def __init__(self, publish: Callable[[AcknowledgementContent], None]) -> None:
@@ -334,6 +345,15 @@ class TickAcknowledger:
                 return False
             self.tick_ns = stamp_ns
             return True
+
+    def on_tick(self, stamp_ns: int, act: Callable[[int], None]) -> None:
+        """A leg state arrived: a new tick is acted on (act(stamp_ns): the members' orders due at
+        it, their threads woken) before any acknowledgement, then acknowledged if the process is
+        done with it; a repeated one is acknowledged again."""
+        with self._lock:
+            if self.new_tick(stamp_ns):
+                act(stamp_ns)
+            self.maybe_acknowledge()
 
     def request_sent(self) -> None:
         with self._lock:

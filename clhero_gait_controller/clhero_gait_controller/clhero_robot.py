@@ -131,10 +131,12 @@ class ClheroRobot:
         #: This node's life, in its registration: a request sent again is the same registration.
         self._instance_id = uuid.uuid4().hex
         self._early_orders: list[PatternCommand] = []  # of this name, before the registration was answered
+        #: The lowest id of an order of this name held until the registration is answered (None: none held).
+        self._held_from_id: Optional[int] = None
         self.leg_state_cache = leg_state_cache or LegStateCache(self.node, lockstep=lockstep)
         self._ticks = self.leg_state_cache.ticks
         if self._ticks is not None:
-            self._ticks.add_member(pattern_name, self._on_tick, self._engine.quiescent, lambda: self._orders_received,
+            self._ticks.add_member(pattern_name, self._on_tick, self._engine.quiescent, self._orders_taken,
                                    lambda: self._state_sequence + 1)
         self._registration = PatternRegistration(self.node, pattern_name, self._registration_request, self._order_sub,
                                                  self._retry_period, self._stopping, self._on_registered)
@@ -359,14 +361,17 @@ class ClheroRobot:
 
     def _on_order(self, message: PatternCommand) -> None:
         self._spin_thread_id = threading.get_ident()
-        self._orders_received = max(self._orders_received, message.order_id)
+        order_id = message.order_id
         if message.pattern_name == self.pattern_name:
             with self._order_lock:
-                if self._stale_order_id is None and message.order_id > 0:  # registration not answered yet
+                if self._stale_order_id is None and order_id > 0:  # registration not answered yet
                     self._early_orders.append(message)
+                    if self._held_from_id is None:
+                        self._held_from_id = order_id
                     message = None
             if message is not None:
                 self._take_order(message)
+        self._orders_received = max(self._orders_received, order_id)  # once held or taken: never before
         if self._ticks is not None:
             self._ticks.acknowledger.maybe_acknowledge()
 
@@ -378,6 +383,19 @@ class ClheroRobot:
             held, self._early_orders = self._early_orders, []
         for message in held if last_order_id is not None else ():
             self._take_order(message)
+        with self._order_lock:
+            self._held_from_id = None  # taken (or dropped): received now
+        if self._ticks is not None:
+            self._ticks.acknowledger.maybe_acknowledge()
+
+    def _orders_taken(self) -> int:
+        """Lockstep: the highest order id this pattern has received and taken (queued for its tick,
+        done, or dropped). An order of its own held until the registration is answered is not
+        taken: the tick it was decided on waits for it, so it acts at the next tick on every run,
+        however late the answer (a lost one is asked again)."""
+        with self._order_lock:
+            held_from = self._held_from_id
+        return self._orders_received if held_from is None else min(self._orders_received, held_from - 1)
 
     def _take_order(self, message: PatternCommand) -> None:
         """An order of this pattern: one of an earlier registration (the history a joining

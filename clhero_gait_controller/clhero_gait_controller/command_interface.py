@@ -17,7 +17,9 @@ only the leg states on the tick grid (`state_relay_rate_hz`, equal to the simula
 `lockstep_participants` named by the bring-up) has acknowledged the tick, and only then publishes
 the tick's `legs_command`, stamped with the tick: the simulation steps on. A tick that waits for a
 participant that is not a pattern is announced on `lockstep_tick`. A participant not heard for
-`lockstep_timeout_s` of wall time is named, dropped and the legs halted.
+`lockstep_timeout_s` of wall time is named, dropped and the legs halted. That barrier, not the
+heartbeat, watches an active pattern whose process is in it: the physics cannot move on without
+that process, and a wall-time halt would come at whatever tick a stalled machine happened to hold.
 
 Single-threaded by design: one executor thread runs every callback, so the command table needs no
 lock. Emergency stop: service `emergency_stop` (std_srvs/SetBool, true = engage, false = release);
@@ -275,6 +277,10 @@ class CommandInterfaceNode(Node):
         self._publish(self._gate.repeat())
 
     def _check_silence(self) -> None:
+        if self._lockstep and self._barrier.runs_pattern(self._gate.active_pattern):
+            # no tick completes without its process, which the barrier drops (and halts) when silent
+            self._gate.heard_from(self._gate.active_pattern)
+            return
         published = self._gate.check_silence()
         if published is not None:
             self.get_logger().warning(f"active pattern {self._gate.active_pattern} silent for more than "

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Callable, Iterable, Optional
+from typing import Callable, Iterable, Iterator, Optional
 
 from rclpy.node import Node
 
@@ -22,10 +22,24 @@ from .response_codes import RegisterAnswer
 #: Before registering, wait this long for the order topic to match (so that no start is missed).
 ORDER_TOPIC_MATCH_TIMEOUT_S = 5.0
 ORDER_TOPIC_POLL_S = 0.01
-#: How long one registration attempt waits for the answer [s]: a few seconds cover a loaded start
-#: (two stacks starting at once on two cores answered after more than 1 s). A request sent again
-#: carries the same instance id and is answered as the first was (RegisterGaitPattern).
+#: How long the first registration attempt waits for the answer [s]; each one after waits twice as
+#: long, up to REGISTRATION_ANSWER_TIMEOUT_S. An answer is lost now and then (the interface's
+#: response sent before its writer matched this client's reader: "failed to send response"), and
+#: in lockstep the pattern's orders wait for it, so the first attempt is asked again soon; a loaded
+#: start (two stacks starting at once on two cores) answered after more than 1 s, which the longer
+#: waits cover. A request sent again carries the same instance id and is answered as the first was
+#: (RegisterGaitPattern), so asking again changes nothing.
+REGISTRATION_FIRST_ANSWER_TIMEOUT_S = 1.0
 REGISTRATION_ANSWER_TIMEOUT_S = 5.0
+
+
+def registration_answer_timeouts() -> Iterator[float]:
+    """How long the attempts in a row wait for their answers [s]: the first
+    REGISTRATION_FIRST_ANSWER_TIMEOUT_S, each next one twice as long, up to REGISTRATION_ANSWER_TIMEOUT_S."""
+    timeout = REGISTRATION_FIRST_ANSWER_TIMEOUT_S
+    while True:
+        yield timeout
+        timeout = min(2.0 * timeout, REGISTRATION_ANSWER_TIMEOUT_S)
 
 
 class PatternRegistration:
@@ -57,6 +71,7 @@ class PatternRegistration:
     def run(self) -> None:
         request = self._make_request()
         logger = self._node.get_logger()
+        answer_timeouts = registration_answer_timeouts()
         while not self._stopping.is_set() and self._node.context.ok():
             if self.registered.is_set():
                 self._stopping.wait(self._retry_period)
@@ -66,10 +81,10 @@ class PatternRegistration:
             deadline = time.monotonic() + ORDER_TOPIC_MATCH_TIMEOUT_S
             while self._order_subscription.get_publisher_count() == 0 and time.monotonic() < deadline:
                 self._stopping.wait(ORDER_TOPIC_POLL_S)
-            response = call_blocking(self._client, request,
-                                        timeout=max(REGISTRATION_ANSWER_TIMEOUT_S, self._retry_period))
+            response = call_blocking(self._client, request, timeout=max(next(answer_timeouts), self._retry_period))
             if response is None:
                 continue
+            answer_timeouts = registration_answer_timeouts()
             if response.ans == RegisterAnswer.SUCCESS:
                 self._on_registered(response.last_order_id)
                 self.registered.set()

@@ -46,10 +46,11 @@ class PatternTicks:
 
     def on_leg_state(self, stamp_ns: int) -> None:
         """A leg state arrived (executor thread): a new tick, or a repeated one answered again."""
-        if self.acknowledger.new_tick(stamp_ns):
-            for on_tick in self._tick_hooks:
-                on_tick(stamp_ns)
-        self.acknowledger.maybe_acknowledge()
+        self.acknowledger.on_tick(stamp_ns, self._act_on_tick)
+
+    def _act_on_tick(self, stamp_ns: int) -> None:
+        for on_tick in self._tick_hooks:
+            on_tick(stamp_ns)
 
     def _publish(self, content: AcknowledgementContent) -> None:
         message = self._message
