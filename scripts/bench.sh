@@ -6,8 +6,9 @@
 # network namespaces, root), "rec" (the recorder's CPU, bytes and completeness), "bench" (chapter 8's
 # odometry trials on the simulated test bench, docs/test-bench.md), "map" (mapping the indoor
 # world, SLAM against the leg odometry alone, docs/mapping.md) or "search" (the studies on Dask and
-# the gait search against the chapter-5 grid and per world, docs/gait-search.md); chain and sim
-# when none is named. Extra options go to the script.
+# the gait search against the chapter-5 grid and per world, docs/gait-search.md) or "repeat" (the
+# search's trial walked many times on more workers than cores, each against it walked alone);
+# chain and sim when none is named. Extra options go to the script.
 set -euo pipefail
 here="$(dirname "${BASH_SOURCE[0]}")"
 which="${1:-all}"
@@ -24,6 +25,7 @@ case "$which" in
   bench) exec "$here/with_env.sh" python -m clhero_harness.bench_trials "$@" ;;
   map) exec "$here/with_env.sh" python benchmarks/mapping.py "$@" ;;
   search) exec "$here/with_env.sh" python benchmarks/gait_search.py "$@" ;;
+  repeat) exec "$here/with_env.sh" python benchmarks/trial_repeatability.py "$@" ;;
   all) "$here/with_env.sh" python benchmarks/gait_controller_chain.py && exec "$here/with_env.sh" python benchmarks/sim_stack.py ;;
-  *) echo "usage: $0 [chain|sim|hw|odom|vel|terrain|net|rec|bench|map|search|all] [options]" >&2; exit 2 ;;
+  *) echo "usage: $0 [chain|sim|hw|odom|vel|terrain|net|rec|bench|map|search|repeat|all] [options]" >&2; exit 2 ;;
 esac
