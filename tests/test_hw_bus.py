@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import replace
 from typing import Optional
@@ -162,6 +163,31 @@ def test_an_injected_fault_is_reported_halts_the_robot_and_is_reset_on_request(r
     assert wait_for(lambda: all(link.was_enabled for link in rig.master.links))
     assert rig.master.command(command(False, 0.0, 1.0))
     assert wait_for(lambda: all(abs(r.velocity - 1.0) < 0.05 for r in rig.latest()))
+
+
+def test_a_fault_reset_asked_while_the_cycle_looks_at_the_fault_is_not_undone_by_it(rig):
+    """The cycle's watch sees a drive in fault and halts for it; a reset asked at that moment (the
+    operator, another thread) must not be undone by that halt: the drive re-enables and the robot
+    takes commands again."""
+    rig.master.start()
+    rig.emulator.drive_of_leg(2).inject_fault(0x2310)
+    assert wait_for(lambda: "leg 2" in rig.master.halt_reason)
+    halts = rig.master.halts
+    halt_for_the_fault = halts.set
+    reset = threading.Thread(target=rig.master.reset_faults)
+
+    def reset_asked_meanwhile(cause: str, reason: str, *args, **kwargs) -> None:
+        if cause.startswith("fault:") and not reset.is_alive() and reset.ident is None:
+            reset.start()
+            reset.join(0.1)  # time for it to come between, were it let (within the drives' 0.25 s heartbeat)
+        halt_for_the_fault(cause, reason, *args, **kwargs)
+
+    halts.set = reset_asked_meanwhile
+    assert wait_for(lambda: reset.ident is not None)
+    reset.join(5.0)
+    assert wait_for(lambda: all(link.was_enabled for link in rig.master.links)), rig.master.halt_reason
+    assert wait_for(lambda: rig.master.halt_reason == "", 1.0), rig.master.halt_reason
+    assert rig.master.command(command(False, 0.0, 1.0))
 
 
 def test_a_silent_drive_is_found_within_three_heartbeats_and_halts_the_robot(rig):

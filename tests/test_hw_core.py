@@ -150,6 +150,26 @@ def test_a_set_point_frame_that_did_not_leave_changes_nothing():
 
 
 # ----------------------------------------------------------------- PDOs and errors
+def test_a_fault_reset_is_done_only_on_a_state_answering_a_sync_sent_after_it():
+    """The drive reported its fault by EMCY, but the state answering the SYNC before the reset (which
+    may come in a SYNC late) still shows it enabled: that state must not end the reset, or the drive
+    is left in fault with the reset used up. A state RESET_SETTLE_SYNCS after the reset's SYNC ends it."""
+    from clhero_hw_control.drive_cycle import RESET_SETTLE_SYNCS, DriveCycle, DriveLink
+
+    link = DriveLink(1, 1, LegFrame(1))
+    cycle = DriveCycle([link], sender=None, period_s=0.01, pc_node_id=127, pc_heartbeat_period_s=0.1,
+                       profile_defaults=None)
+    enabled = (cia402.EPOS_STATUSWORDS[DriveState.OPERATION_ENABLED], 0, 0)
+    link.reset_fault, link.reset_sync = True, 40
+    for sync in range(40, 40 + RESET_SETTLE_SYNCS):  # the answers to SYNC 40, delivered up to a SYNC late
+        link.take_state(enabled, sync)
+        cycle.note_enabling(link)
+        assert link.reset_fault, sync
+    link.take_state(enabled, 40 + RESET_SETTLE_SYNCS)
+    cycle.note_enabling(link)
+    assert not link.reset_fault
+
+
 def test_pdo_layouts_pack_with_the_drives_own_types():
     dictionary = MCD_EPOS_60W.dictionary
     state = obj.STATE_PDO.codec(dictionary)

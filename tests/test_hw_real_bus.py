@@ -423,5 +423,6 @@ def test_a_fault_whose_reset_does_not_take_halts_the_robot_again(make_rig):
     drive.machine.controlword = stays_faulted
     rig.master.reset_faults()
     assert rig.master.halt_reason == ""
-    assert wait_for(lambda: "still in fault after its fault reset" in rig.master.halt_reason, 3.0)
+    assert wait_for(lambda: "still in fault after its fault reset" in rig.master.halt_reason, 3.0), \
+        (rig.master.halt_reason, rig.events[-6:])
     assert not rig.master.command(command(False, 0.0, 1.0))

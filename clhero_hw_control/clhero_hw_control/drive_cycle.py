@@ -47,6 +47,12 @@ MotionProfile = tuple[int, int, int]
 #: be in the transmit queue (a frame refused until then is built again by the next cycle).
 SYNC_DEADLINE_SHARE = 0.5
 DATA_DEADLINE_SHARE = 0.7
+#: A fault reset is done once the drive reports itself enabled in a state received this many SYNCs
+#: after the last one sent when the reset was asked: its answer to a SYNC sent after the reset
+#: (a state tagged one SYNC later may be the answer to the SYNC before, delivered late, which need
+#: not show a fault the drive already reported by EMCY; taken for the reset's, it used the reset up
+#: and left the drive in fault).
+RESET_SETTLE_SYNCS = 2
 
 
 class Homing(enum.Enum):
@@ -94,6 +100,8 @@ class DriveLink:
         self.goal = Goal.ENABLED
         self.reset_fault = False  # clearing its fault (controlword bit 7 edge) until it is enabled
         self.reset_requested = 0.0  # [s, monotonic] when
+        #: The last SYNC sent when the reset was asked (RESET_SETTLE_SYNCS).
+        self.reset_sync = -1
         self.last_controlword = 0
         self.handshake = SetPointHandshake()
         self.active = SetPoint(cia402.PROFILE_VELOCITY_MODE)  # what its set-point frame carries
@@ -209,7 +217,7 @@ class DriveCycle:
             link.hold()
             self.identities[link.leg - 1] = None
         link.was_enabled = enabled
-        if link.reset_fault and enabled:
+        if link.reset_fault and enabled and link.state_sync >= link.reset_sync + RESET_SETTLE_SYNCS:
             link.reset_fault = False
 
     def groups_of(self, link: DriveLink) -> tuple[FrameGroup, Optional[FrameGroup]]:

@@ -156,6 +156,7 @@ class EposMaster:
                 self.startup.configure(link)
                 link.configured = True
                 link.reset_fault, link.reset_requested = self.settings.reset_faults_at_start, time.monotonic()
+                link.reset_sync = self.cycle.sync_number
             self.supervisor.subscribe(self.startup.nodes)
             for link in self.links:
                 for layout, take in ((obj.STATE_PDO, link.take_state), (obj.MOTION_PDO, link.take_motion)):
@@ -300,7 +301,7 @@ class EposMaster:
             faulted = sum(link.state in (DriveState.FAULT, DriveState.FAULT_REACTION_ACTIVE) for link in self.links)
             now = time.monotonic()
             for link in self.links:
-                link.reset_fault, link.reset_requested = True, now
+                link.reset_fault, link.reset_requested, link.reset_sync = True, now, self.cycle.sync_number
                 link.emergencies.clear()
             self.halts.clear("fault:", "silent:")
             self._on_halt()
@@ -382,8 +383,8 @@ class EposMaster:
         cycle = self.cycle
         if cycle.count_cycle():
             self.on_state(cycle.sync_time, self.leg_state())
-        self.supervisor.watch(now)
-        with self._lock:
+        with self._lock:  # a fault reset (another thread) never comes between a watch's look and its halt
+            self.supervisor.watch(now)
             for link in self.links:
                 cycle.note_enabling(link)
             command, self._pending_command = self._pending_command, None
