@@ -171,13 +171,14 @@ def test_a_fault_reset_asked_while_the_cycle_looks_at_the_fault_is_not_undone_by
     takes commands again."""
     rig.master.start()
     rig.emulator.drive_of_leg(2).inject_fault(0x2310)
+    assert wait_for(lambda: any("EMCY 0x2310" in text for text in rig.errors()))  # from here only the watch halts
     assert wait_for(lambda: "leg 2" in rig.master.halt_reason)
     halts = rig.master.halts
     halt_for_the_fault = halts.set
     reset = threading.Thread(target=rig.master.reset_faults)
 
     def reset_asked_meanwhile(cause: str, reason: str, *args, **kwargs) -> None:
-        if cause.startswith("fault:") and not reset.is_alive() and reset.ident is None:
+        if cause.startswith("fault:") and reset.ident is None:  # the first halt the watch decides
             reset.start()
             reset.join(0.1)  # time for it to come between, were it let (within the drives' 0.25 s heartbeat)
         halt_for_the_fault(cause, reason, *args, **kwargs)
