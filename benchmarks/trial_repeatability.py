@@ -10,11 +10,11 @@ folder of its stack's logs.
 from __future__ import annotations
 
 import argparse
-import multiprocessing
 import time
 from pathlib import Path
 
 from clhero_core.atomic_files import write_json_atomically
+from clhero_harness.cpu_load import a_busy_core
 from clhero_harness.gait_search import THESIS_GAIT
 from clhero_harness.gait_trial import TrialSettings, walk_trial
 from clhero_harness.study_cluster import ClusterChoice, run_tasks, study_client
@@ -24,12 +24,8 @@ DEFAULT_TRIALS = 60
 DEFAULT_WORKERS = 3
 #: One counted cycle: short trials, many of them.
 CYCLES = 1
-
-
-def keep_a_core_busy(seconds: float) -> None:
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        pass
+#: The busy core spins at most this long [s] (it ends with the loaded trials).
+LOAD_LIMIT_S = 3600.0
 
 
 def walk_labelled(label: str, settings: TrialSettings) -> tuple[str, dict]:
@@ -61,19 +57,13 @@ def main() -> int:
     reference = walk_trial(dict(THESIS_GAIT), settings, label="reference")
     print(f"reference trial walked alone in {time.monotonic() - started:.0f} s")
     outcomes: list[tuple[str, dict]] = []  # (label, result)
-    busy = multiprocessing.get_context("spawn").Process(target=keep_a_core_busy, args=(3600.0,), daemon=True)
-    busy.start()
-    try:
-        with study_client(ClusterChoice(workers=options.workers)) as client:
-            loaded_since = time.monotonic()
-            labels = [f"trial_{number:03d}" for number in range(options.trials)]
-            report = run_tasks(client, walk_labelled, labels, (settings,),
-                               lambda label, outcome: outcomes.append(outcome) or
-                               f"{label} {'identical' if outcome[1] == reference else 'DIFFERS'}", options.trials)
-            wall_s = time.monotonic() - loaded_since
-    finally:
-        busy.terminate()
-        busy.join()
+    with a_busy_core(LOAD_LIMIT_S), study_client(ClusterChoice(workers=options.workers)) as client:
+        loaded_since = time.monotonic()
+        labels = [f"trial_{number:03d}" for number in range(options.trials)]
+        report = run_tasks(client, walk_labelled, labels, (settings,),
+                           lambda label, outcome: outcomes.append(outcome) or
+                           f"{label} {'identical' if outcome[1] == reference else 'DIFFERS'}", options.trials)
+        wall_s = time.monotonic() - loaded_since
     differing = {label: differences(reference, result) for label, result in outcomes if result != reference}
     summary = {"trials": options.trials, "workers": options.workers, "cores_busy_beside": 1,
                "finished": len(outcomes), "failed": report.failed, "identical": len(outcomes) - len(differing),

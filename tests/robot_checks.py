@@ -4,11 +4,9 @@ from __future__ import annotations
 
 import contextlib
 import math
-import multiprocessing
 import os
 import socket
 import sys
-import time
 
 import rclpy
 
@@ -115,22 +113,3 @@ def fresh_start(robot: SimulatedRobot) -> float:
     assert robot.observer.set_pose(0.0, 0.0, 0.0, [math.pi] * 6).ans == 0
     robot.wait_sim_time(0.3)
     return robot.sim_time()
-
-
-def keep_a_core_busy(seconds: float) -> None:
-    """Spin for this long (the load a loaded machine puts beside a run)."""
-    deadline = time.monotonic() + seconds
-    while time.monotonic() < deadline:
-        pass
-
-
-@contextlib.contextmanager
-def a_busy_core(seconds: float = 120.0):
-    """A process keeping one core busy while the block runs (ended with it)."""
-    busy = multiprocessing.get_context("spawn").Process(target=keep_a_core_busy, args=(seconds,), daemon=True)
-    busy.start()
-    try:
-        yield
-    finally:
-        busy.terminate()
-        busy.join()

@@ -22,10 +22,10 @@ import rclpy
 from clhero_core.recording.reader import read_recording
 from clhero_core.ros.messages import header_stamp_ns
 from clhero_core.ros.topics import LEGS_STATE
+from clhero_harness.cpu_load import a_busy_core
 from clhero_harness.lockstep_driver import LockstepFault
 from clhero_harness.sim_session import SimulatedRobot
 from clhero_sim_control.sim_control_interface import GROUND_TRUTH_TOPIC
-from robot_checks import a_busy_core
 
 pytestmark = pytest.mark.slow
 

@@ -21,6 +21,7 @@ from tf2_msgs.msg import TFMessage
 from clhero_core.robot_geometry import LASER_MOUNT_POSITION_M
 from clhero_core.ros.messages import stamp_ns
 from clhero_core.ros.qos import LATCHED_QOS
+from clhero_harness.cpu_load import a_busy_core
 from clhero_harness.mapping_tour import world_footprints
 from clhero_harness.sim_session import SimulatedRobot
 from clhero_mapping.map_accuracy import map_accuracy
@@ -28,7 +29,6 @@ from clhero_mapping.occupancy_grid import OCCUPIED, load_map
 from clhero_mapping.slam_node import occupancy_of
 from clhero_sim_control.laser import LaserSettings, beam_angles
 from clhero_sim_control.terrain import IndoorWorld
-from robot_checks import a_busy_core
 
 pytestmark = pytest.mark.slow
 

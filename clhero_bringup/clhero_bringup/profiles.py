@@ -89,6 +89,7 @@ def scan_listeners(process: "ProcessSpec") -> list[str]:
     scan_listeners_expected, empty names left out)."""
     return [name for name in (process.parameters.get("scan_listeners_expected") or []) if name]
 
+
 def lockstep_participants(profile: "Profile") -> list[str]:
     """The participants a profile's command interface waits for from the first tick (its
     lockstep_participants, empty names left out)."""
