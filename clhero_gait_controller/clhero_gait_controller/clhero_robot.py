@@ -131,8 +131,6 @@ class ClheroRobot:
         #: This node's life, in its registration: a request sent again is the same registration.
         self._instance_id = uuid.uuid4().hex
         self._early_orders: list[PatternCommand] = []  # of this name, before the registration was answered
-        #: The lowest id of an order of this name held until the registration is answered (None: none held).
-        self._held_from_id: Optional[int] = None
         self.leg_state_cache = leg_state_cache or LegStateCache(self.node, lockstep=lockstep)
         self._ticks = self.leg_state_cache.ticks
         if self._ticks is not None:
@@ -366,8 +364,6 @@ class ClheroRobot:
             with self._order_lock:
                 if self._stale_order_id is None and order_id > 0:  # registration not answered yet
                     self._early_orders.append(message)
-                    if self._held_from_id is None:
-                        self._held_from_id = order_id
                     message = None
             if message is not None:
                 self._take_order(message)
@@ -380,11 +376,11 @@ class ClheroRobot:
         pattern (None): the orders held meanwhile that are newer go on (registration thread)."""
         with self._order_lock:
             self._stale_order_id = last_order_id
-            held, self._early_orders = self._early_orders, []
+            held = list(self._early_orders)
         for message in held if last_order_id is not None else ():
             self._take_order(message)
-        with self._order_lock:
-            self._held_from_id = None  # taken (or dropped): received now
+        with self._order_lock:  # taken (or dropped): received now; any held since stay held
+            del self._early_orders[:len(held)]
         if self._ticks is not None:
             self._ticks.acknowledger.maybe_acknowledge()
 
@@ -394,8 +390,8 @@ class ClheroRobot:
         taken: the tick it was decided on waits for it, so it acts at the next tick on every run,
         however late the answer (a lost one is asked again)."""
         with self._order_lock:
-            held_from = self._held_from_id
-        return self._orders_received if held_from is None else min(self._orders_received, held_from - 1)
+            held_ids = [message.order_id for message in self._early_orders]
+        return min([self._orders_received, *(order_id - 1 for order_id in held_ids)])
 
     def _take_order(self, message: PatternCommand) -> None:
         """An order of this pattern: one of an earlier registration (the history a joining
