@@ -148,7 +148,7 @@ class TickBarrier:
     def runs_pattern(self, name: str) -> bool:
         """True when a pattern process in the barrier runs this pattern (it named it in its
         acknowledgements): every tick waits for it, and it is dropped when it falls silent."""
-        return bool(name) and any(name in participant.states_published for participant in self.participants.values())
+        return name in self.states_published()
 
     def states_published(self) -> dict[str, int]:
         """Every pattern of the pattern processes in the barrier -> how many pattern_state messages
